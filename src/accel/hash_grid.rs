@@ -1,0 +1,843 @@
+//! Hashed uniform grid for fixed-radius range search (vertex merging).
+//!
+//! Points are binned into cubic cells of side `2r` (`c = floor(p / 2r)`, saturated to
+//! `i32`), cells are hashed into a power-of-two number of buckets, and the points are
+//! counting-sorted by bucket into one compact array of `(position, original index)`
+//! entries. A query visits the buckets of the cells overlapping the query's box, each
+//! bucket once (so two cells that hash to the same bucket never double-count), and tests
+//! every candidate against the radius.
+//!
+//! # Exactness
+//!
+//! A query returns exactly the stored points with `(p - q).length_squared() <= r * r`,
+//! evaluated in `f32` as written. There is no bounding box: queries far outside, on, or a
+//! rounding error away from the points are handled the same way as any other.
+//!
+//! The candidate cells per axis are `cell(fl(q - reach))..=cell(fl(q + reach))`, where
+//! `reach` is the successor of the largest float `t` with `fl(t * t) <= fl(r * r)`.
+//! Using `reach` instead of `r` matters: because `fl(p - q)` rounds, a point whose exact
+//! distance is slightly more than `r` can still pass the `f32` test (e.g. `r = 1`,
+//! `q.x = 1`, `p.x = -2^-25`: `fl(q - r) = 0` lies in cell 0 but `p` lies in cell -1,
+//! while `fl(q.x - p.x) = 1 = r`). The argument, per axis: if the test passes then
+//! `fl(dx * dx) <= r2` (the other terms are non-negative and rounding is monotone), so
+//! `|fl(dx)| <= t`, so the exact `|p.x - q.x| < reach`, so `fl(q.x - reach) <= p.x <=
+//! fl(q.x + reach)`, and since `floor(x / 2r) as i32` is monotone, `p`'s cell is in the
+//! candidate range. For ordinary radii `t == r` and `reach` is one ulp above `r`, so a
+//! query touches 2 (rarely 3) cells per axis. Degenerate set-ups (`r * r` underflowing or
+//! overflowing, coordinates so large that their ulp exceeds `r`) can need more cells; the
+//! query then scans every stored point, which is slow but still exact.
+
+use std::ops::Range;
+
+use rayon::prelude::*;
+
+use crate::math::Vec3;
+
+/// Builds with at least this many points compute cell hashes in parallel.
+const PAR_THRESHOLD: usize = 1 << 13;
+/// Minimum number of points per rayon task when hashing in parallel.
+const PAR_MIN_LEN: usize = 1 << 12;
+/// Most candidate cells per axis handled by a query's fast path (3 x 3 x 3 cells).
+const MAX_CELLS_PER_AXIS: i64 = 3;
+/// Size of the fixed bucket-id array of the fast path.
+const MAX_FAST_CELLS: usize = 27;
+
+/// One stored point: a compact copy of its position next to its original index.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+struct Entry {
+    pos: Vec3,
+    index: u32,
+}
+
+/// Hashed uniform grid over points, cell size 2r, so a query ball touches at most 2x2x2 cells.
+///
+/// (Up to rounding: see the module documentation for the exact candidate-cell rule, which
+/// occasionally takes a third cell along an axis, and never misses a point.)
+#[derive(Clone, Debug)]
+pub struct HashGrid {
+    /// Radius the grid was built for, as given.
+    radius: f32,
+    /// `radius * radius`: the squared-distance threshold of queries.
+    radius_sq: f32,
+    /// Half-extent of the candidate box of a query (see the module documentation).
+    reach: f32,
+    /// Cell side, `2 * radius`.
+    cell_size: f32,
+    /// Number of buckets minus one (the bucket count is a power of two).
+    bucket_mask: u64,
+    /// `starts[b]..starts[b + 1]` is bucket `b`'s range in `entries`; empty for an empty grid.
+    starts: Vec<u32>,
+    /// Stored points, sorted by bucket, then by original index.
+    entries: Vec<Entry>,
+}
+
+/// Integer cell coordinates of `p`: `floor(p / cell_size)`, saturated to `i32` (NaN gives 0).
+///
+/// Monotone in each coordinate, which is all the exactness argument needs.
+#[inline(always)]
+fn cell_of(p: Vec3, cell_size: f32) -> [i32; 3] {
+    let c = (p / cell_size).floor();
+    [c.x as i32, c.y as i32, c.z as i32]
+}
+
+/// Bucket of cell `c`: the classic spatial hash (computed in `i64`, wrapping), mixed by a
+/// Fibonacci multiply so that the masked bits depend on all bits of the hash.
+#[inline(always)]
+fn bucket_of(c: [i32; 3], mask: u64) -> u32 {
+    let h = i64::from(c[0]).wrapping_mul(73_856_093)
+        ^ i64::from(c[1]).wrapping_mul(19_349_663)
+        ^ i64::from(c[2]).wrapping_mul(83_492_791);
+    let h = (h as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    ((h >> 32) & mask) as u32
+}
+
+/// The query reach for a radius: the float just above the largest `t >= radius` with
+/// `t * t <= radius_sq` (infinite if every float qualifies).
+fn reach_for(radius: f32, radius_sq: f32) -> f32 {
+    if radius_sq == f32::INFINITY {
+        return f32::INFINITY;
+    }
+    // For non-negative floats the bit pattern is monotone in the value, and so is `t * t`.
+    // Invariant: `lo` passes (radius * radius == radius_sq), `hi` fails (inf * inf = inf).
+    let (mut lo, mut hi) = (radius.to_bits(), f32::INFINITY.to_bits());
+    while hi - lo > 1 {
+        let mid = lo + (hi - lo) / 2;
+        let t = f32::from_bits(mid);
+        if t * t <= radius_sq {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    f32::from_bits(hi)
+}
+
+impl HashGrid {
+    /// Builds over `positions` for queries of radius `radius` (> 0, finite; if not, or positions empty, build an
+    /// empty grid whose queries find nothing — never panic). Points with non-finite coordinates are never returned.
+    ///
+    /// Number of hash buckets: next power of two >= `positions.len()` (at least 1). Points are
+    /// counting-sorted by bucket (stable: within a bucket, increasing original index) into a
+    /// compact array of positions next to their original indices, for cache-friendly queries.
+    /// Cell hashes of large inputs are computed in parallel with rayon; the result is identical
+    /// whatever the thread count.
+    ///
+    /// # Panics
+    ///
+    /// Only if `positions.len()` exceeds `u32::MAX` (indices are stored as `u32`).
+    pub fn build(positions: &[Vec3], radius: f32) -> HashGrid {
+        let buckets = positions.len().max(1).next_power_of_two();
+        Self::build_with_buckets(positions, radius, buckets)
+    }
+
+    /// [`HashGrid::build`] with an explicit power-of-two bucket count.
+    fn build_with_buckets(positions: &[Vec3], radius: f32, buckets: usize) -> HashGrid {
+        debug_assert!(buckets.is_power_of_two());
+        if !(radius > 0.0 && radius.is_finite()) || positions.is_empty() {
+            return Self::empty(radius);
+        }
+        assert!(
+            u32::try_from(positions.len()).is_ok(),
+            "HashGrid::build: more than u32::MAX points"
+        );
+
+        let cell_size = 2.0 * radius;
+        let radius_sq = radius * radius;
+        let mask = (buckets - 1) as u64;
+        let key = |p: &Vec3| bucket_of(cell_of(*p, cell_size), mask);
+        let ids: Vec<u32> = if positions.len() >= PAR_THRESHOLD {
+            positions
+                .par_iter()
+                .with_min_len(PAR_MIN_LEN)
+                .map(key)
+                .collect()
+        } else {
+            positions.iter().map(key).collect()
+        };
+
+        // Counting sort. Count bucket b into starts[b + 1] and prefix-sum, so that starts[b]
+        // is where bucket b begins; scatter in original-index order (stable) using starts[b]
+        // as the cursor, which leaves starts[b] at the beginning of bucket b + 1; shift back.
+        let mut starts = vec![0u32; buckets + 1];
+        for (p, &b) in positions.iter().zip(&ids) {
+            if p.is_finite() {
+                starts[b as usize + 1] += 1;
+            }
+        }
+        for b in 1..=buckets {
+            starts[b] += starts[b - 1];
+        }
+        let stored = starts[buckets] as usize;
+        let mut entries = vec![
+            Entry {
+                pos: Vec3::ZERO,
+                index: 0,
+            };
+            stored
+        ];
+        for (i, (p, &b)) in positions.iter().zip(&ids).enumerate() {
+            if p.is_finite() {
+                let cursor = &mut starts[b as usize];
+                entries[*cursor as usize] = Entry {
+                    pos: *p,
+                    index: i as u32,
+                };
+                *cursor += 1;
+            }
+        }
+        starts.copy_within(0..buckets, 1);
+        starts[0] = 0;
+
+        HashGrid {
+            radius,
+            radius_sq,
+            reach: reach_for(radius, radius_sq),
+            cell_size,
+            bucket_mask: mask,
+            starts,
+            entries,
+        }
+    }
+
+    /// A grid with no points.
+    fn empty(radius: f32) -> HashGrid {
+        HashGrid {
+            radius,
+            radius_sq: 0.0,
+            reach: 0.0,
+            cell_size: 0.0,
+            bucket_mask: 0,
+            starts: Vec::new(),
+            entries: Vec::new(),
+        }
+    }
+
+    /// The query radius the grid was built for (as passed to [`HashGrid::build`]).
+    pub fn radius(&self) -> f32 {
+        self.radius
+    }
+
+    /// Number of stored points: those with finite coordinates (0 if the radius was invalid).
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// Whether no point is stored, in which case every query finds nothing.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Calls `f(original_index)` exactly once for every stored point within `radius` of `q` (<= r^2, squared distance
+    /// compared), in a deterministic order (bucket order, then sorted order). Never calls it twice for one point even if
+    /// several of the 8 candidate cells map to the same bucket (dedupe bucket ids). Returns the number of candidates
+    /// examined (points whose distance was tested), for statistics.
+    ///
+    /// "Bucket order, then sorted order" means increasing bucket id, then increasing original
+    /// index: the order of the internal sorted array. Does not allocate.
+    pub fn query(&self, q: Vec3, mut f: impl FnMut(usize)) -> usize {
+        if self.entries.is_empty() || q.is_nan() {
+            return 0;
+        }
+        if !self.reach.is_finite() {
+            return self.visit(0..self.entries.len(), q, &mut f);
+        }
+        // `q` has no NaN and `reach` is finite, so no NaN arises below.
+        let reach = Vec3::splat(self.reach);
+        let lo = cell_of(q - reach, self.cell_size);
+        let hi = cell_of(q + reach, self.cell_size);
+        let span = |a: usize| i64::from(hi[a]) - i64::from(lo[a]) + 1;
+        if span(0) > MAX_CELLS_PER_AXIS
+            || span(1) > MAX_CELLS_PER_AXIS
+            || span(2) > MAX_CELLS_PER_AXIS
+        {
+            // Degenerate set-up (see the module documentation): scan everything, still exact.
+            return self.visit(0..self.entries.len(), q, &mut f);
+        }
+
+        let mut ids = [0u32; MAX_FAST_CELLS];
+        let mut n = 0;
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                for x in lo[0]..=hi[0] {
+                    ids[n] = bucket_of([x, y, z], self.bucket_mask);
+                    n += 1;
+                }
+            }
+        }
+        let ids = &mut ids[..n];
+        ids.sort_unstable();
+
+        let mut examined = 0;
+        let mut prev = None;
+        for &b in ids.iter() {
+            if prev == Some(b) {
+                continue;
+            }
+            prev = Some(b);
+            let b = b as usize;
+            let range = self.starts[b] as usize..self.starts[b + 1] as usize;
+            examined += self.visit(range, q, &mut f);
+        }
+        examined
+    }
+
+    /// Tests the entries in `range` against the query ball; returns how many were tested.
+    #[inline(always)]
+    fn visit(&self, range: Range<usize>, q: Vec3, f: &mut impl FnMut(usize)) -> usize {
+        let entries = &self.entries[range];
+        let r2 = self.radius_sq;
+        for e in entries {
+            if (e.pos - q).length_squared() <= r2 {
+                f(e.index as usize);
+            }
+        }
+        entries.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::rng::Rng;
+
+    /// The next float up (towards +inf).
+    fn next_up(x: f32) -> f32 {
+        if x.is_nan() || x == f32::INFINITY {
+            return x;
+        }
+        if x == 0.0 {
+            return f32::from_bits(1);
+        }
+        let b = x.to_bits();
+        f32::from_bits(if x > 0.0 { b + 1 } else { b - 1 })
+    }
+
+    /// The next float down (towards -inf).
+    fn next_down(x: f32) -> f32 {
+        -next_up(-x)
+    }
+
+    fn brute(points: &[Vec3], q: Vec3, r: f32) -> Vec<usize> {
+        let r2 = r * r;
+        points
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.is_finite() && (**p - q).length_squared() <= r2)
+            .map(|(i, _)| i)
+            .collect()
+    }
+
+    /// Compares a grid against brute force and checks the documented callback order.
+    struct Checker<'a> {
+        grid: &'a HashGrid,
+        points: &'a [Vec3],
+        /// Position in the grid's sorted array of each original index (usize::MAX if not stored).
+        sorted_pos: Vec<usize>,
+    }
+
+    impl<'a> Checker<'a> {
+        fn new(grid: &'a HashGrid, points: &'a [Vec3]) -> Self {
+            let mut sorted_pos = vec![usize::MAX; points.len()];
+            for (k, e) in grid.entries.iter().enumerate() {
+                assert_eq!(
+                    sorted_pos[e.index as usize],
+                    usize::MAX,
+                    "point stored twice"
+                );
+                sorted_pos[e.index as usize] = k;
+            }
+            Checker {
+                grid,
+                points,
+                sorted_pos,
+            }
+        }
+
+        /// Returns the number of hits.
+        fn check(&self, q: Vec3) -> usize {
+            let mut got = Vec::new();
+            let examined = self.grid.query(q, |i| got.push(i));
+            assert!(
+                examined >= got.len(),
+                "examined {examined} < hits {}",
+                got.len()
+            );
+            // Callback order: strictly increasing position in the sorted array (bucket order,
+            // then original index); strictness also rules out duplicates.
+            for w in got.windows(2) {
+                assert!(
+                    self.sorted_pos[w[0]] < self.sorted_pos[w[1]],
+                    "order/duplicate violation at q={q:?}: {w:?}"
+                );
+            }
+            let n = got.len();
+            got.sort_unstable();
+            got.dedup();
+            assert_eq!(got.len(), n, "index returned twice, q={q:?}");
+            let want = brute(self.points, q, self.grid.radius());
+            assert_eq!(
+                got,
+                want,
+                "q={q:?} r={} (grid found {}, brute {})",
+                self.grid.radius(),
+                got.len(),
+                want.len()
+            );
+            n
+        }
+    }
+
+    fn bbox(points: &[Vec3]) -> (Vec3, Vec3) {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for p in points.iter().filter(|p| p.is_finite()) {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        (lo, hi)
+    }
+
+    fn pick(rng: &mut Rng, n: usize) -> usize {
+        ((rng.next_f32() * n as f32) as usize).min(n - 1)
+    }
+
+    fn unit_dir(rng: &mut Rng) -> Vec3 {
+        loop {
+            let v = rng.next_vec3() * 2.0 - Vec3::ONE;
+            let l = v.length_squared();
+            if l > 1e-4 && l <= 1.0 {
+                return v / l.sqrt();
+            }
+        }
+    }
+
+    /// Queries inside the box, near stored points (at about distance r), on the box's
+    /// corners and faces, 1 ulp and 1e-6 outside them, and far outside.
+    fn queries(points: &[Vec3], r: f32, rng: &mut Rng, n_random: usize) -> Vec<Vec3> {
+        let (lo, hi) = bbox(points);
+        let ext = hi - lo;
+        let center = (lo + hi) * 0.5;
+        let finite: Vec<Vec3> = points.iter().copied().filter(|p| p.is_finite()).collect();
+        let mut qs = Vec::new();
+        for _ in 0..n_random {
+            qs.push(lo + ext * rng.next_vec3());
+            let p = finite[pick(rng, finite.len())];
+            qs.push(p + unit_dir(rng) * r * (0.5 + rng.next_f32()));
+            // Exactly r away along an axis (exact when the addition is).
+            let axis = pick(rng, 3);
+            let mut q = p;
+            q[axis] += if rng.next_f32() < 0.5 { r } else { -r };
+            qs.push(q);
+            qs.push(p);
+        }
+        let nudges = |x: f32, outward: f32| -> Vec<f32> {
+            let ulp_out = if outward > 0.0 {
+                next_up(x)
+            } else {
+                next_down(x)
+            };
+            vec![
+                x,
+                ulp_out,
+                x + outward * 1e-6,
+                x + outward * 1e-6 * x.abs().max(1.0),
+                x + outward * r,
+                x + outward * 2.0 * r,
+                x + outward * (1000.0 * ext.max_element() + 10.0),
+                outward * 1e30,
+            ]
+        };
+        // Corners, perturbed outwards along each subset of axes.
+        for c in 0..8 {
+            let corner = Vec3::new(
+                if c & 1 == 0 { lo.x } else { hi.x },
+                if c & 2 == 0 { lo.y } else { hi.y },
+                if c & 4 == 0 { lo.z } else { hi.z },
+            );
+            let out = (corner - center).signum();
+            for k in 0..8 {
+                for m in 1..8u32 {
+                    let mut q = corner;
+                    for a in 0..3 {
+                        if m & (1 << a) != 0 {
+                            q[a] = nudges(corner[a], out[a])[k];
+                        }
+                    }
+                    qs.push(q);
+                }
+            }
+        }
+        // Faces: a random point of each face, pushed out along the face normal.
+        for axis in 0..3 {
+            for side in 0..2 {
+                for _ in 0..4 {
+                    let base = lo + ext * rng.next_vec3();
+                    let (x, out) = if side == 0 {
+                        (lo[axis], -1.0)
+                    } else {
+                        (hi[axis], 1.0)
+                    };
+                    for v in nudges(x, out) {
+                        let mut q = base;
+                        q[axis] = v;
+                        qs.push(q);
+                    }
+                }
+            }
+        }
+        // Far away in random directions, and non-finite queries.
+        for _ in 0..16 {
+            let d = unit_dir(rng);
+            qs.push(center + d * (ext.max_element() * 10.0 + 1.0));
+            qs.push(center + d * 1e20);
+        }
+        qs.push(Vec3::splat(f32::INFINITY));
+        qs.push(Vec3::new(f32::NEG_INFINITY, center.y, center.z));
+        qs.push(Vec3::new(f32::NAN, center.y, center.z));
+        qs
+    }
+
+    /// Checks several bucket counts (default and collision-heavy) against brute force.
+    fn check_set(points: &[Vec3], radii: &[f32], seed: u64) {
+        for (ri, &r) in radii.iter().enumerate() {
+            let mut rng = Rng::new(seed, ri as u64, 7);
+            let qs = queries(points, r, &mut rng, 150);
+            let default = HashGrid::build(points, r);
+            assert_eq!(
+                default.starts.len(),
+                points.len().next_power_of_two() + 1,
+                "bucket count"
+            );
+            let mut hits = 0;
+            for grid in [
+                default,
+                HashGrid::build_with_buckets(points, r, 1),
+                HashGrid::build_with_buckets(points, r, 4),
+            ] {
+                let checker = Checker::new(&grid, points);
+                for &q in &qs {
+                    hits += checker.check(q);
+                }
+            }
+            assert!(hits > 0, "test set found nothing for r={r}");
+        }
+    }
+
+    const RADII: [f32; 7] = [0.01, 0.05, 0.1, 0.25, 0.3, 1.0, 4.0];
+
+    #[test]
+    fn uniform_box_matches_brute_force() {
+        let mut rng = Rng::new(1, 0, 0);
+        let lo = Vec3::new(-1.5, 0.25, 3.0);
+        let size = Vec3::new(3.0, 2.0, 1.0);
+        let points: Vec<Vec3> = (0..1500).map(|_| lo + size * rng.next_vec3()).collect();
+        check_set(&points, &RADII, 10);
+    }
+
+    #[test]
+    fn clustered_points_match_brute_force() {
+        let mut rng = Rng::new(2, 0, 0);
+        let centers: Vec<Vec3> = (0..8)
+            .map(|_| rng.next_vec3() * 4.0 - Vec3::splat(2.0))
+            .collect();
+        let points: Vec<Vec3> = (0..1500)
+            .map(|_| {
+                let c = centers[pick(&mut rng, centers.len())];
+                // Roughly Gaussian, sigma ~ 0.03.
+                let g = (rng.next_vec3() + rng.next_vec3() + rng.next_vec3()) - Vec3::splat(1.5);
+                c + g * 0.06
+            })
+            .collect();
+        check_set(&points, &RADII, 20);
+    }
+
+    #[test]
+    fn planar_points_match_brute_force() {
+        // Walls of a Cornell-like box: each point has one coordinate pinned to a wall.
+        let mut rng = Rng::new(3, 0, 0);
+        let walls = [(0, -1.0f32), (0, 1.0), (1, 0.0), (1, 1.99), (2, -0.3)];
+        let points: Vec<Vec3> = (0..1500)
+            .map(|_| {
+                let (axis, v) = walls[pick(&mut rng, walls.len())];
+                let mut p = rng.next_vec3() * 2.0 - Vec3::ONE;
+                p.y = (p.y + 1.0) * 0.995;
+                p[axis] = v;
+                p
+            })
+            .collect();
+        check_set(&points, &RADII, 30);
+    }
+
+    #[test]
+    fn points_on_cell_boundaries_match_brute_force() {
+        let mut rng = Rng::new(4, 0, 0);
+        for &r in &[0.25f32, 0.125, 0.1, 0.3, 1.0] {
+            let cell = 2.0 * r;
+            // Lattice points at multiples of r (cell boundaries and cell centres), tiny
+            // offsets around zero, and a few random ones.
+            let mut points = Vec::new();
+            for i in -3..=3 {
+                for j in -3..=3 {
+                    for k in -2..=2 {
+                        points.push(Vec3::new(i as f32, j as f32, k as f32) * r);
+                        points.push(Vec3::new(i as f32 * cell, j as f32 * cell, k as f32 * cell));
+                    }
+                }
+            }
+            let tiny = r * (-26f32).exp2();
+            for &t in &[
+                tiny,
+                -tiny,
+                1e-9,
+                -1e-9,
+                f32::from_bits(1),
+                -f32::from_bits(1),
+            ] {
+                points.push(Vec3::new(t, 0.0, 0.0));
+                points.push(Vec3::new(t, t, -t));
+                points.push(Vec3::new(0.0, t, cell));
+            }
+            for _ in 0..300 {
+                points.push((rng.next_vec3() * 6.0 - Vec3::splat(3.0)) * r);
+            }
+            let grid = HashGrid::build(&points, r);
+            let checker = Checker::new(&grid, &points);
+            let mut qs = queries(&points, r, &mut rng, 100);
+            // Queries on lattice points and on boundaries +- r, +- 1 ulp.
+            for i in -4..=4 {
+                for j in -2..=2 {
+                    let b = i as f32 * cell;
+                    for x in [
+                        b,
+                        b + r,
+                        b - r,
+                        next_up(b + r),
+                        next_down(b - r),
+                        b + 0.5 * r,
+                    ] {
+                        qs.push(Vec3::new(x, j as f32 * r, 0.0));
+                        qs.push(Vec3::new(x, x, j as f32 * cell));
+                    }
+                }
+            }
+            let mut hits = 0;
+            for &q in &qs {
+                hits += checker.check(q);
+            }
+            assert!(hits > 0);
+        }
+    }
+
+    #[test]
+    fn rounding_edge_case_is_found() {
+        // |q - p| is 1 + 2^-25 exactly, but fl(q.x - p.x) = 1 = r, so the f32 test passes;
+        // the point lies in cell -1 while fl(q.x - r) = 0 lies in cell 0. Searching only
+        // floor((q -+ r) / 2r) would miss it.
+        let p = Vec3::new(-(-25f32).exp2(), 0.0, 0.0);
+        let q = Vec3::new(1.0, 0.0, 0.0);
+        assert!((p - q).length_squared() <= 1.0);
+        assert_eq!(cell_of(p, 2.0)[0], -1);
+        assert_eq!(cell_of(q - Vec3::ONE, 2.0)[0], 0);
+        let points = [p, Vec3::new(5.0, 5.0, 5.0)];
+        // Many buckets, so that a hash collision cannot hide a missed cell.
+        for grid in [
+            HashGrid::build(&points, 1.0),
+            HashGrid::build_with_buckets(&points, 1.0, 1 << 16),
+        ] {
+            let mut got = Vec::new();
+            grid.query(q, |i| got.push(i));
+            assert_eq!(got, vec![0]);
+        }
+    }
+
+    #[test]
+    fn degenerate_radii_and_coordinates_match_brute_force() {
+        let mut rng = Rng::new(5, 0, 0);
+        // r * r underflows to zero: the f32 test accepts points well beyond r.
+        let r = 1e-23f32;
+        assert_eq!(r * r, 0.0);
+        let points: Vec<Vec3> = (0..400).map(|_| rng.next_vec3() * 2e-22).collect();
+        let grid = HashGrid::build(&points, r);
+        let checker = Checker::new(&grid, &points);
+        let mut hits = 0;
+        for q in queries(&points, r, &mut rng, 50) {
+            hits += checker.check(q);
+        }
+        assert!(hits > 0);
+
+        // r * r overflows: every finite point matches, even from an infinite query.
+        let r = 1e20f32;
+        let points: Vec<Vec3> = (0..300).map(|_| rng.next_vec3() * 1e30).collect();
+        let grid = HashGrid::build(&points, r);
+        let checker = Checker::new(&grid, &points);
+        for q in queries(&points, r, &mut rng, 20) {
+            checker.check(q);
+        }
+        assert_eq!(checker.check(Vec3::splat(f32::INFINITY)), points.len());
+
+        // Coordinates whose ulp exceeds the radius.
+        let r = 0.1f32;
+        let points: Vec<Vec3> = (0..400)
+            .map(|_| Vec3::splat(1e7) + rng.next_vec3() * 64.0)
+            .collect();
+        let grid = HashGrid::build(&points, r);
+        let checker = Checker::new(&grid, &points);
+        let mut hits = 0;
+        for q in queries(&points, r, &mut rng, 100) {
+            hits += checker.check(q);
+        }
+        assert!(hits > 0);
+    }
+
+    #[test]
+    fn collisions_are_deduplicated() {
+        let mut rng = Rng::new(6, 0, 0);
+        let points: Vec<Vec3> = (0..200).map(|_| rng.next_vec3()).collect();
+        let r = 0.05;
+        // One bucket: every candidate cell maps to it, so a query must examine every point
+        // exactly once.
+        let grid = HashGrid::build_with_buckets(&points, r, 1);
+        assert_eq!(grid.starts, vec![0, 200]);
+        let checker = Checker::new(&grid, &points);
+        for _ in 0..200 {
+            let q = rng.next_vec3() * 1.2 - Vec3::splat(0.1);
+            let mut calls = 0;
+            assert_eq!(grid.query(q, |_| calls += 1), points.len());
+            assert_eq!(calls, brute(&points, q, r).len());
+            checker.check(q);
+        }
+        // Few points, many queries: the default grid has 2 buckets.
+        let few = [Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.1, 0.0, 0.0)];
+        let grid = HashGrid::build(&few, 0.1);
+        assert_eq!(grid.starts.len(), 3);
+        let checker = Checker::new(&grid, &few);
+        for _ in 0..2000 {
+            checker.check(rng.next_vec3() * 0.6 - Vec3::splat(0.3));
+        }
+        for buckets in [2, 8, 16] {
+            let grid = HashGrid::build_with_buckets(&points, r, buckets);
+            let checker = Checker::new(&grid, &points);
+            for _ in 0..500 {
+                checker.check(rng.next_vec3());
+            }
+        }
+    }
+
+    #[test]
+    fn structure_is_a_stable_counting_sort() {
+        let mut rng = Rng::new(7, 0, 0);
+        let mut points: Vec<Vec3> = (0..1000).map(|_| rng.next_vec3() * 3.0).collect();
+        points[10] = Vec3::new(f32::NAN, 0.0, 0.0);
+        points[500] = Vec3::new(0.0, f32::INFINITY, 0.0);
+        let r = 0.2;
+        let grid = HashGrid::build(&points, r);
+        assert_eq!(grid.len(), 998);
+        assert_eq!(grid.starts.len(), 1025);
+        assert_eq!(grid.starts[0], 0);
+        assert_eq!(*grid.starts.last().unwrap(), 998);
+        for b in 0..1024 {
+            let (s, e) = (grid.starts[b] as usize, grid.starts[b + 1] as usize);
+            assert!(s <= e);
+            for w in grid.entries[s..e].windows(2) {
+                assert!(w[0].index < w[1].index, "not stable within bucket {b}");
+            }
+            for en in &grid.entries[s..e] {
+                assert_eq!(en.pos, points[en.index as usize]);
+                assert_eq!(
+                    bucket_of(cell_of(en.pos, 2.0 * r), grid.bucket_mask) as usize,
+                    b
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn non_finite_points_are_never_returned() {
+        let mut rng = Rng::new(8, 0, 0);
+        let mut points: Vec<Vec3> = (0..300).map(|_| rng.next_vec3()).collect();
+        let bad = [
+            Vec3::new(f32::NAN, 0.5, 0.5),
+            Vec3::new(0.5, f32::INFINITY, 0.5),
+            Vec3::new(0.5, 0.5, f32::NEG_INFINITY),
+            Vec3::splat(f32::NAN),
+            Vec3::splat(f32::INFINITY),
+        ];
+        for (k, b) in bad.iter().enumerate() {
+            points[k * 50] = *b;
+        }
+        for r in [0.1, 10.0, 1e20] {
+            let grid = HashGrid::build(&points, r);
+            assert_eq!(grid.len(), points.len() - bad.len());
+            let checker = Checker::new(&grid, &points);
+            for q in [
+                Vec3::splat(0.5),
+                Vec3::new(0.5, 0.5, 1e30),
+                Vec3::splat(f32::INFINITY),
+            ] {
+                let mut got = Vec::new();
+                grid.query(q, |i| got.push(i));
+                assert!(got.iter().all(|&i| points[i].is_finite()), "r={r} q={q:?}");
+                checker.check(q);
+            }
+        }
+    }
+
+    #[test]
+    fn empty_and_invalid_inputs_find_nothing() {
+        let mut rng = Rng::new(9, 0, 0);
+        let points: Vec<Vec3> = (0..100).map(|_| rng.next_vec3()).collect();
+        let mut grids = vec![HashGrid::build(&[], 0.1), HashGrid::build(&[], f32::NAN)];
+        for r in [0.0, -0.0, -1.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            grids.push(HashGrid::build(&points, r));
+        }
+        for grid in &grids {
+            assert!(grid.is_empty());
+            assert_eq!(grid.len(), 0);
+            for q in [Vec3::splat(0.5), Vec3::ZERO, Vec3::splat(f32::INFINITY)] {
+                let mut calls = 0;
+                assert_eq!(grid.query(q, |_| calls += 1), 0);
+                assert_eq!(calls, 0);
+            }
+        }
+        assert_eq!(grids[0].radius(), 0.1);
+        let ok = HashGrid::build(&points, 0.1);
+        assert!(!ok.is_empty());
+        assert_eq!(ok.len(), 100);
+        assert_eq!(ok.radius(), 0.1);
+    }
+
+    #[test]
+    fn build_is_deterministic_across_thread_counts() {
+        let mut rng = Rng::new(10, 0, 0);
+        let n = 3 * PAR_THRESHOLD;
+        let points: Vec<Vec3> = (0..n).map(|_| rng.next_vec3() * 2.0).collect();
+        let r = 0.03;
+        let build_in = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| HashGrid::build(&points, r))
+        };
+        let g1 = build_in(1);
+        let g2 = build_in(2);
+        assert_eq!(g1.starts, g2.starts);
+        assert_eq!(g1.entries, g2.entries);
+        let qs: Vec<Vec3> = (0..300).map(|_| rng.next_vec3() * 2.0).collect();
+        let mut total = 0;
+        for &q in &qs {
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            let ea = g1.query(q, |i| a.push(i));
+            let eb = g2.query(q, |i| b.push(i));
+            assert_eq!(a, b);
+            assert_eq!(ea, eb);
+            total += a.len();
+        }
+        assert!(total > 0);
+        let checker = Checker::new(&g2, &points);
+        for &q in qs.iter().take(50) {
+            checker.check(q);
+        }
+    }
+}

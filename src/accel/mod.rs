@@ -1,0 +1,3 @@
+//! Acceleration structures for range search over light vertices.
+
+pub mod hash_grid;

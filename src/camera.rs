@@ -1,0 +1,348 @@
+//! Cameras: pinhole perspective and orthographic.
+//!
+//! Raster coordinates are continuous: pixel (x, y) covers [x, x+1) x [y, y+1), row 0 at
+//! the top of the image. Both cameras put their image plane where one pixel has unit area
+//! (in raster units), so sampling a raster position uniformly in a pixel has density 1;
+//! all pdfs below are relative to that measure, as in the technical report's eq. (31)
+//! and SmallVCM.
+
+use crate::geometry::Ray;
+use crate::math::{Vec2, Vec3};
+
+/// Which projection a camera uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Projection {
+    /// Pinhole; `fov` is across the image width.
+    Perspective,
+    /// Parallel rays along the view direction; the image plane is `ortho_width` wide.
+    Orthographic,
+}
+
+/// A camera: position and orientation, resolution, projection.
+#[derive(Clone, Debug)]
+pub struct Camera {
+    pub position: Vec3,
+    /// Unit view direction.
+    pub forward: Vec3,
+    /// Unit vector pointing to the right of the image.
+    pub right: Vec3,
+    /// Unit vector pointing to the top of the image.
+    pub up: Vec3,
+    pub width: u32,
+    pub height: u32,
+    pub projection: Projection,
+    /// Perspective: distance of the image plane in pixels (`width / (2 tan(fov / 2))`).
+    pub image_plane_dist: f32,
+    /// Orthographic: world-space size of one pixel edge.
+    pub pixel_size: f32,
+}
+
+/// A point seen from the camera: where it lands on the image and what light tracing needs.
+#[derive(Clone, Copy, Debug)]
+pub struct CameraProjection {
+    /// Continuous raster position.
+    pub raster: Vec2,
+    /// Unit direction from the point towards the camera.
+    pub dir_to_camera: Vec3,
+    /// Distance to the camera (perspective) or to its image plane (orthographic).
+    pub distance: f32,
+    /// Image-plane-area to solid-angle factor at the camera (perspective; 1 for
+    /// orthographic, where the conversion is to the area perpendicular to the view).
+    pub image_to_solid_angle: f32,
+}
+
+impl Camera {
+    /// A pinhole camera at `position` looking along `forward`, `up` roughly up, with a
+    /// horizontal field of view of `fov_deg` degrees.
+    pub fn perspective(
+        position: Vec3,
+        forward: Vec3,
+        up: Vec3,
+        width: u32,
+        height: u32,
+        fov_deg: f32,
+    ) -> Camera {
+        let (forward, right, up) = basis(forward, up);
+        let tan_half = (fov_deg.to_radians() * 0.5).tan();
+        Camera {
+            position,
+            forward,
+            right,
+            up,
+            width,
+            height,
+            projection: Projection::Perspective,
+            image_plane_dist: width as f32 / (2.0 * tan_half),
+            pixel_size: 0.0,
+        }
+    }
+
+    /// An orthographic camera with the same position and orientation whose image plane is
+    /// `plane_width` world units wide.
+    pub fn orthographic(
+        position: Vec3,
+        forward: Vec3,
+        up: Vec3,
+        width: u32,
+        height: u32,
+        plane_width: f32,
+    ) -> Camera {
+        let (forward, right, up) = basis(forward, up);
+        Camera {
+            position,
+            forward,
+            right,
+            up,
+            width,
+            height,
+            projection: Projection::Orthographic,
+            image_plane_dist: 0.0,
+            pixel_size: plane_width / width as f32,
+        }
+    }
+
+    /// Offset of a raster position from the image centre, in raster units (x right, y up).
+    #[inline]
+    fn centred(&self, raster: Vec2) -> Vec2 {
+        Vec2::new(
+            raster.x - 0.5 * self.width as f32,
+            0.5 * self.height as f32 - raster.y,
+        )
+    }
+
+    /// The primary ray through a continuous raster position.
+    #[inline]
+    pub fn generate_ray(&self, raster: Vec2) -> Ray {
+        let c = self.centred(raster);
+        match self.projection {
+            Projection::Perspective => {
+                let d = self.forward * self.image_plane_dist + self.right * c.x + self.up * c.y;
+                Ray::new(self.position, d.normalize())
+            }
+            Projection::Orthographic => {
+                let o = self.position + (self.right * c.x + self.up * c.y) * self.pixel_size;
+                Ray::new(o, self.forward)
+            }
+        }
+    }
+
+    /// Solid-angle pdf (perspective) with which [`generate_ray`](Self::generate_ray) picks
+    /// direction `dir`, for a raster position sampled with unit density: the
+    /// image-to-solid-angle factor `(d / cos)^2 / cos` of [tech. rep. (31)]. Equal to the
+    /// importance `W_e` of that direction under this normalisation. For the orthographic
+    /// camera the direction is fixed and the positional density on the plane
+    /// perpendicular to it is returned instead: `1 / pixel_size^2` [tech. rep. 5.2].
+    #[inline]
+    pub fn pdf_w(&self, dir: Vec3) -> f32 {
+        match self.projection {
+            Projection::Perspective => {
+                let cos = self.forward.dot(dir);
+                if cos <= 0.0 {
+                    return 0.0;
+                }
+                let d = self.image_plane_dist / cos;
+                d * d / cos
+            }
+            Projection::Orthographic => 1.0 / (self.pixel_size * self.pixel_size),
+        }
+    }
+
+    /// The importance `W_e` for a ray leaving the camera along `dir` (same normalisation
+    /// as [`pdf_w`](Self::pdf_w): the camera's sampling is perfectly importance-driven).
+    #[inline]
+    pub fn importance(&self, dir: Vec3) -> f32 {
+        self.pdf_w(dir)
+    }
+
+    /// True for cameras whose first vertex is a direction rather than a point: the area
+    /// conversion of the first segment has no distance factor [tech. rep. 5.2].
+    #[inline]
+    pub fn is_finite(&self) -> bool {
+        self.projection == Projection::Perspective
+    }
+
+    /// Where world point `p` lands on the image, if in front of the camera and inside the
+    /// image.
+    #[inline]
+    pub fn project(&self, p: Vec3) -> Option<CameraProjection> {
+        match self.projection {
+            Projection::Perspective => {
+                let v = p - self.position;
+                let z = v.dot(self.forward);
+                if z <= 0.0 {
+                    return None;
+                }
+                let s = self.image_plane_dist / z;
+                let raster = Vec2::new(
+                    v.dot(self.right) * s + 0.5 * self.width as f32,
+                    0.5 * self.height as f32 - v.dot(self.up) * s,
+                );
+                if !self.in_image(raster) {
+                    return None;
+                }
+                let distance = v.length();
+                let dir_to_camera = -v / distance;
+                let cos = z / distance;
+                let d = self.image_plane_dist / cos;
+                Some(CameraProjection {
+                    raster,
+                    dir_to_camera,
+                    distance,
+                    image_to_solid_angle: d * d / cos,
+                })
+            }
+            Projection::Orthographic => {
+                let v = p - self.position;
+                let z = v.dot(self.forward);
+                if z <= 0.0 {
+                    return None;
+                }
+                let inv = 1.0 / self.pixel_size;
+                let raster = Vec2::new(
+                    v.dot(self.right) * inv + 0.5 * self.width as f32,
+                    0.5 * self.height as f32 - v.dot(self.up) * inv,
+                );
+                if !self.in_image(raster) {
+                    return None;
+                }
+                Some(CameraProjection {
+                    raster,
+                    dir_to_camera: -self.forward,
+                    distance: z,
+                    image_to_solid_angle: 1.0,
+                })
+            }
+        }
+    }
+
+    /// Inverse of [`project`](Self::project) for a point at depth `depth` along the ray
+    /// through `raster`: the world point the ray reaches after `depth` units of distance.
+    #[inline]
+    pub fn raster_to_world(&self, raster: Vec2, depth: f32) -> Vec3 {
+        self.generate_ray(raster).at(depth)
+    }
+
+    #[inline]
+    pub fn in_image(&self, raster: Vec2) -> bool {
+        raster.x >= 0.0
+            && raster.y >= 0.0
+            && raster.x < self.width as f32
+            && raster.y < self.height as f32
+    }
+
+    /// Pixel index (row-major, row 0 at the top) of a raster position inside the image.
+    #[inline]
+    pub fn pixel_index(&self, raster: Vec2) -> usize {
+        let x = (raster.x as u32).min(self.width - 1);
+        let y = (raster.y as u32).min(self.height - 1);
+        (y * self.width + x) as usize
+    }
+}
+
+/// Orthonormal (forward, right, up) from a view direction and an approximate up vector.
+fn basis(forward: Vec3, up: Vec3) -> (Vec3, Vec3, Vec3) {
+    let forward = forward.normalize();
+    let right = forward.cross(up).normalize();
+    let up = right.cross(forward);
+    (forward, right, up)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cams() -> Vec<Camera> {
+        let pos = Vec3::new(-0.0439815, -4.12529, 0.222539);
+        let fwd = Vec3::new(0.00688625, 0.998505, -0.0542161);
+        let up = Vec3::new(3.73896e-4, 0.0542148, 0.998529);
+        vec![
+            Camera::perspective(pos, fwd, up, 1024, 512, 45.0),
+            Camera::orthographic(pos, fwd, up, 1024, 512, 3.0),
+        ]
+    }
+
+    #[test]
+    fn raster_world_round_trip_at_corners_and_centre() {
+        for cam in cams() {
+            let (w, h) = (cam.width as f32, cam.height as f32);
+            let pts = [
+                Vec2::new(0.5, 0.5),
+                Vec2::new(w - 0.5, 0.5),
+                Vec2::new(0.5, h - 0.5),
+                Vec2::new(w - 0.5, h - 0.5),
+                Vec2::new(w * 0.5, h * 0.5),
+            ];
+            for r in pts {
+                for depth in [0.5f32, 4.0, 9.0] {
+                    let p = cam.raster_to_world(r, depth);
+                    let proj = cam.project(p).expect("point must project into the image");
+                    assert!(
+                        (proj.raster - r).length() < 2e-2,
+                        "{:?} {:?} -> {:?}",
+                        cam.projection,
+                        r,
+                        proj.raster
+                    );
+                    // the direction back to the camera retraces the primary ray
+                    let ray = cam.generate_ray(r);
+                    assert!((proj.dir_to_camera + ray.dir).length() < 1e-4);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn row_zero_is_top_and_column_zero_is_left() {
+        for cam in cams() {
+            let top = cam.generate_ray(Vec2::new(512.0, 0.5));
+            let bottom = cam.generate_ray(Vec2::new(512.0, 511.5));
+            let left = cam.generate_ray(Vec2::new(0.5, 256.0));
+            let right = cam.generate_ray(Vec2::new(1023.5, 256.0));
+            assert!(top.at(4.0).z > bottom.at(4.0).z);
+            assert!(left.at(4.0).x < right.at(4.0).x);
+        }
+    }
+
+    #[test]
+    fn pixels_are_square_on_non_square_images() {
+        let cam = &cams()[0];
+        let c = cam.raster_to_world(Vec2::new(512.0, 256.0), 4.0);
+        let dx = cam.raster_to_world(Vec2::new(513.0, 256.0), 4.0) - c;
+        let dy = cam.raster_to_world(Vec2::new(512.0, 257.0), 4.0) - c;
+        assert!((dx.length() / dy.length() - 1.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn perspective_pdf_matches_the_solid_angle_of_the_image() {
+        // Sum over pixels of 1 / pdf_w (= solid angle of a pixel) must equal the analytic
+        // solid angle of the rectangular image pyramid: 4 asin(w h / sqrt((w^2+4f^2)(h^2+4f^2))).
+        let cam = &cams()[0];
+        let (w, h, f) = (1024.0f64, 512.0f64, cam.image_plane_dist as f64);
+        let mut total = 0.0f64;
+        for j in 0..512 {
+            for i in 0..1024 {
+                let d = cam
+                    .generate_ray(Vec2::new(i as f32 + 0.5, j as f32 + 0.5))
+                    .dir;
+                total += 1.0 / cam.pdf_w(d) as f64;
+            }
+        }
+        let exact = 4.0 * (w * h / ((w * w + 4.0 * f * f) * (h * h + 4.0 * f * f)).sqrt()).asin();
+        assert!((total - exact).abs() / exact < 1e-4, "{total} vs {exact}");
+    }
+}
+
+impl Camera {
+    /// Density, per unit surface area, with which the camera samples a surface point seen
+    /// as `proj` whose surface makes cosine `cos_surface` with the direction to the camera:
+    /// the image-to-surface factor of light tracing (pixel area 1).
+    #[inline]
+    pub fn image_to_surface(&self, proj: &CameraProjection, cos_surface: f32) -> f32 {
+        match self.projection {
+            Projection::Perspective => {
+                proj.image_to_solid_angle * cos_surface.abs() / (proj.distance * proj.distance)
+            }
+            Projection::Orthographic => cos_surface.abs() / (self.pixel_size * self.pixel_size),
+        }
+    }
+}

@@ -1,0 +1,150 @@
+//! The `weld` command line: `render` (the default), `scenes`, `report`, `bench`.
+//!
+//! Every error is one line on stderr and exit status 2; nothing is written on error.
+
+pub mod options;
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::Parser;
+
+use crate::error::{Error, Result};
+use crate::image_io::{write_image, ImageFormat};
+use crate::render::{render, Budget};
+use crate::scene::cornell;
+use crate::transport::Algorithm;
+
+use options::{Cli, Command, RenderArgs};
+
+/// Runs the command line with the process's arguments.
+pub fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().collect();
+    run(&args)
+}
+
+/// Runs the command line with `args` (the first is the program name).
+pub fn run(args: &[String]) -> ExitCode {
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            return match e.kind() {
+                ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
+                    let _ = e.print();
+                    ExitCode::SUCCESS
+                }
+                _ => {
+                    // One line: clap's first line, without its usage block.
+                    let text = e.render().to_string();
+                    let line = text.lines().next().unwrap_or("invalid arguments");
+                    eprintln!("weld: {}", line.trim_start_matches("error: "));
+                    ExitCode::from(2)
+                }
+            };
+        }
+    };
+    let result = match cli.command {
+        None => cmd_render(&RenderArgs::default()),
+        Some(Command::Render(a)) => cmd_render(&a),
+        Some(Command::Scenes) => cmd_scenes(),
+        Some(Command::Report(a)) => crate::report::run(&a),
+        Some(Command::Bench(a)) => crate::bench::run(&a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("weld: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn cmd_scenes() -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    let w = |out: &mut std::io::StdoutLock, s: String| {
+        writeln!(out, "{s}").map_err(|e| Error::io("<stdout>", e))
+    };
+    for (name, desc) in cornell::list() {
+        w(&mut out, format!("{name:<14} {desc}"))?;
+    }
+    w(&mut out, String::new())?;
+    w(
+        &mut out,
+        "cornell:FLAG+FLAG+... composes these flags:".into(),
+    )?;
+    for f in cornell::Flag::ALL {
+        w(&mut out, format!("  {:<17} {}", f.name(), f.description()))?;
+    }
+    Ok(())
+}
+
+/// Checks that `path`'s directory exists and can hold a new file, without leaving one.
+pub fn check_writable(path: &Path) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if !dir.is_dir() {
+        return Err(Error::io(path, "output directory does not exist"));
+    }
+    if path.is_dir() {
+        return Err(Error::io(path, "output path is a directory"));
+    }
+    let probe = dir.join(format!(".weld-probe-{}", std::process::id()));
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+    {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(Error::io(path, format!("cannot write output: {e}"))),
+    }
+}
+
+fn cmd_render(a: &RenderArgs) -> Result<()> {
+    let job = a.resolve()?;
+    let output = job.output.clone();
+    ImageFormat::from_path(&output)?;
+    check_writable(&output)?;
+    let scene = job.scene.build(job.camera)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(job.threads)
+        .build()
+        .map_err(|e| Error::usage(format!("cannot start {} threads: {e}", job.threads)))?;
+    let rendered = pool.install(|| render(&scene, job.algorithm, &job.settings, job.budget, true));
+    write_image(&output, &rendered.image)?;
+    eprintln!(
+        "{} {} {}x{}: {} iterations in {:.2} s ({:.2} it/s) -> {}",
+        job.algorithm.name(),
+        scene.name,
+        scene.camera.width,
+        scene.camera.height,
+        rendered.iterations,
+        rendered.seconds,
+        rendered.iterations as f64 / rendered.seconds.max(1e-9),
+        output.display()
+    );
+    Ok(())
+}
+
+/// The budget a job runs for (for reports and benches that reuse the render options).
+pub fn describe_budget(b: Budget) -> String {
+    match b {
+        Budget::Iterations(n) => format!("{n} iterations"),
+        Budget::Time(t) => format!("{t} s"),
+    }
+}
+
+/// Algorithm names for help texts.
+pub fn algorithm_names() -> String {
+    Algorithm::ALL
+        .iter()
+        .map(|a| a.name())
+        .collect::<Vec<_>>()
+        .join(" ")
+}

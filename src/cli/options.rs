@@ -1,0 +1,314 @@
+//! Command-line options and their validation into a render job.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+use crate::camera::Projection;
+use crate::error::{Error, Result};
+use crate::render::Budget;
+use crate::scene::{CameraSettings, SceneSpec};
+use crate::transport::{Algorithm, Settings};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "weld",
+    version,
+    about = "Weld: a physically based renderer built around vertex connection and merging"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render a scene to an image file (the default command).
+    Render(RenderArgs),
+    /// List the built-in scenes.
+    Scenes,
+    /// Render every preset with every algorithm into an HTML page.
+    Report(ReportArgs),
+    /// Print throughput figures.
+    Bench(BenchArgs),
+}
+
+/// Options of `weld render`. Numbers are parsed here, not by clap, so every error is one
+/// line that names the option.
+#[derive(Args, Debug, Default, Clone)]
+#[command(allow_negative_numbers = true)]
+pub struct RenderArgs {
+    /// Built-in scene name (see `weld scenes`) [default: smallvcm-0].
+    pub scene: Option<String>,
+    /// Algorithm: el pt lt ppm bpm bpt vcm [default: vcm].
+    #[arg(short = 'a', long = "algorithm", value_name = "ALGO")]
+    pub algorithm: Option<String>,
+    /// Number of iterations (one sample per pixel each) [default: 1].
+    #[arg(short = 'i', long = "iterations", value_name = "N")]
+    pub iterations: Option<String>,
+    /// Render for this many seconds instead (wins over -i).
+    #[arg(short = 't', long = "time", value_name = "SECONDS")]
+    pub time: Option<String>,
+    /// Resolution WxH [default: 512x512].
+    #[arg(short = 'r', long = "resolution", value_name = "WxH")]
+    pub resolution: Option<String>,
+    /// Output file; the extension picks the format: .exr .pfm .hdr .png
+    /// [default: SCENE_ALGO.png].
+    #[arg(short = 'o', long = "output", value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Longest path in segments [default: 10].
+    #[arg(long, value_name = "N")]
+    pub max_path_length: Option<String>,
+    /// Shortest path in segments [default: 0].
+    #[arg(long, value_name = "N")]
+    pub min_path_length: Option<String>,
+    /// Merging radius at the first iteration, relative to the scene radius [default: 0.003].
+    #[arg(long, value_name = "F")]
+    pub radius_factor: Option<String>,
+    /// Radius reduction exponent alpha in [0, 1] [default: 0.75].
+    #[arg(long, value_name = "A")]
+    pub radius_alpha: Option<String>,
+    /// Random seed [default: 1234].
+    #[arg(long, value_name = "N")]
+    pub seed: Option<String>,
+    /// Worker threads [default: all cores].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<String>,
+    /// Camera projection [default: perspective].
+    #[arg(long, value_name = "perspective|orthographic")]
+    pub camera: Option<String>,
+    /// Light sub-paths per iteration [default: the number of pixels].
+    #[arg(long, value_name = "N")]
+    pub light_paths: Option<String>,
+    /// Power-heuristic exponent beta for MIS [default: 1, the balance heuristic].
+    #[arg(long, value_name = "BETA")]
+    pub mis_power: Option<String>,
+}
+
+#[derive(Args, Debug, Default, Clone)]
+#[command(allow_negative_numbers = true)]
+pub struct ReportArgs {
+    /// Iterations per image [default: 4].
+    #[arg(short = 'i', long = "iterations", value_name = "N")]
+    pub iterations: Option<String>,
+    /// Seconds per image instead (wins over -i).
+    #[arg(short = 't', long = "time", value_name = "SECONDS")]
+    pub time: Option<String>,
+    /// Resolution WxH [default: 512x512].
+    #[arg(short = 'r', long = "resolution", value_name = "WxH")]
+    pub resolution: Option<String>,
+    /// Output directory [default: report].
+    #[arg(short = 'o', long = "output", value_name = "DIR")]
+    pub output: Option<PathBuf>,
+    /// Directory with reference images named PRESET-*.pfm (e.g. smallvcm-1-vcm.pfm).
+    #[arg(long, value_name = "DIR")]
+    pub reference_dir: Option<PathBuf>,
+    /// Worker threads [default: all cores].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<String>,
+}
+
+#[derive(Args, Debug, Default, Clone)]
+#[command(allow_negative_numbers = true)]
+pub struct BenchArgs {
+    /// Scene [default: smallvcm-0].
+    pub scene: Option<String>,
+    /// Algorithm [default: vcm].
+    #[arg(short = 'a', long = "algorithm", value_name = "ALGO")]
+    pub algorithm: Option<String>,
+    /// Iterations [default: 8].
+    #[arg(short = 'i', long = "iterations", value_name = "N")]
+    pub iterations: Option<String>,
+    /// Resolution WxH [default: 512x512].
+    #[arg(short = 'r', long = "resolution", value_name = "WxH")]
+    pub resolution: Option<String>,
+    /// Worker threads [default: all cores].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<String>,
+}
+
+/// A validated render job.
+#[derive(Clone, Debug)]
+pub struct Job {
+    pub scene: SceneSpec,
+    pub algorithm: Algorithm,
+    pub settings: Settings,
+    pub budget: Budget,
+    pub camera: CameraSettings,
+    pub output: PathBuf,
+    pub threads: usize,
+}
+
+/// Parses an unsigned integer option.
+pub fn parse_count(name: &str, v: &str, min: u64) -> Result<u64> {
+    let n: u64 = v
+        .trim()
+        .parse()
+        .map_err(|_| Error::usage(format!("{name}: '{v}' is not a non-negative integer")))?;
+    if n < min {
+        return Err(Error::usage(format!(
+            "{name}: must be at least {min}, got {n}"
+        )));
+    }
+    Ok(n)
+}
+
+/// Parses a finite floating-point option within [lo, hi] (`lo_open`: excluding lo).
+pub fn parse_float(name: &str, v: &str, lo: f64, hi: f64, lo_open: bool) -> Result<f64> {
+    let x: f64 = v
+        .trim()
+        .parse()
+        .map_err(|_| Error::usage(format!("{name}: '{v}' is not a number")))?;
+    if !x.is_finite() {
+        return Err(Error::usage(format!("{name}: must be finite, got '{v}'")));
+    }
+    if x < lo || (lo_open && x == lo) || x > hi {
+        let range = if lo_open {
+            format!("> {lo}")
+        } else {
+            format!(">= {lo}")
+        };
+        let hi_s = if hi.is_finite() {
+            format!(" and <= {hi}")
+        } else {
+            String::new()
+        };
+        return Err(Error::usage(format!(
+            "{name}: must be {range}{hi_s}, got {x}"
+        )));
+    }
+    Ok(x)
+}
+
+/// Most pixels any image may have, whatever the memory (the render also needs about
+/// 0.5 KB per pixel for light vertices and accumulation).
+const MAX_PIXELS: u64 = 1 << 26;
+/// Approximate bytes a render needs per pixel (accumulator, iteration buffer, light
+/// vertices of the bidirectional algorithms).
+const BYTES_PER_PIXEL: u64 = 512;
+
+/// Parses `WxH`, refusing zero, malformed and too large resolutions.
+pub fn parse_resolution(v: &str) -> Result<(u32, u32)> {
+    let bad = || Error::usage(format!("-r: '{v}' is not a resolution WxH (e.g. 512x512)"));
+    let (w, h) = v.trim().split_once(['x', 'X']).ok_or_else(bad)?;
+    let w: u64 = w.trim().parse().map_err(|_| bad())?;
+    let h: u64 = h.trim().parse().map_err(|_| bad())?;
+    if w == 0 || h == 0 {
+        return Err(Error::usage(format!(
+            "-r: resolution must be at least 1x1, got {v}"
+        )));
+    }
+    let pixels = w.checked_mul(h).unwrap_or(u64::MAX);
+    let available = available_memory();
+    let need = pixels.saturating_mul(BYTES_PER_PIXEL);
+    if pixels > MAX_PIXELS || available.is_some_and(|a| need > a) {
+        return Err(Error::usage(format!(
+            "-r: {w}x{h} is too large: it needs about {} MiB{}",
+            need / (1 << 20),
+            available
+                .map(|a| format!(", {} MiB are available", a / (1 << 20)))
+                .unwrap_or_default()
+        )));
+    }
+    Ok((w as u32, h as u32))
+}
+
+/// Available memory in bytes (Linux `MemAvailable`), if known.
+fn available_memory() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = s.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Parses `--threads`.
+pub fn parse_threads(v: Option<&String>) -> Result<usize> {
+    match v {
+        None => Ok(std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)),
+        Some(v) => Ok(parse_count("--threads", v, 1)?.min(4096) as usize),
+    }
+}
+
+/// Parses `-i` / `-t` into a budget (time wins when both are given).
+pub fn parse_budget(
+    iterations: Option<&String>,
+    time: Option<&String>,
+    default_iterations: u64,
+) -> Result<Budget> {
+    let its = iterations.map(|v| parse_count("-i", v, 1)).transpose()?;
+    let t = time
+        .map(|v| parse_float("-t", v, 0.0, 1e9, true))
+        .transpose()?;
+    Ok(match (t, its) {
+        (Some(t), _) => Budget::Time(t),
+        (None, Some(n)) => Budget::Iterations(n),
+        (None, None) => Budget::Iterations(default_iterations),
+    })
+}
+
+impl RenderArgs {
+    /// Validates every option into a job.
+    pub fn resolve(&self) -> Result<Job> {
+        let scene = SceneSpec::parse(self.scene.as_deref().unwrap_or("smallvcm-0"))?;
+        let algorithm = Algorithm::parse(self.algorithm.as_deref().unwrap_or("vcm"))?;
+        let budget = parse_budget(self.iterations.as_ref(), self.time.as_ref(), 1)?;
+        let (width, height) = parse_resolution(self.resolution.as_deref().unwrap_or("512x512"))?;
+        let projection = match self.camera.as_deref() {
+            None | Some("perspective") => Projection::Perspective,
+            Some("orthographic") => Projection::Orthographic,
+            Some(other) => {
+                return Err(Error::usage(format!(
+                    "--camera: '{other}' is not a camera (perspective or orthographic)"
+                )))
+            }
+        };
+        let mut settings = Settings::default();
+        if let Some(v) = &self.max_path_length {
+            settings.max_path_length = parse_count("--max-path-length", v, 1)?.min(1 << 20) as u32;
+        }
+        if let Some(v) = &self.min_path_length {
+            settings.min_path_length = parse_count("--min-path-length", v, 0)?.min(1 << 20) as u32;
+        }
+        if settings.min_path_length > settings.max_path_length {
+            return Err(Error::usage(format!(
+                "--min-path-length {} is longer than --max-path-length {}",
+                settings.min_path_length, settings.max_path_length
+            )));
+        }
+        if let Some(v) = &self.radius_factor {
+            settings.radius_factor = parse_float("--radius-factor", v, 0.0, 1e6, true)? as f32;
+        }
+        if let Some(v) = &self.radius_alpha {
+            settings.radius_alpha = parse_float("--radius-alpha", v, 0.0, 1.0, false)? as f32;
+        }
+        if let Some(v) = &self.seed {
+            settings.seed = parse_count("--seed", v, 0)?;
+        }
+        if let Some(v) = &self.light_paths {
+            settings.light_paths = Some(parse_count("--light-paths", v, 1)?.min(1 << 26) as u32);
+        }
+        if let Some(v) = &self.mis_power {
+            settings.mis_power = parse_float("--mis-power", v, 0.0, 100.0, true)? as f32;
+        }
+        let threads = parse_threads(self.threads.as_ref())?;
+        let output = match &self.output {
+            Some(p) => p.clone(),
+            None => PathBuf::from(format!("{}_{}.png", scene.slug(), algorithm.name())),
+        };
+        Ok(Job {
+            scene,
+            algorithm,
+            settings,
+            budget,
+            camera: CameraSettings {
+                width,
+                height,
+                projection,
+            },
+            output,
+            threads,
+        })
+    }
+}

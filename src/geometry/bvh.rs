@@ -1,0 +1,1331 @@
+//! Bounding volume hierarchy over all primitives of a scene.
+//!
+//! [`Bvh::build`] runs a binned surface-area-heuristic (SAH) build and flattens the tree
+//! into an array of 32-byte nodes in depth-first order (the left child of an interior
+//! node directly follows it; the node stores the index of its right child). The BVH owns
+//! a copy of the shapes reordered so that each leaf's primitives are contiguous, plus the
+//! map back to the caller's indices.
+//!
+//! Traversal ([`Bvh::intersect`], [`Bvh::occluded`]) uses a precomputed inverse ray
+//! direction, a slab test that tolerates zero direction components (the `0 * inf = NaN`
+//! produced by a ray lying in a slab plane is ignored instead of poisoning the interval)
+//! and is made conservative with pbrt's `1 + 2 * gamma(3)` factor, a front-to-back order
+//! chosen from the sign of the ray direction on each node's split axis, a fixed-size
+//! stack, and shrinks the search interval as hits are found.
+//!
+//! The build is deterministic: large subtrees are built in parallel with rayon, but each
+//! subtree depends only on its own primitives, so the nodes are identical whatever the
+//! thread count.
+
+use super::{Aabb, Hit, Ray, Shape};
+use crate::math::Vec3;
+
+/// Most primitives in a leaf.
+const MAX_LEAF: usize = 4;
+/// Most SAH bins per axis (large nodes; small ones use [`SMALL_BINS`]).
+const MAX_BINS: usize = 32;
+/// Bins per axis for nodes with fewer than [`MANY_PRIMS`] primitives.
+const SMALL_BINS: usize = 16;
+const MANY_PRIMS: usize = 1024;
+/// Cost of visiting an interior node relative to one primitive test.
+const TRAVERSAL_COST: f64 = 1.0;
+/// Below this depth the split is chosen by SAH; from it on by the object median, which
+/// halves the node, so the tree depth stays below `SAH_MAX_DEPTH + 31 <= STACK_SIZE - 1`
+/// for any primitive count that fits the index range.
+const SAH_MAX_DEPTH: u32 = 32;
+/// Traversal stack entries (at most one per ancestor of the current node).
+const STACK_SIZE: usize = 64;
+/// Subtrees with at least this many primitives are built with `rayon::join`.
+const PAR_THRESHOLD: usize = 4096;
+/// Most primitives indexed (node offsets are `u32`; there are at most `2n - 1` nodes).
+const MAX_PRIMS: usize = (u32::MAX / 2) as usize;
+/// Relative padding of primitive boxes: covers rounding in the primitive tests, which may
+/// accept a hit a few ulps outside the exact bounds.
+const PAD_REL: f32 = 1.0 / (1u32 << 20) as f32;
+
+/// pbrt's `gamma(3)` with the unit roundoff `2^-24`.
+const GAMMA3: f32 = 3.0 * (f32::EPSILON * 0.5) / (1.0 - 3.0 * (f32::EPSILON * 0.5));
+/// Scale of the far slab distance that keeps the box test conservative under rounding.
+const FAR_SCALE: f32 = 1.0 + 2.0 * GAMMA3;
+
+/// Meta field: `count << 2 | axis`; `count == 0` marks an interior node.
+const AXIS_MASK: u32 = 3;
+const COUNT_SHIFT: u32 = 2;
+
+/// A flattened BVH node (32 bytes).
+///
+/// Leaf: `offset` is the first primitive in [`Bvh::shapes`], `meta >> 2` the count (>= 1).
+/// Interior: the left child is the next node, `offset` is the right child's index and
+/// `meta & 3` the split axis (the left child holds the smaller centroids on it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(32))]
+struct Node {
+    min: [f32; 3],
+    offset: u32,
+    max: [f32; 3],
+    meta: u32,
+}
+
+impl Node {
+    fn leaf(lo: Vec3, hi: Vec3, first: usize, count: usize) -> Node {
+        Node {
+            min: lo.to_array(),
+            offset: first as u32,
+            max: hi.to_array(),
+            meta: (count as u32) << COUNT_SHIFT,
+        }
+    }
+
+    fn interior(lo: Vec3, hi: Vec3, axis: usize) -> Node {
+        Node {
+            min: lo.to_array(),
+            offset: 0,
+            max: hi.to_array(),
+            meta: axis as u32 & AXIS_MASK,
+        }
+    }
+
+    #[inline(always)]
+    fn count(&self) -> usize {
+        (self.meta >> COUNT_SHIFT) as usize
+    }
+}
+
+/// A bounding volume hierarchy over a slice of [`Shape`]s.
+///
+/// Built once with [`Bvh::build`]; queried with [`Bvh::intersect`] (closest hit) and
+/// [`Bvh::occluded`] (any hit). Both consider hits at distances `t` with `0 < t < t_max`
+/// exactly as [`Shape::intersect`] reports them, so their answers match a loop over all
+/// shapes (up to ties between primitives at the same distance).
+///
+/// Primitives with non-finite coordinates (NaN or infinite vertices, centre or radius)
+/// are never hit by [`Shape::intersect`]; they are left out of the tree but still count
+/// in [`Bvh::len`]. A negative sphere radius acts as its absolute value, as in
+/// [`Shape::intersect`]. At most `u32::MAX / 2` primitives are indexed; any beyond that
+/// are ignored.
+#[derive(Clone, Debug)]
+pub struct Bvh {
+    nodes: Vec<Node>,
+    /// The shapes in leaf order.
+    shapes: Vec<Shape>,
+    /// `orig[i]` is the index in the caller's slice of `shapes[i]`.
+    orig: Vec<u32>,
+    bounds: Aabb,
+    len: usize,
+}
+
+/// A primitive during the build: its padded bounds and original index.
+#[derive(Clone, Copy, Debug)]
+struct PrimRef {
+    lo: Vec3,
+    hi: Vec3,
+    idx: u32,
+}
+
+impl PrimRef {
+    #[inline(always)]
+    fn centroid(&self) -> Vec3 {
+        // Halves first so that boxes near +-f32::MAX do not overflow.
+        self.lo * 0.5 + self.hi * 0.5
+    }
+}
+
+/// Whether `Shape::intersect` can ever report a hit on `s` (it cannot when a coordinate is
+/// NaN or infinite: the determinant or discriminant is then not finite).
+fn hittable(s: &Shape) -> bool {
+    match *s {
+        Shape::Triangle { a, b, c } => a.is_finite() && b.is_finite() && c.is_finite(),
+        Shape::Sphere { center, radius } => center.is_finite() && radius.is_finite(),
+    }
+}
+
+/// Exact bounds of a hittable shape with `min <= max` (negative radii flipped), clamped
+/// to the finite range.
+fn tight_bounds(s: &Shape) -> Aabb {
+    let b = s.bounds();
+    let big = Vec3::splat(f32::MAX);
+    Aabb {
+        min: b.min.min(b.max).clamp(-big, big),
+        max: b.min.max(b.max).clamp(-big, big),
+    }
+}
+
+fn prim_ref(i: usize, s: &Shape) -> Option<PrimRef> {
+    if !hittable(s) {
+        return None;
+    }
+    let b = tight_bounds(s);
+    let big = Vec3::splat(f32::MAX);
+    let pad = b.min.abs().max(b.max.abs()) * PAD_REL;
+    // `+ 0.0` turns -0.0 into +0.0: a zero-direction ray on the plane of a +0.0 bound
+    // computes `0 * inf = NaN`, which the slab test ignores, while `-0 * inf = -inf`
+    // would wrongly cull it.
+    Some(PrimRef {
+        lo: (b.min - pad).max(-big) + Vec3::ZERO,
+        hi: (b.max + pad).min(big) + Vec3::ZERO,
+        idx: i as u32,
+    })
+}
+
+/// Bounds and centroid bounds of a node's primitives.
+struct NodeInfo {
+    lo: Vec3,
+    hi: Vec3,
+    clo: Vec3,
+    chi: Vec3,
+}
+
+fn measure(refs: &[PrimRef]) -> NodeInfo {
+    let mut info = NodeInfo {
+        lo: Vec3::splat(f32::INFINITY),
+        hi: Vec3::splat(f32::NEG_INFINITY),
+        clo: Vec3::splat(f32::INFINITY),
+        chi: Vec3::splat(f32::NEG_INFINITY),
+    };
+    for r in refs {
+        let c = r.centroid();
+        info.lo = info.lo.min(r.lo);
+        info.hi = info.hi.max(r.hi);
+        info.clo = info.clo.min(c);
+        info.chi = info.chi.max(c);
+    }
+    info
+}
+
+/// Surface area in f64 (no overflow and no `inf * 0` for huge flat boxes); 0 if empty.
+#[inline]
+fn area64(lo: Vec3, hi: Vec3) -> f64 {
+    let dx = (f64::from(hi.x) - f64::from(lo.x)).max(0.0);
+    let dy = (f64::from(hi.y) - f64::from(lo.y)).max(0.0);
+    let dz = (f64::from(hi.z) - f64::from(lo.z)).max(0.0);
+    2.0 * (dx * dy + dy * dz + dz * dx)
+}
+
+#[derive(Clone, Copy)]
+struct Bin {
+    lo: Vec3,
+    hi: Vec3,
+    count: u32,
+}
+
+impl Bin {
+    const EMPTY: Bin = Bin {
+        lo: Vec3::splat(f32::INFINITY),
+        hi: Vec3::splat(f32::NEG_INFINITY),
+        count: 0,
+    };
+
+    #[inline(always)]
+    fn merge(&mut self, o: &Bin) {
+        self.lo = self.lo.min(o.lo);
+        self.hi = self.hi.max(o.hi);
+        self.count += o.count;
+    }
+
+    #[inline(always)]
+    fn cost(&self) -> f64 {
+        area64(self.lo, self.hi) * f64::from(self.count)
+    }
+}
+
+/// The bin of centroid coordinate `c` (saturating cast: NaN and negatives go to bin 0).
+#[inline(always)]
+fn bin_of(c: f32, lo: f32, scale: f32, bins: usize) -> usize {
+    (((c - lo) * scale) as usize).min(bins - 1)
+}
+
+enum Split {
+    Leaf,
+    /// `refs[..mid]` go left, `refs[mid..]` right; `axis` orders the children.
+    At {
+        mid: usize,
+        axis: usize,
+    },
+}
+
+/// In-place partition; returns the number of elements satisfying `pred` (moved first).
+fn partition(refs: &mut [PrimRef], pred: impl Fn(&PrimRef) -> bool) -> usize {
+    let (mut i, mut j) = (0, refs.len());
+    while i < j {
+        if pred(&refs[i]) {
+            i += 1;
+        } else {
+            j -= 1;
+            refs.swap(i, j);
+        }
+    }
+    i
+}
+
+/// Object-median split on the axis of largest centroid extent (ties broken by original
+/// index, so identical centroids still split in halves, deterministically).
+fn median_split(refs: &mut [PrimRef], info: &NodeInfo) -> Split {
+    let n = refs.len();
+    if n <= MAX_LEAF {
+        return Split::Leaf;
+    }
+    let ext = info.chi - info.clo;
+    let mut axis = 0;
+    if ext.y > ext[axis] {
+        axis = 1;
+    }
+    if ext.z > ext[axis] {
+        axis = 2;
+    }
+    let mid = n / 2;
+    refs.select_nth_unstable_by(mid, |a, b| {
+        a.centroid()[axis]
+            .total_cmp(&b.centroid()[axis])
+            .then(a.idx.cmp(&b.idx))
+    });
+    Split::At { mid, axis }
+}
+
+/// Chooses how to split a node (binned SAH) and partitions `refs` accordingly.
+fn split(refs: &mut [PrimRef], info: &NodeInfo, depth: u32) -> Split {
+    let n = refs.len();
+    if n <= 1 {
+        return Split::Leaf;
+    }
+    if depth >= SAH_MAX_DEPTH {
+        return median_split(refs, info);
+    }
+    let nb = if n >= MANY_PRIMS {
+        MAX_BINS
+    } else {
+        SMALL_BINS
+    };
+    let ext = info.chi - info.clo;
+    let clo = info.clo.to_array();
+    let mut scale = [0.0f32; 3];
+    for a in 0..3 {
+        // A zero (or non-finite) extent cannot be split on this axis.
+        if ext[a] > 0.0 && ext[a].is_finite() {
+            scale[a] = nb as f32 / ext[a];
+        }
+    }
+
+    let mut bins = [[Bin::EMPTY; MAX_BINS]; 3];
+    for r in refs.iter() {
+        let c = r.centroid();
+        for a in 0..3 {
+            let b = &mut bins[a][bin_of(c[a], clo[a], scale[a], nb)];
+            b.lo = b.lo.min(r.lo);
+            b.hi = b.hi.max(r.hi);
+            b.count += 1;
+        }
+    }
+
+    // Best split: (cost, axis, last bin on the left); the first minimum wins.
+    let mut best: Option<(f64, usize, usize)> = None;
+    for (a, axis_bins) in bins.iter().enumerate() {
+        if scale[a] == 0.0 {
+            continue;
+        }
+        let axis_bins = &axis_bins[..nb];
+        // right[i]: the bins i.. merged.
+        let mut right = [Bin::EMPTY; MAX_BINS];
+        let mut acc = Bin::EMPTY;
+        for i in (1..nb).rev() {
+            acc.merge(&axis_bins[i]);
+            right[i] = acc;
+        }
+        let mut left = Bin::EMPTY;
+        for i in 0..nb - 1 {
+            left.merge(&axis_bins[i]);
+            let r = &right[i + 1];
+            if left.count == 0 || r.count == 0 {
+                continue;
+            }
+            let cost = left.cost() + r.cost();
+            if best.is_none_or(|(c, _, _)| cost < c) {
+                best = Some((cost, a, i));
+            }
+        }
+    }
+
+    let Some((cost, axis, last)) = best else {
+        return median_split(refs, info);
+    };
+    let node_area = area64(info.lo, info.hi);
+    let split_cost = TRAVERSAL_COST * node_area + cost;
+    let leaf_cost = n as f64 * node_area;
+    if n <= MAX_LEAF && leaf_cost <= split_cost {
+        return Split::Leaf;
+    }
+    let (lo, s) = (clo[axis], scale[axis]);
+    let mid = partition(refs, |r| bin_of(r.centroid()[axis], lo, s, nb) <= last);
+    if mid == 0 || mid == n {
+        // Cannot happen (both sides were counted non-empty), but never loop forever.
+        return median_split(refs, info);
+    }
+    Split::At { mid, axis }
+}
+
+/// Builds the subtree over `refs` (whose first element is primitive `first` of the final
+/// order) into `out`, depth-first; child offsets are relative to the start of `out`.
+fn build_seq(refs: &mut [PrimRef], first: usize, depth: u32, out: &mut Vec<Node>) {
+    let info = measure(refs);
+    match split(refs, &info, depth) {
+        Split::Leaf => out.push(Node::leaf(info.lo, info.hi, first, refs.len())),
+        Split::At { mid, axis } => {
+            let at = out.len();
+            out.push(Node::interior(info.lo, info.hi, axis));
+            let (l, r) = refs.split_at_mut(mid);
+            build_seq(l, first, depth + 1, out);
+            out[at].offset = out.len() as u32;
+            build_seq(r, first + mid, depth + 1, out);
+        }
+    }
+}
+
+/// The top of the tree, built in parallel; flattened afterwards in a fixed order.
+enum Subtree {
+    /// A subtree in depth-first order with offsets relative to its first node.
+    Flat(Vec<Node>),
+    Split(Node, Box<(Subtree, Subtree)>),
+}
+
+fn build_par(refs: &mut [PrimRef], first: usize, depth: u32) -> Subtree {
+    if refs.len() < PAR_THRESHOLD {
+        let mut out = Vec::with_capacity(refs.len().div_ceil(2) * 2);
+        build_seq(refs, first, depth, &mut out);
+        return Subtree::Flat(out);
+    }
+    let info = measure(refs);
+    match split(refs, &info, depth) {
+        Split::Leaf => Subtree::Flat(vec![Node::leaf(info.lo, info.hi, first, refs.len())]),
+        Split::At { mid, axis } => {
+            let (l, r) = refs.split_at_mut(mid);
+            let children = rayon::join(
+                || build_par(l, first, depth + 1),
+                || build_par(r, first + mid, depth + 1),
+            );
+            Subtree::Split(Node::interior(info.lo, info.hi, axis), Box::new(children))
+        }
+    }
+}
+
+fn flatten(t: Subtree, out: &mut Vec<Node>) {
+    match t {
+        Subtree::Flat(nodes) => {
+            let base = out.len() as u32;
+            out.extend(nodes.into_iter().map(|mut n| {
+                if n.count() == 0 {
+                    n.offset += base;
+                }
+                n
+            }));
+        }
+        Subtree::Split(node, children) => {
+            let at = out.len();
+            out.push(node);
+            let (l, r) = *children;
+            flatten(l, out);
+            out[at].offset = out.len() as u32;
+            flatten(r, out);
+        }
+    }
+}
+
+/// Per-ray data for the slab test.
+struct RayPre {
+    origin: [f32; 3],
+    inv_dir: [f32; 3],
+    /// Direction sign per axis (index 3 unused; the axis field has two bits).
+    neg: [bool; 4],
+}
+
+impl RayPre {
+    #[inline(always)]
+    fn new(ray: &Ray) -> RayPre {
+        // 1 / +-0 = +-inf: the sign of zero picks which slab plane is "near".
+        let inv = Vec3::ONE / ray.dir;
+        RayPre {
+            origin: ray.origin.to_array(),
+            inv_dir: inv.to_array(),
+            neg: [
+                inv.x.is_sign_negative(),
+                inv.y.is_sign_negative(),
+                inv.z.is_sign_negative(),
+                false,
+            ],
+        }
+    }
+
+    /// Whether the ray overlaps the node's box somewhere in `[0, t_max]` (conservative).
+    #[inline(always)]
+    fn hits(&self, n: &Node, t_max: f32) -> bool {
+        let mut t0 = 0.0f32;
+        let mut t1 = t_max;
+        for a in 0..3 {
+            let (near, far) = if self.neg[a] {
+                (n.max[a], n.min[a])
+            } else {
+                (n.min[a], n.max[a])
+            };
+            let tn = (near - self.origin[a]) * self.inv_dir[a];
+            let tf = (far - self.origin[a]) * self.inv_dir[a] * FAR_SCALE;
+            // Written so that a NaN (ray in the slab plane, 0 * inf) leaves t0/t1 as is.
+            if tn > t0 {
+                t0 = tn;
+            }
+            if tf < t1 {
+                t1 = tf;
+            }
+        }
+        t0 <= t1
+    }
+}
+
+impl Bvh {
+    /// Builds a BVH over `shapes` with a binned SAH (32 bins per axis for large nodes, 16
+    /// for small ones) and leaves of at most 4 primitives.
+    ///
+    /// Handles any input without panicking: no primitives, one, identical centroids
+    /// (split at the object median), zero-area or degenerate shapes, and non-finite
+    /// coordinates (see the type's documentation). Subtrees of 4096 or more primitives
+    /// are built in parallel; the result does not depend on the thread count.
+    pub fn build(shapes: &[Shape]) -> Bvh {
+        let len = shapes.len();
+        let indexed = &shapes[..len.min(MAX_PRIMS)];
+        let mut refs: Vec<PrimRef> = if indexed.len() >= PAR_THRESHOLD {
+            use rayon::prelude::*;
+            indexed
+                .par_iter()
+                .enumerate()
+                .filter_map(|(i, s)| prim_ref(i, s))
+                .collect()
+        } else {
+            indexed
+                .iter()
+                .enumerate()
+                .filter_map(|(i, s)| prim_ref(i, s))
+                .collect()
+        };
+        let bounds = indexed
+            .iter()
+            .filter(|s| hittable(s))
+            .fold(Aabb::EMPTY, |b, s| b.union(tight_bounds(s)));
+        if refs.is_empty() {
+            return Bvh {
+                nodes: Vec::new(),
+                shapes: Vec::new(),
+                orig: Vec::new(),
+                bounds: Aabb::EMPTY,
+                len,
+            };
+        }
+
+        let top = build_par(&mut refs, 0, 0);
+        let mut nodes = Vec::with_capacity(refs.len() * 2);
+        flatten(top, &mut nodes);
+        nodes.shrink_to_fit();
+
+        Bvh {
+            nodes,
+            shapes: refs.iter().map(|r| indexed[r.idx as usize]).collect(),
+            orig: refs.iter().map(|r| r.idx).collect(),
+            bounds,
+            len,
+        }
+    }
+
+    /// The closest hit along `ray` with distance `t` in `(0, t_max)`, or `None`.
+    ///
+    /// `Hit::t` is the distance as [`Shape::intersect`] computes it and `Hit::prim` the
+    /// index of the hit shape in the slice given to [`Bvh::build`]. When several shapes
+    /// are hit at exactly the same distance, any one of them may be returned. A NaN
+    /// `t_max` finds nothing.
+    pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let pre = RayPre::new(ray);
+        let mut closest = t_max;
+        let mut hit: Option<usize> = None;
+        let mut stack = [0u32; STACK_SIZE];
+        let mut sp = 0usize;
+        let mut cur = 0usize;
+        loop {
+            let node = &self.nodes[cur];
+            if pre.hits(node, closest) {
+                let count = node.count();
+                if count == 0 {
+                    let (near, far) = if pre.neg[(node.meta & AXIS_MASK) as usize] {
+                        (node.offset as usize, cur + 1)
+                    } else {
+                        (cur + 1, node.offset as usize)
+                    };
+                    stack[sp] = far as u32;
+                    sp += 1;
+                    cur = near;
+                    continue;
+                }
+                let first = node.offset as usize;
+                for (i, s) in self.shapes[first..first + count].iter().enumerate() {
+                    if let Some(t) = s.intersect(ray, closest) {
+                        closest = t;
+                        hit = Some(first + i);
+                    }
+                }
+            }
+            if sp == 0 {
+                break;
+            }
+            sp -= 1;
+            cur = stack[sp] as usize;
+        }
+        hit.map(|i| Hit {
+            t: closest,
+            prim: self.orig[i],
+        })
+    }
+
+    /// Whether anything is hit along `ray` at a distance `t` in `(0, t_max)` (shadow
+    /// rays); stops at the first hit found, in no particular order.
+    pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let pre = RayPre::new(ray);
+        let mut stack = [0u32; STACK_SIZE];
+        let mut sp = 0usize;
+        let mut cur = 0usize;
+        loop {
+            let node = &self.nodes[cur];
+            if pre.hits(node, t_max) {
+                let count = node.count();
+                if count == 0 {
+                    let (near, far) = if pre.neg[(node.meta & AXIS_MASK) as usize] {
+                        (node.offset as usize, cur + 1)
+                    } else {
+                        (cur + 1, node.offset as usize)
+                    };
+                    stack[sp] = far as u32;
+                    sp += 1;
+                    cur = near;
+                    continue;
+                }
+                let first = node.offset as usize;
+                if self.shapes[first..first + count]
+                    .iter()
+                    .any(|s| s.intersect(ray, t_max).is_some())
+                {
+                    return true;
+                }
+            }
+            if sp == 0 {
+                return false;
+            }
+            sp -= 1;
+            cur = stack[sp] as usize;
+        }
+    }
+
+    /// Bounds of all hittable primitives ([`Aabb::EMPTY`] when there are none).
+    pub fn bounds(&self) -> Aabb {
+        self.bounds
+    }
+
+    /// Number of primitives given to [`Bvh::build`] (including any left out of the tree).
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the BVH was built over no primitives.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::rng::Rng;
+    use crate::math::sampling::uniform_sphere;
+
+    fn brute_intersect(shapes: &[Shape], ray: &Ray, t_max: f32) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        let mut closest = t_max;
+        for (i, s) in shapes.iter().enumerate() {
+            if let Some(t) = s.intersect(ray, closest) {
+                closest = t;
+                best = Some(Hit { t, prim: i as u32 });
+            }
+        }
+        best
+    }
+
+    fn brute_occluded(shapes: &[Shape], ray: &Ray, t_max: f32) -> bool {
+        shapes.iter().any(|s| s.intersect(ray, t_max).is_some())
+    }
+
+    fn range(rng: &mut Rng, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * rng.next_f32()
+    }
+
+    fn in_box(rng: &mut Rng, half: f32) -> Vec3 {
+        (rng.next_vec3() * 2.0 - Vec3::ONE) * half
+    }
+
+    /// Mixed triangles and spheres from tiny to large, plus axis-aligned "room" quads with
+    /// exactly representable coordinates.
+    fn random_scene(rng: &mut Rng, n: usize) -> Vec<Shape> {
+        let mut shapes = Vec::with_capacity(n + 12);
+        for _ in 0..n {
+            let center = in_box(rng, 10.0);
+            let size = 10f32.powf(range(rng, -4.0, 1.0));
+            if rng.next_f32() < 0.7 {
+                let mut v = || center + uniform_sphere(rng.next_vec2()).0 * size;
+                shapes.push(Shape::Triangle {
+                    a: v(),
+                    b: v(),
+                    c: v(),
+                });
+            } else {
+                shapes.push(Shape::Sphere {
+                    center,
+                    radius: size,
+                });
+            }
+        }
+        let quad = |shapes: &mut Vec<Shape>, o: Vec3, u: Vec3, v: Vec3| {
+            shapes.push(Shape::Triangle {
+                a: o,
+                b: o + u,
+                c: o + u + v,
+            });
+            shapes.push(Shape::Triangle {
+                a: o,
+                b: o + u + v,
+                c: o + v,
+            });
+        };
+        // Floor, a wall and a small tile at 0.
+        quad(
+            &mut shapes,
+            Vec3::new(-8.0, -8.0, -8.0),
+            Vec3::X * 16.0,
+            Vec3::Z * 16.0,
+        );
+        quad(
+            &mut shapes,
+            Vec3::new(-8.0, -8.0, -8.0),
+            Vec3::Y * 16.0,
+            Vec3::Z * 16.0,
+        );
+        quad(&mut shapes, Vec3::new(0.0, 0.0, 0.0), Vec3::X, Vec3::Y);
+        shapes
+    }
+
+    const AXES: [Vec3; 6] = [
+        Vec3::X,
+        Vec3::NEG_X,
+        Vec3::Y,
+        Vec3::NEG_Y,
+        Vec3::Z,
+        Vec3::NEG_Z,
+    ];
+
+    fn random_ray(rng: &mut Rng, shapes: &[Shape]) -> Ray {
+        let pick = |rng: &mut Rng| shapes[(rng.next_u32() as usize) % shapes.len()];
+        let origin = match rng.next_u32() % 5 {
+            0 | 1 => in_box(rng, 12.0),
+            // Inside (or right at) a primitive's box.
+            2 => {
+                let b = pick(rng).bounds();
+                b.min + (b.max - b.min) * rng.next_vec3()
+            }
+            // Far outside.
+            3 => in_box(rng, 60.0),
+            // On a vertex of a triangle / a sphere's box corner: coordinates equal to bounds.
+            _ => match pick(rng) {
+                Shape::Triangle { a, .. } => a,
+                Shape::Sphere { center, radius } => center + Vec3::splat(radius),
+            },
+        };
+        let dir = match rng.next_u32() % 3 {
+            0 => uniform_sphere(rng.next_vec2()).0,
+            1 => AXES[(rng.next_u32() % 6) as usize],
+            _ => {
+                // One exactly-zero component (+0.0 or -0.0).
+                let d = uniform_sphere(rng.next_vec2()).0;
+                let zero = if rng.next_u32() % 2 == 0 { 0.0 } else { -0.0 };
+                let mut a = d.to_array();
+                a[(rng.next_u32() % 3) as usize] = zero;
+                let d = Vec3::from(a);
+                if d.length() > 1e-3 {
+                    d.normalize()
+                } else {
+                    Vec3::Y
+                }
+            }
+        };
+        Ray::new(origin, dir)
+    }
+
+    fn check_ray(bvh: &Bvh, shapes: &[Shape], ray: &Ray, t_max: f32) {
+        let expect = brute_intersect(shapes, ray, t_max);
+        let got = bvh.intersect(ray, t_max);
+        match (expect, got) {
+            (None, None) => {}
+            (Some(e), Some(g)) => {
+                assert!(g.t > 0.0 && g.t < t_max, "t out of range: {g:?} {ray:?}");
+                if e.prim == g.prim {
+                    assert_eq!(e.t, g.t, "same prim, different t: {ray:?}");
+                } else {
+                    let rel = (e.t - g.t).abs() / e.t.abs().max(1e-30);
+                    assert!(
+                        rel <= 1e-5,
+                        "different prims: expected {e:?} got {g:?} ray {ray:?} t_max {t_max}"
+                    );
+                }
+            }
+            (e, g) => panic!("mismatch: expected {e:?} got {g:?} ray {ray:?} t_max {t_max}"),
+        }
+        let occ_t = match expect {
+            Some(h) if ray.dir.x > 0.5 => h.t, // boundary: strictly less must not count it
+            _ => t_max,
+        };
+        assert_eq!(
+            bvh.occluded(ray, occ_t),
+            brute_occluded(shapes, ray, occ_t),
+            "occluded mismatch: ray {ray:?} t_max {occ_t}"
+        );
+    }
+
+    fn random_t_max(rng: &mut Rng) -> f32 {
+        match rng.next_u32() % 4 {
+            0 => f32::INFINITY,
+            1 => f32::MAX,
+            _ => 10f32.powf(range(rng, -3.0, 2.0)),
+        }
+    }
+
+    /// Checks the structural invariants; returns the tree depth.
+    fn validate(bvh: &Bvh) -> usize {
+        if bvh.nodes.is_empty() {
+            assert!(bvh.shapes.is_empty() && bvh.orig.is_empty());
+            return 0;
+        }
+        let mut covered = vec![0u32; bvh.shapes.len()];
+        let mut max_depth = 0;
+        // (node, depth, parent box)
+        let mut todo = vec![(0usize, 0usize, None::<Node>)];
+        while let Some((i, depth, parent)) = todo.pop() {
+            max_depth = max_depth.max(depth);
+            let n = bvh.nodes[i];
+            if let Some(p) = parent {
+                for a in 0..3 {
+                    assert!(
+                        p.min[a] <= n.min[a] && n.max[a] <= p.max[a],
+                        "child outside parent"
+                    );
+                }
+            }
+            for a in 0..3 {
+                assert!(n.min[a].is_finite() && n.max[a].is_finite() && n.min[a] <= n.max[a]);
+            }
+            let count = n.count();
+            if count == 0 {
+                assert!((n.offset as usize) > i + 1 && (n.offset as usize) < bvh.nodes.len());
+                todo.push((i + 1, depth + 1, Some(n)));
+                todo.push((n.offset as usize, depth + 1, Some(n)));
+            } else {
+                assert!(count <= MAX_LEAF, "leaf with {count} prims");
+                for k in n.offset as usize..n.offset as usize + count {
+                    covered[k] += 1;
+                    let b = tight_bounds(&bvh.shapes[k]);
+                    for a in 0..3 {
+                        assert!(
+                            n.min[a] <= b.min[a] && b.max[a] <= n.max[a],
+                            "prim outside leaf"
+                        );
+                    }
+                }
+            }
+        }
+        assert!(
+            covered.iter().all(|&c| c == 1),
+            "prims not covered exactly once"
+        );
+        let mut seen = bvh.orig.clone();
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(seen.len(), bvh.orig.len(), "duplicate original indices");
+        assert!(max_depth < STACK_SIZE, "depth {max_depth}");
+        max_depth
+    }
+
+    #[test]
+    fn matches_brute_force_on_random_scenes() {
+        let mut rng = Rng::new(17, 1, 2);
+        let sizes = [1usize, 2, 3, 5, 9, 40, 300, 2000, 5000];
+        let mut rays = 0;
+        for &n in &sizes {
+            let shapes = random_scene(&mut rng, n);
+            let bvh = Bvh::build(&shapes);
+            assert_eq!(bvh.len(), shapes.len());
+            validate(&bvh);
+            let count = if n >= 2000 { 6000 } else { 1500 };
+            for k in 0..count {
+                let ray = random_ray(&mut rng, &shapes);
+                let t_max = if k % 2 == 0 {
+                    f32::INFINITY
+                } else {
+                    random_t_max(&mut rng)
+                };
+                check_ray(&bvh, &shapes, &ray, t_max);
+                rays += 1;
+            }
+        }
+        assert!(rays >= 20_000);
+    }
+
+    #[test]
+    fn hits_are_found_in_dense_scenes() {
+        // Guards against a vacuous brute-force comparison: most rays must hit something.
+        let mut rng = Rng::new(5, 0, 0);
+        let shapes = random_scene(&mut rng, 3000);
+        let bvh = Bvh::build(&shapes);
+        let mut hits = 0;
+        for _ in 0..2000 {
+            let ray = Ray::new(in_box(&mut rng, 5.0), uniform_sphere(rng.next_vec2()).0);
+            let h = bvh.intersect(&ray, f32::INFINITY);
+            assert_eq!(h.is_some(), bvh.occluded(&ray, f32::INFINITY));
+            check_ray(&bvh, &shapes, &ray, f32::INFINITY);
+            hits += h.is_some() as u32;
+        }
+        assert!(hits > 1500, "only {hits} hits");
+    }
+
+    #[test]
+    fn empty_bvh() {
+        let bvh = Bvh::build(&[]);
+        assert!(bvh.is_empty());
+        assert_eq!(bvh.len(), 0);
+        assert_eq!(bvh.bounds(), Aabb::EMPTY);
+        let ray = Ray::new(Vec3::ZERO, Vec3::Z);
+        assert!(bvh.intersect(&ray, f32::INFINITY).is_none());
+        assert!(!bvh.occluded(&ray, f32::INFINITY));
+    }
+
+    #[test]
+    fn single_primitive() {
+        let tri = Shape::Triangle {
+            a: Vec3::ZERO,
+            b: Vec3::X,
+            c: Vec3::Y,
+        };
+        let bvh = Bvh::build(&[tri]);
+        assert_eq!(bvh.len(), 1);
+        assert!(!bvh.is_empty());
+        assert_eq!(bvh.bounds(), tri.bounds());
+        let down = Ray::new(Vec3::new(0.2, 0.2, 1.0), -Vec3::Z);
+        let h = bvh.intersect(&down, f32::INFINITY).expect("hit");
+        assert_eq!(h.prim, 0);
+        assert!((h.t - 1.0).abs() < 1e-6);
+        assert!(bvh.intersect(&down, 0.5).is_none());
+        assert!(bvh.occluded(&down, 2.0));
+        assert!(!bvh.occluded(&down, 1.0 - 1e-4));
+        let miss = Ray::new(Vec3::new(0.8, 0.8, 1.0), -Vec3::Z);
+        assert!(bvh.intersect(&miss, f32::INFINITY).is_none());
+        assert!(!bvh.occluded(&miss, f32::INFINITY));
+        // A flat box (z = 0) hit straight on and a ray travelling in its plane.
+        let along = Ray::new(Vec3::new(-1.0, 0.25, 0.0), Vec3::X);
+        assert!(bvh.intersect(&along, f32::INFINITY).is_none());
+
+        let sphere = Shape::Sphere {
+            center: Vec3::new(0.0, 0.0, 5.0),
+            radius: 1.0,
+        };
+        let bvh = Bvh::build(&[sphere]);
+        let h = bvh
+            .intersect(&Ray::new(Vec3::ZERO, Vec3::Z), f32::INFINITY)
+            .expect("hit");
+        assert_eq!(h.prim, 0);
+        assert!((h.t - 4.0).abs() < 1e-5);
+        // From inside: the far side.
+        let h = bvh
+            .intersect(
+                &Ray::new(sphere_center(&sphere), Vec3::NEG_Y),
+                f32::INFINITY,
+            )
+            .expect("hit from inside");
+        assert!((h.t - 1.0).abs() < 1e-5);
+    }
+
+    fn sphere_center(s: &Shape) -> Vec3 {
+        match *s {
+            Shape::Sphere { center, .. } => center,
+            Shape::Triangle { a, b, c } => (a + b + c) / 3.0,
+        }
+    }
+
+    fn check_many(shapes: &[Shape], seed: u64, n_rays: usize) {
+        let bvh = Bvh::build(shapes);
+        validate(&bvh);
+        let mut rng = Rng::new(seed, 3, 4);
+        for _ in 0..n_rays {
+            let ray = random_ray(&mut rng, shapes);
+            let t_max = random_t_max(&mut rng);
+            check_ray(&bvh, shapes, &ray, t_max);
+        }
+    }
+
+    #[test]
+    fn identical_triangles() {
+        let tri = Shape::Triangle {
+            a: Vec3::new(-1.0, -1.0, 2.0),
+            b: Vec3::new(1.0, -1.0, 2.0),
+            c: Vec3::new(0.0, 1.0, 2.5),
+        };
+        let shapes = vec![tri; 1000];
+        let bvh = Bvh::build(&shapes);
+        let depth = validate(&bvh);
+        assert!(depth <= 10, "depth {depth} for 1000 identical prims");
+        let up = Ray::new(Vec3::ZERO, Vec3::Z);
+        let h = bvh.intersect(&up, f32::INFINITY).expect("hit");
+        assert!((h.t - 2.25).abs() < 1e-5 && (h.prim as usize) < 1000);
+        assert!(bvh.occluded(&up, 3.0) && !bvh.occluded(&up, 2.0));
+        check_many(&shapes, 11, 2000);
+    }
+
+    #[test]
+    fn triangles_sharing_a_centroid() {
+        let mut rng = Rng::new(23, 0, 0);
+        let c = Vec3::new(0.5, -0.25, 1.0);
+        let shapes: Vec<Shape> = (0..1000)
+            .map(|_| {
+                let s = 10f32.powf(range(&mut rng, -3.0, 0.5));
+                let u = uniform_sphere(rng.next_vec2()).0 * s;
+                let v = uniform_sphere(rng.next_vec2()).0 * s;
+                // Centroid (a + b + c) / 3 = c exactly up to rounding.
+                Shape::Triangle {
+                    a: c + u,
+                    b: c + v,
+                    c: c - u - v,
+                }
+            })
+            .collect();
+        check_many(&shapes, 12, 4000);
+    }
+
+    #[test]
+    fn degenerate_and_non_finite_shapes() {
+        let mut rng = Rng::new(29, 0, 0);
+        let mut shapes = random_scene(&mut rng, 500);
+        let p = Vec3::new(1.0, 2.0, 3.0);
+        let nan = f32::NAN;
+        let inf = f32::INFINITY;
+        shapes.extend([
+            // Zero-area triangles: a point and a segment.
+            Shape::Triangle { a: p, b: p, c: p },
+            Shape::Triangle {
+                a: p,
+                b: p + Vec3::X,
+                c: p + Vec3::X * 2.0,
+            },
+            // Zero and negative radii.
+            Shape::Sphere {
+                center: p,
+                radius: 0.0,
+            },
+            Shape::Sphere {
+                center: -p,
+                radius: -0.75,
+            },
+            // Non-finite coordinates.
+            Shape::Triangle {
+                a: Vec3::splat(nan),
+                b: p,
+                c: Vec3::ZERO,
+            },
+            Shape::Triangle {
+                a: Vec3::new(inf, 0.0, 0.0),
+                b: Vec3::Y,
+                c: Vec3::Z,
+            },
+            Shape::Sphere {
+                center: Vec3::new(0.0, nan, 0.0),
+                radius: 1.0,
+            },
+            Shape::Sphere {
+                center: Vec3::ZERO,
+                radius: inf,
+            },
+            Shape::Sphere {
+                center: Vec3::ZERO,
+                radius: nan,
+            },
+            // Huge but finite.
+            Shape::Sphere {
+                center: Vec3::new(3e38, 0.0, 0.0),
+                radius: 1e38,
+            },
+            Shape::Triangle {
+                a: Vec3::splat(-f32::MAX),
+                b: Vec3::new(f32::MAX, -f32::MAX, 0.0),
+                c: Vec3::new(0.0, f32::MAX, f32::MAX),
+            },
+        ]);
+        check_many(&shapes, 13, 5000);
+        // Only non-finite shapes: nothing in the tree, nothing hit, no panic.
+        let bad = [
+            Shape::Sphere {
+                center: Vec3::splat(nan),
+                radius: nan,
+            },
+            Shape::Triangle {
+                a: Vec3::splat(inf),
+                b: Vec3::splat(-inf),
+                c: Vec3::splat(nan),
+            },
+        ];
+        let bvh = Bvh::build(&bad);
+        assert_eq!(bvh.len(), 2);
+        assert_eq!(bvh.bounds(), Aabb::EMPTY);
+        assert!(bvh
+            .intersect(&Ray::new(Vec3::ZERO, Vec3::X), f32::INFINITY)
+            .is_none());
+        // Non-finite rays and t_max must not panic either.
+        let bvh = Bvh::build(&shapes);
+        for ray in [
+            Ray::new(Vec3::splat(nan), Vec3::X),
+            Ray::new(Vec3::ZERO, Vec3::splat(nan)),
+            Ray::new(Vec3::splat(inf), Vec3::NEG_X),
+            Ray::new(Vec3::ZERO, Vec3::ZERO),
+        ] {
+            assert_eq!(
+                bvh.intersect(&ray, f32::INFINITY).map(|h| h.prim),
+                brute_intersect(&shapes, &ray, f32::INFINITY).map(|h| h.prim)
+            );
+            bvh.occluded(&ray, f32::INFINITY);
+        }
+        assert!(bvh.intersect(&Ray::new(Vec3::ZERO, Vec3::X), nan).is_none());
+        assert!(!bvh.occluded(&Ray::new(Vec3::ZERO, Vec3::X), nan));
+    }
+
+    #[test]
+    fn exponential_spacing_stays_within_stack_depth() {
+        // SAH peels a few primitives off per level here; the depth limit must kick in.
+        let shapes: Vec<Shape> = (0..400)
+            .map(|i| {
+                let x = 1.25f32.powi(i - 200);
+                Shape::Sphere {
+                    center: Vec3::new(x, 0.0, 0.0),
+                    radius: x * 0.01,
+                }
+            })
+            .collect();
+        let bvh = Bvh::build(&shapes);
+        let depth = validate(&bvh);
+        assert!(depth < STACK_SIZE);
+        let mut rng = Rng::new(31, 0, 0);
+        for _ in 0..2000 {
+            let i = (rng.next_u32() % 400) as usize;
+            let target = sphere_center(&shapes[i]);
+            let origin = Vec3::new(target.x, -1.0, 0.0);
+            let ray = Ray::new(origin, Vec3::Y);
+            check_ray(&bvh, &shapes, &ray, f32::INFINITY);
+            let ray = Ray::new(Vec3::new(-1.0, 0.0, 0.0), Vec3::X);
+            check_ray(&bvh, &shapes, &ray, random_t_max(&mut rng));
+        }
+    }
+
+    #[test]
+    fn large_build_is_deterministic_and_correct() {
+        let mut rng = Rng::new(37, 0, 0);
+        let shapes = random_scene(&mut rng, 60_000);
+        let build_with = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("thread pool")
+                .install(|| Bvh::build(&shapes))
+        };
+        let a = build_with(1);
+        let b = build_with(4);
+        assert_eq!(a.nodes, b.nodes);
+        assert_eq!(a.orig, b.orig);
+        validate(&a);
+        for _ in 0..300 {
+            let ray = random_ray(&mut rng, &shapes);
+            check_ray(&a, &shapes, &ray, random_t_max(&mut rng));
+        }
+    }
+
+    /// Timing of a 1M-triangle build: `cargo test --release --lib bvh -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn build_one_million_triangles() {
+        let mut rng = Rng::new(41, 0, 0);
+        let shapes: Vec<Shape> = (0..1_000_000)
+            .map(|_| {
+                let c = in_box(&mut rng, 100.0);
+                let mut v = || c + uniform_sphere(rng.next_vec2()).0 * 0.3;
+                Shape::Triangle {
+                    a: v(),
+                    b: v(),
+                    c: v(),
+                }
+            })
+            .collect();
+        let start = std::time::Instant::now();
+        let bvh = Bvh::build(&shapes);
+        let build = start.elapsed();
+        let depth = validate(&bvh);
+        let start = std::time::Instant::now();
+        let mut hits = 0u32;
+        let n_rays = 1_000_000;
+        for _ in 0..n_rays {
+            let ray = Ray::new(in_box(&mut rng, 100.0), uniform_sphere(rng.next_vec2()).0);
+            hits += bvh.intersect(&ray, f32::INFINITY).is_some() as u32;
+        }
+        let trace = start.elapsed();
+        println!(
+            "1M triangles: build {build:?}, {} nodes, depth {depth}; {n_rays} rays in {trace:?} ({hits} hits)",
+            bvh.nodes.len()
+        );
+    }
+}
+#[cfg(test)]
+mod perf_tmp {
+    use super::*;
+    use crate::math::rng::Rng;
+    use crate::math::sampling::uniform_sphere;
+    fn count(bvh: &Bvh, ray: &Ray) -> (usize, usize) {
+        let pre = RayPre::new(ray);
+        let mut closest = f32::INFINITY;
+        let mut stack = [0u32; STACK_SIZE];
+        let (mut sp, mut cur, mut nv, mut np) = (0, 0, 0, 0);
+        loop {
+            let node = &bvh.nodes[cur];
+            nv += 1;
+            if pre.hits(node, closest) {
+                let count = node.count();
+                if count == 0 {
+                    let (near, far) = if pre.neg[(node.meta & AXIS_MASK) as usize] {
+                        (node.offset as usize, cur + 1)
+                    } else {
+                        (cur + 1, node.offset as usize)
+                    };
+                    stack[sp] = far as u32;
+                    sp += 1;
+                    cur = near;
+                    continue;
+                }
+                let first = node.offset as usize;
+                for s in &bvh.shapes[first..first + count] {
+                    np += 1;
+                    if let Some(t) = s.intersect(ray, closest) {
+                        closest = t;
+                    }
+                }
+            }
+            if sp == 0 {
+                break;
+            }
+            sp -= 1;
+            cur = stack[sp] as usize;
+        }
+        (nv, np)
+    }
+    #[test]
+    #[ignore]
+    fn perf_tmp() {
+        let mut rng = Rng::new(41, 0, 0);
+        for (name, size) in [("sparse", 0.3f32), ("dense", 3.0)] {
+            let shapes: Vec<Shape> = (0..1_000_000)
+                .map(|_| {
+                    let c = (rng.next_vec3() * 2.0 - Vec3::ONE) * 100.0;
+                    let mut v = || c + uniform_sphere(rng.next_vec2()).0 * size;
+                    Shape::Triangle {
+                        a: v(),
+                        b: v(),
+                        c: v(),
+                    }
+                })
+                .collect();
+            let bvh = Bvh::build(&shapes);
+            let rays: Vec<Ray> = (0..200_000)
+                .map(|_| {
+                    Ray::new(
+                        (rng.next_vec3() * 2.0 - Vec3::ONE) * 100.0,
+                        uniform_sphere(rng.next_vec2()).0,
+                    )
+                })
+                .collect();
+            let t = std::time::Instant::now();
+            let mut hits = 0;
+            for r in &rays {
+                hits += bvh.intersect(r, f32::INFINITY).is_some() as u32;
+            }
+            let el = t.elapsed();
+            let (mut nv, mut np) = (0, 0);
+            for r in &rays {
+                let (a, b) = count(&bvh, r);
+                nv += a;
+                np += b;
+            }
+            println!(
+                "{name}: {:.0} krays/s hits {hits} nodes/ray {:.1} prims/ray {:.1}",
+                200.0 / el.as_secs_f64(),
+                nv as f64 / 2e5,
+                np as f64 / 2e5
+            );
+        }
+        // tessellated sphere
+        let n = 700usize;
+        let mut shapes = Vec::new();
+        let p = |i: usize, j: usize| {
+            let th = std::f32::consts::PI * i as f32 / n as f32;
+            let ph = 2.0 * std::f32::consts::PI * j as f32 / n as f32;
+            Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin())
+        };
+        for i in 0..n {
+            for j in 0..n {
+                shapes.push(Shape::Triangle {
+                    a: p(i, j),
+                    b: p(i + 1, j),
+                    c: p(i + 1, j + 1),
+                });
+                shapes.push(Shape::Triangle {
+                    a: p(i, j),
+                    b: p(i + 1, j + 1),
+                    c: p(i, j + 1),
+                });
+            }
+        }
+        let t = std::time::Instant::now();
+        let bvh = Bvh::build(&shapes);
+        println!("sphere {} tris build {:?}", shapes.len(), t.elapsed());
+        let rays: Vec<Ray> = (0..500_000)
+            .map(|_| {
+                let o = uniform_sphere(rng.next_vec2()).0 * 3.0;
+                let tgt = uniform_sphere(rng.next_vec2()).0 * 0.9;
+                Ray::new(o, (tgt - o).normalize())
+            })
+            .collect();
+        let t = std::time::Instant::now();
+        let mut hits = 0;
+        for r in &rays {
+            hits += bvh.intersect(r, f32::INFINITY).is_some() as u32;
+        }
+        let el = t.elapsed();
+        let t = std::time::Instant::now();
+        let mut occ = 0;
+        for r in &rays {
+            occ += bvh.occluded(r, f32::INFINITY) as u32;
+        }
+        let el2 = t.elapsed();
+        let (mut nv, mut np) = (0, 0);
+        for r in &rays {
+            let (a, b) = count(&bvh, r);
+            nv += a;
+            np += b;
+        }
+        println!("sphere: {:.0} krays/s closest, {:.0} krays/s occluded, hits {hits} {occ} nodes/ray {:.1} prims/ray {:.1}", 500.0 / el.as_secs_f64(), 500.0 / el2.as_secs_f64(), nv as f64 / 5e5, np as f64 / 5e5);
+    }
+}

@@ -1,0 +1,271 @@
+//! Shapes (triangles, analytic spheres), rays, hits and robust ray offsets.
+//!
+//! The BVH over all primitives lives in [`bvh`].
+
+pub mod bvh;
+
+use crate::math::Vec3;
+
+/// A ray `origin + t * dir`, `t` in `(0, t_max)`. `dir` is unit length.
+#[derive(Clone, Copy, Debug)]
+pub struct Ray {
+    pub origin: Vec3,
+    pub dir: Vec3,
+}
+
+impl Ray {
+    #[inline]
+    pub fn new(origin: Vec3, dir: Vec3) -> Ray {
+        Ray { origin, dir }
+    }
+
+    #[inline]
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.origin + self.dir * t
+    }
+}
+
+/// An axis-aligned bounding box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    pub min: Vec3,
+    pub max: Vec3,
+}
+
+impl Aabb {
+    pub const EMPTY: Aabb = Aabb {
+        min: Vec3::splat(f32::INFINITY),
+        max: Vec3::splat(f32::NEG_INFINITY),
+    };
+
+    #[inline]
+    pub fn union(self, o: Aabb) -> Aabb {
+        Aabb {
+            min: self.min.min(o.min),
+            max: self.max.max(o.max),
+        }
+    }
+
+    #[inline]
+    pub fn grow(self, p: Vec3) -> Aabb {
+        Aabb {
+            min: self.min.min(p),
+            max: self.max.max(p),
+        }
+    }
+
+    #[inline]
+    pub fn centroid(&self) -> Vec3 {
+        (self.min + self.max) * 0.5
+    }
+
+    /// Surface area (0 for an empty box).
+    #[inline]
+    pub fn area(&self) -> f32 {
+        let d = (self.max - self.min).max(Vec3::ZERO);
+        2.0 * (d.x * d.y + d.y * d.z + d.z * d.x)
+    }
+
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.min.x > self.max.x
+    }
+}
+
+/// A geometric primitive. Triangles are one-sided for lights and diffuse/Phong surfaces
+/// only through the material's use of the geometric normal; intersection is two-sided.
+#[derive(Clone, Copy, Debug)]
+pub enum Shape {
+    /// Triangle (a, b, c); geometric normal `normalize(cross(b - a, c - a))`.
+    Triangle { a: Vec3, b: Vec3, c: Vec3 },
+    /// Sphere; geometric normal points outwards.
+    Sphere { center: Vec3, radius: f32 },
+}
+
+/// A shape with its material and, if it emits, the index of its light.
+#[derive(Clone, Copy, Debug)]
+pub struct Primitive {
+    pub shape: Shape,
+    pub material: u32,
+    /// Index into the scene's light list, if this primitive is an area light.
+    pub light: Option<u32>,
+}
+
+/// The closest intersection along a ray.
+#[derive(Clone, Copy, Debug)]
+pub struct Hit {
+    pub t: f32,
+    pub prim: u32,
+}
+
+/// Where a ray hit, with everything shading needs.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfacePoint {
+    pub position: Vec3,
+    /// Unit geometric normal (triangle winding / sphere outward).
+    pub normal: Vec3,
+}
+
+impl Shape {
+    pub fn bounds(&self) -> Aabb {
+        match *self {
+            Shape::Triangle { a, b, c } => Aabb::EMPTY.grow(a).grow(b).grow(c),
+            Shape::Sphere { center, radius } => Aabb {
+                min: center - Vec3::splat(radius),
+                max: center + Vec3::splat(radius),
+            },
+        }
+    }
+
+    /// Distance along `ray` to the nearest intersection in `(t_min, t_max)`, if any.
+    #[inline]
+    pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<f32> {
+        match *self {
+            Shape::Triangle { a, b, c } => intersect_triangle(ray, a, b, c, t_max),
+            Shape::Sphere { center, radius } => intersect_sphere(ray, center, radius, t_max),
+        }
+    }
+
+    /// Position and geometric normal of the hit at distance `t` along `ray`.
+    #[inline]
+    pub fn surface_point(&self, ray: &Ray, t: f32) -> SurfacePoint {
+        match *self {
+            Shape::Triangle { a, b, c } => SurfacePoint {
+                position: ray.at(t),
+                normal: (b - a).cross(c - a).normalize(),
+            },
+            Shape::Sphere { center, radius } => {
+                // Re-project onto the sphere to cancel the error of the quadratic solve.
+                let n = (ray.at(t) - center).normalize();
+                SurfacePoint {
+                    position: center + n * radius,
+                    normal: n,
+                }
+            }
+        }
+    }
+}
+
+/// Möller-Trumbore ray/triangle test (two-sided).
+#[inline]
+pub fn intersect_triangle(ray: &Ray, a: Vec3, b: Vec3, c: Vec3, t_max: f32) -> Option<f32> {
+    let e1 = b - a;
+    let e2 = c - a;
+    let p = ray.dir.cross(e2);
+    let det = e1.dot(p);
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = ray.origin - a;
+    let u = s.dot(p) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let q = s.cross(e1);
+    let v = ray.dir.dot(q) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(q) * inv;
+    (t > 0.0 && t < t_max).then_some(t)
+}
+
+/// Ray/sphere test in the numerically stable form (pbrt's discriminant via
+/// the distance from the centre to the ray).
+#[inline]
+pub fn intersect_sphere(ray: &Ray, center: Vec3, radius: f32, t_max: f32) -> Option<f32> {
+    let oc = ray.origin - center;
+    let b = oc.dot(ray.dir);
+    // Distance of the centre from the ray line, squared, computed without cancellation.
+    let perp = oc - ray.dir * b;
+    let disc = radius * radius - perp.length_squared();
+    if disc < 0.0 {
+        return None;
+    }
+    let sq = disc.sqrt();
+    // q has the sign of -b; the two roots are q and c / q.
+    let q = if b > 0.0 { -b - sq } else { -b + sq };
+    let c = oc.length_squared() - radius * radius;
+    let (t0, t1) = if q == 0.0 {
+        (0.0, 0.0)
+    } else {
+        let r0 = c / q;
+        (r0.min(q), r0.max(q))
+    };
+    if t0 > 0.0 && t0 < t_max {
+        Some(t0)
+    } else if t1 > 0.0 && t1 < t_max {
+        Some(t1)
+    } else {
+        None
+    }
+}
+
+/// Scale of the offset that moves a ray origin off the surface it starts on: relative to
+/// the magnitude of the coordinates, so it stays above the rounding error of the hit point.
+#[inline]
+pub fn offset_scale(p: Vec3) -> f32 {
+    1e-4 * (1.0 + p.abs().max_element())
+}
+
+/// Moves `p` off its surface (normal `n`) to the side that `dir` leaves into.
+#[inline]
+pub fn offset_origin(p: Vec3, n: Vec3, dir: Vec3) -> Vec3 {
+    let e = offset_scale(p);
+    if n.dot(dir) >= 0.0 {
+        p + n * e
+    } else {
+        p - n * e
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sphere_hit_from_outside_and_inside() {
+        let r = Ray::new(Vec3::new(0.0, 0.0, -5.0), Vec3::Z);
+        let t = intersect_sphere(&r, Vec3::ZERO, 1.0, f32::INFINITY).unwrap();
+        assert!((t - 4.0).abs() < 1e-5);
+        let r = Ray::new(Vec3::ZERO, Vec3::Z);
+        let t = intersect_sphere(&r, Vec3::ZERO, 1.0, f32::INFINITY).unwrap();
+        assert!((t - 1.0).abs() < 1e-5);
+        assert!(intersect_sphere(&r, Vec3::new(0.0, 0.0, -3.0), 1.0, f32::INFINITY).is_none());
+    }
+
+    #[test]
+    fn triangle_hit_and_miss() {
+        let (a, b, c) = (Vec3::ZERO, Vec3::X, Vec3::Y);
+        let r = Ray::new(Vec3::new(0.2, 0.2, 1.0), -Vec3::Z);
+        assert!((intersect_triangle(&r, a, b, c, 10.0).unwrap() - 1.0).abs() < 1e-6);
+        let r = Ray::new(Vec3::new(0.8, 0.8, 1.0), -Vec3::Z);
+        assert!(intersect_triangle(&r, a, b, c, 10.0).is_none());
+    }
+
+    #[test]
+    fn offsets_avoid_self_intersection_on_spheres() {
+        // Rays leaving a sphere from points on it must not hit it again (outward), and
+        // inward rays must hit the far side, not the start point.
+        let mut rng = crate::math::rng::Rng::new(9, 0, 0);
+        let center = Vec3::new(0.55831, 0.02453, -0.78002);
+        let s = Shape::Sphere {
+            center,
+            radius: 0.5,
+        };
+        for _ in 0..20_000 {
+            let n = crate::math::sampling::uniform_sphere(rng.next_vec2()).0;
+            let p = center + n * 0.5;
+            let d = crate::math::sampling::uniform_sphere(rng.next_vec2()).0;
+            let o = offset_origin(p, n, d);
+            let hit = s.intersect(&Ray::new(o, d), f32::INFINITY);
+            if d.dot(n) > 1e-3 {
+                assert!(hit.is_none(), "outward ray re-hit its sphere");
+            } else if d.dot(n) < -1e-3 {
+                let t = hit.expect("inward ray must hit the far side");
+                assert!(t > 1e-3);
+            }
+        }
+    }
+}

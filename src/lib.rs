@@ -1,0 +1,25 @@
+//! Weld: a physically based renderer built around vertex connection and merging.
+//!
+//! Layout: [`math`] (vectors, frames, RNG, sampling), [`geometry`] (shapes, BVH),
+//! [`camera`], [`bsdf`] (materials), [`light`], [`scene`] (built-in scenes),
+//! [`accel`] (hash grid for merging), [`transport`] (integrators and MIS),
+//! [`film`] (accumulation), [`image_io`] (file formats), [`render`] (the loop),
+//! [`cli`] (the command line).
+
+pub mod accel;
+pub mod error;
+pub mod geometry;
+pub mod image_io;
+pub mod math;
+
+pub use error::{Error, Result};
+pub mod bench;
+pub mod bsdf;
+pub mod camera;
+pub mod cli;
+pub mod film;
+pub mod light;
+pub mod render;
+pub mod report;
+pub mod scene;
+pub mod transport;

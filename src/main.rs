@@ -1,0 +1,5 @@
+//! The `weld` binary: see [`weld::cli`].
+
+fn main() -> std::process::ExitCode {
+    weld::cli::main()
+}

@@ -1,0 +1,99 @@
+//! Vector math, orthonormal frames, random numbers and sampling routines.
+//!
+//! Vectors are `glam::Vec3` (f32). Colours are linear RGB stored in a `Vec3`.
+
+pub mod rng;
+pub mod sampling;
+
+pub use glam::{Vec2, Vec3};
+
+/// Linear RGB colour.
+pub type Rgb = Vec3;
+
+pub const PI: f32 = std::f32::consts::PI;
+pub const INV_PI: f32 = std::f32::consts::FRAC_1_PI;
+
+/// Cosines below this are treated as grazing and rejected (SmallVCM's `EPS_COSINE`).
+pub const EPS_COSINE: f32 = 1e-6;
+
+/// Luminance of a linear RGB colour (Rec. 709 weights, as the spec's albedo uses).
+#[inline]
+pub fn luminance(c: Rgb) -> f32 {
+    0.212671 * c.x + 0.715160 * c.y + 0.072169 * c.z
+}
+
+/// Largest channel.
+#[inline]
+pub fn max_channel(c: Rgb) -> f32 {
+    c.x.max(c.y).max(c.z)
+}
+
+/// True when every channel is exactly zero.
+#[inline]
+pub fn is_black(c: Rgb) -> bool {
+    c.x == 0.0 && c.y == 0.0 && c.z == 0.0
+}
+
+/// An orthonormal frame (tangent `x`, bitangent `y`, normal `z`).
+#[derive(Clone, Copy, Debug)]
+pub struct Frame {
+    pub x: Vec3,
+    pub y: Vec3,
+    pub z: Vec3,
+}
+
+impl Frame {
+    /// A frame whose `z` axis is the unit vector `n` (Duff et al.'s branchless basis).
+    #[inline]
+    pub fn from_z(n: Vec3) -> Frame {
+        let sign = 1.0f32.copysign(n.z);
+        let a = -1.0 / (sign + n.z);
+        let b = n.x * n.y * a;
+        let x = Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
+        let y = Vec3::new(b, sign + n.y * n.y * a, -n.y);
+        Frame { x, y, z: n }
+    }
+
+    #[inline]
+    pub fn to_local(&self, v: Vec3) -> Vec3 {
+        Vec3::new(v.dot(self.x), v.dot(self.y), v.dot(self.z))
+    }
+
+    #[inline]
+    pub fn to_world(&self, v: Vec3) -> Vec3 {
+        self.x * v.x + self.y * v.y + self.z * v.z
+    }
+}
+
+/// Converts a solid-angle pdf at a point into an area pdf at a point `dist` away whose
+/// surface makes cosine `cos_there` with the connecting direction.
+#[inline]
+pub fn pdf_w_to_a(pdf_w: f32, dist: f32, cos_there: f32) -> f32 {
+    pdf_w * cos_there.abs() / (dist * dist)
+}
+
+/// Converts an area pdf into a solid-angle pdf (inverse of [`pdf_w_to_a`]).
+#[inline]
+pub fn pdf_a_to_w(pdf_a: f32, dist: f32, cos_there: f32) -> f32 {
+    pdf_a * (dist * dist) / cos_there.abs()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_is_orthonormal_and_round_trips() {
+        let mut rng = rng::Rng::new(7, 0, 0);
+        for _ in 0..1000 {
+            let n = sampling::uniform_sphere(rng.next_vec2()).0;
+            let f = Frame::from_z(n);
+            assert!((f.x.length() - 1.0).abs() < 1e-4);
+            assert!((f.y.length() - 1.0).abs() < 1e-4);
+            assert!(f.x.dot(f.y).abs() < 1e-4 && f.x.dot(f.z).abs() < 1e-4);
+            assert!((f.x.cross(f.y) - f.z).length() < 1e-4);
+            let v = Vec3::new(0.3, -0.2, 0.9);
+            assert!((f.to_world(f.to_local(v)) - v).length() < 1e-5);
+        }
+    }
+}

@@ -1,0 +1,127 @@
+//! The rendering loop: iterations or a time budget, all cores, progress, the mean image.
+
+use std::io::IsTerminal;
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+use crate::film::Accumulator;
+use crate::image_io::Image;
+use crate::math::Rgb;
+use crate::scene::Scene;
+use crate::transport::{eye_light, path_tracer, vcm, Algorithm, Settings};
+
+/// When to stop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Budget {
+    Iterations(u64),
+    /// Wall-clock seconds; at least one iteration is always rendered.
+    Time(f64),
+}
+
+/// What a render produced.
+pub struct Rendered {
+    pub image: Image,
+    pub iterations: u64,
+    pub seconds: f64,
+}
+
+/// Renders one iteration (one estimate per pixel) into `pixels`.
+pub fn render_iteration(
+    scene: &Scene,
+    algorithm: Algorithm,
+    settings: &Settings,
+    iteration: u32,
+    pixels: &mut [Rgb],
+) {
+    let w = scene.camera.width;
+    match algorithm {
+        Algorithm::EyeLight | Algorithm::PathTracing => {
+            let f = match algorithm {
+                Algorithm::EyeLight => eye_light::sample_pixel,
+                _ => path_tracer::sample_pixel,
+            };
+            pixels
+                .par_chunks_mut(w as usize)
+                .enumerate()
+                .for_each(|(y, row)| {
+                    for (x, px) in row.iter_mut().enumerate() {
+                        *px = f(scene, settings, iteration, x as u32, y as u32);
+                    }
+                });
+        }
+        Algorithm::LightTracing
+        | Algorithm::Ppm
+        | Algorithm::Bpm
+        | Algorithm::Bpt
+        | Algorithm::Vcm => {
+            vcm::render_iteration(scene, algorithm, settings, iteration, pixels);
+        }
+    }
+}
+
+/// Renders until the budget is spent; shows progress on stderr if it is a terminal and
+/// `progress` is set. Runs on the current rayon pool.
+pub fn render(
+    scene: &Scene,
+    algorithm: Algorithm,
+    settings: &Settings,
+    budget: Budget,
+    progress: bool,
+) -> Rendered {
+    let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+    let mut acc = Accumulator::new(w, h);
+    let mut pixels = vec![Rgb::ZERO; w * h];
+    let start = Instant::now();
+    let bar = (progress && std::io::stderr().is_terminal()).then(|| make_bar(budget));
+    let mut iteration: u32 = 0;
+    loop {
+        let done = match budget {
+            Budget::Iterations(n) => acc.iterations() >= n,
+            Budget::Time(t) => acc.iterations() > 0 && start.elapsed().as_secs_f64() >= t,
+        };
+        if done {
+            break;
+        }
+        render_iteration(scene, algorithm, settings, iteration, &mut pixels);
+        acc.add_iteration(&pixels);
+        iteration = iteration.wrapping_add(1);
+        if let Some(bar) = &bar {
+            let el = start.elapsed().as_secs_f64();
+            match budget {
+                Budget::Iterations(_) => bar.set_position(acc.iterations()),
+                Budget::Time(t) => bar.set_position(((el / t) * 1000.0).min(1000.0) as u64),
+            }
+            bar.set_message(format!(
+                "{} it, {:.1} s, {:.2} it/s",
+                acc.iterations(),
+                el,
+                acc.iterations() as f64 / el.max(1e-9)
+            ));
+        }
+    }
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    Rendered {
+        image: acc.image(),
+        iterations: acc.iterations(),
+        seconds: start.elapsed().as_secs_f64(),
+    }
+}
+
+fn make_bar(budget: Budget) -> indicatif::ProgressBar {
+    let len = match budget {
+        Budget::Iterations(n) => n,
+        Budget::Time(_) => 1000,
+    };
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(len),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    let style = indicatif::ProgressStyle::with_template("{bar:40} {msg}")
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    bar.set_style(style);
+    bar.enable_steady_tick(Duration::from_millis(250));
+    bar
+}

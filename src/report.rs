@@ -1,0 +1,159 @@
+//! `weld report`: every preset rendered with every algorithm, as one HTML page.
+//!
+//! Writes `DIR/index.html` and one PNG per image (`DIR/PRESET-ALGO.png`). With
+//! `--reference-dir`, each image's relMSE against `REFDIR/PRESET-*.pfm` (the first
+//! match in name order) is shown as well.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::cli::describe_budget;
+use crate::cli::options::{parse_budget, parse_resolution, parse_threads, ReportArgs};
+use crate::error::{Error, Result};
+use crate::image_io::{read_image, rel_mse, write_image, Image};
+use crate::render::{render, Budget};
+use crate::scene::{CameraSettings, SceneSpec};
+use crate::transport::{Algorithm, Settings};
+
+/// The presets a report shows.
+pub const PRESETS: [&str; 4] = ["smallvcm-0", "smallvcm-1", "smallvcm-2", "smallvcm-3"];
+
+/// One rendered cell of the report.
+struct Cell {
+    file: String,
+    iterations: u64,
+    seconds: f64,
+    rel_mse: Option<f64>,
+    mean: f32,
+}
+
+/// Finds `DIR/PRESET-*.pfm` (first in name order).
+fn find_reference(dir: &Path, preset: &str) -> Result<Option<PathBuf>> {
+    let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+    let mut found: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with(&format!("{preset}-")) && n.ends_with(".pfm"))
+        })
+        .collect();
+    found.sort();
+    Ok(found.into_iter().next())
+}
+
+pub fn run(a: &ReportArgs) -> Result<()> {
+    let budget = parse_budget(a.iterations.as_ref(), a.time.as_ref(), 4)?;
+    let (width, height) = parse_resolution(a.resolution.as_deref().unwrap_or("512x512"))?;
+    let threads = parse_threads(a.threads.as_ref())?;
+    let dir = a.output.clone().unwrap_or_else(|| PathBuf::from("report"));
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    if let Some(r) = &a.reference_dir {
+        if !r.is_dir() {
+            return Err(Error::io(r, "reference directory does not exist"));
+        }
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::usage(format!("cannot start {threads} threads: {e}")))?;
+    let settings = Settings::default();
+    let cam = CameraSettings {
+        width,
+        height,
+        projection: crate::camera::Projection::Perspective,
+    };
+    let mut rows = Vec::new();
+    for preset in PRESETS {
+        let scene = SceneSpec::parse(preset)?.build(cam)?;
+        let reference: Option<Image> = match &a.reference_dir {
+            Some(r) => match find_reference(r, preset)? {
+                Some(p) => {
+                    let img = read_image(&p)?;
+                    if img.width as u32 != width || img.height as u32 != height {
+                        return Err(Error::image(
+                            &p,
+                            format!(
+                                "reference is {}x{}, the report renders {width}x{height}",
+                                img.width, img.height
+                            ),
+                        ));
+                    }
+                    Some(img)
+                }
+                None => None,
+            },
+            None => None,
+        };
+        let mut cells = Vec::new();
+        for algo in Algorithm::ALL {
+            let r = pool.install(|| render(&scene, algo, &settings, budget, false));
+            let file = format!("{preset}-{}.png", algo.name());
+            write_image(&dir.join(&file), &r.image)?;
+            let rel = reference
+                .as_ref()
+                .map(|rf| rel_mse(&r.image, rf))
+                .transpose()?;
+            let m = r.image.mean();
+            eprintln!(
+                "{preset} {}: {} iterations in {:.2} s",
+                algo.name(),
+                r.iterations,
+                r.seconds
+            );
+            cells.push(Cell {
+                file,
+                iterations: r.iterations,
+                seconds: r.seconds,
+                rel_mse: rel,
+                mean: (m.x + m.y + m.z) / 3.0,
+            });
+        }
+        rows.push((preset, cells));
+    }
+    let html = page(&rows, budget, width, height, &settings);
+    let index = dir.join("index.html");
+    let tmp = dir.join(".index.html.tmp");
+    std::fs::write(&tmp, html).map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, &index).map_err(|e| Error::io(&index, e))?;
+    eprintln!("report written to {}", index.display());
+    Ok(())
+}
+
+fn page(rows: &[(&str, Vec<Cell>)], budget: Budget, w: u32, h: u32, s: &Settings) -> String {
+    let mut o = String::new();
+    let _ = write!(
+        o,
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>Weld report</title>\n<style>\
+body{{font-family:sans-serif;background:#222;color:#ddd}} table{{border-collapse:collapse}} \
+td,th{{padding:4px;text-align:center;vertical-align:top}} img{{width:256px;image-rendering:pixelated}} \
+.meta{{font-size:12px;color:#aaa}}</style></head><body>\n<h1>Weld: all presets x all algorithms</h1>\n\
+<p>{w}x{h}, budget {} per image; max path length {}, radius factor {}, alpha {}, seed {}.</p>\n<table>\n<tr><th>scene</th>",
+        describe_budget(budget),
+        s.max_path_length,
+        s.radius_factor,
+        s.radius_alpha,
+        s.seed
+    );
+    for a in Algorithm::ALL {
+        let _ = write!(o, "<th>{} ({})</th>", a.name(), a.description());
+    }
+    o.push_str("</tr>\n");
+    for (preset, cells) in rows {
+        let _ = write!(o, "<tr><th>{preset}</th>");
+        for c in cells {
+            let rel = c
+                .rel_mse
+                .map(|r| format!("<br>relMSE {r:.4}"))
+                .unwrap_or_default();
+            let _ = write!(
+                o,
+                "<td><img src=\"{}\" alt=\"{}\"><div class=\"meta\">{} it, {:.2} s, mean {:.4}{}</div></td>",
+                c.file, c.file, c.iterations, c.seconds, c.mean, rel
+            );
+        }
+        o.push_str("</tr>\n");
+    }
+    o.push_str("</table></body></html>\n");
+    o
+}

@@ -1,0 +1,126 @@
+//! Light transport: the algorithms, their technique sets, the MIS weights and the walks.
+//!
+//! - [`Algorithm`]: the names `-a` accepts;
+//! - [`techniques`]: which path sampling techniques each algorithm uses (data, read in
+//!   one place);
+//! - [`mis`]: every MIS formula of the technical report, one function each;
+//! - [`eye_light`], [`path_tracer`]: the unidirectional previews;
+//! - [`vcm`]: the VCM family (lt, ppm, bpm, bpt, vcm) from one light pass and one camera
+//!   pass.
+
+pub mod eye_light;
+pub mod mis;
+pub mod path_tracer;
+pub mod techniques;
+pub mod vcm;
+
+use crate::error::{Error, Result};
+
+/// A rendering algorithm.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Algorithm {
+    /// Eye light: |cos| between the eye ray and the normal (preview).
+    EyeLight,
+    /// Path tracing with next event estimation and MIS.
+    PathTracing,
+    /// Light tracing: light sub-paths connected to the camera.
+    LightTracing,
+    /// Progressive photon mapping.
+    Ppm,
+    /// Bidirectional photon mapping.
+    Bpm,
+    /// Bidirectional path tracing.
+    Bpt,
+    /// Vertex connection and merging.
+    Vcm,
+}
+
+impl Algorithm {
+    pub const ALL: [Algorithm; 7] = [
+        Algorithm::EyeLight,
+        Algorithm::PathTracing,
+        Algorithm::LightTracing,
+        Algorithm::Ppm,
+        Algorithm::Bpm,
+        Algorithm::Bpt,
+        Algorithm::Vcm,
+    ];
+
+    /// The short name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Algorithm::EyeLight => "el",
+            Algorithm::PathTracing => "pt",
+            Algorithm::LightTracing => "lt",
+            Algorithm::Ppm => "ppm",
+            Algorithm::Bpm => "bpm",
+            Algorithm::Bpt => "bpt",
+            Algorithm::Vcm => "vcm",
+        }
+    }
+
+    pub fn description(self) -> &'static str {
+        match self {
+            Algorithm::EyeLight => "eye light (preview)",
+            Algorithm::PathTracing => "path tracing",
+            Algorithm::LightTracing => "light tracing",
+            Algorithm::Ppm => "progressive photon mapping",
+            Algorithm::Bpm => "bidirectional photon mapping",
+            Algorithm::Bpt => "bidirectional path tracing",
+            Algorithm::Vcm => "vertex connection and merging",
+        }
+    }
+
+    pub fn parse(s: &str) -> Result<Algorithm> {
+        Algorithm::ALL
+            .iter()
+            .copied()
+            .find(|a| a.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<_> = Algorithm::ALL.iter().map(|a| a.name()).collect();
+                Error::usage(format!(
+                    "unknown algorithm '{s}' (one of: {})",
+                    names.join(" ")
+                ))
+            })
+    }
+}
+
+/// Settings shared by all algorithms. Defaults follow the spec.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Longest path, in segments (default 10).
+    pub max_path_length: u32,
+    /// Shortest path, in segments (default 0).
+    pub min_path_length: u32,
+    /// Merging radius at the first iteration, relative to the scene radius (default 0.003).
+    pub radius_factor: f32,
+    /// Radius reduction exponent alpha (default 0.75).
+    pub radius_alpha: f32,
+    /// Seed of every random stream (default 1234).
+    pub seed: u64,
+    /// Light sub-paths per iteration (default: the number of pixels).
+    pub light_paths: Option<u32>,
+    /// Exponent of the power heuristic (default 1: the balance heuristic).
+    pub mis_power: f32,
+}
+
+impl Default for Settings {
+    fn default() -> Settings {
+        Settings {
+            max_path_length: 10,
+            min_path_length: 0,
+            radius_factor: 0.003,
+            radius_alpha: 0.75,
+            seed: 1234,
+            light_paths: None,
+            mis_power: 1.0,
+        }
+    }
+}
+
+/// Stream identifiers that keep the random numbers of different walks independent.
+pub(crate) mod streams {
+    pub const CAMERA: u64 = 0x0C;
+    pub const LIGHT: u64 = 0x11;
+}

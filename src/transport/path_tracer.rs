@@ -1,0 +1,126 @@
+//! Path tracing with next event estimation, combined with BSDF sampling by multiple
+//! importance sampling (the power heuristic with exponent `Settings::mis_power`; 1 is
+//! the balance heuristic).
+//!
+//! Path lengths count segments: a directly visible light has length 1. Russian roulette
+//! uses the spec's continuation probability. Surfaces that emit and reflect (the furnace)
+//! add their emission and scatter on.
+
+use crate::bsdf::{Bsdf, Transport};
+use crate::math::rng::Rng;
+use crate::math::{pdf_a_to_w, Rgb, Vec2};
+use crate::scene::Scene;
+
+use super::{streams, Settings};
+
+/// Power-heuristic weight of a technique with pdf `a` against one with pdf `b`.
+#[inline]
+fn mis2(a: f32, b: f32, beta: f32) -> f32 {
+    if beta == 1.0 {
+        a / (a + b)
+    } else {
+        let (a, b) = (a.powf(beta), b.powf(beta));
+        a / (a + b)
+    }
+}
+
+/// One jittered path-traced sample for pixel `(x, y)`.
+pub fn sample_pixel(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y: u32) -> Rgb {
+    let cam = &scene.camera;
+    let index = (y * cam.width + x) as u64;
+    let mut rng = Rng::new(settings.seed ^ streams::CAMERA, iteration as u64, index);
+    let raster = Vec2::new(x as f32, y as f32) + rng.next_vec2();
+    let mut ray = cam.generate_ray(raster);
+    let beta = settings.mis_power;
+    let pick = scene.light_pick_prob();
+
+    let mut throughput = Rgb::ONE;
+    let mut color = Rgb::ZERO;
+    // Solid-angle pdf of the last BSDF sample, and whether it was a delta lobe (no MIS).
+    let mut last_pdf_w = 1.0f32;
+    let mut last_delta = true;
+    let mut length = 1u32;
+    loop {
+        let Some(hit) = scene.intersect(&ray) else {
+            // Escaped: the environment light, if any.
+            if let Some(bg) = scene.background {
+                if length >= settings.min_path_length {
+                    if let Some(r) = scene.lights[bg as usize].radiance(&scene.sphere, ray.dir) {
+                        let w = if length > 1 && !last_delta {
+                            mis2(last_pdf_w, r.direct_pdf_a * pick, beta)
+                        } else {
+                            1.0
+                        };
+                        color += throughput * r.radiance * w;
+                    }
+                }
+            }
+            break;
+        };
+
+        // Emission of a hit area light, weighted against next event estimation.
+        if let Some(light_id) = hit.light {
+            if length >= settings.min_path_length {
+                if let Some(r) = scene.lights[light_id as usize].radiance(&scene.sphere, ray.dir) {
+                    let w = if length > 1 && !last_delta {
+                        let cos = hit.point.normal.dot(-ray.dir);
+                        let light_pdf_w = pdf_a_to_w(r.direct_pdf_a, hit.t, cos) * pick;
+                        mis2(last_pdf_w, light_pdf_w, beta)
+                    } else {
+                        1.0
+                    };
+                    color += throughput * r.radiance * w;
+                }
+            }
+        }
+        if length >= settings.max_path_length {
+            break;
+        }
+        let material = &scene.materials[hit.material as usize];
+        let Some(bsdf) = Bsdf::new(material, ray.dir, hit.point.normal, Transport::Radiance) else {
+            break;
+        };
+        let cont = bsdf.continuation_prob();
+        if cont == 0.0 {
+            break;
+        }
+        let p = hit.point.position;
+        let n = hit.point.normal;
+
+        // Next event estimation.
+        if !bsdf.is_delta() && length + 1 >= settings.min_path_length {
+            let light_id = scene.pick_light(rng.next_f32());
+            let light = &scene.lights[light_id as usize];
+            let u = rng.next_vec2();
+            if let Some(ill) = light.illuminate(&scene.sphere, p, u) {
+                if let Some(e) = bsdf.evaluate(ill.dir_to_light) {
+                    let w = if light.is_delta() {
+                        1.0
+                    } else {
+                        mis2(ill.direct_pdf_w * pick, e.pdf_fwd_w * cont, beta)
+                    };
+                    let contrib = ill.radiance * e.f * (w * e.cos_gen / (pick * ill.direct_pdf_w));
+                    if contrib != Rgb::ZERO && !scene.occluded(p, n, ill.dir_to_light, ill.distance)
+                    {
+                        color += throughput * contrib;
+                    }
+                }
+            }
+        }
+
+        // Continue the walk.
+        let Some(s) = bsdf.sample(rng.next_vec3()) else {
+            break;
+        };
+        if cont < 1.0 && rng.next_f32() >= cont {
+            break;
+        }
+        let pdf = s.pdf_fwd_w * cont;
+        last_pdf_w = pdf;
+        last_delta = s.lobe.is_delta();
+        throughput *= s.f * (s.cos_gen / pdf);
+        ray = Scene::spawn_ray(p, n, s.dir);
+        length += 1;
+    }
+    color
+}

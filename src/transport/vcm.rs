@@ -1,0 +1,606 @@
+//! The VCM family (lt, ppm, bpm, bpt, vcm) from one light pass and one camera pass
+//! [tech. rep. 2.3].
+//!
+//! Stage 1, [`trace_light_paths`]: trace all light sub-paths, connect their non-specular
+//! vertices to the camera (t = 1), store them; then build the hash grid over them.
+//! Stage 2, [`trace_camera_path`]: one camera sub-path per pixel with emitter hits
+//! (s = 0), next event (s = 1), connection to the vertices of this pixel's light
+//! sub-path, and merging with all stored vertices within the radius.
+//!
+//! Which of these run is read from [`Techniques`] only. All weights come from
+//! [`super::mis`].
+
+use rayon::prelude::*;
+
+use crate::accel::hash_grid::HashGrid;
+use crate::bsdf::{Bsdf, Transport};
+use crate::camera::Camera;
+use crate::math::rng::Rng;
+use crate::math::{pdf_w_to_a, Rgb, Vec2, Vec3};
+use crate::scene::Scene;
+
+use super::mis::{self, MisFactors, SubPathMis};
+use super::techniques::{EmitterHit, Merging, Techniques};
+use super::{streams, Algorithm, Settings};
+
+/// A stored light sub-path vertex (not the vertex on the light itself).
+#[derive(Clone, Copy, Debug)]
+pub struct LightVertex<'s> {
+    pub position: Vec3,
+    /// Path throughput divided by the path pdf, up to and including this vertex.
+    pub throughput: Rgb,
+    /// Number of segments from the light to this vertex.
+    pub length: u32,
+    pub bsdf: Bsdf<'s>,
+    pub mis: SubPathMis,
+}
+
+/// The state of a random walk (light or camera sub-path).
+#[derive(Clone, Copy, Debug)]
+struct Walk {
+    origin: Vec3,
+    /// Geometric normal at `origin` (zero at the start, where no offset is needed).
+    origin_normal: Vec3,
+    dir: Vec3,
+    throughput: Rgb,
+    /// Segments so far, including the one being traced.
+    length: u32,
+    mis: SubPathMis,
+    /// The first segment's pdf has a distance factor (finite light or camera).
+    finite_start: bool,
+    /// Every scattering so far was specular.
+    specular_path: bool,
+}
+
+/// What one iteration needs from the outside.
+pub struct Iteration<'s> {
+    pub scene: &'s Scene,
+    pub techniques: Techniques,
+    pub settings: &'s Settings,
+    pub factors: MisFactors,
+    pub radius: f32,
+    pub iteration: u32,
+    pub n_light: u32,
+}
+
+/// Contributions of one light-to-camera connection, to be added to a pixel.
+pub type Splat = (u32, Rgb);
+
+/// The light pass's output.
+pub struct LightPass<'s> {
+    pub vertices: Vec<LightVertex<'s>>,
+    /// `path_ends[i]`: one past the last vertex of light sub-path i in `vertices`.
+    pub path_ends: Vec<u32>,
+    pub splats: Vec<Splat>,
+}
+
+/// Merging radius at iteration i: r_0 / (i + 1)^((1 - alpha) / 2).
+pub fn radius(scene: &Scene, settings: &Settings, iteration: u32) -> f32 {
+    let r0 = settings.radius_factor * scene.sphere.radius;
+    let r = r0 / ((iteration as f32 + 1.0).powf(0.5 * (1.0 - settings.radius_alpha)));
+    r.max(1e-7)
+}
+
+impl<'s> Iteration<'s> {
+    pub fn new(
+        scene: &'s Scene,
+        algorithm: Algorithm,
+        settings: &'s Settings,
+        iteration: u32,
+    ) -> Option<Iteration<'s>> {
+        let techniques = Techniques::of(algorithm)?;
+        let n_pixels = scene.camera.width * scene.camera.height;
+        let n_light = settings.light_paths.unwrap_or(n_pixels).max(1);
+        let radius = radius(scene, settings, iteration);
+        let factors = MisFactors::new(
+            settings.mis_power,
+            n_light as f32,
+            radius,
+            techniques.vertex_connection(),
+            techniques.vertex_merging(),
+        );
+        Some(Iteration {
+            scene,
+            techniques,
+            settings,
+            factors,
+            radius,
+            iteration,
+            n_light,
+        })
+    }
+}
+
+/// Renders one iteration of a VCM-family algorithm into `pixels` (overwritten).
+pub fn render_iteration(
+    scene: &Scene,
+    algorithm: Algorithm,
+    settings: &Settings,
+    iteration: u32,
+    pixels: &mut [Rgb],
+) {
+    let Some(it) = Iteration::new(scene, algorithm, settings, iteration) else {
+        return;
+    };
+    let light = trace_light_paths(&it);
+    let grid = if it.techniques.merging != Merging::Off {
+        let positions: Vec<Vec3> = light.vertices.iter().map(|v| v.position).collect();
+        Some(HashGrid::build(&positions, it.radius))
+    } else {
+        None
+    };
+    let w = scene.camera.width as usize;
+    if it.techniques.traces_camera_paths() {
+        pixels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+            for (x, px) in row.iter_mut().enumerate() {
+                let index = (y * w + x) as u32;
+                *px = trace_camera_path(&it, &light, grid.as_ref(), index);
+            }
+        });
+    } else {
+        pixels.fill(Rgb::ZERO);
+    }
+    for &(p, c) in &light.splats {
+        pixels[p as usize] += c;
+    }
+}
+
+/// Number of light sub-paths traced by one parallel task (fixed, so the output order does
+/// not depend on the thread count).
+const LIGHT_CHUNK: u32 = 256;
+
+/// Stage 1: traces all light sub-paths [tech. rep. 2.3].
+pub fn trace_light_paths<'s>(it: &Iteration<'s>) -> LightPass<'s> {
+    let chunks: Vec<u32> = (0..it.n_light.div_ceil(LIGHT_CHUNK)).collect();
+    let parts: Vec<LightPass<'s>> = chunks
+        .par_iter()
+        .map(|&c| {
+            let mut part = LightPass {
+                vertices: Vec::new(),
+                path_ends: Vec::new(),
+                splats: Vec::new(),
+            };
+            let end = ((c + 1) * LIGHT_CHUNK).min(it.n_light);
+            for i in c * LIGHT_CHUNK..end {
+                trace_light_path(it, i, &mut part.vertices, &mut part.splats);
+                part.path_ends.push(part.vertices.len() as u32);
+            }
+            part
+        })
+        .collect();
+    let total: usize = parts.iter().map(|p| p.vertices.len()).sum();
+    let mut out = LightPass {
+        vertices: Vec::with_capacity(total),
+        path_ends: Vec::with_capacity(it.n_light as usize),
+        splats: Vec::new(),
+    };
+    for part in parts {
+        let base = out.vertices.len() as u32;
+        out.path_ends
+            .extend(part.path_ends.iter().map(|e| e + base));
+        out.vertices.extend(part.vertices);
+        out.splats.extend(part.splats);
+    }
+    out
+}
+
+/// Traces light sub-path `index`, appending its stored vertices and camera splats.
+fn trace_light_path<'s>(
+    it: &Iteration<'s>,
+    index: u32,
+    vertices: &mut Vec<LightVertex<'s>>,
+    splats: &mut Vec<Splat>,
+) {
+    let scene = it.scene;
+    let settings = it.settings;
+    let f = &it.factors;
+    let mut rng = Rng::new(
+        settings.seed ^ streams::LIGHT,
+        it.iteration as u64,
+        index as u64,
+    );
+
+    // Start on a light [tech. rep. (31)-(33), (48)-(50)].
+    let pick = scene.light_pick_prob();
+    let light = &scene.lights[scene.pick_light(rng.next_f32()) as usize];
+    let u_dir = rng.next_vec2();
+    let u_pos = rng.next_vec2();
+    let e = light.emit(&scene.sphere, u_dir, u_pos);
+    let emission_pdf_w = e.emission_pdf_w * pick;
+    let direct_pdf = e.direct_pdf_a * pick;
+    if !(emission_pdf_w > 0.0) {
+        return;
+    }
+    let mut walk = Walk {
+        origin: e.position,
+        origin_normal: Vec3::ZERO,
+        dir: e.dir,
+        throughput: e.energy / emission_pdf_w,
+        length: 1,
+        mis: SubPathMis::light_start(
+            f,
+            direct_pdf,
+            emission_pdf_w,
+            e.cos_at_light,
+            light.is_delta(),
+            light.is_finite(),
+        ),
+        finite_start: light.is_finite(),
+        specular_path: true,
+    };
+
+    loop {
+        let ray = if walk.length == 1 {
+            crate::geometry::Ray::new(walk.origin, walk.dir)
+        } else {
+            Scene::spawn_ray(walk.origin, walk.origin_normal, walk.dir)
+        };
+        let Some(hit) = scene.intersect(&ray) else {
+            break;
+        };
+        let material = &scene.materials[hit.material as usize];
+        let Some(bsdf) = Bsdf::new(material, ray.dir, hit.point.normal, Transport::Importance)
+        else {
+            break;
+        };
+        walk.mis.arrive(
+            f,
+            hit.t,
+            bsdf.cos_theta_fix(),
+            walk.length > 1 || walk.finite_start,
+        );
+        let position = hit.point.position;
+
+        if !bsdf.is_delta() {
+            if it.techniques.stores_light_vertices() {
+                vertices.push(LightVertex {
+                    position,
+                    throughput: walk.throughput,
+                    length: walk.length,
+                    bsdf,
+                    mis: walk.mis,
+                });
+            }
+            if it.techniques.light_to_camera && walk.length + 1 >= settings.min_path_length {
+                if let Some(s) = connect_to_camera(it, &walk, position, &bsdf) {
+                    splats.push(s);
+                }
+            }
+        }
+        if walk.length + 2 > settings.max_path_length {
+            break;
+        }
+        if !scatter(f, &bsdf, position, &mut walk, &mut rng, false) {
+            break;
+        }
+    }
+}
+
+/// Light vertex to camera (t = 1) [tech. rep. (46), (47)].
+fn connect_to_camera(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf) -> Option<Splat> {
+    let scene = it.scene;
+    let camera: &Camera = &scene.camera;
+    let proj = camera.project(position)?;
+    let e = bsdf.evaluate(proj.dir_to_camera)?;
+    let light_rev_w = e.pdf_rev_w * bsdf.continuation_prob();
+    // Density of the camera sampling this point, per unit area [tech. rep. (31)].
+    let camera_pdf_a = camera.image_to_surface(&proj, e.cos_gen);
+    let w = if it.techniques.weighted() {
+        mis::light_to_camera_weight(&it.factors, &walk.mis, camera_pdf_a, light_rev_w)
+    } else {
+        1.0
+    };
+    // Dividing by the surface-to-image factor turns the area pdf into the image-plane
+    // measure of the pixel integral; n_light samples take part.
+    let contrib = walk.throughput * e.f * (w * camera_pdf_a / it.factors.n_light);
+    if contrib == Rgb::ZERO {
+        return None;
+    }
+    if scene.occluded(position, bsdf.normal(), proj.dir_to_camera, proj.distance) {
+        return None;
+    }
+    Some((camera.pixel_index(proj.raster) as u32, contrib))
+}
+
+/// Samples the next direction, applies Russian roulette and advances the MIS quantities
+/// [tech. rep. (34)-(36), (53)-(55)]. With `delta_only` the walk continues only through
+/// the specular lobes (progressive photon mapping). False when the walk ends.
+fn scatter(
+    f: &MisFactors,
+    bsdf: &Bsdf,
+    position: Vec3,
+    walk: &mut Walk,
+    rng: &mut Rng,
+    delta_only: bool,
+) -> bool {
+    let mut rnd = rng.next_vec3();
+    let mut selection = 1.0;
+    if delta_only {
+        // Delta lobes come last in the selection order: map rnd.z into their range.
+        let pd = bsdf.delta_probability();
+        if pd <= 0.0 {
+            return false;
+        }
+        rnd.z = (1.0 - pd) + rnd.z * pd;
+        selection = pd;
+    }
+    let Some(s) = bsdf.sample(rnd) else {
+        return false;
+    };
+    let cont = bsdf.continuation_prob();
+    if rng.next_f32() > cont {
+        return false;
+    }
+    let pdf_fwd_w = s.pdf_fwd_w / selection * cont;
+    let pdf_rev_w = s.pdf_rev_w / selection * cont;
+    if s.lobe.is_delta() {
+        walk.mis.scatter_specular(f, s.cos_gen);
+    } else {
+        walk.mis.scatter(f, s.cos_gen, pdf_fwd_w, pdf_rev_w);
+        walk.specular_path = false;
+    }
+    walk.throughput *= s.f * (s.cos_gen / pdf_fwd_w);
+    walk.origin = position;
+    walk.origin_normal = bsdf.normal();
+    walk.dir = s.dir;
+    walk.length += 1;
+    true
+}
+
+/// Stage 2: the camera sub-path of pixel `index` and everything joined to it.
+pub fn trace_camera_path(
+    it: &Iteration,
+    light: &LightPass,
+    grid: Option<&HashGrid>,
+    index: u32,
+) -> Rgb {
+    let scene = it.scene;
+    let settings = it.settings;
+    let f = &it.factors;
+    let t = &it.techniques;
+    let cam = &scene.camera;
+    let mut rng = Rng::new(
+        settings.seed ^ streams::CAMERA,
+        it.iteration as u64,
+        index as u64,
+    );
+    let (x, y) = (index % cam.width, index / cam.width);
+    let raster = Vec2::new(x as f32, y as f32) + rng.next_vec2();
+    let primary = cam.generate_ray(raster);
+    let mut walk = Walk {
+        origin: primary.origin,
+        origin_normal: Vec3::ZERO,
+        dir: primary.dir,
+        throughput: Rgb::ONE,
+        length: 1,
+        mis: SubPathMis::camera_start(f, cam.pdf_w(primary.dir)),
+        finite_start: cam.is_finite(),
+        specular_path: true,
+    };
+    let mut color = Rgb::ZERO;
+    let ppm = t.merging == Merging::FirstNonSpecularUnweighted;
+
+    loop {
+        let ray = if walk.length == 1 {
+            primary
+        } else {
+            Scene::spawn_ray(walk.origin, walk.origin_normal, walk.dir)
+        };
+        let Some(hit) = scene.intersect(&ray) else {
+            // The environment light: s = 0 in solid-angle measure [tech. rep. 5.1].
+            if let Some(bg) = scene.background {
+                if walk.length >= settings.min_path_length {
+                    color += walk.throughput * emitter_contribution(it, &walk, bg, ray.dir, None);
+                }
+            }
+            break;
+        };
+        let material = &scene.materials[hit.material as usize];
+        let Some(bsdf) = Bsdf::new(material, ray.dir, hit.point.normal, Transport::Radiance) else {
+            break;
+        };
+        walk.mis.arrive(
+            f,
+            hit.t,
+            bsdf.cos_theta_fix(),
+            walk.length > 1 || walk.finite_start,
+        );
+        let position = hit.point.position;
+
+        // s = 0: the camera sub-path hit an emitter.
+        if let Some(light_id) = hit.light {
+            if walk.length >= settings.min_path_length {
+                color += walk.throughput
+                    * emitter_contribution(it, &walk, light_id, ray.dir, Some(hit.t));
+            }
+        }
+        if walk.length >= settings.max_path_length {
+            break;
+        }
+
+        if !bsdf.is_delta() {
+            // s = 1: next event estimation.
+            if t.next_event && walk.length + 1 >= settings.min_path_length {
+                color += walk.throughput * next_event(it, &walk, position, &bsdf, &mut rng);
+            }
+            // s > 1, t > 1: connect to the vertices of this pixel's light sub-path.
+            if t.connection {
+                let p = (index % it.n_light) as usize;
+                let start = if p == 0 {
+                    0
+                } else {
+                    light.path_ends[p - 1] as usize
+                };
+                let end = light.path_ends[p] as usize;
+                for lv in &light.vertices[start..end] {
+                    let total = lv.length + 1 + walk.length;
+                    if total < settings.min_path_length {
+                        continue;
+                    }
+                    if total > settings.max_path_length {
+                        break;
+                    }
+                    color +=
+                        walk.throughput * lv.throughput * connect(it, &walk, position, &bsdf, lv);
+                }
+            }
+            // Vertex merging with every stored light vertex within the radius.
+            if let Some(grid) = grid {
+                let mut sum = Rgb::ZERO;
+                grid.query(position, |i| {
+                    sum += merge(it, &walk, &bsdf, &light.vertices[i]);
+                });
+                color += walk.throughput * sum * f.vm_normalization;
+            }
+        }
+        if !scatter(
+            f,
+            &bsdf,
+            position,
+            &mut walk,
+            &mut rng,
+            ppm && !bsdf.is_delta(),
+        ) {
+            break;
+        }
+    }
+    color
+}
+
+/// Emission received by a camera sub-path that hit light `light_id` (at distance `dist`
+/// for area lights, `None` for the environment), weighted [tech. rep. (42), (43)].
+fn emitter_contribution(
+    it: &Iteration,
+    walk: &Walk,
+    light_id: u32,
+    dir: Vec3,
+    dist: Option<f32>,
+) -> Rgb {
+    let scene = it.scene;
+    let _ = dist;
+    let Some(r) = scene.lights[light_id as usize].radiance(&scene.sphere, dir) else {
+        return Rgb::ZERO;
+    };
+    let w = match it.techniques.emitter_hit {
+        EmitterHit::Off => 0.0,
+        EmitterHit::SpecularPathsOnly => {
+            if walk.specular_path {
+                1.0
+            } else {
+                0.0
+            }
+        }
+        EmitterHit::Weighted => {
+            if walk.length == 1 {
+                1.0 // directly visible: no other technique samples it
+            } else {
+                let pick = scene.light_pick_prob();
+                mis::emitter_hit_weight(
+                    &it.factors,
+                    &walk.mis,
+                    r.direct_pdf_a * pick,
+                    r.emission_pdf_w * pick,
+                )
+            }
+        }
+    };
+    r.radiance * w
+}
+
+/// s = 1: next event estimation [tech. rep. (44), (45)].
+fn next_event(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf, rng: &mut Rng) -> Rgb {
+    let scene = it.scene;
+    let pick = scene.light_pick_prob();
+    let light = &scene.lights[scene.pick_light(rng.next_f32()) as usize];
+    let u = rng.next_vec2();
+    let Some(ill) = light.illuminate(&scene.sphere, position, u) else {
+        return Rgb::ZERO;
+    };
+    let Some(e) = bsdf.evaluate(ill.dir_to_light) else {
+        return Rgb::ZERO;
+    };
+    let cont = bsdf.continuation_prob();
+    // A delta light can never be hit by BSDF sampling.
+    let bsdf_fwd_w = if light.is_delta() {
+        0.0
+    } else {
+        e.pdf_fwd_w * cont
+    };
+    let bsdf_rev_w = e.pdf_rev_w * cont;
+    let w = mis::next_event_weight(
+        &it.factors,
+        &walk.mis,
+        bsdf_fwd_w,
+        bsdf_rev_w,
+        ill.direct_pdf_w * pick,
+        ill.emission_pdf_w * pick,
+        ill.cos_at_light,
+        e.cos_gen,
+    );
+    let contrib = ill.radiance * e.f * (w * e.cos_gen / (pick * ill.direct_pdf_w));
+    if contrib == Rgb::ZERO
+        || scene.occluded(position, bsdf.normal(), ill.dir_to_light, ill.distance)
+    {
+        return Rgb::ZERO;
+    }
+    contrib
+}
+
+/// s > 1, t > 1: connects camera vertex `position` to light vertex `lv`
+/// [tech. rep. (40), (41)]. Returns the contribution without the two throughputs.
+fn connect(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf, lv: &LightVertex) -> Rgb {
+    let to_light = lv.position - position;
+    let dist2 = to_light.length_squared();
+    let dist = dist2.sqrt();
+    if !(dist > 0.0) {
+        return Rgb::ZERO;
+    }
+    let dir = to_light / dist;
+    let Some(ce) = bsdf.evaluate(dir) else {
+        return Rgb::ZERO;
+    };
+    let Some(le) = lv.bsdf.evaluate(-dir) else {
+        return Rgb::ZERO;
+    };
+    let camera_cont = bsdf.continuation_prob();
+    let light_cont = lv.bsdf.continuation_prob();
+    let camera_fwd_a = pdf_w_to_a(ce.pdf_fwd_w * camera_cont, dist, le.cos_gen);
+    let light_fwd_a = pdf_w_to_a(le.pdf_fwd_w * light_cont, dist, ce.cos_gen);
+    let w = mis::connection_weight(
+        &it.factors,
+        &lv.mis,
+        &walk.mis,
+        camera_fwd_a,
+        light_fwd_a,
+        le.pdf_rev_w * light_cont,
+        ce.pdf_rev_w * camera_cont,
+    );
+    let g = le.cos_gen * ce.cos_gen / dist2;
+    let contrib = ce.f * le.f * (w * g);
+    if contrib == Rgb::ZERO || it.scene.occluded(position, bsdf.normal(), dir, dist) {
+        return Rgb::ZERO;
+    }
+    contrib
+}
+
+/// Merges camera vertex (with `bsdf`) with light vertex `lv` [tech. rep. (38), (39)].
+/// Returns the contribution without the camera throughput and the normalisation.
+fn merge(it: &Iteration, walk: &Walk, bsdf: &Bsdf, lv: &LightVertex) -> Rgb {
+    let total = walk.length + lv.length;
+    if total > it.settings.max_path_length || total < it.settings.min_path_length {
+        return Rgb::ZERO;
+    }
+    let Some(e) = bsdf.evaluate(lv.bsdf.world_dir_fix()) else {
+        return Rgb::ZERO;
+    };
+    let w = if it.techniques.weighted() {
+        let camera_fwd_w = e.pdf_fwd_w * bsdf.continuation_prob();
+        // The reverse continuation comes from the light vertex: it would govern the light
+        // walk had it continued.
+        let camera_rev_w = e.pdf_rev_w * lv.bsdf.continuation_prob();
+        mis::merge_weight(&it.factors, &lv.mis, &walk.mis, camera_fwd_w, camera_rev_w)
+    } else {
+        1.0
+    };
+    e.f * lv.throughput * w
+}
