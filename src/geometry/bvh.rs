@@ -1,21 +1,23 @@
 //! Bounding volume hierarchy over all primitives of a scene.
 //!
 //! [`Bvh::build`] runs a binned surface-area-heuristic (SAH) build and flattens the tree
-//! into an array of 32-byte nodes in depth-first order (the left child of an interior
-//! node directly follows it; the node stores the index of its right child). The BVH owns
-//! a copy of the shapes reordered so that each leaf's primitives are contiguous, plus the
-//! map back to the caller's indices.
+//! into an array of 32-byte nodes. The two children of an interior node are stored side
+//! by side in one 64-byte-aligned pair (one cache line), so traversal tests both child
+//! boxes with a single memory access and descends into the nearer one first. The BVH
+//! owns a copy of the shapes reordered so that each leaf's primitives are contiguous,
+//! plus the map back to the caller's indices.
 //!
 //! Traversal ([`Bvh::intersect`], [`Bvh::occluded`]) uses a precomputed inverse ray
-//! direction, a slab test that tolerates zero direction components (the `0 * inf = NaN`
-//! produced by a ray lying in a slab plane is ignored instead of poisoning the interval)
-//! and is made conservative with pbrt's `1 + 2 * gamma(3)` factor, a front-to-back order
-//! chosen from the sign of the ray direction on each node's split axis, a fixed-size
-//! stack, and shrinks the search interval as hits are found.
+//! direction and a slab test that tolerates zero direction components (the `0 * inf =
+//! NaN` produced by a ray lying in a slab plane is ignored instead of poisoning the
+//! interval), made conservative with pbrt's `1 + 2 * gamma(3)` factor. Children are
+//! visited in the order of their entry distances, a fixed-size stack holds the far
+//! child with its entry distance (skipped on pop once a closer hit is known), and the
+//! search interval shrinks as hits are found.
 //!
 //! The build is deterministic: large subtrees are built in parallel with rayon, but each
-//! subtree depends only on its own primitives, so the nodes are identical whatever the
-//! thread count.
+//! subtree depends only on its own primitives and the pieces are joined in a fixed
+//! order, so the nodes are identical whatever the thread count.
 
 use super::{Aabb, Hit, Ray, Shape};
 use crate::math::Vec3;
@@ -37,7 +39,7 @@ const SAH_MAX_DEPTH: u32 = 32;
 const STACK_SIZE: usize = 64;
 /// Subtrees with at least this many primitives are built with `rayon::join`.
 const PAR_THRESHOLD: usize = 4096;
-/// Most primitives indexed (node offsets are `u32`; there are at most `2n - 1` nodes).
+/// Most primitives indexed (node offsets are `u32`).
 const MAX_PRIMS: usize = (u32::MAX / 2) as usize;
 /// Relative padding of primitive boxes: covers rounding in the primitive tests, which may
 /// accept a hit a few ulps outside the exact bounds.
@@ -48,46 +50,49 @@ const GAMMA3: f32 = 3.0 * (f32::EPSILON * 0.5) / (1.0 - 3.0 * (f32::EPSILON * 0.
 /// Scale of the far slab distance that keeps the box test conservative under rounding.
 const FAR_SCALE: f32 = 1.0 + 2.0 * GAMMA3;
 
-/// Meta field: `count << 2 | axis`; `count == 0` marks an interior node.
-const AXIS_MASK: u32 = 3;
-const COUNT_SHIFT: u32 = 2;
-
 /// A flattened BVH node (32 bytes).
 ///
-/// Leaf: `offset` is the first primitive in [`Bvh::shapes`], `meta >> 2` the count (>= 1).
-/// Interior: the left child is the next node, `offset` is the right child's index and
-/// `meta & 3` the split axis (the left child holds the smaller centroids on it).
+/// Leaf (`count >= 1`): `offset` is the first of its `count` primitives in
+/// [`Bvh::shapes`]. Interior (`count == 0`): `offset` is the index of the pair holding
+/// its two children in [`Bvh::pairs`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(32))]
 struct Node {
     min: [f32; 3],
     offset: u32,
     max: [f32; 3],
-    meta: u32,
+    count: u32,
 }
 
+/// The two children of an interior node: one cache line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+struct NodePair([Node; 2]);
+
 impl Node {
-    fn leaf(lo: Vec3, hi: Vec3, first: usize, count: usize) -> Node {
+    const EMPTY: Node = Node {
+        min: [f32::INFINITY; 3],
+        offset: 0,
+        max: [f32::NEG_INFINITY; 3],
+        count: 0,
+    };
+
+    fn leaf(info: &NodeInfo, first: usize, count: usize) -> Node {
         Node {
-            min: lo.to_array(),
+            min: info.lo.to_array(),
             offset: first as u32,
-            max: hi.to_array(),
-            meta: (count as u32) << COUNT_SHIFT,
+            max: info.hi.to_array(),
+            count: count as u32,
         }
     }
 
-    fn interior(lo: Vec3, hi: Vec3, axis: usize) -> Node {
+    fn interior(info: &NodeInfo, pair: usize) -> Node {
         Node {
-            min: lo.to_array(),
-            offset: 0,
-            max: hi.to_array(),
-            meta: axis as u32 & AXIS_MASK,
+            min: info.lo.to_array(),
+            offset: pair as u32,
+            max: info.hi.to_array(),
+            count: 0,
         }
-    }
-
-    #[inline(always)]
-    fn count(&self) -> usize {
-        (self.meta >> COUNT_SHIFT) as usize
     }
 }
 
@@ -105,7 +110,10 @@ impl Node {
 /// are ignored.
 #[derive(Clone, Debug)]
 pub struct Bvh {
-    nodes: Vec<Node>,
+    /// The root (meaningless when `shapes` is empty).
+    root: Node,
+    /// Child pairs of the interior nodes.
+    pairs: Vec<NodePair>,
     /// The shapes in leaf order.
     shapes: Vec<Shape>,
     /// `orig[i]` is the index in the caller's slice of `shapes[i]`.
@@ -157,12 +165,9 @@ fn prim_ref(i: usize, s: &Shape) -> Option<PrimRef> {
     let b = tight_bounds(s);
     let big = Vec3::splat(f32::MAX);
     let pad = b.min.abs().max(b.max.abs()) * PAD_REL;
-    // `+ 0.0` turns -0.0 into +0.0: a zero-direction ray on the plane of a +0.0 bound
-    // computes `0 * inf = NaN`, which the slab test ignores, while `-0 * inf = -inf`
-    // would wrongly cull it.
     Some(PrimRef {
-        lo: (b.min - pad).max(-big) + Vec3::ZERO,
-        hi: (b.max + pad).min(big) + Vec3::ZERO,
+        lo: (b.min - pad).max(-big),
+        hi: (b.max + pad).min(big),
         idx: i as u32,
     })
 }
@@ -236,11 +241,8 @@ fn bin_of(c: f32, lo: f32, scale: f32, bins: usize) -> usize {
 
 enum Split {
     Leaf,
-    /// `refs[..mid]` go left, `refs[mid..]` right; `axis` orders the children.
-    At {
-        mid: usize,
-        axis: usize,
-    },
+    /// `refs[..mid]` go left, `refs[mid..]` right.
+    At(usize),
 }
 
 /// In-place partition; returns the number of elements satisfying `pred` (moved first).
@@ -278,7 +280,7 @@ fn median_split(refs: &mut [PrimRef], info: &NodeInfo) -> Split {
             .total_cmp(&b.centroid()[axis])
             .then(a.idx.cmp(&b.idx))
     });
-    Split::At { mid, axis }
+    Split::At(mid)
 }
 
 /// Chooses how to split a node (binned SAH) and partitions `refs` accordingly.
@@ -359,71 +361,82 @@ fn split(refs: &mut [PrimRef], info: &NodeInfo, depth: u32) -> Split {
         // Cannot happen (both sides were counted non-empty), but never loop forever.
         return median_split(refs, info);
     }
-    Split::At { mid, axis }
+    Split::At(mid)
 }
 
 /// Builds the subtree over `refs` (whose first element is primitive `first` of the final
-/// order) into `out`, depth-first; child offsets are relative to the start of `out`.
-fn build_seq(refs: &mut [PrimRef], first: usize, depth: u32, out: &mut Vec<Node>) {
+/// order), appending the child pairs of its interior nodes to `pairs` depth-first, and
+/// returns its root. Pair offsets are relative to the start of `pairs`.
+fn build_seq(refs: &mut [PrimRef], first: usize, depth: u32, pairs: &mut Vec<NodePair>) -> Node {
     let info = measure(refs);
     match split(refs, &info, depth) {
-        Split::Leaf => out.push(Node::leaf(info.lo, info.hi, first, refs.len())),
-        Split::At { mid, axis } => {
-            let at = out.len();
-            out.push(Node::interior(info.lo, info.hi, axis));
+        Split::Leaf => Node::leaf(&info, first, refs.len()),
+        Split::At(mid) => {
+            let at = pairs.len();
+            pairs.push(NodePair([Node::EMPTY; 2]));
             let (l, r) = refs.split_at_mut(mid);
-            build_seq(l, first, depth + 1, out);
-            out[at].offset = out.len() as u32;
-            build_seq(r, first + mid, depth + 1, out);
+            let left = build_seq(l, first, depth + 1, pairs);
+            let right = build_seq(r, first + mid, depth + 1, pairs);
+            pairs[at] = NodePair([left, right]);
+            Node::interior(&info, at)
         }
     }
 }
 
 /// The top of the tree, built in parallel; flattened afterwards in a fixed order.
 enum Subtree {
-    /// A subtree in depth-first order with offsets relative to its first node.
-    Flat(Vec<Node>),
-    Split(Node, Box<(Subtree, Subtree)>),
+    /// A finished subtree: its root and its pairs, with offsets relative to its first pair.
+    Flat(Node, Vec<NodePair>),
+    /// An interior node whose children were built independently.
+    Split(NodeInfo, Box<(Subtree, Subtree)>),
 }
 
 fn build_par(refs: &mut [PrimRef], first: usize, depth: u32) -> Subtree {
     if refs.len() < PAR_THRESHOLD {
-        let mut out = Vec::with_capacity(refs.len().div_ceil(2) * 2);
-        build_seq(refs, first, depth, &mut out);
-        return Subtree::Flat(out);
+        let mut pairs = Vec::with_capacity(refs.len() / 2);
+        let root = build_seq(refs, first, depth, &mut pairs);
+        return Subtree::Flat(root, pairs);
     }
     let info = measure(refs);
     match split(refs, &info, depth) {
-        Split::Leaf => Subtree::Flat(vec![Node::leaf(info.lo, info.hi, first, refs.len())]),
-        Split::At { mid, axis } => {
+        Split::Leaf => Subtree::Flat(Node::leaf(&info, first, refs.len()), Vec::new()),
+        Split::At(mid) => {
             let (l, r) = refs.split_at_mut(mid);
             let children = rayon::join(
                 || build_par(l, first, depth + 1),
                 || build_par(r, first + mid, depth + 1),
             );
-            Subtree::Split(Node::interior(info.lo, info.hi, axis), Box::new(children))
+            Subtree::Split(info, Box::new(children))
         }
     }
 }
 
-fn flatten(t: Subtree, out: &mut Vec<Node>) {
-    match t {
-        Subtree::Flat(nodes) => {
-            let base = out.len() as u32;
-            out.extend(nodes.into_iter().map(|mut n| {
-                if n.count() == 0 {
-                    n.offset += base;
-                }
-                n
-            }));
+/// Appends the pairs of `t` to `out` and returns its root with absolute offsets.
+fn flatten(t: Subtree, out: &mut Vec<NodePair>) -> Node {
+    let rebase = |mut n: Node, base: u32| {
+        if n.count == 0 {
+            n.offset += base;
         }
-        Subtree::Split(node, children) => {
+        n
+    };
+    match t {
+        Subtree::Flat(root, pairs) => {
+            let base = out.len() as u32;
+            out.extend(
+                pairs
+                    .into_iter()
+                    .map(|p| NodePair([rebase(p.0[0], base), rebase(p.0[1], base)])),
+            );
+            rebase(root, base)
+        }
+        Subtree::Split(info, children) => {
             let at = out.len();
-            out.push(node);
+            out.push(NodePair([Node::EMPTY; 2]));
             let (l, r) = *children;
-            flatten(l, out);
-            out[at].offset = out.len() as u32;
-            flatten(r, out);
+            let left = flatten(l, out);
+            let right = flatten(r, out);
+            out[at] = NodePair([left, right]);
+            Node::interior(&info, at)
         }
     }
 }
@@ -432,8 +445,7 @@ fn flatten(t: Subtree, out: &mut Vec<Node>) {
 struct RayPre {
     origin: [f32; 3],
     inv_dir: [f32; 3],
-    /// Direction sign per axis (index 3 unused; the axis field has two bits).
-    neg: [bool; 4],
+    neg: [bool; 3],
 }
 
 impl RayPre {
@@ -448,16 +460,16 @@ impl RayPre {
                 inv.x.is_sign_negative(),
                 inv.y.is_sign_negative(),
                 inv.z.is_sign_negative(),
-                false,
             ],
         }
     }
 
-    /// Whether the ray overlaps the node's box somewhere in `[0, t_max]` (conservative).
+    /// Entry distance of the ray into the node's box if it overlaps it somewhere in
+    /// `[0, t_max]` (conservatively), `+inf` otherwise.
     #[inline(always)]
-    fn hits(&self, n: &Node, t_max: f32) -> bool {
+    fn enter(&self, n: &Node, t_max: f32) -> f32 {
         let mut t0 = 0.0f32;
-        let mut t1 = t_max;
+        let mut t1 = t_max * FAR_SCALE;
         for a in 0..3 {
             let (near, far) = if self.neg[a] {
                 (n.max[a], n.min[a])
@@ -474,7 +486,12 @@ impl RayPre {
                 t1 = tf;
             }
         }
-        t0 <= t1
+        // An entry at +inf (box beside a ray with a zero direction component) is a miss.
+        if t0 <= t1 {
+            t0
+        } else {
+            f32::INFINITY
+        }
     }
 }
 
@@ -507,23 +524,19 @@ impl Bvh {
             .iter()
             .filter(|s| hittable(s))
             .fold(Aabb::EMPTY, |b, s| b.union(tight_bounds(s)));
-        if refs.is_empty() {
-            return Bvh {
-                nodes: Vec::new(),
-                shapes: Vec::new(),
-                orig: Vec::new(),
-                bounds: Aabb::EMPTY,
-                len,
-            };
-        }
 
-        let top = build_par(&mut refs, 0, 0);
-        let mut nodes = Vec::with_capacity(refs.len() * 2);
-        flatten(top, &mut nodes);
-        nodes.shrink_to_fit();
-
+        let (root, pairs) = if refs.is_empty() {
+            (Node::EMPTY, Vec::new())
+        } else {
+            let top = build_par(&mut refs, 0, 0);
+            let mut pairs = Vec::with_capacity(refs.len());
+            let root = flatten(top, &mut pairs);
+            pairs.shrink_to_fit();
+            (root, pairs)
+        };
         Bvh {
-            nodes,
+            root,
+            pairs,
             shapes: refs.iter().map(|r| indexed[r.idx as usize]).collect(),
             orig: refs.iter().map(|r| r.idx).collect(),
             bounds,
@@ -538,31 +551,40 @@ impl Bvh {
     /// are hit at exactly the same distance, any one of them may be returned. A NaN
     /// `t_max` finds nothing.
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        if self.nodes.is_empty() {
+        if self.shapes.is_empty() {
             return None;
         }
         let pre = RayPre::new(ray);
         let mut closest = t_max;
         let mut hit: Option<usize> = None;
-        let mut stack = [0u32; STACK_SIZE];
+        if pre.enter(&self.root, closest) == f32::INFINITY {
+            return None;
+        }
+        // Far children still to visit, with their entry distances.
+        let mut stack = [(0u32, 0.0f32); STACK_SIZE];
         let mut sp = 0usize;
-        let mut cur = 0usize;
+        let mut node = &self.root;
         loop {
-            let node = &self.nodes[cur];
-            if pre.hits(node, closest) {
-                let count = node.count();
-                if count == 0 {
-                    let (near, far) = if pre.neg[(node.meta & AXIS_MASK) as usize] {
-                        (node.offset as usize, cur + 1)
-                    } else {
-                        (cur + 1, node.offset as usize)
-                    };
-                    stack[sp] = far as u32;
-                    sp += 1;
-                    cur = near;
+            if node.count == 0 {
+                let [a, b] = &self.pairs[node.offset as usize].0;
+                let (ta, tb) = (pre.enter(a, closest), pre.enter(b, closest));
+                // Stack ids are `2 * pair + side`.
+                let (near, t_near, far_side, t_far) = if tb < ta {
+                    (b, tb, 0, ta)
+                } else {
+                    (a, ta, 1, tb)
+                };
+                if t_near < f32::INFINITY {
+                    if t_far < f32::INFINITY {
+                        stack[sp] = (node.offset * 2 + far_side, t_far);
+                        sp += 1;
+                    }
+                    node = near;
                     continue;
                 }
+            } else {
                 let first = node.offset as usize;
+                let count = node.count as usize;
                 for (i, s) in self.shapes[first..first + count].iter().enumerate() {
                     if let Some(t) = s.intersect(ray, closest) {
                         closest = t;
@@ -570,44 +592,57 @@ impl Bvh {
                     }
                 }
             }
-            if sp == 0 {
-                break;
+            // Pop the nearest pending node that can still hold a closer hit.
+            loop {
+                if sp == 0 {
+                    return hit.map(|i| Hit {
+                        t: closest,
+                        prim: self.orig[i],
+                    });
+                }
+                sp -= 1;
+                let (id, t) = stack[sp];
+                if t <= closest * FAR_SCALE {
+                    node = &self.pairs[(id >> 1) as usize].0[(id & 1) as usize];
+                    break;
+                }
             }
-            sp -= 1;
-            cur = stack[sp] as usize;
         }
-        hit.map(|i| Hit {
-            t: closest,
-            prim: self.orig[i],
-        })
     }
 
     /// Whether anything is hit along `ray` at a distance `t` in `(0, t_max)` (shadow
-    /// rays); stops at the first hit found, in no particular order.
+    /// rays); stops at the first hit found.
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        if self.nodes.is_empty() {
+        if self.shapes.is_empty() {
             return false;
         }
         let pre = RayPre::new(ray);
+        if pre.enter(&self.root, t_max) == f32::INFINITY {
+            return false;
+        }
         let mut stack = [0u32; STACK_SIZE];
         let mut sp = 0usize;
-        let mut cur = 0usize;
+        let mut node = &self.root;
         loop {
-            let node = &self.nodes[cur];
-            if pre.hits(node, t_max) {
-                let count = node.count();
-                if count == 0 {
-                    let (near, far) = if pre.neg[(node.meta & AXIS_MASK) as usize] {
-                        (node.offset as usize, cur + 1)
-                    } else {
-                        (cur + 1, node.offset as usize)
-                    };
-                    stack[sp] = far as u32;
-                    sp += 1;
-                    cur = near;
+            if node.count == 0 {
+                let [a, b] = &self.pairs[node.offset as usize].0;
+                let (ta, tb) = (pre.enter(a, t_max), pre.enter(b, t_max));
+                let (near, t_near, far_side, t_far) = if tb < ta {
+                    (b, tb, 0, ta)
+                } else {
+                    (a, ta, 1, tb)
+                };
+                if t_near < f32::INFINITY {
+                    if t_far < f32::INFINITY {
+                        stack[sp] = node.offset * 2 + far_side;
+                        sp += 1;
+                    }
+                    node = near;
                     continue;
                 }
+            } else {
                 let first = node.offset as usize;
+                let count = node.count as usize;
                 if self.shapes[first..first + count]
                     .iter()
                     .any(|s| s.intersect(ray, t_max).is_some())
@@ -619,7 +654,8 @@ impl Bvh {
                 return false;
             }
             sp -= 1;
-            cur = stack[sp] as usize;
+            let id = stack[sp];
+            node = &self.pairs[(id >> 1) as usize].0[(id & 1) as usize];
         }
     }
 
@@ -805,17 +841,17 @@ mod tests {
 
     /// Checks the structural invariants; returns the tree depth.
     fn validate(bvh: &Bvh) -> usize {
-        if bvh.nodes.is_empty() {
-            assert!(bvh.shapes.is_empty() && bvh.orig.is_empty());
+        if bvh.shapes.is_empty() {
+            assert!(bvh.pairs.is_empty() && bvh.orig.is_empty());
             return 0;
         }
         let mut covered = vec![0u32; bvh.shapes.len()];
+        let mut pair_refs = vec![0u32; bvh.pairs.len()];
         let mut max_depth = 0;
         // (node, depth, parent box)
-        let mut todo = vec![(0usize, 0usize, None::<Node>)];
-        while let Some((i, depth, parent)) = todo.pop() {
+        let mut todo = vec![(bvh.root, 0usize, None::<Node>)];
+        while let Some((n, depth, parent)) = todo.pop() {
             max_depth = max_depth.max(depth);
-            let n = bvh.nodes[i];
             if let Some(p) = parent {
                 for a in 0..3 {
                     assert!(
@@ -827,11 +863,12 @@ mod tests {
             for a in 0..3 {
                 assert!(n.min[a].is_finite() && n.max[a].is_finite() && n.min[a] <= n.max[a]);
             }
-            let count = n.count();
+            let count = n.count as usize;
             if count == 0 {
-                assert!((n.offset as usize) > i + 1 && (n.offset as usize) < bvh.nodes.len());
-                todo.push((i + 1, depth + 1, Some(n)));
-                todo.push((n.offset as usize, depth + 1, Some(n)));
+                let p = n.offset as usize;
+                pair_refs[p] += 1;
+                todo.push((bvh.pairs[p].0[0], depth + 1, Some(n)));
+                todo.push((bvh.pairs[p].0[1], depth + 1, Some(n)));
             } else {
                 assert!(count <= MAX_LEAF, "leaf with {count} prims");
                 for k in n.offset as usize..n.offset as usize + count {
@@ -850,6 +887,7 @@ mod tests {
             covered.iter().all(|&c| c == 1),
             "prims not covered exactly once"
         );
+        assert!(pair_refs.iter().all(|&c| c == 1), "pairs not used exactly once");
         let mut seen = bvh.orig.clone();
         seen.sort_unstable();
         seen.dedup();
@@ -1108,6 +1146,43 @@ mod tests {
     }
 
     #[test]
+    fn rays_lying_in_slab_planes() {
+        // Zero-radius spheres have boxes that are flat in the axes where their centre is
+        // 0 (no relative padding there); an axis ray through them lies in those slab
+        // planes, where the slab test computes 0 * inf = NaN and must not cull.
+        let mut shapes = Vec::new();
+        for i in 0..64 {
+            let x = i as f32 * 0.5 - 16.0;
+            let point = |center| Shape::Sphere {
+                center,
+                radius: 0.0,
+            };
+            shapes.push(point(Vec3::new(x, 0.0, 0.0)));
+            shapes.push(point(Vec3::new(0.0, x, 0.0)));
+            shapes.push(point(Vec3::new(x, 1.0, -2.0)));
+        }
+        let bvh = Bvh::build(&shapes);
+        validate(&bvh);
+        let mut rng = Rng::new(43, 0, 0);
+        let mut hits = 0;
+        for _ in 0..4000 {
+            let along = rng.next_u32() % 3;
+            let s = if rng.next_u32() % 2 == 0 { 1.0 } else { -1.0 };
+            let z = if rng.next_u32() % 2 == 0 { 0.0 } else { -0.0 };
+            let start = range(&mut rng, -20.0, 20.0);
+            let (origin, dir) = match along {
+                0 => (Vec3::new(start, 0.0, z), Vec3::new(s, z, z)),
+                1 => (Vec3::new(z, start, 0.0), Vec3::new(z, s, -z)),
+                _ => (Vec3::new(start, 1.0, -2.0), Vec3::new(s, z, z)),
+            };
+            let ray = Ray::new(origin, dir);
+            check_ray(&bvh, &shapes, &ray, f32::INFINITY);
+            hits += bvh.intersect(&ray, f32::INFINITY).is_some() as u32;
+        }
+        assert!(hits > 2500, "only {hits} hits");
+    }
+
+    #[test]
     fn exponential_spacing_stays_within_stack_depth() {
         // SAH peels a few primitives off per level here; the depth limit must kick in.
         let shapes: Vec<Shape> = (0..400)
@@ -1147,7 +1222,8 @@ mod tests {
         };
         let a = build_with(1);
         let b = build_with(4);
-        assert_eq!(a.nodes, b.nodes);
+        assert_eq!(a.root, b.root);
+        assert_eq!(a.pairs, b.pairs);
         assert_eq!(a.orig, b.orig);
         validate(&a);
         for _ in 0..300 {
@@ -1186,146 +1262,7 @@ mod tests {
         let trace = start.elapsed();
         println!(
             "1M triangles: build {build:?}, {} nodes, depth {depth}; {n_rays} rays in {trace:?} ({hits} hits)",
-            bvh.nodes.len()
+            2 * bvh.pairs.len() + 1
         );
-    }
-}
-#[cfg(test)]
-mod perf_tmp {
-    use super::*;
-    use crate::math::rng::Rng;
-    use crate::math::sampling::uniform_sphere;
-    fn count(bvh: &Bvh, ray: &Ray) -> (usize, usize) {
-        let pre = RayPre::new(ray);
-        let mut closest = f32::INFINITY;
-        let mut stack = [0u32; STACK_SIZE];
-        let (mut sp, mut cur, mut nv, mut np) = (0, 0, 0, 0);
-        loop {
-            let node = &bvh.nodes[cur];
-            nv += 1;
-            if pre.hits(node, closest) {
-                let count = node.count();
-                if count == 0 {
-                    let (near, far) = if pre.neg[(node.meta & AXIS_MASK) as usize] {
-                        (node.offset as usize, cur + 1)
-                    } else {
-                        (cur + 1, node.offset as usize)
-                    };
-                    stack[sp] = far as u32;
-                    sp += 1;
-                    cur = near;
-                    continue;
-                }
-                let first = node.offset as usize;
-                for s in &bvh.shapes[first..first + count] {
-                    np += 1;
-                    if let Some(t) = s.intersect(ray, closest) {
-                        closest = t;
-                    }
-                }
-            }
-            if sp == 0 {
-                break;
-            }
-            sp -= 1;
-            cur = stack[sp] as usize;
-        }
-        (nv, np)
-    }
-    #[test]
-    #[ignore]
-    fn perf_tmp() {
-        let mut rng = Rng::new(41, 0, 0);
-        for (name, size) in [("sparse", 0.3f32), ("dense", 3.0)] {
-            let shapes: Vec<Shape> = (0..1_000_000)
-                .map(|_| {
-                    let c = (rng.next_vec3() * 2.0 - Vec3::ONE) * 100.0;
-                    let mut v = || c + uniform_sphere(rng.next_vec2()).0 * size;
-                    Shape::Triangle {
-                        a: v(),
-                        b: v(),
-                        c: v(),
-                    }
-                })
-                .collect();
-            let bvh = Bvh::build(&shapes);
-            let rays: Vec<Ray> = (0..200_000)
-                .map(|_| {
-                    Ray::new(
-                        (rng.next_vec3() * 2.0 - Vec3::ONE) * 100.0,
-                        uniform_sphere(rng.next_vec2()).0,
-                    )
-                })
-                .collect();
-            let t = std::time::Instant::now();
-            let mut hits = 0;
-            for r in &rays {
-                hits += bvh.intersect(r, f32::INFINITY).is_some() as u32;
-            }
-            let el = t.elapsed();
-            let (mut nv, mut np) = (0, 0);
-            for r in &rays {
-                let (a, b) = count(&bvh, r);
-                nv += a;
-                np += b;
-            }
-            println!(
-                "{name}: {:.0} krays/s hits {hits} nodes/ray {:.1} prims/ray {:.1}",
-                200.0 / el.as_secs_f64(),
-                nv as f64 / 2e5,
-                np as f64 / 2e5
-            );
-        }
-        // tessellated sphere
-        let n = 700usize;
-        let mut shapes = Vec::new();
-        let p = |i: usize, j: usize| {
-            let th = std::f32::consts::PI * i as f32 / n as f32;
-            let ph = 2.0 * std::f32::consts::PI * j as f32 / n as f32;
-            Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin())
-        };
-        for i in 0..n {
-            for j in 0..n {
-                shapes.push(Shape::Triangle {
-                    a: p(i, j),
-                    b: p(i + 1, j),
-                    c: p(i + 1, j + 1),
-                });
-                shapes.push(Shape::Triangle {
-                    a: p(i, j),
-                    b: p(i + 1, j + 1),
-                    c: p(i, j + 1),
-                });
-            }
-        }
-        let t = std::time::Instant::now();
-        let bvh = Bvh::build(&shapes);
-        println!("sphere {} tris build {:?}", shapes.len(), t.elapsed());
-        let rays: Vec<Ray> = (0..500_000)
-            .map(|_| {
-                let o = uniform_sphere(rng.next_vec2()).0 * 3.0;
-                let tgt = uniform_sphere(rng.next_vec2()).0 * 0.9;
-                Ray::new(o, (tgt - o).normalize())
-            })
-            .collect();
-        let t = std::time::Instant::now();
-        let mut hits = 0;
-        for r in &rays {
-            hits += bvh.intersect(r, f32::INFINITY).is_some() as u32;
-        }
-        let el = t.elapsed();
-        let t = std::time::Instant::now();
-        let mut occ = 0;
-        for r in &rays {
-            occ += bvh.occluded(r, f32::INFINITY) as u32;
-        }
-        let el2 = t.elapsed();
-        let (mut nv, mut np) = (0, 0);
-        for r in &rays {
-            let (a, b) = count(&bvh, r);
-            nv += a;
-            np += b;
-        }
-        println!("sphere: {:.0} krays/s closest, {:.0} krays/s occluded, hits {hits} {occ} nodes/ray {:.1} prims/ray {:.1}", 500.0 / el.as_secs_f64(), 500.0 / el2.as_secs_f64(), nv as f64 / 5e5, np as f64 / 5e5);
     }
 }

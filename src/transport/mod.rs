@@ -10,6 +10,7 @@
 
 pub mod eye_light;
 pub mod mis;
+pub mod observer;
 pub mod path_tracer;
 pub mod techniques;
 pub mod vcm;

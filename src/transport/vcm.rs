@@ -20,6 +20,7 @@ use crate::math::{pdf_w_to_a, Rgb, Vec2, Vec3};
 use crate::scene::Scene;
 
 use super::mis::{self, MisFactors, SubPathMis};
+use super::observer::{Contribution, NoObserver, Observer, PathVertex, Technique, VertexKind};
 use super::techniques::{EmitterHit, Merging, Techniques};
 use super::{streams, Algorithm, Settings};
 
@@ -33,6 +34,10 @@ pub struct LightVertex<'s> {
     pub length: u32,
     pub bsdf: Bsdf<'s>,
     pub mis: SubPathMis,
+    /// Index of the light sub-path this vertex belongs to.
+    pub path: u32,
+    /// Index of this vertex in its sub-path (y_0 on the light is 0).
+    pub depth: u32,
 }
 
 /// The state of a random walk (light or camera sub-path).
@@ -72,6 +77,28 @@ pub struct LightPass<'s> {
     /// `path_ends[i]`: one past the last vertex of light sub-path i in `vertices`.
     pub path_ends: Vec<u32>,
     pub splats: Vec<Splat>,
+    /// Every vertex of every light sub-path, y_0 first (only when an observer records
+    /// paths).
+    pub histories: Vec<Vec<PathVertex>>,
+}
+
+impl LightPass<'_> {
+    fn empty() -> Self {
+        LightPass {
+            vertices: Vec::new(),
+            path_ends: Vec::new(),
+            splats: Vec::new(),
+            histories: Vec::new(),
+        }
+    }
+
+    /// The recorded light sub-path up to and including stored vertex `lv`.
+    fn history(&self, lv: &LightVertex) -> &[PathVertex] {
+        match self.histories.get(lv.path as usize) {
+            Some(h) => &h[..=lv.depth as usize],
+            None => &[],
+        }
+    }
 }
 
 /// Merging radius at iteration i: r_0 / (i + 1)^((1 - alpha) / 2).
@@ -112,17 +139,23 @@ impl<'s> Iteration<'s> {
 }
 
 /// Renders one iteration of a VCM-family algorithm into `pixels` (overwritten).
-pub fn render_iteration(
+pub fn render_iteration(scene: &Scene, algorithm: Algorithm, settings: &Settings, iteration: u32, pixels: &mut [Rgb]) {
+    render_iteration_observed(scene, algorithm, settings, iteration, pixels, &NoObserver)
+}
+
+/// [`render_iteration`] reporting every contribution to `obs`.
+pub fn render_iteration_observed<O: Observer>(
     scene: &Scene,
     algorithm: Algorithm,
     settings: &Settings,
     iteration: u32,
     pixels: &mut [Rgb],
+    obs: &O,
 ) {
     let Some(it) = Iteration::new(scene, algorithm, settings, iteration) else {
         return;
     };
-    let light = trace_light_paths(&it);
+    let light = trace_light_paths(&it, obs);
     let grid = if it.techniques.merging != Merging::Off {
         let positions: Vec<Vec3> = light.vertices.iter().map(|v| v.position).collect();
         Some(HashGrid::build(&positions, it.radius))
@@ -134,7 +167,7 @@ pub fn render_iteration(
         pixels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
             for (x, px) in row.iter_mut().enumerate() {
                 let index = (y * w + x) as u32;
-                *px = trace_camera_path(&it, &light, grid.as_ref(), index);
+                *px = trace_camera_path(&it, &light, grid.as_ref(), index, obs);
             }
         });
     } else {
@@ -150,59 +183,58 @@ pub fn render_iteration(
 const LIGHT_CHUNK: u32 = 256;
 
 /// Stage 1: traces all light sub-paths [tech. rep. 2.3].
-pub fn trace_light_paths<'s>(it: &Iteration<'s>) -> LightPass<'s> {
+pub fn trace_light_paths<'s, O: Observer>(it: &Iteration<'s>, obs: &O) -> LightPass<'s> {
     let chunks: Vec<u32> = (0..it.n_light.div_ceil(LIGHT_CHUNK)).collect();
     let parts: Vec<LightPass<'s>> = chunks
         .par_iter()
         .map(|&c| {
-            let mut part = LightPass {
-                vertices: Vec::new(),
-                path_ends: Vec::new(),
-                splats: Vec::new(),
-            };
+            let mut part = LightPass::empty();
             let end = ((c + 1) * LIGHT_CHUNK).min(it.n_light);
+            let mut history = Vec::new();
             for i in c * LIGHT_CHUNK..end {
-                trace_light_path(it, i, &mut part.vertices, &mut part.splats);
+                history.clear();
+                trace_light_path(it, i, &mut part.vertices, &mut part.splats, &mut history, obs);
                 part.path_ends.push(part.vertices.len() as u32);
+                if O::RECORD_PATHS {
+                    part.histories.push(history.clone());
+                }
             }
             part
         })
         .collect();
     let total: usize = parts.iter().map(|p| p.vertices.len()).sum();
-    let mut out = LightPass {
-        vertices: Vec::with_capacity(total),
-        path_ends: Vec::with_capacity(it.n_light as usize),
-        splats: Vec::new(),
-    };
+    let mut out = LightPass::empty();
+    out.vertices.reserve(total);
+    out.path_ends.reserve(it.n_light as usize);
     for part in parts {
         let base = out.vertices.len() as u32;
-        out.path_ends
-            .extend(part.path_ends.iter().map(|e| e + base));
+        out.path_ends.extend(part.path_ends.iter().map(|e| e + base));
         out.vertices.extend(part.vertices);
         out.splats.extend(part.splats);
+        out.histories.extend(part.histories);
     }
     out
 }
 
-/// Traces light sub-path `index`, appending its stored vertices and camera splats.
-fn trace_light_path<'s>(
+/// Traces light sub-path `index`, appending its stored vertices and camera splats (and,
+/// for observers that record paths, every vertex to `history`).
+fn trace_light_path<'s, O: Observer>(
     it: &Iteration<'s>,
     index: u32,
     vertices: &mut Vec<LightVertex<'s>>,
     splats: &mut Vec<Splat>,
+    history: &mut Vec<PathVertex>,
+    obs: &O,
 ) {
     let scene = it.scene;
     let settings = it.settings;
     let f = &it.factors;
-    let mut rng = Rng::new(
-        settings.seed ^ streams::LIGHT,
-        it.iteration as u64,
-        index as u64,
-    );
+    let mut rng = Rng::new(settings.seed ^ streams::LIGHT, it.iteration as u64, index as u64);
 
     // Start on a light [tech. rep. (31)-(33), (48)-(50)].
     let pick = scene.light_pick_prob();
-    let light = &scene.lights[scene.pick_light(rng.next_f32()) as usize];
+    let light_id = scene.pick_light(rng.next_f32());
+    let light = &scene.lights[light_id as usize];
     let u_dir = rng.next_vec2();
     let u_pos = rng.next_vec2();
     let e = light.emit(&scene.sphere, u_dir, u_pos);
@@ -217,17 +249,19 @@ fn trace_light_path<'s>(
         dir: e.dir,
         throughput: e.energy / emission_pdf_w,
         length: 1,
-        mis: SubPathMis::light_start(
-            f,
-            direct_pdf,
-            emission_pdf_w,
-            e.cos_at_light,
-            light.is_delta(),
-            light.is_finite(),
-        ),
+        mis: SubPathMis::light_start(f, direct_pdf, emission_pdf_w, e.cos_at_light, light.is_delta(), light.is_finite()),
         finite_start: light.is_finite(),
         specular_path: true,
     };
+    if O::RECORD_PATHS {
+        history.push(PathVertex {
+            kind: VertexKind::Light { light: light_id },
+            position: e.position,
+            normal: light_normal(light),
+            dir: e.dir,
+            delta: false,
+        });
+    }
 
     loop {
         let ray = if walk.length == 1 {
@@ -235,21 +269,16 @@ fn trace_light_path<'s>(
         } else {
             Scene::spawn_ray(walk.origin, walk.origin_normal, walk.dir)
         };
-        let Some(hit) = scene.intersect(&ray) else {
-            break;
-        };
+        let Some(hit) = scene.intersect(&ray) else { break };
         let material = &scene.materials[hit.material as usize];
-        let Some(bsdf) = Bsdf::new(material, ray.dir, hit.point.normal, Transport::Importance)
-        else {
+        let Some(bsdf) = Bsdf::new(material, ray.dir, hit.point.normal, Transport::Importance) else {
             break;
         };
-        walk.mis.arrive(
-            f,
-            hit.t,
-            bsdf.cos_theta_fix(),
-            walk.length > 1 || walk.finite_start,
-        );
+        walk.mis.arrive(f, hit.t, bsdf.cos_theta_fix(), walk.length > 1 || walk.finite_start);
         let position = hit.point.position;
+        if O::RECORD_PATHS {
+            history.push(surface_vertex(&hit));
+        }
 
         if !bsdf.is_delta() {
             if it.techniques.stores_light_vertices() {
@@ -259,25 +288,82 @@ fn trace_light_path<'s>(
                     length: walk.length,
                     bsdf,
                     mis: walk.mis,
+                    path: index,
+                    depth: walk.length,
                 });
             }
             if it.techniques.light_to_camera && walk.length + 1 >= settings.min_path_length {
-                if let Some(s) = connect_to_camera(it, &walk, position, &bsdf) {
-                    splats.push(s);
+                if let Some((splat, weight)) = connect_to_camera(it, &walk, position, &bsdf) {
+                    splats.push(splat);
+                    let camera = [camera_vertex(&scene.camera, position)];
+                    obs.contribution(&Contribution {
+                        technique: Technique::LightToCamera,
+                        s: walk.length + 1,
+                        t: 1,
+                        pixel: splat.0,
+                        weight,
+                        value: splat.1,
+                        light_path: history,
+                        camera_path: if O::RECORD_PATHS { &camera } else { &[] },
+                    });
                 }
             }
         }
         if walk.length + 2 > settings.max_path_length {
             break;
         }
-        if !scatter(f, &bsdf, position, &mut walk, &mut rng, false) {
+        let (ok, delta) = scatter(f, &bsdf, position, &mut walk, &mut rng, false);
+        if O::RECORD_PATHS {
+            if let Some(v) = history.last_mut() {
+                v.delta = delta;
+            }
+        }
+        if !ok {
             break;
         }
     }
 }
 
-/// Light vertex to camera (t = 1) [tech. rep. (46), (47)].
-fn connect_to_camera(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf) -> Option<Splat> {
+/// The recorded form of a surface hit.
+fn surface_vertex(hit: &crate::scene::Intersection) -> PathVertex {
+    PathVertex {
+        kind: match hit.light {
+            Some(light) => VertexKind::Light { light },
+            None => VertexKind::Surface { material: hit.material },
+        },
+        position: hit.point.position,
+        normal: hit.point.normal,
+        dir: Vec3::ZERO,
+        delta: false,
+    }
+}
+
+/// The recorded camera vertex z_0 for a connection from `p`.
+fn camera_vertex(camera: &Camera, p: Vec3) -> PathVertex {
+    let position = match camera.projection {
+        crate::camera::Projection::Perspective => camera.position,
+        crate::camera::Projection::Orthographic => p - camera.forward * (p - camera.position).dot(camera.forward),
+    };
+    PathVertex {
+        kind: VertexKind::Camera,
+        position,
+        normal: camera.forward,
+        dir: camera.forward,
+        delta: false,
+    }
+}
+
+/// Normal of an area light (zero for lights without a surface).
+fn light_normal(light: &crate::light::Light) -> Vec3 {
+    match light {
+        crate::light::Light::Area { frame, .. } => frame.z,
+        _ => Vec3::ZERO,
+    }
+}
+
+/// Light vertex to camera (t = 1) [tech. rep. (46), (47)]. Returns the splat and its
+/// weight.
+fn connect_to_camera(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf) -> Option<(Splat, f32)> {
     let scene = it.scene;
     let camera: &Camera = &scene.camera;
     let proj = camera.project(position)?;
@@ -299,12 +385,13 @@ fn connect_to_camera(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf) -
     if scene.occluded(position, bsdf.normal(), proj.dir_to_camera, proj.distance) {
         return None;
     }
-    Some((camera.pixel_index(proj.raster) as u32, contrib))
+    Some(((camera.pixel_index(proj.raster) as u32, contrib), w))
 }
 
 /// Samples the next direction, applies Russian roulette and advances the MIS quantities
 /// [tech. rep. (34)-(36), (53)-(55)]. With `delta_only` the walk continues only through
-/// the specular lobes (progressive photon mapping). False when the walk ends.
+/// the specular lobes (progressive photon mapping). Returns whether the walk goes on, and
+/// whether it scattered through a delta lobe.
 fn scatter(
     f: &MisFactors,
     bsdf: &Bsdf,
@@ -312,24 +399,24 @@ fn scatter(
     walk: &mut Walk,
     rng: &mut Rng,
     delta_only: bool,
-) -> bool {
+) -> (bool, bool) {
     let mut rnd = rng.next_vec3();
     let mut selection = 1.0;
     if delta_only {
         // Delta lobes come last in the selection order: map rnd.z into their range.
         let pd = bsdf.delta_probability();
         if pd <= 0.0 {
-            return false;
+            return (false, false);
         }
         rnd.z = (1.0 - pd) + rnd.z * pd;
         selection = pd;
     }
     let Some(s) = bsdf.sample(rnd) else {
-        return false;
+        return (false, false);
     };
     let cont = bsdf.continuation_prob();
     if rng.next_f32() > cont {
-        return false;
+        return (false, false);
     }
     let pdf_fwd_w = s.pdf_fwd_w / selection * cont;
     let pdf_rev_w = s.pdf_rev_w / selection * cont;
@@ -344,26 +431,23 @@ fn scatter(
     walk.origin_normal = bsdf.normal();
     walk.dir = s.dir;
     walk.length += 1;
-    true
+    (true, s.lobe.is_delta())
 }
 
 /// Stage 2: the camera sub-path of pixel `index` and everything joined to it.
-pub fn trace_camera_path(
+pub fn trace_camera_path<O: Observer>(
     it: &Iteration,
     light: &LightPass,
     grid: Option<&HashGrid>,
     index: u32,
+    obs: &O,
 ) -> Rgb {
     let scene = it.scene;
     let settings = it.settings;
     let f = &it.factors;
     let t = &it.techniques;
     let cam = &scene.camera;
-    let mut rng = Rng::new(
-        settings.seed ^ streams::CAMERA,
-        it.iteration as u64,
-        index as u64,
-    );
+    let mut rng = Rng::new(settings.seed ^ streams::CAMERA, it.iteration as u64, index as u64);
     let (x, y) = (index % cam.width, index / cam.width);
     let raster = Vec2::new(x as f32, y as f32) + rng.next_vec2();
     let primary = cam.generate_ray(raster);
@@ -373,12 +457,38 @@ pub fn trace_camera_path(
         dir: primary.dir,
         throughput: Rgb::ONE,
         length: 1,
-        mis: SubPathMis::camera_start(f, cam.pdf_w(primary.dir)),
+        mis: SubPathMis::camera_start(f, cam.pdf_w(primary.dir)), // [tech. rep. (31)]
         finite_start: cam.is_finite(),
         specular_path: true,
     };
     let mut color = Rgb::ZERO;
     let ppm = t.merging == Merging::FirstNonSpecularUnweighted;
+    // z_0 .. z_{t-1}, recorded for observers that want whole paths.
+    let mut history: Vec<PathVertex> = Vec::new();
+    if O::RECORD_PATHS {
+        history.push(PathVertex {
+            kind: VertexKind::Camera,
+            position: primary.origin,
+            normal: cam.forward,
+            dir: cam.forward,
+            delta: false,
+        });
+    }
+    // Reports one contribution to the observer.
+    let report = |technique, s, t, weight, value: Rgb, light_path: &[PathVertex], camera_path: &[PathVertex]| {
+        if value != Rgb::ZERO {
+            obs.contribution(&Contribution {
+                technique,
+                s,
+                t,
+                pixel: index,
+                weight,
+                value,
+                light_path,
+                camera_path,
+            });
+        }
+    };
 
     loop {
         let ray = if walk.length == 1 {
@@ -389,8 +499,20 @@ pub fn trace_camera_path(
         let Some(hit) = scene.intersect(&ray) else {
             // The environment light: s = 0 in solid-angle measure [tech. rep. 5.1].
             if let Some(bg) = scene.background {
-                if walk.length >= settings.min_path_length {
-                    color += walk.throughput * emitter_contribution(it, &walk, bg, ray.dir, None);
+                if walk.length >= settings.min_path_length && t.emitter_hit != EmitterHit::Off {
+                    let (w, c) = emitter_contribution(it, &walk, bg, ray.dir);
+                    let value = walk.throughput * c;
+                    color += value;
+                    if O::RECORD_PATHS {
+                        history.push(PathVertex {
+                            kind: VertexKind::Light { light: bg },
+                            position: Vec3::ZERO,
+                            normal: Vec3::ZERO,
+                            dir: -ray.dir,
+                            delta: false,
+                        });
+                    }
+                    report(Technique::EmitterHit, 0, walk.length + 1, w, value, &[], &history);
                 }
             }
             break;
@@ -399,19 +521,19 @@ pub fn trace_camera_path(
         let Some(bsdf) = Bsdf::new(material, ray.dir, hit.point.normal, Transport::Radiance) else {
             break;
         };
-        walk.mis.arrive(
-            f,
-            hit.t,
-            bsdf.cos_theta_fix(),
-            walk.length > 1 || walk.finite_start,
-        );
+        walk.mis.arrive(f, hit.t, bsdf.cos_theta_fix(), walk.length > 1 || walk.finite_start);
         let position = hit.point.position;
+        if O::RECORD_PATHS {
+            history.push(surface_vertex(&hit));
+        }
 
         // s = 0: the camera sub-path hit an emitter.
         if let Some(light_id) = hit.light {
-            if walk.length >= settings.min_path_length {
-                color += walk.throughput
-                    * emitter_contribution(it, &walk, light_id, ray.dir, Some(hit.t));
+            if walk.length >= settings.min_path_length && t.emitter_hit != EmitterHit::Off {
+                let (w, c) = emitter_contribution(it, &walk, light_id, ray.dir);
+                let value = walk.throughput * c;
+                color += value;
+                report(Technique::EmitterHit, 0, walk.length + 1, w, value, &[], &history);
             }
         }
         if walk.length >= settings.max_path_length {
@@ -421,16 +543,16 @@ pub fn trace_camera_path(
         if !bsdf.is_delta() {
             // s = 1: next event estimation.
             if t.next_event && walk.length + 1 >= settings.min_path_length {
-                color += walk.throughput * next_event(it, &walk, position, &bsdf, &mut rng);
+                if let Some((w, c, y0)) = next_event(it, &walk, position, &bsdf, &mut rng) {
+                    let value = walk.throughput * c;
+                    color += value;
+                    report(Technique::NextEvent, 1, walk.length + 1, w, value, &[y0], &history);
+                }
             }
             // s > 1, t > 1: connect to the vertices of this pixel's light sub-path.
             if t.connection {
                 let p = (index % it.n_light) as usize;
-                let start = if p == 0 {
-                    0
-                } else {
-                    light.path_ends[p - 1] as usize
-                };
+                let start = if p == 0 { 0 } else { light.path_ends[p - 1] as usize };
                 let end = light.path_ends[p] as usize;
                 for lv in &light.vertices[start..end] {
                     let total = lv.length + 1 + walk.length;
@@ -440,46 +562,52 @@ pub fn trace_camera_path(
                     if total > settings.max_path_length {
                         break;
                     }
-                    color +=
-                        walk.throughput * lv.throughput * connect(it, &walk, position, &bsdf, lv);
+                    if let Some((w, c)) = connect(it, &walk, position, &bsdf, lv) {
+                        let value = walk.throughput * lv.throughput * c;
+                        color += value;
+                        report(Technique::Connection, lv.length + 1, walk.length + 1, w, value, light.history(lv), &history);
+                    }
                 }
             }
             // Vertex merging with every stored light vertex within the radius.
             if let Some(grid) = grid {
                 let mut sum = Rgb::ZERO;
                 grid.query(position, |i| {
-                    sum += merge(it, &walk, &bsdf, &light.vertices[i]);
+                    let lv = &light.vertices[i];
+                    if let Some((w, c)) = merge(it, &walk, &bsdf, lv) {
+                        sum += c;
+                        if O::RECORD_PATHS {
+                            let value = walk.throughput * c * f.vm_normalization;
+                            report(Technique::Merge, lv.length + 1, walk.length + 1, w, value, light.history(lv), &history);
+                        }
+                    }
                 });
-                color += walk.throughput * sum * f.vm_normalization;
+                let value = walk.throughput * sum * f.vm_normalization;
+                color += value;
+                if !O::RECORD_PATHS {
+                    report(Technique::Merge, 0, walk.length + 1, 1.0, value, &[], &[]);
+                }
             }
         }
-        if !scatter(
-            f,
-            &bsdf,
-            position,
-            &mut walk,
-            &mut rng,
-            ppm && !bsdf.is_delta(),
-        ) {
+        let (ok, delta) = scatter(f, &bsdf, position, &mut walk, &mut rng, ppm && !bsdf.is_delta());
+        if O::RECORD_PATHS {
+            if let Some(v) = history.last_mut() {
+                v.delta = delta;
+            }
+        }
+        if !ok {
             break;
         }
     }
     color
 }
 
-/// Emission received by a camera sub-path that hit light `light_id` (at distance `dist`
-/// for area lights, `None` for the environment), weighted [tech. rep. (42), (43)].
-fn emitter_contribution(
-    it: &Iteration,
-    walk: &Walk,
-    light_id: u32,
-    dir: Vec3,
-    dist: Option<f32>,
-) -> Rgb {
+/// Weight and (weighted) emission received by a camera sub-path travelling along `dir`
+/// that hit light `light_id` [tech. rep. (42), (43)].
+fn emitter_contribution(it: &Iteration, walk: &Walk, light_id: u32, dir: Vec3) -> (f32, Rgb) {
     let scene = it.scene;
-    let _ = dist;
     let Some(r) = scene.lights[light_id as usize].radiance(&scene.sphere, dir) else {
-        return Rgb::ZERO;
+        return (0.0, Rgb::ZERO);
     };
     let w = match it.techniques.emitter_hit {
         EmitterHit::Off => 0.0,
@@ -495,37 +623,26 @@ fn emitter_contribution(
                 1.0 // directly visible: no other technique samples it
             } else {
                 let pick = scene.light_pick_prob();
-                mis::emitter_hit_weight(
-                    &it.factors,
-                    &walk.mis,
-                    r.direct_pdf_a * pick,
-                    r.emission_pdf_w * pick,
-                )
+                mis::emitter_hit_weight(&it.factors, &walk.mis, r.direct_pdf_a * pick, r.emission_pdf_w * pick)
             }
         }
     };
-    r.radiance * w
+    (w, r.radiance * w)
 }
 
-/// s = 1: next event estimation [tech. rep. (44), (45)].
-fn next_event(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf, rng: &mut Rng) -> Rgb {
+/// s = 1: next event estimation [tech. rep. (44), (45)]. Returns the weight, the weighted
+/// contribution without the camera throughput, and the light vertex y_0.
+fn next_event(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf, rng: &mut Rng) -> Option<(f32, Rgb, PathVertex)> {
     let scene = it.scene;
     let pick = scene.light_pick_prob();
-    let light = &scene.lights[scene.pick_light(rng.next_f32()) as usize];
+    let light_id = scene.pick_light(rng.next_f32());
+    let light = &scene.lights[light_id as usize];
     let u = rng.next_vec2();
-    let Some(ill) = light.illuminate(&scene.sphere, position, u) else {
-        return Rgb::ZERO;
-    };
-    let Some(e) = bsdf.evaluate(ill.dir_to_light) else {
-        return Rgb::ZERO;
-    };
+    let ill = light.illuminate(&scene.sphere, position, u)?;
+    let e = bsdf.evaluate(ill.dir_to_light)?;
     let cont = bsdf.continuation_prob();
     // A delta light can never be hit by BSDF sampling.
-    let bsdf_fwd_w = if light.is_delta() {
-        0.0
-    } else {
-        e.pdf_fwd_w * cont
-    };
+    let bsdf_fwd_w = if light.is_delta() { 0.0 } else { e.pdf_fwd_w * cont };
     let bsdf_rev_w = e.pdf_rev_w * cont;
     let w = mis::next_event_weight(
         &it.factors,
@@ -538,30 +655,32 @@ fn next_event(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf, rng: &mu
         e.cos_gen,
     );
     let contrib = ill.radiance * e.f * (w * e.cos_gen / (pick * ill.direct_pdf_w));
-    if contrib == Rgb::ZERO
-        || scene.occluded(position, bsdf.normal(), ill.dir_to_light, ill.distance)
-    {
-        return Rgb::ZERO;
+    if contrib == Rgb::ZERO || scene.occluded(position, bsdf.normal(), ill.dir_to_light, ill.distance) {
+        return None;
     }
-    contrib
+    let y0 = PathVertex {
+        kind: VertexKind::Light { light: light_id },
+        position: if ill.distance.is_finite() { position + ill.dir_to_light * ill.distance } else { Vec3::ZERO },
+        normal: light_normal(light),
+        dir: -ill.dir_to_light,
+        delta: false,
+    };
+    Some((w, contrib, y0))
 }
 
 /// s > 1, t > 1: connects camera vertex `position` to light vertex `lv`
-/// [tech. rep. (40), (41)]. Returns the contribution without the two throughputs.
-fn connect(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf, lv: &LightVertex) -> Rgb {
+/// [tech. rep. (40), (41)]. Returns the weight and the weighted contribution without the
+/// two throughputs.
+fn connect(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf, lv: &LightVertex) -> Option<(f32, Rgb)> {
     let to_light = lv.position - position;
     let dist2 = to_light.length_squared();
     let dist = dist2.sqrt();
     if !(dist > 0.0) {
-        return Rgb::ZERO;
+        return None;
     }
     let dir = to_light / dist;
-    let Some(ce) = bsdf.evaluate(dir) else {
-        return Rgb::ZERO;
-    };
-    let Some(le) = lv.bsdf.evaluate(-dir) else {
-        return Rgb::ZERO;
-    };
+    let ce = bsdf.evaluate(dir)?;
+    let le = lv.bsdf.evaluate(-dir)?;
     let camera_cont = bsdf.continuation_prob();
     let light_cont = lv.bsdf.continuation_prob();
     let camera_fwd_a = pdf_w_to_a(ce.pdf_fwd_w * camera_cont, dist, le.cos_gen);
@@ -578,21 +697,20 @@ fn connect(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf, lv: &LightV
     let g = le.cos_gen * ce.cos_gen / dist2;
     let contrib = ce.f * le.f * (w * g);
     if contrib == Rgb::ZERO || it.scene.occluded(position, bsdf.normal(), dir, dist) {
-        return Rgb::ZERO;
+        return None;
     }
-    contrib
+    Some((w, contrib))
 }
 
 /// Merges camera vertex (with `bsdf`) with light vertex `lv` [tech. rep. (38), (39)].
-/// Returns the contribution without the camera throughput and the normalisation.
-fn merge(it: &Iteration, walk: &Walk, bsdf: &Bsdf, lv: &LightVertex) -> Rgb {
+/// Returns the weight and the weighted contribution without the camera throughput and
+/// the normalisation.
+fn merge(it: &Iteration, walk: &Walk, bsdf: &Bsdf, lv: &LightVertex) -> Option<(f32, Rgb)> {
     let total = walk.length + lv.length;
     if total > it.settings.max_path_length || total < it.settings.min_path_length {
-        return Rgb::ZERO;
+        return None;
     }
-    let Some(e) = bsdf.evaluate(lv.bsdf.world_dir_fix()) else {
-        return Rgb::ZERO;
-    };
+    let e = bsdf.evaluate(lv.bsdf.world_dir_fix())?;
     let w = if it.techniques.weighted() {
         let camera_fwd_w = e.pdf_fwd_w * bsdf.continuation_prob();
         // The reverse continuation comes from the light vertex: it would govern the light
@@ -602,5 +720,5 @@ fn merge(it: &Iteration, walk: &Walk, bsdf: &Bsdf, lv: &LightVertex) -> Rgb {
     } else {
         1.0
     };
-    e.f * lv.throughput * w
+    Some((w, e.f * lv.throughput * w))
 }

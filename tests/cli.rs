@@ -1,0 +1,689 @@
+//! Integration tests of the `weld` command line: error handling (exit status 2, one line
+//! on stderr, nothing left behind), output formats, the summary line, `weld scenes`,
+//! determinism across thread counts, every algorithm on every preset, and `weld` with no
+//! arguments.
+//!
+//! Every case runs the real binary in its own fresh temporary directory.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use weld::image_io::read_image;
+
+const ALGORITHMS: [&str; 7] = ["el", "pt", "lt", "ppm", "bpm", "bpt", "vcm"];
+const PRESETS: [&str; 6] = [
+    "smallvcm-0",
+    "smallvcm-1",
+    "smallvcm-2",
+    "smallvcm-3",
+    "cornell",
+    "furnace",
+];
+const FLAGS: [&str; 9] = [
+    "light-ceiling",
+    "light-sun",
+    "light-point",
+    "light-background",
+    "large-mirror",
+    "large-glass",
+    "small-mirror",
+    "small-glass",
+    "glossy-floor",
+];
+
+/// A fresh, empty directory under the system temporary directory, removed on drop.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(tag: &str) -> TempDir {
+        static N: AtomicU64 = AtomicU64::new(0);
+        let dir = std::env::temp_dir().join(format!(
+            "weld-cli-test-{tag}-{}-{}",
+            std::process::id(),
+            N.fetch_add(1, Ordering::Relaxed)
+        ));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        TempDir(dir)
+    }
+
+    fn path(&self) -> &Path {
+        &self.0
+    }
+
+    fn join(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+
+    /// Every entry of the directory, hidden ones included, sorted.
+    fn entries(&self) -> Vec<String> {
+        entries(&self.0)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = fs::remove_dir_all(&self.0);
+    }
+}
+
+fn entries(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+/// Runs `weld ARGS` in `dir`; stdin is closed, stdout and stderr are pipes.
+fn weld(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_weld"))
+        .args(args)
+        .current_dir(dir)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("cannot run the weld binary")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+fn describe(args: &[&str], out: &Output) -> String {
+    format!(
+        "weld {}\nstatus: {:?}\nstdout: {}\nstderr: {}",
+        args.join(" "),
+        out.status,
+        text(&out.stdout),
+        text(&out.stderr)
+    )
+}
+
+/// Runs a command that must succeed and returns its stderr.
+fn weld_ok(dir: &Path, args: &[&str]) -> String {
+    let out = weld(dir, args);
+    assert!(
+        out.status.success(),
+        "expected success:\n{}",
+        describe(args, &out)
+    );
+    let err = text(&out.stderr);
+    assert!(!err.contains("panicked"), "{}", describe(args, &out));
+    err
+}
+
+/// The numbers of the summary line `ALGO SCENE WxH: N iterations in S s (R it/s) -> FILE`.
+#[derive(Debug)]
+struct Summary {
+    iterations: u64,
+    seconds: f64,
+    rate: f64,
+}
+
+/// A token with surrounding punctuation removed, as a number.
+fn number(tok: &str) -> Option<f64> {
+    tok.trim_matches(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .parse()
+        .ok()
+}
+
+/// Checks that `line` names the algorithm, scene and resolution and reads its counts.
+fn parse_summary(line: &str, algorithm: &str, scene: &str, resolution: &str) -> Summary {
+    let toks: Vec<&str> = line.split_whitespace().collect();
+    let word = |w: &str| {
+        toks.iter()
+            .any(|t| t.trim_matches(|c: char| ",:;()".contains(c)) == w)
+    };
+    assert!(
+        word(algorithm),
+        "summary lacks algorithm {algorithm}: {line}"
+    );
+    assert!(word(scene), "summary lacks scene {scene}: {line}");
+    assert!(word(resolution), "summary lacks {resolution}: {line}");
+    let before = |pred: &dyn Fn(&str) -> bool| -> Option<f64> {
+        toks.windows(2)
+            .find(|w| pred(w[1]) && number(w[0]).is_some())
+            .and_then(|w| number(w[0]))
+    };
+    let iterations = before(&|t| t.starts_with("iteration"))
+        .unwrap_or_else(|| panic!("summary lacks an iteration count: {line}"));
+    assert_eq!(iterations.fract(), 0.0, "{line}");
+    let seconds = before(&|t| t == "s" || t == "s," || t == "seconds")
+        .unwrap_or_else(|| panic!("summary lacks seconds: {line}"));
+    let rate =
+        before(&|t| t.starts_with("it/s")).unwrap_or_else(|| panic!("summary lacks it/s: {line}"));
+    Summary {
+        iterations: iterations as u64,
+        seconds,
+        rate,
+    }
+}
+
+/// Stderr of a successful render: exactly one line (no progress bar, no escapes).
+fn only_line(err: &str) -> &str {
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(
+        lines.len(),
+        1,
+        "stderr must be just the summary line: {err:?}"
+    );
+    assert!(
+        !err.contains('\r') && !err.contains('\x1b'),
+        "progress output on a non-terminal stderr: {err:?}"
+    );
+    lines[0]
+}
+
+/// The float samples of a PFM file (after its three header lines).
+fn pfm_floats(bytes: &[u8]) -> Vec<f32> {
+    let mut newlines = 0;
+    let mut start = 0;
+    for (i, &b) in bytes.iter().enumerate() {
+        if b == b'\n' {
+            newlines += 1;
+            if newlines == 3 {
+                start = i + 1;
+                break;
+            }
+        }
+    }
+    assert_eq!(newlines, 3, "PFM header is not three lines");
+    let little = text(&bytes[..start])
+        .lines()
+        .nth(2)
+        .unwrap()
+        .trim()
+        .starts_with('-');
+    bytes[start..]
+        .chunks_exact(4)
+        .map(|c| {
+            let b = [c[0], c[1], c[2], c[3]];
+            if little {
+                f32::from_le_bytes(b)
+            } else {
+                f32::from_be_bytes(b)
+            }
+        })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------------
+// 1. Errors
+// ---------------------------------------------------------------------------------------
+
+/// Adds `-r 16x16` and `-a el` unless the case sets them, so a wrongly accepted case
+/// finishes quickly (and then fails on its exit status) instead of rendering 512x512.
+fn quick(args: &[&str]) -> Vec<String> {
+    let mut v: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+    if !args.contains(&"-r") {
+        v.extend(["-r".into(), "16x16".into()]);
+    }
+    if !args.contains(&"-a") {
+        v.extend(["-a".into(), "el".into()]);
+    }
+    v
+}
+
+/// Runs a command that must fail: exit status 2, exactly one non-empty line on stderr
+/// that contains every `needle`, no panic, nothing on stdout. Returns stderr.
+fn expect_error(dir: &Path, args: &[&str], needles: &[&str]) -> String {
+    let out = weld(dir, args);
+    let what = describe(args, &out);
+    assert_eq!(out.status.code(), Some(2), "exit status must be 2:\n{what}");
+    let err = text(&out.stderr);
+    assert!(!err.contains("panicked"), "panic:\n{what}");
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "stderr must be exactly one line:\n{what}");
+    assert!(!lines[0].trim().is_empty(), "empty error line:\n{what}");
+    assert!(err.ends_with('\n'), "error line is not terminated:\n{what}");
+    for n in needles {
+        assert!(lines[0].contains(n), "error line lacks '{n}':\n{what}");
+    }
+    assert!(out.stdout.is_empty(), "stdout on error:\n{what}");
+    err
+}
+
+/// One render error case in a fresh directory, which must be empty afterwards.
+fn render_error(args: &[&str], needles: &[&str]) {
+    let dir = TempDir::new("err");
+    let mut full = vec!["render".to_string()];
+    full.extend(quick(args));
+    let full: Vec<&str> = full.iter().map(String::as_str).collect();
+    expect_error(dir.path(), &full, needles);
+    assert_eq!(
+        dir.entries(),
+        Vec::<String>::new(),
+        "files left behind by: weld {}",
+        full.join(" ")
+    );
+}
+
+#[test]
+fn unknown_scene_flag_and_algorithm() {
+    render_error(&["nosuch"], &["nosuch"]);
+    render_error(&["cornell:light-moon"], &["light-moon"]);
+    render_error(&["cornell:"], &["cornell:"]);
+    render_error(&["smallvcm-4"], &["smallvcm-4"]);
+    render_error(&["-a", "xyz"], &["xyz"]);
+}
+
+#[test]
+fn malformed_resolutions() {
+    for r in ["512", "axb", "0x512", "512x0", "-5x5", "x", "16x", "1.5x2"] {
+        render_error(&["-r", r], &["-r", r]);
+    }
+}
+
+#[test]
+fn resolution_too_big_for_memory_fails_fast() {
+    for r in ["100000x100000", "4294967296x4294967296"] {
+        let start = Instant::now();
+        render_error(&["-r", r], &["-r", r]);
+        let t = start.elapsed();
+        assert!(t < Duration::from_secs(2), "-r {r} took {t:?} to fail");
+    }
+}
+
+#[test]
+fn bad_counts_and_times() {
+    render_error(&["-i", "-3"], &["-i", "-3"]);
+    render_error(&["-i", "abc"], &["-i", "abc"]);
+    render_error(&["-i", "0"], &["-i", "0"]);
+    render_error(&["-i", "1.5"], &["-i", "1.5"]);
+    render_error(&["-t", "-1"], &["-t", "-1"]);
+    render_error(&["-t", "abc"], &["-t", "abc"]);
+    render_error(&["-t", "nan"], &["-t", "nan"]);
+    render_error(&["-t", "inf"], &["-t", "inf"]);
+    render_error(&["-t", "0"], &["-t", "0"]);
+    render_error(&["--seed", "abc"], &["--seed", "abc"]);
+}
+
+#[test]
+fn bad_radius_and_path_options() {
+    for f in ["nan", "inf", "-1", "0", "abc"] {
+        render_error(&["--radius-factor", f], &["--radius-factor", f]);
+    }
+    render_error(&["--radius-alpha", "2"], &["--radius-alpha", "2"]);
+    render_error(&["--radius-alpha", "-0.5"], &["--radius-alpha", "-0.5"]);
+    render_error(&["--radius-alpha", "nan"], &["--radius-alpha", "nan"]);
+    render_error(&["--max-path-length", "-1"], &["--max-path-length", "-1"]);
+    render_error(&["--max-path-length", "0"], &["--max-path-length", "0"]);
+    render_error(
+        &["--min-path-length", "5", "--max-path-length", "2"],
+        &["--min-path-length", "--max-path-length"],
+    );
+    render_error(&["--min-path-length", "-2"], &["--min-path-length", "-2"]);
+}
+
+#[test]
+fn bad_threads_and_camera() {
+    render_error(&["--threads", "0"], &["--threads", "0"]);
+    render_error(&["--threads", "-2"], &["--threads", "-2"]);
+    render_error(&["--threads", "two"], &["--threads", "two"]);
+    render_error(&["--camera", "fisheye"], &["--camera", "fisheye"]);
+}
+
+#[test]
+fn unwritable_output_paths() {
+    render_error(
+        &["-o", "/nonexistent-dir/x.png"],
+        &["/nonexistent-dir/x.png"],
+    );
+    render_error(&["-o", "missing/x.pfm"], &["missing/x.pfm"]);
+
+    // An existing directory named like an image: refused, and the directory stays as is.
+    let dir = TempDir::new("outdir");
+    fs::create_dir(dir.join("d.png")).unwrap();
+    let args = ["render", "-r", "16x16", "-a", "el", "-o", "d.png"];
+    expect_error(dir.path(), &args, &["d.png"]);
+    assert_eq!(dir.entries(), ["d.png"]);
+    assert!(dir.join("d.png").is_dir());
+    assert_eq!(entries(&dir.join("d.png")), Vec::<String>::new());
+
+    // An existing directory without an extension.
+    let dir = TempDir::new("outdir2");
+    fs::create_dir(dir.join("d")).unwrap();
+    let args = ["render", "-r", "16x16", "-a", "el", "-o", "d"];
+    expect_error(dir.path(), &args, &["d"]);
+    assert_eq!(dir.entries(), ["d"]);
+    assert_eq!(entries(&dir.join("d")), Vec::<String>::new());
+}
+
+#[test]
+fn unknown_extensions() {
+    render_error(&["-o", "x.jpg"], &["x.jpg"]);
+    render_error(&["-o", "x"], &["x", "extension"]);
+    render_error(&["-o", "x.png.tmp"], &["x.png.tmp"]);
+}
+
+#[test]
+fn unknown_options() {
+    render_error(&["--bogus"], &["--bogus"]);
+    render_error(&["-i"], &["-i"]);
+    render_error(&["cornell", "furnace"], &["furnace"]);
+
+    let dir = TempDir::new("bogus-cmd");
+    expect_error(dir.path(), &["--bogus"], &["--bogus"]);
+    expect_error(dir.path(), &["scenes", "--bogus"], &["--bogus"]);
+    assert_eq!(dir.entries(), Vec::<String>::new());
+}
+
+// ---------------------------------------------------------------------------------------
+// 2. Success: formats, summary line, time budget
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn every_output_format_writes_exactly_that_file() {
+    for ext in ["pfm", "exr", "hdr", "png"] {
+        let dir = TempDir::new(ext);
+        let name = format!("a.{ext}");
+        let args = ["render", "-r", "16x8", "-a", "el", "-o", &name];
+        let err = weld_ok(dir.path(), &args);
+        assert_eq!(dir.entries(), [name.clone()], "weld {}", args.join(" "));
+        let s = parse_summary(only_line(&err), "el", "smallvcm-0", "16x8");
+        assert_eq!(s.iterations, 1, "{err}");
+
+        let path = dir.join(&name);
+        if ext == "pfm" {
+            let bytes = fs::read(&path).unwrap();
+            assert!(
+                bytes.starts_with(b"PF\n16 8\n"),
+                "PFM header: {:?}",
+                &bytes[..12]
+            );
+            let floats = pfm_floats(&bytes);
+            assert_eq!(floats.len(), 16 * 8 * 3);
+            assert!(floats.iter().all(|v| v.is_finite()));
+            assert!(floats.iter().any(|&v| v > 0.0), "black image");
+        }
+        let img = read_image(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!((img.width, img.height), (16, 8), "{name}");
+        assert_eq!(img.data.len(), 16 * 8, "{name}");
+    }
+}
+
+#[test]
+fn output_extension_is_case_insensitive_and_may_be_in_a_subdirectory() {
+    let dir = TempDir::new("sub");
+    fs::create_dir(dir.join("out")).unwrap();
+    weld_ok(
+        dir.path(),
+        &["render", "-r", "16x8", "-a", "el", "-o", "out/B.PFM"],
+    );
+    assert_eq!(dir.entries(), ["out"]);
+    assert_eq!(entries(&dir.join("out")), ["B.PFM"]);
+    assert!(fs::read(dir.join("out/B.PFM"))
+        .unwrap()
+        .starts_with(b"PF\n16 8\n"));
+}
+
+#[test]
+fn overwriting_an_existing_output_leaves_no_temporary_file() {
+    let dir = TempDir::new("overwrite");
+    fs::write(dir.join("a.pfm"), b"old").unwrap();
+    weld_ok(
+        dir.path(),
+        &["render", "-r", "16x8", "-a", "el", "-o", "a.pfm"],
+    );
+    assert_eq!(dir.entries(), ["a.pfm"]);
+    assert!(fs::read(dir.join("a.pfm"))
+        .unwrap()
+        .starts_with(b"PF\n16 8\n"));
+}
+
+#[test]
+fn time_budget_runs_at_least_one_iteration() {
+    let dir = TempDir::new("time");
+    let args = [
+        "render", "cornell", "-a", "pt", "-r", "16x16", "-t", "0.2", "-o", "t.pfm",
+    ];
+    let start = Instant::now();
+    let err = weld_ok(dir.path(), &args);
+    let wall = start.elapsed();
+    assert!(wall < Duration::from_secs(5), "-t 0.2 took {wall:?}");
+    assert_eq!(dir.entries(), ["t.pfm"]);
+    let s = parse_summary(only_line(&err), "pt", "cornell", "16x16");
+    assert!(s.iterations >= 1, "{err}");
+    assert!(s.seconds >= 0.15 && s.seconds < 5.0, "{err}");
+    assert!(s.rate > 0.0, "{err}");
+}
+
+#[test]
+fn time_budget_wins_over_iterations() {
+    // A huge -i with a short -t must stop after the time, not the iterations.
+    let dir = TempDir::new("time-wins");
+    let start = Instant::now();
+    weld_ok(
+        dir.path(),
+        &[
+            "render",
+            "-a",
+            "el",
+            "-r",
+            "16x16",
+            "-i",
+            "1000000000",
+            "-t",
+            "0.1",
+            "-o",
+            "a.pfm",
+        ],
+    );
+    assert!(start.elapsed() < Duration::from_secs(5));
+    assert_eq!(dir.entries(), ["a.pfm"]);
+}
+
+#[test]
+fn summary_line_names_algorithm_scene_resolution_iterations_and_rate() {
+    let dir = TempDir::new("summary");
+    let args = [
+        "render", "furnace", "-a", "bpt", "-r", "24x16", "-i", "3", "-o", "s.pfm",
+    ];
+    let err = weld_ok(dir.path(), &args);
+    // stderr is a pipe here: no progress bar, only the summary line.
+    let line = only_line(&err);
+    let s = parse_summary(line, "bpt", "furnace", "24x16");
+    assert_eq!(s.iterations, 3, "{line}");
+    assert!(s.seconds >= 0.0 && s.seconds < 10.0, "{line}");
+    assert!(s.rate > 0.0, "{line}");
+    // The rate is consistent with the other two numbers (both are rounded to 2 places).
+    if s.seconds >= 0.05 {
+        let expect = s.iterations as f64 / s.seconds;
+        assert!((s.rate - expect).abs() <= 0.2 * expect, "{line}");
+    }
+    assert_eq!(dir.entries(), ["s.pfm"]);
+}
+
+// ---------------------------------------------------------------------------------------
+// 3. weld scenes
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn scenes_lists_presets_and_flags() {
+    let dir = TempDir::new("scenes");
+    let out = weld(dir.path(), &["scenes"]);
+    assert!(out.status.success(), "{}", describe(&["scenes"], &out));
+    assert!(out.stderr.is_empty(), "{}", describe(&["scenes"], &out));
+    let list = text(&out.stdout);
+    let words: Vec<&str> = list.split_whitespace().collect();
+    for name in PRESETS.iter().chain(FLAGS.iter()) {
+        assert!(words.contains(name), "`weld scenes` lacks {name}:\n{list}");
+    }
+    assert!(list.contains("cornell:"), "{list}");
+    assert_eq!(dir.entries(), Vec::<String>::new());
+}
+
+// ---------------------------------------------------------------------------------------
+// 4. Determinism
+// ---------------------------------------------------------------------------------------
+
+/// Renders cornell at 24x16, 2 iterations, into `dir/name`, and returns the file.
+fn render_bytes(dir: &TempDir, algorithm: &str, seed: &str, threads: &str, name: &str) -> Vec<u8> {
+    let args = [
+        "render",
+        "cornell",
+        "-a",
+        algorithm,
+        "-r",
+        "24x16",
+        "-i",
+        "2",
+        "--seed",
+        seed,
+        "-o",
+        name,
+        "--threads",
+        threads,
+    ];
+    weld_ok(dir.path(), &args);
+    fs::read(dir.join(name)).unwrap()
+}
+
+#[test]
+fn same_seed_same_image_for_any_thread_count() {
+    for alg in ["pt", "vcm", "bpm", "lt"] {
+        let dir = TempDir::new(&format!("det-{alg}"));
+        let one = render_bytes(&dir, alg, "7", "1", "t1.pfm");
+        let two = render_bytes(&dir, alg, "7", "2", "t2.pfm");
+        let three = render_bytes(&dir, alg, "7", "3", "t3.pfm");
+        let floats = pfm_floats(&one);
+        assert_eq!(floats.len(), 24 * 16 * 3);
+        assert!(floats.iter().any(|&v| v > 0.0), "{alg}: black image");
+        assert!(one == two, "{alg}: --threads 1 and --threads 2 differ");
+        assert!(one == three, "{alg}: --threads 1 and --threads 3 differ");
+        let again = render_bytes(&dir, alg, "7", "2", "again.pfm");
+        assert!(two == again, "{alg}: two runs with --threads 2 differ");
+        let other = render_bytes(&dir, alg, "8", "2", "s8.pfm");
+        assert!(
+            one != other,
+            "{alg}: --seed 7 and --seed 8 give the same image"
+        );
+        assert_eq!(
+            dir.entries(),
+            ["again.pfm", "s8.pfm", "t1.pfm", "t2.pfm", "t3.pfm"]
+        );
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// 5. Every algorithm on every preset; orthographic camera
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn every_algorithm_on_every_preset() {
+    let scenes: Vec<&str> = PRESETS
+        .iter()
+        .copied()
+        .chain(["cornell:light-point+large-glass+glossy-floor"])
+        .collect();
+    for scene in &scenes {
+        let dir = TempDir::new("all");
+        for alg in ALGORITHMS {
+            let name = format!("{alg}.pfm");
+            let args = [
+                "render", scene, "-a", alg, "-r", "16x16", "-i", "1", "-o", &name,
+            ];
+            let err = weld_ok(dir.path(), &args);
+            let s = parse_summary(only_line(&err), alg, scene, "16x16");
+            assert_eq!(s.iterations, 1);
+            let img = read_image(&dir.join(&name)).unwrap();
+            assert_eq!((img.width, img.height), (16, 16));
+            assert!(
+                img.data
+                    .iter()
+                    .all(|p| p.to_array().iter().all(|v| v.is_finite())),
+                "{scene} {alg}: non-finite pixel"
+            );
+        }
+        let mut expect: Vec<String> = ALGORITHMS.iter().map(|a| format!("{a}.pfm")).collect();
+        expect.sort();
+        assert_eq!(dir.entries(), expect, "{scene}");
+    }
+}
+
+#[test]
+fn orthographic_camera() {
+    for alg in ["pt", "vcm"] {
+        let dir = TempDir::new("ortho");
+        let args = [
+            "render",
+            "cornell",
+            "-a",
+            alg,
+            "-r",
+            "16x16",
+            "-i",
+            "1",
+            "--camera",
+            "orthographic",
+            "-o",
+            "o.pfm",
+        ];
+        weld_ok(dir.path(), &args);
+        assert_eq!(dir.entries(), ["o.pfm"]);
+        let floats = pfm_floats(&fs::read(dir.join("o.pfm")).unwrap());
+        assert!(
+            floats.iter().any(|&v| v > 0.0),
+            "{alg}: black orthographic image"
+        );
+        // An explicit perspective camera is accepted too, and differs.
+        let args = [
+            "render",
+            "cornell",
+            "-a",
+            alg,
+            "-r",
+            "16x16",
+            "-i",
+            "1",
+            "--camera",
+            "perspective",
+            "-o",
+            "p.pfm",
+        ];
+        weld_ok(dir.path(), &args);
+        assert!(fs::read(dir.join("o.pfm")).unwrap() != fs::read(dir.join("p.pfm")).unwrap());
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// 6. Defaults
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn no_arguments_renders_the_default_scene() {
+    let dir = TempDir::new("noargs");
+    let err = weld_ok(dir.path(), &[]);
+    assert_eq!(dir.entries(), ["smallvcm-0_vcm.png"]);
+    let s = parse_summary(only_line(&err), "vcm", "smallvcm-0", "512x512");
+    assert_eq!(s.iterations, 1);
+    let img = read_image(&dir.join("smallvcm-0_vcm.png")).unwrap();
+    assert_eq!((img.width, img.height), (512, 512));
+}
+
+#[test]
+fn default_output_name_follows_scene_and_algorithm() {
+    let dir = TempDir::new("defname");
+    weld_ok(
+        dir.path(),
+        &["render", "furnace", "-a", "pt", "-r", "16x16"],
+    );
+    assert_eq!(dir.entries(), ["furnace_pt.png"]);
+    let img = read_image(&dir.join("furnace_pt.png")).unwrap();
+    assert_eq!((img.width, img.height), (16, 16));
+}
+
+#[test]
+fn help_and_version_exit_zero() {
+    let dir = TempDir::new("help");
+    for args in [&["--help"][..], &["render", "--help"], &["--version"]] {
+        let out = weld(dir.path(), args);
+        assert!(out.status.success(), "{}", describe(args, &out));
+        assert!(!out.stdout.is_empty(), "{}", describe(args, &out));
+    }
+    assert_eq!(dir.entries(), Vec::<String>::new());
+}
