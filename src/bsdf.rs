@@ -412,7 +412,580 @@ pub fn fresnel_dielectric(cos_inc: f32, ior: Option<f32>) -> f32 {
     let cos_t = (1.0 - sin_t2).max(0.0).sqrt();
     let term1 = eta * cos_t;
     let r_par = (cos_i - term1) / (cos_i + term1);
-    let term2 = eta * cos_i;
+    let term2 = cos_i;
     let r_perp = (term2 - cos_t) / (term2 + cos_t);
     0.5 * (r_par * r_par + r_perp * r_perp)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::rng::Rng;
+    use crate::math::sampling::uniform_sphere;
+
+    const WHITE: f32 = 0.803922;
+    const GLASS_IOR: f32 = 1.6;
+
+    fn white() -> Material {
+        Material::lambert(Rgb::splat(WHITE))
+    }
+
+    /// The spec's glossy material with a chosen exponent (the spec's is 90).
+    fn glossy(n: f32) -> Material {
+        Material::glossy(Rgb::splat(0.1), Rgb::splat(0.7), n)
+    }
+
+    fn pure_phong(rho: f32, n: f32) -> Material {
+        Material::glossy(Rgb::ZERO, Rgb::splat(rho), n)
+    }
+
+    /// A tilted normal, so that the local frames are not axis aligned.
+    fn test_normal() -> Vec3 {
+        Vec3::new(0.3, -0.5, 0.8).normalize()
+    }
+
+    /// Unit world direction at `theta_deg` from `normal` (beyond 90 degrees: the back side).
+    fn dir_at(normal: Vec3, theta_deg: f32, phi: f32) -> Vec3 {
+        let t = theta_deg.to_radians();
+        Frame::from_z(normal)
+            .to_world(Vec3::new(t.sin() * phi.cos(), t.sin() * phi.sin(), t.cos()))
+            .normalize()
+    }
+
+    /// The BSDF seen from fixed direction `fix` (the ray travels along `-fix`).
+    fn bsdf_from(m: &Material, fix: Vec3, normal: Vec3, transport: Transport) -> Bsdf<'_> {
+        Bsdf::new(m, -fix, normal, transport).expect("non-grazing fixed direction")
+    }
+
+    fn rel_close(a: f32, b: f32, rel: f32) -> bool {
+        (a - b).abs() <= rel * a.abs().max(b.abs()) + f32::MIN_POSITIVE
+    }
+
+    fn rgb_close(a: Rgb, b: Rgb, rel: f32) -> bool {
+        rel_close(a.x, b.x, rel) && rel_close(a.y, b.y, rel) && rel_close(a.z, b.z, rel)
+    }
+
+    /// Upper quantile of the chi-square distribution with `dof` degrees of freedom at
+    /// significance 1e-3, by the Wilson-Hilferty cube-root normal approximation.
+    fn chi2_threshold(dof: usize) -> f64 {
+        const Z_1E3: f64 = 3.090_232_3; // standard normal quantile at 1 - 1e-3
+        let k = dof as f64;
+        let a = 2.0 / (9.0 * k);
+        k * (1.0 - a + Z_1E3 * a.sqrt()).powi(3)
+    }
+
+    /// Pearson's statistic after pooling every cell with expected count < 5 into one cell
+    /// (merged into the smallest regular cell if the pool itself stays below 5).
+    /// Returns (statistic, degrees of freedom).
+    fn chi2_pooled(observed: &[f64], expected: &[f64]) -> (f64, usize) {
+        let mut cells: Vec<(f64, f64)> = Vec::new();
+        let (mut pool_o, mut pool_e) = (0.0, 0.0);
+        for (&o, &e) in observed.iter().zip(expected) {
+            if e < 5.0 {
+                pool_o += o;
+                pool_e += e;
+            } else {
+                cells.push((o, e));
+            }
+        }
+        if pool_o > 0.0 || pool_e > 0.0 {
+            if pool_e >= 5.0 || cells.is_empty() {
+                cells.push((pool_o, pool_e));
+            } else {
+                let i = (0..cells.len())
+                    .min_by(|&a, &b| cells[a].1.total_cmp(&cells[b].1))
+                    .unwrap();
+                cells[i].0 += pool_o;
+                cells[i].1 += pool_e;
+            }
+        }
+        assert!(cells.len() >= 2, "too few cells for a chi-square test");
+        let stat = cells
+            .iter()
+            .map(|&(o, e)| {
+                if e > 0.0 {
+                    (o - e) * (o - e) / e
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .sum();
+        (stat, cells.len() - 1)
+    }
+
+    const N_THETA: usize = 20;
+    const N_PHI: usize = 40;
+    /// Sub-cells per bin side for the midpoint-rule integration of the pdf.
+    const SUB: usize = 12;
+
+    /// Chi-square goodness-of-fit of `sample` against `pdf` for one material and one fixed
+    /// direction at `theta_fix_deg` from the normal.
+    ///
+    /// Generated directions are binned on the front hemisphere of the local frame
+    /// (20 theta x 40 phi bins), plus one cell for rejected samples (`None`). Expected
+    /// counts: N times the pdf integrated over each bin with a 12 x 12 midpoint rule
+    /// (exact solid angle per sub-cell); the rejected cell expects N (1 - integral).
+    /// Also checks that each sample's value and pdfs agree with `evaluate` and that the
+    /// acceptance fraction equals the pdf's integral within 5 binomial sigma (plus 2e-4
+    /// for the quadrature).
+    fn chi2_case(m: &Material, theta_fix_deg: f32, n: usize, seed: u64) {
+        use std::f64::consts::PI as PI64;
+        let normal = test_normal();
+        let frame = Frame::from_z(normal);
+        let fix = dir_at(normal, theta_fix_deg, 0.7);
+        let bsdf = bsdf_from(m, fix, normal, Transport::Radiance);
+        let dtheta = 0.5 * PI64 / N_THETA as f64;
+        let dphi = 2.0 * PI64 / N_PHI as f64;
+        let cells = N_THETA * N_PHI;
+        let mut observed = vec![0.0f64; cells + 1];
+        let mut rng = Rng::new(seed, 1, theta_fix_deg.to_bits() as u64);
+        for _ in 0..n {
+            let Some(s) = bsdf.sample(rng.next_vec3()) else {
+                observed[cells] += 1.0;
+                continue;
+            };
+            assert!(!s.lobe.is_delta());
+            let e = bsdf
+                .evaluate(s.dir)
+                .expect("sampled direction must evaluate to non-zero");
+            // Re-deriving the local direction from the world one moves it by ~1e-7,
+            // hence the small absolute allowance (grazing cosines).
+            let close = |a: f32, b: f32| (a - b).abs() <= 1e-4 * a.abs().max(b.abs()) + 1e-6;
+            assert!(
+                close(e.pdf_fwd_w, s.pdf_fwd_w)
+                    && close(e.pdf_rev_w, s.pdf_rev_w)
+                    && close(e.f.x, s.f.x)
+                    && close(e.f.y, s.f.y)
+                    && close(e.f.z, s.f.z),
+                "sample {s:?} disagrees with evaluate {e:?}"
+            );
+            let local = frame.to_local(s.dir);
+            assert!(local.z > 0.0, "reflection below the surface: {local:?}");
+            let theta = (local.z.clamp(-1.0, 1.0) as f64).acos();
+            let phi = (local.y as f64).atan2(local.x as f64) + PI64;
+            let i = ((theta / dtheta) as usize).min(N_THETA - 1);
+            let j = ((phi / dphi) as usize).min(N_PHI - 1);
+            observed[i * N_PHI + j] += 1.0;
+        }
+        let mut expected = vec![0.0f64; cells + 1];
+        let (ht, hp) = (dtheta / SUB as f64, dphi / SUB as f64);
+        let mut integral = 0.0;
+        for i in 0..N_THETA {
+            for j in 0..N_PHI {
+                let mut p = 0.0;
+                for a in 0..SUB {
+                    let t0 = i as f64 * dtheta + a as f64 * ht;
+                    let (tm, omega) = (t0 + 0.5 * ht, (t0.cos() - (t0 + ht).cos()) * hp);
+                    for b in 0..SUB {
+                        let ph = j as f64 * dphi + (b as f64 + 0.5) * hp - PI64;
+                        let local = Vec3::new(
+                            (tm.sin() * ph.cos()) as f32,
+                            (tm.sin() * ph.sin()) as f32,
+                            tm.cos() as f32,
+                        );
+                        p += bsdf.pdf(frame.to_world(local), false) as f64 * omega;
+                    }
+                }
+                integral += p;
+                expected[i * N_PHI + j] = p * n as f64;
+            }
+        }
+        expected[cells] = (1.0 - integral).max(0.0) * n as f64;
+        let accepted = 1.0 - observed[cells] / n as f64;
+        let q = integral.clamp(0.0, 1.0);
+        let sigma = (q * (1.0 - q) / n as f64).sqrt();
+        assert!(
+            (accepted - integral).abs() <= 5.0 * sigma + 2e-4,
+            "{m:?} at {theta_fix_deg} deg: accepted {accepted}, pdf integral {integral}"
+        );
+        let (stat, dof) = chi2_pooled(&observed, &expected);
+        let limit = chi2_threshold(dof);
+        assert!(
+            stat < limit,
+            "{m:?} at {theta_fix_deg} deg: chi2 {stat} >= {limit} (dof {dof})"
+        );
+    }
+
+    const FIX_ANGLES: [f32; 3] = [0.0, 45.0, 80.0];
+
+    /// Chi-square fit of Lambert sampling to its pdf at normal, 45 degree and 80 degree
+    /// incidence (200k samples, significance 1e-3 per case, see `chi2_case`).
+    #[test]
+    fn chi2_lambert() {
+        for (k, &t) in FIX_ANGLES.iter().enumerate() {
+            chi2_case(&white(), t, 200_000, 10 + k as u64);
+        }
+    }
+
+    /// Chi-square fit for the spec's glossy mixture (Lambert 0.1 + Phong 0.7) at exponents
+    /// 1, 10 and 90, at three incidence angles; at 80 degrees part of the Phong lobe lies
+    /// below the horizon, so the acceptance check matters (see `chi2_case`).
+    #[test]
+    fn chi2_glossy_mixture() {
+        for (e, &n) in [1.0f32, 10.0, 90.0].iter().enumerate() {
+            for (k, &t) in FIX_ANGLES.iter().enumerate() {
+                chi2_case(&glossy(n), t, 200_000, 20 + 3 * e as u64 + k as u64);
+            }
+        }
+    }
+
+    /// Chi-square fit for a pure Phong lobe (reflectance 0.8) at exponents 1, 10 and 90 and
+    /// three incidence angles; samples below the horizon are rejected and must match the
+    /// missing pdf mass (see `chi2_case`).
+    #[test]
+    fn chi2_pure_phong() {
+        for (e, &n) in [1.0f32, 10.0, 90.0].iter().enumerate() {
+            for (k, &t) in FIX_ANGLES.iter().enumerate() {
+                chi2_case(
+                    &pure_phong(0.8, n),
+                    t,
+                    200_000,
+                    40 + 3 * e as u64 + k as u64,
+                );
+            }
+        }
+    }
+
+    /// Independent Fresnel reflectance (f64, written with n1/n2 and Snell's law).
+    fn fresnel_reference(cos_signed: f64, ior: f64) -> f64 {
+        let (n1, n2, ci) = if cos_signed >= 0.0 {
+            (1.0, ior, cos_signed)
+        } else {
+            (ior, 1.0, -cos_signed)
+        };
+        let st = n1 / n2 * (1.0 - ci * ci).max(0.0).sqrt();
+        if st >= 1.0 {
+            return 1.0;
+        }
+        let ct = (1.0 - st * st).sqrt();
+        let rs = (n1 * ci - n2 * ct) / (n1 * ci + n2 * ct);
+        let rp = (n2 * ci - n1 * ct) / (n2 * ci + n1 * ct);
+        0.5 * (rs * rs + rp * rp)
+    }
+
+    /// `fresnel_dielectric` against an independent f64 implementation over the whole range
+    /// of signed cosines (1e-5 absolute: f32 rounding), the normal-incidence value
+    /// ((n-1)/(n+1))^2, total internal reflection beyond the critical angle, and 1 without
+    /// an index of refraction.
+    #[test]
+    fn fresnel_matches_reference() {
+        for k in 0..=2000 {
+            let c = -1.0 + k as f32 / 1000.0;
+            let f = fresnel_dielectric(c, Some(GLASS_IOR));
+            let r = fresnel_reference(c as f64, GLASS_IOR as f64);
+            assert!((f as f64 - r).abs() < 1e-5, "cos {c}: {f} vs {r}");
+            assert!((0.0..=1.0).contains(&f));
+        }
+        let f0 = ((GLASS_IOR - 1.0) / (GLASS_IOR + 1.0)).powi(2);
+        assert!((fresnel_dielectric(1.0, Some(GLASS_IOR)) - f0).abs() < 1e-6);
+        assert!((fresnel_dielectric(-1.0, Some(GLASS_IOR)) - f0).abs() < 1e-6);
+        let critical = (1.0 / GLASS_IOR).asin();
+        assert_eq!(
+            fresnel_dielectric(-(critical + 0.01).cos(), Some(GLASS_IOR)),
+            1.0
+        );
+        assert!(fresnel_dielectric(-(critical - 0.01).cos(), Some(GLASS_IOR)) < 1.0);
+        assert_eq!(fresnel_dielectric(0.3, None), 1.0);
+    }
+
+    /// Glass (ior 1.6) from outside and from inside, including beyond the critical angle
+    /// (38.7 degrees inside): the fraction of `Reflect` samples matches the reference
+    /// Fresnel F within 5 binomial sigma (TIR: every sample reflects); reflections are the
+    /// exact mirror direction; refractions are coplanar, on the other side and obey
+    /// Snell's law (1e-5); pdfs are the selection probabilities F and 1 - F; weights
+    /// f cos / pdf are 1 for reflection and for Importance refraction, and
+    /// (n_fixed / n_generated)^2 for Radiance refraction (1e-5 relative); `evaluate` never
+    /// returns the delta lobes.
+    #[test]
+    fn glass_reflect_refract_split() {
+        let normal = test_normal();
+        let m = Material::glass(GLASS_IOR);
+        let n = 50_000usize;
+        // Angles of the fixed direction to the normal; > 90: inside the glass.
+        let angles = [
+            0.0f32, 30.0, 60.0, 85.0, 180.0, 160.0, 145.0, 142.0, 140.0, 120.0, 95.0,
+        ];
+        for (k, &theta) in angles.iter().enumerate() {
+            for transport in [Transport::Radiance, Transport::Importance] {
+                let fix = dir_at(normal, theta, 1.9);
+                let bsdf = bsdf_from(&m, fix, normal, transport);
+                assert!(bsdf.is_delta());
+                assert!((bsdf.delta_probability() - 1.0).abs() < 1e-6);
+                let cos_fix = fix.dot(normal);
+                let inside = cos_fix < 0.0;
+                let f_ref = fresnel_reference(cos_fix as f64, GLASS_IOR as f64);
+                let (n_fix, n_gen) = if inside {
+                    (GLASS_IOR, 1.0)
+                } else {
+                    (1.0, GLASS_IOR)
+                };
+                let mirror = (2.0 * cos_fix * normal - fix).normalize();
+                let fix_tangent = fix - cos_fix * normal;
+                let sin_fix = fix_tangent.length();
+                let mut rng = Rng::new(7, k as u64, transport as u64);
+                let mut reflected = 0usize;
+                for _ in 0..n {
+                    let s = bsdf.sample(rng.next_vec3()).expect("glass always scatters");
+                    assert!(bsdf.evaluate(s.dir).is_none());
+                    assert!((s.cos_gen - s.dir.dot(normal).abs()).abs() < 1e-5);
+                    let w = s.f * s.cos_gen / s.pdf_fwd_w;
+                    match s.lobe {
+                        Lobe::Reflect => {
+                            reflected += 1;
+                            assert!((s.dir - mirror).length() < 1e-5, "{s:?} vs {mirror}");
+                            assert!(rel_close(s.pdf_fwd_w, f_ref as f32, 1e-4));
+                            assert!(rgb_close(w, Rgb::ONE, 1e-5), "reflect weight {w}");
+                        }
+                        Lobe::Refract => {
+                            let cos_gen = s.dir.dot(normal);
+                            assert!(cos_gen * cos_fix < 0.0, "refraction on the same side");
+                            let gen_tangent = s.dir - cos_gen * normal;
+                            // Snell: n_fix sin_fix = n_gen sin_gen.
+                            let snell = n_fix * sin_fix - n_gen * gen_tangent.length();
+                            assert!(snell.abs() < 1e-5, "Snell violated by {snell}");
+                            // Coplanar, tangential parts opposite.
+                            assert!(fix.cross(normal).dot(s.dir).abs() < 1e-5);
+                            assert!(gen_tangent.dot(fix_tangent) <= 1e-6);
+                            assert!(rel_close(s.pdf_fwd_w, (1.0 - f_ref) as f32, 1e-4));
+                            let expect = match transport {
+                                Transport::Importance => 1.0,
+                                Transport::Radiance => (n_fix / n_gen).powi(2),
+                            };
+                            assert!(
+                                rgb_close(w, Rgb::splat(expect), 1e-5),
+                                "refract weight {w}, expected {expect}"
+                            );
+                        }
+                        other => panic!("glass sampled {other:?}"),
+                    }
+                }
+                let frac = reflected as f64 / n as f64;
+                let sigma = (f_ref * (1.0 - f_ref) / n as f64).sqrt();
+                assert!(
+                    (frac - f_ref).abs() <= 5.0 * sigma + 1e-6,
+                    "theta {theta}: reflected {frac}, Fresnel {f_ref}"
+                );
+                if f_ref == 1.0 {
+                    assert_eq!(
+                        reflected, n,
+                        "total internal reflection must always reflect"
+                    );
+                }
+            }
+        }
+    }
+
+    /// Reciprocity of the non-delta lobes for random front-side pairs (a, b), half of
+    /// them with b sampled from the BSDF so that narrow Phong lobes are exercised:
+    /// f(fix=a, gen=b) == f(fix=b, gen=a) (1e-4 relative; both sides compute the same
+    /// products), pdf_rev_w(a->b) == pdf_fwd_w(b->a) and vice versa (1e-4 relative),
+    /// `pdf(.., true)` agrees with `evaluate`, and Importance transport gives the same
+    /// values as Radiance.
+    #[test]
+    fn reciprocity_of_diffuse_and_phong() {
+        let normal = test_normal();
+        let frame = Frame::from_z(normal);
+        let materials = [
+            white(),
+            Material::lambert(Rgb::new(0.156863, 0.803922, 0.172549)),
+            glossy(1.0),
+            glossy(10.0),
+            glossy(90.0),
+            pure_phong(0.7, 10.0),
+            pure_phong(0.7, 90.0),
+        ];
+        let mut rng = Rng::new(99, 0, 0);
+        let front = |rng: &mut Rng| loop {
+            let mut d = uniform_sphere(rng.next_vec2()).0;
+            d.z = d.z.abs();
+            if d.z > 1e-2 {
+                return frame.to_world(d);
+            }
+        };
+        for m in &materials {
+            let mut nonzero = 0;
+            for k in 0..4000 {
+                let a = front(&mut rng);
+                let bsdf_a = bsdf_from(m, a, normal, Transport::Radiance);
+                let b = if k % 2 == 0 {
+                    front(&mut rng)
+                } else {
+                    match bsdf_a.sample(rng.next_vec3()) {
+                        Some(s) if s.dir.dot(normal) > 1e-2 => s.dir,
+                        _ => continue,
+                    }
+                };
+                let bsdf_b = bsdf_from(m, b, normal, Transport::Radiance);
+                let (ea, eb) = match (bsdf_a.evaluate(b), bsdf_b.evaluate(a)) {
+                    (Some(ea), Some(eb)) => (ea, eb),
+                    (None, None) => continue,
+                    (ea, eb) => panic!("{m:?}: only one direction evaluates: {ea:?} {eb:?}"),
+                };
+                nonzero += 1;
+                assert!(rgb_close(ea.f, eb.f, 1e-4), "{m:?}: f {} vs {}", ea.f, eb.f);
+                assert!(rel_close(ea.pdf_rev_w, eb.pdf_fwd_w, 1e-4), "{ea:?} {eb:?}");
+                assert!(rel_close(ea.pdf_fwd_w, eb.pdf_rev_w, 1e-4), "{ea:?} {eb:?}");
+                assert_eq!(bsdf_a.pdf(b, false), ea.pdf_fwd_w);
+                assert_eq!(bsdf_a.pdf(b, true), ea.pdf_rev_w);
+                let imp = bsdf_from(m, a, normal, Transport::Importance)
+                    .evaluate(b)
+                    .unwrap();
+                assert_eq!(imp.f, ea.f);
+                assert_eq!(imp.pdf_fwd_w, ea.pdf_fwd_w);
+            }
+            assert!(nonzero > 1000, "{m:?}: only {nonzero} non-zero pairs");
+        }
+    }
+
+    /// Monte Carlo directional albedo: mean and standard error of f cos / pdf over 100k
+    /// samples per incidence angle (rejected samples count as 0). Every channel is
+    /// <= 1 + 4 sigma; Lambert equals its reflectance within 4 sigma + 1e-5 (its weight is
+    /// constant, so sigma ~ 0); at normal incidence the energy-normalised Phong lobe has
+    /// albedo exactly rho (so a pure lobe of rho = 1 gives 1 and the glossy mixture 0.8)
+    /// within 4 sigma; glass (Importance) weighs exactly 1 on average.
+    #[test]
+    fn albedo_at_most_one() {
+        let normal = test_normal();
+        let green = Rgb::new(0.156863, 0.803922, 0.172549);
+        // (material, exact albedo at normal incidence)
+        let cases = [
+            (white(), Rgb::splat(WHITE)),
+            (Material::lambert(green), green),
+            (glossy(1.0), Rgb::splat(0.8)),
+            (glossy(10.0), Rgb::splat(0.8)),
+            (glossy(90.0), Rgb::splat(0.8)),
+            (pure_phong(1.0, 1.0), Rgb::ONE),
+            (pure_phong(1.0, 10.0), Rgb::ONE),
+            (pure_phong(1.0, 90.0), Rgb::ONE),
+            (Material::glass(GLASS_IOR), Rgb::ONE),
+        ];
+        let n = 100_000usize;
+        for (ci, (m, at_normal)) in cases.iter().enumerate() {
+            let is_lambert = m.phong == Rgb::ZERO && m.ior.is_none();
+            for (k, &theta) in [0.0f32, 30.0, 60.0, 85.0].iter().enumerate() {
+                let fix = dir_at(normal, theta, 0.3);
+                let bsdf = bsdf_from(m, fix, normal, Transport::Importance);
+                let mut rng = Rng::new(5, ci as u64, k as u64);
+                let (mut sum, mut sum2) = ([0.0f64; 3], [0.0f64; 3]);
+                for _ in 0..n {
+                    if let Some(s) = bsdf.sample(rng.next_vec3()) {
+                        let w = s.f * s.cos_gen / s.pdf_fwd_w;
+                        for (c, wc) in [w.x, w.y, w.z].into_iter().enumerate() {
+                            sum[c] += wc as f64;
+                            sum2[c] += (wc as f64) * (wc as f64);
+                        }
+                    }
+                }
+                for c in 0..3 {
+                    let mean = sum[c] / n as f64;
+                    let sigma = ((sum2[c] / n as f64 - mean * mean).max(0.0) / n as f64).sqrt();
+                    let tol = 4.0 * sigma + 1e-5;
+                    assert!(mean <= 1.0 + tol, "{m:?} at {theta}: albedo {mean} > 1");
+                    let exact = if is_lambert || theta == 0.0 || m.ior.is_some() {
+                        Some(at_normal[c] as f64)
+                    } else {
+                        None
+                    };
+                    if let Some(x) = exact {
+                        assert!(
+                            (mean - x).abs() <= tol,
+                            "{m:?} at {theta}: albedo {mean}, expected {x} +- {tol}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// A plain mirror reflects with weight f cos / pdf = 1 (1e-6: one rounding of 1/cos
+    /// times cos) along the exact mirror direction, with pdf 1, and is a delta BSDF.
+    #[test]
+    fn mirror_weight_is_one() {
+        let normal = test_normal();
+        let m = Material::mirror(Rgb::ONE);
+        for theta in [0.0f32, 20.0, 45.0, 70.0, 89.0] {
+            let fix = dir_at(normal, theta, 2.5);
+            let bsdf = bsdf_from(&m, fix, normal, Transport::Radiance);
+            assert!(bsdf.is_delta());
+            let mut rng = Rng::new(3, theta.to_bits() as u64, 0);
+            for _ in 0..100 {
+                let s = bsdf.sample(rng.next_vec3()).unwrap();
+                assert_eq!(s.lobe, Lobe::Reflect);
+                assert_eq!(s.pdf_fwd_w, 1.0);
+                let w = s.f * s.cos_gen / s.pdf_fwd_w;
+                assert!((w - Rgb::ONE).abs().max_element() <= 1e-6, "weight {w}");
+                let mirror = 2.0 * fix.dot(normal) * normal - fix;
+                assert!((s.dir - mirror).length() < 1e-5);
+                assert!(bsdf.evaluate(s.dir).is_none());
+            }
+        }
+    }
+
+    /// Diffuse and Phong reflect on the front side only: seen from the back side there is
+    /// no value, no pdf and no sample; from the front, generated directions on the back
+    /// evaluate to nothing; an exactly grazing fixed direction gives no BSDF.
+    #[test]
+    fn back_side_is_black_for_diffuse_and_phong() {
+        let normal = test_normal();
+        let mut rng = Rng::new(11, 0, 0);
+        for m in [white(), glossy(90.0), glossy(1.0), pure_phong(0.7, 10.0)] {
+            for theta in [100.0f32, 135.0, 180.0] {
+                let bsdf = bsdf_from(&m, dir_at(normal, theta, 0.4), normal, Transport::Radiance);
+                for _ in 0..500 {
+                    assert!(bsdf.sample(rng.next_vec3()).is_none());
+                    let d = uniform_sphere(rng.next_vec2()).0;
+                    assert!(bsdf.evaluate(d).is_none());
+                    assert_eq!(bsdf.pdf(d, false), 0.0);
+                    assert_eq!(bsdf.pdf(d, true), 0.0);
+                }
+            }
+            let bsdf = bsdf_from(&m, dir_at(normal, 30.0, 0.4), normal, Transport::Radiance);
+            for theta in [95.0f32, 120.0, 180.0] {
+                assert!(bsdf.evaluate(dir_at(normal, theta, 1.0)).is_none());
+            }
+            let tangent = Frame::from_z(normal).x;
+            assert!(Bsdf::new(&m, -tangent, normal, Transport::Radiance).is_none());
+        }
+    }
+
+    /// Russian-roulette continuation of the spec's materials: white/red/green/blue 0.803922
+    /// (their max channel), glossy max(0.1 + 0.7) = 0.8, mirror 1, glass F + (1 - F) = 1 at
+    /// every angle (inside and out, TIR included), black 0 (1e-6: f32 rounding); lobe
+    /// selection probabilities follow luminance albedo (glossy: 0.1 / 0.8 diffuse, glass:
+    /// reflect F).
+    #[test]
+    fn continuation_probabilities() {
+        let normal = test_normal();
+        let fix = dir_at(normal, 40.0, 0.0);
+        let c = |m: &Material, fix: Vec3| {
+            bsdf_from(m, fix, normal, Transport::Radiance).continuation_prob()
+        };
+        let diffuse = [
+            Rgb::splat(WHITE),
+            Rgb::new(0.156863, 0.803922, 0.172549),
+            Rgb::new(0.803922, 0.152941, 0.152941),
+            Rgb::new(0.156863, 0.172549, 0.803922),
+        ];
+        for d in diffuse {
+            assert!((c(&Material::lambert(d), fix) - 0.803922).abs() < 1e-6);
+        }
+        assert!((c(&glossy(90.0), fix) - 0.8).abs() < 1e-6);
+        assert!((c(&Material::mirror(Rgb::ONE), fix) - 1.0).abs() < 1e-6);
+        assert_eq!(c(&Material::black(), fix), 0.0);
+        let glass = Material::glass(GLASS_IOR);
+        for theta in [0.0f32, 30.0, 60.0, 85.0, 180.0, 150.0, 140.0, 100.0] {
+            let f = dir_at(normal, theta, 0.0);
+            assert!((c(&glass, f) - 1.0).abs() < 1e-6, "glass at {theta}");
+            let b = bsdf_from(&glass, f, normal, Transport::Radiance);
+            let fr = fresnel_reference(f.dot(normal) as f64, GLASS_IOR as f64) as f32;
+            assert!((b.probs.reflect - fr).abs() < 1e-5);
+            assert!((b.probs.refract - (1.0 - fr)).abs() < 1e-5);
+        }
+        let g = glossy(90.0);
+        let b = bsdf_from(&g, fix, normal, Transport::Radiance);
+        assert!((b.probs.diffuse - 0.125).abs() < 1e-6);
+        assert!((b.probs.phong - 0.875).abs() < 1e-6);
+        assert_eq!(b.delta_probability(), 0.0);
+        assert!(!b.is_delta());
+    }
 }

@@ -352,3 +352,483 @@ impl Light {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{intersect_triangle, Ray};
+    use crate::math::rng::Rng;
+    use crate::math::PI;
+
+    const L_CEILING: f32 = 25.033_298;
+
+    fn sphere() -> SceneSphere {
+        SceneSphere {
+            center: Vec3::new(0.01, 0.02, 0.0),
+            radius: 1.8,
+        }
+    }
+
+    /// The spec's ceiling light triangle (l0, l5, l4); it emits downwards.
+    fn ceiling_tri() -> [Vec3; 3] {
+        [
+            Vec3::new(-0.25, 0.25, 1.26002),
+            Vec3::new(0.25, -0.25, 1.26002),
+            Vec3::new(-0.25, -0.25, 1.26002),
+        ]
+    }
+
+    /// A tilted triangle with a generic normal (about (0.02, -0.66, 0.82)).
+    fn tilted_tri() -> [Vec3; 3] {
+        [
+            Vec3::new(0.2, -0.3, 0.5),
+            Vec3::new(1.1, 0.1, 0.8),
+            Vec3::new(0.4, 0.7, 1.3),
+        ]
+    }
+
+    fn area_light(t: &[Vec3; 3], radiance: Rgb) -> Light {
+        Light::area(t[0], t[1], t[2], radiance)
+    }
+
+    fn tri_area(t: &[Vec3; 3]) -> f32 {
+        0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length()
+    }
+
+    fn tri_normal(t: &[Vec3; 3]) -> Vec3 {
+        (t[1] - t[0]).cross(t[2] - t[0]).normalize()
+    }
+
+    /// Receivers on the emitting side of a triangle: near, far, off axis.
+    fn receivers(t: &[Vec3; 3]) -> [Vec3; 3] {
+        let c = (t[0] + t[1] + t[2]) / 3.0;
+        let n = tri_normal(t);
+        let side = (t[1] - t[0]).normalize();
+        [
+            c + n * 0.15,
+            c + n * 1.2 + side * 0.3,
+            c + n * 0.5 - side * 0.9,
+        ]
+    }
+
+    /// The `u` for which `uniform_triangle(u)` gives barycentrics (b1, b2) (the weights
+    /// of e1 and e2).
+    fn inverse_uniform_triangle(b1: f32, b2: f32) -> Vec2 {
+        let t = 1.0 - b1;
+        Vec2::new(t * t, if t > 0.0 { (b2 / t).min(1.0) } else { 0.0 })
+    }
+
+    /// Barycentrics (weights of e1 = b - a, e2 = c - a) of a point in the triangle's plane.
+    fn barycentrics(t: &[Vec3; 3], x: Vec3) -> (f32, f32) {
+        let (e1, e2, d) = (t[1] - t[0], t[2] - t[0], x - t[0]);
+        let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+        let (d1, d2) = (d.dot(e1), d.dot(e2));
+        let den = d11 * d22 - d12 * d12;
+        let b1 = ((d22 * d1 - d12 * d2) / den).clamp(0.0, 1.0);
+        let b2 = ((d11 * d2 - d12 * d1) / den).clamp(0.0, 1.0 - b1);
+        (b1, b2)
+    }
+
+    /// Solid angle of a triangle seen from `r` (Van Oosterom and Strackee), in f64.
+    fn solid_angle(t: &[Vec3; 3], r: Vec3) -> f64 {
+        let v = |p: Vec3| {
+            let d = p - r;
+            [d.x as f64, d.y as f64, d.z as f64]
+        };
+        let (a, b, c) = (v(t[0]), v(t[1]), v(t[2]));
+        let dot = |x: [f64; 3], y: [f64; 3]| x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
+        let cross = |x: [f64; 3], y: [f64; 3]| {
+            [
+                x[1] * y[2] - x[2] * y[1],
+                x[2] * y[0] - x[0] * y[2],
+                x[0] * y[1] - x[1] * y[0],
+            ]
+        };
+        let len = |x: [f64; 3]| dot(x, x).sqrt();
+        let num = dot(a, cross(b, c)).abs();
+        let den =
+            len(a) * len(b) * len(c) + dot(a, b) * len(c) + dot(a, c) * len(b) + dot(b, c) * len(a);
+        2.0 * num.atan2(den)
+    }
+
+    /// Mean and standard error of a sample.
+    fn mean_and_sigma(values: &[f64]) -> (f64, f64) {
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0);
+        (mean, (var / n).sqrt())
+    }
+
+    fn rel_close(a: f32, b: f32, rel: f32) -> bool {
+        (a - b).abs() <= rel * a.abs().max(b.abs())
+    }
+
+    /// Area light: the emission pdf reported by `illuminate` and by `radiance` integrates
+    /// to 1 over (triangle x sphere of directions). Positions are drawn uniformly on the
+    /// triangle and directions uniformly on the sphere, independently of the light's own
+    /// sampling; `illuminate` is driven to the drawn position by inverting
+    /// `uniform_triangle`, from a receiver 0.75 along the drawn direction. The estimator
+    /// pdf * A * 4 pi has mean 1; tolerance 5 standard errors (sample variance, 200k).
+    /// Both queries must agree (1e-4 relative) and see no emission from the back side.
+    #[test]
+    fn area_emission_pdf_integrates_to_one() {
+        let s = sphere();
+        for (ti, tri) in [ceiling_tri(), tilted_tri()].iter().enumerate() {
+            let light = area_light(tri, Rgb::splat(L_CEILING));
+            let n = tri_normal(tri);
+            let scale = (tri_area(tri) * 4.0 * PI) as f64;
+            let mut rng = Rng::new(21, ti as u64, 0);
+            let count = 200_000;
+            let mut values = Vec::with_capacity(count);
+            for _ in 0..count {
+                let (mut b1, mut b2) = (rng.next_f32(), rng.next_f32());
+                if b1 + b2 > 1.0 {
+                    (b1, b2) = (1.0 - b1, 1.0 - b2);
+                }
+                let x = tri[0] + (tri[1] - tri[0]) * b1 + (tri[2] - tri[0]) * b2;
+                let w = uniform_sphere(rng.next_vec2()).0;
+                let receiver = x + w * 0.75;
+                let ill = light.illuminate(&s, receiver, inverse_uniform_triangle(b1, b2));
+                let hit = light.radiance(&s, -w);
+                let cos = n.dot(w);
+                let value = match (ill, hit) {
+                    (Some(ill), Some(hit)) => {
+                        let back = receiver + ill.dir_to_light * ill.distance;
+                        assert!(
+                            (back - x).length() < 1e-4,
+                            "illuminate chose {back}, not {x}"
+                        );
+                        // Both are inv_area * cos / pi; the cosines differ by the f32
+                        // error of the reconstructed direction (~1e-6 absolute).
+                        let (a, b) = (ill.emission_pdf_w, hit.emission_pdf_w);
+                        assert!((a - b).abs() <= 1e-4 * a.max(b) + 1e-5, "{a} vs {b}");
+                        ill.emission_pdf_w as f64 * scale
+                    }
+                    (None, None) => {
+                        assert!(cos <= 1e-4, "no emission at cos {cos}");
+                        0.0
+                    }
+                    _ => {
+                        assert!(
+                            cos.abs() < 1e-4,
+                            "illuminate/radiance disagree at cos {cos}"
+                        );
+                        0.0
+                    }
+                };
+                values.push(value);
+            }
+            let (mean, sigma) = mean_and_sigma(&values);
+            assert!(
+                (mean - 1.0).abs() <= 5.0 * sigma,
+                "integral {mean} +- {sigma}"
+            );
+        }
+    }
+
+    /// Area light: `illuminate`'s direct_pdf_w integrates to 1 over the solid angle the
+    /// triangle subtends from a receiver. Directions are drawn uniformly in a cone around
+    /// the triangle (it contains the triangle: a cone is convex and holds the vertices),
+    /// ray-cast against the triangle with `intersect_triangle`; `illuminate` is driven to
+    /// the hit point and its pdf divided by the cone pdf. Conversely the mean of
+    /// 1 / direct_pdf_w over `illuminate`'s own samples is the triangle's solid angle
+    /// (Van Oosterom-Strackee). Tolerances: 5 standard errors, 100k samples each.
+    #[test]
+    fn area_direct_pdf_integrates_to_one() {
+        let s = sphere();
+        for (ti, tri) in [ceiling_tri(), tilted_tri()].iter().enumerate() {
+            let light = area_light(tri, Rgb::splat(L_CEILING));
+            for (ri, r) in receivers(tri).into_iter().enumerate() {
+                let mut rng = Rng::new(22, ti as u64, ri as u64);
+                let centroid = (tri[0] + tri[1] + tri[2]) / 3.0;
+                let axis = (centroid - r).normalize();
+                let cos_max = tri
+                    .iter()
+                    .map(|&v| axis.dot((v - r).normalize()))
+                    .fold(1.0f32, f32::min)
+                    - 1e-4;
+                assert!(cos_max > 0.0);
+                let cone = Frame::from_z(axis);
+                let pdf_cone = 1.0 / (2.0 * std::f64::consts::PI * (1.0 - cos_max as f64));
+                let count = 100_000;
+                let mut values = Vec::with_capacity(count);
+                let mut hits = 0;
+                for _ in 0..count {
+                    let u = rng.next_vec2();
+                    let z = 1.0 - u.y * (1.0 - cos_max);
+                    let sr = (1.0 - z * z).max(0.0).sqrt();
+                    let phi = 2.0 * PI * u.x;
+                    let w = cone
+                        .to_world(Vec3::new(sr * phi.cos(), sr * phi.sin(), z))
+                        .normalize();
+                    let Some(t) = intersect_triangle(&Ray::new(r, w), tri[0], tri[1], tri[2], 1e9)
+                    else {
+                        values.push(0.0);
+                        continue;
+                    };
+                    hits += 1;
+                    let (b1, b2) = barycentrics(tri, r + w * t);
+                    let ill = light
+                        .illuminate(&s, r, inverse_uniform_triangle(b1, b2))
+                        .expect("front side");
+                    assert!((ill.dir_to_light - w).length() < 1e-3);
+                    assert!((ill.distance - t).abs() < 1e-3 * t);
+                    values.push(ill.direct_pdf_w as f64 / pdf_cone);
+                }
+                assert!(hits > count / 10);
+                let (mean, sigma) = mean_and_sigma(&values);
+                assert!(
+                    (mean - 1.0).abs() <= 5.0 * sigma,
+                    "receiver {r}: integral {mean} +- {sigma}"
+                );
+                let inv: Vec<f64> = (0..count)
+                    .map(|_| {
+                        let ill = light.illuminate(&s, r, rng.next_vec2()).unwrap();
+                        1.0 / ill.direct_pdf_w as f64
+                    })
+                    .collect();
+                let (mean, sigma) = mean_and_sigma(&inv);
+                let omega = solid_angle(tri, r);
+                assert!(
+                    (mean - omega).abs() <= 5.0 * sigma,
+                    "receiver {r}: E[1/pdf] {mean} +- {sigma}, solid angle {omega}"
+                );
+            }
+        }
+    }
+
+    /// Point, directional and background lights: their pdfs integrate to 1. These pdfs are
+    /// constant on their supports, so the integral is pdf x measure of the support (a Monte
+    /// Carlo estimate would have zero variance): point emission 1/(4 pi) over the sphere;
+    /// directional emission over the disc of area pi R^2; background emission over the
+    /// sphere x disc; background direct_pdf_w over the sphere (from `illuminate` and from
+    /// `radiance`, 1e-5 relative). The sampling matches the pdf: emitted/illuminated
+    /// directions have mean 0 (5 sigma, sigma = sqrt(1/3 / N)) and the directional light's
+    /// disc positions have mean squared radius R^2 / 2 (5 sigma, variance R^4 / 12).
+    #[test]
+    fn infinite_and_point_pdfs_integrate_to_one() {
+        let s = sphere();
+        let r2 = (s.radius * s.radius) as f64;
+        let four_pi = 4.0 * std::f64::consts::PI;
+        let disc = std::f64::consts::PI * r2;
+        let point = Light::Point {
+            position: Vec3::new(0.0, -0.5, 1.0),
+            intensity: Rgb::splat(70.0 / (4.0 * PI)),
+        };
+        let sun = Light::directional(Vec3::new(-1.0, 1.5, -1.0), Rgb::new(10.0, 4.0, 0.0));
+        let background = Light::Background {
+            radiance: Rgb::new(135.0 / 255.0, 206.0 / 255.0, 250.0 / 255.0),
+        };
+        let one = |x: f64| assert!((x - 1.0).abs() < 1e-5, "integral {x}");
+        let mut rng = Rng::new(23, 0, 0);
+        let n = 100_000;
+        let (mut mean_point, mut mean_bg, mut mean_bg_ill) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
+        let mut mean_r2 = 0.0f64;
+        let sun_dir = Vec3::new(-1.0, 1.5, -1.0).normalize();
+        for _ in 0..n {
+            let receiver = rng.next_vec3() * 2.0 - Vec3::ONE;
+            let (ud, up) = (rng.next_vec2(), rng.next_vec2());
+            let e = point.emit(&s, ud, up);
+            one(e.emission_pdf_w as f64 * four_pi);
+            mean_point += e.dir;
+            let ill = point.illuminate(&s, receiver, up).unwrap();
+            one(ill.emission_pdf_w as f64 * four_pi);
+
+            let e = sun.emit(&s, ud, up);
+            one(e.emission_pdf_w as f64 * disc);
+            let off = e.position - s.center + sun_dir * s.radius;
+            mean_r2 += off.length_squared() as f64;
+            one(sun.illuminate(&s, receiver, up).unwrap().emission_pdf_w as f64 * disc);
+
+            let e = background.emit(&s, ud, up);
+            one(e.emission_pdf_w as f64 * four_pi * disc);
+            mean_bg += e.dir;
+            let ill = background.illuminate(&s, receiver, ud).unwrap();
+            one(ill.direct_pdf_w as f64 * four_pi);
+            one(ill.emission_pdf_w as f64 * four_pi * disc);
+            mean_bg_ill += ill.dir_to_light;
+            let hit = background.radiance(&s, ill.dir_to_light).unwrap();
+            one(hit.direct_pdf_a as f64 * four_pi);
+            one(hit.emission_pdf_w as f64 * four_pi * disc);
+        }
+        let tol = 5.0 * (1.0 / 3.0 / n as f32).sqrt();
+        for m in [mean_point, mean_bg, mean_bg_ill] {
+            assert!(
+                (m / n as f32).abs().max_element() < tol,
+                "mean direction {m}"
+            );
+        }
+        let tol_r2 = 5.0 * (r2 * r2 / 12.0 / n as f64).sqrt();
+        assert!((mean_r2 / n as f64 - r2 / 2.0).abs() < tol_r2);
+    }
+
+    /// Area light: for the same point and direction, `emit`, `illuminate` (from a receiver
+    /// on the emitted ray) and `radiance` (a ray from that receiver hitting the light)
+    /// agree: same point and cosine, illuminate's direct_pdf_w == direct_pdf_a * dist^2 /
+    /// cos for both emit's and radiance's area pdf, equal emission pdfs, radiance L
+    /// everywhere and energy == L * cos at the light (1e-4 relative; samples with cos <
+    /// 0.02 skipped, where f32 reconstruction of the cosine loses that accuracy). The ray
+    /// from the receiver hits the triangle at that distance. Back-side queries give None.
+    #[test]
+    fn area_queries_agree() {
+        let s = sphere();
+        let radiance = Rgb::new(1.0, 2.0, 3.0);
+        for (ti, tri) in [ceiling_tri(), tilted_tri()].iter().enumerate() {
+            let light = area_light(tri, radiance);
+            assert!(!light.is_delta() && light.is_finite());
+            let n = tri_normal(tri);
+            let mut rng = Rng::new(24, ti as u64, 0);
+            for _ in 0..20_000 {
+                let (ud, up) = (rng.next_vec2(), rng.next_vec2());
+                let e = light.emit(&s, ud, up);
+                assert!((e.dir.dot(n) - e.cos_at_light).abs() < 1e-5);
+                assert!(rel_close(e.direct_pdf_a, 1.0 / tri_area(tri), 1e-5));
+                assert!((e.energy - radiance * e.cos_at_light).abs().max_element() < 1e-5);
+                if e.cos_at_light < 0.02 {
+                    continue;
+                }
+                let dist = 0.1 + 2.0 * rng.next_f32();
+                let receiver = e.position + e.dir * dist;
+                let ill = light.illuminate(&s, receiver, up).expect("front side");
+                assert!((ill.dir_to_light + e.dir).length() < 1e-4);
+                assert!((ill.distance - dist).abs() < 1e-4 * dist);
+                assert!(rel_close(ill.cos_at_light, e.cos_at_light, 1e-4));
+                assert!(rel_close(ill.emission_pdf_w, e.emission_pdf_w, 1e-4));
+                let from_a = e.direct_pdf_a * dist * dist / e.cos_at_light;
+                assert!(rel_close(ill.direct_pdf_w, from_a, 1e-4));
+                assert_eq!(ill.radiance, radiance);
+                let hit = light.radiance(&s, ill.dir_to_light).expect("front side");
+                assert_eq!(hit.radiance, radiance);
+                let from_hit = hit.direct_pdf_a * ill.distance * ill.distance / ill.cos_at_light;
+                assert!(rel_close(ill.direct_pdf_w, from_hit, 1e-4));
+                assert!(rel_close(hit.emission_pdf_w, ill.emission_pdf_w, 1e-4));
+                let t = intersect_triangle(
+                    &Ray::new(receiver, ill.dir_to_light),
+                    tri[0],
+                    tri[1],
+                    tri[2],
+                    1e9,
+                );
+                if let Some(t) = t {
+                    assert!((t - dist).abs() < 1e-3 * dist);
+                }
+                // The same point seen from behind the light.
+                let behind = e.position - e.dir * dist;
+                assert!(light.illuminate(&s, behind, up).is_none());
+                assert!(light.radiance(&s, -ill.dir_to_light).is_none());
+            }
+        }
+    }
+
+    /// Background, directional and point lights: `emit`, `illuminate` and `radiance`
+    /// agree on the pdfs of the same direction (1e-5 relative); emission positions of
+    /// lights at infinity lie on the disc of radius R perpendicular to the direction at
+    /// distance R upstream of the sphere's centre (1e-4 R); point-light illumination
+    /// points at the light with direct_pdf_w = dist^2; delta and finite flags.
+    #[test]
+    fn point_directional_background_queries_agree() {
+        let s = sphere();
+        let r = s.radius;
+        let point = Light::Point {
+            position: Vec3::new(0.0, -0.5, 1.0),
+            intensity: Rgb::splat(70.0 / (4.0 * PI)),
+        };
+        let sun_dir = Vec3::new(-1.0, 1.5, -1.0).normalize();
+        let sun = Light::directional(Vec3::new(-1.0, 1.5, -1.0), Rgb::new(10.0, 4.0, 0.0));
+        let sky = Rgb::new(135.0 / 255.0, 206.0 / 255.0, 250.0 / 255.0);
+        let background = Light::Background { radiance: sky };
+        assert!(point.is_delta() && point.is_finite());
+        assert!(sun.is_delta() && !sun.is_finite());
+        assert!(!background.is_delta() && !background.is_finite());
+        let close = |a: f32, b: f32| assert!(rel_close(a, b, 1e-5), "{a} vs {b}");
+        let on_disc = |p: Vec3, dir: Vec3| {
+            let d = p - s.center;
+            assert!(
+                (d.dot(dir) + r).abs() < 1e-4 * r,
+                "not at distance R upstream"
+            );
+            assert!(
+                (d - d.dot(dir) * dir).length() <= r * (1.0 + 1e-4),
+                "outside disc"
+            );
+        };
+        let mut rng = Rng::new(25, 0, 0);
+        for _ in 0..20_000 {
+            let receiver = rng.next_vec3() * 2.0 - Vec3::ONE;
+            let (ud, up) = (rng.next_vec2(), rng.next_vec2());
+
+            let e = background.emit(&s, ud, up);
+            assert_eq!(e.energy, sky);
+            on_disc(e.position, e.dir);
+            let ill = background.illuminate(&s, receiver, ud).unwrap();
+            assert!((ill.dir_to_light + e.dir).length() < 1e-5);
+            assert!(ill.distance.is_infinite());
+            close(ill.direct_pdf_w, e.direct_pdf_a);
+            close(ill.emission_pdf_w, e.emission_pdf_w);
+            let hit = background.radiance(&s, ill.dir_to_light).unwrap();
+            assert_eq!(hit.radiance, sky);
+            close(hit.direct_pdf_a, ill.direct_pdf_w);
+            close(hit.emission_pdf_w, ill.emission_pdf_w);
+
+            let e = sun.emit(&s, ud, up);
+            assert!((e.dir - sun_dir).length() < 1e-6);
+            on_disc(e.position, e.dir);
+            let ill = sun.illuminate(&s, receiver, up).unwrap();
+            assert!((ill.dir_to_light + sun_dir).length() < 1e-6);
+            assert_eq!(ill.direct_pdf_w, 1.0);
+            assert_eq!(e.direct_pdf_a, 1.0);
+            close(ill.emission_pdf_w, e.emission_pdf_w);
+            assert!(sun.radiance(&s, -sun_dir).is_none());
+
+            let e = point.emit(&s, ud, up);
+            assert_eq!(e.position, Vec3::new(0.0, -0.5, 1.0));
+            assert!((e.dir.length() - 1.0).abs() < 1e-5);
+            let ill = point.illuminate(&s, receiver, up).unwrap();
+            let to = Vec3::new(0.0, -0.5, 1.0) - receiver;
+            assert!((ill.dir_to_light * ill.distance - to).length() < 1e-5);
+            close(ill.direct_pdf_w, to.length_squared());
+            close(ill.emission_pdf_w, e.emission_pdf_w);
+            assert!(point.radiance(&s, -ill.dir_to_light).is_none());
+        }
+    }
+
+    /// `power()`: an area light of radiance L and area A emits pi * L * A (mean channel),
+    /// and for every light the power equals the emitted energy / emission pdf of any
+    /// emit sample (a zero-variance estimator of the emitted flux for these lights;
+    /// 1e-4 relative; area samples with cos < 1e-3 skipped, where emit clamps the cosine).
+    #[test]
+    fn power_matches_emission() {
+        let s = sphere();
+        let tri = tilted_tri();
+        let area = area_light(&tri, Rgb::new(1.0, 2.0, 3.0));
+        let expected = PI * 2.0 * tri_area(&tri);
+        assert!(rel_close(area.power(&s), expected, 1e-5));
+        let ceiling = area_light(&ceiling_tri(), Rgb::splat(L_CEILING));
+        assert!(rel_close(ceiling.power(&s), PI * L_CEILING * 0.125, 1e-5));
+        let lights = [
+            area,
+            ceiling,
+            Light::Point {
+                position: Vec3::new(0.0, -0.5, 1.0),
+                intensity: Rgb::splat(70.0 / (4.0 * PI)),
+            },
+            Light::directional(Vec3::new(-1.0, 1.5, -1.0), Rgb::new(10.0, 4.0, 0.0)),
+            Light::Background {
+                radiance: Rgb::new(135.0 / 255.0, 206.0 / 255.0, 250.0 / 255.0),
+            },
+        ];
+        let mut rng = Rng::new(26, 0, 0);
+        for light in &lights {
+            let power = light.power(&s);
+            for _ in 0..2000 {
+                let e = light.emit(&s, rng.next_vec2(), rng.next_vec2());
+                if e.cos_at_light < 1e-3 {
+                    continue;
+                }
+                let flux = e.energy / e.emission_pdf_w;
+                let mean = (flux.x + flux.y + flux.z) / 3.0;
+                assert!(rel_close(mean, power, 1e-4), "{light:?}: {mean} vs {power}");
+            }
+        }
+    }
+}

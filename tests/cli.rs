@@ -372,6 +372,20 @@ fn unknown_options() {
     assert_eq!(dir.entries(), Vec::<String>::new());
 }
 
+/// Values that start with '-' but are not numbers must reach the option's own check (and
+/// its message naming the option), not be taken for unknown flags.
+#[test]
+fn hyphen_prefixed_values_are_reported_against_their_option() {
+    render_error(&["-i", "-3x"], &["-i", "-3x"]);
+    render_error(&["-t", "-x"], &["-t", "-x"]);
+    render_error(&["--seed", "-abc"], &["--seed", "-abc"]);
+    render_error(&["--threads", "-x"], &["--threads", "-x"]);
+    render_error(&["--radius-factor", "-nan"], &["--radius-factor", "-nan"]);
+    render_error(&["--camera", "-x"], &["--camera", "-x"]);
+    render_error(&["-a", "-x"], &["-x"]);
+    render_error(&["--max-path-length", "-x"], &["--max-path-length", "-x"]);
+}
+
 // ---------------------------------------------------------------------------------------
 // 2. Success: formats, summary line, time budget
 // ---------------------------------------------------------------------------------------

@@ -34,54 +34,79 @@ pub enum Command {
 }
 
 /// Options of `weld render`. Numbers are parsed here, not by clap, so every error is one
-/// line that names the option.
+/// line that names the option. Values may start with '-' (`-r -5x5`, `-i -3x`) so that
+/// they reach that validation instead of being taken for unknown flags.
 #[derive(Args, Debug, Default, Clone)]
 #[command(allow_negative_numbers = true)]
 pub struct RenderArgs {
     /// Built-in scene name (see `weld scenes`) [default: smallvcm-0].
     pub scene: Option<String>,
     /// Algorithm: el pt lt ppm bpm bpt vcm [default: vcm].
-    #[arg(short = 'a', long = "algorithm", value_name = "ALGO")]
+    #[arg(
+        short = 'a',
+        long = "algorithm",
+        value_name = "ALGO",
+        allow_hyphen_values = true
+    )]
     pub algorithm: Option<String>,
     /// Number of iterations (one sample per pixel each) [default: 1].
-    #[arg(short = 'i', long = "iterations", value_name = "N")]
+    #[arg(
+        short = 'i',
+        long = "iterations",
+        value_name = "N",
+        allow_hyphen_values = true
+    )]
     pub iterations: Option<String>,
     /// Render for this many seconds instead (wins over -i).
-    #[arg(short = 't', long = "time", value_name = "SECONDS")]
+    #[arg(
+        short = 't',
+        long = "time",
+        value_name = "SECONDS",
+        allow_hyphen_values = true
+    )]
     pub time: Option<String>,
     /// Resolution WxH [default: 512x512].
-    #[arg(short = 'r', long = "resolution", value_name = "WxH")]
+    #[arg(
+        short = 'r',
+        long = "resolution",
+        value_name = "WxH",
+        allow_hyphen_values = true
+    )]
     pub resolution: Option<String>,
     /// Output file; the extension picks the format: .exr .pfm .hdr .png
     /// [default: SCENE_ALGO.png].
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
     /// Longest path in segments [default: 10].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub max_path_length: Option<String>,
     /// Shortest path in segments [default: 0].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub min_path_length: Option<String>,
     /// Merging radius at the first iteration, relative to the scene radius [default: 0.003].
-    #[arg(long, value_name = "F")]
+    #[arg(long, value_name = "F", allow_hyphen_values = true)]
     pub radius_factor: Option<String>,
     /// Radius reduction exponent alpha in [0, 1] [default: 0.75].
-    #[arg(long, value_name = "A")]
+    #[arg(long, value_name = "A", allow_hyphen_values = true)]
     pub radius_alpha: Option<String>,
     /// Random seed [default: 1234].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub seed: Option<String>,
     /// Worker threads [default: all cores].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub threads: Option<String>,
     /// Camera projection [default: perspective].
-    #[arg(long, value_name = "perspective|orthographic")]
+    #[arg(
+        long,
+        value_name = "perspective|orthographic",
+        allow_hyphen_values = true
+    )]
     pub camera: Option<String>,
     /// Light sub-paths per iteration [default: the number of pixels].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub light_paths: Option<String>,
     /// Power-heuristic exponent beta for MIS [default: 1, the balance heuristic].
-    #[arg(long, value_name = "BETA")]
+    #[arg(long, value_name = "BETA", allow_hyphen_values = true)]
     pub mis_power: Option<String>,
 }
 

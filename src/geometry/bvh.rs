@@ -53,8 +53,8 @@ const FAR_SCALE: f32 = 1.0 + 2.0 * GAMMA3;
 /// A flattened BVH node (32 bytes).
 ///
 /// Leaf (`count >= 1`): `offset` is the first of its `count` primitives in
-/// [`Bvh::shapes`]. Interior (`count == 0`): `offset` is the index of the pair holding
-/// its two children in [`Bvh::pairs`].
+/// `Bvh::shapes`. Interior (`count == 0`): `offset` is the index of the pair holding
+/// its two children in `Bvh::pairs`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(32))]
 struct Node {
@@ -871,9 +871,10 @@ mod tests {
                 todo.push((bvh.pairs[p].0[1], depth + 1, Some(n)));
             } else {
                 assert!(count <= MAX_LEAF, "leaf with {count} prims");
-                for k in n.offset as usize..n.offset as usize + count {
-                    covered[k] += 1;
-                    let b = tight_bounds(&bvh.shapes[k]);
+                let range = n.offset as usize..n.offset as usize + count;
+                for (c, s) in covered[range.clone()].iter_mut().zip(&bvh.shapes[range]) {
+                    *c += 1;
+                    let b = tight_bounds(s);
                     for a in 0..3 {
                         assert!(
                             n.min[a] <= b.min[a] && b.max[a] <= n.max[a],
@@ -887,7 +888,10 @@ mod tests {
             covered.iter().all(|&c| c == 1),
             "prims not covered exactly once"
         );
-        assert!(pair_refs.iter().all(|&c| c == 1), "pairs not used exactly once");
+        assert!(
+            pair_refs.iter().all(|&c| c == 1),
+            "pairs not used exactly once"
+        );
         let mut seen = bvh.orig.clone();
         seen.sort_unstable();
         seen.dedup();

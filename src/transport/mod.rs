@@ -11,6 +11,8 @@
 pub mod eye_light;
 pub mod mis;
 pub mod observer;
+#[cfg(test)]
+mod oracle;
 pub mod path_tracer;
 pub mod techniques;
 pub mod vcm;

@@ -70,6 +70,10 @@ pub struct PathVertex {
     pub dir: Vec3,
     /// The walk that generated the next vertex from this one scattered through a delta lobe.
     pub delta: bool,
+    /// Direction of travel and length of the segment along which this vertex's own walk
+    /// reached it (zero for sub-path start vertices): the exact values the walk used.
+    pub in_dir: Vec3,
+    pub in_dist: f32,
 }
 
 /// One contribution to the image.

@@ -139,7 +139,13 @@ impl<'s> Iteration<'s> {
 }
 
 /// Renders one iteration of a VCM-family algorithm into `pixels` (overwritten).
-pub fn render_iteration(scene: &Scene, algorithm: Algorithm, settings: &Settings, iteration: u32, pixels: &mut [Rgb]) {
+pub fn render_iteration(
+    scene: &Scene,
+    algorithm: Algorithm,
+    settings: &Settings,
+    iteration: u32,
+    pixels: &mut [Rgb],
+) {
     render_iteration_observed(scene, algorithm, settings, iteration, pixels, &NoObserver)
 }
 
@@ -193,7 +199,14 @@ pub fn trace_light_paths<'s, O: Observer>(it: &Iteration<'s>, obs: &O) -> LightP
             let mut history = Vec::new();
             for i in c * LIGHT_CHUNK..end {
                 history.clear();
-                trace_light_path(it, i, &mut part.vertices, &mut part.splats, &mut history, obs);
+                trace_light_path(
+                    it,
+                    i,
+                    &mut part.vertices,
+                    &mut part.splats,
+                    &mut history,
+                    obs,
+                );
                 part.path_ends.push(part.vertices.len() as u32);
                 if O::RECORD_PATHS {
                     part.histories.push(history.clone());
@@ -208,7 +221,8 @@ pub fn trace_light_paths<'s, O: Observer>(it: &Iteration<'s>, obs: &O) -> LightP
     out.path_ends.reserve(it.n_light as usize);
     for part in parts {
         let base = out.vertices.len() as u32;
-        out.path_ends.extend(part.path_ends.iter().map(|e| e + base));
+        out.path_ends
+            .extend(part.path_ends.iter().map(|e| e + base));
         out.vertices.extend(part.vertices);
         out.splats.extend(part.splats);
         out.histories.extend(part.histories);
@@ -229,7 +243,11 @@ fn trace_light_path<'s, O: Observer>(
     let scene = it.scene;
     let settings = it.settings;
     let f = &it.factors;
-    let mut rng = Rng::new(settings.seed ^ streams::LIGHT, it.iteration as u64, index as u64);
+    let mut rng = Rng::new(
+        settings.seed ^ streams::LIGHT,
+        it.iteration as u64,
+        index as u64,
+    );
 
     // Start on a light [tech. rep. (31)-(33), (48)-(50)].
     let pick = scene.light_pick_prob();
@@ -249,7 +267,14 @@ fn trace_light_path<'s, O: Observer>(
         dir: e.dir,
         throughput: e.energy / emission_pdf_w,
         length: 1,
-        mis: SubPathMis::light_start(f, direct_pdf, emission_pdf_w, e.cos_at_light, light.is_delta(), light.is_finite()),
+        mis: SubPathMis::light_start(
+            f,
+            direct_pdf,
+            emission_pdf_w,
+            e.cos_at_light,
+            light.is_delta(),
+            light.is_finite(),
+        ),
         finite_start: light.is_finite(),
         specular_path: true,
     };
@@ -260,6 +285,8 @@ fn trace_light_path<'s, O: Observer>(
             normal: light_normal(light),
             dir: e.dir,
             delta: false,
+            in_dir: Vec3::ZERO,
+            in_dist: 0.0,
         });
     }
 
@@ -269,15 +296,23 @@ fn trace_light_path<'s, O: Observer>(
         } else {
             Scene::spawn_ray(walk.origin, walk.origin_normal, walk.dir)
         };
-        let Some(hit) = scene.intersect(&ray) else { break };
-        let material = &scene.materials[hit.material as usize];
-        let Some(bsdf) = Bsdf::new(material, ray.dir, hit.point.normal, Transport::Importance) else {
+        let Some(hit) = scene.intersect(&ray) else {
             break;
         };
-        walk.mis.arrive(f, hit.t, bsdf.cos_theta_fix(), walk.length > 1 || walk.finite_start);
+        let material = &scene.materials[hit.material as usize];
+        let Some(bsdf) = Bsdf::new(material, ray.dir, hit.point.normal, Transport::Importance)
+        else {
+            break;
+        };
+        walk.mis.arrive(
+            f,
+            hit.t,
+            bsdf.cos_theta_fix(),
+            walk.length > 1 || walk.finite_start,
+        );
         let position = hit.point.position;
         if O::RECORD_PATHS {
-            history.push(surface_vertex(&hit));
+            history.push(surface_vertex(&hit, ray.dir));
         }
 
         if !bsdf.is_delta() {
@@ -325,16 +360,20 @@ fn trace_light_path<'s, O: Observer>(
 }
 
 /// The recorded form of a surface hit.
-fn surface_vertex(hit: &crate::scene::Intersection) -> PathVertex {
+fn surface_vertex(hit: &crate::scene::Intersection, in_dir: Vec3) -> PathVertex {
     PathVertex {
         kind: match hit.light {
             Some(light) => VertexKind::Light { light },
-            None => VertexKind::Surface { material: hit.material },
+            None => VertexKind::Surface {
+                material: hit.material,
+            },
         },
         position: hit.point.position,
         normal: hit.point.normal,
         dir: Vec3::ZERO,
         delta: false,
+        in_dir,
+        in_dist: hit.t,
     }
 }
 
@@ -342,7 +381,9 @@ fn surface_vertex(hit: &crate::scene::Intersection) -> PathVertex {
 fn camera_vertex(camera: &Camera, p: Vec3) -> PathVertex {
     let position = match camera.projection {
         crate::camera::Projection::Perspective => camera.position,
-        crate::camera::Projection::Orthographic => p - camera.forward * (p - camera.position).dot(camera.forward),
+        crate::camera::Projection::Orthographic => {
+            p - camera.forward * (p - camera.position).dot(camera.forward)
+        }
     };
     PathVertex {
         kind: VertexKind::Camera,
@@ -350,6 +391,8 @@ fn camera_vertex(camera: &Camera, p: Vec3) -> PathVertex {
         normal: camera.forward,
         dir: camera.forward,
         delta: false,
+        in_dir: Vec3::ZERO,
+        in_dist: 0.0,
     }
 }
 
@@ -363,7 +406,12 @@ fn light_normal(light: &crate::light::Light) -> Vec3 {
 
 /// Light vertex to camera (t = 1) [tech. rep. (46), (47)]. Returns the splat and its
 /// weight.
-fn connect_to_camera(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf) -> Option<(Splat, f32)> {
+fn connect_to_camera(
+    it: &Iteration,
+    walk: &Walk,
+    position: Vec3,
+    bsdf: &Bsdf,
+) -> Option<(Splat, f32)> {
     let scene = it.scene;
     let camera: &Camera = &scene.camera;
     let proj = camera.project(position)?;
@@ -447,7 +495,11 @@ pub fn trace_camera_path<O: Observer>(
     let f = &it.factors;
     let t = &it.techniques;
     let cam = &scene.camera;
-    let mut rng = Rng::new(settings.seed ^ streams::CAMERA, it.iteration as u64, index as u64);
+    let mut rng = Rng::new(
+        settings.seed ^ streams::CAMERA,
+        it.iteration as u64,
+        index as u64,
+    );
     let (x, y) = (index % cam.width, index / cam.width);
     let raster = Vec2::new(x as f32, y as f32) + rng.next_vec2();
     let primary = cam.generate_ray(raster);
@@ -472,10 +524,18 @@ pub fn trace_camera_path<O: Observer>(
             normal: cam.forward,
             dir: cam.forward,
             delta: false,
+            in_dir: Vec3::ZERO,
+            in_dist: 0.0,
         });
     }
     // Reports one contribution to the observer.
-    let report = |technique, s, t, weight, value: Rgb, light_path: &[PathVertex], camera_path: &[PathVertex]| {
+    let report = |technique,
+                  s,
+                  t,
+                  weight,
+                  value: Rgb,
+                  light_path: &[PathVertex],
+                  camera_path: &[PathVertex]| {
         if value != Rgb::ZERO {
             obs.contribution(&Contribution {
                 technique,
@@ -510,9 +570,19 @@ pub fn trace_camera_path<O: Observer>(
                             normal: Vec3::ZERO,
                             dir: -ray.dir,
                             delta: false,
+                            in_dir: ray.dir,
+                            in_dist: f32::INFINITY,
                         });
                     }
-                    report(Technique::EmitterHit, 0, walk.length + 1, w, value, &[], &history);
+                    report(
+                        Technique::EmitterHit,
+                        0,
+                        walk.length + 1,
+                        w,
+                        value,
+                        &[],
+                        &history,
+                    );
                 }
             }
             break;
@@ -521,10 +591,15 @@ pub fn trace_camera_path<O: Observer>(
         let Some(bsdf) = Bsdf::new(material, ray.dir, hit.point.normal, Transport::Radiance) else {
             break;
         };
-        walk.mis.arrive(f, hit.t, bsdf.cos_theta_fix(), walk.length > 1 || walk.finite_start);
+        walk.mis.arrive(
+            f,
+            hit.t,
+            bsdf.cos_theta_fix(),
+            walk.length > 1 || walk.finite_start,
+        );
         let position = hit.point.position;
         if O::RECORD_PATHS {
-            history.push(surface_vertex(&hit));
+            history.push(surface_vertex(&hit, ray.dir));
         }
 
         // s = 0: the camera sub-path hit an emitter.
@@ -533,7 +608,15 @@ pub fn trace_camera_path<O: Observer>(
                 let (w, c) = emitter_contribution(it, &walk, light_id, ray.dir);
                 let value = walk.throughput * c;
                 color += value;
-                report(Technique::EmitterHit, 0, walk.length + 1, w, value, &[], &history);
+                report(
+                    Technique::EmitterHit,
+                    0,
+                    walk.length + 1,
+                    w,
+                    value,
+                    &[],
+                    &history,
+                );
             }
         }
         if walk.length >= settings.max_path_length {
@@ -546,13 +629,25 @@ pub fn trace_camera_path<O: Observer>(
                 if let Some((w, c, y0)) = next_event(it, &walk, position, &bsdf, &mut rng) {
                     let value = walk.throughput * c;
                     color += value;
-                    report(Technique::NextEvent, 1, walk.length + 1, w, value, &[y0], &history);
+                    report(
+                        Technique::NextEvent,
+                        1,
+                        walk.length + 1,
+                        w,
+                        value,
+                        &[y0],
+                        &history,
+                    );
                 }
             }
             // s > 1, t > 1: connect to the vertices of this pixel's light sub-path.
             if t.connection {
                 let p = (index % it.n_light) as usize;
-                let start = if p == 0 { 0 } else { light.path_ends[p - 1] as usize };
+                let start = if p == 0 {
+                    0
+                } else {
+                    light.path_ends[p - 1] as usize
+                };
                 let end = light.path_ends[p] as usize;
                 for lv in &light.vertices[start..end] {
                     let total = lv.length + 1 + walk.length;
@@ -565,7 +660,15 @@ pub fn trace_camera_path<O: Observer>(
                     if let Some((w, c)) = connect(it, &walk, position, &bsdf, lv) {
                         let value = walk.throughput * lv.throughput * c;
                         color += value;
-                        report(Technique::Connection, lv.length + 1, walk.length + 1, w, value, light.history(lv), &history);
+                        report(
+                            Technique::Connection,
+                            lv.length + 1,
+                            walk.length + 1,
+                            w,
+                            value,
+                            light.history(lv),
+                            &history,
+                        );
                     }
                 }
             }
@@ -578,7 +681,15 @@ pub fn trace_camera_path<O: Observer>(
                         sum += c;
                         if O::RECORD_PATHS {
                             let value = walk.throughput * c * f.vm_normalization;
-                            report(Technique::Merge, lv.length + 1, walk.length + 1, w, value, light.history(lv), &history);
+                            report(
+                                Technique::Merge,
+                                lv.length + 1,
+                                walk.length + 1,
+                                w,
+                                value,
+                                light.history(lv),
+                                &history,
+                            );
                         }
                     }
                 });
@@ -589,7 +700,14 @@ pub fn trace_camera_path<O: Observer>(
                 }
             }
         }
-        let (ok, delta) = scatter(f, &bsdf, position, &mut walk, &mut rng, ppm && !bsdf.is_delta());
+        let (ok, delta) = scatter(
+            f,
+            &bsdf,
+            position,
+            &mut walk,
+            &mut rng,
+            ppm && !bsdf.is_delta(),
+        );
         if O::RECORD_PATHS {
             if let Some(v) = history.last_mut() {
                 v.delta = delta;
@@ -623,7 +741,12 @@ fn emitter_contribution(it: &Iteration, walk: &Walk, light_id: u32, dir: Vec3) -
                 1.0 // directly visible: no other technique samples it
             } else {
                 let pick = scene.light_pick_prob();
-                mis::emitter_hit_weight(&it.factors, &walk.mis, r.direct_pdf_a * pick, r.emission_pdf_w * pick)
+                mis::emitter_hit_weight(
+                    &it.factors,
+                    &walk.mis,
+                    r.direct_pdf_a * pick,
+                    r.emission_pdf_w * pick,
+                )
             }
         }
     };
@@ -632,7 +755,13 @@ fn emitter_contribution(it: &Iteration, walk: &Walk, light_id: u32, dir: Vec3) -
 
 /// s = 1: next event estimation [tech. rep. (44), (45)]. Returns the weight, the weighted
 /// contribution without the camera throughput, and the light vertex y_0.
-fn next_event(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf, rng: &mut Rng) -> Option<(f32, Rgb, PathVertex)> {
+fn next_event(
+    it: &Iteration,
+    walk: &Walk,
+    position: Vec3,
+    bsdf: &Bsdf,
+    rng: &mut Rng,
+) -> Option<(f32, Rgb, PathVertex)> {
     let scene = it.scene;
     let pick = scene.light_pick_prob();
     let light_id = scene.pick_light(rng.next_f32());
@@ -642,7 +771,11 @@ fn next_event(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf, rng: &mu
     let e = bsdf.evaluate(ill.dir_to_light)?;
     let cont = bsdf.continuation_prob();
     // A delta light can never be hit by BSDF sampling.
-    let bsdf_fwd_w = if light.is_delta() { 0.0 } else { e.pdf_fwd_w * cont };
+    let bsdf_fwd_w = if light.is_delta() {
+        0.0
+    } else {
+        e.pdf_fwd_w * cont
+    };
     let bsdf_rev_w = e.pdf_rev_w * cont;
     let w = mis::next_event_weight(
         &it.factors,
@@ -655,15 +788,23 @@ fn next_event(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf, rng: &mu
         e.cos_gen,
     );
     let contrib = ill.radiance * e.f * (w * e.cos_gen / (pick * ill.direct_pdf_w));
-    if contrib == Rgb::ZERO || scene.occluded(position, bsdf.normal(), ill.dir_to_light, ill.distance) {
+    if contrib == Rgb::ZERO
+        || scene.occluded(position, bsdf.normal(), ill.dir_to_light, ill.distance)
+    {
         return None;
     }
     let y0 = PathVertex {
         kind: VertexKind::Light { light: light_id },
-        position: if ill.distance.is_finite() { position + ill.dir_to_light * ill.distance } else { Vec3::ZERO },
+        position: if ill.distance.is_finite() {
+            position + ill.dir_to_light * ill.distance
+        } else {
+            Vec3::ZERO
+        },
         normal: light_normal(light),
         dir: -ill.dir_to_light,
         delta: false,
+        in_dir: Vec3::ZERO,
+        in_dist: 0.0,
     };
     Some((w, contrib, y0))
 }
@@ -671,7 +812,13 @@ fn next_event(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf, rng: &mu
 /// s > 1, t > 1: connects camera vertex `position` to light vertex `lv`
 /// [tech. rep. (40), (41)]. Returns the weight and the weighted contribution without the
 /// two throughputs.
-fn connect(it: &Iteration, walk: &Walk, position: Vec3, bsdf: &Bsdf, lv: &LightVertex) -> Option<(f32, Rgb)> {
+fn connect(
+    it: &Iteration,
+    walk: &Walk,
+    position: Vec3,
+    bsdf: &Bsdf,
+    lv: &LightVertex,
+) -> Option<(f32, Rgb)> {
     let to_light = lv.position - position;
     let dist2 = to_light.length_squared();
     let dist = dist2.sqrt();
