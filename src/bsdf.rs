@@ -357,7 +357,7 @@ impl<'m> Bsdf<'m> {
     #[inline]
     fn eval_lobe(&self, lobe: Lobe, gen: Vec3, e: &mut BsdfEval) {
         let fix = self.local_fix;
-        if fix.z < EPS_COSINE || gen.z < EPS_COSINE {
+        if fix.z.abs() < EPS_COSINE || gen.z.abs() < EPS_COSINE {
             return; // diffuse and Phong reflect on the front side only
         }
         match lobe {
@@ -412,7 +412,7 @@ pub fn fresnel_dielectric(cos_inc: f32, ior: Option<f32>) -> f32 {
     let cos_t = (1.0 - sin_t2).max(0.0).sqrt();
     let term1 = eta * cos_t;
     let r_par = (cos_i - term1) / (cos_i + term1);
-    let term2 = cos_i;
+    let term2 = eta * cos_i;
     let r_perp = (term2 - cos_t) / (term2 + cos_t);
     0.5 * (r_par * r_par + r_perp * r_perp)
 }

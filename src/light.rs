@@ -662,6 +662,41 @@ mod tests {
         assert!((mean_r2 / n as f64 - r2 / 2.0).abs() < tol_r2);
     }
 
+    /// Area light: `emit` samples what its pdf (cos / pi per unit area) claims: positions
+    /// uniform on the triangle (mean barycentrics 1/3, variance 1/18), directions cosine
+    /// weighted around the normal (mean cosine 2/3, variance 1/18; tangential components
+    /// mean 0, variance 1/4). 100k samples, each mean within 5 standard errors.
+    #[test]
+    fn area_emit_distribution() {
+        let s = sphere();
+        for (ti, tri) in [ceiling_tri(), tilted_tri()].iter().enumerate() {
+            let light = area_light(tri, Rgb::ONE);
+            let frame = Frame::from_z(tri_normal(tri));
+            let mut rng = Rng::new(27, ti as u64, 0);
+            let n = 100_000;
+            let mut sums = [0.0f64; 5];
+            for _ in 0..n {
+                let e = light.emit(&s, rng.next_vec2(), rng.next_vec2());
+                let (b1, b2) = barycentrics(tri, e.position);
+                let local = frame.to_local(e.dir);
+                for (acc, v) in sums.iter_mut().zip([b1, b2, local.z, local.x, local.y]) {
+                    *acc += v as f64;
+                }
+            }
+            let expect = [1.0 / 3.0, 1.0 / 3.0, 2.0 / 3.0, 0.0, 0.0];
+            let var = [1.0 / 18.0, 1.0 / 18.0, 1.0 / 18.0, 0.25, 0.25];
+            for k in 0..5 {
+                let mean = sums[k] / n as f64;
+                let tol = 5.0 * (var[k] / n as f64).sqrt();
+                assert!(
+                    (mean - expect[k]).abs() < tol,
+                    "moment {k}: {mean} vs {}",
+                    expect[k]
+                );
+            }
+        }
+    }
+
     /// Area light: for the same point and direction, `emit`, `illuminate` (from a receiver
     /// on the emitted ray) and `radiance` (a ray from that receiver hitting the light)
     /// agree: same point and cosine, illuminate's direct_pdf_w == direct_pdf_a * dist^2 /

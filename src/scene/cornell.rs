@@ -366,46 +366,48 @@ fn build_furnace(name: &str, cam: CameraSettings) -> Result<Scene> {
     let mut lights = Vec::new();
     let p = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
     let quads = [
-        // each quad (a, b, c, d) wound so that cross(b - a, c - a) points inside
         [
             p(-1., -1., -1.),
             p(-1., 1., -1.),
             p(1., 1., -1.),
             p(1., -1., -1.),
-        ], // floor z=-1, normal +z
+        ],
         [
             p(-1., -1., 1.),
             p(1., -1., 1.),
             p(1., 1., 1.),
             p(-1., 1., 1.),
-        ], // ceiling, normal -z
+        ],
         [
             p(-1., -1., -1.),
             p(1., -1., -1.),
             p(1., -1., 1.),
             p(-1., -1., 1.),
-        ], // y=-1, normal +y
+        ],
         [
             p(-1., 1., -1.),
             p(-1., 1., 1.),
             p(1., 1., 1.),
             p(1., 1., -1.),
-        ], // y=1, normal -y
+        ],
         [
             p(-1., -1., -1.),
             p(-1., -1., 1.),
             p(-1., 1., 1.),
             p(-1., 1., -1.),
-        ], // x=-1, normal +x
+        ],
         [
             p(1., -1., -1.),
             p(1., 1., -1.),
             p(1., 1., 1.),
             p(1., -1., 1.),
-        ], // x=1, normal -x
+        ],
     ];
     for q in quads {
         for (a, b, c) in [(q[0], q[1], q[2]), (q[0], q[2], q[3])] {
+            // wind every triangle so that its normal points into the box
+            let inward = (b - a).cross(c - a).dot(-(a + b + c)) > 0.0;
+            let (b, c) = if inward { (b, c) } else { (c, b) };
             let id = lights.len() as u32;
             lights.push(Light::area(a, b, c, Rgb::splat(FURNACE_RADIANCE)));
             prims.push(Primitive {
