@@ -357,7 +357,7 @@ impl<'m> Bsdf<'m> {
     #[inline]
     fn eval_lobe(&self, lobe: Lobe, gen: Vec3, e: &mut BsdfEval) {
         let fix = self.local_fix;
-        if fix.z.abs() < EPS_COSINE || gen.z.abs() < EPS_COSINE {
+        if fix.z < EPS_COSINE || gen.z < EPS_COSINE {
             return; // diffuse and Phong reflect on the front side only
         }
         match lobe {

@@ -25,6 +25,8 @@ pub struct Scene {
     pub background: Option<u32>,
     pub camera: Camera,
     pub sphere: SceneSphere,
+    /// Light selection: cumulative distribution proportional to each light's power.
+    light_cdf: Vec<f32>,
 }
 
 /// The closest surface a ray hits.
@@ -70,6 +72,7 @@ impl Scene {
                 radius: ((bounds.max - bounds.min).length() * 0.5).max(1e-6),
             }
         };
+        let light_cdf = light_cdf(&lights, &sphere);
         let background = lights
             .iter()
             .position(|l| matches!(l, Light::Background { .. }))
@@ -83,6 +86,7 @@ impl Scene {
             background,
             camera,
             sphere,
+            light_cdf,
         })
     }
 
@@ -124,17 +128,60 @@ impl Scene {
         self.bvh.occluded(&Ray::new(origin, dir), t_max)
     }
 
-    /// Probability of picking one light for next event estimation or emission.
+    /// Probability of picking light `id` for next event estimation or emission (the same
+    /// distribution for both: p0_connect and p0_trace carry it).
     #[inline]
-    pub fn light_pick_prob(&self) -> f32 {
-        1.0 / self.lights.len() as f32
+    pub fn light_pick_prob(&self, id: u32) -> f32 {
+        let i = id as usize;
+        let lo = if i == 0 { 0.0 } else { self.light_cdf[i - 1] };
+        self.light_cdf[i] - lo
     }
 
-    /// Picks a light uniformly with `u` in [0, 1).
+    /// Picks a light in proportion to its power with `u` in [0, 1); returns it and its
+    /// selection probability.
     #[inline]
-    pub fn pick_light(&self, u: f32) -> u32 {
-        ((u * self.lights.len() as f32) as usize).min(self.lights.len() - 1) as u32
+    pub fn pick_light(&self, u: f32) -> (u32, f32) {
+        let n = self.light_cdf.len();
+        let i = if n <= 16 {
+            self.light_cdf.iter().position(|&c| u < c).unwrap_or(n - 1)
+        } else {
+            self.light_cdf.partition_point(|&c| c <= u).min(n - 1)
+        };
+        let i = self.skip_empty(i);
+        (i as u32, self.light_pick_prob(i as u32))
     }
+
+    /// Moves past lights with zero selection probability (rounding at the CDF's end).
+    fn skip_empty(&self, mut i: usize) -> usize {
+        while i > 0 && self.light_pick_prob(i as u32) <= 0.0 {
+            i -= 1;
+        }
+        i
+    }
+}
+
+/// Cumulative light-selection distribution proportional to power (uniform when the
+/// powers are not all positive and finite).
+fn light_cdf(lights: &[Light], sphere: &SceneSphere) -> Vec<f32> {
+    let powers: Vec<f64> = lights.iter().map(|l| l.power(sphere) as f64).collect();
+    let total: f64 = powers.iter().sum();
+    let uniform = !(total > 0.0 && total.is_finite()) || powers.iter().any(|p| !(*p >= 0.0));
+    let mut acc = 0.0f64;
+    let mut cdf: Vec<f32> = powers
+        .iter()
+        .map(|p| {
+            acc += if uniform { 1.0 } else { *p };
+            acc as f32
+        })
+        .collect();
+    let last = acc as f32;
+    for c in &mut cdf {
+        *c /= last;
+    }
+    if let Some(c) = cdf.last_mut() {
+        *c = 1.0;
+    }
+    cdf
 }
 
 /// A scene as named on the command line: a built-in name or a file.

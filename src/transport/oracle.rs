@@ -253,7 +253,10 @@ impl Oracle<'_> {
     /// pl[i] for every vertex, with pl[0] = p0_trace, and p0_connect separately.
     fn light_pdfs(&self, p: &FullPath) -> (Vec<f64>, f64) {
         let k = p.v.len() - 1;
-        let pick = self.scene.light_pick_prob() as f64;
+        let pick = match p.v[0].kind {
+            VertexKind::Light { light } => self.scene.light_pick_prob(light) as f64,
+            _ => 0.0,
+        };
         let r = self.scene.sphere.radius as f64;
         let disc = 1.0 / (std::f64::consts::PI * r * r);
         let mut pl = vec![0.0f64; k + 1];
@@ -426,7 +429,10 @@ impl Oracle<'_> {
     /// The renderer's recursive MIS quantities for the light walk over x_0 .. x_{s-1}.
     fn replay_light(&self, p: &FullPath, s: usize) -> SubPathMis {
         let f = &self.it.factors;
-        let pick = self.scene.light_pick_prob();
+        let pick = match p.v[0].kind {
+            VertexKind::Light { light } => self.scene.light_pick_prob(light),
+            _ => 0.0,
+        };
         let light = self.light_of(&p.v[0]).unwrap();
         let s0 = p.seg[0];
         let (direct, emission, cos_l) = light_pdfs_for(self.scene, light, s0.dir, p.v[1].position);
@@ -507,7 +513,10 @@ impl Oracle<'_> {
     fn recursive_weight(&self, p: &FullPath, tech: Technique, s: usize) -> f64 {
         let f = &self.it.factors;
         let k = p.v.len() - 1;
-        let pick = self.scene.light_pick_prob();
+        let pick = match p.v[0].kind {
+            VertexKind::Light { light } => self.scene.light_pick_prob(light),
+            _ => 0.0,
+        };
         let t = k + 1 - s + usize::from(tech.is_merge());
         let w = match tech {
             Technique::EmitterHit => {

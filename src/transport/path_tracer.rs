@@ -32,7 +32,6 @@ pub fn sample_pixel(scene: &Scene, settings: &Settings, iteration: u32, x: u32, 
     let raster = Vec2::new(x as f32, y as f32) + rng.next_vec2();
     let mut ray = cam.generate_ray(raster);
     let beta = settings.mis_power;
-    let pick = scene.light_pick_prob();
 
     let mut throughput = Rgb::ONE;
     let mut color = Rgb::ZERO;
@@ -47,7 +46,7 @@ pub fn sample_pixel(scene: &Scene, settings: &Settings, iteration: u32, x: u32, 
                 if length >= settings.min_path_length {
                     if let Some(r) = scene.lights[bg as usize].radiance(&scene.sphere, ray.dir) {
                         let w = if length > 1 && !last_delta {
-                            mis2(last_pdf_w, r.direct_pdf_a * pick, beta)
+                            mis2(last_pdf_w, r.direct_pdf_a * scene.light_pick_prob(bg), beta)
                         } else {
                             1.0
                         };
@@ -64,7 +63,8 @@ pub fn sample_pixel(scene: &Scene, settings: &Settings, iteration: u32, x: u32, 
                 if let Some(r) = scene.lights[light_id as usize].radiance(&scene.sphere, ray.dir) {
                     let w = if length > 1 && !last_delta {
                         let cos = hit.point.normal.dot(-ray.dir);
-                        let light_pdf_w = pdf_a_to_w(r.direct_pdf_a, hit.t, cos) * pick;
+                        let light_pdf_w = pdf_a_to_w(r.direct_pdf_a, hit.t, cos)
+                            * scene.light_pick_prob(light_id);
                         mis2(last_pdf_w, light_pdf_w, beta)
                     } else {
                         1.0
@@ -89,7 +89,7 @@ pub fn sample_pixel(scene: &Scene, settings: &Settings, iteration: u32, x: u32, 
 
         // Next event estimation.
         if !bsdf.is_delta() && length + 1 >= settings.min_path_length {
-            let light_id = scene.pick_light(rng.next_f32());
+            let (light_id, pick) = scene.pick_light(rng.next_f32());
             let light = &scene.lights[light_id as usize];
             let u = rng.next_vec2();
             if let Some(ill) = light.illuminate(&scene.sphere, p, u) {

@@ -250,8 +250,7 @@ fn trace_light_path<'s, O: Observer>(
     );
 
     // Start on a light [tech. rep. (31)-(33), (48)-(50)].
-    let pick = scene.light_pick_prob();
-    let light_id = scene.pick_light(rng.next_f32());
+    let (light_id, pick) = scene.pick_light(rng.next_f32());
     let light = &scene.lights[light_id as usize];
     let u_dir = rng.next_vec2();
     let u_pos = rng.next_vec2();
@@ -740,7 +739,7 @@ fn emitter_contribution(it: &Iteration, walk: &Walk, light_id: u32, dir: Vec3) -
             if walk.length == 1 {
                 1.0 // directly visible: no other technique samples it
             } else {
-                let pick = scene.light_pick_prob();
+                let pick = scene.light_pick_prob(light_id);
                 mis::emitter_hit_weight(
                     &it.factors,
                     &walk.mis,
@@ -763,8 +762,7 @@ fn next_event(
     rng: &mut Rng,
 ) -> Option<(f32, Rgb, PathVertex)> {
     let scene = it.scene;
-    let pick = scene.light_pick_prob();
-    let light_id = scene.pick_light(rng.next_f32());
+    let (light_id, pick) = scene.pick_light(rng.next_f32());
     let light = &scene.lights[light_id as usize];
     let u = rng.next_vec2();
     let ill = light.illuminate(&scene.sphere, position, u)?;
