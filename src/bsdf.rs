@@ -516,18 +516,21 @@ mod tests {
     const N_THETA: usize = 20;
     const N_PHI: usize = 40;
     /// Sub-cells per bin side for the midpoint-rule integration of the pdf.
-    const SUB: usize = 12;
+    const SUB: usize = 16;
 
     /// Chi-square goodness-of-fit of `sample` against `pdf` for one material and one fixed
     /// direction at `theta_fix_deg` from the normal.
     ///
     /// Generated directions are binned on the front hemisphere of the local frame
     /// (20 theta x 40 phi bins), plus one cell for rejected samples (`None`). Expected
-    /// counts: N times the pdf integrated over each bin with a 12 x 12 midpoint rule
+    /// counts: N times the pdf integrated over each bin with a 16 x 16 midpoint rule
     /// (exact solid angle per sub-cell); the rejected cell expects N (1 - integral).
     /// Also checks that each sample's value and pdfs agree with `evaluate` and that the
     /// acceptance fraction equals the pdf's integral within 5 binomial sigma (plus 2e-4
-    /// for the quadrature).
+    /// for the quadrature: the midpoint rule's error, ~h^2/24 times the lobe's relative
+    /// curvature ~n, is below 1e-4 for n = 90 with h = 0.28 degrees). Significance 1e-3
+    /// per case: the seeds are fixed, so a correct implementation passes deterministically;
+    /// the threshold says how unlikely a failure would be for another seed.
     fn chi2_case(m: &Material, theta_fix_deg: f32, n: usize, seed: u64) {
         use std::f64::consts::PI as PI64;
         let normal = test_normal();

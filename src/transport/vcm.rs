@@ -678,25 +678,19 @@ pub fn trace_camera_path<O: Observer>(
                     let lv = &light.vertices[i];
                     if let Some((w, c)) = merge(it, &walk, &bsdf, lv) {
                         sum += c;
-                        if O::RECORD_PATHS {
-                            let value = walk.throughput * c * f.vm_normalization;
-                            report(
-                                Technique::Merge,
-                                lv.length + 1,
-                                walk.length + 1,
-                                w,
-                                value,
-                                light.history(lv),
-                                &history,
-                            );
-                        }
+                        let value = walk.throughput * c * f.vm_normalization;
+                        report(
+                            Technique::Merge,
+                            lv.length + 1,
+                            walk.length + 1,
+                            w,
+                            value,
+                            light.history(lv),
+                            &history,
+                        );
                     }
                 });
-                let value = walk.throughput * sum * f.vm_normalization;
-                color += value;
-                if !O::RECORD_PATHS {
-                    report(Technique::Merge, 0, walk.length + 1, 1.0, value, &[], &[]);
-                }
+                color += walk.throughput * sum * f.vm_normalization;
             }
         }
         let (ok, delta) = scatter(
