@@ -34,6 +34,9 @@ pub struct Material {
     /// Index of refraction inside (outside is 1); `Some` makes the surface a smooth
     /// dielectric that refracts with weight 1 - F.
     pub ior: Option<f32>,
+    /// Diffuse and Phong parts reflect on both sides (Mitsuba's `twosided`); otherwise only
+    /// on the side the geometric normal points to.
+    pub two_sided: bool,
 }
 
 impl Material {
@@ -44,6 +47,7 @@ impl Material {
             phong_exponent: 1.0,
             mirror: Rgb::ZERO,
             ior: None,
+            two_sided: false,
         }
     }
 
@@ -158,6 +162,8 @@ impl<'m> Bsdf<'m> {
         normal: Vec3,
         transport: Transport,
     ) -> Option<Bsdf<'m>> {
+        // Two-sided materials see the side the walk arrives from as the front.
+        let normal = if material.two_sided && normal.dot(ray_dir) > 0.0 { -normal } else { normal };
         let frame = Frame::from_z(normal);
         let local_fix = frame.to_local(-ray_dir);
         if local_fix.z.abs() < EPS_COSINE {

@@ -519,7 +519,6 @@ mod tests {
                 values.push(value);
             }
             let (mean, sigma) = mean_and_sigma(&values);
-            eprintln!("MC {mean} {sigma} z {}", (mean - 1.0) / sigma);
             assert!(
                 (mean - 1.0).abs() <= 5.0 * sigma,
                 "integral {mean} +- {sigma}"
@@ -578,7 +577,6 @@ mod tests {
                 }
                 assert!(hits > count / 10);
                 let (mean, sigma) = mean_and_sigma(&values);
-                eprintln!("MC {mean} {sigma} z {}", (mean - 1.0) / sigma);
                 assert!(
                     (mean - 1.0).abs() <= 5.0 * sigma,
                     "receiver {r}: integral {mean} +- {sigma}"
@@ -591,7 +589,6 @@ mod tests {
                     .collect();
                 let (mean, sigma) = mean_and_sigma(&inv);
                 let omega = solid_angle(tri, r);
-                eprintln!("OM {mean} {omega} z {}", (mean - omega) / sigma);
                 assert!(
                     (mean - omega).abs() <= 5.0 * sigma,
                     "receiver {r}: E[1/pdf] {mean} +- {sigma}, solid angle {omega}"
