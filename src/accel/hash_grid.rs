@@ -42,12 +42,24 @@ const MAX_CELLS_PER_AXIS: i64 = 3;
 /// Size of the fixed bucket-id array of the fast path.
 const MAX_FAST_CELLS: usize = 27;
 
-/// One stored point: a compact copy of its position next to its original index.
+/// Anything with a position can be stored in the grid.
+pub trait GridPoint: Copy + Send + Sync {
+    fn position(&self) -> Vec3;
+}
+
+/// A point stored as a compact copy of its position next to its original index.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
-struct Entry {
-    pos: Vec3,
-    index: u32,
+pub struct IndexedPoint {
+    pub pos: Vec3,
+    pub index: u32,
+}
+
+impl GridPoint for IndexedPoint {
+    #[inline(always)]
+    fn position(&self) -> Vec3 {
+        self.pos
+    }
 }
 
 /// Hashed uniform grid over points, cell size 2r, so a query ball touches at most 2x2x2 cells.
@@ -55,7 +67,7 @@ struct Entry {
 /// (Up to rounding: see the module documentation for the exact candidate-cell rule, which
 /// occasionally takes a third cell along an axis, and never misses a point.)
 #[derive(Clone, Debug)]
-pub struct HashGrid {
+pub struct HashGrid<T = IndexedPoint> {
     /// Radius the grid was built for, as given.
     radius: f32,
     /// `radius * radius`: the squared-distance threshold of queries.
@@ -69,7 +81,7 @@ pub struct HashGrid {
     /// `starts[b]..starts[b + 1]` is bucket `b`'s range in `entries`; empty for an empty grid.
     starts: Vec<u32>,
     /// Stored points, sorted by bucket, then by original index.
-    entries: Vec<Entry>,
+    entries: Vec<T>,
 }
 
 /// Integer cell coordinates of `p`: `floor(p / cell_size)`, saturated to `i32` (NaN gives 0).
@@ -113,7 +125,7 @@ fn reach_for(radius: f32, radius_sq: f32) -> f32 {
     f32::from_bits(hi)
 }
 
-impl HashGrid {
+impl HashGrid<IndexedPoint> {
     /// Builds over `positions` for queries of radius `radius` (> 0, finite; if not, or positions empty, build an
     /// empty grid whose queries find nothing — never panic). Points with non-finite coordinates are never returned.
     ///
@@ -133,14 +145,58 @@ impl HashGrid {
 
     /// [`HashGrid::build`] with an explicit power-of-two bucket count.
     fn build_with_buckets(positions: &[Vec3], radius: f32, buckets: usize) -> HashGrid {
-        debug_assert!(buckets.is_power_of_two());
-        if !(radius > 0.0 && radius.is_finite()) || positions.is_empty() {
-            return Self::empty(radius);
-        }
         assert!(
             u32::try_from(positions.len()).is_ok(),
             "HashGrid::build: more than u32::MAX points"
         );
+        let points: Vec<IndexedPoint> = positions
+            .iter()
+            .enumerate()
+            .map(|(i, &pos)| IndexedPoint {
+                pos,
+                index: i as u32,
+            })
+            .collect();
+        HashGrid::from_points_with_buckets(&points, radius, buckets)
+    }
+
+    /// Calls `f(original_index)` exactly once for every stored point within `radius` of `q` (<= r^2, squared distance
+    /// compared), in a deterministic order (bucket order, then sorted order). Never calls it twice for one point even if
+    /// several of the 8 candidate cells map to the same bucket (dedupe bucket ids). Returns the number of candidates
+    /// examined (points whose distance was tested), for statistics.
+    ///
+    /// "Bucket order, then sorted order" means increasing bucket id, then increasing original
+    /// index: the order of the internal sorted array. Does not allocate.
+    pub fn query(&self, q: Vec3, mut f: impl FnMut(usize)) -> usize {
+        self.query_within(q, self.radius, |e| f(e.index as usize))
+    }
+}
+
+impl<T: GridPoint> HashGrid<T> {
+    /// Builds over `points` (copied, sorted by bucket; stable) for queries of radius up to
+    /// `radius`. Same contract as [`HashGrid::build`].
+    pub fn from_points(points: &[T], radius: f32) -> HashGrid<T> {
+        let buckets = points.len().max(1).next_power_of_two();
+        Self::from_points_with_buckets(points, radius, buckets)
+    }
+
+    fn from_points_with_buckets(points: &[T], radius: f32, buckets: usize) -> HashGrid<T> {
+        debug_assert!(buckets.is_power_of_two());
+        if !(radius > 0.0 && radius.is_finite())
+            || points.is_empty()
+            || u32::try_from(points.len()).is_err()
+        {
+            return Self::empty(radius);
+        }
+        let positions: Vec<Vec3> = if points.len() >= PAR_THRESHOLD {
+            points
+                .par_iter()
+                .with_min_len(PAR_MIN_LEN)
+                .map(|p| p.position())
+                .collect()
+        } else {
+            points.iter().map(|p| p.position()).collect()
+        };
 
         let cell_size = 2.0 * radius;
         let radius_sq = radius * radius;
@@ -169,23 +225,18 @@ impl HashGrid {
             starts[b] += starts[b - 1];
         }
         let stored = starts[buckets] as usize;
-        let mut entries = vec![
-            Entry {
-                pos: Vec3::ZERO,
-                index: 0,
-            };
-            stored
-        ];
+        let mut entries: Vec<T> = Vec::with_capacity(stored);
+        let spare = entries.spare_capacity_mut();
         for (i, (p, &b)) in positions.iter().zip(&ids).enumerate() {
             if p.is_finite() {
                 let cursor = &mut starts[b as usize];
-                entries[*cursor as usize] = Entry {
-                    pos: *p,
-                    index: i as u32,
-                };
+                spare[*cursor as usize].write(points[i]);
                 *cursor += 1;
             }
         }
+        // SAFETY: the counting sort wrote every slot 0..stored exactly once (the prefix sums
+        // give each finite point its own slot).
+        unsafe { entries.set_len(stored) };
         starts.copy_within(0..buckets, 1);
         starts[0] = 0;
 
@@ -201,7 +252,7 @@ impl HashGrid {
     }
 
     /// A grid with no points.
-    fn empty(radius: f32) -> HashGrid {
+    fn empty(radius: f32) -> HashGrid<T> {
         HashGrid {
             radius,
             radius_sq: 0.0,
@@ -228,19 +279,21 @@ impl HashGrid {
         self.entries.is_empty()
     }
 
-    /// Calls `f(original_index)` exactly once for every stored point within `radius` of `q` (<= r^2, squared distance
-    /// compared), in a deterministic order (bucket order, then sorted order). Never calls it twice for one point even if
-    /// several of the 8 candidate cells map to the same bucket (dedupe bucket ids). Returns the number of candidates
-    /// examined (points whose distance was tested), for statistics.
-    ///
-    /// "Bucket order, then sorted order" means increasing bucket id, then increasing original
-    /// index: the order of the internal sorted array. Does not allocate.
-    pub fn query(&self, q: Vec3, mut f: impl FnMut(usize)) -> usize {
+    /// Calls `f(point)` exactly once for every stored point within `r` of `q` (<= r^2,
+    /// squared distance compared), for any `r` up to the radius the grid was built for
+    /// (larger values are clamped to it), in bucket order then sorted order. Returns the
+    /// number of candidates examined. Does not allocate.
+    pub fn query_within(&self, q: Vec3, r: f32, mut f: impl FnMut(&T)) -> usize {
+        let r2 = if r >= self.radius {
+            self.radius_sq
+        } else {
+            r * r
+        };
         if self.entries.is_empty() || q.is_nan() {
             return 0;
         }
         if !self.reach.is_finite() {
-            return self.visit(0..self.entries.len(), q, &mut f);
+            return self.visit(0..self.entries.len(), q, r2, &mut f);
         }
         // `q` has no NaN and `reach` is finite, so no NaN arises below.
         let reach = Vec3::splat(self.reach);
@@ -252,7 +305,7 @@ impl HashGrid {
             || span(2) > MAX_CELLS_PER_AXIS
         {
             // Degenerate set-up (see the module documentation): scan everything, still exact.
-            return self.visit(0..self.entries.len(), q, &mut f);
+            return self.visit(0..self.entries.len(), q, r2, &mut f);
         }
 
         let mut ids = [0u32; MAX_FAST_CELLS];
@@ -277,19 +330,18 @@ impl HashGrid {
             prev = Some(b);
             let b = b as usize;
             let range = self.starts[b] as usize..self.starts[b + 1] as usize;
-            examined += self.visit(range, q, &mut f);
+            examined += self.visit(range, q, r2, &mut f);
         }
         examined
     }
 
     /// Tests the entries in `range` against the query ball; returns how many were tested.
     #[inline(always)]
-    fn visit(&self, range: Range<usize>, q: Vec3, f: &mut impl FnMut(usize)) -> usize {
+    fn visit(&self, range: Range<usize>, q: Vec3, r2: f32, f: &mut impl FnMut(&T)) -> usize {
         let entries = &self.entries[range];
-        let r2 = self.radius_sq;
         for e in entries {
-            if (e.pos - q).length_squared() <= r2 {
-                f(e.index as usize);
+            if (e.position() - q).length_squared() <= r2 {
+                f(e);
             }
         }
         entries.len()

@@ -1,8 +1,13 @@
 //! All MIS arithmetic of the VCM family, one small function per quantity of the
 //! technical report ("Implementing Vertex Connection and Merging", Georgiev 2012).
 //!
-//! Each sub-path vertex carries three floats, `d_vcm`, `d_vc`, `d_vm` [tech. rep. 4.1].
-//! They are set up when a sub-path starts ([`SubPathMis::light_start`],
+//! Each sub-path vertex carries three floats [tech. rep. 4.1]. We keep them in the
+//! radius-independent form of section 6.1: `d_vcm` and `c_vc`, `c_vm` [tech. rep.
+//! (56)-(61)], from which `d_vc` and `d_vm` follow for whatever merging radius the camera
+//! sub-path that uses the vertex has [tech. rep. (62), (63)]. With one global radius this
+//! is the same arithmetic as (31)-(36) regrouped; it is what lets stored light vertices
+//! serve camera sub-paths with per-pixel radii, and serve the next iteration (with its
+//! smaller radius) in the memory-efficient variant. They are set up when a sub-path starts ([`SubPathMis::light_start`],
 //! [`SubPathMis::camera_start`]), completed when the next vertex is found
 //! ([`SubPathMis::arrive`]) and advanced when the walk scatters
 //! ([`SubPathMis::scatter`], [`SubPathMis::scatter_specular`]). Full-path weights are
@@ -68,16 +73,17 @@ impl MisFactors {
     }
 }
 
-/// The three MIS quantities of a sub-path vertex [tech. rep. 4.1].
+/// The three MIS quantities of a sub-path vertex, in the radius-independent form
+/// [tech. rep. 6.1].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SubPathMis {
     pub d_vcm: f32,
-    pub d_vc: f32,
-    pub d_vm: f32,
+    pub c_vc: f32,
+    pub c_vm: f32,
 }
 
 impl SubPathMis {
-    /// A light sub-path leaves its light: the parts of [tech. rep. (31)-(33)] known
+    /// A light sub-path leaves its light: the parts of [tech. rep. (56)-(58)] known
     /// before the first hit, or (48)-(50) for delta lights. Pdfs include the
     /// light-selection probability: `direct_pdf` is p0_connect (area, or solid angle for
     /// the background), `emission_pdf_w` is p0_trace times the direction pdf.
@@ -90,26 +96,29 @@ impl SubPathMis {
         is_delta: bool,
         is_finite: bool,
     ) -> SubPathMis {
-        let d_vcm = f.mis(direct_pdf / emission_pdf_w); // [tech. rep. (31)], (48)
-        let d_vc = if is_delta {
+        let d_vcm = f.mis(direct_pdf / emission_pdf_w); // [tech. rep. (56)], (48)
+        let c_vc = if is_delta {
             0.0 // [tech. rep. (49)]
         } else {
             // g_0 reverse: the cosine at the light; 1 for lights at infinity [tech. rep. 5.1]
             let cos = if is_finite { cos_at_light } else { 1.0 };
-            f.mis(cos / emission_pdf_w) // [tech. rep. (32)]
+            f.mis(cos / emission_pdf_w) // [tech. rep. (57)]
         };
-        let d_vm = d_vc * f.vc_weight; // [tech. rep. (33)], (50)
-        SubPathMis { d_vcm, d_vc, d_vm }
+        SubPathMis {
+            d_vcm,
+            c_vc,
+            c_vm: 0.0, // [tech. rep. (58)], (50)
+        }
     }
 
     /// A camera sub-path leaves the camera, which chose its direction with solid-angle pdf
-    /// `camera_pdf_w` (or positional density, orthographic) [tech. rep. (31)-(33)].
+    /// `camera_pdf_w` (or positional density, orthographic) [tech. rep. (56)-(58)].
     #[inline]
     pub fn camera_start(f: &MisFactors, camera_pdf_w: f32) -> SubPathMis {
         SubPathMis {
-            d_vcm: f.mis(f.n_light / camera_pdf_w), // [tech. rep. (31)]
-            d_vc: 0.0,                              // [tech. rep. (32)]
-            d_vm: 0.0,                              // [tech. rep. (33)]
+            d_vcm: f.mis(f.n_light / camera_pdf_w), // [tech. rep. (56)]
+            c_vc: 0.0,                              // [tech. rep. (57)]
+            c_vm: 0.0,                              // [tech. rep. (58)]
         }
     }
 
@@ -120,25 +129,24 @@ impl SubPathMis {
     #[inline]
     pub fn arrive(&mut self, f: &MisFactors, dist: f32, cos_fix: f32, distance_factor: bool) {
         if distance_factor {
-            self.d_vcm *= f.mis(dist * dist); // [tech. rep. (34)]: 1 / p_i, area measure
+            self.d_vcm *= f.mis(dist * dist); // [tech. rep. (59)]: 1 / p_i, area measure
         }
         let inv_cos = 1.0 / f.mis(cos_fix.abs());
-        self.d_vcm *= inv_cos; // [tech. rep. (31), (34)]
-        self.d_vc *= inv_cos; // [tech. rep. (32), (35)]
-        self.d_vm *= inv_cos; // [tech. rep. (33), (36)]
+        self.d_vcm *= inv_cos; // [tech. rep. (56), (59)]
+        self.c_vc *= inv_cos; // [tech. rep. (57), (60)]
+        self.c_vm *= inv_cos; // [tech. rep. (58), (61)]
     }
 
     /// The walk sampled a non-specular direction with `pdf_fwd_w` (pdf of the reverse
     /// direction `pdf_rev_w`), both including Russian roulette; `cos_out` is the cosine at
-    /// this vertex towards the new direction. Parts of [tech. rep. (34)-(36)] known now.
+    /// this vertex towards the new direction. Parts of [tech. rep. (59)-(61)] known now.
     #[inline]
     pub fn scatter(&mut self, f: &MisFactors, cos_out: f32, pdf_fwd_w: f32, pdf_rev_w: f32) {
         let g_over_p = f.mis(cos_out / pdf_fwd_w);
-        let d_vc = g_over_p * (self.d_vc * f.mis(pdf_rev_w) + self.d_vcm + f.vm_weight); // [tech. rep. (35)]
-        let d_vm = g_over_p * (self.d_vm * f.mis(pdf_rev_w) + self.d_vcm * f.vc_weight + 1.0); // [tech. rep. (36)]
-        self.d_vcm = f.mis(1.0 / pdf_fwd_w); // [tech. rep. (34)]
-        self.d_vc = d_vc;
-        self.d_vm = d_vm;
+        let rev = f.mis(pdf_rev_w);
+        self.c_vc = g_over_p * (self.d_vcm + rev * self.c_vc); // [tech. rep. (60)]
+        self.c_vm = g_over_p * (1.0 + rev * self.c_vm); // [tech. rep. (61)]
+        self.d_vcm = f.mis(1.0 / pdf_fwd_w); // [tech. rep. (59)]
     }
 
     /// The walk sampled a specular lobe: forward and reverse selection probabilities are
@@ -146,8 +154,21 @@ impl SubPathMis {
     #[inline]
     pub fn scatter_specular(&mut self, f: &MisFactors, cos_out: f32) {
         self.d_vcm = 0.0; // [tech. rep. (53)]
-        self.d_vc *= f.mis(cos_out); // [tech. rep. (54)]
-        self.d_vm *= f.mis(cos_out); // [tech. rep. (55)]
+        self.c_vc *= f.mis(cos_out); // [tech. rep. (54)]
+        self.c_vm *= f.mis(cos_out); // [tech. rep. (55)]
+    }
+
+    /// d_VC for the radius of `f` [tech. rep. (62)] (the VM term vanishes without merging).
+    #[inline]
+    pub fn d_vc(&self, f: &MisFactors) -> f32 {
+        self.c_vc + f.vm_weight * self.c_vm // [tech. rep. (62)]
+    }
+
+    /// d_VM for the radius of `f` [tech. rep. (63)] (the VC term vanishes without
+    /// connections).
+    #[inline]
+    pub fn d_vm(&self, f: &MisFactors) -> f32 {
+        f.vc_weight * self.c_vc + self.c_vm // [tech. rep. (63)]
     }
 }
 
@@ -167,7 +188,7 @@ pub fn emitter_hit_weight(
     emission_pdf_w: f32,
 ) -> f32 {
     // Partial light weight is 0 [tech. rep. (42)].
-    let w_camera = f.mis(direct_pdf_a) * camera.d_vcm + f.mis(emission_pdf_w) * camera.d_vc; // [tech. rep. (43)]
+    let w_camera = f.mis(direct_pdf_a) * camera.d_vcm + f.mis(emission_pdf_w) * camera.d_vc(f); // [tech. rep. (43)]
     full_weight(0.0, w_camera)
 }
 
@@ -195,7 +216,7 @@ pub fn next_event_weight(
     let w_light = f.mis(bsdf_fwd_w / direct_pdf_w); // [tech. rep. (44)]
                                                     // (p0_trace / p0_connect) p_{t-1} reverse = emission_pdf_a * g / direct_pdf_a
     let ratio = emission_pdf_w * cos_to_light / (direct_pdf_w * cos_at_light);
-    let w_camera = f.mis(ratio) * (f.vm_weight + camera.d_vcm + camera.d_vc * f.mis(bsdf_rev_w)); // [tech. rep. (45)]
+    let w_camera = f.mis(ratio) * (f.vm_weight + camera.d_vcm + camera.d_vc(f) * f.mis(bsdf_rev_w)); // [tech. rep. (45)]
     full_weight(w_light, w_camera)
 }
 
@@ -214,9 +235,9 @@ pub fn connection_weight(
     camera_rev_w: f32,
 ) -> f32 {
     let w_light =
-        f.mis(camera_fwd_a) * (f.vm_weight + light.d_vcm + light.d_vc * f.mis(light_rev_w)); // [tech. rep. (40)]
+        f.mis(camera_fwd_a) * (f.vm_weight + light.d_vcm + light.d_vc(f) * f.mis(light_rev_w)); // [tech. rep. (40)]
     let w_camera =
-        f.mis(light_fwd_a) * (f.vm_weight + camera.d_vcm + camera.d_vc * f.mis(camera_rev_w)); // [tech. rep. (41)]
+        f.mis(light_fwd_a) * (f.vm_weight + camera.d_vcm + camera.d_vc(f) * f.mis(camera_rev_w)); // [tech. rep. (41)]
     full_weight(w_light, w_camera)
 }
 
@@ -232,7 +253,7 @@ pub fn light_to_camera_weight(
 ) -> f32 {
     // n_light divides: it is the number of samples this technique takes.
     let w_light = f.mis(camera_pdf_a / f.n_light)
-        * (f.vm_weight + light.d_vcm + light.d_vc * f.mis(light_rev_w)); // [tech. rep. (46)]
+        * (f.vm_weight + light.d_vcm + light.d_vc(f) * f.mis(light_rev_w)); // [tech. rep. (46)]
     full_weight(w_light, 0.0) // [tech. rep. (47)]
 }
 
@@ -248,7 +269,7 @@ pub fn merge_weight(
     camera_fwd_w: f32,
     camera_rev_w: f32,
 ) -> f32 {
-    let w_light = light.d_vcm * f.vc_weight + light.d_vm * f.mis(camera_fwd_w); // [tech. rep. (38)]
-    let w_camera = camera.d_vcm * f.vc_weight + camera.d_vm * f.mis(camera_rev_w); // [tech. rep. (39)]
+    let w_light = light.d_vcm * f.vc_weight + light.d_vm(f) * f.mis(camera_fwd_w); // [tech. rep. (38)]
+    let w_camera = camera.d_vcm * f.vc_weight + camera.d_vm(f) * f.mis(camera_rev_w); // [tech. rep. (39)]
     full_weight(w_light, w_camera)
 }

@@ -6,7 +6,8 @@
 //! - [`mis`]: every MIS formula of the technical report, one function each;
 //! - [`eye_light`], [`path_tracer`]: the unidirectional previews;
 //! - [`vcm`]: the VCM family (lt, ppm, bpm, bpt, vcm) from one light pass and one camera
-//!   pass.
+//!   pass;
+//! - [`technique_images`]: the image split by technique (VC/VM, s, t).
 
 pub mod eye_light;
 pub mod mis;
@@ -14,6 +15,8 @@ pub mod observer;
 #[cfg(test)]
 mod oracle;
 pub mod path_tracer;
+pub mod photon;
+pub mod technique_images;
 pub mod techniques;
 pub mod vcm;
 
@@ -106,6 +109,24 @@ pub struct Settings {
     pub light_paths: Option<u32>,
     /// Exponent of the power heuristic (default 1: the balance heuristic).
     pub mis_power: f32,
+    /// Where merging radii come from (default: one global radius per iteration).
+    pub radius_mode: RadiusMode,
+    /// Per-pixel radius: multiple of the pixel footprint (default 1).
+    pub radius_scale: f32,
+    /// The single-stage memory-efficient VCM of [tech. rep. 6.2] (default off).
+    pub memory_efficient: bool,
+}
+
+/// How the merging radius is chosen [tech. rep. 6.1].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RadiusMode {
+    /// One radius per iteration: `radius_factor` times the scene radius, shrinking with
+    /// the iteration count.
+    Global,
+    /// Per camera sub-path: the pixel's footprint (a ray cone) at its first non-specular
+    /// vertex, times `radius_scale`, clamped to [r/4, 4r] around the global radius r of
+    /// the iteration (so it shrinks the same way).
+    Pixel,
 }
 
 impl Default for Settings {
@@ -118,6 +139,9 @@ impl Default for Settings {
             seed: 1234,
             light_paths: None,
             mis_power: 1.0,
+            radius_mode: RadiusMode::Global,
+            radius_scale: 1.0,
+            memory_efficient: false,
         }
     }
 }
@@ -126,4 +150,5 @@ impl Default for Settings {
 pub(crate) mod streams {
     pub const CAMERA: u64 = 0x0C;
     pub const LIGHT: u64 = 0x11;
+    pub const LIGHT_INITIAL: u64 = 0x1F;
 }

@@ -12,7 +12,7 @@
 
 use rayon::prelude::*;
 
-use crate::accel::hash_grid::HashGrid;
+use crate::accel::hash_grid::{HashGrid, IndexedPoint};
 use crate::bsdf::{Bsdf, Transport};
 use crate::camera::Camera;
 use crate::math::rng::Rng;
@@ -21,8 +21,9 @@ use crate::scene::Scene;
 
 use super::mis::{self, MisFactors, SubPathMis};
 use super::observer::{Contribution, NoObserver, Observer, PathVertex, Technique, VertexKind};
+use super::photon::{CompactVertex, MAX_COMPACT_LENGTH};
 use super::techniques::{EmitterHit, Merging, Techniques};
-use super::{streams, Algorithm, Settings};
+use super::{streams, Algorithm, RadiusMode, Settings};
 
 /// A stored light sub-path vertex (not the vertex on the light itself).
 #[derive(Clone, Copy, Debug)]
@@ -62,8 +63,12 @@ pub struct Iteration<'s> {
     pub scene: &'s Scene,
     pub techniques: Techniques,
     pub settings: &'s Settings,
+    /// Weight constants for the global radius of this iteration.
     pub factors: MisFactors,
+    /// The global merging radius of this iteration.
     pub radius: f32,
+    /// The largest radius any camera sub-path may use (the range search's build radius).
+    pub max_radius: f32,
     pub iteration: u32,
     pub n_light: u32,
 }
@@ -108,6 +113,9 @@ pub fn radius(scene: &Scene, settings: &Settings, iteration: u32) -> f32 {
     r.max(1e-7)
 }
 
+/// Factor of the per-pixel radius clamp around the global radius.
+const PIXEL_RADIUS_CLAMP: f32 = 4.0;
+
 impl<'s> Iteration<'s> {
     pub fn new(
         scene: &'s Scene,
@@ -117,24 +125,67 @@ impl<'s> Iteration<'s> {
     ) -> Option<Iteration<'s>> {
         let techniques = Techniques::of(algorithm)?;
         let n_pixels = scene.camera.width * scene.camera.height;
-        let n_light = settings.light_paths.unwrap_or(n_pixels).max(1);
+        let n_light = if settings.memory_efficient {
+            n_pixels // one light sub-path per pixel [tech. rep. 6.2]
+        } else {
+            settings.light_paths.unwrap_or(n_pixels).max(1)
+        };
         let radius = radius(scene, settings, iteration);
-        let factors = MisFactors::new(
-            settings.mis_power,
-            n_light as f32,
-            radius,
-            techniques.vertex_connection(),
-            techniques.vertex_merging(),
-        );
-        Some(Iteration {
+        let max_radius = match settings.radius_mode {
+            RadiusMode::Global => radius,
+            RadiusMode::Pixel => radius * PIXEL_RADIUS_CLAMP,
+        };
+        let mut it = Iteration {
             scene,
             techniques,
             settings,
-            factors,
+            factors: MisFactors::new(1.0, 1.0, 1.0, false, false),
             radius,
+            max_radius,
             iteration,
             n_light,
-        })
+        };
+        it.factors = it.factors_for(radius);
+        Some(it)
+    }
+
+    /// Weight constants for merging radius `r` [tech. rep. (20)].
+    pub fn factors_for(&self, r: f32) -> MisFactors {
+        MisFactors::new(
+            self.settings.mis_power,
+            self.n_light as f32,
+            r,
+            self.techniques.vertex_connection(),
+            self.techniques.vertex_merging(),
+        )
+    }
+
+    /// The merging radius of a camera sub-path whose pixel footprint (ray-cone width) at
+    /// its first non-specular vertex is `footprint` [tech. rep. 6.1]; the global radius in
+    /// global mode.
+    pub fn pixel_radius(&self, footprint: f32) -> f32 {
+        match self.settings.radius_mode {
+            RadiusMode::Global => self.radius,
+            RadiusMode::Pixel => {
+                let r0 = self.settings.radius_factor * self.scene.sphere.radius;
+                let shrink = self.radius / r0.max(1e-30);
+                let r = (self.settings.radius_scale * footprint)
+                    .clamp(r0 / PIXEL_RADIUS_CLAMP, r0 * PIXEL_RADIUS_CLAMP);
+                (r * shrink).clamp(self.radius / PIXEL_RADIUS_CLAMP, self.max_radius)
+            }
+        }
+    }
+
+    /// Width of a pixel's ray cone after `distance` units along a ray that left the
+    /// camera in direction `primary_dir`.
+    fn footprint(&self, primary_dir: Vec3, distance: f32) -> f32 {
+        let cam = &self.scene.camera;
+        match cam.projection {
+            crate::camera::Projection::Perspective => {
+                distance / cam.pdf_w(primary_dir).max(1e-30).sqrt()
+            }
+            crate::camera::Projection::Orthographic => cam.pixel_size,
+        }
     }
 }
 
@@ -158,22 +209,160 @@ pub fn render_iteration_observed<O: Observer>(
     pixels: &mut [Rgb],
     obs: &O,
 ) {
-    let Some(it) = Iteration::new(scene, algorithm, settings, iteration) else {
-        return;
-    };
-    let light = trace_light_paths(&it, obs);
+    VcmRenderer::default().render_iteration(scene, algorithm, settings, iteration, pixels, obs)
+}
+
+/// Renders iterations of a VCM-family algorithm, keeping what one iteration hands to the
+/// next: the memory-efficient variant merges with the light vertices of the previous
+/// iteration [tech. rep. 6.2]. (A fresh renderer traces an initial light pass instead.)
+#[derive(Default)]
+pub struct VcmRenderer {
+    /// Range search over the previous iteration's compact light vertices.
+    previous: Option<HashGrid<CompactVertex>>,
+}
+
+impl VcmRenderer {
+    /// Renders iteration `iteration` into `pixels` (overwritten).
+    pub fn render_iteration<O: Observer>(
+        &mut self,
+        scene: &Scene,
+        algorithm: Algorithm,
+        settings: &Settings,
+        iteration: u32,
+        pixels: &mut [Rgb],
+        obs: &O,
+    ) {
+        let Some(it) = Iteration::new(scene, algorithm, settings, iteration) else {
+            return;
+        };
+        if settings.memory_efficient {
+            self.memory_efficient_iteration(&it, pixels, obs);
+        } else {
+            two_stage_iteration(&it, pixels, obs);
+        }
+    }
+
+    /// The single-stage variant [tech. rep. 6.2]: per pixel, trace a light sub-path,
+    /// connect the camera sub-path to it and merge with the previous iteration's light
+    /// vertices; keep only compact copies of this iteration's light vertices.
+    fn memory_efficient_iteration<O: Observer>(
+        &mut self,
+        it: &Iteration,
+        pixels: &mut [Rgb],
+        obs: &O,
+    ) {
+        let merging = it.techniques.merging != Merging::Off;
+        if merging && self.previous.is_none() {
+            // The first iteration merges with an initial set of light sub-paths, traced
+            // for merging only: every iteration's estimator then has the same form.
+            let initial = trace_compact_light_paths(it, obs);
+            self.previous = Some(HashGrid::from_points(&initial, it.max_radius));
+        }
+        let w = it.scene.camera.width as usize;
+        let previous = if merging {
+            self.previous.as_ref()
+        } else {
+            None
+        };
+        let rows: Vec<(Vec<CompactVertex>, Vec<Splat>)> = pixels
+            .par_chunks_mut(w)
+            .enumerate()
+            .map(|(y, row)| {
+                let mut compact = Vec::new();
+                let mut splats = Vec::new();
+                let mut vertices = Vec::new();
+                let mut history = Vec::new();
+                for (x, px) in row.iter_mut().enumerate() {
+                    let index = (y * w + x) as u32;
+                    vertices.clear();
+                    history.clear();
+                    trace_light_path(
+                        it,
+                        index,
+                        streams::LIGHT,
+                        &mut vertices,
+                        Some(&mut splats),
+                        &mut history,
+                        obs,
+                    );
+                    if merging {
+                        compact.extend(
+                            vertices
+                                .iter()
+                                .filter(|v| v.length <= MAX_COMPACT_LENGTH)
+                                .map(|v| v.compact()),
+                        );
+                    }
+                    *px = if it.techniques.traces_camera_paths() {
+                        let merge = previous.map(MergeSource::Compact);
+                        trace_camera_path(it, &vertices, None, merge, index, obs)
+                    } else {
+                        Rgb::ZERO
+                    };
+                }
+                (compact, splats)
+            })
+            .collect();
+        let mut next = Vec::with_capacity(rows.iter().map(|r| r.0.len()).sum());
+        for (compact, splats) in rows {
+            next.extend(compact);
+            for (p, c) in splats {
+                pixels[p as usize] += c;
+            }
+        }
+        if merging {
+            // This iteration's vertices serve the next iteration, whose radius is smaller:
+            // their MIS quantities are radius-independent [tech. rep. 6.1].
+            let next_radius = match it.settings.radius_mode {
+                RadiusMode::Global => radius(it.scene, it.settings, it.iteration.saturating_add(1)),
+                RadiusMode::Pixel => {
+                    radius(it.scene, it.settings, it.iteration.saturating_add(1))
+                        * PIXEL_RADIUS_CLAMP
+                }
+            };
+            self.previous = Some(HashGrid::from_points(&next, next_radius));
+        }
+    }
+}
+
+/// The two-stage iteration [tech. rep. 2.3].
+fn two_stage_iteration<O: Observer>(it: &Iteration, pixels: &mut [Rgb], obs: &O) {
+    let light = trace_light_paths(it, obs);
     let grid = if it.techniques.merging != Merging::Off {
-        let positions: Vec<Vec3> = light.vertices.iter().map(|v| v.position).collect();
-        Some(HashGrid::build(&positions, it.radius))
+        let points: Vec<IndexedPoint> = light
+            .vertices
+            .iter()
+            .enumerate()
+            .map(|(i, v)| IndexedPoint {
+                pos: v.position,
+                index: i as u32,
+            })
+            .collect();
+        Some(HashGrid::from_points(&points, it.max_radius))
     } else {
         None
     };
-    let w = scene.camera.width as usize;
+    let w = it.scene.camera.width as usize;
     if it.techniques.traces_camera_paths() {
         pixels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
             for (x, px) in row.iter_mut().enumerate() {
                 let index = (y * w + x) as u32;
-                *px = trace_camera_path(&it, &light, grid.as_ref(), index, obs);
+                let p = (index % it.n_light) as usize;
+                let start = if p == 0 {
+                    0
+                } else {
+                    light.path_ends[p - 1] as usize
+                };
+                let end = light.path_ends[p] as usize;
+                let merge = grid.as_ref().map(|g| MergeSource::Full(g, &light));
+                *px = trace_camera_path(
+                    it,
+                    &light.vertices[start..end],
+                    Some(&light),
+                    merge,
+                    index,
+                    obs,
+                );
             }
         });
     } else {
@@ -181,6 +370,64 @@ pub fn render_iteration_observed<O: Observer>(
     }
     for &(p, c) in &light.splats {
         pixels[p as usize] += c;
+    }
+}
+
+/// Where camera vertices find light vertices to merge with.
+#[derive(Clone, Copy)]
+pub enum MergeSource<'a, 's> {
+    /// This iteration's light vertices, with their BSDFs.
+    Full(&'a HashGrid<IndexedPoint>, &'a LightPass<'s>),
+    /// Compact vertices of the previous iteration (memory-efficient variant).
+    Compact(&'a HashGrid<CompactVertex>),
+}
+
+/// The initial light pass of the memory-efficient variant: light sub-paths used for
+/// merging only.
+fn trace_compact_light_paths<O: Observer>(it: &Iteration, obs: &O) -> Vec<CompactVertex> {
+    let chunks: Vec<u32> = (0..it.n_light.div_ceil(LIGHT_CHUNK)).collect();
+    let parts: Vec<Vec<CompactVertex>> = chunks
+        .par_iter()
+        .map(|&c| {
+            let mut out = Vec::new();
+            let mut vertices = Vec::new();
+            let mut history = Vec::new();
+            let end = ((c + 1) * LIGHT_CHUNK).min(it.n_light);
+            for i in c * LIGHT_CHUNK..end {
+                vertices.clear();
+                history.clear();
+                trace_light_path(
+                    it,
+                    i,
+                    streams::LIGHT_INITIAL,
+                    &mut vertices,
+                    None,
+                    &mut history,
+                    obs,
+                );
+                out.extend(
+                    vertices
+                        .iter()
+                        .filter(|v| v.length <= MAX_COMPACT_LENGTH)
+                        .map(|v| v.compact()),
+                );
+            }
+            out
+        })
+        .collect();
+    parts.concat()
+}
+
+impl LightVertex<'_> {
+    /// The compact copy of this vertex for merging.
+    pub fn compact(&self) -> CompactVertex {
+        CompactVertex::new(
+            self.position,
+            self.throughput,
+            self.bsdf.world_dir_fix(),
+            self.length,
+            &self.mis,
+        )
     }
 }
 
@@ -202,8 +449,9 @@ pub fn trace_light_paths<'s, O: Observer>(it: &Iteration<'s>, obs: &O) -> LightP
                 trace_light_path(
                     it,
                     i,
+                    streams::LIGHT,
                     &mut part.vertices,
-                    &mut part.splats,
+                    Some(&mut part.splats),
                     &mut history,
                     obs,
                 );
@@ -235,19 +483,16 @@ pub fn trace_light_paths<'s, O: Observer>(it: &Iteration<'s>, obs: &O) -> LightP
 fn trace_light_path<'s, O: Observer>(
     it: &Iteration<'s>,
     index: u32,
+    stream: u64,
     vertices: &mut Vec<LightVertex<'s>>,
-    splats: &mut Vec<Splat>,
+    mut splats: Option<&mut Vec<Splat>>,
     history: &mut Vec<PathVertex>,
     obs: &O,
 ) {
     let scene = it.scene;
     let settings = it.settings;
     let f = &it.factors;
-    let mut rng = Rng::new(
-        settings.seed ^ streams::LIGHT,
-        it.iteration as u64,
-        index as u64,
-    );
+    let mut rng = Rng::new(settings.seed ^ stream, it.iteration as u64, index as u64);
 
     // Start on a light [tech. rep. (31)-(33), (48)-(50)].
     let (light_id, pick) = scene.pick_light(rng.next_f32());
@@ -326,7 +571,10 @@ fn trace_light_path<'s, O: Observer>(
                     depth: walk.length,
                 });
             }
-            if it.techniques.light_to_camera && walk.length + 1 >= settings.min_path_length {
+            if let (true, Some(splats)) = (
+                it.techniques.light_to_camera && walk.length + 1 >= settings.min_path_length,
+                splats.as_deref_mut(),
+            ) {
                 if let Some((splat, weight)) = connect_to_camera(it, &walk, position, &bsdf) {
                     splats.push(splat);
                     let camera = [camera_vertex(&scene.camera, position)];
@@ -419,7 +667,14 @@ fn connect_to_camera(
     // Density of the camera sampling this point, per unit area [tech. rep. (31)].
     let camera_pdf_a = camera.image_to_surface(&proj, e.cos_gen);
     let w = if it.techniques.weighted() {
-        mis::light_to_camera_weight(&it.factors, &walk.mis, camera_pdf_a, light_rev_w)
+        // The radius a camera sub-path seeing this vertex directly would use [tech. rep. 6.1].
+        let f = match it.settings.radius_mode {
+            RadiusMode::Global => it.factors,
+            RadiusMode::Pixel => {
+                it.factors_for(it.pixel_radius(it.footprint(-proj.dir_to_camera, proj.distance)))
+            }
+        };
+        mis::light_to_camera_weight(&f, &walk.mis, camera_pdf_a, light_rev_w)
     } else {
         1.0
     };
@@ -482,16 +737,26 @@ fn scatter(
 }
 
 /// Stage 2: the camera sub-path of pixel `index` and everything joined to it.
+/// `connect_to` holds the vertices of the light sub-path assigned to this pixel; `light`
+/// (when given) the light pass, for recorded paths; `merge` where merging finds light
+/// vertices.
 pub fn trace_camera_path<O: Observer>(
     it: &Iteration,
-    light: &LightPass,
-    grid: Option<&HashGrid>,
+    connect_to: &[LightVertex],
+    light: Option<&LightPass>,
+    merge_source: Option<MergeSource>,
     index: u32,
     obs: &O,
 ) -> Rgb {
     let scene = it.scene;
     let settings = it.settings;
-    let f = &it.factors;
+    // The weight constants: the global radius's, or (per-pixel radius) this sub-path's,
+    // fixed at its first non-specular vertex [tech. rep. 6.1].
+    let mut factors = it.factors;
+    let mut radius = it.radius;
+    let mut radius_fixed = settings.radius_mode == RadiusMode::Global;
+    let mut cone_distance = 0.0f32;
+    let f = &mut factors;
     let t = &it.techniques;
     let cam = &scene.camera;
     let mut rng = Rng::new(
@@ -559,7 +824,7 @@ pub fn trace_camera_path<O: Observer>(
             // The environment light: s = 0 in solid-angle measure [tech. rep. 5.1].
             if let Some(bg) = scene.background {
                 if walk.length >= settings.min_path_length && t.emitter_hit != EmitterHit::Off {
-                    let (w, c) = emitter_contribution(it, &walk, bg, ray.dir);
+                    let (w, c) = emitter_contribution(it, f, &walk, bg, ray.dir);
                     let value = walk.throughput * c;
                     color += value;
                     if O::RECORD_PATHS {
@@ -597,6 +862,12 @@ pub fn trace_camera_path<O: Observer>(
             walk.length > 1 || walk.finite_start,
         );
         let position = hit.point.position;
+        cone_distance += hit.t;
+        if !radius_fixed && !bsdf.is_delta() {
+            radius = it.pixel_radius(it.footprint(primary.dir, cone_distance));
+            *f = it.factors_for(radius);
+            radius_fixed = true;
+        }
         if O::RECORD_PATHS {
             history.push(surface_vertex(&hit, ray.dir));
         }
@@ -604,7 +875,7 @@ pub fn trace_camera_path<O: Observer>(
         // s = 0: the camera sub-path hit an emitter.
         if let Some(light_id) = hit.light {
             if walk.length >= settings.min_path_length && t.emitter_hit != EmitterHit::Off {
-                let (w, c) = emitter_contribution(it, &walk, light_id, ray.dir);
+                let (w, c) = emitter_contribution(it, f, &walk, light_id, ray.dir);
                 let value = walk.throughput * c;
                 color += value;
                 report(
@@ -625,7 +896,7 @@ pub fn trace_camera_path<O: Observer>(
         if !bsdf.is_delta() {
             // s = 1: next event estimation.
             if t.next_event && walk.length + 1 >= settings.min_path_length {
-                if let Some((w, c, y0)) = next_event(it, &walk, position, &bsdf, &mut rng) {
+                if let Some((w, c, y0)) = next_event(it, f, &walk, position, &bsdf, &mut rng) {
                     let value = walk.throughput * c;
                     color += value;
                     report(
@@ -641,14 +912,7 @@ pub fn trace_camera_path<O: Observer>(
             }
             // s > 1, t > 1: connect to the vertices of this pixel's light sub-path.
             if t.connection {
-                let p = (index % it.n_light) as usize;
-                let start = if p == 0 {
-                    0
-                } else {
-                    light.path_ends[p - 1] as usize
-                };
-                let end = light.path_ends[p] as usize;
-                for lv in &light.vertices[start..end] {
+                for lv in connect_to {
                     let total = lv.length + 1 + walk.length;
                     if total < settings.min_path_length {
                         continue;
@@ -656,7 +920,7 @@ pub fn trace_camera_path<O: Observer>(
                     if total > settings.max_path_length {
                         break;
                     }
-                    if let Some((w, c)) = connect(it, &walk, position, &bsdf, lv) {
+                    if let Some((w, c)) = connect(it, f, &walk, position, &bsdf, lv) {
                         let value = walk.throughput * lv.throughput * c;
                         color += value;
                         report(
@@ -665,32 +929,54 @@ pub fn trace_camera_path<O: Observer>(
                             walk.length + 1,
                             w,
                             value,
-                            light.history(lv),
+                            light.map_or(&[][..], |l| l.history(lv)),
                             &history,
                         );
                     }
                 }
             }
             // Vertex merging with every stored light vertex within the radius.
-            if let Some(grid) = grid {
-                let mut sum = Rgb::ZERO;
-                grid.query(position, |i| {
-                    let lv = &light.vertices[i];
-                    if let Some((w, c)) = merge(it, &walk, &bsdf, lv) {
-                        sum += c;
-                        let value = walk.throughput * c * f.vm_normalization;
-                        report(
-                            Technique::Merge,
-                            lv.length + 1,
-                            walk.length + 1,
-                            w,
-                            value,
-                            light.history(lv),
-                            &history,
-                        );
-                    }
-                });
-                color += walk.throughput * sum * f.vm_normalization;
+            match merge_source {
+                Some(MergeSource::Full(grid, pass)) => {
+                    let mut sum = Rgb::ZERO;
+                    grid.query_within(position, radius, |e| {
+                        let lv = &pass.vertices[e.index as usize];
+                        if let Some((w, c)) = merge(it, f, &walk, &bsdf, lv) {
+                            sum += c;
+                            let value = walk.throughput * c * f.vm_normalization;
+                            report(
+                                Technique::Merge,
+                                lv.length + 1,
+                                walk.length + 1,
+                                w,
+                                value,
+                                pass.history(lv),
+                                &history,
+                            );
+                        }
+                    });
+                    color += walk.throughput * sum * f.vm_normalization;
+                }
+                Some(MergeSource::Compact(grid)) => {
+                    let mut sum = Rgb::ZERO;
+                    grid.query_within(position, radius, |lv| {
+                        if let Some((w, c)) = merge(it, f, &walk, &bsdf, lv) {
+                            sum += c;
+                            let value = walk.throughput * c * f.vm_normalization;
+                            report(
+                                Technique::Merge,
+                                lv.length() + 1,
+                                walk.length + 1,
+                                w,
+                                value,
+                                &[],
+                                &history,
+                            );
+                        }
+                    });
+                    color += walk.throughput * sum * f.vm_normalization;
+                }
+                None => {}
             }
         }
         let (ok, delta) = scatter(
@@ -715,7 +1001,13 @@ pub fn trace_camera_path<O: Observer>(
 
 /// Weight and (weighted) emission received by a camera sub-path travelling along `dir`
 /// that hit light `light_id` [tech. rep. (42), (43)].
-fn emitter_contribution(it: &Iteration, walk: &Walk, light_id: u32, dir: Vec3) -> (f32, Rgb) {
+fn emitter_contribution(
+    it: &Iteration,
+    f: &MisFactors,
+    walk: &Walk,
+    light_id: u32,
+    dir: Vec3,
+) -> (f32, Rgb) {
     let scene = it.scene;
     let Some(r) = scene.lights[light_id as usize].radiance(&scene.sphere, dir) else {
         return (0.0, Rgb::ZERO);
@@ -735,7 +1027,7 @@ fn emitter_contribution(it: &Iteration, walk: &Walk, light_id: u32, dir: Vec3) -
             } else {
                 let pick = scene.light_pick_prob(light_id);
                 mis::emitter_hit_weight(
-                    &it.factors,
+                    f,
                     &walk.mis,
                     r.direct_pdf_a * pick,
                     r.emission_pdf_w * pick,
@@ -750,6 +1042,7 @@ fn emitter_contribution(it: &Iteration, walk: &Walk, light_id: u32, dir: Vec3) -
 /// contribution without the camera throughput, and the light vertex y_0.
 fn next_event(
     it: &Iteration,
+    f: &MisFactors,
     walk: &Walk,
     position: Vec3,
     bsdf: &Bsdf,
@@ -770,7 +1063,7 @@ fn next_event(
     };
     let bsdf_rev_w = e.pdf_rev_w * cont;
     let w = mis::next_event_weight(
-        &it.factors,
+        f,
         &walk.mis,
         bsdf_fwd_w,
         bsdf_rev_w,
@@ -806,6 +1099,7 @@ fn next_event(
 /// two throughputs.
 fn connect(
     it: &Iteration,
+    f: &MisFactors,
     walk: &Walk,
     position: Vec3,
     bsdf: &Bsdf,
@@ -825,7 +1119,7 @@ fn connect(
     let camera_fwd_a = pdf_w_to_a(ce.pdf_fwd_w * camera_cont, dist, le.cos_gen);
     let light_fwd_a = pdf_w_to_a(le.pdf_fwd_w * light_cont, dist, ce.cos_gen);
     let w = mis::connection_weight(
-        &it.factors,
+        f,
         &lv.mis,
         &walk.mis,
         camera_fwd_a,
@@ -841,23 +1135,90 @@ fn connect(
     Some((w, contrib))
 }
 
+/// A stored light vertex as merging sees it.
+pub trait MergeVertex {
+    fn throughput(&self) -> Rgb;
+    /// Segments from the light.
+    fn length(&self) -> u32;
+    /// Unit direction towards the previous light vertex.
+    fn dir_fix(&self) -> Vec3;
+    fn mis(&self) -> SubPathMis;
+    /// Russian-roulette probability of the light walk continuing from here (a compact
+    /// vertex, which has no BSDF, takes the camera vertex's).
+    fn continuation(&self, camera_continuation: f32) -> f32;
+}
+
+impl MergeVertex for LightVertex<'_> {
+    #[inline]
+    fn throughput(&self) -> Rgb {
+        self.throughput
+    }
+    #[inline]
+    fn length(&self) -> u32 {
+        self.length
+    }
+    #[inline]
+    fn dir_fix(&self) -> Vec3 {
+        self.bsdf.world_dir_fix()
+    }
+    #[inline]
+    fn mis(&self) -> SubPathMis {
+        self.mis
+    }
+    #[inline]
+    fn continuation(&self, _: f32) -> f32 {
+        self.bsdf.continuation_prob()
+    }
+}
+
+impl MergeVertex for CompactVertex {
+    #[inline]
+    fn throughput(&self) -> Rgb {
+        CompactVertex::throughput(self)
+    }
+    #[inline]
+    fn length(&self) -> u32 {
+        CompactVertex::length(self)
+    }
+    #[inline]
+    fn dir_fix(&self) -> Vec3 {
+        CompactVertex::dir_fix(self)
+    }
+    #[inline]
+    fn mis(&self) -> SubPathMis {
+        CompactVertex::mis(self)
+    }
+    #[inline]
+    fn continuation(&self, camera_continuation: f32) -> f32 {
+        camera_continuation
+    }
+}
+
 /// Merges camera vertex (with `bsdf`) with light vertex `lv` [tech. rep. (38), (39)].
 /// Returns the weight and the weighted contribution without the camera throughput and
 /// the normalisation.
-fn merge(it: &Iteration, walk: &Walk, bsdf: &Bsdf, lv: &LightVertex) -> Option<(f32, Rgb)> {
-    let total = walk.length + lv.length;
+#[inline]
+fn merge(
+    it: &Iteration,
+    f: &MisFactors,
+    walk: &Walk,
+    bsdf: &Bsdf,
+    lv: &impl MergeVertex,
+) -> Option<(f32, Rgb)> {
+    let total = walk.length + lv.length();
     if total > it.settings.max_path_length || total < it.settings.min_path_length {
         return None;
     }
-    let e = bsdf.evaluate(lv.bsdf.world_dir_fix())?;
+    let e = bsdf.evaluate(lv.dir_fix())?;
     let w = if it.techniques.weighted() {
-        let camera_fwd_w = e.pdf_fwd_w * bsdf.continuation_prob();
+        let cont = bsdf.continuation_prob();
+        let camera_fwd_w = e.pdf_fwd_w * cont;
         // The reverse continuation comes from the light vertex: it would govern the light
         // walk had it continued.
-        let camera_rev_w = e.pdf_rev_w * lv.bsdf.continuation_prob();
-        mis::merge_weight(&it.factors, &lv.mis, &walk.mis, camera_fwd_w, camera_rev_w)
+        let camera_rev_w = e.pdf_rev_w * lv.continuation(cont);
+        mis::merge_weight(f, &lv.mis(), &walk.mis, camera_fwd_w, camera_rev_w)
     } else {
         1.0
     };
-    Some((w, e.f * lv.throughput * w))
+    Some((w, e.f * lv.throughput() * w))
 }
