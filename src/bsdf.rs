@@ -163,7 +163,11 @@ impl<'m> Bsdf<'m> {
         transport: Transport,
     ) -> Option<Bsdf<'m>> {
         // Two-sided materials see the side the walk arrives from as the front.
-        let normal = if material.two_sided && normal.dot(ray_dir) > 0.0 { -normal } else { normal };
+        let normal = if material.two_sided && normal.dot(ray_dir) > 0.0 {
+            -normal
+        } else {
+            normal
+        };
         let frame = Frame::from_z(normal);
         let local_fix = frame.to_local(-ray_dir);
         if local_fix.z.abs() < EPS_COSINE {

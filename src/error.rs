@@ -15,6 +15,14 @@ pub enum Error {
     /// A scene name, flag or file is invalid.
     #[error("{0}")]
     Scene(String),
+    /// A scene file is malformed or uses something unsupported: where, and what.
+    #[error("{}:{line}:{column}: {message}", file.display())]
+    Parse {
+        file: PathBuf,
+        line: u32,
+        column: u32,
+        message: String,
+    },
     /// Reading or writing a file failed.
     #[error("{path}: {message}")]
     Io { path: PathBuf, message: String },

@@ -9,6 +9,7 @@ use crate::film::Accumulator;
 use crate::image_io::Image;
 use crate::math::Rgb;
 use crate::scene::Scene;
+use crate::transport::observer::{NoObserver, Observer};
 use crate::transport::{eye_light, path_tracer, vcm, Algorithm, Settings};
 
 /// When to stop.
@@ -34,28 +35,57 @@ pub fn render_iteration(
     iteration: u32,
     pixels: &mut [Rgb],
 ) {
-    let w = scene.camera.width;
-    match algorithm {
-        Algorithm::EyeLight | Algorithm::PathTracing => {
-            let f = match algorithm {
-                Algorithm::EyeLight => eye_light::sample_pixel,
-                _ => path_tracer::sample_pixel,
-            };
-            pixels
-                .par_chunks_mut(w as usize)
-                .enumerate()
-                .for_each(|(y, row)| {
+    render_iteration_observed(scene, algorithm, settings, iteration, pixels, &NoObserver)
+}
+
+/// [`render_iteration`] reporting every contribution of the VCM-family algorithms (lt ppm
+/// bpm bpt vcm) to `obs`; the unidirectional previews (el, pt) report nothing. `pixels`
+/// is the same as without an observer.
+pub fn render_iteration_observed<O: Observer>(
+    scene: &Scene,
+    algorithm: Algorithm,
+    settings: &Settings,
+    iteration: u32,
+    pixels: &mut [Rgb],
+    obs: &O,
+) {
+    IterationRenderer::default().render(scene, algorithm, settings, iteration, pixels, obs)
+}
+
+/// Renders iterations one after the other, keeping what an iteration hands to the next
+/// (the memory-efficient VCM merges with the previous iteration's light vertices).
+#[derive(Default)]
+pub struct IterationRenderer {
+    vcm: vcm::VcmRenderer,
+}
+
+impl IterationRenderer {
+    /// Renders iteration `iteration` into `pixels` (overwritten).
+    pub fn render<O: Observer>(
+        &mut self,
+        scene: &Scene,
+        algorithm: Algorithm,
+        settings: &Settings,
+        iteration: u32,
+        pixels: &mut [Rgb],
+        obs: &O,
+    ) {
+        let w = scene.camera.width;
+        match algorithm {
+            Algorithm::EyeLight | Algorithm::PathTracing => {
+                let f = match algorithm {
+                    Algorithm::EyeLight => eye_light::sample_pixel,
+                    _ => path_tracer::sample_pixel,
+                };
+                pixels.par_chunks_mut(w as usize).enumerate().for_each(|(y, row)| {
                     for (x, px) in row.iter_mut().enumerate() {
                         *px = f(scene, settings, iteration, x as u32, y as u32);
                     }
                 });
-        }
-        Algorithm::LightTracing
-        | Algorithm::Ppm
-        | Algorithm::Bpm
-        | Algorithm::Bpt
-        | Algorithm::Vcm => {
-            vcm::render_iteration(scene, algorithm, settings, iteration, pixels);
+            }
+            Algorithm::LightTracing | Algorithm::Ppm | Algorithm::Bpm | Algorithm::Bpt | Algorithm::Vcm => {
+                self.vcm.render_iteration(scene, algorithm, settings, iteration, pixels, obs);
+            }
         }
     }
 }
@@ -69,8 +99,24 @@ pub fn render(
     budget: Budget,
     progress: bool,
 ) -> Rendered {
+    render_observed(scene, algorithm, settings, budget, progress, &NoObserver)
+}
+
+/// [`render`] reporting every contribution of every iteration to `obs` (see
+/// [`render_iteration_observed`]). The image is the same as without an observer; the
+/// observer sees each iteration's contributions as added to that iteration's pixels,
+/// before the mean over [`Rendered::iterations`].
+pub fn render_observed<O: Observer>(
+    scene: &Scene,
+    algorithm: Algorithm,
+    settings: &Settings,
+    budget: Budget,
+    progress: bool,
+    obs: &O,
+) -> Rendered {
     let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
     let mut acc = Accumulator::new(w, h);
+    let mut renderer = IterationRenderer::default();
     let mut pixels = vec![Rgb::ZERO; w * h];
     let start = Instant::now();
     let bar = (progress && std::io::stderr().is_terminal()).then(|| make_bar(budget));
@@ -83,7 +129,7 @@ pub fn render(
         if done {
             break;
         }
-        render_iteration(scene, algorithm, settings, iteration, &mut pixels);
+        renderer.render(scene, algorithm, settings, iteration, &mut pixels, obs);
         acc.add_iteration(&pixels);
         iteration = iteration.wrapping_add(1);
         if let Some(bar) = &bar {

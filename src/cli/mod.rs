@@ -12,8 +12,9 @@ use clap::Parser;
 
 use crate::error::{Error, Result};
 use crate::image_io::{write_image, ImageFormat};
-use crate::render::{render, Budget};
+use crate::render::{render, render_observed, Budget, Rendered};
 use crate::scene::cornell;
+use crate::transport::technique_images::{self, PageInfo, TechniqueImages};
 use crate::transport::Algorithm;
 
 use options::{Cli, Command, RenderArgs};
@@ -111,12 +112,20 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
     let output = job.output.clone();
     ImageFormat::from_path(&output)?;
     check_writable(&output)?;
-    let scene = job.scene.build(job.camera)?;
+    if let Some(dir) = &job.technique_images {
+        if dir.exists() && !dir.is_dir() {
+            return Err(Error::io(dir, "--technique-images: not a directory"));
+        }
+    }
+    let scene = job.scene.build_with(job.camera, &job.file_options)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(job.threads)
         .build()
         .map_err(|e| Error::usage(format!("cannot start {} threads: {e}", job.threads)))?;
-    let rendered = pool.install(|| render(&scene, job.algorithm, &job.settings, job.budget, true));
+    let rendered = match &job.technique_images {
+        None => pool.install(|| render(&scene, job.algorithm, &job.settings, job.budget, true)),
+        Some(dir) => render_technique_images(&pool, &job, &scene, dir)?,
+    };
     write_image(&output, &rendered.image)?;
     eprintln!(
         "{} {} {}x{}: {} iterations in {:.2} s ({:.2} it/s) -> {}",
@@ -130,6 +139,37 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
         output.display()
     );
     Ok(())
+}
+
+/// Renders `job` through a [`TechniqueImages`] observer and writes the per-technique
+/// images into `dir` (before the main image, which the caller writes).
+fn render_technique_images(
+    pool: &rayon::ThreadPool,
+    job: &options::Job,
+    scene: &crate::scene::Scene,
+    dir: &Path,
+) -> Result<Rendered> {
+    let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+    let obs = TechniqueImages::new(w, h, job.unweighted);
+    let rendered = pool
+        .install(|| render_observed(scene, job.algorithm, &job.settings, job.budget, true, &obs));
+    let images = obs.images(rendered.iterations);
+    let info = PageInfo {
+        description: format!(
+            "{} {} {w}x{h}, {} iterations",
+            job.algorithm.name(),
+            scene.name,
+            rendered.iterations
+        ),
+        max_path_length: job.settings.max_path_length,
+    };
+    let files = technique_images::write_dir(dir, &rendered.image, &images, &info)?;
+    eprintln!(
+        "{} techniques, {files} images -> {}",
+        images.len(),
+        dir.join("index.html").display()
+    );
+    Ok(rendered)
 }
 
 /// The budget a job runs for (for reports and benches that reuse the render options).

@@ -7,6 +7,7 @@ use clap::{Args, Parser, Subcommand};
 use crate::camera::Projection;
 use crate::error::{Error, Result};
 use crate::render::Budget;
+use crate::scene::mitsuba::FileOptions;
 use crate::scene::{CameraSettings, SceneSpec};
 use crate::transport::{Algorithm, Settings};
 
@@ -39,7 +40,8 @@ pub enum Command {
 #[derive(Args, Debug, Default, Clone)]
 #[command(allow_negative_numbers = true)]
 pub struct RenderArgs {
-    /// Built-in scene name (see `weld scenes`) [default: smallvcm-0].
+    /// Built-in scene name (see `weld scenes`) or Mitsuba scene file (.xml)
+    /// [default: smallvcm-0].
     pub scene: Option<String>,
     /// Algorithm: el pt lt ppm bpm bpt vcm [default: vcm].
     #[arg(
@@ -65,7 +67,7 @@ pub struct RenderArgs {
         allow_hyphen_values = true
     )]
     pub time: Option<String>,
-    /// Resolution WxH [default: 512x512].
+    /// Resolution WxH [default: 512x512, or the scene file's film].
     #[arg(
         short = 'r',
         long = "resolution",
@@ -108,6 +110,21 @@ pub struct RenderArgs {
     /// Power-heuristic exponent beta for MIS [default: 1, the balance heuristic].
     #[arg(long, value_name = "BETA", allow_hyphen_values = true)]
     pub mis_power: Option<String>,
+    /// Scene files: set parameter NAME (replaces `$NAME`, wins over <default>); repeatable.
+    #[arg(short = 'D', long = "define", value_name = "NAME=VALUE")]
+    pub define: Vec<String>,
+    /// Scene files: replace unsupported plugins by stand-ins (with warnings) instead of
+    /// failing.
+    #[arg(long)]
+    pub lenient: bool,
+    /// Also write one image per path sampling technique (vc/vm, s, t) into DIR, with
+    /// DIR/index.html (needs -a lt ppm bpm bpt or vcm).
+    #[arg(long, value_name = "DIR")]
+    pub technique_images: Option<PathBuf>,
+    /// With --technique-images: also write each technique's unweighted image
+    /// (contributions divided by their MIS weight).
+    #[arg(long)]
+    pub unweighted: bool,
 }
 
 #[derive(Args, Debug, Default, Clone)]
@@ -162,6 +179,12 @@ pub struct Job {
     pub camera: CameraSettings,
     pub output: PathBuf,
     pub threads: usize,
+    /// How to load a scene file (`-D`, `--lenient`).
+    pub file_options: FileOptions,
+    /// Directory for per-technique images (`--technique-images`).
+    pub technique_images: Option<PathBuf>,
+    /// Per-technique images also unweighted (`--unweighted`).
+    pub unweighted: bool,
 }
 
 /// Parses an unsigned integer option.
@@ -246,6 +269,22 @@ fn available_memory() -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// Parses `-D NAME=VALUE` options.
+pub fn parse_defines(defs: &[String]) -> Result<Vec<(String, String)>> {
+    defs.iter()
+        .map(|d| {
+            let (name, value) = d.split_once('=').ok_or_else(|| {
+                Error::usage(format!("-D: '{d}' is not NAME=VALUE"))
+            })?;
+            let name = name.trim();
+            if name.is_empty() || name.contains(['$', ',']) || name.chars().any(char::is_whitespace) {
+                return Err(Error::usage(format!("-D: '{name}' is not a parameter name")));
+            }
+            Ok((name.to_string(), value.to_string()))
+        })
+        .collect()
+}
+
 /// Parses `--threads`.
 pub fn parse_threads(v: Option<&String>) -> Result<usize> {
     match v {
@@ -278,10 +317,22 @@ impl RenderArgs {
     pub fn resolve(&self) -> Result<Job> {
         let scene = SceneSpec::parse(self.scene.as_deref().unwrap_or("smallvcm-0"))?;
         let algorithm = Algorithm::parse(self.algorithm.as_deref().unwrap_or("vcm"))?;
-        let budget = parse_budget(self.iterations.as_ref(), self.time.as_ref(), 1)?;
-        let (width, height) = parse_resolution(self.resolution.as_deref().unwrap_or("512x512"))?;
+        let file_options = FileOptions {
+            defines: parse_defines(&self.define)?,
+            lenient: self.lenient,
+            quiet: false,
+        };
+        // A scene file supplies the defaults of -r, -i, --max-path-length and --camera.
+        let file = scene.file_settings(&file_options)?;
+        let default_iterations = file.map_or(1, |f| f.sample_count);
+        let budget = parse_budget(self.iterations.as_ref(), self.time.as_ref(), default_iterations)?;
+        let (width, height) = match (&self.resolution, &file) {
+            (None, Some(f)) => parse_resolution(&format!("{}x{}", f.width, f.height))?,
+            (r, _) => parse_resolution(r.as_deref().unwrap_or("512x512"))?,
+        };
         let projection = match self.camera.as_deref() {
-            None | Some("perspective") => Projection::Perspective,
+            None => file.map_or(Projection::Perspective, |f| f.projection),
+            Some("perspective") => Projection::Perspective,
             Some("orthographic") => Projection::Orthographic,
             Some(other) => {
                 return Err(Error::usage(format!(
@@ -290,6 +341,9 @@ impl RenderArgs {
             }
         };
         let mut settings = Settings::default();
+        if let Some(f) = &file {
+            settings.max_path_length = f.max_path_length;
+        }
         if let Some(v) = &self.max_path_length {
             settings.max_path_length = parse_count("--max-path-length", v, 1)?.min(1 << 20) as u32;
         }
@@ -318,6 +372,24 @@ impl RenderArgs {
             settings.mis_power = parse_float("--mis-power", v, 0.0, 100.0, true)? as f32;
         }
         let threads = parse_threads(self.threads.as_ref())?;
+        if self.unweighted && self.technique_images.is_none() {
+            return Err(Error::usage(
+                "--unweighted: only valid together with --technique-images DIR",
+            ));
+        }
+        if let Some(dir) = &self.technique_images {
+            if dir.as_os_str().is_empty() {
+                return Err(Error::usage(
+                    "--technique-images: the directory name is empty",
+                ));
+            }
+            if matches!(algorithm, Algorithm::EyeLight | Algorithm::PathTracing) {
+                return Err(Error::usage(format!(
+                    "--technique-images: per-technique images need one of lt ppm bpm bpt vcm, not -a {}",
+                    algorithm.name()
+                )));
+            }
+        }
         let output = match &self.output {
             Some(p) => p.clone(),
             None => PathBuf::from(format!("{}_{}.png", scene.slug(), algorithm.name())),
@@ -334,6 +406,9 @@ impl RenderArgs {
             },
             output,
             threads,
+            file_options,
+            technique_images: self.technique_images.clone(),
+            unweighted: self.unweighted,
         })
     }
 }

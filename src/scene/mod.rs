@@ -1,9 +1,13 @@
 //! A renderable scene: primitives and their BVH, materials, lights, camera.
 //!
-//! Built-in scenes live in [`cornell`]; [`SceneSpec`] names a scene the way the command
-//! line does.
+//! Built-in scenes live in [`cornell`]; Mitsuba scene files are read by [`mitsuba`] (meshes
+//! by [`mesh`]); [`SceneSpec`] names a scene the way the command line does.
 
 pub mod cornell;
+pub mod mesh;
+pub mod mitsuba;
+
+use std::path::PathBuf;
 
 use crate::bsdf::Material;
 use crate::camera::{Camera, Projection};
@@ -189,18 +193,48 @@ fn light_cdf(lights: &[Light], sphere: &SceneSphere) -> Vec<f32> {
 pub enum SceneSpec {
     /// `smallvcm-0` ... `smallvcm-3`, `cornell`, `cornell:FLAG+FLAG`, `furnace`.
     Builtin(String),
+    /// A Mitsuba XML scene file (a name ending in `.xml`, or containing a `/`).
+    File(PathBuf),
+}
+
+/// True when a scene name denotes a file rather than a built-in scene.
+fn is_file_name(s: &str) -> bool {
+    s.to_ascii_lowercase().ends_with(".xml") || s.contains('/') || s.contains('\\')
 }
 
 impl SceneSpec {
     pub fn parse(s: &str) -> Result<SceneSpec> {
+        if is_file_name(s) {
+            return Ok(SceneSpec::File(PathBuf::from(s)));
+        }
         cornell::parse_flags(s)?;
         Ok(SceneSpec::Builtin(s.to_string()))
     }
 
-    /// Builds the scene for a camera set-up.
+    /// Builds the scene for a camera set-up (files with default [`mitsuba::FileOptions`]).
     pub fn build(&self, cam: CameraSettings) -> Result<Scene> {
+        self.build_with(cam, &mitsuba::FileOptions::default())
+    }
+
+    /// Builds the scene; `opts` says how to load a scene file.
+    pub fn build_with(&self, cam: CameraSettings, opts: &mitsuba::FileOptions) -> Result<Scene> {
         match self {
             SceneSpec::Builtin(name) => cornell::build(name, cam),
+            SceneSpec::File(path) => {
+                mitsuba::load(path, opts)?.into_scene(path.display().to_string(), cam)
+            }
+        }
+    }
+
+    /// For a file: its film size, samples per pixel, path length and projection (read
+    /// without loading meshes). `None` for built-in scenes.
+    pub fn file_settings(
+        &self,
+        opts: &mitsuba::FileOptions,
+    ) -> Result<Option<mitsuba::FileSettings>> {
+        match self {
+            SceneSpec::Builtin(_) => Ok(None),
+            SceneSpec::File(path) => mitsuba::settings(path, opts).map(Some),
         }
     }
 
@@ -208,6 +242,11 @@ impl SceneSpec {
     pub fn slug(&self) -> String {
         match self {
             SceneSpec::Builtin(name) => name.replace([':', '+'], "-"),
+            SceneSpec::File(path) => path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .filter(|s| !s.is_empty())
+                .unwrap_or_else(|| "scene".into()),
         }
     }
 }

@@ -26,7 +26,7 @@ use crate::camera::{Camera, Projection};
 use crate::light::Light;
 use crate::math::{luminance, max_channel, Rgb, Vec3};
 use crate::scene::{CameraSettings, Scene, SceneSpec};
-use crate::transport::mis::{self, SubPathMis};
+use crate::transport::mis::{self, MisFactors, SubPathMis};
 use crate::transport::observer::{Contribution, Observer, PathVertex, Technique, VertexKind};
 use crate::transport::techniques::{EmitterHit, Techniques};
 use crate::transport::vcm::{self, Iteration};
@@ -240,6 +240,9 @@ fn scatter_pdf_w(scene: &Scene, x: &Ov, in_dir: Vec3, out_dir: Vec3, transport: 
 struct Oracle<'a> {
     scene: &'a Scene,
     it: &'a Iteration<'a>,
+    /// The merging radius every technique of the current path uses, and its constants.
+    radius: f32,
+    f: MisFactors,
 }
 
 impl Oracle<'_> {
@@ -363,7 +366,7 @@ impl Oracle<'_> {
         let pc = self.camera_pdfs(p);
         let t: &Techniques = &self.it.techniques;
         let n_light = self.it.n_light as f64;
-        let r = self.it.radius as f64;
+        let r = self.radius as f64;
         let nd = |i: usize| !p.v[i].delta && p.v[i].material.is_some();
         let prod = |a: &[f64]| a.iter().product::<f64>();
         let mut out = Vec::new();
@@ -428,7 +431,7 @@ impl Oracle<'_> {
 
     /// The renderer's recursive MIS quantities for the light walk over x_0 .. x_{s-1}.
     fn replay_light(&self, p: &FullPath, s: usize) -> SubPathMis {
-        let f = &self.it.factors;
+        let f = &self.f;
         let pick = match p.v[0].kind {
             VertexKind::Light { light } => self.scene.light_pick_prob(light),
             _ => 0.0,
@@ -463,7 +466,7 @@ impl Oracle<'_> {
 
     /// The renderer's recursive MIS quantities for the camera walk over x_k .. x_{k-t+1}.
     fn replay_camera(&self, p: &FullPath, t: usize) -> SubPathMis {
-        let f = &self.it.factors;
+        let f = &self.f;
         let k = p.v.len() - 1;
         let cam = &self.scene.camera;
         let mut m = SubPathMis::camera_start(f, cam.pdf_w(-p.seg[k - 1].dir));
@@ -495,7 +498,7 @@ impl Oracle<'_> {
         out_dir: Vec3,
         tr: Transport,
     ) {
-        let f = &self.it.factors;
+        let f = &self.f;
         let x = &p.v[i];
         let mat = &self.scene.materials[x.material.unwrap() as usize];
         let cos_out = x.n_scatter.dot(out_dir).abs();
@@ -511,7 +514,7 @@ impl Oracle<'_> {
 
     /// The renderer's recursive weight for technique (tech, s) on path `p`.
     fn recursive_weight(&self, p: &FullPath, tech: Technique, s: usize) -> f64 {
-        let f = &self.it.factors;
+        let f = &self.f;
         let k = p.v.len() - 1;
         let pick = match p.v[0].kind {
             VertexKind::Light { light } => self.scene.light_pick_prob(light),
@@ -674,6 +677,34 @@ fn illuminate_pdfs_for(scene: &Scene, light: &Light, seg: Seg, receiver: Vec3) -
     }
 }
 
+/// The merging radius of a path [tech. rep. 6.1]: the global one, or the pixel footprint
+/// after the camera-side distance to the first vertex whose material has a non-specular
+/// part, re-derived here from the path.
+fn path_radius(scene: &Scene, it: &Iteration, p: &FullPath) -> f32 {
+    if it.settings.radius_mode == crate::transport::RadiusMode::Global {
+        return it.radius;
+    }
+    let k = p.v.len() - 1;
+    let cam = &scene.camera;
+    let primary = -p.seg[k - 1].dir;
+    let mut distance = 0.0f32;
+    for i in (0..k).rev() {
+        distance += p.seg[i].dist;
+        let non_specular = p.v[i].material.is_some_and(|m| {
+            let m = &scene.materials[m as usize];
+            luminance(m.diffuse) + luminance(m.phong) > 0.0
+        });
+        if non_specular {
+            let footprint = match cam.projection {
+                Projection::Perspective => distance / cam.pdf_w(primary).sqrt(),
+                Projection::Orthographic => cam.pixel_size,
+            };
+            return it.pixel_radius(footprint);
+        }
+    }
+    it.radius // no non-specular vertex: no technique depends on the radius
+}
+
 /// What the checks saw, for coverage assertions.
 #[derive(Default, Debug)]
 struct Coverage {
@@ -694,7 +725,12 @@ fn check_scene(scene: &Scene, algorithm: Algorithm, settings: &Settings, cap: us
     let mut pixels = vec![Rgb::ZERO; n];
     vcm::render_iteration_observed(scene, algorithm, settings, 0, &mut pixels, &rec);
     let it = Iteration::new(scene, algorithm, settings, 0).unwrap();
-    let oracle = Oracle { scene, it: &it };
+    let mut oracle = Oracle {
+        scene,
+        it: &it,
+        radius: it.radius,
+        f: it.factors,
+    };
     let mut cov = Coverage::default();
     let records = rec.records.into_inner().unwrap();
     for r in &records {
@@ -708,6 +744,10 @@ fn check_scene(scene: &Scene, algorithm: Algorithm, settings: &Settings, cap: us
         }
         let p = full_path(scene, r);
         let k = p.v.len() - 1;
+        // The path's merging radius: with per-pixel radii, the footprint at the first
+        // camera-side vertex whose material is not purely specular.
+        oracle.radius = path_radius(scene, &it, &p);
+        oracle.f = it.factors_for(oracle.radius);
         let pdfs = oracle.technique_pdfs(&p);
         let s = r.s as usize;
         let explicit = oracle
@@ -762,6 +802,16 @@ fn settings(beta: f32) -> Settings {
     }
 }
 
+fn pixel_settings() -> Settings {
+    Settings {
+        radius_mode: crate::transport::RadiusMode::Pixel,
+        // the footprint of a 12 x 10 image is large: scale it so that the clamp to
+        // [r/4, 4r] is not reached and radii vary from camera sub-path to camera sub-path
+        radius_scale: 0.25,
+        ..settings(1.0)
+    }
+}
+
 fn scene(name: &str, projection: Projection, mixed: bool) -> Scene {
     let mut s = SceneSpec::parse(name)
         .unwrap()
@@ -803,11 +853,16 @@ const SCENES: [(&str, bool); 5] = [
 ];
 
 fn run(algorithm: Algorithm, beta: f32) {
+    run_with(algorithm, &settings(beta));
+}
+
+fn run_with(algorithm: Algorithm, settings: &Settings) {
+    let beta = settings.mis_power;
     let mut all = Coverage::default();
     for (name, mixed) in SCENES {
         for projection in [Projection::Perspective, Projection::Orthographic] {
             let s = scene(name, projection, mixed);
-            let c = check_scene(&s, algorithm, &settings(beta), 40);
+            let c = check_scene(&s, algorithm, settings, 40);
             assert!(c.checked > 0, "{name}: nothing checked");
             all.checked += c.checked;
             all.skipped_merges += c.skipped_merges;
@@ -864,4 +919,22 @@ fn oracle_full_vcm() {
 #[test]
 fn oracle_full_vcm_power_heuristic() {
     run(Algorithm::Vcm, 2.0);
+}
+
+#[test]
+fn oracle_per_pixel_radius() {
+    // Camera sub-paths carry different radii; every technique of a path uses its radius.
+    run_with(Algorithm::Vcm, &pixel_settings());
+    run_with(Algorithm::Bpm, &pixel_settings());
+}
+
+#[test]
+fn per_pixel_radii_differ_between_paths() {
+    // The pixel-radius oracle is only meaningful if radii actually vary.
+    let s = scene(SCENES[0].0, Projection::Perspective, false);
+    let settings = pixel_settings();
+    let it = Iteration::new(&s, Algorithm::Vcm, &settings, 0).unwrap();
+    let a = it.pixel_radius(0.2);
+    let b = it.pixel_radius(0.4);
+    assert!(b > a * 1.5, "{a} {b}");
 }

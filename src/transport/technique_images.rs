@@ -321,9 +321,6 @@ impl TechniqueImages {
 impl Observer for TechniqueImages {
     #[inline]
     fn contribution(&self, c: &Contribution) {
-        if c.technique.is_merge() {
-            return;
-        }
         let key = TechniqueKey::new(Family::of(c.technique), c.s, c.t);
         let pixel = c.pixel as usize;
         assert!(
@@ -554,10 +551,12 @@ mod tests {
     fn concurrent_accumulation_is_exact() {
         let obs = TechniqueImages::new(4, 2, true);
         let threads = 8;
-        let per_thread = 2000;
+        let per_thread = 40_000;
+        let start = std::sync::Barrier::new(threads);
         std::thread::scope(|sc| {
             for _ in 0..threads {
                 sc.spawn(|| {
+                    start.wait();
                     for i in 0..per_thread {
                         let pixel = (i % 8) as u32;
                         obs.contribution(&contribution(

@@ -1,0 +1,447 @@
+//! Triangle meshes from Wavefront OBJ (through `tobj`) and PLY (through `ply-rs-bw`) files.
+//!
+//! Only what the renderer needs is kept: positions, per-vertex normals when the file has
+//! them (they decide the orientation of a face the way Mitsuba's shading normals do), and
+//! triangles. Polygons are split into triangle fans.
+//!
+//! Malformed input is an error, never a panic: sizes are checked against the file size
+//! before anything is allocated, indices are range-checked, and coordinates must be finite.
+//! Errors are plain messages (with a line number where the format has lines); the scene
+//! loader adds the file and the XML element.
+
+use std::io::{BufReader, Cursor};
+use std::path::Path;
+
+use crate::math::Vec3;
+
+/// Largest mesh file read (bytes).
+pub const MAX_MESH_FILE_BYTES: u64 = 4 << 30;
+
+/// An indexed triangle mesh.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TriMesh {
+    pub positions: Vec<Vec3>,
+    /// Per-vertex normals, as many as positions, when the file has them for every vertex.
+    pub normals: Option<Vec<Vec3>>,
+    /// Vertex indices, each below `positions.len()`.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// Reads a whole mesh file, refusing files above [`MAX_MESH_FILE_BYTES`].
+fn read_bounded(path: &Path) -> Result<Vec<u8>, String> {
+    let meta = std::fs::metadata(path).map_err(|e| format!("cannot open: {e}"))?;
+    if !meta.is_file() {
+        return Err("not a regular file".into());
+    }
+    if meta.len() > MAX_MESH_FILE_BYTES {
+        return Err(format!(
+            "file is too large ({} bytes, at most {MAX_MESH_FILE_BYTES})",
+            meta.len()
+        ));
+    }
+    std::fs::read(path).map_err(|e| format!("cannot read: {e}"))
+}
+
+/// Loads an OBJ file.
+pub fn load_obj(path: &Path) -> Result<TriMesh, String> {
+    parse_obj(&read_bounded(path)?)
+}
+
+/// Loads a PLY file (ASCII or binary).
+pub fn load_ply(path: &Path) -> Result<TriMesh, String> {
+    parse_ply(&read_bounded(path)?)
+}
+
+/// Largest magnitude accepted for an OBJ index (keeps tobj's index arithmetic far from
+/// overflow).
+const MAX_OBJ_INDEX: i64 = 1 << 31;
+
+/// Checks what `tobj` does not report with a line number (encoding, face indices) and
+/// keeps its index arithmetic in range.
+fn check_obj_text(bytes: &[u8]) -> Result<&str, String> {
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        let line = 1 + bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count();
+        format!("line {line}: not valid UTF-8")
+    })?;
+    let (mut nv, mut nt, mut nn) = (0i64, 0i64, 0i64);
+    for (i, raw) in text.split('\n').enumerate() {
+        let line_no = i + 1;
+        let mut words = raw.split_whitespace();
+        match words.next() {
+            Some("v") => nv += 1,
+            Some("vt") => nt += 1,
+            Some("vn") => nn += 1,
+            Some("f") | Some("l") | Some("p") => {
+                for w in words {
+                    for (k, part) in w.split('/').enumerate() {
+                        if part.is_empty() {
+                            if k == 0 {
+                                return Err(format!("line {line_no}: face vertex '{w}' has no position index"));
+                            }
+                            continue;
+                        }
+                        if k > 2 {
+                            return Err(format!("line {line_no}: malformed face vertex '{w}'"));
+                        }
+                        let x: i64 = part.parse().map_err(|_| {
+                            format!("line {line_no}: '{part}' is not a vertex index")
+                        })?;
+                        let count = [nv, nt, nn][k];
+                        if x == 0 || x.abs() > MAX_OBJ_INDEX || (x < 0 && -x > count) {
+                            return Err(format!(
+                                "line {line_no}: vertex index {x} is out of range"
+                            ));
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(text)
+}
+
+/// Parses OBJ bytes: all objects and groups become one mesh; points and lines are dropped.
+pub fn parse_obj(bytes: &[u8]) -> Result<TriMesh, String> {
+    let text = check_obj_text(bytes)?;
+    let opts = tobj::LoadOptions {
+        single_index: true,
+        triangulate: true,
+        ignore_points: true,
+        ignore_lines: true,
+    };
+    let mut reader = BufReader::new(Cursor::new(text.as_bytes()));
+    let (models, _materials) =
+        tobj::load_obj_buf(&mut reader, &opts, |_| Err(tobj::LoadError::OpenFileFailed))
+            .map_err(|e| format!("malformed OBJ: {e}"))?;
+    let mut mesh = TriMesh::default();
+    let mut normals = Some(Vec::new());
+    for model in &models {
+        let m = &model.mesh;
+        if m.positions.len() % 3 != 0 || m.indices.len() % 3 != 0 {
+            return Err("malformed OBJ: inconsistent vertex data".into());
+        }
+        let base = mesh.positions.len();
+        let count = m.positions.len() / 3;
+        for p in m.positions.chunks_exact(3) {
+            mesh.positions.push(finite_vec(p[0] as f64, p[1] as f64, p[2] as f64)?);
+        }
+        match (&mut normals, m.normals.len() == m.positions.len()) {
+            (Some(ns), true) => {
+                for n in m.normals.chunks_exact(3) {
+                    ns.push(Vec3::new(n[0], n[1], n[2]));
+                }
+            }
+            _ => normals = None,
+        }
+        for t in m.indices.chunks_exact(3) {
+            let mut tri = [0u32; 3];
+            for (dst, &i) in tri.iter_mut().zip(t) {
+                if i as usize >= count {
+                    return Err(format!("malformed OBJ: vertex index {i} is out of range"));
+                }
+                *dst = u32::try_from(base + i as usize)
+                    .map_err(|_| "malformed OBJ: too many vertices".to_string())?;
+            }
+            mesh.triangles.push(tri);
+        }
+    }
+    mesh.normals = normals.filter(|n| !n.is_empty() && n.len() == mesh.positions.len());
+    Ok(mesh)
+}
+
+fn finite_vec(x: f64, y: f64, z: f64) -> Result<Vec3, String> {
+    let v = Vec3::new(x as f32, y as f32, z as f32);
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("vertex ({x}, {y}, {z}) is not finite"))
+    }
+}
+
+/// A PLY vertex: position and optional normal.
+#[derive(Clone, Copy, Debug, Default)]
+struct PlyVertex {
+    p: [f64; 3],
+    n: [f64; 3],
+    /// Bit i set: coordinate i of `p` was given; bit 3 + i: normal coordinate i.
+    given: u8,
+}
+
+fn scalar(p: &ply_rs_bw::ply::Property) -> Option<f64> {
+    use ply_rs_bw::ply::Property as P;
+    Some(match *p {
+        P::Char(v) => v as f64,
+        P::UChar(v) => v as f64,
+        P::Short(v) => v as f64,
+        P::UShort(v) => v as f64,
+        P::Int(v) => v as f64,
+        P::UInt(v) => v as f64,
+        P::Float(v) => v as f64,
+        P::Double(v) => v,
+        _ => return None,
+    })
+}
+
+impl ply_rs_bw::ply::PropertyAccess for PlyVertex {
+    fn new() -> Self {
+        PlyVertex::default()
+    }
+
+    fn set_property(
+        &mut self,
+        name: &str,
+        property: ply_rs_bw::ply::Property,
+    ) -> ply_rs_bw::ply::PropertyAccessResult {
+        use ply_rs_bw::ply::PropertyAccessResult as R;
+        let slot = match name {
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            "nx" => 3,
+            "ny" => 4,
+            "nz" => 5,
+            _ => return R::Ignored,
+        };
+        let Some(v) = scalar(&property) else {
+            return R::Ignored;
+        };
+        if slot < 3 {
+            self.p[slot] = v;
+        } else {
+            self.n[slot - 3] = v;
+        }
+        self.given |= 1 << slot;
+        R::Set
+    }
+}
+
+/// A PLY face: its vertex indices.
+#[derive(Clone, Debug, Default)]
+struct PlyFace {
+    indices: Vec<i64>,
+}
+
+impl ply_rs_bw::ply::PropertyAccess for PlyFace {
+    fn new() -> Self {
+        PlyFace::default()
+    }
+
+    fn set_property(
+        &mut self,
+        name: &str,
+        property: ply_rs_bw::ply::Property,
+    ) -> ply_rs_bw::ply::PropertyAccessResult {
+        use ply_rs_bw::ply::Property as P;
+        use ply_rs_bw::ply::PropertyAccessResult as R;
+        if name != "vertex_indices" && name != "vertex_index" {
+            return R::Ignored;
+        }
+        self.indices = match property {
+            P::ListChar(v) => v.into_iter().map(i64::from).collect(),
+            P::ListUChar(v) => v.into_iter().map(i64::from).collect(),
+            P::ListShort(v) => v.into_iter().map(i64::from).collect(),
+            P::ListUShort(v) => v.into_iter().map(i64::from).collect(),
+            P::ListInt(v) => v.into_iter().map(i64::from).collect(),
+            P::ListUInt(v) => v.into_iter().map(i64::from).collect(),
+            _ => return R::UnsupportedType,
+        };
+        R::Set
+    }
+}
+
+/// An element the mesh does not need (edges, materials, ...): read and dropped.
+#[derive(Clone, Copy, Debug, Default)]
+struct PlySkip;
+
+impl ply_rs_bw::ply::PropertyAccess for PlySkip {
+    fn new() -> Self {
+        PlySkip
+    }
+}
+
+/// Parses PLY bytes: the `vertex` element (x, y, z, optional nx, ny, nz) and the `face`
+/// element (`vertex_indices` or `vertex_index` lists, fan-triangulated).
+pub fn parse_ply(bytes: &[u8]) -> Result<TriMesh, String> {
+    use ply_rs_bw::parser::{Parser, Reader};
+    use ply_rs_bw::ply::PropertyType;
+
+    let mut reader = Reader::new(BufReader::new(Cursor::new(bytes)));
+    let header = Parser::<PlySkip>::new()
+        .read_header(&mut reader)
+        .map_err(|e| format!("malformed PLY header: {e}"))?;
+    let size = bytes.len();
+    for (name, el) in &header.elements {
+        if el.count > size {
+            return Err(format!(
+                "PLY element '{name}' claims {} entries, more than the file's {size} bytes can hold",
+                el.count
+            ));
+        }
+    }
+    let vdef = header
+        .elements
+        .get("vertex")
+        .ok_or_else(|| "PLY file has no 'vertex' element".to_string())?;
+    for c in ["x", "y", "z"] {
+        match vdef.properties.get(c).map(|p| &p.data_type) {
+            Some(PropertyType::Scalar(_)) => {}
+            _ => return Err(format!("PLY vertex element has no scalar property '{c}'")),
+        }
+    }
+    let has_normals = ["nx", "ny", "nz"].iter().all(|c| {
+        matches!(
+            vdef.properties.get(*c).map(|p| &p.data_type),
+            Some(PropertyType::Scalar(_))
+        )
+    });
+    let mut verts: Vec<PlyVertex> = Vec::new();
+    let mut faces: Vec<PlyFace> = Vec::new();
+    let mut have_faces = false;
+    for (name, el) in &header.elements {
+        let err = |e: ply_rs_bw::parser::ParseError| format!("malformed PLY '{name}' data: {e}");
+        match name.as_str() {
+            "vertex" => {
+                verts = Parser::<PlyVertex>::new()
+                    .read_payload_for_element(&mut reader, el, &header)
+                    .map_err(err)?
+            }
+            "face" => {
+                have_faces = true;
+                faces = Parser::<PlyFace>::new()
+                    .read_payload_for_element(&mut reader, el, &header)
+                    .map_err(err)?
+            }
+            _ => {
+                Parser::<PlySkip>::new()
+                    .read_payload_for_element(&mut reader, el, &header)
+                    .map_err(err)?;
+            }
+        }
+    }
+    if !have_faces {
+        return Err("PLY file has no 'face' element".into());
+    }
+    let mut mesh = TriMesh::default();
+    mesh.positions.reserve(verts.len());
+    for (i, v) in verts.iter().enumerate() {
+        if v.given & 7 != 7 {
+            return Err(format!("PLY vertex {i} lacks a coordinate"));
+        }
+        mesh.positions
+            .push(finite_vec(v.p[0], v.p[1], v.p[2]).map_err(|e| format!("PLY vertex {i}: {e}"))?);
+    }
+    if has_normals {
+        mesh.normals = Some(
+            verts
+                .iter()
+                .map(|v| Vec3::new(v.n[0] as f32, v.n[1] as f32, v.n[2] as f32))
+                .collect(),
+        );
+    }
+    let n = mesh.positions.len() as i64;
+    for (fi, f) in faces.iter().enumerate() {
+        if f.indices.len() < 3 {
+            return Err(format!(
+                "PLY face {fi} has {} vertices (at least 3 needed)",
+                f.indices.len()
+            ));
+        }
+        for &i in &f.indices {
+            if i < 0 || i >= n {
+                return Err(format!("PLY face {fi}: vertex index {i} is out of range"));
+            }
+        }
+        for k in 1..f.indices.len() - 1 {
+            mesh.triangles.push([
+                f.indices[0] as u32,
+                f.indices[k] as u32,
+                f.indices[k + 1] as u32,
+            ]);
+        }
+    }
+    Ok(mesh)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn obj_quads_are_fans_and_groups_merge() {
+        let m = parse_obj(b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\ng two\nf -4 -2 -1\n")
+            .unwrap();
+        assert_eq!(m.triangles.len(), 3);
+        let tri = |t: [u32; 3]| t.map(|i| m.positions[i as usize]);
+        assert_eq!(
+            tri(m.triangles[1]),
+            [Vec3::ZERO, Vec3::new(1.0, 1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)]
+        );
+        assert!(m.normals.is_none());
+    }
+
+    #[test]
+    fn obj_normals_follow_single_index() {
+        let m = parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 -1\nf 1//1 2//1 3//1\n").unwrap();
+        let n = m.normals.unwrap();
+        assert_eq!(n.len(), 3);
+        assert_eq!(n[0], Vec3::new(0.0, 0.0, -1.0));
+    }
+
+    #[test]
+    fn bad_obj_is_an_error_with_a_line() {
+        for (text, needle) in [
+            ("v 0 0 0\nf 1 2 3\n", "out of range"),
+            ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n", "line 4"),
+            ("v 0 0 0\nf 1/99999999999999999999 1 1\n", "line 2"),
+            ("v 0 0\n", "malformed OBJ"),
+            ("v 0 0 0\nf -2 1 1\n", "line 2"),
+            ("v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "not finite"),
+        ] {
+            let e = parse_obj(text.as_bytes()).unwrap_err();
+            assert!(e.contains(needle), "{text:?}: {e}");
+        }
+        assert!(parse_obj(b"v 0 0 0\n\xff\n").unwrap_err().contains("line 2"));
+    }
+
+    const PLY_ASCII: &str = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n";
+
+    #[test]
+    fn ply_ascii_quad() {
+        let m = parse_ply(PLY_ASCII.as_bytes()).unwrap();
+        assert_eq!(m.positions.len(), 4);
+        assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+    }
+
+    #[test]
+    fn ply_binary_with_normals_and_extra_element() {
+        let mut b = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\nelement edge 1\nproperty int a\nelement face 1\nproperty list uchar uint vertex_indices\nend_header\n".to_vec();
+        for v in [[0f32, 0., 0., 0., 0., 1.], [1., 0., 0., 0., 0., 1.], [0., 1., 0., 0., 0., 1.]] {
+            for x in v {
+                b.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        b.extend_from_slice(&7i32.to_le_bytes());
+        b.push(3);
+        for i in [0u32, 1, 2] {
+            b.extend_from_slice(&i.to_le_bytes());
+        }
+        let m = parse_ply(&b).unwrap();
+        assert_eq!(m.triangles, vec![[0, 1, 2]]);
+        assert_eq!(m.normals.unwrap()[2], Vec3::Z);
+    }
+
+    #[test]
+    fn bad_ply_is_an_error() {
+        let huge = PLY_ASCII.replace("element vertex 4", "element vertex 4000000000000");
+        assert!(parse_ply(huge.as_bytes()).unwrap_err().contains("claims"));
+        let oob = PLY_ASCII.replace("4 0 1 2 3", "4 0 1 2 9");
+        assert!(parse_ply(oob.as_bytes()).unwrap_err().contains("out of range"));
+        let short = PLY_ASCII.replace("0 1 0\n4 0 1 2 3\n", "");
+        assert!(parse_ply(short.as_bytes()).is_err());
+        let nox = PLY_ASCII.replace("property float x\n", "");
+        assert!(parse_ply(nox.as_bytes()).is_err());
+        assert!(parse_ply(b"ply\nformat ascii 1.0\n").is_err());
+        assert!(parse_ply(b"").is_err());
+    }
+}

@@ -1,0 +1,247 @@
+//! Mitsuba XML scene files (Mitsuba 3 semantics; 0.5/0.6 files are upgraded the way
+//! Mitsuba 3 upgrades them).
+//!
+//! [`parser`] reads the XML (defaults, `$name` substitution, includes, ids), [`elements`]
+//! turns the elements into primitives, materials, lights and a sensor, [`transform`] and
+//! [`spectra`] hold the maths. [`load`] does both; [`SceneFile::into_scene`] makes the
+//! renderable [`Scene`] for a resolution and projection.
+//!
+//! Mitsuba's camera looks along +z of its `to_world` with +y up and its local +x on the
+//! *left* of the image; the Weld camera built here has the same view (the image is not
+//! mirrored, also for `to_world` transforms with a reflection).
+
+pub mod elements;
+pub mod parser;
+pub mod spectra;
+pub mod transform;
+
+use std::path::{Path, PathBuf};
+
+use glam::DVec3;
+
+use self::elements::{FovAxis, SensorDesc};
+use self::transform::Transform;
+use super::{CameraSettings, Scene};
+use crate::bsdf::Material;
+use crate::camera::{Camera, Projection};
+use crate::error::{Error, Result};
+use crate::geometry::{Aabb, Primitive};
+use crate::light::Light;
+use crate::math::Vec3;
+
+/// Path length used for Mitsuba's `max_depth = -1` (unlimited).
+pub const UNLIMITED_PATH_LENGTH: u32 = 64;
+
+/// How to load a scene file.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FileOptions {
+    /// Parameter values (`-D name=value`): they replace `$name` and win over `<default>`.
+    pub defines: Vec<(String, String)>,
+    /// Unsupported plugins become warnings and stand-ins instead of errors.
+    pub lenient: bool,
+    /// Do not print warnings on stderr (they are still in [`SceneFile::warnings`]).
+    pub quiet: bool,
+}
+
+/// What a scene file says about rendering it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FileSettings {
+    /// Film size.
+    pub width: u32,
+    pub height: u32,
+    /// Samples per pixel of the sampler (Weld: iterations).
+    pub sample_count: u64,
+    /// The integrator's `max_depth` as a path length in segments.
+    pub max_path_length: u32,
+    pub projection: Projection,
+}
+
+/// Maps Mitsuba's `max_depth` (segments; -1 unlimited) to a path length.
+pub fn max_path_length(max_depth: i64) -> u32 {
+    match max_depth {
+        d if d < 0 => UNLIMITED_PATH_LENGTH,
+        0 => 1,
+        d => d.min(1 << 20) as u32,
+    }
+}
+
+/// A loaded scene file.
+pub struct SceneFile {
+    pub path: PathBuf,
+    pub primitives: Vec<Primitive>,
+    pub materials: Vec<Material>,
+    pub lights: Vec<Light>,
+    /// The first sensor; `None`: a default camera is placed.
+    pub sensor: Option<SensorDesc>,
+    /// Mitsuba's `max_depth` (-1: unlimited).
+    pub max_depth: i64,
+    pub warnings: Vec<String>,
+}
+
+fn emit_warnings(warnings: &[String], opts: &FileOptions) {
+    if !opts.quiet {
+        for w in warnings {
+            eprintln!("weld: warning: {w}");
+        }
+    }
+}
+
+/// Loads a scene file and everything it refers to.
+pub fn load(path: &Path, opts: &FileOptions) -> Result<SceneFile> {
+    let doc = parser::parse_file(path, &opts.defines)?;
+    finish_load(path, &doc, opts)
+}
+
+/// Loads scene text as if read from `path` (relative names resolve against its directory).
+pub fn load_str(text: &str, path: &Path, opts: &FileOptions) -> Result<SceneFile> {
+    let doc = parser::parse_str(text, path, &opts.defines)?;
+    finish_load(path, &doc, opts)
+}
+
+fn finish_load(path: &Path, doc: &parser::Document, opts: &FileOptions) -> Result<SceneFile> {
+    let l = elements::load(doc, opts.lenient, false)?;
+    emit_warnings(&l.warnings, opts);
+    Ok(SceneFile {
+        path: path.to_path_buf(),
+        primitives: l.primitives,
+        materials: l.materials,
+        lights: l.lights,
+        sensor: l.sensor,
+        max_depth: l.max_depth,
+        warnings: l.warnings,
+    })
+}
+
+fn settings_of(sensor: Option<&SensorDesc>, max_depth: i64) -> FileSettings {
+    FileSettings {
+        width: sensor.map_or(elements::DEFAULT_WIDTH, |s| s.width),
+        height: sensor.map_or(elements::DEFAULT_HEIGHT, |s| s.height),
+        sample_count: sensor.map_or(elements::DEFAULT_SAMPLE_COUNT, |s| s.sample_count),
+        max_path_length: max_path_length(max_depth),
+        projection: sensor.map_or(Projection::Perspective, |s| s.projection),
+    }
+}
+
+/// Reads only the rendering settings of a scene file (film, sampler, integrator): no mesh
+/// is loaded and no warning printed.
+pub fn settings(path: &Path, opts: &FileOptions) -> Result<FileSettings> {
+    let doc = parser::parse_file(path, &opts.defines)?;
+    let l = elements::load(&doc, opts.lenient, true)?;
+    Ok(settings_of(l.sensor.as_ref(), l.max_depth))
+}
+
+/// Orthonormal camera axes (forward, up, right) of a Mitsuba `to_world`: forward = +z,
+/// up = +y, right = -x (Mitsuba's local x points to the left of the image).
+fn camera_axes(t: &Transform) -> Option<(Vec3, Vec3, Vec3)> {
+    let f = t.vector(DVec3::Z).try_normalize()?;
+    let up = t.vector(DVec3::Y);
+    let u = (up - f * up.dot(f)).try_normalize()?;
+    let r = -t.vector(DVec3::X);
+    let r = (r - f * r.dot(f) - u * r.dot(u)).try_normalize()?;
+    Some((f.as_vec3(), u.as_vec3(), r.as_vec3()))
+}
+
+fn bounds(prims: &[Primitive]) -> Aabb {
+    prims
+        .iter()
+        .fold(Aabb::EMPTY, |b, p| b.union(p.shape.bounds()))
+}
+
+/// Mitsuba's default sensor: 45 degrees across, looking along +z from in front of the
+/// scene's bounding box so that all of it is seen.
+fn default_sensor(prims: &[Primitive]) -> SensorDesc {
+    let b = bounds(prims);
+    let (center, extents) = if b.is_empty() {
+        (DVec3::ZERO, DVec3::ONE)
+    } else {
+        (b.centroid().as_dvec3(), (b.max - b.min).as_dvec3())
+    };
+    let distance = extents.max_element() / (2.0 * 22.5f64.to_radians().tan());
+    let min_z = if b.is_empty() { -0.5 } else { b.min.z as f64 };
+    SensorDesc {
+        projection: Projection::Perspective,
+        to_world: Transform::translate(DVec3::new(center.x, center.y, min_z - distance)),
+        fov: 45.0,
+        fov_axis: FovAxis::X,
+        width: elements::DEFAULT_WIDTH,
+        height: elements::DEFAULT_HEIGHT,
+        sample_count: elements::DEFAULT_SAMPLE_COUNT,
+        loc: None,
+    }
+}
+
+/// The Weld camera equivalent to a Mitsuba sensor, for an image of `cam.width` x
+/// `cam.height` pixels. A perspective sensor rendered with an orthographic projection gets
+/// the image plane as wide as the perspective view at the depth of `focus`.
+pub fn make_camera(sensor: &SensorDesc, cam: CameraSettings, focus: Vec3) -> Result<Camera> {
+    let bad = |msg: &str| match &sensor.loc {
+        Some(loc) => loc.error(format!("<sensor>: {msg}")),
+        None => Error::scene(msg.to_string()),
+    };
+    let t = &sensor.to_world;
+    let (f, u, r) = camera_axes(t).ok_or_else(|| bad("degenerate to_world transform"))?;
+    let pos = t.point(DVec3::ZERO).as_vec3();
+    let (w, h) = (cam.width, cam.height);
+    let aspect = w as f64 / h as f64;
+    let mut c = match (sensor.projection, cam.projection) {
+        (Projection::Perspective, Projection::Perspective) => {
+            let fov = sensor.x_fov(aspect);
+            if !(fov > 0.0 && fov < 180.0) {
+                return Err(bad(&format!("the horizontal field of view must be in (0, 180) degrees, got {fov}")));
+            }
+            Camera::perspective(pos, f, u, w, h, fov as f32)
+        }
+        (Projection::Orthographic, Projection::Orthographic) => {
+            // Mitsuba maps [-1, 1] across the image width to the to_world scale.
+            let width = 2.0 * t.vector(DVec3::X).length();
+            if !(width > 0.0 && width.is_finite()) {
+                return Err(bad("degenerate to_world scale"));
+            }
+            Camera::orthographic(pos, f, u, w, h, width as f32)
+        }
+        (Projection::Perspective, Projection::Orthographic) => {
+            let fov = sensor.x_fov(aspect);
+            let depth = ((focus - pos).dot(f)).max(1e-3) as f64;
+            let width = 2.0 * (0.5 * fov).to_radians().tan() * depth;
+            Camera::orthographic(pos, f, u, w, h, width as f32)
+        }
+        (Projection::Orthographic, Projection::Perspective) => {
+            return Err(Error::usage(
+                "--camera perspective: the scene file's sensor is orthographic (no field of view to use)",
+            ))
+        }
+    };
+    c.right = r;
+    c.up = u;
+    Ok(c)
+}
+
+impl SceneFile {
+    /// The file's rendering settings.
+    pub fn settings(&self) -> FileSettings {
+        settings_of(self.sensor.as_ref(), self.max_depth)
+    }
+
+    /// The camera for `cam` (the file's sensor, or the default one).
+    pub fn camera(&self, cam: CameraSettings) -> Result<Camera> {
+        let sensor = match &self.sensor {
+            Some(s) => s.clone(),
+            None => default_sensor(&self.primitives),
+        };
+        let b = bounds(&self.primitives);
+        let focus = if b.is_empty() { Vec3::ZERO } else { b.centroid() };
+        make_camera(&sensor, cam, focus)
+    }
+
+    /// The renderable scene.
+    pub fn into_scene(self, name: String, cam: CameraSettings) -> Result<Scene> {
+        let camera = self.camera(cam)?;
+        if self.lights.is_empty() {
+            return Err(Error::scene(format!(
+                "{}: the scene has no emitter (Weld needs at least one light)",
+                self.path.display()
+            )));
+        }
+        Scene::new(name, self.primitives, self.materials, self.lights, camera)
+    }
+}
