@@ -110,6 +110,17 @@ pub struct RenderArgs {
     /// Power-heuristic exponent beta for MIS [default: 1, the balance heuristic].
     #[arg(long, value_name = "BETA", allow_hyphen_values = true)]
     pub mis_power: Option<String>,
+    /// Merging radius: one global radius per iteration, or per pixel from the pixel's
+    /// footprint at the first non-specular vertex [default: global].
+    #[arg(long, value_name = "global|pixel", allow_hyphen_values = true)]
+    pub radius_mode: Option<String>,
+    /// With --radius-mode pixel: the radius in pixel footprints [default: 1].
+    #[arg(long, value_name = "F", allow_hyphen_values = true)]
+    pub radius_scale: Option<String>,
+    /// Single-stage VCM that stores light vertices without BSDFs and merges with the
+    /// previous iteration's (much less memory; one light sub-path per pixel).
+    #[arg(long)]
+    pub memory_efficient: bool,
     /// Scene files: set parameter NAME (replaces `$NAME`, wins over <default>); repeatable.
     #[arg(short = 'D', long = "define", value_name = "NAME=VALUE")]
     pub define: Vec<String>,
@@ -370,6 +381,36 @@ impl RenderArgs {
         }
         if let Some(v) = &self.mis_power {
             settings.mis_power = parse_float("--mis-power", v, 0.0, 100.0, true)? as f32;
+        }
+        settings.radius_mode = match self.radius_mode.as_deref() {
+            None | Some("global") => crate::transport::RadiusMode::Global,
+            Some("pixel") => crate::transport::RadiusMode::Pixel,
+            Some(other) => {
+                return Err(Error::usage(format!(
+                    "--radius-mode: '{other}' is not a radius mode (global or pixel)"
+                )))
+            }
+        };
+        if let Some(v) = &self.radius_scale {
+            if settings.radius_mode != crate::transport::RadiusMode::Pixel {
+                return Err(Error::usage("--radius-scale: only valid with --radius-mode pixel"));
+            }
+            settings.radius_scale = parse_float("--radius-scale", v, 0.0, 1e6, true)? as f32;
+        }
+        if self.memory_efficient {
+            if self.light_paths.is_some() {
+                return Err(Error::usage(
+                    "--memory-efficient traces one light sub-path per pixel: --light-paths cannot be given",
+                ));
+            }
+            if settings.max_path_length > crate::transport::photon::MAX_COMPACT_LENGTH + 1 {
+                return Err(Error::usage(format!(
+                    "--memory-efficient stores light vertices of at most {} segments: --max-path-length must be at most {}",
+                    crate::transport::photon::MAX_COMPACT_LENGTH,
+                    crate::transport::photon::MAX_COMPACT_LENGTH + 1
+                )));
+            }
+            settings.memory_efficient = true;
         }
         let threads = parse_threads(self.threads.as_ref())?;
         if self.unweighted && self.technique_images.is_none() {
