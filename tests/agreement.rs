@@ -209,3 +209,30 @@ fn orthographic_camera_gives_the_same_mean_with_pt_and_vcm() {
     assert_means_agree("orthographic pt vs vcm", &pt, &vcm, 5.0, 0.01);
     assert_blocks_agree("orthographic pt vs vcm", &pt, &vcm, 5.0, 0.03, None);
 }
+
+#[test]
+fn ppm_handles_mixed_materials_without_switching_algorithm() {
+    // Walls that mix a diffuse and a mirror part: progressive photon mapping merges with the
+    // diffuse part and follows the mirror part; it must agree with VCM.
+    let mut scene = build("cornell:light-ceiling+small-glass", RES, RES, Projection::Perspective);
+    scene.materials[0] = weld::bsdf::Material {
+        mirror: weld::math::Rgb::splat(0.4),
+        ..weld::bsdf::Material::lambert(weld::math::Rgb::splat(0.45))
+    };
+    let s = Settings {
+        radius_factor: 0.01,
+        ..Settings::default()
+    };
+    let vcm = render_stats(&scene, Algorithm::Vcm, &s, 96);
+    let ppm = render_stats(
+        &scene,
+        Algorithm::Ppm,
+        &Settings {
+            light_paths: Some(16 * RES * RES),
+            ..s.clone()
+        },
+        32,
+    );
+    assert_means_agree("mixed materials ppm vs vcm", &ppm, &vcm, 5.0, 0.01);
+    assert_blocks_agree("mixed materials ppm vs vcm", &ppm, &vcm, 5.0, 0.03, None);
+}

@@ -701,3 +701,70 @@ fn help_and_version_exit_zero() {
     }
     assert_eq!(dir.entries(), Vec::<String>::new());
 }
+
+/// `weld report` renders every preset with every algorithm into one page: 28 images.
+#[test]
+fn report_writes_a_page_with_all_28_images() {
+    let dir = std::env::temp_dir().join(format!("weld-report-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_weld"))
+        .args(["report", "-i", "1", "-r", "16x16", "-o"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
+    assert_eq!(html.matches("<img ").count(), 28);
+    for preset in 0..4 {
+        for algo in ["el", "pt", "lt", "ppm", "bpm", "bpt", "vcm"] {
+            let f = format!("smallvcm-{preset}-{algo}.png");
+            assert!(html.contains(&f) && dir.join(&f).is_file(), "{f}");
+        }
+    }
+    // with references: relMSE appears for the presets that have one
+    let refs = dir.join("refs");
+    std::fs::create_dir_all(&refs).unwrap();
+    let img = weld::image_io::Image::new(16, 16);
+    weld::image_io::write_image(&refs.join("smallvcm-1-test.pfm"), &img).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_weld"))
+        .args(["report", "-i", "1", "-r", "16x16", "-o"])
+        .arg(&dir)
+        .arg("--reference-dir")
+        .arg(&refs)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
+    assert_eq!(html.matches("relMSE").count(), 7);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The per-pixel radius and memory-efficient options are validated.
+#[test]
+fn radius_mode_and_memory_efficient_options() {
+    let dir = std::env::temp_dir().join(format!("weld-modes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_weld"))
+            .current_dir(&dir)
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    for bad in [
+        &["render", "-r", "8x8", "--radius-mode", "cone", "-o", "x.pfm"][..],
+        &["render", "-r", "8x8", "--radius-scale", "2", "-o", "x.pfm"][..],
+        &["render", "-r", "8x8", "--radius-mode", "pixel", "--radius-scale", "0", "-o", "x.pfm"][..],
+        &["render", "-r", "8x8", "--memory-efficient", "--light-paths", "5", "-o", "x.pfm"][..],
+        &["render", "-r", "8x8", "--memory-efficient", "--max-path-length", "100", "-o", "x.pfm"][..],
+    ] {
+        let out = run(bad);
+        assert_eq!(out.status.code(), Some(2), "{bad:?}");
+        assert_eq!(String::from_utf8_lossy(&out.stderr).lines().count(), 1, "{bad:?}");
+        assert!(!dir.join("x.pfm").exists());
+    }
+    let out = run(&["render", "-r", "8x8", "-i", "2", "--radius-mode", "pixel", "--memory-efficient", "-o", "x.pfm"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(dir.join("x.pfm").is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}
