@@ -14,7 +14,7 @@
 //!   them with pdf = selection probability and `f` pre-divided by the cosine, so that
 //!   `f * cos / pdf` is the lobe's weight.
 
-use crate::math::sampling::{cos_hemisphere, power_cos_hemisphere, power_cos_hemisphere_pdf_w};
+use crate::math::sampling::{cos_hemisphere, power_cos_hemisphere};
 use crate::math::{luminance, max_channel, Frame, Rgb, Vec3, EPS_COSINE, INV_PI};
 
 /// Dot products below this between the Phong lobe axis and a direction count as zero.
@@ -388,14 +388,27 @@ impl<'m> Bsdf<'m> {
                 if cos_r <= EPS_PHONG {
                     return;
                 }
-                // The lobe is symmetric in the two directions.
-                let pdf = self.probs.phong * power_cos_hemisphere_pdf_w(cos_r, n);
+                // One power for both the pdf and the value; the lobe is symmetric in the
+                // two directions.
+                let cn = pow_exponent(cos_r, n);
+                let pdf = self.probs.phong * (n + 1.0) * cn * (0.5 * INV_PI);
                 e.pdf_fwd_w += pdf;
                 e.pdf_rev_w += pdf;
-                e.f += self.material.phong * ((n + 2.0) * 0.5 * INV_PI * cos_r.powf(n));
+                e.f += self.material.phong * ((n + 2.0) * 0.5 * INV_PI * cn);
             }
             Lobe::Reflect | Lobe::Refract => {}
         }
+    }
+}
+
+/// `x^n` for a Phong exponent: repeated squaring for integral exponents (the common
+/// case), `powf` otherwise.
+#[inline]
+fn pow_exponent(x: f32, n: f32) -> f32 {
+    if n == n.trunc() && (0.0..=4096.0).contains(&n) {
+        x.powi(n as i32)
+    } else {
+        x.powf(n)
     }
 }
 

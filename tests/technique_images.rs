@@ -447,3 +447,31 @@ fn cli_rejects_a_file_as_the_technique_directory() {
     assert_eq!(out.status.code(), Some(2), "{}", describe(&args, &out));
     assert_eq!(entries(&tmp.0), vec!["T".to_string()]);
 }
+
+#[test]
+fn sums_hold_with_pixel_radii_and_memory_efficient_vcm() {
+    use weld::transport::RadiusMode;
+    let scene = build("cornell", 32, 32);
+    for (radius_mode, memory_efficient) in [
+        (RadiusMode::Pixel, false),
+        (RadiusMode::Global, true),
+        (RadiusMode::Pixel, true),
+    ] {
+        let settings = Settings {
+            radius_mode,
+            memory_efficient,
+            ..Settings::default()
+        };
+        let label = format!("vcm {radius_mode:?} memory-efficient {memory_efficient}");
+        let (fin, images) = render_split(&scene, Algorithm::Vcm, &settings);
+        assert_sums_to_final(&label, &fin, &images);
+        let fam = families(&images);
+        assert!(
+            fam.contains(&Family::Vc) && fam.contains(&Family::Vm),
+            "{label}"
+        );
+        assert!(images
+            .iter()
+            .all(|i| i.key.path_length() <= settings.max_path_length as i64));
+    }
+}

@@ -63,6 +63,15 @@ fn check_obj_text(bytes: &[u8]) -> Result<&str, String> {
         let line = 1 + bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count();
         format!("line {line}: not valid UTF-8")
     })?;
+    let mut total = [0i64; 3];
+    for raw in text.split('\n') {
+        match raw.split_whitespace().next() {
+            Some("v") => total[0] += 1,
+            Some("vt") => total[1] += 1,
+            Some("vn") => total[2] += 1,
+            _ => {}
+        }
+    }
     let (mut nv, mut nt, mut nn) = (0i64, 0i64, 0i64);
     for (i, raw) in text.split('\n').enumerate() {
         let line_no = i + 1;
@@ -87,7 +96,7 @@ fn check_obj_text(bytes: &[u8]) -> Result<&str, String> {
                             format!("line {line_no}: '{part}' is not a vertex index")
                         })?;
                         let count = [nv, nt, nn][k];
-                        if x == 0 || x.abs() > MAX_OBJ_INDEX || (x < 0 && -x > count) {
+                        if x == 0 || x.abs() > MAX_OBJ_INDEX || (x < 0 && -x > count) || x > total[k] {
                             return Err(format!(
                                 "line {line_no}: vertex index {x} is out of range"
                             ));

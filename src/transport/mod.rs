@@ -124,7 +124,7 @@ pub enum RadiusMode {
     /// the iteration count.
     Global,
     /// Per camera sub-path: the pixel's footprint (a ray cone) at its first non-specular
-    /// vertex, times `radius_scale`, clamped to [r/4, 4r] around the global radius r of
+    /// vertex, times `radius_scale`, clamped to [r/2, 2r] around the global radius r of
     /// the iteration (so it shrinks the same way).
     Pixel,
 }

@@ -806,7 +806,7 @@ fn pixel_settings() -> Settings {
     Settings {
         radius_mode: crate::transport::RadiusMode::Pixel,
         // the footprint of a 12 x 10 image is large: scale it so that the clamp to
-        // [r/4, 4r] is not reached and radii vary from camera sub-path to camera sub-path
+        // [r/2, 2r] is not reached and radii vary from camera sub-path to camera sub-path
         radius_scale: 0.25,
         ..settings(1.0)
     }

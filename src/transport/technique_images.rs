@@ -358,8 +358,9 @@ pub fn exposure(img: &Image) -> f32 {
     }
     l.sort_by(f32::total_cmp);
     let rank = ((0.99 * l.len() as f64).ceil() as usize).clamp(1, l.len());
+    // Finite and non-negative (NaN and infinities were dropped above).
     let mut p = l[rank - 1];
-    if !(p > 0.0) {
+    if p <= 0.0 {
         p = l[l.len() - 1];
     }
     if p > 0.0 && (1.0 / p).is_finite() {

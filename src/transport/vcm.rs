@@ -114,7 +114,7 @@ pub fn radius(scene: &Scene, settings: &Settings, iteration: u32) -> f32 {
 }
 
 /// Factor of the per-pixel radius clamp around the global radius.
-const PIXEL_RADIUS_CLAMP: f32 = 4.0;
+const PIXEL_RADIUS_CLAMP: f32 = 2.0;
 
 impl<'s> Iteration<'s> {
     pub fn new(

@@ -418,6 +418,8 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         }
     }
     if !settings_only {
+        // Objects of the scene were dealt with above; only stray parameters are reported.
+        scene_props.objects_used.iter().for_each(|u| u.set(true));
         l.finish(&scene_props);
         if let Some(bg) = l.background {
             l.lights.push(Light::Background { radiance: bg });
