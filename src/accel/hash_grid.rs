@@ -181,43 +181,54 @@ impl<T: GridPoint> HashGrid<T> {
     }
 
     fn from_points_with_buckets(points: &[T], radius: f32, buckets: usize) -> HashGrid<T> {
+        Self::from_chunks_with_buckets(vec![points], radius, buckets)
+    }
+
+    /// Builds over the concatenation of `chunks`, consuming them one by one, so that the
+    /// peak memory is the sorted copy plus the chunks not yet moved (the memory-efficient
+    /// VCM builds its grid from per-row vertex lists this way). Same order and contract
+    /// as [`HashGrid::from_points`] over the concatenation.
+    pub fn from_chunks<C: AsRef<[T]> + Send + Sync>(chunks: Vec<C>, radius: f32) -> HashGrid<T> {
+        let n: usize = chunks.iter().map(|c| c.as_ref().len()).sum();
+        Self::from_chunks_with_buckets(chunks, radius, n.max(1).next_power_of_two())
+    }
+
+    fn from_chunks_with_buckets<C: AsRef<[T]> + Send + Sync>(chunks: Vec<C>, radius: f32, buckets: usize) -> HashGrid<T> {
         debug_assert!(buckets.is_power_of_two());
-        if !(radius > 0.0 && radius.is_finite())
-            || points.is_empty()
-            || u32::try_from(points.len()).is_err()
-        {
+        let n: usize = chunks.iter().map(|c| c.as_ref().len()).sum();
+        if !(radius > 0.0 && radius.is_finite()) || n == 0 || u32::try_from(n).is_err() {
             return Self::empty(radius);
         }
-        let positions: Vec<Vec3> = if points.len() >= PAR_THRESHOLD {
-            points
-                .par_iter()
-                .with_min_len(PAR_MIN_LEN)
-                .map(|p| p.position())
-                .collect()
-        } else {
-            points.iter().map(|p| p.position()).collect()
-        };
-
         let cell_size = 2.0 * radius;
         let radius_sq = radius * radius;
         let mask = (buckets - 1) as u64;
-        let key = |p: &Vec3| bucket_of(cell_of(*p, cell_size), mask);
-        let ids: Vec<u32> = if positions.len() >= PAR_THRESHOLD {
-            positions
-                .par_iter()
-                .with_min_len(PAR_MIN_LEN)
-                .map(key)
-                .collect()
-        } else {
-            positions.iter().map(key).collect()
+        // Bucket of every finite point, u32::MAX for the others.
+        let key = |p: &T| {
+            let p = p.position();
+            if p.is_finite() {
+                bucket_of(cell_of(p, cell_size), mask)
+            } else {
+                u32::MAX
+            }
         };
+        let ids: Vec<Vec<u32>> = chunks
+            .iter()
+            .map(|c| {
+                let c = c.as_ref();
+                if c.len() >= PAR_THRESHOLD {
+                    c.par_iter().with_min_len(PAR_MIN_LEN).map(key).collect()
+                } else {
+                    c.iter().map(key).collect()
+                }
+            })
+            .collect();
 
         // Counting sort. Count bucket b into starts[b + 1] and prefix-sum, so that starts[b]
         // is where bucket b begins; scatter in original-index order (stable) using starts[b]
         // as the cursor, which leaves starts[b] at the beginning of bucket b + 1; shift back.
         let mut starts = vec![0u32; buckets + 1];
-        for (p, &b) in positions.iter().zip(&ids) {
-            if p.is_finite() {
+        for &b in ids.iter().flatten() {
+            if b != u32::MAX {
                 starts[b as usize + 1] += 1;
             }
         }
@@ -227,12 +238,15 @@ impl<T: GridPoint> HashGrid<T> {
         let stored = starts[buckets] as usize;
         let mut entries: Vec<T> = Vec::with_capacity(stored);
         let spare = entries.spare_capacity_mut();
-        for (i, (p, &b)) in positions.iter().zip(&ids).enumerate() {
-            if p.is_finite() {
-                let cursor = &mut starts[b as usize];
-                spare[*cursor as usize].write(points[i]);
-                *cursor += 1;
+        for (chunk, ids) in chunks.into_iter().zip(ids) {
+            for (point, &b) in chunk.as_ref().iter().zip(&ids) {
+                if b != u32::MAX {
+                    let cursor = &mut starts[b as usize];
+                    spare[*cursor as usize].write(*point);
+                    *cursor += 1;
+                }
             }
+            // the chunk is dropped here, before the next one is moved
         }
         // SAFETY: the counting sort wrote every slot 0..stored exactly once (the prefix sums
         // give each finite point its own slot).

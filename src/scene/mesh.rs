@@ -454,3 +454,11 @@ mod tests {
         assert!(parse_ply(b"").is_err());
     }
 }
+#[cfg(test)]
+mod dbg_tests {
+    #[test]
+    fn dbg() {
+        let m = super::parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvn 0 0 1\nf 1//1 3//1 2//1\nf 2 4 3\n").unwrap();
+        eprintln!("{m:?}");
+    }
+}

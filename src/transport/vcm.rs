@@ -256,7 +256,7 @@ impl VcmRenderer {
             // The first iteration merges with an initial set of light sub-paths, traced
             // for merging only: every iteration's estimator then has the same form.
             let initial = trace_compact_light_paths(it, obs);
-            self.previous = Some(HashGrid::from_points(&initial, it.max_radius));
+            self.previous = Some(HashGrid::from_chunks(initial, it.max_radius));
         }
         let w = it.scene.camera.width as usize;
         let previous = if merging {
@@ -303,24 +303,25 @@ impl VcmRenderer {
                 (compact, splats)
             })
             .collect();
-        let mut next = Vec::with_capacity(rows.iter().map(|r| r.0.len()).sum());
+        let mut next = Vec::with_capacity(rows.len());
         for (compact, splats) in rows {
-            next.extend(compact);
+            next.push(compact);
             for (p, c) in splats {
                 pixels[p as usize] += c;
             }
         }
+        // The previous iteration's vertices are done with: free them before the next grid
+        // is built from this iteration's, row by row, so that at most two sets live at once.
+        self.previous = None;
         if merging {
             // This iteration's vertices serve the next iteration, whose radius is smaller:
             // their MIS quantities are radius-independent [tech. rep. 6.1].
+            let next_radius = radius(it.scene, it.settings, it.iteration.saturating_add(1));
             let next_radius = match it.settings.radius_mode {
-                RadiusMode::Global => radius(it.scene, it.settings, it.iteration.saturating_add(1)),
-                RadiusMode::Pixel => {
-                    radius(it.scene, it.settings, it.iteration.saturating_add(1))
-                        * PIXEL_RADIUS_CLAMP
-                }
+                RadiusMode::Global => next_radius,
+                RadiusMode::Pixel => next_radius * PIXEL_RADIUS_CLAMP,
             };
-            self.previous = Some(HashGrid::from_points(&next, next_radius));
+            self.previous = Some(HashGrid::from_chunks(next, next_radius));
         }
     }
 }
@@ -384,7 +385,7 @@ pub enum MergeSource<'a, 's> {
 
 /// The initial light pass of the memory-efficient variant: light sub-paths used for
 /// merging only.
-fn trace_compact_light_paths<O: Observer>(it: &Iteration, obs: &O) -> Vec<CompactVertex> {
+fn trace_compact_light_paths<O: Observer>(it: &Iteration, obs: &O) -> Vec<Vec<CompactVertex>> {
     let chunks: Vec<u32> = (0..it.n_light.div_ceil(LIGHT_CHUNK)).collect();
     let parts: Vec<Vec<CompactVertex>> = chunks
         .par_iter()
@@ -415,7 +416,7 @@ fn trace_compact_light_paths<O: Observer>(it: &Iteration, obs: &O) -> Vec<Compac
             out
         })
         .collect();
-    parts.concat()
+    parts
 }
 
 impl LightVertex<'_> {

@@ -66,6 +66,7 @@ pub fn max_path_length(max_depth: i64) -> u32 {
 }
 
 /// A loaded scene file.
+#[derive(Debug)]
 pub struct SceneFile {
     pub path: PathBuf,
     pub primitives: Vec<Primitive>,
