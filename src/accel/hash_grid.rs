@@ -93,15 +93,16 @@ fn cell_of(p: Vec3, cell_size: f32) -> [i32; 3] {
     [c.x as i32, c.y as i32, c.z as i32]
 }
 
-/// Bucket of cell `c`: the classic spatial hash (computed in `i64`, wrapping), mixed by a
-/// Fibonacci multiply so that the masked bits depend on all bits of the hash.
+/// Bucket of cell `c`: a spatial hash of the cell's (y, z) row (computed in `i64`,
+/// wrapping, mixed by a Fibonacci multiply so that the masked bits depend on all bits),
+/// plus its x coordinate. Neighbouring cells along x thus land in consecutive buckets,
+/// which the counting sort lays out contiguously: a query reads two neighbours as one
+/// range of memory.
 #[inline(always)]
 fn bucket_of(c: [i32; 3], mask: u64) -> u32 {
-    let h = i64::from(c[0]).wrapping_mul(73_856_093)
-        ^ i64::from(c[1]).wrapping_mul(19_349_663)
-        ^ i64::from(c[2]).wrapping_mul(83_492_791);
-    let h = (h as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    ((h >> 32) & mask) as u32
+    let h = i64::from(c[1]).wrapping_mul(19_349_663) ^ i64::from(c[2]).wrapping_mul(83_492_791);
+    let h = (h as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 32;
+    (h.wrapping_add(i64::from(c[0]) as u64) & mask) as u32
 }
 
 /// The query reach for a radius: the float just above the largest `t >= radius` with
@@ -335,15 +336,18 @@ impl<T: GridPoint> HashGrid<T> {
         let ids = &mut ids[..n];
         ids.sort_unstable();
 
+        // Visit each bucket once; runs of consecutive buckets are one contiguous range.
         let mut examined = 0;
-        let mut prev = None;
-        for &b in ids.iter() {
-            if prev == Some(b) {
-                continue;
+        let mut i = 0;
+        while i < ids.len() {
+            let first = ids[i] as usize;
+            let mut last = first;
+            i += 1;
+            while i < ids.len() && (ids[i] as usize) <= last + 1 {
+                last = ids[i] as usize;
+                i += 1;
             }
-            prev = Some(b);
-            let b = b as usize;
-            let range = self.starts[b] as usize..self.starts[b + 1] as usize;
+            let range = self.starts[first] as usize..self.starts[last + 1] as usize;
             examined += self.visit(range, q, r2, &mut f);
         }
         examined

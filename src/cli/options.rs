@@ -284,12 +284,15 @@ fn available_memory() -> Option<u64> {
 pub fn parse_defines(defs: &[String]) -> Result<Vec<(String, String)>> {
     defs.iter()
         .map(|d| {
-            let (name, value) = d.split_once('=').ok_or_else(|| {
-                Error::usage(format!("-D: '{d}' is not NAME=VALUE"))
-            })?;
+            let (name, value) = d
+                .split_once('=')
+                .ok_or_else(|| Error::usage(format!("-D: '{d}' is not NAME=VALUE")))?;
             let name = name.trim();
-            if name.is_empty() || name.contains(['$', ',']) || name.chars().any(char::is_whitespace) {
-                return Err(Error::usage(format!("-D: '{name}' is not a parameter name")));
+            if name.is_empty() || name.contains(['$', ',']) || name.chars().any(char::is_whitespace)
+            {
+                return Err(Error::usage(format!(
+                    "-D: '{name}' is not a parameter name"
+                )));
             }
             Ok((name.to_string(), value.to_string()))
         })
@@ -336,7 +339,11 @@ impl RenderArgs {
         // A scene file supplies the defaults of -r, -i, --max-path-length and --camera.
         let file = scene.file_settings(&file_options)?;
         let default_iterations = file.map_or(1, |f| f.sample_count);
-        let budget = parse_budget(self.iterations.as_ref(), self.time.as_ref(), default_iterations)?;
+        let budget = parse_budget(
+            self.iterations.as_ref(),
+            self.time.as_ref(),
+            default_iterations,
+        )?;
         let (width, height) = match (&self.resolution, &file) {
             (None, Some(f)) => parse_resolution(&format!("{}x{}", f.width, f.height))?,
             (r, _) => parse_resolution(r.as_deref().unwrap_or("512x512"))?,

@@ -60,7 +60,10 @@ const MAX_OBJ_INDEX: i64 = 1 << 31;
 /// keeps its index arithmetic in range.
 fn check_obj_text(bytes: &[u8]) -> Result<&str, String> {
     let text = std::str::from_utf8(bytes).map_err(|e| {
-        let line = 1 + bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count();
+        let line = 1 + bytes[..e.valid_up_to()]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count();
         format!("line {line}: not valid UTF-8")
     })?;
     let mut total = [0i64; 3];
@@ -85,7 +88,9 @@ fn check_obj_text(bytes: &[u8]) -> Result<&str, String> {
                     for (k, part) in w.split('/').enumerate() {
                         if part.is_empty() {
                             if k == 0 {
-                                return Err(format!("line {line_no}: face vertex '{w}' has no position index"));
+                                return Err(format!(
+                                    "line {line_no}: face vertex '{w}' has no position index"
+                                ));
                             }
                             continue;
                         }
@@ -96,7 +101,11 @@ fn check_obj_text(bytes: &[u8]) -> Result<&str, String> {
                             format!("line {line_no}: '{part}' is not a vertex index")
                         })?;
                         let count = [nv, nt, nn][k];
-                        if x == 0 || x.abs() > MAX_OBJ_INDEX || (x < 0 && -x > count) || x > total[k] {
+                        if x == 0
+                            || x.abs() > MAX_OBJ_INDEX
+                            || (x < 0 && -x > count)
+                            || x > total[k]
+                        {
                             return Err(format!(
                                 "line {line_no}: vertex index {x} is out of range"
                             ));
@@ -133,7 +142,8 @@ pub fn parse_obj(bytes: &[u8]) -> Result<TriMesh, String> {
         let base = mesh.positions.len();
         let count = m.positions.len() / 3;
         for p in m.positions.chunks_exact(3) {
-            mesh.positions.push(finite_vec(p[0] as f64, p[1] as f64, p[2] as f64)?);
+            mesh.positions
+                .push(finite_vec(p[0] as f64, p[1] as f64, p[2] as f64)?);
         }
         match (&mut normals, m.normals.len() == m.positions.len()) {
             (Some(ns), true) => {
@@ -384,7 +394,11 @@ mod tests {
         let tri = |t: [u32; 3]| t.map(|i| m.positions[i as usize]);
         assert_eq!(
             tri(m.triangles[1]),
-            [Vec3::ZERO, Vec3::new(1.0, 1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)]
+            [
+                Vec3::ZERO,
+                Vec3::new(1.0, 1.0, 0.0),
+                Vec3::new(0.0, 1.0, 0.0)
+            ]
         );
         assert!(m.normals.is_none());
     }
@@ -410,7 +424,9 @@ mod tests {
             let e = parse_obj(text.as_bytes()).unwrap_err();
             assert!(e.contains(needle), "{text:?}: {e}");
         }
-        assert!(parse_obj(b"v 0 0 0\n\xff\n").unwrap_err().contains("line 2"));
+        assert!(parse_obj(b"v 0 0 0\n\xff\n")
+            .unwrap_err()
+            .contains("line 2"));
     }
 
     const PLY_ASCII: &str = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n";
@@ -425,7 +441,11 @@ mod tests {
     #[test]
     fn ply_binary_with_normals_and_extra_element() {
         let mut b = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\nelement edge 1\nproperty int a\nelement face 1\nproperty list uchar uint vertex_indices\nend_header\n".to_vec();
-        for v in [[0f32, 0., 0., 0., 0., 1.], [1., 0., 0., 0., 0., 1.], [0., 1., 0., 0., 0., 1.]] {
+        for v in [
+            [0f32, 0., 0., 0., 0., 1.],
+            [1., 0., 0., 0., 0., 1.],
+            [0., 1., 0., 0., 0., 1.],
+        ] {
             for x in v {
                 b.extend_from_slice(&x.to_le_bytes());
             }
@@ -445,20 +465,14 @@ mod tests {
         let huge = PLY_ASCII.replace("element vertex 4", "element vertex 4000000000000");
         assert!(parse_ply(huge.as_bytes()).unwrap_err().contains("claims"));
         let oob = PLY_ASCII.replace("4 0 1 2 3", "4 0 1 2 9");
-        assert!(parse_ply(oob.as_bytes()).unwrap_err().contains("out of range"));
+        assert!(parse_ply(oob.as_bytes())
+            .unwrap_err()
+            .contains("out of range"));
         let short = PLY_ASCII.replace("0 1 0\n4 0 1 2 3\n", "");
         assert!(parse_ply(short.as_bytes()).is_err());
         let nox = PLY_ASCII.replace("property float x\n", "");
         assert!(parse_ply(nox.as_bytes()).is_err());
         assert!(parse_ply(b"ply\nformat ascii 1.0\n").is_err());
         assert!(parse_ply(b"").is_err());
-    }
-}
-#[cfg(test)]
-mod dbg_tests {
-    #[test]
-    fn dbg() {
-        let m = super::parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvn 0 0 1\nf 1//1 3//1 2//1\nf 2 4 3\n").unwrap();
-        eprintln!("{m:?}");
     }
 }

@@ -12,7 +12,7 @@
 
 use rayon::prelude::*;
 
-use crate::accel::hash_grid::{HashGrid, IndexedPoint};
+use crate::accel::hash_grid::{GridPoint, HashGrid};
 use crate::bsdf::{Bsdf, Transport};
 use crate::camera::Camera;
 use crate::math::rng::Rng;
@@ -330,16 +330,15 @@ impl VcmRenderer {
 fn two_stage_iteration<O: Observer>(it: &Iteration, pixels: &mut [Rgb], obs: &O) {
     let light = trace_light_paths(it, obs);
     let grid = if it.techniques.merging != Merging::Off {
-        let points: Vec<IndexedPoint> = light
+        // Merging reads compact copies sorted by cell, not the vertices with their BSDFs.
+        let records: Vec<MergeRecord> = light
             .vertices
-            .iter()
+            .par_iter()
             .enumerate()
-            .map(|(i, v)| IndexedPoint {
-                pos: v.position,
-                index: i as u32,
-            })
+            .with_min_len(4096)
+            .map(|(i, v)| MergeRecord::new(v, i as u32))
             .collect();
-        Some(HashGrid::from_points(&points, it.max_radius))
+        Some(HashGrid::from_chunks(vec![records], it.max_radius))
     } else {
         None
     };
@@ -378,7 +377,7 @@ fn two_stage_iteration<O: Observer>(it: &Iteration, pixels: &mut [Rgb], obs: &O)
 #[derive(Clone, Copy)]
 pub enum MergeSource<'a, 's> {
     /// This iteration's light vertices, with their BSDFs.
-    Full(&'a HashGrid<IndexedPoint>, &'a LightPass<'s>),
+    Full(&'a HashGrid<MergeRecord>, &'a LightPass<'s>),
     /// Compact vertices of the previous iteration (memory-efficient variant).
     Compact(&'a HashGrid<CompactVertex>),
 }
@@ -940,20 +939,16 @@ pub fn trace_camera_path<O: Observer>(
             match merge_source {
                 Some(MergeSource::Full(grid, pass)) => {
                     let mut sum = Rgb::ZERO;
-                    grid.query_within(position, radius, |e| {
-                        let lv = &pass.vertices[e.index as usize];
+                    grid.query_within(position, radius, |lv| {
                         if let Some((w, c)) = merge(it, f, &walk, &bsdf, lv) {
                             sum += c;
                             let value = walk.throughput * c * f.vm_normalization;
-                            report(
-                                Technique::Merge,
-                                lv.length + 1,
-                                walk.length + 1,
-                                w,
-                                value,
-                                pass.history(lv),
-                                &history,
-                            );
+                            let recorded = if O::RECORD_PATHS {
+                                pass.history(&pass.vertices[lv.vertex as usize])
+                            } else {
+                                &[]
+                            };
+                            report(Technique::Merge, lv.length + 1, walk.length + 1, w, value, recorded, &history);
                         }
                     });
                     color += walk.throughput * sum * f.vm_normalization;
@@ -1169,6 +1164,64 @@ impl MergeVertex for LightVertex<'_> {
     #[inline]
     fn continuation(&self, _: f32) -> f32 {
         self.bsdf.continuation_prob()
+    }
+}
+
+/// What merging needs of a light vertex of this iteration, at full precision, stored
+/// sorted by grid cell (60 bytes instead of the vertex's BSDF-carrying 136).
+#[derive(Clone, Copy, Debug)]
+pub struct MergeRecord {
+    position: Vec3,
+    throughput: Rgb,
+    dir_fix: Vec3,
+    mis: SubPathMis,
+    length: u32,
+    continuation: f32,
+    /// Index of the full vertex (for recorded paths).
+    vertex: u32,
+}
+
+impl MergeRecord {
+    fn new(v: &LightVertex, vertex: u32) -> MergeRecord {
+        MergeRecord {
+            position: v.position,
+            throughput: v.throughput,
+            dir_fix: v.bsdf.world_dir_fix(),
+            mis: v.mis,
+            length: v.length,
+            continuation: v.bsdf.continuation_prob(),
+            vertex,
+        }
+    }
+}
+
+impl GridPoint for MergeRecord {
+    #[inline(always)]
+    fn position(&self) -> Vec3 {
+        self.position
+    }
+}
+
+impl MergeVertex for MergeRecord {
+    #[inline]
+    fn throughput(&self) -> Rgb {
+        self.throughput
+    }
+    #[inline]
+    fn length(&self) -> u32 {
+        self.length
+    }
+    #[inline]
+    fn dir_fix(&self) -> Vec3 {
+        self.dir_fix
+    }
+    #[inline]
+    fn mis(&self) -> SubPathMis {
+        self.mis
+    }
+    #[inline]
+    fn continuation(&self, _: f32) -> f32 {
+        self.continuation
     }
 }
 

@@ -243,7 +243,10 @@ impl<'n> Props<'n> {
     }
 
     fn find(&self, name: &str) -> Option<&'n Node> {
-        let i = self.params.iter().position(|p| p.attr("name") == Some(name))?;
+        let i = self
+            .params
+            .iter()
+            .position(|p| p.attr("name") == Some(name))?;
         self.used[i].set(true);
         Some(self.params[i])
     }
@@ -387,14 +390,26 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
                 if l.max_depth.is_none() {
                     l.max_depth = Some(l.integrator(&node)?);
                 } else {
-                    l.warn(&node.loc, format!("only the first <integrator> is used: {} ignored", node.describe()));
+                    l.warn(
+                        &node.loc,
+                        format!(
+                            "only the first <integrator> is used: {} ignored",
+                            node.describe()
+                        ),
+                    );
                 }
             }
             "sensor" => {
                 if l.sensor.is_none() {
                     l.sensor = l.sensor(&node)?;
                 } else {
-                    l.warn(&node.loc, format!("only the first <sensor> is used: {} ignored", node.describe()));
+                    l.warn(
+                        &node.loc,
+                        format!(
+                            "only the first <sensor> is used: {} ignored",
+                            node.describe()
+                        ),
+                    );
                 }
             }
             "shape" if !settings_only => l.shape(&node)?,
@@ -402,17 +417,30 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
             "shape" | "emitter" => {}
             "bsdf" | "texture" => {
                 if ch.tag != "ref" && node.attr("id").is_none() && !settings_only {
-                    l.warn(&node.loc, format!("unused {} (no id, not inside a shape)", node.describe()));
+                    l.warn(
+                        &node.loc,
+                        format!("unused {} (no id, not inside a shape)", node.describe()),
+                    );
                 }
             }
             "medium" | "volume" | "phase" | "subsurface" => {
                 if !settings_only {
-                    l.unsupported(&node, "participating media and subsurface scattering are not supported")?;
+                    l.unsupported(
+                        &node,
+                        "participating media and subsurface scattering are not supported",
+                        "skipped",
+                    )?;
                 }
             }
             _ => {
                 if !settings_only {
-                    l.warn(&node.loc, format!("{} outside a plugin that uses it is ignored", node.describe()));
+                    l.warn(
+                        &node.loc,
+                        format!(
+                            "{} outside a plugin that uses it is ignored",
+                            node.describe()
+                        ),
+                    );
                 }
             }
         }
@@ -473,16 +501,20 @@ impl Loader<'_> {
         }
     }
 
-    /// An unsupported plugin or feature: an error, or with `lenient` a warning.
-    fn unsupported(&mut self, node: &Node, what: &str) -> Result<()> {
+    /// An unsupported plugin or feature: an error, or with `lenient` a warning saying
+    /// what is done instead (`action`).
+    fn unsupported(&mut self, node: &Node, what: &str, action: &str) -> Result<()> {
         let kind = node.attr("type").unwrap_or(&node.tag);
         if self.lenient {
-            let msg = format!("{}: unsupported plugin '{kind}' ({what}): ignored", node.describe());
+            let msg = format!(
+                "{}: unsupported plugin '{kind}' ({what}): {action}",
+                node.describe()
+            );
             self.warn(&node.loc, msg);
             Ok(())
         } else {
             Err(node.error(format!(
-                "unsupported plugin '{kind}': {what} (--lenient goes on without it)"
+                "unsupported plugin '{kind}': {what} (with --lenient: {action})"
             )))
         }
     }
@@ -514,7 +546,9 @@ impl Loader<'_> {
         let d = p.int("max_depth")?.unwrap_or(-1);
         if d < -1 {
             let par = p.find("max_depth").unwrap_or(node);
-            return Err(par.error(format!("max_depth must be -1 (unlimited) or at least 0, got {d}")));
+            return Err(par.error(format!(
+                "max_depth must be -1 (unlimited) or at least 0, got {d}"
+            )));
         }
         self.finish(&p);
         Ok(d)
@@ -527,7 +561,11 @@ impl Loader<'_> {
             "perspective" => Projection::Perspective,
             "orthographic" => Projection::Orthographic,
             "thinlens" | "telecentric" => {
-                self.unsupported(node, "depth of field: rendered as a pinhole camera")?;
+                self.unsupported(
+                    node,
+                    "depth of field is not supported",
+                    "rendered without it",
+                )?;
                 p.consume(&["aperture_radius", "focus_distance"]);
                 if ty == "thinlens" {
                     Projection::Perspective
@@ -536,12 +574,22 @@ impl Loader<'_> {
                 }
             }
             _ => {
-                self.unsupported(node, "only perspective and orthographic sensors are supported")?;
+                self.unsupported(
+                    node,
+                    "only perspective and orthographic sensors are supported",
+                    "a default camera is placed",
+                )?;
                 return Ok(None);
             }
         };
         let to_world = p.transform("to_world")?.unwrap_or_default();
-        p.consume(&["near_clip", "far_clip", "focus_distance", "shutter_open", "shutter_close"]);
+        p.consume(&[
+            "near_clip",
+            "far_clip",
+            "focus_distance",
+            "shutter_open",
+            "shutter_close",
+        ]);
         let (mut fov, mut fov_axis) = (45.0, FovAxis::X);
         if projection == Projection::Perspective {
             let f = p.float("fov")?;
@@ -574,13 +622,18 @@ impl Loader<'_> {
                     if v <= 0.0 {
                         return Err(n.error(format!("focal_length must be positive, got {s}")));
                     }
-                    fov = 2.0 * ((36.0f64 * 36.0 + 24.0 * 24.0).sqrt() / (2.0 * v)).atan().to_degrees();
+                    fov = 2.0
+                        * ((36.0f64 * 36.0 + 24.0 * 24.0).sqrt() / (2.0 * v))
+                            .atan()
+                            .to_degrees();
                     fov_axis = FovAxis::Diagonal;
                 }
             }
             if !(fov > 0.0 && fov < 180.0) {
                 let par = p.find("fov").unwrap_or(node);
-                return Err(par.error(format!("the field of view must be in (0, 180) degrees, got {fov}")));
+                return Err(par.error(format!(
+                    "the field of view must be in (0, 180) degrees, got {fov}"
+                )));
             }
         }
         let (mut width, mut height, mut sample_count) =
@@ -619,7 +672,13 @@ impl Loader<'_> {
         let p = Props::new(node)?;
         let ty = node.attr("type").unwrap_or("");
         if !matches!(ty, "hdrfilm" | "specfilm" | "ldrfilm") {
-            self.warn(&node.loc, format!("{}: film type '{ty}' is treated as hdrfilm", node.describe()));
+            self.warn(
+                &node.loc,
+                format!(
+                    "{}: film type '{ty}' is treated as hdrfilm",
+                    node.describe()
+                ),
+            );
         }
         let side = |v: Option<i64>, name: &str, d: u32| -> Result<u32> {
             match v {
@@ -634,7 +693,14 @@ impl Loader<'_> {
         let w = side(p.int("width")?, "width", DEFAULT_WIDTH)?;
         let h = side(p.int("height")?, "height", DEFAULT_HEIGHT)?;
         // Output-format options that do not change the rendered values.
-        p.consume(&["pixel_format", "component_format", "file_format", "banner", "attach_log", "high_quality_edges"]);
+        p.consume(&[
+            "pixel_format",
+            "component_format",
+            "file_format",
+            "banner",
+            "attach_log",
+            "high_quality_edges",
+        ]);
         for (i, obj) in p.objects.iter().enumerate() {
             let t = self.resolve(obj)?;
             if t.tag == "rfilter" {
@@ -657,7 +723,9 @@ impl Loader<'_> {
 
     fn sampler(&mut self, node: &Rc<Node>) -> Result<u64> {
         let p = Props::new(node)?;
-        let n = p.int("sample_count")?.unwrap_or(DEFAULT_SAMPLE_COUNT as i64);
+        let n = p
+            .int("sample_count")?
+            .unwrap_or(DEFAULT_SAMPLE_COUNT as i64);
         if n < 1 {
             let par = p.find("sample_count").unwrap_or(node);
             return Err(par.error(format!("sample_count must be at least 1, got {n}")));
@@ -702,7 +770,7 @@ impl Loader<'_> {
                 }
                 "srgb" => self.color(&p, "color", usage)?.unwrap_or(Rgb::ONE),
                 _ => {
-                    self.unsupported(t, "textures are not supported: using a constant 0.5")?;
+                    self.unsupported(t, "textures are not supported", "using a constant 0.5")?;
                     return Ok(Rgb::splat(0.5));
                 }
             };
@@ -731,20 +799,26 @@ impl Loader<'_> {
                     if !ok {
                         return Err(par.error(format!("'{value}' is not a colour #rrggbb")));
                     }
-                    let byte = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).unwrap_or(0) as f64 / 255.0;
+                    let byte = |i: usize| {
+                        u8::from_str_radix(&hex[i..i + 2], 16).unwrap_or(0) as f64 / 255.0
+                    };
                     [byte(0), byte(2), byte(4)]
                 } else {
                     match numbers(value, par)?.as_slice() {
                         [v] => [*v; 3],
                         [r, g, b] => [*r, *g, *b],
-                        _ => return Err(par.error(format!("expected 1 or 3 numbers, not \"{value}\""))),
+                        _ => {
+                            return Err(
+                                par.error(format!("expected 1 or 3 numbers, not \"{value}\""))
+                            )
+                        }
                     }
                 };
                 enc.map(spectra::srgb_to_linear)
             }
             "spectrum" => self.spectrum(par, usage)?,
             "blackbody" => {
-                self.unsupported(par, "blackbody spectra are not supported: using 1")?;
+                self.unsupported(par, "blackbody spectra are not supported", "using 1")?;
                 [1.0; 3]
             }
             _ => return Err(p.wrong_type(par, "a colour (<rgb>, <srgb>, <spectrum> or <float>)")),
@@ -762,7 +836,11 @@ impl Loader<'_> {
             self.warn(&par.loc, msg);
             rgb = rgb.map(|c| c.clamp(0.0, 1.0));
         } else if rgb.iter().any(|c| *c < 0.0) {
-            let msg = format!("{}: negative colour {:?}: clamped to 0", par.describe(), rgb);
+            let msg = format!(
+                "{}: negative colour {:?}: clamped to 0",
+                par.describe(),
+                rgb
+            );
             self.warn(&par.loc, msg);
             rgb = rgb.map(|c| c.max(0.0));
         }
@@ -776,13 +854,23 @@ impl Loader<'_> {
             (Some(v), None) => v.to_string(),
             (None, Some(f)) => {
                 let path = self.doc.resolve_path(par, f);
-                let meta = std::fs::metadata(&path)
-                    .map_err(|e| par.error(format!("cannot open spectrum file '{}': {e}", path.display())))?;
+                let meta = std::fs::metadata(&path).map_err(|e| {
+                    par.error(format!(
+                        "cannot open spectrum file '{}': {e}",
+                        path.display()
+                    ))
+                })?;
                 if meta.len() > 1 << 20 {
-                    return Err(par.error(format!("spectrum file '{}' is too large", path.display())));
+                    return Err(
+                        par.error(format!("spectrum file '{}' is too large", path.display()))
+                    );
                 }
-                let s = std::fs::read_to_string(&path)
-                    .map_err(|e| par.error(format!("cannot read spectrum file '{}': {e}", path.display())))?;
+                let s = std::fs::read_to_string(&path).map_err(|e| {
+                    par.error(format!(
+                        "cannot read spectrum file '{}': {e}",
+                        path.display()
+                    ))
+                })?;
                 // "wavelength value" per line, '#' comments.
                 let mut pairs = Vec::new();
                 for line in s.lines() {
@@ -792,7 +880,9 @@ impl Loader<'_> {
                     }
                     let t: Vec<&str> = line.split_whitespace().collect();
                     if t.len() != 2 {
-                        return Err(par.error(format!("malformed line in '{}': '{line}'", path.display())));
+                        return Err(
+                            par.error(format!("malformed line in '{}': '{line}'", path.display()))
+                        );
                     }
                     pairs.push(format!("{}:{}", t[0], t[1]));
                 }
@@ -829,7 +919,10 @@ impl Loader<'_> {
         };
         let (rgb, clamped) = spectra::spectrum_to_rgb(&wl, &vals, kind);
         if clamped {
-            let msg = format!("{}: spectrum outside the sRGB gamut: clamped", par.describe());
+            let msg = format!(
+                "{}: spectrum outside the sRGB gamut: clamped",
+                par.describe()
+            );
             self.warn(&par.loc, msg);
         }
         Ok(rgb)
@@ -844,7 +937,8 @@ impl Loader<'_> {
             "float" | "integer" => number(par.attr("value").unwrap_or(""), par)?,
             "string" => {
                 let s = par.attr("value").unwrap_or("");
-                spectra::named_ior(s).ok_or_else(|| par.error(format!("unknown index of refraction '{s}'")))?
+                spectra::named_ior(s)
+                    .ok_or_else(|| par.error(format!("unknown index of refraction '{s}'")))?
             }
             _ => return Err(p.wrong_type(par, "a <float> or a <string> naming a material")),
         };
@@ -900,9 +994,10 @@ impl Loader<'_> {
         let p = Props::new(node)?;
         let one = Rgb::ONE;
         let m = match ty {
-            "diffuse" => {
-                Material::lambert(self.color(&p, "reflectance", ColorUse::Reflectance)?.unwrap_or(Rgb::splat(0.5)))
-            }
+            "diffuse" => Material::lambert(
+                self.color(&p, "reflectance", ColorUse::Reflectance)?
+                    .unwrap_or(Rgb::splat(0.5)),
+            ),
             "twosided" => {
                 let mut inner = Vec::new();
                 for (i, obj) in p.objects.iter().enumerate() {
@@ -921,7 +1016,10 @@ impl Loader<'_> {
                             "different BSDFs on the two sides are not supported (--lenient uses the first on both)",
                         ));
                     }
-                    let msg = format!("{}: different BSDFs on the two sides: using the first on both", node.describe());
+                    let msg = format!(
+                        "{}: different BSDFs on the two sides: using the first on both",
+                        node.describe()
+                    );
                     self.warn(&node.loc, msg);
                 }
                 let i = self.bsdf(&inner[0])?;
@@ -930,7 +1028,9 @@ impl Loader<'_> {
                 m
             }
             "conductor" => {
-                let spec = self.color(&p, "specular_reflectance", ColorUse::Reflectance)?.unwrap_or(one);
+                let spec = self
+                    .color(&p, "specular_reflectance", ColorUse::Reflectance)?
+                    .unwrap_or(one);
                 let named = p.string("material")?;
                 let has_eta = p.has("eta") || p.has("k");
                 let f0 = match (named, has_eta) {
@@ -942,15 +1042,20 @@ impl Loader<'_> {
                         if name == "none" {
                             [1.0; 3]
                         } else {
-                            let (eta, k) = spectra::named_conductor(name)
-                                .ok_or_else(|| n.error(format!("unknown conductor material '{name}'")))?;
+                            let (eta, k) = spectra::named_conductor(name).ok_or_else(|| {
+                                n.error(format!("unknown conductor material '{name}'"))
+                            })?;
                             let ext = self.ior(&p, "ext_eta", 1.0)?;
                             spectra::conductor_f0(eta.map(|e| e / ext), k.map(|k| k / ext))
                         }
                     }
                     (None, true) => {
-                        let eta = self.color(&p, "eta", ColorUse::Unbounded)?.unwrap_or(Rgb::ZERO);
-                        let k = self.color(&p, "k", ColorUse::Unbounded)?.unwrap_or(Rgb::ONE);
+                        let eta = self
+                            .color(&p, "eta", ColorUse::Unbounded)?
+                            .unwrap_or(Rgb::ZERO);
+                        let k = self
+                            .color(&p, "k", ColorUse::Unbounded)?
+                            .unwrap_or(Rgb::ONE);
                         let ext = self.ior(&p, "ext_eta", 1.0)?;
                         let v = |c: Rgb| [c.x as f64 / ext, c.y as f64 / ext, c.z as f64 / ext];
                         spectra::conductor_f0(v(eta), v(k))
@@ -962,7 +1067,9 @@ impl Loader<'_> {
             "dielectric" => {
                 let int = self.ior(&p, "int_ior", 1.5046)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
-                let spec = self.color(&p, "specular_reflectance", ColorUse::Reflectance)?.unwrap_or(one);
+                let spec = self
+                    .color(&p, "specular_reflectance", ColorUse::Reflectance)?
+                    .unwrap_or(one);
                 if let Some(t) = self.color(&p, "specular_transmittance", ColorUse::Reflectance)? {
                     if t != one {
                         let par = p.find("specular_transmittance").unwrap_or(node);
@@ -971,7 +1078,10 @@ impl Loader<'_> {
                                 "specular_transmittance other than 1 is not supported (--lenient ignores it)",
                             ));
                         }
-                        self.warn(&par.loc, "specular_transmittance other than 1 is not supported: ignored");
+                        self.warn(
+                            &par.loc,
+                            "specular_transmittance other than 1 is not supported: ignored",
+                        );
                     }
                 }
                 let mut m = Material::glass((int / ext) as f32);
@@ -979,8 +1089,12 @@ impl Loader<'_> {
                 m
             }
             "plastic" => {
-                let diffuse = self.color(&p, "diffuse_reflectance", ColorUse::Reflectance)?.unwrap_or(Rgb::splat(0.5));
-                let spec = self.color(&p, "specular_reflectance", ColorUse::Reflectance)?.unwrap_or(one);
+                let diffuse = self
+                    .color(&p, "diffuse_reflectance", ColorUse::Reflectance)?
+                    .unwrap_or(Rgb::splat(0.5));
+                let spec = self
+                    .color(&p, "specular_reflectance", ColorUse::Reflectance)?
+                    .unwrap_or(one);
                 let int = self.ior(&p, "int_ior", 1.49)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
                 p.consume(&["nonlinear"]);
@@ -991,28 +1105,44 @@ impl Loader<'_> {
                 }
             }
             "phong" => {
-                let diffuse = self.color(&p, "diffuse_reflectance", ColorUse::Reflectance)?.unwrap_or(Rgb::splat(0.5));
-                let spec = self.color(&p, "specular_reflectance", ColorUse::Reflectance)?.unwrap_or(Rgb::splat(0.2));
+                let diffuse = self
+                    .color(&p, "diffuse_reflectance", ColorUse::Reflectance)?
+                    .unwrap_or(Rgb::splat(0.5));
+                let spec = self
+                    .color(&p, "specular_reflectance", ColorUse::Reflectance)?
+                    .unwrap_or(Rgb::splat(0.2));
                 let e = p.float("exponent")?.unwrap_or(30.0);
                 if e <= 0.0 {
-                    return Err(p.find("exponent").unwrap_or(node).error("exponent must be positive"));
+                    return Err(p
+                        .find("exponent")
+                        .unwrap_or(node)
+                        .error("exponent must be positive"));
                 }
                 Material::glossy(diffuse, spec, e as f32)
             }
             "null" => {
-                let msg = format!("{}: the null BSDF is replaced by Mitsuba's default (diffuse 0.5)", node.describe());
+                let msg = format!(
+                    "{}: the null BSDF is replaced by Mitsuba's default (diffuse 0.5)",
+                    node.describe()
+                );
                 self.warn(&node.loc, msg);
                 Material::lambert(Rgb::splat(0.5))
             }
             "roughconductor" | "roughdielectric" | "roughplastic" | "roughcoating" => {
-                return self.stand_in(node, "microfacet BSDFs are not yet supported by the renderer's materials");
+                return self.stand_in(
+                    node,
+                    "microfacet BSDFs are not yet supported by the renderer's materials",
+                );
             }
             "thindielectric" => {
-                return self.stand_in(node, "thin dielectrics are not yet supported by the renderer's materials");
+                return self.stand_in(
+                    node,
+                    "thin dielectrics are not yet supported by the renderer's materials",
+                );
             }
-            "bumpmap" | "normalmap" | "mask" | "blendbsdf" | "principled" | "principledthin" | "measured"
-            | "pplastic" | "hair" | "polarizer" | "retarder" | "circular" | "coating" | "difftrans"
-            | "ward" | "irawan" | "dipole" | "mixturebsdf" => {
+            "bumpmap" | "normalmap" | "mask" | "blendbsdf" | "principled" | "principledthin"
+            | "measured" | "pplastic" | "hair" | "polarizer" | "retarder" | "circular"
+            | "coating" | "difftrans" | "ward" | "irawan" | "dipole" | "mixturebsdf" => {
                 return self.stand_in(node, "not supported by the renderer's materials");
             }
             _ => return self.stand_in(node, "unknown BSDF plugin"),
@@ -1027,11 +1157,15 @@ impl Loader<'_> {
         let p = Props::new(node)?;
         match node.attr("type").unwrap_or("") {
             "point" => {
-                let intensity = self.color(&p, "intensity", ColorUse::Emission)?.unwrap_or(Rgb::ONE);
+                let intensity = self
+                    .color(&p, "intensity", ColorUse::Emission)?
+                    .unwrap_or(Rgb::ONE);
                 let pos = p.vector("position")?;
                 let tw = p.transform("to_world")?;
                 let position = match (pos, tw) {
-                    (Some(_), Some(_)) => return Err(node.error("give either 'position' or 'to_world', not both")),
+                    (Some(_), Some(_)) => {
+                        return Err(node.error("give either 'position' or 'to_world', not both"))
+                    }
                     (Some(v), None) => v,
                     (None, Some(t)) => t.point(DVec3::ZERO),
                     (None, None) => DVec3::ZERO,
@@ -1042,11 +1176,15 @@ impl Loader<'_> {
                 });
             }
             "directional" => {
-                let irradiance = self.color(&p, "irradiance", ColorUse::Emission)?.unwrap_or(Rgb::ONE);
+                let irradiance = self
+                    .color(&p, "irradiance", ColorUse::Emission)?
+                    .unwrap_or(Rgb::ONE);
                 let dir = p.vector("direction")?;
                 let tw = p.transform("to_world")?;
                 let d = match (dir, tw) {
-                    (Some(_), Some(_)) => return Err(node.error("give either 'direction' or 'to_world', not both")),
+                    (Some(_), Some(_)) => {
+                        return Err(node.error("give either 'direction' or 'to_world', not both"))
+                    }
                     (Some(v), None) => v,
                     (None, Some(t)) => t.vector(DVec3::Z),
                     (None, None) => DVec3::Z,
@@ -1054,17 +1192,24 @@ impl Loader<'_> {
                 let d = d
                     .try_normalize()
                     .ok_or_else(|| node.error("the direction must not be zero"))?;
-                self.lights.push(Light::directional(d.as_vec3(), irradiance));
+                self.lights
+                    .push(Light::directional(d.as_vec3(), irradiance));
             }
             "constant" => {
-                let radiance = self.color(&p, "radiance", ColorUse::Emission)?.unwrap_or(Rgb::ONE);
+                let radiance = self
+                    .color(&p, "radiance", ColorUse::Emission)?
+                    .unwrap_or(Rgb::ONE);
                 *self.background.get_or_insert(Rgb::ZERO) += radiance;
             }
             "area" => return Err(node.error("an area emitter must be nested in a <shape>")),
             "spot" | "envmap" | "sunsky" | "sky" | "sun" | "projector" | "collimated" => {
-                return self.unsupported(node, "only point, directional, constant and area emitters are supported");
+                return self.unsupported(
+                    node,
+                    "only point, directional, constant and area emitters are supported",
+                    "skipped",
+                );
             }
-            _ => return self.unsupported(node, "unknown emitter plugin"),
+            _ => return self.unsupported(node, "unknown emitter plugin", "skipped"),
         }
         self.finish(&p);
         Ok(())
@@ -1073,11 +1218,17 @@ impl Loader<'_> {
     /// The radiance of an emitter nested in a shape (`None`: skipped in lenient mode).
     fn area_emitter(&mut self, node: &Rc<Node>) -> Result<Option<Rgb>> {
         if node.attr("type") != Some("area") {
-            self.unsupported(node, "only area emitters can be attached to shapes")?;
+            self.unsupported(
+                node,
+                "only area emitters can be attached to shapes",
+                "skipped",
+            )?;
             return Ok(None);
         }
         let p = Props::new(node)?;
-        let r = self.color(&p, "radiance", ColorUse::Emission)?.unwrap_or(Rgb::ONE);
+        let r = self
+            .color(&p, "radiance", ColorUse::Emission)?
+            .unwrap_or(Rgb::ONE);
         p.consume(&["sampling_weight"]);
         self.finish(&p);
         Ok(Some(r))
@@ -1089,16 +1240,24 @@ impl Loader<'_> {
         let ty = node.attr("type").unwrap_or("");
         if !matches!(ty, "obj" | "ply" | "rectangle" | "cube" | "sphere" | "disk") {
             let what = match ty {
-                "serialized" | "cylinder" | "shapegroup" | "instance" | "heightfield" | "hair" | "bsplinecurve"
-                | "linearcurve" | "sdfgrid" | "ellipsoids" | "ellipsoidsmesh" => "not supported by Weld's shapes",
+                "serialized" | "cylinder" | "shapegroup" | "instance" | "heightfield" | "hair"
+                | "bsplinecurve" | "linearcurve" | "sdfgrid" | "ellipsoids" | "ellipsoidsmesh" => {
+                    "not supported by Weld's shapes"
+                }
                 _ => "unknown shape plugin",
             };
-            return self.unsupported(node, what);
+            return self.unsupported(node, what, "the shape is skipped");
         }
         let p = Props::new(node)?;
         let to_world = p.transform("to_world")?.unwrap_or_default();
         if !to_world.is_affine() {
-            self.warn(&node.loc, format!("{}: the projective part of to_world is ignored", node.describe()));
+            self.warn(
+                &node.loc,
+                format!(
+                    "{}: the projective part of to_world is ignored",
+                    node.describe()
+                ),
+            );
         }
         let flip = p.boolean("flip_normals")?.unwrap_or(false);
         let mut material = None;
@@ -1108,21 +1267,25 @@ impl Loader<'_> {
             match t.tag.as_str() {
                 "bsdf" => {
                     if material.is_some() {
-                        return Err(obj.error(format!("{} has more than one <bsdf>", node.describe())));
+                        return Err(
+                            obj.error(format!("{} has more than one <bsdf>", node.describe()))
+                        );
                     }
                     p.objects_used[i].set(true);
                     material = Some(self.bsdf(&t)?);
                 }
                 "emitter" => {
                     if radiance.is_some() {
-                        return Err(obj.error(format!("{} has more than one <emitter>", node.describe())));
+                        return Err(
+                            obj.error(format!("{} has more than one <emitter>", node.describe()))
+                        );
                     }
                     p.objects_used[i].set(true);
                     radiance = self.area_emitter(&t)?;
                 }
                 "medium" => {
                     p.objects_used[i].set(true);
-                    self.unsupported(&t, "participating media are not supported")?;
+                    self.unsupported(&t, "participating media are not supported", "ignored")?;
                 }
                 _ => {}
             }
@@ -1154,20 +1317,30 @@ impl Loader<'_> {
                     ))
                 })?;
                 if m.triangles.is_empty() {
-                    self.warn(&fnode.loc, format!("{}: mesh '{name}' has no triangles", node.describe()));
+                    self.warn(
+                        &fnode.loc,
+                        format!("{}: mesh '{name}' has no triangles", node.describe()),
+                    );
                 }
                 mesh_triangles(&m, &to_world, face_normals, flip)
             }
             "rectangle" => {
-                let c = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(x, y)| DVec3::new(x, y, 0.0));
-                place(&[[c[0], c[1], c[2]], [c[0], c[2], c[3]]], &to_world, analytic_flip)
+                let c = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                    .map(|(x, y)| DVec3::new(x, y, 0.0));
+                place(
+                    &[[c[0], c[1], c[2]], [c[0], c[2], c[3]]],
+                    &to_world,
+                    analytic_flip,
+                )
             }
             "disk" => {
                 let pt = |i: usize| {
                     let a = std::f64::consts::TAU * i as f64 / DISK_SEGMENTS as f64;
                     DVec3::new(a.cos(), a.sin(), 0.0)
                 };
-                let local: Vec<[DVec3; 3]> = (0..DISK_SEGMENTS).map(|i| [DVec3::ZERO, pt(i), pt(i + 1)]).collect();
+                let local: Vec<[DVec3; 3]> = (0..DISK_SEGMENTS)
+                    .map(|i| [DVec3::ZERO, pt(i), pt(i + 1)])
+                    .collect();
                 place(&local, &to_world, analytic_flip)
             }
             "cube" => place(&cube(), &to_world, analytic_flip),
@@ -1175,7 +1348,10 @@ impl Loader<'_> {
                 let center = p.vector("center")?.unwrap_or(DVec3::ZERO);
                 let radius = p.float("radius")?.unwrap_or(1.0);
                 if radius <= 0.0 {
-                    return Err(p.find("radius").unwrap_or(node).error("the radius must be positive"));
+                    return Err(p
+                        .find("radius")
+                        .unwrap_or(node)
+                        .error("the radius must be positive"));
                 }
                 let t = to_world
                     .then_before(Transform::translate(center))
@@ -1185,7 +1361,10 @@ impl Loader<'_> {
                     let axes = [DVec3::X, DVec3::Y, DVec3::Z].map(|a| t.vector(a).length());
                     let r = axes[0];
                     if (axes[1] - r).abs() > 1e-6 * r || (axes[2] - r).abs() > 1e-6 * r {
-                        self.warn(&node.loc, format!("{}: non-uniform scale: using radius {r}", node.describe()));
+                        self.warn(
+                            &node.loc,
+                            format!("{}: non-uniform scale: using radius {r}", node.describe()),
+                        );
                     }
                     self.finish(&p);
                     self.primitives.push(Primitive {
@@ -1212,7 +1391,8 @@ impl Loader<'_> {
             }
             let light = if emits {
                 let id = self.lights.len() as u32;
-                self.lights.push(Light::area(a, b, c, radiance.unwrap_or(Rgb::ZERO)));
+                self.lights
+                    .push(Light::area(a, b, c, radiance.unwrap_or(Rgb::ZERO)));
                 Some(id)
             } else {
                 None

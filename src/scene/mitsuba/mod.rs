@@ -230,7 +230,11 @@ impl SceneFile {
             None => default_sensor(&self.primitives),
         };
         let b = bounds(&self.primitives);
-        let focus = if b.is_empty() { Vec3::ZERO } else { b.centroid() };
+        let focus = if b.is_empty() {
+            Vec3::ZERO
+        } else {
+            b.centroid()
+        };
         make_camera(&sensor, cam, focus)
     }
 

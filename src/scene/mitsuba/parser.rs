@@ -337,7 +337,13 @@ impl Parser {
             .params
             .iter()
             .filter(|p| p.from_command_line && !p.used)
-            .map(|p| format!("{}: parameter '{}' (-D) is not used", root.loc.file.display(), p.name))
+            .map(|p| {
+                format!(
+                    "{}: parameter '{}' (-D) is not used",
+                    root.loc.file.display(),
+                    p.name
+                )
+            })
             .collect();
         Document {
             root,
@@ -369,7 +375,9 @@ impl Parser {
             .ok_or_else(|| loc.error("<scene>: missing attribute 'version'"))?;
         let version = self.substitute(version, &loc)?;
         let v = parse_version(&version).ok_or_else(|| {
-            loc.error(format!("<scene>: could not parse version number '{version}'"))
+            loc.error(format!(
+                "<scene>: could not parse version number '{version}'"
+            ))
         })?;
         let ctx = FileCtx {
             legacy: v.0 < 2,
@@ -445,8 +453,8 @@ impl Parser {
             }
             attrs.push((name, value));
         }
-        let (required, optional) = attribute_rules(tag)
-            .ok_or_else(|| loc.error(format!("unexpected element <{tag}>")))?;
+        let (required, optional) =
+            attribute_rules(tag).ok_or_else(|| loc.error(format!("unexpected element <{tag}>")))?;
         for (n, _) in &attrs {
             if !required.contains(&n.as_str()) && !optional.contains(&n.as_str()) {
                 return Err(loc.error(format!("<{tag}>: unexpected attribute '{n}'")));
@@ -490,7 +498,9 @@ impl Parser {
         }
         let loc = ctx.loc(el);
         if depth > MAX_DEPTH {
-            return Err(loc.error(format!("elements are nested deeper than {MAX_DEPTH} levels")));
+            return Err(loc.error(format!(
+                "elements are nested deeper than {MAX_DEPTH} levels"
+            )));
         }
         self.nodes += 1;
         if self.nodes > MAX_NODES {
@@ -503,12 +513,7 @@ impl Parser {
             raw
         };
         let attrs = self.attributes(ctx, el, tag, parent_type, &loc)?;
-        let get = |n: &str| {
-            attrs
-                .iter()
-                .find(|(k, _)| k == n)
-                .map(|(_, v)| v.clone())
-        };
+        let get = |n: &str| attrs.iter().find(|(k, _)| k == n).map(|(_, v)| v.clone());
 
         // Structure: what may contain what.
         let parent_is_transform = parent == "transform";
@@ -553,7 +558,9 @@ impl Parser {
                 let value = get("value").unwrap_or_default();
                 let dir = resolve_relative(&value, &node_dir(&ctx.file), &self.search_dirs);
                 if !dir.is_dir() {
-                    return Err(loc.error(format!("<path>: directory '{}' not found", dir.display())));
+                    return Err(
+                        loc.error(format!("<path>: directory '{}' not found", dir.display()))
+                    );
                 }
                 self.search_dirs.insert(0, dir);
                 Ok(())
@@ -591,7 +598,11 @@ impl Parser {
                             ch.tag_name().name()
                         )));
                     }
-                    let ptype = if tag == "bsdf" { own_type.as_deref() } else { None };
+                    let ptype = if tag == "bsdf" {
+                        own_type.as_deref()
+                    } else {
+                        None
+                    };
                     self.convert(ctx, ch, depth + 1, tag, ptype, &mut children)?;
                 }
                 let node = Rc::new(Node {
@@ -705,7 +716,10 @@ fn ensure_no_children(ctx: &FileCtx, el: roxmltree::Node, tag: &str) -> Result<(
 }
 
 /// Parses XML text with limits; errors carry the file position.
-fn parse_xml_text<'input>(text: &'input str, file: &Rc<Path>) -> Result<roxmltree::Document<'input>> {
+fn parse_xml_text<'input>(
+    text: &'input str,
+    file: &Rc<Path>,
+) -> Result<roxmltree::Document<'input>> {
     let opts = roxmltree::ParsingOptions {
         allow_dtd: false,
         nodes_limit: 8_000_000,
@@ -753,7 +767,8 @@ mod tests {
 
     #[test]
     fn positions_are_line_and_column() {
-        let d = parse("<scene version=\"3.0.0\">\n  <integrator type=\"path\"/>\n</scene>").unwrap();
+        let d =
+            parse("<scene version=\"3.0.0\">\n  <integrator type=\"path\"/>\n</scene>").unwrap();
         let n = &d.root.children[0];
         assert_eq!((n.loc.line, n.loc.col), (2, 3));
         let e = parse("<scene version=\"3.0.0\">\n\n   <bogus/>\n</scene>").unwrap_err();
@@ -781,10 +796,12 @@ mod tests {
         .unwrap();
         assert_eq!(d.root.children[0].attr("value"), Some("5"));
         assert_eq!(d.warnings.len(), 1);
-        assert!(parse("<scene version=\"3\"><integer name=\"x\" value=\"$nope\"/></scene>")
-            .unwrap_err()
-            .to_string()
-            .contains("'$nope'"));
+        assert!(
+            parse("<scene version=\"3\"><integer name=\"x\" value=\"$nope\"/></scene>")
+                .unwrap_err()
+                .to_string()
+                .contains("'$nope'")
+        );
     }
 
     #[test]

@@ -108,7 +108,11 @@ pub enum SpectrumKind {
 /// linearly (zero outside the given range), integrated against the CIE 1931 curves with
 /// 1000 uniform steps over 360..830 nm (times D65 for reflectances), converted XYZ -> sRGB
 /// and clamped. Returns the colour and whether clamping changed it.
-pub fn spectrum_to_rgb(wavelengths: &[f64], values: &[f64], kind: SpectrumKind) -> ([f64; 3], bool) {
+pub fn spectrum_to_rgb(
+    wavelengths: &[f64],
+    values: &[f64],
+    kind: SpectrumKind,
+) -> ([f64; 3], bool) {
     let mut xyz = [0.0f64; 3];
     let n = wavelengths.len().min(values.len());
     if n >= 2 {
@@ -279,7 +283,8 @@ mod tests {
 
     #[test]
     fn flat_reflectance_is_white_and_flat_emission_is_purplish() {
-        let (rgb, clamped) = spectrum_to_rgb(&[360.0, 830.0], &[1.0, 1.0], SpectrumKind::Reflectance);
+        let (rgb, clamped) =
+            spectrum_to_rgb(&[360.0, 830.0], &[1.0, 1.0], SpectrumKind::Reflectance);
         for c in rgb {
             assert!((c - 1.0).abs() < 0.02, "{rgb:?}");
         }

@@ -161,8 +161,12 @@ mod tests {
 
     #[test]
     fn look_at_axes() {
-        let t = Transform::look_at(DVec3::new(1.0, 2.0, 3.0), DVec3::new(1.0, 5.0, 3.0), DVec3::Z)
-            .unwrap();
+        let t = Transform::look_at(
+            DVec3::new(1.0, 2.0, 3.0),
+            DVec3::new(1.0, 5.0, 3.0),
+            DVec3::Z,
+        )
+        .unwrap();
         assert_eq!(t.point(DVec3::ZERO), DVec3::new(1.0, 2.0, 3.0));
         assert!((t.vector(DVec3::Z) - DVec3::Y).length() < 1e-12); // forward
         assert!((t.vector(DVec3::Y) - DVec3::Z).length() < 1e-12); // up
