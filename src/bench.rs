@@ -1,11 +1,20 @@
 //! `weld bench`: throughput figures, one per line as `name value unit`.
+//!
+//! Method: one warm-up iteration, then three timed runs of `-i` iterations each; the
+//! median run gives the rates. Event counts (rays, sub-paths, stored vertices, merge
+//! candidates) come from one more run through a counting observer and are turned into
+//! rates with the median time. The speed-up from one thread to all is the ratio of the
+//! median times.
 
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use crate::cli::options::{parse_count, parse_resolution, parse_threads, BenchArgs};
 use crate::error::{Error, Result};
-use crate::render::{render, Budget};
-use crate::scene::{CameraSettings, SceneSpec};
+use crate::render::{render, render_observed, Budget};
+use crate::scene::{CameraSettings, Scene, SceneSpec};
+use crate::transport::observer::{Contribution, Event, Observer};
+use crate::transport::vcm::{LightVertex, MergeRecord};
 use crate::transport::{Algorithm, Settings};
 
 /// Peak resident memory of this process in bytes (Linux `VmHWM`), if known.
@@ -14,6 +23,72 @@ pub fn peak_rss() -> Option<u64> {
     let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb * 1024)
+}
+
+/// Counts the walks' events.
+#[derive(Default)]
+struct Counter {
+    closest: AtomicU64,
+    shadow: AtomicU64,
+    light_paths: AtomicU64,
+    camera_paths: AtomicU64,
+    stored: AtomicU64,
+    candidates: AtomicU64,
+    accepted: AtomicU64,
+}
+
+impl Observer for Counter {
+    const COUNT_EVENTS: bool = true;
+
+    fn contribution(&self, _: &Contribution) {}
+
+    fn event(&self, e: Event) {
+        let (c, n) = match e {
+            Event::ClosestRay => (&self.closest, 1),
+            Event::ShadowRay => (&self.shadow, 1),
+            Event::LightPath => (&self.light_paths, 1),
+            Event::CameraPath => (&self.camera_paths, 1),
+            Event::StoredVertex => (&self.stored, 1),
+            Event::MergeCandidates(n) => (&self.candidates, n as u64),
+            Event::MergeAccepted(n) => (&self.accepted, n as u64),
+        };
+        c.fetch_add(n, Ordering::Relaxed);
+    }
+}
+
+fn pool(n: usize) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .map_err(|e| Error::usage(format!("cannot start {n} threads: {e}")))
+}
+
+/// Median wall time of three runs of `iterations` iterations after one warm-up.
+fn median_seconds(
+    scene: &Scene,
+    algorithm: Algorithm,
+    settings: &Settings,
+    iterations: u64,
+    threads: usize,
+) -> Result<f64> {
+    let pool = pool(threads)?;
+    pool.install(|| render(scene, algorithm, settings, Budget::Iterations(1), false));
+    let mut t: Vec<f64> = (0..3)
+        .map(|_| {
+            pool.install(|| {
+                render(
+                    scene,
+                    algorithm,
+                    settings,
+                    Budget::Iterations(iterations),
+                    false,
+                )
+            })
+            .seconds
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    Ok(t[1])
 }
 
 pub fn run(a: &BenchArgs) -> Result<()> {
@@ -36,27 +111,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let scene = spec.build(cam)?;
     let build_s = t0.elapsed().as_secs_f64();
     let settings = Settings::default();
-    let time_with = |n: usize| -> Result<f64> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| Error::usage(format!("cannot start {n} threads: {e}")))?;
-        // warm-up iteration, then the measured run
-        pool.install(|| render(&scene, algorithm, &settings, Budget::Iterations(1), false));
-        let r = pool.install(|| {
-            render(
-                &scene,
-                algorithm,
-                &settings,
-                Budget::Iterations(iterations),
-                false,
-            )
-        });
-        Ok(r.seconds)
-    };
-    let all = time_with(threads)?;
+
+    let all = median_seconds(&scene, algorithm, &settings, iterations, threads)?;
     let its = iterations as f64 / all;
-    let pixels = (width * height) as f64;
     println!("scene {} -", scene.name);
     println!("algorithm {} -", algorithm.name());
     println!("resolution {}x{} -", width, height);
@@ -65,12 +122,63 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     println!("scene_build {:.4} s", build_s);
     println!("iterations_per_second {:.4} it/s", its);
     println!("seconds_per_iteration {:.4} s", 1.0 / its);
-    println!("camera_paths_per_second {:.0} paths/s", its * pixels);
-    if !matches!(algorithm, Algorithm::EyeLight | Algorithm::PathTracing) {
-        println!("light_paths_per_second {:.0} paths/s", its * pixels);
+    let pixels = (width * height) as f64;
+
+    if matches!(algorithm, Algorithm::EyeLight | Algorithm::PathTracing) {
+        println!("camera_paths_per_second {:.0} paths/s", its * pixels);
+    } else {
+        let counter = Counter::default();
+        pool(threads)?.install(|| {
+            render_observed(
+                &scene,
+                algorithm,
+                &settings,
+                Budget::Iterations(iterations),
+                false,
+                &counter,
+            )
+        });
+        let rate = |c: &AtomicU64| c.load(Ordering::Relaxed) as f64 / all;
+        println!(
+            "camera_paths_per_second {:.0} paths/s",
+            rate(&counter.camera_paths)
+        );
+        println!(
+            "light_paths_per_second {:.0} paths/s",
+            rate(&counter.light_paths)
+        );
+        println!(
+            "closest_hit_rays_per_second {:.0} rays/s",
+            rate(&counter.closest)
+        );
+        println!("shadow_rays_per_second {:.0} rays/s", rate(&counter.shadow));
+        println!(
+            "rays_per_second {:.0} rays/s",
+            rate(&counter.closest) + rate(&counter.shadow)
+        );
+        println!(
+            "light_vertices_stored_per_second {:.0} vertices/s",
+            rate(&counter.stored)
+        );
+        println!(
+            "merge_candidates_examined_per_second {:.0} candidates/s",
+            rate(&counter.candidates)
+        );
+        println!(
+            "merge_candidates_accepted_per_second {:.0} candidates/s",
+            rate(&counter.accepted)
+        );
+        println!(
+            "bytes_per_stored_light_vertex {} bytes",
+            std::mem::size_of::<LightVertex>() + std::mem::size_of::<MergeRecord>()
+        );
+        println!(
+            "bytes_per_stored_light_vertex_memory_efficient {} bytes",
+            std::mem::size_of::<crate::transport::photon::CompactVertex>()
+        );
     }
     if threads > 1 {
-        let one = time_with(1)?;
+        let one = median_seconds(&scene, algorithm, &settings, iterations, 1)?;
         println!("speedup_1_to_{} {:.3} x", threads, one / all);
     }
     if let Some(p) = peak_rss() {

@@ -77,14 +77,22 @@ impl IterationRenderer {
                     Algorithm::EyeLight => eye_light::sample_pixel,
                     _ => path_tracer::sample_pixel,
                 };
-                pixels.par_chunks_mut(w as usize).enumerate().for_each(|(y, row)| {
-                    for (x, px) in row.iter_mut().enumerate() {
-                        *px = f(scene, settings, iteration, x as u32, y as u32);
-                    }
-                });
+                pixels
+                    .par_chunks_mut(w as usize)
+                    .enumerate()
+                    .for_each(|(y, row)| {
+                        for (x, px) in row.iter_mut().enumerate() {
+                            *px = f(scene, settings, iteration, x as u32, y as u32);
+                        }
+                    });
             }
-            Algorithm::LightTracing | Algorithm::Ppm | Algorithm::Bpm | Algorithm::Bpt | Algorithm::Vcm => {
-                self.vcm.render_iteration(scene, algorithm, settings, iteration, pixels, obs);
+            Algorithm::LightTracing
+            | Algorithm::Ppm
+            | Algorithm::Bpm
+            | Algorithm::Bpt
+            | Algorithm::Vcm => {
+                self.vcm
+                    .render_iteration(scene, algorithm, settings, iteration, pixels, obs);
             }
         }
     }

@@ -214,7 +214,12 @@ fn orthographic_camera_gives_the_same_mean_with_pt_and_vcm() {
 fn ppm_handles_mixed_materials_without_switching_algorithm() {
     // Walls that mix a diffuse and a mirror part: progressive photon mapping merges with the
     // diffuse part and follows the mirror part; it must agree with VCM.
-    let mut scene = build("cornell:light-ceiling+small-glass", RES, RES, Projection::Perspective);
+    let mut scene = build(
+        "cornell:light-ceiling+small-glass",
+        RES,
+        RES,
+        Projection::Perspective,
+    );
     scene.materials[0] = weld::bsdf::Material {
         mirror: weld::math::Rgb::splat(0.4),
         ..weld::bsdf::Material::lambert(weld::math::Rgb::splat(0.45))

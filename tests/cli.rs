@@ -712,7 +712,11 @@ fn report_writes_a_page_with_all_28_images() {
         .arg(&dir)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
     assert_eq!(html.matches("<img ").count(), 28);
     for preset in 0..4 {
@@ -733,7 +737,11 @@ fn report_writes_a_page_with_all_28_images() {
         .arg(&refs)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
     assert_eq!(html.matches("relMSE").count(), 7);
     let _ = std::fs::remove_dir_all(&dir);
@@ -752,19 +760,74 @@ fn radius_mode_and_memory_efficient_options() {
             .unwrap()
     };
     for bad in [
-        &["render", "-r", "8x8", "--radius-mode", "cone", "-o", "x.pfm"][..],
+        &[
+            "render",
+            "-r",
+            "8x8",
+            "--radius-mode",
+            "cone",
+            "-o",
+            "x.pfm",
+        ][..],
         &["render", "-r", "8x8", "--radius-scale", "2", "-o", "x.pfm"][..],
-        &["render", "-r", "8x8", "--radius-mode", "pixel", "--radius-scale", "0", "-o", "x.pfm"][..],
-        &["render", "-r", "8x8", "--memory-efficient", "--light-paths", "5", "-o", "x.pfm"][..],
-        &["render", "-r", "8x8", "--memory-efficient", "--max-path-length", "100", "-o", "x.pfm"][..],
+        &[
+            "render",
+            "-r",
+            "8x8",
+            "--radius-mode",
+            "pixel",
+            "--radius-scale",
+            "0",
+            "-o",
+            "x.pfm",
+        ][..],
+        &[
+            "render",
+            "-r",
+            "8x8",
+            "--memory-efficient",
+            "--light-paths",
+            "5",
+            "-o",
+            "x.pfm",
+        ][..],
+        &[
+            "render",
+            "-r",
+            "8x8",
+            "--memory-efficient",
+            "--max-path-length",
+            "100",
+            "-o",
+            "x.pfm",
+        ][..],
     ] {
         let out = run(bad);
         assert_eq!(out.status.code(), Some(2), "{bad:?}");
-        assert_eq!(String::from_utf8_lossy(&out.stderr).lines().count(), 1, "{bad:?}");
+        assert_eq!(
+            String::from_utf8_lossy(&out.stderr).lines().count(),
+            1,
+            "{bad:?}"
+        );
         assert!(!dir.join("x.pfm").exists());
     }
-    let out = run(&["render", "-r", "8x8", "-i", "2", "--radius-mode", "pixel", "--memory-efficient", "-o", "x.pfm"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = run(&[
+        "render",
+        "-r",
+        "8x8",
+        "-i",
+        "2",
+        "--radius-mode",
+        "pixel",
+        "--memory-efficient",
+        "-o",
+        "x.pfm",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(dir.join("x.pfm").is_file());
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -22,11 +22,19 @@ fn settings(mode: RadiusMode, memory_efficient: bool) -> Settings {
 
 fn check(name: &str) {
     let scene = build(name, RES, RES, Projection::Perspective);
-    let reference = render_stats(&scene, Algorithm::Vcm, &settings(RadiusMode::Global, false), 96);
+    let reference = render_stats(
+        &scene,
+        Algorithm::Vcm,
+        &settings(RadiusMode::Global, false),
+        96,
+    );
     for (label, s) in [
         ("pixel radius", settings(RadiusMode::Pixel, false)),
         ("memory-efficient", settings(RadiusMode::Global, true)),
-        ("memory-efficient + pixel radius", settings(RadiusMode::Pixel, true)),
+        (
+            "memory-efficient + pixel radius",
+            settings(RadiusMode::Pixel, true),
+        ),
     ] {
         let st = render_stats(&scene, Algorithm::Vcm, &s, 96);
         assert_means_agree(&format!("{name} {label}"), &st, &reference, 5.0, 0.01);
@@ -38,7 +46,11 @@ fn check(name: &str) {
             &scene,
             Algorithm::Bpm,
             &Settings {
-                light_paths: if s.memory_efficient { None } else { Some(RES * RES) },
+                light_paths: if s.memory_efficient {
+                    None
+                } else {
+                    Some(RES * RES)
+                },
                 ..s.clone()
             },
             96,
@@ -66,9 +78,20 @@ fn memory_efficient_mode_is_deterministic() {
     let scene = build("smallvcm-0", 32, 24, Projection::Perspective);
     let s = settings(RadiusMode::Pixel, true);
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| weld::render::render(&scene, Algorithm::Vcm, &s, weld::render::Budget::Iterations(2), false))
-            .image
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            weld::render::render(
+                &scene,
+                Algorithm::Vcm,
+                &s,
+                weld::render::Budget::Iterations(2),
+                false,
+            )
+        })
+        .image
     };
     assert_eq!(run(1).data, run(2).data);
 }

@@ -105,6 +105,12 @@ fn bucket_of(c: [i32; 3], mask: u64) -> u32 {
     (h.wrapping_add(i64::from(c[0]) as u64) & mask) as u32
 }
 
+/// Buckets for `n` points: a power of two, twice the points, so that on average a query's
+/// eight cells pick up few points of other cells through hash collisions.
+fn bucket_count(n: usize) -> usize {
+    (2 * n.max(1)).next_power_of_two()
+}
+
 /// The query reach for a radius: the float just above the largest `t >= radius` with
 /// `t * t <= radius_sq` (infinite if every float qualifies).
 fn reach_for(radius: f32, radius_sq: f32) -> f32 {
@@ -177,7 +183,7 @@ impl<T: GridPoint> HashGrid<T> {
     /// Builds over `points` (copied, sorted by bucket; stable) for queries of radius up to
     /// `radius`. Same contract as [`HashGrid::build`].
     pub fn from_points(points: &[T], radius: f32) -> HashGrid<T> {
-        let buckets = points.len().max(1).next_power_of_two();
+        let buckets = bucket_count(points.len());
         Self::from_points_with_buckets(points, radius, buckets)
     }
 
@@ -191,10 +197,14 @@ impl<T: GridPoint> HashGrid<T> {
     /// as [`HashGrid::from_points`] over the concatenation.
     pub fn from_chunks<C: AsRef<[T]> + Send + Sync>(chunks: Vec<C>, radius: f32) -> HashGrid<T> {
         let n: usize = chunks.iter().map(|c| c.as_ref().len()).sum();
-        Self::from_chunks_with_buckets(chunks, radius, n.max(1).next_power_of_two())
+        Self::from_chunks_with_buckets(chunks, radius, bucket_count(n))
     }
 
-    fn from_chunks_with_buckets<C: AsRef<[T]> + Send + Sync>(chunks: Vec<C>, radius: f32, buckets: usize) -> HashGrid<T> {
+    fn from_chunks_with_buckets<C: AsRef<[T]> + Send + Sync>(
+        chunks: Vec<C>,
+        radius: f32,
+        buckets: usize,
+    ) -> HashGrid<T> {
         debug_assert!(buckets.is_power_of_two());
         let n: usize = chunks.iter().map(|c| c.as_ref().len()).sum();
         if !(radius > 0.0 && radius.is_finite()) || n == 0 || u32::try_from(n).is_err() {

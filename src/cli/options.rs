@@ -400,7 +400,9 @@ impl RenderArgs {
         };
         if let Some(v) = &self.radius_scale {
             if settings.radius_mode != crate::transport::RadiusMode::Pixel {
-                return Err(Error::usage("--radius-scale: only valid with --radius-mode pixel"));
+                return Err(Error::usage(
+                    "--radius-scale: only valid with --radius-mode pixel",
+                ));
             }
             settings.radius_scale = parse_float("--radius-scale", v, 0.0, 1e6, true)? as f32;
         }

@@ -107,6 +107,9 @@ pub enum Builtin {
     /// A closed box whose walls emit radiance 1 and reflect with albedo 0.5, seen from
     /// inside: every pixel converges to 1 / (1 - 0.5) = 2 (truncated by the path length).
     Furnace,
+    /// The default box with a displaced, finely tessellated sphere (1 036 800 triangles) in
+    /// place of the small spheres: a mesh-heavy scene for benchmarks.
+    BenchMesh,
 }
 
 /// Albedo and emitted radiance of the furnace scene.
@@ -136,6 +139,10 @@ pub fn list() -> Vec<(String, String)> {
         ),
     ];
     v.push((
+        "bench-mesh".into(),
+        "the default box with a displaced sphere of 1 036 800 triangles (benchmarks)".into(),
+    ));
+    v.push((
         "furnace".into(),
         "white furnace: closed emitting box of albedo 0.5, converges to 2 everywhere".into(),
     ));
@@ -146,6 +153,9 @@ pub fn list() -> Vec<(String, String)> {
 pub fn parse_flags(name: &str) -> Result<Builtin> {
     if name == "furnace" {
         return Ok(Builtin::Furnace);
+    }
+    if name == "bench-mesh" {
+        return Ok(Builtin::BenchMesh);
     }
     if name == "cornell" {
         return Ok(Builtin::Cornell(Flags::default_box()));
@@ -192,6 +202,18 @@ pub fn build(name: &str, cam: CameraSettings) -> Result<Scene> {
     match parse_flags(name)? {
         Builtin::Cornell(flags) => build_cornell(name, flags, cam),
         Builtin::Furnace => build_furnace(name, cam),
+        Builtin::BenchMesh => {
+            let mut scene = build_cornell(name, Flags::of(&[Flag::LightCeiling]), cam)?;
+            let mut prims = std::mem::take(&mut scene.primitives);
+            displaced_sphere(&mut prims, Vec3::new(0.0, 0.1, -0.55), 0.7, 720, 720, 0);
+            Scene::new(
+                name.to_string(),
+                prims,
+                scene.materials,
+                scene.lights,
+                scene.camera,
+            )
+        }
     }
 }
 
@@ -357,6 +379,47 @@ fn build_cornell(name: &str, flags: Flags, cam: CameraSettings) -> Result<Scene>
         lights,
         box_camera(cam, focus),
     )
+}
+
+/// Appends a sphere tessellated into `rings` x `segments` quads (two triangles each, wound
+/// outwards), its radius displaced by a few percent in a bumpy pattern.
+fn displaced_sphere(
+    prims: &mut Vec<Primitive>,
+    center: Vec3,
+    radius: f32,
+    rings: u32,
+    segments: u32,
+    material: u32,
+) {
+    let point = |i: u32, j: u32| {
+        let theta = std::f32::consts::PI * i as f32 / rings as f32;
+        let phi = 2.0 * std::f32::consts::PI * j as f32 / segments as f32;
+        let bump = 1.0 + 0.04 * (9.0 * theta).sin() * (11.0 * phi).sin();
+        let d = Vec3::new(
+            theta.sin() * phi.cos(),
+            theta.sin() * phi.sin(),
+            theta.cos(),
+        );
+        center + d * (radius * bump)
+    };
+    prims.reserve((2 * rings * segments) as usize);
+    for i in 0..rings {
+        for j in 0..segments {
+            let (a, b, c, d) = (
+                point(i, j),
+                point(i + 1, j),
+                point(i + 1, j + 1),
+                point(i, j + 1),
+            );
+            for (p, q, r) in [(a, b, c), (a, c, d)] {
+                prims.push(Primitive {
+                    shape: Shape::Triangle { a: p, b: q, c: r },
+                    material,
+                    light: None,
+                });
+            }
+        }
+    }
 }
 
 fn build_furnace(name: &str, cam: CameraSettings) -> Result<Scene> {

@@ -96,13 +96,38 @@ pub struct Contribution<'a> {
     pub camera_path: &'a [PathVertex],
 }
 
+/// Events the walks count for `weld bench`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Event {
+    /// A closest-hit ray was traced.
+    ClosestRay,
+    /// A shadow (any-hit) ray was traced.
+    ShadowRay,
+    /// A light sub-path was traced.
+    LightPath,
+    /// A camera sub-path was traced.
+    CameraPath,
+    /// A light vertex was stored.
+    StoredVertex,
+    /// A range query examined this many merge candidates...
+    MergeCandidates(u32),
+    /// ...and merged with this many.
+    MergeAccepted(u32),
+}
+
 /// Receives contributions. Called from many threads.
 pub trait Observer: Sync {
     /// Whether the walks record their vertices for [`Contribution::light_path`] and
     /// [`Contribution::camera_path`] (slow; for tests).
     const RECORD_PATHS: bool = false;
+    /// Whether the walks report [`Event`]s.
+    const COUNT_EVENTS: bool = false;
 
     fn contribution(&self, c: &Contribution);
+
+    /// Called for each event when [`Observer::COUNT_EVENTS`] is set.
+    #[inline(always)]
+    fn event(&self, _e: Event) {}
 }
 
 /// The observer that ignores everything.

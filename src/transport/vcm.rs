@@ -20,7 +20,9 @@ use crate::math::{pdf_w_to_a, Rgb, Vec2, Vec3};
 use crate::scene::Scene;
 
 use super::mis::{self, MisFactors, SubPathMis};
-use super::observer::{Contribution, NoObserver, Observer, PathVertex, Technique, VertexKind};
+use super::observer::{
+    Contribution, Event, NoObserver, Observer, PathVertex, Technique, VertexKind,
+};
 use super::photon::{CompactVertex, MAX_COMPACT_LENGTH};
 use super::techniques::{EmitterHit, Merging, Techniques};
 use super::{streams, Algorithm, RadiusMode, Settings};
@@ -497,6 +499,9 @@ fn trace_light_path<'s, O: Observer>(
     // Start on a light [tech. rep. (31)-(33), (48)-(50)].
     let (light_id, pick) = scene.pick_light(rng.next_f32());
     let light = &scene.lights[light_id as usize];
+    if O::COUNT_EVENTS {
+        obs.event(Event::LightPath);
+    }
     let u_dir = rng.next_vec2();
     let u_pos = rng.next_vec2();
     let e = light.emit(&scene.sphere, u_dir, u_pos);
@@ -540,6 +545,9 @@ fn trace_light_path<'s, O: Observer>(
         } else {
             Scene::spawn_ray(walk.origin, walk.origin_normal, walk.dir)
         };
+        if O::COUNT_EVENTS {
+            obs.event(Event::ClosestRay);
+        }
         let Some(hit) = scene.intersect(&ray) else {
             break;
         };
@@ -561,6 +569,9 @@ fn trace_light_path<'s, O: Observer>(
 
         if !bsdf.is_delta() {
             if it.techniques.stores_light_vertices() {
+                if O::COUNT_EVENTS {
+                    obs.event(Event::StoredVertex);
+                }
                 vertices.push(LightVertex {
                     position,
                     throughput: walk.throughput,
@@ -575,7 +586,7 @@ fn trace_light_path<'s, O: Observer>(
                 it.techniques.light_to_camera && walk.length + 1 >= settings.min_path_length,
                 splats.as_deref_mut(),
             ) {
-                if let Some((splat, weight)) = connect_to_camera(it, &walk, position, &bsdf) {
+                if let Some((splat, weight)) = connect_to_camera(obs, it, &walk, position, &bsdf) {
                     splats.push(splat);
                     let camera = [camera_vertex(&scene.camera, position)];
                     obs.contribution(&Contribution {
@@ -653,7 +664,8 @@ fn light_normal(light: &crate::light::Light) -> Vec3 {
 
 /// Light vertex to camera (t = 1) [tech. rep. (46), (47)]. Returns the splat and its
 /// weight.
-fn connect_to_camera(
+fn connect_to_camera<O: Observer>(
+    obs: &O,
     it: &Iteration,
     walk: &Walk,
     position: Vec3,
@@ -684,7 +696,14 @@ fn connect_to_camera(
     if contrib == Rgb::ZERO {
         return None;
     }
-    if scene.occluded(position, bsdf.normal(), proj.dir_to_camera, proj.distance) {
+    if counted_occluded(
+        obs,
+        scene,
+        position,
+        bsdf.normal(),
+        proj.dir_to_camera,
+        proj.distance,
+    ) {
         return None;
     }
     Some(((camera.pixel_index(proj.raster) as u32, contrib), w))
@@ -779,6 +798,9 @@ pub fn trace_camera_path<O: Observer>(
     };
     let mut color = Rgb::ZERO;
     let ppm = t.merging == Merging::FirstNonSpecularUnweighted;
+    if O::COUNT_EVENTS {
+        obs.event(Event::CameraPath);
+    }
     // z_0 .. z_{t-1}, recorded for observers that want whole paths.
     let mut history: Vec<PathVertex> = Vec::new();
     if O::RECORD_PATHS {
@@ -820,6 +842,9 @@ pub fn trace_camera_path<O: Observer>(
         } else {
             Scene::spawn_ray(walk.origin, walk.origin_normal, walk.dir)
         };
+        if O::COUNT_EVENTS {
+            obs.event(Event::ClosestRay);
+        }
         let Some(hit) = scene.intersect(&ray) else {
             // The environment light: s = 0 in solid-angle measure [tech. rep. 5.1].
             if let Some(bg) = scene.background {
@@ -896,7 +921,7 @@ pub fn trace_camera_path<O: Observer>(
         if !bsdf.is_delta() {
             // s = 1: next event estimation.
             if t.next_event && walk.length + 1 >= settings.min_path_length {
-                if let Some((w, c, y0)) = next_event(it, f, &walk, position, &bsdf, &mut rng) {
+                if let Some((w, c, y0)) = next_event(obs, it, f, &walk, position, &bsdf, &mut rng) {
                     let value = walk.throughput * c;
                     color += value;
                     report(
@@ -920,7 +945,7 @@ pub fn trace_camera_path<O: Observer>(
                     if total > settings.max_path_length {
                         break;
                     }
-                    if let Some((w, c)) = connect(it, f, &walk, position, &bsdf, lv) {
+                    if let Some((w, c)) = connect(obs, it, f, &walk, position, &bsdf, lv) {
                         let value = walk.throughput * lv.throughput * c;
                         color += value;
                         report(
@@ -939,7 +964,9 @@ pub fn trace_camera_path<O: Observer>(
             match merge_source {
                 Some(MergeSource::Full(grid, pass)) => {
                     let mut sum = Rgb::ZERO;
-                    grid.query_within(position, radius, |lv| {
+                    let mut accepted = 0u32;
+                    let examined = grid.query_within(position, radius, |lv| {
+                        accepted += 1;
                         if let Some((w, c)) = merge(it, f, &walk, &bsdf, lv) {
                             sum += c;
                             let value = walk.throughput * c * f.vm_normalization;
@@ -948,9 +975,21 @@ pub fn trace_camera_path<O: Observer>(
                             } else {
                                 &[]
                             };
-                            report(Technique::Merge, lv.length + 1, walk.length + 1, w, value, recorded, &history);
+                            report(
+                                Technique::Merge,
+                                lv.length + 1,
+                                walk.length + 1,
+                                w,
+                                value,
+                                recorded,
+                                &history,
+                            );
                         }
                     });
+                    if O::COUNT_EVENTS {
+                        obs.event(Event::MergeCandidates(examined as u32));
+                        obs.event(Event::MergeAccepted(accepted));
+                    }
                     color += walk.throughput * sum * f.vm_normalization;
                 }
                 Some(MergeSource::Compact(grid)) => {
@@ -1036,7 +1075,8 @@ fn emitter_contribution(
 
 /// s = 1: next event estimation [tech. rep. (44), (45)]. Returns the weight, the weighted
 /// contribution without the camera throughput, and the light vertex y_0.
-fn next_event(
+fn next_event<O: Observer>(
+    obs: &O,
     it: &Iteration,
     f: &MisFactors,
     walk: &Walk,
@@ -1070,7 +1110,14 @@ fn next_event(
     );
     let contrib = ill.radiance * e.f * (w * e.cos_gen / (pick * ill.direct_pdf_w));
     if contrib == Rgb::ZERO
-        || scene.occluded(position, bsdf.normal(), ill.dir_to_light, ill.distance)
+        || counted_occluded(
+            obs,
+            scene,
+            position,
+            bsdf.normal(),
+            ill.dir_to_light,
+            ill.distance,
+        )
     {
         return None;
     }
@@ -1093,7 +1140,8 @@ fn next_event(
 /// s > 1, t > 1: connects camera vertex `position` to light vertex `lv`
 /// [tech. rep. (40), (41)]. Returns the weight and the weighted contribution without the
 /// two throughputs.
-fn connect(
+fn connect<O: Observer>(
+    obs: &O,
     it: &Iteration,
     f: &MisFactors,
     walk: &Walk,
@@ -1125,7 +1173,7 @@ fn connect(
     );
     let g = le.cos_gen * ce.cos_gen / dist2;
     let contrib = ce.f * le.f * (w * g);
-    if contrib == Rgb::ZERO || it.scene.occluded(position, bsdf.normal(), dir, dist) {
+    if contrib == Rgb::ZERO || counted_occluded(obs, it.scene, position, bsdf.normal(), dir, dist) {
         return None;
     }
     Some((w, contrib))
@@ -1275,4 +1323,20 @@ fn merge(
         1.0
     };
     Some((w, e.f * lv.throughput() * w))
+}
+
+/// [`Scene::occluded`], counted for observers that count events.
+#[inline(always)]
+fn counted_occluded<O: Observer>(
+    obs: &O,
+    scene: &Scene,
+    p: Vec3,
+    n: Vec3,
+    dir: Vec3,
+    distance: f32,
+) -> bool {
+    if O::COUNT_EVENTS {
+        obs.event(Event::ShadowRay);
+    }
+    scene.occluded(p, n, dir, distance)
 }
