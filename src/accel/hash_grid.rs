@@ -223,7 +223,7 @@ impl<T: GridPoint> HashGrid<T> {
             }
         };
         let ids: Vec<Vec<u32>> = chunks
-            .iter()
+            .par_iter()
             .map(|c| {
                 let c = c.as_ref();
                 if c.len() >= PAR_THRESHOLD {

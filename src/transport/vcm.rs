@@ -78,10 +78,10 @@ pub struct Iteration<'s> {
 /// Contributions of one light-to-camera connection, to be added to a pixel.
 pub type Splat = (u32, Rgb);
 
-/// The light pass's output.
-pub struct LightPass<'s> {
+/// The light sub-paths of one parallel task ([`LIGHT_CHUNK`] consecutive paths).
+pub struct LightChunk<'s> {
     pub vertices: Vec<LightVertex<'s>>,
-    /// `path_ends[i]`: one past the last vertex of light sub-path i in `vertices`.
+    /// `path_ends[i]`: one past the last vertex of the chunk's i-th light sub-path.
     pub path_ends: Vec<u32>,
     pub splats: Vec<Splat>,
     /// Every vertex of every light sub-path, y_0 first (only when an observer records
@@ -89,19 +89,41 @@ pub struct LightPass<'s> {
     pub histories: Vec<Vec<PathVertex>>,
 }
 
-impl LightPass<'_> {
-    fn empty() -> Self {
-        LightPass {
-            vertices: Vec::new(),
-            path_ends: Vec::new(),
-            splats: Vec::new(),
-            histories: Vec::new(),
-        }
+/// The light pass's output, kept in the chunks the tasks produced (no serial copy).
+pub struct LightPass<'s> {
+    pub chunks: Vec<LightChunk<'s>>,
+    /// Global index of each chunk's first vertex.
+    offsets: Vec<u32>,
+}
+
+impl<'s> LightPass<'s> {
+    /// The stored vertices of light sub-path `p`.
+    pub fn path(&self, p: usize) -> &[LightVertex<'s>] {
+        let c = &self.chunks[p / LIGHT_CHUNK as usize];
+        let local = p % LIGHT_CHUNK as usize;
+        let start = if local == 0 {
+            0
+        } else {
+            c.path_ends[local - 1] as usize
+        };
+        &c.vertices[start..c.path_ends[local] as usize]
+    }
+
+    /// Vertex number `global` in path order.
+    pub fn vertex(&self, global: u32) -> &LightVertex<'s> {
+        let c = self.offsets.partition_point(|&o| o <= global) - 1;
+        &self.chunks[c].vertices[(global - self.offsets[c]) as usize]
+    }
+
+    /// All stored vertices in path order.
+    pub fn vertices(&self) -> impl Iterator<Item = &LightVertex<'s>> {
+        self.chunks.iter().flat_map(|c| c.vertices.iter())
     }
 
     /// The recorded light sub-path up to and including stored vertex `lv`.
     fn history(&self, lv: &LightVertex) -> &[PathVertex] {
-        match self.histories.get(lv.path as usize) {
+        let c = &self.chunks[(lv.path / LIGHT_CHUNK) as usize];
+        match c.histories.get((lv.path % LIGHT_CHUNK) as usize) {
             Some(h) => &h[..=lv.depth as usize],
             None => &[],
         }
@@ -333,14 +355,19 @@ fn two_stage_iteration<O: Observer>(it: &Iteration, pixels: &mut [Rgb], obs: &O)
     let light = trace_light_paths(it, obs);
     let grid = if it.techniques.merging != Merging::Off {
         // Merging reads compact copies sorted by cell, not the vertices with their BSDFs.
-        let records: Vec<MergeRecord> = light
-            .vertices
+        let records: Vec<Vec<MergeRecord>> = light
+            .chunks
             .par_iter()
-            .enumerate()
-            .with_min_len(4096)
-            .map(|(i, v)| MergeRecord::new(v, i as u32))
+            .zip(light.offsets.par_iter())
+            .map(|(c, &offset)| {
+                c.vertices
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| MergeRecord::new(v, offset + i as u32))
+                    .collect()
+            })
             .collect();
-        Some(HashGrid::from_chunks(vec![records], it.max_radius))
+        Some(HashGrid::from_chunks(records, it.max_radius))
     } else {
         None
     };
@@ -350,28 +377,17 @@ fn two_stage_iteration<O: Observer>(it: &Iteration, pixels: &mut [Rgb], obs: &O)
             for (x, px) in row.iter_mut().enumerate() {
                 let index = (y * w + x) as u32;
                 let p = (index % it.n_light) as usize;
-                let start = if p == 0 {
-                    0
-                } else {
-                    light.path_ends[p - 1] as usize
-                };
-                let end = light.path_ends[p] as usize;
                 let merge = grid.as_ref().map(|g| MergeSource::Full(g, &light));
-                *px = trace_camera_path(
-                    it,
-                    &light.vertices[start..end],
-                    Some(&light),
-                    merge,
-                    index,
-                    obs,
-                );
+                *px = trace_camera_path(it, light.path(p), Some(&light), merge, index, obs);
             }
         });
     } else {
         pixels.fill(Rgb::ZERO);
     }
-    for &(p, c) in &light.splats {
-        pixels[p as usize] += c;
+    for c in &light.chunks {
+        for &(p, v) in &c.splats {
+            pixels[p as usize] += v;
+        }
     }
 }
 
@@ -440,10 +456,15 @@ const LIGHT_CHUNK: u32 = 256;
 /// Stage 1: traces all light sub-paths [tech. rep. 2.3].
 pub fn trace_light_paths<'s, O: Observer>(it: &Iteration<'s>, obs: &O) -> LightPass<'s> {
     let chunks: Vec<u32> = (0..it.n_light.div_ceil(LIGHT_CHUNK)).collect();
-    let parts: Vec<LightPass<'s>> = chunks
+    let parts: Vec<LightChunk<'s>> = chunks
         .par_iter()
         .map(|&c| {
-            let mut part = LightPass::empty();
+            let mut part = LightChunk {
+                vertices: Vec::new(),
+                path_ends: Vec::new(),
+                splats: Vec::new(),
+                histories: Vec::new(),
+            };
             let end = ((c + 1) * LIGHT_CHUNK).min(it.n_light);
             let mut history = Vec::new();
             for i in c * LIGHT_CHUNK..end {
@@ -465,19 +486,16 @@ pub fn trace_light_paths<'s, O: Observer>(it: &Iteration<'s>, obs: &O) -> LightP
             part
         })
         .collect();
-    let total: usize = parts.iter().map(|p| p.vertices.len()).sum();
-    let mut out = LightPass::empty();
-    out.vertices.reserve(total);
-    out.path_ends.reserve(it.n_light as usize);
-    for part in parts {
-        let base = out.vertices.len() as u32;
-        out.path_ends
-            .extend(part.path_ends.iter().map(|e| e + base));
-        out.vertices.extend(part.vertices);
-        out.splats.extend(part.splats);
-        out.histories.extend(part.histories);
+    let mut offsets = Vec::with_capacity(parts.len());
+    let mut total = 0u32;
+    for p in &parts {
+        offsets.push(total);
+        total += p.vertices.len() as u32;
     }
-    out
+    LightPass {
+        chunks: parts,
+        offsets,
+    }
 }
 
 /// Traces light sub-path `index`, appending its stored vertices and camera splats (and,
@@ -971,7 +989,7 @@ pub fn trace_camera_path<O: Observer>(
                             sum += c;
                             let value = walk.throughput * c * f.vm_normalization;
                             let recorded = if O::RECORD_PATHS {
-                                pass.history(&pass.vertices[lv.vertex as usize])
+                                pass.history(pass.vertex(lv.vertex))
                             } else {
                                 &[]
                             };
