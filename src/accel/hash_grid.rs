@@ -235,12 +235,35 @@ impl<T: GridPoint> HashGrid<T> {
             .collect();
 
         // Counting sort. Count bucket b into starts[b + 1] and prefix-sum, so that starts[b]
-        // is where bucket b begins; scatter in original-index order (stable) using starts[b]
-        // as the cursor, which leaves starts[b] at the beginning of bucket b + 1; shift back.
+        // is where bucket b begins; scatter in original-index order (stable) with a copy of
+        // starts as the cursors. Large inputs are counted and scattered in parallel, each task owning a range of
+        // buckets and scanning the input in order: the result is the same for any number
+        // of tasks.
+        let tasks = if n >= PAR_THRESHOLD {
+            rayon::current_num_threads().clamp(1, 64)
+        } else {
+            1
+        };
+        let ranges: Vec<(usize, usize)> = (0..tasks)
+            .map(|k| (k * buckets / tasks, (k + 1) * buckets / tasks))
+            .collect();
         let mut starts = vec![0u32; buckets + 1];
-        for &b in ids.iter().flatten() {
-            if b != u32::MAX {
-                starts[b as usize + 1] += 1;
+        {
+            let counts: Vec<Vec<u32>> = ranges
+                .par_iter()
+                .map(|&(lo, hi)| {
+                    let mut c = vec![0u32; hi - lo];
+                    for &b in ids.iter().flatten() {
+                        let b = b as usize;
+                        if b >= lo && b < hi {
+                            c[b - lo] += 1;
+                        }
+                    }
+                    c
+                })
+                .collect();
+            for (&(lo, _), c) in ranges.iter().zip(&counts) {
+                starts[lo + 1..lo + 1 + c.len()].copy_from_slice(c);
             }
         }
         for b in 1..=buckets {
@@ -248,22 +271,32 @@ impl<T: GridPoint> HashGrid<T> {
         }
         let stored = starts[buckets] as usize;
         let mut entries: Vec<T> = Vec::with_capacity(stored);
-        let spare = entries.spare_capacity_mut();
-        for (chunk, ids) in chunks.into_iter().zip(ids) {
-            for (point, &b) in chunk.as_ref().iter().zip(&ids) {
-                if b != u32::MAX {
-                    let cursor = &mut starts[b as usize];
-                    spare[*cursor as usize].write(*point);
-                    *cursor += 1;
+        /// The output array, written by several tasks at disjoint slots.
+        struct Out<T>(*mut std::mem::MaybeUninit<T>);
+        // SAFETY: tasks write disjoint slots (each owns a range of buckets, and the prefix
+        // sums give every bucket its own slots).
+        unsafe impl<T> Send for Out<T> {}
+        unsafe impl<T> Sync for Out<T> {}
+        let out = Out(entries.spare_capacity_mut().as_mut_ptr());
+        let out = &out;
+        let starts_ref = &starts;
+        ranges.par_iter().for_each(|&(lo, hi)| {
+            let mut cursor: Vec<u32> = starts_ref[lo..hi].to_vec();
+            for (chunk, ids) in chunks.iter().zip(&ids) {
+                for (point, &b) in chunk.as_ref().iter().zip(ids) {
+                    let b = b as usize;
+                    if b >= lo && b < hi {
+                        let slot = cursor[b - lo] as usize;
+                        // SAFETY: slot < stored, and only this task writes bucket b's slots.
+                        unsafe { (*out.0.add(slot)).write(*point) };
+                        cursor[b - lo] += 1;
+                    }
                 }
             }
-            // the chunk is dropped here, before the next one is moved
-        }
-        // SAFETY: the counting sort wrote every slot 0..stored exactly once (the prefix sums
-        // give each finite point its own slot).
+        });
+        drop(chunks);
+        // SAFETY: the counting sort wrote every slot 0..stored exactly once.
         unsafe { entries.set_len(stored) };
-        starts.copy_within(0..buckets, 1);
-        starts[0] = 0;
 
         HashGrid {
             radius,
