@@ -554,4 +554,42 @@ mod tests {
             assert!(parse_flags(n).is_err(), "{n}");
         }
     }
+
+    #[test]
+    fn no_leaks_or_self_occlusion_at_box_edges_and_corners() {
+        // Points on the furnace's walls within 1e-4 .. 1e-2 of an edge or a corner: rays
+        // leaving them into the box always hit a wall (nothing leaks through the seams),
+        // and two such points on neighbouring walls see each other (no false occlusion).
+        use crate::math::rng::Rng;
+        use crate::math::sampling::cos_hemisphere;
+        use crate::math::Frame;
+        let s = build("furnace", settings()).unwrap();
+        let mut rng = Rng::new(11, 0, 0);
+        let near = |rng: &mut Rng| 1.0 - 10f32.powf(-4.0 + 2.0 * rng.next_f32());
+        for _ in 0..20_000 {
+            // a point near the edge x = +1, z = -1 (floor side) or near the corner
+            let on_floor = rng.next_f32() < 0.5;
+            let corner = rng.next_f32() < 0.3;
+            let along = if corner { near(&mut rng) } else { 2.0 * rng.next_f32() - 1.0 };
+            let (p, n) = if on_floor {
+                (Vec3::new(near(&mut rng), along, -1.0), Vec3::Z)
+            } else {
+                (Vec3::new(1.0, along, -near(&mut rng)), -Vec3::X)
+            };
+            let d = Frame::from_z(n).to_world(cos_hemisphere(rng.next_vec2()).0);
+            let ray = Scene::spawn_ray(p, n, d);
+            assert!(s.intersect(&ray).is_some(), "ray from {p:?} along {d:?} escaped the box");
+            // a point on the other wall near the same edge
+            let q = if on_floor {
+                Vec3::new(1.0, along, -near(&mut rng))
+            } else {
+                Vec3::new(near(&mut rng), along, -1.0)
+            };
+            let to_q = q - p;
+            let dist = to_q.length();
+            if n.dot(to_q) > 1e-3 * dist {
+                assert!(!s.occluded(p, n, to_q / dist, dist), "{p:?} and {q:?} do not see each other");
+            }
+        }
+    }
 }
