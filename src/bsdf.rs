@@ -1,5 +1,6 @@
 //! Materials and their BSDFs: Lambert, energy-normalised Phong, mirror, Fresnel glass,
-//! and mixtures of them (as `../shared/specs/cornell-box.md` defines them).
+//! and mixtures of them (as `../shared/specs/cornell-box.md` defines them), plus
+//! microfacet BSDFs (rough conductor, rough plastic, rough dielectric; see [`Microfacet`]).
 //!
 //! A [`Bsdf`] is a material seen at one surface point from one fixed direction. The
 //! *fixed* direction is the one the walk arrived from (towards the camera on camera
@@ -13,9 +14,33 @@
 //! - delta (specular) lobes are never returned by `evaluate`/`pdf`; `sample` returns
 //!   them with pdf = selection probability and `f` pre-divided by the cosine, so that
 //!   `f * cos / pdf` is the lobe's weight.
+//!
+//! Lobe selection probabilities depend on the fixed direction (through Fresnel terms);
+//! `pdf_rev_w` uses the probabilities of the BSDF seen from the generated direction, so
+//! that `pdf_rev_w(a -> b)` equals `pdf_fwd_w(b -> a)` exactly as MIS needs.
+//!
+//! Microfacet BSDFs (Walter et al. 2007, isotropic GGX or Beckmann, Smith shadowing, the
+//! half vector sampled with density D(m) |m.n|; no visible-normal sampling): one non-delta
+//! lobe, [`Lobe::Glossy`].
+//! - Conductor: `f = specular F_conductor(i.m) D G / (4 |i.n| |o.n|)`, unpolarised
+//!   conductor Fresnel with complex index `eta + i k` per RGB channel. Front side only
+//!   (both sides when `two_sided`).
+//! - Plastic: the dielectric-Fresnel microfacet coat plus the Lambertian base
+//!   `diffuse (1 - F(cos_fix)) (1 - F(cos_gen)) / pi` (smooth Fresnel at the macro
+//!   normal for both directions, so that the BSDF stays reciprocal; internal reflections
+//!   and the 1/eta^2 of Mitsuba's `roughplastic` are dropped). Front side only.
+//! - Dielectric: reflection and refraction through the microfacets from both sides; the
+//!   refracted value is the flux-conserving (adjoint) form for `Transport::Importance` and
+//!   that form times (n_fixed / n_generated)^2 for `Transport::Radiance`, as for smooth
+//!   glass.
+//! Lobe selection by luminance albedo: conductor `lum(specular F_c(cos_fix))`, plastic
+//! coat `lum(specular) F(cos_fix)` and base `lum(diffuse) (1 - F(cos_fix))`, dielectric
+//! `lum(specular) F(cos_fix) + 1 - F(cos_fix)`. Russian roulette keeps the spec's rule with
+//! the microfacet reflectance treated like the mirror term (`specular F(cos_fix)`, and
+//! `1 - F(cos_fix)` for the dielectric's transmission like smooth glass).
 
 use crate::math::sampling::{cos_hemisphere, power_cos_hemisphere};
-use crate::math::{luminance, max_channel, Frame, Rgb, Vec3, EPS_COSINE, INV_PI};
+use crate::math::{luminance, max_channel, Frame, Rgb, Vec3, EPS_COSINE, INV_PI, PI};
 
 /// Dot products below this between the Phong lobe axis and a direction count as zero.
 const EPS_PHONG: f32 = 1e-3;
@@ -37,6 +62,264 @@ pub struct Material {
     /// Diffuse and Phong parts reflect on both sides (Mitsuba's `twosided`); otherwise only
     /// on the side the geometric normal points to.
     pub two_sided: bool,
+    /// A microfacet part (the [`Lobe::Glossy`] lobe); for `MicrofacetKind::Plastic` it also
+    /// weights `diffuse` by the coat's Fresnel transmission.
+    pub rough: Option<Microfacet>,
+}
+
+/// Microfacet normal distributions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Distribution {
+    Ggx,
+    Beckmann,
+}
+
+/// What the microfacets are made of.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MicrofacetKind {
+    /// A metal with complex index of refraction `eta + i k` per channel (relative to the
+    /// outside).
+    Conductor { eta: Rgb, k: Rgb },
+    /// A dielectric coat (index `ior` inside, 1 outside) over the material's diffuse part;
+    /// reflection only.
+    Plastic { ior: f32 },
+    /// A rough dielectric interface (index `ior` inside, 1 outside): reflection and
+    /// refraction.
+    Dielectric { ior: f32 },
+}
+
+/// An isotropic microfacet BSDF part.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Microfacet {
+    pub distribution: Distribution,
+    /// Roughness (the distribution's width parameter).
+    pub alpha: f32,
+    pub kind: MicrofacetKind,
+    /// Weight of the microfacet reflection.
+    pub specular: Rgb,
+}
+
+impl Microfacet {
+    /// The distribution of normals D(m) for the local normal `m` (m.z > 0).
+    fn d(&self, m: Vec3) -> f32 {
+        let c2 = m.z * m.z;
+        if m.z <= 0.0 || c2 <= 0.0 {
+            return 0.0;
+        }
+        // sin^2 from the tangential components: no cancellation near the normal.
+        let s2 = m.x * m.x + m.y * m.y;
+        let a2 = self.alpha * self.alpha;
+        match self.distribution {
+            Distribution::Beckmann => (-s2 / (c2 * a2)).exp() / (PI * a2 * c2 * c2),
+            Distribution::Ggx => {
+                let t = c2 * a2 + s2;
+                a2 / (PI * t * t)
+            }
+        }
+    }
+
+    /// Smith's monodirectional shadowing for direction `v` and microfacet normal `m`.
+    fn g1(&self, v: Vec3, m: Vec3) -> f32 {
+        if v.dot(m) * v.z <= 0.0 {
+            return 0.0;
+        }
+        let tan2 = (v.x * v.x + v.y * v.y) / (v.z * v.z);
+        if tan2 == 0.0 {
+            return 1.0;
+        }
+        match self.distribution {
+            Distribution::Beckmann => {
+                let a = 1.0 / (self.alpha * tan2.sqrt());
+                if a >= 1.6 {
+                    1.0
+                } else {
+                    (3.535 * a + 2.181 * a * a) / (1.0 + 2.276 * a + 2.577 * a * a)
+                }
+            }
+            Distribution::Ggx => 2.0 / (1.0 + (1.0 + self.alpha * self.alpha * tan2).sqrt()),
+        }
+    }
+
+    /// Samples a microfacet normal (m.z > 0) with density D(m) m.z.
+    fn sample_normal(&self, u: glam::Vec2) -> Vec3 {
+        let a2 = self.alpha * self.alpha;
+        let tan2 = match self.distribution {
+            Distribution::Beckmann => -a2 * (1.0 - u.x).max(1e-30).ln(),
+            Distribution::Ggx => a2 * u.x / (1.0 - u.x).max(1e-30),
+        };
+        let cos = 1.0 / (1.0 + tan2).sqrt();
+        let sin = (1.0 - cos * cos).max(0.0).sqrt();
+        let phi = 2.0 * PI * u.y;
+        Vec3::new(sin * phi.cos(), sin * phi.sin(), cos)
+    }
+
+    /// Index ratio n_generated / n_fixed for a dielectric pair, fixed direction `fix`.
+    fn eta_ratio(ior: f32, fix: Vec3) -> f32 {
+        if fix.z >= 0.0 {
+            ior
+        } else {
+            1.0 / ior
+        }
+    }
+
+    /// Fresnel reflectance of the microfacet `m` (m.z > 0 side irrelevant) between local
+    /// directions `a` and `b` of a dielectric with index `ior` inside: computed from the
+    /// outside direction of the pair, so that it is the same bits whichever is fixed.
+    fn fresnel_pair(ior: f32, a: Vec3, b: Vec3, m: Vec3) -> f32 {
+        let v = if a.z >= 0.0 || b.z < 0.0 { a } else { b };
+        // Orient m to the side of the macro normal; the cosine's sign says the side of v.
+        let m = if m.z < 0.0 { -m } else { m };
+        let c = v.dot(m);
+        let c = if v.z >= 0.0 { c.abs() } else { -c.abs() };
+        fresnel_dielectric(c, Some(ior))
+    }
+
+    /// Value (cosine excluded) and solid-angle pdf (without lobe selection) of generating
+    /// `gen` from `fix` (local directions). Any sides: reflection pairs on the front only
+    /// for conductors and plastics.
+    fn eval(&self, fix: Vec3, gen: Vec3, transport: Transport) -> (Rgb, f32) {
+        let zero = (Rgb::ZERO, 0.0);
+        if fix.z.abs() < EPS_COSINE || gen.z.abs() < EPS_COSINE {
+            return zero;
+        }
+        let ior = match self.kind {
+            MicrofacetKind::Conductor { .. } | MicrofacetKind::Plastic { .. } => {
+                if fix.z < 0.0 || gen.z < 0.0 {
+                    return zero;
+                }
+                None
+            }
+            MicrofacetKind::Dielectric { ior } => Some(ior),
+        };
+        // Work where the fixed direction is on the positive side.
+        let (x, g) = if fix.z < 0.0 {
+            (-fix, -gen)
+        } else {
+            (fix, gen)
+        };
+        if g.z > 0.0 {
+            // Reflection.
+            let h = (x + g).normalize();
+            let xh = x.dot(h);
+            if !(xh > 0.0) || !(h.z > 0.0) {
+                return zero;
+            }
+            let dg = self.d(h) * self.g1(x, h) * self.g1(g, h);
+            let (fres, sel) = match self.kind {
+                MicrofacetKind::Conductor { eta, k } => (
+                    Rgb::new(
+                        fresnel_conductor(xh, eta.x, k.x),
+                        fresnel_conductor(xh, eta.y, k.y),
+                        fresnel_conductor(xh, eta.z, k.z),
+                    ),
+                    1.0,
+                ),
+                MicrofacetKind::Plastic { ior } => {
+                    let f = fresnel_dielectric(xh, Some(ior));
+                    (Rgb::splat(f), 1.0)
+                }
+                MicrofacetKind::Dielectric { ior } => {
+                    // The mean of the two (equal) cosines, so that both orders give the
+                    // same bits (F is steep near the critical angle).
+                    let c = 0.5 * (xh + g.dot(h));
+                    let c = if fix.z >= 0.0 { c } else { -c };
+                    let f = fresnel_dielectric(c, Some(ior));
+                    (Rgb::splat(f), f)
+                }
+            };
+            let f = self.specular * fres * (dg / (4.0 * x.z * g.z));
+            let pdf = sel * self.d(h) * h.z / (4.0 * xh);
+            (f, pdf)
+        } else {
+            // Refraction (dielectric only).
+            let Some(ior) = ior else { return zero };
+            let eta = Self::eta_ratio(ior, fix);
+            let mut h = -(x + eta * g);
+            let len = h.length();
+            if !(len > 0.0) {
+                return zero;
+            }
+            h /= len;
+            if h.z < 0.0 {
+                h = -h;
+            }
+            let (xh, gh) = (x.dot(h), g.dot(h));
+            if !(xh > 0.0) || !(gh < 0.0) {
+                return zero;
+            }
+            let t = 1.0 - Self::fresnel_pair(ior, fix, gen, h);
+            let d = self.d(h);
+            let denom = xh + eta * gh;
+            let denom2 = denom * denom;
+            if !(denom2 > 0.0) {
+                return zero;
+            }
+            let g2 = self.g1(x, h) * self.g1(g, h);
+            // Radiance form (n_fixed = 1, n_generated = eta).
+            let k = xh * (-gh) * t * g2 * d / (x.z * (-g.z) * denom2);
+            let f = match transport {
+                Transport::Radiance => k,
+                Transport::Importance => k * eta * eta,
+            };
+            let pdf = t * d * h.z * eta * eta * (-gh) / denom2;
+            (Rgb::splat(f), pdf)
+        }
+    }
+
+    /// Samples a generated local direction from `fix`; `sel` in [0, 1) chooses reflection
+    /// or refraction for dielectrics.
+    fn sample(&self, fix: Vec3, u: glam::Vec2, sel: f32) -> Option<Vec3> {
+        let flip = fix.z < 0.0;
+        let x = if flip { -fix } else { fix };
+        let m = self.sample_normal(u);
+        let c = x.dot(m);
+        if !(c > 0.0) {
+            return None;
+        }
+        // Mirror about m; a reflection must stay on the fixed direction's side.
+        let reflect = |x: Vec3| {
+            let g = 2.0 * c * m - x;
+            if g.z > 0.0 {
+                Some(g)
+            } else {
+                None
+            }
+        };
+        let g = match self.kind {
+            MicrofacetKind::Conductor { .. } | MicrofacetKind::Plastic { .. } => {
+                if flip {
+                    return None;
+                }
+                reflect(x)?
+            }
+            MicrofacetKind::Dielectric { ior } => {
+                let eta = Self::eta_ratio(ior, fix);
+                let f = fresnel_dielectric(c, Some(eta));
+                if sel < f {
+                    reflect(x)?
+                } else {
+                    // Refraction into the other side: n_x / n_g = 1 / eta.
+                    let e = 1.0 / eta;
+                    let k = 1.0 - e * e * (1.0 - c * c);
+                    if k < 0.0 {
+                        return None;
+                    }
+                    let g = (e * c - k.sqrt()) * m - e * x;
+                    if g.z >= 0.0 {
+                        return None;
+                    }
+                    g
+                }
+            }
+        };
+
+        let g = g.normalize();
+        if flip {
+            Some(-g)
+        } else {
+            Some(g)
+        }
+    }
 }
 
 impl Material {
@@ -48,6 +331,7 @@ impl Material {
             mirror: Rgb::ZERO,
             ior: None,
             two_sided: false,
+            rough: None,
         }
     }
 
@@ -79,6 +363,68 @@ impl Material {
     pub fn black() -> Material {
         Material::lambert(Rgb::ZERO)
     }
+
+    /// A rough conductor with complex index `eta + i k` (relative to the outside).
+    pub fn rough_conductor(distribution: Distribution, alpha: f32, eta: Rgb, k: Rgb) -> Material {
+        Material {
+            rough: Some(Microfacet {
+                distribution,
+                alpha,
+                kind: MicrofacetKind::Conductor { eta, k },
+                specular: Rgb::ONE,
+            }),
+            ..Material::black()
+        }
+    }
+
+    /// A rough plastic: Lambertian base `diffuse` under a rough dielectric coat.
+    pub fn rough_plastic(
+        distribution: Distribution,
+        alpha: f32,
+        ior: f32,
+        diffuse: Rgb,
+    ) -> Material {
+        Material {
+            rough: Some(Microfacet {
+                distribution,
+                alpha,
+                kind: MicrofacetKind::Plastic { ior },
+                specular: Rgb::ONE,
+            }),
+            ..Material::lambert(diffuse)
+        }
+    }
+
+    /// A rough dielectric interface with index `ior` inside.
+    pub fn rough_dielectric(distribution: Distribution, alpha: f32, ior: f32) -> Material {
+        Material {
+            rough: Some(Microfacet {
+                distribution,
+                alpha,
+                kind: MicrofacetKind::Dielectric { ior },
+                specular: Rgb::ONE,
+            }),
+            ..Material::black()
+        }
+    }
+
+    /// True when lobe selection depends on the fixed direction (Fresnel terms).
+    #[inline]
+    fn direction_dependent(&self) -> bool {
+        self.ior.is_some() || self.rough.is_some()
+    }
+
+    /// True when non-delta lobes also transmit (a rough dielectric).
+    #[inline]
+    fn rough_transmits(&self) -> bool {
+        matches!(
+            self.rough,
+            Some(Microfacet {
+                kind: MicrofacetKind::Dielectric { .. },
+                ..
+            })
+        )
+    }
 }
 
 /// The scattering components of a material.
@@ -86,6 +432,8 @@ impl Material {
 pub enum Lobe {
     Diffuse,
     Phong,
+    /// The microfacet lobe (reflection, and refraction for rough dielectrics).
+    Glossy,
     Reflect,
     Refract,
 }
@@ -95,7 +443,7 @@ impl Lobe {
     #[inline]
     pub fn is_delta(self) -> bool {
         match self {
-            Lobe::Diffuse | Lobe::Phong => false,
+            Lobe::Diffuse | Lobe::Phong | Lobe::Glossy => false,
             Lobe::Reflect | Lobe::Refract => true,
         }
     }
@@ -110,13 +458,101 @@ pub enum Transport {
     Importance,
 }
 
-/// Selection probabilities of the four lobes (sum to 1 unless the material is black).
+/// Selection probabilities of the lobes (sum to 1 unless the material is black).
 #[derive(Clone, Copy, Debug, Default)]
 struct LobeProbs {
     diffuse: f32,
     phong: f32,
+    glossy: f32,
     reflect: f32,
     refract: f32,
+}
+
+/// What depends on the fixed direction only: lobe selection, Fresnel terms, roulette.
+#[derive(Clone, Copy, Debug, Default)]
+struct DirTerms {
+    probs: LobeProbs,
+    /// Fresnel reflectance of the smooth dielectric (1 without an index of refraction).
+    fresnel: f32,
+    /// Transmission 1 - F of a rough plastic's coat at the macro normal (1 otherwise).
+    coat: f32,
+    continuation: f32,
+}
+
+impl DirTerms {
+    /// The terms for a fixed direction with local cosine `cos` (signed).
+    fn new(material: &Material, cos: f32) -> DirTerms {
+        let fresnel = fresnel_dielectric(cos, material.ior);
+        let mut coat = 1.0;
+        let mut glossy_reflect = Rgb::ZERO;
+        let mut glossy_transmit = 0.0;
+        if let Some(mf) = &material.rough {
+            let c = cos.abs();
+            match mf.kind {
+                MicrofacetKind::Conductor { eta, k } => {
+                    glossy_reflect = mf.specular
+                        * Rgb::new(
+                            fresnel_conductor(c, eta.x, k.x),
+                            fresnel_conductor(c, eta.y, k.y),
+                            fresnel_conductor(c, eta.z, k.z),
+                        );
+                }
+                MicrofacetKind::Plastic { ior } => {
+                    let f = fresnel_dielectric(c, Some(ior));
+                    glossy_reflect = mf.specular * f;
+                    coat = 1.0 - f;
+                }
+                MicrofacetKind::Dielectric { ior } => {
+                    let f = fresnel_dielectric(cos, Some(ior));
+                    glossy_reflect = mf.specular * f;
+                    glossy_transmit = 1.0 - f;
+                }
+            }
+        }
+        let albedo_diffuse = luminance(material.diffuse) * coat;
+        let albedo_phong = luminance(material.phong);
+        let albedo_glossy = luminance(glossy_reflect) + glossy_transmit;
+        let albedo_reflect = fresnel * luminance(material.mirror);
+        let albedo_refract = if material.ior.is_some() {
+            1.0 - fresnel
+        } else {
+            0.0
+        };
+        let total = albedo_diffuse + albedo_phong + albedo_glossy + albedo_reflect + albedo_refract;
+        let (probs, continuation) = if total < 1e-9 {
+            (LobeProbs::default(), 0.0)
+        } else {
+            let inv = 1.0 / total;
+            let probs = LobeProbs {
+                diffuse: albedo_diffuse * inv,
+                phong: albedo_phong * inv,
+                glossy: albedo_glossy * inv,
+                reflect: albedo_reflect * inv,
+                refract: albedo_refract * inv,
+            };
+            // The spec's Russian roulette: max channel of the reflectances plus (1 - F);
+            // the microfacet reflectance counts like the mirror's.
+            let refract_term = if material.ior.is_some() {
+                1.0 - fresnel
+            } else {
+                0.0
+            };
+            let c = max_channel(
+                material.diffuse * coat
+                    + material.phong
+                    + material.mirror * fresnel
+                    + glossy_reflect,
+            ) + refract_term
+                + glossy_transmit;
+            (probs, c.clamp(0.0, 1.0))
+        };
+        DirTerms {
+            probs,
+            fresnel,
+            coat,
+            continuation,
+        }
+    }
 }
 
 /// A BSDF evaluated for a generated direction.
@@ -149,6 +585,8 @@ pub struct Bsdf<'m> {
     probs: LobeProbs,
     /// Fresnel reflectance at the fixed direction (1 without an index of refraction).
     fresnel: f32,
+    /// Rough plastic coat transmission at the fixed direction (1 otherwise).
+    coat: f32,
     continuation: f32,
     transport: Transport,
 }
@@ -173,43 +611,15 @@ impl<'m> Bsdf<'m> {
         if local_fix.z.abs() < EPS_COSINE {
             return None;
         }
-        let fresnel = fresnel_dielectric(local_fix.z, material.ior);
-        let albedo_diffuse = luminance(material.diffuse);
-        let albedo_phong = luminance(material.phong);
-        let albedo_reflect = fresnel * luminance(material.mirror);
-        let albedo_refract = if material.ior.is_some() {
-            1.0 - fresnel
-        } else {
-            0.0
-        };
-        let total = albedo_diffuse + albedo_phong + albedo_reflect + albedo_refract;
-        let (probs, continuation) = if total < 1e-9 {
-            (LobeProbs::default(), 0.0)
-        } else {
-            let inv = 1.0 / total;
-            let probs = LobeProbs {
-                diffuse: albedo_diffuse * inv,
-                phong: albedo_phong * inv,
-                reflect: albedo_reflect * inv,
-                refract: albedo_refract * inv,
-            };
-            // The spec's Russian roulette: max channel of the reflectances plus (1 - F).
-            let refract_term = if material.ior.is_some() {
-                1.0 - fresnel
-            } else {
-                0.0
-            };
-            let c = max_channel(material.diffuse + material.phong + material.mirror * fresnel)
-                + refract_term;
-            (probs, c.clamp(0.0, 1.0))
-        };
+        let t = DirTerms::new(material, local_fix.z);
         Some(Bsdf {
             material,
             frame,
             local_fix,
-            probs,
-            fresnel,
-            continuation,
+            probs: t.probs,
+            fresnel: t.fresnel,
+            coat: t.coat,
+            continuation: t.continuation,
             transport,
         })
     }
@@ -217,7 +627,7 @@ impl<'m> Bsdf<'m> {
     /// True when every lobe is a delta lobe: the vertex can be neither connected nor merged.
     #[inline]
     pub fn is_delta(&self) -> bool {
-        self.probs.diffuse == 0.0 && self.probs.phong == 0.0
+        self.probs.diffuse == 0.0 && self.probs.phong == 0.0 && self.probs.glossy == 0.0
     }
 
     /// Russian-roulette continuation probability.
@@ -253,7 +663,13 @@ impl<'m> Bsdf<'m> {
     /// Value and pdfs of the non-delta lobes for `world_gen`; `None` when zero.
     pub fn evaluate(&self, world_gen: Vec3) -> Option<BsdfEval> {
         let gen = self.frame.to_local(world_gen);
-        if gen.z * self.local_fix.z < 0.0 {
+        self.eval_non_delta(gen)
+    }
+
+    /// All non-delta lobes for local direction `gen` (shared by `evaluate` and `sample`,
+    /// so that pdfs agree bit for bit whichever way they are computed: MIS needs that).
+    fn eval_non_delta(&self, gen: Vec3) -> Option<BsdfEval> {
+        if gen.z * self.local_fix.z < 0.0 && !self.material.rough_transmits() {
             return None;
         }
         let mut e = BsdfEval {
@@ -262,8 +678,20 @@ impl<'m> Bsdf<'m> {
             pdf_fwd_w: 0.0,
             pdf_rev_w: 0.0,
         };
-        self.eval_lobe(Lobe::Diffuse, gen, &mut e);
-        self.eval_lobe(Lobe::Phong, gen, &mut e);
+        // The BSDF seen from the generated direction, for the reverse pdfs.
+        let rev = if self.material.direction_dependent() {
+            DirTerms::new(self.material, gen.z)
+        } else {
+            DirTerms {
+                probs: self.probs,
+                fresnel: self.fresnel,
+                coat: self.coat,
+                continuation: self.continuation,
+            }
+        };
+        self.eval_lobe(Lobe::Diffuse, gen, &rev, &mut e);
+        self.eval_lobe(Lobe::Phong, gen, &rev, &mut e);
+        self.eval_lobe(Lobe::Glossy, gen, &rev, &mut e);
         if e.f == Rgb::ZERO {
             return None;
         }
@@ -286,7 +714,9 @@ impl<'m> Bsdf<'m> {
             Lobe::Diffuse
         } else if rnd.z < p.diffuse + p.phong {
             Lobe::Phong
-        } else if rnd.z < p.diffuse + p.phong + p.reflect {
+        } else if rnd.z < p.diffuse + p.phong + p.glossy {
+            Lobe::Glossy
+        } else if rnd.z < p.diffuse + p.phong + p.glossy + p.reflect {
             Lobe::Reflect
         } else if p.refract > 0.0 {
             Lobe::Refract
@@ -307,20 +737,33 @@ impl<'m> Bsdf<'m> {
                     Frame::from_z(axis)
                         .to_world(power_cos_hemisphere(u, self.material.phong_exponent))
                 };
-                // Evaluate all non-delta lobes exactly as `evaluate` does, so pdfs agree
-                // bit for bit whichever way they are computed (MIS needs that).
-                let mut e = BsdfEval {
-                    f: Rgb::ZERO,
-                    cos_gen: gen.z.abs(),
-                    pdf_fwd_w: 0.0,
-                    pdf_rev_w: 0.0,
-                };
-                self.eval_lobe(Lobe::Diffuse, gen, &mut e);
-                self.eval_lobe(Lobe::Phong, gen, &mut e);
-                if e.f == Rgb::ZERO || e.pdf_fwd_w <= 0.0 {
+                // Evaluate all non-delta lobes exactly as `evaluate` does.
+                let e = self.eval_non_delta(gen)?;
+                if e.pdf_fwd_w <= 0.0 {
                     return None;
                 }
                 (gen, e.f, e.pdf_fwd_w, e.pdf_rev_w)
+            }
+            Lobe::Glossy => {
+                let mf = self.material.rough.as_ref()?;
+                let start = p.diffuse + p.phong;
+                let sel = ((rnd.z - start) / p.glossy).clamp(0.0, 1.0);
+                let gen = mf.sample(fix, u, sel)?;
+                // Evaluate the direction as `evaluate` will see it (from world space), so
+                // that values and pdfs agree bit for bit.
+                let dir = self.frame.to_world(gen);
+                let e = self.eval_non_delta(self.frame.to_local(dir))?;
+                if e.pdf_fwd_w <= 0.0 || e.cos_gen < EPS_COSINE {
+                    return None;
+                }
+                return Some(BsdfSample {
+                    f: e.f,
+                    dir,
+                    cos_gen: e.cos_gen,
+                    pdf_fwd_w: e.pdf_fwd_w,
+                    pdf_rev_w: e.pdf_rev_w,
+                    lobe,
+                });
             }
             Lobe::Reflect => {
                 let gen = reflect_local(fix);
@@ -363,10 +806,28 @@ impl<'m> Bsdf<'m> {
         })
     }
 
-    /// Adds one non-delta lobe's value and pdfs for local direction `gen`.
+    /// Adds one non-delta lobe's value and pdfs for local direction `gen`;
+    /// `rev`: the terms of the BSDF seen from `gen` (for the reverse pdf).
     #[inline]
-    fn eval_lobe(&self, lobe: Lobe, gen: Vec3, e: &mut BsdfEval) {
+    fn eval_lobe(&self, lobe: Lobe, gen: Vec3, rev: &DirTerms, e: &mut BsdfEval) {
         let fix = self.local_fix;
+        if lobe == Lobe::Glossy {
+            let Some(mf) = &self.material.rough else {
+                return;
+            };
+            if self.probs.glossy == 0.0 && rev.probs.glossy == 0.0 {
+                return;
+            }
+            let (f, pdf_fwd) = mf.eval(fix, gen, self.transport);
+            if f == Rgb::ZERO {
+                return;
+            }
+            let (_, pdf_rev) = mf.eval(gen, fix, self.transport);
+            e.pdf_fwd_w += self.probs.glossy * pdf_fwd;
+            e.pdf_rev_w += rev.probs.glossy * pdf_rev;
+            e.f += f;
+            return;
+        }
         if fix.z < EPS_COSINE || gen.z < EPS_COSINE {
             return; // diffuse and Phong reflect on the front side only
         }
@@ -376,8 +837,8 @@ impl<'m> Bsdf<'m> {
                     return;
                 }
                 e.pdf_fwd_w += self.probs.diffuse * gen.z * INV_PI;
-                e.pdf_rev_w += self.probs.diffuse * fix.z * INV_PI;
-                e.f += self.material.diffuse * INV_PI;
+                e.pdf_rev_w += rev.probs.diffuse * fix.z * INV_PI;
+                e.f += self.material.diffuse * (self.coat * rev.coat * INV_PI);
             }
             Lobe::Phong => {
                 if self.probs.phong == 0.0 {
@@ -393,10 +854,10 @@ impl<'m> Bsdf<'m> {
                 let cn = pow_exponent(cos_r, n);
                 let pdf = self.probs.phong * (n + 1.0) * cn * (0.5 * INV_PI);
                 e.pdf_fwd_w += pdf;
-                e.pdf_rev_w += pdf;
+                e.pdf_rev_w += rev.probs.phong * (n + 1.0) * cn * (0.5 * INV_PI);
                 e.f += self.material.phong * ((n + 2.0) * 0.5 * INV_PI * cn);
             }
-            Lobe::Reflect | Lobe::Refract => {}
+            Lobe::Glossy | Lobe::Reflect | Lobe::Refract => {}
         }
     }
 }
@@ -416,6 +877,30 @@ fn pow_exponent(x: f32, n: f32) -> f32 {
 #[inline]
 fn reflect_local(v: Vec3) -> Vec3 {
     Vec3::new(-v.x, -v.y, v.z)
+}
+
+/// Unpolarised Fresnel reflectance of a conductor with complex index `eta + i k` (relative
+/// to the outside) for an incident cosine `cos_i` in (0, 1] (PBRT's exact form).
+pub fn fresnel_conductor(cos_i: f32, eta: f32, k: f32) -> f32 {
+    let c = cos_i.clamp(0.0, 1.0);
+    let c2 = c * c;
+    let s2 = 1.0 - c2;
+    let (eta2, k2) = (eta * eta, k * k);
+    let t0 = eta2 - k2 - s2;
+    let a2b2 = (t0 * t0 + 4.0 * eta2 * k2).max(0.0).sqrt();
+    let t1 = a2b2 + c2;
+    let a = (0.5 * (a2b2 + t0)).max(0.0).sqrt();
+    let t2 = 2.0 * c * a;
+    let rs = (t1 - t2) / (t1 + t2);
+    let t3 = c2 * a2b2 + s2 * s2;
+    let t4 = t2 * s2;
+    let rp = rs * (t3 - t4) / (t3 + t4);
+    let r = 0.5 * (rp + rs);
+    if r.is_finite() {
+        r.clamp(0.0, 1.0)
+    } else {
+        1.0
+    }
 }
 
 /// Unpolarised Fresnel reflectance of a smooth dielectric with index `ior` inside and 1
@@ -555,14 +1040,21 @@ mod tests {
     /// per case: the seeds are fixed, so a correct implementation passes deterministically;
     /// the threshold says how unlikely a failure would be for another seed.
     fn chi2_case(m: &Material, theta_fix_deg: f32, n: usize, seed: u64) {
+        chi2_case_on(m, theta_fix_deg, n, seed, false)
+    }
+
+    /// `chi2_case`, with `full_sphere` binning the whole sphere (2 N_THETA theta bins) for
+    /// BSDFs that transmit; the fixed direction may then lie on the back side.
+    fn chi2_case_on(m: &Material, theta_fix_deg: f32, n: usize, seed: u64, full_sphere: bool) {
         use std::f64::consts::PI as PI64;
         let normal = test_normal();
         let frame = Frame::from_z(normal);
         let fix = dir_at(normal, theta_fix_deg, 0.7);
         let bsdf = bsdf_from(m, fix, normal, Transport::Radiance);
+        let n_theta = if full_sphere { 2 * N_THETA } else { N_THETA };
         let dtheta = 0.5 * PI64 / N_THETA as f64;
         let dphi = 2.0 * PI64 / N_PHI as f64;
-        let cells = N_THETA * N_PHI;
+        let cells = n_theta * N_PHI;
         let mut observed = vec![0.0f64; cells + 1];
         let mut rng = Rng::new(seed, 1, theta_fix_deg.to_bits() as u64);
         for _ in 0..n {
@@ -583,26 +1075,33 @@ mod tests {
                     && close(e.f.x, s.f.x)
                     && close(e.f.y, s.f.y)
                     && close(e.f.z, s.f.z),
-                "sample {s:?} disagrees with evaluate {e:?}"
+                "sample {s:?} disagrees with evaluate {e:?} (fix {:?}, gen {:?})",
+                bsdf.local_fix,
+                frame.to_local(s.dir)
             );
             let local = frame.to_local(s.dir);
-            assert!(local.z > 0.0, "reflection below the surface: {local:?}");
+            assert!(
+                full_sphere || local.z > 0.0,
+                "reflection below the surface: {local:?}"
+            );
             let theta = (local.z.clamp(-1.0, 1.0) as f64).acos();
             let phi = (local.y as f64).atan2(local.x as f64) + PI64;
-            let i = ((theta / dtheta) as usize).min(N_THETA - 1);
+            let i = ((theta / dtheta) as usize).min(n_theta - 1);
             let j = ((phi / dphi) as usize).min(N_PHI - 1);
             observed[i * N_PHI + j] += 1.0;
         }
         let mut expected = vec![0.0f64; cells + 1];
-        let (ht, hp) = (dtheta / SUB as f64, dphi / SUB as f64);
+        // Transmitted lobes are narrower (compressed by refraction): finer quadrature.
+        let sub = if full_sphere { 3 * SUB } else { SUB };
+        let (ht, hp) = (dtheta / sub as f64, dphi / sub as f64);
         let mut integral = 0.0;
-        for i in 0..N_THETA {
+        for i in 0..n_theta {
             for j in 0..N_PHI {
                 let mut p = 0.0;
-                for a in 0..SUB {
+                for a in 0..sub {
                     let t0 = i as f64 * dtheta + a as f64 * ht;
                     let (tm, omega) = (t0 + 0.5 * ht, (t0.cos() - (t0 + ht).cos()) * hp);
-                    for b in 0..SUB {
+                    for b in 0..sub {
                         let ph = j as f64 * dphi + (b as f64 + 0.5) * hp - PI64;
                         let local = Vec3::new(
                             (tm.sin() * ph.cos()) as f32,
@@ -1013,5 +1512,251 @@ mod tests {
         assert!((b.probs.phong - 0.875).abs() < 1e-6);
         assert_eq!(b.delta_probability(), 0.0);
         assert!(!b.is_delta());
+    }
+
+    // ----- microfacet BSDFs -----
+
+    const GOLD_ETA: Rgb = Rgb::new(0.18, 0.42, 1.37);
+    const GOLD_K: Rgb = Rgb::new(3.42, 2.35, 1.77);
+    const DISTRIBUTIONS: [Distribution; 2] = [Distribution::Ggx, Distribution::Beckmann];
+
+    fn gold(d: Distribution, alpha: f32) -> Material {
+        Material::rough_conductor(d, alpha, GOLD_ETA, GOLD_K)
+    }
+
+    /// Chi-square fit (see `chi2_case`) of GGX and Beckmann rough conductors (gold) at
+    /// alpha 0.05, 0.3 and 0.8 and incidence 0, 45 and 80 degrees.
+    #[test]
+    fn chi2_rough_conductor() {
+        for (di, &d) in DISTRIBUTIONS.iter().enumerate() {
+            for (ai, &alpha) in [0.05f32, 0.3, 0.8].iter().enumerate() {
+                for (k, &t) in FIX_ANGLES.iter().enumerate() {
+                    let seed = 100 + 9 * di as u64 + 3 * ai as u64 + k as u64;
+                    chi2_case(&gold(d, alpha), t, 200_000, seed);
+                }
+            }
+        }
+    }
+
+    /// Chi-square fit of rough plastic (diffuse 0.5, ior 1.49, GGX and Beckmann at alpha
+    /// 0.1 and 0.4) at three incidence angles: both non-delta lobes, selected by albedo.
+    #[test]
+    fn chi2_rough_plastic() {
+        for (di, &d) in DISTRIBUTIONS.iter().enumerate() {
+            for (ai, &alpha) in [0.1f32, 0.4].iter().enumerate() {
+                for (k, &t) in FIX_ANGLES.iter().enumerate() {
+                    let m = Material::rough_plastic(d, alpha, 1.49, Rgb::splat(0.5));
+                    let seed = 200 + 6 * di as u64 + 3 * ai as u64 + k as u64;
+                    chi2_case(&m, t, 200_000, seed);
+                }
+            }
+        }
+    }
+
+    /// Chi-square fit of rough dielectrics (ior 1.5, GGX and Beckmann at alpha 0.1 and 0.5)
+    /// over the whole sphere (reflected and transmitted hemispheres), from outside (0, 45,
+    /// 80 degrees) and inside (180, 150 and 120 degrees; 60 degrees inside is beyond the
+    /// macro critical angle).
+    #[test]
+    fn chi2_rough_dielectric() {
+        for (di, &d) in DISTRIBUTIONS.iter().enumerate() {
+            for (ai, &alpha) in [0.1f32, 0.5].iter().enumerate() {
+                let m = Material::rough_dielectric(d, alpha, 1.5);
+                for (k, &t) in [0.0f32, 45.0, 80.0, 180.0, 150.0, 120.0].iter().enumerate() {
+                    let seed = 300 + 12 * di as u64 + 6 * ai as u64 + k as u64;
+                    chi2_case_on(&m, t, 200_000, seed, true);
+                }
+            }
+        }
+    }
+
+    /// Pairs (a, b) for the microfacet reciprocity tests: half random (on the sphere, or
+    /// the front hemisphere when `front`), half with b sampled from the BSDF at a.
+    fn pair_checks(m: &Material, front: bool, mut check: impl FnMut(Vec3, Vec3)) -> usize {
+        let normal = test_normal();
+        let frame = Frame::from_z(normal);
+        let mut rng = Rng::new(77, 1, 2);
+        let pick = |rng: &mut Rng| loop {
+            let mut d = uniform_sphere(rng.next_vec2()).0;
+            if front {
+                d.z = d.z.abs();
+            }
+            if d.z.abs() > 1e-2 {
+                return frame.to_world(d);
+            }
+        };
+        let mut nonzero = 0;
+        for k in 0..6000 {
+            let a = pick(&mut rng);
+            let bsdf_a = bsdf_from(m, a, normal, Transport::Radiance);
+            let b = if k % 2 == 0 {
+                pick(&mut rng)
+            } else {
+                match bsdf_a.sample(rng.next_vec3()) {
+                    Some(s) if s.dir.dot(normal).abs() > 1e-2 => s.dir,
+                    _ => continue,
+                }
+            };
+            if bsdf_a.evaluate(b).is_some() {
+                nonzero += 1;
+            }
+            check(a, b);
+        }
+        nonzero
+    }
+
+    /// Reciprocity of rough conductors (GGX, Beckmann; alpha 0.05, 0.3, 0.8) and rough
+    /// plastics: f(a, b) == f(b, a) (1e-4 relative), pdf_rev_w(a -> b) == pdf_fwd_w(b -> a)
+    /// and vice versa (1e-4), Importance values equal Radiance values; seen from the back
+    /// side they are black.
+    #[test]
+    fn reciprocity_of_rough_conductor_and_plastic() {
+        let normal = test_normal();
+        let mut materials = Vec::new();
+        for d in DISTRIBUTIONS {
+            for alpha in [0.05f32, 0.3, 0.8] {
+                materials.push(gold(d, alpha));
+            }
+            materials.push(Material::rough_plastic(
+                d,
+                0.2,
+                1.49,
+                Rgb::new(0.2, 0.5, 0.8),
+            ));
+        }
+        for m in &materials {
+            let nonzero = pair_checks(m, true, |a, b| {
+                let ea = bsdf_from(m, a, normal, Transport::Radiance).evaluate(b);
+                let eb = bsdf_from(m, b, normal, Transport::Radiance).evaluate(a);
+                let (ea, eb) = match (ea, eb) {
+                    (Some(ea), Some(eb)) => (ea, eb),
+                    (None, None) => return,
+                    (ea, eb) => panic!("{m:?}: only one direction evaluates: {ea:?} {eb:?}"),
+                };
+                assert!(rgb_close(ea.f, eb.f, 1e-4), "{m:?}: f {} vs {}", ea.f, eb.f);
+                assert!(rel_close(ea.pdf_rev_w, eb.pdf_fwd_w, 1e-4), "{ea:?} {eb:?}");
+                assert!(rel_close(ea.pdf_fwd_w, eb.pdf_rev_w, 1e-4), "{ea:?} {eb:?}");
+                let imp = bsdf_from(m, a, normal, Transport::Importance)
+                    .evaluate(b)
+                    .unwrap();
+                assert_eq!(imp.f, ea.f);
+                assert_eq!(imp.pdf_fwd_w, ea.pdf_fwd_w);
+            });
+            assert!(nonzero > 1000, "{m:?}: only {nonzero} non-zero pairs");
+            let mut rng = Rng::new(12, 0, 0);
+            let back = bsdf_from(m, dir_at(normal, 130.0, 0.2), normal, Transport::Radiance);
+            for _ in 0..200 {
+                assert!(back.sample(rng.next_vec3()).is_none());
+                assert!(back.evaluate(uniform_sphere(rng.next_vec2()).0).is_none());
+            }
+        }
+    }
+
+    /// Rough dielectrics (ior 1.5; GGX, Beckmann; alpha 0.1, 0.5) for pairs on the whole
+    /// sphere, reflection and refraction pairs: pdf_rev_w(a -> b) == pdf_fwd_w(b -> a)
+    /// and vice versa (1e-3 relative: the Fresnel term of a refraction pair is computed
+    /// from the outside direction, the half vector from either), and the adjoint relation
+    /// f_importance(fix a, gen b) == f_radiance(fix b, gen a) (1e-3); refraction pairs
+    /// occur.
+    #[test]
+    fn reciprocity_of_rough_dielectric() {
+        let normal = test_normal();
+        for d in DISTRIBUTIONS {
+            for alpha in [0.1f32, 0.5] {
+                let m = Material::rough_dielectric(d, alpha, 1.5);
+                let mut refractions = 0;
+                let nonzero = pair_checks(&m, false, |a, b| {
+                    let ea = bsdf_from(&m, a, normal, Transport::Importance).evaluate(b);
+                    let eb = bsdf_from(&m, b, normal, Transport::Radiance).evaluate(a);
+                    let (ea, eb) = match (ea, eb) {
+                        (Some(ea), Some(eb)) => (ea, eb),
+                        (None, None) => return,
+                        (ea, eb) => panic!("only one direction evaluates: {ea:?} {eb:?}"),
+                    };
+                    if a.dot(normal) * b.dot(normal) < 0.0 {
+                        refractions += 1;
+                    }
+                    assert!(
+                        rgb_close(ea.f, eb.f, 1e-3),
+                        "{a} {b}: f {} vs {}",
+                        ea.f,
+                        eb.f
+                    );
+                    assert!(rel_close(ea.pdf_rev_w, eb.pdf_fwd_w, 1e-3), "{ea:?} {eb:?}");
+                    assert!(rel_close(ea.pdf_fwd_w, eb.pdf_rev_w, 1e-3), "{ea:?} {eb:?}");
+                });
+                assert!(
+                    nonzero > 1000 && refractions > 500,
+                    "{nonzero} {refractions}"
+                );
+            }
+        }
+    }
+
+    /// Monte Carlo albedo (mean of f cos / pdf, 100k samples) of rough conductors with
+    /// F = 1 (eta = 0, k = 1000): <= 1 + 4 sigma everywhere, and >= 0.99 at alpha 0.01 (the
+    /// single-scattering microfacet model loses energy at larger alpha: printed with
+    /// `--nocapture`); the rough dielectric (Importance) conserves flux: <= 1 + 4 sigma,
+    /// > 0.6 (single-scattering loss: ~0.64 for GGX alpha 0.5 at 60 degrees inside), and
+    /// >= 0.99 at alpha 0.01 away from grazing (nearly smooth: checks the refraction's
+    /// normalisation).
+    #[test]
+    fn rough_white_furnace() {
+        let normal = test_normal();
+        // eta -> 0 with large k: a perfect reflector at every angle.
+        let (eta0, big) = (Rgb::ZERO, Rgb::splat(1000.0));
+        for c in [0.01f32, 0.3, 1.0] {
+            assert_eq!(fresnel_conductor(c, 0.0, 1000.0), 1.0);
+        }
+        let albedo = |m: &Material, theta: f32, seed: u64| {
+            let bsdf = bsdf_from(m, dir_at(normal, theta, 0.3), normal, Transport::Importance);
+            let mut rng = Rng::new(seed, 3, 4);
+            let n = 100_000usize;
+            let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+            for _ in 0..n {
+                if let Some(s) = bsdf.sample(rng.next_vec3()) {
+                    let w = (s.f.y * s.cos_gen / s.pdf_fwd_w) as f64;
+                    sum += w;
+                    sum2 += w * w;
+                }
+            }
+            let mean = sum / n as f64;
+            (
+                mean,
+                ((sum2 / n as f64 - mean * mean).max(0.0) / n as f64).sqrt(),
+            )
+        };
+        for d in DISTRIBUTIONS {
+            for (ai, alpha) in [0.01f32, 0.1, 0.3, 0.8].into_iter().enumerate() {
+                let m = Material::rough_conductor(d, alpha, eta0, big);
+                for (k, theta) in [0.0f32, 30.0, 60.0, 85.0].into_iter().enumerate() {
+                    let (mean, sigma) = albedo(&m, theta, 10 * ai as u64 + k as u64);
+                    eprintln!("{d:?} alpha {alpha} theta {theta}: albedo {mean:.4} +- {sigma:.4}");
+                    assert!(
+                        mean <= 1.0 + 4.0 * sigma + 1e-5,
+                        "{d:?} {alpha} {theta}: {mean}"
+                    );
+                    if alpha == 0.01 && theta <= 60.0 {
+                        assert!(mean >= 0.99, "{d:?} {alpha} {theta}: {mean}");
+                    }
+                }
+            }
+            for alpha in [0.01f32, 0.1, 0.5] {
+                let m = Material::rough_dielectric(d, alpha, 1.5);
+                for theta in [0.0f32, 45.0, 80.0, 180.0, 150.0, 120.0] {
+                    let (mean, sigma) = albedo(&m, theta, 99);
+                    eprintln!("dielectric {d:?} alpha {alpha} theta {theta}: albedo {mean:.4}");
+                    assert!(
+                        mean <= 1.0 + 4.0 * sigma + 1e-5,
+                        "{d:?} {alpha} {theta}: {mean}"
+                    );
+                    assert!(mean > 0.6, "{d:?} {alpha} {theta}: {mean}");
+                    if alpha == 0.01 && (theta <= 45.0 || theta >= 150.0) {
+                        // Nearly smooth: flux is conserved (checks the refraction scale).
+                        assert!(mean >= 0.99, "{d:?} {alpha} {theta}: {mean}");
+                    }
+                }
+            }
+        }
     }
 }

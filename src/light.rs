@@ -50,6 +50,18 @@ pub enum Light {
     Directional { frame: Frame, irradiance: Rgb },
     /// Constant radiance from every direction.
     Background { radiance: Rgb },
+    /// Spot light at `position` shining along `frame.z` with radiant `intensity` (W/sr)
+    /// on its axis, Mitsuba's falloff ([`spot_falloff`]) and no light outside the cone
+    /// of cosine `cos_cutoff`.
+    Spot {
+        position: Vec3,
+        frame: Frame,
+        intensity: Rgb,
+        cos_cutoff: f32,
+        cos_falloff_start: f32,
+    },
+    /// Image-based environment light at infinity (see [`EnvMap`]).
+    EnvMap(std::sync::Arc<EnvMap>),
 }
 
 /// Result of [`Light::illuminate`].
@@ -104,6 +116,248 @@ pub struct HitRadiance {
     pub emission_pdf_w: f32,
 }
 
+/// A latitude-longitude environment map with its importance-sampling distribution.
+///
+/// Convention (Mitsuba 3's `envmap`): in the map's local frame (`frame`, Mitsuba's
+/// `to_world` rotation) the direction `d` towards the environment has
+/// `u = atan2(d.x, -d.z) / (2 pi)` (wrapped into [0, 1)), `v = acos(d.y) / pi`; pixel
+/// `(floor(u W), floor(v H))`, row 0 at the top (+y). Lookup is nearest pixel, so
+/// radiance is piecewise constant per pixel, and so is the sampling density in (u, v):
+/// pixels are chosen in proportion to `(luminance + floor) * sin(theta_row_centre)`
+/// (a marginal over rows, a conditional per row), then (u, v) uniformly inside the pixel;
+/// the solid-angle pdf is `p(u, v) / (2 pi^2 sin theta)`.
+#[derive(Clone)]
+pub struct EnvMap {
+    width: usize,
+    height: usize,
+    /// Radiance per pixel (already scaled), row-major, top row first.
+    radiance: Vec<Rgb>,
+    /// Local frame of the map: `to_local(world direction)` gives Mitsuba's local `d`.
+    frame: Frame,
+    /// Per-pixel probability (sums to 1).
+    pixel_prob: Vec<f32>,
+    /// Cumulative distribution over rows (`height` entries, last = 1).
+    row_cdf: Vec<f32>,
+    /// Cumulative distribution over the columns of each row (`height * width`).
+    col_cdf: Vec<f32>,
+    /// Integral of the mean channel over the sphere (W / m^2 / ... per unit projected
+    /// area of the scene disc, divided by pi R^2 later).
+    integral: f32,
+}
+
+impl std::fmt::Debug for EnvMap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "EnvMap {{ {}x{}, frame: {:?} }}",
+            self.width, self.height, self.frame
+        )
+    }
+}
+
+/// Index of the first entry of the cumulative distribution `cdf` greater than `u`, and
+/// `u` remapped into [0, 1) inside that entry.
+fn sample_cdf(cdf: &[f32], u: f32) -> (usize, f32) {
+    let n = cdf.len();
+    let i = cdf.partition_point(|&c| c <= u).min(n - 1);
+    let lo = if i == 0 { 0.0 } else { cdf[i - 1] };
+    let w = cdf[i] - lo;
+    let f = if w > 0.0 {
+        ((u - lo) / w).clamp(0.0, 0.999_999)
+    } else {
+        0.5
+    };
+    (i, f)
+}
+
+impl EnvMap {
+    /// An environment map from `radiance` (row-major, top row first, `width * height`
+    /// pixels, multiplied by `scale`) whose local frame is `frame` (local x, y, z axes
+    /// in world space; orthonormal). `None` when the size is zero or does not match.
+    pub fn new(
+        width: usize,
+        height: usize,
+        radiance: Vec<Rgb>,
+        scale: f32,
+        frame: Frame,
+    ) -> Option<EnvMap> {
+        if width == 0 || height == 0 || radiance.len() != width * height {
+            return None;
+        }
+        let radiance: Vec<Rgb> = radiance
+            .into_iter()
+            .map(|c| {
+                let c = c * scale;
+                Rgb::new(
+                    if c.x.is_finite() { c.x.max(0.0) } else { 0.0 },
+                    if c.y.is_finite() { c.y.max(0.0) } else { 0.0 },
+                    if c.z.is_finite() { c.z.max(0.0) } else { 0.0 },
+                )
+            })
+            .collect();
+        let lum: Vec<f64> = radiance
+            .iter()
+            .map(|&c| crate::math::luminance(c).max(0.0) as f64)
+            .collect();
+        let mean_lum = lum.iter().sum::<f64>() / lum.len() as f64;
+        // The floor keeps every pixel sampleable (pixels with colour but ~zero luminance).
+        let floor = if mean_lum > 0.0 { 1e-2 * mean_lum } else { 1.0 };
+        let mut weights = vec![0.0f64; width * height];
+        let mut integral = 0.0f64;
+        let dphi = 2.0 * std::f64::consts::PI / width as f64;
+        for r in 0..height {
+            let t0 = std::f64::consts::PI * r as f64 / height as f64;
+            let t1 = std::f64::consts::PI * (r + 1) as f64 / height as f64;
+            let sin_c = (0.5 * (t0 + t1)).sin();
+            let d_omega = dphi * (t0.cos() - t1.cos());
+            for c in 0..width {
+                let i = r * width + c;
+                weights[i] = (lum[i] + floor) * sin_c;
+                let l = radiance[i];
+                integral += (l.x + l.y + l.z) as f64 / 3.0 * d_omega;
+            }
+        }
+        let total: f64 = weights.iter().sum();
+        let pixel_prob: Vec<f32> = weights.iter().map(|w| (w / total) as f32).collect();
+        let mut row_cdf = Vec::with_capacity(height);
+        let mut col_cdf = Vec::with_capacity(width * height);
+        let mut acc_rows = 0.0f64;
+        for r in 0..height {
+            let row = &weights[r * width..(r + 1) * width];
+            let row_sum: f64 = row.iter().sum();
+            let mut acc = 0.0f64;
+            for &w in row {
+                acc += w;
+                col_cdf.push((acc / row_sum) as f32);
+            }
+            *col_cdf.last_mut().unwrap() = 1.0;
+            acc_rows += row_sum;
+            row_cdf.push((acc_rows / total) as f32);
+        }
+        *row_cdf.last_mut().unwrap() = 1.0;
+        Some(EnvMap {
+            width,
+            height,
+            radiance,
+            frame,
+            pixel_prob,
+            row_cdf,
+            col_cdf,
+            integral: integral as f32,
+        })
+    }
+
+    /// A map of one constant radiance (`width x height` pixels, identity frame).
+    pub fn constant(width: usize, height: usize, radiance: Rgb) -> EnvMap {
+        EnvMap::new(
+            width,
+            height,
+            vec![radiance; width * height],
+            1.0,
+            EnvMap::identity_frame(),
+        )
+        .expect("non-empty map")
+    }
+
+    /// The identity local frame (Mitsuba's default `to_world`).
+    pub fn identity_frame() -> Frame {
+        Frame {
+            x: Vec3::X,
+            y: Vec3::Y,
+            z: Vec3::Z,
+        }
+    }
+
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The pixel (column, row) seen along the world direction `dir` (towards the
+    /// environment), and `sin theta` of `dir` in the map's frame.
+    pub fn pixel_of(&self, dir: Vec3) -> (usize, usize, f32) {
+        let d = self.frame.to_local(dir).normalize();
+        let mut u = d.x.atan2(-d.z) * (0.5 * crate::math::INV_PI);
+        if u < 0.0 {
+            u += 1.0;
+        }
+        let cos_t = d.y.clamp(-1.0, 1.0);
+        let v = cos_t.acos() * crate::math::INV_PI;
+        let c = ((u * self.width as f32) as usize).min(self.width - 1);
+        let r = ((v * self.height as f32) as usize).min(self.height - 1);
+        (c, r, (1.0 - cos_t * cos_t).max(0.0).sqrt())
+    }
+
+    /// Radiance arriving from the world direction `dir` (towards the environment).
+    pub fn lookup(&self, dir: Vec3) -> Rgb {
+        let (c, r, _) = self.pixel_of(dir);
+        self.radiance[r * self.width + c]
+    }
+
+    /// Radiance and solid-angle pdf of [`EnvMap::sample`] for the direction `dir`.
+    pub fn eval(&self, dir: Vec3) -> (Rgb, f32) {
+        let (c, r, sin_t) = self.pixel_of(dir);
+        let i = r * self.width + c;
+        let pdf_uv = self.pixel_prob[i] * (self.width * self.height) as f32;
+        let pdf = if sin_t > 0.0 {
+            pdf_uv / (2.0 * crate::math::PI * crate::math::PI * sin_t)
+        } else {
+            0.0
+        };
+        (self.radiance[i], if pdf.is_finite() { pdf } else { 0.0 })
+    }
+
+    /// Solid-angle pdf of [`EnvMap::sample`] producing `dir`.
+    pub fn pdf_w(&self, dir: Vec3) -> f32 {
+        self.eval(dir).1
+    }
+
+    /// A world direction towards the environment, distributed as described on the type.
+    pub fn sample(&self, u: Vec2) -> Vec3 {
+        let (r, fy) = sample_cdf(&self.row_cdf, u.y);
+        let (c, fx) = sample_cdf(&self.col_cdf[r * self.width..(r + 1) * self.width], u.x);
+        let uu = (c as f32 + fx) / self.width as f32;
+        let vv = (r as f32 + fy) / self.height as f32;
+        let phi = 2.0 * crate::math::PI * uu;
+        let theta = crate::math::PI * vv;
+        let (sp, cp) = phi.sin_cos();
+        let (st, ct) = theta.sin_cos();
+        self.frame.to_world(Vec3::new(sp * st, ct, -cp * st))
+    }
+
+    /// Integral over the sphere of the mean channel of the radiance.
+    pub fn integral(&self) -> f32 {
+        self.integral
+    }
+}
+
+/// Mitsuba's spot-light falloff: 1 inside the beam (`cos >= cos_falloff_start`), linear
+/// in angle from 1 at the beam width to 0 at the cutoff angle, 0 outside.
+pub fn spot_falloff(cos: f32, cos_cutoff: f32, cos_falloff_start: f32) -> f32 {
+    if cos <= cos_cutoff {
+        return 0.0;
+    }
+    if cos >= cos_falloff_start {
+        return 1.0;
+    }
+    let cutoff = cos_cutoff.clamp(-1.0, 1.0).acos();
+    let beam = cos_falloff_start.clamp(-1.0, 1.0).acos();
+    let t = cos.clamp(-1.0, 1.0).acos();
+    if cutoff - beam <= 0.0 {
+        return 1.0;
+    }
+    ((cutoff - t) / (cutoff - beam)).clamp(0.0, 1.0)
+}
+
+/// Solid-angle pdf of directions uniform in a cone of cosine `cos_cutoff`.
+#[inline]
+pub fn cone_pdf_w(cos_cutoff: f32) -> f32 {
+    1.0 / (2.0 * crate::math::PI * (1.0 - cos_cutoff))
+}
+
 impl Light {
     /// A one-sided triangle area light (a, b, c) emitting on the side of
     /// `normalize(cross(b - a, c - a))`.
@@ -122,6 +376,26 @@ impl Light {
         }
     }
 
+    /// A spot light at `position` shining towards `direction`, with Mitsuba's
+    /// `cutoff_angle` and `beam_width` (degrees).
+    pub fn spot(
+        position: Vec3,
+        direction: Vec3,
+        intensity: Rgb,
+        cutoff_deg: f32,
+        beam_width_deg: f32,
+    ) -> Light {
+        let cutoff = cutoff_deg.to_radians().clamp(1e-4, crate::math::PI);
+        let beam = beam_width_deg.to_radians().clamp(0.0, cutoff);
+        Light::Spot {
+            position,
+            frame: Frame::from_z(direction.normalize()),
+            intensity,
+            cos_cutoff: cutoff.cos(),
+            cos_falloff_start: beam.cos(),
+        }
+    }
+
     pub fn directional(direction: Vec3, irradiance: Rgb) -> Light {
         Light::Directional {
             frame: Frame::from_z(direction.normalize()),
@@ -134,8 +408,8 @@ impl Light {
     #[inline]
     pub fn is_delta(&self) -> bool {
         match self {
-            Light::Area { .. } | Light::Background { .. } => false,
-            Light::Point { .. } | Light::Directional { .. } => true,
+            Light::Area { .. } | Light::Background { .. } | Light::EnvMap(_) => false,
+            Light::Point { .. } | Light::Directional { .. } | Light::Spot { .. } => true,
         }
     }
 
@@ -144,8 +418,8 @@ impl Light {
     #[inline]
     pub fn is_finite(&self) -> bool {
         match self {
-            Light::Area { .. } | Light::Point { .. } => true,
-            Light::Directional { .. } | Light::Background { .. } => false,
+            Light::Area { .. } | Light::Point { .. } | Light::Spot { .. } => true,
+            Light::Directional { .. } | Light::Background { .. } | Light::EnvMap(_) => false,
         }
     }
 
@@ -169,6 +443,24 @@ impl Light {
                     * sphere.radius
                     * sphere.radius
             }
+            Light::Spot {
+                intensity,
+                cos_cutoff,
+                cos_falloff_start,
+                ..
+            } => {
+                // 2 pi * integral of the falloff * sin(theta) d theta (closed form for the
+                // linear ramp in angle).
+                let c = cos_cutoff.clamp(-1.0, 1.0).acos() as f64;
+                let b = cos_falloff_start.clamp(-1.0, 1.0).acos() as f64;
+                let solid = if c - b > 1e-6 {
+                    1.0 - (c.sin() - b.sin()) / (c - b)
+                } else {
+                    1.0 - c.cos()
+                };
+                mean(*intensity) * (2.0 * std::f64::consts::PI * solid) as f32
+            }
+            Light::EnvMap(map) => map.integral() * crate::math::PI * sphere.radius * sphere.radius,
         }
     }
 
@@ -238,6 +530,50 @@ impl Light {
                 let (dir, pdf_w) = uniform_sphere(u);
                 Some(Illumination {
                     radiance: *radiance,
+                    dir_to_light: dir,
+                    distance: f32::INFINITY,
+                    direct_pdf_w: pdf_w,
+                    emission_pdf_w: pdf_w * concentric_disc_pdf_a() * sphere.inv_radius_sqr(),
+                    cos_at_light: 1.0,
+                })
+            }
+            Light::Spot {
+                position,
+                frame,
+                intensity,
+                cos_cutoff,
+                cos_falloff_start,
+            } => {
+                let to_light = *position - receiver;
+                let dist_sqr = to_light.length_squared();
+                let distance = dist_sqr.sqrt();
+                if distance == 0.0 || !distance.is_finite() {
+                    return None;
+                }
+                let dir_to_light = to_light / distance;
+                let falloff =
+                    spot_falloff(frame.z.dot(-dir_to_light), *cos_cutoff, *cos_falloff_start);
+                if !(falloff > 0.0) {
+                    return None;
+                }
+                Some(Illumination {
+                    radiance: *intensity * falloff,
+                    dir_to_light,
+                    distance,
+                    direct_pdf_w: dist_sqr,
+                    emission_pdf_w: cone_pdf_w(*cos_cutoff),
+                    cos_at_light: 1.0,
+                })
+            }
+            Light::EnvMap(map) => {
+                let dir = map.sample(u);
+                // pdf and radiance from the direction, exactly as `radiance` reports them
+                let (radiance, pdf_w) = map.eval(dir);
+                if !(pdf_w > 0.0) {
+                    return None;
+                }
+                Some(Illumination {
+                    radiance,
                     dir_to_light: dir,
                     distance: f32::INFINITY,
                     direct_pdf_w: pdf_w,
@@ -316,6 +652,43 @@ impl Light {
                     cos_at_light: 1.0,
                 }
             }
+            Light::Spot {
+                position,
+                frame,
+                intensity,
+                cos_cutoff,
+                cos_falloff_start,
+            } => {
+                // uniform in the cone
+                let cos_t = 1.0 - u_dir.x * (1.0 - cos_cutoff);
+                let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+                let (sp, cp) = (2.0 * crate::math::PI * u_dir.y).sin_cos();
+                let dir = frame.to_world(Vec3::new(cp * sin_t, sp * sin_t, cos_t));
+                Emission {
+                    energy: *intensity * spot_falloff(cos_t, *cos_cutoff, *cos_falloff_start),
+                    position: *position,
+                    dir,
+                    emission_pdf_w: cone_pdf_w(*cos_cutoff),
+                    direct_pdf_a: 1.0,
+                    cos_at_light: 1.0,
+                }
+            }
+            Light::EnvMap(map) => {
+                let d = map.sample(u_dir);
+                let (radiance, pdf_w) = map.eval(d);
+                let dir = -d;
+                let xy = concentric_disc(u_pos);
+                let f = Frame::from_z(dir);
+                let position = sphere.center + (-dir + f.x * xy.x + f.y * xy.y) * sphere.radius;
+                Emission {
+                    energy: radiance,
+                    position,
+                    dir,
+                    emission_pdf_w: pdf_w * concentric_disc_pdf_a() * sphere.inv_radius_sqr(),
+                    direct_pdf_a: pdf_w,
+                    cos_at_light: 1.0,
+                }
+            }
         }
     }
 
@@ -348,7 +721,15 @@ impl Light {
                     emission_pdf_w: pdf_w * concentric_disc_pdf_a() * sphere.inv_radius_sqr(),
                 })
             }
-            Light::Point { .. } | Light::Directional { .. } => None,
+            Light::EnvMap(map) => {
+                let (radiance, pdf_w) = map.eval(ray_dir);
+                Some(HitRadiance {
+                    radiance,
+                    direct_pdf_a: pdf_w,
+                    emission_pdf_w: pdf_w * concentric_disc_pdf_a() * sphere.inv_radius_sqr(),
+                })
+            }
+            Light::Point { .. } | Light::Directional { .. } | Light::Spot { .. } => None,
         }
     }
 }
@@ -824,6 +1205,265 @@ mod tests {
             close(ill.direct_pdf_w, to.length_squared());
             close(ill.emission_pdf_w, e.emission_pdf_w);
             assert!(point.radiance(&s, -ill.dir_to_light).is_none());
+        }
+    }
+
+    fn test_spot() -> Light {
+        Light::spot(
+            Vec3::new(0.1, -0.2, 1.0),
+            Vec3::new(0.2, 0.1, -1.0),
+            Rgb::new(3.0, 2.0, 1.0),
+            30.0,
+            15.0,
+        )
+    }
+
+    /// Spot: falloff 1 on the axis and inside the beam, 1/2 half way (in angle) between
+    /// beam width and cutoff, 0 at and beyond the cutoff; Mitsuba's default beam width is
+    /// 3/4 of the cutoff (in the Mitsuba test). The emission pdf integrates to 1 over the
+    /// cone (uniform directions on the sphere, 5 sigma), emitted directions stay in the
+    /// cone with mean cosine (1 + cos_cutoff) / 2, illuminate from a receiver on an emitted
+    /// ray reports the same emission pdf, radiance intensity * falloff and dist^2; the
+    /// power equals the Monte Carlo flux of emit samples (5 sigma).
+    #[test]
+    fn spot_light() {
+        let s = sphere();
+        let light = test_spot();
+        let Light::Spot {
+            position,
+            frame,
+            intensity,
+            cos_cutoff,
+            cos_falloff_start,
+        } = light.clone()
+        else {
+            unreachable!()
+        };
+        assert!(light.is_delta() && light.is_finite());
+        let (c, b) = (30f32.to_radians(), 15f32.to_radians());
+        assert!(rel_close(cos_cutoff, c.cos(), 1e-6));
+        assert_eq!(spot_falloff(1.0, cos_cutoff, cos_falloff_start), 1.0);
+        assert_eq!(
+            spot_falloff((0.9 * b).cos(), cos_cutoff, cos_falloff_start),
+            1.0
+        );
+        let half = spot_falloff((0.5 * (b + c)).cos(), cos_cutoff, cos_falloff_start);
+        assert!((half - 0.5).abs() < 1e-3, "{half}");
+        assert_eq!(spot_falloff(c.cos(), cos_cutoff, cos_falloff_start), 0.0);
+        assert_eq!(
+            spot_falloff((1.1 * c).cos(), cos_cutoff, cos_falloff_start),
+            0.0
+        );
+        let mut rng = Rng::new(31, 0, 0);
+        let n = 200_000;
+        // emission pdf over the sphere: pdf inside the cone, 0 outside
+        let values: Vec<f64> = (0..n)
+            .map(|_| {
+                let (d, pdf) = uniform_sphere(rng.next_vec2());
+                let inside = frame.z.dot(d) > cos_cutoff;
+                if inside {
+                    cone_pdf_w(cos_cutoff) as f64 / pdf as f64
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let (mean, sigma) = mean_and_sigma(&values);
+        assert!((mean - 1.0).abs() < 5.0 * sigma, "{mean} +- {sigma}");
+        let mut sum_cos = 0.0f64;
+        let mut flux = Vec::with_capacity(n);
+        for _ in 0..n {
+            let e = light.emit(&s, rng.next_vec2(), rng.next_vec2());
+            let cos = frame.z.dot(e.dir);
+            assert!(cos >= cos_cutoff - 1e-5);
+            assert_eq!(e.position, position);
+            sum_cos += cos as f64;
+            let f = e.energy / e.emission_pdf_w;
+            flux.push(((f.x + f.y + f.z) / 3.0) as f64);
+            if cos > cos_cutoff + 1e-3 {
+                let dist = 0.2 + rng.next_f32();
+                let receiver = e.position + e.dir * dist;
+                let ill = light.illuminate(&s, receiver, rng.next_vec2()).unwrap();
+                assert!((ill.dir_to_light + e.dir).length() < 1e-4);
+                assert!(rel_close(ill.direct_pdf_w, dist * dist, 1e-4));
+                assert!(rel_close(ill.emission_pdf_w, e.emission_pdf_w, 1e-6));
+                assert!((ill.radiance - e.energy).abs().max_element() < 1e-3 * intensity.x);
+                assert!(light.radiance(&s, -ill.dir_to_light).is_none());
+            }
+        }
+        let mean_cos = sum_cos / n as f64;
+        let expect = (1.0 + cos_cutoff as f64) / 2.0;
+        let var = (1.0 - cos_cutoff as f64).powi(2) / 12.0;
+        assert!((mean_cos - expect).abs() < 5.0 * (var / n as f64).sqrt());
+        let (mean, sigma) = mean_and_sigma(&flux);
+        let power = light.power(&s) as f64;
+        assert!(
+            (mean - power).abs() < 5.0 * sigma + 1e-5 * power,
+            "{mean} vs {power}"
+        );
+        // behind the spot: no light
+        assert!(light
+            .illuminate(&s, position + frame.z * -0.5, Vec2::ZERO)
+            .is_none());
+        assert!(light
+            .illuminate(&s, position + frame.z * 0.5, Vec2::ZERO)
+            .is_some());
+    }
+
+    /// A 16 x 8 map: dim gradient with one bright pixel (column 11, row 2), rotated.
+    fn test_envmap() -> (EnvMap, Frame) {
+        let (w, h) = (16, 8);
+        let px: Vec<Rgb> = (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                if (x, y) == (11, 2) {
+                    Rgb::new(400.0, 300.0, 200.0)
+                } else {
+                    Rgb::new(0.1 + 0.05 * x as f32, 0.2, 0.05 * y as f32)
+                }
+            })
+            .collect();
+        let frame = Frame::from_z(Vec3::new(0.3, -0.4, 1.0).normalize());
+        (EnvMap::new(w, h, px.clone(), 2.0, frame).unwrap(), frame)
+    }
+
+    /// Envmap: the direction pdf integrates to 1 over the sphere (uniform directions, 5
+    /// sigma); the probability that a sample falls in the bright pixel matches the pdf
+    /// integrated over it (5 sigma); the radiance at the centre of each pixel's direction
+    /// is that pixel's value (Mitsuba's u = atan2(x, -z) / 2 pi, v = acos(y) / pi); emit,
+    /// illuminate and radiance report the same pdfs; the map's +y axis (local) is row 0.
+    #[test]
+    fn envmap_light() {
+        let s = sphere();
+        let (map, frame) = test_envmap();
+        let light = Light::EnvMap(std::sync::Arc::new(map.clone()));
+        assert!(!light.is_delta() && !light.is_finite());
+        let mut rng = Rng::new(32, 0, 0);
+        let n = 400_000;
+        let values: Vec<f64> = (0..n)
+            .map(|_| {
+                let (d, pdf) = uniform_sphere(rng.next_vec2());
+                map.pdf_w(d) as f64 / pdf as f64
+            })
+            .collect();
+        let (mean, sigma) = mean_and_sigma(&values);
+        assert!(
+            (mean - 1.0).abs() < 5.0 * sigma,
+            "integral {mean} +- {sigma}"
+        );
+        // probability mass of the bright pixel, from the pdf (uniform estimator) and
+        // from the sampler
+        let bright = |d: Vec3| {
+            let (c, r, _) = map.pixel_of(d);
+            (c, r) == (11, 2)
+        };
+        let mass: Vec<f64> = (0..n)
+            .map(|_| {
+                let (d, pdf) = uniform_sphere(rng.next_vec2());
+                if bright(d) {
+                    map.pdf_w(d) as f64 / pdf as f64
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let (p_bright, sigma_b) = mean_and_sigma(&mass);
+        let hits = (0..n)
+            .filter(|_| bright(map.sample(rng.next_vec2())))
+            .count() as f64;
+        let freq = hits / n as f64;
+        let sigma_f = (freq * (1.0 - freq) / n as f64).sqrt();
+        assert!(p_bright > 0.3, "bright pixel mass {p_bright}");
+        assert!(
+            (freq - p_bright).abs() < 5.0 * (sigma_f * sigma_f + sigma_b * sigma_b).sqrt(),
+            "sampled {freq} vs pdf {p_bright}"
+        );
+        // radiance at pixel centres, with Mitsuba's mapping
+        for r in 0..8 {
+            for c in 0..16 {
+                let phi = 2.0 * PI * (c as f32 + 0.5) / 16.0;
+                let theta = PI * (r as f32 + 0.5) / 8.0;
+                let local = Vec3::new(
+                    phi.sin() * theta.sin(),
+                    theta.cos(),
+                    -phi.cos() * theta.sin(),
+                );
+                let d = frame.to_world(local);
+                let expect = if (c, r) == (11, 2) {
+                    Rgb::new(800.0, 600.0, 400.0)
+                } else {
+                    Rgb::new(0.1 + 0.05 * c as f32, 0.2, 0.05 * r as f32) * 2.0
+                };
+                let hit = light.radiance(&s, d).unwrap();
+                assert!(
+                    (hit.radiance - expect).abs().max_element() < 1e-5,
+                    "{c} {r}"
+                );
+            }
+        }
+        // local -z is u = 0 (column 0 edge / last column), local +x is u = 1/4
+        assert_eq!(map.pixel_of(frame.to_world(Vec3::new(1.0, 0.01, 0.0))).0, 4);
+        assert_eq!(
+            map.pixel_of(frame.to_world(Vec3::new(0.0, 0.999, 0.01))).1,
+            0
+        );
+        let close = |a: f32, b: f32| assert!(rel_close(a, b, 1e-5), "{a} vs {b}");
+        for _ in 0..20_000 {
+            let receiver = rng.next_vec3() * 2.0 - Vec3::ONE;
+            let (ud, up) = (rng.next_vec2(), rng.next_vec2());
+            let e = light.emit(&s, ud, up);
+            let ill = light.illuminate(&s, receiver, ud).unwrap();
+            assert!((ill.dir_to_light + e.dir).length() < 1e-5);
+            assert!(ill.distance.is_infinite());
+            close(ill.direct_pdf_w, e.direct_pdf_a);
+            close(ill.emission_pdf_w, e.emission_pdf_w);
+            assert_eq!(ill.radiance, e.energy);
+            let hit = light.radiance(&s, ill.dir_to_light).unwrap();
+            assert_eq!(hit.radiance, ill.radiance);
+            assert_eq!(hit.radiance, map.lookup(ill.dir_to_light));
+            close(hit.direct_pdf_a, ill.direct_pdf_w);
+            close(hit.emission_pdf_w, ill.emission_pdf_w);
+            close(
+                e.emission_pdf_w,
+                e.direct_pdf_a * concentric_disc_pdf_a() * s.inv_radius_sqr(),
+            );
+            let d = e.position - s.center;
+            assert!((d.dot(e.dir) + s.radius).abs() < 1e-4 * s.radius);
+        }
+        // power = pi R^2 * integral of the mean radiance = E[energy / pdf] (5 sigma)
+        let flux: Vec<f64> = (0..n / 4)
+            .map(|_| {
+                let e = light.emit(&s, rng.next_vec2(), rng.next_vec2());
+                if !(e.emission_pdf_w > 0.0) {
+                    return 0.0; // the pole (sin theta = 0): the renderer skips it
+                }
+                let f = e.energy / e.emission_pdf_w;
+                ((f.x + f.y + f.z) / 3.0) as f64
+            })
+            .collect();
+        let (mean, sigma) = mean_and_sigma(&flux);
+        let power = light.power(&s) as f64;
+        assert!(
+            (mean - power).abs() < 5.0 * sigma + 1e-4 * power,
+            "{mean} vs {power}"
+        );
+    }
+
+    /// A constant envmap is the constant background: same radiance and the same pdfs
+    /// and power, and every direction has a positive pdf.
+    #[test]
+    fn constant_envmap_matches_background() {
+        let s = sphere();
+        let c = Rgb::new(0.5, 0.8, 1.0);
+        let light = Light::EnvMap(std::sync::Arc::new(EnvMap::constant(8, 4, c)));
+        let bg = Light::Background { radiance: c };
+        assert!(rel_close(light.power(&s), bg.power(&s), 1e-4));
+        let mut rng = Rng::new(33, 0, 0);
+        for _ in 0..1000 {
+            let (d, _) = uniform_sphere(rng.next_vec2());
+            let h = light.radiance(&s, d).unwrap();
+            assert_eq!(h.radiance, c);
+            assert!(h.direct_pdf_a > 0.0);
         }
     }
 

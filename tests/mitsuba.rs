@@ -321,15 +321,85 @@ fn bsdfs() {
 }
 
 #[test]
-fn unsupported_bsdfs_are_errors_or_lenient_stand_ins() {
+fn rough_bsdfs_map_to_microfacets() {
+    use weld::bsdf::{Distribution, Microfacet, MicrofacetKind};
+    // roughconductor: defaults beckmann, alpha 0.1, material none (F = 1: eta 0, k 1)
+    let m = material_of(r#"<bsdf type="roughconductor"/>"#);
+    assert_eq!(
+        m.rough,
+        Some(Microfacet {
+            distribution: Distribution::Beckmann,
+            alpha: 0.1,
+            kind: MicrofacetKind::Conductor {
+                eta: Rgb::ZERO,
+                k: Rgb::ONE
+            },
+            specular: Rgb::ONE,
+        })
+    );
+    let m = material_of(
+        r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><string name="material" value="Au"/><rgb name="specular_reflectance" value="0.5"/></bsdf>"#,
+    );
+    let r = m.rough.unwrap();
+    assert_eq!((r.distribution, r.alpha), (Distribution::Ggx, 0.3));
+    assert_eq!(r.specular, Rgb::splat(0.5));
+    match r.kind {
+        MicrofacetKind::Conductor { eta, k } => {
+            assert!((eta.x - 0.1431).abs() < 1e-3 && (k.z - 1.6032).abs() < 1e-3)
+        }
+        other => panic!("{other:?}"),
+    }
+    // roughplastic: diffuse 0.5 under a 1.49 / 1.000277 coat
+    let m = material_of(r#"<bsdf type="roughplastic"><float name="alpha" value="0.2"/></bsdf>"#);
+    assert_eq!(m.diffuse, Rgb::splat(0.5));
+    let r = m.rough.unwrap();
+    assert_eq!((r.distribution, r.alpha), (Distribution::Beckmann, 0.2));
+    match r.kind {
+        MicrofacetKind::Plastic { ior } => assert!((ior - 1.49 / 1.000277).abs() < 1e-5),
+        other => panic!("{other:?}"),
+    }
+    // roughdielectric
+    let m = material_of(
+        r#"<bsdf type="roughdielectric"><string name="distribution" value="ggx"/><float name="int_ior" value="1.7"/><float name="ext_ior" value="1.0"/></bsdf>"#,
+    );
+    assert!(m.ior.is_none() && m.mirror == Rgb::ZERO);
+    assert_eq!(
+        m.rough.unwrap().kind,
+        MicrofacetKind::Dielectric { ior: 1.7 }
+    );
+    // anisotropic roughness: an error, lenient uses the mean with a warning
     let text = scene(
-        "\n<shape type=\"rectangle\">\n  <bsdf type=\"roughplastic\"><float name=\"alpha\" value=\"0.1\"/></bsdf>\n</shape>",
+        r#"<shape type="rectangle"><bsdf type="roughconductor"><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.3"/></bsdf></shape>"#,
     );
     let e = load_err(&text, &quiet());
+    assert!(e.contains("anisotropic"), "{e}");
+    let s = mitsuba::load_str(&text, Path::new("inline.xml"), &lenient()).unwrap();
+    let r = s.materials[s.primitives[0].material as usize]
+        .rough
+        .unwrap();
+    assert!((r.alpha - 0.2).abs() < 1e-6);
     assert!(
-        e.starts_with("inline.xml:3:3: <bsdf type=\"roughplastic\">"),
-        "{e}"
+        s.warnings.iter().any(|w| w.contains("anisotropic")),
+        "{:?}",
+        s.warnings
     );
+    // unknown distributions are errors
+    let e = load_err(
+        &scene(
+            r#"<shape type="rectangle"><bsdf type="roughplastic"><string name="distribution" value="phong"/></bsdf></shape>"#,
+        ),
+        &quiet(),
+    );
+    assert!(e.contains("distribution 'phong'"), "{e}");
+}
+
+#[test]
+fn unsupported_bsdfs_are_errors_or_lenient_stand_ins() {
+    let text = scene(
+        "\n<shape type=\"rectangle\">\n  <bsdf type=\"ward\"><float name=\"alpha_u\" value=\"0.1\"/></bsdf>\n</shape>",
+    );
+    let e = load_err(&text, &quiet());
+    assert!(e.starts_with("inline.xml:3:3: <bsdf type=\"ward\">"), "{e}");
     assert!(e.contains("unsupported"), "{e}");
     let s = mitsuba::load_str(&text, Path::new("inline.xml"), &lenient()).unwrap();
     let m = &s.materials[s.primitives[0].material as usize];
@@ -341,7 +411,7 @@ fn unsupported_bsdfs_are_errors_or_lenient_stand_ins() {
         "{:?}",
         s.warnings
     );
-    for ty in ["roughconductor", "roughdielectric", "thindielectric"] {
+    for ty in ["roughcoating", "thindielectric"] {
         let e = load_err(
             &scene(&format!(
                 "<shape type=\"rectangle\"><bsdf type=\"{ty}\"/></shape>"
@@ -443,11 +513,11 @@ fn point_directional_and_constant_emitters() {
         Light::Background { radiance } => assert_eq!(*radiance, Rgb::new(0.5, 0.25, 1.0)),
         l => panic!("{l:?}"),
     }
-    // spot and envmap: errors, or skipped with --lenient
-    let text = scene("\n  <emitter type=\"spot\"/>");
-    assert!(load_err(&text, &quiet()).starts_with("inline.xml:2:3: <emitter type=\"spot\">"));
+    // unsupported emitters: errors, or skipped with --lenient
+    let text = scene("\n  <emitter type=\"projector\"/>");
+    assert!(load_err(&text, &quiet()).starts_with("inline.xml:2:3: <emitter type=\"projector\">"));
     let s = mitsuba::load_str(
-        &scene(r#"<emitter type="envmap"/>"#),
+        &scene(r#"<emitter type="sunsky"/>"#),
         Path::new("inline.xml"),
         &lenient(),
     )
@@ -796,7 +866,7 @@ fn every_kind_of_error_names_the_place_and_the_element() {
 #[test]
 fn the_command_line_reports_errors_with_status_2() {
     let d = TempDir::new("cli");
-    let bad = d.write("bad.xml", b"<scene version=\"3.0.0\">\n  <shape type=\"rectangle\"><bsdf type=\"roughplastic\"/></shape>\n</scene>");
+    let bad = d.write("bad.xml", b"<scene version=\"3.0.0\">\n  <shape type=\"rectangle\"><bsdf type=\"ward\"/></shape>\n</scene>");
     let out = Command::new(env!("CARGO_BIN_EXE_weld"))
         .args(["render", bad.to_str().unwrap(), "-r", "8x8", "-o"])
         .arg(d.0.join("o.png"))
@@ -804,16 +874,13 @@ fn the_command_line_reports_errors_with_status_2() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("bad.xml:2:27: <bsdf type=\"roughplastic\">"),
-        "{err}"
-    );
+    assert!(err.contains("bad.xml:2:27: <bsdf type=\"ward\">"), "{err}");
     assert!(!d.0.join("o.png").exists());
     // --lenient renders it (with a warning), -D feeds parameters
     let ok = d.write(
         "ok.xml",
         scene(r#"<default name="w" value="4"/><sensor type="perspective"><film type="hdrfilm"><integer name="width" value="$w"/><integer name="height" value="2"/></film></sensor>
-                 <shape type="rectangle"><transform name="to_world"><translate z="3"/></transform><bsdf type="roughplastic"/></shape>
+                 <shape type="rectangle"><transform name="to_world"><translate z="3"/></transform><bsdf type="ward"/></shape>
                  <emitter type="constant"/>"#)
         .as_bytes(),
     );
@@ -960,14 +1027,12 @@ fn shared_scenes_load_and_render() {
         let mean: f32 = pixels.iter().map(|p| p.x + p.y + p.z).sum::<f32>() / (3.0 * 1024.0);
         assert!(mean.is_finite() && mean > 0.0, "{file}: mean {mean}");
     }
-    // spaceship uses plugins Weld does not have: strict loading names them
+    // spaceship's microfacet BSDFs (roughconductor, roughplastic, roughdielectric) load
+    // without --lenient
     let path = shared.join("spaceship/spaceship.xml");
     if path.exists() {
-        let e = match mitsuba::load(&path, &quiet()) {
-            Ok(_) => panic!("spaceship needs --lenient"),
-            Err(e) => e.to_string(),
-        };
-        assert!(e.contains("unsupported BSDF 'rough"), "{e}");
+        let s = mitsuba::load(&path, &quiet()).unwrap_or_else(|e| panic!("{e}"));
+        assert!(s.materials.iter().any(|m| m.rough.is_some()));
     }
 }
 
@@ -1177,4 +1242,84 @@ fn mesh_sizes_are_checked_against_the_file_size() {
     let e = mesh::parse_ply(b"ply\nformat binary_little_endian 1.0\nelement vertex 3000000000\nproperty float x\nproperty float y\nproperty float z\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n").unwrap_err();
     assert!(e.contains("claims"), "{e}");
     assert!(t.elapsed() < Duration::from_secs(1));
+}
+
+#[test]
+fn spot_and_envmap_emitters() {
+    let dir = TempDir::new("envmap");
+    let mut img = weld::image_io::Image::new(4, 2);
+    for (i, p) in img.data.iter_mut().enumerate() {
+        *p = Rgb::new(i as f32 + 1.0, 0.5, 0.25);
+    }
+    let map = dir.0.join("sky.pfm");
+    weld::image_io::write_image(&map, &img).unwrap();
+    let text = scene(&format!(
+        r#"<emitter type="spot"><rgb name="intensity" value="7"/><float name="cutoff_angle" value="40"/>
+             <transform name="to_world"><lookat origin="1, 2, 3" target="1, 2, 0" up="0, 1, 0"/></transform></emitter>
+           <emitter type="spot"/>
+           <emitter type="envmap"><string name="filename" value="{}"/><float name="scale" value="2"/>
+             <transform name="to_world"><rotate y="1" angle="90"/></transform></emitter>"#,
+        map.display()
+    ));
+    let s = load(&text);
+    assert_eq!(s.lights.len(), 3);
+    match &s.lights[0] {
+        Light::Spot {
+            position,
+            frame,
+            intensity,
+            cos_cutoff,
+            cos_falloff_start,
+        } => {
+            assert!(close(*position, Vec3::new(1.0, 2.0, 3.0), 1e-6));
+            assert!(close(frame.z, -Vec3::Z, 1e-6));
+            assert_eq!(*intensity, Rgb::splat(7.0));
+            assert!((cos_cutoff - 40f32.to_radians().cos()).abs() < 1e-6);
+            assert!((cos_falloff_start - 30f32.to_radians().cos()).abs() < 1e-6);
+        }
+        l => panic!("{l:?}"),
+    }
+    match &s.lights[1] {
+        // Mitsuba's defaults: at the origin along +z, cutoff 20, beam width 15 degrees
+        Light::Spot {
+            position,
+            frame,
+            intensity,
+            cos_cutoff,
+            cos_falloff_start,
+        } => {
+            assert_eq!(*position, Vec3::ZERO);
+            assert!(close(frame.z, Vec3::Z, 1e-6));
+            assert_eq!(*intensity, Rgb::ONE);
+            assert!((cos_cutoff - 20f32.to_radians().cos()).abs() < 1e-6);
+            assert!((cos_falloff_start - 15f32.to_radians().cos()).abs() < 1e-6);
+        }
+        l => panic!("{l:?}"),
+    }
+    match &s.lights[2] {
+        Light::EnvMap(m) => {
+            assert_eq!((m.width(), m.height()), (4, 2));
+            // local -z (u = 0, column 0, upper row slightly above the horizon) is world
+            // -x after the 90 degree rotation about y
+            let up = 0.1;
+            assert_eq!(
+                m.lookup(Vec3::new(-1.0, up, -0.01).normalize()),
+                Rgb::new(1.0, 0.5, 0.25) * 2.0
+            );
+            // local +x is world -z, local +z world +x: u = 3/8 (column 1) is world
+            // (1, 0, -1); lower row: column 1 of row 1
+            assert_eq!(
+                m.lookup(Vec3::new(1.0, -up, -1.0).normalize()),
+                Rgb::new(6.0, 0.5, 0.25) * 2.0
+            );
+        }
+        l => panic!("{l:?}"),
+    }
+    // a constant and an envmap together are rejected
+    let both = scene(&format!(
+        r#"<emitter type="envmap"><string name="filename" value="{}"/></emitter>
+           <emitter type="constant"/>"#,
+        map.display()
+    ));
+    assert!(load_err(&both, &quiet()).contains("cannot be combined"));
 }

@@ -570,7 +570,11 @@ mod tests {
             // a point near the edge x = +1, z = -1 (floor side) or near the corner
             let on_floor = rng.next_f32() < 0.5;
             let corner = rng.next_f32() < 0.3;
-            let along = if corner { near(&mut rng) } else { 2.0 * rng.next_f32() - 1.0 };
+            let along = if corner {
+                near(&mut rng)
+            } else {
+                2.0 * rng.next_f32() - 1.0
+            };
             let (p, n) = if on_floor {
                 (Vec3::new(near(&mut rng), along, -1.0), Vec3::Z)
             } else {
@@ -578,7 +582,10 @@ mod tests {
             };
             let d = Frame::from_z(n).to_world(cos_hemisphere(rng.next_vec2()).0);
             let ray = Scene::spawn_ray(p, n, d);
-            assert!(s.intersect(&ray).is_some(), "ray from {p:?} along {d:?} escaped the box");
+            assert!(
+                s.intersect(&ray).is_some(),
+                "ray from {p:?} along {d:?} escaped the box"
+            );
             // a point on the other wall near the same edge
             let q = if on_floor {
                 Vec3::new(1.0, along, -near(&mut rng))
@@ -588,7 +595,10 @@ mod tests {
             let to_q = q - p;
             let dist = to_q.length();
             if n.dot(to_q) > 1e-3 * dist {
-                assert!(!s.occluded(p, n, to_q / dist, dist), "{p:?} and {q:?} do not see each other");
+                assert!(
+                    !s.occluded(p, n, to_q / dist, dist),
+                    "{p:?} and {q:?} do not see each other"
+                );
             }
         }
     }

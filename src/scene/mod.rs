@@ -79,7 +79,7 @@ impl Scene {
         let light_cdf = light_cdf(&lights, &sphere);
         let background = lights
             .iter()
-            .position(|l| matches!(l, Light::Background { .. }))
+            .position(|l| matches!(l, Light::Background { .. } | Light::EnvMap(_)))
             .map(|i| i as u32);
         Ok(Scene {
             name,

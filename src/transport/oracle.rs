@@ -284,6 +284,17 @@ impl Oracle<'_> {
                 let u = 0.25 / std::f64::consts::PI;
                 (pick * u, pick * u, disc * cos1)
             }
+            Light::Spot { cos_cutoff, .. } => {
+                // directions uniform in the cone
+                let d = s0.dist as f64;
+                let cone = 1.0 / (2.0 * std::f64::consts::PI * (1.0 - *cos_cutoff as f64));
+                (pick, pick, cone * cos1 / (d * d))
+            }
+            Light::EnvMap(map) => {
+                // the map's direction pdf (tested on its own in light.rs), disc position
+                let u = map.pdf_w(-s0.dir) as f64;
+                (pick * u, pick * u, disc * cos1)
+            }
         };
         pl[0] = p0_trace;
         if k >= 1 {
@@ -636,7 +647,7 @@ impl Oracle<'_> {
 /// (direct pdf, emission pdf, cosine at the light), without selection probability.
 fn light_pdfs_for(scene: &Scene, light: &Light, dir: Vec3, receiver: Vec3) -> (f32, f32, f32) {
     match light {
-        Light::Area { .. } | Light::Background { .. } => {
+        Light::Area { .. } | Light::Background { .. } | Light::EnvMap(_) => {
             let r = light.radiance(&scene.sphere, -dir).unwrap();
             let cos = match light {
                 Light::Area { frame, .. } => frame.z.dot(dir),
@@ -644,6 +655,7 @@ fn light_pdfs_for(scene: &Scene, light: &Light, dir: Vec3, receiver: Vec3) -> (f
             };
             (r.direct_pdf_a, r.emission_pdf_w, cos)
         }
+        Light::Spot { cos_cutoff, .. } => (1.0, crate::light::cone_pdf_w(*cos_cutoff), 1.0),
         Light::Point { .. } | Light::Directional { .. } => {
             let ill = light
                 .illuminate(&scene.sphere, receiver, crate::math::Vec2::ZERO)
@@ -667,6 +679,15 @@ fn illuminate_pdfs_for(scene: &Scene, light: &Light, seg: Seg, receiver: Vec3) -
                 inv_area * cos * crate::math::INV_PI,
                 cos,
             )
+        }
+        Light::Spot { cos_cutoff, .. } => (
+            seg.dist * seg.dist,
+            crate::light::cone_pdf_w(*cos_cutoff),
+            1.0,
+        ),
+        Light::EnvMap(_) => {
+            let r = light.radiance(&scene.sphere, -seg.dir).unwrap();
+            (r.direct_pdf_a, r.emission_pdf_w, 1.0)
         }
         _ => {
             let ill = light
@@ -713,6 +734,9 @@ struct Coverage {
     max_length: usize,
     through_specular: usize,
     techniques: std::collections::HashSet<(Technique, usize)>,
+    /// Checked paths starting on a spot light and on an environment map.
+    spot_paths: usize,
+    envmap_paths: usize,
 }
 
 fn check_scene(scene: &Scene, algorithm: Algorithm, settings: &Settings, cap: usize) -> Coverage {
@@ -784,6 +808,11 @@ fn check_scene(scene: &Scene, algorithm: Algorithm, settings: &Settings, cap: us
         );
         assert!((sum_explicit - 1.0).abs() < 1e-9);
         cov.checked += 1;
+        match oracle.light_of(&p.v[0]) {
+            Some(Light::Spot { .. }) => cov.spot_paths += 1,
+            Some(Light::EnvMap(_)) => cov.envmap_paths += 1,
+            _ => {}
+        }
         cov.max_length = cov.max_length.max(k);
         if p.v.iter().any(|x| x.delta) {
             cov.through_specular += 1;
@@ -812,6 +841,43 @@ fn pixel_settings() -> Settings {
     }
 }
 
+/// Oracle scene variant: the constant background replaced by a small synthetic
+/// environment map and a spot light added.
+const SPOT_ENVMAP: &str = "cornell:light-ceiling+light-background+small-glass+glossy-floor";
+
+fn spot_envmap_scene(projection: Projection) -> Scene {
+    let s = scene(SPOT_ENVMAP, projection, false);
+    let (w, h) = (8, 4);
+    let pixels: Vec<Rgb> = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            if (x, y) == (5, 1) {
+                Rgb::new(20.0, 15.0, 8.0)
+            } else {
+                Rgb::new(0.2 + 0.1 * x as f32, 0.3, 0.1 + 0.2 * y as f32)
+            }
+        })
+        .collect();
+    let frame = crate::math::Frame::from_z(Vec3::new(0.3, 0.2, 1.0).normalize());
+    let map = crate::light::EnvMap::new(w, h, pixels, 0.5, frame).unwrap();
+    let mut lights: Vec<Light> = s
+        .lights
+        .iter()
+        .map(|l| match l {
+            Light::Background { .. } => Light::EnvMap(std::sync::Arc::new(map.clone())),
+            l => l.clone(),
+        })
+        .collect();
+    lights.push(Light::spot(
+        Vec3::new(0.3, 0.2, 1.1),
+        Vec3::new(-0.2, -0.1, -1.0),
+        Rgb::new(8.0, 6.0, 4.0),
+        35.0,
+        20.0,
+    ));
+    Scene::new(s.name, s.primitives, s.materials, lights, s.camera).unwrap()
+}
+
 fn scene(name: &str, projection: Projection, mixed: bool) -> Scene {
     let mut s = SceneSpec::parse(name)
         .unwrap()
@@ -835,7 +901,7 @@ fn scene(name: &str, projection: Projection, mixed: bool) -> Scene {
     s
 }
 
-const SCENES: [(&str, bool); 5] = [
+const SCENES: [(&str, bool); 6] = [
     (
         "cornell:light-ceiling+small-mirror+small-glass+glossy-floor",
         false,
@@ -850,6 +916,7 @@ const SCENES: [(&str, bool); 5] = [
         "cornell:light-ceiling+light-point+light-sun+light-background+large-mirror",
         true,
     ),
+    (SPOT_ENVMAP, false),
 ];
 
 fn run(algorithm: Algorithm, beta: f32) {
@@ -861,9 +928,19 @@ fn run_with(algorithm: Algorithm, settings: &Settings) {
     let mut all = Coverage::default();
     for (name, mixed) in SCENES {
         for projection in [Projection::Perspective, Projection::Orthographic] {
-            let s = scene(name, projection, mixed);
+            let s = if name == SPOT_ENVMAP {
+                spot_envmap_scene(projection)
+            } else {
+                scene(name, projection, mixed)
+            };
             let c = check_scene(&s, algorithm, settings, 40);
             assert!(c.checked > 0, "{name}: nothing checked");
+            if name == SPOT_ENVMAP {
+                assert!(
+                    c.spot_paths > 0 && c.envmap_paths > 0,
+                    "{name}: no spot or envmap path checked: {c:?}"
+                );
+            }
             all.checked += c.checked;
             all.skipped_merges += c.skipped_merges;
             all.max_length = all.max_length.max(c.max_length);

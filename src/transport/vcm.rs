@@ -1210,29 +1210,6 @@ pub trait MergeVertex {
     fn continuation(&self, camera_continuation: f32) -> f32;
 }
 
-impl MergeVertex for LightVertex<'_> {
-    #[inline]
-    fn throughput(&self) -> Rgb {
-        self.throughput
-    }
-    #[inline]
-    fn length(&self) -> u32 {
-        self.length
-    }
-    #[inline]
-    fn dir_fix(&self) -> Vec3 {
-        self.bsdf.world_dir_fix()
-    }
-    #[inline]
-    fn mis(&self) -> SubPathMis {
-        self.mis
-    }
-    #[inline]
-    fn continuation(&self, _: f32) -> f32 {
-        self.bsdf.continuation_prob()
-    }
-}
-
 /// What merging needs of a light vertex of this iteration, at full precision, stored
 /// sorted by grid cell (60 bytes instead of the vertex's BSDF-carrying 136).
 #[derive(Clone, Copy, Debug)]

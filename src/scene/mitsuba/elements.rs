@@ -19,6 +19,12 @@
 //! - `dielectric`: smooth glass with index `int_ior / ext_ior`; `specular_reflectance`
 //!   scales the reflection, `specular_transmittance` must be 1.
 //! - `phong` (Mitsuba 0.5): Lambert + normalised Phong.
+//! - `roughconductor`, `roughplastic`, `roughdielectric`: Weld's microfacet BSDFs
+//!   (`crate::bsdf::Microfacet`), `distribution` `beckmann` (default) or `ggx`, isotropic
+//!   `alpha` (default 0.1); anisotropic `alpha_u`/`alpha_v` are errors (lenient: their
+//!   mean). `roughplastic`'s base is weighted by the smooth Fresnel transmission of both
+//!   directions, without Mitsuba's internal-reflection normalisation and 1/eta^2;
+//!   `sample_visible` is accepted and ignored (Weld samples D(m) |m.n|).
 //! - `null` and a missing BSDF: Mitsuba's default, diffuse with reflectance 0.5.
 
 use std::cell::Cell;
@@ -30,7 +36,7 @@ use glam::DVec3;
 use super::parser::{Document, Loc, Node, PROPERTY_TAGS};
 use super::spectra::{self, SpectrumKind};
 use super::transform::Transform;
-use crate::bsdf::Material;
+use crate::bsdf::{Distribution, Material};
 use crate::camera::Projection;
 use crate::error::Result;
 use crate::geometry::{Primitive, Shape};
@@ -450,6 +456,12 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         scene_props.objects_used.iter().for_each(|u| u.set(true));
         l.finish(&scene_props);
         if let Some(bg) = l.background {
+            if l.lights.iter().any(|x| matches!(x, Light::EnvMap(_))) {
+                return Err(crate::Error::scene(format!(
+                    "{}: a constant and an envmap emitter cannot be combined",
+                    root.loc.file.display()
+                )));
+            }
             l.lights.push(Light::Background { radiance: bg });
         }
         if l.degenerate > 0 {
@@ -989,6 +1001,97 @@ impl Loader<'_> {
         }
     }
 
+    /// A conductor's complex index of refraction (eta, k) relative to `ext_eta`, from
+    /// `material` or `eta`/`k`; `None` for `material="none"` and the default (a perfect
+    /// reflector).
+    fn conductor_ior(&mut self, p: &Props) -> Result<Option<([f64; 3], [f64; 3])>> {
+        let named = p.string("material")?;
+        let has_eta = p.has("eta") || p.has("k");
+        Ok(match (named, has_eta) {
+            (Some((_, n)), true) => {
+                return Err(n.error("give either 'material' or 'eta' and 'k', not both"));
+            }
+            (None, false) => None,
+            (Some((name, n)), false) => {
+                if name == "none" {
+                    None
+                } else {
+                    let (eta, k) = spectra::named_conductor(name)
+                        .ok_or_else(|| n.error(format!("unknown conductor material '{name}'")))?;
+                    let ext = self.ior(p, "ext_eta", 1.0)?;
+                    Some((eta.map(|e| e / ext), k.map(|k| k / ext)))
+                }
+            }
+            (None, true) => {
+                let eta = self
+                    .color(p, "eta", ColorUse::Unbounded)?
+                    .unwrap_or(Rgb::ZERO);
+                let k = self.color(p, "k", ColorUse::Unbounded)?.unwrap_or(Rgb::ONE);
+                let ext = self.ior(p, "ext_eta", 1.0)?;
+                let v = |c: Rgb| [c.x as f64 / ext, c.y as f64 / ext, c.z as f64 / ext];
+                Some((v(eta), v(k)))
+            }
+        })
+    }
+
+    /// The microfacet parameters of a rough BSDF: `distribution` (`beckmann`, the default,
+    /// or `ggx`) and the isotropic `alpha` (default 0.1). Anisotropic `alpha_u`/`alpha_v`
+    /// are errors (lenient: their mean, with a warning).
+    fn microfacet(&mut self, node: &Node, p: &Props) -> Result<(Distribution, f32)> {
+        let distribution = match p.string("distribution")? {
+            None => Distribution::Beckmann,
+            Some(("beckmann", _)) => Distribution::Beckmann,
+            Some(("ggx", _)) => Distribution::Ggx,
+            Some((other, n)) => {
+                if !self.lenient {
+                    return Err(n.error(format!(
+                        "microfacet distribution '{other}' is not supported (ggx or beckmann; --lenient uses beckmann)"
+                    )));
+                }
+                let msg = format!(
+                    "{}: microfacet distribution '{other}' is not supported: using beckmann",
+                    node.describe()
+                );
+                self.warn(&n.loc, msg);
+                Distribution::Beckmann
+            }
+        };
+        p.consume(&["sample_visible"]);
+        let alpha = if p.has("alpha_u") || p.has("alpha_v") {
+            let u = p.float("alpha_u")?;
+            let v = p.float("alpha_v")?;
+            let par = p
+                .find("alpha_u")
+                .or_else(|| p.find("alpha_v"))
+                .unwrap_or(node);
+            let (u, v) = (u.or(v).unwrap_or(0.1), v.or(u).unwrap_or(0.1));
+            if p.has("alpha") {
+                return Err(par.error("give either 'alpha' or 'alpha_u' and 'alpha_v', not both"));
+            }
+            if u != v {
+                if !self.lenient {
+                    return Err(par.error(
+                        "anisotropic roughness (alpha_u != alpha_v) is not supported (--lenient uses their mean)",
+                    ));
+                }
+                let msg = format!(
+                    "{}: anisotropic roughness is not supported: using the mean of alpha_u and alpha_v",
+                    node.describe()
+                );
+                self.warn(&par.loc, msg);
+            }
+            0.5 * (u + v)
+        } else {
+            p.float("alpha")?.unwrap_or(0.1)
+        };
+        if !(alpha > 0.0 && alpha.is_finite()) {
+            let par = p.find("alpha").unwrap_or(node);
+            return Err(par.error(format!("alpha must be positive, got {alpha}")));
+        }
+        // Below 1e-4 the distribution's f32 arithmetic breaks down.
+        Ok((distribution, (alpha as f32).max(1e-4)))
+    }
+
     fn bsdf_material(&mut self, node: &Rc<Node>) -> Result<Material> {
         let ty = node.attr("type").unwrap_or("");
         let p = Props::new(node)?;
@@ -1031,38 +1134,26 @@ impl Loader<'_> {
                 let spec = self
                     .color(&p, "specular_reflectance", ColorUse::Reflectance)?
                     .unwrap_or(one);
-                let named = p.string("material")?;
-                let has_eta = p.has("eta") || p.has("k");
-                let f0 = match (named, has_eta) {
-                    (Some((_, n)), true) => {
-                        return Err(n.error("give either 'material' or 'eta' and 'k', not both"));
-                    }
-                    (None, false) => [1.0; 3],
-                    (Some((name, n)), false) => {
-                        if name == "none" {
-                            [1.0; 3]
-                        } else {
-                            let (eta, k) = spectra::named_conductor(name).ok_or_else(|| {
-                                n.error(format!("unknown conductor material '{name}'"))
-                            })?;
-                            let ext = self.ior(&p, "ext_eta", 1.0)?;
-                            spectra::conductor_f0(eta.map(|e| e / ext), k.map(|k| k / ext))
-                        }
-                    }
-                    (None, true) => {
-                        let eta = self
-                            .color(&p, "eta", ColorUse::Unbounded)?
-                            .unwrap_or(Rgb::ZERO);
-                        let k = self
-                            .color(&p, "k", ColorUse::Unbounded)?
-                            .unwrap_or(Rgb::ONE);
-                        let ext = self.ior(&p, "ext_eta", 1.0)?;
-                        let v = |c: Rgb| [c.x as f64 / ext, c.y as f64 / ext, c.z as f64 / ext];
-                        spectra::conductor_f0(v(eta), v(k))
-                    }
+                let f0 = match self.conductor_ior(&p)? {
+                    None => [1.0; 3],
+                    Some((eta, k)) => spectra::conductor_f0(eta, k),
                 };
                 let f0 = Rgb::new(f0[0] as f32, f0[1] as f32, f0[2] as f32);
                 Material::mirror(spec * f0)
+            }
+            "roughconductor" => {
+                let (distribution, alpha) = self.microfacet(node, &p)?;
+                let spec = self
+                    .color(&p, "specular_reflectance", ColorUse::Reflectance)?
+                    .unwrap_or(one);
+                // material="none": a perfect reflector (eta 0, k 1 gives F = 1).
+                let (eta, k) = self.conductor_ior(&p)?.unwrap_or(([0.0; 3], [1.0; 3]));
+                let rgb = |c: [f64; 3]| Rgb::new(c[0] as f32, c[1] as f32, c[2] as f32);
+                let mut m = Material::rough_conductor(distribution, alpha, rgb(eta), rgb(k));
+                if let Some(r) = m.rough.as_mut() {
+                    r.specular = spec;
+                }
+                m
             }
             "dielectric" => {
                 let int = self.ior(&p, "int_ior", 1.5046)?;
@@ -1088,6 +1179,33 @@ impl Loader<'_> {
                 m.mirror = spec;
                 m
             }
+            "roughdielectric" => {
+                let (distribution, alpha) = self.microfacet(node, &p)?;
+                let int = self.ior(&p, "int_ior", 1.5046)?;
+                let ext = self.ior(&p, "ext_ior", 1.000277)?;
+                let spec = self
+                    .color(&p, "specular_reflectance", ColorUse::Reflectance)?
+                    .unwrap_or(one);
+                if let Some(t) = self.color(&p, "specular_transmittance", ColorUse::Reflectance)? {
+                    if t != one {
+                        let par = p.find("specular_transmittance").unwrap_or(node);
+                        if !self.lenient {
+                            return Err(par.error(
+                                "specular_transmittance other than 1 is not supported (--lenient ignores it)",
+                            ));
+                        }
+                        self.warn(
+                            &par.loc,
+                            "specular_transmittance other than 1 is not supported: ignored",
+                        );
+                    }
+                }
+                let mut m = Material::rough_dielectric(distribution, alpha, (int / ext) as f32);
+                if let Some(r) = m.rough.as_mut() {
+                    r.specular = spec;
+                }
+                m
+            }
             "plastic" => {
                 let diffuse = self
                     .color(&p, "diffuse_reflectance", ColorUse::Reflectance)?
@@ -1103,6 +1221,24 @@ impl Loader<'_> {
                     mirror: spec * f0,
                     ..Material::lambert(diffuse * (1.0 - f0))
                 }
+            }
+            "roughplastic" => {
+                let (distribution, alpha) = self.microfacet(node, &p)?;
+                let diffuse = self
+                    .color(&p, "diffuse_reflectance", ColorUse::Reflectance)?
+                    .unwrap_or(Rgb::splat(0.5));
+                let spec = self
+                    .color(&p, "specular_reflectance", ColorUse::Reflectance)?
+                    .unwrap_or(one);
+                let int = self.ior(&p, "int_ior", 1.49)?;
+                let ext = self.ior(&p, "ext_ior", 1.000277)?;
+                p.consume(&["nonlinear"]);
+                let mut m =
+                    Material::rough_plastic(distribution, alpha, (int / ext) as f32, diffuse);
+                if let Some(r) = m.rough.as_mut() {
+                    r.specular = spec;
+                }
+                m
             }
             "phong" => {
                 let diffuse = self
@@ -1128,10 +1264,10 @@ impl Loader<'_> {
                 self.warn(&node.loc, msg);
                 Material::lambert(Rgb::splat(0.5))
             }
-            "roughconductor" | "roughdielectric" | "roughplastic" | "roughcoating" => {
+            "roughcoating" => {
                 return self.stand_in(
                     node,
-                    "microfacet BSDFs are not yet supported by the renderer's materials",
+                    "rough coatings are not yet supported by the renderer's materials",
                 );
             }
             "thindielectric" => {
@@ -1202,10 +1338,85 @@ impl Loader<'_> {
                 *self.background.get_or_insert(Rgb::ZERO) += radiance;
             }
             "area" => return Err(node.error("an area emitter must be nested in a <shape>")),
-            "spot" | "envmap" | "sunsky" | "sky" | "sun" | "projector" | "collimated" => {
+            "spot" => {
+                let intensity = self
+                    .color(&p, "intensity", ColorUse::Emission)?
+                    .unwrap_or(Rgb::ONE);
+                let cutoff = p.float("cutoff_angle")?.unwrap_or(20.0);
+                let beam = p.float("beam_width")?.unwrap_or(cutoff * 0.75);
+                if !(cutoff > 0.0 && cutoff <= 180.0) {
+                    return Err(node.error("'cutoff_angle' must be in (0, 180] degrees"));
+                }
+                if !(beam >= 0.0) {
+                    return Err(node.error("'beam_width' must not be negative"));
+                }
+                let beam = if beam > cutoff {
+                    self.warn(
+                        &node.loc,
+                        format!("{}: beam_width > cutoff_angle, clamped", node.describe()),
+                    );
+                    cutoff
+                } else {
+                    beam
+                };
+                let t = p.transform("to_world")?.unwrap_or(Transform::IDENTITY);
+                let d = t
+                    .vector(DVec3::Z)
+                    .try_normalize()
+                    .ok_or_else(|| node.error("the spot direction (to_world z axis) is zero"))?;
+                self.lights.push(Light::spot(
+                    t.point(DVec3::ZERO).as_vec3(),
+                    d.as_vec3(),
+                    intensity,
+                    cutoff as f32,
+                    beam as f32,
+                ));
+            }
+            "envmap" => {
+                let (name, fnode) = p
+                    .string("filename")?
+                    .ok_or_else(|| node.error("missing parameter 'filename'"))?;
+                let path = self.doc.resolve_path(fnode, name);
+                let img = crate::image_io::read_image(&path).map_err(|e| {
+                    fnode.loc.error(format!(
+                        "{}: cannot load environment map '{name}' ({}): {e}",
+                        node.describe(),
+                        path.display()
+                    ))
+                })?;
+                let scale = p.float("scale")?.unwrap_or(1.0);
+                let t = p.transform("to_world")?.unwrap_or(Transform::IDENTITY);
+                // The rotation part of to_world (Gram-Schmidt; a mirroring is kept).
+                let z = t.vector(DVec3::Z).try_normalize();
+                let y = z.and_then(|z| {
+                    let y = t.vector(DVec3::Y);
+                    (y - z * y.dot(z)).try_normalize()
+                });
+                let x = z.zip(y).and_then(|(z, y)| {
+                    let x = t.vector(DVec3::X);
+                    (x - z * x.dot(z) - y * x.dot(y)).try_normalize()
+                });
+                let (Some(x), Some(y), Some(z)) = (x, y, z) else {
+                    return Err(node.error("'to_world' of an envmap must be invertible"));
+                };
+                let frame = crate::math::Frame {
+                    x: x.as_vec3(),
+                    y: y.as_vec3(),
+                    z: z.as_vec3(),
+                };
+                let map =
+                    crate::light::EnvMap::new(img.width, img.height, img.data, scale as f32, frame)
+                        .ok_or_else(|| node.error(format!("environment map '{name}' is empty")))?;
+                if self.lights.iter().any(|l| matches!(l, Light::EnvMap(_))) {
+                    return Err(node.error("only one envmap emitter is supported"));
+                }
+                p.consume(&["filter_type", "wrap_mode", "raw", "mis_compensation"]);
+                self.lights.push(Light::EnvMap(std::sync::Arc::new(map)));
+            }
+            "sunsky" | "sky" | "sun" | "projector" | "collimated" => {
                 return self.unsupported(
                     node,
-                    "only point, directional, constant and area emitters are supported",
+                    "only point, directional, spot, constant, envmap and area emitters are supported",
                     "skipped",
                 );
             }
