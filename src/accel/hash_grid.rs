@@ -41,6 +41,8 @@ const PAR_MIN_LEN: usize = 1 << 12;
 const MAX_CELLS_PER_AXIS: i64 = 3;
 /// Size of the fixed bucket-id array of the fast path.
 const MAX_FAST_CELLS: usize = 27;
+/// Most (y, z) rows of candidate cells a query reads (3 x 3).
+const MAX_ROWS: usize = 9;
 
 /// Anything with a position can be stored in the grid.
 pub trait GridPoint: Copy + Send + Sync {
@@ -74,22 +76,27 @@ pub struct HashGrid<T = IndexedPoint> {
     radius_sq: f32,
     /// Half-extent of the candidate box of a query (see the module documentation).
     reach: f32,
-    /// Cell side, `2 * radius`.
-    cell_size: f32,
+    /// Reciprocal of the cell side `2 * radius`.
+    inv_cell: f32,
     /// Number of buckets minus one (the bucket count is a power of two).
     bucket_mask: u64,
     /// `starts[b]..starts[b + 1]` is bucket `b`'s range in `entries`; empty for an empty grid.
     starts: Vec<u32>,
     /// Stored points, sorted by bucket, then by original index.
     entries: Vec<T>,
+    /// `positions[i]` is `entries[i].position()`: the distance tests read this dense
+    /// array (12 bytes a point) and touch a full entry only for points within the radius.
+    positions: Vec<Vec3>,
 }
 
-/// Integer cell coordinates of `p`: `floor(p / cell_size)`, saturated to `i32` (NaN gives 0).
+/// Integer cell coordinates of `p`: `floor(p * inv_cell)` (`inv_cell` = 1 / cell side),
+/// saturated to `i32` (NaN gives 0).
 ///
-/// Monotone in each coordinate, which is all the exactness argument needs.
+/// Monotone in each coordinate (rounded multiplication by a positive constant is), which
+/// is all the exactness argument needs.
 #[inline(always)]
-fn cell_of(p: Vec3, cell_size: f32) -> [i32; 3] {
-    let c = (p / cell_size).floor();
+fn cell_of(p: Vec3, inv_cell: f32) -> [i32; 3] {
+    let c = (p * inv_cell).floor();
     [c.x as i32, c.y as i32, c.z as i32]
 }
 
@@ -132,6 +139,31 @@ fn reach_for(radius: f32, radius_sq: f32) -> f32 {
     f32::from_bits(hi)
 }
 
+/// Hints the processor to load the cache line holding `p` (never faults, whatever `p`).
+#[inline(always)]
+fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is only a hint; it never faults, whatever the address.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p.cast::<i8>());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
+/// Prefetches the cache lines of `items[a..b]`, at most `max_lines` of them.
+#[inline(always)]
+fn prefetch_range<T>(items: &[T], a: usize, b: usize, max_lines: usize) {
+    if a >= b {
+        return;
+    }
+    let start = items.as_ptr().wrapping_add(a).cast::<u8>();
+    let bytes = (b - a) * std::mem::size_of::<T>();
+    for line in 0..bytes.div_ceil(64).min(max_lines) {
+        prefetch(start.wrapping_add(line * 64));
+    }
+}
+
 impl HashGrid<IndexedPoint> {
     /// Builds over `positions` for queries of radius `radius` (> 0, finite; if not, or positions empty, build an
     /// empty grid whose queries find nothing — never panic). Points with non-finite coordinates are never returned.
@@ -168,12 +200,10 @@ impl HashGrid<IndexedPoint> {
     }
 
     /// Calls `f(original_index)` exactly once for every stored point within `radius` of `q` (<= r^2, squared distance
-    /// compared), in a deterministic order (bucket order, then sorted order). Never calls it twice for one point even if
+    /// compared), in an order fixed by the grid and the query. Never calls it twice for one point even if
     /// several of the 8 candidate cells map to the same bucket (dedupe bucket ids). Returns the number of candidates
     /// examined (points whose distance was tested), for statistics.
-    ///
-    /// "Bucket order, then sorted order" means increasing bucket id, then increasing original
-    /// index: the order of the internal sorted array. Does not allocate.
+    /// Does not allocate.
     pub fn query(&self, q: Vec3, mut f: impl FnMut(usize)) -> usize {
         self.query_within(q, self.radius, |e| f(e.index as usize))
     }
@@ -210,14 +240,14 @@ impl<T: GridPoint> HashGrid<T> {
         if !(radius > 0.0 && radius.is_finite()) || n == 0 || u32::try_from(n).is_err() {
             return Self::empty(radius);
         }
-        let cell_size = 2.0 * radius;
+        let inv_cell = 1.0 / (2.0 * radius);
         let radius_sq = radius * radius;
         let mask = (buckets - 1) as u64;
         // Bucket of every finite point, u32::MAX for the others.
         let key = |p: &T| {
             let p = p.position();
             if p.is_finite() {
-                bucket_of(cell_of(p, cell_size), mask)
+                bucket_of(cell_of(p, inv_cell), mask)
             } else {
                 u32::MAX
             }
@@ -297,15 +327,25 @@ impl<T: GridPoint> HashGrid<T> {
         drop(chunks);
         // SAFETY: the counting sort wrote every slot 0..stored exactly once.
         unsafe { entries.set_len(stored) };
+        let positions = if stored >= PAR_THRESHOLD {
+            entries
+                .par_iter()
+                .with_min_len(PAR_MIN_LEN)
+                .map(|e| e.position())
+                .collect()
+        } else {
+            entries.iter().map(|e| e.position()).collect()
+        };
 
         HashGrid {
             radius,
             radius_sq,
             reach: reach_for(radius, radius_sq),
-            cell_size,
+            inv_cell,
             bucket_mask: mask,
             starts,
             entries,
+            positions,
         }
     }
 
@@ -315,10 +355,11 @@ impl<T: GridPoint> HashGrid<T> {
             radius,
             radius_sq: 0.0,
             reach: 0.0,
-            cell_size: 0.0,
+            inv_cell: 0.0,
             bucket_mask: 0,
             starts: Vec::new(),
             entries: Vec::new(),
+            positions: Vec::new(),
         }
     }
 
@@ -337,33 +378,76 @@ impl<T: GridPoint> HashGrid<T> {
         self.entries.is_empty()
     }
 
-    /// Calls `f(point)` exactly once for every stored point within `r` of `q` (<= r^2,
-    /// squared distance compared), for any `r` up to the radius the grid was built for
-    /// (larger values are clamped to it), in bucket order then sorted order. Returns the
-    /// number of candidates examined. Does not allocate.
-    pub fn query_within(&self, q: Vec3, r: f32, mut f: impl FnMut(&T)) -> usize {
-        let r2 = if r >= self.radius {
-            self.radius_sq
-        } else {
-            r * r
-        };
+    /// The fast path of a query at `q`: its candidate cells as bucket rows
+    /// `(first, last)`, one per (y, z) row of cells (a row's x-neighbours are consecutive
+    /// buckets), when no two rows share a bucket and no row wraps around the bucket table;
+    /// `None` otherwise (then [`HashGrid::bucket_runs`] sorts the bucket ids to visit each
+    /// bucket once). An empty grid or a NaN query gives no rows.
+    #[inline(always)]
+    fn bucket_rows(&self, q: Vec3) -> Option<([(u32, u32); MAX_ROWS], usize)> {
+        let mut rows = [(0u32, 0u32); MAX_ROWS];
         if self.entries.is_empty() || q.is_nan() {
-            return 0;
+            return Some((rows, 0));
         }
         if !self.reach.is_finite() {
-            return self.visit(0..self.entries.len(), q, r2, &mut f);
+            return None;
         }
         // `q` has no NaN and `reach` is finite, so no NaN arises below.
         let reach = Vec3::splat(self.reach);
-        let lo = cell_of(q - reach, self.cell_size);
-        let hi = cell_of(q + reach, self.cell_size);
+        let lo = cell_of(q - reach, self.inv_cell);
+        let hi = cell_of(q + reach, self.inv_cell);
+        let span = |a: usize| i64::from(hi[a]) - i64::from(lo[a]) + 1;
+        if span(0) > MAX_CELLS_PER_AXIS
+            || span(1) > MAX_CELLS_PER_AXIS
+            || span(2) > MAX_CELLS_PER_AXIS
+        {
+            return None;
+        }
+        let extra_x = (hi[0] - lo[0]) as u32;
+        let mut m = 0;
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                let first = bucket_of([lo[0], y, z], self.bucket_mask);
+                let last = first + extra_x;
+                if u64::from(last) > self.bucket_mask {
+                    return None;
+                }
+                for &(a, b) in &rows[..m] {
+                    if first <= b && a <= last {
+                        return None;
+                    }
+                }
+                rows[m] = (first, last);
+                m += 1;
+            }
+        }
+        Some((rows, m))
+    }
+
+    /// The buckets a query at `q` must read, as runs of consecutive bucket ids
+    /// `(first, last)` (each bucket in exactly one run; see the module documentation), or
+    /// `None` when the query must scan every point (degenerate set-ups). Empty grids and
+    /// NaN queries give no runs.
+    #[inline(always)]
+    fn bucket_runs(&self, q: Vec3) -> Option<([(u32, u32); MAX_FAST_CELLS], usize)> {
+        let mut runs = [(0u32, 0u32); MAX_FAST_CELLS];
+        if self.entries.is_empty() || q.is_nan() {
+            return Some((runs, 0));
+        }
+        if !self.reach.is_finite() {
+            return None;
+        }
+        // `q` has no NaN and `reach` is finite, so no NaN arises below.
+        let reach = Vec3::splat(self.reach);
+        let lo = cell_of(q - reach, self.inv_cell);
+        let hi = cell_of(q + reach, self.inv_cell);
         let span = |a: usize| i64::from(hi[a]) - i64::from(lo[a]) + 1;
         if span(0) > MAX_CELLS_PER_AXIS
             || span(1) > MAX_CELLS_PER_AXIS
             || span(2) > MAX_CELLS_PER_AXIS
         {
             // Degenerate set-up (see the module documentation): scan everything, still exact.
-            return self.visit(0..self.entries.len(), q, r2, &mut f);
+            return None;
         }
 
         let mut ids = [0u32; MAX_FAST_CELLS];
@@ -378,34 +462,104 @@ impl<T: GridPoint> HashGrid<T> {
         }
         let ids = &mut ids[..n];
         ids.sort_unstable();
-
-        // Visit each bucket once; runs of consecutive buckets are one contiguous range.
-        let mut examined = 0;
+        // Each bucket once; runs of consecutive buckets are one contiguous range.
+        let mut m = 0;
         let mut i = 0;
         while i < ids.len() {
-            let first = ids[i] as usize;
+            let first = ids[i];
             let mut last = first;
             i += 1;
-            while i < ids.len() && (ids[i] as usize) <= last + 1 {
-                last = ids[i] as usize;
+            while i < ids.len() && ids[i] <= last + 1 {
+                last = ids[i];
                 i += 1;
             }
-            let range = self.starts[first] as usize..self.starts[last + 1] as usize;
-            examined += self.visit(range, q, r2, &mut f);
+            runs[m] = (first, last);
+            m += 1;
+        }
+        Some((runs, m))
+    }
+
+    /// Calls `f(point)` exactly once for every stored point within `r` of `q` (<= r^2,
+    /// squared distance compared), for any `r` up to the radius the grid was built for
+    /// (larger values are clamped to it), in an order fixed by the grid and the query (row by
+    /// row of candidate cells, each row in sorted order). Returns the
+    /// number of candidates examined. Does not allocate.
+    pub fn query_within(&self, q: Vec3, r: f32, mut f: impl FnMut(&T)) -> usize {
+        let r2 = if r >= self.radius {
+            self.radius_sq
+        } else {
+            r * r
+        };
+        if let Some((rows, m)) = self.bucket_rows(q) {
+            // All the ranges are looked up before any is scanned, so that the independent
+            // loads of the bucket table overlap.
+            let mut ranges = [(0u32, 0u32); MAX_ROWS];
+            for (range, &(first, last)) in ranges.iter_mut().zip(&rows[..m]) {
+                *range = (self.starts[first as usize], self.starts[last as usize + 1]);
+            }
+            let mut examined = 0;
+            for &(a, b) in &ranges[..m] {
+                examined += self.visit(a as usize..b as usize, q, r2, &mut f);
+            }
+            return examined;
+        }
+        let Some((runs, m)) = self.bucket_runs(q) else {
+            return self.visit(0..self.entries.len(), q, r2, &mut f);
+        };
+        // All the ranges are looked up before any is scanned, so that the (independent)
+        // loads of the bucket table overlap instead of queuing behind the scans.
+        let mut ranges = [(0u32, 0u32); MAX_FAST_CELLS];
+        for (range, &(first, last)) in ranges.iter_mut().zip(&runs[..m]) {
+            *range = (self.starts[first as usize], self.starts[last as usize + 1]);
+        }
+        let mut examined = 0;
+        for &(a, b) in &ranges[..m] {
+            examined += self.visit(a as usize..b as usize, q, r2, &mut f);
         }
         examined
+    }
+
+    /// Starts loading the bucket-table entries a later query at `q` reads (a hint: no
+    /// effect on results). Merging calls it as soon as a camera vertex is known and does
+    /// the vertex's other work before the query, so that the cache misses overlap it.
+    #[inline]
+    pub fn prefetch_table(&self, q: Vec3) {
+        if let Some((rows, m)) = self.bucket_rows(q) {
+            for &(first, last) in &rows[..m] {
+                prefetch(self.starts.as_ptr().wrapping_add(first as usize));
+                if (first as usize) / 16 != (last as usize + 1) / 16 {
+                    prefetch(self.starts.as_ptr().wrapping_add(last as usize + 1));
+                }
+            }
+        }
+    }
+
+    /// Starts loading the positions a later query at `q` reads (a hint: no effect on
+    /// results); best called a while after [`HashGrid::prefetch_table`].
+    #[inline]
+    pub fn prefetch_points(&self, q: Vec3) {
+        /// Most cache lines prefetched per row (long rows are rare).
+        const MAX_LINES: usize = 2;
+        if let Some((rows, m)) = self.bucket_rows(q) {
+            for &(first, last) in &rows[..m] {
+                let a = self.starts[first as usize] as usize;
+                let b = self.starts[last as usize + 1] as usize;
+                prefetch_range(&self.positions, a, b, MAX_LINES);
+            }
+        }
     }
 
     /// Tests the entries in `range` against the query ball; returns how many were tested.
     #[inline(always)]
     fn visit(&self, range: Range<usize>, q: Vec3, r2: f32, f: &mut impl FnMut(&T)) -> usize {
-        let entries = &self.entries[range];
-        for e in entries {
-            if (e.position() - q).length_squared() <= r2 {
-                f(e);
+        let start = range.start;
+        let positions = &self.positions[range];
+        for (k, p) in positions.iter().enumerate() {
+            if (*p - q).length_squared() <= r2 {
+                f(&self.entries[start + k]);
             }
         }
-        entries.len()
+        positions.len()
     }
 }
 
@@ -445,8 +599,6 @@ mod tests {
     struct Checker<'a> {
         grid: &'a HashGrid,
         points: &'a [Vec3],
-        /// Position in the grid's sorted array of each original index (usize::MAX if not stored).
-        sorted_pos: Vec<usize>,
     }
 
     impl<'a> Checker<'a> {
@@ -460,11 +612,7 @@ mod tests {
                 );
                 sorted_pos[e.index as usize] = k;
             }
-            Checker {
-                grid,
-                points,
-                sorted_pos,
-            }
+            Checker { grid, points }
         }
 
         /// Returns the number of hits.
@@ -476,14 +624,10 @@ mod tests {
                 "examined {examined} < hits {}",
                 got.len()
             );
-            // Callback order: strictly increasing position in the sorted array (bucket order,
-            // then original index); strictness also rules out duplicates.
-            for w in got.windows(2) {
-                assert!(
-                    self.sorted_pos[w[0]] < self.sorted_pos[w[1]],
-                    "order/duplicate violation at q={q:?}: {w:?}"
-                );
-            }
+            // Callback order: fixed for a given grid and query.
+            let mut again = Vec::new();
+            self.grid.query(q, |i| again.push(i));
+            assert_eq!(got, again, "query order is not deterministic at q={q:?}");
             let n = got.len();
             got.sort_unstable();
             got.dedup();
@@ -750,8 +894,8 @@ mod tests {
         let p = Vec3::new(-(-25f32).exp2(), 0.0, 0.0);
         let q = Vec3::new(1.0, 0.0, 0.0);
         assert!((p - q).length_squared() <= 1.0);
-        assert_eq!(cell_of(p, 2.0)[0], -1);
-        assert_eq!(cell_of(q - Vec3::ONE, 2.0)[0], 0);
+        assert_eq!(cell_of(p, 0.5)[0], -1);
+        assert_eq!(cell_of(q - Vec3::ONE, 0.5)[0], 0);
         let points = [p, Vec3::new(5.0, 5.0, 5.0)];
         // Many buckets, so that a hash collision cannot hide a missed cell.
         for grid in [
@@ -858,7 +1002,7 @@ mod tests {
             for en in &grid.entries[s..e] {
                 assert_eq!(en.pos, points[en.index as usize]);
                 assert_eq!(
-                    bucket_of(cell_of(en.pos, 2.0 * r), grid.bucket_mask) as usize,
+                    bucket_of(cell_of(en.pos, 1.0 / (2.0 * r)), grid.bucket_mask) as usize,
                     b
                 );
             }
@@ -951,6 +1095,61 @@ mod tests {
         let checker = Checker::new(&g2, &points);
         for &q in qs.iter().take(50) {
             checker.check(q);
+        }
+    }
+}
+
+#[cfg(test)]
+mod timing {
+    use super::*;
+    use crate::math::rng::Rng;
+
+    fn on_walls(rng: &mut Rng) -> Vec3 {
+        let u = rng.next_f32() * 2.0 - 1.0;
+        let v = rng.next_f32() * 2.0 - 1.0;
+        let side = if rng.next_f32() < 0.5 { -1.0 } else { 1.0 };
+        match (rng.next_f32() * 3.0) as u32 {
+            0 => Vec3::new(side, u, v),
+            1 => Vec3::new(u, side, v),
+            _ => Vec3::new(u, v, side),
+        }
+    }
+
+    #[test]
+    #[ignore]
+    fn query_timing() {
+        let mut rng = Rng::new(1, 2, 3);
+        let pts: Vec<IndexedPoint> = (0..320_000)
+            .map(|i| IndexedPoint {
+                pos: on_walls(&mut rng),
+                index: i,
+            })
+            .collect();
+        let r = 0.005;
+        let grid = HashGrid::from_points(&pts, r);
+        let mut qs: Vec<Vec3> = (0..700_000).map(|_| on_walls(&mut rng)).collect();
+        for pass in 0..2 {
+            let mut best = f64::INFINITY;
+            let (mut n, mut c) = (0usize, 0usize);
+            for _ in 0..7 {
+                let t = std::time::Instant::now();
+                n = 0;
+                c = 0;
+                for &q in &qs {
+                    c += grid.query_within(q, r, |_| n += 1);
+                }
+                best = best.min(t.elapsed().as_nanos() as f64 / qs.len() as f64);
+            }
+            eprintln!(
+                "pass {pass}: {best:.1} ns/query, {:.2} cand, {:.2} acc",
+                c as f64 / qs.len() as f64,
+                n as f64 / qs.len() as f64
+            );
+            let cell = 2.0 * r;
+            qs.sort_by_key(|q| {
+                let c = (*q / cell).floor();
+                ((c.z as i64 + 1000) * 4000 + (c.y as i64 + 1000)) * 4000 + c.x as i64 + 1000
+            });
         }
     }
 }

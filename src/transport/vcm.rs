@@ -400,6 +400,26 @@ pub enum MergeSource<'a, 's> {
     Compact(&'a HashGrid<CompactVertex>),
 }
 
+impl MergeSource<'_, '_> {
+    /// See [`HashGrid::prefetch_table`].
+    #[inline]
+    fn prefetch_table(&self, q: Vec3) {
+        match self {
+            MergeSource::Full(grid, _) => grid.prefetch_table(q),
+            MergeSource::Compact(grid) => grid.prefetch_table(q),
+        }
+    }
+
+    /// See [`HashGrid::prefetch_points`].
+    #[inline]
+    fn prefetch_points(&self, q: Vec3) {
+        match self {
+            MergeSource::Full(grid, _) => grid.prefetch_points(q),
+            MergeSource::Compact(grid) => grid.prefetch_points(q),
+        }
+    }
+}
+
 /// The initial light pass of the memory-efficient variant: light sub-paths used for
 /// merging only.
 fn trace_compact_light_paths<O: Observer>(it: &Iteration, obs: &O) -> Vec<Vec<CompactVertex>> {
@@ -777,11 +797,11 @@ fn scatter(
 /// `connect_to` holds the vertices of the light sub-path assigned to this pixel; `light`
 /// (when given) the light pass, for recorded paths; `merge` where merging finds light
 /// vertices.
-pub fn trace_camera_path<O: Observer>(
-    it: &Iteration,
+pub fn trace_camera_path<'s, O: Observer>(
+    it: &Iteration<'s>,
     connect_to: &[LightVertex],
     light: Option<&LightPass>,
-    merge_source: Option<MergeSource>,
+    merge_source: Option<MergeSource<'_, 's>>,
     index: u32,
     obs: &O,
 ) -> Rgb {
@@ -914,6 +934,13 @@ pub fn trace_camera_path<O: Observer>(
         if O::RECORD_PATHS {
             history.push(surface_vertex(&hit, ray.dir));
         }
+        let merges_here = !bsdf.is_delta() && walk.length < settings.max_path_length;
+        if merges_here {
+            // The range search's cache misses overlap next event and the connections.
+            if let Some(source) = &merge_source {
+                source.prefetch_table(position);
+            }
+        }
 
         // s = 0: the camera sub-path hit an emitter.
         if let Some(light_id) = hit.light {
@@ -953,6 +980,9 @@ pub fn trace_camera_path<O: Observer>(
                     );
                 }
             }
+            if let Some(source) = &merge_source {
+                source.prefetch_points(position);
+            }
             // s > 1, t > 1: connect to the vertices of this pixel's light sub-path.
             if t.connection {
                 for lv in connect_to {
@@ -985,7 +1015,7 @@ pub fn trace_camera_path<O: Observer>(
                     let mut accepted = 0u32;
                     let examined = grid.query_within(position, radius, |lv| {
                         accepted += 1;
-                        if let Some((w, c)) = merge(it, f, &walk, &bsdf, lv) {
+                        if let Some((w, c)) = merge(it, f, walk.length, &walk.mis, &bsdf, lv) {
                             sum += c;
                             let value = walk.throughput * c * f.vm_normalization;
                             let recorded = if O::RECORD_PATHS {
@@ -1013,7 +1043,7 @@ pub fn trace_camera_path<O: Observer>(
                 Some(MergeSource::Compact(grid)) => {
                     let mut sum = Rgb::ZERO;
                     grid.query_within(position, radius, |lv| {
-                        if let Some((w, c)) = merge(it, f, &walk, &bsdf, lv) {
+                        if let Some((w, c)) = merge(it, f, walk.length, &walk.mis, &bsdf, lv) {
                             sum += c;
                             let value = walk.throughput * c * f.vm_normalization;
                             report(
@@ -1298,11 +1328,12 @@ impl MergeVertex for CompactVertex {
 fn merge(
     it: &Iteration,
     f: &MisFactors,
-    walk: &Walk,
+    camera_length: u32,
+    camera_mis: &SubPathMis,
     bsdf: &Bsdf,
     lv: &impl MergeVertex,
 ) -> Option<(f32, Rgb)> {
-    let total = walk.length + lv.length();
+    let total = camera_length + lv.length();
     if total > it.settings.max_path_length || total < it.settings.min_path_length {
         return None;
     }
@@ -1313,7 +1344,7 @@ fn merge(
         // The reverse continuation comes from the light vertex: it would govern the light
         // walk had it continued.
         let camera_rev_w = e.pdf_rev_w * lv.continuation(cont);
-        mis::merge_weight(f, &lv.mis(), &walk.mis, camera_fwd_w, camera_rev_w)
+        mis::merge_weight(f, &lv.mis(), camera_mis, camera_fwd_w, camera_rev_w)
     } else {
         1.0
     };
