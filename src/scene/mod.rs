@@ -119,17 +119,21 @@ impl Scene {
     #[inline]
     pub fn occluded(&self, p: Vec3, n: Vec3, dir: Vec3, distance: f32) -> bool {
         let origin = offset_origin(p, n, dir);
-        let t_max = if distance.is_finite() {
-            let far = p + dir * distance;
-            let d = (far - origin).length();
-            d * (1.0 - 1e-4) - offset_scale(far)
-        } else {
-            f32::INFINITY
-        };
-        if t_max <= 0.0 {
+        if !distance.is_finite() {
+            return self.bvh.occluded(&Ray::new(origin, dir), f32::INFINITY);
+        }
+        // The ray is re-aimed from the offset origin at the target: a ray parallel to `dir`
+        // would pass the target at the offset's distance and, where the target's surface
+        // is seen at a grazing angle (two parallel planes, as a ceiling and a light facing
+        // it), reach that surface well before the target, which would look like occlusion.
+        let far = p + dir * distance;
+        let to_far = far - origin;
+        let d = to_far.length();
+        let t_max = d * (1.0 - 1e-4) - offset_scale(far);
+        if !(t_max > 0.0) {
             return false;
         }
-        self.bvh.occluded(&Ray::new(origin, dir), t_max)
+        self.bvh.occluded(&Ray::new(origin, to_far / d), t_max)
     }
 
     /// Probability of picking light `id` for next event estimation or emission (the same
