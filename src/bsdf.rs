@@ -177,7 +177,7 @@ impl Microfacet {
     /// Value (cosine excluded) and solid-angle pdf (without lobe selection) of generating
     /// `gen` from `fix` (local directions). Any sides: reflection pairs on the front only
     /// for conductors and plastics.
-    fn eval(&self, fix: Vec3, gen: Vec3, transport: Transport) -> (Rgb, f32) {
+    pub(crate) fn eval(&self, fix: Vec3, gen: Vec3, transport: Transport) -> (Rgb, f32) {
         let zero = (Rgb::ZERO, 0.0);
         if fix.z.abs() < EPS_COSINE || gen.z.abs() < EPS_COSINE {
             return zero;
@@ -563,6 +563,10 @@ pub struct BsdfEval {
     pub cos_gen: f32,
     pub pdf_fwd_w: f32,
     pub pdf_rev_w: f32,
+    /// Russian-roulette continuation probability of the BSDF seen from the generated
+    /// direction: the reverse walk's, to multiply `pdf_rev_w` with (it differs from
+    /// [`Bsdf::continuation_prob`] where the continuation depends on the direction).
+    pub continuation_rev: f32,
 }
 
 /// A sampled direction.
@@ -573,6 +577,8 @@ pub struct BsdfSample {
     pub cos_gen: f32,
     pub pdf_fwd_w: f32,
     pub pdf_rev_w: f32,
+    /// As [`BsdfEval::continuation_rev`].
+    pub continuation_rev: f32,
     pub lobe: Lobe,
 }
 
@@ -677,6 +683,7 @@ impl<'m> Bsdf<'m> {
             cos_gen: gen.z.abs(),
             pdf_fwd_w: 0.0,
             pdf_rev_w: 0.0,
+            continuation_rev: self.continuation,
         };
         // The BSDF seen from the generated direction, for the reverse pdfs.
         let rev = if self.material.direction_dependent() {
@@ -689,6 +696,7 @@ impl<'m> Bsdf<'m> {
                 continuation: self.continuation,
             }
         };
+        e.continuation_rev = rev.continuation;
         self.eval_lobe(Lobe::Diffuse, gen, &rev, &mut e);
         self.eval_lobe(Lobe::Phong, gen, &rev, &mut e);
         self.eval_lobe(Lobe::Glossy, gen, &rev, &mut e);
@@ -725,7 +733,7 @@ impl<'m> Bsdf<'m> {
         };
         let u = glam::Vec2::new(rnd.x, rnd.y);
         let fix = self.local_fix;
-        let (gen, f, pdf_fwd_w, pdf_rev_w) = match lobe {
+        let (gen, f, pdf_fwd_w, pdf_rev_w, continuation_rev) = match lobe {
             Lobe::Diffuse | Lobe::Phong => {
                 if fix.z < EPS_COSINE {
                     return None;
@@ -742,7 +750,7 @@ impl<'m> Bsdf<'m> {
                 if e.pdf_fwd_w <= 0.0 {
                     return None;
                 }
-                (gen, e.f, e.pdf_fwd_w, e.pdf_rev_w)
+                (gen, e.f, e.pdf_fwd_w, e.pdf_rev_w, e.continuation_rev)
             }
             Lobe::Glossy => {
                 let mf = self.material.rough.as_ref()?;
@@ -762,13 +770,14 @@ impl<'m> Bsdf<'m> {
                     cos_gen: e.cos_gen,
                     pdf_fwd_w: e.pdf_fwd_w,
                     pdf_rev_w: e.pdf_rev_w,
+                    continuation_rev: e.continuation_rev,
                     lobe,
                 });
             }
             Lobe::Reflect => {
                 let gen = reflect_local(fix);
                 let f = self.material.mirror * (self.fresnel / gen.z.abs());
-                (gen, f, p.reflect, p.reflect)
+                (gen, f, p.reflect, p.reflect, self.continuation_from(gen))
             }
             Lobe::Refract => {
                 let ior = self.material.ior?;
@@ -789,7 +798,7 @@ impl<'m> Bsdf<'m> {
                     Transport::Importance => 1.0,
                 };
                 let f = Rgb::splat((1.0 - self.fresnel) * scale / cos_t.abs());
-                (gen, f, p.refract, p.refract)
+                (gen, f, p.refract, p.refract, self.continuation_from(gen))
             }
         };
         let cos_gen = gen.z.abs();
@@ -802,8 +811,18 @@ impl<'m> Bsdf<'m> {
             cos_gen,
             pdf_fwd_w,
             pdf_rev_w,
+            continuation_rev,
             lobe,
         })
+    }
+
+    /// Russian-roulette continuation of the BSDF seen from the local direction `gen`.
+    fn continuation_from(&self, gen: Vec3) -> f32 {
+        if self.material.direction_dependent() {
+            DirTerms::new(self.material, gen.z).continuation
+        } else {
+            self.continuation
+        }
     }
 
     /// Adds one non-delta lobe's value and pdfs for local direction `gen`;

@@ -101,9 +101,10 @@ fn check_obj_text(bytes: &[u8]) -> Result<&str, String> {
                             format!("line {line_no}: '{part}' is not a vertex index")
                         })?;
                         let count = [nv, nt, nn][k];
+                        // unsigned_abs: i64::MIN has no positive counterpart
                         if x == 0
-                            || x.abs() > MAX_OBJ_INDEX
-                            || (x < 0 && -x > count)
+                            || x.unsigned_abs() > MAX_OBJ_INDEX as u64
+                            || (x < 0 && x.unsigned_abs() > count as u64)
                             || x > total[k]
                         {
                             return Err(format!(

@@ -30,6 +30,14 @@ const MAX_DEPTH: usize = 64;
 const MAX_INCLUDE_DEPTH: usize = 16;
 /// Most elements over the file and all its includes.
 const MAX_NODES: usize = 4_000_000;
+/// Most `<include>` expansions over the file and all its includes (a file that includes
+/// the next one several times, level after level, would otherwise be read and parsed
+/// exponentially often before the element limit stops it).
+const MAX_INCLUDES: usize = 10_000;
+/// Most bytes that `$name` substitution may produce over the file and all its includes
+/// (defaults may refer to earlier defaults: each doubling the last would otherwise ask
+/// for 2^n bytes).
+const MAX_SUBSTITUTED_BYTES: usize = 64 << 20;
 
 /// A position in a scene file (1-based line and column).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -202,6 +210,10 @@ struct Parser {
     include_stack: Vec<PathBuf>,
     search_dirs: Vec<PathBuf>,
     nodes: usize,
+    /// `<include>` elements expanded so far.
+    includes: usize,
+    /// Bytes produced by `$name` substitution so far.
+    substituted: usize,
 }
 
 /// Parses a scene file with command-line parameters `defines` (`-D name=value`).
@@ -329,6 +341,8 @@ impl Parser {
             include_stack: Vec::new(),
             search_dirs: Vec::new(),
             nodes: 0,
+            includes: 0,
+            substituted: 0,
         }
     }
 
@@ -414,6 +428,12 @@ impl Parser {
             match best {
                 Some(p) => {
                     p.used = true;
+                    self.substituted += p.value.len();
+                    if self.substituted > MAX_SUBSTITUTED_BYTES {
+                        return Err(loc.error(format!(
+                            "parameter substitution produces more than {MAX_SUBSTITUTED_BYTES} bytes"
+                        )));
+                    }
                     out.push_str(&p.value);
                     rest = &after[p.name.len()..];
                 }
@@ -652,6 +672,12 @@ impl Parser {
         if self.include_stack.len() > MAX_INCLUDE_DEPTH {
             return Err(loc.error(format!(
                 "<include>: includes are nested deeper than {MAX_INCLUDE_DEPTH} levels"
+            )));
+        }
+        self.includes += 1;
+        if self.includes > MAX_INCLUDES {
+            return Err(loc.error(format!(
+                "<include>: more than {MAX_INCLUDES} includes expanded"
             )));
         }
         let canonical = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
