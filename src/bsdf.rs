@@ -1678,6 +1678,46 @@ mod tests {
     /// f_importance(fix a, gen b) == f_radiance(fix b, gen a) (1e-3); refraction pairs
     /// occur.
     #[test]
+    fn reverse_continuation_is_that_of_the_reverse_walk() {
+        // Rough plastics and conductors continue with a probability that depends on the
+        // fixed direction: evaluations and samples report the reverse walk's.
+        let plastic = Material::rough_plastic(Distribution::Ggx, 0.3, 1.5, Rgb::splat(0.5));
+        let normal = test_normal();
+        for (m, front) in [
+            (gold(Distribution::Beckmann, 0.3), true),
+            (plastic, true),
+            (
+                Material::rough_dielectric(Distribution::Ggx, 0.3, 1.5),
+                false,
+            ),
+        ] {
+            let mut differ = 0;
+            let n = pair_checks(&m, front, |a, b| {
+                let fwd = bsdf_from(&m, a, normal, Transport::Radiance);
+                let Some(e) = fwd.evaluate(b) else { return };
+                let rev = bsdf_from(&m, b, normal, Transport::Radiance);
+                assert_eq!(e.continuation_rev, rev.continuation_prob(), "{m:?}");
+                differ += (e.continuation_rev != fwd.continuation_prob()) as usize;
+            });
+            assert!(n > 1000);
+            if front {
+                assert!(
+                    differ > n / 2,
+                    "{m:?}: continuation does not depend on the direction"
+                );
+            }
+            let fwd = bsdf_from(&m, normal, normal, Transport::Radiance);
+            let mut rng = Rng::new(3, 4, 5);
+            for _ in 0..200 {
+                if let Some(s) = fwd.sample(rng.next_vec3()).filter(|s| s.cos_gen > 1e-2) {
+                    let rev = bsdf_from(&m, s.dir, normal, Transport::Radiance);
+                    assert_eq!(s.continuation_rev, rev.continuation_prob());
+                }
+            }
+        }
+    }
+
+    #[test]
     fn reciprocity_of_rough_dielectric() {
         let normal = test_normal();
         for d in DISTRIBUTIONS {
