@@ -1696,7 +1696,10 @@ mod tests {
                 let fwd = bsdf_from(&m, a, normal, Transport::Radiance);
                 let Some(e) = fwd.evaluate(b) else { return };
                 let rev = bsdf_from(&m, b, normal, Transport::Radiance);
-                assert_eq!(e.continuation_rev, rev.continuation_prob(), "{m:?}");
+                assert!(
+                    rel_close(e.continuation_rev, rev.continuation_prob(), 1e-5),
+                    "{m:?}"
+                );
                 differ += (e.continuation_rev != fwd.continuation_prob()) as usize;
             });
             assert!(n > 1000);
@@ -1711,7 +1714,8 @@ mod tests {
             for _ in 0..200 {
                 if let Some(s) = fwd.sample(rng.next_vec3()).filter(|s| s.cos_gen > 1e-2) {
                     let rev = bsdf_from(&m, s.dir, normal, Transport::Radiance);
-                    assert_eq!(s.continuation_rev, rev.continuation_prob());
+                    // (the world-space round trip of the direction may move the last bit)
+                    assert!(rel_close(s.continuation_rev, rev.continuation_prob(), 1e-5));
                 }
             }
         }
