@@ -1229,7 +1229,6 @@ fn run_with(algorithm: Algorithm, settings: &Settings) {
 }
 
 #[test]
-#[ignore = "vcm.rs multiplies reverse pdfs by the forward walk's Russian-roulette probability"]
 fn oracle_microfacet_direction_dependent_roulette() {
     // Rough plastics and conductors continue with a probability that depends on the fixed
     // direction: every reverse pdf must carry the reverse walk's probability

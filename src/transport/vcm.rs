@@ -713,7 +713,8 @@ fn connect_to_camera<O: Observer>(
     let camera: &Camera = &scene.camera;
     let proj = camera.project(position)?;
     let e = bsdf.evaluate(proj.dir_to_camera)?;
-    let light_rev_w = e.pdf_rev_w * bsdf.continuation_prob();
+    // The reverse walk's roulette is the BSDF's seen from the generated direction.
+    let light_rev_w = e.pdf_rev_w * e.continuation_rev;
     // Density of the camera sampling this point, per unit area [tech. rep. (31)].
     let camera_pdf_a = camera.image_to_surface(&proj, e.cos_gen);
     let w = if it.techniques.weighted() {
@@ -778,7 +779,7 @@ fn scatter(
         return (false, false);
     }
     let pdf_fwd_w = s.pdf_fwd_w / selection * cont;
-    let pdf_rev_w = s.pdf_rev_w / selection * cont;
+    let pdf_rev_w = s.pdf_rev_w / selection * s.continuation_rev;
     if s.lobe.is_delta() {
         walk.mis.scatter_specular(f, s.cos_gen);
     } else {
@@ -1145,7 +1146,7 @@ fn next_event<O: Observer>(
     } else {
         e.pdf_fwd_w * cont
     };
-    let bsdf_rev_w = e.pdf_rev_w * cont;
+    let bsdf_rev_w = e.pdf_rev_w * e.continuation_rev;
     let w = mis::next_event_weight(
         f,
         &walk.mis,
@@ -1216,8 +1217,8 @@ fn connect<O: Observer>(
         &walk.mis,
         camera_fwd_a,
         light_fwd_a,
-        le.pdf_rev_w * light_cont,
-        ce.pdf_rev_w * camera_cont,
+        le.pdf_rev_w * le.continuation_rev,
+        ce.pdf_rev_w * ce.continuation_rev,
     );
     let g = le.cos_gen * ce.cos_gen / dist2;
     let contrib = ce.f * le.f * (w * g);
