@@ -2,12 +2,62 @@
 //! grazing angle (a light facing a ceiling a little below it, as in the Mitsuba `cbox`
 //! scene with its upside-down light).
 
+mod common;
+
 use std::path::Path;
 
 use weld::camera::Projection;
 use weld::math::{Vec2, Vec3};
 use weld::scene::mitsuba::{self, FileOptions};
-use weld::scene::CameraSettings;
+use weld::scene::{CameraSettings, Scene};
+use weld::transport::{Algorithm, Settings};
+
+fn load(xml: &str, w: u32, h: u32) -> Scene {
+    let opts = FileOptions {
+        quiet: true,
+        ..Default::default()
+    };
+    let file = mitsuba::load_str(xml, Path::new("inline.xml"), &opts).unwrap();
+    let cam = CameraSettings {
+        width: w,
+        height: h,
+        projection: Projection::Perspective,
+    };
+    file.into_scene("inline".into(), cam).unwrap()
+}
+
+/// Light sub-paths leave a tilted emitter without hitting it again: light tracing (which
+/// starts every path there) gives the image path tracing gives. Before the first ray was
+/// offset off the emitter, rounding killed about half of these paths.
+#[test]
+fn light_paths_leave_a_tilted_emitter() {
+    let xml = r#"<scene version="3.0.0">
+        <sensor type="perspective"><float name="fov" value="50"/>
+            <transform name="to_world"><lookat origin="0, 2, 3" target="0, 0, 0" up="0, 1, 0"/></transform>
+        </sensor>
+        <shape type="rectangle">
+            <transform name="to_world"><scale value="3"/><rotate x="1" angle="-90"/></transform>
+            <bsdf type="diffuse"/>
+        </shape>
+        <shape type="rectangle">
+            <transform name="to_world"><scale value="0.4"/><rotate x="1" angle="63"/><rotate z="1" angle="21"/><translate x="0.137" y="1.21" z="0.093"/></transform>
+            <emitter type="area"><rgb name="radiance" value="5"/></emitter>
+        </shape>
+    </scene>"#;
+    let scene = load(xml, 32, 32);
+    // Paths of exactly two segments: the floor lit by the emitter (light tracing does not
+    // render the emitter seen directly).
+    let settings = Settings {
+        min_path_length: 2,
+        max_path_length: 2,
+        ..Settings::default()
+    };
+    let pt = common::render_stats(&scene, Algorithm::PathTracing, &settings, 64);
+    let lt = common::render_stats(&scene, Algorithm::LightTracing, &settings, 64);
+    // 5 standard errors of the difference (the spread of the per-iteration means); a loss
+    // of half the light paths is hundreds of them.
+    common::assert_means_agree("lt vs pt, tilted emitter", &pt, &lt, 5.0, 0.0);
+}
 
 #[test]
 fn a_light_below_a_ceiling_is_visible_from_all_of_it() {

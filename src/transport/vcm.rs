@@ -47,7 +47,8 @@ pub struct LightVertex<'s> {
 #[derive(Clone, Copy, Debug)]
 struct Walk {
     origin: Vec3,
-    /// Geometric normal at `origin` (zero at the start, where no offset is needed).
+    /// Geometric normal at `origin` (zero where no offset is needed: at the camera and at
+    /// lights without a surface).
     origin_normal: Vec3,
     dir: Vec3,
     throughput: Rgb,
@@ -550,7 +551,9 @@ fn trace_light_path<'s, O: Observer>(
     }
     let mut walk = Walk {
         origin: e.position,
-        origin_normal: Vec3::ZERO,
+        // The emitter's normal, so that the first ray leaves its surface (without the
+        // offset, rounding makes rays from tilted emitters hit their own triangle).
+        origin_normal: light_normal(light),
         dir: e.dir,
         throughput: e.energy / emission_pdf_w,
         length: 1,
@@ -578,7 +581,8 @@ fn trace_light_path<'s, O: Observer>(
     }
 
     loop {
-        let ray = if walk.length == 1 {
+        let ray = if walk.origin_normal == Vec3::ZERO {
+            // Point, spot and infinite lights: no surface to leave.
             crate::geometry::Ray::new(walk.origin, walk.dir)
         } else {
             Scene::spawn_ray(walk.origin, walk.origin_normal, walk.dir)
