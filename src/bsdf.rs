@@ -39,8 +39,11 @@
 //! the microfacet reflectance treated like the mirror term (`specular F(cos_fix)`, and
 //! `1 - F(cos_fix)` for the dielectric's transmission like smooth glass).
 
+use std::sync::Arc;
+
 use crate::math::sampling::{cos_hemisphere, power_cos_hemisphere};
-use crate::math::{luminance, max_channel, Frame, Rgb, Vec3, EPS_COSINE, INV_PI, PI};
+use crate::math::{luminance, max_channel, Frame, Rgb, Vec2, Vec3, EPS_COSINE, INV_PI, PI};
+use crate::texture::Texture;
 
 /// Dot products below this between the Phong lobe axis and a direction count as zero.
 const EPS_PHONG: f32 = 1e-3;
@@ -65,6 +68,68 @@ pub struct Material {
     /// A microfacet part (the [`Lobe::Glossy`] lobe); for `MicrofacetKind::Plastic` it also
     /// weights `diffuse` by the coat's Fresnel transmission.
     pub rough: Option<Microfacet>,
+    /// Index of refraction of a thin dielectric sheet (Mitsuba's `thindielectric`; never
+    /// together with `ior`): the [`Lobe::Reflect`] lobe with `mirror` times the sheet's
+    /// reflectance R' = R + T^2 R / (1 - R^2) = 2 R / (1 + R) (R = F(|cos|), T = 1 - R:
+    /// all internal reflections summed), and the [`Lobe::Refract`] lobe passing straight
+    /// through (the generated direction is the reverse of the fixed one) with 1 - R'. The
+    /// same from both sides; no index ratio scales radiance (the medium does not change).
+    pub thin_ior: Option<f32>,
+    /// Textures that multiply reflectances per hit (evaluated by [`Bsdf::at`]).
+    pub textures: MaterialTextures,
+}
+
+/// Textures of a material, each multiplying a group of reflectances at a hit's texture
+/// coordinates (`None`: 1).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MaterialTextures {
+    /// Multiplies `diffuse`.
+    pub diffuse: Option<Arc<Texture>>,
+    /// Multiplies `phong`, `mirror` and the microfacet `specular`.
+    pub specular: Option<Arc<Texture>>,
+}
+
+/// The per-hit values of a material's textures (ones without textures).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Tint {
+    diffuse: Rgb,
+    specular: Rgb,
+}
+
+impl Tint {
+    const ONE: Tint = Tint {
+        diffuse: Rgb::ONE,
+        specular: Rgb::ONE,
+    };
+
+    fn at(t: &MaterialTextures, uv: Vec2) -> Tint {
+        Tint {
+            diffuse: t.diffuse.as_ref().map_or(Rgb::ONE, |x| x.eval(uv)),
+            specular: t.specular.as_ref().map_or(Rgb::ONE, |x| x.eval(uv)),
+        }
+    }
+}
+
+/// The surface a BSDF is evaluated on: the geometric normal (which decides sides and ray
+/// offsets), the shading normal (the frame the lobes are evaluated in; it must lie on the
+/// geometric normal's side, else the geometric normal is used) and the texture
+/// coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadingGeometry {
+    pub normal: Vec3,
+    pub shading_normal: Vec3,
+    pub uv: Vec2,
+}
+
+impl ShadingGeometry {
+    /// A surface without shading normal and texture coordinates.
+    pub fn flat(normal: Vec3) -> ShadingGeometry {
+        ShadingGeometry {
+            normal,
+            shading_normal: normal,
+            uv: Vec2::ZERO,
+        }
+    }
 }
 
 /// Microfacet normal distributions.
@@ -332,6 +397,8 @@ impl Material {
             ior: None,
             two_sided: false,
             rough: None,
+            thin_ior: None,
+            textures: MaterialTextures::default(),
         }
     }
 
@@ -355,6 +422,15 @@ impl Material {
         Material {
             mirror: Rgb::ONE,
             ior: Some(ior),
+            ..Material::lambert(Rgb::ZERO)
+        }
+    }
+
+    /// A thin dielectric sheet of index `ior` (relative to the outside on both sides).
+    pub fn thin_dielectric(ior: f32) -> Material {
+        Material {
+            mirror: Rgb::ONE,
+            thin_ior: Some(ior),
             ..Material::lambert(Rgb::ZERO)
         }
     }
@@ -411,7 +487,22 @@ impl Material {
     /// True when lobe selection depends on the fixed direction (Fresnel terms).
     #[inline]
     fn direction_dependent(&self) -> bool {
-        self.ior.is_some() || self.rough.is_some()
+        self.ior.is_some() || self.rough.is_some() || self.thin_ior.is_some()
+    }
+
+    /// True when some lobe transmits (smooth, thin or rough dielectric).
+    #[inline]
+    fn transmits(&self) -> bool {
+        self.ior.is_some() || self.thin_ior.is_some() || self.rough_transmits()
+    }
+
+    /// The microfacet part with its `specular` weight multiplied by the tint.
+    #[inline]
+    fn microfacet(&self, tint: &Tint) -> Option<Microfacet> {
+        self.rough.map(|mf| Microfacet {
+            specular: mf.specular * tint.specular,
+            ..mf
+        })
     }
 
     /// True when non-delta lobes also transmit (a rough dielectric).
@@ -480,13 +571,21 @@ struct DirTerms {
 }
 
 impl DirTerms {
-    /// The terms for a fixed direction with local cosine `cos` (signed).
-    fn new(material: &Material, cos: f32) -> DirTerms {
-        let fresnel = fresnel_dielectric(cos, material.ior);
+    /// The terms for a fixed direction with local cosine `cos` (signed), the reflectances
+    /// multiplied by `tint`.
+    fn new(material: &Material, tint: &Tint, cos: f32) -> DirTerms {
+        let fresnel = match material.thin_ior {
+            Some(ior) => thin_reflectance(cos.abs(), ior),
+            None => fresnel_dielectric(cos, material.ior),
+        };
+        let refracts = material.ior.is_some() || material.thin_ior.is_some();
+        let diffuse = material.diffuse * tint.diffuse;
+        let phong = material.phong * tint.specular;
+        let mirror = material.mirror * tint.specular;
         let mut coat = 1.0;
         let mut glossy_reflect = Rgb::ZERO;
         let mut glossy_transmit = 0.0;
-        if let Some(mf) = &material.rough {
+        if let Some(mf) = &material.microfacet(tint) {
             let c = cos.abs();
             match mf.kind {
                 MicrofacetKind::Conductor { eta, k } => {
@@ -509,15 +608,11 @@ impl DirTerms {
                 }
             }
         }
-        let albedo_diffuse = luminance(material.diffuse) * coat;
-        let albedo_phong = luminance(material.phong);
+        let albedo_diffuse = luminance(diffuse) * coat;
+        let albedo_phong = luminance(phong);
         let albedo_glossy = luminance(glossy_reflect) + glossy_transmit;
-        let albedo_reflect = fresnel * luminance(material.mirror);
-        let albedo_refract = if material.ior.is_some() {
-            1.0 - fresnel
-        } else {
-            0.0
-        };
+        let albedo_reflect = fresnel * luminance(mirror);
+        let albedo_refract = if refracts { 1.0 - fresnel } else { 0.0 };
         let total = albedo_diffuse + albedo_phong + albedo_glossy + albedo_reflect + albedo_refract;
         let (probs, continuation) = if total < 1e-9 {
             (LobeProbs::default(), 0.0)
@@ -532,17 +627,9 @@ impl DirTerms {
             };
             // The spec's Russian roulette: max channel of the reflectances plus (1 - F);
             // the microfacet reflectance counts like the mirror's.
-            let refract_term = if material.ior.is_some() {
-                1.0 - fresnel
-            } else {
-                0.0
-            };
-            let c = max_channel(
-                material.diffuse * coat
-                    + material.phong
-                    + material.mirror * fresnel
-                    + glossy_reflect,
-            ) + refract_term
+            let refract_term = if refracts { 1.0 - fresnel } else { 0.0 };
+            let c = max_channel(diffuse * coat + phong + mirror * fresnel + glossy_reflect)
+                + refract_term
                 + glossy_transmit;
             (probs, c.clamp(0.0, 1.0))
         };
@@ -577,11 +664,44 @@ pub struct BsdfSample {
 }
 
 /// A material at a surface point, seen from a fixed direction.
+///
+/// # Shading normals and the adjoint correction
+/// The lobes are evaluated in the frame of the shading normal n_s; the geometric normal n_g
+/// decides the sides (a pair of directions is a reflection or a transmission by n_g, and
+/// one-sided lobes need the fixed direction on n_g's front) and is what [`Bsdf::normal`]
+/// returns for ray offsets. A pair on which n_s and n_g disagree (one calls it a
+/// reflection, the other a transmission) scatters nothing: no light leaks through the
+/// surface, at the price of black spots at grazing angles. `cos_gen` and
+/// [`Bsdf::cos_theta_fix`] are *geometric* cosines (|gen . n_g|, fix . n_g), so that the
+/// integrators' geometry terms and area-measure pdfs stay those of the path integral, and
+/// every value `f` is the shading BSDF f_s (evaluated with n_s) times a factor that makes
+/// `f |gen . n_g|` the correct throughput (Veach's thesis, section 5.3), in this code's
+/// direction convention (fix: the direction the walk arrived from; gen: the generated
+/// one):
+/// - `Transport::Radiance` (camera sub-paths, fix = towards the camera):
+///   `f = f_s |gen . n_s| / |gen . n_g|`;
+/// - `Transport::Importance` (light sub-paths, fix = towards the light):
+///   `f = f_s |fix . n_s| / |fix . n_g|`, i.e. the radiance form times
+///   `|fix . n_s| |gen . n_g| / (|fix . n_g| |gen . n_s|)` (Veach's factor with
+///   w_o = fix, w_i = gen).
+///
+/// So the Importance BSDF of (fix a, gen b) equals the Radiance BSDF of (fix b, gen a) for
+/// a reciprocal f_s: both light and camera sub-paths produce the same path throughput, and
+/// merging (which evaluates the camera vertex's Radiance BSDF towards the photon) needs no
+/// correction of its own. Delta lobes get the same factors. When n_s equals n_g the
+/// factors are not applied at all (the results are bit-identical to a flat surface).
 #[derive(Clone, Copy, Debug)]
 pub struct Bsdf<'m> {
     material: &'m Material,
+    /// The shading frame (z = n_s, on the side of `normal_g`).
     frame: Frame,
     local_fix: Vec3,
+    /// The geometric normal (flipped with two-sided materials as the frame is).
+    normal_g: Vec3,
+    /// The geometric normal in the shading frame, when it differs from n_s.
+    local_ng: Option<Vec3>,
+    /// The material's texture values at the hit.
+    tint: Tint,
     probs: LobeProbs,
     /// Fresnel reflectance at the fixed direction (1 without an index of refraction).
     fresnel: f32,
@@ -600,22 +720,54 @@ impl<'m> Bsdf<'m> {
         normal: Vec3,
         transport: Transport,
     ) -> Option<Bsdf<'m>> {
+        Bsdf::at(material, ray_dir, &ShadingGeometry::flat(normal), transport)
+    }
+
+    /// The BSDF at a surface point described by `geo` (normals and texture coordinates;
+    /// the material's textures are evaluated here), reached along `ray_dir`. `None` when
+    /// the direction grazes the surface (geometric or shading normal).
+    pub fn at(
+        material: &'m Material,
+        ray_dir: Vec3,
+        geo: &ShadingGeometry,
+        transport: Transport,
+    ) -> Option<Bsdf<'m>> {
+        let (mut normal, mut shading) = (geo.normal, geo.shading_normal);
+        if !(shading.dot(normal) > 0.0) {
+            shading = normal;
+        }
         // Two-sided materials see the side the walk arrives from as the front.
-        let normal = if material.two_sided && normal.dot(ray_dir) > 0.0 {
-            -normal
-        } else {
-            normal
-        };
-        let frame = Frame::from_z(normal);
+        if material.two_sided && normal.dot(ray_dir) > 0.0 {
+            normal = -normal;
+            shading = -shading;
+        }
+        let frame = Frame::from_z(shading);
         let local_fix = frame.to_local(-ray_dir);
         if local_fix.z.abs() < EPS_COSINE {
             return None;
         }
-        let t = DirTerms::new(material, local_fix.z);
+        let local_ng = if shading == normal {
+            None
+        } else {
+            let g = frame.to_local(normal);
+            if local_fix.dot(g).abs() < EPS_COSINE {
+                return None;
+            }
+            Some(g)
+        };
+        let tint = if material.textures == MaterialTextures::default() {
+            Tint::ONE
+        } else {
+            Tint::at(&material.textures, geo.uv)
+        };
+        let t = DirTerms::new(material, &tint, local_fix.z);
         Some(Bsdf {
             material,
             frame,
             local_fix,
+            normal_g: normal,
+            local_ng,
+            tint,
             probs: t.probs,
             fresnel: t.fresnel,
             coat: t.coat,
@@ -639,7 +791,35 @@ impl<'m> Bsdf<'m> {
     /// Cosine between the fixed direction and the geometric normal (signed).
     #[inline]
     pub fn cos_theta_fix(&self) -> f32 {
-        self.local_fix.z
+        self.cos_g(self.local_fix)
+    }
+
+    /// Cosine between local direction `v` and the geometric normal (signed).
+    #[inline]
+    fn cos_g(&self, v: Vec3) -> f32 {
+        match self.local_ng {
+            None => v.z,
+            Some(g) => v.dot(g),
+        }
+    }
+
+    /// The shading-normal factor of a value for local generated direction `gen` (see the
+    /// type's documentation); `None` when n_s and n_g disagree on the pair's sides or
+    /// `gen` grazes the geometric surface. Exactly 1 without a shading normal.
+    #[inline]
+    fn shading_factor(&self, gen: Vec3) -> Option<f32> {
+        let Some(g) = self.local_ng else {
+            return Some(1.0);
+        };
+        let fix = self.local_fix;
+        let (cg_fix, cg_gen) = (fix.dot(g), gen.dot(g));
+        if cg_gen.abs() < EPS_COSINE || (cg_fix * cg_gen < 0.0) != (fix.z * gen.z < 0.0) {
+            return None;
+        }
+        Some(match self.transport {
+            Transport::Radiance => gen.z.abs() / cg_gen.abs(),
+            Transport::Importance => fix.z.abs() / cg_fix.abs(),
+        })
     }
 
     /// The fixed direction in world space.
@@ -648,10 +828,10 @@ impl<'m> Bsdf<'m> {
         self.frame.to_world(self.local_fix)
     }
 
-    /// The geometric normal.
+    /// The geometric normal (flipped to the arrival side for two-sided materials).
     #[inline]
     pub fn normal(&self) -> Vec3 {
-        self.frame.z
+        self.normal_g
     }
 
     /// Probability of choosing a delta lobe when sampling.
@@ -672,15 +852,22 @@ impl<'m> Bsdf<'m> {
         if gen.z * self.local_fix.z < 0.0 && !self.material.rough_transmits() {
             return None;
         }
+        let factor = self.shading_factor(gen)?;
+        if self.local_ng.is_some()
+            && !self.material.transmits()
+            && !(self.cos_g(self.local_fix) > 0.0)
+        {
+            return None; // one-sided lobes seen from the geometric back side
+        }
         let mut e = BsdfEval {
             f: Rgb::ZERO,
-            cos_gen: gen.z.abs(),
+            cos_gen: self.cos_g(gen).abs(),
             pdf_fwd_w: 0.0,
             pdf_rev_w: 0.0,
         };
         // The BSDF seen from the generated direction, for the reverse pdfs.
         let rev = if self.material.direction_dependent() {
-            DirTerms::new(self.material, gen.z)
+            DirTerms::new(self.material, &self.tint, gen.z)
         } else {
             DirTerms {
                 probs: self.probs,
@@ -694,6 +881,9 @@ impl<'m> Bsdf<'m> {
         self.eval_lobe(Lobe::Glossy, gen, &rev, &mut e);
         if e.f == Rgb::ZERO {
             return None;
+        }
+        if self.local_ng.is_some() {
+            e.f *= factor;
         }
         Some(e)
     }
@@ -745,7 +935,7 @@ impl<'m> Bsdf<'m> {
                 (gen, e.f, e.pdf_fwd_w, e.pdf_rev_w)
             }
             Lobe::Glossy => {
-                let mf = self.material.rough.as_ref()?;
+                let mf = self.material.microfacet(&self.tint)?;
                 let start = p.diffuse + p.phong;
                 let sel = ((rnd.z - start) / p.glossy).clamp(0.0, 1.0);
                 let gen = mf.sample(fix, u, sel)?;
@@ -767,8 +957,16 @@ impl<'m> Bsdf<'m> {
             }
             Lobe::Reflect => {
                 let gen = reflect_local(fix);
-                let f = self.material.mirror * (self.fresnel / gen.z.abs());
+                let f = self.material.mirror
+                    * self.tint.specular
+                    * (self.fresnel / gen.z.abs() * self.shading_factor(gen)?);
                 (gen, f, p.reflect, p.reflect)
+            }
+            Lobe::Refract if self.material.thin_ior.is_some() => {
+                // Straight through the sheet.
+                let gen = -fix;
+                let f = Rgb::splat((1.0 - self.fresnel) / gen.z.abs() * self.shading_factor(gen)?);
+                (gen, f, p.refract, p.refract)
             }
             Lobe::Refract => {
                 let ior = self.material.ior?;
@@ -788,11 +986,13 @@ impl<'m> Bsdf<'m> {
                     Transport::Radiance => eta * eta,
                     Transport::Importance => 1.0,
                 };
-                let f = Rgb::splat((1.0 - self.fresnel) * scale / cos_t.abs());
+                let f = Rgb::splat(
+                    (1.0 - self.fresnel) * scale / cos_t.abs() * self.shading_factor(gen)?,
+                );
                 (gen, f, p.refract, p.refract)
             }
         };
-        let cos_gen = gen.z.abs();
+        let cos_gen = self.cos_g(gen).abs();
         if cos_gen < EPS_COSINE {
             return None;
         }
@@ -812,7 +1012,7 @@ impl<'m> Bsdf<'m> {
     fn eval_lobe(&self, lobe: Lobe, gen: Vec3, rev: &DirTerms, e: &mut BsdfEval) {
         let fix = self.local_fix;
         if lobe == Lobe::Glossy {
-            let Some(mf) = &self.material.rough else {
+            let Some(mf) = &self.material.microfacet(&self.tint) else {
                 return;
             };
             if self.probs.glossy == 0.0 && rev.probs.glossy == 0.0 {
@@ -838,7 +1038,7 @@ impl<'m> Bsdf<'m> {
                 }
                 e.pdf_fwd_w += self.probs.diffuse * gen.z * INV_PI;
                 e.pdf_rev_w += rev.probs.diffuse * fix.z * INV_PI;
-                e.f += self.material.diffuse * (self.coat * rev.coat * INV_PI);
+                e.f += self.material.diffuse * self.tint.diffuse * (self.coat * rev.coat * INV_PI);
             }
             Lobe::Phong => {
                 if self.probs.phong == 0.0 {
@@ -855,7 +1055,7 @@ impl<'m> Bsdf<'m> {
                 let pdf = self.probs.phong * (n + 1.0) * cn * (0.5 * INV_PI);
                 e.pdf_fwd_w += pdf;
                 e.pdf_rev_w += rev.probs.phong * (n + 1.0) * cn * (0.5 * INV_PI);
-                e.f += self.material.phong * ((n + 2.0) * 0.5 * INV_PI * cn);
+                e.f += self.material.phong * self.tint.specular * ((n + 2.0) * 0.5 * INV_PI * cn);
             }
             Lobe::Glossy | Lobe::Reflect | Lobe::Refract => {}
         }
@@ -900,6 +1100,18 @@ pub fn fresnel_conductor(cos_i: f32, eta: f32, k: f32) -> f32 {
         r.clamp(0.0, 1.0)
     } else {
         1.0
+    }
+}
+
+/// Reflectance of a thin dielectric sheet of index `ior` for |cos| `cos_abs`: the
+/// interface's R plus all internally reflected paths, R + T^2 R / (1 - R^2) = 2 R / (1 + R)
+/// with T = 1 - R (Mitsuba 3's `thindielectric`); 1 at total internal reflection.
+pub fn thin_reflectance(cos_abs: f32, ior: f32) -> f32 {
+    let r = fresnel_dielectric(cos_abs, Some(ior));
+    if r >= 1.0 {
+        1.0
+    } else {
+        2.0 * r / (1.0 + r)
     }
 }
 
@@ -1757,6 +1969,243 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    // ----- shading normals -----
+
+    /// A shading normal tilted by `deg` degrees from `test_normal()`.
+    fn tilted_shading(deg: f32) -> ShadingGeometry {
+        let ng = test_normal();
+        ShadingGeometry {
+            normal: ng,
+            shading_normal: dir_at(ng, deg, 1.3),
+            uv: Vec2::ZERO,
+        }
+    }
+
+    fn shading_materials() -> Vec<Material> {
+        vec![
+            white(),
+            glossy(20.0),
+            Material::rough_plastic(Distribution::Ggx, 0.3, 1.5, Rgb::new(0.2, 0.5, 0.8)),
+            gold(Distribution::Beckmann, 0.4),
+            Material::rough_dielectric(Distribution::Ggx, 0.4, 1.5),
+        ]
+    }
+
+    /// The stated adjoint policy (see [`Bsdf`]): with a shading normal tilted 30 degrees,
+    /// for pairs (a, b) on the whole sphere, (1) the Importance BSDF of (fix a, gen b)
+    /// equals the Radiance BSDF of (fix b, gen a) (the adjoint of a reciprocal f_s),
+    /// (2) it equals the Radiance BSDF of (fix a, gen b) times
+    /// |a.n_s| |b.n_g| / (|a.n_g| |b.n_s|), (3) the Radiance value is f_s (the lobes in
+    /// the shading frame) times |b.n_s| / |b.n_g|, (4) `cos_gen` is |b.n_g| and the reverse
+    /// pdfs stay the forward pdfs of the swapped pair; the factor is far from 1 for many
+    /// pairs. (2) for reflection pairs only: refraction through a rough dielectric has its
+    /// index ratio on top. Relative tolerance 1e-3 (rough dielectrics: their own 1e-3
+    /// reciprocity); pairs within 0.05 of grazing either normal are skipped.
+    #[test]
+    fn shading_normal_adjoint_correction() {
+        let geo = tilted_shading(30.0);
+        let (ng, ns) = (geo.normal, geo.shading_normal);
+        let mut rng = Rng::new(5, 6, 7);
+        for m in &shading_materials() {
+            let (mut nonzero, mut strong) = (0, 0);
+            for _ in 0..20_000 {
+                let a = uniform_sphere(rng.next_vec2()).0;
+                let b = uniform_sphere(rng.next_vec2()).0;
+                // Away from grazing, where world and local cosines differ by rounding.
+                if [a.dot(ng), b.dot(ng), a.dot(ns), b.dot(ns)]
+                    .iter()
+                    .any(|c| c.abs() < 0.05)
+                {
+                    continue;
+                }
+                let (Some(imp_a), Some(rad_a), Some(rad_b)) = (
+                    Bsdf::at(m, -a, &geo, Transport::Importance),
+                    Bsdf::at(m, -a, &geo, Transport::Radiance),
+                    Bsdf::at(m, -b, &geo, Transport::Radiance),
+                ) else {
+                    continue;
+                };
+                let ei = imp_a.evaluate(b);
+                let er = rad_a.evaluate(b);
+                let es = rad_b.evaluate(a);
+                let (ei, er, es) = match (ei, er, es) {
+                    (Some(ei), Some(er), Some(es)) => (ei, er, es),
+                    (None, None, None) => continue,
+                    other => panic!("{m:?}: only some directions evaluate: {other:?}"),
+                };
+                nonzero += 1;
+                assert!(
+                    rgb_close(ei.f, es.f, 1e-3),
+                    "{m:?}: adjoint {} vs {}",
+                    ei.f,
+                    es.f
+                );
+                let factor =
+                    a.dot(ns).abs() * b.dot(ng).abs() / (a.dot(ng).abs() * b.dot(ns).abs());
+                if (factor - 1.0).abs() > 0.2 {
+                    strong += 1;
+                }
+                // (Refraction pairs have the dielectric's own index ratio on top.)
+                if a.dot(ng) * b.dot(ng) > 0.0 {
+                    assert!(
+                        rgb_close(ei.f, er.f * factor, 1e-3),
+                        "{m:?}: factor {factor}"
+                    );
+                }
+                assert!((ei.cos_gen - b.dot(ng).abs()).abs() < 1e-5);
+                assert!(rel_close(er.pdf_rev_w, es.pdf_fwd_w, 1e-3), "{er:?} {es:?}");
+                assert!(rel_close(er.pdf_fwd_w, es.pdf_rev_w, 1e-3), "{er:?} {es:?}");
+                if let Some(flat) =
+                    Bsdf::new(m, -a, ns, Transport::Radiance).and_then(|f| f.evaluate(b))
+                {
+                    let want = flat.f * (b.dot(ns).abs() / b.dot(ng).abs());
+                    assert!(
+                        rgb_close(er.f, want, 1e-3),
+                        "{m:?}: {} vs f_s {}",
+                        er.f,
+                        want
+                    );
+                }
+            }
+            assert!(
+                nonzero > 1000 && strong > 200,
+                "{m:?}: {nonzero} pairs, {strong} strong"
+            );
+        }
+        // Delta lobes: the weights follow the same rule (mirror: radiance weight 1).
+        let mirror = Material::mirror(Rgb::ONE);
+        let mut checked = 0;
+        for _ in 0..2000 {
+            let a = uniform_sphere(rng.next_vec2()).0;
+            if a.dot(ng).abs() < 0.05 || a.dot(ns).abs() < 0.05 {
+                continue;
+            }
+            let (Some(imp), Some(rad)) = (
+                Bsdf::at(&mirror, -a, &geo, Transport::Importance),
+                Bsdf::at(&mirror, -a, &geo, Transport::Radiance),
+            ) else {
+                continue;
+            };
+            let u = rng.next_vec3();
+            let (Some(si), Some(sr)) = (imp.sample(u), rad.sample(u)) else {
+                continue;
+            };
+            checked += 1;
+            let b = sr.dir;
+            assert!((si.dir - b).length() < 1e-6 && (si.cos_gen - b.dot(ng).abs()).abs() < 1e-5);
+            let wr = sr.f.x * sr.cos_gen / sr.pdf_fwd_w;
+            let wi = si.f.x * si.cos_gen / si.pdf_fwd_w;
+            let factor = a.dot(ns).abs() * b.dot(ng).abs() / (a.dot(ng).abs() * b.dot(ns).abs());
+            assert!(rel_close(wr, 1.0, 1e-4), "radiance mirror weight {wr}");
+            assert!(
+                rel_close(wi, factor, 1e-3),
+                "importance mirror weight {wi} vs {factor}"
+            );
+        }
+        assert!(checked > 500, "{checked}");
+    }
+
+    /// Light-leak guard: with a shading normal tilted 40 degrees, generated directions on
+    /// the other side of the geometric surface than the fixed one give nothing for
+    /// reflecting materials (evaluated, or sampled: never returned), and one-sided lobes
+    /// seen from the geometric back side give nothing, even where the shading normal
+    /// would call the pair a front-side reflection.
+    #[test]
+    fn no_scattering_below_the_geometric_surface() {
+        let geo = tilted_shading(40.0);
+        let ng = geo.normal;
+        let mut rng = Rng::new(8, 9, 10);
+        let reflecting = [
+            white(),
+            glossy(20.0),
+            Material::rough_plastic(Distribution::Ggx, 0.3, 1.5, Rgb::splat(0.5)),
+            gold(Distribution::Ggx, 0.3),
+            Material::mirror(Rgb::ONE),
+        ];
+        let mut samples = 0;
+        for m in &reflecting {
+            for _ in 0..4000 {
+                let a = uniform_sphere(rng.next_vec2()).0;
+                let b = uniform_sphere(rng.next_vec2()).0;
+                for transport in [Transport::Radiance, Transport::Importance] {
+                    let Some(bsdf) = Bsdf::at(m, -a, &geo, transport) else {
+                        continue;
+                    };
+                    if a.dot(ng) * b.dot(ng) < 0.0 || (a.dot(ng) < 0.0 && m.mirror == Rgb::ZERO) {
+                        assert!(bsdf.evaluate(b).is_none(), "{m:?}: {a} -> {b} leaks");
+                    }
+                    if let Some(s) = bsdf.sample(rng.next_vec3()) {
+                        samples += 1;
+                        assert!(s.dir.dot(ng) * a.dot(ng) > 0.0, "{m:?}: sampled through");
+                        if m.mirror == Rgb::ZERO {
+                            assert!(a.dot(ng) > 0.0, "{m:?}: one-sided lobe from the back");
+                        }
+                    }
+                }
+            }
+        }
+        assert!(samples > 10_000, "{samples}");
+    }
+
+    /// Thin dielectric (ior 1.5, and 1.33): reflect probability R' = 2R/(1+R), which is
+    /// R + T^2 R / (1 - R^2), refract 1 - R' (at 0 degrees R' = 0.0769 for 1.5); the same
+    /// from both sides; continuation 1; the reflection mirrors, the transmission passes
+    /// straight through; every sample's weight is 1 (no absorption), so the sampled albedo
+    /// is 1 exactly, and the lobe frequencies match R' within 5 binomial sigma; Importance
+    /// equals Radiance (no index ratio), pdf_rev == pdf_fwd; no non-delta value.
+    #[test]
+    fn thin_dielectric_lobes_and_energy() {
+        let normal = test_normal();
+        for ior in [1.5f32, 1.33] {
+            let m = Material::thin_dielectric(ior);
+            for theta in [0.0f32, 30.0, 60.0, 85.0, 180.0, 120.0] {
+                let fix = dir_at(normal, theta, 0.5);
+                let r = fresnel_reference(fix.dot(normal).abs() as f64, ior as f64);
+                let t = 1.0 - r;
+                let want = r + t * t * r / (1.0 - r * r);
+                assert!((want - 2.0 * r / (1.0 + r)).abs() < 1e-12);
+                let rad = bsdf_from(&m, fix, normal, Transport::Radiance);
+                let imp = bsdf_from(&m, fix, normal, Transport::Importance);
+                assert!(
+                    (rad.probs.reflect as f64 - want).abs() < 1e-5,
+                    "{theta}: {}",
+                    rad.probs.reflect
+                );
+                assert!((rad.probs.refract as f64 - (1.0 - want)).abs() < 1e-5);
+                assert!((rad.continuation_prob() - 1.0).abs() < 1e-6);
+                assert!(rad.is_delta() && rad.evaluate(-fix).is_none());
+                let mut rng = Rng::new(21, ior.to_bits() as u64, theta.to_bits() as u64);
+                let (n, mut reflected) = (20_000, 0usize);
+                for _ in 0..n {
+                    let u = rng.next_vec3();
+                    let s = rad.sample(u).expect("thin dielectric always scatters");
+                    let si = imp.sample(u).unwrap();
+                    assert_eq!((s.f, s.dir, s.pdf_fwd_w), (si.f, si.dir, si.pdf_fwd_w));
+                    assert_eq!(s.pdf_fwd_w, s.pdf_rev_w);
+                    let w = s.f * s.cos_gen / s.pdf_fwd_w;
+                    assert!((w - Rgb::ONE).abs().max_element() < 1e-5, "weight {w}");
+                    match s.lobe {
+                        Lobe::Reflect => {
+                            reflected += 1;
+                            let mirror = 2.0 * fix.dot(normal) * normal - fix;
+                            assert!((s.dir - mirror).length() < 1e-5);
+                        }
+                        Lobe::Refract => assert!((s.dir + fix).length() < 1e-5),
+                        l => panic!("lobe {l:?}"),
+                    }
+                }
+                let frac = reflected as f64 / n as f64;
+                let sigma = (want * (1.0 - want) / n as f64).sqrt();
+                assert!(
+                    (frac - want).abs() <= 5.0 * sigma + 1e-4,
+                    "{theta}: {frac} vs {want}"
+                );
+            }
+            let r0 = ((ior - 1.0) / (ior + 1.0)).powi(2);
+            assert!((thin_reflectance(1.0, ior) - 2.0 * r0 / (1.0 + r0)).abs() < 1e-6);
         }
     }
 }

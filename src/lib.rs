@@ -1,7 +1,7 @@
 //! Weld: a physically based renderer built around vertex connection and merging.
 //!
 //! Layout: [`math`] (vectors, frames, RNG, sampling), [`geometry`] (shapes, BVH),
-//! [`camera`], [`bsdf`] (materials), [`light`], [`scene`] (built-in scenes),
+//! [`camera`], [`bsdf`] (materials), [`texture`], [`light`], [`scene`] (built-in scenes),
 //! [`accel`] (hash grid for merging), [`transport`] (integrators and MIS),
 //! [`film`] (accumulation), [`image_io`] (file formats), [`render`] (the loop),
 //! [`cli`] (the command line).
@@ -22,4 +22,5 @@ pub mod light;
 pub mod render;
 pub mod report;
 pub mod scene;
+pub mod texture;
 pub mod transport;

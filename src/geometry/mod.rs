@@ -4,7 +4,7 @@
 
 pub mod bvh;
 
-use crate::math::Vec3;
+use crate::math::{Vec2, Vec3};
 
 /// A ray `origin + t * dir`, `t` in `(0, t_max)`. `dir` is unit length.
 #[derive(Clone, Copy, Debug)]
@@ -104,6 +104,83 @@ pub struct SurfacePoint {
     pub position: Vec3,
     /// Unit geometric normal (triangle winding / sphere outward).
     pub normal: Vec3,
+}
+
+/// What shading needs of a primitive beyond its shape, kept in an array beside the
+/// primitives (indexed like them; the BVH never sees it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SurfaceAttributes {
+    /// The geometric normal shades; texture coordinates are (0, 0).
+    None,
+    /// A triangle's unit vertex normals (`None`: flat) and vertex texture coordinates, in
+    /// the order of the shape's vertices a, b, c; both interpolated with barycentrics.
+    Triangle {
+        normals: Option<[Vec3; 3]>,
+        uvs: Option<[Vec2; 3]>,
+    },
+    /// Mitsuba's sphere parameterisation: u = phi / (2 pi), v = theta / pi of the point
+    /// in the sphere's local frame (unit `axes` x, y, z about `center`).
+    Sphere { center: Vec3, axes: [Vec3; 3] },
+}
+
+/// Interpolated shading normals closer than this (squared distance) to the geometric
+/// normal are replaced by it, so that flat meshes with vertex normals shade exactly as
+/// without them.
+const SHADING_NORMAL_EPS2: f32 = 1e-10;
+
+impl SurfaceAttributes {
+    /// Shading normal and texture coordinates at point `p` of `shape`, whose geometric
+    /// normal there is `normal`. The shading normal is the normalised barycentric blend of
+    /// the vertex normals, or `normal` when that is degenerate or on the other side.
+    pub fn shading(&self, shape: &Shape, p: Vec3, normal: Vec3) -> (Vec3, Vec2) {
+        match (*self, *shape) {
+            (SurfaceAttributes::Triangle { normals, uvs }, Shape::Triangle { a, b, c }) => {
+                let (e1, e2, q) = (b - a, c - a, p - a);
+                let n = e1.cross(e2);
+                let inv = 1.0 / n.length_squared();
+                let w1 = q.cross(e2).dot(n) * inv;
+                let w2 = e1.cross(q).dot(n) * inv;
+                let w0 = 1.0 - w1 - w2;
+                let shading = match normals {
+                    None => normal,
+                    Some([n0, n1, n2]) => {
+                        let s = (n0 * w0 + n1 * w1 + n2 * w2).normalize_or_zero();
+                        if !(s.dot(normal) > 0.0)
+                            || (s - normal).length_squared() < SHADING_NORMAL_EPS2
+                        {
+                            normal
+                        } else {
+                            s
+                        }
+                    }
+                };
+                let uv = match uvs {
+                    None => Vec2::ZERO,
+                    Some([t0, t1, t2]) => t0 * w0 + t1 * w1 + t2 * w2,
+                };
+                (shading, if uv.is_finite() { uv } else { Vec2::ZERO })
+            }
+            (SurfaceAttributes::Sphere { center, axes }, _) => {
+                let d = p - center;
+                let l = Vec3::new(d.dot(axes[0]), d.dot(axes[1]), d.dot(axes[2]));
+                let r = l.length();
+                if !(r > 0.0) {
+                    return (normal, Vec2::ZERO);
+                }
+                let theta = (l.z / r).clamp(-1.0, 1.0).acos();
+                let mut phi = l.y.atan2(l.x);
+                if phi < 0.0 {
+                    phi += 2.0 * std::f32::consts::PI;
+                }
+                let uv = Vec2::new(
+                    phi * (0.5 * std::f32::consts::FRAC_1_PI),
+                    theta * std::f32::consts::FRAC_1_PI,
+                );
+                (normal, uv)
+            }
+            _ => (normal, Vec2::ZERO),
+        }
+    }
 }
 
 impl Shape {

@@ -1,7 +1,9 @@
 //! Triangle meshes from Wavefront OBJ (through `tobj`) and PLY (through `ply-rs-bw`) files.
 //!
 //! Only what the renderer needs is kept: positions, per-vertex normals when the file has
-//! them (they decide the orientation of a face the way Mitsuba's shading normals do), and
+//! them (they decide the orientation of a face the way Mitsuba's shading normals do, and
+//! are the shading normals), per-vertex texture coordinates when the file has them (OBJ
+//! `vt`; PLY `u, v`, `s, t`, `texture_u, texture_v` or `texture_s, texture_t`), and
 //! triangles. Polygons are split into triangle fans.
 //!
 //! Malformed input is an error, never a panic: sizes are checked against the file size
@@ -12,7 +14,7 @@
 use std::io::{BufReader, Cursor};
 use std::path::Path;
 
-use crate::math::Vec3;
+use crate::math::{Vec2, Vec3};
 
 /// Largest mesh file read (bytes).
 pub const MAX_MESH_FILE_BYTES: u64 = 4 << 30;
@@ -23,6 +25,9 @@ pub struct TriMesh {
     pub positions: Vec<Vec3>,
     /// Per-vertex normals, as many as positions, when the file has them for every vertex.
     pub normals: Option<Vec<Vec3>>,
+    /// Per-vertex texture coordinates as the file stores them (OBJ: v = 0 at the image's
+    /// bottom), as many as positions, when the file has them for every vertex.
+    pub uvs: Option<Vec<Vec2>>,
     /// Vertex indices, each below `positions.len()`.
     pub triangles: Vec<[u32; 3]>,
 }
@@ -134,6 +139,7 @@ pub fn parse_obj(bytes: &[u8]) -> Result<TriMesh, String> {
             .map_err(|e| format!("malformed OBJ: {e}"))?;
     let mut mesh = TriMesh::default();
     let mut normals = Some(Vec::new());
+    let mut uvs = Some(Vec::new());
     for model in &models {
         let m = &model.mesh;
         if m.positions.len() % 3 != 0 || m.indices.len() % 3 != 0 {
@@ -153,6 +159,14 @@ pub fn parse_obj(bytes: &[u8]) -> Result<TriMesh, String> {
             }
             _ => normals = None,
         }
+        match (&mut uvs, m.texcoords.len() == 2 * count) {
+            (Some(ts), true) => {
+                for t in m.texcoords.chunks_exact(2) {
+                    ts.push(Vec2::new(t[0], t[1]));
+                }
+            }
+            _ => uvs = None,
+        }
         for t in m.indices.chunks_exact(3) {
             let mut tri = [0u32; 3];
             for (dst, &i) in tri.iter_mut().zip(t) {
@@ -166,6 +180,7 @@ pub fn parse_obj(bytes: &[u8]) -> Result<TriMesh, String> {
         }
     }
     mesh.normals = normals.filter(|n| !n.is_empty() && n.len() == mesh.positions.len());
+    mesh.uvs = uvs.filter(|t| !t.is_empty() && t.len() == mesh.positions.len());
     Ok(mesh)
 }
 
@@ -178,14 +193,24 @@ fn finite_vec(x: f64, y: f64, z: f64) -> Result<Vec3, String> {
     }
 }
 
-/// A PLY vertex: position and optional normal.
+/// A PLY vertex: position, optional normal and texture coordinates.
 #[derive(Clone, Copy, Debug, Default)]
 struct PlyVertex {
     p: [f64; 3],
     n: [f64; 3],
-    /// Bit i set: coordinate i of `p` was given; bit 3 + i: normal coordinate i.
+    uv: [f64; 2],
+    /// Bit i set: coordinate i of `p` was given; bit 3 + i: normal coordinate i; bit 6 + i:
+    /// texture coordinate i.
     given: u8,
 }
+
+/// Names of a PLY vertex's texture coordinates (u then v), as Mitsuba reads them.
+const PLY_UV_NAMES: [[&str; 2]; 4] = [
+    ["u", "v"],
+    ["s", "t"],
+    ["texture_u", "texture_v"],
+    ["texture_s", "texture_t"],
+];
 
 fn scalar(p: &ply_rs_bw::ply::Property) -> Option<f64> {
     use ply_rs_bw::ply::Property as P;
@@ -220,15 +245,21 @@ impl ply_rs_bw::ply::PropertyAccess for PlyVertex {
             "nx" => 3,
             "ny" => 4,
             "nz" => 5,
-            _ => return R::Ignored,
+            _ => match PLY_UV_NAMES
+                .iter()
+                .find_map(|p| p.iter().position(|n| *n == name))
+            {
+                Some(k) => 6 + k,
+                None => return R::Ignored,
+            },
         };
         let Some(v) = scalar(&property) else {
             return R::Ignored;
         };
-        if slot < 3 {
-            self.p[slot] = v;
-        } else {
-            self.n[slot - 3] = v;
+        match slot {
+            0..=2 => self.p[slot] = v,
+            3..=5 => self.n[slot - 3] = v,
+            _ => self.uv[slot - 6] = v,
         }
         self.given |= 1 << slot;
         R::Set
@@ -314,6 +345,14 @@ pub fn parse_ply(bytes: &[u8]) -> Result<TriMesh, String> {
             Some(PropertyType::Scalar(_))
         )
     });
+    let has_uvs = PLY_UV_NAMES.iter().any(|pair| {
+        pair.iter().all(|c| {
+            matches!(
+                vdef.properties.get(*c).map(|p| &p.data_type),
+                Some(PropertyType::Scalar(_))
+            )
+        })
+    });
     let mut verts: Vec<PlyVertex> = Vec::new();
     let mut faces: Vec<PlyFace> = Vec::new();
     let mut have_faces = false;
@@ -357,6 +396,16 @@ pub fn parse_ply(bytes: &[u8]) -> Result<TriMesh, String> {
                 .map(|v| Vec3::new(v.n[0] as f32, v.n[1] as f32, v.n[2] as f32))
                 .collect(),
         );
+    }
+    if has_uvs {
+        let uvs: Vec<Vec2> = verts
+            .iter()
+            .map(|v| Vec2::new(v.uv[0] as f32, v.uv[1] as f32))
+            .collect();
+        if uvs.iter().any(|t| !t.is_finite()) {
+            return Err("PLY texture coordinates are not finite".into());
+        }
+        mesh.uvs = Some(uvs);
     }
     let n = mesh.positions.len() as i64;
     for (fi, f) in faces.iter().enumerate() {
@@ -409,6 +458,38 @@ mod tests {
         let n = m.normals.unwrap();
         assert_eq!(n.len(), 3);
         assert_eq!(n[0], Vec3::new(0.0, 0.0, -1.0));
+    }
+
+    /// `vt` coordinates follow tobj's single index, as stored in the file (no flip here).
+    #[test]
+    fn obj_texture_coordinates() {
+        let m = parse_obj(
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 0.25\nvn 0 0 1\nf 1/1/1 2/2/1 3/3/1\n",
+        )
+        .unwrap();
+        assert_eq!(m.uvs.unwrap()[2], Vec2::new(0.0, 0.25));
+        assert_eq!(m.normals.unwrap().len(), 3);
+        let m = parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+        assert!(m.uvs.is_none());
+    }
+
+    /// PLY texture coordinates under each of Mitsuba's property names.
+    #[test]
+    fn ply_texture_coordinates() {
+        for [u, v] in PLY_UV_NAMES {
+            let text = PLY_ASCII
+                .replace(
+                    "property float z\n",
+                    &format!("property float z\nproperty float {u}\nproperty float {v}\n"),
+                )
+                .replace("1 1 0\n", "1 1 0 0.5 0.75\n")
+                .replace("0 0 0\n", "0 0 0 0 0\n")
+                .replace("1 0 0\n", "1 0 0 1 0\n")
+                .replace("0 1 0\n", "0 1 0 0 1\n");
+            let m = parse_ply(text.as_bytes()).unwrap();
+            assert_eq!(m.uvs.unwrap()[2], Vec2::new(0.5, 0.75), "{u} {v}");
+        }
+        assert!(parse_ply(PLY_ASCII.as_bytes()).unwrap().uvs.is_none());
     }
 
     #[test]

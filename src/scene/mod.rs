@@ -9,19 +9,24 @@ pub mod mitsuba;
 
 use std::path::PathBuf;
 
-use crate::bsdf::Material;
+use crate::bsdf::{Material, ShadingGeometry};
 use crate::camera::{Camera, Projection};
 use crate::error::{Error, Result};
 use crate::geometry::bvh::Bvh;
-use crate::geometry::{offset_origin, offset_scale, Primitive, Ray, SurfacePoint};
+use crate::geometry::{
+    offset_origin, offset_scale, Primitive, Ray, SurfaceAttributes, SurfacePoint,
+};
 use crate::light::{Light, SceneSphere};
-use crate::math::Vec3;
+use crate::math::{Vec2, Vec3};
 
 /// A scene ready to render.
 pub struct Scene {
     /// Name as given on the command line (used for default output names).
     pub name: String,
     pub primitives: Vec<Primitive>,
+    /// Shading normals and texture coordinates per primitive (indexed like `primitives`),
+    /// or empty when no primitive has any.
+    pub attributes: Vec<SurfaceAttributes>,
     pub bvh: Bvh,
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
@@ -38,8 +43,25 @@ pub struct Scene {
 pub struct Intersection {
     pub t: f32,
     pub point: SurfacePoint,
+    /// Unit shading normal (the geometric `point.normal` unless the primitive has vertex
+    /// normals; always on its side).
+    pub shading_normal: Vec3,
+    /// Texture coordinates ((0, 0) without any).
+    pub uv: Vec2,
     pub material: u32,
     pub light: Option<u32>,
+}
+
+impl Intersection {
+    /// What the BSDF at this hit is evaluated on.
+    #[inline]
+    pub fn shading(&self) -> ShadingGeometry {
+        ShadingGeometry {
+            normal: self.point.normal,
+            shading_normal: self.shading_normal,
+            uv: self.uv,
+        }
+    }
 }
 
 /// How the camera of a scene is set up.
@@ -84,6 +106,7 @@ impl Scene {
         Ok(Scene {
             name,
             primitives,
+            attributes: Vec::new(),
             bvh,
             materials,
             lights,
@@ -94,14 +117,39 @@ impl Scene {
         })
     }
 
+    /// Adds shading normals and texture coordinates: one entry per primitive (or none).
+    ///
+    /// # Errors
+    /// When `attributes` is neither empty nor as long as the primitive list.
+    pub fn with_attributes(mut self, attributes: Vec<SurfaceAttributes>) -> Result<Scene> {
+        if !attributes.is_empty() && attributes.len() != self.primitives.len() {
+            return Err(Error::scene(format!(
+                "scene '{}': {} surface attributes for {} primitives",
+                self.name,
+                attributes.len(),
+                self.primitives.len()
+            )));
+        }
+        let none = attributes.iter().all(|a| *a == SurfaceAttributes::None);
+        self.attributes = if none { Vec::new() } else { attributes };
+        Ok(self)
+    }
+
     /// Closest intersection along `ray` (whose origin is already offset off any surface).
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Intersection> {
         let hit = self.bvh.intersect(ray, f32::INFINITY)?;
         let prim = &self.primitives[hit.prim as usize];
+        let point = prim.shape.surface_point(ray, hit.t);
+        let (shading_normal, uv) = match self.attributes.get(hit.prim as usize) {
+            None | Some(SurfaceAttributes::None) => (point.normal, Vec2::ZERO),
+            Some(a) => a.shading(&prim.shape, point.position, point.normal),
+        };
         Some(Intersection {
             t: hit.t,
-            point: prim.shape.surface_point(ray, hit.t),
+            point,
+            shading_normal,
+            uv,
             material: prim.material,
             light: prim.light,
         })

@@ -77,7 +77,7 @@ pub fn sample_pixel(scene: &Scene, settings: &Settings, iteration: u32, x: u32, 
             break;
         }
         let material = &scene.materials[hit.material as usize];
-        let Some(bsdf) = Bsdf::new(material, ray.dir, hit.point.normal, Transport::Radiance) else {
+        let Some(bsdf) = Bsdf::at(material, ray.dir, &hit.shading(), Transport::Radiance) else {
             break;
         };
         let cont = bsdf.continuation_prob();

@@ -570,8 +570,7 @@ fn trace_light_path<'s, O: Observer>(
             break;
         };
         let material = &scene.materials[hit.material as usize];
-        let Some(bsdf) = Bsdf::new(material, ray.dir, hit.point.normal, Transport::Importance)
-        else {
+        let Some(bsdf) = Bsdf::at(material, ray.dir, &hit.shading(), Transport::Importance) else {
             break;
         };
         walk.mis.arrive(
@@ -895,7 +894,7 @@ pub fn trace_camera_path<O: Observer>(
             break;
         };
         let material = &scene.materials[hit.material as usize];
-        let Some(bsdf) = Bsdf::new(material, ray.dir, hit.point.normal, Transport::Radiance) else {
+        let Some(bsdf) = Bsdf::at(material, ray.dir, &hit.shading(), Transport::Radiance) else {
             break;
         };
         walk.mis.arrive(

@@ -25,11 +25,28 @@
 //!   mean). `roughplastic`'s base is weighted by the smooth Fresnel transmission of both
 //!   directions, without Mitsuba's internal-reflection normalisation and 1/eta^2;
 //!   `sample_visible` is accepted and ignored (Weld samples D(m) |m.n|).
+//! - `thindielectric`: Weld's thin sheet (`Material::thin_dielectric`, index
+//!   `int_ior / ext_ior`); `specular_reflectance` scales the reflection,
+//!   `specular_transmittance` must be 1.
 //! - `null` and a missing BSDF: Mitsuba's default, diffuse with reflectance 0.5.
+//!
+//! Textures (`bitmap`, `checkerboard`; see [`crate::texture`]) can be given, nested or by
+//! `<ref>`, for every reflectance a BSDF reads: `reflectance`, `diffuse_reflectance`
+//! (diffuse, plastic, roughplastic, phong) and `specular_reflectance` (conductors,
+//! dielectrics, plastics, phong); the material keeps its constant factors (e.g. the
+//! plastic's 1 - F0) and the texture multiplies them at each hit. `to_uv` may be any
+//! transform: its action on the (u, v, 0) plane is used. Texture coordinates: OBJ `vt`
+//! (flipped, v -> 1 - v, unless `flip_tex_coords` is false, as Mitsuba does), PLY
+//! `u, v` / `s, t` / `texture_u, texture_v`, and Mitsuba's parameterisations of the
+//! rectangle ((x + 1) / 2, (y + 1) / 2), sphere (phi / 2 pi, theta / pi in its local frame),
+//! disk (r, phi / 2 pi; interpolated over the tessellation) and cube ([0, 1]^2 per face).
+//! Mesh vertex normals (OBJ `vn`, PLY `nx ny nz`; not with `face_normals`) become shading
+//! normals (see [`crate::bsdf::Bsdf`] for the adjoint correction).
 
 use std::cell::Cell;
 use std::collections::HashMap;
 use std::rc::Rc;
+use std::sync::Arc;
 
 use glam::DVec3;
 
@@ -39,10 +56,11 @@ use super::transform::Transform;
 use crate::bsdf::{Distribution, Material};
 use crate::camera::Projection;
 use crate::error::Result;
-use crate::geometry::{Primitive, Shape};
+use crate::geometry::{Primitive, Shape, SurfaceAttributes};
 use crate::light::Light;
-use crate::math::Rgb;
+use crate::math::{Rgb, Vec2, Vec3};
 use crate::scene::mesh::{self, TriMesh};
+use crate::texture::{self, Bitmap, Filter, Texture, UvTransform, Wrap};
 
 /// Segments of tessellated disks; rings and segments of tessellated spheres.
 pub const DISK_SEGMENTS: usize = 64;
@@ -108,12 +126,42 @@ impl SensorDesc {
 /// Everything a scene file defines.
 pub struct Loaded {
     pub primitives: Vec<Primitive>,
+    /// Shading normals and texture coordinates, one per primitive.
+    pub attributes: Vec<SurfaceAttributes>,
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
     pub sensor: Option<SensorDesc>,
     /// Mitsuba's `max_depth` of the integrator (-1: unlimited).
     pub max_depth: i64,
     pub warnings: Vec<String>,
+}
+
+/// A reflectance parameter: a constant or a texture.
+enum Reflectance {
+    Constant(Rgb),
+    Textured(Arc<Texture>),
+}
+
+/// The constant part (`default` when absent, 1 when textured) and the texture of a
+/// reflectance.
+fn split(r: Option<Reflectance>, default: Rgb) -> (Rgb, Option<Arc<Texture>>) {
+    match r {
+        None => (default, None),
+        Some(Reflectance::Constant(c)) => (c, None),
+        Some(Reflectance::Textured(t)) => (Rgb::ONE, Some(t)),
+    }
+}
+
+/// The action of a transform on the (u, v, 0) plane.
+fn uv_transform(t: &Transform) -> UvTransform {
+    let o = t.point(DVec3::ZERO);
+    let (ex, ey) = (t.point(DVec3::X) - o, t.point(DVec3::Y) - o);
+    UvTransform {
+        m: [
+            [ex.x as f32, ey.x as f32, o.x as f32],
+            [ex.y as f32, ey.y as f32, o.y as f32],
+        ],
+    }
 }
 
 /// How a colour parameter is used (decides the spectrum conversion).
@@ -355,6 +403,8 @@ pub struct Loader<'d> {
     warnings: Vec<String>,
     materials: Vec<Material>,
     bsdf_cache: HashMap<*const Node, u32>,
+    texture_cache: HashMap<*const Node, Arc<Texture>>,
+    attributes: Vec<SurfaceAttributes>,
     default_material: Option<u32>,
     primitives: Vec<Primitive>,
     lights: Vec<Light>,
@@ -375,6 +425,8 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         warnings: doc.warnings.clone(),
         materials: Vec::new(),
         bsdf_cache: HashMap::new(),
+        texture_cache: HashMap::new(),
+        attributes: Vec::new(),
         default_material: None,
         primitives: Vec::new(),
         lights: Vec::new(),
@@ -480,6 +532,7 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
     }
     Ok(Loaded {
         primitives: l.primitives,
+        attributes: l.attributes,
         materials: l.materials,
         lights: l.lights,
         sensor: l.sensor,
@@ -781,8 +834,16 @@ impl Loader<'_> {
                     Rgb::splat(v as f32)
                 }
                 "srgb" => self.color(&p, "color", usage)?.unwrap_or(Rgb::ONE),
+                "bitmap" | "checkerboard" => {
+                    self.unsupported(
+                        t,
+                        "textures vary only BSDF reflectances, not this parameter",
+                        "using a constant 0.5",
+                    )?;
+                    return Ok(Rgb::splat(0.5));
+                }
                 _ => {
-                    self.unsupported(t, "textures are not supported", "using a constant 0.5")?;
+                    self.unsupported(t, "unknown texture plugin", "using a constant 0.5")?;
                     return Ok(Rgb::splat(0.5));
                 }
             };
@@ -791,6 +852,121 @@ impl Loader<'_> {
         })();
         self.active.pop();
         r
+    }
+
+    /// A reflectance parameter of a BSDF: a colour (as [`Self::color`]) or a nested or
+    /// referenced `bitmap` / `checkerboard` texture with that name.
+    fn reflectance(&mut self, p: &Props, name: &str) -> Result<Option<Reflectance>> {
+        if p.find(name).is_none() {
+            for (i, obj) in p.objects.iter().enumerate() {
+                if obj.attr("name") != Some(name) {
+                    continue;
+                }
+                let t = self.resolve(obj)?;
+                if t.tag == "texture" && matches!(t.attr("type"), Some("bitmap" | "checkerboard")) {
+                    p.objects_used[i].set(true);
+                    return Ok(Some(Reflectance::Textured(self.texture(&t)?)));
+                }
+            }
+        }
+        Ok(self
+            .color(p, name, ColorUse::Reflectance)?
+            .map(Reflectance::Constant))
+    }
+
+    /// A `bitmap` or `checkerboard` texture (shared by all references to it).
+    fn texture(&mut self, node: &Rc<Node>) -> Result<Arc<Texture>> {
+        let key = Rc::as_ptr(node);
+        if let Some(t) = self.texture_cache.get(&key) {
+            return Ok(t.clone());
+        }
+        self.enter(node)?;
+        let t = self.texture_of(node);
+        self.active.pop();
+        let t = Arc::new(t?);
+        self.texture_cache.insert(key, t.clone());
+        Ok(t)
+    }
+
+    fn texture_of(&mut self, node: &Rc<Node>) -> Result<Texture> {
+        let p = Props::new(node)?;
+        let to_uv = p
+            .transform("to_uv")?
+            .map_or(UvTransform::IDENTITY, |t| uv_transform(&t));
+        let t = match node.attr("type").unwrap_or("") {
+            "bitmap" => {
+                let (name, fnode) = p
+                    .string("filename")?
+                    .ok_or_else(|| node.error("missing parameter 'filename'"))?;
+                let filter = match p.string("filter_type")? {
+                    None | Some(("bilinear", _)) => Filter::Bilinear,
+                    Some(("nearest", _)) => Filter::Nearest,
+                    Some((other, n)) => {
+                        return Err(n.error(format!(
+                            "filter_type '{other}' is not one of bilinear, nearest"
+                        )))
+                    }
+                };
+                let wrap = match p.string("wrap_mode")? {
+                    None | Some(("repeat", _)) => Wrap::Repeat,
+                    Some(("mirror", _)) => Wrap::Mirror,
+                    Some(("clamp", _)) => Wrap::Clamp,
+                    Some((other, n)) => {
+                        return Err(n.error(format!(
+                            "wrap_mode '{other}' is not one of repeat, mirror, clamp"
+                        )))
+                    }
+                };
+                let raw = p.boolean("raw")?.unwrap_or(false);
+                // Storage options that do not change the values.
+                p.consume(&["format", "accel"]);
+                let path = self.doc.resolve_path(fnode, name);
+                let image = texture::read_texture_image(&path, raw).map_err(|e| {
+                    fnode.loc.error(format!(
+                        "{}: cannot load texture '{name}' ({}): {e}",
+                        node.describe(),
+                        path.display()
+                    ))
+                })?;
+                Texture::Bitmap(Bitmap {
+                    image,
+                    filter,
+                    wrap,
+                    to_uv,
+                })
+            }
+            _ => Texture::Checkerboard {
+                color0: self
+                    .color(&p, "color0", ColorUse::Reflectance)?
+                    .unwrap_or(Rgb::splat(0.4)),
+                color1: self
+                    .color(&p, "color1", ColorUse::Reflectance)?
+                    .unwrap_or(Rgb::splat(0.2)),
+                to_uv,
+            },
+        };
+        self.finish(&p);
+        Ok(t)
+    }
+
+    /// Checks that `specular_transmittance` is absent or 1 (Weld's dielectrics transmit
+    /// everything the interface does not reflect); lenient: ignored with a warning.
+    fn unit_transmittance(&mut self, node: &Node, p: &Props) -> Result<()> {
+        if let Some(t) = self.color(p, "specular_transmittance", ColorUse::Reflectance)? {
+            if t != Rgb::ONE {
+                let par = p.find("specular_transmittance").unwrap_or(node);
+                if !self.lenient {
+                    return Err(par.error(
+                        "specular_transmittance other than 1 is not supported (--lenient ignores it)",
+                    ));
+                }
+                self.warn(
+                    &par.loc,
+                    "specular_transmittance other than 1 is not supported: ignored",
+                );
+            }
+        }
+        Ok(())
     }
 
     fn color_value(&mut self, p: &Props, par: &Node, usage: ColorUse) -> Result<Rgb> {
@@ -1097,10 +1273,13 @@ impl Loader<'_> {
         let p = Props::new(node)?;
         let one = Rgb::ONE;
         let m = match ty {
-            "diffuse" => Material::lambert(
-                self.color(&p, "reflectance", ColorUse::Reflectance)?
-                    .unwrap_or(Rgb::splat(0.5)),
-            ),
+            "diffuse" => {
+                let r = self.reflectance(&p, "reflectance")?;
+                let (c, tex) = split(r, Rgb::splat(0.5));
+                let mut m = Material::lambert(c);
+                m.textures.diffuse = tex;
+                m
+            }
             "twosided" => {
                 let mut inner = Vec::new();
                 for (i, obj) in p.objects.iter().enumerate() {
@@ -1131,21 +1310,21 @@ impl Loader<'_> {
                 m
             }
             "conductor" => {
-                let spec = self
-                    .color(&p, "specular_reflectance", ColorUse::Reflectance)?
-                    .unwrap_or(one);
+                let r = self.reflectance(&p, "specular_reflectance")?;
+                let (spec, tex) = split(r, one);
                 let f0 = match self.conductor_ior(&p)? {
                     None => [1.0; 3],
                     Some((eta, k)) => spectra::conductor_f0(eta, k),
                 };
                 let f0 = Rgb::new(f0[0] as f32, f0[1] as f32, f0[2] as f32);
-                Material::mirror(spec * f0)
+                let mut m = Material::mirror(spec * f0);
+                m.textures.specular = tex;
+                m
             }
             "roughconductor" => {
                 let (distribution, alpha) = self.microfacet(node, &p)?;
-                let spec = self
-                    .color(&p, "specular_reflectance", ColorUse::Reflectance)?
-                    .unwrap_or(one);
+                let r = self.reflectance(&p, "specular_reflectance")?;
+                let (spec, spec_tex) = split(r, one);
                 // material="none": a perfect reflector (eta 0, k 1 gives F = 1).
                 let (eta, k) = self.conductor_ior(&p)?.unwrap_or(([0.0; 3], [1.0; 3]));
                 let rgb = |c: [f64; 3]| Rgb::new(c[0] as f32, c[1] as f32, c[2] as f32);
@@ -1153,83 +1332,62 @@ impl Loader<'_> {
                 if let Some(r) = m.rough.as_mut() {
                     r.specular = spec;
                 }
+                m.textures.specular = spec_tex;
                 m
             }
-            "dielectric" => {
+            "dielectric" | "thindielectric" => {
                 let int = self.ior(&p, "int_ior", 1.5046)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
-                let spec = self
-                    .color(&p, "specular_reflectance", ColorUse::Reflectance)?
-                    .unwrap_or(one);
-                if let Some(t) = self.color(&p, "specular_transmittance", ColorUse::Reflectance)? {
-                    if t != one {
-                        let par = p.find("specular_transmittance").unwrap_or(node);
-                        if !self.lenient {
-                            return Err(par.error(
-                                "specular_transmittance other than 1 is not supported (--lenient ignores it)",
-                            ));
-                        }
-                        self.warn(
-                            &par.loc,
-                            "specular_transmittance other than 1 is not supported: ignored",
-                        );
-                    }
-                }
-                let mut m = Material::glass((int / ext) as f32);
+                let r = self.reflectance(&p, "specular_reflectance")?;
+                let (spec, tex) = split(r, one);
+                self.unit_transmittance(node, &p)?;
+                let eta = (int / ext) as f32;
+                let mut m = if ty == "dielectric" {
+                    Material::glass(eta)
+                } else {
+                    Material::thin_dielectric(eta)
+                };
                 m.mirror = spec;
+                m.textures.specular = tex;
                 m
             }
             "roughdielectric" => {
                 let (distribution, alpha) = self.microfacet(node, &p)?;
                 let int = self.ior(&p, "int_ior", 1.5046)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
-                let spec = self
-                    .color(&p, "specular_reflectance", ColorUse::Reflectance)?
-                    .unwrap_or(one);
-                if let Some(t) = self.color(&p, "specular_transmittance", ColorUse::Reflectance)? {
-                    if t != one {
-                        let par = p.find("specular_transmittance").unwrap_or(node);
-                        if !self.lenient {
-                            return Err(par.error(
-                                "specular_transmittance other than 1 is not supported (--lenient ignores it)",
-                            ));
-                        }
-                        self.warn(
-                            &par.loc,
-                            "specular_transmittance other than 1 is not supported: ignored",
-                        );
-                    }
-                }
+                let r = self.reflectance(&p, "specular_reflectance")?;
+                let (spec, tex) = split(r, one);
+                self.unit_transmittance(node, &p)?;
                 let mut m = Material::rough_dielectric(distribution, alpha, (int / ext) as f32);
                 if let Some(r) = m.rough.as_mut() {
                     r.specular = spec;
                 }
+                m.textures.specular = tex;
                 m
             }
             "plastic" => {
-                let diffuse = self
-                    .color(&p, "diffuse_reflectance", ColorUse::Reflectance)?
-                    .unwrap_or(Rgb::splat(0.5));
-                let spec = self
-                    .color(&p, "specular_reflectance", ColorUse::Reflectance)?
-                    .unwrap_or(one);
+                let r = self.reflectance(&p, "diffuse_reflectance")?;
+                let (diffuse, diffuse_tex) = split(r, Rgb::splat(0.5));
+                let r = self.reflectance(&p, "specular_reflectance")?;
+                let (spec, spec_tex) = split(r, one);
                 let int = self.ior(&p, "int_ior", 1.49)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
                 p.consume(&["nonlinear"]);
                 let f0 = spectra::dielectric_f0(int / ext) as f32;
-                Material {
+                let mut m = Material {
                     mirror: spec * f0,
                     ..Material::lambert(diffuse * (1.0 - f0))
-                }
+                };
+                m.textures.diffuse = diffuse_tex;
+                m.textures.specular = spec_tex;
+                m
             }
             "roughplastic" => {
                 let (distribution, alpha) = self.microfacet(node, &p)?;
-                let diffuse = self
-                    .color(&p, "diffuse_reflectance", ColorUse::Reflectance)?
-                    .unwrap_or(Rgb::splat(0.5));
-                let spec = self
-                    .color(&p, "specular_reflectance", ColorUse::Reflectance)?
-                    .unwrap_or(one);
+                let r = self.reflectance(&p, "diffuse_reflectance")?;
+                let (diffuse, diffuse_tex) = split(r, Rgb::splat(0.5));
+                let r = self.reflectance(&p, "specular_reflectance")?;
+                let (spec, spec_tex) = split(r, one);
                 let int = self.ior(&p, "int_ior", 1.49)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
                 p.consume(&["nonlinear"]);
@@ -1238,15 +1396,15 @@ impl Loader<'_> {
                 if let Some(r) = m.rough.as_mut() {
                     r.specular = spec;
                 }
+                m.textures.diffuse = diffuse_tex;
+                m.textures.specular = spec_tex;
                 m
             }
             "phong" => {
-                let diffuse = self
-                    .color(&p, "diffuse_reflectance", ColorUse::Reflectance)?
-                    .unwrap_or(Rgb::splat(0.5));
-                let spec = self
-                    .color(&p, "specular_reflectance", ColorUse::Reflectance)?
-                    .unwrap_or(Rgb::splat(0.2));
+                let r = self.reflectance(&p, "diffuse_reflectance")?;
+                let (diffuse, diffuse_tex) = split(r, Rgb::splat(0.5));
+                let r = self.reflectance(&p, "specular_reflectance")?;
+                let (spec, spec_tex) = split(r, Rgb::splat(0.2));
                 let e = p.float("exponent")?.unwrap_or(30.0);
                 if e <= 0.0 {
                     return Err(p
@@ -1254,7 +1412,10 @@ impl Loader<'_> {
                         .unwrap_or(node)
                         .error("exponent must be positive"));
                 }
-                Material::glossy(diffuse, spec, e as f32)
+                let mut m = Material::glossy(diffuse, spec, e as f32);
+                m.textures.diffuse = diffuse_tex;
+                m.textures.specular = spec_tex;
+                m
             }
             "null" => {
                 let msg = format!(
@@ -1268,12 +1429,6 @@ impl Loader<'_> {
                 return self.stand_in(
                     node,
                     "rough coatings are not yet supported by the renderer's materials",
-                );
-            }
-            "thindielectric" => {
-                return self.stand_in(
-                    node,
-                    "thin dielectrics are not yet supported by the renderer's materials",
                 );
             }
             "bumpmap" | "normalmap" | "mask" | "blendbsdf" | "principled" | "principledthin"
@@ -1507,13 +1662,15 @@ impl Loader<'_> {
         };
         let emits = radiance.is_some_and(|r| r.max_element() > 0.0);
         let analytic_flip = flip ^ (to_world.det3() < 0.0);
-        let tris: Vec<[DVec3; 3]> = match ty {
+        let tris: Vec<([DVec3; 3], SurfaceAttributes)> = match ty {
             "obj" | "ply" => {
                 let (name, fnode) = p
                     .string("filename")?
                     .ok_or_else(|| node.error("missing parameter 'filename'"))?;
                 let face_normals = p.boolean("face_normals")?.unwrap_or(false);
-                p.consume(&["flip_tex_coords", "collapse"]);
+                // Mitsuba flips OBJ texture coordinates by default (v = 0 at the top).
+                let flip_uv = p.boolean("flip_tex_coords")?.unwrap_or(true) && ty == "obj";
+                p.consume(&["collapse"]);
                 let path = self.doc.resolve_path(fnode, name);
                 let m = if ty == "obj" {
                     mesh::load_obj(&path)
@@ -1533,24 +1690,41 @@ impl Loader<'_> {
                         format!("{}: mesh '{name}' has no triangles", node.describe()),
                     );
                 }
-                mesh_triangles(&m, &to_world, face_normals, flip)
+                mesh_triangles(&m, &to_world, face_normals, flip, flip_uv)
             }
             "rectangle" => {
                 let c = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
                     .map(|(x, y)| DVec3::new(x, y, 0.0));
+                // Mitsuba's parameterisation: uv = ((x + 1) / 2, (y + 1) / 2).
+                let uv = c.map(|p| Vec2::new(0.5 * (p.x as f32 + 1.0), 0.5 * (p.y as f32 + 1.0)));
                 place(
-                    &[[c[0], c[1], c[2]], [c[0], c[2], c[3]]],
+                    &[
+                        ([c[0], c[1], c[2]], [uv[0], uv[1], uv[2]]),
+                        ([c[0], c[2], c[3]], [uv[0], uv[2], uv[3]]),
+                    ],
                     &to_world,
                     analytic_flip,
                 )
             }
             "disk" => {
+                // Mitsuba's parameterisation uv = (r, phi / 2 pi), at the vertices.
                 let pt = |i: usize| {
                     let a = std::f64::consts::TAU * i as f64 / DISK_SEGMENTS as f64;
                     DVec3::new(a.cos(), a.sin(), 0.0)
                 };
-                let local: Vec<[DVec3; 3]> = (0..DISK_SEGMENTS)
-                    .map(|i| [DVec3::ZERO, pt(i), pt(i + 1)])
+                let v = |i: f32| i / DISK_SEGMENTS as f32;
+                let local: Vec<_> = (0..DISK_SEGMENTS)
+                    .map(|i| {
+                        let f = i as f32;
+                        (
+                            [DVec3::ZERO, pt(i), pt(i + 1)],
+                            [
+                                Vec2::new(0.0, v(f + 0.5)),
+                                Vec2::new(1.0, v(f)),
+                                Vec2::new(1.0, v(f + 1.0)),
+                            ],
+                        )
+                    })
                     .collect();
                 place(&local, &to_world, analytic_flip)
             }
@@ -1586,6 +1760,11 @@ impl Loader<'_> {
                         material,
                         light: None,
                     });
+                    let axis = |a: DVec3| t.vector(a).normalize_or_zero().as_vec3();
+                    self.attributes.push(SurfaceAttributes::Sphere {
+                        center: c.as_vec3(),
+                        axes: [axis(DVec3::X), axis(DVec3::Y), axis(DVec3::Z)],
+                    });
                     return Ok(());
                 }
                 place(&sphere(), &t, analytic_flip)
@@ -1593,7 +1772,7 @@ impl Loader<'_> {
             _ => Vec::new(),
         };
         self.finish(&p);
-        for [a, b, c] in tris {
+        for ([a, b, c], attributes) in tris {
             let (a, b, c) = (a.as_vec3(), b.as_vec3(), c.as_vec3());
             let area = 0.5 * (b - a).cross(c - a).length();
             if !(area > 0.0 && (1.0 / area).is_finite()) {
@@ -1613,6 +1792,7 @@ impl Loader<'_> {
                 material,
                 light,
             });
+            self.attributes.push(attributes);
         }
         Ok(())
     }
@@ -1620,8 +1800,16 @@ impl Loader<'_> {
 
 /// World-space triangles of a mesh, wound so that their geometric normal is the normal
 /// Mitsuba shades with: the vertex normals' side when the mesh has them and
-/// `face_normals` is off, the winding otherwise; `flip` reverses.
-fn mesh_triangles(m: &TriMesh, t: &Transform, face_normals: bool, flip: bool) -> Vec<[DVec3; 3]> {
+/// `face_normals` is off, the winding otherwise; `flip` reverses (and negates the shading
+/// normals). With their attributes: the world-space unit vertex normals (unless
+/// `face_normals`) and the texture coordinates (v -> 1 - v with `flip_uv`).
+fn mesh_triangles(
+    m: &TriMesh,
+    t: &Transform,
+    face_normals: bool,
+    flip: bool,
+    flip_uv: bool,
+) -> Vec<([DVec3; 3], SurfaceAttributes)> {
     let pts: Vec<DVec3> = m.positions.iter().map(|p| t.point(p.as_dvec3())).collect();
     let normals: Option<Vec<DVec3>> = if face_normals {
         None
@@ -1630,6 +1818,29 @@ fn mesh_triangles(m: &TriMesh, t: &Transform, face_normals: bool, flip: bool) ->
             .as_ref()
             .map(|ns| ns.iter().map(|n| t.normal(n.as_dvec3())).collect())
     };
+    let unit: Option<Vec<Vec3>> = normals.as_ref().map(|ns| {
+        ns.iter()
+            .map(|n| {
+                let n = n.normalize_or_zero().as_vec3();
+                if flip {
+                    -n
+                } else {
+                    n
+                }
+            })
+            .collect()
+    });
+    let uvs: Option<Vec<Vec2>> = m.uvs.as_ref().map(|ts| {
+        ts.iter()
+            .map(|t| {
+                if flip_uv {
+                    Vec2::new(t.x, 1.0 - t.y)
+                } else {
+                    *t
+                }
+            })
+            .collect()
+    });
     m.triangles
         .iter()
         .map(|&[i, j, k]| {
@@ -1641,42 +1852,64 @@ fn mesh_triangles(m: &TriMesh, t: &Transform, face_normals: bool, flip: bool) ->
                     swap = !swap;
                 }
             }
-            if swap {
-                [a, c, b]
+            let order = if swap { [i, k, j] } else { [i, j, k] };
+            let attributes = if unit.is_none() && uvs.is_none() {
+                SurfaceAttributes::None
             } else {
-                [a, b, c]
-            }
+                SurfaceAttributes::Triangle {
+                    normals: unit.as_ref().map(|n| order.map(|v| n[v as usize])),
+                    uvs: uvs.as_ref().map(|u| order.map(|v| u[v as usize])),
+                }
+            };
+            (order.map(|v| pts[v as usize]), attributes)
         })
         .collect()
 }
 
+/// A local triangle with its vertex texture coordinates.
+type UvTriangle = ([DVec3; 3], [Vec2; 3]);
+
 /// Transforms local triangles to world space, reversing the winding when `flip`.
-fn place(local: &[[DVec3; 3]], t: &Transform, flip: bool) -> Vec<[DVec3; 3]> {
+fn place(local: &[UvTriangle], t: &Transform, flip: bool) -> Vec<([DVec3; 3], SurfaceAttributes)> {
     local
         .iter()
-        .map(|&[a, b, c]| {
+        .map(|&([a, b, c], [ta, tb, tc])| {
             let (a, b, c) = (t.point(a), t.point(b), t.point(c));
-            if flip {
-                [a, c, b]
+            let (tri, uvs) = if flip {
+                ([a, c, b], [ta, tc, tb])
             } else {
-                [a, b, c]
-            }
+                ([a, b, c], [ta, tb, tc])
+            };
+            (
+                tri,
+                SurfaceAttributes::Triangle {
+                    normals: None,
+                    uvs: Some(uvs),
+                },
+            )
         })
         .collect()
 }
 
 /// Winds (a, b, c) so that its normal points along `out`.
-fn outward(a: DVec3, b: DVec3, c: DVec3, out: DVec3) -> [DVec3; 3] {
+fn outward(tri: [DVec3; 3], uv: [Vec2; 3], out: DVec3) -> UvTriangle {
+    let [a, b, c] = tri;
     if (b - a).cross(c - a).dot(out) < 0.0 {
-        [a, c, b]
+        ([a, c, b], [uv[0], uv[2], uv[1]])
     } else {
-        [a, b, c]
+        (tri, uv)
     }
 }
 
-/// The cube [-1, 1]^3, normals outwards.
-fn cube() -> Vec<[DVec3; 3]> {
+/// The cube [-1, 1]^3, normals outwards, each face covering [0, 1]^2 in uv.
+fn cube() -> Vec<UvTriangle> {
     let mut v = Vec::with_capacity(12);
+    let t = [
+        Vec2::new(0.0, 0.0),
+        Vec2::new(1.0, 0.0),
+        Vec2::new(1.0, 1.0),
+        Vec2::new(0.0, 1.0),
+    ];
     for axis in 0..3 {
         for s in [-1.0, 1.0] {
             let mut n = DVec3::ZERO;
@@ -1686,30 +1919,45 @@ fn cube() -> Vec<[DVec3; 3]> {
             let mut w = DVec3::ZERO;
             w[(axis + 2) % 3] = 1.0;
             let q = [n - u - w, n + u - w, n + u + w, n - u + w];
-            v.push(outward(q[0], q[1], q[2], n));
-            v.push(outward(q[0], q[2], q[3], n));
+            v.push(outward([q[0], q[1], q[2]], [t[0], t[1], t[2]], n));
+            v.push(outward([q[0], q[2], q[3]], [t[0], t[2], t[3]], n));
         }
     }
     v
 }
 
 /// The unit sphere as a UV grid, normals outwards (pole triangles of zero area are left
-/// out).
-fn sphere() -> Vec<[DVec3; 3]> {
+/// out), with Mitsuba's parameterisation (phi / 2 pi, theta / pi) at the vertices.
+fn sphere() -> Vec<UvTriangle> {
     let p = |i: usize, j: usize| {
         let th = std::f64::consts::PI * i as f64 / SPHERE_RINGS as f64;
         let ph = std::f64::consts::TAU * j as f64 / SPHERE_SEGMENTS as f64;
         DVec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos())
     };
+    let uv = |i: usize, j: usize| {
+        Vec2::new(
+            j as f32 / SPHERE_SEGMENTS as f32,
+            i as f32 / SPHERE_RINGS as f32,
+        )
+    };
     let mut v = Vec::new();
     for i in 0..SPHERE_RINGS {
         for j in 0..SPHERE_SEGMENTS {
             let q = [p(i, j), p(i + 1, j), p(i + 1, j + 1), p(i, j + 1)];
+            let t = [uv(i, j), uv(i + 1, j), uv(i + 1, j + 1), uv(i, j + 1)];
             if i > 0 {
-                v.push(outward(q[0], q[1], q[3], q[0] + q[1] + q[3]));
+                v.push(outward(
+                    [q[0], q[1], q[3]],
+                    [t[0], t[1], t[3]],
+                    q[0] + q[1] + q[3],
+                ));
             }
             if i + 1 < SPHERE_RINGS {
-                v.push(outward(q[1], q[2], q[3], q[1] + q[2] + q[3]));
+                v.push(outward(
+                    [q[1], q[2], q[3]],
+                    [t[1], t[2], t[3]],
+                    q[1] + q[2] + q[3],
+                ));
             }
         }
     }
@@ -1722,13 +1970,13 @@ mod tests {
 
     #[test]
     fn analytic_tessellations_face_outwards() {
-        for t in cube() {
+        for (t, _) in cube() {
             let n = (t[1] - t[0]).cross(t[2] - t[0]);
             assert!(n.dot(t[0] + t[1] + t[2]) > 0.0);
         }
         let s = sphere();
         assert_eq!(s.len(), SPHERE_SEGMENTS * (2 * SPHERE_RINGS - 2));
-        for t in &s {
+        for (t, _) in &s {
             let n = (t[1] - t[0]).cross(t[2] - t[0]);
             assert!(n.length() > 0.0);
             assert!(n.dot(t[0] + t[1] + t[2]) > 0.0);

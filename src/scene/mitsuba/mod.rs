@@ -25,7 +25,7 @@ use super::{CameraSettings, Scene};
 use crate::bsdf::Material;
 use crate::camera::{Camera, Projection};
 use crate::error::{Error, Result};
-use crate::geometry::{Aabb, Primitive};
+use crate::geometry::{Aabb, Primitive, SurfaceAttributes};
 use crate::light::Light;
 use crate::math::Vec3;
 
@@ -70,6 +70,8 @@ pub fn max_path_length(max_depth: i64) -> u32 {
 pub struct SceneFile {
     pub path: PathBuf,
     pub primitives: Vec<Primitive>,
+    /// Shading normals and texture coordinates, one per primitive.
+    pub attributes: Vec<SurfaceAttributes>,
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
     /// The first sensor; `None`: a default camera is placed.
@@ -105,6 +107,7 @@ fn finish_load(path: &Path, doc: &parser::Document, opts: &FileOptions) -> Resul
     Ok(SceneFile {
         path: path.to_path_buf(),
         primitives: l.primitives,
+        attributes: l.attributes,
         materials: l.materials,
         lights: l.lights,
         sensor: l.sensor,
@@ -247,6 +250,7 @@ impl SceneFile {
                 self.path.display()
             )));
         }
-        Scene::new(name, self.primitives, self.materials, self.lights, camera)
+        Scene::new(name, self.primitives, self.materials, self.lights, camera)?
+            .with_attributes(self.attributes)
     }
 }
