@@ -86,9 +86,19 @@ fn thin_dielectric_sheet_in_the_furnace() {
     assert!(el.mean > 0.0 && el.mean.is_finite());
 }
 
+/// The whole floor scene is turned by this rotation (about x and z), so that no normal is
+/// axis-aligned and interpolated normals carry rounding errors.
+fn tilt(v: Vec3) -> Vec3 {
+    let (s, c) = 0.35f32.sin_cos();
+    let v = Vec3::new(v.x, c * v.y - s * v.z, s * v.y + c * v.z);
+    let (s, c) = 0.6f32.sin_cos();
+    Vec3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)
+}
+
 /// A grid of `n` x `n` quads over [-1, 1]^2 at z = 0 (two triangles each, normal +z),
 /// with vertex normals `normal(x, y)` (`None`: flat), a square area light of side 0.8 at
-/// height 1.2 facing down (radiance 4), diffuse 0.7, seen from above at an angle.
+/// height 1.2 facing down (radiance 4), diffuse 0.7, seen from above at an angle; the
+/// floor and the camera turned by [`tilt`].
 fn floor_scene(n: usize, normal: Option<&dyn Fn(f32, f32) -> Vec3>) -> Scene {
     let mut prims = Vec::new();
     let mut attrs = Vec::new();
@@ -100,9 +110,16 @@ fn floor_scene(n: usize, normal: Option<&dyn Fn(f32, f32) -> Vec3>) -> Scene {
             0.0,
         )
     };
+    let untilt = |p: Vec3| {
+        // the floor coordinates of a tilted point (the inverse rotation)
+        let (s, c) = 0.6f32.sin_cos();
+        let p = Vec3::new(c * p.x + s * p.y, -s * p.x + c * p.y, p.z);
+        let (s, c) = 0.35f32.sin_cos();
+        Vec3::new(p.x, c * p.y + s * p.z, -s * p.y + c * p.z)
+    };
     for i in 0..n {
         for j in 0..n {
-            let q = [at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)];
+            let q = [at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)].map(tilt);
             for [a, b, c] in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
                 prims.push(Primitive {
                     shape: Shape::Triangle { a, b, c },
@@ -112,7 +129,10 @@ fn floor_scene(n: usize, normal: Option<&dyn Fn(f32, f32) -> Vec3>) -> Scene {
                 attrs.push(match normal {
                     None => SurfaceAttributes::None,
                     Some(f) => SurfaceAttributes::Triangle {
-                        normals: Some([a, b, c].map(|p| f(p.x, p.y))),
+                        normals: Some([a, b, c].map(|p| {
+                            let p = untilt(p);
+                            tilt(f(p.x, p.y)).normalize()
+                        })),
                         uvs: None,
                     },
                 });
@@ -120,6 +140,8 @@ fn floor_scene(n: usize, normal: Option<&dyn Fn(f32, f32) -> Vec3>) -> Scene {
         }
     }
     let mut lights = Vec::new();
+    // The light stays horizontal: light sub-paths start without a ray offset (see the
+    // report), which loses paths on tilted area lights.
     let l = |x: f32, y: f32| Vec3::new(x, y, 1.2);
     let (a, b, c, d) = (l(-0.4, -0.4), l(0.4, -0.4), l(0.4, 0.4), l(-0.4, 0.4));
     for (a, b, c) in [(a, c, b), (a, d, c)] {
@@ -132,9 +154,9 @@ fn floor_scene(n: usize, normal: Option<&dyn Fn(f32, f32) -> Vec3>) -> Scene {
         attrs.push(SurfaceAttributes::None);
     }
     let camera = Camera::perspective(
-        Vec3::new(0.0, -2.4, 1.0),
-        Vec3::new(0.0, 2.4, -1.0),
-        Vec3::Z,
+        tilt(Vec3::new(0.0, -2.4, 1.0)),
+        tilt(Vec3::new(0.0, 2.4, -1.0)),
+        tilt(Vec3::Z),
         32,
         32,
         50.0,
@@ -145,9 +167,8 @@ fn floor_scene(n: usize, normal: Option<&dyn Fn(f32, f32) -> Vec3>) -> Scene {
         .unwrap()
 }
 
-/// Vertex normals equal to the geometric normal (+z, also after interpolation and
-/// normalisation) change nothing: pt, lt and vcm images are bit-identical to the flat
-/// floor's.
+/// Vertex normals equal to the geometric normal (up to rounding: the tilted +z) change
+/// nothing: pt, lt and vcm images are bit-identical to the flat floor's.
 #[test]
 fn flat_vertex_normals_render_as_without() {
     let flat = floor_scene(3, None);
@@ -191,6 +212,13 @@ fn strong_shading_normals_pt_lt_bpt_vcm_agree() {
         pt.mean,
         flat.mean
     );
+    let flat_lt = render_stats(
+        &floor_scene(6, None),
+        Algorithm::LightTracing,
+        &settings,
+        48,
+    );
+    assert_means_agree("flat floor: lt vs pt", &flat_lt, &flat, 5.0, 0.0);
     for (a, rel) in [
         (Algorithm::LightTracing, 0.0),
         (Algorithm::Bpt, 0.0),
