@@ -296,13 +296,11 @@ fn pt_agrees_with_vcm(
 }
 
 #[test]
-#[ignore = "fails: pt is 23 % darker than bpt / vcm / lt on cbox (already with direct light only); see the report"]
 fn cbox_pt_agrees_with_vcm() {
     pt_agrees_with_vcm("scenes/cbox/cbox.xml", CBOX_RES, 128, 48);
 }
 
 #[test]
-#[ignore = "fails: pt and vcm disagree on spaceship (image means 0.087 vs 0.071); see the report"]
 fn spaceship_pt_agrees_with_vcm() {
     pt_agrees_with_vcm("scenes/spaceship/spaceship.xml", SPACESHIP_RES, 128, 48);
 }
