@@ -139,6 +139,16 @@ fn reach_for(radius: f32, radius_sq: f32) -> f32 {
     f32::from_bits(hi)
 }
 
+/// The candidate cells of a query.
+enum Cells {
+    /// The grid is empty or the query is NaN.
+    Nothing,
+    /// Degenerate set-ups: every stored point is a candidate.
+    Everything,
+    /// The cells `lo..=hi` (at most [`MAX_CELLS_PER_AXIS`] per axis).
+    Box([i32; 3], [i32; 3]),
+}
+
 /// Hints the processor to load the cache line holding `p` (never faults, whatever `p`).
 #[inline(always)]
 fn prefetch<T>(p: *const T) {
@@ -378,19 +388,14 @@ impl<T: GridPoint> HashGrid<T> {
         self.entries.is_empty()
     }
 
-    /// The fast path of a query at `q`: its candidate cells as bucket rows
-    /// `(first, last)`, one per (y, z) row of cells (a row's x-neighbours are consecutive
-    /// buckets), when no two rows share a bucket and no row wraps around the bucket table;
-    /// `None` otherwise (then [`HashGrid::bucket_runs`] sorts the bucket ids to visit each
-    /// bucket once). An empty grid or a NaN query gives no rows.
+    /// The cells a query at `q` must read (see the module documentation).
     #[inline(always)]
-    fn bucket_rows(&self, q: Vec3) -> Option<([(u32, u32); MAX_ROWS], usize)> {
-        let mut rows = [(0u32, 0u32); MAX_ROWS];
+    fn candidate_cells(&self, q: Vec3) -> Cells {
         if self.entries.is_empty() || q.is_nan() {
-            return Some((rows, 0));
+            return Cells::Nothing;
         }
         if !self.reach.is_finite() {
-            return None;
+            return Cells::Everything;
         }
         // `q` has no NaN and `reach` is finite, so no NaN arises below.
         let reach = Vec3::splat(self.reach);
@@ -401,8 +406,19 @@ impl<T: GridPoint> HashGrid<T> {
             || span(1) > MAX_CELLS_PER_AXIS
             || span(2) > MAX_CELLS_PER_AXIS
         {
-            return None;
+            // Degenerate set-up (see the module documentation): scan everything, still exact.
+            return Cells::Everything;
         }
+        Cells::Box(lo, hi)
+    }
+
+    /// The fast path: the cells `lo..=hi` as bucket rows `(first, last)`, one per (y, z)
+    /// row of cells (a row's x-neighbours are consecutive buckets), when no two rows share
+    /// a bucket and no row wraps around the bucket table; `None` otherwise (then
+    /// [`HashGrid::bucket_runs`] sorts the bucket ids to visit each bucket once).
+    #[inline(always)]
+    fn bucket_rows(&self, lo: [i32; 3], hi: [i32; 3]) -> Option<([(u32, u32); MAX_ROWS], usize)> {
+        let mut rows = [(0u32, 0u32); MAX_ROWS];
         let extra_x = (hi[0] - lo[0]) as u32;
         let mut m = 0;
         for z in lo[2]..=hi[2] {
@@ -424,32 +440,10 @@ impl<T: GridPoint> HashGrid<T> {
         Some((rows, m))
     }
 
-    /// The buckets a query at `q` must read, as runs of consecutive bucket ids
-    /// `(first, last)` (each bucket in exactly one run; see the module documentation), or
-    /// `None` when the query must scan every point (degenerate set-ups). Empty grids and
-    /// NaN queries give no runs.
-    #[inline(always)]
-    fn bucket_runs(&self, q: Vec3) -> Option<([(u32, u32); MAX_FAST_CELLS], usize)> {
+    /// The buckets of the cells `lo..=hi` as runs of consecutive bucket ids `(first, last)`,
+    /// each bucket in exactly one run.
+    fn bucket_runs(&self, lo: [i32; 3], hi: [i32; 3]) -> ([(u32, u32); MAX_FAST_CELLS], usize) {
         let mut runs = [(0u32, 0u32); MAX_FAST_CELLS];
-        if self.entries.is_empty() || q.is_nan() {
-            return Some((runs, 0));
-        }
-        if !self.reach.is_finite() {
-            return None;
-        }
-        // `q` has no NaN and `reach` is finite, so no NaN arises below.
-        let reach = Vec3::splat(self.reach);
-        let lo = cell_of(q - reach, self.inv_cell);
-        let hi = cell_of(q + reach, self.inv_cell);
-        let span = |a: usize| i64::from(hi[a]) - i64::from(lo[a]) + 1;
-        if span(0) > MAX_CELLS_PER_AXIS
-            || span(1) > MAX_CELLS_PER_AXIS
-            || span(2) > MAX_CELLS_PER_AXIS
-        {
-            // Degenerate set-up (see the module documentation): scan everything, still exact.
-            return None;
-        }
-
         let mut ids = [0u32; MAX_FAST_CELLS];
         let mut n = 0;
         for z in lo[2]..=hi[2] {
@@ -462,7 +456,6 @@ impl<T: GridPoint> HashGrid<T> {
         }
         let ids = &mut ids[..n];
         ids.sort_unstable();
-        // Each bucket once; runs of consecutive buckets are one contiguous range.
         let mut m = 0;
         let mut i = 0;
         while i < ids.len() {
@@ -476,47 +469,56 @@ impl<T: GridPoint> HashGrid<T> {
             runs[m] = (first, last);
             m += 1;
         }
-        Some((runs, m))
+        (runs, m)
+    }
+
+    /// Scans the entries of the bucket runs `runs`: all the ranges are looked up before
+    /// any is scanned, so that the independent loads of the bucket table overlap.
+    #[inline(always)]
+    fn visit_runs(&self, runs: &[(u32, u32)], q: Vec3, r2: f32, f: &mut impl FnMut(&T)) -> usize {
+        let mut ranges = [(0u32, 0u32); MAX_FAST_CELLS];
+        for (range, &(first, last)) in ranges.iter_mut().zip(runs) {
+            *range = (self.starts[first as usize], self.starts[last as usize + 1]);
+        }
+        let mut examined = 0;
+        for &(a, b) in &ranges[..runs.len()] {
+            examined += self.visit(a as usize..b as usize, q, r2, f);
+        }
+        examined
     }
 
     /// Calls `f(point)` exactly once for every stored point within `r` of `q` (<= r^2,
     /// squared distance compared), for any `r` up to the radius the grid was built for
-    /// (larger values are clamped to it), in an order fixed by the grid and the query (row by
-    /// row of candidate cells, each row in sorted order). Returns the
-    /// number of candidates examined. Does not allocate.
+    /// (larger values are clamped to it), in an order fixed by the grid and the query (row
+    /// by row of candidate cells, each row in sorted order). Returns the number of
+    /// candidates examined. Does not allocate.
     pub fn query_within(&self, q: Vec3, r: f32, mut f: impl FnMut(&T)) -> usize {
         let r2 = if r >= self.radius {
             self.radius_sq
         } else {
             r * r
         };
-        if let Some((rows, m)) = self.bucket_rows(q) {
-            // All the ranges are looked up before any is scanned, so that the independent
-            // loads of the bucket table overlap.
-            let mut ranges = [(0u32, 0u32); MAX_ROWS];
-            for (range, &(first, last)) in ranges.iter_mut().zip(&rows[..m]) {
-                *range = (self.starts[first as usize], self.starts[last as usize + 1]);
-            }
-            let mut examined = 0;
-            for &(a, b) in &ranges[..m] {
-                examined += self.visit(a as usize..b as usize, q, r2, &mut f);
-            }
-            return examined;
+        match self.candidate_cells(q) {
+            Cells::Nothing => 0,
+            Cells::Everything => self.visit(0..self.entries.len(), q, r2, &mut f),
+            Cells::Box(lo, hi) => match self.bucket_rows(lo, hi) {
+                Some((rows, m)) => self.visit_runs(&rows[..m], q, r2, &mut f),
+                None => {
+                    let (runs, m) = self.bucket_runs(lo, hi);
+                    self.visit_runs(&runs[..m], q, r2, &mut f)
+                }
+            },
         }
-        let Some((runs, m)) = self.bucket_runs(q) else {
-            return self.visit(0..self.entries.len(), q, r2, &mut f);
-        };
-        // All the ranges are looked up before any is scanned, so that the (independent)
-        // loads of the bucket table overlap instead of queuing behind the scans.
-        let mut ranges = [(0u32, 0u32); MAX_FAST_CELLS];
-        for (range, &(first, last)) in ranges.iter_mut().zip(&runs[..m]) {
-            *range = (self.starts[first as usize], self.starts[last as usize + 1]);
+    }
+
+    /// The fast-path bucket rows of a query at `q`, for prefetching (`None` where the
+    /// query takes another path).
+    #[inline(always)]
+    fn prefetch_rows(&self, q: Vec3) -> Option<([(u32, u32); MAX_ROWS], usize)> {
+        match self.candidate_cells(q) {
+            Cells::Box(lo, hi) => self.bucket_rows(lo, hi),
+            Cells::Nothing | Cells::Everything => None,
         }
-        let mut examined = 0;
-        for &(a, b) in &ranges[..m] {
-            examined += self.visit(a as usize..b as usize, q, r2, &mut f);
-        }
-        examined
     }
 
     /// Starts loading the bucket-table entries a later query at `q` reads (a hint: no
@@ -524,7 +526,7 @@ impl<T: GridPoint> HashGrid<T> {
     /// the vertex's other work before the query, so that the cache misses overlap it.
     #[inline]
     pub fn prefetch_table(&self, q: Vec3) {
-        if let Some((rows, m)) = self.bucket_rows(q) {
+        if let Some((rows, m)) = self.prefetch_rows(q) {
             for &(first, last) in &rows[..m] {
                 prefetch(self.starts.as_ptr().wrapping_add(first as usize));
                 if (first as usize) / 16 != (last as usize + 1) / 16 {
@@ -540,7 +542,7 @@ impl<T: GridPoint> HashGrid<T> {
     pub fn prefetch_points(&self, q: Vec3) {
         /// Most cache lines prefetched per row (long rows are rare).
         const MAX_LINES: usize = 2;
-        if let Some((rows, m)) = self.bucket_rows(q) {
+        if let Some((rows, m)) = self.prefetch_rows(q) {
             for &(first, last) in &rows[..m] {
                 let a = self.starts[first as usize] as usize;
                 let b = self.starts[last as usize + 1] as usize;
@@ -1095,61 +1097,6 @@ mod tests {
         let checker = Checker::new(&g2, &points);
         for &q in qs.iter().take(50) {
             checker.check(q);
-        }
-    }
-}
-
-#[cfg(test)]
-mod timing {
-    use super::*;
-    use crate::math::rng::Rng;
-
-    fn on_walls(rng: &mut Rng) -> Vec3 {
-        let u = rng.next_f32() * 2.0 - 1.0;
-        let v = rng.next_f32() * 2.0 - 1.0;
-        let side = if rng.next_f32() < 0.5 { -1.0 } else { 1.0 };
-        match (rng.next_f32() * 3.0) as u32 {
-            0 => Vec3::new(side, u, v),
-            1 => Vec3::new(u, side, v),
-            _ => Vec3::new(u, v, side),
-        }
-    }
-
-    #[test]
-    #[ignore]
-    fn query_timing() {
-        let mut rng = Rng::new(1, 2, 3);
-        let pts: Vec<IndexedPoint> = (0..320_000)
-            .map(|i| IndexedPoint {
-                pos: on_walls(&mut rng),
-                index: i,
-            })
-            .collect();
-        let r = 0.005;
-        let grid = HashGrid::from_points(&pts, r);
-        let mut qs: Vec<Vec3> = (0..700_000).map(|_| on_walls(&mut rng)).collect();
-        for pass in 0..2 {
-            let mut best = f64::INFINITY;
-            let (mut n, mut c) = (0usize, 0usize);
-            for _ in 0..7 {
-                let t = std::time::Instant::now();
-                n = 0;
-                c = 0;
-                for &q in &qs {
-                    c += grid.query_within(q, r, |_| n += 1);
-                }
-                best = best.min(t.elapsed().as_nanos() as f64 / qs.len() as f64);
-            }
-            eprintln!(
-                "pass {pass}: {best:.1} ns/query, {:.2} cand, {:.2} acc",
-                c as f64 / qs.len() as f64,
-                n as f64 / qs.len() as f64
-            );
-            let cell = 2.0 * r;
-            qs.sort_by_key(|q| {
-                let c = (*q / cell).floor();
-                ((c.z as i64 + 1000) * 4000 + (c.y as i64 + 1000)) * 4000 + c.x as i64 + 1000
-            });
         }
     }
 }
