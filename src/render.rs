@@ -55,17 +55,17 @@ pub fn render_iteration_observed<O: Observer>(
 /// Renders iterations one after the other, keeping what an iteration hands to the next
 /// (the memory-efficient VCM merges with the previous iteration's light vertices).
 #[derive(Default)]
-pub struct IterationRenderer {
-    vcm: vcm::VcmRenderer,
+pub struct IterationRenderer<'s> {
+    vcm: vcm::VcmRenderer<'s>,
 }
 
-impl IterationRenderer {
+impl<'s> IterationRenderer<'s> {
     /// Renders iteration `iteration` into `pixels` (overwritten).
     pub fn render<O: Observer>(
         &mut self,
-        scene: &Scene,
+        scene: &'s Scene,
         algorithm: Algorithm,
-        settings: &Settings,
+        settings: &'s Settings,
         iteration: u32,
         pixels: &mut [Rgb],
         obs: &O,

@@ -57,6 +57,13 @@ pub struct IndexedPoint {
     pub index: u32,
 }
 
+impl GridPoint for Vec3 {
+    #[inline(always)]
+    fn position(&self) -> Vec3 {
+        *self
+    }
+}
+
 impl GridPoint for IndexedPoint {
     #[inline(always)]
     fn position(&self) -> Vec3 {
@@ -87,6 +94,8 @@ pub struct HashGrid<T = IndexedPoint> {
     /// `positions[i]` is `entries[i].position()`: the distance tests read this dense
     /// array (12 bytes a point) and touch a full entry only for points within the radius.
     positions: Vec<Vec3>,
+    /// Scratch space of the build: the bucket of every input point.
+    ids: Vec<u32>,
 }
 
 /// Integer cell coordinates of `p`: `floor(p * inv_cell)` (`inv_cell` = 1 / cell side),
@@ -245,16 +254,61 @@ impl<T: GridPoint> HashGrid<T> {
         radius: f32,
         buckets: usize,
     ) -> HashGrid<T> {
+        let mut grid = Self::empty(radius);
+        grid.fill(&chunks, radius, buckets, |p: &T, _| *p);
+        grid
+    }
+}
+
+impl<T: Copy + Send + Sync> Default for HashGrid<T> {
+    /// A grid with no points.
+    fn default() -> Self {
+        Self::empty(0.0)
+    }
+}
+
+impl<T: Copy + Send + Sync> HashGrid<T> {
+    /// Rebuilds the grid in place over the concatenation of `chunks`, storing
+    /// `convert(point, global_index)` for each point (`global_index` counts points across
+    /// the chunks in order), for queries of radius up to `radius`. The grid's buffers are
+    /// reused: rebuilding every iteration allocates nothing once they are large enough.
+    /// Same order and contract as [`HashGrid::from_points`] over the concatenation.
+    pub fn rebuild_from<S: GridPoint, C: AsRef<[S]> + Sync>(
+        &mut self,
+        chunks: &[C],
+        radius: f32,
+        convert: impl Fn(&S, u32) -> T + Sync,
+    ) {
+        let n: usize = chunks.iter().map(|c| c.as_ref().len()).sum();
+        self.fill(chunks, radius, bucket_count(n), convert);
+    }
+
+    /// The counting sort behind every constructor (see [`HashGrid::rebuild_from`]).
+    fn fill<S: GridPoint, C: AsRef<[S]> + Sync>(
+        &mut self,
+        chunks: &[C],
+        radius: f32,
+        buckets: usize,
+        convert: impl Fn(&S, u32) -> T + Sync,
+    ) {
         debug_assert!(buckets.is_power_of_two());
         let n: usize = chunks.iter().map(|c| c.as_ref().len()).sum();
+        self.entries.clear();
+        self.positions.clear();
+        self.starts.clear();
+        self.radius = radius;
         if !(radius > 0.0 && radius.is_finite()) || n == 0 || u32::try_from(n).is_err() {
-            return Self::empty(radius);
+            self.radius_sq = 0.0;
+            self.reach = 0.0;
+            self.inv_cell = 0.0;
+            self.bucket_mask = 0;
+            return;
         }
         let inv_cell = 1.0 / (2.0 * radius);
         let radius_sq = radius * radius;
         let mask = (buckets - 1) as u64;
         // Bucket of every finite point, u32::MAX for the others.
-        let key = |p: &T| {
+        let key = |p: &S| {
             let p = p.position();
             if p.is_finite() {
                 bucket_of(cell_of(p, inv_cell), mask)
@@ -262,101 +316,114 @@ impl<T: GridPoint> HashGrid<T> {
                 u32::MAX
             }
         };
-        let ids: Vec<Vec<u32>> = chunks
-            .par_iter()
-            .map(|c| {
+        // Global index of each chunk's first point.
+        let mut first = Vec::with_capacity(chunks.len());
+        let mut total = 0u32;
+        for c in chunks {
+            first.push(total);
+            total += c.as_ref().len() as u32;
+        }
+        self.ids.clear();
+        self.ids.resize(n, 0);
+        {
+            let mut parts: Vec<&mut [u32]> = Vec::with_capacity(chunks.len());
+            let mut rest = &mut self.ids[..];
+            for c in chunks {
+                let (head, tail) = rest.split_at_mut(c.as_ref().len());
+                parts.push(head);
+                rest = tail;
+            }
+            chunks.par_iter().zip(parts).for_each(|(c, out)| {
                 let c = c.as_ref();
                 if c.len() >= PAR_THRESHOLD {
-                    c.par_iter().with_min_len(PAR_MIN_LEN).map(key).collect()
+                    c.par_iter()
+                        .with_min_len(PAR_MIN_LEN)
+                        .zip(out.par_iter_mut())
+                        .for_each(|(p, o)| *o = key(p));
                 } else {
-                    c.iter().map(key).collect()
+                    for (p, o) in c.iter().zip(out.iter_mut()) {
+                        *o = key(p);
+                    }
                 }
-            })
-            .collect();
+            });
+        }
+        let ids = &self.ids;
 
-        // Counting sort. Count bucket b into starts[b + 1] and prefix-sum, so that starts[b]
-        // is where bucket b begins; scatter in original-index order (stable) with a copy of
-        // starts as the cursors. Large inputs are counted and scattered in parallel, each task owning a range of
-        // buckets and scanning the input in order: the result is the same for any number
-        // of tasks.
+        // Counting sort. Each task owns a range of buckets and scans the input in order:
+        // the result is the same for any number of tasks. Count bucket b into
+        // starts[b + 1] and prefix-sum, so that starts[b] is where bucket b begins; then
+        // scatter in original-index order (stable) using starts[b] itself as bucket b's
+        // cursor, which leaves it at bucket b's end, i.e. the next bucket's start: one
+        // shift restores the starts.
         let tasks = if n >= PAR_THRESHOLD {
             rayon::current_num_threads().clamp(1, 64)
         } else {
             1
         };
-        let ranges: Vec<(usize, usize)> = (0..tasks)
-            .map(|k| (k * buckets / tasks, (k + 1) * buckets / tasks))
-            .collect();
-        let mut starts = vec![0u32; buckets + 1];
-        {
-            let counts: Vec<Vec<u32>> = ranges
-                .par_iter()
-                .map(|&(lo, hi)| {
-                    let mut c = vec![0u32; hi - lo];
-                    for &b in ids.iter().flatten() {
-                        let b = b as usize;
-                        if b >= lo && b < hi {
-                            c[b - lo] += 1;
-                        }
-                    }
-                    c
-                })
-                .collect();
-            for (&(lo, _), c) in ranges.iter().zip(&counts) {
-                starts[lo + 1..lo + 1 + c.len()].copy_from_slice(c);
-            }
-        }
-        for b in 1..=buckets {
-            starts[b] += starts[b - 1];
-        }
-        let stored = starts[buckets] as usize;
-        let mut entries: Vec<T> = Vec::with_capacity(stored);
-        /// The output array, written by several tasks at disjoint slots.
-        struct Out<T>(*mut std::mem::MaybeUninit<T>);
-        // SAFETY: tasks write disjoint slots (each owns a range of buckets, and the prefix
-        // sums give every bucket its own slots).
-        unsafe impl<T> Send for Out<T> {}
-        unsafe impl<T> Sync for Out<T> {}
-        let out = Out(entries.spare_capacity_mut().as_mut_ptr());
-        let out = &out;
-        let starts_ref = &starts;
-        ranges.par_iter().for_each(|&(lo, hi)| {
-            let mut cursor: Vec<u32> = starts_ref[lo..hi].to_vec();
-            for (chunk, ids) in chunks.iter().zip(&ids) {
-                for (point, &b) in chunk.as_ref().iter().zip(ids) {
+        let per_task = buckets.div_ceil(tasks);
+        self.starts.resize(buckets + 1, 0);
+        self.starts[1..]
+            .par_chunks_mut(per_task)
+            .enumerate()
+            .for_each(|(k, counts)| {
+                let lo = k * per_task;
+                let hi = lo + counts.len();
+                for &b in ids {
                     let b = b as usize;
                     if b >= lo && b < hi {
-                        let slot = cursor[b - lo] as usize;
-                        // SAFETY: slot < stored, and only this task writes bucket b's slots.
-                        unsafe { (*out.0.add(slot)).write(*point) };
-                        cursor[b - lo] += 1;
+                        counts[b - lo] += 1;
                     }
                 }
-            }
-        });
-        drop(chunks);
-        // SAFETY: the counting sort wrote every slot 0..stored exactly once.
-        unsafe { entries.set_len(stored) };
-        let positions = if stored >= PAR_THRESHOLD {
-            entries
-                .par_iter()
-                .with_min_len(PAR_MIN_LEN)
-                .map(|e| e.position())
-                .collect()
-        } else {
-            entries.iter().map(|e| e.position()).collect()
-        };
-
-        HashGrid {
-            radius,
-            radius_sq,
-            reach: reach_for(radius, radius_sq),
-            inv_cell,
-            bucket_mask: mask,
-            starts,
-            entries,
-            positions,
+            });
+        for b in 1..=buckets {
+            self.starts[b] += self.starts[b - 1];
         }
+        let stored = self.starts[buckets] as usize;
+        self.entries.reserve(stored);
+        self.positions.reserve(stored);
+        /// An output array, written by several tasks at disjoint slots.
+        struct Out<U>(*mut std::mem::MaybeUninit<U>);
+        // SAFETY: tasks write disjoint slots (each owns a range of buckets, and the prefix
+        // sums give every bucket its own slots).
+        unsafe impl<U> Send for Out<U> {}
+        unsafe impl<U> Sync for Out<U> {}
+        let out = Out(self.entries.spare_capacity_mut().as_mut_ptr());
+        let out_pos = Out(self.positions.spare_capacity_mut().as_mut_ptr());
+        let (out, out_pos, first, convert) = (&out, &out_pos, &first, &convert);
+        self.starts[..buckets]
+            .par_chunks_mut(per_task)
+            .enumerate()
+            .for_each(|(k, cursor)| {
+                let lo = k * per_task;
+                let hi = lo + cursor.len();
+                let mut ids = ids.iter();
+                for (chunk, &base) in chunks.iter().zip(first) {
+                    for (i, (point, &b)) in chunk.as_ref().iter().zip(ids.by_ref()).enumerate() {
+                        let b = b as usize;
+                        if b >= lo && b < hi {
+                            let slot = cursor[b - lo] as usize;
+                            // SAFETY: slot < stored, and only this task writes bucket b's
+                            // slots.
+                            unsafe {
+                                (*out.0.add(slot)).write(convert(point, base + i as u32));
+                                (*out_pos.0.add(slot)).write(point.position());
+                            }
+                            cursor[b - lo] += 1;
+                        }
+                    }
+                }
+            });
+        // SAFETY: the counting sort wrote every slot 0..stored of both arrays exactly once.
+        unsafe {
+            self.entries.set_len(stored);
+            self.positions.set_len(stored);
+        }
+        self.starts.copy_within(0..buckets, 1);
+        self.starts[0] = 0;
+        self.radius_sq = radius_sq;
+        self.reach = reach_for(radius, radius_sq);
+        self.inv_cell = inv_cell;
+        self.bucket_mask = mask;
     }
 
     /// A grid with no points.
@@ -370,6 +437,7 @@ impl<T: GridPoint> HashGrid<T> {
             starts: Vec::new(),
             entries: Vec::new(),
             positions: Vec::new(),
+            ids: Vec::new(),
         }
     }
 
@@ -1097,6 +1165,42 @@ mod tests {
         let checker = Checker::new(&g2, &points);
         for &q in qs.iter().take(50) {
             checker.check(q);
+        }
+    }
+
+    #[test]
+    fn rebuilding_in_place_equals_a_fresh_build() {
+        let mut rng = Rng::new(11, 0, 0);
+        let mut grid: HashGrid<IndexedPoint> = HashGrid::default();
+        // Large, small, empty, invalid radius, large again: leftovers of a previous build
+        // must never leak into the next.
+        for (n, r) in [
+            (3 * PAR_THRESHOLD, 0.03),
+            (50, 0.2),
+            (0, 0.1),
+            (100, f32::NAN),
+            (20_000, 0.05),
+        ] {
+            let points: Vec<Vec3> = (0..n).map(|_| rng.next_vec3() * 2.0).collect();
+            let chunks: Vec<Vec<Vec3>> = points.chunks(777).map(|c| c.to_vec()).collect();
+            grid.rebuild_from(&chunks, r, |&p, i| IndexedPoint { pos: p, index: i });
+            let fresh = HashGrid::build(&points, r);
+            assert_eq!(grid.len(), fresh.len());
+            if fresh.is_empty() {
+                assert!(grid.is_empty());
+                continue;
+            }
+            let checker = Checker::new(&grid, &points);
+            for _ in 0..200 {
+                let q = rng.next_vec3() * 2.0;
+                checker.check(q);
+                let (mut a, mut b) = (Vec::new(), Vec::new());
+                grid.query(q, |i| a.push(i));
+                fresh.query(q, |i| b.push(i));
+                a.sort_unstable();
+                b.sort_unstable();
+                assert_eq!(a, b);
+            }
         }
     }
 }

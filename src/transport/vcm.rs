@@ -80,6 +80,7 @@ pub struct Iteration<'s> {
 pub type Splat = (u32, Rgb);
 
 /// The light sub-paths of one parallel task ([`LIGHT_CHUNK`] consecutive paths).
+#[derive(Default)]
 pub struct LightChunk<'s> {
     pub vertices: Vec<LightVertex<'s>>,
     /// `path_ends[i]`: one past the last vertex of the chunk's i-th light sub-path.
@@ -90,7 +91,31 @@ pub struct LightChunk<'s> {
     pub histories: Vec<Vec<PathVertex>>,
 }
 
+impl<'s> LightChunk<'s> {
+    /// Empties the chunk, keeping its buffers' capacity.
+    fn clear(&mut self) {
+        self.vertices.clear();
+        self.path_ends.clear();
+        self.splats.clear();
+        self.histories.clear();
+    }
+}
+
+impl<'s> AsRef<[LightVertex<'s>]> for LightChunk<'s> {
+    fn as_ref(&self) -> &[LightVertex<'s>] {
+        &self.vertices
+    }
+}
+
+impl GridPoint for LightVertex<'_> {
+    #[inline(always)]
+    fn position(&self) -> Vec3 {
+        self.position
+    }
+}
+
 /// The light pass's output, kept in the chunks the tasks produced (no serial copy).
+#[derive(Default)]
 pub struct LightPass<'s> {
     pub chunks: Vec<LightChunk<'s>>,
     /// Global index of each chunk's first vertex.
@@ -240,19 +265,26 @@ pub fn render_iteration_observed<O: Observer>(
 /// Renders iterations of a VCM-family algorithm, keeping what one iteration hands to the
 /// next: the memory-efficient variant merges with the light vertices of the previous
 /// iteration [tech. rep. 6.2]. (A fresh renderer traces an initial light pass instead.)
+/// The two-stage variant keeps its light pass and range search from one iteration to the
+/// next only to reuse their memory (refilling warm buffers instead of faulting in fresh
+/// pages every iteration).
 #[derive(Default)]
-pub struct VcmRenderer {
+pub struct VcmRenderer<'s> {
     /// Range search over the previous iteration's compact light vertices.
     previous: Option<HashGrid<CompactVertex>>,
+    /// The two-stage variant's light pass (buffers reused).
+    light: LightPass<'s>,
+    /// The two-stage variant's range search over `light` (buffers reused).
+    grid: Option<HashGrid<MergeRecord>>,
 }
 
-impl VcmRenderer {
+impl<'s> VcmRenderer<'s> {
     /// Renders iteration `iteration` into `pixels` (overwritten).
     pub fn render_iteration<O: Observer>(
         &mut self,
-        scene: &Scene,
+        scene: &'s Scene,
         algorithm: Algorithm,
-        settings: &Settings,
+        settings: &'s Settings,
         iteration: u32,
         pixels: &mut [Rgb],
         obs: &O,
@@ -263,7 +295,7 @@ impl VcmRenderer {
         if settings.memory_efficient {
             self.memory_efficient_iteration(&it, pixels, obs);
         } else {
-            two_stage_iteration(&it, pixels, obs);
+            self.two_stage_iteration(&it, pixels, obs);
         }
     }
 
@@ -272,7 +304,7 @@ impl VcmRenderer {
     /// vertices; keep only compact copies of this iteration's light vertices.
     fn memory_efficient_iteration<O: Observer>(
         &mut self,
-        it: &Iteration,
+        it: &Iteration<'s>,
         pixels: &mut [Rgb],
         obs: &O,
     ) {
@@ -351,43 +383,43 @@ impl VcmRenderer {
     }
 }
 
-/// The two-stage iteration [tech. rep. 2.3].
-fn two_stage_iteration<O: Observer>(it: &Iteration, pixels: &mut [Rgb], obs: &O) {
-    let light = trace_light_paths(it, obs);
-    let grid = if it.techniques.merging != Merging::Off {
-        // Merging reads compact copies sorted by cell, not the vertices with their BSDFs.
-        let records: Vec<Vec<MergeRecord>> = light
-            .chunks
-            .par_iter()
-            .zip(light.offsets.par_iter())
-            .map(|(c, &offset)| {
-                c.vertices
-                    .iter()
-                    .enumerate()
-                    .map(|(i, v)| MergeRecord::new(v, offset + i as u32))
-                    .collect()
-            })
-            .collect();
-        Some(HashGrid::from_chunks(records, it.max_radius))
-    } else {
-        None
-    };
-    let w = it.scene.camera.width as usize;
-    if it.techniques.traces_camera_paths() {
-        pixels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-            for (x, px) in row.iter_mut().enumerate() {
-                let index = (y * w + x) as u32;
-                let p = (index % it.n_light) as usize;
-                let merge = grid.as_ref().map(|g| MergeSource::Full(g, &light));
-                *px = trace_camera_path(it, light.path(p), Some(&light), merge, index, obs);
+impl<'s> VcmRenderer<'s> {
+    /// The two-stage iteration [tech. rep. 2.3].
+    fn two_stage_iteration<O: Observer>(
+        &mut self,
+        it: &Iteration<'s>,
+        pixels: &mut [Rgb],
+        obs: &O,
+    ) {
+        trace_light_paths_into(it, obs, &mut self.light);
+        let light = &self.light;
+        let grid = if it.techniques.merging != Merging::Off {
+            // Merging reads compact copies sorted by cell, not the vertices with their BSDFs.
+            let grid = self.grid.get_or_insert_with(HashGrid::default);
+            grid.rebuild_from(&light.chunks, it.max_radius, |v, global| {
+                MergeRecord::new(v, global)
+            });
+            Some(&*grid)
+        } else {
+            None
+        };
+        let w = it.scene.camera.width as usize;
+        if it.techniques.traces_camera_paths() {
+            pixels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+                for (x, px) in row.iter_mut().enumerate() {
+                    let index = (y * w + x) as u32;
+                    let p = (index % it.n_light) as usize;
+                    let merge = grid.map(|g| MergeSource::Full(g, light));
+                    *px = trace_camera_path(it, light.path(p), Some(light), merge, index, obs);
+                }
+            });
+        } else {
+            pixels.fill(Rgb::ZERO);
+        }
+        for c in &light.chunks {
+            for &(p, v) in &c.splats {
+                pixels[p as usize] += v;
             }
-        });
-    } else {
-        pixels.fill(Rgb::ZERO);
-    }
-    for c in &light.chunks {
-        for &(p, v) in &c.splats {
-            pixels[p as usize] += v;
         }
     }
 }
@@ -476,16 +508,22 @@ const LIGHT_CHUNK: u32 = 256;
 
 /// Stage 1: traces all light sub-paths [tech. rep. 2.3].
 pub fn trace_light_paths<'s, O: Observer>(it: &Iteration<'s>, obs: &O) -> LightPass<'s> {
-    let chunks: Vec<u32> = (0..it.n_light.div_ceil(LIGHT_CHUNK)).collect();
-    let parts: Vec<LightChunk<'s>> = chunks
-        .par_iter()
-        .map(|&c| {
-            let mut part = LightChunk {
-                vertices: Vec::new(),
-                path_ends: Vec::new(),
-                splats: Vec::new(),
-                histories: Vec::new(),
-            };
+    let mut pass = LightPass::default();
+    trace_light_paths_into(it, obs, &mut pass);
+    pass
+}
+
+/// [`trace_light_paths`] into `pass`, whose buffers are reused.
+fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &mut LightPass<'s>) {
+    let n_chunks = it.n_light.div_ceil(LIGHT_CHUNK) as usize;
+    pass.chunks.truncate(n_chunks);
+    pass.chunks.resize_with(n_chunks, LightChunk::default);
+    pass.chunks
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(c, part)| {
+            part.clear();
+            let c = c as u32;
             let end = ((c + 1) * LIGHT_CHUNK).min(it.n_light);
             let mut history = Vec::new();
             for i in c * LIGHT_CHUNK..end {
@@ -504,18 +542,12 @@ pub fn trace_light_paths<'s, O: Observer>(it: &Iteration<'s>, obs: &O) -> LightP
                     part.histories.push(history.clone());
                 }
             }
-            part
-        })
-        .collect();
-    let mut offsets = Vec::with_capacity(parts.len());
+        });
+    pass.offsets.clear();
     let mut total = 0u32;
-    for p in &parts {
-        offsets.push(total);
+    for p in &pass.chunks {
+        pass.offsets.push(total);
         total += p.vertices.len() as u32;
-    }
-    LightPass {
-        chunks: parts,
-        offsets,
     }
 }
 
@@ -1248,7 +1280,6 @@ pub trait MergeVertex {
 /// sorted by grid cell (60 bytes instead of the vertex's BSDF-carrying 136).
 #[derive(Clone, Copy, Debug)]
 pub struct MergeRecord {
-    position: Vec3,
     throughput: Rgb,
     dir_fix: Vec3,
     mis: SubPathMis,
@@ -1261,7 +1292,6 @@ pub struct MergeRecord {
 impl MergeRecord {
     fn new(v: &LightVertex, vertex: u32) -> MergeRecord {
         MergeRecord {
-            position: v.position,
             throughput: v.throughput,
             dir_fix: v.bsdf.world_dir_fix(),
             mis: v.mis,
@@ -1269,13 +1299,6 @@ impl MergeRecord {
             continuation: v.bsdf.continuation_prob(),
             vertex,
         }
-    }
-}
-
-impl GridPoint for MergeRecord {
-    #[inline(always)]
-    fn position(&self) -> Vec3 {
-        self.position
     }
 }
 
