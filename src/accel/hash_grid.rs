@@ -619,6 +619,29 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         }
     }
 
+    /// Starts loading the entries a later query at `q` with radius `r` returns (a hint: no
+    /// effect on results); best called a while after [`HashGrid::prefetch_points`], as it
+    /// reads the positions.
+    #[inline]
+    pub fn prefetch_within(&self, q: Vec3, r: f32) {
+        let r2 = if r >= self.radius {
+            self.radius_sq
+        } else {
+            r * r
+        };
+        if let Some((rows, m)) = self.prefetch_rows(q) {
+            for &(first, last) in &rows[..m] {
+                let a = self.starts[first as usize] as usize;
+                let b = self.starts[last as usize + 1] as usize;
+                for (k, p) in self.positions[a..b].iter().enumerate() {
+                    if (*p - q).length_squared() <= r2 {
+                        prefetch(self.entries.as_ptr().wrapping_add(a + k));
+                    }
+                }
+            }
+        }
+    }
+
     /// Tests the entries in `range` against the query ball; returns how many were tested.
     #[inline(always)]
     fn visit(&self, range: Range<usize>, q: Vec3, r2: f32, f: &mut impl FnMut(&T)) -> usize {

@@ -86,6 +86,8 @@ pub struct LightChunk<'s> {
     /// `path_ends[i]`: one past the last vertex of the chunk's i-th light sub-path.
     pub path_ends: Vec<u32>,
     pub splats: Vec<Splat>,
+    /// `vertices` as the range search stores them (empty without merging).
+    merge_inputs: Vec<MergeInput>,
     /// Every vertex of every light sub-path, y_0 first (only when an observer records
     /// paths).
     pub histories: Vec<Vec<PathVertex>>,
@@ -97,17 +99,35 @@ impl<'s> LightChunk<'s> {
         self.vertices.clear();
         self.path_ends.clear();
         self.splats.clear();
+        self.merge_inputs.clear();
         self.histories.clear();
     }
 }
 
-impl<'s> AsRef<[LightVertex<'s>]> for LightChunk<'s> {
-    fn as_ref(&self) -> &[LightVertex<'s>] {
-        &self.vertices
+impl AsRef<[MergeInput]> for LightChunk<'_> {
+    fn as_ref(&self) -> &[MergeInput] {
+        &self.merge_inputs
     }
 }
 
-impl GridPoint for LightVertex<'_> {
+/// A light vertex's [`MergeRecord`] with its position, as the light pass writes it for
+/// the grid build.
+#[derive(Clone, Copy, Debug)]
+struct MergeInput {
+    position: Vec3,
+    record: MergeRecord,
+}
+
+impl MergeInput {
+    fn new(v: &LightVertex) -> MergeInput {
+        MergeInput {
+            position: v.position,
+            record: MergeRecord::new(v, 0),
+        }
+    }
+}
+
+impl GridPoint for MergeInput {
     #[inline(always)]
     fn position(&self) -> Vec3 {
         self.position
@@ -329,6 +349,8 @@ impl<'s> VcmRenderer<'s> {
                 let mut splats = Vec::new();
                 let mut vertices = Vec::new();
                 let mut history = Vec::new();
+                let mut queue = Vec::new();
+                let merge = previous.map(MergeSource::Compact);
                 for (x, px) in row.iter_mut().enumerate() {
                     let index = (y * w + x) as u32;
                     vertices.clear();
@@ -351,11 +373,13 @@ impl<'s> VcmRenderer<'s> {
                         );
                     }
                     *px = if it.techniques.traces_camera_paths() {
-                        let merge = previous.map(MergeSource::Compact);
-                        trace_camera_path(it, &vertices, None, merge, index, obs)
+                        trace_camera_path(it, &vertices, None, merge, index, Some(&mut queue), obs)
                     } else {
                         Rgb::ZERO
                     };
+                }
+                if let Some(source) = merge {
+                    run_merges(it, source, &queue, (y * w) as u32, row, obs);
                 }
                 (compact, splats)
             })
@@ -396,8 +420,11 @@ impl<'s> VcmRenderer<'s> {
         let grid = if it.techniques.merging != Merging::Off {
             // Merging reads compact copies sorted by cell, not the vertices with their BSDFs.
             let grid = self.grid.get_or_insert_with(HashGrid::default);
-            grid.rebuild_from(&light.chunks, it.max_radius, |v, global| {
-                MergeRecord::new(v, global)
+            grid.rebuild_from(&light.chunks, it.max_radius, |m: &MergeInput, global| {
+                MergeRecord {
+                    vertex: global,
+                    ..m.record
+                }
             });
             Some(&*grid)
         } else {
@@ -405,14 +432,29 @@ impl<'s> VcmRenderer<'s> {
         };
         let w = it.scene.camera.width as usize;
         if it.techniques.traces_camera_paths() {
-            pixels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-                for (x, px) in row.iter_mut().enumerate() {
-                    let index = (y * w + x) as u32;
-                    let p = (index % it.n_light) as usize;
+            pixels
+                .par_chunks_mut(w)
+                .enumerate()
+                .for_each_init(Vec::new, |queue, (y, row)| {
+                    queue.clear();
                     let merge = grid.map(|g| MergeSource::Full(g, light));
-                    *px = trace_camera_path(it, light.path(p), Some(light), merge, index, obs);
-                }
-            });
+                    for (x, px) in row.iter_mut().enumerate() {
+                        let index = (y * w + x) as u32;
+                        let p = (index % it.n_light) as usize;
+                        *px = trace_camera_path(
+                            it,
+                            light.path(p),
+                            Some(light),
+                            merge,
+                            index,
+                            Some(&mut *queue),
+                            obs,
+                        );
+                    }
+                    if let Some(source) = merge {
+                        run_merges(it, source, queue, (y * w) as u32, row, obs);
+                    }
+                });
         } else {
             pixels.fill(Rgb::ZERO);
         }
@@ -449,6 +491,15 @@ impl MergeSource<'_, '_> {
         match self {
             MergeSource::Full(grid, _) => grid.prefetch_points(q),
             MergeSource::Compact(grid) => grid.prefetch_points(q),
+        }
+    }
+
+    /// See [`HashGrid::prefetch_within`].
+    #[inline]
+    fn prefetch_within(&self, q: Vec3, r: f32) {
+        match self {
+            MergeSource::Full(grid, _) => grid.prefetch_within(q, r),
+            MergeSource::Compact(grid) => grid.prefetch_within(q, r),
         }
     }
 }
@@ -526,8 +577,10 @@ fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &m
             let c = c as u32;
             let end = ((c + 1) * LIGHT_CHUNK).min(it.n_light);
             let mut history = Vec::new();
+            let merging = it.techniques.merging != Merging::Off;
             for i in c * LIGHT_CHUNK..end {
                 history.clear();
+                let before = part.vertices.len();
                 trace_light_path(
                     it,
                     i,
@@ -537,6 +590,12 @@ fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &m
                     &mut history,
                     obs,
                 );
+                if merging {
+                    // Copied while the vertices are in cache: the grid reads these compact
+                    // copies, not the vertices with their BSDFs.
+                    part.merge_inputs
+                        .extend(part.vertices[before..].iter().map(MergeInput::new));
+                }
                 part.path_ends.push(part.vertices.len() as u32);
                 if O::RECORD_PATHS {
                     part.histories.push(history.clone());
@@ -833,12 +892,16 @@ fn scatter(
 /// `connect_to` holds the vertices of the light sub-path assigned to this pixel; `light`
 /// (when given) the light pass, for recorded paths; `merge` where merging finds light
 /// vertices.
+///
+/// With `queue`, the camera vertices' range searches are appended to it for
+/// [`run_merges`] instead of run at once (observers that record paths ignore the queue).
 pub fn trace_camera_path<'s, O: Observer>(
     it: &Iteration<'s>,
     connect_to: &[LightVertex],
     light: Option<&LightPass>,
     merge_source: Option<MergeSource<'_, 's>>,
     index: u32,
+    mut queue: Option<&mut Vec<PendingMerge<'s>>>,
     obs: &O,
 ) -> Rgb {
     let scene = it.scene;
@@ -970,13 +1033,6 @@ pub fn trace_camera_path<'s, O: Observer>(
         if O::RECORD_PATHS {
             history.push(surface_vertex(&hit, ray.dir));
         }
-        let merges_here = !bsdf.is_delta() && walk.length < settings.max_path_length;
-        if merges_here {
-            // The range search's cache misses overlap next event and the connections.
-            if let Some(source) = &merge_source {
-                source.prefetch_table(position);
-            }
-        }
 
         // s = 0: the camera sub-path hit an emitter.
         if let Some(light_id) = hit.light {
@@ -1016,9 +1072,6 @@ pub fn trace_camera_path<'s, O: Observer>(
                     );
                 }
             }
-            if let Some(source) = &merge_source {
-                source.prefetch_points(position);
-            }
             // s > 1, t > 1: connect to the vertices of this pixel's light sub-path.
             if t.connection {
                 for lv in connect_to {
@@ -1044,58 +1097,23 @@ pub fn trace_camera_path<'s, O: Observer>(
                     }
                 }
             }
-            // Vertex merging with every stored light vertex within the radius.
-            match merge_source {
-                Some(MergeSource::Full(grid, pass)) => {
-                    let mut sum = Rgb::ZERO;
-                    let mut accepted = 0u32;
-                    let examined = grid.query_within(position, radius, |lv| {
-                        accepted += 1;
-                        if let Some((w, c)) = merge(it, f, walk.length, &walk.mis, &bsdf, lv) {
-                            sum += c;
-                            let value = walk.throughput * c * f.vm_normalization;
-                            let recorded = if O::RECORD_PATHS {
-                                pass.history(pass.vertex(lv.vertex))
-                            } else {
-                                &[]
-                            };
-                            report(
-                                Technique::Merge,
-                                lv.length + 1,
-                                walk.length + 1,
-                                w,
-                                value,
-                                recorded,
-                                &history,
-                            );
-                        }
-                    });
-                    if O::COUNT_EVENTS {
-                        obs.event(Event::MergeCandidates(examined as u32));
-                        obs.event(Event::MergeAccepted(accepted));
-                    }
-                    color += walk.throughput * sum * f.vm_normalization;
+            // Vertex merging with every stored light vertex within the radius: queued
+            // (see [`run_merges`]) unless paths are recorded.
+            if let Some(source) = merge_source {
+                let pending = PendingMerge {
+                    position,
+                    bsdf,
+                    throughput: walk.throughput,
+                    length: walk.length,
+                    mis: walk.mis,
+                    radius,
+                    factors: *f,
+                    pixel: index,
+                };
+                match queue.as_deref_mut() {
+                    Some(q) if !O::RECORD_PATHS => q.push(pending),
+                    _ => color += pending.run(it, source, &history, obs),
                 }
-                Some(MergeSource::Compact(grid)) => {
-                    let mut sum = Rgb::ZERO;
-                    grid.query_within(position, radius, |lv| {
-                        if let Some((w, c)) = merge(it, f, walk.length, &walk.mis, &bsdf, lv) {
-                            sum += c;
-                            let value = walk.throughput * c * f.vm_normalization;
-                            report(
-                                Technique::Merge,
-                                lv.length() + 1,
-                                walk.length + 1,
-                                w,
-                                value,
-                                &[],
-                                &history,
-                            );
-                        }
-                    });
-                    color += walk.throughput * sum * f.vm_normalization;
-                }
-                None => {}
             }
         }
         let (ok, delta) = scatter(
@@ -1116,6 +1134,130 @@ pub fn trace_camera_path<'s, O: Observer>(
         }
     }
     color
+}
+
+/// A camera vertex's range search and merges, kept until they run.
+pub struct PendingMerge<'s> {
+    position: Vec3,
+    bsdf: Bsdf<'s>,
+    /// The camera sub-path's throughput up to the vertex.
+    throughput: Rgb,
+    /// The camera sub-path's length up to the vertex.
+    length: u32,
+    mis: SubPathMis,
+    radius: f32,
+    /// The camera sub-path's weight constants (its radius's).
+    factors: MisFactors,
+    /// The pixel the contribution belongs to.
+    pixel: u32,
+}
+
+/// How far ahead [`run_merges`] prefetches for the queued range searches: the bucket-table
+/// entries this many searches ahead, ...
+const TABLE_AHEAD: usize = 12;
+/// ... the positions this many ahead (reading the table entries loaded by then), ...
+const POINTS_AHEAD: usize = 8;
+/// ... and the records within the radius this many ahead (reading the positions).
+const RECORDS_AHEAD: usize = 4;
+
+/// Runs the queued merges in order, adding each contribution to `pixels[pixel - first]`.
+/// The range search is memory-bound (a cache miss costs hundreds of cycles on the
+/// machines we measure), so the searches are software-pipelined: while search i runs,
+/// the records of search i + [`RECORDS_AHEAD`], the positions of search i +
+/// [`POINTS_AHEAD`] and the bucket-table entries of search i + [`TABLE_AHEAD`] are
+/// loading, each stage reading only what the previous one brought in.
+pub fn run_merges<O: Observer>(
+    it: &Iteration,
+    source: MergeSource,
+    queue: &[PendingMerge],
+    first: u32,
+    pixels: &mut [Rgb],
+    obs: &O,
+) {
+    for (i, q) in queue.iter().enumerate().take(TABLE_AHEAD) {
+        source.prefetch_table(q.position);
+        if i < POINTS_AHEAD {
+            source.prefetch_points(q.position);
+        }
+        if i < RECORDS_AHEAD {
+            source.prefetch_within(q.position, q.radius);
+        }
+    }
+    for (i, q) in queue.iter().enumerate() {
+        if let Some(a) = queue.get(i + TABLE_AHEAD) {
+            source.prefetch_table(a.position);
+        }
+        if let Some(b) = queue.get(i + POINTS_AHEAD) {
+            source.prefetch_points(b.position);
+        }
+        if let Some(c) = queue.get(i + RECORDS_AHEAD) {
+            source.prefetch_within(c.position, c.radius);
+        }
+        pixels[(q.pixel - first) as usize] += q.run(it, source, &[], obs);
+    }
+}
+
+impl PendingMerge<'_> {
+    /// Merges with every stored light vertex within the radius [tech. rep. (38), (39)];
+    /// returns the weighted contribution to pixel `index`. `history` is the camera
+    /// sub-path up to the vertex (for observers that record paths).
+    #[inline(always)]
+    fn run<O: Observer>(
+        &self,
+        it: &Iteration,
+        source: MergeSource,
+        history: &[PathVertex],
+        obs: &O,
+    ) -> Rgb {
+        let f = &self.factors;
+        let index = self.pixel;
+        let report = |s: u32, w: f32, c: Rgb, light_path: &[PathVertex]| {
+            let value = self.throughput * c * f.vm_normalization;
+            if value != Rgb::ZERO {
+                obs.contribution(&Contribution {
+                    technique: Technique::Merge,
+                    s,
+                    t: self.length + 1,
+                    pixel: index,
+                    weight: w,
+                    value,
+                    light_path,
+                    camera_path: history,
+                });
+            }
+        };
+        let mut sum = Rgb::ZERO;
+        match source {
+            MergeSource::Full(grid, pass) => {
+                let mut accepted = 0u32;
+                let examined = grid.query_within(self.position, self.radius, |lv| {
+                    accepted += 1;
+                    if let Some((w, c)) = merge(it, f, self.length, &self.mis, &self.bsdf, lv) {
+                        sum += c;
+                        let recorded = if O::RECORD_PATHS {
+                            pass.history(pass.vertex(lv.vertex))
+                        } else {
+                            &[]
+                        };
+                        report(lv.length + 1, w, c, recorded);
+                    }
+                });
+                if O::COUNT_EVENTS {
+                    obs.event(Event::MergeCandidates(examined as u32));
+                    obs.event(Event::MergeAccepted(accepted));
+                }
+            }
+            MergeSource::Compact(grid) => {
+                grid.query_within(self.position, self.radius, |lv| {
+                    if let Some((w, c)) = merge(it, f, self.length, &self.mis, &self.bsdf, lv) {
+                        sum += c;
+                        report(lv.length() + 1, w, c, &[]);
+                    }
+                });
+            }
+        }
+        self.throughput * sum * f.vm_normalization
+    }
 }
 
 /// Weight and (weighted) emission received by a camera sub-path travelling along `dir`
