@@ -19,7 +19,7 @@
 //! subtree depends only on its own primitives and the pieces are joined in a fixed
 //! order, so the nodes are identical whatever the thread count.
 
-use super::{Aabb, Hit, Ray, Shape};
+use super::{intersect_sphere, intersect_triangle_edges, Aabb, Hit, Ray, Shape};
 use crate::math::Vec3;
 
 /// Most primitives in a leaf.
@@ -110,13 +110,11 @@ impl Node {
 /// are ignored.
 #[derive(Clone, Debug)]
 pub struct Bvh {
-    /// The root (meaningless when `shapes` is empty).
-    root: Node,
-    /// Child pairs of the interior nodes.
-    pairs: Vec<NodePair>,
-    /// The shapes in leaf order.
-    shapes: Vec<Shape>,
-    /// `orig[i]` is the index in the caller's slice of `shapes[i]`.
+    /// The 4-wide nodes; the root is `nodes[0]` (none when no primitive is hittable).
+    nodes: Vec<Node4>,
+    /// The primitives in leaf order.
+    prims: Vec<Prim>,
+    /// `orig[i]` is the index in the caller's slice of `prims[i]`.
     orig: Vec<u32>,
     bounds: Aabb,
     len: usize,
@@ -441,11 +439,119 @@ fn flatten(t: Subtree, out: &mut Vec<NodePair>) -> Node {
     }
 }
 
+/// A node of the 4-wide BVH used for traversal (128 bytes, two cache lines).
+///
+/// The binary SAH tree is collapsed into these: each lane holds one child's box in
+/// structure-of-arrays form, so one slab test covers all four children. Lane `i` is an
+/// interior child (`count[i] == INTERIOR`, `child[i]` its index in `Bvh::nodes`) or a
+/// leaf (`count[i]` primitives from `child[i]` in `Bvh::prims`). Unused lanes are empty
+/// leaves (`count 0`) with an inverted box, so visiting one (only a NaN ray can) is
+/// harmless.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+struct Node4 {
+    /// `bounds[axis][0]` the lanes' minima on `axis`, `bounds[axis][1]` their maxima.
+    bounds: [[[f32; 4]; 2]; 3],
+    child: [u32; 4],
+    count: [u32; 4],
+}
+
+/// `Node4::count` of an interior child.
+const INTERIOR: u32 = u32::MAX;
+/// Traversal stack entries of the 4-wide BVH: a visit pushes at most 3, and the 4-wide
+/// depth is at most the binary depth (below `STACK_SIZE`).
+const STACK4: usize = 3 * STACK_SIZE;
+
+impl Node4 {
+    const EMPTY: Node4 = Node4 {
+        bounds: [[[f32::INFINITY; 4], [f32::NEG_INFINITY; 4]]; 3],
+        child: [0; 4],
+        count: [0; 4],
+    };
+
+    fn set_lane(&mut self, lane: usize, n: &Node, child: u32, count: u32) {
+        for a in 0..3 {
+            self.bounds[a][0][lane] = n.min[a];
+            self.bounds[a][1][lane] = n.max[a];
+        }
+        self.child[lane] = child;
+        self.count[lane] = count;
+    }
+}
+
+/// Collapses the binary subtree under interior node `n` into 4-wide nodes appended to
+/// `out` (depth first, parent before children); returns the index of its top node.
+///
+/// The children of `n` are expanded greedily, largest surface area first (ties: the
+/// first), until there are four or only leaves are left; the order is deterministic.
+fn collapse(n: &Node, pairs: &[NodePair], out: &mut Vec<Node4>) -> u32 {
+    let mut kids: Vec<Node> = pairs[n.offset as usize].0.to_vec();
+    while kids.len() < 4 {
+        let mut best: Option<(f64, usize)> = None;
+        for (i, k) in kids.iter().enumerate() {
+            if k.count == 0 {
+                let area = area64(Vec3::from(k.min), Vec3::from(k.max));
+                if best.is_none_or(|(b, _)| area > b) {
+                    best = Some((area, i));
+                }
+            }
+        }
+        let Some((_, i)) = best else { break };
+        let [l, r] = pairs[kids[i].offset as usize].0;
+        kids[i] = l;
+        kids.insert(i + 1, r);
+    }
+    let at = out.len();
+    out.push(Node4::EMPTY);
+    let mut node = Node4::EMPTY;
+    for (lane, k) in kids.iter().enumerate() {
+        if k.count == 0 {
+            let child = collapse(k, pairs, out);
+            node.set_lane(lane, k, child, INTERIOR);
+        } else {
+            node.set_lane(lane, k, k.offset, k.count);
+        }
+    }
+    out[at] = node;
+    at as u32
+}
+
+/// A primitive in the BVH's leaf order, with what its intersection test needs
+/// precomputed (triangle edges: the values `Shape::intersect` computes on the fly).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Prim {
+    Triangle { a: Vec3, e1: Vec3, e2: Vec3 },
+    Sphere { center: Vec3, radius: f32 },
+}
+
+impl Prim {
+    fn new(s: &Shape) -> Prim {
+        match *s {
+            Shape::Triangle { a, b, c } => Prim::Triangle {
+                a,
+                e1: b - a,
+                e2: c - a,
+            },
+            Shape::Sphere { center, radius } => Prim::Sphere { center, radius },
+        }
+    }
+
+    /// Exactly [`Shape::intersect`] of the shape this was made from.
+    #[inline(always)]
+    fn intersect(&self, ray: &Ray, t_max: f32) -> Option<f32> {
+        match *self {
+            Prim::Triangle { a, e1, e2 } => intersect_triangle_edges(ray, a, e1, e2, t_max),
+            Prim::Sphere { center, radius } => intersect_sphere(ray, center, radius, t_max),
+        }
+    }
+}
+
 /// Per-ray data for the slab test.
 struct RayPre {
     origin: [f32; 3],
     inv_dir: [f32; 3],
-    neg: [bool; 3],
+    /// Per axis: 1 if the direction is negative (the max plane is entered first), else 0.
+    near: [usize; 3],
 }
 
 impl RayPre {
@@ -456,48 +562,92 @@ impl RayPre {
         RayPre {
             origin: ray.origin.to_array(),
             inv_dir: inv.to_array(),
-            neg: [
-                inv.x.is_sign_negative(),
-                inv.y.is_sign_negative(),
-                inv.z.is_sign_negative(),
+            near: [
+                inv.x.is_sign_negative() as usize,
+                inv.y.is_sign_negative() as usize,
+                inv.z.is_sign_negative() as usize,
             ],
         }
     }
 
-    /// Entry distance of the ray into the node's box if it overlaps it somewhere in
-    /// `[0, t_max]` (conservatively), `+inf` otherwise.
+    /// Per lane of `n`: the entry distance of the ray into the child's box if it overlaps
+    /// it somewhere in `[0, t_max]` (conservatively), `+inf` otherwise. Plain lane loops,
+    /// which LLVM turns into 4-wide SIMD.
     #[inline(always)]
-    fn enter(&self, n: &Node, t_max: f32) -> f32 {
-        let mut t0 = 0.0f32;
-        let mut t1 = t_max * FAR_SCALE;
+    fn enter4(&self, n: &Node4, t_max: f32) -> [f32; 4] {
+        let mut t0 = [0.0f32; 4];
+        let mut t1 = [t_max * FAR_SCALE; 4];
         for a in 0..3 {
-            let (near, far) = if self.neg[a] {
-                (n.max[a], n.min[a])
-            } else {
-                (n.min[a], n.max[a])
-            };
-            let tn = (near - self.origin[a]) * self.inv_dir[a];
-            let tf = (far - self.origin[a]) * self.inv_dir[a] * FAR_SCALE;
-            // Written so that a NaN (ray in the slab plane, 0 * inf) leaves t0/t1 as is.
-            if tn > t0 {
-                t0 = tn;
-            }
-            if tf < t1 {
-                t1 = tf;
+            let near = &n.bounds[a][self.near[a]];
+            let far = &n.bounds[a][1 - self.near[a]];
+            let (o, inv) = (self.origin[a], self.inv_dir[a]);
+            for i in 0..4 {
+                let tn = (near[i] - o) * inv;
+                let tf = (far[i] - o) * inv * FAR_SCALE;
+                // Written so that a NaN (ray in the slab plane, 0 * inf) leaves t0/t1 as is.
+                t0[i] = if tn > t0[i] { tn } else { t0[i] };
+                t1[i] = if tf < t1[i] { tf } else { t1[i] };
             }
         }
         // An entry at +inf (box beside a ray with a zero direction component) is a miss.
-        if t0 <= t1 {
-            t0
-        } else {
-            f32::INFINITY
+        let mut out = [f32::INFINITY; 4];
+        for i in 0..4 {
+            if t0[i] <= t1[i] {
+                out[i] = t0[i];
+            }
         }
+        out
+    }
+}
+
+/// A child still to visit: `child` and `count` as in [`Node4`], `t` its entry distance.
+#[derive(Clone, Copy)]
+struct Entry {
+    child: u32,
+    count: u32,
+    t: f32,
+}
+
+/// A fixed-size traversal stack that is not initialised up front (it is set up for every
+/// ray, and most rays use a few entries of it).
+struct Stack {
+    items: [std::mem::MaybeUninit<Entry>; STACK4],
+    len: usize,
+}
+
+impl Stack {
+    #[inline(always)]
+    fn new() -> Stack {
+        Stack {
+            items: [const { std::mem::MaybeUninit::uninit() }; STACK4],
+            len: 0,
+        }
+    }
+
+    /// Pushes `e`; beyond the capacity (impossible for trees built here) it is dropped.
+    #[inline(always)]
+    fn push(&mut self, e: Entry) {
+        if let Some(slot) = self.items.get_mut(self.len) {
+            *slot = std::mem::MaybeUninit::new(e);
+            self.len += 1;
+        }
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<Entry> {
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        // SAFETY: `len <= STACK4` always, and `items[..len]` were all written by `push`
+        // (it increments `len` only after writing the slot).
+        Some(unsafe { self.items.get_unchecked(self.len).assume_init() })
     }
 }
 
 impl Bvh {
     /// Builds a BVH over `shapes` with a binned SAH (32 bins per axis for large nodes, 16
-    /// for small ones) and leaves of at most 4 primitives.
+    /// for small ones) and leaves of at most 4 primitives, collapsed into 4-wide nodes.
     ///
     /// Handles any input without panicking: no primitives, one, identical centroids
     /// (split at the object median), zero-area or degenerate shapes, and non-finite
@@ -525,19 +675,28 @@ impl Bvh {
             .filter(|s| hittable(s))
             .fold(Aabb::EMPTY, |b, s| b.union(tight_bounds(s)));
 
-        let (root, pairs) = if refs.is_empty() {
-            (Node::EMPTY, Vec::new())
-        } else {
+        let mut nodes = Vec::new();
+        if !refs.is_empty() {
             let top = build_par(&mut refs, 0, 0);
             let mut pairs = Vec::with_capacity(refs.len());
             let root = flatten(top, &mut pairs);
-            pairs.shrink_to_fit();
-            (root, pairs)
-        };
+            nodes.reserve(pairs.len() / 2 + 1);
+            if root.count == 0 {
+                collapse(&root, &pairs, &mut nodes);
+            } else {
+                // A single leaf: a 4-wide root with one lane.
+                let mut n = Node4::EMPTY;
+                n.set_lane(0, &root, root.offset, root.count);
+                nodes.push(n);
+            }
+            nodes.shrink_to_fit();
+        }
         Bvh {
-            root,
-            pairs,
-            shapes: refs.iter().map(|r| indexed[r.idx as usize]).collect(),
+            nodes,
+            prims: refs
+                .iter()
+                .map(|r| Prim::new(&indexed[r.idx as usize]))
+                .collect(),
             orig: refs.iter().map(|r| r.idx).collect(),
             bounds,
             len,
@@ -551,59 +710,72 @@ impl Bvh {
     /// are hit at exactly the same distance, any one of them may be returned. A NaN
     /// `t_max` finds nothing.
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        if self.shapes.is_empty() {
+        if self.nodes.is_empty() {
             return None;
         }
         let pre = RayPre::new(ray);
         let mut closest = t_max;
         let mut hit: Option<usize> = None;
-        if pre.enter(&self.root, closest) == f32::INFINITY {
-            return None;
-        }
-        // Far children still to visit, with their entry distances.
-        let mut stack = [(0u32, 0.0f32); STACK_SIZE];
-        let mut sp = 0usize;
-        let mut node = &self.root;
+        let mut stack = Stack::new();
+        let mut cur = Entry {
+            child: 0,
+            count: INTERIOR,
+            t: 0.0,
+        };
         loop {
-            if node.count == 0 {
-                let [a, b] = &self.pairs[node.offset as usize].0;
-                let (ta, tb) = (pre.enter(a, closest), pre.enter(b, closest));
-                // Stack ids are `2 * pair + side`.
-                let (near, t_near, far_side, t_far) = if tb < ta {
-                    (b, tb, 0, ta)
-                } else {
-                    (a, ta, 1, tb)
+            if cur.count == INTERIOR {
+                let Some(node) = self.nodes.get(cur.child as usize) else {
+                    return None;
                 };
-                if t_near < f32::INFINITY {
-                    if t_far < f32::INFINITY {
-                        stack[sp] = (node.offset * 2 + far_side, t_far);
-                        sp += 1;
+                let t = pre.enter4(node, closest);
+                // The lanes hit, sorted far to near (insertion sort of at most 4).
+                let mut hits = [cur; 4];
+                let mut k = 0;
+                for i in 0..4 {
+                    if t[i] < f32::INFINITY {
+                        let e = Entry {
+                            child: node.child[i],
+                            count: node.count[i],
+                            t: t[i],
+                        };
+                        let mut j = k;
+                        while j > 0 && hits[j - 1].t < e.t {
+                            hits[j] = hits[j - 1];
+                            j -= 1;
+                        }
+                        hits[j] = e;
+                        k += 1;
                     }
-                    node = near;
+                }
+                if k > 0 {
+                    for &e in &hits[..k - 1] {
+                        stack.push(e);
+                    }
+                    cur = hits[k - 1];
                     continue;
                 }
             } else {
-                let first = node.offset as usize;
-                let count = node.count as usize;
-                for (i, s) in self.shapes[first..first + count].iter().enumerate() {
-                    if let Some(t) = s.intersect(ray, closest) {
-                        closest = t;
-                        hit = Some(first + i);
+                let first = cur.child as usize;
+                let end = first + cur.count as usize;
+                if let Some(prims) = self.prims.get(first..end) {
+                    for (i, p) in prims.iter().enumerate() {
+                        if let Some(t) = p.intersect(ray, closest) {
+                            closest = t;
+                            hit = Some(first + i);
+                        }
                     }
                 }
             }
-            // Pop the nearest pending node that can still hold a closer hit.
+            // Pop the nearest pending child that can still hold a closer hit.
             loop {
-                if sp == 0 {
+                let Some(e) = stack.pop() else {
                     return hit.map(|i| Hit {
                         t: closest,
                         prim: self.orig[i],
                     });
-                }
-                sp -= 1;
-                let (id, t) = stack[sp];
-                if t <= closest * FAR_SCALE {
-                    node = &self.pairs[(id >> 1) as usize].0[(id & 1) as usize];
+                };
+                if e.t <= closest * FAR_SCALE {
+                    cur = e;
                     break;
                 }
             }
@@ -613,49 +785,44 @@ impl Bvh {
     /// Whether anything is hit along `ray` at a distance `t` in `(0, t_max)` (shadow
     /// rays); stops at the first hit found.
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        if self.shapes.is_empty() {
+        if self.nodes.is_empty() {
             return false;
         }
         let pre = RayPre::new(ray);
-        if pre.enter(&self.root, t_max) == f32::INFINITY {
-            return false;
-        }
-        let mut stack = [0u32; STACK_SIZE];
-        let mut sp = 0usize;
-        let mut node = &self.root;
+        let mut stack = Stack::new();
+        let mut cur = Entry {
+            child: 0,
+            count: INTERIOR,
+            t: 0.0,
+        };
         loop {
-            if node.count == 0 {
-                let [a, b] = &self.pairs[node.offset as usize].0;
-                let (ta, tb) = (pre.enter(a, t_max), pre.enter(b, t_max));
-                let (near, t_near, far_side, t_far) = if tb < ta {
-                    (b, tb, 0, ta)
-                } else {
-                    (a, ta, 1, tb)
+            if cur.count == INTERIOR {
+                let Some(node) = self.nodes.get(cur.child as usize) else {
+                    return false;
                 };
-                if t_near < f32::INFINITY {
-                    if t_far < f32::INFINITY {
-                        stack[sp] = node.offset * 2 + far_side;
-                        sp += 1;
+                let t = pre.enter4(node, t_max);
+                for i in 0..4 {
+                    if t[i] < f32::INFINITY {
+                        stack.push(Entry {
+                            child: node.child[i],
+                            count: node.count[i],
+                            t: t[i],
+                        });
                     }
-                    node = near;
-                    continue;
                 }
             } else {
-                let first = node.offset as usize;
-                let count = node.count as usize;
-                if self.shapes[first..first + count]
-                    .iter()
-                    .any(|s| s.intersect(ray, t_max).is_some())
-                {
-                    return true;
+                let first = cur.child as usize;
+                let end = first + cur.count as usize;
+                if let Some(prims) = self.prims.get(first..end) {
+                    if prims.iter().any(|p| p.intersect(ray, t_max).is_some()) {
+                        return true;
+                    }
                 }
             }
-            if sp == 0 {
-                return false;
+            match stack.pop() {
+                Some(e) => cur = e,
+                None => return false,
             }
-            sp -= 1;
-            let id = stack[sp];
-            node = &self.pairs[(id >> 1) as usize].0[(id & 1) as usize];
         }
     }
 
@@ -839,58 +1006,71 @@ mod tests {
         }
     }
 
-    /// Checks the structural invariants; returns the tree depth.
-    fn validate(bvh: &Bvh) -> usize {
-        if bvh.shapes.is_empty() {
-            assert!(bvh.pairs.is_empty() && bvh.orig.is_empty());
+    /// Checks the structural invariants of the 4-wide tree built over `shapes`; returns
+    /// its depth (root: 0; a leaf lane counts one level below its node).
+    fn validate(bvh: &Bvh, shapes: &[Shape]) -> usize {
+        if bvh.prims.is_empty() {
+            assert!(bvh.nodes.is_empty() && bvh.orig.is_empty());
             return 0;
         }
-        let mut covered = vec![0u32; bvh.shapes.len()];
-        let mut pair_refs = vec![0u32; bvh.pairs.len()];
+        assert_eq!(bvh.prims.len(), bvh.orig.len());
+        for (p, &o) in bvh.prims.iter().zip(&bvh.orig) {
+            assert_eq!(*p, Prim::new(&shapes[o as usize]), "prim data");
+        }
+        let mut covered = vec![0u32; bvh.prims.len()];
+        let mut node_refs = vec![0u32; bvh.nodes.len()];
+        node_refs[0] = 1;
         let mut max_depth = 0;
         // (node, depth, parent box)
-        let mut todo = vec![(bvh.root, 0usize, None::<Node>)];
-        while let Some((n, depth, parent)) = todo.pop() {
-            max_depth = max_depth.max(depth);
-            if let Some(p) = parent {
-                for a in 0..3 {
-                    assert!(
-                        p.min[a] <= n.min[a] && n.max[a] <= p.max[a],
-                        "child outside parent"
-                    );
+        let mut todo = vec![(0usize, 0usize, None::<([f32; 3], [f32; 3])>)];
+        while let Some((ni, depth, parent)) = todo.pop() {
+            max_depth = max_depth.max(depth + 1);
+            let n = &bvh.nodes[ni];
+            let mut used = 0;
+            for lane in 0..4 {
+                let min: [f32; 3] = std::array::from_fn(|a| n.bounds[a][0][lane]);
+                let max: [f32; 3] = std::array::from_fn(|a| n.bounds[a][1][lane]);
+                let count = n.count[lane];
+                if count == 0 {
+                    // An empty lane: inverted box.
+                    assert!((0..3).all(|a| min[a] == f32::INFINITY && max[a] == -f32::INFINITY));
+                    continue;
                 }
-            }
-            for a in 0..3 {
-                assert!(n.min[a].is_finite() && n.max[a].is_finite() && n.min[a] <= n.max[a]);
-            }
-            let count = n.count as usize;
-            if count == 0 {
-                let p = n.offset as usize;
-                pair_refs[p] += 1;
-                todo.push((bvh.pairs[p].0[0], depth + 1, Some(n)));
-                todo.push((bvh.pairs[p].0[1], depth + 1, Some(n)));
-            } else {
-                assert!(count <= MAX_LEAF, "leaf with {count} prims");
-                let range = n.offset as usize..n.offset as usize + count;
-                for (c, s) in covered[range.clone()].iter_mut().zip(&bvh.shapes[range]) {
-                    *c += 1;
-                    let b = tight_bounds(s);
-                    for a in 0..3 {
-                        assert!(
-                            n.min[a] <= b.min[a] && b.max[a] <= n.max[a],
-                            "prim outside leaf"
-                        );
+                used += 1;
+                for a in 0..3 {
+                    assert!(min[a].is_finite() && max[a].is_finite() && min[a] <= max[a]);
+                    if let Some((pmin, pmax)) = parent {
+                        assert!(pmin[a] <= min[a] && max[a] <= pmax[a], "child outside parent");
+                    }
+                }
+                if count == INTERIOR {
+                    let c = n.child[lane] as usize;
+                    assert!(c > ni, "children after their parent");
+                    node_refs[c] += 1;
+                    todo.push((c, depth + 1, Some((min, max))));
+                } else {
+                    let count = count as usize;
+                    assert!(count <= MAX_LEAF, "leaf with {count} prims");
+                    let range = n.child[lane] as usize..n.child[lane] as usize + count;
+                    for (c, &o) in covered[range.clone()].iter_mut().zip(&bvh.orig[range]) {
+                        *c += 1;
+                        let b = tight_bounds(&shapes[o as usize]);
+                        for a in 0..3 {
+                            assert!(min[a] <= b.min[a] && b.max[a] <= max[a], "prim outside leaf");
+                        }
                     }
                 }
             }
+            // Only a root that is a single leaf has one child.
+            assert!(used >= 2 || (ni == 0 && bvh.nodes.len() == 1 && used == 1));
         }
         assert!(
             covered.iter().all(|&c| c == 1),
             "prims not covered exactly once"
         );
         assert!(
-            pair_refs.iter().all(|&c| c == 1),
-            "pairs not used exactly once"
+            node_refs.iter().all(|&c| c == 1),
+            "nodes not used exactly once"
         );
         let mut seen = bvh.orig.clone();
         seen.sort_unstable();
@@ -909,7 +1089,7 @@ mod tests {
             let shapes = random_scene(&mut rng, n);
             let bvh = Bvh::build(&shapes);
             assert_eq!(bvh.len(), shapes.len());
-            validate(&bvh);
+            validate(&bvh, &shapes);
             let count = if n >= 2000 { 6000 } else { 1500 };
             for k in 0..count {
                 let ray = random_ray(&mut rng, &shapes);
@@ -923,6 +1103,34 @@ mod tests {
             }
         }
         assert!(rays >= 20_000);
+    }
+
+    #[test]
+    fn wide_nodes_match_brute_force_on_small_scenes() {
+        // Every size from 1 to 200 primitives: 4-wide roots with 1 to 4 lanes used, leaf
+        // and interior lanes mixed, partly empty nodes; both queries are checked.
+        let mut rng = Rng::new(47, 5, 6);
+        for n in 1..=200 {
+            let mut shapes = random_scene(&mut rng, n);
+            // Without the room quads too, so that the smallest trees occur.
+            shapes.truncate(n);
+            let bvh = Bvh::build(&shapes);
+            validate(&bvh, &shapes);
+            for k in 0..400 {
+                let ray = random_ray(&mut rng, &shapes);
+                let t_max = if k % 3 == 0 {
+                    f32::INFINITY
+                } else {
+                    random_t_max(&mut rng)
+                };
+                check_ray(&bvh, &shapes, &ray, t_max);
+                assert_eq!(
+                    bvh.occluded(&ray, t_max),
+                    brute_occluded(&shapes, &ray, t_max),
+                    "occluded mismatch: n {n} ray {ray:?} t_max {t_max}"
+                );
+            }
+        }
     }
 
     #[test]
@@ -1007,7 +1215,7 @@ mod tests {
 
     fn check_many(shapes: &[Shape], seed: u64, n_rays: usize) {
         let bvh = Bvh::build(shapes);
-        validate(&bvh);
+        validate(&bvh, shapes);
         let mut rng = Rng::new(seed, 3, 4);
         for _ in 0..n_rays {
             let ray = random_ray(&mut rng, shapes);
@@ -1025,7 +1233,7 @@ mod tests {
         };
         let shapes = vec![tri; 1000];
         let bvh = Bvh::build(&shapes);
-        let depth = validate(&bvh);
+        let depth = validate(&bvh, &shapes);
         assert!(depth <= 10, "depth {depth} for 1000 identical prims");
         let up = Ray::new(Vec3::ZERO, Vec3::Z);
         let h = bvh.intersect(&up, f32::INFINITY).expect("hit");
@@ -1166,7 +1374,7 @@ mod tests {
             shapes.push(point(Vec3::new(x, 1.0, -2.0)));
         }
         let bvh = Bvh::build(&shapes);
-        validate(&bvh);
+        validate(&bvh, &shapes);
         let mut rng = Rng::new(43, 0, 0);
         let mut hits = 0;
         for _ in 0..4000 {
@@ -1199,7 +1407,7 @@ mod tests {
             })
             .collect();
         let bvh = Bvh::build(&shapes);
-        let depth = validate(&bvh);
+        let depth = validate(&bvh, &shapes);
         assert!(depth < STACK_SIZE);
         let mut rng = Rng::new(31, 0, 0);
         for _ in 0..2000 {
@@ -1226,10 +1434,10 @@ mod tests {
         };
         let a = build_with(1);
         let b = build_with(4);
-        assert_eq!(a.root, b.root);
-        assert_eq!(a.pairs, b.pairs);
+        assert_eq!(a.nodes, b.nodes);
+        assert_eq!(a.prims, b.prims);
         assert_eq!(a.orig, b.orig);
-        validate(&a);
+        validate(&a, &shapes);
         for _ in 0..300 {
             let ray = random_ray(&mut rng, &shapes);
             check_ray(&a, &shapes, &ray, random_t_max(&mut rng));
@@ -1255,7 +1463,7 @@ mod tests {
         let start = std::time::Instant::now();
         let bvh = Bvh::build(&shapes);
         let build = start.elapsed();
-        let depth = validate(&bvh);
+        let depth = validate(&bvh, &shapes);
         let start = std::time::Instant::now();
         let mut hits = 0u32;
         let n_rays = 1_000_000;
@@ -1266,7 +1474,7 @@ mod tests {
         let trace = start.elapsed();
         println!(
             "1M triangles: build {build:?}, {} nodes, depth {depth}; {n_rays} rays in {trace:?} ({hits} hits)",
-            2 * bvh.pairs.len() + 1
+            bvh.nodes.len()
         );
     }
 }

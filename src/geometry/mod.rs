@@ -226,8 +226,13 @@ impl Shape {
 /// Möller-Trumbore ray/triangle test (two-sided).
 #[inline]
 pub fn intersect_triangle(ray: &Ray, a: Vec3, b: Vec3, c: Vec3, t_max: f32) -> Option<f32> {
-    let e1 = b - a;
-    let e2 = c - a;
+    intersect_triangle_edges(ray, a, b - a, c - a, t_max)
+}
+
+/// [`intersect_triangle`] with the edges `e1 = b - a` and `e2 = c - a` given (the BVH
+/// stores them): the same arithmetic, so the same distances bit for bit.
+#[inline(always)]
+pub fn intersect_triangle_edges(ray: &Ray, a: Vec3, e1: Vec3, e2: Vec3, t_max: f32) -> Option<f32> {
     let p = ray.dir.cross(e2);
     let det = e1.dot(p);
     if det == 0.0 || !det.is_finite() {
