@@ -1,19 +1,22 @@
 //! Bounding volume hierarchy over all primitives of a scene.
 //!
-//! [`Bvh::build`] runs a binned surface-area-heuristic (SAH) build and flattens the tree
-//! into an array of 32-byte nodes. The two children of an interior node are stored side
-//! by side in one 64-byte-aligned pair (one cache line), so traversal tests both child
-//! boxes with a single memory access and descends into the nearer one first. The BVH
-//! owns a copy of the shapes reordered so that each leaf's primitives are contiguous,
-//! plus the map back to the caller's indices.
+//! [`Bvh::build`] runs a binned surface-area-heuristic (SAH) build into a binary tree of
+//! 32-byte nodes (the two children of an interior node side by side in one pair), then
+//! collapses it into 4-wide nodes for traversal: each holds the boxes of up to four
+//! children in structure-of-arrays form, so one 4-lane slab test (plain lane loops that
+//! LLVM vectorises) covers them all. The BVH owns a copy of the primitives reordered so
+//! that each leaf's are contiguous, with the triangle edges precomputed (the values
+//! `Shape::intersect` computes, so the distances are bit-identical), plus the map back
+//! to the caller's indices.
 //!
 //! Traversal ([`Bvh::intersect`], [`Bvh::occluded`]) uses a precomputed inverse ray
 //! direction and a slab test that tolerates zero direction components (the `0 * inf =
 //! NaN` produced by a ray lying in a slab plane is ignored instead of poisoning the
-//! interval), made conservative with pbrt's `1 + 2 * gamma(3)` factor. Children are
-//! visited in the order of their entry distances, a fixed-size stack holds the far
-//! child with its entry distance (skipped on pop once a closer hit is known), and the
-//! search interval shrinks as hits are found.
+//! interval), made conservative with pbrt's `1 + 2 * gamma(3)` factor. The closest-hit
+//! search visits the children hit in the order of their entry distances; a fixed-size
+//! stack holds the farther ones with their entry distances (skipped on pop once a
+//! closer hit is known), and the search interval shrinks as hits are found. The
+//! any-hit search returns at the first hit, in no particular order.
 //!
 //! The build is deterministic: large subtrees are built in parallel with rayon, but each
 //! subtree depends only on its own primitives and the pieces are joined in a fixed
@@ -35,7 +38,7 @@ const TRAVERSAL_COST: f64 = 1.0;
 /// halves the node, so the tree depth stays below `SAH_MAX_DEPTH + 31 <= STACK_SIZE - 1`
 /// for any primitive count that fits the index range.
 const SAH_MAX_DEPTH: u32 = 32;
-/// Traversal stack entries (at most one per ancestor of the current node).
+/// Bound on the tree depth (binary, hence also 4-wide); see [`STACK4`].
 const STACK_SIZE: usize = 64;
 /// Subtrees with at least this many primitives are built with `rayon::join`.
 const PAR_THRESHOLD: usize = 4096;
@@ -724,19 +727,17 @@ impl Bvh {
         };
         loop {
             if cur.count == INTERIOR {
-                let Some(node) = self.nodes.get(cur.child as usize) else {
-                    return None;
-                };
+                let node = self.nodes.get(cur.child as usize)?;
                 let t = pre.enter4(node, closest);
                 // The lanes hit, sorted far to near (insertion sort of at most 4).
                 let mut hits = [cur; 4];
                 let mut k = 0;
-                for i in 0..4 {
-                    if t[i] < f32::INFINITY {
+                for (i, &ti) in t.iter().enumerate() {
+                    if ti < f32::INFINITY {
                         let e = Entry {
                             child: node.child[i],
                             count: node.count[i],
-                            t: t[i],
+                            t: ti,
                         };
                         let mut j = k;
                         while j > 0 && hits[j - 1].t < e.t {
@@ -801,12 +802,12 @@ impl Bvh {
                     return false;
                 };
                 let t = pre.enter4(node, t_max);
-                for i in 0..4 {
-                    if t[i] < f32::INFINITY {
+                for (i, &ti) in t.iter().enumerate() {
+                    if ti < f32::INFINITY {
                         stack.push(Entry {
                             child: node.child[i],
                             count: node.count[i],
-                            t: t[i],
+                            t: ti,
                         });
                     }
                 }
