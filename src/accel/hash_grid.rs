@@ -158,6 +158,39 @@ enum Cells {
     Box([i32; 3], [i32; 3]),
 }
 
+/// A range search in stages ([`HashGrid::plan`]): the query, and its candidate buckets
+/// or, once resolved, entry ranges.
+#[derive(Clone, Copy, Debug)]
+pub struct Search {
+    q: Vec3,
+    /// The squared radius.
+    r2: f32,
+    /// Bucket runs `(first, last)` (inclusive) or entry ranges `(start, end)`, by `stage`.
+    spans: [(u32, u32); MAX_FAST_CELLS],
+    len: u8,
+    stage: Stage,
+}
+
+/// What a [`Search`]'s spans hold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Stage {
+    Buckets,
+    Ranges,
+}
+
+impl Default for Search {
+    /// A search that finds nothing.
+    fn default() -> Search {
+        Search {
+            q: Vec3::ZERO,
+            r2: 0.0,
+            spans: [(0, 0); MAX_FAST_CELLS],
+            len: 0,
+            stage: Stage::Ranges,
+        }
+    }
+}
+
 /// Hints the processor to load the cache line holding `p` (never faults, whatever `p`).
 #[inline(always)]
 fn prefetch<T>(p: *const T) {
@@ -540,106 +573,125 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         (runs, m)
     }
 
-    /// Scans the entries of the bucket runs `runs`: all the ranges are looked up before
-    /// any is scanned, so that the independent loads of the bucket table overlap.
-    #[inline(always)]
-    fn visit_runs(&self, runs: &[(u32, u32)], q: Vec3, r2: f32, f: &mut impl FnMut(&T)) -> usize {
-        let mut ranges = [(0u32, 0u32); MAX_FAST_CELLS];
-        for (range, &(first, last)) in ranges.iter_mut().zip(runs) {
-            *range = (self.starts[first as usize], self.starts[last as usize + 1]);
-        }
-        let mut examined = 0;
-        for &(a, b) in &ranges[..runs.len()] {
-            examined += self.visit(a as usize..b as usize, q, r2, f);
-        }
-        examined
-    }
-
     /// Calls `f(point)` exactly once for every stored point within `r` of `q` (<= r^2,
     /// squared distance compared), for any `r` up to the radius the grid was built for
     /// (larger values are clamped to it), in an order fixed by the grid and the query (row
     /// by row of candidate cells, each row in sorted order). Returns the number of
     /// candidates examined. Does not allocate.
-    pub fn query_within(&self, q: Vec3, r: f32, mut f: impl FnMut(&T)) -> usize {
-        let r2 = if r >= self.radius {
-            self.radius_sq
-        } else {
-            r * r
-        };
-        match self.candidate_cells(q) {
-            Cells::Nothing => 0,
-            Cells::Everything => self.visit(0..self.entries.len(), q, r2, &mut f),
-            Cells::Box(lo, hi) => match self.bucket_rows(lo, hi) {
-                Some((rows, m)) => self.visit_runs(&rows[..m], q, r2, &mut f),
-                None => {
-                    let (runs, m) = self.bucket_runs(lo, hi);
-                    self.visit_runs(&runs[..m], q, r2, &mut f)
-                }
-            },
-        }
+    pub fn query_within(&self, q: Vec3, r: f32, f: impl FnMut(&T)) -> usize {
+        let mut s = self.plan_quietly(q, r);
+        self.finish(&mut s, f)
     }
 
-    /// The fast-path bucket rows of a query at `q`, for prefetching (`None` where the
-    /// query takes another path).
-    #[inline(always)]
-    fn prefetch_rows(&self, q: Vec3) -> Option<([(u32, u32); MAX_ROWS], usize)> {
-        match self.candidate_cells(q) {
-            Cells::Box(lo, hi) => self.bucket_rows(lo, hi),
-            Cells::Nothing | Cells::Everything => None,
-        }
-    }
-
-    /// Starts loading the bucket-table entries a later query at `q` reads (a hint: no
-    /// effect on results). Merging calls it as soon as a camera vertex is known and does
-    /// the vertex's other work before the query, so that the cache misses overlap it.
+    /// Stage 1 of a range search in stages (the same points, in the same order, as
+    /// [`HashGrid::query_within`]): finds the candidate buckets of a search at `q` with
+    /// radius `r` and starts loading their bucket-table entries. Then, each a while after
+    /// the previous one so that its cache misses overlap other work,
+    /// [`HashGrid::resolve`], optionally [`HashGrid::prefetch_hits`], and
+    /// [`HashGrid::finish`].
     #[inline]
-    pub fn prefetch_table(&self, q: Vec3) {
-        if let Some((rows, m)) = self.prefetch_rows(q) {
-            for &(first, last) in &rows[..m] {
+    pub fn plan(&self, q: Vec3, r: f32) -> Search {
+        let s = self.plan_quietly(q, r);
+        if s.stage == Stage::Buckets {
+            for &(first, last) in &s.spans[..s.len as usize] {
                 prefetch(self.starts.as_ptr().wrapping_add(first as usize));
                 if (first as usize) / 16 != (last as usize + 1) / 16 {
                     prefetch(self.starts.as_ptr().wrapping_add(last as usize + 1));
                 }
             }
         }
+        s
     }
 
-    /// Starts loading the positions a later query at `q` reads (a hint: no effect on
-    /// results); best called a while after [`HashGrid::prefetch_table`].
-    #[inline]
-    pub fn prefetch_points(&self, q: Vec3) {
-        /// Most cache lines prefetched per row (long rows are rare).
-        const MAX_LINES: usize = 2;
-        if let Some((rows, m)) = self.prefetch_rows(q) {
-            for &(first, last) in &rows[..m] {
-                let a = self.starts[first as usize] as usize;
-                let b = self.starts[last as usize + 1] as usize;
-                prefetch_range(&self.positions, a, b, MAX_LINES);
-            }
-        }
-    }
-
-    /// Starts loading the entries a later query at `q` with radius `r` returns (a hint: no
-    /// effect on results); best called a while after [`HashGrid::prefetch_points`], as it
-    /// reads the positions.
-    #[inline]
-    pub fn prefetch_within(&self, q: Vec3, r: f32) {
+    /// [`HashGrid::plan`] without the prefetches.
+    #[inline(always)]
+    fn plan_quietly(&self, q: Vec3, r: f32) -> Search {
         let r2 = if r >= self.radius {
             self.radius_sq
         } else {
             r * r
         };
-        if let Some((rows, m)) = self.prefetch_rows(q) {
-            for &(first, last) in &rows[..m] {
-                let a = self.starts[first as usize] as usize;
-                let b = self.starts[last as usize + 1] as usize;
-                for (k, p) in self.positions[a..b].iter().enumerate() {
-                    if (*p - q).length_squared() <= r2 {
-                        prefetch(self.entries.as_ptr().wrapping_add(a + k));
+        let mut s = Search {
+            q,
+            r2,
+            spans: [(0, 0); MAX_FAST_CELLS],
+            len: 0,
+            stage: Stage::Ranges,
+        };
+        match self.candidate_cells(q) {
+            Cells::Nothing => {}
+            Cells::Everything => {
+                s.spans[0] = (0, self.entries.len() as u32);
+                s.len = 1;
+            }
+            Cells::Box(lo, hi) => {
+                s.stage = Stage::Buckets;
+                match self.bucket_rows(lo, hi) {
+                    Some((rows, m)) => {
+                        s.spans[..m].copy_from_slice(&rows[..m]);
+                        s.len = m as u8;
+                    }
+                    None => {
+                        let (runs, m) = self.bucket_runs(lo, hi);
+                        s.spans = runs;
+                        s.len = m as u8;
                     }
                 }
             }
         }
+        s
+    }
+
+    /// Stage 2: looks the buckets up in the table (loaded by now if [`HashGrid::plan`] ran
+    /// a while ago) and starts loading the candidates' positions.
+    #[inline]
+    pub fn resolve(&self, s: &mut Search) {
+        /// Most cache lines of positions prefetched per range (long ones are rare).
+        const MAX_LINES: usize = 2;
+        self.resolve_quietly(s);
+        for &(a, b) in &s.spans[..s.len as usize] {
+            prefetch_range(&self.positions, a as usize, b as usize, MAX_LINES);
+        }
+    }
+
+    /// [`HashGrid::resolve`] without the prefetches.
+    #[inline(always)]
+    fn resolve_quietly(&self, s: &mut Search) {
+        if s.stage == Stage::Buckets {
+            for span in &mut s.spans[..s.len as usize] {
+                let (first, last) = *span;
+                *span = (self.starts[first as usize], self.starts[last as usize + 1]);
+            }
+            s.stage = Stage::Ranges;
+        }
+    }
+
+    /// Optional stage 3 (after [`HashGrid::resolve`]): tests the candidates' positions and
+    /// starts loading the entries within the radius.
+    #[inline]
+    pub fn prefetch_hits(&self, s: &Search) {
+        if s.stage != Stage::Ranges {
+            return;
+        }
+        for &(a, b) in &s.spans[..s.len as usize] {
+            for (k, p) in self.positions[a as usize..b as usize].iter().enumerate() {
+                if (*p - s.q).length_squared() <= s.r2 {
+                    prefetch(self.entries.as_ptr().wrapping_add(a as usize + k));
+                }
+            }
+        }
+    }
+
+    /// Last stage: calls `f(point)` for every stored point within the radius, as
+    /// [`HashGrid::query_within`] does; returns the number of candidates examined.
+    #[inline]
+    pub fn finish(&self, s: &mut Search, mut f: impl FnMut(&T)) -> usize {
+        self.resolve_quietly(s);
+        let mut examined = 0;
+        for &(a, b) in &s.spans[..s.len as usize] {
+            examined += self.visit(a as usize..b as usize, s.q, s.r2, &mut f);
+        }
+        examined
     }
 
     /// Tests the entries in `range` against the query ball; returns how many were tested.

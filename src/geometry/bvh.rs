@@ -1041,7 +1041,10 @@ mod tests {
                 for a in 0..3 {
                     assert!(min[a].is_finite() && max[a].is_finite() && min[a] <= max[a]);
                     if let Some((pmin, pmax)) = parent {
-                        assert!(pmin[a] <= min[a] && max[a] <= pmax[a], "child outside parent");
+                        assert!(
+                            pmin[a] <= min[a] && max[a] <= pmax[a],
+                            "child outside parent"
+                        );
                     }
                 }
                 if count == INTERIOR {
@@ -1057,7 +1060,10 @@ mod tests {
                         *c += 1;
                         let b = tight_bounds(&shapes[o as usize]);
                         for a in 0..3 {
-                            assert!(min[a] <= b.min[a] && b.max[a] <= max[a], "prim outside leaf");
+                            assert!(
+                                min[a] <= b.min[a] && b.max[a] <= max[a],
+                                "prim outside leaf"
+                            );
                         }
                     }
                 }

@@ -12,7 +12,7 @@
 
 use rayon::prelude::*;
 
-use crate::accel::hash_grid::{GridPoint, HashGrid};
+use crate::accel::hash_grid::{GridPoint, HashGrid, Search};
 use crate::bsdf::{Bsdf, Transport};
 use crate::camera::Camera;
 use crate::math::rng::Rng;
@@ -476,30 +476,30 @@ pub enum MergeSource<'a, 's> {
 }
 
 impl MergeSource<'_, '_> {
-    /// See [`HashGrid::prefetch_table`].
+    /// See [`HashGrid::plan`].
     #[inline]
-    fn prefetch_table(&self, q: Vec3) {
+    fn plan(&self, q: Vec3, r: f32) -> Search {
         match self {
-            MergeSource::Full(grid, _) => grid.prefetch_table(q),
-            MergeSource::Compact(grid) => grid.prefetch_table(q),
+            MergeSource::Full(grid, _) => grid.plan(q, r),
+            MergeSource::Compact(grid) => grid.plan(q, r),
         }
     }
 
-    /// See [`HashGrid::prefetch_points`].
+    /// See [`HashGrid::resolve`].
     #[inline]
-    fn prefetch_points(&self, q: Vec3) {
+    fn resolve(&self, s: &mut Search) {
         match self {
-            MergeSource::Full(grid, _) => grid.prefetch_points(q),
-            MergeSource::Compact(grid) => grid.prefetch_points(q),
+            MergeSource::Full(grid, _) => grid.resolve(s),
+            MergeSource::Compact(grid) => grid.resolve(s),
         }
     }
 
-    /// See [`HashGrid::prefetch_within`].
+    /// See [`HashGrid::prefetch_hits`].
     #[inline]
-    fn prefetch_within(&self, q: Vec3, r: f32) {
+    fn prefetch_hits(&self, s: &Search) {
         match self {
-            MergeSource::Full(grid, _) => grid.prefetch_within(q, r),
-            MergeSource::Compact(grid) => grid.prefetch_within(q, r),
+            MergeSource::Full(grid, _) => grid.prefetch_hits(s),
+            MergeSource::Compact(grid) => grid.prefetch_hits(s),
         }
     }
 }
@@ -1112,7 +1112,10 @@ pub fn trace_camera_path<'s, O: Observer>(
                 };
                 match queue.as_deref_mut() {
                     Some(q) if !O::RECORD_PATHS => q.push(pending),
-                    _ => color += pending.run(it, source, &history, obs),
+                    _ => {
+                        let mut search = source.plan(position, radius);
+                        color += pending.run(it, source, &mut search, &history, obs);
+                    }
                 }
             }
         }
@@ -1174,26 +1177,30 @@ pub fn run_merges<O: Observer>(
     pixels: &mut [Rgb],
     obs: &O,
 ) {
-    for (i, q) in queue.iter().enumerate().take(TABLE_AHEAD) {
-        source.prefetch_table(q.position);
-        if i < POINTS_AHEAD {
-            source.prefetch_points(q.position);
+    /// The searches in flight, by queue index modulo the size (a power of two).
+    const RING: usize = (TABLE_AHEAD + 1).next_power_of_two();
+    let mut ring = [Search::default(); RING];
+    let n = queue.len();
+    for i in 0..n + TABLE_AHEAD {
+        if let Some(q) = queue.get(i) {
+            ring[i % RING] = source.plan(q.position, q.radius);
         }
-        if i < RECORDS_AHEAD {
-            source.prefetch_within(q.position, q.radius);
+        if let Some(j) = (i + POINTS_AHEAD)
+            .checked_sub(TABLE_AHEAD)
+            .filter(|&j| j < n)
+        {
+            source.resolve(&mut ring[j % RING]);
         }
-    }
-    for (i, q) in queue.iter().enumerate() {
-        if let Some(a) = queue.get(i + TABLE_AHEAD) {
-            source.prefetch_table(a.position);
+        if let Some(k) = (i + RECORDS_AHEAD)
+            .checked_sub(TABLE_AHEAD)
+            .filter(|&k| k < n)
+        {
+            source.prefetch_hits(&ring[k % RING]);
         }
-        if let Some(b) = queue.get(i + POINTS_AHEAD) {
-            source.prefetch_points(b.position);
+        if let Some(l) = i.checked_sub(TABLE_AHEAD).filter(|&l| l < n) {
+            let q = &queue[l];
+            pixels[(q.pixel - first) as usize] += q.run(it, source, &mut ring[l % RING], &[], obs);
         }
-        if let Some(c) = queue.get(i + RECORDS_AHEAD) {
-            source.prefetch_within(c.position, c.radius);
-        }
-        pixels[(q.pixel - first) as usize] += q.run(it, source, &[], obs);
     }
 }
 
@@ -1206,6 +1213,7 @@ impl PendingMerge<'_> {
         &self,
         it: &Iteration,
         source: MergeSource,
+        search: &mut Search,
         history: &[PathVertex],
         obs: &O,
     ) -> Rgb {
@@ -1230,7 +1238,7 @@ impl PendingMerge<'_> {
         match source {
             MergeSource::Full(grid, pass) => {
                 let mut accepted = 0u32;
-                let examined = grid.query_within(self.position, self.radius, |lv| {
+                let examined = grid.finish(search, |lv| {
                     accepted += 1;
                     if let Some((w, c)) = merge(it, f, self.length, &self.mis, &self.bsdf, lv) {
                         sum += c;
@@ -1248,7 +1256,7 @@ impl PendingMerge<'_> {
                 }
             }
             MergeSource::Compact(grid) => {
-                grid.query_within(self.position, self.radius, |lv| {
+                grid.finish(search, |lv| {
                     if let Some((w, c)) = merge(it, f, self.length, &self.mis, &self.bsdf, lv) {
                         sum += c;
                         report(lv.length() + 1, w, c, &[]);
