@@ -773,6 +773,24 @@ mod tests {
             let mut again = Vec::new();
             self.grid.query(q, |i| again.push(i));
             assert_eq!(got, again, "query order is not deterministic at q={q:?}");
+            // The staged search (with every prefetch stage) finds the same, in the same
+            // order, with the same count.
+            let mut staged = Vec::new();
+            let r = self.grid.radius();
+            let mut s = self.grid.plan(q, r);
+            self.grid.resolve(&mut s);
+            self.grid.prefetch_hits(&s);
+            let examined_staged = self.grid.finish(&mut s, |e| staged.push(e.index as usize));
+            assert_eq!(got, staged, "staged search differs at q={q:?}");
+            assert_eq!(examined, examined_staged);
+            // Skipping the optional stages changes nothing either.
+            let mut s = self.grid.plan(q, r);
+            staged.clear();
+            self.grid.finish(&mut s, |e| staged.push(e.index as usize));
+            assert_eq!(
+                got, staged,
+                "staged search (plan, finish) differs at q={q:?}"
+            );
             let n = got.len();
             got.sort_unstable();
             got.dedup();
