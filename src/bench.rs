@@ -14,7 +14,6 @@ use crate::error::{Error, Result};
 use crate::render::{render, render_observed, Budget};
 use crate::scene::{CameraSettings, Scene, SceneSpec};
 use crate::transport::observer::{Contribution, Event, Observer};
-use crate::transport::vcm::{LightVertex, MergeRecord};
 use crate::transport::{Algorithm, Settings};
 
 /// Peak resident memory of this process in bytes (Linux `VmHWM`), if known.
@@ -170,7 +169,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         );
         println!(
             "bytes_per_stored_light_vertex {} bytes",
-            std::mem::size_of::<LightVertex>() + std::mem::size_of::<MergeRecord>()
+            crate::transport::vcm::bytes_per_stored_vertex()
         );
         println!(
             "bytes_per_stored_light_vertex_memory_efficient {} bytes",

@@ -33,14 +33,13 @@ pub struct LightVertex<'s> {
     pub position: Vec3,
     /// Path throughput divided by the path pdf, up to and including this vertex.
     pub throughput: Rgb,
-    /// Number of segments from the light to this vertex.
+    /// Number of segments from the light to this vertex (also its index in the recorded
+    /// sub-path, y_0 on the light being 0).
     pub length: u32,
     pub bsdf: Bsdf<'s>,
     pub mis: SubPathMis,
     /// Index of the light sub-path this vertex belongs to.
     pub path: u32,
-    /// Index of this vertex in its sub-path (y_0 on the light is 0).
-    pub depth: u32,
 }
 
 /// The state of a random walk (light or camera sub-path).
@@ -110,6 +109,17 @@ impl AsRef<[MergeInput]> for LightChunk<'_> {
     }
 }
 
+/// Memory per stored light vertex of the two-stage variant: the vertex with its BSDF (for
+/// connections), the merge input the light pass writes, and the grid's sorted record,
+/// position copy and build key.
+pub fn bytes_per_stored_vertex() -> usize {
+    std::mem::size_of::<LightVertex>()
+        + std::mem::size_of::<MergeInput>()
+        + std::mem::size_of::<MergeRecord>()
+        + std::mem::size_of::<Vec3>()
+        + std::mem::size_of::<u32>()
+}
+
 /// A light vertex's [`MergeRecord`] with its position, as the light pass writes it for
 /// the grid build.
 #[derive(Clone, Copy, Debug)]
@@ -170,7 +180,7 @@ impl<'s> LightPass<'s> {
     fn history(&self, lv: &LightVertex) -> &[PathVertex] {
         let c = &self.chunks[(lv.path / LIGHT_CHUNK) as usize];
         match c.histories.get((lv.path % LIGHT_CHUNK) as usize) {
-            Some(h) => &h[..=lv.depth as usize],
+            Some(h) => &h[..=lv.length as usize],
             None => &[],
         }
     }
@@ -711,7 +721,6 @@ fn trace_light_path<'s, O: Observer>(
                     bsdf,
                     mis: walk.mis,
                     path: index,
-                    depth: walk.length,
                 });
             }
             if let (true, Some(splats)) = (
