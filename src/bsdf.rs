@@ -563,8 +563,6 @@ struct LobeProbs {
 #[derive(Clone, Copy, Debug, Default)]
 struct DirTerms {
     probs: LobeProbs,
-    /// Fresnel reflectance of the smooth dielectric (1 without an index of refraction).
-    fresnel: f32,
     /// Transmission 1 - F of a rough plastic's coat at the macro normal (1 otherwise).
     coat: f32,
     continuation: f32,
@@ -574,10 +572,7 @@ impl DirTerms {
     /// The terms for a fixed direction with local cosine `cos` (signed), the reflectances
     /// multiplied by `tint`.
     fn new(material: &Material, tint: &Tint, cos: f32) -> DirTerms {
-        let fresnel = match material.thin_ior {
-            Some(ior) => thin_reflectance(cos.abs(), ior),
-            None => fresnel_dielectric(cos, material.ior),
-        };
+        let fresnel = fresnel_fix(material, cos);
         let refracts = material.ior.is_some() || material.thin_ior.is_some();
         let diffuse = material.diffuse * tint.diffuse;
         let phong = material.phong * tint.specular;
@@ -635,7 +630,6 @@ impl DirTerms {
         };
         DirTerms {
             probs,
-            fresnel,
             coat,
             continuation,
         }
@@ -699,18 +693,19 @@ pub struct BsdfSample {
 #[derive(Clone, Copy, Debug)]
 pub struct Bsdf<'m> {
     material: &'m Material,
-    /// The shading frame (z = n_s, on the side of `normal_g`).
-    frame: Frame,
+    /// The shading normal n_s (on the side of `normal_g`): the z axis of the shading frame
+    /// (see [`Bsdf::frame`]).
+    shading_normal: Vec3,
+    /// [`Frame::quotient`] of `shading_normal`: the frame's other axes without a division.
+    quotient: f32,
     local_fix: Vec3,
     /// The geometric normal (flipped with two-sided materials as the frame is).
     normal_g: Vec3,
-    /// The geometric normal in the shading frame, when it differs from n_s.
-    local_ng: Option<Vec3>,
+    /// `normal_g` differs from `shading_normal` (in the padding: costs no space).
+    shaded: bool,
     /// The material's texture values at the hit.
     tint: Tint,
     probs: LobeProbs,
-    /// Fresnel reflectance at the fixed direction (1 without an index of refraction).
-    fresnel: f32,
     /// Rough plastic coat transmission at the fixed direction (1 otherwise).
     coat: f32,
     continuation: f32,
@@ -747,20 +742,15 @@ impl<'m> Bsdf<'m> {
             normal = -normal;
             shading = -shading;
         }
-        let frame = Frame::from_z(shading);
+        let quotient = Frame::quotient(shading);
+        let frame = Frame::from_z_quotient(shading, quotient);
         let local_fix = frame.to_local(-ray_dir);
         if local_fix.z.abs() < EPS_COSINE {
             return None;
         }
-        let local_ng = if shading == normal {
-            None
-        } else {
-            let g = frame.to_local(normal);
-            if local_fix.dot(g).abs() < EPS_COSINE {
-                return None;
-            }
-            Some(g)
-        };
+        if shading != normal && local_fix.dot(frame.to_local(normal)).abs() < EPS_COSINE {
+            return None;
+        }
         let tint = if material.textures == MaterialTextures::default() {
             Tint::ONE
         } else {
@@ -769,13 +759,13 @@ impl<'m> Bsdf<'m> {
         let t = DirTerms::new(material, &tint, local_fix.z);
         Some(Bsdf {
             material,
-            frame,
+            shading_normal: shading,
+            quotient,
             local_fix,
             normal_g: normal,
-            local_ng,
+            shaded: shading != normal,
             tint,
             probs: t.probs,
-            fresnel: t.fresnel,
             coat: t.coat,
             continuation: t.continuation,
             transport,
@@ -797,24 +787,39 @@ impl<'m> Bsdf<'m> {
     /// Cosine between the fixed direction and the geometric normal (signed).
     #[inline]
     pub fn cos_theta_fix(&self) -> f32 {
-        self.cos_g(self.local_fix)
+        cos_g(self.local_fix, self.local_ng())
     }
 
-    /// Cosine between local direction `v` and the geometric normal (signed).
+    /// The shading frame (z = n_s), rebuilt from its stored normal and quotient: the same
+    /// bits as `Frame::from_z(n_s)`.
     #[inline]
-    fn cos_g(&self, v: Vec3) -> f32 {
-        match self.local_ng {
-            None => v.z,
-            Some(g) => v.dot(g),
+    fn frame(&self) -> Frame {
+        Frame::from_z_quotient(self.shading_normal, self.quotient)
+    }
+
+    /// The geometric normal in the shading frame, when it differs from n_s.
+    #[inline]
+    fn local_ng(&self) -> Option<Vec3> {
+        if self.shaded {
+            Some(self.frame().to_local(self.normal_g))
+        } else {
+            None
         }
+    }
+
+    /// Fresnel reflectance at the fixed direction (1 without an index of refraction), as
+    /// [`DirTerms::new`] computes it.
+    #[inline]
+    fn fresnel(&self) -> f32 {
+        fresnel_fix(self.material, self.local_fix.z)
     }
 
     /// The shading-normal factor of a value for local generated direction `gen` (see the
     /// type's documentation); `None` when n_s and n_g disagree on the pair's sides or
     /// `gen` grazes the geometric surface. Exactly 1 without a shading normal.
     #[inline]
-    fn shading_factor(&self, gen: Vec3) -> Option<f32> {
-        let Some(g) = self.local_ng else {
+    fn shading_factor(&self, gen: Vec3, ng: Option<Vec3>) -> Option<f32> {
+        let Some(g) = ng else {
             return Some(1.0);
         };
         let fix = self.local_fix;
@@ -831,7 +836,7 @@ impl<'m> Bsdf<'m> {
     /// The fixed direction in world space.
     #[inline]
     pub fn world_dir_fix(&self) -> Vec3 {
-        self.frame.to_world(self.local_fix)
+        self.frame().to_world(self.local_fix)
     }
 
     /// The geometric normal (flipped to the arrival side for two-sided materials).
@@ -847,27 +852,32 @@ impl<'m> Bsdf<'m> {
     }
 
     /// Value and pdfs of the non-delta lobes for `world_gen`; `None` when zero.
+    #[inline]
     pub fn evaluate(&self, world_gen: Vec3) -> Option<BsdfEval> {
-        let gen = self.frame.to_local(world_gen);
-        self.eval_non_delta(gen)
+        let frame = self.frame();
+        let gen = frame.to_local(world_gen);
+        let ng = if self.shaded {
+            Some(frame.to_local(self.normal_g))
+        } else {
+            None
+        };
+        self.eval_non_delta(gen, ng)
     }
 
     /// All non-delta lobes for local direction `gen` (shared by `evaluate` and `sample`,
-    /// so that pdfs agree bit for bit whichever way they are computed: MIS needs that).
-    fn eval_non_delta(&self, gen: Vec3) -> Option<BsdfEval> {
+    /// so that pdfs agree bit for bit whichever way they are computed: MIS needs that);
+    /// `ng`: [`Bsdf::local_ng`].
+    fn eval_non_delta(&self, gen: Vec3, ng: Option<Vec3>) -> Option<BsdfEval> {
         if gen.z * self.local_fix.z < 0.0 && !self.material.rough_transmits() {
             return None;
         }
-        let factor = self.shading_factor(gen)?;
-        if self.local_ng.is_some()
-            && !self.material.transmits()
-            && !(self.cos_g(self.local_fix) > 0.0)
-        {
+        let factor = self.shading_factor(gen, ng)?;
+        if ng.is_some() && !self.material.transmits() && !(cos_g(self.local_fix, ng) > 0.0) {
             return None; // one-sided lobes seen from the geometric back side
         }
         let mut e = BsdfEval {
             f: Rgb::ZERO,
-            cos_gen: self.cos_g(gen).abs(),
+            cos_gen: cos_g(gen, ng).abs(),
             pdf_fwd_w: 0.0,
             pdf_rev_w: 0.0,
             continuation_rev: self.continuation,
@@ -878,7 +888,6 @@ impl<'m> Bsdf<'m> {
         } else {
             DirTerms {
                 probs: self.probs,
-                fresnel: self.fresnel,
                 coat: self.coat,
                 continuation: self.continuation,
             }
@@ -890,7 +899,7 @@ impl<'m> Bsdf<'m> {
         if e.f == Rgb::ZERO {
             return None;
         }
-        if self.local_ng.is_some() {
+        if ng.is_some() {
             e.f *= factor;
         }
         Some(e)
@@ -923,6 +932,8 @@ impl<'m> Bsdf<'m> {
         };
         let u = glam::Vec2::new(rnd.x, rnd.y);
         let fix = self.local_fix;
+        // The frame is rebuilt where needed rather than kept across the evaluation.
+        let ng = self.local_ng();
         let (gen, f, pdf_fwd_w, pdf_rev_w, continuation_rev) = match lobe {
             Lobe::Diffuse | Lobe::Phong => {
                 if fix.z < EPS_COSINE {
@@ -936,7 +947,7 @@ impl<'m> Bsdf<'m> {
                         .to_world(power_cos_hemisphere(u, self.material.phong_exponent))
                 };
                 // Evaluate all non-delta lobes exactly as `evaluate` does.
-                let e = self.eval_non_delta(gen)?;
+                let e = self.eval_non_delta(gen, ng)?;
                 if e.pdf_fwd_w <= 0.0 {
                     return None;
                 }
@@ -949,8 +960,9 @@ impl<'m> Bsdf<'m> {
                 let gen = mf.sample(fix, u, sel)?;
                 // Evaluate the direction as `evaluate` will see it (from world space), so
                 // that values and pdfs agree bit for bit.
-                let dir = self.frame.to_world(gen);
-                let e = self.eval_non_delta(self.frame.to_local(dir))?;
+                let frame = self.frame();
+                let dir = frame.to_world(gen);
+                let e = self.eval_non_delta(frame.to_local(dir), ng)?;
                 if e.pdf_fwd_w <= 0.0 || e.cos_gen < EPS_COSINE {
                     return None;
                 }
@@ -968,13 +980,15 @@ impl<'m> Bsdf<'m> {
                 let gen = reflect_local(fix);
                 let f = self.material.mirror
                     * self.tint.specular
-                    * (self.fresnel / gen.z.abs() * self.shading_factor(gen)?);
+                    * (self.fresnel() / gen.z.abs() * self.shading_factor(gen, ng)?);
                 (gen, f, p.reflect, p.reflect, self.continuation_from(gen))
             }
             Lobe::Refract if self.material.thin_ior.is_some() => {
                 // Straight through the sheet.
                 let gen = -fix;
-                let f = Rgb::splat((1.0 - self.fresnel) / gen.z.abs() * self.shading_factor(gen)?);
+                let f = Rgb::splat(
+                    (1.0 - self.fresnel()) / gen.z.abs() * self.shading_factor(gen, ng)?,
+                );
                 (gen, f, p.refract, p.refract, self.continuation_from(gen))
             }
             Lobe::Refract => {
@@ -996,18 +1010,18 @@ impl<'m> Bsdf<'m> {
                     Transport::Importance => 1.0,
                 };
                 let f = Rgb::splat(
-                    (1.0 - self.fresnel) * scale / cos_t.abs() * self.shading_factor(gen)?,
+                    (1.0 - self.fresnel()) * scale / cos_t.abs() * self.shading_factor(gen, ng)?,
                 );
                 (gen, f, p.refract, p.refract, self.continuation_from(gen))
             }
         };
-        let cos_gen = self.cos_g(gen).abs();
+        let cos_gen = cos_g(gen, ng).abs();
         if cos_gen < EPS_COSINE {
             return None;
         }
         Some(BsdfSample {
             f,
-            dir: self.frame.to_world(gen),
+            dir: self.frame().to_world(gen),
             cos_gen,
             pdf_fwd_w,
             pdf_rev_w,
@@ -1078,6 +1092,26 @@ impl<'m> Bsdf<'m> {
             }
             Lobe::Glossy | Lobe::Reflect | Lobe::Refract => {}
         }
+    }
+}
+
+/// Cosine between local direction `v` and the geometric normal (signed); `ng`: the
+/// geometric normal in the shading frame where it differs from the shading normal (z).
+#[inline]
+fn cos_g(v: Vec3, ng: Option<Vec3>) -> f32 {
+    match ng {
+        None => v.z,
+        Some(g) => v.dot(g),
+    }
+}
+
+/// Fresnel reflectance of a material's smooth or thin dielectric for a direction with
+/// local cosine `cos` (signed); 1 without an index of refraction.
+#[inline]
+fn fresnel_fix(material: &Material, cos: f32) -> f32 {
+    match material.thin_ior {
+        Some(ior) => thin_reflectance(cos.abs(), ior),
+        None => fresnel_dielectric(cos, material.ior),
     }
 }
 
@@ -2270,5 +2304,14 @@ mod tests {
             let r0 = ((ior - 1.0) / (ior + 1.0)).powi(2);
             assert!((thin_reflectance(1.0, ior) - 2.0 * r0 / (1.0 + r0)).abs() < 1e-6);
         }
+    }
+
+    /// Every stored light vertex carries a `Bsdf`, so its size is memory bandwidth: 104
+    /// bytes (it was 144 with the whole frame, an `Option<Vec3>` geometric normal and the
+    /// fixed direction's Fresnel term stored).
+    #[test]
+    fn bsdf_stays_small() {
+        let size = std::mem::size_of::<Bsdf>();
+        assert!(size <= 104, "Bsdf grew to {size} bytes");
     }
 }

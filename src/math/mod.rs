@@ -46,8 +46,21 @@ impl Frame {
     /// A frame whose `z` axis is the unit vector `n` (Duff et al.'s branchless basis).
     #[inline]
     pub fn from_z(n: Vec3) -> Frame {
+        Frame::from_z_quotient(n, Frame::quotient(n))
+    }
+
+    /// The one quotient of [`Frame::from_z`]'s basis for the unit vector `n`,
+    /// a = -1 / (sign(n.z) + n.z): storing `n` and `a` (16 bytes) keeps a whole frame.
+    #[inline]
+    pub fn quotient(n: Vec3) -> f32 {
+        -1.0 / (1.0f32.copysign(n.z) + n.z)
+    }
+
+    /// [`Frame::from_z`] with its quotient `a` = [`Frame::quotient`]`(n)` given: the same
+    /// bits, no division.
+    #[inline]
+    pub fn from_z_quotient(n: Vec3, a: f32) -> Frame {
         let sign = 1.0f32.copysign(n.z);
-        let a = -1.0 / (sign + n.z);
         let b = n.x * n.y * a;
         let x = Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
         let y = Vec3::new(b, sign + n.y * n.y * a, -n.y);
