@@ -572,6 +572,9 @@ impl DirTerms {
     /// The terms for a fixed direction with local cosine `cos` (signed), the reflectances
     /// multiplied by `tint`.
     fn new(material: &Material, tint: &Tint, cos: f32) -> DirTerms {
+        if !material.direction_dependent() {
+            return DirTerms::fixed(material, tint);
+        }
         let fresnel = fresnel_fix(material, cos);
         let refracts = material.ior.is_some() || material.thin_ior.is_some();
         let diffuse = material.diffuse * tint.diffuse;
@@ -631,6 +634,40 @@ impl DirTerms {
         DirTerms {
             probs,
             coat,
+            continuation,
+        }
+    }
+
+    /// [`DirTerms::new`] for a material whose terms do not depend on the direction (no
+    /// index of refraction, no microfacet part: F = 1, coat 1, no glossy or refracted
+    /// albedo): the same sums without their zero terms, so the same bits.
+    fn fixed(material: &Material, tint: &Tint) -> DirTerms {
+        let diffuse = material.diffuse * tint.diffuse;
+        let phong = material.phong * tint.specular;
+        let mirror = material.mirror * tint.specular;
+        let albedo_diffuse = luminance(diffuse);
+        let albedo_phong = luminance(phong);
+        let albedo_reflect = luminance(mirror);
+        let total = albedo_diffuse + albedo_phong + albedo_reflect;
+        if total < 1e-9 {
+            return DirTerms {
+                probs: LobeProbs::default(),
+                coat: 1.0,
+                continuation: 0.0,
+            };
+        }
+        let inv = 1.0 / total;
+        let probs = LobeProbs {
+            diffuse: albedo_diffuse * inv,
+            phong: albedo_phong * inv,
+            glossy: 0.0,
+            reflect: albedo_reflect * inv,
+            refract: 0.0,
+        };
+        let continuation = max_channel(diffuse + phong + mirror).clamp(0.0, 1.0);
+        DirTerms {
+            probs,
+            coat: 1.0,
             continuation,
         }
     }
@@ -893,9 +930,18 @@ impl<'m> Bsdf<'m> {
             }
         };
         e.continuation_rev = rev.continuation;
-        self.eval_lobe(Lobe::Diffuse, gen, &rev, &mut e);
-        self.eval_lobe(Lobe::Phong, gen, &rev, &mut e);
-        self.eval_lobe(Lobe::Glossy, gen, &rev, &mut e);
+        // Diffuse and Phong reflect on the front side only.
+        if !(self.local_fix.z < EPS_COSINE || gen.z < EPS_COSINE) {
+            if self.probs.diffuse != 0.0 {
+                self.eval_diffuse(gen, &rev, &mut e);
+            }
+            if self.probs.phong != 0.0 {
+                self.eval_phong(gen, &rev, &mut e);
+            }
+        }
+        if self.material.rough.is_some() {
+            self.eval_glossy(gen, &rev, &mut e);
+        }
         if e.f == Rgb::ZERO {
             return None;
         }
@@ -1039,59 +1085,53 @@ impl<'m> Bsdf<'m> {
         }
     }
 
-    /// Adds one non-delta lobe's value and pdfs for local direction `gen`;
-    /// `rev`: the terms of the BSDF seen from `gen` (for the reverse pdf).
+    /// Adds the Lambertian lobe's value and pdfs for local direction `gen` (both
+    /// directions on the front side); `rev`: the terms of the BSDF seen from `gen`.
     #[inline]
-    fn eval_lobe(&self, lobe: Lobe, gen: Vec3, rev: &DirTerms, e: &mut BsdfEval) {
+    fn eval_diffuse(&self, gen: Vec3, rev: &DirTerms, e: &mut BsdfEval) {
         let fix = self.local_fix;
-        if lobe == Lobe::Glossy {
-            let Some(mf) = &self.material.microfacet(&self.tint) else {
-                return;
-            };
-            if self.probs.glossy == 0.0 && rev.probs.glossy == 0.0 {
-                return;
-            }
-            let (f, pdf_fwd) = mf.eval(fix, gen, self.transport);
-            if f == Rgb::ZERO {
-                return;
-            }
-            let (_, pdf_rev) = mf.eval(gen, fix, self.transport);
-            e.pdf_fwd_w += self.probs.glossy * pdf_fwd;
-            e.pdf_rev_w += rev.probs.glossy * pdf_rev;
-            e.f += f;
+        e.pdf_fwd_w += self.probs.diffuse * gen.z * INV_PI;
+        e.pdf_rev_w += rev.probs.diffuse * fix.z * INV_PI;
+        e.f += self.material.diffuse * self.tint.diffuse * (self.coat * rev.coat * INV_PI);
+    }
+
+    /// Adds the Phong lobe's value and pdfs, as [`Bsdf::eval_diffuse`].
+    #[inline]
+    fn eval_phong(&self, gen: Vec3, rev: &DirTerms, e: &mut BsdfEval) {
+        let n = self.material.phong_exponent;
+        let cos_r = reflect_local(self.local_fix).dot(gen);
+        if cos_r <= EPS_PHONG {
             return;
         }
-        if fix.z < EPS_COSINE || gen.z < EPS_COSINE {
-            return; // diffuse and Phong reflect on the front side only
+        // One power for both the pdf and the value; the lobe is symmetric in the two
+        // directions.
+        let cn = pow_exponent(cos_r, n);
+        let pdf = self.probs.phong * (n + 1.0) * cn * (0.5 * INV_PI);
+        e.pdf_fwd_w += pdf;
+        e.pdf_rev_w += rev.probs.phong * (n + 1.0) * cn * (0.5 * INV_PI);
+        e.f += self.material.phong * self.tint.specular * ((n + 2.0) * 0.5 * INV_PI * cn);
+    }
+
+    /// Adds the microfacet lobe for local direction `gen`, any sides; `rev` as for
+    /// [`Bsdf::eval_diffuse`]. Not inlined: its two microfacet evaluations would weigh on
+    /// the diffuse and Phong path of [`Bsdf::eval_non_delta`].
+    #[inline(never)]
+    fn eval_glossy(&self, gen: Vec3, rev: &DirTerms, e: &mut BsdfEval) {
+        if self.probs.glossy == 0.0 && rev.probs.glossy == 0.0 {
+            return;
         }
-        match lobe {
-            Lobe::Diffuse => {
-                if self.probs.diffuse == 0.0 {
-                    return;
-                }
-                e.pdf_fwd_w += self.probs.diffuse * gen.z * INV_PI;
-                e.pdf_rev_w += rev.probs.diffuse * fix.z * INV_PI;
-                e.f += self.material.diffuse * self.tint.diffuse * (self.coat * rev.coat * INV_PI);
-            }
-            Lobe::Phong => {
-                if self.probs.phong == 0.0 {
-                    return;
-                }
-                let n = self.material.phong_exponent;
-                let cos_r = reflect_local(fix).dot(gen);
-                if cos_r <= EPS_PHONG {
-                    return;
-                }
-                // One power for both the pdf and the value; the lobe is symmetric in the
-                // two directions.
-                let cn = pow_exponent(cos_r, n);
-                let pdf = self.probs.phong * (n + 1.0) * cn * (0.5 * INV_PI);
-                e.pdf_fwd_w += pdf;
-                e.pdf_rev_w += rev.probs.phong * (n + 1.0) * cn * (0.5 * INV_PI);
-                e.f += self.material.phong * self.tint.specular * ((n + 2.0) * 0.5 * INV_PI * cn);
-            }
-            Lobe::Glossy | Lobe::Reflect | Lobe::Refract => {}
+        let Some(mf) = self.material.microfacet(&self.tint) else {
+            return;
+        };
+        let fix = self.local_fix;
+        let (f, pdf_fwd) = mf.eval(fix, gen, self.transport);
+        if f == Rgb::ZERO {
+            return;
         }
+        let (_, pdf_rev) = mf.eval(gen, fix, self.transport);
+        e.pdf_fwd_w += self.probs.glossy * pdf_fwd;
+        e.pdf_rev_w += rev.probs.glossy * pdf_rev;
+        e.f += f;
     }
 }
 
@@ -1120,9 +1160,26 @@ fn fresnel_fix(material: &Material, cos: f32) -> f32 {
 #[inline]
 fn pow_exponent(x: f32, n: f32) -> f32 {
     if n == n.trunc() && (0.0..=4096.0).contains(&n) {
-        x.powi(n as i32)
+        powi_by_squaring(x, n as u32)
     } else {
         x.powf(n)
+    }
+}
+
+/// `x^n` by repeated squaring, inline: the multiplications of `f32::powi` (compiler-rt's
+/// `__powisf2`) in the same order, so the same bits without the call.
+#[inline]
+fn powi_by_squaring(mut x: f32, mut n: u32) -> f32 {
+    let mut r = 1.0f32;
+    loop {
+        if n & 1 != 0 {
+            r *= x;
+        }
+        n >>= 1;
+        if n == 0 {
+            return r;
+        }
+        x *= x;
     }
 }
 
@@ -2313,5 +2370,17 @@ mod tests {
     fn bsdf_stays_small() {
         let size = std::mem::size_of::<Bsdf>();
         assert!(size <= 104, "Bsdf grew to {size} bytes");
+    }
+
+    /// The inline power gives `f32::powi`'s bits (the Phong lobe's values stay the same).
+    #[test]
+    fn powi_by_squaring_matches_powi() {
+        let mut rng = Rng::new(11, 0, 0);
+        for n in 0..=300u32 {
+            for _ in 0..50 {
+                let x = rng.next_f32();
+                assert_eq!(powi_by_squaring(x, n).to_bits(), x.powi(n as i32).to_bits());
+            }
+        }
     }
 }
