@@ -563,8 +563,6 @@ struct LobeProbs {
 #[derive(Clone, Copy, Debug, Default)]
 struct DirTerms {
     probs: LobeProbs,
-    /// Fresnel reflectance of the smooth dielectric (1 without an index of refraction).
-    fresnel: f32,
     /// Transmission 1 - F of a rough plastic's coat at the macro normal (1 otherwise).
     coat: f32,
     continuation: f32,
@@ -574,10 +572,10 @@ impl DirTerms {
     /// The terms for a fixed direction with local cosine `cos` (signed), the reflectances
     /// multiplied by `tint`.
     fn new(material: &Material, tint: &Tint, cos: f32) -> DirTerms {
-        let fresnel = match material.thin_ior {
-            Some(ior) => thin_reflectance(cos.abs(), ior),
-            None => fresnel_dielectric(cos, material.ior),
-        };
+        if !material.direction_dependent() {
+            return DirTerms::fixed(material, tint);
+        }
+        let fresnel = fresnel_fix(material, cos);
         let refracts = material.ior.is_some() || material.thin_ior.is_some();
         let diffuse = material.diffuse * tint.diffuse;
         let phong = material.phong * tint.specular;
@@ -635,8 +633,41 @@ impl DirTerms {
         };
         DirTerms {
             probs,
-            fresnel,
             coat,
+            continuation,
+        }
+    }
+
+    /// [`DirTerms::new`] for a material whose terms do not depend on the direction (no
+    /// index of refraction, no microfacet part: F = 1, coat 1, no glossy or refracted
+    /// albedo): the same sums without their zero terms, so the same bits.
+    fn fixed(material: &Material, tint: &Tint) -> DirTerms {
+        let diffuse = material.diffuse * tint.diffuse;
+        let phong = material.phong * tint.specular;
+        let mirror = material.mirror * tint.specular;
+        let albedo_diffuse = luminance(diffuse);
+        let albedo_phong = luminance(phong);
+        let albedo_reflect = luminance(mirror);
+        let total = albedo_diffuse + albedo_phong + albedo_reflect;
+        if total < 1e-9 {
+            return DirTerms {
+                probs: LobeProbs::default(),
+                coat: 1.0,
+                continuation: 0.0,
+            };
+        }
+        let inv = 1.0 / total;
+        let probs = LobeProbs {
+            diffuse: albedo_diffuse * inv,
+            phong: albedo_phong * inv,
+            glossy: 0.0,
+            reflect: albedo_reflect * inv,
+            refract: 0.0,
+        };
+        let continuation = max_channel(diffuse + phong + mirror).clamp(0.0, 1.0);
+        DirTerms {
+            probs,
+            coat: 1.0,
             continuation,
         }
     }
@@ -699,18 +730,19 @@ pub struct BsdfSample {
 #[derive(Clone, Copy, Debug)]
 pub struct Bsdf<'m> {
     material: &'m Material,
-    /// The shading frame (z = n_s, on the side of `normal_g`).
-    frame: Frame,
+    /// The shading normal n_s (on the side of `normal_g`): the z axis of the shading frame
+    /// (see [`Bsdf::frame`]).
+    shading_normal: Vec3,
+    /// [`Frame::quotient`] of `shading_normal`: the frame's other axes without a division.
+    quotient: f32,
     local_fix: Vec3,
     /// The geometric normal (flipped with two-sided materials as the frame is).
     normal_g: Vec3,
-    /// The geometric normal in the shading frame, when it differs from n_s.
-    local_ng: Option<Vec3>,
+    /// `normal_g` differs from `shading_normal` (in the padding: costs no space).
+    shaded: bool,
     /// The material's texture values at the hit.
     tint: Tint,
     probs: LobeProbs,
-    /// Fresnel reflectance at the fixed direction (1 without an index of refraction).
-    fresnel: f32,
     /// Rough plastic coat transmission at the fixed direction (1 otherwise).
     coat: f32,
     continuation: f32,
@@ -747,20 +779,15 @@ impl<'m> Bsdf<'m> {
             normal = -normal;
             shading = -shading;
         }
-        let frame = Frame::from_z(shading);
+        let quotient = Frame::quotient(shading);
+        let frame = Frame::from_z_quotient(shading, quotient);
         let local_fix = frame.to_local(-ray_dir);
         if local_fix.z.abs() < EPS_COSINE {
             return None;
         }
-        let local_ng = if shading == normal {
-            None
-        } else {
-            let g = frame.to_local(normal);
-            if local_fix.dot(g).abs() < EPS_COSINE {
-                return None;
-            }
-            Some(g)
-        };
+        if shading != normal && local_fix.dot(frame.to_local(normal)).abs() < EPS_COSINE {
+            return None;
+        }
         let tint = if material.textures == MaterialTextures::default() {
             Tint::ONE
         } else {
@@ -769,13 +796,13 @@ impl<'m> Bsdf<'m> {
         let t = DirTerms::new(material, &tint, local_fix.z);
         Some(Bsdf {
             material,
-            frame,
+            shading_normal: shading,
+            quotient,
             local_fix,
             normal_g: normal,
-            local_ng,
+            shaded: shading != normal,
             tint,
             probs: t.probs,
-            fresnel: t.fresnel,
             coat: t.coat,
             continuation: t.continuation,
             transport,
@@ -797,24 +824,39 @@ impl<'m> Bsdf<'m> {
     /// Cosine between the fixed direction and the geometric normal (signed).
     #[inline]
     pub fn cos_theta_fix(&self) -> f32 {
-        self.cos_g(self.local_fix)
+        cos_g(self.local_fix, self.local_ng())
     }
 
-    /// Cosine between local direction `v` and the geometric normal (signed).
+    /// The shading frame (z = n_s), rebuilt from its stored normal and quotient: the same
+    /// bits as `Frame::from_z(n_s)`.
     #[inline]
-    fn cos_g(&self, v: Vec3) -> f32 {
-        match self.local_ng {
-            None => v.z,
-            Some(g) => v.dot(g),
+    fn frame(&self) -> Frame {
+        Frame::from_z_quotient(self.shading_normal, self.quotient)
+    }
+
+    /// The geometric normal in the shading frame, when it differs from n_s.
+    #[inline]
+    fn local_ng(&self) -> Option<Vec3> {
+        if self.shaded {
+            Some(self.frame().to_local(self.normal_g))
+        } else {
+            None
         }
+    }
+
+    /// Fresnel reflectance at the fixed direction (1 without an index of refraction), as
+    /// [`DirTerms::new`] computes it.
+    #[inline]
+    fn fresnel(&self) -> f32 {
+        fresnel_fix(self.material, self.local_fix.z)
     }
 
     /// The shading-normal factor of a value for local generated direction `gen` (see the
     /// type's documentation); `None` when n_s and n_g disagree on the pair's sides or
     /// `gen` grazes the geometric surface. Exactly 1 without a shading normal.
     #[inline]
-    fn shading_factor(&self, gen: Vec3) -> Option<f32> {
-        let Some(g) = self.local_ng else {
+    fn shading_factor(&self, gen: Vec3, ng: Option<Vec3>) -> Option<f32> {
+        let Some(g) = ng else {
             return Some(1.0);
         };
         let fix = self.local_fix;
@@ -831,7 +873,7 @@ impl<'m> Bsdf<'m> {
     /// The fixed direction in world space.
     #[inline]
     pub fn world_dir_fix(&self) -> Vec3 {
-        self.frame.to_world(self.local_fix)
+        self.frame().to_world(self.local_fix)
     }
 
     /// The geometric normal (flipped to the arrival side for two-sided materials).
@@ -847,27 +889,32 @@ impl<'m> Bsdf<'m> {
     }
 
     /// Value and pdfs of the non-delta lobes for `world_gen`; `None` when zero.
+    #[inline]
     pub fn evaluate(&self, world_gen: Vec3) -> Option<BsdfEval> {
-        let gen = self.frame.to_local(world_gen);
-        self.eval_non_delta(gen)
+        let frame = self.frame();
+        let gen = frame.to_local(world_gen);
+        let ng = if self.shaded {
+            Some(frame.to_local(self.normal_g))
+        } else {
+            None
+        };
+        self.eval_non_delta(gen, ng)
     }
 
     /// All non-delta lobes for local direction `gen` (shared by `evaluate` and `sample`,
-    /// so that pdfs agree bit for bit whichever way they are computed: MIS needs that).
-    fn eval_non_delta(&self, gen: Vec3) -> Option<BsdfEval> {
+    /// so that pdfs agree bit for bit whichever way they are computed: MIS needs that);
+    /// `ng`: [`Bsdf::local_ng`].
+    fn eval_non_delta(&self, gen: Vec3, ng: Option<Vec3>) -> Option<BsdfEval> {
         if gen.z * self.local_fix.z < 0.0 && !self.material.rough_transmits() {
             return None;
         }
-        let factor = self.shading_factor(gen)?;
-        if self.local_ng.is_some()
-            && !self.material.transmits()
-            && !(self.cos_g(self.local_fix) > 0.0)
-        {
+        let factor = self.shading_factor(gen, ng)?;
+        if ng.is_some() && !self.material.transmits() && !(cos_g(self.local_fix, ng) > 0.0) {
             return None; // one-sided lobes seen from the geometric back side
         }
         let mut e = BsdfEval {
             f: Rgb::ZERO,
-            cos_gen: self.cos_g(gen).abs(),
+            cos_gen: cos_g(gen, ng).abs(),
             pdf_fwd_w: 0.0,
             pdf_rev_w: 0.0,
             continuation_rev: self.continuation,
@@ -878,19 +925,27 @@ impl<'m> Bsdf<'m> {
         } else {
             DirTerms {
                 probs: self.probs,
-                fresnel: self.fresnel,
                 coat: self.coat,
                 continuation: self.continuation,
             }
         };
         e.continuation_rev = rev.continuation;
-        self.eval_lobe(Lobe::Diffuse, gen, &rev, &mut e);
-        self.eval_lobe(Lobe::Phong, gen, &rev, &mut e);
-        self.eval_lobe(Lobe::Glossy, gen, &rev, &mut e);
+        // Diffuse and Phong reflect on the front side only.
+        if !(self.local_fix.z < EPS_COSINE || gen.z < EPS_COSINE) {
+            if self.probs.diffuse != 0.0 {
+                self.eval_diffuse(gen, &rev, &mut e);
+            }
+            if self.probs.phong != 0.0 {
+                self.eval_phong(gen, &rev, &mut e);
+            }
+        }
+        if self.material.rough.is_some() {
+            self.eval_glossy(gen, &rev, &mut e);
+        }
         if e.f == Rgb::ZERO {
             return None;
         }
-        if self.local_ng.is_some() {
+        if ng.is_some() {
             e.f *= factor;
         }
         Some(e)
@@ -923,6 +978,8 @@ impl<'m> Bsdf<'m> {
         };
         let u = glam::Vec2::new(rnd.x, rnd.y);
         let fix = self.local_fix;
+        // The frame is rebuilt where needed rather than kept across the evaluation.
+        let ng = self.local_ng();
         let (gen, f, pdf_fwd_w, pdf_rev_w, continuation_rev) = match lobe {
             Lobe::Diffuse | Lobe::Phong => {
                 if fix.z < EPS_COSINE {
@@ -936,7 +993,7 @@ impl<'m> Bsdf<'m> {
                         .to_world(power_cos_hemisphere(u, self.material.phong_exponent))
                 };
                 // Evaluate all non-delta lobes exactly as `evaluate` does.
-                let e = self.eval_non_delta(gen)?;
+                let e = self.eval_non_delta(gen, ng)?;
                 if e.pdf_fwd_w <= 0.0 {
                     return None;
                 }
@@ -949,8 +1006,9 @@ impl<'m> Bsdf<'m> {
                 let gen = mf.sample(fix, u, sel)?;
                 // Evaluate the direction as `evaluate` will see it (from world space), so
                 // that values and pdfs agree bit for bit.
-                let dir = self.frame.to_world(gen);
-                let e = self.eval_non_delta(self.frame.to_local(dir))?;
+                let frame = self.frame();
+                let dir = frame.to_world(gen);
+                let e = self.eval_non_delta(frame.to_local(dir), ng)?;
                 if e.pdf_fwd_w <= 0.0 || e.cos_gen < EPS_COSINE {
                     return None;
                 }
@@ -968,13 +1026,15 @@ impl<'m> Bsdf<'m> {
                 let gen = reflect_local(fix);
                 let f = self.material.mirror
                     * self.tint.specular
-                    * (self.fresnel / gen.z.abs() * self.shading_factor(gen)?);
+                    * (self.fresnel() / gen.z.abs() * self.shading_factor(gen, ng)?);
                 (gen, f, p.reflect, p.reflect, self.continuation_from(gen))
             }
             Lobe::Refract if self.material.thin_ior.is_some() => {
                 // Straight through the sheet.
                 let gen = -fix;
-                let f = Rgb::splat((1.0 - self.fresnel) / gen.z.abs() * self.shading_factor(gen)?);
+                let f = Rgb::splat(
+                    (1.0 - self.fresnel()) / gen.z.abs() * self.shading_factor(gen, ng)?,
+                );
                 (gen, f, p.refract, p.refract, self.continuation_from(gen))
             }
             Lobe::Refract => {
@@ -996,18 +1056,18 @@ impl<'m> Bsdf<'m> {
                     Transport::Importance => 1.0,
                 };
                 let f = Rgb::splat(
-                    (1.0 - self.fresnel) * scale / cos_t.abs() * self.shading_factor(gen)?,
+                    (1.0 - self.fresnel()) * scale / cos_t.abs() * self.shading_factor(gen, ng)?,
                 );
                 (gen, f, p.refract, p.refract, self.continuation_from(gen))
             }
         };
-        let cos_gen = self.cos_g(gen).abs();
+        let cos_gen = cos_g(gen, ng).abs();
         if cos_gen < EPS_COSINE {
             return None;
         }
         Some(BsdfSample {
             f,
-            dir: self.frame.to_world(gen),
+            dir: self.frame().to_world(gen),
             cos_gen,
             pdf_fwd_w,
             pdf_rev_w,
@@ -1025,59 +1085,73 @@ impl<'m> Bsdf<'m> {
         }
     }
 
-    /// Adds one non-delta lobe's value and pdfs for local direction `gen`;
-    /// `rev`: the terms of the BSDF seen from `gen` (for the reverse pdf).
+    /// Adds the Lambertian lobe's value and pdfs for local direction `gen` (both
+    /// directions on the front side); `rev`: the terms of the BSDF seen from `gen`.
     #[inline]
-    fn eval_lobe(&self, lobe: Lobe, gen: Vec3, rev: &DirTerms, e: &mut BsdfEval) {
+    fn eval_diffuse(&self, gen: Vec3, rev: &DirTerms, e: &mut BsdfEval) {
         let fix = self.local_fix;
-        if lobe == Lobe::Glossy {
-            let Some(mf) = &self.material.microfacet(&self.tint) else {
-                return;
-            };
-            if self.probs.glossy == 0.0 && rev.probs.glossy == 0.0 {
-                return;
-            }
-            let (f, pdf_fwd) = mf.eval(fix, gen, self.transport);
-            if f == Rgb::ZERO {
-                return;
-            }
-            let (_, pdf_rev) = mf.eval(gen, fix, self.transport);
-            e.pdf_fwd_w += self.probs.glossy * pdf_fwd;
-            e.pdf_rev_w += rev.probs.glossy * pdf_rev;
-            e.f += f;
+        e.pdf_fwd_w += self.probs.diffuse * gen.z * INV_PI;
+        e.pdf_rev_w += rev.probs.diffuse * fix.z * INV_PI;
+        e.f += self.material.diffuse * self.tint.diffuse * (self.coat * rev.coat * INV_PI);
+    }
+
+    /// Adds the Phong lobe's value and pdfs, as [`Bsdf::eval_diffuse`].
+    #[inline]
+    fn eval_phong(&self, gen: Vec3, rev: &DirTerms, e: &mut BsdfEval) {
+        let n = self.material.phong_exponent;
+        let cos_r = reflect_local(self.local_fix).dot(gen);
+        if cos_r <= EPS_PHONG {
             return;
         }
-        if fix.z < EPS_COSINE || gen.z < EPS_COSINE {
-            return; // diffuse and Phong reflect on the front side only
+        // One power for both the pdf and the value; the lobe is symmetric in the two
+        // directions.
+        let cn = pow_exponent(cos_r, n);
+        let pdf = self.probs.phong * (n + 1.0) * cn * (0.5 * INV_PI);
+        e.pdf_fwd_w += pdf;
+        e.pdf_rev_w += rev.probs.phong * (n + 1.0) * cn * (0.5 * INV_PI);
+        e.f += self.material.phong * self.tint.specular * ((n + 2.0) * 0.5 * INV_PI * cn);
+    }
+
+    /// Adds the microfacet lobe for local direction `gen`, any sides; `rev` as for
+    /// [`Bsdf::eval_diffuse`]. Not inlined: its two microfacet evaluations would weigh on
+    /// the diffuse and Phong path of [`Bsdf::eval_non_delta`].
+    #[inline(never)]
+    fn eval_glossy(&self, gen: Vec3, rev: &DirTerms, e: &mut BsdfEval) {
+        if self.probs.glossy == 0.0 && rev.probs.glossy == 0.0 {
+            return;
         }
-        match lobe {
-            Lobe::Diffuse => {
-                if self.probs.diffuse == 0.0 {
-                    return;
-                }
-                e.pdf_fwd_w += self.probs.diffuse * gen.z * INV_PI;
-                e.pdf_rev_w += rev.probs.diffuse * fix.z * INV_PI;
-                e.f += self.material.diffuse * self.tint.diffuse * (self.coat * rev.coat * INV_PI);
-            }
-            Lobe::Phong => {
-                if self.probs.phong == 0.0 {
-                    return;
-                }
-                let n = self.material.phong_exponent;
-                let cos_r = reflect_local(fix).dot(gen);
-                if cos_r <= EPS_PHONG {
-                    return;
-                }
-                // One power for both the pdf and the value; the lobe is symmetric in the
-                // two directions.
-                let cn = pow_exponent(cos_r, n);
-                let pdf = self.probs.phong * (n + 1.0) * cn * (0.5 * INV_PI);
-                e.pdf_fwd_w += pdf;
-                e.pdf_rev_w += rev.probs.phong * (n + 1.0) * cn * (0.5 * INV_PI);
-                e.f += self.material.phong * self.tint.specular * ((n + 2.0) * 0.5 * INV_PI * cn);
-            }
-            Lobe::Glossy | Lobe::Reflect | Lobe::Refract => {}
+        let Some(mf) = self.material.microfacet(&self.tint) else {
+            return;
+        };
+        let fix = self.local_fix;
+        let (f, pdf_fwd) = mf.eval(fix, gen, self.transport);
+        if f == Rgb::ZERO {
+            return;
         }
+        let (_, pdf_rev) = mf.eval(gen, fix, self.transport);
+        e.pdf_fwd_w += self.probs.glossy * pdf_fwd;
+        e.pdf_rev_w += rev.probs.glossy * pdf_rev;
+        e.f += f;
+    }
+}
+
+/// Cosine between local direction `v` and the geometric normal (signed); `ng`: the
+/// geometric normal in the shading frame where it differs from the shading normal (z).
+#[inline]
+fn cos_g(v: Vec3, ng: Option<Vec3>) -> f32 {
+    match ng {
+        None => v.z,
+        Some(g) => v.dot(g),
+    }
+}
+
+/// Fresnel reflectance of a material's smooth or thin dielectric for a direction with
+/// local cosine `cos` (signed); 1 without an index of refraction.
+#[inline]
+fn fresnel_fix(material: &Material, cos: f32) -> f32 {
+    match material.thin_ior {
+        Some(ior) => thin_reflectance(cos.abs(), ior),
+        None => fresnel_dielectric(cos, material.ior),
     }
 }
 
@@ -1086,9 +1160,26 @@ impl<'m> Bsdf<'m> {
 #[inline]
 fn pow_exponent(x: f32, n: f32) -> f32 {
     if n == n.trunc() && (0.0..=4096.0).contains(&n) {
-        x.powi(n as i32)
+        powi_by_squaring(x, n as u32)
     } else {
         x.powf(n)
+    }
+}
+
+/// `x^n` by repeated squaring, inline: the multiplications of `f32::powi` (compiler-rt's
+/// `__powisf2`) in the same order, so the same bits without the call.
+#[inline]
+fn powi_by_squaring(mut x: f32, mut n: u32) -> f32 {
+    let mut r = 1.0f32;
+    loop {
+        if n & 1 != 0 {
+            r *= x;
+        }
+        n >>= 1;
+        if n == 0 {
+            return r;
+        }
+        x *= x;
     }
 }
 
@@ -2269,6 +2360,27 @@ mod tests {
             }
             let r0 = ((ior - 1.0) / (ior + 1.0)).powi(2);
             assert!((thin_reflectance(1.0, ior) - 2.0 * r0 / (1.0 + r0)).abs() < 1e-6);
+        }
+    }
+
+    /// Every stored light vertex carries a `Bsdf`, so its size is memory bandwidth: 104
+    /// bytes (it was 144 with the whole frame, an `Option<Vec3>` geometric normal and the
+    /// fixed direction's Fresnel term stored).
+    #[test]
+    fn bsdf_stays_small() {
+        let size = std::mem::size_of::<Bsdf>();
+        assert!(size <= 104, "Bsdf grew to {size} bytes");
+    }
+
+    /// The inline power gives `f32::powi`'s bits (the Phong lobe's values stay the same).
+    #[test]
+    fn powi_by_squaring_matches_powi() {
+        let mut rng = Rng::new(11, 0, 0);
+        for n in 0..=300u32 {
+            for _ in 0..50 {
+                let x = rng.next_f32();
+                assert_eq!(powi_by_squaring(x, n).to_bits(), x.powi(n as i32).to_bits());
+            }
         }
     }
 }
