@@ -25,11 +25,16 @@ impl Accumulator {
     /// Adds one iteration's image (one estimate per pixel).
     pub fn add_iteration(&mut self, pixels: &[Rgb]) {
         debug_assert_eq!(pixels.len(), self.sum.len());
-        for (s, p) in self.sum.iter_mut().zip(pixels) {
-            s[0] += p.x as f64;
-            s[1] += p.y as f64;
-            s[2] += p.z as f64;
-        }
+        use rayon::prelude::*;
+        self.sum
+            .par_iter_mut()
+            .with_min_len(1 << 12)
+            .zip(pixels.par_iter())
+            .for_each(|(s, p)| {
+                s[0] += p.x as f64;
+                s[1] += p.y as f64;
+                s[2] += p.z as f64;
+            });
         self.iterations += 1;
     }
 

@@ -408,9 +408,38 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
                     }
                 }
             });
-        for b in 1..=buckets {
-            self.starts[b] += self.starts[b - 1];
-        }
+        // Prefix sums: each task's part, then the parts' offsets (integers: the same sums
+        // as a serial scan).
+        let totals: Vec<u32> = self.starts[1..]
+            .par_chunks_mut(per_task)
+            .map(|part| {
+                let mut acc = 0u32;
+                for x in part {
+                    acc += *x;
+                    *x = acc;
+                }
+                acc
+            })
+            .collect();
+        let mut offset = 0u32;
+        let offsets: Vec<u32> = totals
+            .iter()
+            .map(|&t| {
+                let o = offset;
+                offset += t;
+                o
+            })
+            .collect();
+        self.starts[1..]
+            .par_chunks_mut(per_task)
+            .zip(offsets)
+            .for_each(|(part, o)| {
+                if o != 0 {
+                    for x in part {
+                        *x += o;
+                    }
+                }
+            });
         let stored = self.starts[buckets] as usize;
         self.entries.reserve(stored);
         self.positions.reserve(stored);

@@ -395,11 +395,11 @@ impl<'s> VcmRenderer<'s> {
             })
             .collect();
         let mut next = Vec::with_capacity(rows.len());
-        for (compact, splats) in rows {
+        let lists: Vec<&[Splat]> = rows.iter().map(|(_, s)| &s[..]).collect();
+        add_splats(pixels, &lists);
+        drop(lists);
+        for (compact, _) in rows {
             next.push(compact);
-            for (p, c) in splats {
-                pixels[p as usize] += c;
-            }
         }
         // The previous iteration's vertices are done with: free them before the next grid
         // is built from this iteration's, row by row, so that at most two sets live at once.
@@ -468,12 +468,38 @@ impl<'s> VcmRenderer<'s> {
         } else {
             pixels.fill(Rgb::ZERO);
         }
-        for c in &light.chunks {
-            for &(p, v) in &c.splats {
-                pixels[p as usize] += v;
-            }
-        }
+        let splats: Vec<&[Splat]> = light.chunks.iter().map(|c| &c.splats[..]).collect();
+        add_splats(pixels, &splats);
     }
+}
+
+/// Adds the light-to-camera splats to their pixels, in parallel: each task owns a range of
+/// pixels and reads every list in order, so every pixel receives its splats in the same
+/// order whatever the thread count (the same sums as a serial loop).
+fn add_splats(pixels: &mut [Rgb], lists: &[&[Splat]]) {
+    let total: usize = lists.iter().map(|l| l.len()).sum();
+    if total == 0 {
+        return;
+    }
+    let tasks = if total >= 1 << 14 {
+        rayon::current_num_threads().clamp(1, 64)
+    } else {
+        1
+    };
+    let per = pixels.len().div_ceil(tasks).max(1);
+    pixels
+        .par_chunks_mut(per)
+        .enumerate()
+        .for_each(|(k, part)| {
+            let lo = k * per;
+            for list in lists {
+                for &(p, v) in *list {
+                    if let Some(px) = (p as usize).checked_sub(lo).and_then(|i| part.get_mut(i)) {
+                        *px += v;
+                    }
+                }
+            }
+        });
 }
 
 /// Where camera vertices find light vertices to merge with.
