@@ -203,6 +203,44 @@ fn prefetch<T>(p: *const T) {
     let _ = p;
 }
 
+/// Makes room for `additional` more items in `v`. A new buffer of 2 MB or more is offered
+/// to the kernel for transparent huge pages before it is first touched: the range search
+/// reads these buffers at random, and with 4 KB pages nearly every such read also misses
+/// the TLB (expensive under virtualisation). A hint only: without it, or where the kernel
+/// declines, nothing changes but speed.
+fn reserve_huge<T>(v: &mut Vec<T>, additional: usize) {
+    if v.capacity() - v.len() >= additional {
+        return;
+    }
+    let want = (v.len() + additional).max(2 * v.capacity());
+    let mut fresh: Vec<T> = Vec::with_capacity(want);
+    advise_huge_pages(
+        fresh.as_mut_ptr().cast::<u8>(),
+        want * std::mem::size_of::<T>(),
+    );
+    fresh.append(v);
+    *v = fresh;
+}
+
+/// `madvise(MADV_HUGEPAGE)` on the 2 MB-aligned part of `[p, p + bytes)`.
+fn advise_huge_pages(p: *mut u8, bytes: usize) {
+    const HUGE: usize = 2 << 20;
+    #[cfg(target_os = "linux")]
+    {
+        let start = (p as usize).next_multiple_of(HUGE);
+        let end = (p as usize + bytes) / HUGE * HUGE;
+        if end > start {
+            // SAFETY: the range lies inside one live allocation of ours; MADV_HUGEPAGE
+            // only changes how the kernel backs it, never its contents or validity.
+            unsafe {
+                libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (p, bytes, HUGE);
+}
+
 /// Prefetches the cache lines of `items[a..b]`, at most `max_lines` of them.
 #[inline(always)]
 fn prefetch_range<T>(items: &[T], a: usize, b: usize, max_lines: usize) {
@@ -394,6 +432,7 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             1
         };
         let per_task = buckets.div_ceil(tasks);
+        reserve_huge(&mut self.starts, buckets + 1);
         self.starts.resize(buckets + 1, 0);
         self.starts[1..]
             .par_chunks_mut(per_task)
@@ -441,8 +480,8 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
                 }
             });
         let stored = self.starts[buckets] as usize;
-        self.entries.reserve(stored);
-        self.positions.reserve(stored);
+        reserve_huge(&mut self.entries, stored);
+        reserve_huge(&mut self.positions, stored);
         /// An output array, written by several tasks at disjoint slots.
         struct Out<U>(*mut std::mem::MaybeUninit<U>);
         // SAFETY: tasks write disjoint slots (each owns a range of buckets, and the prefix
