@@ -18,6 +18,13 @@
 //! closer hit is known), and the search interval shrinks as hits are found. The
 //! any-hit search returns at the first hit, in no particular order.
 //!
+//! A leaf's primitives are tested one at a time. Testing its triangles as one SoA packet
+//! (4 lanes, SSE Möller-Trumbore in the scalar operation order, so bit-identical) was
+//! measured and dropped: within noise (-1 to +6 % task-clock) on the SmallVCM presets,
+//! where traversal and not the leaf tests dominates `intersect`, and 17 % slower on
+//! `bench-mesh` (the extra leaf-to-packet lookup and 70 MB more data). 8-lane AVX
+//! packets with leaves of up to 8 were 3 to 13 % slower on `smallvcm-1`.
+//!
 //! The build is deterministic: large subtrees are built in parallel with rayon, but each
 //! subtree depends only on its own primitives and the pieces are joined in a fixed
 //! order, so the nodes are identical whatever the thread count.
