@@ -41,7 +41,8 @@ const PAR_MIN_LEN: usize = 1 << 12;
 const MAX_CELLS_PER_AXIS: i64 = 3;
 /// Size of the fixed bucket-id array of the fast path.
 const MAX_FAST_CELLS: usize = 27;
-/// Most (y, z) rows of candidate cells a query reads (3 x 3).
+/// Most bucket ranges a query reads on the fast path (3 values of y times at most 2 pairs of
+/// z-rows; 9 leaves room).
 const MAX_ROWS: usize = 9;
 
 /// Anything with a position can be stored in the grid.
@@ -109,16 +110,20 @@ fn cell_of(p: Vec3, inv_cell: f32) -> [i32; 3] {
     [c.x as i32, c.y as i32, c.z as i32]
 }
 
-/// Bucket of cell `c`: a spatial hash of the cell's (y, z) row (computed in `i64`,
-/// wrapping, mixed by a Fibonacci multiply so that the masked bits depend on all bits),
-/// plus its x coordinate. Neighbouring cells along x thus land in consecutive buckets,
-/// which the counting sort lays out contiguously: a query reads two neighbours as one
-/// range of memory.
+/// Bucket of cell `c`: a spatial hash of the pair of (y, z) rows the cell's row belongs to
+/// (rows z = 2k and 2k + 1 of one y form pair (y, k); computed in `i64`, wrapping, mixed by
+/// a Fibonacci multiply so that the masked bits depend on all bits), plus `2 x + (z & 1)`.
+/// The cells of a pair thus land in consecutive buckets, x-neighbours two apart with the
+/// other row's cell between them, and the counting sort lays them out contiguously: a
+/// query whose two z-rows form one pair reads its four cells of that y as one range of
+/// memory (three table and position lines per query on average instead of four).
 #[inline(always)]
 fn bucket_of(c: [i32; 3], mask: u64) -> u32 {
-    let h = i64::from(c[1]).wrapping_mul(19_349_663) ^ i64::from(c[2]).wrapping_mul(83_492_791);
+    let pair = c[2] >> 1; // floor(z / 2), also for negative z
+    let h = i64::from(c[1]).wrapping_mul(19_349_663) ^ i64::from(pair).wrapping_mul(83_492_791);
     let h = (h as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 32;
-    (h.wrapping_add(i64::from(c[0]) as u64) & mask) as u32
+    let within = 2 * i64::from(c[0]) + i64::from(c[2] & 1);
+    (h.wrapping_add(within as u64) & mask) as u32
 }
 
 /// Buckets for `n` points: a power of two, twice the points, so that on average a query's
@@ -581,19 +586,25 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         Cells::Box(lo, hi)
     }
 
-    /// The fast path: the cells `lo..=hi` as bucket rows `(first, last)`, one per (y, z)
-    /// row of cells (a row's x-neighbours are consecutive buckets), when no two rows share
-    /// a bucket and no row wraps around the bucket table; `None` otherwise (then
+    /// The fast path: the cells `lo..=hi` as bucket ranges `(first, last)`, one per y and
+    /// pair of z-rows (see [`bucket_of`]), when no two ranges share a bucket and none wraps
+    /// around the bucket table; `None` otherwise (then
     /// [`HashGrid::bucket_runs`] sorts the bucket ids to visit each bucket once).
     #[inline(always)]
     fn bucket_rows(&self, lo: [i32; 3], hi: [i32; 3]) -> Option<([(u32, u32); MAX_ROWS], usize)> {
         let mut rows = [(0u32, 0u32); MAX_ROWS];
-        let extra_x = (hi[0] - lo[0]) as u32;
+        let extra_x = 2 * (hi[0] - lo[0]) as u32;
         let mut m = 0;
-        for z in lo[2]..=hi[2] {
+        // The z-rows lo..=hi, grouped by row pair (see `bucket_of`): each (y, pair) is one
+        // range from the first cell (lowest x and z) to the last (highest x and z). Where
+        // only one row of a pair is needed, the range also covers the other row's cells
+        // between them: extra candidates, never missed or repeated points.
+        let mut z = lo[2];
+        loop {
+            let z_last = if z & 1 == 0 { (z + 1).min(hi[2]) } else { z };
             for y in lo[1]..=hi[1] {
                 let first = bucket_of([lo[0], y, z], self.bucket_mask);
-                let last = first + extra_x;
+                let last = first + extra_x + (z_last - z) as u32;
                 if u64::from(last) > self.bucket_mask {
                     return None;
                 }
@@ -605,6 +616,10 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
                 rows[m] = (first, last);
                 m += 1;
             }
+            if z_last >= hi[2] {
+                break;
+            }
+            z = z_last + 1;
         }
         Some((rows, m))
     }
