@@ -25,10 +25,17 @@
 //! `bench-mesh` (the extra leaf-to-packet lookup and 70 MB more data). 8-lane AVX
 //! packets with leaves of up to 8 were 3 to 13 % slower on `smallvcm-1`.
 //!
+//! Scenes of at most [`FLAT_MAX`] hittable primitives (the SmallVCM boxes) are queried
+//! without the tree: [`super::flat`] tests all their triangles in 8-lane packets, which
+//! costs fewer cycles than traversal when every ray overlaps nearly every box. The tree
+//! is still built (cheap at that size) and [`Bvh::build_tree`] gives one that always
+//! traverses it.
+//!
 //! The build is deterministic: large subtrees are built in parallel with rayon, but each
 //! subtree depends only on its own primitives and the pieces are joined in a fixed
 //! order, so the nodes are identical whatever the thread count.
 
+use super::flat::{Flat, FLAT_MAX};
 use super::{intersect_sphere, intersect_triangle_edges, Aabb, Hit, Ray, Shape};
 use crate::math::Vec3;
 
@@ -128,6 +135,9 @@ pub struct Bvh {
     orig: Vec<u32>,
     bounds: Aabb,
     len: usize,
+    /// Scenes of at most [`FLAT_MAX`] hittable primitives: all of them in SIMD packets,
+    /// tested without the tree (see [`super::flat`]).
+    flat: Option<Flat>,
 }
 
 /// A primitive during the build: its padded bounds and original index.
@@ -664,6 +674,18 @@ impl Bvh {
     /// coordinates (see the type's documentation). Subtrees of 4096 or more primitives
     /// are built in parallel; the result does not depend on the thread count.
     pub fn build(shapes: &[Shape]) -> Bvh {
+        let mut bvh = Bvh::build_tree(shapes);
+        if bvh.orig.len() <= FLAT_MAX {
+            let mut hittable = bvh.orig.clone();
+            hittable.sort_unstable();
+            bvh.flat = Some(Flat::new(shapes, hittable.into_iter()));
+        }
+        bvh
+    }
+
+    /// [`Bvh::build`] without the flat variant for small scenes: queries always traverse
+    /// the tree.
+    pub fn build_tree(shapes: &[Shape]) -> Bvh {
         let len = shapes.len();
         let indexed = &shapes[..len.min(MAX_PRIMS)];
         let mut refs: Vec<PrimRef> = if indexed.len() >= PAR_THRESHOLD {
@@ -710,6 +732,7 @@ impl Bvh {
             orig: refs.iter().map(|r| r.idx).collect(),
             bounds,
             len,
+            flat: None,
         }
     }
 
@@ -720,6 +743,9 @@ impl Bvh {
     /// are hit at exactly the same distance, any one of them may be returned. A NaN
     /// `t_max` finds nothing.
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        if let Some(flat) = &self.flat {
+            return flat.intersect(ray, t_max);
+        }
         if self.nodes.is_empty() {
             return None;
         }
@@ -793,6 +819,9 @@ impl Bvh {
     /// Whether anything is hit along `ray` at a distance `t` in `(0, t_max)` (shadow
     /// rays); stops at the first hit found.
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
+        if let Some(flat) = &self.flat {
+            return flat.occluded(ray, t_max);
+        }
         if self.nodes.is_empty() {
             return false;
         }
@@ -1130,6 +1159,10 @@ mod tests {
             shapes.truncate(n);
             let bvh = Bvh::build(&shapes);
             validate(&bvh, &shapes);
+            // Small scenes are tested flat by default; the tree is checked for them too.
+            assert_eq!(bvh.flat.is_some(), bvh.orig.len() <= FLAT_MAX, "n {n}");
+            let tree = Bvh::build_tree(&shapes);
+            assert!(tree.flat.is_none());
             for k in 0..400 {
                 let ray = random_ray(&mut rng, &shapes);
                 let t_max = if k % 3 == 0 {
@@ -1137,12 +1170,14 @@ mod tests {
                 } else {
                     random_t_max(&mut rng)
                 };
-                check_ray(&bvh, &shapes, &ray, t_max);
-                assert_eq!(
-                    bvh.occluded(&ray, t_max),
-                    brute_occluded(&shapes, &ray, t_max),
-                    "occluded mismatch: n {n} ray {ray:?} t_max {t_max}"
-                );
+                for b in [&bvh, &tree] {
+                    check_ray(b, &shapes, &ray, t_max);
+                    assert_eq!(
+                        b.occluded(&ray, t_max),
+                        brute_occluded(&shapes, &ray, t_max),
+                        "occluded mismatch: n {n} ray {ray:?} t_max {t_max}"
+                    );
+                }
             }
         }
     }

@@ -3,6 +3,7 @@
 //! The BVH over all primitives lives in [`bvh`].
 
 pub mod bvh;
+mod flat;
 
 use crate::math::{Vec2, Vec3};
 
