@@ -65,7 +65,7 @@ const PAD_REL: f32 = 1.0 / (1u32 << 20) as f32;
 /// pbrt's `gamma(3)` with the unit roundoff `2^-24`.
 const GAMMA3: f32 = 3.0 * (f32::EPSILON * 0.5) / (1.0 - 3.0 * (f32::EPSILON * 0.5));
 /// Scale of the far slab distance that keeps the box test conservative under rounding.
-const FAR_SCALE: f32 = 1.0 + 2.0 * GAMMA3;
+pub(super) const FAR_SCALE: f32 = 1.0 + 2.0 * GAMMA3;
 
 /// A flattened BVH node (32 bytes).
 ///
@@ -676,9 +676,12 @@ impl Bvh {
     pub fn build(shapes: &[Shape]) -> Bvh {
         let mut bvh = Bvh::build_tree(shapes);
         if bvh.orig.len() <= FLAT_MAX {
-            let mut hittable = bvh.orig.clone();
-            hittable.sort_unstable();
-            bvh.flat = Some(Flat::new(shapes, hittable.into_iter()));
+            // In leaf order: neighbours share packets, whose bounds then cull more rays.
+            let bounds = |i: u32| {
+                let r = prim_ref(i as usize, &shapes[i as usize]);
+                r.map_or(Aabb::EMPTY, |r| Aabb { min: r.lo, max: r.hi })
+            };
+            bvh.flat = Some(Flat::new(shapes, bvh.orig.iter().copied(), bounds));
         }
         bvh
     }
@@ -819,7 +822,9 @@ impl Bvh {
     /// Whether anything is hit along `ray` at a distance `t` in `(0, t_max)` (shadow
     /// rays); stops at the first hit found.
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        if let Some(flat) = &self.flat {
+        // Bounded segments (connections, finite lights) are culled well by the tree's tight
+        // boxes; unbounded rays overlap nearly every box of a small scene.
+        if let Some(flat) = self.flat.as_ref().filter(|_| t_max == f32::INFINITY) {
             return flat.occluded(ray, t_max);
         }
         if self.nodes.is_empty() {
@@ -1525,5 +1530,103 @@ mod tests {
             "1M triangles: build {build:?}, {} nodes, depth {depth}; {n_rays} rays in {trace:?} ({hits} hits)",
             bvh.nodes.len()
         );
+    }
+}
+
+/// Timing of the flat and tree queries on the SmallVCM boxes (not a test of speed: it only
+/// prints). `cargo test --release --lib flat_vs_tree_timing -- --ignored --nocapture`.
+#[cfg(test)]
+mod timing {
+    use super::*;
+    use crate::math::rng::Rng;
+    use crate::math::sampling::uniform_sphere;
+    use crate::camera::Projection;
+    use crate::scene::{cornell, CameraSettings};
+    use std::time::Instant;
+
+    fn min_time(mut f: impl FnMut() -> u32) -> (f64, u32) {
+        let mut best = f64::INFINITY;
+        let mut sink = 0;
+        for _ in 0..7 {
+            let t = Instant::now();
+            sink = f();
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        (best, sink)
+    }
+
+    #[test]
+    #[ignore]
+    fn flat_vs_tree_timing() {
+        for preset in 0..4 {
+            let cam = CameraSettings {
+                width: 64,
+                height: 64,
+                projection: Projection::Perspective,
+            };
+            let scene = cornell::build(&format!("smallvcm-{preset}"), cam).unwrap();
+            let shapes: Vec<Shape> = scene.primitives.iter().map(|p| p.shape).collect();
+            let (flat, tree) = (Bvh::build(&shapes), Bvh::build_tree(&shapes));
+            let b = tree.bounds();
+            let mut rng = Rng::new(3, 0, 0);
+            // Origins on surfaces (hit points of random rays from inside the box), rays in
+            // random directions, and segments between two such points.
+            let inside = |rng: &mut Rng| {
+                let u = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+                b.min + (b.max - b.min) * (u * 0.9 + 0.05)
+            };
+            let mut points = Vec::new();
+            while points.len() < 100_000 {
+                let ray = Ray::new(inside(&mut rng), uniform_sphere(rng.next_vec2()).0);
+                if let Some(h) = tree.intersect(&ray, f32::INFINITY) {
+                    points.push(ray.at(h.t * 0.9999));
+                }
+            }
+            let rays: Vec<Ray> = points
+                .iter()
+                .map(|&p| Ray::new(p, uniform_sphere(rng.next_vec2()).0))
+                .collect();
+            let segments: Vec<(Ray, f32)> = points
+                .windows(2)
+                .map(|w| {
+                    let d = w[1] - w[0];
+                    let len = d.length();
+                    (Ray::new(w[0], d / len), len * 0.999)
+                })
+                .collect();
+            if let Some(f) = &flat.flat {
+                let (ts, hs) = min_time(|| {
+                    segments.iter().filter(|(r, t)| f.occluded(r, *t)).count() as u32
+                });
+                println!(
+                    "smallvcm-{preset} flat only: segments {:.1} ns ({hs})",
+                    ts * 1e9 / segments.len() as f64
+                );
+            }
+            for (name, bvh) in [("tree", &tree), ("flat", &flat)] {
+                let (tc, hc) = min_time(|| {
+                    rays.iter()
+                        .filter(|r| bvh.intersect(r, f32::INFINITY).is_some())
+                        .count() as u32
+                });
+                let (to, ho) = min_time(|| {
+                    rays.iter()
+                        .filter(|r| bvh.occluded(r, f32::INFINITY))
+                        .count() as u32
+                });
+                let (ts, hs) = min_time(|| {
+                    segments
+                        .iter()
+                        .filter(|(r, t)| bvh.occluded(r, *t))
+                        .count() as u32
+                });
+                println!(
+                    "smallvcm-{preset} {name}: closest {:.1} ns ({hc} hits), unbounded any-hit {:.1} ns ({ho}), segments {:.1} ns ({hs})",
+                    tc * 1e9 / rays.len() as f64,
+                    to * 1e9 / rays.len() as f64,
+                    ts * 1e9 / segments.len() as f64,
+                );
+            }
+        }
     }
 }

@@ -10,7 +10,7 @@
 //! same operation order (no contraction into fused multiply-adds: Rust never contracts),
 //! so distances are bit-identical to the tree's and the scalar test's.
 
-use super::{intersect_sphere, Hit, Ray, Shape};
+use super::{intersect_sphere, Aabb, Hit, Ray, Shape};
 use crate::math::Vec3;
 
 /// Triangles per packet (one AVX register of `f32`).
@@ -34,6 +34,9 @@ struct Packet {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Flat {
     packets: Vec<Packet>,
+    /// Per packet: conservative bounds of its triangles, `[min, max]` per axis, so that a
+    /// ray passing beside them skips the packet.
+    bounds: Vec<[[f32; 2]; 3]>,
     /// The caller's index of each lane's triangle (unused lanes: `u32::MAX`).
     ids: Vec<[u32; LANES]>,
     /// Centre, radius and the caller's index of each sphere.
@@ -41,10 +44,17 @@ pub struct Flat {
 }
 
 impl Flat {
-    /// The shapes `shapes[i]` for every `i` in `hittable` (indices into `shapes`).
-    pub fn new(shapes: &[Shape], hittable: impl Iterator<Item = u32>) -> Flat {
+    /// The shapes `shapes[i]` for every `i` in `hittable` (indices into `shapes`), given in
+    /// a spatially coherent order (the tree's leaf order), so that neighbours share packets;
+    /// `bounds(i)` gives conservative bounds of shape `i`.
+    pub fn new(
+        shapes: &[Shape],
+        hittable: impl Iterator<Item = u32>,
+        bounds: impl Fn(u32) -> Aabb,
+    ) -> Flat {
         let mut flat = Flat {
             packets: Vec::new(),
+            bounds: Vec::new(),
             ids: Vec::new(),
             spheres: Vec::new(),
         };
@@ -59,7 +69,15 @@ impl Flat {
                             e2: [[0.0; LANES]; 3],
                         });
                         flat.ids.push([u32::MAX; LANES]);
+                        flat.bounds.push([[f32::INFINITY, -f32::INFINITY]; 3]);
                         lane = 0;
+                    }
+                    if let Some(pb) = flat.bounds.last_mut() {
+                        let b = bounds(i);
+                        for k in 0..3 {
+                            pb[k][0] = pb[k][0].min(b.min[k]);
+                            pb[k][1] = pb[k][1].max(b.max[k]);
+                        }
                     }
                     let (e1, e2) = (b - a, c - a);
                     let (p, ids) = (flat.packets.last_mut(), flat.ids.last_mut());
@@ -86,7 +104,13 @@ impl Flat {
         // Per lane: the closest distance found so far and whose it is.
         let mut best = [t_max; LANES];
         let mut best_id = [u32::MAX; LANES];
-        for (p, ids) in self.packets.iter().zip(&self.ids) {
+        let inv = (Vec3::ONE / ray.dir).to_array();
+        // Culling by the closest hit so far instead of `t_max` was measured slower (the
+        // horizontal minimum serialises the packets).
+        for ((p, ids), b) in self.packets.iter().zip(&self.ids).zip(&self.bounds) {
+            if !overlaps(b, o, inv, t_max) {
+                continue;
+            }
             let t = p.hits(o, d, &best);
             for i in 0..LANES {
                 // Bit masks rather than `if`, so that the update stays a vector blend.
@@ -95,8 +119,8 @@ impl Flat {
                 best_id[i] = ids[i] & closer | best_id[i] & !closer;
             }
         }
-        let mut closest = t_max;
         let mut prim = u32::MAX;
+        let mut closest = t_max;
         for i in 0..LANES {
             if best[i] < closest {
                 closest = best[i];
@@ -117,7 +141,11 @@ impl Flat {
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
         let (o, d) = (ray.origin.to_array(), ray.dir.to_array());
         let limit = [t_max; LANES];
-        for p in &self.packets {
+        let inv = (Vec3::ONE / ray.dir).to_array();
+        for (p, b) in self.packets.iter().zip(&self.bounds) {
+            if !overlaps(b, o, inv, t_max) {
+                continue;
+            }
             let t = p.hits(o, d, &limit);
             let mut any = false;
             for &ti in &t {
@@ -131,6 +159,23 @@ impl Flat {
             .iter()
             .any(|&(c, r, _)| intersect_sphere(ray, c, r, t_max).is_some())
     }
+}
+
+/// Whether the ray `o + t d` (`inv = 1 / d`) may meet box `b` for some `t` in
+/// `[0, t_max]`: the tree's slab test (NaN from a ray in a slab plane ignored, the far
+/// distance scaled up so that rounding never rejects a box the ray touches).
+#[inline(always)]
+fn overlaps(b: &[[f32; 2]; 3], o: [f32; 3], inv: [f32; 3], t_max: f32) -> bool {
+    let mut t0 = 0.0f32;
+    let mut t1 = t_max * super::bvh::FAR_SCALE;
+    for a in 0..3 {
+        let near = inv[a].is_sign_negative() as usize;
+        let tn = (b[a][near] - o[a]) * inv[a];
+        let tf = (b[a][1 - near] - o[a]) * inv[a] * super::bvh::FAR_SCALE;
+        t0 = if tn > t0 { tn } else { t0 };
+        t1 = if tf < t1 { tf } else { t1 };
+    }
+    t0 <= t1
 }
 
 impl Packet {
