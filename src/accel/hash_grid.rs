@@ -35,6 +35,18 @@ use crate::math::Vec3;
 
 /// Builds with at least this many points compute cell hashes in parallel.
 const PAR_THRESHOLD: usize = 1 << 13;
+/// Partitions of the build's radix pass: at most this many, ...
+const MAX_PARTITIONS: usize = 1 << 10;
+/// ... of at least this many buckets each (a partition's bucket table, 16 KB, stays in L1).
+const MIN_PARTITION_BUCKETS: usize = 1 << 12;
+/// Partitions sorted per rayon task in the build's second pass.
+const PARTS_PER_TASK: usize = 16;
+
+/// Partitions for a table of `buckets` (a power of two): a power of two dividing it.
+fn partitions(buckets: usize) -> usize {
+    (buckets / MIN_PARTITION_BUCKETS).clamp(1, MAX_PARTITIONS)
+}
+
 /// Minimum number of points per rayon task when hashing in parallel.
 const PAR_MIN_LEN: usize = 1 << 12;
 /// Most candidate cells per axis handled by a query's fast path (3 x 3 x 3 cells).
@@ -95,8 +107,10 @@ pub struct HashGrid<T = IndexedPoint> {
     /// `positions[i]` is `entries[i].position()`: the distance tests read this dense
     /// array (12 bytes a point) and touch a full entry only for points within the radius.
     positions: Vec<Vec3>,
-    /// Scratch space of the build: the bucket of every input point.
+    /// Scratch space of the build: the bucket of every input point, ...
     ids: Vec<u32>,
+    /// ... and (bucket, entry, position) of the stored points grouped by partition.
+    scratch: Vec<(u32, T, Vec3)>,
 }
 
 /// Integer cell coordinates of `p`: `floor(p * inv_cell)` (`inv_cell` = 1 / cell side),
@@ -425,107 +439,143 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         }
         let ids = &self.ids;
 
-        // Counting sort. Each task owns a range of buckets and scans the input in order:
-        // the result is the same for any number of tasks. Count bucket b into
-        // starts[b + 1] and prefix-sum, so that starts[b] is where bucket b begins; then
-        // scatter in original-index order (stable) using starts[b] itself as bucket b's
-        // cursor, which leaves it at bucket b's end, i.e. the next bucket's start: one
-        // shift restores the starts.
+        // Radix partitioning, then a counting sort per partition, both stable (points in
+        // global index order), so the result is that of a serial counting sort for any
+        // thread count. A direct counting sort scatters every point to a random slot of
+        // the ~60 MB output (a cache miss per write on the machines we measure); here the
+        // first pass streams into one sequential run per partition, and each partition's
+        // output (a few hundred points) and bucket table (a few thousand buckets) stay in
+        // cache while it is sorted.
+        let parts = partitions(buckets);
+        let shift = (buckets / parts).trailing_zeros();
         let tasks = if n >= PAR_THRESHOLD {
             rayon::current_num_threads().clamp(1, 64)
         } else {
             1
         };
-        let per_task = buckets.div_ceil(tasks);
-        reserve_huge(&mut self.starts, buckets + 1);
-        self.starts.resize(buckets + 1, 0);
-        self.starts[1..]
-            .par_chunks_mut(per_task)
-            .enumerate()
-            .for_each(|(k, counts)| {
-                let lo = k * per_task;
-                let hi = lo + counts.len();
-                for &b in ids {
-                    let b = b as usize;
-                    if b >= lo && b < hi {
-                        counts[b - lo] += 1;
+        // Each task takes a contiguous range of the points (by global index).
+        let per_task = n.div_ceil(tasks);
+        // Histogram per (task, partition).
+        let mut hist: Vec<Vec<u32>> = ids
+            .par_chunks(per_task)
+            .map(|range| {
+                let mut h = vec![0u32; parts];
+                for &b in range {
+                    if b != u32::MAX {
+                        h[(b >> shift) as usize] += 1;
                     }
                 }
-            });
-        // Prefix sums: each task's part, then the parts' offsets (integers: the same sums
-        // as a serial scan).
-        let totals: Vec<u32> = self.starts[1..]
-            .par_chunks_mut(per_task)
-            .map(|part| {
-                let mut acc = 0u32;
-                for x in part {
-                    acc += *x;
-                    *x = acc;
-                }
-                acc
+                h
             })
             .collect();
-        let mut offset = 0u32;
-        let offsets: Vec<u32> = totals
-            .iter()
-            .map(|&t| {
-                let o = offset;
-                offset += t;
-                o
-            })
-            .collect();
-        self.starts[1..]
-            .par_chunks_mut(per_task)
-            .zip(offsets)
-            .for_each(|(part, o)| {
-                if o != 0 {
-                    for x in part {
-                        *x += o;
+        // Exclusive offsets, partition-major then task: stable across tasks.
+        let mut part_start = vec![0u32; parts + 1];
+        let mut acc = 0u32;
+        for p in 0..parts {
+            part_start[p] = acc;
+            for h in hist.iter_mut() {
+                let c = h[p];
+                h[p] = acc;
+                acc += c;
+            }
+        }
+        part_start[parts] = acc;
+        let stored = acc as usize;
+        // Pass 1: every stored point's bucket, converted entry and position, grouped by
+        // partition (the input is read in order; each (task, partition) run is written in
+        // order).
+        self.scratch.clear();
+        self.scratch.reserve(stored);
+        let (first, convert) = (&first, &convert);
+        {
+            /// An output array, written by several tasks at disjoint slots.
+            struct Out<U>(*mut std::mem::MaybeUninit<U>);
+            // SAFETY: tasks write disjoint slots (the offsets give every (task, partition)
+            // pair its own run).
+            unsafe impl<U> Send for Out<U> {}
+            unsafe impl<U> Sync for Out<U> {}
+            let out = Out(self.scratch.spare_capacity_mut().as_mut_ptr());
+            let out = &out;
+            hist.par_iter_mut().enumerate().for_each(|(t, cursor)| {
+                let (lo, hi) = (t * per_task, ((t + 1) * per_task).min(n));
+                // The chunks overlapping the task's range of global indices.
+                for (c, &base) in chunks.iter().zip(first) {
+                    let c = c.as_ref();
+                    let (a, b) = (base as usize, base as usize + c.len());
+                    if b <= lo || a >= hi {
+                        continue;
                     }
-                }
-            });
-        let stored = self.starts[buckets] as usize;
-        reserve_huge(&mut self.entries, stored);
-        reserve_huge(&mut self.positions, stored);
-        /// An output array, written by several tasks at disjoint slots.
-        struct Out<U>(*mut std::mem::MaybeUninit<U>);
-        // SAFETY: tasks write disjoint slots (each owns a range of buckets, and the prefix
-        // sums give every bucket its own slots).
-        unsafe impl<U> Send for Out<U> {}
-        unsafe impl<U> Sync for Out<U> {}
-        let out = Out(self.entries.spare_capacity_mut().as_mut_ptr());
-        let out_pos = Out(self.positions.spare_capacity_mut().as_mut_ptr());
-        let (out, out_pos, first, convert) = (&out, &out_pos, &first, &convert);
-        self.starts[..buckets]
-            .par_chunks_mut(per_task)
-            .enumerate()
-            .for_each(|(k, cursor)| {
-                let lo = k * per_task;
-                let hi = lo + cursor.len();
-                let mut ids = ids.iter();
-                for (chunk, &base) in chunks.iter().zip(first) {
-                    for (i, (point, &b)) in chunk.as_ref().iter().zip(ids.by_ref()).enumerate() {
-                        let b = b as usize;
-                        if b >= lo && b < hi {
-                            let slot = cursor[b - lo] as usize;
-                            // SAFETY: slot < stored, and only this task writes bucket b's
-                            // slots.
-                            unsafe {
-                                (*out.0.add(slot)).write(convert(point, base + i as u32));
-                                (*out_pos.0.add(slot)).write(point.position());
-                            }
-                            cursor[b - lo] += 1;
+                    let from = lo.max(a);
+                    for (g, point) in (from..hi.min(b)).zip(&c[from - a..]) {
+                        let bucket = ids[g];
+                        if bucket != u32::MAX {
+                            let slot = &mut cursor[(bucket >> shift) as usize];
+                            let item = (bucket, convert(point, g as u32), point.position());
+                            // SAFETY: *slot < stored, and only this task writes its runs.
+                            unsafe { (*out.0.add(*slot as usize)).write(item) };
+                            *slot += 1;
                         }
                     }
                 }
             });
+            // SAFETY: pass 1 wrote every slot 0..stored exactly once.
+            unsafe { self.scratch.set_len(stored) };
+        }
+        // Pass 2: per partition, a counting sort of its points into its own slots, and its
+        // buckets' starts.
+        reserve_huge(&mut self.starts, buckets + 1);
+        self.starts.resize(buckets + 1, 0);
+        reserve_huge(&mut self.entries, stored);
+        reserve_huge(&mut self.positions, stored);
+        {
+            struct Out<U>(*mut std::mem::MaybeUninit<U>);
+            // SAFETY: each partition writes only its own slots (part_start[p] ..
+            // part_start[p + 1]).
+            unsafe impl<U> Send for Out<U> {}
+            unsafe impl<U> Sync for Out<U> {}
+            let out = Out(self.entries.spare_capacity_mut().as_mut_ptr());
+            let out_pos = Out(self.positions.spare_capacity_mut().as_mut_ptr());
+            let (out, out_pos, scratch) = (&out, &out_pos, &self.scratch);
+            let part_start = &part_start;
+            let per_part = buckets / parts;
+            self.starts[..buckets]
+                .par_chunks_mut(per_part)
+                .with_min_len(PARTS_PER_TASK)
+                .enumerate()
+                .for_each_init(Vec::new, |cursor: &mut Vec<u32>, (p, starts)| {
+                    let lo = part_start[p];
+                    let items = &scratch[lo as usize..part_start[p + 1] as usize];
+                    let first_bucket = (p * per_part) as u32;
+                    // Counts, then exclusive prefix sums from the partition's start.
+                    starts.fill(0);
+                    for &(b, _, _) in items {
+                        starts[(b - first_bucket) as usize] += 1;
+                    }
+                    let mut acc = lo;
+                    for x in starts.iter_mut() {
+                        let c = *x;
+                        *x = acc;
+                        acc += c;
+                    }
+                    cursor.clear();
+                    cursor.extend_from_slice(starts);
+                    for &(b, entry, position) in items {
+                        let c = &mut cursor[(b - first_bucket) as usize];
+                        // SAFETY: *c lies in this partition's slots, each written once.
+                        unsafe {
+                            (*out.0.add(*c as usize)).write(entry);
+                            (*out_pos.0.add(*c as usize)).write(position);
+                        }
+                        *c += 1;
+                    }
+                });
+        }
+        self.starts[buckets] = stored as u32;
         // SAFETY: the counting sort wrote every slot 0..stored of both arrays exactly once.
         unsafe {
             self.entries.set_len(stored);
             self.positions.set_len(stored);
         }
-        self.starts.copy_within(0..buckets, 1);
-        self.starts[0] = 0;
         self.radius_sq = radius_sq;
         self.reach = reach_for(radius, radius_sq);
         self.inv_cell = inv_cell;
@@ -544,6 +594,7 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             entries: Vec::new(),
             positions: Vec::new(),
             ids: Vec::new(),
+            scratch: Vec::new(),
         }
     }
 
@@ -1378,5 +1429,58 @@ mod tests {
                 assert_eq!(a, b);
             }
         }
+    }
+}
+
+/// Timing of the grid build on a light pass's worth of points (prints only).
+/// `cargo test --release --lib grid_build_timing -- --ignored --nocapture`.
+#[cfg(test)]
+mod timing {
+    use super::*;
+    use crate::math::rng::Rng;
+
+    #[derive(Clone, Copy)]
+    #[allow(dead_code)]
+    struct Input {
+        p: Vec3,
+        payload: [f32; 12],
+    }
+
+    impl GridPoint for Input {
+        fn position(&self) -> Vec3 {
+            self.p
+        }
+    }
+
+    #[test]
+    #[ignore]
+    fn grid_build_timing() {
+        // 600 k points on the five walls of a unit box, in 1024 chunks (as the light pass).
+        let mut rng = Rng::new(9, 0, 0);
+        let chunks: Vec<Vec<Input>> = (0..1024)
+            .map(|_| {
+                (0..586)
+                    .map(|_| {
+                        let (u, v) = (rng.next_f32(), rng.next_f32());
+                        let p = match rng.next_u32() % 5 {
+                            0 => Vec3::new(u, v, 0.0),
+                            1 => Vec3::new(u, v, 1.0),
+                            2 => Vec3::new(0.0, u, v),
+                            3 => Vec3::new(1.0, u, v),
+                            _ => Vec3::new(u, 1.0, v),
+                        };
+                        Input { p, payload: [u; 12] }
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut grid: HashGrid<Input> = HashGrid::default();
+        let mut best = f64::INFINITY;
+        for _ in 0..9 {
+            let t = std::time::Instant::now();
+            grid.rebuild_from(&chunks, 0.003, |p: &Input, _| *p);
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        println!("grid build: {:.1} ms for {} points", best * 1e3, grid.len());
     }
 }
