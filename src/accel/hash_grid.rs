@@ -109,8 +109,8 @@ pub struct HashGrid<T = IndexedPoint> {
     positions: Vec<Vec3>,
     /// Scratch space of the build: the bucket of every input point, ...
     ids: Vec<u32>,
-    /// ... and (bucket, entry, position) of the stored points grouped by partition.
-    scratch: Vec<(u32, T, Vec3)>,
+    /// ... and the bucket of every stored point while the arrays are grouped by partition.
+    keys: Vec<u32>,
 }
 
 /// Integer cell coordinates of `p`: `floor(p * inv_cell)` (`inv_cell` = 1 / cell side),
@@ -481,11 +481,13 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         }
         part_start[parts] = acc;
         let stored = acc as usize;
-        // Pass 1: every stored point's bucket, converted entry and position, grouped by
-        // partition (the input is read in order; each (task, partition) run is written in
-        // order).
-        self.scratch.clear();
-        self.scratch.reserve(stored);
+        // Pass 1: every stored point's entry, position and bucket, written to its
+        // partition's part of the output arrays (the input is read in order; each
+        // (task, partition) run is written in order).
+        reserve_huge(&mut self.entries, stored);
+        reserve_huge(&mut self.positions, stored);
+        self.keys.clear();
+        self.keys.reserve(stored);
         let (first, convert) = (&first, &convert);
         {
             /// An output array, written by several tasks at disjoint slots.
@@ -494,8 +496,10 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             // pair its own run).
             unsafe impl<U> Send for Out<U> {}
             unsafe impl<U> Sync for Out<U> {}
-            let out = Out(self.scratch.spare_capacity_mut().as_mut_ptr());
-            let out = &out;
+            let out = Out(self.entries.spare_capacity_mut().as_mut_ptr());
+            let out_pos = Out(self.positions.spare_capacity_mut().as_mut_ptr());
+            let out_key = Out(self.keys.spare_capacity_mut().as_mut_ptr());
+            let (out, out_pos, out_key) = (&out, &out_pos, &out_key);
             hist.par_iter_mut().enumerate().for_each(|(t, cursor)| {
                 let (lo, hi) = (t * per_task, ((t + 1) * per_task).min(n));
                 // The chunks overlapping the task's range of global indices.
@@ -510,72 +514,77 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
                         let bucket = ids[g];
                         if bucket != u32::MAX {
                             let slot = &mut cursor[(bucket >> shift) as usize];
-                            let item = (bucket, convert(point, g as u32), point.position());
-                            // SAFETY: *slot < stored, and only this task writes its runs.
-                            unsafe { (*out.0.add(*slot as usize)).write(item) };
+                            let k = *slot as usize;
+                            // SAFETY: k < stored, and only this task writes its runs.
+                            unsafe {
+                                (*out.0.add(k)).write(convert(point, g as u32));
+                                (*out_pos.0.add(k)).write(point.position());
+                                (*out_key.0.add(k)).write(bucket);
+                            }
                             *slot += 1;
                         }
                     }
                 }
             });
-            // SAFETY: pass 1 wrote every slot 0..stored exactly once.
-            unsafe { self.scratch.set_len(stored) };
+            // SAFETY: pass 1 wrote every slot 0..stored of the three arrays exactly once.
+            unsafe {
+                self.entries.set_len(stored);
+                self.positions.set_len(stored);
+                self.keys.set_len(stored);
+            }
         }
-        // Pass 2: per partition, a counting sort of its points into its own slots, and its
-        // buckets' starts.
+        // Pass 2: per partition, a stable counting sort of its part of the arrays (through
+        // a small copy, in cache), and its buckets' starts.
         reserve_huge(&mut self.starts, buckets + 1);
         self.starts.resize(buckets + 1, 0);
-        reserve_huge(&mut self.entries, stored);
-        reserve_huge(&mut self.positions, stored);
         {
-            struct Out<U>(*mut std::mem::MaybeUninit<U>);
-            // SAFETY: each partition writes only its own slots (part_start[p] ..
-            // part_start[p + 1]).
-            unsafe impl<U> Send for Out<U> {}
-            unsafe impl<U> Sync for Out<U> {}
-            let out = Out(self.entries.spare_capacity_mut().as_mut_ptr());
-            let out_pos = Out(self.positions.spare_capacity_mut().as_mut_ptr());
-            let (out, out_pos, scratch) = (&out, &out_pos, &self.scratch);
-            let part_start = &part_start;
             let per_part = buckets / parts;
-            self.starts[..buckets]
-                .par_chunks_mut(per_part)
+            let bounds = &part_start;
+            let keys = &self.keys;
+            // Each partition's slice of the starts, entries and positions, side by side.
+            let mut pieces = Vec::with_capacity(parts);
+            let (mut entries, mut positions) = (&mut self.entries[..], &mut self.positions[..]);
+            for (p, starts) in self.starts[..buckets].chunks_mut(per_part).enumerate() {
+                let len = (bounds[p + 1] - bounds[p]) as usize;
+                let (e, e_rest) = std::mem::take(&mut entries).split_at_mut(len);
+                let (q, q_rest) = std::mem::take(&mut positions).split_at_mut(len);
+                (entries, positions) = (e_rest, q_rest);
+                pieces.push((p, starts, e, q));
+            }
+            pieces
+                .into_par_iter()
                 .with_min_len(PARTS_PER_TASK)
-                .enumerate()
-                .for_each_init(Vec::new, |cursor: &mut Vec<u32>, (p, starts)| {
-                    let lo = part_start[p];
-                    let items = &scratch[lo as usize..part_start[p + 1] as usize];
-                    let first_bucket = (p * per_part) as u32;
-                    // Counts, then exclusive prefix sums from the partition's start.
-                    starts.fill(0);
-                    for &(b, _, _) in items {
-                        starts[(b - first_bucket) as usize] += 1;
-                    }
-                    let mut acc = lo;
-                    for x in starts.iter_mut() {
-                        let c = *x;
-                        *x = acc;
-                        acc += c;
-                    }
-                    cursor.clear();
-                    cursor.extend_from_slice(starts);
-                    for &(b, entry, position) in items {
-                        let c = &mut cursor[(b - first_bucket) as usize];
-                        // SAFETY: *c lies in this partition's slots, each written once.
-                        unsafe {
-                            (*out.0.add(*c as usize)).write(entry);
-                            (*out_pos.0.add(*c as usize)).write(position);
+                .for_each_init(
+                    || (Vec::new(), Vec::new()),
+                    |(cursor, copy): &mut (Vec<u32>, Vec<(T, Vec3)>), (p, starts, e, q)| {
+                        let lo = bounds[p];
+                        let part_keys = &keys[lo as usize..bounds[p + 1] as usize];
+                        let first_bucket = (p * per_part) as u32;
+                        // Counts, then exclusive prefix sums from the partition's start.
+                        starts.fill(0);
+                        for &b in part_keys {
+                            starts[(b - first_bucket) as usize] += 1;
                         }
-                        *c += 1;
-                    }
-                });
+                        let mut acc = lo;
+                        for x in starts.iter_mut() {
+                            let c = *x;
+                            *x = acc;
+                            acc += c;
+                        }
+                        cursor.clear();
+                        cursor.extend(starts.iter().map(|&x| x - lo));
+                        copy.clear();
+                        copy.extend(e.iter().copied().zip(q.iter().copied()));
+                        for (&b, &(entry, position)) in part_keys.iter().zip(copy.iter()) {
+                            let c = &mut cursor[(b - first_bucket) as usize];
+                            e[*c as usize] = entry;
+                            q[*c as usize] = position;
+                            *c += 1;
+                        }
+                    },
+                );
         }
         self.starts[buckets] = stored as u32;
-        // SAFETY: the counting sort wrote every slot 0..stored of both arrays exactly once.
-        unsafe {
-            self.entries.set_len(stored);
-            self.positions.set_len(stored);
-        }
         self.radius_sq = radius_sq;
         self.reach = reach_for(radius, radius_sq);
         self.inv_cell = inv_cell;
@@ -594,7 +603,7 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             entries: Vec::new(),
             positions: Vec::new(),
             ids: Vec::new(),
-            scratch: Vec::new(),
+            keys: Vec::new(),
         }
     }
 

@@ -74,9 +74,9 @@ impl Flat {
                     }
                     if let Some(pb) = flat.bounds.last_mut() {
                         let b = bounds(i);
-                        for k in 0..3 {
-                            pb[k][0] = pb[k][0].min(b.min[k]);
-                            pb[k][1] = pb[k][1].max(b.max[k]);
+                        for (k, axis) in pb.iter_mut().enumerate() {
+                            axis[0] = axis[0].min(b.min[k]);
+                            axis[1] = axis[1].max(b.max[k]);
                         }
                     }
                     let (e1, e2) = (b - a, c - a);
@@ -206,8 +206,7 @@ impl Packet {
             // Non-short-circuiting `&` keeps the lane loop branch-free.
             let ok = (det != 0.0)
                 & (det.abs() < f32::INFINITY)
-                & (0.0 <= u)
-                & (u <= 1.0)
+                & (0.0..=1.0).contains(&u)
                 & !((v < 0.0) | (u + v > 1.0))
                 & (t > 0.0)
                 & (t < t_max[i]);

@@ -111,13 +111,13 @@ impl AsRef<[MergeInput]> for LightChunk<'_> {
 
 /// Memory per stored light vertex of the two-stage variant: the vertex with its BSDF (for
 /// connections), the merge input the light pass writes, and the grid's sorted record,
-/// position copy and build key.
+/// position copy and two build keys (the bucket by input index, then by partition slot).
 pub fn bytes_per_stored_vertex() -> usize {
     std::mem::size_of::<LightVertex>()
         + std::mem::size_of::<MergeInput>()
         + std::mem::size_of::<MergeRecord>()
         + std::mem::size_of::<Vec3>()
-        + std::mem::size_of::<u32>()
+        + 2 * std::mem::size_of::<u32>()
 }
 
 /// A light vertex's [`MergeRecord`] with its position, as the light pass writes it for
