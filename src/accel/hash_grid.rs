@@ -266,10 +266,22 @@ fn prefetch_range<T>(items: &[T], a: usize, b: usize, max_lines: usize) {
     if a >= b {
         return;
     }
-    let start = items.as_ptr().wrapping_add(a).cast::<u8>();
-    let bytes = (b - a) * std::mem::size_of::<T>();
-    for line in 0..bytes.div_ceil(64).min(max_lines) {
-        prefetch(start.wrapping_add(line * 64));
+    prefetch_lines(items.as_ptr().wrapping_add(a), b - a, max_lines);
+}
+
+/// Prefetches the first `max_lines` cache lines holding `count` items from `p`, counting
+/// the partial lines at both ends (an item may straddle two lines).
+#[inline(always)]
+fn prefetch_lines<T>(p: *const T, count: usize, max_lines: usize) {
+    let start = p as usize;
+    let bytes = count * std::mem::size_of::<T>();
+    if bytes == 0 {
+        return;
+    }
+    let first = start & !63;
+    let lines = (((start + bytes - 1) & !63) - first) / 64 + 1;
+    for line in 0..lines.min(max_lines) {
+        prefetch(p.cast::<u8>().wrapping_add(first + line * 64 - start));
     }
 }
 
@@ -819,7 +831,8 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         for &(a, b) in &s.spans[..s.len as usize] {
             for (k, p) in self.positions[a as usize..b as usize].iter().enumerate() {
                 if (*p - s.q).length_squared() <= s.r2 {
-                    prefetch(self.entries.as_ptr().wrapping_add(a as usize + k));
+                    // Both lines of an entry that straddles two.
+                    prefetch_lines(self.entries.as_ptr().wrapping_add(a as usize + k), 1, 2);
                 }
             }
         }
