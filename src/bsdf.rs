@@ -214,8 +214,8 @@ impl Microfacet {
         };
         let cos = 1.0 / (1.0 + tan2).sqrt();
         let sin = (1.0 - cos * cos).max(0.0).sqrt();
-        let phi = 2.0 * PI * u.y;
-        Vec3::new(sin * phi.cos(), sin * phi.sin(), cos)
+        let (sin_phi, cos_phi) = crate::math::sampling::sin_cos_turns(u.y);
+        Vec3::new(sin * cos_phi, sin * sin_phi, cos)
     }
 
     /// Index ratio n_generated / n_fixed for a dielectric pair, fixed direction `fix`.
@@ -687,6 +687,14 @@ pub struct BsdfEval {
     pub continuation_rev: f32,
 }
 
+/// The sums of the non-delta lobes while [`Bsdf::eval_non_delta`] adds them up.
+#[derive(Clone, Copy, Debug, Default)]
+struct Lobes {
+    f: Rgb,
+    pdf_fwd_w: f32,
+    pdf_rev_w: f32,
+}
+
 /// A sampled direction.
 #[derive(Clone, Copy, Debug)]
 pub struct BsdfSample {
@@ -912,13 +920,10 @@ impl<'m> Bsdf<'m> {
         if ng.is_some() && !self.material.transmits() && !(cos_g(self.local_fix, ng) > 0.0) {
             return None; // one-sided lobes seen from the geometric back side
         }
-        let mut e = BsdfEval {
-            f: Rgb::ZERO,
-            cos_gen: cos_g(gen, ng).abs(),
-            pdf_fwd_w: 0.0,
-            pdf_rev_w: 0.0,
-            continuation_rev: self.continuation,
-        };
+        // The sums live in a local accumulator, the result is assembled once at the end:
+        // building the returned value field by field in memory made its copy-out miss
+        // store forwarding (a third of this function's time, measured).
+        let mut e = Lobes::default();
         // The BSDF seen from the generated direction, for the reverse pdfs.
         let rev = if self.material.direction_dependent() {
             DirTerms::new(self.material, &self.tint, gen.z)
@@ -929,7 +934,6 @@ impl<'m> Bsdf<'m> {
                 continuation: self.continuation,
             }
         };
-        e.continuation_rev = rev.continuation;
         // Diffuse and Phong reflect on the front side only.
         if !(self.local_fix.z < EPS_COSINE || gen.z < EPS_COSINE) {
             if self.probs.diffuse != 0.0 {
@@ -940,7 +944,11 @@ impl<'m> Bsdf<'m> {
             }
         }
         if self.material.rough.is_some() {
-            self.eval_glossy(gen, &rev, &mut e);
+            if let Some(g) = self.eval_glossy(gen, &rev) {
+                e.pdf_fwd_w += g.pdf_fwd_w;
+                e.pdf_rev_w += g.pdf_rev_w;
+                e.f += g.f;
+            }
         }
         if e.f == Rgb::ZERO {
             return None;
@@ -948,7 +956,13 @@ impl<'m> Bsdf<'m> {
         if ng.is_some() {
             e.f *= factor;
         }
-        Some(e)
+        Some(BsdfEval {
+            f: e.f,
+            cos_gen: cos_g(gen, ng).abs(),
+            pdf_fwd_w: e.pdf_fwd_w,
+            pdf_rev_w: e.pdf_rev_w,
+            continuation_rev: rev.continuation,
+        })
     }
 
     /// Forward (`reverse = false`) or reverse solid-angle pdf of the non-delta lobes.
@@ -1088,7 +1102,7 @@ impl<'m> Bsdf<'m> {
     /// Adds the Lambertian lobe's value and pdfs for local direction `gen` (both
     /// directions on the front side); `rev`: the terms of the BSDF seen from `gen`.
     #[inline]
-    fn eval_diffuse(&self, gen: Vec3, rev: &DirTerms, e: &mut BsdfEval) {
+    fn eval_diffuse(&self, gen: Vec3, rev: &DirTerms, e: &mut Lobes) {
         let fix = self.local_fix;
         e.pdf_fwd_w += self.probs.diffuse * gen.z * INV_PI;
         e.pdf_rev_w += rev.probs.diffuse * fix.z * INV_PI;
@@ -1097,7 +1111,7 @@ impl<'m> Bsdf<'m> {
 
     /// Adds the Phong lobe's value and pdfs, as [`Bsdf::eval_diffuse`].
     #[inline]
-    fn eval_phong(&self, gen: Vec3, rev: &DirTerms, e: &mut BsdfEval) {
+    fn eval_phong(&self, gen: Vec3, rev: &DirTerms, e: &mut Lobes) {
         let n = self.material.phong_exponent;
         let cos_r = reflect_local(self.local_fix).dot(gen);
         if cos_r <= EPS_PHONG {
@@ -1112,26 +1126,27 @@ impl<'m> Bsdf<'m> {
         e.f += self.material.phong * self.tint.specular * ((n + 2.0) * 0.5 * INV_PI * cn);
     }
 
-    /// Adds the microfacet lobe for local direction `gen`, any sides; `rev` as for
-    /// [`Bsdf::eval_diffuse`]. Not inlined: its two microfacet evaluations would weigh on
-    /// the diffuse and Phong path of [`Bsdf::eval_non_delta`].
+    /// The microfacet lobe's value and weighted pdfs for local direction `gen`, any sides
+    /// (`None` when zero); `rev` as for [`Bsdf::eval_diffuse`]. Not inlined: its two
+    /// microfacet evaluations would weigh on the diffuse and Phong path of
+    /// [`Bsdf::eval_non_delta`].
     #[inline(never)]
-    fn eval_glossy(&self, gen: Vec3, rev: &DirTerms, e: &mut BsdfEval) {
+    fn eval_glossy(&self, gen: Vec3, rev: &DirTerms) -> Option<Lobes> {
         if self.probs.glossy == 0.0 && rev.probs.glossy == 0.0 {
-            return;
+            return None;
         }
-        let Some(mf) = self.material.microfacet(&self.tint) else {
-            return;
-        };
+        let mf = self.material.microfacet(&self.tint)?;
         let fix = self.local_fix;
         let (f, pdf_fwd) = mf.eval(fix, gen, self.transport);
         if f == Rgb::ZERO {
-            return;
+            return None;
         }
         let (_, pdf_rev) = mf.eval(gen, fix, self.transport);
-        e.pdf_fwd_w += self.probs.glossy * pdf_fwd;
-        e.pdf_rev_w += rev.probs.glossy * pdf_rev;
-        e.f += f;
+        Some(Lobes {
+            f,
+            pdf_fwd_w: self.probs.glossy * pdf_fwd,
+            pdf_rev_w: rev.probs.glossy * pdf_rev,
+        })
     }
 }
 

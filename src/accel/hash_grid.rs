@@ -53,6 +53,9 @@ const PAR_MIN_LEN: usize = 1 << 12;
 const MAX_CELLS_PER_AXIS: i64 = 3;
 /// Size of the fixed bucket-id array of the fast path.
 const MAX_FAST_CELLS: usize = 27;
+/// Most points within the radius that [`HashGrid::prefetch_hits`] records for
+/// [`HashGrid::finish`] (a search with more scans its ranges again).
+const MAX_HITS: usize = 16;
 /// Most bucket ranges a query reads on the fast path (3 values of y times at most 2 pairs of
 /// z-rows; 9 leaves room).
 const MAX_ROWS: usize = 9;
@@ -188,6 +191,11 @@ pub struct Search {
     spans: [(u32, u32); MAX_FAST_CELLS],
     len: u8,
     stage: Stage,
+    /// With `stage == Hits`: the entries within the radius, in the order of the scan, ...
+    hits: [u32; MAX_HITS],
+    n_hits: u8,
+    /// ... and the number of candidates the scan examined.
+    examined: u32,
 }
 
 /// What a [`Search`]'s spans hold.
@@ -195,6 +203,8 @@ pub struct Search {
 enum Stage {
     Buckets,
     Ranges,
+    /// The ranges were scanned: `hits` lists what is within the radius.
+    Hits,
 }
 
 impl Default for Search {
@@ -206,6 +216,9 @@ impl Default for Search {
             spans: [(0, 0); MAX_FAST_CELLS],
             len: 0,
             stage: Stage::Ranges,
+            hits: [0; MAX_HITS],
+            n_hits: 0,
+            examined: 0,
         }
     }
 }
@@ -258,6 +271,13 @@ fn advise_huge_pages(p: *mut u8, bytes: usize) {
     }
     #[cfg(not(target_os = "linux"))]
     let _ = (p, bytes, HUGE);
+}
+
+/// Prefetches the first `max_lines` cache lines of `items` (for callers outside the grid
+/// that know what they will read soon).
+#[inline(always)]
+pub(crate) fn prefetch_slice<T>(items: &[T], max_lines: usize) {
+    prefetch_range(items, 0, items.len(), max_lines);
 }
 
 /// Prefetches the cache lines of `items[a..b]`, at most `max_lines` of them.
@@ -772,6 +792,9 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             spans: [(0, 0); MAX_FAST_CELLS],
             len: 0,
             stage: Stage::Ranges,
+            hits: [0; MAX_HITS],
+            n_hits: 0,
+            examined: 0,
         };
         match self.candidate_cells(q) {
             Cells::Nothing => {}
@@ -821,20 +844,35 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         }
     }
 
-    /// Optional stage 3 (after [`HashGrid::resolve`]): tests the candidates' positions and
-    /// starts loading the entries within the radius.
+    /// Optional stage 3 (after [`HashGrid::resolve`]): tests the candidates' positions,
+    /// starts loading the entries within the radius and notes them (up to [`MAX_HITS`]),
+    /// so that [`HashGrid::finish`] reads only those instead of testing every candidate
+    /// again.
     #[inline]
-    pub fn prefetch_hits(&self, s: &Search) {
+    pub fn prefetch_hits(&self, s: &mut Search) {
         if s.stage != Stage::Ranges {
             return;
         }
+        let mut n = 0usize;
+        let mut examined = 0u32;
         for &(a, b) in &s.spans[..s.len as usize] {
             for (k, p) in self.positions[a as usize..b as usize].iter().enumerate() {
                 if (*p - s.q).length_squared() <= s.r2 {
+                    let i = a as usize + k;
                     // Both lines of an entry that straddles two.
-                    prefetch_lines(self.entries.as_ptr().wrapping_add(a as usize + k), 1, 2);
+                    prefetch_lines(self.entries.as_ptr().wrapping_add(i), 1, 2);
+                    if n < MAX_HITS {
+                        s.hits[n] = i as u32;
+                    }
+                    n += 1;
                 }
             }
+            examined += b - a;
+        }
+        if n <= MAX_HITS {
+            s.n_hits = n as u8;
+            s.examined = examined;
+            s.stage = Stage::Hits;
         }
     }
 
@@ -842,6 +880,12 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
     /// [`HashGrid::query_within`] does; returns the number of candidates examined.
     #[inline]
     pub fn finish(&self, s: &mut Search, mut f: impl FnMut(&T)) -> usize {
+        if s.stage == Stage::Hits {
+            for &i in &s.hits[..s.n_hits as usize] {
+                f(&self.entries[i as usize]);
+            }
+            return s.examined as usize;
+        }
         self.resolve_quietly(s);
         let mut examined = 0;
         for &(a, b) in &s.spans[..s.len as usize] {
@@ -935,7 +979,7 @@ mod tests {
             let r = self.grid.radius();
             let mut s = self.grid.plan(q, r);
             self.grid.resolve(&mut s);
-            self.grid.prefetch_hits(&s);
+            self.grid.prefetch_hits(&mut s);
             let examined_staged = self.grid.finish(&mut s, |e| staged.push(e.index as usize));
             assert_eq!(got, staged, "staged search differs at q={q:?}");
             assert_eq!(examined, examined_staged);
@@ -1267,6 +1311,30 @@ mod tests {
     }
 
     #[test]
+    fn staged_search_with_more_hits_than_it_notes() {
+        // Queries within the radius of 0..=3 * MAX_HITS points: the staged search notes at
+        // most MAX_HITS of them in `prefetch_hits` and scans again beyond; both ways it
+        // must find exactly the brute-force set, in the plain query's order.
+        let mut rng = Rng::new(21, 0, 0);
+        let r = 0.1f32;
+        for count in [0, 1, MAX_HITS - 1, MAX_HITS, MAX_HITS + 1, 3 * MAX_HITS] {
+            let centre = Vec3::new(0.5, 0.5, 0.5);
+            let mut points: Vec<Vec3> = (0..count)
+                .map(|_| centre + (rng.next_vec3() - Vec3::splat(0.5)) * (r * 0.5))
+                .collect();
+            // Points just outside the radius, examined but never returned.
+            points.extend((0..40).map(|k| centre + Vec3::new(r * 1.5 + k as f32 * 1e-3, 0.0, 0.0)));
+            let grid = HashGrid::build(&points, r);
+            let checker = Checker::new(&grid, &points);
+            assert_eq!(checker.check(centre), count, "count {count}");
+            let mut s = grid.plan(centre, r);
+            grid.resolve(&mut s);
+            grid.prefetch_hits(&mut s);
+            assert_eq!(s.stage == Stage::Hits, count <= MAX_HITS, "count {count}");
+        }
+    }
+
+    #[test]
     fn collisions_are_deduplicated() {
         let mut rng = Rng::new(6, 0, 0);
         let points: Vec<Vec3> = (0..200).map(|_| rng.next_vec3()).collect();
@@ -1491,7 +1559,10 @@ mod timing {
                             3 => Vec3::new(1.0, u, v),
                             _ => Vec3::new(u, 1.0, v),
                         };
-                        Input { p, payload: [u; 12] }
+                        Input {
+                            p,
+                            payload: [u; 12],
+                        }
                     })
                     .collect()
             })

@@ -679,7 +679,10 @@ impl Bvh {
             // In leaf order: neighbours share packets, whose bounds then cull more rays.
             let bounds = |i: u32| {
                 let r = prim_ref(i as usize, &shapes[i as usize]);
-                r.map_or(Aabb::EMPTY, |r| Aabb { min: r.lo, max: r.hi })
+                r.map_or(Aabb::EMPTY, |r| Aabb {
+                    min: r.lo,
+                    max: r.hi,
+                })
             };
             bvh.flat = Some(Flat::new(shapes, bvh.orig.iter().copied(), bounds));
         }
@@ -1538,9 +1541,9 @@ mod tests {
 #[cfg(test)]
 mod timing {
     use super::*;
+    use crate::camera::Projection;
     use crate::math::rng::Rng;
     use crate::math::sampling::uniform_sphere;
-    use crate::camera::Projection;
     use crate::scene::{cornell, CameraSettings};
     use std::time::Instant;
 
@@ -1595,9 +1598,8 @@ mod timing {
                 })
                 .collect();
             if let Some(f) = &flat.flat {
-                let (ts, hs) = min_time(|| {
-                    segments.iter().filter(|(r, t)| f.occluded(r, *t)).count() as u32
-                });
+                let (ts, hs) =
+                    min_time(|| segments.iter().filter(|(r, t)| f.occluded(r, *t)).count() as u32);
                 println!(
                     "smallvcm-{preset} flat only: segments {:.1} ns ({hs})",
                     ts * 1e9 / segments.len() as f64
@@ -1615,10 +1617,7 @@ mod timing {
                         .count() as u32
                 });
                 let (ts, hs) = min_time(|| {
-                    segments
-                        .iter()
-                        .filter(|(r, t)| bvh.occluded(r, *t))
-                        .count() as u32
+                    segments.iter().filter(|(r, t)| bvh.occluded(r, *t)).count() as u32
                 });
                 println!(
                     "smallvcm-{preset} {name}: closest {:.1} ns ({hc} hits), unbounded any-hit {:.1} ns ({ho}), segments {:.1} ns ({hs})",

@@ -12,7 +12,7 @@
 
 use rayon::prelude::*;
 
-use crate::accel::hash_grid::{GridPoint, HashGrid, Search};
+use crate::accel::hash_grid::{prefetch_slice, GridPoint, HashGrid, Search};
 use crate::bsdf::{Bsdf, Transport};
 use crate::camera::Camera;
 use crate::math::rng::Rng;
@@ -451,6 +451,13 @@ impl<'s> VcmRenderer<'s> {
                     for (x, px) in row.iter_mut().enumerate() {
                         let index = (y * w + x) as u32;
                         let p = (index % it.n_light) as usize;
+                        // The next pixel's light sub-path, read by its connections: loading
+                        // while this pixel's path is traced (the vertices are 152 bytes
+                        // apart and far from the last ones read).
+                        if it.techniques.connection {
+                            let next = ((index + 1) % it.n_light) as usize;
+                            prefetch_slice(light.path(next), LIGHT_PATH_PREFETCH_LINES);
+                        }
                         *px = trace_camera_path(
                             it,
                             light.path(p),
@@ -532,7 +539,7 @@ impl MergeSource<'_, '_> {
 
     /// See [`HashGrid::prefetch_hits`].
     #[inline]
-    fn prefetch_hits(&self, s: &Search) {
+    fn prefetch_hits(&self, s: &mut Search) {
         match self {
             MergeSource::Full(grid, _) => grid.prefetch_hits(s),
             MergeSource::Compact(grid) => grid.prefetch_hits(s),
@@ -592,6 +599,10 @@ impl LightVertex<'_> {
 /// Number of light sub-paths traced by one parallel task (fixed, so the output order does
 /// not depend on the thread count).
 const LIGHT_CHUNK: u32 = 256;
+
+/// Most cache lines of a light sub-path prefetched ahead of the camera sub-path that
+/// connects to it (ten vertices of 152 bytes span 24 lines; most paths are far shorter).
+const LIGHT_PATH_PREFETCH_LINES: usize = 12;
 
 /// Stage 1: traces all light sub-paths [tech. rep. 2.3].
 pub fn trace_light_paths<'s, O: Observer>(it: &Iteration<'s>, obs: &O) -> LightPass<'s> {
@@ -900,13 +911,16 @@ fn scatter(
         rnd.z = (1.0 - pd) + rnd.z * pd;
         selection = pd;
     }
-    let Some(s) = bsdf.sample(rnd) else {
-        return (false, false);
-    };
+    // Russian roulette before sampling (its probability does not depend on the sampled
+    // direction), so that a walk that stops draws no direction. The random numbers are
+    // drawn in the same order either way: the same paths as sampling first.
     let cont = bsdf.continuation_prob();
     if rng.next_f32() > cont {
         return (false, false);
     }
+    let Some(s) = bsdf.sample(rnd) else {
+        return (false, false);
+    };
     let pdf_fwd_w = s.pdf_fwd_w / selection * cont;
     let pdf_rev_w = s.pdf_rev_w / selection * s.continuation_rev;
     if s.lobe.is_delta() {
@@ -1230,7 +1244,7 @@ pub fn run_merges<O: Observer>(
             .checked_sub(TABLE_AHEAD)
             .filter(|&k| k < n)
         {
-            source.prefetch_hits(&ring[k % RING]);
+            source.prefetch_hits(&mut ring[k % RING]);
         }
         if let Some(l) = i.checked_sub(TABLE_AHEAD).filter(|&l| l < n) {
             let q = &queue[l];
