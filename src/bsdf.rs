@@ -772,6 +772,7 @@ impl<'m> Bsdf<'m> {
     /// The BSDF at a surface point described by `geo` (normals and texture coordinates;
     /// the material's textures are evaluated here), reached along `ray_dir`. `None` when
     /// the direction grazes the surface (geometric or shading normal).
+    #[inline(always)]
     pub fn at(
         material: &'m Material,
         ray_dir: Vec3,
@@ -912,6 +913,7 @@ impl<'m> Bsdf<'m> {
     /// All non-delta lobes for local direction `gen` (shared by `evaluate` and `sample`,
     /// so that pdfs agree bit for bit whichever way they are computed: MIS needs that);
     /// `ng`: [`Bsdf::local_ng`].
+    #[inline(always)]
     fn eval_non_delta(&self, gen: Vec3, ng: Option<Vec3>) -> Option<BsdfEval> {
         if gen.z * self.local_fix.z < 0.0 && !self.material.rough_transmits() {
             return None;

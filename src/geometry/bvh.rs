@@ -578,7 +578,7 @@ impl RayPre {
     #[inline(always)]
     fn new(ray: &Ray) -> RayPre {
         // 1 / +-0 = +-inf: the sign of zero picks which slab plane is "near".
-        let inv = Vec3::ONE / ray.dir;
+        let inv = super::reciprocal(ray.dir);
         RayPre {
             origin: ray.origin.to_array(),
             inv_dir: inv.to_array(),

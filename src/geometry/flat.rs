@@ -104,7 +104,7 @@ impl Flat {
         // Per lane: the closest distance found so far and whose it is.
         let mut best = [t_max; LANES];
         let mut best_id = [u32::MAX; LANES];
-        let inv = (Vec3::ONE / ray.dir).to_array();
+        let inv = super::reciprocal(ray.dir).to_array();
         // Culling by the closest hit so far instead of `t_max` was measured slower (the
         // horizontal minimum serialises the packets).
         for ((p, ids), b) in self.packets.iter().zip(&self.ids).zip(&self.bounds) {
@@ -141,7 +141,7 @@ impl Flat {
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
         let (o, d) = (ray.origin.to_array(), ray.dir.to_array());
         let limit = [t_max; LANES];
-        let inv = (Vec3::ONE / ray.dir).to_array();
+        let inv = super::reciprocal(ray.dir).to_array();
         for (p, b) in self.packets.iter().zip(&self.bounds) {
             if !overlaps(b, o, inv, t_max) {
                 continue;

@@ -26,6 +26,13 @@ impl Ray {
     }
 }
 
+/// `1 / d` per component, in one 4-wide division instead of three scalar ones (the same
+/// IEEE quotients; the unused fourth lane divides by zero, harmlessly).
+#[inline(always)]
+pub(crate) fn reciprocal(d: Vec3) -> Vec3 {
+    Vec3::from(glam::Vec3A::ONE / glam::Vec3A::from(d))
+}
+
 /// An axis-aligned bounding box.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Aabb {
