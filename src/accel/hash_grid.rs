@@ -683,8 +683,12 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
     /// around the bucket table; `None` otherwise (then
     /// [`HashGrid::bucket_runs`] sorts the bucket ids to visit each bucket once).
     #[inline(always)]
-    fn bucket_rows(&self, lo: [i32; 3], hi: [i32; 3]) -> Option<([(u32, u32); MAX_ROWS], usize)> {
-        let mut rows = [(0u32, 0u32); MAX_ROWS];
+    fn bucket_rows(
+        &self,
+        lo: [i32; 3],
+        hi: [i32; 3],
+        rows: &mut [(u32, u32); MAX_FAST_CELLS],
+    ) -> Option<usize> {
         let extra_x = 2 * (hi[0] - lo[0]) as u32;
         let mut m = 0;
         // The z-rows lo..=hi, grouped by row pair (see `bucket_of`): each (y, pair) is one
@@ -705,6 +709,9 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
                         return None;
                     }
                 }
+                if m == MAX_ROWS {
+                    return None;
+                }
                 rows[m] = (first, last);
                 m += 1;
             }
@@ -713,13 +720,17 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             }
             z = z_last + 1;
         }
-        Some((rows, m))
+        Some(m)
     }
 
     /// The buckets of the cells `lo..=hi` as runs of consecutive bucket ids `(first, last)`,
     /// each bucket in exactly one run.
-    fn bucket_runs(&self, lo: [i32; 3], hi: [i32; 3]) -> ([(u32, u32); MAX_FAST_CELLS], usize) {
-        let mut runs = [(0u32, 0u32); MAX_FAST_CELLS];
+    fn bucket_runs(
+        &self,
+        lo: [i32; 3],
+        hi: [i32; 3],
+        runs: &mut [(u32, u32); MAX_FAST_CELLS],
+    ) -> usize {
         let mut ids = [0u32; MAX_FAST_CELLS];
         let mut n = 0;
         for z in lo[2]..=hi[2] {
@@ -745,7 +756,7 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             runs[m] = (first, last);
             m += 1;
         }
-        (runs, m)
+        m
     }
 
     /// Calls `f(point)` exactly once for every stored point within `r` of `q` (<= r^2,
@@ -754,7 +765,8 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
     /// by row of candidate cells, each row in sorted order). Returns the number of
     /// candidates examined. Does not allocate.
     pub fn query_within(&self, q: Vec3, r: f32, f: impl FnMut(&T)) -> usize {
-        let mut s = self.plan_quietly(q, r);
+        let mut s = Search::default();
+        self.plan_quietly(q, r, &mut s);
         self.finish(&mut s, f)
     }
 
@@ -766,7 +778,16 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
     /// [`HashGrid::finish`].
     #[inline]
     pub fn plan(&self, q: Vec3, r: f32) -> Search {
-        let s = self.plan_quietly(q, r);
+        let mut s = Search::default();
+        self.plan_into(q, r, &mut s);
+        s
+    }
+
+    /// [`HashGrid::plan`] into an existing search (whatever it held before), which saves
+    /// building and copying a fresh one (a few hundred bytes) per query.
+    #[inline]
+    pub fn plan_into(&self, q: Vec3, r: f32, s: &mut Search) {
+        self.plan_quietly(q, r, s);
         if s.stage == Stage::Buckets {
             for &(first, last) in &s.spans[..s.len as usize] {
                 prefetch(self.starts.as_ptr().wrapping_add(first as usize));
@@ -775,27 +796,22 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
                 }
             }
         }
-        s
     }
 
-    /// [`HashGrid::plan`] without the prefetches.
+    /// [`HashGrid::plan_into`] without the prefetches. Only `spans[..len]` are meaningful
+    /// afterwards; the rest keeps whatever it held.
     #[inline(always)]
-    fn plan_quietly(&self, q: Vec3, r: f32) -> Search {
-        let r2 = if r >= self.radius {
+    fn plan_quietly(&self, q: Vec3, r: f32, s: &mut Search) {
+        s.q = q;
+        s.r2 = if r >= self.radius {
             self.radius_sq
         } else {
             r * r
         };
-        let mut s = Search {
-            q,
-            r2,
-            spans: [(0, 0); MAX_FAST_CELLS],
-            len: 0,
-            stage: Stage::Ranges,
-            hits: [0; MAX_HITS],
-            n_hits: 0,
-            examined: 0,
-        };
+        s.len = 0;
+        s.stage = Stage::Ranges;
+        s.n_hits = 0;
+        s.examined = 0;
         match self.candidate_cells(q) {
             Cells::Nothing => {}
             Cells::Everything => {
@@ -804,20 +820,13 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             }
             Cells::Box(lo, hi) => {
                 s.stage = Stage::Buckets;
-                match self.bucket_rows(lo, hi) {
-                    Some((rows, m)) => {
-                        s.spans[..m].copy_from_slice(&rows[..m]);
-                        s.len = m as u8;
-                    }
-                    None => {
-                        let (runs, m) = self.bucket_runs(lo, hi);
-                        s.spans = runs;
-                        s.len = m as u8;
-                    }
-                }
+                let m = match self.bucket_rows(lo, hi, &mut s.spans) {
+                    Some(m) => m,
+                    None => self.bucket_runs(lo, hi, &mut s.spans),
+                };
+                s.len = m as u8;
             }
         }
-        s
     }
 
     /// Stage 2: looks the buckets up in the table (loaded by now if [`HashGrid::plan`] ran
@@ -983,6 +992,25 @@ mod tests {
             let examined_staged = self.grid.finish(&mut s, |e| staged.push(e.index as usize));
             assert_eq!(got, staged, "staged search differs at q={q:?}");
             assert_eq!(examined, examined_staged);
+            // A search planned into one that held another (finished) search finds the
+            // same.
+            let mut reused = self.grid.plan(q + Vec3::splat(r * 3.0), r);
+            self.grid.resolve(&mut reused);
+            self.grid.prefetch_hits(&mut reused);
+            self.grid.finish(&mut reused, |_| {});
+            self.grid.plan_into(q, r, &mut reused);
+            self.grid.resolve(&mut reused);
+            self.grid.prefetch_hits(&mut reused);
+            staged.clear();
+            assert_eq!(
+                self.grid
+                    .finish(&mut reused, |e| staged.push(e.index as usize)),
+                examined
+            );
+            assert_eq!(
+                got, staged,
+                "search planned into a used one differs at q={q:?}"
+            );
             // Skipping the optional stages changes nothing either.
             let mut s = self.grid.plan(q, r);
             staged.clear();

@@ -528,6 +528,15 @@ impl MergeSource<'_, '_> {
         }
     }
 
+    /// See [`HashGrid::plan_into`].
+    #[inline]
+    fn plan_into(&self, q: Vec3, r: f32, s: &mut Search) {
+        match self {
+            MergeSource::Full(grid, _) => grid.plan_into(q, r, s),
+            MergeSource::Compact(grid) => grid.plan_into(q, r, s),
+        }
+    }
+
     /// See [`HashGrid::resolve`].
     #[inline]
     fn resolve(&self, s: &mut Search) {
@@ -1232,7 +1241,7 @@ pub fn run_merges<O: Observer>(
     let n = queue.len();
     for i in 0..n + TABLE_AHEAD {
         if let Some(q) = queue.get(i) {
-            ring[i % RING] = source.plan(q.position, q.radius);
+            source.plan_into(q.position, q.radius, &mut ring[i % RING]);
         }
         if let Some(j) = (i + POINTS_AHEAD)
             .checked_sub(TABLE_AHEAD)
