@@ -571,10 +571,18 @@ struct DirTerms {
 impl DirTerms {
     /// The terms for a fixed direction with local cosine `cos` (signed), the reflectances
     /// multiplied by `tint`.
+    #[inline(always)]
     fn new(material: &Material, tint: &Tint, cos: f32) -> DirTerms {
         if !material.direction_dependent() {
             return DirTerms::fixed(material, tint);
         }
+        DirTerms::dependent(material, tint, cos)
+    }
+
+    /// [`DirTerms::new`] for a material whose terms depend on the direction (kept out of
+    /// line: the common plain materials take the short [`DirTerms::fixed`]).
+    #[inline(never)]
+    fn dependent(material: &Material, tint: &Tint, cos: f32) -> DirTerms {
         let fresnel = fresnel_fix(material, cos);
         let refracts = material.ior.is_some() || material.thin_ior.is_some();
         let diffuse = material.diffuse * tint.diffuse;
@@ -641,6 +649,7 @@ impl DirTerms {
     /// [`DirTerms::new`] for a material whose terms do not depend on the direction (no
     /// index of refraction, no microfacet part: F = 1, coat 1, no glossy or refracted
     /// albedo): the same sums without their zero terms, so the same bits.
+    #[inline(always)]
     fn fixed(material: &Material, tint: &Tint) -> DirTerms {
         let diffuse = material.diffuse * tint.diffuse;
         let phong = material.phong * tint.specular;
