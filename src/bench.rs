@@ -62,32 +62,40 @@ fn pool(n: usize) -> Result<rayon::ThreadPool> {
         .map_err(|e| Error::usage(format!("cannot start {n} threads: {e}")))
 }
 
-/// Median wall time of three runs of `iterations` iterations after one warm-up.
+/// Median wall times of three runs of `iterations` iterations after one warm-up, on
+/// `threads` threads and (when `threads > 1`) on one thread. The runs of the two thread
+/// counts alternate, so that a machine whose speed drifts (shared hosts do) slows both
+/// alike instead of biasing their ratio, the 1 -> N speed-up.
 fn median_seconds(
     scene: &Scene,
     algorithm: Algorithm,
     settings: &Settings,
     iterations: u64,
     threads: usize,
-) -> Result<f64> {
-    let pool = pool(threads)?;
-    pool.install(|| render(scene, algorithm, settings, Budget::Iterations(1), false));
-    let mut t: Vec<f64> = (0..3)
-        .map(|_| {
-            pool.install(|| {
-                render(
-                    scene,
-                    algorithm,
-                    settings,
-                    Budget::Iterations(iterations),
-                    false,
-                )
-            })
+) -> Result<(f64, Option<f64>)> {
+    let all = pool(threads)?;
+    let one = if threads > 1 { Some(pool(1)?) } else { None };
+    let run = |pool: &rayon::ThreadPool, budget| {
+        pool.install(|| render(scene, algorithm, settings, budget, false))
             .seconds
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    Ok(t[1])
+    };
+    run(&all, Budget::Iterations(1));
+    if let Some(one) = &one {
+        run(one, Budget::Iterations(1));
+    }
+    let (mut t_all, mut t_one) = (Vec::new(), Vec::new());
+    for _ in 0..3 {
+        t_all.push(run(&all, Budget::Iterations(iterations)));
+        if let Some(one) = &one {
+            t_one.push(run(one, Budget::Iterations(iterations)));
+        }
+    }
+    let median = |mut t: Vec<f64>| {
+        t.sort_by(f64::total_cmp);
+        t.get(1).copied()
+    };
+    let all_s = median(t_all).unwrap_or(f64::NAN);
+    Ok((all_s, median(t_one)))
 }
 
 pub fn run(a: &BenchArgs) -> Result<()> {
@@ -111,7 +119,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let build_s = t0.elapsed().as_secs_f64();
     let settings = Settings::default();
 
-    let all = median_seconds(&scene, algorithm, &settings, iterations, threads)?;
+    let (all, one) = median_seconds(&scene, algorithm, &settings, iterations, threads)?;
     let its = iterations as f64 / all;
     println!("scene {} -", scene.name);
     println!("algorithm {} -", algorithm.name());
@@ -176,8 +184,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             std::mem::size_of::<crate::transport::photon::CompactVertex>()
         );
     }
-    if threads > 1 {
-        let one = median_seconds(&scene, algorithm, &settings, iterations, 1)?;
+    if let Some(one) = one {
         println!("speedup_1_to_{} {:.3} x", threads, one / all);
     }
     if let Some(p) = peak_rss() {
