@@ -831,3 +831,67 @@ fn radius_mode_and_memory_efficient_options() {
     assert!(dir.join("x.pfm").is_file());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn bench_prints_every_figure() {
+    // `weld bench` prints one `name value unit` line per figure of issue 6, with
+    // plausible values, and writes no file.
+    let dir = TempDir::new("bench");
+    let args = [
+        "bench",
+        "smallvcm-1",
+        "-a",
+        "vcm",
+        "-i",
+        "1",
+        "-r",
+        "24x16",
+        "--threads",
+        "2",
+    ];
+    let out = weld(&dir.0, &args);
+    assert!(out.status.success(), "{}", describe(&args, &out));
+    let stdout = text(&out.stdout);
+    let value = |name: &str| -> f64 {
+        let line = stdout
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(name))
+            .unwrap_or_else(|| panic!("no {name} line in:\n{stdout}"));
+        let fields: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(fields.len(), 3, "not `name value unit`: {line}");
+        fields[1]
+            .parse()
+            .unwrap_or_else(|_| panic!("not a number: {line}"))
+    };
+    for name in [
+        "iterations_per_second",
+        "camera_paths_per_second",
+        "light_paths_per_second",
+        "closest_hit_rays_per_second",
+        "shadow_rays_per_second",
+        "light_vertices_stored_per_second",
+        "merge_candidates_examined_per_second",
+        "merge_candidates_accepted_per_second",
+        "bytes_per_stored_light_vertex",
+        "speedup_1_to_2",
+        "peak_resident_memory",
+    ] {
+        let v = value(name);
+        assert!(v.is_finite() && v > 0.0, "{name} = {v}");
+    }
+    // One camera and one light sub-path per pixel and iteration.
+    let ratio = value("camera_paths_per_second") / value("iterations_per_second");
+    assert!(
+        (ratio - 24.0 * 16.0).abs() < 1.0,
+        "camera paths per iteration {ratio}"
+    );
+    assert!(
+        value("merge_candidates_accepted_per_second")
+            <= value("merge_candidates_examined_per_second")
+    );
+    assert!(
+        entries(&dir.0).is_empty(),
+        "bench wrote {:?}",
+        entries(&dir.0)
+    );
+}
