@@ -689,6 +689,20 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         hi: [i32; 3],
         rows: &mut [(u32, u32); MAX_FAST_CELLS],
     ) -> Option<usize> {
+        if hi[0] - lo[0] == 1 && hi[1] - lo[1] == 1 && hi[2] - lo[2] == 1 {
+            return self.bucket_rows_2x2x2(lo, rows);
+        }
+        self.bucket_rows_general(lo, hi, rows)
+    }
+
+    /// [`HashGrid::bucket_rows`] for any box of up to 3 x 3 x 3 cells.
+    #[inline(always)]
+    fn bucket_rows_general(
+        &self,
+        lo: [i32; 3],
+        hi: [i32; 3],
+        rows: &mut [(u32, u32); MAX_FAST_CELLS],
+    ) -> Option<usize> {
         let extra_x = 2 * (hi[0] - lo[0]) as u32;
         let mut m = 0;
         // The z-rows lo..=hi, grouped by row pair (see `bucket_of`): each (y, pair) is one
@@ -721,6 +735,47 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             z = z_last + 1;
         }
         Some(m)
+    }
+
+    /// [`HashGrid::bucket_rows`] for the usual query, two cells along every axis, without
+    /// its loops: the same ranges in the same order (z-row pairs ascending, then y), from
+    /// straight-line code whose only data-dependent choice (whether the two z-rows form one
+    /// pair) selects values instead of branching.
+    #[inline(always)]
+    fn bucket_rows_2x2x2(
+        &self,
+        lo: [i32; 3],
+        rows: &mut [(u32, u32); MAX_FAST_CELLS],
+    ) -> Option<usize> {
+        let [x, y, z] = lo;
+        // z even: rows z and z + 1 are one pair, read as one range of 2 x-cells times 2
+        // rows per y (last = first + 3). z odd: row z ends its pair and row z + 1 starts
+        // the next, each a range of 2 x-cells with the other row's cell between (last =
+        // first + 2), per y.
+        let odd = (z & 1) as u32;
+        let r0 = bucket_of([x, y, z], self.bucket_mask);
+        let r1 = bucket_of([x, y + 1, z], self.bucket_mask);
+        let r2 = bucket_of([x, y, z + 1], self.bucket_mask);
+        let r3 = bucket_of([x, y + 1, z + 1], self.bucket_mask);
+        let first = [r0, r1, r2, r3];
+        let width = 3 - odd;
+        let ranges: [(u32, u32); 4] = std::array::from_fn(|i| (first[i], first[i] + width));
+        // Non-short-circuiting `&` and `|`: flags, not branches.
+        let overlap = |a: (u32, u32), b: (u32, u32)| (a.0 <= b.1) & (b.0 <= a.1);
+        let odd_bad = overlap(ranges[0], ranges[2])
+            | overlap(ranges[0], ranges[3])
+            | overlap(ranges[1], ranges[2])
+            | overlap(ranges[1], ranges[3])
+            | overlap(ranges[2], ranges[3]);
+        let bad = overlap(ranges[0], ranges[1]) | (odd_bad & (odd == 1));
+        // The last bucket read (for z even the ranges 2 and 3 are not used).
+        let used_last = ranges[2].1.max(ranges[3].1) & 0u32.wrapping_sub(odd);
+        let worst = ranges[0].1.max(ranges[1].1).max(used_last);
+        if bad | (u64::from(worst) > self.bucket_mask) {
+            return None;
+        }
+        rows[..4].copy_from_slice(&ranges);
+        Some(2 + 2 * odd as usize)
     }
 
     /// The buckets of the cells `lo..=hi` as runs of consecutive bucket ids `(first, last)`,
@@ -1336,6 +1391,42 @@ mod tests {
             hits += checker.check(q);
         }
         assert!(hits > 0);
+    }
+
+    #[test]
+    fn straight_line_rows_equal_the_general_loop() {
+        // Every parity of the lowest cell, negative and saturated coordinates, and bucket
+        // tables small enough that ranges overlap or run off the end of the table (both
+        // must give up, so that the sorted runs are used instead).
+        let mut rng = Rng::new(11, 0, 0);
+        let mut given_up = [0usize; 2];
+        for buckets in [1usize << 2, 1 << 3, 1 << 5, 1 << 10, 1 << 20] {
+            let grid = HashGrid::build_with_buckets(&[Vec3::ZERO], 0.5, buckets);
+            for k in 0..4000 {
+                let lo = if k < 8 {
+                    [
+                        i32::MAX - 1 - (k & 1),
+                        i32::MIN + (k >> 1 & 1),
+                        -(k >> 2 & 1),
+                    ]
+                } else {
+                    std::array::from_fn(|_| (rng.next_f32() * 64.0) as i32 - 32)
+                };
+                let hi = lo.map(|c| c + 1);
+                let mut fast = [(7, 7); MAX_FAST_CELLS];
+                let mut general = [(7, 7); MAX_FAST_CELLS];
+                let a = grid.bucket_rows_2x2x2(lo, &mut fast);
+                let b = grid.bucket_rows_general(lo, hi, &mut general);
+                assert_eq!(a, b, "lo {lo:?}, {buckets} buckets");
+                match a {
+                    Some(m) => assert_eq!(fast[..m], general[..m], "lo {lo:?}"),
+                    None => given_up[usize::from(buckets > 64)] += 1,
+                }
+            }
+        }
+        // The small tables exercised the giving up; the large ones hardly ever give up.
+        assert!(given_up[0] > 1000, "{given_up:?}");
+        assert!(given_up[1] < 100, "{given_up:?}");
     }
 
     #[test]

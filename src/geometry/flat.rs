@@ -30,13 +30,176 @@ struct Packet {
     e2: [[f32; LANES]; 3],
 }
 
+/// Bounds of up to [`LANES`] packets, one lane per packet, `[min, max]` per axis. Unused
+/// lanes are empty (`+inf` minimum, `-inf` maximum): no ray meets them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(32))]
+struct PacketBounds {
+    lo: [[f32; LANES]; 3],
+    hi: [[f32; LANES]; 3],
+}
+
+impl PacketBounds {
+    const EMPTY: PacketBounds = PacketBounds {
+        lo: [[f32::INFINITY; LANES]; 3],
+        hi: [[f32::NEG_INFINITY; LANES]; 3],
+    };
+
+    /// Bit `j` set if the ray `o + t d` (`inv = 1 / d`) may meet box `j` for some `t` in
+    /// `[0, t_max]`: per lane the tree's slab test (NaN from a ray in a slab plane ignored,
+    /// the far distance scaled up so that rounding never rejects a box the ray touches).
+    #[inline(always)]
+    fn overlapping(&self, o: [f32; 3], inv: [f32; 3], t_max: f32) -> u32 {
+        let mut t0 = [0.0f32; LANES];
+        let mut t1 = [t_max * super::bvh::FAR_SCALE; LANES];
+        for a in 0..3 {
+            // The near and far planes depend only on the ray's direction.
+            let (near, far) = if inv[a].is_sign_negative() {
+                (&self.hi[a], &self.lo[a])
+            } else {
+                (&self.lo[a], &self.hi[a])
+            };
+            let tn = lanes::scaled_distance(near, o[a], inv[a], 1.0);
+            let tf = lanes::scaled_distance(far, o[a], inv[a], super::bvh::FAR_SCALE);
+            t0 = lanes::larger(tn, t0);
+            t1 = lanes::smaller(tf, t1);
+        }
+        lanes::le_mask(t0, t1)
+    }
+}
+
+/// Operations on [`LANES`] floats at once: AVX instructions where the build has them, the
+/// same results from scalar code elsewhere.
+mod lanes {
+    use super::LANES;
+
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    use std::arch::x86_64::{__m256, _mm256_cmp_ps, _mm256_max_ps, _mm256_min_ps};
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    use std::arch::x86_64::{_mm256_movemask_ps, _CMP_EQ_OQ, _CMP_LE_OQ};
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    use std::arch::x86_64::{_mm256_mul_ps, _mm256_set1_ps, _mm256_sub_ps};
+
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    #[inline(always)]
+    fn v(a: [f32; LANES]) -> __m256 {
+        // SAFETY: both are 32 bytes of plain floats; every bit pattern is valid in either.
+        unsafe { std::mem::transmute::<[f32; LANES], __m256>(a) }
+    }
+
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    #[inline(always)]
+    fn a(v: __m256) -> [f32; LANES] {
+        // SAFETY: as in `v`.
+        unsafe { std::mem::transmute::<__m256, [f32; LANES]>(v) }
+    }
+
+    /// Per lane `(p - o) * inv * scale`, rounded in that order (`scale == 1` exactly:
+    /// no multiplication).
+    #[inline(always)]
+    pub fn scaled_distance(p: &[f32; LANES], o: f32, inv: f32, scale: f32) -> [f32; LANES] {
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+        {
+            // SAFETY: the build enables AVX (the `cfg` above).
+            unsafe {
+                let t = _mm256_mul_ps(_mm256_sub_ps(v(*p), _mm256_set1_ps(o)), _mm256_set1_ps(inv));
+                if scale == 1.0 {
+                    a(t)
+                } else {
+                    a(_mm256_mul_ps(t, _mm256_set1_ps(scale)))
+                }
+            }
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+        {
+            std::array::from_fn(|j| {
+                let t = (p[j] - o) * inv;
+                if scale == 1.0 {
+                    t
+                } else {
+                    t * scale
+                }
+            })
+        }
+    }
+
+    /// Per lane `if x > y { x } else { y }` (`y` where either is NaN).
+    #[inline(always)]
+    pub fn larger(x: [f32; LANES], y: [f32; LANES]) -> [f32; LANES] {
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+        {
+            // maxps returns its second operand unless the first is greater.
+            // SAFETY: the build enables AVX (the `cfg` above).
+            a(unsafe { _mm256_max_ps(v(x), v(y)) })
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+        {
+            std::array::from_fn(|j| if x[j] > y[j] { x[j] } else { y[j] })
+        }
+    }
+
+    /// Per lane `if x < y { x } else { y }` (`y` where either is NaN).
+    #[inline(always)]
+    pub fn smaller(x: [f32; LANES], y: [f32; LANES]) -> [f32; LANES] {
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+        {
+            // SAFETY: the build enables AVX (the `cfg` above).
+            a(unsafe { _mm256_min_ps(v(x), v(y)) })
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+        {
+            std::array::from_fn(|j| if x[j] < y[j] { x[j] } else { y[j] })
+        }
+    }
+
+    /// Bit `j` set where `x[j] <= y[j]` (clear where either is NaN).
+    #[inline(always)]
+    pub fn le_mask(x: [f32; LANES], y: [f32; LANES]) -> u32 {
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+        {
+            // SAFETY: the build enables AVX (the `cfg` above).
+            unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(v(x), v(y))) as u32 }
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+        {
+            (0..LANES).fold(0, |m, j| m | u32::from(x[j] <= y[j]) << j)
+        }
+    }
+
+    /// Bit `j` set where `x[j] == y`.
+    #[inline(always)]
+    pub fn eq_mask(x: [f32; LANES], y: f32) -> u32 {
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+        {
+            // SAFETY: the build enables AVX (the `cfg` above).
+            unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_EQ_OQ>(v(x), v([y; LANES]))) as u32 }
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+        {
+            (0..LANES).fold(0, |m, j| m | u32::from(x[j] == y) << j)
+        }
+    }
+
+    /// The smallest of the lanes, where none is NaN.
+    #[inline(always)]
+    pub fn min_lane(x: [f32; LANES]) -> f32 {
+        let h: [f32; LANES] = std::array::from_fn(|j| x[(j + LANES / 2) % LANES]);
+        let m = smaller(x, h);
+        let q: [f32; LANES] = std::array::from_fn(|j| m[(j + LANES / 4) % LANES]);
+        let m = smaller(m, q);
+        let e: [f32; LANES] = std::array::from_fn(|j| m[(j + 1) % LANES]);
+        smaller(m, e)[0]
+    }
+}
+
 /// The hittable primitives of a small scene, flat.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Flat {
     packets: Vec<Packet>,
-    /// Per packet: conservative bounds of its triangles, `[min, max]` per axis, so that a
-    /// ray passing beside them skips the packet.
-    bounds: Vec<[[f32; 2]; 3]>,
+    /// Conservative bounds of the packets' triangles, [`LANES`] packets to a group (lane
+    /// `j` of group `g` bounds packet `LANES * g + j`), so that one vector slab test tells
+    /// which packets a ray may meet and a ray passing beside a packet skips it.
+    bounds: Vec<PacketBounds>,
     /// The caller's index of each lane's triangle (unused lanes: `u32::MAX`).
     ids: Vec<[u32; LANES]>,
     /// Centre, radius and the caller's index of each sphere.
@@ -69,14 +232,17 @@ impl Flat {
                             e2: [[0.0; LANES]; 3],
                         });
                         flat.ids.push([u32::MAX; LANES]);
-                        flat.bounds.push([[f32::INFINITY, -f32::INFINITY]; 3]);
+                        if (flat.packets.len() - 1) % LANES == 0 {
+                            flat.bounds.push(PacketBounds::EMPTY);
+                        }
                         lane = 0;
                     }
+                    let j = (flat.packets.len() - 1) % LANES;
                     if let Some(pb) = flat.bounds.last_mut() {
                         let b = bounds(i);
-                        for (k, axis) in pb.iter_mut().enumerate() {
-                            axis[0] = axis[0].min(b.min[k]);
-                            axis[1] = axis[1].max(b.max[k]);
+                        for k in 0..3 {
+                            pb.lo[k][j] = pb.lo[k][j].min(b.min[k]);
+                            pb.hi[k][j] = pb.hi[k][j].max(b.max[k]);
                         }
                     }
                     let (e1, e2) = (b - a, c - a);
@@ -107,25 +273,30 @@ impl Flat {
         let inv = super::reciprocal(ray.dir).to_array();
         // Culling by the closest hit so far instead of `t_max` was measured slower (the
         // horizontal minimum serialises the packets).
-        for ((p, ids), b) in self.packets.iter().zip(&self.ids).zip(&self.bounds) {
-            if !overlaps(b, o, inv, t_max) {
-                continue;
-            }
-            let t = p.hits(o, d, &best);
-            for i in 0..LANES {
-                // Bit masks rather than `if`, so that the update stays a vector blend.
-                let closer = 0u32.wrapping_sub((t[i] < best[i]) as u32);
-                best[i] = f32::from_bits(t[i].to_bits() & closer | best[i].to_bits() & !closer);
-                best_id[i] = ids[i] & closer | best_id[i] & !closer;
+        for (g, b) in self.bounds.iter().enumerate() {
+            let mut todo = b.overlapping(o, inv, t_max);
+            while todo != 0 {
+                let k = LANES * g + todo.trailing_zeros() as usize;
+                todo &= todo - 1;
+                let (p, ids) = (&self.packets[k], &self.ids[k]);
+                let t = p.hits(o, d, &best);
+                for i in 0..LANES {
+                    // Bit masks rather than `if`, so that the update stays a vector blend.
+                    let closer = 0u32.wrapping_sub((t[i] < best[i]) as u32);
+                    best[i] = f32::from_bits(t[i].to_bits() & closer | best[i].to_bits() & !closer);
+                    best_id[i] = ids[i] & closer | best_id[i] & !closer;
+                }
             }
         }
+        // The smallest distance and the first lane holding it, which is what a scan keeping
+        // the first strictly smaller one finds. A lane still at `t_max` found nothing (hits
+        // are strictly closer than `t_max`).
+        let closest_lane = lanes::min_lane(best);
         let mut prim = u32::MAX;
         let mut closest = t_max;
-        for i in 0..LANES {
-            if best[i] < closest {
-                closest = best[i];
-                prim = best_id[i];
-            }
+        if closest_lane < t_max {
+            closest = closest_lane;
+            prim = best_id[lanes::eq_mask(best, closest_lane).trailing_zeros() as usize];
         }
         for &(center, radius, id) in &self.spheres {
             if let Some(t) = intersect_sphere(ray, center, radius, closest) {
@@ -142,40 +313,25 @@ impl Flat {
         let (o, d) = (ray.origin.to_array(), ray.dir.to_array());
         let limit = [t_max; LANES];
         let inv = super::reciprocal(ray.dir).to_array();
-        for (p, b) in self.packets.iter().zip(&self.bounds) {
-            if !overlaps(b, o, inv, t_max) {
-                continue;
-            }
-            let t = p.hits(o, d, &limit);
-            let mut any = false;
-            for &ti in &t {
-                any |= ti < f32::INFINITY;
-            }
-            if any {
-                return true;
+        for (g, b) in self.bounds.iter().enumerate() {
+            let mut todo = b.overlapping(o, inv, t_max);
+            while todo != 0 {
+                let k = LANES * g + todo.trailing_zeros() as usize;
+                todo &= todo - 1;
+                let t = self.packets[k].hits(o, d, &limit);
+                let mut any = false;
+                for &ti in &t {
+                    any |= ti < f32::INFINITY;
+                }
+                if any {
+                    return true;
+                }
             }
         }
         self.spheres
             .iter()
             .any(|&(c, r, _)| intersect_sphere(ray, c, r, t_max).is_some())
     }
-}
-
-/// Whether the ray `o + t d` (`inv = 1 / d`) may meet box `b` for some `t` in
-/// `[0, t_max]`: the tree's slab test (NaN from a ray in a slab plane ignored, the far
-/// distance scaled up so that rounding never rejects a box the ray touches).
-#[inline(always)]
-fn overlaps(b: &[[f32; 2]; 3], o: [f32; 3], inv: [f32; 3], t_max: f32) -> bool {
-    let mut t0 = 0.0f32;
-    let mut t1 = t_max * super::bvh::FAR_SCALE;
-    for a in 0..3 {
-        let near = inv[a].is_sign_negative() as usize;
-        let tn = (b[a][near] - o[a]) * inv[a];
-        let tf = (b[a][1 - near] - o[a]) * inv[a] * super::bvh::FAR_SCALE;
-        t0 = if tn > t0 { tn } else { t0 };
-        t1 = if tf < t1 { tf } else { t1 };
-    }
-    t0 <= t1
 }
 
 impl Packet {
