@@ -825,9 +825,9 @@ impl Bvh {
     /// Whether anything is hit along `ray` at a distance `t` in `(0, t_max)` (shadow
     /// rays); stops at the first hit found.
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        // Bounded segments (connections, finite lights) are culled well by the tree's tight
-        // boxes; unbounded rays overlap nearly every box of a small scene.
-        if let Some(flat) = self.flat.as_ref().filter(|_| t_max == f32::INFINITY) {
+        // Small scenes flat, unbounded rays and bounded segments alike (the flat test orders
+        // its spheres and packets by which is likelier to block: see `Flat::occluded`).
+        if let Some(flat) = &self.flat {
             return flat.occluded(ray, t_max);
         }
         if self.nodes.is_empty() {

@@ -273,13 +273,17 @@ impl Flat {
         let inv = super::reciprocal(ray.dir).to_array();
         // Culling by the closest hit so far instead of `t_max` was measured slower (the
         // horizontal minimum serialises the packets).
+        // The packets in order, each skipped unless its bit is set: a branch, predicted,
+        // rather than an index computed from the mask, so that the packet's loads need not
+        // wait for the slab test.
         for (g, b) in self.bounds.iter().enumerate() {
-            let mut todo = b.overlapping(o, inv, t_max);
-            while todo != 0 {
-                let k = LANES * g + todo.trailing_zeros() as usize;
-                todo &= todo - 1;
-                let (p, ids) = (&self.packets[k], &self.ids[k]);
-                let t = p.hits(o, d, &best);
+            let todo = b.overlapping(o, inv, t_max);
+            let first = LANES * g;
+            for k in first..self.packets.len().min(first + LANES) {
+                if todo >> (k - first) & 1 == 0 {
+                    continue;
+                }
+                let (t, ids) = (self.packets[k].hits(o, d, &best), &self.ids[k]);
                 for i in 0..LANES {
                     // Bit masks rather than `if`, so that the update stays a vector blend.
                     let closer = 0u32.wrapping_sub((t[i] < best[i]) as u32);
@@ -310,14 +314,27 @@ impl Flat {
     /// Whether anything is hit with `t` in `(0, t_max)`, as [`super::bvh::Bvh::occluded`].
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
+        let spheres = || {
+            self.spheres
+                .iter()
+                .any(|&(c, r, _)| intersect_sphere(ray, c, r, t_max).is_some())
+        };
+        // A segment between two points of a closed room crosses no wall, so what blocks it
+        // is mostly an object in the room: spheres first. An unbounded ray leaves through a
+        // wall: triangles first.
+        if t_max < f32::INFINITY && spheres() {
+            return true;
+        }
         let (o, d) = (ray.origin.to_array(), ray.dir.to_array());
         let limit = [t_max; LANES];
         let inv = super::reciprocal(ray.dir).to_array();
         for (g, b) in self.bounds.iter().enumerate() {
-            let mut todo = b.overlapping(o, inv, t_max);
-            while todo != 0 {
-                let k = LANES * g + todo.trailing_zeros() as usize;
-                todo &= todo - 1;
+            let todo = b.overlapping(o, inv, t_max);
+            let first = LANES * g;
+            for k in first..self.packets.len().min(first + LANES) {
+                if todo >> (k - first) & 1 == 0 {
+                    continue;
+                }
                 let t = self.packets[k].hits(o, d, &limit);
                 let mut any = false;
                 for &ti in &t {
@@ -328,9 +345,7 @@ impl Flat {
                 }
             }
         }
-        self.spheres
-            .iter()
-            .any(|&(c, r, _)| intersect_sphere(ray, c, r, t_max).is_some())
+        t_max == f32::INFINITY && spheres()
     }
 }
 
