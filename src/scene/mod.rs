@@ -14,7 +14,7 @@ use crate::camera::{Camera, Projection};
 use crate::error::{Error, Result};
 use crate::geometry::bvh::Bvh;
 use crate::geometry::{
-    offset_origin, offset_scale, Primitive, Ray, SurfaceAttributes, SurfacePoint,
+    offset_origin, offset_scale, Primitive, Ray, Shape, SurfaceAttributes, SurfacePoint,
 };
 use crate::light::{Light, SceneSphere};
 use crate::math::{Vec2, Vec3};
@@ -36,6 +36,10 @@ pub struct Scene {
     pub sphere: SceneSphere,
     /// Light selection: cumulative distribution proportional to each light's power.
     light_cdf: Vec<f32>,
+    /// Unit geometric normal of every triangle, as [`Shape::surface_point`] computes it
+    /// (zero for other shapes): a load instead of a cross product, square root and
+    /// division on the walks' critical path from one hit to the next.
+    normals: Vec<Vec3>,
 }
 
 /// The closest surface a ray hits.
@@ -99,6 +103,13 @@ impl Scene {
             }
         };
         let light_cdf = light_cdf(&lights, &sphere);
+        let normals = shapes
+            .iter()
+            .map(|s| match *s {
+                Shape::Triangle { a, b, c } => (b - a).cross(c - a).normalize(),
+                Shape::Sphere { .. } => Vec3::ZERO,
+            })
+            .collect();
         let background = lights
             .iter()
             .position(|l| matches!(l, Light::Background { .. } | Light::EnvMap(_)))
@@ -114,6 +125,7 @@ impl Scene {
             camera,
             sphere,
             light_cdf,
+            normals,
         })
     }
 
@@ -140,7 +152,13 @@ impl Scene {
     pub fn intersect(&self, ray: &Ray) -> Option<Intersection> {
         let hit = self.bvh.intersect(ray, f32::INFINITY)?;
         let prim = &self.primitives[hit.prim as usize];
-        let point = prim.shape.surface_point(ray, hit.t);
+        let point = match prim.shape {
+            Shape::Triangle { .. } => SurfacePoint {
+                position: ray.at(hit.t),
+                normal: self.normals[hit.prim as usize],
+            },
+            Shape::Sphere { .. } => prim.shape.surface_point(ray, hit.t),
+        };
         let (shading_normal, uv) = match self.attributes.get(hit.prim as usize) {
             None | Some(SurfaceAttributes::None) => (point.normal, Vec2::ZERO),
             Some(a) => a.shading(&prim.shape, point.position, point.normal),
