@@ -844,11 +844,11 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
     pub fn plan_into(&self, q: Vec3, r: f32, s: &mut Search) {
         self.plan_quietly(q, r, s);
         if s.stage == Stage::Buckets {
+            // Both ends of every run, unconditionally: a second prefetch of a line already
+            // on its way costs less than the unpredictable branch that would skip it.
             for &(first, last) in &s.spans[..s.len as usize] {
                 prefetch(self.starts.as_ptr().wrapping_add(first as usize));
-                if (first as usize) / 16 != (last as usize + 1) / 16 {
-                    prefetch(self.starts.as_ptr().wrapping_add(last as usize + 1));
-                }
+                prefetch(self.starts.as_ptr().wrapping_add(last as usize + 1));
             }
         }
     }
@@ -888,11 +888,14 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
     /// a while ago) and starts loading the candidates' positions.
     #[inline]
     pub fn resolve(&self, s: &mut Search) {
-        /// Most cache lines of positions prefetched per range (long ones are rare).
-        const MAX_LINES: usize = 2;
         self.resolve_quietly(s);
+        // The lines of the first and the last candidate of every range, without branches
+        // (ranges are short: 1-3 candidates, 12 bytes each, mostly within one or two lines;
+        // an empty range prefetches a neighbour's line, which is harmless).
+        let p = self.positions.as_ptr();
         for &(a, b) in &s.spans[..s.len as usize] {
-            prefetch_range(&self.positions, a as usize, b as usize, MAX_LINES);
+            prefetch(p.wrapping_add(a as usize));
+            prefetch(p.wrapping_add((b as usize).max(1) - 1));
         }
     }
 
