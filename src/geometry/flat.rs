@@ -4,7 +4,11 @@
 //! tree only adds traversal (box tests, child ordering, a stack, unpredictable branches)
 //! to the primitive tests. [`Flat`] keeps the triangles in packets of [`LANES`] in
 //! structure-of-arrays form and tests each packet with one branch-free lane loop, which
-//! LLVM turns into 8-wide SIMD; spheres are tested one by one after the triangles.
+//! LLVM turns into 8-wide SIMD; spheres are tested one by one after the triangles (before
+//! them for bounded shadow segments, which spheres block far more often than walls). One
+//! vector slab test over the packets' boxes tells which packets a ray may meet; the
+//! packets are then visited in order behind a branch on their bit, so that their loads
+//! never wait for the slab test.
 //!
 //! Each lane computes exactly what [`super::intersect_triangle_edges`] computes, in the
 //! same operation order (no contraction into fused multiply-adds: Rust never contracts),
