@@ -922,20 +922,28 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         }
         let mut n = 0usize;
         let mut examined = 0u32;
+        // The query in registers (the stores to `hits` would otherwise make it reload them
+        // for every candidate), and the entries prefetched after the scan, so that the scan
+        // carries no address arithmetic for them.
+        let (q, r2) = (s.q, s.r2);
+        let mut hits = [0u32; MAX_HITS];
         for &(a, b) in &s.spans[..s.len as usize] {
-            for (k, p) in self.positions[a as usize..b as usize].iter().enumerate() {
-                if (*p - s.q).length_squared() <= s.r2 {
-                    let i = a as usize + k;
-                    // Both lines of an entry that straddles two.
-                    prefetch_lines(self.entries.as_ptr().wrapping_add(i), 1, 2);
+            for i in a..b {
+                if (self.positions[i as usize] - q).length_squared() <= r2 {
+                    // The first and the last byte of the entry: both lines of one that
+                    // straddles two.
+                    let e = self.entries.as_ptr().wrapping_add(i as usize);
+                    prefetch(e);
+                    prefetch(e.cast::<u8>().wrapping_add(std::mem::size_of::<T>() - 1));
                     if n < MAX_HITS {
-                        s.hits[n] = i as u32;
+                        hits[n] = i;
                     }
                     n += 1;
                 }
             }
             examined += b - a;
         }
+        s.hits = hits;
         if n <= MAX_HITS {
             s.n_hits = n as u8;
             s.examined = examined;
