@@ -194,6 +194,73 @@ mod lanes {
         let e: [f32; LANES] = std::array::from_fn(|j| m[(j + 1) % LANES]);
         smaller(m, e)[0]
     }
+
+    #[cfg(test)]
+    mod tests {
+        use super::*;
+        use crate::math::rng::Rng;
+
+        /// Each operation against its documented scalar meaning, lane by lane, on values
+        /// that include signed zeros, infinities and NaN (whichever code the build uses).
+        #[test]
+        fn lane_operations_match_their_scalar_definitions() {
+            let special = [
+                0.0,
+                -0.0,
+                1.0,
+                -1.0,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                f32::NAN,
+            ];
+            let mut rng = Rng::new(23, 0, 0);
+            let mut value = |rng: &mut Rng| {
+                let u = rng.next_f32();
+                if u < 0.3 {
+                    special[(rng.next_f32() * special.len() as f32) as usize % special.len()]
+                } else {
+                    (u - 0.65) * 8.0
+                }
+            };
+            let same = |a: f32, b: f32| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+            for _ in 0..20_000 {
+                let x: [f32; LANES] = std::array::from_fn(|_| value(&mut rng));
+                let y: [f32; LANES] = std::array::from_fn(|_| value(&mut rng));
+                let (o, inv, scale) = (value(&mut rng), value(&mut rng), 1.0 + rng.next_f32());
+                let (big, small) = (larger(x, y), smaller(x, y));
+                let le = le_mask(x, y);
+                let eq = eq_mask(x, y[0]);
+                for j in 0..LANES {
+                    assert!(
+                        same(big[j], if x[j] > y[j] { x[j] } else { y[j] }),
+                        "{x:?} {y:?}"
+                    );
+                    assert!(
+                        same(small[j], if x[j] < y[j] { x[j] } else { y[j] }),
+                        "{x:?} {y:?}"
+                    );
+                    assert_eq!(le >> j & 1 == 1, x[j] <= y[j], "{x:?} {y:?}");
+                    assert_eq!(eq >> j & 1 == 1, x[j] == y[0], "{x:?} {y:?}");
+                    for sc in [1.0, scale] {
+                        let d = scaled_distance(&x, o, inv, sc)[j];
+                        let want = if sc == 1.0 {
+                            (x[j] - o) * inv
+                        } else {
+                            (x[j] - o) * inv * sc
+                        };
+                        assert!(same(d, want), "{x:?} {o} {inv} {sc}");
+                    }
+                }
+                if x.iter().all(|v| !v.is_nan()) {
+                    let m = x
+                        .iter()
+                        .copied()
+                        .fold(f32::INFINITY, |a, b| if b < a { b } else { a });
+                    assert_eq!(min_lane(x), m, "{x:?}");
+                }
+            }
+        }
+    }
 }
 
 /// The hittable primitives of a small scene, flat.
