@@ -214,7 +214,7 @@ mod lanes {
                 f32::NAN,
             ];
             let mut rng = Rng::new(23, 0, 0);
-            let mut value = |rng: &mut Rng| {
+            let value = |rng: &mut Rng| {
                 let u = rng.next_f32();
                 if u < 0.3 {
                     special[(rng.next_f32() * special.len() as f32) as usize % special.len()]
