@@ -126,6 +126,10 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     println!("resolution {}x{} -", width, height);
     println!("threads {} -", threads);
     println!("primitives {} count", scene.primitives.len());
+    println!(
+        "walls_left_out_of_shadow_segments {} count",
+        scene.segment_culled()
+    );
     println!("scene_build {:.4} s", build_s);
     println!("iterations_per_second {:.4} it/s", its);
     println!("seconds_per_iteration {:.4} s", 1.0 / its);

@@ -1,9 +1,11 @@
 //! Shapes (triangles, analytic spheres), rays, hits and robust ray offsets.
 //!
-//! The BVH over all primitives lives in [`bvh`].
+//! The BVH over all primitives lives in [`bvh`]; [`supporting`] finds the walls that no
+//! shadow segment inside the scene can cross.
 
 pub mod bvh;
 mod flat;
+pub mod supporting;
 
 use crate::math::{Vec2, Vec3};
 

@@ -28,6 +28,10 @@ pub struct Scene {
     /// or empty when no primitive has any.
     pub attributes: Vec<SurfaceAttributes>,
     pub bvh: Bvh,
+    /// What can block a finite shadow segment when that is fewer primitives than `bvh`
+    /// holds: everything but the triangles on supporting planes of the scene (the walls of
+    /// a room; see [`crate::geometry::supporting`]).
+    segment_bvh: Option<Bvh>,
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
     /// Index into `lights` of the environment light, if any.
@@ -40,6 +44,51 @@ pub struct Scene {
     /// (zero for other shapes): a load instead of a cross product, square root and
     /// division on the walks' critical path from one hit to the next.
     normals: Vec<Vec3>,
+}
+
+/// Below this many primitives a scene always gets its segment BVH when it has any wall;
+/// above, only when the walls are at least a sixteenth of the primitives (a second BVH
+/// of a large mesh would cost more memory and build time than skipping a few walls saves).
+const SEGMENT_BVH_SMALL: usize = 4096;
+
+/// The BVH of the primitives that can block a finite shadow segment: all but the triangles
+/// whose planes support the scene's shapes, its camera (the pinhole, or the corners of the
+/// orthographic image plane) and its point-like lights. `None` when that leaves out nothing
+/// or too little (see [`SEGMENT_BVH_SMALL`]).
+fn segment_bvh(shapes: &[Shape], camera: &Camera, lights: &[Light]) -> Option<Bvh> {
+    let mut extra = match camera.projection {
+        Projection::Perspective => vec![camera.position],
+        Projection::Orthographic => {
+            let half_w = camera.right * (0.5 * camera.width as f32 * camera.pixel_size);
+            let half_h = camera.up * (0.5 * camera.height as f32 * camera.pixel_size);
+            let c = camera.position;
+            vec![
+                c - half_w - half_h,
+                c + half_w - half_h,
+                c - half_w + half_h,
+                c + half_w + half_h,
+            ]
+        }
+    };
+    for l in lights {
+        match *l {
+            Light::Area { p0, e1, e2, .. } => extra.extend([p0, p0 + e1, p0 + e2]),
+            Light::Point { position, .. } | Light::Spot { position, .. } => extra.push(position),
+            Light::Directional { .. } | Light::Background { .. } | Light::EnvMap(_) => {}
+        }
+    }
+    let walls = crate::geometry::supporting::supporting_triangles(shapes, &extra);
+    let culled = walls.iter().filter(|&&w| w).count();
+    if culled == 0 || (shapes.len() > SEGMENT_BVH_SMALL && culled * 16 < shapes.len()) {
+        return None;
+    }
+    let rest: Vec<Shape> = shapes
+        .iter()
+        .zip(&walls)
+        .filter(|&(_, &w)| !w)
+        .map(|(s, _)| *s)
+        .collect();
+    Some(Bvh::build(&rest))
 }
 
 /// The closest surface a ray hits.
@@ -102,6 +151,7 @@ impl Scene {
                 radius: ((bounds.max - bounds.min).length() * 0.5).max(1e-6),
             }
         };
+        let segment_bvh = segment_bvh(&shapes, &camera, &lights);
         let light_cdf = light_cdf(&lights, &sphere);
         let normals = shapes
             .iter()
@@ -119,6 +169,7 @@ impl Scene {
             primitives,
             attributes: Vec::new(),
             bvh,
+            segment_bvh,
             materials,
             lights,
             background,
@@ -184,6 +235,15 @@ impl Scene {
     /// is assumed to lie on a surface, or on the camera, and is excluded.
     #[inline]
     pub fn occluded(&self, p: Vec3, n: Vec3, dir: Vec3, distance: f32) -> bool {
+        // Both ends of a finite segment lie in the set the supporting planes were found for
+        // (surface points, point lights, the camera): the walls cannot block it.
+        let segments = self.segment_bvh.as_ref().unwrap_or(&self.bvh);
+        self.occluded_in(segments, p, n, dir, distance)
+    }
+
+    /// [`Scene::occluded`] testing finite segments against `segments`.
+    #[inline(always)]
+    fn occluded_in(&self, segments: &Bvh, p: Vec3, n: Vec3, dir: Vec3, distance: f32) -> bool {
         let origin = offset_origin(p, n, dir);
         if !distance.is_finite() {
             return self.bvh.occluded(&Ray::new(origin, dir), f32::INFINITY);
@@ -199,7 +259,15 @@ impl Scene {
         if !(t_max > 0.0) {
             return false;
         }
-        self.bvh.occluded(&Ray::new(origin, to_far / d), t_max)
+        segments.occluded(&Ray::new(origin, to_far / d), t_max)
+    }
+
+    /// How many primitives finite shadow segments leave out (the walls found by
+    /// [`crate::geometry::supporting`]; 0 when they test everything).
+    pub fn segment_culled(&self) -> usize {
+        self.segment_bvh
+            .as_ref()
+            .map_or(0, |b| self.primitives.len() - b.len())
     }
 
     /// Probability of picking light `id` for next event estimation or emission (the same
@@ -317,6 +385,67 @@ impl SceneSpec {
                 .map(|s| s.to_string_lossy().into_owned())
                 .filter(|s| !s.is_empty())
                 .unwrap_or_else(|| "scene".into()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::rng::Rng;
+    use crate::math::sampling::uniform_sphere;
+
+    /// Shadow segments between surface points (found by random rays from inside the box)
+    /// and to the lights and the camera: leaving the walls out changes no answer, up to
+    /// the rounding slivers at the box's edges (see `geometry::supporting`).
+    #[test]
+    fn leaving_the_walls_out_of_shadow_segments_changes_nothing() {
+        let cam = CameraSettings {
+            width: 64,
+            height: 64,
+            projection: Projection::Perspective,
+        };
+        for name in ["smallvcm-0", "smallvcm-1", "smallvcm-2", "cornell"] {
+            let scene = SceneSpec::parse(name).unwrap().build(cam).unwrap();
+            assert_eq!(scene.segment_culled(), 10, "{name}: the box's walls");
+            let mut rng = Rng::new(11, 0, 0);
+            let mut surface_point = |rng: &mut Rng| loop {
+                let o = scene.sphere.center + (rng.next_vec3() - 0.5) * 1.5;
+                let d = uniform_sphere(rng.next_vec2()).0;
+                if let Some(h) = scene.intersect(&Ray::new(o, d)) {
+                    return (h.point.position, h.point.normal);
+                }
+            };
+            let (mut blocked, mut differ, mut tested, n) = (0, 0, 0, 20_000);
+            for i in 0..n {
+                let (p, np) = surface_point(&mut rng);
+                let (q, nq) = match i % 4 {
+                    0 => (scene.camera.position, Vec3::ZERO),
+                    1 => (Vec3::new(0.0, -0.5, 1.0), Vec3::ZERO), // smallvcm-2's point light
+                    _ => surface_point(&mut rng),
+                };
+                let v = q - p;
+                let dist = v.length();
+                // Connections at grazing angles carry nothing and are not traced.
+                if np.dot(v).abs() < 1e-3 * dist
+                    || (nq != Vec3::ZERO && nq.dot(v).abs() < 1e-3 * dist)
+                {
+                    continue;
+                }
+                let full = scene.occluded_in(&scene.bvh, p, np, v / dist, dist);
+                blocked += usize::from(full);
+                tested += 1;
+                let culled = scene.occluded(p, np, v / dist, dist);
+                differ += usize::from(full != culled);
+            }
+            assert!(
+                tested > n / 2 && blocked > tested / 10,
+                "{name}: {blocked} of {tested} blocked"
+            );
+            assert!(
+                differ <= tested / 2000,
+                "{name}: {differ} of {tested} answers differ"
+            );
         }
     }
 }
