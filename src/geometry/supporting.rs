@@ -105,7 +105,8 @@ pub fn supporting_triangles(shapes: &[Shape], extra: &[Vec3]) -> Vec<bool> {
         Shape::Sphere { center, radius } => center.is_finite() && radius.is_finite(),
     };
     if all.is_empty()
-        || !(all.min.is_finite() && all.max.is_finite())
+        || !all.min.is_finite()
+        || !all.max.is_finite()
         || !shapes.par_iter().all(finite)
         || !extra.iter().all(|p| p.is_finite())
     {
