@@ -409,7 +409,7 @@ mod tests {
             let scene = SceneSpec::parse(name).unwrap().build(cam).unwrap();
             assert_eq!(scene.segment_culled(), 10, "{name}: the box's walls");
             let mut rng = Rng::new(11, 0, 0);
-            let mut surface_point = |rng: &mut Rng| loop {
+            let surface_point = |rng: &mut Rng| loop {
                 let o = scene.sphere.center + (rng.next_vec3() - 0.5) * 1.5;
                 let d = uniform_sphere(rng.next_vec2()).0;
                 if let Some(h) = scene.intersect(&Ray::new(o, d)) {
