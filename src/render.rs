@@ -79,6 +79,9 @@ impl<'s> IterationRenderer<'s> {
                 };
                 pixels
                     .par_chunks_mut(w as usize)
+                    // One row a task, so that the threads finish together (rayon's default
+                    // leaves of many rows can leave a thread idle at the end).
+                    .with_max_len(1)
                     .enumerate()
                     .for_each(|(y, row)| {
                         for (x, px) in row.iter_mut().enumerate() {

@@ -306,6 +306,8 @@ pub struct VcmRenderer<'s> {
     light: LightPass<'s>,
     /// The two-stage variant's range search over `light` (buffers reused).
     grid: Option<HashGrid<MergeRecord>>,
+    /// The camera pass's merge queues, one per thread (buffers reused).
+    queues: Vec<std::sync::Mutex<Vec<PendingMerge<'s>>>>,
 }
 
 impl<'s> VcmRenderer<'s> {
@@ -353,6 +355,7 @@ impl<'s> VcmRenderer<'s> {
         };
         let rows: Vec<(Vec<CompactVertex>, Vec<Splat>)> = pixels
             .par_chunks_mut(w)
+            .with_max_len(1)
             .enumerate()
             .map(|(y, row)| {
                 let mut compact = Vec::new();
@@ -442,10 +445,20 @@ impl<'s> VcmRenderer<'s> {
         };
         let w = it.scene.camera.width as usize;
         if it.techniques.traces_camera_paths() {
+            // One queue per thread, kept across iterations: tasks of one row each (so that
+            // the threads finish together: rayon's default leaves of up to 64 rows left one
+            // thread idle for 5 % of the pass, measured) must not each grow a fresh queue.
+            let threads = rayon::current_num_threads().max(1);
+            self.queues.resize_with(threads, Default::default);
+            let queues = &self.queues;
             pixels
                 .par_chunks_mut(w)
+                .with_max_len(1)
                 .enumerate()
-                .for_each_init(Vec::new, |queue, (y, row)| {
+                .for_each(|(y, row)| {
+                    let slot = rayon::current_thread_index().unwrap_or(0) % threads;
+                    let mut queue = queues[slot].lock().unwrap_or_else(|e| e.into_inner());
+                    let queue = &mut *queue;
                     queue.clear();
                     let merge = grid.map(|g| MergeSource::Full(g, light));
                     for (x, px) in row.iter_mut().enumerate() {
@@ -464,7 +477,7 @@ impl<'s> VcmRenderer<'s> {
                             Some(light),
                             merge,
                             index,
-                            Some(&mut *queue),
+                            Some(queue),
                             obs,
                         );
                     }
@@ -627,6 +640,8 @@ fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &m
     pass.chunks.resize_with(n_chunks, LightChunk::default);
     pass.chunks
         .par_iter_mut()
+        // One chunk a task (see the camera pass in `two_stage_iteration`).
+        .with_max_len(1)
         .enumerate()
         .for_each(|(c, part)| {
             part.clear();
