@@ -621,6 +621,8 @@ impl LightVertex<'_> {
 /// Number of light sub-paths traced by one parallel task (fixed, so the output order does
 /// not depend on the thread count).
 const LIGHT_CHUNK: u32 = 256;
+/// Vertices a light chunk's buffers first make room for (four a path).
+const LIGHT_CHUNK_VERTICES: usize = 4 * LIGHT_CHUNK as usize;
 
 /// Most cache lines of a light sub-path prefetched ahead of the camera sub-path that
 /// connects to it (ten vertices of 152 bytes span 24 lines; most paths are far shorter).
@@ -645,6 +647,17 @@ fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &m
         .enumerate()
         .for_each(|(c, part)| {
             part.clear();
+            if part.path_ends.capacity() == 0 {
+                // A first iteration's chunk: room for paths of a few vertices, so that the
+                // vectors do not grow (and copy) step by step; untouched room costs no memory.
+                let n = LIGHT_CHUNK as usize;
+                part.path_ends.reserve(n);
+                part.vertices.reserve(LIGHT_CHUNK_VERTICES);
+                part.splats.reserve(LIGHT_CHUNK_VERTICES);
+                if it.techniques.merging != Merging::Off {
+                    part.merge_inputs.reserve(LIGHT_CHUNK_VERTICES);
+                }
+            }
             let c = c as u32;
             let end = ((c + 1) * LIGHT_CHUNK).min(it.n_light);
             let mut history = Vec::new();
