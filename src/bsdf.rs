@@ -757,6 +757,8 @@ pub struct Bsdf<'m> {
     normal_g: Vec3,
     /// `normal_g` differs from `shading_normal` (in the padding: costs no space).
     shaded: bool,
+    /// What [`Bsdf::evaluate`] has to sum (in the padding too).
+    non_delta: NonDelta,
     /// The material's texture values at the hit.
     tint: Tint,
     probs: LobeProbs,
@@ -812,7 +814,17 @@ impl<'m> Bsdf<'m> {
             Tint::at(&material.textures, geo.uv)
         };
         let t = DirTerms::new(material, &tint, local_fix.z);
+        let lambert = t.probs.diffuse != 0.0
+            && t.probs.phong == 0.0
+            && material.rough.is_none()
+            && !material.direction_dependent()
+            && shading == normal;
         Some(Bsdf {
+            non_delta: if lambert {
+                NonDelta::Lambert
+            } else {
+                NonDelta::General
+            },
             material,
             shading_normal: shading,
             quotient,
@@ -909,6 +921,41 @@ impl<'m> Bsdf<'m> {
     /// Value and pdfs of the non-delta lobes for `world_gen`; `None` when zero.
     #[inline]
     pub fn evaluate(&self, world_gen: Vec3) -> Option<BsdfEval> {
+        match self.non_delta {
+            NonDelta::Lambert => self.eval_lambert(world_gen),
+            NonDelta::General => self.eval_general(world_gen),
+        }
+    }
+
+    /// [`Bsdf::evaluate`] of a BSDF whose only non-delta lobe is the Lambertian one, with
+    /// flat shading: the same operations as [`Bsdf::eval_non_delta`] takes for it (the
+    /// same bits), without the frame (only the generated direction's cosine is needed),
+    /// the other lobes' tests and the reverse terms' selection.
+    #[inline(always)]
+    fn eval_lambert(&self, world_gen: Vec3) -> Option<BsdfEval> {
+        // `Frame::to_local(world_gen).z`: the frame's z axis is the normal.
+        let cos = world_gen.dot(self.shading_normal);
+        let fix = self.local_fix;
+        // Both directions on the front side (and not grazing), as `eval_non_delta` asks.
+        if fix.z < EPS_COSINE || cos < EPS_COSINE {
+            return None;
+        }
+        let f = self.material.diffuse * self.tint.diffuse * (self.coat * self.coat * INV_PI);
+        if f == Rgb::ZERO {
+            return None;
+        }
+        Some(BsdfEval {
+            f,
+            cos_gen: cos.abs(),
+            pdf_fwd_w: self.probs.diffuse * cos * INV_PI,
+            pdf_rev_w: self.probs.diffuse * fix.z * INV_PI,
+            continuation_rev: self.continuation,
+        })
+    }
+
+    /// [`Bsdf::evaluate`] for any BSDF.
+    #[inline(always)]
+    fn eval_general(&self, world_gen: Vec3) -> Option<BsdfEval> {
         let frame = self.frame();
         let gen = frame.to_local(world_gen);
         let ng = if self.shaded {
@@ -1159,6 +1206,16 @@ impl<'m> Bsdf<'m> {
             pdf_rev_w: rev.probs.glossy * pdf_rev,
         })
     }
+}
+
+/// What a BSDF's non-delta lobes are, for [`Bsdf::evaluate`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum NonDelta {
+    /// Only the Lambertian lobe (any delta lobes besides), flat shading, no
+    /// direction-dependent terms: the common diffuse wall.
+    Lambert,
+    /// Anything else.
+    General,
 }
 
 /// Cosine between local direction `v` and the geometric normal (signed); `ng`: the
