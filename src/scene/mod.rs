@@ -46,16 +46,19 @@ pub struct Scene {
     normals: Vec<Vec3>,
 }
 
-/// Below this many primitives a scene always gets its segment BVH when it has any wall;
-/// above, only when the walls are at least a sixteenth of the primitives (a second BVH
-/// of a large mesh would cost more memory and build time than skipping a few walls saves).
+/// Scenes of at most this many primitives get a segment BVH when they have walls; larger
+/// ones test everything (in a large mesh the tree already prunes the few walls, and a
+/// second tree would cost build time and memory; the search for walls is skipped too).
 const SEGMENT_BVH_SMALL: usize = 4096;
 
 /// The BVH of the primitives that can block a finite shadow segment: all but the triangles
 /// whose planes support the scene's shapes, its camera (the pinhole, or the corners of the
 /// orthographic image plane) and its point-like lights. `None` when that leaves out nothing
-/// or too little (see [`SEGMENT_BVH_SMALL`]).
+/// or the scene is large (see [`SEGMENT_BVH_SMALL`]).
 fn segment_bvh(shapes: &[Shape], camera: &Camera, lights: &[Light]) -> Option<Bvh> {
+    if shapes.len() > SEGMENT_BVH_SMALL {
+        return None;
+    }
     let mut extra = match camera.projection {
         Projection::Perspective => vec![camera.position],
         Projection::Orthographic => {
@@ -79,7 +82,7 @@ fn segment_bvh(shapes: &[Shape], camera: &Camera, lights: &[Light]) -> Option<Bv
     }
     let walls = crate::geometry::supporting::supporting_triangles(shapes, &extra);
     let culled = walls.iter().filter(|&&w| w).count();
-    if culled == 0 || (shapes.len() > SEGMENT_BVH_SMALL && culled * 16 < shapes.len()) {
+    if culled == 0 {
         return None;
     }
     let rest: Vec<Shape> = shapes
