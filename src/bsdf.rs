@@ -839,6 +839,22 @@ impl<'m> Bsdf<'m> {
         })
     }
 
+    /// True when the walk arrives at the geometric back of a one-sided, opaque surface whose
+    /// lobes all reflect on the front side only (diffuse and Phong): no direction evaluates
+    /// to anything and nothing can be sampled, so the vertex takes part in no connection.
+    /// A photon stored there could only be merged with points of the front side (the
+    /// other side of a zero-thickness wall, or the adjacent wall at an edge), where it
+    /// would leak light through the surface: light sub-paths end here unstored.
+    #[inline]
+    pub fn is_opaque_back(&self) -> bool {
+        self.probs.glossy == 0.0
+            && self.probs.reflect == 0.0
+            && self.probs.refract == 0.0
+            && self.material.rough.is_none()
+            && !self.material.transmits()
+            && !(self.cos_theta_fix() > 0.0)
+    }
+
     /// True when every lobe is a delta lobe: the vertex can be neither connected nor merged.
     #[inline]
     pub fn is_delta(&self) -> bool {
@@ -1861,6 +1877,8 @@ mod tests {
         for m in [white(), glossy(90.0), glossy(1.0), pure_phong(0.7, 10.0)] {
             for theta in [100.0f32, 135.0, 180.0] {
                 let bsdf = bsdf_from(&m, dir_at(normal, theta, 0.4), normal, Transport::Radiance);
+                // What lets light sub-paths end unstored there (see `is_opaque_back`).
+                assert!(bsdf.is_opaque_back());
                 for _ in 0..500 {
                     assert!(bsdf.sample(rng.next_vec3()).is_none());
                     let d = uniform_sphere(rng.next_vec2()).0;
@@ -1870,11 +1888,26 @@ mod tests {
                 }
             }
             let bsdf = bsdf_from(&m, dir_at(normal, 30.0, 0.4), normal, Transport::Radiance);
+            assert!(!bsdf.is_opaque_back());
             for theta in [95.0f32, 120.0, 180.0] {
                 assert!(bsdf.evaluate(dir_at(normal, theta, 1.0)).is_none());
             }
             let tangent = Frame::from_z(normal).x;
             assert!(Bsdf::new(&m, -tangent, normal, Transport::Radiance).is_none());
+            // Two-sided, the same material sees the back as its front.
+            let two = Material {
+                two_sided: true,
+                ..m.clone()
+            };
+            let bsdf = bsdf_from(&two, dir_at(normal, 135.0, 0.4), normal, Transport::Radiance);
+            assert!(!bsdf.is_opaque_back());
+        }
+        // Lobes that work from the back keep the vertex (glass, rough dielectrics) or are
+        // delta (mirror: never stored anyway).
+        let rough_glass = Material::rough_dielectric(Distribution::Ggx, 0.3, GLASS_IOR);
+        for m in [Material::glass(GLASS_IOR), Material::mirror(Rgb::ONE), rough_glass] {
+            let bsdf = bsdf_from(&m, dir_at(normal, 135.0, 0.4), normal, Transport::Radiance);
+            assert!(!bsdf.is_opaque_back());
         }
     }
 

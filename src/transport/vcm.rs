@@ -782,6 +782,12 @@ fn trace_light_path<'s, O: Observer>(
         if O::RECORD_PATHS {
             history.push(surface_vertex(&hit, ray.dir));
         }
+        // Light arriving at the back of a wall: it scatters nowhere and connects to nothing
+        // (a third of smallvcm-0's and two thirds of smallvcm-3's vertices: the outside
+        // of the box), and merged it would only leak through the wall.
+        if bsdf.is_opaque_back() {
+            break;
+        }
 
         if !bsdf.is_delta() {
             if it.techniques.stores_light_vertices() {
