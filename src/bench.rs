@@ -117,6 +117,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let t0 = Instant::now();
     let scene = spec.build(cam)?;
     let build_s = t0.elapsed().as_secs_f64();
+    if a.rays {
+        return pool(threads)?.install(|| crate::ray_bench::run(&scene, threads));
+    }
     let settings = Settings::default();
 
     let (all, one) = median_seconds(&scene, algorithm, &settings, iterations, threads)?;

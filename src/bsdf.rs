@@ -1899,13 +1899,22 @@ mod tests {
                 two_sided: true,
                 ..m.clone()
             };
-            let bsdf = bsdf_from(&two, dir_at(normal, 135.0, 0.4), normal, Transport::Radiance);
+            let bsdf = bsdf_from(
+                &two,
+                dir_at(normal, 135.0, 0.4),
+                normal,
+                Transport::Radiance,
+            );
             assert!(!bsdf.is_opaque_back());
         }
         // Lobes that work from the back keep the vertex (glass, rough dielectrics) or are
         // delta (mirror: never stored anyway).
         let rough_glass = Material::rough_dielectric(Distribution::Ggx, 0.3, GLASS_IOR);
-        for m in [Material::glass(GLASS_IOR), Material::mirror(Rgb::ONE), rough_glass] {
+        for m in [
+            Material::glass(GLASS_IOR),
+            Material::mirror(Rgb::ONE),
+            rough_glass,
+        ] {
             let bsdf = bsdf_from(&m, dir_at(normal, 135.0, 0.4), normal, Transport::Radiance);
             assert!(!bsdf.is_opaque_back());
         }

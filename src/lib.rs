@@ -19,6 +19,7 @@ pub mod camera;
 pub mod cli;
 pub mod film;
 pub mod light;
+pub mod ray_bench;
 pub mod render;
 pub mod report;
 pub mod scene;

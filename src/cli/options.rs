@@ -178,6 +178,10 @@ pub struct BenchArgs {
     /// Worker threads [default: all cores].
     #[arg(long, value_name = "N")]
     pub threads: Option<String>,
+    /// Time ray casting alone on a fixed set of rays through the scene's triangles (Weld's
+    /// BVH, and Embree 3 when built with `--features embree`) instead of rendering.
+    #[arg(long)]
+    pub rays: bool,
 }
 
 /// A validated render job.

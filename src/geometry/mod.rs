@@ -4,6 +4,8 @@
 //! shadow segment inside the scene can cross.
 
 pub mod bvh;
+#[cfg(feature = "embree")]
+pub mod embree;
 mod flat;
 pub mod supporting;
 
