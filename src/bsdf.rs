@@ -1049,6 +1049,9 @@ impl<'m> Bsdf<'m> {
     }
 
     /// Samples a lobe by albedo, then a direction from it. `rnd.z` picks the lobe.
+    /// Always inlined (into the walks' scatter step), as a profile-guided build chose
+    /// before its budget moved.
+    #[inline(always)]
     pub fn sample(&self, rnd: Vec3) -> Option<BsdfSample> {
         let p = self.probs;
         let lobe = if rnd.z < p.diffuse {

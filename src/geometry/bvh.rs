@@ -748,10 +748,21 @@ impl Bvh {
     /// index of the hit shape in the slice given to [`Bvh::build`]. When several shapes
     /// are hit at exactly the same distance, any one of them may be returned. A NaN
     /// `t_max` finds nothing.
+    ///
+    /// Always inlined, the tree traversal never: the walks' small scenes take the flat test
+    /// inline whatever the inliner's budget (a profile-guided build once left this whole
+    /// function out of line in both walks, 6 % more instructions on smallvcm-2).
+    #[inline(always)]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         if let Some(flat) = &self.flat {
             return flat.intersect(ray, t_max);
         }
+        self.intersect_tree(ray, t_max)
+    }
+
+    /// [`Bvh::intersect`] through the tree.
+    #[inline(never)]
+    fn intersect_tree(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         if self.nodes.is_empty() {
             return None;
         }
@@ -824,12 +835,20 @@ impl Bvh {
 
     /// Whether anything is hit along `ray` at a distance `t` in `(0, t_max)` (shadow
     /// rays); stops at the first hit found.
+    /// Inlined as [`Bvh::intersect`] is.
+    #[inline(always)]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
         // Small scenes flat, unbounded rays and bounded segments alike (the flat test orders
         // its spheres and packets by which is likelier to block: see `Flat::occluded`).
         if let Some(flat) = &self.flat {
             return flat.occluded(ray, t_max);
         }
+        self.occluded_tree(ray, t_max)
+    }
+
+    /// [`Bvh::occluded`] through the tree.
+    #[inline(never)]
+    fn occluded_tree(&self, ray: &Ray, t_max: f32) -> bool {
         if self.nodes.is_empty() {
             return false;
         }

@@ -335,7 +335,7 @@ impl Flat {
     }
 
     /// The closest hit with `t` in `(0, t_max)`, as [`super::bvh::Bvh::intersect`].
-    #[inline]
+    #[inline(always)]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         let (o, d) = (ray.origin.to_array(), ray.dir.to_array());
         // Per lane: the closest distance found so far and whose it is.
@@ -383,7 +383,7 @@ impl Flat {
     }
 
     /// Whether anything is hit with `t` in `(0, t_max)`, as [`super::bvh::Bvh::occluded`].
-    #[inline]
+    #[inline(always)]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
         let spheres = || {
             self.spheres

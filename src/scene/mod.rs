@@ -202,7 +202,7 @@ impl Scene {
     }
 
     /// Closest intersection along `ray` (whose origin is already offset off any surface).
-    #[inline]
+    #[inline(always)]
     pub fn intersect(&self, ray: &Ray) -> Option<Intersection> {
         let hit = self.bvh.intersect(ray, f32::INFINITY)?;
         let prim = &self.primitives[hit.prim as usize];

@@ -461,7 +461,7 @@ impl<'s> VcmRenderer<'s> {
                     let queue = &mut *queue;
                     queue.clear();
                     let merge = grid.map(|g| MergeSource::Full(g, light));
-                    for x in 0..row.len() {
+                    for (x, px) in row.iter_mut().enumerate() {
                         let index = (y * w + x) as u32;
                         let p = (index % it.n_light) as usize;
                         // The next pixel's light sub-path, read by its connections: loading
@@ -471,25 +471,18 @@ impl<'s> VcmRenderer<'s> {
                             let next = ((index + 1) % it.n_light) as usize;
                             prefetch_slice(light.path(next), LIGHT_PATH_PREFETCH_LINES);
                         }
-                        row[x] = trace_camera_path(
+                        *px = trace_camera_path(
                             it,
                             light.path(p),
                             Some(light),
                             merge,
                             index,
-                            Some(&mut *queue),
+                            Some(queue),
                             obs,
                         );
-                        // The queued merges run once the queue fills a batch (and at the
-                        // row's end), after the pixels whose vertices they hold: each
-                        // pixel's sums in the same order as one run per row, the queue
-                        // small enough to stay in the core's cache while it is written.
-                        if let Some(source) = merge {
-                            if queue.len() >= MERGE_BATCH || x + 1 == row.len() {
-                                run_merges(it, source, queue, (y * w) as u32, row, obs);
-                                queue.clear();
-                            }
-                        }
+                    }
+                    if let Some(source) = merge {
+                        run_merges(it, source, queue, (y * w) as u32, row, obs);
                     }
                 });
         } else {
@@ -942,6 +935,7 @@ fn connect_to_camera<O: Observer>(
 /// [tech. rep. (34)-(36), (53)-(55)]. With `delta_only` the walk continues only through
 /// the specular lobes (progressive photon mapping). Returns whether the walk goes on, and
 /// whether it scattered through a delta lobe.
+#[inline(always)]
 fn scatter(
     f: &MisFactors,
     bsdf: &Bsdf,
@@ -1253,12 +1247,6 @@ pub struct PendingMerge<'s> {
     /// The pixel the contribution belongs to.
     pixel: u32,
 }
-
-/// Queued merges that trigger a [`run_merges`] of a row's queue: entries are about 200
-/// bytes, so 64 of them stay in the core's caches between their writing and their
-/// reading (one run per row, 1000 entries on smallvcm-2, was 4 % slower, measured; 256
-/// gained 3 %).
-const MERGE_BATCH: usize = 64;
 
 /// How far ahead [`run_merges`] prefetches for the queued range searches: the bucket-table
 /// entries this many searches ahead, ...
