@@ -180,6 +180,7 @@ pub fn run(scene: &Scene, threads: usize) -> Result<()> {
 fn embree_rates(tris: &[[Vec3; 3]], set: &RaySet) {
     let t0 = Instant::now();
     crate::geometry::embree::with_triangles(tris, |e| {
+        println!("embree_backend present -");
         println!("embree_build {:.4} s", t0.elapsed().as_secs_f64());
         let (c, s, hits, blocked) = rates(
             set,
@@ -195,7 +196,8 @@ fn embree_rates(tris: &[[Vec3; 3]], set: &RaySet) {
 
 #[cfg(not(feature = "embree"))]
 fn embree_rates(_: &[[Vec3; 3]], _: &RaySet) {
-    println!("embree not-built (cargo build --release --features embree; needs libembree-dev)");
+    println!("embree_backend absent -");
+    eprintln!("(Embree 3: cargo build --release --features embree, with libembree-dev)");
 }
 
 #[cfg(test)]

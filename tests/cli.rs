@@ -895,3 +895,59 @@ fn bench_prints_every_figure() {
         entries(&dir.0)
     );
 }
+
+#[test]
+fn bench_rays_times_the_same_rays_per_backend() {
+    // `weld bench --rays` prints the ray set and Weld's rates as `name value unit` lines
+    // (and Embree's when built with the feature), renders nothing and writes no file.
+    let dir = TempDir::new("bench-rays");
+    let args = [
+        "bench",
+        "smallvcm-1",
+        "-r",
+        "32x24",
+        "--rays",
+        "--threads",
+        "2",
+    ];
+    let out = weld(&dir.0, &args);
+    assert!(out.status.success(), "{}", describe(&args, &out));
+    let stdout = text(&out.stdout);
+    let mut figures = std::collections::HashMap::new();
+    for line in stdout.lines() {
+        let fields: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(fields.len(), 3, "not `name value unit`: {line}");
+        figures.insert(fields[0].to_string(), fields[1].to_string());
+    }
+    let number = |name: &str| -> f64 {
+        figures
+            .get(name)
+            .unwrap_or_else(|| panic!("no {name} in:\n{stdout}"))
+            .parse()
+            .unwrap_or_else(|_| panic!("{name} is not a number in:\n{stdout}"))
+    };
+    assert_eq!(number("triangles"), 20.0);
+    // A camera ray per pixel and a bounce from each (the box fills the image).
+    assert_eq!(number("closest_hit_rays"), 2.0 * 32.0 * 24.0);
+    assert!(number("weld_closest_hit_rays_per_second") > 0.0);
+    assert!(number("weld_shadow_rays_per_second") > 0.0);
+    // Every camera ray hits a wall (the spheres are not triangles); some bounces leave
+    // through the open front.
+    let hits = number("weld_closest_hits");
+    assert!(
+        hits >= 32.0 * 24.0 && hits < number("closest_hit_rays"),
+        "{hits}"
+    );
+    let embree = figures.get("embree_backend").map(String::as_str);
+    if cfg!(feature = "embree") {
+        assert_eq!(embree, Some("present"));
+        assert_eq!(number("embree_closest_hits"), number("weld_closest_hits"));
+    } else {
+        assert_eq!(embree, Some("absent"));
+    }
+    assert!(
+        entries(&dir.0).is_empty(),
+        "bench wrote {:?}",
+        entries(&dir.0)
+    );
+}
