@@ -78,8 +78,11 @@ pub struct Iteration<'s> {
 /// Contributions of one light-to-camera connection, to be added to a pixel.
 pub type Splat = (u32, Rgb);
 
-/// The light sub-paths of one parallel task ([`LIGHT_CHUNK`] consecutive paths).
+/// The light sub-paths of one parallel task ([`LIGHT_CHUNK`] consecutive paths). Aligned
+/// to 128 bytes (as [`MergeQueue`]): neighbouring chunks, filled by different threads,
+/// must not share the line their vectors' lengths are written to.
 #[derive(Default)]
+#[repr(align(128))]
 pub struct LightChunk<'s> {
     pub vertices: Vec<LightVertex<'s>>,
     /// `path_ends[i]`: one past the last vertex of the chunk's i-th light sub-path.
@@ -307,8 +310,16 @@ pub struct VcmRenderer<'s> {
     /// The two-stage variant's range search over `light` (buffers reused).
     grid: Option<HashGrid<MergeRecord>>,
     /// The camera pass's merge queues, one per thread (buffers reused).
-    queues: Vec<std::sync::Mutex<Vec<PendingMerge<'s>>>>,
+    queues: Vec<MergeQueue<'s>>,
 }
+
+/// One thread's merge queue, alone on its cache lines (128 bytes: a line and the one the
+/// adjacent-line prefetcher pairs it with). Unpadded, the two threads' queues shared a
+/// line that every push wrote (the length), and the line moved between the cores at
+/// every merge: 8 % of a two-thread smallvcm-3 render went to that one store, measured.
+#[derive(Default)]
+#[repr(align(128))]
+struct MergeQueue<'s>(std::sync::Mutex<Vec<PendingMerge<'s>>>);
 
 impl<'s> VcmRenderer<'s> {
     /// Renders iteration `iteration` into `pixels` (overwritten).
@@ -457,7 +468,7 @@ impl<'s> VcmRenderer<'s> {
                 .enumerate()
                 .for_each(|(y, row)| {
                     let slot = rayon::current_thread_index().unwrap_or(0) % threads;
-                    let mut queue = queues[slot].lock().unwrap_or_else(|e| e.into_inner());
+                    let mut queue = queues[slot].0.lock().unwrap_or_else(|e| e.into_inner());
                     let queue = &mut *queue;
                     queue.clear();
                     let merge = grid.map(|g| MergeSource::Full(g, light));
