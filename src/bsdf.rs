@@ -791,8 +791,12 @@ impl<'m> Bsdf<'m> {
         transport: Transport,
     ) -> Option<Bsdf<'m>> {
         let (mut normal, mut shading) = (geo.normal, geo.shading_normal);
-        if !(shading.dot(normal) > 0.0) {
+        // Compared once (flat geometry, the usual case, skips the rest of the set-up for
+        // shading normals); negating both below keeps the answer.
+        let mut shaded = shading != normal;
+        if shaded && !(shading.dot(normal) > 0.0) {
             shading = normal;
+            shaded = shading != normal; // false unless the normal is not a number
         }
         // Two-sided materials see the side the walk arrives from as the front.
         if material.two_sided && normal.dot(ray_dir) > 0.0 {
@@ -805,7 +809,7 @@ impl<'m> Bsdf<'m> {
         if local_fix.z.abs() < EPS_COSINE {
             return None;
         }
-        if shading != normal && local_fix.dot(frame.to_local(normal)).abs() < EPS_COSINE {
+        if shaded && local_fix.dot(frame.to_local(normal)).abs() < EPS_COSINE {
             return None;
         }
         let tint = if material.textures == MaterialTextures::default() {
@@ -818,7 +822,7 @@ impl<'m> Bsdf<'m> {
             && t.probs.phong == 0.0
             && material.rough.is_none()
             && !material.direction_dependent()
-            && shading == normal;
+            && !shaded;
         Some(Bsdf {
             non_delta: if lambert {
                 NonDelta::Lambert
@@ -830,7 +834,7 @@ impl<'m> Bsdf<'m> {
             quotient,
             local_fix,
             normal_g: normal,
-            shaded: shading != normal,
+            shaded,
             tint,
             probs: t.probs,
             coat: t.coat,
