@@ -6,9 +6,10 @@
 //! structure-of-arrays form and tests each packet with one branch-free lane loop, which
 //! LLVM turns into 8-wide SIMD; spheres are tested one by one after the triangles (before
 //! them for bounded shadow segments, which spheres block far more often than walls). One
-//! vector slab test over the packets' boxes tells which packets a ray may meet; the
-//! packets are then visited in order behind a branch on their bit, so that their loads
-//! never wait for the slab test.
+//! vector slab test over the packets' boxes tells which packets a ray may meet, and only
+//! those are tested. The walls of a room (the triangles on the faces of the bounding box)
+//! get packets of their own, one face each: such a packet's box is flat and tight, and a
+//! ray from inside the room overlaps only the wall it leaves through.
 //!
 //! Each lane computes exactly what [`super::intersect_triangle_edges`] computes, in the
 //! same operation order (no contraction into fused multiply-adds: Rust never contracts),
@@ -263,6 +264,49 @@ mod lanes {
     }
 }
 
+/// `hittable` in packet order, each with whether it starts a new group: first, per face
+/// of the triangles' bounding box, the triangles that lie on that face (the walls of a
+/// room), then the others in the given order.
+///
+/// A packet of one wall's triangles has flat, tight bounds, and a ray from inside a closed
+/// room overlaps only the wall it leaves through (the others lie behind it, at negative
+/// distances): one packet test where walls mixed with other triangles in the tree's leaf
+/// order overlap every ray (measured: 2.5 packet tests a ray on smallvcm-3).
+fn by_bounding_face(shapes: &[Shape], hittable: &[u32]) -> Vec<(u32, bool)> {
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for &i in hittable {
+        if let Shape::Triangle { a, b, c } = shapes[i as usize] {
+            lo = lo.min(a.min(b).min(c));
+            hi = hi.max(a.max(b).max(c));
+        }
+    }
+    let face = |i: u32| match shapes[i as usize] {
+        Shape::Triangle { a, b, c } => (0..3).find_map(|k| {
+            let on = |plane: f32| a[k] == plane && b[k] == plane && c[k] == plane;
+            if on(lo[k]) {
+                Some(2 * k)
+            } else if on(hi[k]) {
+                Some(2 * k + 1)
+            } else {
+                None
+            }
+        }),
+        Shape::Sphere { .. } => None,
+    };
+    let faces: Vec<Option<usize>> = hittable.iter().map(|&i| face(i)).collect();
+    let mut out = Vec::with_capacity(hittable.len());
+    for group in (0..6).map(Some).chain([None]) {
+        let mut first = true;
+        for (&i, &f) in hittable.iter().zip(&faces) {
+            if f == group {
+                out.push((i, first));
+                first = false;
+            }
+        }
+    }
+    out
+}
+
 /// The hittable primitives of a small scene, flat.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Flat {
@@ -293,7 +337,12 @@ impl Flat {
             spheres: Vec::new(),
         };
         let mut lane = LANES;
-        for i in hittable {
+        let hittable: Vec<u32> = hittable.collect();
+        for (i, first) in by_bounding_face(shapes, &hittable) {
+            if first {
+                // Each group starts a packet of its own.
+                lane = LANES;
+            }
             match shapes[i as usize] {
                 Shape::Triangle { a, b, c } => {
                     if lane == LANES {
@@ -344,17 +393,18 @@ impl Flat {
         let inv = super::reciprocal(ray.dir).to_array();
         // Culling by the closest hit so far instead of `t_max` was measured slower (the
         // horizontal minimum serialises the packets).
-        // The packets in order, each skipped unless its bit is set: a branch, predicted,
-        // rather than an index computed from the mask, so that the packet's loads need not
-        // wait for the slab test.
+        // Only the packets whose bit is set, by index from the mask (with the walls in
+        // packets of their own usually one of five: a branch per packet, which lets the
+        // loads start before the slab test is done, cost 2.5 % more time on smallvcm-2).
         for (g, b) in self.bounds.iter().enumerate() {
-            let todo = b.overlapping(o, inv, t_max);
-            let first = LANES * g;
-            for k in first..self.packets.len().min(first + LANES) {
-                if todo >> (k - first) & 1 == 0 {
-                    continue;
-                }
-                let (t, ids) = (self.packets[k].hits(o, d, &best), &self.ids[k]);
+            let mut todo = b.overlapping(o, inv, t_max);
+            while todo != 0 {
+                let k = LANES * g + todo.trailing_zeros() as usize;
+                todo &= todo - 1;
+                let (Some(p), Some(ids)) = (self.packets.get(k), self.ids.get(k)) else {
+                    break;
+                };
+                let t = p.hits(o, d, &best);
                 for i in 0..LANES {
                     // Bit masks rather than `if`, so that the update stays a vector blend.
                     let closer = 0u32.wrapping_sub((t[i] < best[i]) as u32);
@@ -400,13 +450,14 @@ impl Flat {
         let limit = [t_max; LANES];
         let inv = super::reciprocal(ray.dir).to_array();
         for (g, b) in self.bounds.iter().enumerate() {
-            let todo = b.overlapping(o, inv, t_max);
-            let first = LANES * g;
-            for k in first..self.packets.len().min(first + LANES) {
-                if todo >> (k - first) & 1 == 0 {
-                    continue;
-                }
-                let t = self.packets[k].hits(o, d, &limit);
+            let mut todo = b.overlapping(o, inv, t_max);
+            while todo != 0 {
+                let k = LANES * g + todo.trailing_zeros() as usize;
+                todo &= todo - 1;
+                let Some(p) = self.packets.get(k) else {
+                    break;
+                };
+                let t = p.hits(o, d, &limit);
                 let mut any = false;
                 for &ti in &t {
                     any |= ti < f32::INFINITY;
@@ -455,5 +506,147 @@ impl Packet {
             out[i] = if ok { t } else { f32::INFINITY };
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::rng::Rng;
+    use crate::math::sampling::uniform_sphere;
+
+    /// The two triangles of the quad `o`, `o + u`, `o + u + v`, `o + v`.
+    fn quad(o: Vec3, u: Vec3, v: Vec3) -> [Shape; 2] {
+        [
+            Shape::Triangle {
+                a: o,
+                b: o + u,
+                c: o + u + v,
+            },
+            Shape::Triangle {
+                a: o,
+                b: o + u + v,
+                c: o + v,
+            },
+        ]
+    }
+
+    /// An open box (no front wall at y = -1) whose back wall is tiled 3 x 4 (more triangles
+    /// than a packet holds), with a lamp's quad in the ceiling's plane and spheres and small
+    /// triangles inside.
+    fn room(rng: &mut Rng) -> Vec<Shape> {
+        let (x, y, z) = (Vec3::X * 2.0, Vec3::Y * 2.0, Vec3::Z * 2.0);
+        let c = Vec3::splat(-1.0);
+        let mut shapes = Vec::new();
+        shapes.extend(quad(c, x, y)); // floor
+        shapes.extend(quad(c + z, x, y)); // ceiling
+        shapes.extend(quad(c, y, z)); // left
+        shapes.extend(quad(c + x, y, z)); // right
+        for i in 0..3 {
+            for j in 0..4 {
+                let o = c + y + x * (i as f32 / 3.0) + z * (j as f32 / 4.0);
+                shapes.extend(quad(o, x / 3.0, z / 4.0)); // back, tiled
+            }
+        }
+        shapes.extend(quad(
+            Vec3::new(-0.2, -0.2, 1.0),
+            Vec3::X * 0.4,
+            Vec3::Y * 0.4,
+        ));
+        for _ in 0..6 {
+            let centre = (rng.next_vec3() * 2.0 - Vec3::ONE) * 0.7;
+            if rng.next_f32() < 0.5 {
+                shapes.push(Shape::Sphere {
+                    center: centre,
+                    radius: 0.2,
+                });
+            } else {
+                let mut v = || centre + uniform_sphere(rng.next_vec2()).0 * 0.3;
+                shapes.push(Shape::Triangle {
+                    a: v(),
+                    b: v(),
+                    c: v(),
+                });
+            }
+        }
+        shapes
+    }
+
+    #[test]
+    fn walls_get_packets_of_their_own() {
+        let mut rng = Rng::new(3, 1, 4);
+        let shapes = room(&mut rng);
+        let all: Vec<u32> = (0..shapes.len() as u32).collect();
+        let order = by_bounding_face(&shapes, &all);
+        assert_eq!(order.len(), shapes.len());
+        let mut seen: Vec<u32> = order.iter().map(|&(i, _)| i).collect();
+        seen.sort_unstable();
+        assert_eq!(seen, all, "every shape once");
+        // Groups: left, right, back (24 triangles), floor, ceiling (with the lamp's quad in
+        // its plane), the rest.
+        let starts: Vec<usize> = order
+            .iter()
+            .enumerate()
+            .filter(|(_, &(_, first))| first)
+            .map(|(k, _)| k)
+            .collect();
+        assert_eq!(starts, [0, 2, 4, 28, 30, 34]);
+        let flat = Flat::new(&shapes, all.iter().copied(), |i| {
+            shapes[i as usize].bounds()
+        });
+        // 1 + 1 + 3 + 1 + 1 wall packets, then the small triangles'.
+        let triangles = shapes
+            .iter()
+            .filter(|s| matches!(s, Shape::Triangle { .. }))
+            .count();
+        assert_eq!(flat.packets.len(), 7 + (triangles - 34).div_ceil(LANES));
+    }
+
+    #[test]
+    fn rooms_match_brute_force() {
+        let mut rng = Rng::new(9, 2, 6);
+        let mut hits = 0;
+        for _ in 0..40 {
+            let shapes = room(&mut rng);
+            let flat = Flat::new(&shapes, 0..shapes.len() as u32, |i| {
+                shapes[i as usize].bounds()
+            });
+            for k in 0..500 {
+                // Mostly from inside the room, some from in front of its open side and
+                // from outside its walls; axis-parallel directions too.
+                let origin = match k % 4 {
+                    0 => Vec3::new(0.0, -3.0, 0.0) + (rng.next_vec3() - 0.5) * 0.5,
+                    1 => (rng.next_vec3() * 2.0 - Vec3::ONE) * 1.5,
+                    _ => (rng.next_vec3() * 2.0 - Vec3::ONE) * 0.99,
+                };
+                let dir = if k % 7 == 0 {
+                    [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z][k / 7 % 6]
+                } else {
+                    uniform_sphere(rng.next_vec2()).0
+                };
+                let ray = Ray::new(origin, dir);
+                let t_max = if k % 3 == 0 { 1.0 } else { f32::INFINITY };
+                let expect = shapes
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, s)| s.intersect(&ray, t_max).map(|t| (t, i as u32)))
+                    .min_by(|a, b| a.0.total_cmp(&b.0));
+                let got = flat.intersect(&ray, t_max);
+                match (expect, got) {
+                    (None, None) => {}
+                    (Some((t, _)), Some(h)) => {
+                        assert_eq!(t, h.t, "{ray:?} {t_max}");
+                        hits += 1;
+                    }
+                    (e, g) => panic!("expected {e:?}, got {g:?}: {ray:?} {t_max}"),
+                }
+                assert_eq!(
+                    flat.occluded(&ray, t_max),
+                    expect.is_some(),
+                    "{ray:?} {t_max}"
+                );
+            }
+        }
+        assert!(hits > 8_000, "only {hits} hits");
     }
 }
