@@ -56,9 +56,6 @@ const MAX_FAST_CELLS: usize = 27;
 /// Most points within the radius that [`HashGrid::prefetch_hits`] records for
 /// [`HashGrid::finish`] (a search with more scans its ranges again).
 const MAX_HITS: usize = 16;
-/// Positions past the last stored point (NaN, never within any radius), so that
-/// [`scan_range`] may load four positions at a time from anywhere in a range.
-const POSITION_PAD: usize = 3;
 /// Most bucket ranges a query reads on the fast path (3 values of y times at most 2 pairs of
 /// z-rows; 9 leaves room).
 const MAX_ROWS: usize = 9;
@@ -308,92 +305,24 @@ fn prefetch_lines<T>(p: *const T, count: usize, max_lines: usize) {
     }
 }
 
-/// `LANES_OF[m]`: the set bits of the 4-bit mask `m`, ascending (then zeros).
-const LANES_OF: [[u32; 4]; 16] = {
-    let mut t = [[0u32; 4]; 16];
-    let mut m = 0;
-    while m < 16 {
-        let (mut k, mut lane) = (0, 0);
-        while lane < 4 {
-            if m >> lane & 1 == 1 {
-                t[m][k] = lane as u32;
-                k += 1;
-            }
-            lane += 1;
-        }
-        m += 1;
-    }
-    t
-};
-
-/// Notes in `hits[*n..MAX_HITS]` (as far as it goes; `*n` counts on) every index `i` in `a..b` with
-/// `positions[i]` within `sqrt(r2)` of `q`: the squared distance, summed as
-/// `Vec3::length_squared` sums it (so the same answers bit for bit), compared with `<=`.
-/// Four positions at a time, with SSE where the target has it: three loads of the twelve
-/// packed floats, transposed, and the hits appended without a branch (on smallvcm-2 a
-/// search examines about ten candidates, of which one or two are hits, in two to four
-/// short ranges, so a branch per candidate or per hit mispredicts often).
+/// Notes in `hits[*n..MAX_HITS]` (as far as it goes; `*n` counts on) every index `i` in
+/// `a..b` with `positions[i]` within `sqrt(r2)` of `q` (squared distance compared with
+/// `<=`). Without a branch per candidate: every index is written to the next free slot
+/// (`hits` has one slot past the last that counts) and the count moves on only for hits.
+/// On smallvcm-2 a search examines about ten candidates in two to four short ranges, of
+/// which one or two are hits, so a branch per candidate mispredicts often.
 #[inline(always)]
 fn scan_range(
     positions: &[Vec3],
     (a, b): (usize, usize),
     q: Vec3,
     r2: f32,
-    hits: &mut [u32; MAX_HITS + 4],
+    hits: &mut [u32; MAX_HITS + 1],
     n: &mut usize,
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if b + POSITION_PAD <= positions.len() {
-        use std::arch::x86_64::*;
-        // SAFETY: SSE2 is part of x86_64. The loads read positions[i..i + 4] as twelve
-        // floats, and i < b with b + POSITION_PAD <= positions.len() (checked above), so
-        // they stay inside the slice; `Vec3` is three packed `f32`s (glam's `Vec3` is
-        // `repr(C)`). The store writes hits[k..k + 4] with k <= MAX_HITS, inside the array.
-        unsafe {
-            let base = positions.as_ptr().cast::<f32>();
-            let (qx, qy, qz) = (_mm_set1_ps(q.x), _mm_set1_ps(q.y), _mm_set1_ps(q.z));
-            let rr = _mm_set1_ps(r2);
-            let mut i = a;
-            while i < b {
-                let p = base.add(3 * i);
-                // m0 = x0 y0 z0 x1, m1 = y1 z1 x2 y2, m2 = z2 x3 y3 z3.
-                let (m0, m1, m2) = (
-                    _mm_loadu_ps(p),
-                    _mm_loadu_ps(p.add(4)),
-                    _mm_loadu_ps(p.add(8)),
-                );
-                let t = _mm_shuffle_ps::<0b00_01_00_10>(m1, m2); // x2 _ x3 _
-                let x = _mm_shuffle_ps::<0b10_00_11_00>(m0, t);
-                let u = _mm_shuffle_ps::<0b00_00_00_01>(m0, m1); // y0 _ y1 _
-                let v = _mm_shuffle_ps::<0b00_10_00_11>(m1, m2); // y2 _ y3 _
-                let y = _mm_shuffle_ps::<0b10_00_10_00>(u, v);
-                let w = _mm_shuffle_ps::<0b00_01_00_10>(m0, m1); // z0 _ z1 _
-                let z = _mm_shuffle_ps::<0b11_00_10_00>(w, m2);
-                let (dx, dy, dz) = (_mm_sub_ps(x, qx), _mm_sub_ps(y, qy), _mm_sub_ps(z, qz));
-                let d2 = _mm_add_ps(
-                    _mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)),
-                    _mm_mul_ps(dz, dz),
-                );
-                let lanes = (b - i).min(4);
-                let bits = _mm_movemask_ps(_mm_cmple_ps(d2, rr)) as usize & ((1 << lanes) - 1);
-                // The set lanes' indices, packed, stored at once (`hits` has room for four
-                // past its last slot); only the first `popcount` of them count.
-                let packed = _mm_loadu_si128(LANES_OF[bits].as_ptr().cast());
-                let at = hits.as_mut_ptr().add((*n).min(MAX_HITS));
-                _mm_storeu_si128(at.cast(), _mm_add_epi32(packed, _mm_set1_epi32(i as i32)));
-                *n += bits.count_ones() as usize;
-                i += 4;
-            }
-            return;
-        }
-    }
-    for i in a..b {
-        if (positions[i] - q).length_squared() <= r2 {
-            if *n < MAX_HITS {
-                hits[*n] = i as u32;
-            }
-            *n += 1;
-        }
+    for (i, p) in positions[a..b].iter().enumerate() {
+        hits[(*n).min(MAX_HITS)] = (a + i) as u32;
+        *n += ((*p - q).length_squared() <= r2) as usize;
     }
 }
 
@@ -609,7 +538,7 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         // partition's part of the output arrays (the input is read in order; each
         // (task, partition) run is written in order).
         reserve_huge(&mut self.entries, stored);
-        reserve_huge(&mut self.positions, stored + POSITION_PAD);
+        reserve_huge(&mut self.positions, stored);
         self.keys.clear();
         self.keys.reserve(stored);
         let (first, convert) = (&first, &convert);
@@ -709,7 +638,6 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
                 );
         }
         self.starts[buckets] = stored as u32;
-        self.positions.extend([Vec3::NAN; POSITION_PAD]);
         self.radius_sq = radius_sq;
         self.reach = reach_for(radius, radius_sq);
         self.inv_cell = inv_cell;
@@ -1019,7 +947,7 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         // for every candidate), and the entries prefetched after the scan, so that the scan
         // carries no address arithmetic for them.
         let (q, r2) = (s.q, s.r2);
-        let mut hits = [0u32; MAX_HITS + 4];
+        let mut hits = [0u32; MAX_HITS + 1];
         for &(a, b) in &s.spans[..s.len as usize] {
             scan_range(
                 &self.positions,
@@ -1533,6 +1461,41 @@ mod tests {
         // The small tables exercised the giving up; the large ones hardly ever give up.
         assert!(given_up[0] > 1000, "{given_up:?}");
         assert!(given_up[1] < 100, "{given_up:?}");
+    }
+
+    #[test]
+    fn branch_free_scan_equals_its_definition() {
+        // Every range start, every length up to 13 (more hits than are noted, too), hits
+        // and misses mixed (and NaN), against the definition.
+        let mut rng = Rng::new(71, 3, 9);
+        let mut positions: Vec<Vec3> = (0..200)
+            .map(|i| {
+                if i % 17 == 5 {
+                    Vec3::NAN
+                } else {
+                    rng.next_vec3()
+                }
+            })
+            .collect();
+        let stored = positions.len();
+        let (q, r2) = (Vec3::splat(0.5), 0.12);
+        for a in 0..stored {
+            for len in 0..14 {
+                let b = (a + len).min(stored);
+                let (mut hits, mut n) = ([0u32; MAX_HITS + 1], 0);
+                scan_range(&positions, (a, b), q, r2, &mut hits, &mut n);
+                let want: Vec<u32> = (a..b)
+                    .filter(|&i| (positions[i] - q).length_squared() <= r2)
+                    .map(|i| i as u32)
+                    .collect();
+                assert_eq!(n, want.len(), "a {a} b {b}");
+                assert_eq!(
+                    &hits[..n.min(MAX_HITS)],
+                    &want[..n.min(MAX_HITS)],
+                    "a {a} b {b}"
+                );
+            }
+        }
     }
 
     #[test]
