@@ -305,27 +305,6 @@ fn prefetch_lines<T>(p: *const T, count: usize, max_lines: usize) {
     }
 }
 
-/// Notes in `hits[*n..MAX_HITS]` (as far as it goes; `*n` counts on) every index `i` in
-/// `a..b` with `positions[i]` within `sqrt(r2)` of `q` (squared distance compared with
-/// `<=`). Without a branch per candidate: every index is written to the next free slot
-/// (`hits` has one slot past the last that counts) and the count moves on only for hits.
-/// On smallvcm-2 a search examines about ten candidates in two to four short ranges, of
-/// which one or two are hits, so a branch per candidate mispredicts often.
-#[inline(always)]
-fn scan_range(
-    positions: &[Vec3],
-    (a, b): (usize, usize),
-    q: Vec3,
-    r2: f32,
-    hits: &mut [u32; MAX_HITS + 1],
-    n: &mut usize,
-) {
-    for (i, p) in positions[a..b].iter().enumerate() {
-        hits[(*n).min(MAX_HITS)] = (a + i) as u32;
-        *n += ((*p - q).length_squared() <= r2) as usize;
-    }
-}
-
 impl HashGrid<IndexedPoint> {
     /// Builds over `positions` for queries of radius `radius` (> 0, finite; if not, or positions empty, build an
     /// empty grid whose queries find nothing — never panic). Points with non-finite coordinates are never returned.
@@ -947,26 +926,24 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         // for every candidate), and the entries prefetched after the scan, so that the scan
         // carries no address arithmetic for them.
         let (q, r2) = (s.q, s.r2);
-        let mut hits = [0u32; MAX_HITS + 1];
+        let mut hits = [0u32; MAX_HITS];
         for &(a, b) in &s.spans[..s.len as usize] {
-            scan_range(
-                &self.positions,
-                (a as usize, b as usize),
-                q,
-                r2,
-                &mut hits,
-                &mut n,
-            );
+            for i in a..b {
+                if (self.positions[i as usize] - q).length_squared() <= r2 {
+                    // The first and the last byte of the entry: both lines of one that
+                    // straddles two.
+                    let e = self.entries.as_ptr().wrapping_add(i as usize);
+                    prefetch(e);
+                    prefetch(e.cast::<u8>().wrapping_add(std::mem::size_of::<T>() - 1));
+                    if n < MAX_HITS {
+                        hits[n] = i;
+                    }
+                    n += 1;
+                }
+            }
             examined += b - a;
         }
-        // The first and the last byte of every entry within the radius: both lines of one
-        // that straddles two.
-        for &i in &hits[..n.min(MAX_HITS)] {
-            let e = self.entries.as_ptr().wrapping_add(i as usize);
-            prefetch(e);
-            prefetch(e.cast::<u8>().wrapping_add(std::mem::size_of::<T>() - 1));
-        }
-        s.hits.copy_from_slice(&hits[..MAX_HITS]);
+        s.hits = hits;
         if n <= MAX_HITS {
             s.n_hits = n as u8;
             s.examined = examined;
@@ -1461,41 +1438,6 @@ mod tests {
         // The small tables exercised the giving up; the large ones hardly ever give up.
         assert!(given_up[0] > 1000, "{given_up:?}");
         assert!(given_up[1] < 100, "{given_up:?}");
-    }
-
-    #[test]
-    fn branch_free_scan_equals_its_definition() {
-        // Every range start, every length up to 13 (more hits than are noted, too), hits
-        // and misses mixed (and NaN), against the definition.
-        let mut rng = Rng::new(71, 3, 9);
-        let mut positions: Vec<Vec3> = (0..200)
-            .map(|i| {
-                if i % 17 == 5 {
-                    Vec3::NAN
-                } else {
-                    rng.next_vec3()
-                }
-            })
-            .collect();
-        let stored = positions.len();
-        let (q, r2) = (Vec3::splat(0.5), 0.12);
-        for a in 0..stored {
-            for len in 0..14 {
-                let b = (a + len).min(stored);
-                let (mut hits, mut n) = ([0u32; MAX_HITS + 1], 0);
-                scan_range(&positions, (a, b), q, r2, &mut hits, &mut n);
-                let want: Vec<u32> = (a..b)
-                    .filter(|&i| (positions[i] - q).length_squared() <= r2)
-                    .map(|i| i as u32)
-                    .collect();
-                assert_eq!(n, want.len(), "a {a} b {b}");
-                assert_eq!(
-                    &hits[..n.min(MAX_HITS)],
-                    &want[..n.min(MAX_HITS)],
-                    "a {a} b {b}"
-                );
-            }
-        }
     }
 
     #[test]
