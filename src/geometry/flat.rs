@@ -394,8 +394,9 @@ impl Flat {
         // Culling by the closest hit so far instead of `t_max` was measured slower (the
         // horizontal minimum serialises the packets).
         // Only the packets whose bit is set, by index from the mask (with the walls in
-        // packets of their own usually one of five: a branch per packet, which lets the
-        // loads start before the slab test is done, cost 2.5 % more time on smallvcm-2).
+        // packets of their own usually one of five). A branch per packet, which lets the
+        // loads start before the slab test is done, took 2.5-3.7 % more time in one-thread
+        // pairs of plain builds; at two threads the difference was within the noise.
         for (g, b) in self.bounds.iter().enumerate() {
             let mut todo = b.overlapping(o, inv, t_max);
             while todo != 0 {
