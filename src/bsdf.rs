@@ -682,6 +682,43 @@ impl DirTerms {
     }
 }
 
+/// What every BSDF of a material shares, whatever the hit: for a material without
+/// textures whose lobe selection does not depend on the direction, its
+/// [`DirTerms::fixed`] (about a third of [`Bsdf::at`]'s work). The integrators compute
+/// these once per iteration from the scene's materials, which cannot change while it
+/// renders, and pass them to [`Bsdf::at_with`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MaterialTerms {
+    /// `None`: computed at every hit.
+    fixed: Option<DirTerms>,
+    /// With `fixed`: whether a flat hit gets the Lambertian fast path.
+    lambert: bool,
+}
+
+impl MaterialTerms {
+    /// The terms of `material`.
+    pub fn of(material: &Material) -> MaterialTerms {
+        if material.direction_dependent() || material.textures != MaterialTextures::default() {
+            return MaterialTerms::default();
+        }
+        let t = DirTerms::fixed(material, &Tint::ONE);
+        MaterialTerms {
+            fixed: Some(t),
+            lambert: MaterialTerms::lambert(material, &t),
+        }
+    }
+
+    /// Whether the non-delta part with terms `t` is a plain Lambertian lobe (at a hit
+    /// without shading normals: [`NonDelta::Lambert`]).
+    #[inline(always)]
+    fn lambert(material: &Material, t: &DirTerms) -> bool {
+        t.probs.diffuse != 0.0
+            && t.probs.phong == 0.0
+            && material.rough.is_none()
+            && !material.direction_dependent()
+    }
+}
+
 /// A BSDF evaluated for a generated direction.
 #[derive(Clone, Copy, Debug)]
 pub struct BsdfEval {
@@ -790,6 +827,25 @@ impl<'m> Bsdf<'m> {
         geo: &ShadingGeometry,
         transport: Transport,
     ) -> Option<Bsdf<'m>> {
+        Bsdf::at_with(
+            material,
+            &MaterialTerms::of(material),
+            ray_dir,
+            geo,
+            transport,
+        )
+    }
+
+    /// [`Bsdf::at`] with the material's [`MaterialTerms`] computed beforehand (the
+    /// integrators compute them once per iteration): the same BSDF, bit for bit.
+    #[inline(always)]
+    pub fn at_with(
+        material: &'m Material,
+        terms: &MaterialTerms,
+        ray_dir: Vec3,
+        geo: &ShadingGeometry,
+        transport: Transport,
+    ) -> Option<Bsdf<'m>> {
         let (mut normal, mut shading) = (geo.normal, geo.shading_normal);
         // Compared once (flat geometry, the usual case, skips the rest of the set-up for
         // shading normals); negating both below keeps the answer.
@@ -812,19 +868,20 @@ impl<'m> Bsdf<'m> {
         if shaded && local_fix.dot(frame.to_local(normal)).abs() < EPS_COSINE {
             return None;
         }
-        let tint = if material.textures == MaterialTextures::default() {
-            Tint::ONE
-        } else {
-            Tint::at(&material.textures, geo.uv)
+        let (tint, t, lambert) = match terms.fixed {
+            Some(t) => (Tint::ONE, t, terms.lambert),
+            None => {
+                let tint = if material.textures == MaterialTextures::default() {
+                    Tint::ONE
+                } else {
+                    Tint::at(&material.textures, geo.uv)
+                };
+                let t = DirTerms::new(material, &tint, local_fix.z);
+                (tint, t, MaterialTerms::lambert(material, &t))
+            }
         };
-        let t = DirTerms::new(material, &tint, local_fix.z);
-        let lambert = t.probs.diffuse != 0.0
-            && t.probs.phong == 0.0
-            && material.rough.is_none()
-            && !material.direction_dependent()
-            && !shaded;
         Some(Bsdf {
-            non_delta: if lambert {
+            non_delta: if lambert && !shaded {
                 NonDelta::Lambert
             } else {
                 NonDelta::General

@@ -13,7 +13,7 @@
 use rayon::prelude::*;
 
 use crate::accel::hash_grid::{prefetch_slice, GridPoint, HashGrid, Search};
-use crate::bsdf::{Bsdf, Transport};
+use crate::bsdf::{Bsdf, MaterialTerms, Transport};
 use crate::camera::Camera;
 use crate::math::rng::Rng;
 use crate::math::{pdf_w_to_a, Rgb, Vec2, Vec3};
@@ -73,6 +73,8 @@ pub struct Iteration<'s> {
     pub max_radius: f32,
     pub iteration: u32,
     pub n_light: u32,
+    /// [`MaterialTerms`] of each of the scene's materials (indexed alike).
+    pub material_terms: Vec<MaterialTerms>,
 }
 
 /// Contributions of one light-to-camera connection, to be added to a pixel.
@@ -227,6 +229,7 @@ impl<'s> Iteration<'s> {
             max_radius,
             iteration,
             n_light,
+            material_terms: scene.materials.iter().map(MaterialTerms::of).collect(),
         };
         it.factors = it.factors_for(radius);
         Some(it)
@@ -779,8 +782,15 @@ fn trace_light_path<'s, O: Observer>(
         let Some(hit) = scene.intersect(&ray) else {
             break;
         };
-        let material = &scene.materials[hit.material as usize];
-        let Some(bsdf) = Bsdf::at(material, ray.dir, &hit.shading(), Transport::Importance) else {
+        let m = hit.material as usize;
+        let (material, terms) = (&scene.materials[m], &it.material_terms[m]);
+        let Some(bsdf) = Bsdf::at_with(
+            material,
+            terms,
+            ray.dir,
+            &hit.shading(),
+            Transport::Importance,
+        ) else {
             break;
         };
         walk.mis.arrive(
@@ -1117,8 +1127,15 @@ pub fn trace_camera_path<'s, O: Observer>(
             }
             break;
         };
-        let material = &scene.materials[hit.material as usize];
-        let Some(bsdf) = Bsdf::at(material, ray.dir, &hit.shading(), Transport::Radiance) else {
+        let m = hit.material as usize;
+        let (material, terms) = (&scene.materials[m], &it.material_terms[m]);
+        let Some(bsdf) = Bsdf::at_with(
+            material,
+            terms,
+            ray.dir,
+            &hit.shading(),
+            Transport::Radiance,
+        ) else {
             break;
         };
         walk.mis.arrive(
