@@ -928,8 +928,11 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         let (q, r2) = (s.q, s.r2);
         let mut hits = [0u32; MAX_HITS];
         for &(a, b) in &s.spans[..s.len as usize] {
-            for i in a..b {
-                if (self.positions[i as usize] - q).length_squared() <= r2 {
+            // A slice per range: one bounds check a range instead of one a candidate.
+            let candidates = self.positions.get(a as usize..b as usize).unwrap_or(&[]);
+            for (k, p) in candidates.iter().enumerate() {
+                if (*p - q).length_squared() <= r2 {
+                    let i = a + k as u32;
                     // The first and the last byte of the entry: both lines of one that
                     // straddles two.
                     let e = self.entries.as_ptr().wrapping_add(i as usize);
