@@ -1115,6 +1115,9 @@ impl<'m> Bsdf<'m> {
     #[inline(always)]
     pub fn sample(&self, rnd: Vec3) -> Option<BsdfSample> {
         let p = self.probs;
+        if self.non_delta == NonDelta::Lambert && rnd.z < p.diffuse {
+            return self.sample_lambert(glam::Vec2::new(rnd.x, rnd.y));
+        }
         let lobe = if rnd.z < p.diffuse {
             Lobe::Diffuse
         } else if rnd.z < p.diffuse + p.phong {
@@ -1225,6 +1228,46 @@ impl<'m> Bsdf<'m> {
             pdf_rev_w,
             continuation_rev,
             lobe,
+        })
+    }
+
+    /// [`Bsdf::sample`] of the Lambertian lobe of a BSDF whose only non-delta lobe it is
+    /// ([`NonDelta::Lambert`]), as [`Bsdf::eval_lambert`] is of [`Bsdf::evaluate`]: the
+    /// operations the general path takes for it (the same bits), without the other
+    /// lobes' tests and the reverse terms' selection (the fixed direction's: the material
+    /// does not depend on the direction) and without the shading-normal factor (flat).
+    #[inline(always)]
+    fn sample_lambert(&self, u: glam::Vec2) -> Option<BsdfSample> {
+        let fix = self.local_fix;
+        if fix.z < EPS_COSINE {
+            return None;
+        }
+        let gen = cos_hemisphere(u).0;
+        // `eval_non_delta`'s tests: opposite sides (no rough transmission here), then the
+        // front-side test that leaves the sums at zero, hence `None`.
+        if gen.z * fix.z < 0.0 || gen.z < EPS_COSINE {
+            return None;
+        }
+        // Its sums start at zero (`0.0 + x` keeps the bits of a negative zero's sum).
+        let pdf_fwd_w = 0.0 + self.probs.diffuse * gen.z * INV_PI;
+        let pdf_rev_w = 0.0 + self.probs.diffuse * fix.z * INV_PI;
+        let f = Rgb::ZERO
+            + self.material.diffuse * self.tint.diffuse * (self.coat * self.coat * INV_PI);
+        if f == Rgb::ZERO || pdf_fwd_w <= 0.0 {
+            return None;
+        }
+        let cos_gen = gen.z.abs();
+        if cos_gen < EPS_COSINE {
+            return None;
+        }
+        Some(BsdfSample {
+            f,
+            dir: self.frame().to_world(gen),
+            cos_gen,
+            pdf_fwd_w,
+            pdf_rev_w,
+            continuation_rev: self.continuation,
+            lobe: Lobe::Diffuse,
         })
     }
 
