@@ -127,6 +127,43 @@ fn cell_of(p: Vec3, inv_cell: f32) -> [i32; 3] {
     [c.x as i32, c.y as i32, c.z as i32]
 }
 
+/// The cells of `q - reach` and `q + reach` ([`cell_of`] of each, the same values), with
+/// SSE4.1 where the build has it: one vector floor and conversion for all six
+/// coordinates instead of six scalar ones with their saturation tests.
+#[inline(always)]
+fn cell_box(q: Vec3, reach: f32, inv_cell: f32) -> ([i32; 3], [i32; 3]) {
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse4.1"))]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: the build enables SSE4.1 (the `cfg` above); the operations only compute.
+        unsafe {
+            let q4 = _mm_set_ps(0.0, q.z, q.y, q.x);
+            let (r4, inv4) = (_mm_set1_ps(reach), _mm_set1_ps(inv_cell));
+            // floor(v * inv) per lane, then `as i32`: cvttps2dq gives i32::MIN for anything
+            // out of range, which is `as`'s answer below the range; at or above 2^31 `as`
+            // gives i32::MAX, the bitwise complement, which the comparison's all-ones mask
+            // makes with an exclusive or. (NaN, which `as` turns into 0, cannot occur: `q`
+            // has none and `reach` is finite.)
+            let cells = |v: __m128| {
+                let c = _mm_floor_ps(_mm_mul_ps(v, inv4));
+                let big = _mm_castps_si128(_mm_cmpge_ps(c, _mm_set1_ps(2_147_483_648.0)));
+                let mut out = [0i32; 4];
+                _mm_storeu_si128(
+                    out.as_mut_ptr().cast(),
+                    _mm_xor_si128(_mm_cvttps_epi32(c), big),
+                );
+                [out[0], out[1], out[2]]
+            };
+            (cells(_mm_sub_ps(q4, r4)), cells(_mm_add_ps(q4, r4)))
+        }
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "sse4.1")))]
+    {
+        let reach = Vec3::splat(reach);
+        (cell_of(q - reach, inv_cell), cell_of(q + reach, inv_cell))
+    }
+}
+
 /// Bucket of cell `c`: a spatial hash of the pair of (y, z) rows the cell's row belongs to
 /// (rows z = 2k and 2k + 1 of one y form pair (y, k); computed in `i64`, wrapping, mixed by
 /// a Fibonacci multiply so that the masked bits depend on all bits), plus `2 x + (z & 1)`.
@@ -664,9 +701,7 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             return Cells::Everything;
         }
         // `q` has no NaN and `reach` is finite, so no NaN arises below.
-        let reach = Vec3::splat(self.reach);
-        let lo = cell_of(q - reach, self.inv_cell);
-        let hi = cell_of(q + reach, self.inv_cell);
+        let (lo, hi) = cell_box(q, self.reach, self.inv_cell);
         let span = |a: usize| i64::from(hi[a]) - i64::from(lo[a]) + 1;
         if span(0) > MAX_CELLS_PER_AXIS
             || span(1) > MAX_CELLS_PER_AXIS
@@ -1405,6 +1440,49 @@ mod tests {
             hits += checker.check(q);
         }
         assert!(hits > 0);
+    }
+
+    /// The vector cell box equals `cell_of` of both corners, also where the conversion
+    /// saturates (infinite and huge coordinates, both signs) and at float boundaries.
+    #[test]
+    fn cell_box_equals_the_scalar_cells() {
+        let mut rng = Rng::new(11, 0, 0);
+        let special = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.5,
+            2_147_483_520.0,
+            2_147_483_648.0,
+            -2_147_483_648.0,
+            -2_147_483_904.0,
+            1e30,
+            -1e30,
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MIN_POSITIVE,
+        ];
+        for i in 0..20_000 {
+            let pick = |rng: &mut Rng| {
+                if rng.next_f32() < 0.3 {
+                    special[(rng.next_u32() as usize) % special.len()]
+                } else {
+                    (rng.next_f32() - 0.5) * 10f32.powi((rng.next_u32() % 24) as i32 - 6)
+                }
+            };
+            let q = Vec3::new(pick(&mut rng), pick(&mut rng), pick(&mut rng));
+            let reach = [0.0, 1e-3, 0.5, 3.0, 1e20][i % 5];
+            let inv_cell = [1.0, 0.25, 1e3, 1e-20, 7.3][(i / 5) % 5];
+            let r = Vec3::splat(reach);
+            assert_eq!(
+                cell_box(q, reach, inv_cell),
+                (cell_of(q - r, inv_cell), cell_of(q + r, inv_cell)),
+                "q {q:?} reach {reach} inv_cell {inv_cell}"
+            );
+        }
     }
 
     #[test]
