@@ -164,6 +164,43 @@ fn cell_box(q: Vec3, reach: f32, inv_cell: f32) -> ([i32; 3], [i32; 3]) {
     }
 }
 
+/// Whether two of the bucket ranges `(first[i], first[i] + width)` of
+/// [`HashGrid::bucket_rows_2x2x2`] share a bucket: ranges 0 and 1, or with `odd` any two of
+/// the four. Each pair, `(a.0 <= b.1) & (b.0 <= a.1)`, is `|a.0 - b.0| <= width` (the
+/// ranges have one width and the table's ids leave room for it below `u32::MAX`): with
+/// AVX2 the six differences in one vector instead of twelve scalar comparisons.
+#[inline(always)]
+fn overlapping_2x2x2(first: [u32; 4], width: u32, odd: bool) -> bool {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: the build enables AVX2 (the `cfg` above); the operations only compute
+        // (the permutes read lanes 0-3, the ones the cast defines).
+        unsafe {
+            let [r0, r1, r2, r3] = first.map(|r| r as i32);
+            let x = _mm256_castsi128_si256(_mm_setr_epi32(r0, r1, r2, r3));
+            // Pairs (0,1) (0,2) (0,3) (1,2) (1,3) (2,3), and (1,3) (2,3) again as filler.
+            let a = _mm256_permutevar8x32_epi32(x, _mm256_setr_epi32(0, 0, 0, 1, 1, 2, 1, 2));
+            let b = _mm256_permutevar8x32_epi32(x, _mm256_setr_epi32(1, 2, 3, 2, 3, 3, 3, 3));
+            let d = _mm256_sub_epi32(_mm256_max_epu32(a, b), _mm256_min_epu32(a, b));
+            let near = _mm256_cmpeq_epi32(_mm256_min_epu32(d, _mm256_set1_epi32(width as i32)), d);
+            let bits = _mm256_movemask_ps(_mm256_castsi256_ps(near)) as u32;
+            // Non-short-circuiting `&` and `|`: flags, not branches.
+            (bits & 1 != 0) | ((bits & 0x3e != 0) & odd)
+        }
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    {
+        let overlap = |a: u32, b: u32| (a <= b + width) & (b <= a + width);
+        let odd_bad = overlap(first[0], first[2])
+            | overlap(first[0], first[3])
+            | overlap(first[1], first[2])
+            | overlap(first[1], first[3])
+            | overlap(first[2], first[3]);
+        overlap(first[0], first[1]) | (odd_bad & odd)
+    }
+}
+
 /// Bucket of cell `c`: a spatial hash of the pair of (y, z) rows the cell's row belongs to
 /// (rows z = 2k and 2k + 1 of one y form pair (y, k); computed in `i64`, wrapping, mixed by
 /// a Fibonacci multiply so that the masked bits depend on all bits), plus `2 x + (z & 1)`.
@@ -795,14 +832,7 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         let first = [r0, r1, r2, r3];
         let width = 3 - odd;
         let ranges: [(u32, u32); 4] = std::array::from_fn(|i| (first[i], first[i] + width));
-        // Non-short-circuiting `&` and `|`: flags, not branches.
-        let overlap = |a: (u32, u32), b: (u32, u32)| (a.0 <= b.1) & (b.0 <= a.1);
-        let odd_bad = overlap(ranges[0], ranges[2])
-            | overlap(ranges[0], ranges[3])
-            | overlap(ranges[1], ranges[2])
-            | overlap(ranges[1], ranges[3])
-            | overlap(ranges[2], ranges[3]);
-        let bad = overlap(ranges[0], ranges[1]) | (odd_bad & (odd == 1));
+        let bad = overlapping_2x2x2(first, width, odd == 1);
         // The last bucket read (for z even the ranges 2 and 3 are not used).
         let used_last = ranges[2].1.max(ranges[3].1) & 0u32.wrapping_sub(odd);
         let worst = ranges[0].1.max(ranges[1].1).max(used_last);
@@ -1481,6 +1511,30 @@ mod tests {
                 cell_box(q, reach, inv_cell),
                 (cell_of(q - r, inv_cell), cell_of(q + r, inv_cell)),
                 "q {q:?} reach {reach} inv_cell {inv_cell}"
+            );
+        }
+    }
+
+    /// The overlap test of the 2 x 2 x 2 fast path equals the pairwise range comparison,
+    /// for ids near each other (where ranges overlap or just miss) and far apart.
+    #[test]
+    fn range_overlaps_equal_the_pairwise_test() {
+        let mut rng = Rng::new(12, 0, 0);
+        for i in 0..100_000 {
+            let base = [0, 1 << 20, u32::MAX >> 1, u32::MAX - 64][i % 4];
+            let spread = [4u32, 8, 1 << 16][(i / 4) % 3];
+            let first: [u32; 4] = std::array::from_fn(|_| base + rng.next_u32() % spread);
+            let odd = i % 2 == 1;
+            let width = 3 - odd as u32;
+            let overlap = |a: u32, b: u32| a <= b + width && b <= a + width;
+            let mut want = overlap(first[0], first[1]);
+            for (x, y) in [(0, 2), (0, 3), (1, 2), (1, 3), (2, 3)] {
+                want |= odd && overlap(first[x], first[y]);
+            }
+            assert_eq!(
+                overlapping_2x2x2(first, width, odd),
+                want,
+                "{first:?} odd {odd}"
             );
         }
     }
