@@ -127,11 +127,12 @@ fn cell_of(p: Vec3, inv_cell: f32) -> [i32; 3] {
     [c.x as i32, c.y as i32, c.z as i32]
 }
 
-/// The cells of `q - reach` and `q + reach` ([`cell_of`] of each, the same values), with
+/// The cells of `q - reach` and `q + reach` ([`cell_of`] of each, the same values), and
+/// whether the box they span is two cells along every axis (the usual query), with
 /// SSE4.1 where the build has it: one vector floor and conversion for all six
 /// coordinates instead of six scalar ones with their saturation tests.
 #[inline(always)]
-fn cell_box(q: Vec3, reach: f32, inv_cell: f32) -> ([i32; 3], [i32; 3]) {
+fn cell_box(q: Vec3, reach: f32, inv_cell: f32) -> ([i32; 3], [i32; 3], bool) {
     #[cfg(all(target_arch = "x86_64", target_feature = "sse4.1"))]
     {
         use std::arch::x86_64::*;
@@ -147,20 +148,25 @@ fn cell_box(q: Vec3, reach: f32, inv_cell: f32) -> ([i32; 3], [i32; 3]) {
             let cells = |v: __m128| {
                 let c = _mm_floor_ps(_mm_mul_ps(v, inv4));
                 let big = _mm_castps_si128(_mm_cmpge_ps(c, _mm_set1_ps(2_147_483_648.0)));
-                let mut out = [0i32; 4];
-                _mm_storeu_si128(
-                    out.as_mut_ptr().cast(),
-                    _mm_xor_si128(_mm_cvttps_epi32(c), big),
-                );
-                [out[0], out[1], out[2]]
+                _mm_xor_si128(_mm_cvttps_epi32(c), big)
             };
-            (cells(_mm_sub_ps(q4, r4)), cells(_mm_add_ps(q4, r4)))
+            let (lo, hi) = (cells(_mm_sub_ps(q4, r4)), cells(_mm_add_ps(q4, r4)));
+            // hi - lo wraps in i32 but equals 1 only where the exact difference does (hi >=
+            // lo); lane 3 (0 - 0) never does.
+            let ones = _mm_cmpeq_epi32(_mm_sub_epi32(hi, lo), _mm_set1_epi32(1));
+            let pair = _mm_movemask_ps(_mm_castsi128_ps(ones)) & 7 == 7;
+            let (mut l, mut h) = ([0i32; 4], [0i32; 4]);
+            _mm_storeu_si128(l.as_mut_ptr().cast(), lo);
+            _mm_storeu_si128(h.as_mut_ptr().cast(), hi);
+            ([l[0], l[1], l[2]], [h[0], h[1], h[2]], pair)
         }
     }
     #[cfg(not(all(target_arch = "x86_64", target_feature = "sse4.1")))]
     {
         let reach = Vec3::splat(reach);
-        (cell_of(q - reach, inv_cell), cell_of(q + reach, inv_cell))
+        let (lo, hi) = (cell_of(q - reach, inv_cell), cell_of(q + reach, inv_cell));
+        let pair = (0..3).all(|a| i64::from(hi[a]) - i64::from(lo[a]) == 1);
+        (lo, hi, pair)
     }
 }
 
@@ -252,6 +258,8 @@ enum Cells {
     Everything,
     /// The cells `lo..=hi` (at most [`MAX_CELLS_PER_AXIS`] per axis).
     Box([i32; 3], [i32; 3]),
+    /// The usual query: the cells `lo..=lo + 1` along every axis.
+    Pair([i32; 3]),
 }
 
 /// A range search in stages ([`HashGrid::plan`]): the query, and its candidate buckets
@@ -738,7 +746,10 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             return Cells::Everything;
         }
         // `q` has no NaN and `reach` is finite, so no NaN arises below.
-        let (lo, hi) = cell_box(q, self.reach, self.inv_cell);
+        let (lo, hi, pair) = cell_box(q, self.reach, self.inv_cell);
+        if pair {
+            return Cells::Pair(lo);
+        }
         let span = |a: usize| i64::from(hi[a]) - i64::from(lo[a]) + 1;
         if span(0) > MAX_CELLS_PER_AXIS
             || span(1) > MAX_CELLS_PER_AXIS
@@ -911,9 +922,22 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         if s.stage == Stage::Buckets {
             // Both ends of every run, unconditionally: a second prefetch of a line already
             // on its way costs less than the unpredictable branch that would skip it.
-            for &(first, last) in &s.spans[..s.len as usize] {
-                prefetch(self.starts.as_ptr().wrapping_add(first as usize));
-                prefetch(self.starts.as_ptr().wrapping_add(last as usize + 1));
+            let starts = self.starts.as_ptr();
+            let n = s.len as usize;
+            if n <= 4 {
+                // The usual query's two or four runs (at random) as four, the first run
+                // standing in for missing ones: straight-line code, no loop exit to
+                // mispredict.
+                for i in 0..4 {
+                    let (first, last) = s.spans[if i < n { i } else { 0 }];
+                    prefetch(starts.wrapping_add(first as usize));
+                    prefetch(starts.wrapping_add(last as usize + 1));
+                }
+            } else {
+                for &(first, last) in &s.spans[..n] {
+                    prefetch(starts.wrapping_add(first as usize));
+                    prefetch(starts.wrapping_add(last as usize + 1));
+                }
             }
         }
     }
@@ -937,6 +961,17 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             Cells::Everything => {
                 s.spans[0] = (0, self.entries.len() as u32);
                 s.len = 1;
+            }
+            Cells::Pair(lo) => {
+                s.stage = Stage::Buckets;
+                let m = match self.bucket_rows_2x2x2(lo, &mut s.spans) {
+                    Some(m) => m,
+                    None => {
+                        let hi = lo.map(|c| c + 1);
+                        self.bucket_runs(lo, hi, &mut s.spans)
+                    }
+                };
+                s.len = m as u8;
             }
             Cells::Box(lo, hi) => {
                 s.stage = Stage::Buckets;
@@ -1507,9 +1542,11 @@ mod tests {
             let reach = [0.0, 1e-3, 0.5, 3.0, 1e20][i % 5];
             let inv_cell = [1.0, 0.25, 1e3, 1e-20, 7.3][(i / 5) % 5];
             let r = Vec3::splat(reach);
+            let (lo, hi) = (cell_of(q - r, inv_cell), cell_of(q + r, inv_cell));
+            let pair = (0..3).all(|a| i64::from(hi[a]) - i64::from(lo[a]) == 1);
             assert_eq!(
                 cell_box(q, reach, inv_cell),
-                (cell_of(q - r, inv_cell), cell_of(q + r, inv_cell)),
+                (lo, hi, pair),
                 "q {q:?} reach {reach} inv_cell {inv_cell}"
             );
         }
