@@ -990,23 +990,52 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
     pub fn resolve(&self, s: &mut Search) {
         self.resolve_quietly(s);
         // The lines of the first and the last candidate of every range, without branches
-        // (ranges are short: 1-3 candidates, 12 bytes each, mostly within one or two lines;
-        // an empty range prefetches a neighbour's line, which is harmless).
+        // (ranges are short: 1-3 candidates, 12 bytes each, mostly within one or two lines).
         let p = self.positions.as_ptr();
-        for &(a, b) in &s.spans[..s.len as usize] {
-            prefetch(p.wrapping_add(a as usize));
-            prefetch(p.wrapping_add((b as usize).max(1) - 1));
+        let n = s.len as usize;
+        if n <= 4 {
+            // Four, the first range standing in for missing ones (as in `plan_into`).
+            for i in 0..4 {
+                let (a, b) = s.spans[if i < n { i } else { 0 }];
+                prefetch(p.wrapping_add(a as usize));
+                prefetch(p.wrapping_add((b as usize).max(1) - 1));
+            }
+        } else {
+            for &(a, b) in &s.spans[..n] {
+                prefetch(p.wrapping_add(a as usize));
+                prefetch(p.wrapping_add((b as usize).max(1) - 1));
+            }
         }
     }
 
-    /// [`HashGrid::resolve`] without the prefetches.
+    /// [`HashGrid::resolve`] without the prefetches. Empty ranges are dropped (about half
+    /// of them: points on a plane fill one row of a pair of cells), without a branch, so
+    /// that the scans meet no empty range at random.
     #[inline(always)]
     fn resolve_quietly(&self, s: &mut Search) {
         if s.stage == Stage::Buckets {
-            for span in &mut s.spans[..s.len as usize] {
-                let (first, last) = *span;
-                *span = (self.starts[first as usize], self.starts[last as usize + 1]);
+            let n = s.len as usize;
+            let mut m = 0;
+            if n <= 4 {
+                // Four fixed steps (no loop exit to mispredict: two or four runs come at
+                // random), missing runs reading the first one's and counting nothing. The
+                // runs are copied first: the ranges overwrite them as they go.
+                let runs: [(u32, u32); 4] = [s.spans[0], s.spans[1], s.spans[2], s.spans[3]];
+                for i in 0..4 {
+                    let (first, last) = runs[if i < n { i } else { 0 }];
+                    let range = (self.starts[first as usize], self.starts[last as usize + 1]);
+                    s.spans[m] = range;
+                    m += usize::from((i < n) & (range.0 < range.1));
+                }
+            } else {
+                for i in 0..n {
+                    let (first, last) = s.spans[i];
+                    let range = (self.starts[first as usize], self.starts[last as usize + 1]);
+                    s.spans[m] = range;
+                    m += usize::from(range.0 < range.1);
+                }
             }
+            s.len = m as u8;
             s.stage = Stage::Ranges;
         }
     }
@@ -1020,6 +1049,22 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         if s.stage != Stage::Ranges {
             return;
         }
+        #[cfg(all(
+            target_arch = "x86_64",
+            target_feature = "avx2",
+            target_feature = "bmi2"
+        ))]
+        if s.len <= 4 {
+            // SAFETY: the build enables AVX2 and BMI2 (the `cfg` above).
+            unsafe { self.prefetch_hits_avx2(s) };
+            return;
+        }
+        self.prefetch_hits_scalar(s);
+    }
+
+    /// [`HashGrid::prefetch_hits`], a candidate at a time.
+    #[inline(always)]
+    fn prefetch_hits_scalar(&self, s: &mut Search) {
         let mut n = 0usize;
         let mut examined = 0u32;
         // The query in registers (the stores to `hits` would otherwise make it reload them
@@ -1047,6 +1092,150 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             examined += b - a;
         }
         s.hits = hits;
+        if n <= MAX_HITS {
+            s.n_hits = n as u8;
+            s.examined = examined;
+            s.stage = Stage::Hits;
+        }
+    }
+
+    /// [`HashGrid::prefetch_hits`] for up to four ranges, eight candidates at a time: the
+    /// same hits in the same order, from one vector test per eight candidates instead of
+    /// a branch per candidate (the scalar scan's unpredictable branches, the distance test
+    /// and the exit of each short range's loop, were a third of all mispredictions).
+    ///
+    /// Per group of up to eight candidates: masked loads of their positions (lanes past
+    /// the range read no memory), transposed to one vector per coordinate, the squared
+    /// distance in the scalar test's operations (so the same bits), and the indices of
+    /// those within the radius packed to the front (BMI2's `pext` builds the permutation)
+    /// and appended. The entries of a group's first two hits are prefetched with
+    /// addresses selected, not branched on (a group without hits prefetches a line of the
+    /// stack); a group's further hits, rare, in a loop.
+    #[cfg(all(
+        target_arch = "x86_64",
+        target_feature = "avx2",
+        target_feature = "bmi2"
+    ))]
+    #[inline(always)]
+    unsafe fn prefetch_hits_avx2(&self, s: &mut Search) {
+        use std::arch::x86_64::*;
+        let (q, r2) = (s.q, _mm256_set1_ps(s.r2));
+        let (qx, qy, qz) = (
+            _mm256_set1_ps(q.x),
+            _mm256_set1_ps(q.y),
+            _mm256_set1_ps(q.z),
+        );
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        // Positions as 24 floats x0 y0 z0 x1 ... z7 in three registers; each coordinate's
+        // lanes gathered from the three by a permute each and two blends.
+        let ix = [
+            _mm256_setr_epi32(0, 3, 6, 0, 0, 0, 0, 0),
+            _mm256_setr_epi32(0, 0, 0, 1, 4, 7, 0, 0),
+            _mm256_setr_epi32(0, 0, 0, 0, 0, 0, 2, 5),
+        ];
+        let iy = [
+            _mm256_setr_epi32(1, 4, 7, 0, 0, 0, 0, 0),
+            _mm256_setr_epi32(0, 0, 0, 2, 5, 0, 0, 0),
+            _mm256_setr_epi32(0, 0, 0, 0, 0, 0, 3, 6),
+        ];
+        let iz = [
+            _mm256_setr_epi32(2, 5, 0, 0, 0, 0, 0, 0),
+            _mm256_setr_epi32(0, 0, 0, 3, 6, 0, 0, 0),
+            _mm256_setr_epi32(0, 0, 0, 0, 0, 1, 4, 7),
+        ];
+        let mut hits = [0u32; MAX_HITS + 8];
+        let mut n = 0usize;
+        let mut examined = 0u32;
+        let positions = self.positions.as_ptr().cast::<f32>();
+        let entries = self.entries.as_ptr();
+        let last_byte = std::mem::size_of::<T>() - 1;
+        for &(a, b) in &s.spans[..s.len as usize] {
+            examined = examined.wrapping_add(b.wrapping_sub(a));
+            let mut start = a;
+            while start < b {
+                let len = (b - start).min(8) as i32;
+                // Lane j of register k holds float 8 k + j: it belongs to a candidate of
+                // this group if it is one of the first 3 len floats.
+                let floats = _mm256_set1_epi32(3 * len);
+                let base = positions.wrapping_add(3 * start as usize);
+                let m = [0, 1, 2].map(|k| {
+                    let mask = _mm256_cmpgt_epi32(
+                        floats,
+                        _mm256_add_epi32(lane, _mm256_set1_epi32(8 * k)),
+                    );
+                    _mm256_maskload_ps(base.wrapping_add(8 * k as usize), mask)
+                });
+                let x = _mm256_blend_ps::<0b1100_0000>(
+                    _mm256_blend_ps::<0b0011_1000>(
+                        _mm256_permutevar8x32_ps(m[0], ix[0]),
+                        _mm256_permutevar8x32_ps(m[1], ix[1]),
+                    ),
+                    _mm256_permutevar8x32_ps(m[2], ix[2]),
+                );
+                let y = _mm256_blend_ps::<0b1110_0000>(
+                    _mm256_blend_ps::<0b0001_1000>(
+                        _mm256_permutevar8x32_ps(m[0], iy[0]),
+                        _mm256_permutevar8x32_ps(m[1], iy[1]),
+                    ),
+                    _mm256_permutevar8x32_ps(m[2], iy[2]),
+                );
+                let z = _mm256_blend_ps::<0b1110_0000>(
+                    _mm256_blend_ps::<0b0001_1100>(
+                        _mm256_permutevar8x32_ps(m[0], iz[0]),
+                        _mm256_permutevar8x32_ps(m[1], iz[1]),
+                    ),
+                    _mm256_permutevar8x32_ps(m[2], iz[2]),
+                );
+                // `(p - q).length_squared()`: (dx dx + dy dy) + dz dz, no fused operations.
+                let (dx, dy, dz) = (
+                    _mm256_sub_ps(x, qx),
+                    _mm256_sub_ps(y, qy),
+                    _mm256_sub_ps(z, qz),
+                );
+                let d2 = _mm256_add_ps(
+                    _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                    _mm256_mul_ps(dz, dz),
+                );
+                let inside = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(d2, r2)) as u32;
+                let bits = inside & ((1u32 << len) - 1);
+                // The lane numbers of the set bits, packed to the front, as bytes.
+                let spread = _pdep_u64(u64::from(bits), 0x0101_0101_0101_0101) * 0xff;
+                let order = _pext_u64(0x0706_0504_0302_0100, spread);
+                let perm = _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(order as i64));
+                let ids = _mm256_add_epi32(perm, _mm256_set1_epi32(start as i32));
+                let count = bits.count_ones() as usize;
+                // Written at most MAX_HITS in: past it the search is rescanned by `finish`.
+                let at = n.min(MAX_HITS);
+                _mm256_storeu_si256(hits.as_mut_ptr().add(at).cast(), ids);
+                let first = _mm256_cvtsi256_si32(ids) as u32 as usize;
+                let second = _mm256_extract_epi32::<1>(ids) as u32 as usize;
+                let idle = hits.as_ptr().cast::<u8>();
+                let e0 = if count >= 1 {
+                    entries.wrapping_add(first).cast::<u8>()
+                } else {
+                    idle
+                };
+                let e1 = if count >= 2 {
+                    entries.wrapping_add(second).cast::<u8>()
+                } else {
+                    idle
+                };
+                prefetch(e0);
+                prefetch(e0.wrapping_add(last_byte));
+                prefetch(e1);
+                prefetch(e1.wrapping_add(last_byte));
+                if count > 2 {
+                    for &i in &hits[at + 2..(at + count).min(MAX_HITS + 8)] {
+                        let e = entries.wrapping_add(i as usize).cast::<u8>();
+                        prefetch(e);
+                        prefetch(e.wrapping_add(last_byte));
+                    }
+                }
+                n += count;
+                start = start.saturating_add(8);
+            }
+        }
+        s.hits.copy_from_slice(&hits[..MAX_HITS]);
         if n <= MAX_HITS {
             s.n_hits = n as u8;
             s.examined = examined;
