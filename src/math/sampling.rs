@@ -20,7 +20,9 @@ pub fn sin_cos_turns(u: f32) -> (f32, f32) {
     let octant = (q as i32) & 7;
     let odd = (octant & 1) as u32;
     // The distance to the octant's even boundary (a multiple of pi/2), in [0, pi/4].
-    let a = if odd == 1 { 1.0 - r } else { r } * FRAC_PI_4;
+    // Selected with a bit mask: LLVM made the `if` a branch, mispredicted half the time.
+    let pick = |m: u32, x: f32, y: f32| f32::from_bits(x.to_bits() & m | y.to_bits() & !m);
+    let a = pick(0u32.wrapping_sub(odd), 1.0 - r, r) * FRAC_PI_4;
     let a2 = a * a;
     let sin_a =
         a * (1.0 + a2 * (-1.0 / 6.0 + a2 * (1.0 / 120.0 + a2 * (-1.0 / 5040.0 + a2 / 362_880.0))));
@@ -30,11 +32,8 @@ pub fn sin_cos_turns(u: f32) -> (f32, f32) {
     // The angle is k pi/2 + a (even octants) or k pi/2 - a (odd ones).
     let sin_off = f32::from_bits(sin_a.to_bits() ^ (odd << 31));
     let k = (((octant + 1) >> 1) & 3) as u32;
-    let (x, y) = if k & 1 == 1 {
-        (cos_a, sin_off)
-    } else {
-        (sin_off, cos_a)
-    };
+    let swap = 0u32.wrapping_sub(k & 1);
+    let (x, y) = (pick(swap, cos_a, sin_off), pick(swap, sin_off, cos_a));
     let sin = f32::from_bits(x.to_bits() ^ ((k >> 1) << 31));
     let cos = f32::from_bits(y.to_bits() ^ (((k ^ (k >> 1)) & 1) << 31));
     (sin, cos)
