@@ -20,9 +20,10 @@ pub fn sin_cos_turns(u: f32) -> (f32, f32) {
     let octant = (q as i32) & 7;
     let odd = (octant & 1) as u32;
     // The distance to the octant's even boundary (a multiple of pi/2), in [0, pi/4].
-    // Selected with a bit mask: LLVM made the `if` a branch, mispredicted half the time.
+    // `1 - r` (odd) or `r` (even) as |odd - r|, the same bits for r in [0, 1): LLVM turns
+    // any selection here into a branch, which half the octants mispredicted.
+    let a = (odd as f32 - r).abs() * FRAC_PI_4;
     let pick = |m: u32, x: f32, y: f32| f32::from_bits(x.to_bits() & m | y.to_bits() & !m);
-    let a = pick(0u32.wrapping_sub(odd), 1.0 - r, r) * FRAC_PI_4;
     let a2 = a * a;
     let sin_a =
         a * (1.0 + a2 * (-1.0 / 6.0 + a2 * (1.0 / 120.0 + a2 * (-1.0 / 5040.0 + a2 / 362_880.0))));
