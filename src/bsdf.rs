@@ -908,9 +908,7 @@ impl<'m> Bsdf<'m> {
     /// would leak light through the surface: light sub-paths end here unstored.
     #[inline]
     pub fn is_opaque_back(&self) -> bool {
-        self.probs.glossy == 0.0
-            && self.probs.reflect == 0.0
-            && self.probs.refract == 0.0
+        (self.probs.glossy == 0.0) & (self.probs.reflect == 0.0) & (self.probs.refract == 0.0)
             && self.material.rough.is_none()
             && !self.material.transmits()
             && !(self.cos_theta_fix() > 0.0)
@@ -919,7 +917,9 @@ impl<'m> Bsdf<'m> {
     /// True when every lobe is a delta lobe: the vertex can be neither connected nor merged.
     #[inline]
     pub fn is_delta(&self) -> bool {
-        self.probs.diffuse == 0.0 && self.probs.phong == 0.0 && self.probs.glossy == 0.0
+        // Non-short-circuiting `&`: one branch where it is used, not three (the lobes vary
+        // from one vertex to the next at random; a profile-guided build made each a branch).
+        (self.probs.diffuse == 0.0) & (self.probs.phong == 0.0) & (self.probs.glossy == 0.0)
     }
 
     /// Russian-roulette continuation probability.
@@ -1014,11 +1014,11 @@ impl<'m> Bsdf<'m> {
         let cos = world_gen.dot(self.shading_normal);
         let fix = self.local_fix;
         // Both directions on the front side (and not grazing), as `eval_non_delta` asks.
-        if fix.z < EPS_COSINE || cos < EPS_COSINE {
+        if (fix.z < EPS_COSINE) | (cos < EPS_COSINE) {
             return None;
         }
         let f = self.material.diffuse * self.tint.diffuse * (self.coat * self.coat * INV_PI);
-        if f == Rgb::ZERO {
+        if zero(f) {
             return None;
         }
         Some(BsdfEval {
@@ -1070,7 +1070,7 @@ impl<'m> Bsdf<'m> {
             }
         };
         // Diffuse and Phong reflect on the front side only.
-        if !(self.local_fix.z < EPS_COSINE || gen.z < EPS_COSINE) {
+        if !((self.local_fix.z < EPS_COSINE) | (gen.z < EPS_COSINE)) {
             if self.probs.diffuse != 0.0 {
                 self.eval_diffuse(gen, &rev, &mut e);
             }
@@ -1085,7 +1085,7 @@ impl<'m> Bsdf<'m> {
                 e.f += g.f;
             }
         }
-        if e.f == Rgb::ZERO {
+        if zero(e.f) {
             return None;
         }
         if ng.is_some() {
@@ -1245,7 +1245,7 @@ impl<'m> Bsdf<'m> {
         let gen = cos_hemisphere(u).0;
         // `eval_non_delta`'s tests: opposite sides (no rough transmission here), then the
         // front-side test that leaves the sums at zero, hence `None`.
-        if gen.z * fix.z < 0.0 || gen.z < EPS_COSINE {
+        if (gen.z * fix.z < 0.0) | (gen.z < EPS_COSINE) {
             return None;
         }
         // Its sums start at zero (`0.0 + x` keeps the bits of a negative zero's sum).
@@ -1253,7 +1253,7 @@ impl<'m> Bsdf<'m> {
         let pdf_rev_w = 0.0 + self.probs.diffuse * fix.z * INV_PI;
         let f = Rgb::ZERO
             + self.material.diffuse * self.tint.diffuse * (self.coat * self.coat * INV_PI);
-        if f == Rgb::ZERO || pdf_fwd_w <= 0.0 {
+        if zero(f) | (pdf_fwd_w <= 0.0) {
             return None;
         }
         let cos_gen = gen.z.abs();
@@ -1339,6 +1339,13 @@ enum NonDelta {
     Lambert,
     /// Anything else.
     General,
+}
+
+/// `c == Rgb::ZERO` without short-circuiting (glam's `==` branches on each channel; here
+/// the channels are compared together and the caller branches once).
+#[inline(always)]
+fn zero(c: Rgb) -> bool {
+    (c.x == 0.0) & (c.y == 0.0) & (c.z == 0.0)
 }
 
 /// Cosine between local direction `v` and the geometric normal (signed); `ng`: the
