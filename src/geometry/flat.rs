@@ -11,9 +11,14 @@
 //! get packets of their own, one face each: such a packet's box is flat and tight, and a
 //! ray from inside the room overlaps only the wall it leaves through.
 //!
-//! Each lane computes exactly what [`super::intersect_triangle_edges`] computes, in the
-//! same operation order (no contraction into fused multiply-adds: Rust never contracts),
-//! so distances are bit-identical to the tree's and the scalar test's.
+//! A wall that is one axis-aligned rectangle split into two triangles (each wall of the
+//! built-in boxes) is tested by the slab test alone: its packet's box is the rectangle
+//! itself, so a ray that overlaps it hits it, at the plane distance the slab test computed
+//! (see [`Rect`]; the closest-hit query's triangle test for the walls was a fifth of its
+//! cost). Every other lane computes exactly what [`super::intersect_triangle_edges`]
+//! computes, in the same operation order (no contraction into fused multiply-adds: Rust
+//! never contracts), so its distances are bit-identical to the tree's and the scalar
+//! test's; a rectangle's differ from its triangles' by a few units in the last place.
 
 use super::{intersect_sphere, Aabb, Hit, Ray, Shape};
 use crate::math::Vec3;
@@ -42,13 +47,43 @@ struct Packet {
 struct PacketBounds {
     lo: [[f32; LANES]; 3],
     hi: [[f32; LANES]; 3],
+    /// Per axis, all bits set in the lanes of rectangle packets (see [`Rect`]) that lie
+    /// in a plane normal to that axis; zero elsewhere.
+    plane_axis: [[f32; LANES]; 3],
+    /// Bit `j` set if packet `j` is a rectangle: its box is the rectangle itself, flat in
+    /// one axis, and a ray overlapping it hits it.
+    rects: u32,
 }
 
 impl PacketBounds {
     const EMPTY: PacketBounds = PacketBounds {
         lo: [[f32::INFINITY; LANES]; 3],
         hi: [[f32::NEG_INFINITY; LANES]; 3],
+        plane_axis: [[0.0; LANES]; 3],
+        rects: 0,
     };
+
+    /// [`PacketBounds::overlapping`], and per rectangle lane the distance to its plane
+    /// (the slab test's own near distance in the flat axis; `+inf` in other lanes).
+    #[inline(always)]
+    fn overlapping_planes(&self, o: [f32; 3], inv: [f32; 3], t_max: f32) -> (u32, [f32; LANES]) {
+        let mut t0 = [0.0f32; LANES];
+        let mut t1 = [t_max * super::bvh::FAR_SCALE; LANES];
+        let mut plane = [f32::INFINITY; LANES];
+        for a in 0..3 {
+            let (near, far) = if inv[a].is_sign_negative() {
+                (&self.hi[a], &self.lo[a])
+            } else {
+                (&self.lo[a], &self.hi[a])
+            };
+            let tn = lanes::scaled_distance(near, o[a], inv[a], 1.0);
+            let tf = lanes::scaled_distance(far, o[a], inv[a], super::bvh::FAR_SCALE);
+            t0 = lanes::larger(tn, t0);
+            t1 = lanes::smaller(tf, t1);
+            plane = lanes::select(&self.plane_axis[a], tn, plane);
+        }
+        (lanes::le_mask(t0, t1), plane)
+    }
 
     /// Bit `j` set if the ray `o + t d` (`inv = 1 / d`) may meet box `j` for some `t` in
     /// `[0, t_max]`: per lane the tree's slab test (NaN from a ray in a slab plane ignored,
@@ -171,6 +206,42 @@ mod lanes {
         }
     }
 
+    /// Per lane `if mask[j] has its sign bit set { x[j] } else { y[j] }` (masks are all
+    /// bits set or none).
+    #[inline(always)]
+    pub fn select(mask: &[f32; LANES], x: [f32; LANES], y: [f32; LANES]) -> [f32; LANES] {
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+        {
+            // SAFETY: the build enables AVX (the `cfg` above).
+            a(unsafe { std::arch::x86_64::_mm256_blendv_ps(v(y), v(x), v(*mask)) })
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+        {
+            std::array::from_fn(|j| {
+                if mask[j].is_sign_negative() {
+                    x[j]
+                } else {
+                    y[j]
+                }
+            })
+        }
+    }
+
+    /// Bit `j` set where `x[j] < y[j]` (clear where either is NaN).
+    #[inline(always)]
+    pub fn lt_mask(x: [f32; LANES], y: [f32; LANES]) -> u32 {
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+        {
+            use std::arch::x86_64::_CMP_LT_OQ;
+            // SAFETY: the build enables AVX (the `cfg` above).
+            unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(v(x), v(y))) as u32 }
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+        {
+            (0..LANES).fold(0, |m, j| m | u32::from(x[j] < y[j]) << j)
+        }
+    }
+
     /// Bit `j` set where `x[j] == y`.
     #[inline(always)]
     pub fn eq_mask(x: [f32; LANES], y: f32) -> u32 {
@@ -230,7 +301,12 @@ mod lanes {
                 let (o, inv, scale) = (value(&mut rng), value(&mut rng), 1.0 + rng.next_f32());
                 let (big, small) = (larger(x, y), smaller(x, y));
                 let le = le_mask(x, y);
+                let lt = lt_mask(x, y);
                 let eq = eq_mask(x, y[0]);
+                let mask: [f32; LANES] = std::array::from_fn(|j| {
+                    f32::from_bits(if le >> j & 1 == 1 { u32::MAX } else { 0 })
+                });
+                let sel = select(&mask, x, y);
                 for j in 0..LANES {
                     assert!(
                         same(big[j], if x[j] > y[j] { x[j] } else { y[j] }),
@@ -241,6 +317,9 @@ mod lanes {
                         "{x:?} {y:?}"
                     );
                     assert_eq!(le >> j & 1 == 1, x[j] <= y[j], "{x:?} {y:?}");
+                    assert_eq!(lt >> j & 1 == 1, x[j] < y[j], "{x:?} {y:?}");
+                    let want = if x[j] <= y[j] { x[j] } else { y[j] };
+                    assert!(same(sel[j], want), "{x:?} {y:?}");
                     assert_eq!(eq >> j & 1 == 1, x[j] == y[0], "{x:?} {y:?}");
                     for sc in [1.0, scale] {
                         let d = scaled_distance(&x, o, inv, sc)[j];
@@ -317,6 +396,8 @@ pub struct Flat {
     bounds: Vec<PacketBounds>,
     /// The caller's index of each lane's triangle (unused lanes: `u32::MAX`).
     ids: Vec<[u32; LANES]>,
+    /// Per packet, the rectangle it is (see [`Rect`]), if it is one.
+    rects: Vec<Option<Rect>>,
     /// Centre, radius and the caller's index of each sphere.
     spheres: Vec<(Vec3, f32, u32)>,
 }
@@ -334,6 +415,7 @@ impl Flat {
             packets: Vec::new(),
             bounds: Vec::new(),
             ids: Vec::new(),
+            rects: Vec::new(),
             spheres: Vec::new(),
         };
         let mut lane = LANES;
@@ -380,6 +462,32 @@ impl Flat {
                 Shape::Sphere { center, radius } => flat.spheres.push((center, radius, i)),
             }
         }
+        flat.rects = vec![None; flat.packets.len()];
+        for (k, ids) in flat.ids.iter().enumerate() {
+            let &[i0, i1, i2, ..] = ids;
+            let triangle = |i: u32| match shapes.get(i as usize) {
+                Some(&Shape::Triangle { a, b, c }) => Some([a, b, c]),
+                _ => None,
+            };
+            let (Some(t0), Some(t1), true) = (triangle(i0), triangle(i1), i2 == u32::MAX) else {
+                continue;
+            };
+            let (Some((rect, axis, lo, hi)), Some(pb)) =
+                (Rect::of([t0, t1], [i0, i1]), flat.bounds.get_mut(k / LANES))
+            else {
+                continue;
+            };
+            // The rectangle's exact box (the caller's bounds are padded): the slab test is
+            // then the rectangle's intersection test.
+            let j = k % LANES;
+            for a in 0..3 {
+                pb.lo[a][j] = lo[a];
+                pb.hi[a][j] = hi[a];
+            }
+            pb.plane_axis[axis][j] = f32::from_bits(u32::MAX);
+            pb.rects |= 1 << j;
+            flat.rects[k] = Some(rect);
+        }
         flat
     }
 
@@ -397,8 +505,23 @@ impl Flat {
         // packets of their own usually one of five). A branch per packet, which lets the
         // loads start before the slab test is done, took 2.5-3.7 % more time in one-thread
         // pairs of plain builds; at two threads the difference was within the noise.
+        // The closest rectangle and its packet: a rectangle overlapping the ray is hit at
+        // its plane's distance, which the slab test has computed (no triangle test).
+        let (mut rect_t, mut rect_k) = (t_max, usize::MAX);
         for (g, b) in self.bounds.iter().enumerate() {
-            let mut todo = b.overlapping(o, inv, t_max);
+            let (overlap, plane) = b.overlapping_planes(o, inv, t_max);
+            let mut rects = overlap
+                & b.rects
+                & lanes::lt_mask([0.0; LANES], plane)
+                & lanes::lt_mask(plane, [t_max; LANES]);
+            while rects != 0 {
+                let j = rects.trailing_zeros() as usize;
+                rects &= rects - 1;
+                if plane[j] < rect_t {
+                    (rect_t, rect_k) = (plane[j], LANES * g + j);
+                }
+            }
+            let mut todo = overlap & !b.rects;
             while todo != 0 {
                 let k = LANES * g + todo.trailing_zeros() as usize;
                 todo &= todo - 1;
@@ -423,6 +546,12 @@ impl Flat {
         if closest_lane < t_max {
             closest = closest_lane;
             prim = best_id[lanes::eq_mask(best, closest_lane).trailing_zeros() as usize];
+        }
+        if rect_t < closest {
+            if let Some(Some(r)) = self.rects.get(rect_k) {
+                closest = rect_t;
+                prim = r.id_at(ray.at(rect_t));
+            }
         }
         for &(center, radius, id) in &self.spheres {
             if let Some(t) = intersect_sphere(ray, center, radius, closest) {
@@ -451,7 +580,18 @@ impl Flat {
         let limit = [t_max; LANES];
         let inv = super::reciprocal(ray.dir).to_array();
         for (g, b) in self.bounds.iter().enumerate() {
-            let mut todo = b.overlapping(o, inv, t_max);
+            let mut todo = if t_max == f32::INFINITY {
+                // An unbounded ray overlapping a rectangle ahead of it is blocked. (A bounded
+                // one takes the triangle test, whose distances the caller's `t_max` may have
+                // come from, so that a hit at exactly `t_max` is not counted.)
+                let (overlap, plane) = b.overlapping_planes(o, inv, t_max);
+                if overlap & b.rects & lanes::lt_mask([0.0; LANES], plane) != 0 {
+                    return true;
+                }
+                overlap & !b.rects
+            } else {
+                b.overlapping(o, inv, t_max)
+            };
             while todo != 0 {
                 let k = LANES * g + todo.trailing_zeros() as usize;
                 todo &= todo - 1;
@@ -469,6 +609,105 @@ impl Flat {
             }
         }
         t_max == f32::INFINITY && spheres()
+    }
+}
+
+/// A packet of two triangles that split an axis-aligned rectangle along a diagonal (the
+/// wall of a box). Its box in [`PacketBounds`] is the rectangle itself, so the slab test
+/// is its intersection test: overlap means a hit at the plane's distance (rounded
+/// differently from the triangle test's distance, by a few units in the last place, and
+/// with the slab test's margin of a few units at the edges).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Rect {
+    /// A normal of the diagonal in the rectangle's plane, and its offset: a point `x` of
+    /// the rectangle lies on its positive side where `side . x > offset`.
+    side: Vec3,
+    offset: f32,
+    /// The caller's index of the triangle on the positive side of the diagonal, then of
+    /// the other.
+    ids: [u32; 2],
+}
+
+impl Rect {
+    /// The rectangle that triangles `t` (indices `ids`) form, with its plane's axis and
+    /// its exact box; `None` unless every vertex is a corner of the triangles' bounding
+    /// box, flat in exactly one axis, and the triangles share a diagonal.
+    fn of(t: [[Vec3; 3]; 2], ids: [u32; 2]) -> Option<(Rect, usize, Vec3, Vec3)> {
+        let all = t.iter().flatten();
+        let lo = all
+            .clone()
+            .fold(Vec3::splat(f32::INFINITY), |m, &x| m.min(x));
+        let hi = all.fold(Vec3::splat(f32::NEG_INFINITY), |m, &x| m.max(x));
+        if !(lo.is_finite() && hi.is_finite()) {
+            return None;
+        }
+        let flat: Vec<usize> = (0..3).filter(|&a| lo[a] == hi[a]).collect();
+        let &[axis] = flat.as_slice() else {
+            return None;
+        };
+        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+        // Corner number: bit 0 for hi in u, bit 1 for hi in v.
+        let corner = |x: Vec3| -> Option<u8> {
+            let cu = if x[u] == lo[u] {
+                0
+            } else if x[u] == hi[u] {
+                1
+            } else {
+                return None;
+            };
+            let cv = if x[v] == lo[v] {
+                0
+            } else if x[v] == hi[v] {
+                2
+            } else {
+                return None;
+            };
+            Some(cu | cv)
+        };
+        let mut sets = [0u8; 2];
+        for (set, tri) in sets.iter_mut().zip(&t) {
+            for &x in tri {
+                *set |= 1 << corner(x)?;
+            }
+            if set.count_ones() != 3 {
+                return None;
+            }
+        }
+        let shared = sets[0] & sets[1];
+        if sets[0] | sets[1] != 0b1111 || !(shared == 0b1001 || shared == 0b0110) {
+            return None;
+        }
+        let at = |c: u32| {
+            [
+                if c & 1 == 0 { lo[u] } else { hi[u] },
+                if c & 2 == 0 { lo[v] } else { hi[v] },
+            ]
+        };
+        let (p, q) = (at(shared.trailing_zeros()), at(7 - shared.leading_zeros()));
+        let r0 = at((sets[0] & !shared).trailing_zeros());
+        // (d_u, d_v) turned by a right angle, in 3D (no component along the plane's axis,
+        // so that the test needs no indexing by axis).
+        let mut side = Vec3::ZERO;
+        side[u] = -(q[1] - p[1]);
+        side[v] = q[0] - p[0];
+        let mut p3 = lo;
+        (p3[u], p3[v]) = (p[0], p[1]);
+        let mut r3 = lo;
+        (r3[u], r3[v]) = (r0[0], r0[1]);
+        let offset = side.dot(p3);
+        let ids = if side.dot(r3) > offset {
+            ids
+        } else {
+            [ids[1], ids[0]]
+        };
+        Some((Rect { side, offset, ids }, axis, lo, hi))
+    }
+
+    /// The caller's index of the triangle holding point `x` of the rectangle (either one
+    /// on the diagonal, within rounding).
+    #[inline(always)]
+    fn id_at(&self, x: Vec3) -> u32 {
+        self.ids[usize::from(self.side.dot(x) <= self.offset)]
     }
 }
 
@@ -601,6 +840,59 @@ mod tests {
             .filter(|s| matches!(s, Shape::Triangle { .. }))
             .count();
         assert_eq!(flat.packets.len(), 7 + (triangles - 34).div_ceil(LANES));
+    }
+
+    /// The room's single-quad walls become rectangles (not the tiled back wall, nor the
+    /// ceiling with the lamp's quad in its plane), and the rectangle test finds the
+    /// triangle each hit lies in at the triangle test's distance (within a few units in
+    /// the last place), or misses only at an edge.
+    #[test]
+    fn quad_walls_are_rectangles_hit_like_their_triangles() {
+        let mut rng = Rng::new(4, 4, 4);
+        let shapes = room(&mut rng);
+        let all: Vec<u32> = (0..shapes.len() as u32).collect();
+        let flat = Flat::new(&shapes, all.iter().copied(), |i| {
+            shapes[i as usize].bounds()
+        });
+        let rect_ids: Vec<u32> = flat.rects.iter().flatten().flat_map(|r| r.ids).collect();
+        let mut sorted = rect_ids.clone();
+        sorted.sort_unstable();
+        // floor 0-1, left 4-5, right 6-7 (`room`'s order).
+        assert_eq!(sorted, [0, 1, 4, 5, 6, 7]);
+        let mut hits = [0usize; 2];
+        for k in 0..40_000 {
+            let origin = (rng.next_vec3() * 2.0 - Vec3::ONE) * 0.99;
+            let dir = uniform_sphere(rng.next_vec2()).0;
+            let ray = Ray::new(origin, dir);
+            let t_max = if k % 3 == 0 { 0.5 } else { f32::INFINITY };
+            let expect = shapes
+                .iter()
+                .enumerate()
+                .filter_map(|(i, s)| s.intersect(&ray, t_max).map(|t| (t, i as u32)))
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            let got = flat.intersect(&ray, t_max);
+            match (expect, got) {
+                (Some((t, id)), Some(h)) if rect_ids.contains(&id) => {
+                    assert!(
+                        (t - h.t).abs() <= 4.0 * f32::EPSILON * t,
+                        "{ray:?}: {t} vs {h:?}"
+                    );
+                    assert_eq!(id, h.prim, "{ray:?}: {t}");
+                    hits[0] += 1;
+                }
+                (Some((t, id)), Some(h)) => {
+                    assert_eq!((t, id), (h.t, h.prim), "{ray:?}");
+                    hits[1] += 1;
+                }
+                (None, None) => {}
+                (e, g) => panic!("expected {e:?}, got {g:?}: {ray:?} {t_max}"),
+            }
+            if t_max == f32::INFINITY {
+                // Unbounded rays take the rectangle test in `occluded` too.
+                assert_eq!(flat.occluded(&ray, t_max), expect.is_some(), "{ray:?}");
+            }
+        }
+        assert!(hits[0] > 10_000 && hits[1] > 5_000, "{hits:?}");
     }
 
     #[test]
