@@ -63,8 +63,9 @@ impl PacketBounds {
         rects: 0,
     };
 
-    /// [`PacketBounds::overlapping`], and per rectangle lane the distance to its plane
-    /// (the slab test's own near distance in the flat axis; `+inf` in other lanes).
+    /// [`PacketBounds::overlapping`], and per lane the distance of the hit if the lane is a
+    /// rectangle that the ray overlaps within `(0, t_max)`: its plane's, the slab test's own
+    /// near distance in the flat axis (`+inf` in the other lanes).
     #[inline(always)]
     fn overlapping_planes(&self, o: [f32; 3], inv: [f32; 3], t_max: f32) -> (u32, [f32; LANES]) {
         let mut t0 = [0.0f32; LANES];
@@ -82,7 +83,10 @@ impl PacketBounds {
             t1 = lanes::smaller(tf, t1);
             plane = lanes::select(&self.plane_axis[a], tn, plane);
         }
-        (lanes::le_mask(t0, t1), plane)
+        (
+            lanes::le_mask(t0, t1),
+            lanes::hits_within(t0, t1, plane, t_max),
+        )
     }
 
     /// Bit `j` set if the ray `o + t d` (`inv = 1 / d`) may meet box `j` for some `t` in
@@ -227,6 +231,46 @@ mod lanes {
         }
     }
 
+    /// Per lane `plane[j]` where `t0[j] <= t1[j]` and `0 < plane[j] < t_max`, `+inf`
+    /// elsewhere (and where any is NaN).
+    #[inline(always)]
+    pub fn hits_within(
+        t0: [f32; LANES],
+        t1: [f32; LANES],
+        plane: [f32; LANES],
+        t_max: f32,
+    ) -> [f32; LANES] {
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+        {
+            use std::arch::x86_64::{
+                _mm256_and_ps, _mm256_blendv_ps, _mm256_setzero_ps, _CMP_LT_OQ,
+            };
+            // SAFETY: the build enables AVX (the `cfg` above).
+            unsafe {
+                let p = v(plane);
+                let ok = _mm256_and_ps(
+                    _mm256_and_ps(
+                        _mm256_cmp_ps::<_CMP_LE_OQ>(v(t0), v(t1)),
+                        _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_setzero_ps(), p),
+                    ),
+                    _mm256_cmp_ps::<_CMP_LT_OQ>(p, _mm256_set1_ps(t_max)),
+                );
+                a(_mm256_blendv_ps(_mm256_set1_ps(f32::INFINITY), p, ok))
+            }
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+        {
+            std::array::from_fn(|j| {
+                let ok = (t0[j] <= t1[j]) & (0.0 < plane[j]) & (plane[j] < t_max);
+                if ok {
+                    plane[j]
+                } else {
+                    f32::INFINITY
+                }
+            })
+        }
+    }
+
     /// Bit `j` set where `x[j] < y[j]` (clear where either is NaN).
     #[inline(always)]
     pub fn lt_mask(x: [f32; LANES], y: [f32; LANES]) -> u32 {
@@ -307,6 +351,8 @@ mod lanes {
                     f32::from_bits(if le >> j & 1 == 1 { u32::MAX } else { 0 })
                 });
                 let sel = select(&mask, x, y);
+                let z: [f32; LANES] = std::array::from_fn(|_| value(&mut rng));
+                let within = hits_within(x, y, z, o);
                 for j in 0..LANES {
                     assert!(
                         same(big[j], if x[j] > y[j] { x[j] } else { y[j] }),
@@ -320,6 +366,9 @@ mod lanes {
                     assert_eq!(lt >> j & 1 == 1, x[j] < y[j], "{x:?} {y:?}");
                     let want = if x[j] <= y[j] { x[j] } else { y[j] };
                     assert!(same(sel[j], want), "{x:?} {y:?}");
+                    let ok = x[j] <= y[j] && 0.0 < z[j] && z[j] < o;
+                    let want = if ok { z[j] } else { f32::INFINITY };
+                    assert!(same(within[j], want), "{x:?} {y:?} {z:?} {o}");
                     assert_eq!(eq >> j & 1 == 1, x[j] == y[0], "{x:?} {y:?}");
                     for sc in [1.0, scale] {
                         let d = scaled_distance(&x, o, inv, sc)[j];
@@ -509,18 +558,14 @@ impl Flat {
         // its plane's distance, which the slab test has computed (no triangle test).
         let (mut rect_t, mut rect_k) = (t_max, usize::MAX);
         for (g, b) in self.bounds.iter().enumerate() {
-            let (overlap, plane) = b.overlapping_planes(o, inv, t_max);
-            let mut rects = overlap
-                & b.rects
-                & lanes::lt_mask([0.0; LANES], plane)
-                & lanes::lt_mask(plane, [t_max; LANES]);
-            while rects != 0 {
-                let j = rects.trailing_zeros() as usize;
-                rects &= rects - 1;
-                if plane[j] < rect_t {
-                    (rect_t, rect_k) = (plane[j], LANES * g + j);
-                }
-            }
+            // Without a branch on whether any is hit (a ray leaving through the room's
+            // open side hits none): the closest of the lanes, kept by selection.
+            let (overlap, hit) = b.overlapping_planes(o, inv, t_max);
+            let m = lanes::min_lane(hit);
+            let k = LANES * g + (lanes::eq_mask(hit, m).trailing_zeros() as usize).min(LANES - 1);
+            let closer = m < rect_t;
+            rect_k = if closer { k } else { rect_k };
+            rect_t = if closer { m } else { rect_t };
             let mut todo = overlap & !b.rects;
             while todo != 0 {
                 let k = LANES * g + todo.trailing_zeros() as usize;
@@ -584,8 +629,8 @@ impl Flat {
                 // An unbounded ray overlapping a rectangle ahead of it is blocked. (A bounded
                 // one takes the triangle test, whose distances the caller's `t_max` may have
                 // come from, so that a hit at exactly `t_max` is not counted.)
-                let (overlap, plane) = b.overlapping_planes(o, inv, t_max);
-                if overlap & b.rects & lanes::lt_mask([0.0; LANES], plane) != 0 {
+                let (overlap, hit) = b.overlapping_planes(o, inv, t_max);
+                if lanes::lt_mask(hit, [f32::INFINITY; LANES]) != 0 {
                     return true;
                 }
                 overlap & !b.rects
