@@ -49,6 +49,8 @@ pub struct CameraProjection {
     /// Image-plane-area to solid-angle factor at the camera (perspective; 1 for
     /// orthographic, where the conversion is to the area perpendicular to the view).
     pub image_to_solid_angle: f32,
+    /// 1 / distance^2 (perspective), for [`Camera::image_to_surface`] without a division.
+    pub inv_distance_sq: f32,
 }
 
 impl Camera {
@@ -181,14 +183,18 @@ impl Camera {
                     return None;
                 }
                 let distance = v.length();
-                let dir_to_camera = -v / distance;
-                let cos = z / distance;
-                let d = self.image_plane_dist / cos;
+                // Two divisions (of the five the quotients below would take).
+                let inv_distance = 1.0 / distance;
+                let dir_to_camera = -v * inv_distance;
+                let cos = z * inv_distance;
+                let inv_cos = 1.0 / cos;
+                let d = self.image_plane_dist * inv_cos;
                 Some(CameraProjection {
                     raster,
                     dir_to_camera,
                     distance,
-                    image_to_solid_angle: d * d / cos,
+                    image_to_solid_angle: d * d * inv_cos,
+                    inv_distance_sq: inv_distance * inv_distance,
                 })
             }
             Projection::Orthographic => {
@@ -210,6 +216,7 @@ impl Camera {
                     dir_to_camera: -self.forward,
                     distance: z,
                     image_to_solid_angle: 1.0,
+                    inv_distance_sq: 1.0 / (z * z),
                 })
             }
         }
@@ -340,7 +347,7 @@ impl Camera {
     pub fn image_to_surface(&self, proj: &CameraProjection, cos_surface: f32) -> f32 {
         match self.projection {
             Projection::Perspective => {
-                proj.image_to_solid_angle * cos_surface.abs() / (proj.distance * proj.distance)
+                proj.image_to_solid_angle * cos_surface.abs() * proj.inv_distance_sq
             }
             Projection::Orthographic => cos_surface.abs() / (self.pixel_size * self.pixel_size),
         }

@@ -511,7 +511,7 @@ impl Light {
                 }
                 Some(Illumination {
                     radiance: *intensity,
-                    dir_to_light: to_light / distance,
+                    dir_to_light: to_light * (1.0 / distance),
                     distance,
                     direct_pdf_w: dist_sqr,
                     emission_pdf_w: uniform_sphere_pdf_w(),

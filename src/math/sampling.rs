@@ -25,11 +25,16 @@ pub fn sin_cos_turns(u: f32) -> (f32, f32) {
     let a = (odd as f32 - r).abs() * FRAC_PI_4;
     let pick = |m: u32, x: f32, y: f32| f32::from_bits(x.to_bits() & m | y.to_bits() & !m);
     let a2 = a * a;
-    let sin_a =
-        a * (1.0 + a2 * (-1.0 / 6.0 + a2 * (1.0 / 120.0 + a2 * (-1.0 / 5040.0 + a2 / 362_880.0))));
+    // Every coefficient a constant factor: `a2 / 362_880.0` would be a division (LLVM
+    // keeps divisions by constants that are not powers of two), 25 cycles of latency.
+    let sin_a = a
+        * (1.0
+            + a2 * (-1.0 / 6.0
+                + a2 * (1.0 / 120.0 + a2 * (-1.0 / 5040.0 + a2 * (1.0 / 362_880.0)))));
     let cos_a = 1.0
         + a2 * (-0.5
-            + a2 * (1.0 / 24.0 + a2 * (-1.0 / 720.0 + a2 * (1.0 / 40_320.0 - a2 / 3_628_800.0))));
+            + a2 * (1.0 / 24.0
+                + a2 * (-1.0 / 720.0 + a2 * (1.0 / 40_320.0 - a2 * (1.0 / 3_628_800.0)))));
     // The angle is k pi/2 + a (even octants) or k pi/2 - a (odd ones).
     let sin_off = f32::from_bits(sin_a.to_bits() ^ (odd << 31));
     let k = (((octant + 1) >> 1) & 3) as u32;

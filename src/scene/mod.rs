@@ -262,7 +262,8 @@ impl Scene {
         if !(t_max > 0.0) {
             return false;
         }
-        segments.occluded(&Ray::new(origin, to_far / d), t_max)
+        // One division, not one a coordinate.
+        segments.occluded(&Ray::new(origin, to_far * (1.0 / d)), t_max)
     }
 
     /// How many primitives finite shadow segments leave out (the walls found by

@@ -26,6 +26,8 @@ pub struct MisFactors {
     pub beta: f32,
     /// Number of light sub-paths n_light (= n_VM; the light-to-camera technique's count).
     pub n_light: f32,
+    /// 1 / n_light.
+    pub inv_n_light: f32,
     /// mis(eta_vcm), or 0 when merging is off.
     pub vm_weight: f32,
     /// mis(1 / eta_vcm), or 0 when connections are off.
@@ -53,6 +55,7 @@ impl MisFactors {
         let mut f = MisFactors {
             beta,
             n_light,
+            inv_n_light: 1.0 / n_light,
             vm_weight: 0.0,
             vc_weight: 0.0,
             vm_normalization: 1.0 / (std::f32::consts::PI * radius * radius * n_light),
@@ -137,16 +140,18 @@ impl SubPathMis {
         self.c_vm *= inv_cos; // [tech. rep. (58), (61)]
     }
 
-    /// The walk sampled a non-specular direction with `pdf_fwd_w` (pdf of the reverse
-    /// direction `pdf_rev_w`), both including Russian roulette; `cos_out` is the cosine at
-    /// this vertex towards the new direction. Parts of [tech. rep. (59)-(61)] known now.
+    /// The walk sampled a non-specular direction with pdf `1 / inv_pdf_fwd_w` (the walk
+    /// divides by it too: one division for both), the reverse direction's pdf being
+    /// `pdf_rev_w`, both including Russian roulette; `cos_out` is the cosine at this vertex
+    /// towards the new direction. Parts of [tech. rep. (59)-(61)] known now.
     #[inline]
-    pub fn scatter(&mut self, f: &MisFactors, cos_out: f32, pdf_fwd_w: f32, pdf_rev_w: f32) {
-        let g_over_p = f.mis(cos_out / pdf_fwd_w);
+    pub fn scatter(&mut self, f: &MisFactors, cos_out: f32, inv_pdf_fwd_w: f32, pdf_rev_w: f32) {
+        let inv_fwd = inv_pdf_fwd_w;
+        let g_over_p = f.mis(cos_out * inv_fwd);
         let rev = f.mis(pdf_rev_w);
         self.c_vc = g_over_p * (self.d_vcm + rev * self.c_vc); // [tech. rep. (60)]
         self.c_vm = g_over_p * (1.0 + rev * self.c_vm); // [tech. rep. (61)]
-        self.d_vcm = f.mis(1.0 / pdf_fwd_w); // [tech. rep. (59)]
+        self.d_vcm = f.mis(inv_fwd); // [tech. rep. (59)]
     }
 
     /// The walk sampled a specular lobe: forward and reverse selection probabilities are
@@ -252,7 +257,7 @@ pub fn light_to_camera_weight(
     light_rev_w: f32,
 ) -> f32 {
     // n_light divides: it is the number of samples this technique takes.
-    let w_light = f.mis(camera_pdf_a / f.n_light)
+    let w_light = f.mis(camera_pdf_a * f.inv_n_light)
         * (f.vm_weight + light.d_vcm + light.d_vc(f) * f.mis(light_rev_w)); // [tech. rep. (46)]
     full_weight(w_light, 0.0) // [tech. rep. (47)]
 }

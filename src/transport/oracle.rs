@@ -598,7 +598,7 @@ impl Oracle<'_> {
             m.scatter(
                 f,
                 cos_out,
-                e.pdf_fwd_w * c,
+                1.0 / (e.pdf_fwd_w * c),
                 e.pdf_rev_w * e.continuation_rev,
             );
         }

@@ -16,7 +16,7 @@ use crate::accel::hash_grid::{prefetch_slice, GridPoint, HashGrid, Search};
 use crate::bsdf::{Bsdf, MaterialTerms, Transport};
 use crate::camera::Camera;
 use crate::math::rng::Rng;
-use crate::math::{pdf_w_to_a, Rgb, Vec2, Vec3};
+use crate::math::{Rgb, Vec2, Vec3};
 use crate::scene::Scene;
 
 use super::mis::{self, MisFactors, SubPathMis};
@@ -744,7 +744,7 @@ fn trace_light_path<'s, O: Observer>(
         // offset, rounding makes rays from tilted emitters hit their own triangle).
         origin_normal: light_normal(light),
         dir: e.dir,
-        throughput: e.energy / emission_pdf_w,
+        throughput: e.energy * (1.0 / emission_pdf_w),
         length: 1,
         mis: SubPathMis::light_start(
             f,
@@ -935,7 +935,7 @@ fn connect_to_camera<O: Observer>(
     };
     // Dividing by the surface-to-image factor turns the area pdf into the image-plane
     // measure of the pixel integral; n_light samples take part.
-    let contrib = walk.throughput * e.f * (w * camera_pdf_a / it.factors.n_light);
+    let contrib = walk.throughput * e.f * (w * camera_pdf_a * it.factors.inv_n_light);
     if contrib == Rgb::ZERO {
         return None;
     }
@@ -986,15 +986,23 @@ fn scatter(
     let Some(s) = bsdf.sample(rnd) else {
         return (false, false);
     };
-    let pdf_fwd_w = s.pdf_fwd_w / selection * cont;
-    let pdf_rev_w = s.pdf_rev_w / selection * s.continuation_rev;
+    // Divided by the selection only where there is one (a division costs a dozen cycles
+    // on the walk's critical path; by 1 it is exact, so this is the same arithmetic).
+    let (pdf_fwd_w, pdf_rev_w) = if delta_only {
+        (s.pdf_fwd_w / selection, s.pdf_rev_w / selection)
+    } else {
+        (s.pdf_fwd_w, s.pdf_rev_w)
+    };
+    let pdf_fwd_w = pdf_fwd_w * cont;
+    let pdf_rev_w = pdf_rev_w * s.continuation_rev;
+    let inv_pdf_fwd_w = 1.0 / pdf_fwd_w; // the one division of the step
     if s.lobe.is_delta() {
         walk.mis.scatter_specular(f, s.cos_gen);
     } else {
-        walk.mis.scatter(f, s.cos_gen, pdf_fwd_w, pdf_rev_w);
+        walk.mis.scatter(f, s.cos_gen, inv_pdf_fwd_w, pdf_rev_w);
         walk.specular_path = false;
     }
-    walk.throughput *= s.f * (s.cos_gen / pdf_fwd_w);
+    walk.throughput *= s.f * (s.cos_gen * inv_pdf_fwd_w);
     walk.origin = position;
     walk.origin_normal = bsdf.normal();
     walk.dir = s.dir;
@@ -1510,13 +1518,17 @@ fn connect<O: Observer>(
     if !(dist > 0.0) {
         return None;
     }
-    let dir = to_light / dist;
+    // One division for the direction and the three conversions by dist^2.
+    let inv_dist = 1.0 / dist;
+    let dir = to_light * inv_dist;
+    let inv_dist2 = inv_dist * inv_dist;
     let ce = bsdf.evaluate(dir)?;
     let le = lv.bsdf.evaluate(-dir)?;
     let camera_cont = bsdf.continuation_prob();
     let light_cont = lv.bsdf.continuation_prob();
-    let camera_fwd_a = pdf_w_to_a(ce.pdf_fwd_w * camera_cont, dist, le.cos_gen);
-    let light_fwd_a = pdf_w_to_a(le.pdf_fwd_w * light_cont, dist, ce.cos_gen);
+    // pdf_w_to_a [tech. rep. (4)] with the reciprocal of dist^2.
+    let camera_fwd_a = ce.pdf_fwd_w * camera_cont * le.cos_gen.abs() * inv_dist2;
+    let light_fwd_a = le.pdf_fwd_w * light_cont * ce.cos_gen.abs() * inv_dist2;
     let w = mis::connection_weight(
         f,
         &lv.mis,
@@ -1526,7 +1538,7 @@ fn connect<O: Observer>(
         le.pdf_rev_w * le.continuation_rev,
         ce.pdf_rev_w * ce.continuation_rev,
     );
-    let g = le.cos_gen * ce.cos_gen / dist2;
+    let g = le.cos_gen * ce.cos_gen * inv_dist2;
     let contrib = ce.f * le.f * (w * g);
     if contrib == Rgb::ZERO || counted_occluded(obs, it.scene, position, bsdf.normal(), dir, dist) {
         return None;
