@@ -117,6 +117,8 @@ impl Tint {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ShadingGeometry {
     pub normal: Vec3,
+    /// [`Frame::quotient`] of `normal` (scenes keep it per triangle: no division a hit).
+    pub normal_quotient: f32,
     pub shading_normal: Vec3,
     pub uv: Vec2,
 }
@@ -126,6 +128,7 @@ impl ShadingGeometry {
     pub fn flat(normal: Vec3) -> ShadingGeometry {
         ShadingGeometry {
             normal,
+            normal_quotient: Frame::quotient(normal),
             shading_normal: normal,
             uv: Vec2::ZERO,
         }
@@ -854,12 +857,23 @@ impl<'m> Bsdf<'m> {
             shading = normal;
             shaded = shading != normal; // false unless the normal is not a number
         }
+        // Flat shading: the frame's quotient as the scene keeps it (a division less on
+        // the critical path from one hit to the next).
+        let mut quotient = geo.normal_quotient;
+        if !shaded {
+            shading = normal; // equal already, but for the signs of zeros
+        }
         // Two-sided materials see the side the walk arrives from as the front.
         if material.two_sided && normal.dot(ray_dir) > 0.0 {
             normal = -normal;
             shading = -shading;
+            // Exactly `Frame::quotient(-n)`: a sum's and a quotient's rounding are
+            // symmetric in sign (and `copysign` maps -0 to -1 as it maps +0 to +1).
+            quotient = -quotient;
         }
-        let quotient = Frame::quotient(shading);
+        if shaded {
+            quotient = Frame::quotient(shading);
+        }
         let frame = Frame::from_z_quotient(shading, quotient);
         let local_fix = frame.to_local(-ray_dir);
         if local_fix.z.abs() < EPS_COSINE {
@@ -2372,6 +2386,7 @@ mod tests {
         let ng = test_normal();
         ShadingGeometry {
             normal: ng,
+            normal_quotient: Frame::quotient(ng),
             shading_normal: dir_at(ng, deg, 1.3),
             uv: Vec2::ZERO,
         }

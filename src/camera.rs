@@ -174,7 +174,8 @@ impl Camera {
                 if z <= 0.0 {
                     return None;
                 }
-                let s = self.image_plane_dist / z;
+                let inv_z = 1.0 / z;
+                let s = self.image_plane_dist * inv_z;
                 let raster = Vec2::new(
                     v.dot(self.right) * s + 0.5 * self.width as f32,
                     0.5 * self.height as f32 - v.dot(self.up) * s,
@@ -183,11 +184,11 @@ impl Camera {
                     return None;
                 }
                 let distance = v.length();
-                // Two divisions (of the five the quotients below would take).
+                // Two divisions in all (of the six the quotients would take): 1 / z above,
+                // 1 / distance here; 1 / cos = distance / z.
                 let inv_distance = 1.0 / distance;
                 let dir_to_camera = -v * inv_distance;
-                let cos = z * inv_distance;
-                let inv_cos = 1.0 / cos;
+                let inv_cos = distance * inv_z;
                 let d = self.image_plane_dist * inv_cos;
                 Some(CameraProjection {
                     raster,

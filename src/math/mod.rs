@@ -95,6 +95,30 @@ pub fn pdf_a_to_w(pdf_a: f32, dist: f32, cos_there: f32) -> f32 {
 mod tests {
     use super::*;
 
+    /// Flat hits take a frame's quotient from the scene and negate it for the back side
+    /// (`Bsdf::at_with`): that must be the quotient of the negated normal, bit for bit.
+    #[test]
+    fn quotient_of_negated_normal_is_negated_quotient() {
+        let mut rng = rng::Rng::new(3, 1, 4);
+        let mut normals = vec![
+            Vec3::Z,
+            -Vec3::Z,
+            Vec3::X,
+            Vec3::new(0.6, 0.8, 0.0),
+            Vec3::new(0.6, 0.8, -0.0),
+            Vec3::new(0.0, -1.0, 1e-30),
+        ];
+        for _ in 0..10_000 {
+            normals.push(sampling::uniform_sphere(rng.next_vec2()).0);
+        }
+        for n in normals {
+            let (q, q_neg) = (Frame::quotient(n), Frame::quotient(-n));
+            assert_eq!(q_neg.to_bits(), (-q).to_bits(), "{n:?}");
+            let (a, b) = (Frame::from_z_quotient(-n, -q), Frame::from_z(-n));
+            assert_eq!((a.x, a.y, a.z), (b.x, b.y, b.z), "{n:?}");
+        }
+    }
+
     #[test]
     fn frame_is_orthonormal_and_round_trips() {
         let mut rng = rng::Rng::new(7, 0, 0);

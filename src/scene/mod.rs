@@ -17,7 +17,7 @@ use crate::geometry::{
     offset_origin, offset_scale, Primitive, Ray, Shape, SurfaceAttributes, SurfacePoint,
 };
 use crate::light::{Light, SceneSphere};
-use crate::math::{Vec2, Vec3};
+use crate::math::{Frame, Vec2, Vec3};
 
 /// A scene ready to render.
 pub struct Scene {
@@ -40,10 +40,18 @@ pub struct Scene {
     pub sphere: SceneSphere,
     /// Light selection: cumulative distribution proportional to each light's power.
     light_cdf: Vec<f32>,
-    /// Unit geometric normal of every triangle, as [`Shape::surface_point`] computes it
-    /// (zero for other shapes): a load instead of a cross product, square root and
-    /// division on the walks' critical path from one hit to the next.
-    normals: Vec<Vec3>,
+    /// Unit geometric normal of every triangle, as [`Shape::surface_point`] computes it,
+    /// with its frame's quotient (zero for other shapes): one load instead of a cross
+    /// product, a square root and two divisions on the walks' critical path from one hit
+    /// to the next.
+    normals: Vec<FlatNormal>,
+}
+
+/// A triangle's unit normal and [`Frame::quotient`] of it (16 bytes: one load a hit).
+#[derive(Clone, Copy, Debug)]
+struct FlatNormal {
+    normal: Vec3,
+    quotient: f32,
 }
 
 /// Scenes of at most this many primitives get a segment BVH when they have walls; larger
@@ -99,6 +107,8 @@ fn segment_bvh(shapes: &[Shape], camera: &Camera, lights: &[Light]) -> Option<Bv
 pub struct Intersection {
     pub t: f32,
     pub point: SurfacePoint,
+    /// [`Frame::quotient`] of `point.normal`.
+    pub normal_quotient: f32,
     /// Unit shading normal (the geometric `point.normal` unless the primitive has vertex
     /// normals; always on its side).
     pub shading_normal: Vec3,
@@ -114,6 +124,7 @@ impl Intersection {
     pub fn shading(&self) -> ShadingGeometry {
         ShadingGeometry {
             normal: self.point.normal,
+            normal_quotient: self.normal_quotient,
             shading_normal: self.shading_normal,
             uv: self.uv,
         }
@@ -159,8 +170,17 @@ impl Scene {
         let normals = shapes
             .iter()
             .map(|s| match *s {
-                Shape::Triangle { a, b, c } => (b - a).cross(c - a).normalize(),
-                Shape::Sphere { .. } => Vec3::ZERO,
+                Shape::Triangle { a, b, c } => {
+                    let normal = (b - a).cross(c - a).normalize();
+                    FlatNormal {
+                        normal,
+                        quotient: Frame::quotient(normal),
+                    }
+                }
+                Shape::Sphere { .. } => FlatNormal {
+                    normal: Vec3::ZERO,
+                    quotient: 0.0,
+                },
             })
             .collect();
         let background = lights
@@ -206,12 +226,19 @@ impl Scene {
     pub fn intersect(&self, ray: &Ray) -> Option<Intersection> {
         let hit = self.bvh.intersect(ray, f32::INFINITY)?;
         let prim = &self.primitives[hit.prim as usize];
-        let point = match prim.shape {
-            Shape::Triangle { .. } => SurfacePoint {
-                position: ray.at(hit.t),
-                normal: self.normals[hit.prim as usize],
-            },
-            Shape::Sphere { .. } => prim.shape.surface_point(ray, hit.t),
+        let (point, normal_quotient) = match prim.shape {
+            Shape::Triangle { .. } => {
+                let flat = self.normals[hit.prim as usize];
+                let point = SurfacePoint {
+                    position: ray.at(hit.t),
+                    normal: flat.normal,
+                };
+                (point, flat.quotient)
+            }
+            Shape::Sphere { .. } => {
+                let point = prim.shape.surface_point(ray, hit.t);
+                (point, Frame::quotient(point.normal))
+            }
         };
         let (shading_normal, uv) = match self.attributes.get(hit.prim as usize) {
             None | Some(SurfaceAttributes::None) => (point.normal, Vec2::ZERO),
@@ -220,6 +247,7 @@ impl Scene {
         Some(Intersection {
             t: hit.t,
             point,
+            normal_quotient,
             shading_normal,
             uv,
             material: prim.material,
