@@ -201,7 +201,9 @@ pub fn emitter_hit_weight(
 /// - `bsdf_fwd_w`: camera BSDF pdf towards the light times continuation (0 for delta
 ///   lights, which cannot be hit),
 /// - `bsdf_rev_w`: camera BSDF reverse pdf times continuation,
-/// - `direct_pdf_w`, `emission_pdf_w`, `cos_at_light`: from the light, with selection
+/// - `inv_direct_pdf_w`: 1 / the light's direct pdf (solid angle, with the selection
+///   probability; the caller divides its contribution by it too: one division for both),
+/// - `emission_pdf_w`, `cos_at_light`: from the light, the former with selection
 ///   probability,
 /// - `cos_to_light`: cosine at the camera vertex.
 #[inline]
@@ -211,16 +213,16 @@ pub fn next_event_weight(
     camera: &SubPathMis,
     bsdf_fwd_w: f32,
     bsdf_rev_w: f32,
-    direct_pdf_w: f32,
+    inv_direct_pdf_w: f32,
     emission_pdf_w: f32,
     cos_at_light: f32,
     cos_to_light: f32,
 ) -> f32 {
     // p_0 reverse / p0_connect as a ratio of solid-angle pdfs at the camera vertex: the
     // light's distance and cosine cancel [tech. rep. (44)].
-    let w_light = f.mis(bsdf_fwd_w / direct_pdf_w); // [tech. rep. (44)]
-                                                    // (p0_trace / p0_connect) p_{t-1} reverse = emission_pdf_a * g / direct_pdf_a
-    let ratio = emission_pdf_w * cos_to_light / (direct_pdf_w * cos_at_light);
+    let w_light = f.mis(bsdf_fwd_w * inv_direct_pdf_w); // [tech. rep. (44)]
+                                                        // (p0_trace / p0_connect) p_{t-1} reverse = emission_pdf_a * g / direct_pdf_a
+    let ratio = emission_pdf_w * cos_to_light * inv_direct_pdf_w / cos_at_light;
     let w_camera = f.mis(ratio) * (f.vm_weight + camera.d_vcm + camera.d_vc(f) * f.mis(bsdf_rev_w)); // [tech. rep. (45)]
     full_weight(w_light, w_camera)
 }

@@ -649,7 +649,7 @@ impl Oracle<'_> {
                     &cam,
                     fwd,
                     e.pdf_rev_w * e.continuation_rev,
-                    direct_pdf_w * pick,
+                    1.0 / (direct_pdf_w * pick),
                     emission * pick,
                     cos_l,
                     e.cos_gen,

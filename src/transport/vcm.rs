@@ -1461,17 +1461,18 @@ fn next_event<O: Observer>(
         e.pdf_fwd_w * cont
     };
     let bsdf_rev_w = e.pdf_rev_w * e.continuation_rev;
+    let inv_direct_pdf_w = 1.0 / (ill.direct_pdf_w * pick); // for the weight and the estimate
     let w = mis::next_event_weight(
         f,
         &walk.mis,
         bsdf_fwd_w,
         bsdf_rev_w,
-        ill.direct_pdf_w * pick,
+        inv_direct_pdf_w,
         ill.emission_pdf_w * pick,
         ill.cos_at_light,
         e.cos_gen,
     );
-    let contrib = ill.radiance * e.f * (w * e.cos_gen / (pick * ill.direct_pdf_w));
+    let contrib = ill.radiance * e.f * (w * e.cos_gen * inv_direct_pdf_w);
     if contrib == Rgb::ZERO
         || counted_occluded(
             obs,
