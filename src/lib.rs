@@ -4,13 +4,14 @@
 //! [`camera`], [`bsdf`] (materials), [`texture`], [`light`], [`scene`] (built-in scenes),
 //! [`accel`] (hash grid for merging), [`transport`] (integrators and MIS),
 //! [`film`] (accumulation), [`image_io`] (file formats), [`render`] (the loop),
-//! [`cli`] (the command line).
+//! [`cli`] (the command line), [`memory`] (huge-page buffers).
 
 pub mod accel;
 pub mod error;
 pub mod geometry;
 pub mod image_io;
 pub mod math;
+pub mod memory;
 
 pub use error::{Error, Result};
 pub mod bench;

@@ -32,6 +32,7 @@ use std::ops::Range;
 use rayon::prelude::*;
 
 use crate::math::Vec3;
+use crate::memory::reserve_huge;
 
 /// Builds with at least this many points compute cell hashes in parallel.
 const PAR_THRESHOLD: usize = 1 << 13;
@@ -315,44 +316,6 @@ fn prefetch<T>(p: *const T) {
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = p;
-}
-
-/// Makes room for `additional` more items in `v`. A new buffer of 2 MB or more is offered
-/// to the kernel for transparent huge pages before it is first touched: the range search
-/// reads these buffers at random, and with 4 KB pages nearly every such read also misses
-/// the TLB (expensive under virtualisation). A hint only: without it, or where the kernel
-/// declines, nothing changes but speed.
-fn reserve_huge<T>(v: &mut Vec<T>, additional: usize) {
-    if v.capacity() - v.len() >= additional {
-        return;
-    }
-    let want = (v.len() + additional).max(2 * v.capacity());
-    let mut fresh: Vec<T> = Vec::with_capacity(want);
-    advise_huge_pages(
-        fresh.as_mut_ptr().cast::<u8>(),
-        want * std::mem::size_of::<T>(),
-    );
-    fresh.append(v);
-    *v = fresh;
-}
-
-/// `madvise(MADV_HUGEPAGE)` on the 2 MB-aligned part of `[p, p + bytes)`.
-fn advise_huge_pages(p: *mut u8, bytes: usize) {
-    const HUGE: usize = 2 << 20;
-    #[cfg(target_os = "linux")]
-    {
-        let start = (p as usize).next_multiple_of(HUGE);
-        let end = (p as usize + bytes) / HUGE * HUGE;
-        if end > start {
-            // SAFETY: the range lies inside one live allocation of ours; MADV_HUGEPAGE
-            // only changes how the kernel backs it, never its contents or validity.
-            unsafe {
-                libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
-            }
-        }
-    }
-    #[cfg(not(target_os = "linux"))]
-    let _ = (p, bytes, HUGE);
 }
 
 /// Prefetches the first `max_lines` cache lines of `items` (for callers outside the grid

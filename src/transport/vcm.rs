@@ -17,6 +17,7 @@ use crate::bsdf::{Bsdf, MaterialTerms, Transport};
 use crate::camera::Camera;
 use crate::math::rng::Rng;
 use crate::math::{Rgb, Vec2, Vec3};
+use crate::memory::reserve_huge;
 use crate::scene::Scene;
 
 use super::mis::{self, MisFactors, SubPathMis};
@@ -80,37 +81,46 @@ pub struct Iteration<'s> {
 /// Contributions of one light-to-camera connection, to be added to a pixel.
 pub type Splat = (u32, Rgb);
 
-/// The light sub-paths of one parallel task ([`LIGHT_CHUNK`] consecutive paths). Aligned
-/// to 128 bytes (as [`MergeQueue`]): neighbouring chunks, filled by different threads,
-/// must not share the line their vectors' lengths are written to.
-#[derive(Default)]
-#[repr(align(128))]
-pub struct LightChunk<'s> {
-    pub vertices: Vec<LightVertex<'s>>,
-    /// `path_ends[i]`: one past the last vertex of the chunk's i-th light sub-path.
-    pub path_ends: Vec<u32>,
-    pub splats: Vec<Splat>,
-    /// `vertices` as the range search stores them (empty without merging).
-    merge_inputs: Vec<MergeInput>,
+/// Where the light sub-paths of one parallel task ([`LIGHT_CHUNK`] consecutive paths) lie:
+/// in the [`LightStore`] of the thread that traced them, as consecutive ranges.
+#[derive(Clone, Debug, Default)]
+pub struct LightChunk {
+    /// Index of the store in [`LightPass::stores`].
+    store: u32,
+    /// The chunk's vertices: `vertices` items from `vertex_start` on (and as many merge
+    /// inputs from `input_start` on, with merging).
+    vertex_start: u32,
+    vertices: u32,
+    input_start: u32,
+    /// The chunk's camera splats: `splats.0..splats.1` of the store's.
+    splats: (u32, u32),
     /// Every vertex of every light sub-path, y_0 first (only when an observer records
     /// paths).
-    pub histories: Vec<Vec<PathVertex>>,
+    histories: Vec<Vec<PathVertex>>,
 }
 
-impl<'s> LightChunk<'s> {
-    /// Empties the chunk, keeping its buffers' capacity.
+/// One worker thread's output of a light pass: the chunks it traced, in the order it
+/// traced them. One large buffer per thread, kept from one iteration to the next and on
+/// huge pages ([`reserve_huge`]), instead of a few small ones per chunk: a render's first
+/// iteration spent 15 % of its time in the kernel for those (an mmap and munmap for every
+/// chunk's vertices, a page fault every 4 KB), measured. Aligned to 128 bytes (as
+/// [`MergeQueue`]): the two threads' vectors' lengths, written at every push, must not
+/// share a line.
+#[derive(Default)]
+#[repr(align(128))]
+pub struct LightStore<'s> {
+    vertices: Vec<LightVertex<'s>>,
+    /// `vertices` as the range search stores them (empty without merging).
+    merge_inputs: Vec<MergeInput>,
+    splats: Vec<Splat>,
+}
+
+impl<'s> LightStore<'s> {
+    /// Empties the store, keeping its buffers' capacity.
     fn clear(&mut self) {
         self.vertices.clear();
-        self.path_ends.clear();
-        self.splats.clear();
         self.merge_inputs.clear();
-        self.histories.clear();
-    }
-}
-
-impl AsRef<[MergeInput]> for LightChunk<'_> {
-    fn as_ref(&self) -> &[MergeInput] {
-        &self.merge_inputs
+        self.splats.clear();
     }
 }
 
@@ -149,36 +159,60 @@ impl GridPoint for MergeInput {
     }
 }
 
-/// The light pass's output, kept in the chunks the tasks produced (no serial copy).
+/// The light pass's output, kept where the threads wrote it (no serial copy), found by
+/// chunk in path order.
 #[derive(Default)]
 pub struct LightPass<'s> {
-    pub chunks: Vec<LightChunk<'s>>,
+    pub stores: Vec<LightStore<'s>>,
+    pub chunks: Vec<LightChunk>,
+    /// `path_ends[p]`: one past the last vertex of light sub-path `p`, counted from the
+    /// first vertex of its chunk.
+    path_ends: Vec<u32>,
     /// Global index of each chunk's first vertex.
     offsets: Vec<u32>,
 }
 
 impl<'s> LightPass<'s> {
+    /// The stored vertices of chunk `c`.
+    fn chunk_vertices(&self, c: &LightChunk) -> &[LightVertex<'s>] {
+        let start = c.vertex_start as usize;
+        &self.stores[c.store as usize].vertices[start..start + c.vertices as usize]
+    }
+
+    /// The merge inputs of chunk `c` (empty without merging).
+    fn chunk_inputs(&self, c: &LightChunk) -> &[MergeInput] {
+        let inputs = &self.stores[c.store as usize].merge_inputs;
+        let start = (c.input_start as usize).min(inputs.len());
+        &inputs[start..(start + c.vertices as usize).min(inputs.len())]
+    }
+
+    /// The camera splats of chunk `c`.
+    fn chunk_splats(&self, c: &LightChunk) -> &[Splat] {
+        &self.stores[c.store as usize].splats[c.splats.0 as usize..c.splats.1 as usize]
+    }
+
     /// The stored vertices of light sub-path `p`.
+    #[inline]
     pub fn path(&self, p: usize) -> &[LightVertex<'s>] {
         let c = &self.chunks[p / LIGHT_CHUNK as usize];
-        let local = p % LIGHT_CHUNK as usize;
-        let start = if local == 0 {
+        let start = if p % LIGHT_CHUNK as usize == 0 {
             0
         } else {
-            c.path_ends[local - 1] as usize
+            self.path_ends[p - 1] as usize
         };
-        &c.vertices[start..c.path_ends[local] as usize]
+        let first = c.vertex_start as usize;
+        &self.stores[c.store as usize].vertices[first + start..first + self.path_ends[p] as usize]
     }
 
     /// Vertex number `global` in path order.
     pub fn vertex(&self, global: u32) -> &LightVertex<'s> {
         let c = self.offsets.partition_point(|&o| o <= global) - 1;
-        &self.chunks[c].vertices[(global - self.offsets[c]) as usize]
+        &self.chunk_vertices(&self.chunks[c])[(global - self.offsets[c]) as usize]
     }
 
     /// All stored vertices in path order.
     pub fn vertices(&self) -> impl Iterator<Item = &LightVertex<'s>> {
-        self.chunks.iter().flat_map(|c| c.vertices.iter())
+        self.chunks.iter().flat_map(|c| self.chunk_vertices(c).iter())
     }
 
     /// The recorded light sub-path up to and including stored vertex `lv`.
@@ -447,7 +481,9 @@ impl<'s> VcmRenderer<'s> {
         let grid = if it.techniques.merging != Merging::Off {
             // Merging reads compact copies sorted by cell, not the vertices with their BSDFs.
             let grid = self.grid.get_or_insert_with(HashGrid::default);
-            grid.rebuild_from(&light.chunks, it.max_radius, |m: &MergeInput, global| {
+            let inputs: Vec<&[MergeInput]> =
+                light.chunks.iter().map(|c| light.chunk_inputs(c)).collect();
+            grid.rebuild_from(&inputs, it.max_radius, |m: &MergeInput, global| {
                 MergeRecord {
                     vertex: global,
                     ..m.record
@@ -502,7 +538,7 @@ impl<'s> VcmRenderer<'s> {
         } else {
             pixels.fill(Rgb::ZERO);
         }
-        let splats: Vec<&[Splat]> = light.chunks.iter().map(|c| &c.splats[..]).collect();
+        let splats: Vec<&[Splat]> = light.chunks.iter().map(|c| light.chunk_splats(c)).collect();
         add_splats(pixels, &splats);
     }
 }
@@ -635,8 +671,9 @@ impl LightVertex<'_> {
 /// Number of light sub-paths traced by one parallel task (fixed, so the output order does
 /// not depend on the thread count).
 const LIGHT_CHUNK: u32 = 256;
-/// Vertices a light chunk's buffers first make room for (four a path).
-const LIGHT_CHUNK_VERTICES: usize = 4 * LIGHT_CHUNK as usize;
+/// Vertices a thread's light store first makes room for, per light sub-path it is likely
+/// to trace.
+const LIGHT_PATH_ROOM: usize = 4;
 
 /// Most cache lines of a light sub-path prefetched ahead of the camera sub-path that
 /// connects to it (ten vertices of 152 bytes span 24 lines; most paths are far shorter).
@@ -652,59 +689,88 @@ pub fn trace_light_paths<'s, O: Observer>(it: &Iteration<'s>, obs: &O) -> LightP
 /// [`trace_light_paths`] into `pass`, whose buffers are reused.
 fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &mut LightPass<'s>) {
     let n_chunks = it.n_light.div_ceil(LIGHT_CHUNK) as usize;
+    let n_light = it.n_light as usize;
+    let merging = it.techniques.merging != Merging::Off;
+    let threads = rayon::current_num_threads().max(1);
+    // A thread's first share: room for a few vertices a path (untouched room costs no
+    // memory); a store that needs more grows by doubling, once, and keeps it.
+    let first_room = (n_light / threads + LIGHT_CHUNK as usize) * LIGHT_PATH_ROOM;
+    pass.stores.truncate(threads);
+    pass.stores.resize_with(threads, LightStore::default);
+    let stores: Vec<std::sync::Mutex<LightStore<'s>>> = pass
+        .stores
+        .drain(..)
+        .map(|mut s| {
+            s.clear();
+            if s.vertices.capacity() == 0 {
+                reserve_huge(&mut s.vertices, first_room);
+                reserve_huge(&mut s.splats, first_room / 2);
+                if merging {
+                    reserve_huge(&mut s.merge_inputs, first_room);
+                }
+            }
+            std::sync::Mutex::new(s)
+        })
+        .collect();
     pass.chunks.truncate(n_chunks);
     pass.chunks.resize_with(n_chunks, LightChunk::default);
+    pass.path_ends.clear();
+    pass.path_ends.resize(n_light, 0);
     pass.chunks
         .par_iter_mut()
+        .zip(pass.path_ends.par_chunks_mut(LIGHT_CHUNK as usize))
         // One chunk a task (see the camera pass in `two_stage_iteration`).
         .with_max_len(1)
         .enumerate()
-        .for_each(|(c, part)| {
-            part.clear();
-            if part.path_ends.capacity() == 0 {
-                // A first iteration's chunk: room for paths of a few vertices, so that the
-                // vectors do not grow (and copy) step by step; untouched room costs no memory.
-                let n = LIGHT_CHUNK as usize;
-                part.path_ends.reserve(n);
-                part.vertices.reserve(LIGHT_CHUNK_VERTICES);
-                part.splats.reserve(LIGHT_CHUNK_VERTICES);
-                if it.techniques.merging != Merging::Off {
-                    part.merge_inputs.reserve(LIGHT_CHUNK_VERTICES);
-                }
-            }
+        .for_each(|(c, (chunk, ends))| {
+            let slot = rayon::current_thread_index().unwrap_or(0) % threads;
+            // Only this thread takes this lock while it runs a task: never contended.
+            let mut store = stores[slot].lock().unwrap_or_else(|e| e.into_inner());
+            let store = &mut *store;
+            chunk.store = slot as u32;
+            chunk.vertex_start = store.vertices.len() as u32;
+            chunk.input_start = store.merge_inputs.len() as u32;
+            chunk.histories.clear();
+            let splat_start = store.splats.len() as u32;
             let c = c as u32;
-            let end = ((c + 1) * LIGHT_CHUNK).min(it.n_light);
+            let first = c * LIGHT_CHUNK;
             let mut history = Vec::new();
-            let merging = it.techniques.merging != Merging::Off;
-            for i in c * LIGHT_CHUNK..end {
+            for (i, end) in (first..).zip(ends.iter_mut()) {
                 history.clear();
-                let before = part.vertices.len();
+                let before = store.vertices.len();
                 trace_light_path(
                     it,
                     i,
                     streams::LIGHT,
-                    &mut part.vertices,
-                    Some(&mut part.splats),
+                    &mut store.vertices,
+                    Some(&mut store.splats),
                     &mut history,
                     obs,
                 );
                 if merging {
                     // Copied while the vertices are in cache: the grid reads these compact
                     // copies, not the vertices with their BSDFs.
-                    part.merge_inputs
-                        .extend(part.vertices[before..].iter().map(MergeInput::new));
+                    store
+                        .merge_inputs
+                        .extend(store.vertices[before..].iter().map(MergeInput::new));
                 }
-                part.path_ends.push(part.vertices.len() as u32);
+                *end = (store.vertices.len() - chunk.vertex_start as usize) as u32;
                 if O::RECORD_PATHS {
-                    part.histories.push(history.clone());
+                    chunk.histories.push(history.clone());
                 }
             }
+            chunk.vertices = (store.vertices.len() - chunk.vertex_start as usize) as u32;
+            chunk.splats = (splat_start, store.splats.len() as u32);
         });
+    pass.stores = stores
+        .into_iter()
+        .map(|s| s.into_inner().unwrap_or_else(|e| e.into_inner()))
+        .collect();
     pass.offsets.clear();
     let mut total = 0u32;
-    for p in &pass.chunks {
+    for c in &pass.chunks {
         pass.offsets.push(total);
-        total += p.vertices.len() as u32;
+        total += c.vertices;
     }
 }
 
