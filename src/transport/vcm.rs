@@ -212,7 +212,9 @@ impl<'s> LightPass<'s> {
 
     /// All stored vertices in path order.
     pub fn vertices(&self) -> impl Iterator<Item = &LightVertex<'s>> {
-        self.chunks.iter().flat_map(|c| self.chunk_vertices(c).iter())
+        self.chunks
+            .iter()
+            .flat_map(|c| self.chunk_vertices(c).iter())
     }
 
     /// The recorded light sub-path up to and including stored vertex `lv`.
@@ -693,7 +695,7 @@ fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &m
     let merging = it.techniques.merging != Merging::Off;
     let threads = rayon::current_num_threads().max(1);
     // A thread's first share: room for a few vertices a path (untouched room costs no
-    // memory); a store that needs more grows by doubling, once, and keeps it.
+    // memory); a store that needs more grows by doubling and keeps its room.
     let first_room = (n_light / threads + LIGHT_CHUNK as usize) * LIGHT_PATH_ROOM;
     pass.stores.truncate(threads);
     pass.stores.resize_with(threads, LightStore::default);
@@ -727,6 +729,13 @@ fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &m
             // Only this thread takes this lock while it runs a task: never contended.
             let mut store = stores[slot].lock().unwrap_or_else(|e| e.into_inner());
             let store = &mut *store;
+            // Growth by doubling on huge pages too (past this, a push grows the vectors).
+            let room = LIGHT_CHUNK as usize * LIGHT_PATH_ROOM;
+            reserve_huge(&mut store.vertices, room);
+            reserve_huge(&mut store.splats, room / 2);
+            if merging {
+                reserve_huge(&mut store.merge_inputs, room);
+            }
             chunk.store = slot as u32;
             chunk.vertex_start = store.vertices.len() as u32;
             chunk.input_start = store.merge_inputs.len() as u32;
@@ -1742,4 +1751,90 @@ fn counted_occluded<O: Observer>(
         obs.event(Event::ShadowRay);
     }
     scene.occluded(p, n, dir, distance)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Projection;
+    use crate::scene::CameraSettings;
+
+    /// The light pass of `it` on a pool of `threads` threads.
+    fn pass_on<'s>(it: &Iteration<'s>, threads: usize) -> LightPass<'s> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| trace_light_paths(it, &NoObserver))
+    }
+
+    /// Bits of what a vertex holds that the camera pass reads.
+    fn key(v: &LightVertex) -> [u32; 8] {
+        [
+            v.position.x.to_bits(),
+            v.position.y.to_bits(),
+            v.position.z.to_bits(),
+            v.throughput.x.to_bits(),
+            v.throughput.y.to_bits(),
+            v.throughput.z.to_bits(),
+            v.length,
+            v.path,
+        ]
+    }
+
+    #[test]
+    fn light_pass_is_the_same_whatever_threads_wrote_it() {
+        // 40 x 40 pixels: 1600 light sub-paths in 7 chunks, spread over the threads' stores
+        // in whatever order they ran; every lookup must give what one thread wrote.
+        let cam = CameraSettings {
+            width: 40,
+            height: 40,
+            projection: Projection::Perspective,
+        };
+        let scene = crate::scene::cornell::build("smallvcm-2", cam).unwrap();
+        let settings = Settings::default();
+        let it = Iteration::new(&scene, Algorithm::Vcm, &settings, 0).unwrap();
+        let one = pass_on(&it, 1);
+        let total: usize = one.vertices().count();
+        assert!(
+            total > 1600,
+            "too few stored vertices ({total}) to test anything"
+        );
+        for threads in [2, 3, 5] {
+            let many = pass_on(&it, threads);
+            assert_eq!(many.stores.len(), threads);
+            for p in 0..it.n_light as usize {
+                let (a, b) = (one.path(p), many.path(p));
+                assert_eq!(a.len(), b.len(), "path {p}, {threads} threads");
+                for (x, y) in a.iter().zip(b) {
+                    assert_eq!(key(x), key(y), "path {p}, {threads} threads");
+                    assert_eq!(y.path as usize, p);
+                }
+            }
+            let order: Vec<[u32; 8]> = many.vertices().map(key).collect();
+            assert_eq!(order, one.vertices().map(key).collect::<Vec<_>>());
+            for (g, k) in order.iter().enumerate() {
+                assert_eq!(key(many.vertex(g as u32)), *k, "vertex {g}");
+            }
+            for (ca, cb) in one.chunks.iter().zip(&many.chunks) {
+                let (ia, ib) = (one.chunk_inputs(ca), many.chunk_inputs(cb));
+                assert_eq!(ia.len(), cb.vertices as usize);
+                let bits = |m: &[MergeInput]| -> Vec<[u32; 3]> {
+                    m.iter()
+                        .map(|m| m.position.to_array().map(f32::to_bits))
+                        .collect()
+                };
+                assert_eq!(bits(ia), bits(ib));
+                let splat_bits = |s: &[Splat]| -> Vec<(u32, [u32; 3])> {
+                    s.iter()
+                        .map(|(p, v)| (*p, [v.x, v.y, v.z].map(f32::to_bits)))
+                        .collect()
+                };
+                assert_eq!(
+                    splat_bits(one.chunk_splats(ca)),
+                    splat_bits(many.chunk_splats(cb))
+                );
+            }
+        }
+    }
 }
