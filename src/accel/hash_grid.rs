@@ -38,8 +38,12 @@ use crate::memory::reserve_huge;
 const PAR_THRESHOLD: usize = 1 << 13;
 /// Partitions of the build's radix pass: at most this many, ...
 const MAX_PARTITIONS: usize = 1 << 10;
-/// ... of at least this many buckets each (a partition's bucket table, 16 KB, stays in L1).
-const MIN_PARTITION_BUCKETS: usize = 1 << 12;
+/// ... of at least this many buckets each (a partition's bucket table, 32 KB, and its
+/// points stay in L2). Fewer partitions mean fewer output runs for the first pass to
+/// write at once: 4096 buckets (512 partitions on smallvcm-2, 1536 runs a task) took the
+/// two passes 15.2 ms an iteration at two threads, 8192 13.2 ms (smallvcm-1: 16.0 and
+/// 14.8 ms), measured; 16384 about the same.
+const MIN_PARTITION_BUCKETS: usize = 1 << 13;
 /// Partitions sorted per rayon task in the build's second pass.
 const PARTS_PER_TASK: usize = 16;
 

@@ -87,11 +87,9 @@ pub type Splat = (u32, Rgb);
 pub struct LightChunk {
     /// Index of the store in [`LightPass::stores`].
     store: u32,
-    /// The chunk's vertices: `vertices` items from `vertex_start` on (and as many merge
-    /// inputs from `input_start` on, with merging).
+    /// The chunk's vertices: `vertices` items from `vertex_start` on.
     vertex_start: u32,
     vertices: u32,
-    input_start: u32,
     /// The chunk's camera splats: `splats.0..splats.1` of the store's.
     splats: (u32, u32),
     /// Every vertex of every light sub-path, y_0 first (only when an observer records
@@ -100,7 +98,7 @@ pub struct LightChunk {
 }
 
 /// One worker thread's output of a light pass: the chunks it traced, in the order it
-/// traced them. One large buffer per thread, kept from one iteration to the next and on
+/// traced them. Large buffers per thread, kept from one iteration to the next and on
 /// huge pages ([`reserve_huge`]), instead of a few small ones per chunk: a render's first
 /// iteration spent 15 % of its time in the kernel for those (an mmap and munmap for every
 /// chunk's vertices, a page fault every 4 KB), measured. Aligned to 128 bytes (as
@@ -110,8 +108,6 @@ pub struct LightChunk {
 #[repr(align(128))]
 pub struct LightStore<'s> {
     vertices: Vec<LightVertex<'s>>,
-    /// `vertices` as the range search stores them (empty without merging).
-    merge_inputs: Vec<MergeInput>,
     splats: Vec<Splat>,
 }
 
@@ -119,40 +115,25 @@ impl<'s> LightStore<'s> {
     /// Empties the store, keeping its buffers' capacity.
     fn clear(&mut self) {
         self.vertices.clear();
-        self.merge_inputs.clear();
         self.splats.clear();
     }
 }
 
 /// Memory per stored light vertex of the two-stage variant: the vertex with its BSDF (for
-/// connections), the merge input the light pass writes, and the grid's sorted record,
+/// connections and, through the grid build, merging), and the grid's sorted record,
 /// position copy and two build keys (the bucket by input index, then by partition slot).
 pub fn bytes_per_stored_vertex() -> usize {
     std::mem::size_of::<LightVertex>()
-        + std::mem::size_of::<MergeInput>()
         + std::mem::size_of::<MergeRecord>()
         + std::mem::size_of::<Vec3>()
         + 2 * std::mem::size_of::<u32>()
 }
 
-/// A light vertex's [`MergeRecord`] with its position, as the light pass writes it for
-/// the grid build.
-#[derive(Clone, Copy, Debug)]
-struct MergeInput {
-    position: Vec3,
-    record: MergeRecord,
-}
-
-impl MergeInput {
-    fn new(v: &LightVertex) -> MergeInput {
-        MergeInput {
-            position: v.position,
-            record: MergeRecord::new(v, 0),
-        }
-    }
-}
-
-impl GridPoint for MergeInput {
+/// The grid is built from the stored vertices themselves: its build reads them twice (the
+/// positions, then everything a [`MergeRecord`] takes), where a separate 60-byte copy
+/// written by the light pass cost memory (31 MB on smallvcm-2, every page of it faulted in
+/// by the first iteration) and the light pass's stores.
+impl GridPoint for LightVertex<'_> {
     #[inline(always)]
     fn position(&self) -> Vec3 {
         self.position
@@ -177,13 +158,6 @@ impl<'s> LightPass<'s> {
     fn chunk_vertices(&self, c: &LightChunk) -> &[LightVertex<'s>] {
         let start = c.vertex_start as usize;
         &self.stores[c.store as usize].vertices[start..start + c.vertices as usize]
-    }
-
-    /// The merge inputs of chunk `c` (empty without merging).
-    fn chunk_inputs(&self, c: &LightChunk) -> &[MergeInput] {
-        let inputs = &self.stores[c.store as usize].merge_inputs;
-        let start = (c.input_start as usize).min(inputs.len());
-        &inputs[start..(start + c.vertices as usize).min(inputs.len())]
     }
 
     /// The camera splats of chunk `c`.
@@ -483,14 +457,12 @@ impl<'s> VcmRenderer<'s> {
         let grid = if it.techniques.merging != Merging::Off {
             // Merging reads compact copies sorted by cell, not the vertices with their BSDFs.
             let grid = self.grid.get_or_insert_with(HashGrid::default);
-            let inputs: Vec<&[MergeInput]> =
-                light.chunks.iter().map(|c| light.chunk_inputs(c)).collect();
-            grid.rebuild_from(&inputs, it.max_radius, |m: &MergeInput, global| {
-                MergeRecord {
-                    vertex: global,
-                    ..m.record
-                }
-            });
+            let inputs: Vec<&[LightVertex]> = light
+                .chunks
+                .iter()
+                .map(|c| light.chunk_vertices(c))
+                .collect();
+            grid.rebuild_from(&inputs, it.max_radius, MergeRecord::new);
             Some(&*grid)
         } else {
             None
@@ -692,7 +664,6 @@ pub fn trace_light_paths<'s, O: Observer>(it: &Iteration<'s>, obs: &O) -> LightP
 fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &mut LightPass<'s>) {
     let n_chunks = it.n_light.div_ceil(LIGHT_CHUNK) as usize;
     let n_light = it.n_light as usize;
-    let merging = it.techniques.merging != Merging::Off;
     let threads = rayon::current_num_threads().max(1);
     // A thread's first share: room for a few vertices a path (untouched room costs no
     // memory); a store that needs more grows by doubling and keeps its room.
@@ -707,9 +678,6 @@ fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &m
             if s.vertices.capacity() == 0 {
                 reserve_huge(&mut s.vertices, first_room);
                 reserve_huge(&mut s.splats, first_room / 2);
-                if merging {
-                    reserve_huge(&mut s.merge_inputs, first_room);
-                }
             }
             std::sync::Mutex::new(s)
         })
@@ -733,12 +701,8 @@ fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &m
             let room = LIGHT_CHUNK as usize * LIGHT_PATH_ROOM;
             reserve_huge(&mut store.vertices, room);
             reserve_huge(&mut store.splats, room / 2);
-            if merging {
-                reserve_huge(&mut store.merge_inputs, room);
-            }
             chunk.store = slot as u32;
             chunk.vertex_start = store.vertices.len() as u32;
-            chunk.input_start = store.merge_inputs.len() as u32;
             chunk.histories.clear();
             let splat_start = store.splats.len() as u32;
             let c = c as u32;
@@ -746,7 +710,6 @@ fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &m
             let mut history = Vec::new();
             for (i, end) in (first..).zip(ends.iter_mut()) {
                 history.clear();
-                let before = store.vertices.len();
                 trace_light_path(
                     it,
                     i,
@@ -756,13 +719,6 @@ fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &m
                     &mut history,
                     obs,
                 );
-                if merging {
-                    // Copied while the vertices are in cache: the grid reads these compact
-                    // copies, not the vertices with their BSDFs.
-                    store
-                        .merge_inputs
-                        .extend(store.vertices[before..].iter().map(MergeInput::new));
-                }
                 *end = (store.vertices.len() - chunk.vertex_start as usize) as u32;
                 if O::RECORD_PATHS {
                     chunk.histories.push(history.clone());
@@ -1636,7 +1592,7 @@ pub trait MergeVertex {
 }
 
 /// What merging needs of a light vertex of this iteration, at full precision, stored
-/// sorted by grid cell (60 bytes instead of the vertex's BSDF-carrying 136).
+/// sorted by grid cell (48 bytes instead of the vertex's BSDF-carrying 152).
 #[derive(Clone, Copy, Debug)]
 pub struct MergeRecord {
     throughput: Rgb,
@@ -1817,14 +1773,10 @@ mod tests {
                 assert_eq!(key(many.vertex(g as u32)), *k, "vertex {g}");
             }
             for (ca, cb) in one.chunks.iter().zip(&many.chunks) {
-                let (ia, ib) = (one.chunk_inputs(ca), many.chunk_inputs(cb));
-                assert_eq!(ia.len(), cb.vertices as usize);
-                let bits = |m: &[MergeInput]| -> Vec<[u32; 3]> {
-                    m.iter()
-                        .map(|m| m.position.to_array().map(f32::to_bits))
-                        .collect()
-                };
-                assert_eq!(bits(ia), bits(ib));
+                assert_eq!(
+                    one.chunk_vertices(ca).iter().map(key).collect::<Vec<_>>(),
+                    many.chunk_vertices(cb).iter().map(key).collect::<Vec<_>>()
+                );
                 let splat_bits = |s: &[Splat]| -> Vec<(u32, [u32; 3])> {
                     s.iter()
                         .map(|(p, v)| (*p, [v.x, v.y, v.z].map(f32::to_bits)))
