@@ -54,6 +54,17 @@ fn partitions(buckets: usize) -> usize {
 
 /// Minimum number of points per rayon task when hashing in parallel.
 const PAR_MIN_LEN: usize = 1 << 12;
+/// [`HashGrid::resolve`] prefetches the positions of each range at its first candidate,
+/// at every `RANGE_PREFETCH_STEP`-th from it (5 positions are 60 bytes: less than a line,
+/// so no line is skipped) up to [`RANGE_PREFETCHES`] of them, and at its last candidate:
+/// every line of a range of up to 20 candidates. Ranges hold 6-7 candidates on average on
+/// smallvcm-2 (2.1-2.2 lines), one in eight more than 10; prefetching only the first and
+/// the last candidate's lines left the scan waiting for the others: the camera pass took
+/// 184 ms an iteration at two threads, 169 ms with these (181 ms with two prefetches
+/// fewer, the same with more), measured.
+const RANGE_PREFETCH_STEP: usize = 5;
+/// See [`RANGE_PREFETCH_STEP`].
+const RANGE_PREFETCHES: usize = 4;
 /// Most candidate cells per axis handled by a query's fast path (3 x 3 x 3 cells).
 const MAX_CELLS_PER_AXIS: i64 = 3;
 /// Size of the fixed bucket-id array of the fast path.
@@ -956,21 +967,24 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
     #[inline]
     pub fn resolve(&self, s: &mut Search) {
         self.resolve_quietly(s);
-        // The lines of the first and the last candidate of every range, without branches
-        // (ranges are short: 1-3 candidates, 12 bytes each, mostly within one or two lines).
+        // Every line of every range, without branches: the candidates at the range's
+        // start, every RANGE_PREFETCH_STEP on from it, and its last one.
         let p = self.positions.as_ptr();
         let n = s.len as usize;
+        let lines = |(a, b): (u32, u32)| {
+            for k in 0..RANGE_PREFETCHES {
+                prefetch(p.wrapping_add(a as usize + k * RANGE_PREFETCH_STEP));
+            }
+            prefetch(p.wrapping_add((b as usize).max(1) - 1));
+        };
         if n <= 4 {
             // Four, the first range standing in for missing ones (as in `plan_into`).
             for i in 0..4 {
-                let (a, b) = s.spans[if i < n { i } else { 0 }];
-                prefetch(p.wrapping_add(a as usize));
-                prefetch(p.wrapping_add((b as usize).max(1) - 1));
+                lines(s.spans[if i < n { i } else { 0 }]);
             }
         } else {
-            for &(a, b) in &s.spans[..n] {
-                prefetch(p.wrapping_add(a as usize));
-                prefetch(p.wrapping_add((b as usize).max(1) - 1));
+            for &span in &s.spans[..n] {
+                lines(span);
             }
         }
     }
