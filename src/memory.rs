@@ -8,13 +8,18 @@
 //! only: where the kernel declines, or off Linux, nothing changes but speed.
 
 /// Makes room for `additional` more items in `v` (no-op when there is room). A new
-/// buffer (at least twice the old capacity, so that growth stays amortised) is advised
-/// for huge pages before it is touched, and the items are moved over.
+/// buffer is advised for huge pages before it is touched, and the items are moved over.
+/// It holds a quarter more than asked for, and at least twice the old capacity (so that
+/// growth stays amortised): the buffers are refilled every iteration with about as many
+/// items as the last, and one sized exactly would be replaced (a fresh buffer, every page
+/// of it faulted in again) whenever an iteration stores a few more than any before it.
+/// Room never touched costs address space only.
 pub fn reserve_huge<T>(v: &mut Vec<T>, additional: usize) {
     if v.capacity() - v.len() >= additional {
         return;
     }
-    let want = (v.len() + additional).max(2 * v.capacity());
+    let needed = v.len() + additional;
+    let want = (needed + needed / 4).max(2 * v.capacity());
     let mut fresh: Vec<T> = Vec::with_capacity(want);
     advise_huge_pages(
         fresh.as_mut_ptr().cast::<u8>(),

@@ -506,6 +506,7 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             total += c.as_ref().len() as u32;
         }
         self.ids.clear();
+        reserve_huge(&mut self.ids, n);
         self.ids.resize(n, 0);
         {
             let mut parts: Vec<&mut [u32]> = Vec::with_capacity(chunks.len());
@@ -579,7 +580,7 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
         reserve_huge(&mut self.entries, stored);
         reserve_huge(&mut self.positions, stored);
         self.keys.clear();
-        self.keys.reserve(stored);
+        reserve_huge(&mut self.keys, stored);
         let (first, convert) = (&first, &convert);
         {
             /// An output array, written by several tasks at disjoint slots.
