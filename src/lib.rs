@@ -12,6 +12,7 @@ pub mod geometry;
 pub mod image_io;
 pub mod math;
 pub mod memory;
+pub mod platform;
 
 pub use error::{Error, Result};
 pub mod bench;

@@ -7,6 +7,10 @@
 //! changes rewrite the file with `WELD_BLESS_GOLDEN=1 cargo test --release --test golden`
 //! and say why in the commit.
 //!
+//! Every case is rendered twice: with the instruction set the processor offers (the
+//! x86-64-v3 copies of the hot code and their SIMD kernels, where it has them) and with
+//! the baseline copies ([`weld::platform::isa`]), which must give the same bits.
+//!
 //! The scenes of `../shared/scenes` are hashed too where that directory exists (the
 //! public scenes go through the BVH, the Mitsuba loader and textures); without it those
 //! cases are skipped, saying so.
@@ -17,6 +21,7 @@ use std::path::{Path, PathBuf};
 
 use weld::camera::Projection;
 use weld::math::Rgb;
+use weld::platform::isa::{self, Isa};
 use weld::render::IterationRenderer;
 use weld::scene::mitsuba::FileOptions;
 use weld::scene::{CameraSettings, SceneSpec};
@@ -107,7 +112,14 @@ fn cases() -> Vec<Case> {
             add(scene, algorithm, (40, 32), persp, "mis-power-2", power);
         }
         for algorithm in ALGORITHMS {
-            add(scene, algorithm, (40, 32), Projection::Orthographic, "ortho", d());
+            add(
+                scene,
+                algorithm,
+                (40, 32),
+                Projection::Orthographic,
+                "ortho",
+                d(),
+            );
         }
         let limits = Settings {
             max_path_length: 4,
@@ -235,7 +247,20 @@ fn images_are_bit_identical_to_the_stored_hashes() {
     let mut compared = 0;
     for case in cases() {
         let name = stored_name(&case.name);
-        let Some(hash) = render_hash(&case) else {
+        let detected = isa::select(Isa::detect());
+        let hash = render_hash(&case);
+        if detected != Isa::Baseline {
+            isa::select(Isa::Baseline);
+            let baseline = render_hash(&case);
+            isa::select(detected);
+            if baseline != hash {
+                mismatches.push(format!(
+                    "{name}: {} gives {hash:016x?}, the baseline copies {baseline:016x?}",
+                    detected.name()
+                ));
+            }
+        }
+        let Some(hash) = hash else {
             skipped += 1;
             // Keep the stored hash of a scene that is absent here.
             if let Some(h) = stored.get(&name) {

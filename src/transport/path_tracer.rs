@@ -24,8 +24,17 @@ fn mis2(a: f32, b: f32, beta: f32) -> f32 {
     }
 }
 
-/// One jittered path-traced sample for pixel `(x, y)`.
+/// [`sample_pixel_in`] in the copy for the selected instruction set ([`crate::platform::isa`]).
 pub fn sample_pixel(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y: u32) -> Rgb {
+    crate::platform::isa::dispatch(
+        #[inline(always)]
+        || sample_pixel_in(scene, settings, iteration, x, y),
+    )
+}
+
+/// One jittered path-traced sample for pixel `(x, y)`.
+#[inline(always)]
+fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y: u32) -> Rgb {
     let cam = &scene.camera;
     let index = (y * cam.width + x) as u64;
     let mut rng = Rng::new(settings.seed ^ streams::CAMERA, iteration as u64, index);

@@ -739,9 +739,26 @@ fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &m
     }
 }
 
+/// [`trace_light_path_in`] in the copy for the selected instruction set ([`crate::platform::isa`]).
+fn trace_light_path<'s, O: Observer>(
+    it: &Iteration<'s>,
+    index: u32,
+    stream: u64,
+    vertices: &mut Vec<LightVertex<'s>>,
+    splats: Option<&mut Vec<Splat>>,
+    history: &mut Vec<PathVertex>,
+    obs: &O,
+) {
+    crate::platform::isa::dispatch(
+        #[inline(always)]
+        || trace_light_path_in(it, index, stream, vertices, splats, history, obs),
+    )
+}
+
 /// Traces light sub-path `index`, appending its stored vertices and camera splats (and,
 /// for observers that record paths, every vertex to `history`).
-fn trace_light_path<'s, O: Observer>(
+#[inline(always)]
+fn trace_light_path_in<'s, O: Observer>(
     it: &Iteration<'s>,
     index: u32,
     stream: u64,
@@ -891,6 +908,7 @@ fn trace_light_path<'s, O: Observer>(
 }
 
 /// The recorded form of a surface hit.
+#[inline(always)]
 fn surface_vertex(hit: &crate::scene::Intersection, in_dir: Vec3) -> PathVertex {
     PathVertex {
         kind: match hit.light {
@@ -937,6 +955,7 @@ fn light_normal(light: &crate::light::Light) -> Vec3 {
 
 /// Light vertex to camera (t = 1) [tech. rep. (46), (47)]. Returns the splat and its
 /// weight.
+#[inline(always)]
 fn connect_to_camera<O: Observer>(
     obs: &O,
     it: &Iteration,
@@ -1041,6 +1060,22 @@ fn scatter(
     (true, s.lobe.is_delta())
 }
 
+/// [`trace_camera_path_in`] in the copy for the selected instruction set ([`crate::platform::isa`]).
+pub fn trace_camera_path<'s, O: Observer>(
+    it: &Iteration<'s>,
+    connect_to: &[LightVertex],
+    light: Option<&LightPass>,
+    merge_source: Option<MergeSource<'_, 's>>,
+    index: u32,
+    queue: Option<&mut Vec<PendingMerge<'s>>>,
+    obs: &O,
+) -> Rgb {
+    crate::platform::isa::dispatch(
+        #[inline(always)]
+        || trace_camera_path_in(it, connect_to, light, merge_source, index, queue, obs),
+    )
+}
+
 /// Stage 2: the camera sub-path of pixel `index` and everything joined to it.
 /// `connect_to` holds the vertices of the light sub-path assigned to this pixel; `light`
 /// (when given) the light pass, for recorded paths; `merge` where merging finds light
@@ -1048,7 +1083,8 @@ fn scatter(
 ///
 /// With `queue`, the camera vertices' range searches are appended to it for
 /// [`run_merges`] instead of run at once (observers that record paths ignore the queue).
-pub fn trace_camera_path<'s, O: Observer>(
+#[inline(always)]
+fn trace_camera_path_in<'s, O: Observer>(
     it: &Iteration<'s>,
     connect_to: &[LightVertex],
     light: Option<&LightPass>,
@@ -1323,13 +1359,29 @@ const POINTS_AHEAD: usize = 8;
 /// ... and the records within the radius this many ahead (reading the positions).
 const RECORDS_AHEAD: usize = 4;
 
+/// [`run_merges_in`] in the copy for the selected instruction set ([`crate::platform::isa`]).
+pub fn run_merges<O: Observer>(
+    it: &Iteration,
+    source: MergeSource,
+    queue: &[PendingMerge],
+    first: u32,
+    pixels: &mut [Rgb],
+    obs: &O,
+) {
+    crate::platform::isa::dispatch(
+        #[inline(always)]
+        || run_merges_in(it, source, queue, first, pixels, obs),
+    )
+}
+
 /// Runs the queued merges in order, adding each contribution to `pixels[pixel - first]`.
 /// The range search is memory-bound (a cache miss costs hundreds of cycles on the
 /// machines we measure), so the searches are software-pipelined: while search i runs,
 /// the records of search i + [`RECORDS_AHEAD`], the positions of search i +
 /// [`POINTS_AHEAD`] and the bucket-table entries of search i + [`TABLE_AHEAD`] are
 /// loading, each stage reading only what the previous one brought in.
-pub fn run_merges<O: Observer>(
+#[inline(always)]
+fn run_merges_in<O: Observer>(
     it: &Iteration,
     source: MergeSource,
     queue: &[PendingMerge],
@@ -1430,6 +1482,7 @@ impl PendingMerge<'_> {
 
 /// Weight and (weighted) emission received by a camera sub-path travelling along `dir`
 /// that hit light `light_id` [tech. rep. (42), (43)].
+#[inline(always)]
 fn emitter_contribution(
     it: &Iteration,
     f: &MisFactors,
@@ -1469,6 +1522,7 @@ fn emitter_contribution(
 
 /// s = 1: next event estimation [tech. rep. (44), (45)]. Returns the weight, the weighted
 /// contribution without the camera throughput, and the light vertex y_0.
+#[inline(always)]
 fn next_event<O: Observer>(
     obs: &O,
     it: &Iteration,
@@ -1535,6 +1589,7 @@ fn next_event<O: Observer>(
 /// s > 1, t > 1: connects camera vertex `position` to light vertex `lv`
 /// [tech. rep. (40), (41)]. Returns the weight and the weighted contribution without the
 /// two throughputs.
+#[inline(always)]
 fn connect<O: Observer>(
     obs: &O,
     it: &Iteration,
@@ -1666,7 +1721,7 @@ impl MergeVertex for CompactVertex {
 /// Merges camera vertex (with `bsdf`) with light vertex `lv` [tech. rep. (38), (39)].
 /// Returns the weight and the weighted contribution without the camera throughput and
 /// the normalisation.
-#[inline]
+#[inline(always)]
 fn merge(
     it: &Iteration,
     f: &MisFactors,

@@ -22,6 +22,8 @@
 
 use super::{intersect_sphere, Aabb, Hit, Ray, Shape};
 use crate::math::Vec3;
+#[cfg(target_arch = "x86_64")]
+use crate::platform::isa::{self, Isa};
 
 /// Triangles per packet (one AVX register of `f32`).
 pub const LANES: usize = 8;
@@ -67,7 +69,12 @@ impl PacketBounds {
     /// rectangle that the ray overlaps within `(0, t_max)`: its plane's, the slab test's own
     /// near distance in the flat axis (`+inf` in the other lanes).
     #[inline(always)]
-    fn overlapping_planes(&self, o: [f32; 3], inv: [f32; 3], t_max: f32) -> (u32, [f32; LANES]) {
+    fn overlapping_planes<L: Lanes>(
+        &self,
+        o: [f32; 3],
+        inv: [f32; 3],
+        t_max: f32,
+    ) -> (u32, [f32; LANES]) {
         let mut t0 = [0.0f32; LANES];
         let mut t1 = [t_max * super::bvh::FAR_SCALE; LANES];
         let mut plane = [f32::INFINITY; LANES];
@@ -77,23 +84,20 @@ impl PacketBounds {
             } else {
                 (&self.lo[a], &self.hi[a])
             };
-            let tn = lanes::scaled_distance(near, o[a], inv[a], 1.0);
-            let tf = lanes::scaled_distance(far, o[a], inv[a], super::bvh::FAR_SCALE);
-            t0 = lanes::larger(tn, t0);
-            t1 = lanes::smaller(tf, t1);
-            plane = lanes::select(&self.plane_axis[a], tn, plane);
+            let tn = L::scaled_distance(near, o[a], inv[a], 1.0);
+            let tf = L::scaled_distance(far, o[a], inv[a], super::bvh::FAR_SCALE);
+            t0 = L::larger(tn, t0);
+            t1 = L::smaller(tf, t1);
+            plane = L::select(&self.plane_axis[a], tn, plane);
         }
-        (
-            lanes::le_mask(t0, t1),
-            lanes::hits_within(t0, t1, plane, t_max),
-        )
+        (L::le_mask(t0, t1), L::hits_within(t0, t1, plane, t_max))
     }
 
     /// Bit `j` set if the ray `o + t d` (`inv = 1 / d`) may meet box `j` for some `t` in
     /// `[0, t_max]`: per lane the tree's slab test (NaN from a ray in a slab plane ignored,
     /// the far distance scaled up so that rounding never rejects a box the ray touches).
     #[inline(always)]
-    fn overlapping(&self, o: [f32; 3], inv: [f32; 3], t_max: f32) -> u32 {
+    fn overlapping<L: Lanes>(&self, o: [f32; 3], inv: [f32; 3], t_max: f32) -> u32 {
         let mut t0 = [0.0f32; LANES];
         let mut t1 = [t_max * super::bvh::FAR_SCALE; LANES];
         for a in 0..3 {
@@ -103,294 +107,18 @@ impl PacketBounds {
             } else {
                 (&self.lo[a], &self.hi[a])
             };
-            let tn = lanes::scaled_distance(near, o[a], inv[a], 1.0);
-            let tf = lanes::scaled_distance(far, o[a], inv[a], super::bvh::FAR_SCALE);
-            t0 = lanes::larger(tn, t0);
-            t1 = lanes::smaller(tf, t1);
+            let tn = L::scaled_distance(near, o[a], inv[a], 1.0);
+            let tf = L::scaled_distance(far, o[a], inv[a], super::bvh::FAR_SCALE);
+            t0 = L::larger(tn, t0);
+            t1 = L::smaller(tf, t1);
         }
-        lanes::le_mask(t0, t1)
+        L::le_mask(t0, t1)
     }
 }
 
-/// Operations on [`LANES`] floats at once: AVX instructions where the build has them, the
-/// same results from scalar code elsewhere.
-mod lanes {
-    use super::LANES;
+mod lanes;
 
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
-    use std::arch::x86_64::{__m256, _mm256_cmp_ps, _mm256_max_ps, _mm256_min_ps};
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
-    use std::arch::x86_64::{_mm256_movemask_ps, _CMP_EQ_OQ, _CMP_LE_OQ};
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
-    use std::arch::x86_64::{_mm256_mul_ps, _mm256_set1_ps, _mm256_sub_ps};
-
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
-    #[inline(always)]
-    fn v(a: [f32; LANES]) -> __m256 {
-        // SAFETY: both are 32 bytes of plain floats; every bit pattern is valid in either.
-        unsafe { std::mem::transmute::<[f32; LANES], __m256>(a) }
-    }
-
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
-    #[inline(always)]
-    fn a(v: __m256) -> [f32; LANES] {
-        // SAFETY: as in `v`.
-        unsafe { std::mem::transmute::<__m256, [f32; LANES]>(v) }
-    }
-
-    /// Per lane `(p - o) * inv * scale`, rounded in that order (`scale == 1` exactly:
-    /// no multiplication).
-    #[inline(always)]
-    pub fn scaled_distance(p: &[f32; LANES], o: f32, inv: f32, scale: f32) -> [f32; LANES] {
-        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
-        {
-            // SAFETY: the build enables AVX (the `cfg` above).
-            unsafe {
-                let t = _mm256_mul_ps(_mm256_sub_ps(v(*p), _mm256_set1_ps(o)), _mm256_set1_ps(inv));
-                if scale == 1.0 {
-                    a(t)
-                } else {
-                    a(_mm256_mul_ps(t, _mm256_set1_ps(scale)))
-                }
-            }
-        }
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
-        {
-            std::array::from_fn(|j| {
-                let t = (p[j] - o) * inv;
-                if scale == 1.0 {
-                    t
-                } else {
-                    t * scale
-                }
-            })
-        }
-    }
-
-    /// Per lane `if x > y { x } else { y }` (`y` where either is NaN).
-    #[inline(always)]
-    pub fn larger(x: [f32; LANES], y: [f32; LANES]) -> [f32; LANES] {
-        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
-        {
-            // maxps returns its second operand unless the first is greater.
-            // SAFETY: the build enables AVX (the `cfg` above).
-            a(unsafe { _mm256_max_ps(v(x), v(y)) })
-        }
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
-        {
-            std::array::from_fn(|j| if x[j] > y[j] { x[j] } else { y[j] })
-        }
-    }
-
-    /// Per lane `if x < y { x } else { y }` (`y` where either is NaN).
-    #[inline(always)]
-    pub fn smaller(x: [f32; LANES], y: [f32; LANES]) -> [f32; LANES] {
-        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
-        {
-            // SAFETY: the build enables AVX (the `cfg` above).
-            a(unsafe { _mm256_min_ps(v(x), v(y)) })
-        }
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
-        {
-            std::array::from_fn(|j| if x[j] < y[j] { x[j] } else { y[j] })
-        }
-    }
-
-    /// Bit `j` set where `x[j] <= y[j]` (clear where either is NaN).
-    #[inline(always)]
-    pub fn le_mask(x: [f32; LANES], y: [f32; LANES]) -> u32 {
-        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
-        {
-            // SAFETY: the build enables AVX (the `cfg` above).
-            unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(v(x), v(y))) as u32 }
-        }
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
-        {
-            (0..LANES).fold(0, |m, j| m | u32::from(x[j] <= y[j]) << j)
-        }
-    }
-
-    /// Per lane `if mask[j] has its sign bit set { x[j] } else { y[j] }` (masks are all
-    /// bits set or none).
-    #[inline(always)]
-    pub fn select(mask: &[f32; LANES], x: [f32; LANES], y: [f32; LANES]) -> [f32; LANES] {
-        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
-        {
-            // SAFETY: the build enables AVX (the `cfg` above).
-            a(unsafe { std::arch::x86_64::_mm256_blendv_ps(v(y), v(x), v(*mask)) })
-        }
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
-        {
-            std::array::from_fn(|j| {
-                if mask[j].is_sign_negative() {
-                    x[j]
-                } else {
-                    y[j]
-                }
-            })
-        }
-    }
-
-    /// Per lane `plane[j]` where `t0[j] <= t1[j]` and `0 < plane[j] < t_max`, `+inf`
-    /// elsewhere (and where any is NaN).
-    #[inline(always)]
-    pub fn hits_within(
-        t0: [f32; LANES],
-        t1: [f32; LANES],
-        plane: [f32; LANES],
-        t_max: f32,
-    ) -> [f32; LANES] {
-        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
-        {
-            use std::arch::x86_64::{
-                _mm256_and_ps, _mm256_blendv_ps, _mm256_setzero_ps, _CMP_LT_OQ,
-            };
-            // SAFETY: the build enables AVX (the `cfg` above).
-            unsafe {
-                let p = v(plane);
-                let ok = _mm256_and_ps(
-                    _mm256_and_ps(
-                        _mm256_cmp_ps::<_CMP_LE_OQ>(v(t0), v(t1)),
-                        _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_setzero_ps(), p),
-                    ),
-                    _mm256_cmp_ps::<_CMP_LT_OQ>(p, _mm256_set1_ps(t_max)),
-                );
-                a(_mm256_blendv_ps(_mm256_set1_ps(f32::INFINITY), p, ok))
-            }
-        }
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
-        {
-            std::array::from_fn(|j| {
-                let ok = (t0[j] <= t1[j]) & (0.0 < plane[j]) & (plane[j] < t_max);
-                if ok {
-                    plane[j]
-                } else {
-                    f32::INFINITY
-                }
-            })
-        }
-    }
-
-    /// Bit `j` set where `x[j] < y[j]` (clear where either is NaN).
-    #[inline(always)]
-    pub fn lt_mask(x: [f32; LANES], y: [f32; LANES]) -> u32 {
-        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
-        {
-            use std::arch::x86_64::_CMP_LT_OQ;
-            // SAFETY: the build enables AVX (the `cfg` above).
-            unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(v(x), v(y))) as u32 }
-        }
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
-        {
-            (0..LANES).fold(0, |m, j| m | u32::from(x[j] < y[j]) << j)
-        }
-    }
-
-    /// Bit `j` set where `x[j] == y`.
-    #[inline(always)]
-    pub fn eq_mask(x: [f32; LANES], y: f32) -> u32 {
-        #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
-        {
-            // SAFETY: the build enables AVX (the `cfg` above).
-            unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_EQ_OQ>(v(x), v([y; LANES]))) as u32 }
-        }
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
-        {
-            (0..LANES).fold(0, |m, j| m | u32::from(x[j] == y) << j)
-        }
-    }
-
-    /// The smallest of the lanes, where none is NaN.
-    #[inline(always)]
-    pub fn min_lane(x: [f32; LANES]) -> f32 {
-        let h: [f32; LANES] = std::array::from_fn(|j| x[(j + LANES / 2) % LANES]);
-        let m = smaller(x, h);
-        let q: [f32; LANES] = std::array::from_fn(|j| m[(j + LANES / 4) % LANES]);
-        let m = smaller(m, q);
-        let e: [f32; LANES] = std::array::from_fn(|j| m[(j + 1) % LANES]);
-        smaller(m, e)[0]
-    }
-
-    #[cfg(test)]
-    mod tests {
-        use super::*;
-        use crate::math::rng::Rng;
-
-        /// Each operation against its documented scalar meaning, lane by lane, on values
-        /// that include signed zeros, infinities and NaN (whichever code the build uses).
-        #[test]
-        fn lane_operations_match_their_scalar_definitions() {
-            let special = [
-                0.0,
-                -0.0,
-                1.0,
-                -1.0,
-                f32::INFINITY,
-                f32::NEG_INFINITY,
-                f32::NAN,
-            ];
-            let mut rng = Rng::new(23, 0, 0);
-            let value = |rng: &mut Rng| {
-                let u = rng.next_f32();
-                if u < 0.3 {
-                    special[(rng.next_f32() * special.len() as f32) as usize % special.len()]
-                } else {
-                    (u - 0.65) * 8.0
-                }
-            };
-            let same = |a: f32, b: f32| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
-            for _ in 0..20_000 {
-                let x: [f32; LANES] = std::array::from_fn(|_| value(&mut rng));
-                let y: [f32; LANES] = std::array::from_fn(|_| value(&mut rng));
-                let (o, inv, scale) = (value(&mut rng), value(&mut rng), 1.0 + rng.next_f32());
-                let (big, small) = (larger(x, y), smaller(x, y));
-                let le = le_mask(x, y);
-                let lt = lt_mask(x, y);
-                let eq = eq_mask(x, y[0]);
-                let mask: [f32; LANES] = std::array::from_fn(|j| {
-                    f32::from_bits(if le >> j & 1 == 1 { u32::MAX } else { 0 })
-                });
-                let sel = select(&mask, x, y);
-                let z: [f32; LANES] = std::array::from_fn(|_| value(&mut rng));
-                let within = hits_within(x, y, z, o);
-                for j in 0..LANES {
-                    assert!(
-                        same(big[j], if x[j] > y[j] { x[j] } else { y[j] }),
-                        "{x:?} {y:?}"
-                    );
-                    assert!(
-                        same(small[j], if x[j] < y[j] { x[j] } else { y[j] }),
-                        "{x:?} {y:?}"
-                    );
-                    assert_eq!(le >> j & 1 == 1, x[j] <= y[j], "{x:?} {y:?}");
-                    assert_eq!(lt >> j & 1 == 1, x[j] < y[j], "{x:?} {y:?}");
-                    let want = if x[j] <= y[j] { x[j] } else { y[j] };
-                    assert!(same(sel[j], want), "{x:?} {y:?}");
-                    let ok = x[j] <= y[j] && 0.0 < z[j] && z[j] < o;
-                    let want = if ok { z[j] } else { f32::INFINITY };
-                    assert!(same(within[j], want), "{x:?} {y:?} {z:?} {o}");
-                    assert_eq!(eq >> j & 1 == 1, x[j] == y[0], "{x:?} {y:?}");
-                    for sc in [1.0, scale] {
-                        let d = scaled_distance(&x, o, inv, sc)[j];
-                        let want = if sc == 1.0 {
-                            (x[j] - o) * inv
-                        } else {
-                            (x[j] - o) * inv * sc
-                        };
-                        assert!(same(d, want), "{x:?} {o} {inv} {sc}");
-                    }
-                }
-                if x.iter().all(|v| !v.is_nan()) {
-                    let m = x
-                        .iter()
-                        .copied()
-                        .fold(f32::INFINITY, |a, b| if b < a { b } else { a });
-                    assert_eq!(min_lane(x), m, "{x:?}");
-                }
-            }
-        }
-    }
-}
+use lanes::{Lanes, Portable};
 
 /// `hittable` in packet order, each with whether it starts a new group: first, per face
 /// of the triangles' bounding box, the triangles that lie on that face (the walls of a
@@ -543,6 +271,30 @@ impl Flat {
     /// The closest hit with `t` in `(0, t_max)`, as [`super::bvh::Bvh::intersect`].
     #[inline(always)]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        #[cfg(target_arch = "x86_64")]
+        if isa::selected() == Isa::X86_64V3 {
+            // SAFETY: x86-64-v3 is selected only where the processor has AVX.
+            return unsafe { self.intersect_avx(ray, t_max) };
+        }
+        self.intersect_with::<Portable>(ray, t_max)
+    }
+
+    /// [`Flat::intersect`] with the AVX lane operations.
+    ///
+    /// # Safety
+    /// The processor must have AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(
+        enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c,popcnt,sse4.2,sse4.1,ssse3,sse3"
+    )]
+    #[inline]
+    unsafe fn intersect_avx(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        self.intersect_with::<lanes::Avx>(ray, t_max)
+    }
+
+    /// [`Flat::intersect`] with the lane operations of `L`.
+    #[inline(always)]
+    fn intersect_with<L: Lanes>(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         let (o, d) = (ray.origin.to_array(), ray.dir.to_array());
         // Per lane: the closest distance found so far and whose it is.
         let mut best = [t_max; LANES];
@@ -560,9 +312,9 @@ impl Flat {
         for (g, b) in self.bounds.iter().enumerate() {
             // Without a branch on whether any is hit (a ray leaving through the room's
             // open side hits none): the closest of the lanes, kept by selection.
-            let (overlap, hit) = b.overlapping_planes(o, inv, t_max);
-            let m = lanes::min_lane(hit);
-            let k = LANES * g + (lanes::eq_mask(hit, m).trailing_zeros() as usize).min(LANES - 1);
+            let (overlap, hit) = b.overlapping_planes::<L>(o, inv, t_max);
+            let m = L::min_lane(hit);
+            let k = LANES * g + (L::eq_mask(hit, m).trailing_zeros() as usize).min(LANES - 1);
             let closer = m < rect_t;
             rect_k = if closer { k } else { rect_k };
             rect_t = if closer { m } else { rect_t };
@@ -585,12 +337,12 @@ impl Flat {
         // The smallest distance and the first lane holding it, which is what a scan keeping
         // the first strictly smaller one finds. A lane still at `t_max` found nothing (hits
         // are strictly closer than `t_max`).
-        let closest_lane = lanes::min_lane(best);
+        let closest_lane = L::min_lane(best);
         let mut prim = u32::MAX;
         let mut closest = t_max;
         if closest_lane < t_max {
             closest = closest_lane;
-            prim = best_id[lanes::eq_mask(best, closest_lane).trailing_zeros() as usize];
+            prim = best_id[L::eq_mask(best, closest_lane).trailing_zeros() as usize];
         }
         if rect_t < closest {
             if let Some(Some(r)) = self.rects.get(rect_k) {
@@ -610,6 +362,30 @@ impl Flat {
     /// Whether anything is hit with `t` in `(0, t_max)`, as [`super::bvh::Bvh::occluded`].
     #[inline(always)]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if isa::selected() == Isa::X86_64V3 {
+            // SAFETY: x86-64-v3 is selected only where the processor has AVX.
+            return unsafe { self.occluded_avx(ray, t_max) };
+        }
+        self.occluded_with::<Portable>(ray, t_max)
+    }
+
+    /// [`Flat::occluded`] with the AVX lane operations.
+    ///
+    /// # Safety
+    /// The processor must have AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(
+        enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c,popcnt,sse4.2,sse4.1,ssse3,sse3"
+    )]
+    #[inline]
+    unsafe fn occluded_avx(&self, ray: &Ray, t_max: f32) -> bool {
+        self.occluded_with::<lanes::Avx>(ray, t_max)
+    }
+
+    /// [`Flat::occluded`] with the lane operations of `L`.
+    #[inline(always)]
+    fn occluded_with<L: Lanes>(&self, ray: &Ray, t_max: f32) -> bool {
         let spheres = || {
             self.spheres
                 .iter()
@@ -629,13 +405,13 @@ impl Flat {
                 // An unbounded ray overlapping a rectangle ahead of it is blocked. (A bounded
                 // one takes the triangle test, whose distances the caller's `t_max` may have
                 // come from, so that a hit at exactly `t_max` is not counted.)
-                let (overlap, hit) = b.overlapping_planes(o, inv, t_max);
-                if lanes::lt_mask(hit, [f32::INFINITY; LANES]) != 0 {
+                let (overlap, hit) = b.overlapping_planes::<L>(o, inv, t_max);
+                if L::lt_mask(hit, [f32::INFINITY; LANES]) != 0 {
                     return true;
                 }
                 overlap & !b.rects
             } else {
-                b.overlapping(o, inv, t_max)
+                b.overlapping::<L>(o, inv, t_max)
             };
             while todo != 0 {
                 let k = LANES * g + todo.trailing_zeros() as usize;

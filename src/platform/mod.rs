@@ -1,0 +1,3 @@
+//! What is about the machine rather than the algorithm.
+
+pub mod isa;
