@@ -4,7 +4,10 @@
 //! [`camera`], [`bsdf`] (materials), [`texture`], [`light`], [`scene`] (built-in scenes),
 //! [`accel`] (hash grid for merging), [`transport`] (integrators and MIS),
 //! [`film`] (accumulation), [`image_io`] (file formats), [`render`] (the loop),
-//! [`cli`] (the command line), [`memory`] (huge-page buffers).
+//! [`platform`] (what is about the machine: instruction sets, huge-page buffers).
+//!
+//! The `weld` command line (`src/bin/weld/`) is a client of this library like any other;
+//! the library needs none of it.
 
 pub mod accel;
 pub mod error;
@@ -15,15 +18,11 @@ pub mod memory;
 pub mod platform;
 
 pub use error::{Error, Result};
-pub mod bench;
 pub mod bsdf;
 pub mod camera;
-pub mod cli;
 pub mod film;
 pub mod light;
-pub mod ray_bench;
 pub mod render;
-pub mod report;
 pub mod scene;
 pub mod texture;
 pub mod transport;

@@ -1,7 +1,7 @@
-//! The rendering loop: iterations or a time budget, all cores, progress, the mean image.
+//! The rendering loop: iterations or a time budget, all cores, progress reports, the mean
+//! image.
 
-use std::io::IsTerminal;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use rayon::prelude::*;
 
@@ -101,14 +101,28 @@ impl<'s> IterationRenderer<'s> {
     }
 }
 
-/// Renders until the budget is spent; shows progress on stderr if it is a terminal and
-/// `progress` is set. Runs on the current rayon pool.
+/// How far a render has come: handed to the progress callback after every iteration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// Iterations finished so far.
+    pub iterations: u64,
+    /// Wall-clock seconds since the render started.
+    pub seconds: f64,
+    /// The budget the render runs to.
+    pub budget: Budget,
+}
+
+/// A progress callback that ignores what it is told.
+pub fn no_progress(_: &Progress) {}
+
+/// Renders until the budget is spent, calling `progress` after every iteration (the
+/// command line draws its progress bar from it). Runs on the current rayon pool.
 pub fn render(
     scene: &Scene,
     algorithm: Algorithm,
     settings: &Settings,
     budget: Budget,
-    progress: bool,
+    progress: &mut dyn FnMut(&Progress),
 ) -> Rendered {
     render_observed(scene, algorithm, settings, budget, progress, &NoObserver)
 }
@@ -122,7 +136,7 @@ pub fn render_observed<O: Observer>(
     algorithm: Algorithm,
     settings: &Settings,
     budget: Budget,
-    progress: bool,
+    progress: &mut dyn FnMut(&Progress),
     obs: &O,
 ) -> Rendered {
     let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
@@ -130,7 +144,6 @@ pub fn render_observed<O: Observer>(
     let mut renderer = IterationRenderer::default();
     let mut pixels = vec![Rgb::ZERO; w * h];
     let start = Instant::now();
-    let bar = (progress && std::io::stderr().is_terminal()).then(|| make_bar(budget));
     let mut iteration: u32 = 0;
     loop {
         let done = match budget {
@@ -143,42 +156,15 @@ pub fn render_observed<O: Observer>(
         renderer.render(scene, algorithm, settings, iteration, &mut pixels, obs);
         acc.add_iteration(&pixels);
         iteration = iteration.wrapping_add(1);
-        if let Some(bar) = &bar {
-            let el = start.elapsed().as_secs_f64();
-            match budget {
-                Budget::Iterations(_) => bar.set_position(acc.iterations()),
-                Budget::Time(t) => bar.set_position(((el / t) * 1000.0).min(1000.0) as u64),
-            }
-            bar.set_message(format!(
-                "{} it, {:.1} s, {:.2} it/s",
-                acc.iterations(),
-                el,
-                acc.iterations() as f64 / el.max(1e-9)
-            ));
-        }
-    }
-    if let Some(bar) = bar {
-        bar.finish_and_clear();
+        progress(&Progress {
+            iterations: acc.iterations(),
+            seconds: start.elapsed().as_secs_f64(),
+            budget,
+        });
     }
     Rendered {
         image: acc.image(),
         iterations: acc.iterations(),
         seconds: start.elapsed().as_secs_f64(),
     }
-}
-
-fn make_bar(budget: Budget) -> indicatif::ProgressBar {
-    let len = match budget {
-        Budget::Iterations(n) => n,
-        Budget::Time(_) => 1000,
-    };
-    let bar = indicatif::ProgressBar::with_draw_target(
-        Some(len),
-        indicatif::ProgressDrawTarget::stderr(),
-    );
-    let style = indicatif::ProgressStyle::with_template("{bar:40} {msg}")
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
-    bar.set_style(style);
-    bar.enable_steady_tick(Duration::from_millis(250));
-    bar
 }

@@ -88,7 +88,7 @@ fn memory_efficient_mode_is_deterministic() {
                 Algorithm::Vcm,
                 &s,
                 weld::render::Budget::Iterations(2),
-                false,
+                &mut weld::render::no_progress,
             )
         })
         .image

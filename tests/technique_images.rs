@@ -12,7 +12,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use weld::camera::Projection;
 use weld::image_io::{read_image, Image};
 use weld::math::Rgb;
-use weld::render::{render, render_observed, Budget};
+use weld::render::{no_progress, render, render_observed, Budget};
 use weld::scene::{CameraSettings, Scene, SceneSpec};
 use weld::transport::technique_images::{Family, TechniqueImage, TechniqueImages};
 use weld::transport::{Algorithm, Settings};
@@ -42,7 +42,7 @@ fn render_split(
         algorithm,
         settings,
         Budget::Iterations(2),
-        false,
+        &mut no_progress,
         &obs,
     );
     assert_eq!(r.iterations, 2);
@@ -105,7 +105,13 @@ fn weighted_technique_images_sum_to_the_final_image() {
             let (fin, images) = render_split(&scene, algorithm, &settings);
             assert_sums_to_final(&label, &fin, &images);
             // The observer does not change the main image.
-            let plain = render(&scene, algorithm, &settings, Budget::Iterations(2), false);
+            let plain = render(
+                &scene,
+                algorithm,
+                &settings,
+                Budget::Iterations(2),
+                &mut no_progress,
+            );
             assert!(plain.image == fin, "{label}: observing changed the image");
             for ti in &images {
                 let k = ti.key.path_length();

@@ -10,7 +10,9 @@
 //! whichever runs; `tests/golden.rs` renders every case both ways.
 //!
 //! The processor is asked once (`is_x86_feature_detected!`, cached); [`select`] may
-//! narrow the choice to [`Isa::Baseline`] (tests, and checks of the portable code).
+//! narrow the choice to [`Isa::Baseline`] (tests, and checks of the portable code), and so
+//! may the environment variable `WELD_ISA=baseline` (any other value, or none, leaves the
+//! detected choice).
 
 use std::sync::atomic::{AtomicU8, Ordering};
 
@@ -77,9 +79,11 @@ pub fn selected() -> Isa {
 
 #[cold]
 fn select_detected() -> Isa {
-    let isa = Isa::detect();
-    select(isa);
-    isa
+    let asked = match std::env::var("WELD_ISA").as_deref() {
+        Ok("baseline") => Isa::Baseline,
+        _ => Isa::detect(),
+    };
+    select(asked)
 }
 
 /// Runs the hot code with `isa` from now on (every thread), or with the detected one if

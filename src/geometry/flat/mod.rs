@@ -29,7 +29,8 @@ use crate::platform::isa::{self, Isa};
 pub const LANES: usize = 8;
 
 /// Scenes with at most this many hittable primitives are tested flat instead of through
-/// the 4-wide tree (measured on random scenes: see `flat_vs_tree_timing`).
+/// the 4-wide tree: where the two cost the same on random scenes (`flat_vs_tree_timing`
+/// measures it; docs/performance.md has the figures).
 pub const FLAT_MAX: usize = 48;
 
 /// Up to [`LANES`] triangles as vertex `a` and edges `e1 = b - a`, `e2 = c - a`, one array
@@ -127,7 +128,7 @@ use lanes::{Lanes, Portable};
 /// A packet of one wall's triangles has flat, tight bounds, and a ray from inside a closed
 /// room overlaps only the wall it leaves through (the others lie behind it, at negative
 /// distances): one packet test where walls mixed with other triangles in the tree's leaf
-/// order overlap every ray (measured: 2.5 packet tests a ray on smallvcm-3).
+/// order overlap nearly every ray.
 fn by_bounding_face(shapes: &[Shape], hittable: &[u32]) -> Vec<(u32, bool)> {
     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
     for &i in hittable {
@@ -300,12 +301,11 @@ impl Flat {
         let mut best = [t_max; LANES];
         let mut best_id = [u32::MAX; LANES];
         let inv = super::reciprocal(ray.dir).to_array();
-        // Culling by the closest hit so far instead of `t_max` was measured slower (the
-        // horizontal minimum serialises the packets).
+        // Culled by `t_max`, not by the closest hit so far: that needs a horizontal minimum
+        // between packets, which serialises them.
         // Only the packets whose bit is set, by index from the mask (with the walls in
-        // packets of their own usually one of five). A branch per packet, which lets the
-        // loads start before the slab test is done, took 2.5-3.7 % more time in one-thread
-        // pairs of plain builds; at two threads the difference was within the noise.
+        // packets of their own usually one of five), not a branch per packet (see
+        // docs/performance.md).
         // The closest rectangle and its packet: a rectangle overlapping the ray is hit at
         // its plane's distance, which the slab test has computed (no triangle test).
         let (mut rect_t, mut rect_k) = (t_max, usize::MAX);

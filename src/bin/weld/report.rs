@@ -9,11 +9,11 @@ use std::path::{Path, PathBuf};
 
 use crate::cli::describe_budget;
 use crate::cli::options::{parse_budget, parse_resolution, parse_threads, ReportArgs};
-use crate::error::{Error, Result};
-use crate::image_io::{read_image, rel_mse, write_image, Image};
-use crate::render::{render, Budget};
-use crate::scene::{CameraSettings, SceneSpec};
-use crate::transport::{Algorithm, Settings};
+use weld::error::{Error, Result};
+use weld::image_io::{read_image, rel_mse, write_image, Image};
+use weld::render::{no_progress, render, Budget};
+use weld::scene::{CameraSettings, SceneSpec};
+use weld::transport::{Algorithm, Settings};
 
 /// The presets a report shows.
 pub const PRESETS: [&str; 4] = ["smallvcm-0", "smallvcm-1", "smallvcm-2", "smallvcm-3"];
@@ -61,7 +61,7 @@ pub fn run(a: &ReportArgs) -> Result<()> {
     let cam = CameraSettings {
         width,
         height,
-        projection: crate::camera::Projection::Perspective,
+        projection: weld::camera::Projection::Perspective,
     };
     let mut rows = Vec::new();
     for preset in PRESETS {
@@ -87,7 +87,7 @@ pub fn run(a: &ReportArgs) -> Result<()> {
         };
         let mut cells = Vec::new();
         for algo in Algorithm::ALL {
-            let r = pool.install(|| render(&scene, algo, &settings, budget, false));
+            let r = pool.install(|| render(&scene, algo, &settings, budget, &mut no_progress));
             let file = format!("{preset}-{}.png", algo.name());
             write_image(&dir.join(&file), &r.image)?;
             let rel = reference

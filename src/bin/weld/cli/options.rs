@@ -4,12 +4,12 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
-use crate::camera::Projection;
-use crate::error::{Error, Result};
-use crate::render::Budget;
-use crate::scene::mitsuba::FileOptions;
-use crate::scene::{CameraSettings, SceneSpec};
-use crate::transport::{Algorithm, Settings};
+use weld::camera::Projection;
+use weld::error::{Error, Result};
+use weld::render::Budget;
+use weld::scene::mitsuba::FileOptions;
+use weld::scene::{CameraSettings, SceneSpec};
+use weld::transport::{Algorithm, Settings};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -394,8 +394,8 @@ impl RenderArgs {
             settings.mis_power = parse_float("--mis-power", v, 0.0, 100.0, true)? as f32;
         }
         settings.radius_mode = match self.radius_mode.as_deref() {
-            None | Some("global") => crate::transport::RadiusMode::Global,
-            Some("pixel") => crate::transport::RadiusMode::Pixel,
+            None | Some("global") => weld::transport::RadiusMode::Global,
+            Some("pixel") => weld::transport::RadiusMode::Pixel,
             Some(other) => {
                 return Err(Error::usage(format!(
                     "--radius-mode: '{other}' is not a radius mode (global or pixel)"
@@ -403,7 +403,7 @@ impl RenderArgs {
             }
         };
         if let Some(v) = &self.radius_scale {
-            if settings.radius_mode != crate::transport::RadiusMode::Pixel {
+            if settings.radius_mode != weld::transport::RadiusMode::Pixel {
                 return Err(Error::usage(
                     "--radius-scale: only valid with --radius-mode pixel",
                 ));
@@ -416,11 +416,11 @@ impl RenderArgs {
                     "--memory-efficient traces one light sub-path per pixel: --light-paths cannot be given",
                 ));
             }
-            if settings.max_path_length > crate::transport::photon::MAX_COMPACT_LENGTH + 1 {
+            if settings.max_path_length > weld::transport::photon::MAX_COMPACT_LENGTH + 1 {
                 return Err(Error::usage(format!(
                     "--memory-efficient stores light vertices of at most {} segments: --max-path-length must be at most {}",
-                    crate::transport::photon::MAX_COMPACT_LENGTH,
-                    crate::transport::photon::MAX_COMPACT_LENGTH + 1
+                    weld::transport::photon::MAX_COMPACT_LENGTH,
+                    weld::transport::photon::MAX_COMPACT_LENGTH + 1
                 )));
             }
             settings.memory_efficient = true;

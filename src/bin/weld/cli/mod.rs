@@ -10,12 +10,13 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-use crate::error::{Error, Result};
-use crate::image_io::{write_image, ImageFormat};
-use crate::render::{render, render_observed, Budget, Rendered};
-use crate::scene::cornell;
-use crate::transport::technique_images::{self, PageInfo, TechniqueImages};
-use crate::transport::Algorithm;
+use weld::error::{Error, Result};
+use weld::image_io::{write_image, ImageFormat};
+use weld::render::{render, render_observed, Budget, Progress, Rendered};
+use weld::scene::cornell;
+use weld::transport::technique_images::{self, PageInfo, TechniqueImages};
+
+use crate::progress::Bar;
 
 use options::{Cli, Command, RenderArgs};
 
@@ -123,7 +124,19 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
         .build()
         .map_err(|e| Error::usage(format!("cannot start {} threads: {e}", job.threads)))?;
     let rendered = match &job.technique_images {
-        None => pool.install(|| render(&scene, job.algorithm, &job.settings, job.budget, true)),
+        None => {
+            let mut bar = Bar::new(job.budget);
+            let mut progress = |p: &Progress| bar.update(p);
+            pool.install(|| {
+                render(
+                    &scene,
+                    job.algorithm,
+                    &job.settings,
+                    job.budget,
+                    &mut progress,
+                )
+            })
+        }
         Some(dir) => render_technique_images(&pool, &job, &scene, dir)?,
     };
     write_image(&output, &rendered.image)?;
@@ -146,13 +159,24 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
 fn render_technique_images(
     pool: &rayon::ThreadPool,
     job: &options::Job,
-    scene: &crate::scene::Scene,
+    scene: &weld::scene::Scene,
     dir: &Path,
 ) -> Result<Rendered> {
     let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
     let obs = TechniqueImages::new(w, h, job.unweighted);
-    let rendered = pool
-        .install(|| render_observed(scene, job.algorithm, &job.settings, job.budget, true, &obs));
+    let mut bar = Bar::new(job.budget);
+    let mut progress = |p: &Progress| bar.update(p);
+    let rendered = pool.install(|| {
+        render_observed(
+            scene,
+            job.algorithm,
+            &job.settings,
+            job.budget,
+            &mut progress,
+            &obs,
+        )
+    });
+    drop(bar);
     let images = obs.images(rendered.iterations);
     let info = PageInfo {
         description: format!(
@@ -178,13 +202,4 @@ pub fn describe_budget(b: Budget) -> String {
         Budget::Iterations(n) => format!("{n} iterations"),
         Budget::Time(t) => format!("{t} s"),
     }
-}
-
-/// Algorithm names for help texts.
-pub fn algorithm_names() -> String {
-    Algorithm::ALL
-        .iter()
-        .map(|a| a.name())
-        .collect::<Vec<_>>()
-        .join(" ")
 }

@@ -12,13 +12,13 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::error::Result;
-use crate::geometry::bvh::Bvh;
-use crate::geometry::{offset_origin, Ray, Shape};
-use crate::math::rng::Rng;
-use crate::math::sampling::cos_hemisphere;
-use crate::math::{Frame, Vec2, Vec3};
-use crate::scene::Scene;
+use weld::error::Result;
+use weld::geometry::bvh::Bvh;
+use weld::geometry::{offset_origin, Ray, Shape};
+use weld::math::rng::Rng;
+use weld::math::sampling::cos_hemisphere;
+use weld::math::{Frame, Vec2, Vec3};
+use weld::scene::Scene;
 
 /// Timed repetitions of each query set; the median is reported.
 const REPETITIONS: usize = 3;
@@ -179,7 +179,7 @@ pub fn run(scene: &Scene, threads: usize) -> Result<()> {
 #[cfg(feature = "embree")]
 fn embree_rates(tris: &[[Vec3; 3]], set: &RaySet) {
     let t0 = Instant::now();
-    crate::geometry::embree::with_triangles(tris, |e| {
+    weld::geometry::embree::with_triangles(tris, |e| {
         println!("embree_backend present -");
         println!("embree_build {:.4} s", t0.elapsed().as_secs_f64());
         let (c, s, hits, blocked) = rates(
@@ -203,8 +203,8 @@ fn embree_rates(_: &[[Vec3; 3]], _: &RaySet) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::camera::Projection;
-    use crate::scene::{CameraSettings, SceneSpec};
+    use weld::camera::Projection;
+    use weld::scene::{CameraSettings, SceneSpec};
 
     /// The ray set of a SmallVCM box: a camera ray and a bounce per pixel (the box fills
     /// the image), the same for the same seed, and segments whose far ends are reached

@@ -10,11 +10,11 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use crate::cli::options::{parse_count, parse_resolution, parse_threads, BenchArgs};
-use crate::error::{Error, Result};
-use crate::render::{render, render_observed, Budget};
-use crate::scene::{CameraSettings, Scene, SceneSpec};
-use crate::transport::observer::{Contribution, Event, Observer};
-use crate::transport::{Algorithm, Settings};
+use weld::error::{Error, Result};
+use weld::render::{no_progress, render, render_observed, Budget};
+use weld::scene::{CameraSettings, Scene, SceneSpec};
+use weld::transport::observer::{Contribution, Event, Observer};
+use weld::transport::{Algorithm, Settings};
 
 /// Peak resident memory of this process in bytes (Linux `VmHWM`), if known.
 pub fn peak_rss() -> Option<u64> {
@@ -76,7 +76,7 @@ fn median_seconds(
     let all = pool(threads)?;
     let one = if threads > 1 { Some(pool(1)?) } else { None };
     let run = |pool: &rayon::ThreadPool, budget| {
-        pool.install(|| render(scene, algorithm, settings, budget, false))
+        pool.install(|| render(scene, algorithm, settings, budget, &mut no_progress))
             .seconds
     };
     run(&all, Budget::Iterations(1));
@@ -112,7 +112,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let cam = CameraSettings {
         width,
         height,
-        projection: crate::camera::Projection::Perspective,
+        projection: weld::camera::Projection::Perspective,
     };
     let t0 = Instant::now();
     let scene = spec.build(cam)?;
@@ -128,6 +128,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     println!("algorithm {} -", algorithm.name());
     println!("resolution {}x{} -", width, height);
     println!("threads {} -", threads);
+    println!("isa {} -", weld::platform::isa::selected().name());
     println!("primitives {} count", scene.primitives.len());
     println!(
         "walls_left_out_of_shadow_segments {} count",
@@ -148,7 +149,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
                 algorithm,
                 &settings,
                 Budget::Iterations(iterations),
-                false,
+                &mut no_progress,
                 &counter,
             )
         });
@@ -184,11 +185,11 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         );
         println!(
             "bytes_per_stored_light_vertex {} bytes",
-            crate::transport::vcm::bytes_per_stored_vertex()
+            weld::transport::vcm::bytes_per_stored_vertex()
         );
         println!(
             "bytes_per_stored_light_vertex_memory_efficient {} bytes",
-            std::mem::size_of::<crate::transport::photon::CompactVertex>()
+            std::mem::size_of::<weld::transport::photon::CompactVertex>()
         );
     }
     if let Some(one) = one {

@@ -1,0 +1,16 @@
+//! The `weld` command line: `render` (the default), `scenes`, `report` and `bench`.
+//!
+//! The front end is a client of the library like any other: it parses options into the
+//! library's settings ([`cli::options`]), runs renders through [`weld::render`], and
+//! writes images through [`weld::image_io`]. `bench` and `report` (timings, ray casting
+//! alone, comparison pages) are front-end tools; the library never needs them.
+
+mod bench;
+mod cli;
+mod progress;
+mod ray_bench;
+mod report;
+
+fn main() -> std::process::ExitCode {
+    cli::main()
+}
