@@ -1,0 +1,202 @@
+//! Materials: a sum of optional parts (Lambert, Phong, mirror, smooth or thin dielectric,
+//! one microfacet part) and their textures.
+
+use std::sync::Arc;
+
+use super::{Distribution, Microfacet, MicrofacetKind};
+use crate::math::{Rgb, Vec2};
+use crate::texture::Texture;
+
+/// A material: a sum of optional parts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    /// Lambertian reflectance.
+    pub diffuse: Rgb,
+    /// Reflectance of the energy-normalised Phong lobe.
+    pub phong: Rgb,
+    /// Exponent of the Phong lobe.
+    pub phong_exponent: f32,
+    /// Reflectance of the perfect mirror part (scaled by Fresnel when `ior` is set).
+    pub mirror: Rgb,
+    /// Index of refraction inside (outside is 1); `Some` makes the surface a smooth
+    /// dielectric that refracts with weight 1 - F.
+    pub ior: Option<f32>,
+    /// Diffuse and Phong parts reflect on both sides (Mitsuba's `twosided`); otherwise only
+    /// on the side the geometric normal points to.
+    pub two_sided: bool,
+    /// A microfacet part (the [`Lobe::Glossy`](super::Lobe::Glossy) lobe); for `MicrofacetKind::Plastic` it also
+    /// weights `diffuse` by the coat's Fresnel transmission.
+    pub rough: Option<Microfacet>,
+    /// Index of refraction of a thin dielectric sheet (Mitsuba's `thindielectric`; never
+    /// together with `ior`): the [`Lobe::Reflect`](super::Lobe::Reflect) lobe with `mirror` times the sheet's
+    /// reflectance R' = R + T^2 R / (1 - R^2) = 2 R / (1 + R) (R = F(|cos|), T = 1 - R:
+    /// all internal reflections summed), and the [`Lobe::Refract`](super::Lobe::Refract) lobe passing straight
+    /// through (the generated direction is the reverse of the fixed one) with 1 - R'. The
+    /// same from both sides; no index ratio scales radiance (the medium does not change).
+    pub thin_ior: Option<f32>,
+    /// Textures that multiply reflectances per hit (evaluated by [`Bsdf::at`](super::Bsdf::at)).
+    pub textures: MaterialTextures,
+}
+
+/// Textures of a material, each multiplying a group of reflectances at a hit's texture
+/// coordinates (`None`: 1).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MaterialTextures {
+    /// Multiplies `diffuse`.
+    pub diffuse: Option<Arc<Texture>>,
+    /// Multiplies `phong`, `mirror` and the microfacet `specular`.
+    pub specular: Option<Arc<Texture>>,
+}
+
+/// The per-hit values of a material's textures (ones without textures).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Tint {
+    pub(super) diffuse: Rgb,
+    pub(super) specular: Rgb,
+}
+
+impl Tint {
+    pub(super) const ONE: Tint = Tint {
+        diffuse: Rgb::ONE,
+        specular: Rgb::ONE,
+    };
+
+    pub(super) fn at(t: &MaterialTextures, uv: Vec2) -> Tint {
+        Tint {
+            diffuse: t.diffuse.as_ref().map_or(Rgb::ONE, |x| x.eval(uv)),
+            specular: t.specular.as_ref().map_or(Rgb::ONE, |x| x.eval(uv)),
+        }
+    }
+}
+
+impl Material {
+    pub fn lambert(diffuse: Rgb) -> Material {
+        Material {
+            diffuse,
+            phong: Rgb::ZERO,
+            phong_exponent: 1.0,
+            mirror: Rgb::ZERO,
+            ior: None,
+            two_sided: false,
+            rough: None,
+            thin_ior: None,
+            textures: MaterialTextures::default(),
+        }
+    }
+
+    /// Lambert + normalised Phong.
+    pub fn glossy(diffuse: Rgb, phong: Rgb, exponent: f32) -> Material {
+        Material {
+            phong,
+            phong_exponent: exponent,
+            ..Material::lambert(diffuse)
+        }
+    }
+
+    pub fn mirror(reflectance: Rgb) -> Material {
+        Material {
+            mirror: reflectance,
+            ..Material::lambert(Rgb::ZERO)
+        }
+    }
+
+    pub fn glass(ior: f32) -> Material {
+        Material {
+            mirror: Rgb::ONE,
+            ior: Some(ior),
+            ..Material::lambert(Rgb::ZERO)
+        }
+    }
+
+    /// A thin dielectric sheet of index `ior` (relative to the outside on both sides).
+    pub fn thin_dielectric(ior: f32) -> Material {
+        Material {
+            mirror: Rgb::ONE,
+            thin_ior: Some(ior),
+            ..Material::lambert(Rgb::ZERO)
+        }
+    }
+
+    /// A material that reflects nothing (the emitting side of an area light).
+    pub fn black() -> Material {
+        Material::lambert(Rgb::ZERO)
+    }
+
+    /// A rough conductor with complex index `eta + i k` (relative to the outside).
+    pub fn rough_conductor(distribution: Distribution, alpha: f32, eta: Rgb, k: Rgb) -> Material {
+        Material {
+            rough: Some(Microfacet {
+                distribution,
+                alpha,
+                kind: MicrofacetKind::Conductor { eta, k },
+                specular: Rgb::ONE,
+            }),
+            ..Material::black()
+        }
+    }
+
+    /// A rough plastic: Lambertian base `diffuse` under a rough dielectric coat.
+    pub fn rough_plastic(
+        distribution: Distribution,
+        alpha: f32,
+        ior: f32,
+        diffuse: Rgb,
+    ) -> Material {
+        Material {
+            rough: Some(Microfacet {
+                distribution,
+                alpha,
+                kind: MicrofacetKind::Plastic { ior },
+                specular: Rgb::ONE,
+            }),
+            ..Material::lambert(diffuse)
+        }
+    }
+
+    /// A rough dielectric interface with index `ior` inside.
+    pub fn rough_dielectric(distribution: Distribution, alpha: f32, ior: f32) -> Material {
+        Material {
+            rough: Some(Microfacet {
+                distribution,
+                alpha,
+                kind: MicrofacetKind::Dielectric { ior },
+                specular: Rgb::ONE,
+            }),
+            ..Material::black()
+        }
+    }
+
+    /// True when lobe selection depends on the fixed direction (Fresnel terms).
+    #[inline]
+    pub(super) fn direction_dependent(&self) -> bool {
+        self.ior.is_some() || self.rough.is_some() || self.thin_ior.is_some()
+    }
+
+    /// True when some lobe transmits (smooth, thin or rough dielectric).
+    #[inline]
+    pub(super) fn transmits(&self) -> bool {
+        self.ior.is_some() || self.thin_ior.is_some() || self.rough_transmits()
+    }
+
+    /// The microfacet part with its `specular` weight multiplied by the tint.
+    #[inline]
+    pub(super) fn microfacet(&self, tint: &Tint) -> Option<Microfacet> {
+        self.rough.map(|mf| Microfacet {
+            specular: mf.specular * tint.specular,
+            ..mf
+        })
+    }
+
+    /// True when non-delta lobes also transmit (a rough dielectric).
+    #[inline]
+    pub(super) fn rough_transmits(&self) -> bool {
+        matches!(
+            self.rough,
+            Some(Microfacet {
+                kind: MicrofacetKind::Dielectric { .. },
+                ..
+            })
+        )
+    }
+}
+
