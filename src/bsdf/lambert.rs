@@ -2,25 +2,43 @@
 //! hemisphere (solid-angle pdf `cos_gen / pi`), front side only.
 //!
 //! Besides the lobe as [`Bsdf::eval_non_delta`] sums it ([`Bsdf::eval_diffuse`]), this
-//! file holds the fast path of the common plain diffuse wall ([`NonDelta::Lambert`](super::terms::NonDelta::Lambert)):
-//! [`Bsdf::eval_lambert`] and [`Bsdf::sample_lambert`], the general path's operations for
-//! that case without the tests and terms that cannot apply there. Their tests tie them to
-//! the general path bit for bit.
+//! file holds the fast path of the common plain diffuse wall
+//! ([`NonDelta::Lambert`](super::terms::NonDelta::Lambert)): [`Bsdf::eval_lambert`] and
+//! [`Bsdf::sample_lambert`], the general path's operations for that case without the
+//! tests and terms that cannot apply there. The value and the pdf are one function each
+//! for both paths ([`Bsdf::diffuse_value`], [`diffuse_pdf_w`]); the test
+//! `lambert_fast_path_matches_general_path` ties the rest of the two paths bit for bit.
 
 use super::terms::DirTerms;
 use super::{zero, Bsdf, BsdfEval, BsdfSample, Lobe, Lobes};
 use crate::math::sampling::cos_hemisphere;
 use crate::math::{Rgb, Vec3, EPS_COSINE, INV_PI};
 
+/// The Lambertian lobe's solid-angle pdf for a direction with local cosine `cos`, times
+/// the lobe's selection probability `prob`. One function for the general path and the
+/// fast path, so the two cannot differ.
+#[inline(always)]
+fn diffuse_pdf_w(prob: f32, cos: f32) -> f32 {
+    prob * cos * INV_PI
+}
+
 impl Bsdf<'_> {
+    /// The Lambertian lobe's value for the coat transmission `coat_gen` at the generated
+    /// direction (the fixed direction's is `self.coat`). One function for the general
+    /// path and the fast path, so the two cannot differ.
+    #[inline(always)]
+    fn diffuse_value(&self, coat_gen: f32) -> Rgb {
+        self.material.diffuse * self.tint.diffuse * (self.coat * coat_gen * INV_PI)
+    }
+
     /// Adds the Lambertian lobe's value and pdfs for local direction `gen` (both
     /// directions on the front side); `rev`: the terms of the BSDF seen from `gen`.
     #[inline]
     pub(super) fn eval_diffuse(&self, gen: Vec3, rev: &DirTerms, e: &mut Lobes) {
         let fix = self.local_fix;
-        e.pdf_fwd_w += self.probs.diffuse * gen.z * INV_PI;
-        e.pdf_rev_w += rev.probs.diffuse * fix.z * INV_PI;
-        e.f += self.material.diffuse * self.tint.diffuse * (self.coat * rev.coat * INV_PI);
+        e.pdf_fwd_w += diffuse_pdf_w(self.probs.diffuse, gen.z);
+        e.pdf_rev_w += diffuse_pdf_w(rev.probs.diffuse, fix.z);
+        e.f += self.diffuse_value(rev.coat);
     }
 
     /// [`Bsdf::evaluate`] of a BSDF whose only non-delta lobe is the Lambertian one, with
@@ -36,24 +54,26 @@ impl Bsdf<'_> {
         if (fix.z < EPS_COSINE) | (cos < EPS_COSINE) {
             return None;
         }
-        let f = self.material.diffuse * self.tint.diffuse * (self.coat * self.coat * INV_PI);
+        // The reverse terms are the fixed direction's (no direction-dependent terms).
+        let f = self.diffuse_value(self.coat);
         if zero(f) {
             return None;
         }
         Some(BsdfEval {
             f,
             cos_gen: cos.abs(),
-            pdf_fwd_w: self.probs.diffuse * cos * INV_PI,
-            pdf_rev_w: self.probs.diffuse * fix.z * INV_PI,
+            pdf_fwd_w: diffuse_pdf_w(self.probs.diffuse, cos),
+            pdf_rev_w: diffuse_pdf_w(self.probs.diffuse, fix.z),
             continuation_rev: self.continuation,
         })
     }
 
     /// [`Bsdf::sample`] of the Lambertian lobe of a BSDF whose only non-delta lobe it is
-    /// ([`NonDelta::Lambert`](super::terms::NonDelta::Lambert)), as [`Bsdf::eval_lambert`] is of [`Bsdf::evaluate`]: the
-    /// operations the general path takes for it (the same bits), without the other
-    /// lobes' tests and the reverse terms' selection (the fixed direction's: the material
-    /// does not depend on the direction) and without the shading-normal factor (flat).
+    /// ([`NonDelta::Lambert`](super::terms::NonDelta::Lambert)), as [`Bsdf::eval_lambert`]
+    /// is of [`Bsdf::evaluate`]: the operations the general path takes for it (the same
+    /// bits), without the other lobes' tests and the reverse terms' selection (the fixed
+    /// direction's: the material does not depend on the direction) and without the
+    /// shading-normal factor (flat).
     #[inline(always)]
     pub(super) fn sample_lambert(&self, u: glam::Vec2) -> Option<BsdfSample> {
         let fix = self.local_fix;
@@ -67,10 +87,9 @@ impl Bsdf<'_> {
             return None;
         }
         // Its sums start at zero (`0.0 + x` keeps the bits of a negative zero's sum).
-        let pdf_fwd_w = 0.0 + self.probs.diffuse * gen.z * INV_PI;
-        let pdf_rev_w = 0.0 + self.probs.diffuse * fix.z * INV_PI;
-        let f = Rgb::ZERO
-            + self.material.diffuse * self.tint.diffuse * (self.coat * self.coat * INV_PI);
+        let pdf_fwd_w = 0.0 + diffuse_pdf_w(self.probs.diffuse, gen.z);
+        let pdf_rev_w = 0.0 + diffuse_pdf_w(self.probs.diffuse, fix.z);
+        let f = Rgb::ZERO + self.diffuse_value(self.coat);
         if zero(f) | (pdf_fwd_w <= 0.0) {
             return None;
         }

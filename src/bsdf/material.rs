@@ -24,15 +24,17 @@ pub struct Material {
     /// Diffuse and Phong parts reflect on both sides (Mitsuba's `twosided`); otherwise only
     /// on the side the geometric normal points to.
     pub two_sided: bool,
-    /// A microfacet part (the [`Lobe::Glossy`](super::Lobe::Glossy) lobe); for `MicrofacetKind::Plastic` it also
-    /// weights `diffuse` by the coat's Fresnel transmission.
+    /// A microfacet part (the [`Lobe::Glossy`](super::Lobe::Glossy) lobe); for
+    /// `MicrofacetKind::Plastic` it also weights `diffuse` by the coat's Fresnel
+    /// transmission.
     pub rough: Option<Microfacet>,
     /// Index of refraction of a thin dielectric sheet (Mitsuba's `thindielectric`; never
-    /// together with `ior`): the [`Lobe::Reflect`](super::Lobe::Reflect) lobe with `mirror` times the sheet's
-    /// reflectance R' = R + T^2 R / (1 - R^2) = 2 R / (1 + R) (R = F(|cos|), T = 1 - R:
-    /// all internal reflections summed), and the [`Lobe::Refract`](super::Lobe::Refract) lobe passing straight
-    /// through (the generated direction is the reverse of the fixed one) with 1 - R'. The
-    /// same from both sides; no index ratio scales radiance (the medium does not change).
+    /// together with `ior`): the [`Lobe::Reflect`](super::Lobe::Reflect) lobe with
+    /// `mirror` times the sheet's reflectance R' = R + T^2 R / (1 - R^2) = 2 R / (1 + R)
+    /// (R = F(|cos|), T = 1 - R: all internal reflections summed), and the
+    /// [`Lobe::Refract`](super::Lobe::Refract) lobe passing straight through (the
+    /// generated direction is the reverse of the fixed one) with 1 - R'. The same from
+    /// both sides; no index ratio scales radiance (the medium does not change).
     pub thin_ior: Option<f32>,
     /// Textures that multiply reflectances per hit (evaluated by [`Bsdf::at`](super::Bsdf::at)).
     pub textures: MaterialTextures,
@@ -200,3 +202,23 @@ impl Material {
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use crate::bsdf::test_support::*;
+
+    /// Twin test: [`Bsdf::at_with`](crate::bsdf::Bsdf::at_with) takes [`Tint::ONE`] for a
+    /// material without textures instead of evaluating [`Tint::at`]; both are the same
+    /// bits at any texture coordinates.
+    #[test]
+    fn tint_without_textures_is_one() {
+        let mut rng = Rng::new(2027, 6, 6);
+        let none = MaterialTextures::default();
+        for _ in 0..10_000 {
+            let uv = rng.next_vec2() * 20.0 - crate::math::Vec2::splat(10.0);
+            let t = Tint::at(&none, uv);
+            let bits = |c: Rgb| [c.x, c.y, c.z].map(f32::to_bits);
+            assert_eq!(bits(t.diffuse), bits(Tint::ONE.diffuse));
+            assert_eq!(bits(t.specular), bits(Tint::ONE.specular));
+        }
+    }
+}

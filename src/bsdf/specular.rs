@@ -1,8 +1,10 @@
-//! The delta lobes: the mirror ([`Lobe::Reflect`](super::Lobe::Reflect), weighted by the Fresnel reflectance of
-//! a smooth or thin dielectric, 1 otherwise) and the refraction ([`Lobe::Refract`](super::Lobe::Refract)) of a
-//! smooth dielectric (Snell's law, weight `1 - F`, radiance scaled by the squared index
-//! ratio) or a thin sheet (straight through, weight `1 - R'`). Delta lobes never evaluate;
-//! sampled, their `f` is pre-divided by the cosine (see the module contract).
+//! The delta lobes: the mirror ([`Lobe::Reflect`](super::Lobe::Reflect), weighted by the
+//! Fresnel reflectance of a smooth or thin dielectric, 1 otherwise) and the refraction
+//! ([`Lobe::Refract`](super::Lobe::Refract)) of a smooth dielectric (Snell's law, weight
+//! `1 - F`, radiance scaled by the squared index ratio) or a thin sheet (straight
+//! through, weight `1 - R'`). Delta lobes never evaluate; sampled, their `f` is
+//! pre-divided by the cosine (see the module contract). The Fresnel term at the fixed
+//! direction is the same function ([`fresnel_fix`]) the lobe selection uses.
 
 use super::fresnel::fresnel_fix;
 use super::{Bsdf, Transport};

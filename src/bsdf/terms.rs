@@ -5,8 +5,8 @@
 //!
 //! Twins kept bit-identical (each tied to the other by a test below):
 //! [`DirTerms::fixed`] and [`DirTerms::dependent`] for direction-independent materials,
-//! and [`Bsdf::at_with`](super::Bsdf::at_with) with precomputed [`MaterialTerms`] and with the terms computed at
-//! the hit.
+//! and [`Bsdf::at_with`](super::Bsdf::at_with) with precomputed [`MaterialTerms`] and
+//! with the terms computed at the hit.
 
 use super::fresnel::{fresnel_conductor, fresnel_dielectric, fresnel_fix};
 use super::material::{MaterialTextures, Tint};
@@ -148,11 +148,12 @@ impl DirTerms {
 
 /// What every BSDF of a material shares, whatever the hit: for a material without
 /// textures whose lobe selection does not depend on the direction, its
-/// [`DirTerms::fixed`] (a large share of [`Bsdf::at`](super::Bsdf::at)'s work). The integrators compute
-/// these once per iteration from the scene's materials, which cannot change while it
-/// renders, and pass them to [`Bsdf::at_with`](super::Bsdf::at_with). [`Bsdf::at_with`](super::Bsdf::at_with) gives the same bits
-/// with these terms as with [`MaterialTerms::default`] (terms computed at the hit): the
-/// test `material_terms_match_the_terms_at_the_hit` ties the two.
+/// [`DirTerms::fixed`] (a large share of [`Bsdf::at`](super::Bsdf::at)'s work). The
+/// integrators compute these once per iteration from the scene's materials, which cannot
+/// change while it renders, and pass them to [`Bsdf::at_with`](super::Bsdf::at_with), which
+/// gives the same bits with these terms as with [`MaterialTerms::default`] (terms
+/// computed at the hit): the test `material_terms_match_the_terms_at_the_hit` ties the
+/// two.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct MaterialTerms {
     /// `None`: computed at every hit.
