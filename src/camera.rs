@@ -255,6 +255,21 @@ fn basis(forward: Vec3, up: Vec3) -> (Vec3, Vec3, Vec3) {
     (forward, right, up)
 }
 
+impl Camera {
+    /// Density, per unit surface area, with which the camera samples a surface point seen
+    /// as `proj` whose surface makes cosine `cos_surface` with the direction to the camera:
+    /// the image-to-surface factor of light tracing (pixel area 1).
+    #[inline]
+    pub fn image_to_surface(&self, proj: &CameraProjection, cos_surface: f32) -> f32 {
+        match self.projection {
+            Projection::Perspective => {
+                proj.image_to_solid_angle * cos_surface.abs() * proj.inv_distance_sq
+            }
+            Projection::Orthographic => cos_surface.abs() / (self.pixel_size * self.pixel_size),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -337,20 +352,5 @@ mod tests {
         }
         let exact = 4.0 * (w * h / ((w * w + 4.0 * f * f) * (h * h + 4.0 * f * f)).sqrt()).asin();
         assert!((total - exact).abs() / exact < 1e-4, "{total} vs {exact}");
-    }
-}
-
-impl Camera {
-    /// Density, per unit surface area, with which the camera samples a surface point seen
-    /// as `proj` whose surface makes cosine `cos_surface` with the direction to the camera:
-    /// the image-to-surface factor of light tracing (pixel area 1).
-    #[inline]
-    pub fn image_to_surface(&self, proj: &CameraProjection, cos_surface: f32) -> f32 {
-        match self.projection {
-            Projection::Perspective => {
-                proj.image_to_solid_angle * cos_surface.abs() * proj.inv_distance_sq
-            }
-            Projection::Orthographic => cos_surface.abs() / (self.pixel_size * self.pixel_size),
-        }
     }
 }

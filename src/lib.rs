@@ -9,6 +9,11 @@
 //! The `weld` command line (`src/bin/weld/`) is a client of this library like any other;
 //! the library needs none of it.
 
+// `!(x > 0.0)` is how this code rejects NaN together with the non-positive values (a NaN
+// compares false, so `x <= 0.0` would let it through); clippy's suggestion would change
+// that meaning.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod accel;
 pub mod error;
 pub mod geometry;

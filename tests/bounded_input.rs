@@ -257,7 +257,7 @@ fn include_bombs_and_cycles_are_bounded() {
         "include bomb took {elapsed:?}"
     );
     assert!(largest <= SMALL, "include bomb: {largest} bytes at once");
-    let e = r.err().expect("an include bomb must be refused");
+    let e = r.expect_err("an include bomb must be refused");
     assert!(
         e.contains(".xml:") && e.contains("includes expanded"),
         "{e}"

@@ -397,7 +397,12 @@ fn every_output_format_writes_exactly_that_file() {
         let name = format!("a.{ext}");
         let args = ["render", "-r", "16x8", "-a", "el", "-o", &name];
         let err = weld_ok(dir.path(), &args);
-        assert_eq!(dir.entries(), [name.clone()], "weld {}", args.join(" "));
+        assert_eq!(
+            dir.entries(),
+            std::slice::from_ref(&name),
+            "weld {}",
+            args.join(" ")
+        );
         let s = parse_summary(only_line(&err), "el", "smallvcm-0", "16x8");
         assert_eq!(s.iterations, 1, "{err}");
 

@@ -411,15 +411,14 @@ fn unsupported_bsdfs_are_errors_or_lenient_stand_ins() {
         "{:?}",
         s.warnings
     );
-    for ty in ["roughcoating"] {
-        let e = load_err(
-            &scene(&format!(
-                "<shape type=\"rectangle\"><bsdf type=\"{ty}\"/></shape>"
-            )),
-            &quiet(),
-        );
-        assert!(e.contains("unsupported") && e.contains(ty), "{e}");
-    }
+    let ty = "roughcoating";
+    let e = load_err(
+        &scene(&format!(
+            "<shape type=\"rectangle\"><bsdf type=\"{ty}\"/></shape>"
+        )),
+        &quiet(),
+    );
+    assert!(e.contains("unsupported") && e.contains(ty), "{e}");
 }
 
 // ---------------------------------------------------------------- emitters

@@ -318,7 +318,7 @@ fn build_cornell(name: &str, flags: Flags, cam: CameraSettings) -> Result<Scene>
         }
         let bottom = [(0, 5, 4), (5, 0, 1)];
         if flags.has(LightCeiling) {
-            let radiance = Rgb::splat(25.03329895614464);
+            let radiance = Rgb::splat(25.033298);
             for (a, b, cc) in bottom {
                 let id = lights.len() as u32;
                 lights.push(Light::area(l[a], l[b], l[cc], radiance));

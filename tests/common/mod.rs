@@ -122,8 +122,8 @@ pub fn reference(name: &str) -> Image {
     read_pfm(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Checks that two renders agree block by block: |a - b| <= z * sqrt(se_a^2 + se_b^2)
-/// + rel * scale, where `scale` is the larger image mean (an allowance for the
+/// Checks that two renders agree block by block: |a - b| <= z * sqrt(se_a^2 + se_b^2) +
+/// rel * scale, where `scale` is the larger image mean (an allowance for the
 /// consistent-but-biased merging techniques and for the rare fireflies that the spread
 /// of a few iterations underestimates). Only blocks with `mask[b]` are compared.
 /// Returns the number of blocks compared.

@@ -9,7 +9,7 @@ const CIE_MAX: f64 = 830.0;
 /// Samples per table (5 nm apart).
 const CIE_SAMPLES: usize = 95;
 /// Scales the CIE curves so that a unit spectrum integrates to a luminance of 1.
-const CIE_Y_NORMALIZATION: f64 = 1.0 / 106.750_259_399_414_062_5;
+const CIE_Y_NORMALIZATION: f64 = 1.0 / 106.750_259_399_414_06;
 /// Scales the D65 table so that it integrates to a luminance of 1.
 const D65_NORMALIZATION: f64 = 1.0 / 98.997_417_518_762_55;
 

@@ -25,7 +25,7 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Render a scene to an image file (the default command).
-    Render(RenderArgs),
+    Render(Box<RenderArgs>),
     /// List the built-in scenes.
     Scenes,
     /// Render every preset with every algorithm into an HTML page.
@@ -261,7 +261,7 @@ pub fn parse_resolution(v: &str) -> Result<(u32, u32)> {
             "-r: resolution must be at least 1x1, got {v}"
         )));
     }
-    let pixels = w.checked_mul(h).unwrap_or(u64::MAX);
+    let pixels = w.saturating_mul(h);
     let available = available_memory();
     let need = pixels.saturating_mul(BYTES_PER_PIXEL);
     if pixels > MAX_PIXELS || available.is_some_and(|a| need > a) {
