@@ -1,0 +1,349 @@
+//! BSDFs: Mitsuba's material plugins as Weld's materials (the approximations are listed
+//! in the parent module's documentation).
+
+use std::rc::Rc;
+
+use super::super::parser::Node;
+use super::super::spectra;
+use super::props::{number, Props};
+use super::texture::{split, ColorUse};
+use super::Loader;
+use crate::bsdf::{Distribution, Material};
+use crate::error::Result;
+use crate::math::Rgb;
+
+impl Loader<'_> {
+    /// Checks that `specular_transmittance` is absent or 1 (Weld's dielectrics transmit
+    /// everything the interface does not reflect); lenient: ignored with a warning.
+    pub(super) fn unit_transmittance(&mut self, node: &Node, p: &Props) -> Result<()> {
+        if let Some(t) = self.color(p, "specular_transmittance", ColorUse::Reflectance)? {
+            if t != Rgb::ONE {
+                let par = p.find("specular_transmittance").unwrap_or(node);
+                if !self.lenient {
+                    return Err(par.error(
+                        "specular_transmittance other than 1 is not supported (--lenient ignores it)",
+                    ));
+                }
+                self.warn(
+                    &par.loc,
+                    "specular_transmittance other than 1 is not supported: ignored",
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// An index of refraction: a number or a name from Mitsuba's list.
+    pub(super) fn ior(&self, p: &Props, name: &str, default: f64) -> Result<f64> {
+        let Some(par) = p.find(name) else {
+            return Ok(default);
+        };
+        let v = match par.tag.as_str() {
+            "float" | "integer" => number(par.attr("value").unwrap_or(""), par)?,
+            "string" => {
+                let s = par.attr("value").unwrap_or("");
+                spectra::named_ior(s)
+                    .ok_or_else(|| par.error(format!("unknown index of refraction '{s}'")))?
+            }
+            _ => return Err(p.wrong_type(par, "a <float> or a <string> naming a material")),
+        };
+        if v <= 0.0 {
+            return Err(par.error(format!("the index of refraction must be positive, got {v}")));
+        }
+        Ok(v)
+    }
+
+    pub(super) fn default_material(&mut self) -> u32 {
+        *self.default_material.get_or_insert_with(|| {
+            self.materials.push(Material::lambert(Rgb::splat(0.5)));
+            self.materials.len() as u32 - 1
+        })
+    }
+
+    /// The material index of a `<bsdf>` (shared by all references to it).
+    pub(super) fn bsdf(&mut self, node: &Rc<Node>) -> Result<u32> {
+        let key = Rc::as_ptr(node);
+        if let Some(&i) = self.bsdf_cache.get(&key) {
+            return Ok(i);
+        }
+        self.enter(node)?;
+        let m = self.bsdf_material(node);
+        self.active.pop();
+        let m = m?;
+        self.materials.push(m);
+        let i = self.materials.len() as u32 - 1;
+        self.bsdf_cache.insert(key, i);
+        Ok(i)
+    }
+
+    pub(super) fn stand_in(&mut self, node: &Node, what: &str) -> Result<Material> {
+        let kind = node.attr("type").unwrap_or("");
+        if self.lenient {
+            let msg = format!(
+                "{}: unsupported BSDF '{kind}' ({what}): using a grey diffuse stand-in (reflectance 0.5)",
+                node.describe()
+            );
+            self.warn(&node.loc, msg);
+            Ok(Material::lambert(Rgb::splat(0.5)))
+        } else {
+            Err(node.error(format!(
+                "unsupported BSDF '{kind}': {what} (--lenient uses a grey diffuse stand-in)"
+            )))
+        }
+    }
+
+    /// A conductor's complex index of refraction (eta, k) relative to `ext_eta`, from
+    /// `material` or `eta`/`k`; `None` for `material="none"` and the default (a perfect
+    /// reflector).
+    pub(super) fn conductor_ior(&mut self, p: &Props) -> Result<Option<([f64; 3], [f64; 3])>> {
+        let named = p.string("material")?;
+        let has_eta = p.has("eta") || p.has("k");
+        Ok(match (named, has_eta) {
+            (Some((_, n)), true) => {
+                return Err(n.error("give either 'material' or 'eta' and 'k', not both"));
+            }
+            (None, false) => None,
+            (Some((name, n)), false) => {
+                if name == "none" {
+                    None
+                } else {
+                    let (eta, k) = spectra::named_conductor(name)
+                        .ok_or_else(|| n.error(format!("unknown conductor material '{name}'")))?;
+                    let ext = self.ior(p, "ext_eta", 1.0)?;
+                    Some((eta.map(|e| e / ext), k.map(|k| k / ext)))
+                }
+            }
+            (None, true) => {
+                let eta = self
+                    .color(p, "eta", ColorUse::Unbounded)?
+                    .unwrap_or(Rgb::ZERO);
+                let k = self.color(p, "k", ColorUse::Unbounded)?.unwrap_or(Rgb::ONE);
+                let ext = self.ior(p, "ext_eta", 1.0)?;
+                let v = |c: Rgb| [c.x as f64 / ext, c.y as f64 / ext, c.z as f64 / ext];
+                Some((v(eta), v(k)))
+            }
+        })
+    }
+
+    /// The microfacet parameters of a rough BSDF: `distribution` (`beckmann`, the default,
+    /// or `ggx`) and the isotropic `alpha` (default 0.1). Anisotropic `alpha_u`/`alpha_v`
+    /// are errors (lenient: their mean, with a warning).
+    pub(super) fn microfacet(&mut self, node: &Node, p: &Props) -> Result<(Distribution, f32)> {
+        let distribution = match p.string("distribution")? {
+            None => Distribution::Beckmann,
+            Some(("beckmann", _)) => Distribution::Beckmann,
+            Some(("ggx", _)) => Distribution::Ggx,
+            Some((other, n)) => {
+                self.approximate(
+                    n,
+                    node,
+                    format!(
+                        "microfacet distribution '{other}' is not supported (ggx or beckmann; --lenient uses beckmann)"
+                    ),
+                    &format!("microfacet distribution '{other}' is not supported: using beckmann"),
+                )?;
+                Distribution::Beckmann
+            }
+        };
+        p.consume(&["sample_visible"]);
+        let alpha = if p.has("alpha_u") || p.has("alpha_v") {
+            let u = p.float("alpha_u")?;
+            let v = p.float("alpha_v")?;
+            let par = p
+                .find("alpha_u")
+                .or_else(|| p.find("alpha_v"))
+                .unwrap_or(node);
+            let (u, v) = (u.or(v).unwrap_or(0.1), v.or(u).unwrap_or(0.1));
+            if p.has("alpha") {
+                return Err(par.error("give either 'alpha' or 'alpha_u' and 'alpha_v', not both"));
+            }
+            if u != v {
+                self.approximate(
+                    par,
+                    node,
+                    "anisotropic roughness (alpha_u != alpha_v) is not supported (--lenient uses their mean)",
+                    "anisotropic roughness is not supported: using the mean of alpha_u and alpha_v",
+                )?;
+            }
+            0.5 * (u + v)
+        } else {
+            p.float("alpha")?.unwrap_or(0.1)
+        };
+        if !(alpha > 0.0 && alpha.is_finite()) {
+            let par = p.find("alpha").unwrap_or(node);
+            return Err(par.error(format!("alpha must be positive, got {alpha}")));
+        }
+        // Below 1e-4 the distribution's f32 arithmetic breaks down.
+        Ok((distribution, (alpha as f32).max(1e-4)))
+    }
+
+    pub(super) fn bsdf_material(&mut self, node: &Rc<Node>) -> Result<Material> {
+        let ty = node.attr("type").unwrap_or("");
+        let p = Props::new(node)?;
+        let one = Rgb::ONE;
+        let m = match ty {
+            "diffuse" => {
+                let r = self.reflectance(&p, "reflectance")?;
+                let (c, tex) = split(r, Rgb::splat(0.5));
+                let mut m = Material::lambert(c);
+                m.textures.diffuse = tex;
+                m
+            }
+            "twosided" => {
+                let mut inner = Vec::new();
+                for (i, obj) in p.objects.iter().enumerate() {
+                    let t = self.resolve(obj)?;
+                    if t.tag == "bsdf" {
+                        p.objects_used[i].set(true);
+                        inner.push(t);
+                    }
+                }
+                if inner.is_empty() {
+                    return Err(node.error("needs a nested <bsdf>"));
+                }
+                if inner.len() > 1 {
+                    self.approximate(
+                        node,
+                        node,
+                        "different BSDFs on the two sides are not supported (--lenient uses the first on both)",
+                        "different BSDFs on the two sides: using the first on both",
+                    )?;
+                }
+                let i = self.bsdf(&inner[0])?;
+                let mut m = self.materials[i as usize].clone();
+                m.two_sided = true;
+                m
+            }
+            "conductor" => {
+                let r = self.reflectance(&p, "specular_reflectance")?;
+                let (spec, tex) = split(r, one);
+                let f0 = match self.conductor_ior(&p)? {
+                    None => [1.0; 3],
+                    Some((eta, k)) => spectra::conductor_f0(eta, k),
+                };
+                let f0 = Rgb::new(f0[0] as f32, f0[1] as f32, f0[2] as f32);
+                let mut m = Material::mirror(spec * f0);
+                m.textures.specular = tex;
+                m
+            }
+            "roughconductor" => {
+                let (distribution, alpha) = self.microfacet(node, &p)?;
+                let r = self.reflectance(&p, "specular_reflectance")?;
+                let (spec, spec_tex) = split(r, one);
+                // material="none": a perfect reflector (eta 0, k 1 gives F = 1).
+                let (eta, k) = self.conductor_ior(&p)?.unwrap_or(([0.0; 3], [1.0; 3]));
+                let rgb = |c: [f64; 3]| Rgb::new(c[0] as f32, c[1] as f32, c[2] as f32);
+                let mut m = Material::rough_conductor(distribution, alpha, rgb(eta), rgb(k));
+                if let Some(r) = m.rough.as_mut() {
+                    r.specular = spec;
+                }
+                m.textures.specular = spec_tex;
+                m
+            }
+            "dielectric" | "thindielectric" => {
+                let int = self.ior(&p, "int_ior", 1.5046)?;
+                let ext = self.ior(&p, "ext_ior", 1.000277)?;
+                let r = self.reflectance(&p, "specular_reflectance")?;
+                let (spec, tex) = split(r, one);
+                self.unit_transmittance(node, &p)?;
+                let eta = (int / ext) as f32;
+                let mut m = if ty == "dielectric" {
+                    Material::glass(eta)
+                } else {
+                    Material::thin_dielectric(eta)
+                };
+                m.mirror = spec;
+                m.textures.specular = tex;
+                m
+            }
+            "roughdielectric" => {
+                let (distribution, alpha) = self.microfacet(node, &p)?;
+                let int = self.ior(&p, "int_ior", 1.5046)?;
+                let ext = self.ior(&p, "ext_ior", 1.000277)?;
+                let r = self.reflectance(&p, "specular_reflectance")?;
+                let (spec, tex) = split(r, one);
+                self.unit_transmittance(node, &p)?;
+                let mut m = Material::rough_dielectric(distribution, alpha, (int / ext) as f32);
+                if let Some(r) = m.rough.as_mut() {
+                    r.specular = spec;
+                }
+                m.textures.specular = tex;
+                m
+            }
+            "plastic" => {
+                let r = self.reflectance(&p, "diffuse_reflectance")?;
+                let (diffuse, diffuse_tex) = split(r, Rgb::splat(0.5));
+                let r = self.reflectance(&p, "specular_reflectance")?;
+                let (spec, spec_tex) = split(r, one);
+                let int = self.ior(&p, "int_ior", 1.49)?;
+                let ext = self.ior(&p, "ext_ior", 1.000277)?;
+                p.consume(&["nonlinear"]);
+                let f0 = spectra::dielectric_f0(int / ext) as f32;
+                let mut m = Material {
+                    mirror: spec * f0,
+                    ..Material::lambert(diffuse * (1.0 - f0))
+                };
+                m.textures.diffuse = diffuse_tex;
+                m.textures.specular = spec_tex;
+                m
+            }
+            "roughplastic" => {
+                let (distribution, alpha) = self.microfacet(node, &p)?;
+                let r = self.reflectance(&p, "diffuse_reflectance")?;
+                let (diffuse, diffuse_tex) = split(r, Rgb::splat(0.5));
+                let r = self.reflectance(&p, "specular_reflectance")?;
+                let (spec, spec_tex) = split(r, one);
+                let int = self.ior(&p, "int_ior", 1.49)?;
+                let ext = self.ior(&p, "ext_ior", 1.000277)?;
+                p.consume(&["nonlinear"]);
+                let mut m =
+                    Material::rough_plastic(distribution, alpha, (int / ext) as f32, diffuse);
+                if let Some(r) = m.rough.as_mut() {
+                    r.specular = spec;
+                }
+                m.textures.diffuse = diffuse_tex;
+                m.textures.specular = spec_tex;
+                m
+            }
+            "phong" => {
+                let r = self.reflectance(&p, "diffuse_reflectance")?;
+                let (diffuse, diffuse_tex) = split(r, Rgb::splat(0.5));
+                let r = self.reflectance(&p, "specular_reflectance")?;
+                let (spec, spec_tex) = split(r, Rgb::splat(0.2));
+                let e = p.float("exponent")?.unwrap_or(30.0);
+                if e <= 0.0 {
+                    return Err(p
+                        .find("exponent")
+                        .unwrap_or(node)
+                        .error("exponent must be positive"));
+                }
+                let mut m = Material::glossy(diffuse, spec, e as f32);
+                m.textures.diffuse = diffuse_tex;
+                m.textures.specular = spec_tex;
+                m
+            }
+            "null" => {
+                let msg = format!(
+                    "{}: the null BSDF is replaced by Mitsuba's default (diffuse 0.5)",
+                    node.describe()
+                );
+                self.warn(&node.loc, msg);
+                Material::lambert(Rgb::splat(0.5))
+            }
+            "roughcoating" => {
+                return self.stand_in(
+                    node,
+                    "rough coatings are not yet supported by the renderer's materials",
+                );
+            }
+            "bumpmap" | "normalmap" | "mask" | "blendbsdf" | "principled" | "principledthin"
+            | "measured" | "pplastic" | "hair" | "polarizer" | "retarder" | "circular"
+            | "coating" | "difftrans" | "ward" | "irawan" | "dipole" | "mixturebsdf" => {
+                return self.stand_in(node, "not supported by the renderer's materials");
+            }
+            _ => return self.stand_in(node, "unknown BSDF plugin"),
+        };
+        self.finish(&p);
+        Ok(m)
+    }
+}

@@ -1,0 +1,173 @@
+//! Emitters: the scene's lights (point, spot, directional, constant, environment map)
+//! and the radiance of area emitters nested in shapes.
+
+use std::rc::Rc;
+
+use glam::DVec3;
+
+use super::super::parser::Node;
+use super::super::transform::Transform;
+use super::props::Props;
+use super::texture::ColorUse;
+use super::Loader;
+use crate::error::Result;
+use crate::light::Light;
+use crate::math::Rgb;
+
+impl Loader<'_> {
+    pub(super) fn scene_emitter(&mut self, node: &Rc<Node>) -> Result<()> {
+        let p = Props::new(node)?;
+        match node.attr("type").unwrap_or("") {
+            "point" => {
+                let intensity = self
+                    .color(&p, "intensity", ColorUse::Emission)?
+                    .unwrap_or(Rgb::ONE);
+                let pos = p.vector("position")?;
+                let tw = p.transform("to_world")?;
+                let position = match (pos, tw) {
+                    (Some(_), Some(_)) => {
+                        return Err(node.error("give either 'position' or 'to_world', not both"))
+                    }
+                    (Some(v), None) => v,
+                    (None, Some(t)) => t.point(DVec3::ZERO),
+                    (None, None) => DVec3::ZERO,
+                };
+                self.lights.push(Light::Point {
+                    position: position.as_vec3(),
+                    intensity,
+                });
+            }
+            "directional" => {
+                let irradiance = self
+                    .color(&p, "irradiance", ColorUse::Emission)?
+                    .unwrap_or(Rgb::ONE);
+                let dir = p.vector("direction")?;
+                let tw = p.transform("to_world")?;
+                let d = match (dir, tw) {
+                    (Some(_), Some(_)) => {
+                        return Err(node.error("give either 'direction' or 'to_world', not both"))
+                    }
+                    (Some(v), None) => v,
+                    (None, Some(t)) => t.vector(DVec3::Z),
+                    (None, None) => DVec3::Z,
+                };
+                let d = d
+                    .try_normalize()
+                    .ok_or_else(|| node.error("the direction must not be zero"))?;
+                self.lights
+                    .push(Light::directional(d.as_vec3(), irradiance));
+            }
+            "constant" => {
+                let radiance = self
+                    .color(&p, "radiance", ColorUse::Emission)?
+                    .unwrap_or(Rgb::ONE);
+                *self.background.get_or_insert(Rgb::ZERO) += radiance;
+            }
+            "area" => return Err(node.error("an area emitter must be nested in a <shape>")),
+            "spot" => {
+                let intensity = self
+                    .color(&p, "intensity", ColorUse::Emission)?
+                    .unwrap_or(Rgb::ONE);
+                let cutoff = p.float("cutoff_angle")?.unwrap_or(20.0);
+                let beam = p.float("beam_width")?.unwrap_or(cutoff * 0.75);
+                if !(cutoff > 0.0 && cutoff <= 180.0) {
+                    return Err(node.error("'cutoff_angle' must be in (0, 180] degrees"));
+                }
+                if !(beam >= 0.0) {
+                    return Err(node.error("'beam_width' must not be negative"));
+                }
+                let beam = if beam > cutoff {
+                    self.warn(
+                        &node.loc,
+                        format!("{}: beam_width > cutoff_angle, clamped", node.describe()),
+                    );
+                    cutoff
+                } else {
+                    beam
+                };
+                let t = p.transform("to_world")?.unwrap_or(Transform::IDENTITY);
+                let d = t
+                    .vector(DVec3::Z)
+                    .try_normalize()
+                    .ok_or_else(|| node.error("the spot direction (to_world z axis) is zero"))?;
+                self.lights.push(Light::spot(
+                    t.point(DVec3::ZERO).as_vec3(),
+                    d.as_vec3(),
+                    intensity,
+                    cutoff as f32,
+                    beam as f32,
+                ));
+            }
+            "envmap" => {
+                let (name, fnode) = p
+                    .string("filename")?
+                    .ok_or_else(|| node.error("missing parameter 'filename'"))?;
+                let path = self.doc.resolve_path(fnode, name);
+                let img = crate::image_io::read_image(&path).map_err(|e| {
+                    fnode.loc.error(format!(
+                        "{}: cannot load environment map '{name}' ({}): {e}",
+                        node.describe(),
+                        path.display()
+                    ))
+                })?;
+                let scale = p.float("scale")?.unwrap_or(1.0);
+                let t = p.transform("to_world")?.unwrap_or(Transform::IDENTITY);
+                // The rotation part of to_world (Gram-Schmidt; a mirroring is kept).
+                let z = t.vector(DVec3::Z).try_normalize();
+                let y = z.and_then(|z| {
+                    let y = t.vector(DVec3::Y);
+                    (y - z * y.dot(z)).try_normalize()
+                });
+                let x = z.zip(y).and_then(|(z, y)| {
+                    let x = t.vector(DVec3::X);
+                    (x - z * x.dot(z) - y * x.dot(y)).try_normalize()
+                });
+                let (Some(x), Some(y), Some(z)) = (x, y, z) else {
+                    return Err(node.error("'to_world' of an envmap must be invertible"));
+                };
+                let frame = crate::math::Frame {
+                    x: x.as_vec3(),
+                    y: y.as_vec3(),
+                    z: z.as_vec3(),
+                };
+                let map =
+                    crate::light::EnvMap::new(img.width, img.height, img.data, scale as f32, frame)
+                        .ok_or_else(|| node.error(format!("environment map '{name}' is empty")))?;
+                if self.lights.iter().any(|l| matches!(l, Light::EnvMap(_))) {
+                    return Err(node.error("only one envmap emitter is supported"));
+                }
+                p.consume(&["filter_type", "wrap_mode", "raw", "mis_compensation"]);
+                self.lights.push(Light::EnvMap(std::sync::Arc::new(map)));
+            }
+            "sunsky" | "sky" | "sun" | "projector" | "collimated" => {
+                return self.unsupported(
+                    node,
+                    "only point, directional, spot, constant, envmap and area emitters are supported",
+                    "skipped",
+                );
+            }
+            _ => return self.unsupported(node, "unknown emitter plugin", "skipped"),
+        }
+        self.finish(&p);
+        Ok(())
+    }
+
+    /// The radiance of an emitter nested in a shape (`None`: skipped in lenient mode).
+    pub(super) fn area_emitter(&mut self, node: &Rc<Node>) -> Result<Option<Rgb>> {
+        if node.attr("type") != Some("area") {
+            self.unsupported(
+                node,
+                "only area emitters can be attached to shapes",
+                "skipped",
+            )?;
+            return Ok(None);
+        }
+        let p = Props::new(node)?;
+        let r = self
+            .color(&p, "radiance", ColorUse::Emission)?
+            .unwrap_or(Rgb::ONE);
+        p.consume(&["sampling_weight"]);
+        self.finish(&p);
+        Ok(Some(r))
+    }
+}

@@ -1,0 +1,338 @@
+//! What the elements of a Mitsuba scene mean: sensors, films, samplers, integrators,
+//! shapes, BSDFs, emitters and their parameters, turned into Weld's primitives, materials
+//! and lights.
+//!
+//! Every parameter an element is given must be read by the code for its plugin; what is
+//! left is reported as a warning ("unused parameter"), as Mitsuba reports it (Mitsuba
+//! stops; Weld goes on). Plugins Weld cannot render are errors, or with `lenient` warnings
+//! with a stand-in (a grey diffuse BSDF) or without the object.
+//!
+//! Material approximations (Weld's materials are Lambert + Phong + mirror + smooth glass):
+//! - `conductor`: a perfect mirror whose reflectance is the conductor's unpolarised Fresnel
+//!   reflectance at normal incidence per RGB channel (F0 from `eta`, `k` or a named
+//!   `material`), times `specular_reflectance`; `material="none"` (the default) is a
+//!   perfect mirror. The angular dependence of the Fresnel term is dropped.
+//! - `plastic`: Lambert with `diffuse_reflectance * (1 - F0)` plus a mirror with
+//!   `specular_reflectance * F0`, F0 the dielectric Fresnel reflectance at normal incidence
+//!   for `int_ior / ext_ior` (defaults 1.49 and air). The angular Fresnel and the internal
+//!   scattering (`nonlinear`) are dropped.
+//! - `dielectric`: smooth glass with index `int_ior / ext_ior`; `specular_reflectance`
+//!   scales the reflection, `specular_transmittance` must be 1.
+//! - `phong` (Mitsuba 0.5): Lambert + normalised Phong.
+//! - `roughconductor`, `roughplastic`, `roughdielectric`: Weld's microfacet BSDFs
+//!   (`crate::bsdf::Microfacet`), `distribution` `beckmann` (default) or `ggx`, isotropic
+//!   `alpha` (default 0.1); anisotropic `alpha_u`/`alpha_v` are errors (lenient: their
+//!   mean). `roughplastic`'s base is weighted by the smooth Fresnel transmission of both
+//!   directions, without Mitsuba's internal-reflection normalisation and 1/eta^2;
+//!   `sample_visible` is accepted and ignored (Weld samples D(m) |m.n|).
+//! - `thindielectric`: Weld's thin sheet (`Material::thin_dielectric`, index
+//!   `int_ior / ext_ior`); `specular_reflectance` scales the reflection,
+//!   `specular_transmittance` must be 1.
+//! - `null` and a missing BSDF: Mitsuba's default, diffuse with reflectance 0.5.
+//!
+//! Textures (`bitmap`, `checkerboard`; see [`crate::texture`]) can be given, nested or by
+//! `<ref>`, for every reflectance a BSDF reads: `reflectance`, `diffuse_reflectance`
+//! (diffuse, plastic, roughplastic, phong) and `specular_reflectance` (conductors,
+//! dielectrics, plastics, phong); the material keeps its constant factors (e.g. the
+//! plastic's 1 - F0) and the texture multiplies them at each hit. `to_uv` may be any
+//! transform: its action on the (u, v, 0) plane is used. Texture coordinates: OBJ `vt`
+//! (flipped, v -> 1 - v, unless `flip_tex_coords` is false, as Mitsuba does), PLY
+//! `u, v` / `s, t` / `texture_u, texture_v`, and Mitsuba's parameterisations of the
+//! rectangle ((x + 1) / 2, (y + 1) / 2), sphere (phi / 2 pi, theta / pi in its local frame),
+//! disk (r, phi / 2 pi; interpolated over the tessellation) and cube ([0, 1]^2 per face).
+//! Mesh vertex normals (OBJ `vn`, PLY `nx ny nz`; not with `face_normals`) become shading
+//! normals (see [`crate::bsdf::Bsdf`] for the adjoint correction).
+//!
+//! Files by element: [`sensor`] (sensor, film, sampler), [`bsdf`] (materials),
+//! [`emitter`] (lights), [`shape`] (geometry and tessellations), [`texture`] (colours,
+//! spectra and textures); [`props`] reads an element's parameters. Each adds its part
+//! of the one [`Loader`].
+
+mod bsdf;
+mod emitter;
+mod props;
+mod sensor;
+mod shape;
+mod texture;
+
+pub use props::transform_of;
+pub use sensor::{FovAxis, SensorDesc};
+
+use std::collections::HashMap;
+use std::rc::Rc;
+use std::sync::Arc;
+
+use self::props::Props;
+use super::parser::{Document, Loc, Node, PROPERTY_TAGS};
+use crate::bsdf::Material;
+use crate::error::Result;
+use crate::geometry::{Primitive, SurfaceAttributes};
+use crate::light::Light;
+use crate::math::Rgb;
+use crate::texture::Texture;
+
+/// Segments of tessellated disks; rings and segments of tessellated spheres.
+pub const DISK_SEGMENTS: usize = 64;
+pub const SPHERE_RINGS: usize = 24;
+pub const SPHERE_SEGMENTS: usize = 48;
+
+/// Mitsuba's default film size.
+pub const DEFAULT_WIDTH: u32 = 768;
+pub const DEFAULT_HEIGHT: u32 = 576;
+/// Mitsuba's default samples per pixel.
+pub const DEFAULT_SAMPLE_COUNT: u64 = 4;
+/// Largest film side accepted.
+
+/// Everything a scene file defines.
+pub struct Loaded {
+    pub primitives: Vec<Primitive>,
+    /// Shading normals and texture coordinates, one per primitive.
+    pub attributes: Vec<SurfaceAttributes>,
+    pub materials: Vec<Material>,
+    pub lights: Vec<Light>,
+    pub sensor: Option<SensorDesc>,
+    /// Mitsuba's `max_depth` of the integrator (-1: unlimited).
+    pub max_depth: i64,
+    pub warnings: Vec<String>,
+}
+
+/// Builds Weld objects from a parsed document.
+pub struct Loader<'d> {
+    doc: &'d Document,
+    lenient: bool,
+    warnings: Vec<String>,
+    materials: Vec<Material>,
+    bsdf_cache: HashMap<*const Node, u32>,
+    texture_cache: HashMap<*const Node, Arc<Texture>>,
+    attributes: Vec<SurfaceAttributes>,
+    default_material: Option<u32>,
+    primitives: Vec<Primitive>,
+    lights: Vec<Light>,
+    background: Option<Rgb>,
+    /// Elements being interpreted (reference cycle detection).
+    active: Vec<*const Node>,
+    sensor: Option<SensorDesc>,
+    max_depth: Option<i64>,
+    degenerate: usize,
+}
+
+/// Interprets `doc`; with `settings_only` only the sensor and the integrator are read
+/// (no mesh is loaded).
+pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded> {
+    let mut l = Loader {
+        doc,
+        lenient,
+        warnings: doc.warnings.clone(),
+        materials: Vec::new(),
+        bsdf_cache: HashMap::new(),
+        texture_cache: HashMap::new(),
+        attributes: Vec::new(),
+        default_material: None,
+        primitives: Vec::new(),
+        lights: Vec::new(),
+        background: None,
+        active: Vec::new(),
+        sensor: None,
+        max_depth: None,
+        degenerate: 0,
+    };
+    let root = &doc.root;
+    let scene_props = Props::new(root)?;
+    for ch in &root.children {
+        if PROPERTY_TAGS.contains(&ch.tag.as_str()) {
+            continue;
+        }
+        let node = l.resolve(ch)?;
+        match node.tag.as_str() {
+            "integrator" => {
+                if l.max_depth.is_none() {
+                    l.max_depth = Some(l.integrator(&node)?);
+                } else {
+                    l.warn(
+                        &node.loc,
+                        format!(
+                            "only the first <integrator> is used: {} ignored",
+                            node.describe()
+                        ),
+                    );
+                }
+            }
+            "sensor" => {
+                if l.sensor.is_none() {
+                    l.sensor = l.sensor(&node)?;
+                } else {
+                    l.warn(
+                        &node.loc,
+                        format!(
+                            "only the first <sensor> is used: {} ignored",
+                            node.describe()
+                        ),
+                    );
+                }
+            }
+            "shape" if !settings_only => l.shape(&node)?,
+            "emitter" if !settings_only => l.scene_emitter(&node)?,
+            "shape" | "emitter" => {}
+            "bsdf" | "texture" => {
+                if ch.tag != "ref" && node.attr("id").is_none() && !settings_only {
+                    l.warn(
+                        &node.loc,
+                        format!("unused {} (no id, not inside a shape)", node.describe()),
+                    );
+                }
+            }
+            "medium" | "volume" | "phase" | "subsurface" => {
+                if !settings_only {
+                    l.unsupported(
+                        &node,
+                        "participating media and subsurface scattering are not supported",
+                        "skipped",
+                    )?;
+                }
+            }
+            _ => {
+                if !settings_only {
+                    l.warn(
+                        &node.loc,
+                        format!(
+                            "{} outside a plugin that uses it is ignored",
+                            node.describe()
+                        ),
+                    );
+                }
+            }
+        }
+    }
+    if !settings_only {
+        // Objects of the scene were dealt with above; only stray parameters are reported.
+        scene_props.objects_used.iter().for_each(|u| u.set(true));
+        l.finish(&scene_props);
+        if let Some(bg) = l.background {
+            if l.lights.iter().any(|x| matches!(x, Light::EnvMap(_))) {
+                return Err(crate::Error::scene(format!(
+                    "{}: a constant and an envmap emitter cannot be combined",
+                    root.loc.file.display()
+                )));
+            }
+            l.lights.push(Light::Background { radiance: bg });
+        }
+        if l.degenerate > 0 {
+            l.warnings.push(format!(
+                "{}: {} degenerate (zero-area) triangles were dropped",
+                root.loc.file.display(),
+                l.degenerate
+            ));
+        }
+        if l.sensor.is_none() {
+            l.warnings.push(format!(
+                "{}: no <sensor>: placing a 45-degree perspective camera that sees the whole scene",
+                root.loc.file.display()
+            ));
+        }
+    }
+    Ok(Loaded {
+        primitives: l.primitives,
+        attributes: l.attributes,
+        materials: l.materials,
+        lights: l.lights,
+        sensor: l.sensor,
+        max_depth: l.max_depth.unwrap_or(-1),
+        warnings: l.warnings,
+    })
+}
+
+impl Loader<'_> {
+    fn warn(&mut self, loc: &Loc, msg: impl std::fmt::Display) {
+        self.warnings.push(format!("{loc}: {msg}"));
+    }
+
+    /// Warnings for everything `p`'s element was given that nobody read.
+    fn finish(&mut self, p: &Props) {
+        for (i, par) in p.params.iter().enumerate() {
+            if !p.used[i].get() {
+                let msg = format!(
+                    "unused parameter '{}' in {}",
+                    par.attr("name").unwrap_or(""),
+                    p.owner.describe()
+                );
+                self.warn(&par.loc, msg);
+            }
+        }
+        for (i, obj) in p.objects.iter().enumerate() {
+            if !p.objects_used[i].get() {
+                let msg = format!("unused {} in {}", obj.describe(), p.owner.describe());
+                self.warn(&obj.loc, msg);
+            }
+        }
+    }
+
+    /// An unsupported plugin or feature: an error, or with `lenient` a warning saying
+    /// what is done instead (`action`).
+    fn unsupported(&mut self, node: &Node, what: &str, action: &str) -> Result<()> {
+        let kind = node.attr("type").unwrap_or(&node.tag);
+        if self.lenient {
+            let msg = format!(
+                "{}: unsupported plugin '{kind}' ({what}): {action}",
+                node.describe()
+            );
+            self.warn(&node.loc, msg);
+            Ok(())
+        } else {
+            Err(node.error(format!(
+                "unsupported plugin '{kind}': {what} (with --lenient: {action})"
+            )))
+        }
+    }
+
+    /// Something Weld approximates: without `lenient` the error `error` at `at`, with it
+    /// the warning "`node`: `warning`" at `at`'s position.
+    fn approximate(
+        &mut self,
+        at: &Node,
+        node: &Node,
+        error: impl std::fmt::Display,
+        warning: &str,
+    ) -> Result<()> {
+        if !self.lenient {
+            return Err(at.error(error));
+        }
+        let msg = format!("{}: {warning}", node.describe());
+        self.warn(&at.loc, msg);
+        Ok(())
+    }
+
+    /// Follows a `<ref>` to the object it names.
+    fn resolve(&self, node: &Rc<Node>) -> Result<Rc<Node>> {
+        if node.tag != "ref" {
+            return Ok(node.clone());
+        }
+        let id = node.attr("id").unwrap_or("");
+        self.doc
+            .ids
+            .get(id)
+            .cloned()
+            .ok_or_else(|| node.error(format!("reference to unknown id '{id}'")))
+    }
+
+    fn enter(&mut self, node: &Rc<Node>) -> Result<()> {
+        let key = Rc::as_ptr(node);
+        if self.active.contains(&key) {
+            return Err(node.error("reference cycle: the element refers to itself"));
+        }
+        self.active.push(key);
+        Ok(())
+    }
+
+    fn integrator(&mut self, node: &Rc<Node>) -> Result<i64> {
+        let p = Props::new(node)?;
+        let d = p.int("max_depth")?.unwrap_or(-1);
+        if d < -1 {
+            let par = p.find("max_depth").unwrap_or(node);
+            return Err(par.error(format!(
+                "max_depth must be -1 (unlimited) or at least 0, got {d}"
+            )));
+        }
+        self.finish(&p);
+        Ok(d)
+    }
+}

@@ -1,0 +1,273 @@
+//! The sensor and what it holds: the film (size) and the sampler (sample count), and
+//! the integrator's path length.
+
+use std::rc::Rc;
+
+use super::super::parser::{Loc, Node};
+use super::super::transform::Transform;
+use super::props::{number, Props};
+use super::{Loader, DEFAULT_HEIGHT, DEFAULT_SAMPLE_COUNT, DEFAULT_WIDTH};
+use crate::camera::Projection;
+use crate::error::Result;
+
+const MAX_FILM_SIDE: i64 = 1 << 16;
+
+/// Which axis a perspective sensor's field of view spans.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FovAxis {
+    X,
+    Y,
+    Diagonal,
+    Smaller,
+    Larger,
+}
+
+/// A sensor as the file describes it.
+#[derive(Clone, Debug)]
+pub struct SensorDesc {
+    pub projection: Projection,
+    pub to_world: Transform,
+    /// Perspective: field of view in degrees along `fov_axis`.
+    pub fov: f64,
+    pub fov_axis: FovAxis,
+    pub width: u32,
+    pub height: u32,
+    pub sample_count: u64,
+    pub loc: Option<Loc>,
+}
+
+impl SensorDesc {
+    /// Mitsuba's perspective camera conversion of `fov` to the field of view across the
+    /// image width for an image of aspect `width / height`.
+    pub fn x_fov(&self, aspect: f64) -> f64 {
+        let axis = match self.fov_axis {
+            FovAxis::Smaller if aspect > 1.0 => FovAxis::Y,
+            FovAxis::Smaller => FovAxis::X,
+            FovAxis::Larger if aspect > 1.0 => FovAxis::X,
+            FovAxis::Larger => FovAxis::Y,
+            a => a,
+        };
+        let half = (0.5 * self.fov).to_radians();
+        match axis {
+            FovAxis::Y => (2.0 * (half.tan() * aspect).atan()).to_degrees(),
+            FovAxis::Diagonal => {
+                let diagonal = 2.0 * half.tan();
+                let width = diagonal / (1.0 + 1.0 / (aspect * aspect)).sqrt();
+                (2.0 * (0.5 * width).atan()).to_degrees()
+            }
+            _ => self.fov,
+        }
+    }
+}
+
+impl Loader<'_> {
+    pub(super) fn sensor(&mut self, node: &Rc<Node>) -> Result<Option<SensorDesc>> {
+        let p = Props::new(node)?;
+        let ty = node.attr("type").unwrap_or("");
+        let projection = match ty {
+            "perspective" => Projection::Perspective,
+            "orthographic" => Projection::Orthographic,
+            "thinlens" | "telecentric" => {
+                self.unsupported(
+                    node,
+                    "depth of field is not supported",
+                    "rendered without it",
+                )?;
+                p.consume(&["aperture_radius", "focus_distance"]);
+                if ty == "thinlens" {
+                    Projection::Perspective
+                } else {
+                    Projection::Orthographic
+                }
+            }
+            _ => {
+                self.unsupported(
+                    node,
+                    "only perspective and orthographic sensors are supported",
+                    "a default camera is placed",
+                )?;
+                return Ok(None);
+            }
+        };
+        let to_world = p.transform("to_world")?.unwrap_or_default();
+        p.consume(&[
+            "near_clip",
+            "far_clip",
+            "focus_distance",
+            "shutter_open",
+            "shutter_close",
+        ]);
+        let (mut fov, mut fov_axis) = (45.0, FovAxis::X);
+        if projection == Projection::Perspective {
+            let f = p.float("fov")?;
+            let focal = p.string("focal_length")?;
+            match (f, focal) {
+                (Some(_), Some((_, n))) => {
+                    return Err(n.error("give either 'fov' or 'focal_length', not both"));
+                }
+                (Some(v), None) => {
+                    fov = v;
+                    fov_axis = match p.string("fov_axis")? {
+                        None => FovAxis::X,
+                        Some((a, n)) => match a.to_ascii_lowercase().as_str() {
+                            "x" => FovAxis::X,
+                            "y" => FovAxis::Y,
+                            "diagonal" => FovAxis::Diagonal,
+                            "smaller" => FovAxis::Smaller,
+                            "larger" => FovAxis::Larger,
+                            _ => {
+                                return Err(n.error(format!(
+                                    "fov_axis '{a}' is not one of x, y, diagonal, smaller, larger"
+                                )))
+                            }
+                        },
+                    };
+                }
+                (None, focal) => {
+                    let (s, n) = focal.unwrap_or(("50mm", node));
+                    let v = number(s.trim().trim_end_matches("mm"), n)?;
+                    if v <= 0.0 {
+                        return Err(n.error(format!("focal_length must be positive, got {s}")));
+                    }
+                    fov = 2.0
+                        * ((36.0f64 * 36.0 + 24.0 * 24.0).sqrt() / (2.0 * v))
+                            .atan()
+                            .to_degrees();
+                    fov_axis = FovAxis::Diagonal;
+                }
+            }
+            if !(fov > 0.0 && fov < 180.0) {
+                let par = p.find("fov").unwrap_or(node);
+                return Err(par.error(format!(
+                    "the field of view must be in (0, 180) degrees, got {fov}"
+                )));
+            }
+        }
+        let (mut width, mut height, mut sample_count) =
+            (DEFAULT_WIDTH, DEFAULT_HEIGHT, DEFAULT_SAMPLE_COUNT);
+        let (mut have_film, mut have_sampler) = (false, false);
+        for (i, obj) in p.objects.iter().enumerate() {
+            let t = self.resolve(obj)?;
+            match t.tag.as_str() {
+                "film" if !have_film => {
+                    p.objects_used[i].set(true);
+                    have_film = true;
+                    (width, height) = self.film(&t)?;
+                }
+                "sampler" if !have_sampler => {
+                    p.objects_used[i].set(true);
+                    have_sampler = true;
+                    sample_count = self.sampler(&t)?;
+                }
+                _ => {}
+            }
+        }
+        self.finish(&p);
+        Ok(Some(SensorDesc {
+            projection,
+            to_world,
+            fov,
+            fov_axis,
+            width,
+            height,
+            sample_count,
+            loc: Some(node.loc.clone()),
+        }))
+    }
+
+    pub(super) fn film(&mut self, node: &Rc<Node>) -> Result<(u32, u32)> {
+        let p = Props::new(node)?;
+        let ty = node.attr("type").unwrap_or("");
+        if !matches!(ty, "hdrfilm" | "specfilm" | "ldrfilm") {
+            self.warn(
+                &node.loc,
+                format!(
+                    "{}: film type '{ty}' is treated as hdrfilm",
+                    node.describe()
+                ),
+            );
+        }
+        let side = |v: Option<i64>, name: &str, d: u32| -> Result<u32> {
+            match v {
+                None => Ok(d),
+                Some(x) if (1..=MAX_FILM_SIDE).contains(&x) => Ok(x as u32),
+                Some(x) => {
+                    let par = p.find(name).unwrap_or(node);
+                    Err(par.error(format!("{name} must be in 1..={MAX_FILM_SIDE}, got {x}")))
+                }
+            }
+        };
+        let w = side(p.int("width")?, "width", DEFAULT_WIDTH)?;
+        let h = side(p.int("height")?, "height", DEFAULT_HEIGHT)?;
+        // Output-format options that do not change the rendered values.
+        p.consume(&[
+            "pixel_format",
+            "component_format",
+            "file_format",
+            "banner",
+            "attach_log",
+            "high_quality_edges",
+        ]);
+        for (i, obj) in p.objects.iter().enumerate() {
+            let t = self.resolve(obj)?;
+            if t.tag == "rfilter" {
+                p.objects_used[i].set(true);
+                let fty = t.attr("type").unwrap_or("");
+                if fty != "box" {
+                    self.warn(
+                        &t.loc,
+                        format!("{}: reconstruction filter '{fty}' is not supported: using a box filter", t.describe()),
+                    );
+                } else {
+                    let fp = Props::new(&t)?;
+                    self.finish(&fp);
+                }
+            }
+        }
+        self.finish(&p);
+        Ok((w, h))
+    }
+
+    pub(super) fn sampler(&mut self, node: &Rc<Node>) -> Result<u64> {
+        let p = Props::new(node)?;
+        let n = p
+            .int("sample_count")?
+            .unwrap_or(DEFAULT_SAMPLE_COUNT as i64);
+        if n < 1 {
+            let par = p.find("sample_count").unwrap_or(node);
+            return Err(par.error(format!("sample_count must be at least 1, got {n}")));
+        }
+        self.finish(&p);
+        Ok(n as u64)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fov_axis_conversion() {
+        let s = |fov, axis| SensorDesc {
+            projection: Projection::Perspective,
+            to_world: Transform::IDENTITY,
+            fov,
+            fov_axis: axis,
+            width: 1,
+            height: 1,
+            sample_count: 1,
+            loc: None,
+        };
+        assert_eq!(s(40.0, FovAxis::X).x_fov(2.0), 40.0);
+        // tan(x/2) = 2 tan(20 deg)
+        let y = s(40.0, FovAxis::Y).x_fov(2.0);
+        assert!((y - 2.0 * (2.0 * 20f64.to_radians().tan()).atan().to_degrees()).abs() < 1e-9);
+        assert_eq!(s(40.0, FovAxis::Smaller).x_fov(2.0), y);
+        assert_eq!(s(40.0, FovAxis::Larger).x_fov(2.0), 40.0);
+        assert_eq!(s(40.0, FovAxis::Smaller).x_fov(0.5), 40.0);
+        // square image: diagonal half-tangent = sqrt(2) x half-tangent
+        let d = s(60.0, FovAxis::Diagonal).x_fov(1.0);
+        let expect = 2.0 * (30f64.to_radians().tan() / 2f64.sqrt()).atan().to_degrees();
+        assert!((d - expect).abs() < 1e-9);
+    }
+}

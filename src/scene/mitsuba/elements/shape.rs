@@ -1,0 +1,399 @@
+//! Shapes: meshes (OBJ, PLY, serialized) and Mitsuba's analytic shapes, tessellated,
+//! placed in the world and given their material, emission and texture coordinates.
+
+use std::rc::Rc;
+
+use glam::DVec3;
+
+use super::super::parser::Node;
+use super::super::transform::Transform;
+use super::props::Props;
+use super::{Loader, DISK_SEGMENTS, SPHERE_RINGS, SPHERE_SEGMENTS};
+use crate::error::Result;
+use crate::geometry::{Primitive, Shape, SurfaceAttributes};
+use crate::light::Light;
+use crate::math::{Rgb, Vec2, Vec3};
+use crate::scene::mesh::{self, TriMesh};
+
+impl Loader<'_> {
+    pub(super) fn shape(&mut self, node: &Rc<Node>) -> Result<()> {
+        let ty = node.attr("type").unwrap_or("");
+        if !matches!(ty, "obj" | "ply" | "rectangle" | "cube" | "sphere" | "disk") {
+            let what = match ty {
+                "serialized" | "cylinder" | "shapegroup" | "instance" | "heightfield" | "hair"
+                | "bsplinecurve" | "linearcurve" | "sdfgrid" | "ellipsoids" | "ellipsoidsmesh" => {
+                    "not supported by Weld's shapes"
+                }
+                _ => "unknown shape plugin",
+            };
+            return self.unsupported(node, what, "the shape is skipped");
+        }
+        let p = Props::new(node)?;
+        let to_world = p.transform("to_world")?.unwrap_or_default();
+        if !to_world.is_affine() {
+            self.warn(
+                &node.loc,
+                format!(
+                    "{}: the projective part of to_world is ignored",
+                    node.describe()
+                ),
+            );
+        }
+        let flip = p.boolean("flip_normals")?.unwrap_or(false);
+        let mut material = None;
+        let mut radiance = None;
+        for (i, obj) in p.objects.iter().enumerate() {
+            let t = self.resolve(obj)?;
+            match t.tag.as_str() {
+                "bsdf" => {
+                    if material.is_some() {
+                        return Err(
+                            obj.error(format!("{} has more than one <bsdf>", node.describe()))
+                        );
+                    }
+                    p.objects_used[i].set(true);
+                    material = Some(self.bsdf(&t)?);
+                }
+                "emitter" => {
+                    if radiance.is_some() {
+                        return Err(
+                            obj.error(format!("{} has more than one <emitter>", node.describe()))
+                        );
+                    }
+                    p.objects_used[i].set(true);
+                    radiance = self.area_emitter(&t)?;
+                }
+                "medium" => {
+                    p.objects_used[i].set(true);
+                    self.unsupported(&t, "participating media are not supported", "ignored")?;
+                }
+                _ => {}
+            }
+        }
+        let material = match material {
+            Some(m) => m,
+            None => self.default_material(),
+        };
+        let emits = radiance.is_some_and(|r| r.max_element() > 0.0);
+        let analytic_flip = flip ^ (to_world.det3() < 0.0);
+        let tris: Vec<([DVec3; 3], SurfaceAttributes)> = match ty {
+            "obj" | "ply" => {
+                let (name, fnode) = p
+                    .string("filename")?
+                    .ok_or_else(|| node.error("missing parameter 'filename'"))?;
+                let face_normals = p.boolean("face_normals")?.unwrap_or(false);
+                // Mitsuba flips OBJ texture coordinates by default (v = 0 at the top).
+                let flip_uv = p.boolean("flip_tex_coords")?.unwrap_or(true) && ty == "obj";
+                p.consume(&["collapse"]);
+                let path = self.doc.resolve_path(fnode, name);
+                let m = if ty == "obj" {
+                    mesh::load_obj(&path)
+                } else {
+                    mesh::load_ply(&path)
+                }
+                .map_err(|e| {
+                    fnode.loc.error(format!(
+                        "{}: cannot load mesh '{name}' ({}): {e}",
+                        node.describe(),
+                        path.display()
+                    ))
+                })?;
+                if m.triangles.is_empty() {
+                    self.warn(
+                        &fnode.loc,
+                        format!("{}: mesh '{name}' has no triangles", node.describe()),
+                    );
+                }
+                mesh_triangles(&m, &to_world, face_normals, flip, flip_uv)
+            }
+            "rectangle" => {
+                let c = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                    .map(|(x, y)| DVec3::new(x, y, 0.0));
+                // Mitsuba's parameterisation: uv = ((x + 1) / 2, (y + 1) / 2).
+                let uv = c.map(|p| Vec2::new(0.5 * (p.x as f32 + 1.0), 0.5 * (p.y as f32 + 1.0)));
+                place(
+                    &[
+                        ([c[0], c[1], c[2]], [uv[0], uv[1], uv[2]]),
+                        ([c[0], c[2], c[3]], [uv[0], uv[2], uv[3]]),
+                    ],
+                    &to_world,
+                    analytic_flip,
+                )
+            }
+            "disk" => {
+                // Mitsuba's parameterisation uv = (r, phi / 2 pi), at the vertices.
+                let pt = |i: usize| {
+                    let a = std::f64::consts::TAU * i as f64 / DISK_SEGMENTS as f64;
+                    DVec3::new(a.cos(), a.sin(), 0.0)
+                };
+                let v = |i: f32| i / DISK_SEGMENTS as f32;
+                let local: Vec<_> = (0..DISK_SEGMENTS)
+                    .map(|i| {
+                        let f = i as f32;
+                        (
+                            [DVec3::ZERO, pt(i), pt(i + 1)],
+                            [
+                                Vec2::new(0.0, v(f + 0.5)),
+                                Vec2::new(1.0, v(f)),
+                                Vec2::new(1.0, v(f + 1.0)),
+                            ],
+                        )
+                    })
+                    .collect();
+                place(&local, &to_world, analytic_flip)
+            }
+            "cube" => place(&cube(), &to_world, analytic_flip),
+            "sphere" => {
+                let center = p.vector("center")?.unwrap_or(DVec3::ZERO);
+                let radius = p.float("radius")?.unwrap_or(1.0);
+                if radius <= 0.0 {
+                    return Err(p
+                        .find("radius")
+                        .unwrap_or(node)
+                        .error("the radius must be positive"));
+                }
+                let t = to_world
+                    .then_before(Transform::translate(center))
+                    .then_before(Transform::scale(DVec3::splat(radius)));
+                if !emits && !flip {
+                    let c = t.point(DVec3::ZERO);
+                    let axes = [DVec3::X, DVec3::Y, DVec3::Z].map(|a| t.vector(a).length());
+                    let r = axes[0];
+                    if (axes[1] - r).abs() > 1e-6 * r || (axes[2] - r).abs() > 1e-6 * r {
+                        self.warn(
+                            &node.loc,
+                            format!("{}: non-uniform scale: using radius {r}", node.describe()),
+                        );
+                    }
+                    self.finish(&p);
+                    self.primitives.push(Primitive {
+                        shape: Shape::Sphere {
+                            center: c.as_vec3(),
+                            radius: r as f32,
+                        },
+                        material,
+                        light: None,
+                    });
+                    let axis = |a: DVec3| t.vector(a).normalize_or_zero().as_vec3();
+                    self.attributes.push(SurfaceAttributes::Sphere {
+                        center: c.as_vec3(),
+                        axes: [axis(DVec3::X), axis(DVec3::Y), axis(DVec3::Z)],
+                    });
+                    return Ok(());
+                }
+                place(&sphere(), &t, analytic_flip)
+            }
+            _ => Vec::new(),
+        };
+        self.finish(&p);
+        for ([a, b, c], attributes) in tris {
+            let (a, b, c) = (a.as_vec3(), b.as_vec3(), c.as_vec3());
+            let area = 0.5 * (b - a).cross(c - a).length();
+            if !(area > 0.0 && (1.0 / area).is_finite()) {
+                self.degenerate += 1;
+                continue;
+            }
+            let light = if emits {
+                let id = self.lights.len() as u32;
+                self.lights
+                    .push(Light::area(a, b, c, radiance.unwrap_or(Rgb::ZERO)));
+                Some(id)
+            } else {
+                None
+            };
+            self.primitives.push(Primitive {
+                shape: Shape::Triangle { a, b, c },
+                material,
+                light,
+            });
+            self.attributes.push(attributes);
+        }
+        Ok(())
+    }
+}
+
+/// World-space triangles of a mesh, wound so that their geometric normal is the normal
+/// Mitsuba shades with: the vertex normals' side when the mesh has them and
+/// `face_normals` is off, the winding otherwise; `flip` reverses (and negates the shading
+/// normals). With their attributes: the world-space unit vertex normals (unless
+/// `face_normals`) and the texture coordinates (v -> 1 - v with `flip_uv`).
+fn mesh_triangles(
+    m: &TriMesh,
+    t: &Transform,
+    face_normals: bool,
+    flip: bool,
+    flip_uv: bool,
+) -> Vec<([DVec3; 3], SurfaceAttributes)> {
+    let pts: Vec<DVec3> = m.positions.iter().map(|p| t.point(p.as_dvec3())).collect();
+    let normals: Option<Vec<DVec3>> = if face_normals {
+        None
+    } else {
+        m.normals
+            .as_ref()
+            .map(|ns| ns.iter().map(|n| t.normal(n.as_dvec3())).collect())
+    };
+    let unit: Option<Vec<Vec3>> = normals.as_ref().map(|ns| {
+        ns.iter()
+            .map(|n| {
+                let n = n.normalize_or_zero().as_vec3();
+                if flip {
+                    -n
+                } else {
+                    n
+                }
+            })
+            .collect()
+    });
+    let uvs: Option<Vec<Vec2>> = m.uvs.as_ref().map(|ts| {
+        ts.iter()
+            .map(|t| {
+                if flip_uv {
+                    Vec2::new(t.x, 1.0 - t.y)
+                } else {
+                    *t
+                }
+            })
+            .collect()
+    });
+    m.triangles
+        .iter()
+        .map(|&[i, j, k]| {
+            let (a, b, c) = (pts[i as usize], pts[j as usize], pts[k as usize]);
+            let mut swap = flip;
+            if let Some(ns) = &normals {
+                let s = ns[i as usize] + ns[j as usize] + ns[k as usize];
+                if s.dot((b - a).cross(c - a)) < 0.0 {
+                    swap = !swap;
+                }
+            }
+            let order = if swap { [i, k, j] } else { [i, j, k] };
+            let attributes = if unit.is_none() && uvs.is_none() {
+                SurfaceAttributes::None
+            } else {
+                SurfaceAttributes::Triangle {
+                    normals: unit.as_ref().map(|n| order.map(|v| n[v as usize])),
+                    uvs: uvs.as_ref().map(|u| order.map(|v| u[v as usize])),
+                }
+            };
+            (order.map(|v| pts[v as usize]), attributes)
+        })
+        .collect()
+}
+
+/// A local triangle with its vertex texture coordinates.
+type UvTriangle = ([DVec3; 3], [Vec2; 3]);
+
+/// Transforms local triangles to world space, reversing the winding when `flip`.
+fn place(local: &[UvTriangle], t: &Transform, flip: bool) -> Vec<([DVec3; 3], SurfaceAttributes)> {
+    local
+        .iter()
+        .map(|&([a, b, c], [ta, tb, tc])| {
+            let (a, b, c) = (t.point(a), t.point(b), t.point(c));
+            let (tri, uvs) = if flip {
+                ([a, c, b], [ta, tc, tb])
+            } else {
+                ([a, b, c], [ta, tb, tc])
+            };
+            (
+                tri,
+                SurfaceAttributes::Triangle {
+                    normals: None,
+                    uvs: Some(uvs),
+                },
+            )
+        })
+        .collect()
+}
+
+/// Winds (a, b, c) so that its normal points along `out`.
+fn outward(tri: [DVec3; 3], uv: [Vec2; 3], out: DVec3) -> UvTriangle {
+    let [a, b, c] = tri;
+    if (b - a).cross(c - a).dot(out) < 0.0 {
+        ([a, c, b], [uv[0], uv[2], uv[1]])
+    } else {
+        (tri, uv)
+    }
+}
+
+/// The cube [-1, 1]^3, normals outwards, each face covering [0, 1]^2 in uv.
+fn cube() -> Vec<UvTriangle> {
+    let mut v = Vec::with_capacity(12);
+    let t = [
+        Vec2::new(0.0, 0.0),
+        Vec2::new(1.0, 0.0),
+        Vec2::new(1.0, 1.0),
+        Vec2::new(0.0, 1.0),
+    ];
+    for axis in 0..3 {
+        for s in [-1.0, 1.0] {
+            let mut n = DVec3::ZERO;
+            n[axis] = s;
+            let mut u = DVec3::ZERO;
+            u[(axis + 1) % 3] = 1.0;
+            let mut w = DVec3::ZERO;
+            w[(axis + 2) % 3] = 1.0;
+            let q = [n - u - w, n + u - w, n + u + w, n - u + w];
+            v.push(outward([q[0], q[1], q[2]], [t[0], t[1], t[2]], n));
+            v.push(outward([q[0], q[2], q[3]], [t[0], t[2], t[3]], n));
+        }
+    }
+    v
+}
+
+/// The unit sphere as a UV grid, normals outwards (pole triangles of zero area are left
+/// out), with Mitsuba's parameterisation (phi / 2 pi, theta / pi) at the vertices.
+fn sphere() -> Vec<UvTriangle> {
+    let p = |i: usize, j: usize| {
+        let th = std::f64::consts::PI * i as f64 / SPHERE_RINGS as f64;
+        let ph = std::f64::consts::TAU * j as f64 / SPHERE_SEGMENTS as f64;
+        DVec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos())
+    };
+    let uv = |i: usize, j: usize| {
+        Vec2::new(
+            j as f32 / SPHERE_SEGMENTS as f32,
+            i as f32 / SPHERE_RINGS as f32,
+        )
+    };
+    let mut v = Vec::new();
+    for i in 0..SPHERE_RINGS {
+        for j in 0..SPHERE_SEGMENTS {
+            let q = [p(i, j), p(i + 1, j), p(i + 1, j + 1), p(i, j + 1)];
+            let t = [uv(i, j), uv(i + 1, j), uv(i + 1, j + 1), uv(i, j + 1)];
+            if i > 0 {
+                v.push(outward(
+                    [q[0], q[1], q[3]],
+                    [t[0], t[1], t[3]],
+                    q[0] + q[1] + q[3],
+                ));
+            }
+            if i + 1 < SPHERE_RINGS {
+                v.push(outward(
+                    [q[1], q[2], q[3]],
+                    [t[1], t[2], t[3]],
+                    q[1] + q[2] + q[3],
+                ));
+            }
+        }
+    }
+    v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn analytic_tessellations_face_outwards() {
+        for (t, _) in cube() {
+            let n = (t[1] - t[0]).cross(t[2] - t[0]);
+            assert!(n.dot(t[0] + t[1] + t[2]) > 0.0);
+        }
+        let s = sphere();
+        assert_eq!(s.len(), SPHERE_SEGMENTS * (2 * SPHERE_RINGS - 2));
+        for (t, _) in &s {
+            let n = (t[1] - t[0]).cross(t[2] - t[0]);
+            assert!(n.length() > 0.0);
+            assert!(n.dot(t[0] + t[1] + t[2]) > 0.0);
+        }
+    }
+}

@@ -1,0 +1,407 @@
+//! The weights of a path: every technique's pdf from the explicit densities, the
+//! explicit MIS weight, and the renderer's recursive weight replayed for any technique.
+
+use crate::bsdf::{Bsdf, Transport};
+use crate::camera::{Camera, Projection};
+use crate::light::Light;
+use crate::math::Vec3;
+use crate::transport::mis::{self, SubPathMis};
+use crate::transport::observer::{Technique, VertexKind};
+use crate::transport::techniques::{EmitterHit, Techniques};
+
+use super::pdfs::{illuminate_pdfs_for, light_pdfs_for, scatter_pdf_w};
+use super::{FullPath, Oracle, Ov};
+
+impl Oracle<'_> {
+    pub(super) fn light_of(&self, x: &Ov) -> Option<&Light> {
+        match x.kind {
+            VertexKind::Light { light } => Some(&self.scene.lights[light as usize]),
+            _ => None,
+        }
+    }
+
+    /// pl[i] for every vertex, with pl[0] = p0_trace, and p0_connect separately.
+    pub(super) fn light_pdfs(&self, p: &FullPath) -> (Vec<f64>, f64) {
+        let k = p.v.len() - 1;
+        let pick = match p.v[0].kind {
+            VertexKind::Light { light } => self.scene.light_pick_prob(light) as f64,
+            _ => 0.0,
+        };
+        let r = self.scene.sphere.radius as f64;
+        let disc = 1.0 / (std::f64::consts::PI * r * r);
+        let mut pl = vec![0.0f64; k + 1];
+        let light = self.light_of(&p.v[0]).expect("x_0 is on a light");
+        let s0 = p.seg[0];
+        let cos1 = p.v[1].n_l.dot(-s0.dir).abs() as f64;
+        let (p0_trace, p0_connect, p1) = match light {
+            Light::Area {
+                inv_area, frame, ..
+            } => {
+                let cos_l = frame.z.dot(s0.dir).max(0.0) as f64;
+                let d = s0.dist as f64;
+                let a = pick * *inv_area as f64;
+                (a, a, cos_l / std::f64::consts::PI * cos1 / (d * d))
+            }
+            Light::Point { .. } => {
+                let d = s0.dist as f64;
+                (pick, pick, 0.25 / std::f64::consts::PI * cos1 / (d * d))
+            }
+            Light::Directional { .. } => (pick, pick, disc * cos1),
+            Light::Background { .. } => {
+                let u = 0.25 / std::f64::consts::PI;
+                (pick * u, pick * u, disc * cos1)
+            }
+            Light::Spot { cos_cutoff, .. } => {
+                // directions uniform in the cone
+                let d = s0.dist as f64;
+                let cone = 1.0 / (2.0 * std::f64::consts::PI * (1.0 - *cos_cutoff as f64));
+                (pick, pick, cone * cos1 / (d * d))
+            }
+            Light::EnvMap(map) => {
+                // the map's direction pdf (tested on its own in light.rs), disc position
+                let u = map.pdf_w(-s0.dir) as f64;
+                (pick * u, pick * u, disc * cos1)
+            }
+        };
+        pl[0] = p0_trace;
+        if k >= 1 {
+            pl[1] = if p.v[1].kind == VertexKind::Camera {
+                0.0
+            } else {
+                p1
+            };
+        }
+        for i in 2..=k {
+            if p.v[i].kind == VertexKind::Camera {
+                pl[i] = 0.0; // the camera cannot be hit
+                continue;
+            }
+            let pdf = scatter_pdf_w(self.scene, &p.v[i - 1], p.seg[i - 2].dir, p.seg[i - 1].dir);
+            let cos = p.v[i].n_l.dot(p.seg[i - 1].dir).abs() as f64;
+            let d = p.seg[i - 1].dist as f64;
+            pl[i] = pdf * cos / (d * d);
+        }
+        (pl, p0_connect)
+    }
+
+    /// pc[i] for every vertex (pc[k] = 1 for the camera itself).
+    pub(super) fn camera_pdfs(&self, p: &FullPath) -> Vec<f64> {
+        let k = p.v.len() - 1;
+        let cam: &Camera = &self.scene.camera;
+        let mut pc = vec![0.0f64; k + 1];
+        pc[k] = 1.0;
+        // Area density of the camera generating x_{k-1}.
+        let s = p.seg[k - 1];
+        let cos = p.v[k - 1].n_c.dot(s.dir).abs() as f64;
+        pc[k - 1] = match cam.projection {
+            Projection::Perspective => {
+                let d = s.dist as f64;
+                cam.pdf_w(-s.dir) as f64 * cos / (d * d)
+            }
+            Projection::Orthographic => cos / (cam.pixel_size as f64 * cam.pixel_size as f64),
+        };
+        match self.light_of(&p.v[k - 1]) {
+            Some(l) if !self.can_hit(l) => pc[k - 1] = 0.0,
+            Some(l) if !l.is_finite() => pc[k - 1] = cam.pdf_w(-s.dir) as f64, // solid angle
+            _ => {}
+        }
+        for i in (0..k.saturating_sub(1)).rev() {
+            let pdf = scatter_pdf_w(self.scene, &p.v[i + 1], -p.seg[i + 1].dir, -p.seg[i].dir);
+            let x = &p.v[i];
+            pc[i] = match self.light_of(x) {
+                Some(l) if !self.can_hit(l) => 0.0,
+                Some(l) if !l.is_finite() => pdf, // solid angle [tech. rep. 5.1]
+                _ => {
+                    let cos = x.n_c.dot(p.seg[i].dir).abs() as f64;
+                    let d = p.seg[i].dist as f64;
+                    pdf * cos / (d * d)
+                }
+            };
+        }
+        pc
+    }
+
+    pub(super) fn can_hit(&self, l: &Light) -> bool {
+        !l.is_delta()
+    }
+
+    /// (technique, s, pdf) of every technique of the set that can sample the path.
+    pub(super) fn technique_pdfs(&self, p: &FullPath) -> Vec<(Technique, usize, f64)> {
+        let k = p.v.len() - 1;
+        let (pl, p0_connect) = self.light_pdfs(p);
+        let pc = self.camera_pdfs(p);
+        let t: &Techniques = &self.it.techniques;
+        let n_light = self.it.n_light as f64;
+        let r = self.radius as f64;
+        let nd = |i: usize| !p.v[i].delta && p.v[i].material.is_some();
+        let prod = |a: &[f64]| a.iter().product::<f64>();
+        let mut out = Vec::new();
+        let vc = t.vertex_connection();
+        if vc || t.emitter_hit == EmitterHit::SpecularPathsOnly {
+            // s = 0
+            if self.can_hit(self.light_of(&p.v[0]).unwrap()) {
+                out.push((Technique::EmitterHit, 0, prod(&pc)));
+            }
+        }
+        if vc {
+            // s = 1 (k >= 2: s = 1, t = 1 is not a technique)
+            if k >= 2 && nd(1) {
+                out.push((Technique::NextEvent, 1, p0_connect * prod(&pc[1..])));
+            }
+            for j in 2..k {
+                if nd(j - 1) && nd(j) {
+                    out.push((Technique::Connection, j, prod(&pl[..j]) * prod(&pc[j..])));
+                }
+            }
+            if k >= 2 && nd(k - 1) {
+                out.push((
+                    Technique::LightToCamera,
+                    k,
+                    n_light * prod(&pl[..k]) * pc[k],
+                ));
+            }
+        }
+        if t.vertex_merging() {
+            for j in 2..=k {
+                if nd(j - 1) {
+                    let pdf = prod(&pl[..j]) * prod(&pc[j - 1..]) * std::f64::consts::PI * r * r;
+                    out.push((Technique::Merge, j, n_light * pdf));
+                }
+            }
+        }
+        if t.emitter_hit == EmitterHit::SpecularPathsOnly {
+            // s = 0 counts only for paths no merging technique can sample.
+            if out
+                .iter()
+                .any(|(tech, _, pdf)| *tech == Technique::Merge && *pdf > 0.0)
+            {
+                out.retain(|(tech, _, _)| *tech != Technique::EmitterHit);
+            }
+        }
+        out.retain(|(_, _, pdf)| *pdf > 0.0);
+        out
+    }
+
+    /// Explicit weight of technique (tech, s) [tech. rep. (12)].
+    pub(super) fn explicit_weight(
+        &self,
+        pdfs: &[(Technique, usize, f64)],
+        tech: Technique,
+        s: usize,
+    ) -> Option<f64> {
+        let beta = self.it.settings.mis_power as f64;
+        let own = pdfs.iter().find(|(t, j, _)| *t == tech && *j == s)?.2;
+        let sum: f64 = pdfs.iter().map(|(_, _, q)| (q / own).powf(beta)).sum();
+        Some(1.0 / sum)
+    }
+
+    /// The renderer's recursive MIS quantities for the light walk over x_0 .. x_{s-1}.
+    pub(super) fn replay_light(&self, p: &FullPath, s: usize) -> SubPathMis {
+        let f = &self.f;
+        let pick = match p.v[0].kind {
+            VertexKind::Light { light } => self.scene.light_pick_prob(light),
+            _ => 0.0,
+        };
+        let light = self.light_of(&p.v[0]).unwrap();
+        let s0 = p.seg[0];
+        let (direct, emission, cos_l) = light_pdfs_for(self.scene, light, s0.dir, p.v[1].position);
+        let mut m = SubPathMis::light_start(
+            f,
+            direct * pick,
+            emission * pick,
+            cos_l,
+            light.is_delta(),
+            light.is_finite(),
+        );
+        for i in 1..s {
+            let cos_fix = p.v[i].n_l.dot(-p.seg[i - 1].dir);
+            m.arrive(f, p.seg[i - 1].dist, cos_fix, i > 1 || light.is_finite());
+            if i + 1 < s {
+                self.replay_scatter(
+                    &mut m,
+                    p,
+                    i,
+                    p.seg[i - 1].dir,
+                    p.seg[i].dir,
+                    Transport::Importance,
+                );
+            }
+        }
+        m
+    }
+
+    /// The renderer's recursive MIS quantities for the camera walk over x_k .. x_{k-t+1}.
+    pub(super) fn replay_camera(&self, p: &FullPath, t: usize) -> SubPathMis {
+        let f = &self.f;
+        let k = p.v.len() - 1;
+        let cam = &self.scene.camera;
+        let mut m = SubPathMis::camera_start(f, cam.pdf_w(-p.seg[k - 1].dir));
+        for n in 1..t {
+            let i = k - n;
+            let in_dir = -p.seg[i].dir;
+            if self.light_of(&p.v[i]).is_some_and(|l| !l.is_finite()) {
+                break; // escaped to a light at infinity: nothing to convert [tech. rep. 5.1]
+            }
+            m.arrive(
+                f,
+                p.seg[i].dist,
+                p.v[i].n_c.dot(-in_dir),
+                n > 1 || cam.is_finite(),
+            );
+            if n + 1 < t {
+                self.replay_scatter(&mut m, p, i, in_dir, -p.seg[i - 1].dir, Transport::Radiance);
+            }
+        }
+        m
+    }
+
+    pub(super) fn replay_scatter(
+        &self,
+        m: &mut SubPathMis,
+        p: &FullPath,
+        i: usize,
+        in_dir: Vec3,
+        out_dir: Vec3,
+        tr: Transport,
+    ) {
+        let f = &self.f;
+        let x = &p.v[i];
+        let mat = &self.scene.materials[x.material.unwrap() as usize];
+        let cos_out = x.n_scatter.dot(out_dir).abs();
+        if x.delta {
+            m.scatter_specular(f, cos_out);
+        } else {
+            let b = Bsdf::new(mat, in_dir, x.n_scatter, tr).unwrap();
+            let e = b.evaluate(out_dir).unwrap();
+            let c = b.continuation_prob();
+            m.scatter(
+                f,
+                cos_out,
+                1.0 / (e.pdf_fwd_w * c),
+                e.pdf_rev_w * e.continuation_rev,
+            );
+        }
+    }
+
+    /// The renderer's recursive weight for technique (tech, s) on path `p`: its weight
+    /// functions fed as the walks feed them, except that every reverse pdf carries the
+    /// reverse walk's Russian-roulette probability (`continuation_rev`, the BSDF seen
+    /// from the generated direction), as the explicit pdfs do.
+    pub(super) fn recursive_weight(&self, p: &FullPath, tech: Technique, s: usize) -> f64 {
+        let f = &self.f;
+        let k = p.v.len() - 1;
+        let pick = match p.v[0].kind {
+            VertexKind::Light { light } => self.scene.light_pick_prob(light),
+            _ => 0.0,
+        };
+        let t = k + 1 - s + usize::from(tech.is_merge());
+        let w = match tech {
+            Technique::EmitterHit => {
+                if k == 1 {
+                    1.0
+                } else if self.it.techniques.emitter_hit == EmitterHit::SpecularPathsOnly {
+                    1.0
+                } else {
+                    let cam = self.replay_camera(p, t);
+                    let light = self.light_of(&p.v[0]).unwrap();
+                    let r = light.radiance(&self.scene.sphere, -p.seg[0].dir).unwrap();
+                    mis::emitter_hit_weight(f, &cam, r.direct_pdf_a * pick, r.emission_pdf_w * pick)
+                }
+            }
+            Technique::NextEvent => {
+                let cam = self.replay_camera(p, t);
+                let light = self.light_of(&p.v[0]).unwrap();
+                let x1 = &p.v[1];
+                let b = self.camera_bsdf(p, 1);
+                let to_light = -p.seg[0].dir;
+                let e = b.evaluate(to_light).unwrap();
+                let c = b.continuation_prob();
+                let (direct_pdf_w, emission, cos_l) =
+                    illuminate_pdfs_for(self.scene, light, p.seg[0], x1.position);
+                let fwd = if light.is_delta() {
+                    0.0
+                } else {
+                    e.pdf_fwd_w * c
+                };
+                mis::next_event_weight(
+                    f,
+                    &cam,
+                    fwd,
+                    e.pdf_rev_w * e.continuation_rev,
+                    1.0 / (direct_pdf_w * pick),
+                    emission * pick,
+                    cos_l,
+                    e.cos_gen,
+                )
+            }
+            Technique::Connection => {
+                let lm = self.replay_light(p, s);
+                let cm = self.replay_camera(p, t);
+                let lb = self.light_bsdf(p, s - 1);
+                let cb = self.camera_bsdf(p, s);
+                let sg = p.seg[s - 1];
+                let ce = cb.evaluate(-sg.dir).unwrap();
+                let le = lb.evaluate(sg.dir).unwrap();
+                let (lc, cc) = (lb.continuation_prob(), cb.continuation_prob());
+                let camera_fwd_a = crate::math::pdf_w_to_a(ce.pdf_fwd_w * cc, sg.dist, le.cos_gen);
+                let light_fwd_a = crate::math::pdf_w_to_a(le.pdf_fwd_w * lc, sg.dist, ce.cos_gen);
+                mis::connection_weight(
+                    f,
+                    &lm,
+                    &cm,
+                    camera_fwd_a,
+                    light_fwd_a,
+                    le.pdf_rev_w * le.continuation_rev,
+                    ce.pdf_rev_w * ce.continuation_rev,
+                )
+            }
+            Technique::LightToCamera => {
+                let lm = self.replay_light(p, s);
+                let lb = self.light_bsdf(p, s - 1);
+                let sg = p.seg[k - 1];
+                let le = lb.evaluate(sg.dir).unwrap();
+                let cam = &self.scene.camera;
+                let cos = le.cos_gen;
+                let camera_pdf_a = match cam.projection {
+                    Projection::Perspective => cam.pdf_w(-sg.dir) * cos / (sg.dist * sg.dist),
+                    Projection::Orthographic => cos / (cam.pixel_size * cam.pixel_size),
+                };
+                mis::light_to_camera_weight(
+                    f,
+                    &lm,
+                    camera_pdf_a,
+                    le.pdf_rev_w * le.continuation_rev,
+                )
+            }
+            Technique::Merge => {
+                let lm = self.replay_light(p, s);
+                let cm = self.replay_camera(p, t);
+                let lb = self.light_bsdf(p, s - 1);
+                let cb = self.camera_bsdf(p, s - 1);
+                let e = cb.evaluate(lb.world_dir_fix()).unwrap();
+                mis::merge_weight(
+                    f,
+                    &lm,
+                    &cm,
+                    e.pdf_fwd_w * cb.continuation_prob(),
+                    e.pdf_rev_w * lb.continuation_prob(),
+                )
+            }
+        };
+        w as f64
+    }
+
+    /// The light walk's BSDF at x_i (arrived along seg[i-1]).
+    pub(super) fn light_bsdf(&self, p: &FullPath, i: usize) -> Bsdf<'_> {
+        let x = &p.v[i];
+        let m = &self.scene.materials[x.material.unwrap() as usize];
+        Bsdf::new(m, p.seg[i - 1].dir, x.n_l, Transport::Importance).unwrap()
+    }
+
+    /// The camera walk's BSDF at x_i (arrived along -seg[i]).
+    pub(super) fn camera_bsdf(&self, p: &FullPath, i: usize) -> Bsdf<'_> {
+        let x = &p.v[i];
+        let m = &self.scene.materials[x.material.unwrap() as usize];
+        Bsdf::new(m, -p.seg[i].dir, x.n_c, Transport::Radiance).unwrap()
+    }
+}
