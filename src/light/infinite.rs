@@ -99,7 +99,7 @@ pub(super) fn illuminate_envmap(
     let dir = map.sample(u);
     // pdf and radiance from the direction, exactly as `radiance` reports them
     let (radiance, pdf_w) = map.eval(dir);
-    if !(pdf_w > 0.0) {
+    if pdf_w.is_nan() || pdf_w <= 0.0 {
         return None;
     }
     Some(illumination(sphere, radiance, dir, pdf_w))
@@ -476,7 +476,7 @@ mod tests {
         let flux: Vec<f64> = (0..n / 4)
             .map(|_| {
                 let e = light.emit(&s, rng.next_vec2(), rng.next_vec2());
-                if !(e.emission_pdf_w > 0.0) {
+                if e.emission_pdf_w.is_nan() || e.emission_pdf_w <= 0.0 {
                     return 0.0; // the pole (sin theta = 0): the renderer skips it
                 }
                 let f = e.energy / e.emission_pdf_w;

@@ -125,7 +125,7 @@ pub(super) fn illuminate_spot(
     let (to_light, distance, dist_sqr) = towards(position, receiver)?;
     let dir_to_light = to_light / distance;
     let falloff = spot_falloff(frame.z.dot(-dir_to_light), cos_cutoff, cos_falloff_start);
-    if !(falloff > 0.0) {
+    if falloff.is_nan() || falloff <= 0.0 {
         return None;
     }
     Some(Illumination {

@@ -58,7 +58,7 @@ impl Oracle<'_> {
                 (pick, pick, cone * cos1 / (d * d))
             }
             Light::EnvMap(map) => {
-                // the map's direction pdf (tested on its own in light.rs), disc position
+                // the map's direction pdf (tested on its own in light/infinite.rs), disc position
                 let u = map.pdf_w(-s0.dir) as f64;
                 (pick * u, pick * u, disc * cos1)
             }
@@ -71,15 +71,15 @@ impl Oracle<'_> {
                 p1
             };
         }
-        for i in 2..=k {
+        for (i, pl_i) in pl.iter_mut().enumerate().skip(2) {
             if p.v[i].kind == VertexKind::Camera {
-                pl[i] = 0.0; // the camera cannot be hit
+                *pl_i = 0.0; // the camera cannot be hit
                 continue;
             }
             let pdf = scatter_pdf_w(self.scene, &p.v[i - 1], p.seg[i - 2].dir, p.seg[i - 1].dir);
             let cos = p.v[i].n_l.dot(p.seg[i - 1].dir).abs() as f64;
             let d = p.seg[i - 1].dist as f64;
-            pl[i] = pdf * cos / (d * d);
+            *pl_i = pdf * cos / (d * d);
         }
         (pl, p0_connect)
     }
@@ -297,9 +297,7 @@ impl Oracle<'_> {
         let t = k + 1 - s + usize::from(tech.is_merge());
         let w = match tech {
             Technique::EmitterHit => {
-                if k == 1 {
-                    1.0
-                } else if self.it.techniques.emitter_hit == EmitterHit::SpecularPathsOnly {
+                if k == 1 || self.it.techniques.emitter_hit == EmitterHit::SpecularPathsOnly {
                     1.0
                 } else {
                     let cam = self.replay_camera(p, t);

@@ -73,7 +73,7 @@ impl Loader<'_> {
                 if !(cutoff > 0.0 && cutoff <= 180.0) {
                     return Err(node.error("'cutoff_angle' must be in (0, 180] degrees"));
                 }
-                if !(beam >= 0.0) {
+                if beam.is_nan() || beam < 0.0 {
                     return Err(node.error("'beam_width' must not be negative"));
                 }
                 let beam = if beam > cutoff {

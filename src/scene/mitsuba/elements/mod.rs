@@ -81,7 +81,6 @@ pub const DEFAULT_WIDTH: u32 = 768;
 pub const DEFAULT_HEIGHT: u32 = 576;
 /// Mitsuba's default samples per pixel.
 pub const DEFAULT_SAMPLE_COUNT: u64 = 4;
-/// Largest film side accepted.
 
 /// Everything a scene file defines.
 pub struct Loaded {

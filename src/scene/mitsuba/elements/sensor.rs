@@ -10,6 +10,7 @@ use super::{Loader, DEFAULT_HEIGHT, DEFAULT_SAMPLE_COUNT, DEFAULT_WIDTH};
 use crate::camera::Projection;
 use crate::error::Result;
 
+/// Largest film side accepted.
 const MAX_FILM_SIDE: i64 = 1 << 16;
 
 /// Which axis a perspective sensor's field of view spans.
