@@ -19,7 +19,7 @@ pub(super) const REFRACT: usize = 4;
 
 /// Lobe selection probabilities (diffuse, Phong, microfacet, mirror reflection, smooth
 /// refraction) and Russian-roulette continuation, re-derived from the spec (and for the
-/// microfacet lobe from `bsdf.rs`'s documented rule, not from its code) for a walk whose
+/// microfacet lobe from `bsdf/microfacet.rs`'s documented rule, not from its code) for a walk whose
 /// fixed direction makes signed cosine `cos_fix` with the (front-facing) normal.
 ///
 /// Albedos: diffuse `lum(diffuse)`, times the coat transmission `1 - F_coat(|cos_fix|)`
@@ -78,7 +78,7 @@ pub(super) fn lobes(m: &Material, cos_fix: f32) -> ([f32; 5], f32) {
 /// Phong, microfacet) generating the local direction `gen` from the local fixed direction
 /// `fix`. Diffuse and Phong are re-derived (cosine-weighted hemisphere; the normalised
 /// Phong lobe around the mirror direction, front side only); the microfacet density (the
-/// half-vector Jacobians, chi-square tested in `bsdf.rs`) is shared with the renderer.
+/// half-vector Jacobians, chi-square tested in `bsdf/microfacet.rs`) is shared with the renderer.
 pub(super) fn lobe_pdfs(m: &Material, fix: Vec3, gen: Vec3) -> [f64; 3] {
     let mut p = [0.0f64; 3];
     if fix.z >= EPS_COSINE && gen.z >= EPS_COSINE {
