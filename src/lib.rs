@@ -4,14 +4,17 @@
 //! [`camera`], [`bsdf`] (materials), [`texture`], [`light`], [`scene`] (built-in scenes),
 //! [`accel`] (hash grid for merging), [`transport`] (integrators and MIS),
 //! [`film`] (accumulation), [`image_io`] (file formats), [`render`] (the loop),
-//! [`cli`] (the command line), [`memory`] (huge-page buffers).
+//! [`cli`] (the command line), [`platform`] (what is about the machine: huge-page
+//! buffers, prefetch hints; [`memory`] is [`platform::memory`]).
 
 pub mod accel;
 pub mod error;
 pub mod geometry;
 pub mod image_io;
 pub mod math;
-pub mod memory;
+pub mod platform;
+/// The huge-page buffers, by their earlier path.
+pub use platform::memory;
 
 pub use error::{Error, Result};
 pub mod bench;

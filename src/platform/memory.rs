@@ -2,8 +2,8 @@
 //!
 //! The renderer's per-iteration buffers (light vertices, the range search's arrays) run to
 //! tens of megabytes. Backed by 4 KB pages, a render's first iteration takes one page
-//! fault per 4 KB (about 3 us each on this project's VMs, most of it kernel overhead, not
-//! zeroing), and reads at random miss the TLB on nearly every access. Offering such a
+//! fault per 4 KB (most of its cost kernel overhead, not zeroing), and reads at random
+//! miss the TLB on nearly every access. Offering such a
 //! buffer to the kernel for 2 MB pages before it is first touched removes both. A hint
 //! only: where the kernel declines, or off Linux, nothing changes but speed.
 

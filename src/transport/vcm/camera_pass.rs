@@ -1,0 +1,421 @@
+//! Stage 2 of an iteration [tech. rep. 2.3]: the camera sub-paths, one per pixel, and
+//! the techniques joined to each of their vertices: emitter hits (s = 0), next event
+//! estimation (s = 1), connections to the vertices of the pixel's light sub-path
+//! (s > 1, t > 1), and merging with the stored light vertices within the radius (handed
+//! to a [`Merger`], which runs it at once or later).
+
+use crate::bsdf::{Bsdf, Transport};
+use crate::math::rng::Rng;
+use crate::math::{Rgb, Vec2, Vec3};
+use crate::scene::Scene;
+use crate::transport::mis::{self, MisFactors, SubPathMis};
+use crate::transport::observer::{
+    Contribution, Event, Observer, PathVertex, Technique, VertexKind,
+};
+use crate::transport::techniques::{EmitterHit, Merging};
+use crate::transport::{streams, RadiusMode};
+
+use super::light_pass::{LightPass, LightVertex};
+use super::merging::{MergeSource, Merger, PendingMerge};
+use super::walk::{counted_occluded, light_normal, scatter, surface_vertex, Walk};
+use super::Iteration;
+
+/// Stage 2: the camera sub-path of pixel `index` and everything joined to it; returns
+/// the pixel's value as far as `merger` knows it (see [`Merger::end_path`]).
+/// `connect_to` holds the vertices of the light sub-path assigned to this pixel; `light`
+/// (when given) the light pass, for recorded paths; `merge_source` where merging finds
+/// light vertices, each camera vertex's merges handed to `merger`.
+pub fn trace_camera_path<'s, O: Observer, M: Merger<'s>>(
+    it: &Iteration<'s>,
+    connect_to: &[LightVertex],
+    light: Option<&LightPass>,
+    merge_source: Option<MergeSource<'_, 's>>,
+    index: u32,
+    merger: &mut M,
+    obs: &O,
+) -> Rgb {
+    let scene = it.scene;
+    let settings = it.settings;
+    // The weight constants: the global radius's, or (per-pixel radius) this sub-path's,
+    // fixed at its first non-specular vertex [tech. rep. 6.1].
+    let mut factors = it.factors;
+    let mut radius = it.radius;
+    let mut radius_fixed = settings.radius_mode == RadiusMode::Global;
+    let mut cone_distance = 0.0f32;
+    let f = &mut factors;
+    let t = &it.techniques;
+    let cam = &scene.camera;
+    let mut rng = Rng::new(
+        settings.seed ^ streams::CAMERA,
+        it.iteration as u64,
+        index as u64,
+    );
+    let (x, y) = (index % cam.width, index / cam.width);
+    let raster = Vec2::new(x as f32, y as f32) + rng.next_vec2();
+    let primary = cam.generate_ray(raster);
+    let mut walk = Walk {
+        origin: primary.origin,
+        origin_normal: Vec3::ZERO,
+        dir: primary.dir,
+        throughput: Rgb::ONE,
+        length: 1,
+        mis: SubPathMis::camera_start(f, cam.pdf_w(primary.dir)), // [tech. rep. (31)]
+        finite_start: cam.is_finite(),
+        specular_path: true,
+    };
+    let mut color = Rgb::ZERO;
+    let ppm = t.merging == Merging::FirstNonSpecularUnweighted;
+    if O::COUNT_EVENTS {
+        obs.event(Event::CameraPath);
+    }
+    // z_0 .. z_{t-1}, recorded for observers that want whole paths.
+    let mut history: Vec<PathVertex> = Vec::new();
+    if O::RECORD_PATHS {
+        history.push(PathVertex {
+            kind: VertexKind::Camera,
+            position: primary.origin,
+            normal: cam.forward,
+            dir: cam.forward,
+            delta: false,
+            in_dir: Vec3::ZERO,
+            in_dist: 0.0,
+        });
+    }
+    // Reports one contribution to the observer.
+    let report = |technique,
+                  s,
+                  t,
+                  weight,
+                  value: Rgb,
+                  light_path: &[PathVertex],
+                  camera_path: &[PathVertex]| {
+        if value != Rgb::ZERO {
+            obs.contribution(&Contribution {
+                technique,
+                s,
+                t,
+                pixel: index,
+                weight,
+                value,
+                light_path,
+                camera_path,
+            });
+        }
+    };
+
+    loop {
+        let ray = if walk.length == 1 {
+            primary
+        } else {
+            Scene::spawn_ray(walk.origin, walk.origin_normal, walk.dir)
+        };
+        if O::COUNT_EVENTS {
+            obs.event(Event::ClosestRay);
+        }
+        let Some(hit) = scene.intersect(&ray) else {
+            // The environment light: s = 0 in solid-angle measure [tech. rep. 5.1].
+            if let Some(bg) = scene.background {
+                if walk.length >= settings.min_path_length && t.emitter_hit != EmitterHit::Off {
+                    let (w, c) = emitter_contribution(it, f, &walk, bg, ray.dir);
+                    let value = walk.throughput * c;
+                    color += value;
+                    if O::RECORD_PATHS {
+                        history.push(PathVertex {
+                            kind: VertexKind::Light { light: bg },
+                            position: Vec3::ZERO,
+                            normal: Vec3::ZERO,
+                            dir: -ray.dir,
+                            delta: false,
+                            in_dir: ray.dir,
+                            in_dist: f32::INFINITY,
+                        });
+                    }
+                    report(
+                        Technique::EmitterHit,
+                        0,
+                        walk.length + 1,
+                        w,
+                        value,
+                        &[],
+                        &history,
+                    );
+                }
+            }
+            break;
+        };
+        let m = hit.material as usize;
+        let (material, terms) = (&scene.materials[m], &it.material_terms[m]);
+        let Some(bsdf) = Bsdf::at_with(
+            material,
+            terms,
+            ray.dir,
+            &hit.shading(),
+            Transport::Radiance,
+        ) else {
+            break;
+        };
+        walk.mis.arrive(
+            f,
+            hit.t,
+            bsdf.cos_theta_fix(),
+            walk.length > 1 || walk.finite_start,
+        );
+        let position = hit.point.position;
+        cone_distance += hit.t;
+        if !radius_fixed && !bsdf.is_delta() {
+            radius = it.pixel_radius(it.footprint(primary.dir, cone_distance));
+            *f = it.factors_for(radius);
+            radius_fixed = true;
+        }
+        if O::RECORD_PATHS {
+            history.push(surface_vertex(&hit, ray.dir));
+        }
+
+        // s = 0: the camera sub-path hit an emitter.
+        if let Some(light_id) = hit.light {
+            if walk.length >= settings.min_path_length && t.emitter_hit != EmitterHit::Off {
+                let (w, c) = emitter_contribution(it, f, &walk, light_id, ray.dir);
+                let value = walk.throughput * c;
+                color += value;
+                report(
+                    Technique::EmitterHit,
+                    0,
+                    walk.length + 1,
+                    w,
+                    value,
+                    &[],
+                    &history,
+                );
+            }
+        }
+        if walk.length >= settings.max_path_length {
+            break;
+        }
+
+        if !bsdf.is_delta() {
+            // s = 1: next event estimation.
+            if t.next_event && walk.length + 1 >= settings.min_path_length {
+                if let Some((w, c, y0)) = next_event(obs, it, f, &walk, position, &bsdf, &mut rng) {
+                    let value = walk.throughput * c;
+                    color += value;
+                    report(
+                        Technique::NextEvent,
+                        1,
+                        walk.length + 1,
+                        w,
+                        value,
+                        &[y0],
+                        &history,
+                    );
+                }
+            }
+            // s > 1, t > 1: connect to the vertices of this pixel's light sub-path.
+            if t.connection {
+                for lv in connect_to {
+                    let total = lv.length + 1 + walk.length;
+                    if total < settings.min_path_length {
+                        continue;
+                    }
+                    if total > settings.max_path_length {
+                        break;
+                    }
+                    if let Some((w, c)) = connect(obs, it, f, &walk, position, &bsdf, lv) {
+                        let value = walk.throughput * lv.throughput * c;
+                        color += value;
+                        report(
+                            Technique::Connection,
+                            lv.length + 1,
+                            walk.length + 1,
+                            w,
+                            value,
+                            light.map_or(&[][..], |l| l.history(lv)),
+                            &history,
+                        );
+                    }
+                }
+            }
+            // Vertex merging with every stored light vertex within the radius, now or
+            // later, as the merger runs it.
+            if let Some(source) = merge_source {
+                let vertex = PendingMerge {
+                    position,
+                    bsdf,
+                    throughput: walk.throughput,
+                    length: walk.length,
+                    mis: walk.mis,
+                    radius,
+                    factors: *f,
+                    pixel: index,
+                };
+                merger.merge(it, source, vertex, &history, obs);
+            }
+        }
+        let (ok, delta) = scatter(
+            f,
+            &bsdf,
+            position,
+            &mut walk,
+            &mut rng,
+            ppm && !bsdf.is_delta(),
+        );
+        if O::RECORD_PATHS {
+            if let Some(v) = history.last_mut() {
+                v.delta = delta;
+            }
+        }
+        if !ok {
+            break;
+        }
+    }
+    merger.end_path(color)
+}
+
+/// Weight and (weighted) emission received by a camera sub-path travelling along `dir`
+/// that hit light `light_id` [tech. rep. (42), (43)].
+fn emitter_contribution(
+    it: &Iteration,
+    f: &MisFactors,
+    walk: &Walk,
+    light_id: u32,
+    dir: Vec3,
+) -> (f32, Rgb) {
+    let scene = it.scene;
+    let Some(r) = scene.lights[light_id as usize].radiance(&scene.sphere, dir) else {
+        return (0.0, Rgb::ZERO);
+    };
+    let w = match it.techniques.emitter_hit {
+        EmitterHit::Off => 0.0,
+        EmitterHit::SpecularPathsOnly => {
+            if walk.specular_path {
+                1.0
+            } else {
+                0.0
+            }
+        }
+        EmitterHit::Weighted => {
+            if walk.length == 1 {
+                1.0 // directly visible: no other technique samples it
+            } else {
+                let pick = scene.light_pick_prob(light_id);
+                mis::emitter_hit_weight(
+                    f,
+                    &walk.mis,
+                    r.direct_pdf_a * pick,
+                    r.emission_pdf_w * pick,
+                )
+            }
+        }
+    };
+    (w, r.radiance * w)
+}
+
+/// s = 1: next event estimation [tech. rep. (44), (45)]. Returns the weight, the weighted
+/// contribution without the camera throughput, and the light vertex y_0.
+fn next_event<O: Observer>(
+    obs: &O,
+    it: &Iteration,
+    f: &MisFactors,
+    walk: &Walk,
+    position: Vec3,
+    bsdf: &Bsdf,
+    rng: &mut Rng,
+) -> Option<(f32, Rgb, PathVertex)> {
+    let scene = it.scene;
+    let (light_id, pick) = scene.pick_light(rng.next_f32());
+    let light = &scene.lights[light_id as usize];
+    let u = rng.next_vec2();
+    let ill = light.illuminate(&scene.sphere, position, u)?;
+    let e = bsdf.evaluate(ill.dir_to_light)?;
+    let cont = bsdf.continuation_prob();
+    // A delta light can never be hit by BSDF sampling.
+    let bsdf_fwd_w = if light.is_delta() {
+        0.0
+    } else {
+        e.pdf_fwd_w * cont
+    };
+    let bsdf_rev_w = e.pdf_rev_w * e.continuation_rev;
+    let inv_direct_pdf_w = 1.0 / (ill.direct_pdf_w * pick); // for the weight and the estimate
+    let w = mis::next_event_weight(
+        f,
+        &walk.mis,
+        bsdf_fwd_w,
+        bsdf_rev_w,
+        inv_direct_pdf_w,
+        ill.emission_pdf_w * pick,
+        ill.cos_at_light,
+        e.cos_gen,
+    );
+    let contrib = ill.radiance * e.f * (w * e.cos_gen * inv_direct_pdf_w);
+    if contrib == Rgb::ZERO
+        || counted_occluded(
+            obs,
+            scene,
+            position,
+            bsdf.normal(),
+            ill.dir_to_light,
+            ill.distance,
+        )
+    {
+        return None;
+    }
+    let y0 = PathVertex {
+        kind: VertexKind::Light { light: light_id },
+        position: if ill.distance.is_finite() {
+            position + ill.dir_to_light * ill.distance
+        } else {
+            Vec3::ZERO
+        },
+        normal: light_normal(light),
+        dir: -ill.dir_to_light,
+        delta: false,
+        in_dir: Vec3::ZERO,
+        in_dist: 0.0,
+    };
+    Some((w, contrib, y0))
+}
+
+/// s > 1, t > 1: connects camera vertex `position` to light vertex `lv`
+/// [tech. rep. (40), (41)]. Returns the weight and the weighted contribution without the
+/// two throughputs.
+fn connect<O: Observer>(
+    obs: &O,
+    it: &Iteration,
+    f: &MisFactors,
+    walk: &Walk,
+    position: Vec3,
+    bsdf: &Bsdf,
+    lv: &LightVertex,
+) -> Option<(f32, Rgb)> {
+    let to_light = lv.position - position;
+    let dist2 = to_light.length_squared();
+    let dist = dist2.sqrt();
+    if !(dist > 0.0) {
+        return None;
+    }
+    // One division for the direction and the three conversions by dist^2.
+    let inv_dist = 1.0 / dist;
+    let dir = to_light * inv_dist;
+    let inv_dist2 = inv_dist * inv_dist;
+    let ce = bsdf.evaluate(dir)?;
+    let le = lv.bsdf.evaluate(-dir)?;
+    let camera_cont = bsdf.continuation_prob();
+    let light_cont = lv.bsdf.continuation_prob();
+    // pdf_w_to_a [tech. rep. (4)] with the reciprocal of dist^2.
+    let camera_fwd_a = ce.pdf_fwd_w * camera_cont * le.cos_gen.abs() * inv_dist2;
+    let light_fwd_a = le.pdf_fwd_w * light_cont * ce.cos_gen.abs() * inv_dist2;
+    let w = mis::connection_weight(
+        f,
+        &lv.mis,
+        &walk.mis,
+        camera_fwd_a,
+        light_fwd_a,
+        le.pdf_rev_w * le.continuation_rev,
+        ce.pdf_rev_w * ce.continuation_rev,
+    );
+    let g = le.cos_gen * ce.cos_gen * inv_dist2;
+    let contrib = ce.f * le.f * (w * g);
+    if contrib == Rgb::ZERO || counted_occluded(obs, it.scene, position, bsdf.normal(), dir, dist) {
+        return None;
+    }
+    Some((w, contrib))
+}

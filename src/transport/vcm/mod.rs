@@ -1,0 +1,374 @@
+//! The VCM family (lt, ppm, bpm, bpt, vcm) from one light pass and one camera pass
+//! [tech. rep. 2.3].
+//!
+//! Stage 1, [`trace_light_paths`] ([`light_pass`]): trace all light sub-paths, connect
+//! their non-specular vertices to the camera (t = 1), store them; then build the hash grid
+//! over them. Stage 2, [`trace_camera_path`] ([`camera_pass`]): one camera sub-path per
+//! pixel with emitter hits (s = 0), next event (s = 1), connection to the vertices of this
+//! pixel's light sub-path, and merging with all stored vertices within the radius
+//! ([`merging`]: what a merge computes, and the two [`Merger`]s that run it, the
+//! reference [`ImmediateMerger`] and the pipelined one renders use). [`compact`] is the
+//! memory-efficient single-stage variant [tech. rep. 6.2]; [`walk`] what both walks share.
+//!
+//! Which techniques run is read from [`Techniques`] only. All weights come from
+//! [`super::mis`].
+
+pub mod camera_pass;
+pub mod compact;
+pub mod light_pass;
+pub mod merging;
+mod walk;
+
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+
+use crate::accel::hash_grid::HashGrid;
+use crate::bsdf::MaterialTerms;
+use crate::math::{Rgb, Vec3};
+use crate::platform::prefetch::prefetch_slice;
+use crate::scene::Scene;
+
+use super::mis::MisFactors;
+use super::observer::{NoObserver, Observer};
+use super::techniques::{Merging, Techniques};
+use super::{Algorithm, RadiusMode, Settings};
+
+pub use camera_pass::trace_camera_path;
+pub use compact::{CompactVertex, MAX_COMPACT_LENGTH};
+pub use light_pass::{
+    bytes_per_stored_vertex, trace_light_paths, LightChunk, LightPass, LightStore, LightVertex,
+    Splat,
+};
+pub use merging::{
+    run_merges, ImmediateMerger, MergeRecord, MergeRoute, MergeSource, MergeVertex, Merger,
+    PendingMerge, PipelinedMerger,
+};
+
+use light_pass::trace_light_paths_into;
+
+/// What one iteration needs from the outside.
+pub struct Iteration<'s> {
+    pub scene: &'s Scene,
+    pub techniques: Techniques,
+    pub settings: &'s Settings,
+    /// Weight constants for the global radius of this iteration.
+    pub factors: MisFactors,
+    /// The global merging radius of this iteration.
+    pub radius: f32,
+    /// The largest radius any camera sub-path may use (the range search's build radius).
+    pub max_radius: f32,
+    pub iteration: u32,
+    pub n_light: u32,
+    /// [`MaterialTerms`] of each of the scene's materials (indexed alike).
+    pub material_terms: Vec<MaterialTerms>,
+}
+
+/// Merging radius at iteration i: r_0 / (i + 1)^((1 - alpha) / 2).
+pub fn radius(scene: &Scene, settings: &Settings, iteration: u32) -> f32 {
+    let r0 = settings.radius_factor * scene.sphere.radius;
+    let r = r0 / ((iteration as f32 + 1.0).powf(0.5 * (1.0 - settings.radius_alpha)));
+    r.max(1e-7)
+}
+
+/// Factor of the per-pixel radius clamp around the global radius.
+pub(super) const PIXEL_RADIUS_CLAMP: f32 = 2.0;
+
+impl<'s> Iteration<'s> {
+    pub fn new(
+        scene: &'s Scene,
+        algorithm: Algorithm,
+        settings: &'s Settings,
+        iteration: u32,
+    ) -> Option<Iteration<'s>> {
+        let techniques = Techniques::of(algorithm)?;
+        let n_pixels = scene.camera.width * scene.camera.height;
+        let n_light = if settings.memory_efficient {
+            n_pixels // one light sub-path per pixel [tech. rep. 6.2]
+        } else {
+            settings.light_paths.unwrap_or(n_pixels).max(1)
+        };
+        let radius = radius(scene, settings, iteration);
+        let max_radius = match settings.radius_mode {
+            RadiusMode::Global => radius,
+            RadiusMode::Pixel => radius * PIXEL_RADIUS_CLAMP,
+        };
+        let mut it = Iteration {
+            scene,
+            techniques,
+            settings,
+            factors: MisFactors::new(1.0, 1.0, 1.0, false, false),
+            radius,
+            max_radius,
+            iteration,
+            n_light,
+            material_terms: scene.materials.iter().map(MaterialTerms::of).collect(),
+        };
+        it.factors = it.factors_for(radius);
+        Some(it)
+    }
+
+    /// Weight constants for merging radius `r` [tech. rep. (20)].
+    pub fn factors_for(&self, r: f32) -> MisFactors {
+        MisFactors::new(
+            self.settings.mis_power,
+            self.n_light as f32,
+            r,
+            self.techniques.vertex_connection(),
+            self.techniques.vertex_merging(),
+        )
+    }
+
+    /// The merging radius of a camera sub-path whose pixel footprint (ray-cone width) at
+    /// its first non-specular vertex is `footprint` [tech. rep. 6.1]; the global radius in
+    /// global mode.
+    pub fn pixel_radius(&self, footprint: f32) -> f32 {
+        match self.settings.radius_mode {
+            RadiusMode::Global => self.radius,
+            RadiusMode::Pixel => {
+                let r0 = self.settings.radius_factor * self.scene.sphere.radius;
+                let shrink = self.radius / r0.max(1e-30);
+                let r = (self.settings.radius_scale * footprint)
+                    .clamp(r0 / PIXEL_RADIUS_CLAMP, r0 * PIXEL_RADIUS_CLAMP);
+                (r * shrink).clamp(self.radius / PIXEL_RADIUS_CLAMP, self.max_radius)
+            }
+        }
+    }
+
+    /// Width of a pixel's ray cone after `distance` units along a ray that left the
+    /// camera in direction `primary_dir`.
+    pub(super) fn footprint(&self, primary_dir: Vec3, distance: f32) -> f32 {
+        let cam = &self.scene.camera;
+        match cam.projection {
+            crate::camera::Projection::Perspective => {
+                distance / cam.pdf_w(primary_dir).max(1e-30).sqrt()
+            }
+            crate::camera::Projection::Orthographic => cam.pixel_size,
+        }
+    }
+}
+
+/// Renders one iteration of a VCM-family algorithm into `pixels` (overwritten).
+pub fn render_iteration(
+    scene: &Scene,
+    algorithm: Algorithm,
+    settings: &Settings,
+    iteration: u32,
+    pixels: &mut [Rgb],
+) {
+    render_iteration_observed(scene, algorithm, settings, iteration, pixels, &NoObserver)
+}
+
+/// [`render_iteration`] reporting every contribution to `obs`.
+pub fn render_iteration_observed<O: Observer>(
+    scene: &Scene,
+    algorithm: Algorithm,
+    settings: &Settings,
+    iteration: u32,
+    pixels: &mut [Rgb],
+    obs: &O,
+) {
+    VcmRenderer::default().render_iteration(scene, algorithm, settings, iteration, pixels, obs)
+}
+
+/// Renders iterations of a VCM-family algorithm, keeping what one iteration hands to the
+/// next: the memory-efficient variant merges with the light vertices of the previous
+/// iteration [tech. rep. 6.2]. (A fresh renderer traces an initial light pass instead.)
+/// The two-stage variant keeps its light pass and range search from one iteration to the
+/// next only to reuse their memory (refilling warm buffers instead of faulting in fresh
+/// pages every iteration).
+#[derive(Default)]
+pub struct VcmRenderer<'s> {
+    /// Range search over the previous iteration's compact light vertices.
+    previous: Option<HashGrid<CompactVertex>>,
+    /// The two-stage variant's light pass (buffers reused).
+    light: LightPass<'s>,
+    /// The two-stage variant's range search over `light` (buffers reused).
+    grid: Option<HashGrid<MergeRecord>>,
+    /// How the camera passes run their merges.
+    route: MergeRoute,
+    /// The camera passes' mergers of each route, one per thread (buffers reused).
+    pipelined: Vec<ThreadMerger<PipelinedMerger<'s>>>,
+    immediate: Vec<ThreadMerger<ImmediateMerger>>,
+}
+
+/// One thread's merger, alone on its cache lines (128 bytes: a line and the one the
+/// adjacent-line prefetcher pairs it with): a merger is written at every merge (the
+/// queue's length), and two threads' mergers sharing a line would move that line between
+/// the cores at every merge.
+#[derive(Default)]
+#[repr(align(128))]
+pub struct ThreadMerger<M>(Mutex<M>);
+
+impl<'s> VcmRenderer<'s> {
+    /// A renderer whose camera passes run their merges by `route` (the default renderer
+    /// uses [`MergeRoute::Pipelined`]; both routes give the same images).
+    pub fn with_route(route: MergeRoute) -> VcmRenderer<'s> {
+        VcmRenderer {
+            route,
+            ..VcmRenderer::default()
+        }
+    }
+
+    /// Renders iteration `iteration` into `pixels` (overwritten).
+    pub fn render_iteration<O: Observer>(
+        &mut self,
+        scene: &'s Scene,
+        algorithm: Algorithm,
+        settings: &'s Settings,
+        iteration: u32,
+        pixels: &mut [Rgb],
+        obs: &O,
+    ) {
+        let Some(it) = Iteration::new(scene, algorithm, settings, iteration) else {
+            return;
+        };
+        match self.route {
+            MergeRoute::Pipelined => {
+                let mut mergers = std::mem::take(&mut self.pipelined);
+                self.iteration(&it, &mut mergers, pixels, obs);
+                self.pipelined = mergers;
+            }
+            MergeRoute::Immediate => {
+                let mut mergers = std::mem::take(&mut self.immediate);
+                self.iteration(&it, &mut mergers, pixels, obs);
+                self.immediate = mergers;
+            }
+        }
+    }
+
+    /// One iteration of the variant `it`'s settings choose, its merges run by `M`.
+    fn iteration<O: Observer, M: Merger<'s>>(
+        &mut self,
+        it: &Iteration<'s>,
+        mergers: &mut Vec<ThreadMerger<M>>,
+        pixels: &mut [Rgb],
+        obs: &O,
+    ) {
+        if it.settings.memory_efficient {
+            self.memory_efficient_iteration(it, mergers, pixels, obs);
+        } else {
+            self.two_stage_iteration(it, mergers, pixels, obs);
+        }
+    }
+}
+
+/// Runs `trace_row(y, row, merger)` for every row `y` of `pixels` (`width` pixels each),
+/// in parallel, each task with the merger of the thread that runs it (`mergers` keeps one
+/// per thread across iterations, so their buffers are reused); returns the rows' results
+/// in row order. One row a task, so that the threads finish together (rayon's default
+/// leaves of up to 64 rows can leave a thread idle at the end of the pass).
+fn map_rows<M: Default + Send, R: Send>(
+    mergers: &mut Vec<ThreadMerger<M>>,
+    pixels: &mut [Rgb],
+    width: usize,
+    trace_row: impl Fn(usize, &mut [Rgb], &mut M) -> R + Sync,
+) -> Vec<R> {
+    let threads = rayon::current_num_threads().max(1);
+    mergers.resize_with(threads, Default::default);
+    let mergers = &*mergers;
+    pixels
+        .par_chunks_mut(width)
+        .with_max_len(1)
+        .enumerate()
+        .map(|(y, row)| {
+            let slot = rayon::current_thread_index().unwrap_or(0) % threads;
+            // Only this thread takes this lock while it runs a task: never contended.
+            let mut merger = mergers[slot].0.lock().unwrap_or_else(|e| e.into_inner());
+            trace_row(y, row, &mut merger)
+        })
+        .collect()
+}
+
+/// Most cache lines of a light sub-path prefetched ahead of the camera sub-path that
+/// connects to it (ten vertices of 152 bytes span 24 lines; most paths are far shorter).
+const LIGHT_PATH_PREFETCH_LINES: usize = 12;
+
+impl<'s> VcmRenderer<'s> {
+    /// The two-stage iteration [tech. rep. 2.3].
+    fn two_stage_iteration<O: Observer, M: Merger<'s>>(
+        &mut self,
+        it: &Iteration<'s>,
+        mergers: &mut Vec<ThreadMerger<M>>,
+        pixels: &mut [Rgb],
+        obs: &O,
+    ) {
+        trace_light_paths_into(it, obs, &mut self.light);
+        let light = &self.light;
+        let grid = if it.techniques.merging != Merging::Off {
+            // Merging reads compact copies sorted by cell, not the vertices with their BSDFs.
+            let grid = self.grid.get_or_insert_with(HashGrid::default);
+            let inputs: Vec<&[LightVertex]> = light
+                .chunks
+                .iter()
+                .map(|c| light.chunk_vertices(c))
+                .collect();
+            grid.rebuild_from(&inputs, it.max_radius, MergeRecord::new);
+            Some(&*grid)
+        } else {
+            None
+        };
+        let w = it.scene.camera.width as usize;
+        if it.techniques.traces_camera_paths() {
+            let merge = grid.map(|g| MergeSource::Full(g, light));
+            map_rows(mergers, pixels, w, |y, row, merger| {
+                for (x, px) in row.iter_mut().enumerate() {
+                    let index = (y * w + x) as u32;
+                    let p = (index % it.n_light) as usize;
+                    // The next pixel's light sub-path, read by its connections: loading
+                    // while this pixel's path is traced (the vertices are 152 bytes
+                    // apart and far from the last ones read).
+                    if it.techniques.connection {
+                        let next = ((index + 1) % it.n_light) as usize;
+                        prefetch_slice(light.path(next), LIGHT_PATH_PREFETCH_LINES);
+                    }
+                    *px = trace_camera_path(
+                        it,
+                        light.path(p),
+                        Some(light),
+                        merge,
+                        index,
+                        merger,
+                        obs,
+                    );
+                }
+                if let Some(source) = merge {
+                    merger.end_row(it, source, (y * w) as u32, row, obs);
+                }
+            });
+        } else {
+            pixels.fill(Rgb::ZERO);
+        }
+        let splats: Vec<&[Splat]> = light.chunks.iter().map(|c| light.chunk_splats(c)).collect();
+        add_splats(pixels, &splats);
+    }
+}
+
+/// Adds the light-to-camera splats to their pixels, in parallel: each task owns a range of
+/// pixels and reads every list in order, so every pixel receives its splats in the same
+/// order whatever the thread count (the same sums as a serial loop).
+pub(super) fn add_splats(pixels: &mut [Rgb], lists: &[&[Splat]]) {
+    let total: usize = lists.iter().map(|l| l.len()).sum();
+    if total == 0 {
+        return;
+    }
+    let tasks = if total >= 1 << 14 {
+        rayon::current_num_threads().clamp(1, 64)
+    } else {
+        1
+    };
+    let per = pixels.len().div_ceil(tasks).max(1);
+    pixels
+        .par_chunks_mut(per)
+        .enumerate()
+        .for_each(|(k, part)| {
+            let lo = k * per;
+            for list in lists {
+                for &(p, v) in *list {
+                    if let Some(px) = (p as usize).checked_sub(lo).and_then(|i| part.get_mut(i)) {
+                        *px += v;
+                    }
+                }
+            }
+        });
+}
