@@ -31,8 +31,19 @@ fn render(scene: &Scene, algorithm: Algorithm, settings: &Settings, route: Merge
     let mut pixels = vec![Rgb::ZERO; n];
     let mut bits = Vec::new();
     for iteration in 0..ITERATIONS {
-        renderer.render_iteration(scene, algorithm, settings, iteration, &mut pixels, &NoObserver);
-        bits.extend(pixels.iter().flat_map(|p| [p.x, p.y, p.z].map(f32::to_bits)));
+        renderer.render_iteration(
+            scene,
+            algorithm,
+            settings,
+            iteration,
+            &mut pixels,
+            &NoObserver,
+        );
+        bits.extend(
+            pixels
+                .iter()
+                .flat_map(|p| [p.x, p.y, p.z].map(f32::to_bits)),
+        );
     }
     bits
 }
@@ -79,7 +90,14 @@ fn variants() -> Vec<(&'static str, Settings)> {
 
 #[test]
 fn immediate_and_pipelined_merges_give_bit_identical_images() {
-    let scenes = ["smallvcm-0", "smallvcm-1", "smallvcm-2", "smallvcm-3", "cornell", "furnace"];
+    let scenes = [
+        "smallvcm-0",
+        "smallvcm-1",
+        "smallvcm-2",
+        "smallvcm-3",
+        "cornell",
+        "furnace",
+    ];
     let mut merged = 0;
     for name in scenes {
         let scene = scene(name);
@@ -98,7 +116,10 @@ fn immediate_and_pipelined_merges_give_bit_identical_images() {
             }
         }
     }
-    assert!(merged > 50, "too few non-black renders ({merged}) to test anything");
+    assert!(
+        merged > 50,
+        "too few non-black renders ({merged}) to test anything"
+    );
 }
 
 /// Both routes on one and on three threads: the same bits everywhere.
@@ -115,9 +136,15 @@ fn merge_routes_agree_whatever_the_thread_count() {
     };
     let reference = on(1, MergeRoute::Immediate);
     for threads in [1, 3] {
-        assert!(on(threads, MergeRoute::Pipelined) == reference, "pipelined, {threads} threads");
+        assert!(
+            on(threads, MergeRoute::Pipelined) == reference,
+            "pipelined, {threads} threads"
+        );
     }
-    assert!(on(3, MergeRoute::Immediate) == reference, "immediate, 3 threads");
+    assert!(
+        on(3, MergeRoute::Immediate) == reference,
+        "immediate, 3 threads"
+    );
 }
 
 /// Records every contribution, with its paths, and every event, as text (`{:?}` of an
@@ -156,7 +183,11 @@ fn recorded(
     let mut bits = Vec::new();
     for iteration in 0..2 {
         renderer.render_iteration(scene, algorithm, settings, iteration, &mut pixels, &rec);
-        bits.extend(pixels.iter().flat_map(|p| [p.x, p.y, p.z].map(f32::to_bits)));
+        bits.extend(
+            pixels
+                .iter()
+                .flat_map(|p| [p.x, p.y, p.z].map(f32::to_bits)),
+        );
     }
     let mut contributions = rec.contributions.into_inner().unwrap();
     let mut events = rec.events.into_inner().unwrap();
@@ -200,12 +231,22 @@ fn recording_observers_see_the_pipelined_route_unchanged() {
                             &mut pixels,
                             &NoObserver,
                         );
-                        bits.extend(pixels.iter().flat_map(|p| [p.x, p.y, p.z].map(f32::to_bits)));
+                        bits.extend(
+                            pixels
+                                .iter()
+                                .flat_map(|p| [p.x, p.y, p.z].map(f32::to_bits)),
+                        );
                     }
                     bits
                 };
-                assert!(pipelined.2 == unobserved, "{what}: observing changed the image");
-                assert!(immediate.2 == unobserved, "{what}: reference route's image differs");
+                assert!(
+                    pipelined.2 == unobserved,
+                    "{what}: observing changed the image"
+                );
+                assert!(
+                    immediate.2 == unobserved,
+                    "{what}: reference route's image differs"
+                );
             }
         }
     }

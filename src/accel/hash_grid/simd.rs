@@ -319,7 +319,6 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
             s.stage = Stage::Hits;
         }
     }
-
 }
 
 #[cfg(all(test, target_arch = "x86_64"))]

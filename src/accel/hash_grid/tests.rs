@@ -1,8 +1,8 @@
 //! The grid against brute force: exactness on random, clustered, planar, boundary and
 //! degenerate inputs, determinism, and the fast paths against the general ones.
 
-use super::*;
 use super::build::PAR_THRESHOLD;
+use super::*;
 use crate::math::rng::Rng;
 
 /// The next float up (towards +inf).

@@ -389,7 +389,8 @@ fn connect<O: Observer>(
     let to_light = lv.position - position;
     let dist2 = to_light.length_squared();
     let dist = dist2.sqrt();
-    if !(dist > 0.0) {
+    // Also rejects NaN.
+    if dist.is_nan() || dist <= 0.0 {
         return None;
     }
     // One division for the direction and the three conversions by dist^2.

@@ -31,7 +31,9 @@ use crate::transport::{streams, RadiusMode};
 use super::camera_pass::trace_camera_path;
 use super::light_pass::{trace_light_path, LightVertex, Splat, LIGHT_CHUNK};
 use super::merging::{MergeSource, Merger};
-use super::{add_splats, map_rows, radius, Iteration, ThreadMerger, VcmRenderer, PIXEL_RADIUS_CLAMP};
+use super::{
+    add_splats, map_rows, radius, Iteration, ThreadMerger, VcmRenderer, PIXEL_RADIUS_CLAMP,
+};
 
 /// Longest light sub-path whose vertices a [`CompactVertex`] can store.
 pub const MAX_COMPACT_LENGTH: u32 = 63;

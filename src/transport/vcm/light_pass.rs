@@ -17,7 +17,9 @@ use crate::math::{Rgb, Vec3};
 use crate::platform::memory::reserve_huge;
 use crate::scene::Scene;
 use crate::transport::mis::{self, SubPathMis};
-use crate::transport::observer::{Contribution, Event, Observer, PathVertex, Technique, VertexKind};
+use crate::transport::observer::{
+    Contribution, Event, Observer, PathVertex, Technique, VertexKind,
+};
 use crate::transport::{streams, RadiusMode};
 
 use super::merging::MergeRecord;
@@ -177,7 +179,11 @@ pub fn trace_light_paths<'s, O: Observer>(it: &Iteration<'s>, obs: &O) -> LightP
 }
 
 /// [`trace_light_paths`] into `pass`, whose buffers are reused.
-pub(super) fn trace_light_paths_into<'s, O: Observer>(it: &Iteration<'s>, obs: &O, pass: &mut LightPass<'s>) {
+pub(super) fn trace_light_paths_into<'s, O: Observer>(
+    it: &Iteration<'s>,
+    obs: &O,
+    pass: &mut LightPass<'s>,
+) {
     let n_chunks = it.n_light.div_ceil(LIGHT_CHUNK) as usize;
     let n_light = it.n_light as usize;
     let threads = rayon::current_num_threads().max(1);
@@ -282,7 +288,8 @@ pub(super) fn trace_light_path<'s, O: Observer>(
     let e = light.emit(&scene.sphere, u_dir, u_pos);
     let emission_pdf_w = e.emission_pdf_w * pick;
     let direct_pdf = e.direct_pdf_a * pick;
-    if !(emission_pdf_w > 0.0) {
+    // Also rejects NaN.
+    if emission_pdf_w.is_nan() || emission_pdf_w <= 0.0 {
         return;
     }
     let mut walk = Walk {

@@ -156,7 +156,8 @@ impl<'s> Merger<'s> for PipelinedMerger<'s> {
         row: &mut [Rgb],
         obs: &O,
     ) {
-        let camera_paths = O::RECORD_PATHS.then_some((&self.camera_paths[..], &self.camera_vertices[..]));
+        let camera_paths =
+            O::RECORD_PATHS.then_some((&self.camera_paths[..], &self.camera_vertices[..]));
         run_merges_recorded(it, source, &self.queue, camera_paths, first, row, obs);
         self.queue.clear();
         self.camera_paths.clear();
@@ -254,13 +255,17 @@ pub fn run_merges<O: Observer>(
     run_merges_recorded(it, source, queue, None, first, pixels, obs);
 }
 
+/// The camera sub-paths of a queue of merges, for observers that record paths: queue
+/// entry `i`'s is `vertices[spans[i].0..spans[i].1]`, as `(spans, vertices)`.
+type CameraPaths<'a> = (&'a [(u32, u32)], &'a [PathVertex]);
+
 /// [`run_merges`], with each queued merge's camera sub-path for observers that record
 /// paths: `camera_paths` holds, for queue entry `i`, the range `spans[i]` of `vertices`.
 fn run_merges_recorded<O: Observer>(
     it: &Iteration,
     source: MergeSource,
     queue: &[PendingMerge],
-    camera_paths: Option<(&[(u32, u32)], &[PathVertex])>,
+    camera_paths: Option<CameraPaths<'_>>,
     first: u32,
     pixels: &mut [Rgb],
     obs: &O,
