@@ -4,7 +4,8 @@
 //! [`camera`], [`bsdf`] (materials), [`texture`], [`light`], [`scene`] (built-in scenes),
 //! [`accel`] (hash grid for merging), [`transport`] (integrators and MIS),
 //! [`film`] (accumulation), [`image_io`] (file formats), [`render`] (the loop),
-//! [`platform`] (what is about the machine: instruction sets, huge-page buffers).
+//! [`platform`] (what is about the machine: instruction sets, huge-page buffers,
+//! prefetch hints).
 //!
 //! The `weld` command line (`src/bin/weld/`) is a client of this library like any other;
 //! the library needs none of it.
@@ -19,7 +20,6 @@ pub mod error;
 pub mod geometry;
 pub mod image_io;
 pub mod math;
-pub mod memory;
 pub mod platform;
 
 pub use error::{Error, Result};

@@ -101,6 +101,23 @@ pub fn select(isa: Isa) -> Isa {
     isa
 }
 
+/// Whether the hot code runs with x86-64-v3: where the build enables its extensions a
+/// constant `true`, otherwise [`selected`]. For kernels that exist as a vector version
+/// (`#[target_feature]`) and a scalar twin.
+#[inline(always)]
+pub fn has_x86_64_v3() -> bool {
+    cfg!(all(
+        target_arch = "x86_64",
+        target_feature = "avx2",
+        target_feature = "fma",
+        target_feature = "bmi1",
+        target_feature = "bmi2",
+        target_feature = "lzcnt",
+        target_feature = "movbe",
+        target_feature = "f16c"
+    )) || selected() == Isa::X86_64V3
+}
+
 /// Runs `f` in the copy for the selected instruction set. Mark the closure
 /// `#[inline(always)]` and call `#[inline(always)]` code from it: what is inlined into the
 /// x86-64-v3 copy is compiled for x86-64-v3; calls that stay calls run the baseline code.
