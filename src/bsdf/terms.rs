@@ -44,9 +44,19 @@ impl DirTerms {
     }
 
     /// [`DirTerms::new`] for a material whose terms depend on the direction (kept out of
-    /// line: the common plain materials take the short [`DirTerms::fixed`]).
+    /// line: the common plain materials take the short [`DirTerms::fixed`]), in the copy
+    /// for the selected instruction set ([`crate::platform::isa`]).
     #[inline(never)]
     fn dependent(material: &Material, tint: &Tint, cos: f32) -> DirTerms {
+        crate::platform::isa::dispatch(
+            #[inline(always)]
+            || DirTerms::dependent_in(material, tint, cos),
+        )
+    }
+
+    /// [`DirTerms::dependent`] itself.
+    #[inline(always)]
+    fn dependent_in(material: &Material, tint: &Tint, cos: f32) -> DirTerms {
         let fresnel = fresnel_fix(material, cos);
         let refracts = material.ior.is_some() || material.thin_ior.is_some();
         let diffuse = material.diffuse * tint.diffuse;

@@ -190,13 +190,24 @@ impl Light {
         }
     }
 
-    /// Samples the light for next event estimation at `receiver`.
+    /// Samples the light for next event estimation at `receiver`. Out of line, in the copy
+    /// for the selected instruction set ([`crate::platform::isa`]).
+    #[inline(never)]
     pub fn illuminate(
         &self,
         sphere: &SceneSphere,
         receiver: Vec3,
         u: Vec2,
     ) -> Option<Illumination> {
+        crate::platform::isa::dispatch(
+            #[inline(always)]
+            || self.illuminate_in(sphere, receiver, u),
+        )
+    }
+
+    /// [`Light::illuminate`] itself.
+    #[inline(always)]
+    fn illuminate_in(&self, sphere: &SceneSphere, receiver: Vec3, u: Vec2) -> Option<Illumination> {
         match self {
             Light::Area {
                 p0,
@@ -238,8 +249,19 @@ impl Light {
     }
 
     /// Samples the first vertex and direction of a light sub-path. `u_dir` drives the
-    /// direction, `u_pos` the position.
+    /// direction, `u_pos` the position. Out of line, in the copy for the selected
+    /// instruction set ([`crate::platform::isa`]).
+    #[inline(never)]
     pub fn emit(&self, sphere: &SceneSphere, u_dir: Vec2, u_pos: Vec2) -> Emission {
+        crate::platform::isa::dispatch(
+            #[inline(always)]
+            || self.emit_in(sphere, u_dir, u_pos),
+        )
+    }
+
+    /// [`Light::emit`] itself.
+    #[inline(always)]
+    fn emit_in(&self, sphere: &SceneSphere, u_dir: Vec2, u_pos: Vec2) -> Emission {
         match self {
             Light::Area {
                 p0,

@@ -313,7 +313,7 @@ impl Scene {
 
     /// Picks a light in proportion to its power with `u` in [0, 1); returns it and its
     /// selection probability.
-    #[inline]
+    #[inline(always)]
     pub fn pick_light(&self, u: f32) -> (u32, f32) {
         let n = self.light_cdf.len();
         let i = if n <= 16 {

@@ -2,8 +2,9 @@
 //!
 //! Every kernel computes exactly what its twin computes, bit for bit (the tests below
 //! compare the two on random and boundary inputs): the twin is the definition, the
-//! kernel a faster way to the same answer. Both are compiled on x86_64 (the kernels with
-//! `#[target_feature]`); which one runs is decided in one function per kernel
+//! kernel a faster way to the same answer. Both are compiled on x86_64 (the kernels as
+//! `#[inline(always)]` intrinsics, which become single instructions in the walks'
+//! x86-64-v3 copies, [`isa::dispatch`]); which one runs is decided in one function per kernel
 //! ([`cell_box`], [`overlapping_2x2x2`], [`HashGrid::scan_hits`]), from the instruction
 //! set chosen at run time ([`isa::has_x86_64_v3`]: a constant where the build enables
 //! the extensions, one load of the cached choice otherwise).
@@ -43,8 +44,7 @@ fn cell_box_scalar(q: Vec3, reach: f32, inv_cell: f32) -> ([i32; 3], [i32; 3], b
 ///
 /// The processor must have SSE4.1.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "sse4.1")]
-#[inline]
+#[inline(always)]
 unsafe fn cell_box_sse41(q: Vec3, reach: f32, inv_cell: f32) -> ([i32; 3], [i32; 3], bool) {
     use std::arch::x86_64::*;
     let q4 = _mm_set_ps(0.0, q.z, q.y, q.x);
@@ -105,8 +105,7 @@ fn overlapping_2x2x2_scalar(first: [u32; 4], width: u32, odd: bool) -> bool {
 ///
 /// The processor must have AVX2.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
+#[inline(always)]
 unsafe fn overlapping_2x2x2_avx2(first: [u32; 4], width: u32, odd: bool) -> bool {
     use std::arch::x86_64::*;
     // The permutes read lanes 0-3, the ones the cast defines.
@@ -195,8 +194,7 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
     ///
     /// The processor must have AVX2 and BMI2.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,bmi2")]
-    #[inline]
+    #[inline(always)]
     pub(super) unsafe fn scan_hits_avx2(&self, s: &mut Search) {
         use std::arch::x86_64::*;
         let (q, r2) = (s.q, _mm256_set1_ps(s.r2));

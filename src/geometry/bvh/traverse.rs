@@ -135,9 +135,19 @@ impl Bvh {
         self.intersect_tree(ray, t_max)
     }
 
-    /// [`Bvh::intersect`] through the tree.
+    /// [`Bvh::intersect`] through the tree, in the copy for the selected instruction set
+    /// ([`crate::platform::isa`]).
     #[inline(never)]
     fn intersect_tree(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        crate::platform::isa::dispatch(
+            #[inline(always)]
+            || self.intersect_tree_in(ray, t_max),
+        )
+    }
+
+    /// [`Bvh::intersect_tree`] itself.
+    #[inline(always)]
+    fn intersect_tree_in(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         if self.nodes.is_empty() {
             return None;
         }
@@ -217,9 +227,19 @@ impl Bvh {
         self.occluded_tree(ray, t_max)
     }
 
-    /// [`Bvh::occluded`] through the tree.
+    /// [`Bvh::occluded`] through the tree, in the copy for the selected instruction set
+    /// ([`crate::platform::isa`]).
     #[inline(never)]
     fn occluded_tree(&self, ray: &Ray, t_max: f32) -> bool {
+        crate::platform::isa::dispatch(
+            #[inline(always)]
+            || self.occluded_tree_in(ray, t_max),
+        )
+    }
+
+    /// [`Bvh::occluded_tree`] itself.
+    #[inline(always)]
+    fn occluded_tree_in(&self, ray: &Ray, t_max: f32) -> bool {
         if self.nodes.is_empty() {
             return false;
         }

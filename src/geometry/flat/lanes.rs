@@ -120,10 +120,11 @@ impl Lanes for Portable {
 
 /// The same operations as AVX instructions (one register of eight floats each).
 ///
-/// Only code compiled with AVX enabled may use it (the intrinsics are inlined there and
-/// only there): [`super::Flat`]'s queries instantiate it in functions with
-/// `#[target_feature(enable = "avx")]` and call those only where the selected instruction
-/// set has AVX.
+/// Used only where the processor has AVX: [`super::Flat`]'s queries take it where
+/// x86-64-v3 is selected ([`crate::platform::isa::has_x86_64_v3`]). Everything here is
+/// `#[inline(always)]`, so in the walks' x86-64-v3 copies ([`crate::platform::isa::dispatch`])
+/// the intrinsics become single instructions; elsewhere they stay calls, correct but
+/// slower.
 #[cfg(target_arch = "x86_64")]
 pub(super) struct Avx;
 

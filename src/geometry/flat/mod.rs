@@ -23,7 +23,7 @@
 use super::{intersect_sphere, Aabb, Hit, Ray, Shape};
 use crate::math::Vec3;
 #[cfg(target_arch = "x86_64")]
-use crate::platform::isa::{self, Isa};
+use crate::platform::isa;
 
 /// Triangles per packet (one AVX register of `f32`).
 pub const LANES: usize = 8;
@@ -273,24 +273,19 @@ impl Flat {
     #[inline(always)]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         #[cfg(target_arch = "x86_64")]
-        if isa::selected() == Isa::X86_64V3 {
-            // SAFETY: x86-64-v3 is selected only where the processor has AVX.
-            return unsafe { self.intersect_avx(ray, t_max) };
+        if isa::has_x86_64_v3() {
+            // The processor has AVX (see `lanes::Avx`).
+            return self.intersect_with::<lanes::Avx>(ray, t_max);
         }
-        self.intersect_with::<Portable>(ray, t_max)
+        self.intersect_portable(ray, t_max)
     }
 
-    /// [`Flat::intersect`] with the AVX lane operations.
-    ///
-    /// # Safety
-    /// The processor must have AVX.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(
-        enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c,popcnt,sse4.2,sse4.1,ssse3,sse3"
-    )]
-    #[inline]
-    unsafe fn intersect_avx(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        self.intersect_with::<lanes::Avx>(ray, t_max)
+    /// [`Flat::intersect`] with the portable lane operations: out of line on x86-64, so that
+    /// the walks' x86-64-v3 copies, which never take it, hold only the AVX version inline.
+    #[cfg_attr(target_arch = "x86_64", inline(never))]
+    #[cfg_attr(not(target_arch = "x86_64"), inline(always))]
+    fn intersect_portable(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        self.intersect_with::<Portable>(ray, t_max)
     }
 
     /// [`Flat::intersect`] with the lane operations of `L`.
@@ -363,24 +358,19 @@ impl Flat {
     #[inline(always)]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
         #[cfg(target_arch = "x86_64")]
-        if isa::selected() == Isa::X86_64V3 {
-            // SAFETY: x86-64-v3 is selected only where the processor has AVX.
-            return unsafe { self.occluded_avx(ray, t_max) };
+        if isa::has_x86_64_v3() {
+            // The processor has AVX (see `lanes::Avx`).
+            return self.occluded_with::<lanes::Avx>(ray, t_max);
         }
-        self.occluded_with::<Portable>(ray, t_max)
+        self.occluded_portable(ray, t_max)
     }
 
-    /// [`Flat::occluded`] with the AVX lane operations.
-    ///
-    /// # Safety
-    /// The processor must have AVX.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(
-        enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c,popcnt,sse4.2,sse4.1,ssse3,sse3"
-    )]
-    #[inline]
-    unsafe fn occluded_avx(&self, ray: &Ray, t_max: f32) -> bool {
-        self.occluded_with::<lanes::Avx>(ray, t_max)
+    /// [`Flat::occluded`] with the portable lane operations: out of line on x86-64, so that
+    /// the walks' x86-64-v3 copies, which never take it, hold only the AVX version inline.
+    #[cfg_attr(target_arch = "x86_64", inline(never))]
+    #[cfg_attr(not(target_arch = "x86_64"), inline(always))]
+    fn occluded_portable(&self, ray: &Ray, t_max: f32) -> bool {
+        self.occluded_with::<Portable>(ray, t_max)
     }
 
     /// [`Flat::occluded`] with the lane operations of `L`.
