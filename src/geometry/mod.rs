@@ -267,7 +267,7 @@ pub fn intersect_triangle_edges(ray: &Ray, a: Vec3, e1: Vec3, e2: Vec3, t_max: f
 
 /// Ray/sphere test in the numerically stable form (pbrt's discriminant via
 /// the distance from the centre to the ray).
-#[inline]
+#[inline(always)]
 pub fn intersect_sphere(ray: &Ray, center: Vec3, radius: f32, t_max: f32) -> Option<f32> {
     let oc = ray.origin - center;
     let b = oc.dot(ray.dir);

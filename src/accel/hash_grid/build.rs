@@ -78,17 +78,26 @@ impl<T: Copy + Send + Sync> HashGrid<T> {
                 parts.push(head);
                 rest = tail;
             }
+            // The keys of a run of points, in the copy for the selected instruction set
+            // (the cell's `floor` is one instruction with SSE4.1, a call without).
+            let keys = |c: &[S], out: &mut [u32]| {
+                crate::platform::isa::dispatch(
+                    #[inline(always)]
+                    || {
+                        for (p, o) in c.iter().zip(out.iter_mut()) {
+                            *o = key(p);
+                        }
+                    },
+                )
+            };
             chunks.par_iter().zip(parts).for_each(|(c, out)| {
                 let c = c.as_ref();
                 if c.len() >= PAR_THRESHOLD {
-                    c.par_iter()
-                        .with_min_len(PAR_MIN_LEN)
-                        .zip(out.par_iter_mut())
-                        .for_each(|(p, o)| *o = key(p));
+                    c.par_chunks(PAR_MIN_LEN)
+                        .zip(out.par_chunks_mut(PAR_MIN_LEN))
+                        .for_each(|(c, out)| keys(c, out));
                 } else {
-                    for (p, o) in c.iter().zip(out.iter_mut()) {
-                        *o = key(p);
-                    }
+                    keys(c, out);
                 }
             });
         }

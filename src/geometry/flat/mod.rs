@@ -373,18 +373,25 @@ impl Flat {
         self.occluded_with::<Portable>(ray, t_max)
     }
 
+    /// Whether a sphere is hit with `t` in `(0, t_max)`. A plain loop, always inlined, so
+    /// that it is compiled into the walks' instruction-set copies.
+    #[inline(always)]
+    fn sphere_blocks(&self, ray: &Ray, t_max: f32) -> bool {
+        for &(c, r, _) in &self.spheres {
+            if intersect_sphere(ray, c, r, t_max).is_some() {
+                return true;
+            }
+        }
+        false
+    }
+
     /// [`Flat::occluded`] with the lane operations of `L`.
     #[inline(always)]
     fn occluded_with<L: Lanes>(&self, ray: &Ray, t_max: f32) -> bool {
-        let spheres = || {
-            self.spheres
-                .iter()
-                .any(|&(c, r, _)| intersect_sphere(ray, c, r, t_max).is_some())
-        };
         // A segment between two points of a closed room crosses no wall, so what blocks it
         // is mostly an object in the room: spheres first. An unbounded ray leaves through a
         // wall: triangles first.
-        if t_max < f32::INFINITY && spheres() {
+        if t_max < f32::INFINITY && self.sphere_blocks(ray, t_max) {
             return true;
         }
         let (o, d) = (ray.origin.to_array(), ray.dir.to_array());
@@ -419,7 +426,7 @@ impl Flat {
                 }
             }
         }
-        t_max == f32::INFINITY && spheres()
+        t_max == f32::INFINITY && self.sphere_blocks(ray, t_max)
     }
 }
 
