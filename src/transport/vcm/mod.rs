@@ -30,7 +30,7 @@ use crate::platform::prefetch::prefetch_slice;
 use crate::scene::Scene;
 
 use super::mis::MisFactors;
-use super::observer::{NoObserver, Observer};
+use super::observer::Observer;
 use super::techniques::{Merging, Techniques};
 use super::{Algorithm, RadiusMode, Settings};
 
@@ -148,18 +148,9 @@ impl<'s> Iteration<'s> {
     }
 }
 
-/// Renders one iteration of a VCM-family algorithm into `pixels` (overwritten).
-pub fn render_iteration(
-    scene: &Scene,
-    algorithm: Algorithm,
-    settings: &Settings,
-    iteration: u32,
-    pixels: &mut [Rgb],
-) {
-    render_iteration_observed(scene, algorithm, settings, iteration, pixels, &NoObserver)
-}
-
-/// [`render_iteration`] reporting every contribution to `obs`.
+/// Renders one iteration of a VCM-family algorithm into `pixels` (overwritten), reporting
+/// every contribution to `obs` (for iterations without an observer and for every
+/// algorithm, [`crate::render::render_iteration`]).
 pub fn render_iteration_observed<O: Observer>(
     scene: &Scene,
     algorithm: Algorithm,
