@@ -168,3 +168,38 @@ pub fn render_observed<O: Observer>(
         seconds: start.elapsed().as_secs_f64(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Projection;
+    use crate::scene::{CameraSettings, SceneSpec};
+
+    /// The callback hears of every iteration, in order, with the budget and growing times.
+    #[test]
+    fn progress_is_reported_after_every_iteration() {
+        let cam = CameraSettings {
+            width: 8,
+            height: 6,
+            projection: Projection::Perspective,
+        };
+        let scene = SceneSpec::parse("smallvcm-0").unwrap().build(cam).unwrap();
+        let budget = Budget::Iterations(3);
+        let mut seen = Vec::new();
+        let r = render(
+            &scene,
+            Algorithm::Vcm,
+            &Settings::default(),
+            budget,
+            &mut |p| seen.push(*p),
+        );
+        assert_eq!(r.iterations, 3);
+        assert_eq!(
+            seen.iter().map(|p| p.iterations).collect::<Vec<_>>(),
+            [1, 2, 3]
+        );
+        assert!(seen.iter().all(|p| p.budget == budget));
+        assert!(seen.windows(2).all(|w| w[0].seconds <= w[1].seconds));
+        assert!(seen.last().unwrap().seconds <= r.seconds);
+    }
+}

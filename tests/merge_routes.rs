@@ -26,19 +26,25 @@ fn scene(name: &str) -> Scene {
 
 /// The bits of every pixel of every iteration of a render by `route`.
 fn render(scene: &Scene, algorithm: Algorithm, settings: &Settings, route: MergeRoute) -> Vec<u32> {
+    render_observed(scene, algorithm, settings, route, ITERATIONS, &NoObserver)
+}
+
+/// The bits of every pixel of `iterations` iterations rendered by `route`, reporting to
+/// `obs`.
+fn render_observed<O: Observer>(
+    scene: &Scene,
+    algorithm: Algorithm,
+    settings: &Settings,
+    route: MergeRoute,
+    iterations: u32,
+    obs: &O,
+) -> Vec<u32> {
     let mut renderer = VcmRenderer::with_route(route);
     let n = (scene.camera.width * scene.camera.height) as usize;
     let mut pixels = vec![Rgb::ZERO; n];
     let mut bits = Vec::new();
-    for iteration in 0..ITERATIONS {
-        renderer.render_iteration(
-            scene,
-            algorithm,
-            settings,
-            iteration,
-            &mut pixels,
-            &NoObserver,
-        );
+    for iteration in 0..iterations {
+        renderer.render_iteration(scene, algorithm, settings, iteration, &mut pixels, obs);
         bits.extend(
             pixels
                 .iter()
@@ -177,18 +183,7 @@ fn recorded(
     route: MergeRoute,
 ) -> (Vec<String>, Vec<String>, Vec<u32>) {
     let rec = Recorder::default();
-    let mut renderer = VcmRenderer::with_route(route);
-    let n = (scene.camera.width * scene.camera.height) as usize;
-    let mut pixels = vec![Rgb::ZERO; n];
-    let mut bits = Vec::new();
-    for iteration in 0..2 {
-        renderer.render_iteration(scene, algorithm, settings, iteration, &mut pixels, &rec);
-        bits.extend(
-            pixels
-                .iter()
-                .flat_map(|p| [p.x, p.y, p.z].map(f32::to_bits)),
-        );
-    }
+    let bits = render_observed(scene, algorithm, settings, route, 2, &rec);
     let mut contributions = rec.contributions.into_inner().unwrap();
     let mut events = rec.events.into_inner().unwrap();
     contributions.sort_unstable();
@@ -217,28 +212,14 @@ fn recording_observers_see_the_pipelined_route_unchanged() {
                 assert!(merges(&pipelined.0) > 0, "{what}: no merge recorded");
                 assert!(pipelined.0 == immediate.0, "{what}: contributions differ");
                 assert!(pipelined.1 == immediate.1, "{what}: events differ");
-                let unobserved: Vec<u32> = {
-                    let mut renderer = VcmRenderer::default();
-                    let n = (scene.camera.width * scene.camera.height) as usize;
-                    let mut pixels = vec![Rgb::ZERO; n];
-                    let mut bits = Vec::new();
-                    for iteration in 0..2 {
-                        renderer.render_iteration(
-                            &scene,
-                            algorithm,
-                            settings,
-                            iteration,
-                            &mut pixels,
-                            &NoObserver,
-                        );
-                        bits.extend(
-                            pixels
-                                .iter()
-                                .flat_map(|p| [p.x, p.y, p.z].map(f32::to_bits)),
-                        );
-                    }
-                    bits
-                };
+                let unobserved = render_observed(
+                    &scene,
+                    algorithm,
+                    settings,
+                    MergeRoute::Pipelined,
+                    2,
+                    &NoObserver,
+                );
                 assert!(
                     pipelined.2 == unobserved,
                     "{what}: observing changed the image"

@@ -16,8 +16,8 @@ fn qemu() -> Option<PathBuf> {
         .find(|p| p.is_file())
 }
 
-fn out_dir() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("weld-older-processor-{}", std::process::id()));
+fn out_dir(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("weld-{test}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
@@ -33,13 +33,60 @@ fn run(cmd: &mut Command) -> String {
 }
 
 #[test]
+fn weld_isa_baseline_holds_the_portable_code_and_renders_the_same_image() {
+    let weld = env!("CARGO_BIN_EXE_weld");
+    let bench = |isa: Option<&str>| {
+        let mut cmd = Command::new(weld);
+        cmd.args(["bench", "smallvcm-0", "-a", "pt", "-i", "1", "-r", "8x8"]);
+        match isa {
+            Some(v) => cmd.env("WELD_ISA", v),
+            None => cmd.env_remove("WELD_ISA"),
+        };
+        run(&mut cmd)
+    };
+    assert!(bench(Some("baseline")).contains("isa baseline -"));
+    let detected = bench(None);
+    assert!(
+        detected.contains("isa baseline -") || detected.contains("isa x86-64-v3 -"),
+        "bench said:\n{detected}"
+    );
+    let dir = out_dir("weld-isa");
+    let args = [
+        "render",
+        "smallvcm-1",
+        "-a",
+        "vcm",
+        "-i",
+        "2",
+        "-r",
+        "24x16",
+    ];
+    let (a, b) = (dir.join("portable.pfm"), dir.join("detected.pfm"));
+    run(Command::new(weld)
+        .env("WELD_ISA", "baseline")
+        .args(args)
+        .arg("-o")
+        .arg(&a));
+    run(Command::new(weld)
+        .env_remove("WELD_ISA")
+        .args(args)
+        .arg("-o")
+        .arg(&b));
+    assert!(
+        std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(),
+        "WELD_ISA=baseline changed the image"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn nehalem_runs_the_default_build_and_renders_the_same_images() {
     let Some(qemu) = qemu() else {
         eprintln!("skipped: qemu-x86_64 not installed (apt-get install qemu-user)");
         return;
     };
     let weld = env!("CARGO_BIN_EXE_weld");
-    let dir = out_dir();
+    let dir = out_dir("nehalem");
     // The detection under emulation: the portable copy.
     let bench = run(Command::new(&qemu).args(["-cpu", "Nehalem", weld]).args([
         "bench",
