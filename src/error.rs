@@ -56,3 +56,43 @@ impl Error {
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Most characters of a user-supplied value that an error message quotes.
+pub const QUOTE_CHARS: usize = 40;
+
+/// A user-supplied value as error messages quote it: on one line (control characters
+/// shown as escapes) and cut to [`QUOTE_CHARS`] characters, with the full length said
+/// when it was cut, so that a hostile 60 MB attribute never ends up on the terminal.
+pub fn quote(value: &str) -> String {
+    let mut out = String::new();
+    let mut chars = 0;
+    for c in value.chars() {
+        if chars == QUOTE_CHARS {
+            out.push_str(&format!("... ({} bytes)", value.len()));
+            return out;
+        }
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+        chars += 1;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quote_keeps_short_values_and_cuts_long_ones_to_one_line() {
+        assert_eq!(quote("0.5"), "0.5");
+        assert_eq!(quote("a\nb"), "a\\nb");
+        let long = "x".repeat(60_000_000);
+        let q = quote(&long);
+        assert!(q.len() < 80, "{}", q.len());
+        assert!(q.ends_with("(60000000 bytes)"), "{q}");
+        assert!(!q.contains('\n'));
+    }
+}
