@@ -25,12 +25,12 @@ fn check(name: &str) {
     let reference = render_stats(
         &scene,
         Algorithm::Vcm,
-        &settings(RadiusMode::Global, false),
+        &settings(RadiusMode::Scene, false),
         96,
     );
     for (label, s) in [
         ("pixel radius", settings(RadiusMode::Pixel, false)),
-        ("memory-efficient", settings(RadiusMode::Global, true)),
+        ("memory-efficient", settings(RadiusMode::Scene, true)),
         (
             "memory-efficient + pixel radius",
             settings(RadiusMode::Pixel, true),
@@ -56,8 +56,8 @@ fn check(name: &str) {
             96,
         )
     };
-    let a = bpm(&settings(RadiusMode::Global, false));
-    let b = bpm(&settings(RadiusMode::Global, true));
+    let a = bpm(&settings(RadiusMode::Scene, false));
+    let b = bpm(&settings(RadiusMode::Scene, true));
     assert_means_agree(&format!("{name} bpm memory-efficient"), &b, &a, 5.0, 0.02);
 }
 

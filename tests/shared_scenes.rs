@@ -20,7 +20,7 @@ use weld::image_io::{read_pfm, rel_mse, Image};
 use weld::math::Rgb;
 use weld::render::render_iteration;
 use weld::scene::mitsuba::{self, FileOptions, SceneFile};
-use weld::scene::{CameraSettings, Scene};
+use weld::scene::{CameraSettings, Scene, SceneSpec};
 use weld::transport::{Algorithm, Settings};
 
 const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared");
@@ -137,10 +137,13 @@ fn scene_of(file: &Loaded, w: u32, h: u32) -> Scene {
     .unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Default settings with the file's path length (`max_depth`).
+/// What the command line uses for a scene file without options: default settings with
+/// the file's path length (`max_depth`) and the scene files' merging radius (the camera's
+/// footprint).
 fn settings_of(file: &Loaded) -> Settings {
     Settings {
         max_path_length: file.max_path_length,
+        radius_mode: SceneSpec::File(PathBuf::from(&file.name)).default_radius_mode(),
         ..Settings::default()
     }
 }
@@ -234,6 +237,7 @@ fn every_algorithm_renders(rel: &'static str, (w, h): (u32, u32)) {
     // the scene's radius and sixteen light sub-paths per pixel let photon mapping find
     // light in two iterations.
     let settings = Settings {
+        radius_mode: weld::transport::RadiusMode::Scene,
         radius_factor: 0.05,
         light_paths: Some(16 * w * h),
         ..settings_of(file)
@@ -267,9 +271,11 @@ fn spaceship_renders_with_every_algorithm() {
 
 // ---------------------------------------------------------------- pt vs vcm
 
-/// Path tracing against VCM on a scene file: only area lights, so path tracing samples
-/// every path VCM does, and both converge to the same image. Image means within
-/// 5 sigma + 1 %, 8 x 8 blocks within 5 sigma + 3 % of the larger mean (as `agreement.rs`).
+/// Path tracing and bidirectional path tracing against VCM on a scene file, with the
+/// command line's default options: only area lights, so path tracing samples every path
+/// VCM does, and all three converge to the same image. Image means and 8 x 8 block means
+/// within 5 standard errors (from the spread of the per-iteration estimates) + 1 % of the
+/// larger mean.
 fn pt_agrees_with_vcm(
     rel: &'static str,
     (w, h): (u32, u32),
@@ -283,16 +289,21 @@ fn pt_agrees_with_vcm(
     );
     let scene = scene_of(file, w, h);
     let settings = settings_of(file);
+    assert_eq!(settings.radius_mode, weld::transport::RadiusMode::Camera);
     let pt = render_stats(&scene, Algorithm::PathTracing, &settings, pt_iterations);
+    let bpt = render_stats(&scene, Algorithm::Bpt, &settings, vcm_iterations);
     let vcm = render_stats(&scene, Algorithm::Vcm, &settings, vcm_iterations);
     println!(
-        "{rel}: pt {} +- {}, vcm {} +- {}",
-        pt.mean, pt.mean_se, vcm.mean, vcm.mean_se
+        "{rel}: pt {} +- {}, bpt {} +- {}, vcm {} +- {}",
+        pt.mean, pt.mean_se, bpt.mean, bpt.mean_se, vcm.mean, vcm.mean_se
     );
     assert!(pt.mean > 0.0 && vcm.mean > 0.0);
-    assert_means_agree(&format!("{rel} pt vs vcm"), &pt, &vcm, 5.0, 0.01);
-    let n = assert_blocks_agree(&format!("{rel} pt vs vcm"), &pt, &vcm, 5.0, 0.03, None);
-    assert_eq!(n, ((w as usize) / BLOCK) * ((h as usize) / BLOCK));
+    for (label, other) in [("vcm", &vcm), ("bpt", &bpt)] {
+        let label = format!("{rel} pt vs {label}");
+        assert_means_agree(&label, &pt, other, 5.0, 0.01);
+        let n = assert_blocks_agree(&label, &pt, other, 5.0, 0.01, None);
+        assert_eq!(n, ((w as usize) / BLOCK) * ((h as usize) / BLOCK));
+    }
 }
 
 #[test]

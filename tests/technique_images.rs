@@ -460,7 +460,7 @@ fn sums_hold_with_pixel_radii_and_memory_efficient_vcm() {
     let scene = build("cornell", 32, 32);
     for (radius_mode, memory_efficient) in [
         (RadiusMode::Pixel, false),
-        (RadiusMode::Global, true),
+        (RadiusMode::Scene, true),
         (RadiusMode::Pixel, true),
     ] {
         let settings = Settings {

@@ -45,6 +45,30 @@ pub struct Scene {
     /// product, a square root and two divisions on the walks' critical path from one hit
     /// to the next.
     normals: Vec<FlatNormal>,
+    /// [`crate::transport::vcm::typical_footprint`] for the camera it was computed with
+    /// (the camera is public, so a changed camera recomputes it).
+    footprint_cache: std::sync::Mutex<Option<(CameraKey, f32)>>,
+}
+
+/// The camera's parameters that the pixel footprint depends on, bit for bit.
+type CameraKey = [u32; 17];
+
+fn camera_key(c: &Camera) -> CameraKey {
+    let v = |v: Vec3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
+    let mut k = [0u32; 17];
+    for (i, x) in [c.position, c.forward, c.right, c.up]
+        .into_iter()
+        .flat_map(v)
+        .enumerate()
+    {
+        k[i] = x;
+    }
+    k[12] = c.width;
+    k[13] = c.height;
+    k[14] = c.projection as u32;
+    k[15] = c.image_plane_dist.to_bits();
+    k[16] = c.pixel_size.to_bits();
+    k
 }
 
 /// A triangle's unit normal and [`Frame::quotient`] of it (16 bytes: one load a hit).
@@ -200,7 +224,26 @@ impl Scene {
             sphere,
             light_cdf,
             normals,
+            footprint_cache: std::sync::Mutex::new(None),
         })
+    }
+
+    /// The median pixel footprint at the first non-specular vertex the camera sees
+    /// ([`crate::transport::vcm::typical_footprint`]), computed once per camera.
+    pub fn typical_footprint(&self) -> f32 {
+        let key = camera_key(&self.camera);
+        let mut cache = self
+            .footprint_cache
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        if let Some((k, f)) = *cache {
+            if k == key {
+                return f;
+            }
+        }
+        let f = crate::transport::vcm::typical_footprint(self);
+        *cache = Some((key, f));
+        f
     }
 
     /// Adds shading normals and texture coordinates: one entry per primitive (or none).
@@ -405,6 +448,16 @@ impl SceneSpec {
         match self {
             SceneSpec::Builtin(_) => Ok(None),
             SceneSpec::File(path) => mitsuba::settings(path, opts).map(Some),
+        }
+    }
+
+    /// The merging-radius rule of the scene when no `--radius-mode` is given: the
+    /// footprint the camera sees for scene files, the scene-bound radius for the built-in
+    /// presets (SmallVCM's rule, so that they compare with SmallVCM).
+    pub fn default_radius_mode(&self) -> crate::transport::RadiusMode {
+        match self {
+            SceneSpec::Builtin(_) => crate::transport::RadiusMode::Scene,
+            SceneSpec::File(_) => crate::transport::RadiusMode::Camera,
         }
     }
 

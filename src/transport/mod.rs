@@ -99,7 +99,8 @@ pub struct Settings {
     pub max_path_length: u32,
     /// Shortest path, in segments (default 0).
     pub min_path_length: u32,
-    /// Merging radius at the first iteration, relative to the scene radius (default 0.003).
+    /// Scene and pixel radius modes: the merging radius at the first iteration, relative
+    /// to the scene radius (default 0.003).
     pub radius_factor: f32,
     /// Radius reduction exponent alpha (default 0.75).
     pub radius_alpha: f32,
@@ -109,24 +110,52 @@ pub struct Settings {
     pub light_paths: Option<u32>,
     /// Exponent of the power heuristic (default 1: the balance heuristic).
     pub mis_power: f32,
-    /// Where merging radii come from (default: one global radius per iteration).
+    /// Where merging radii come from (default: [`RadiusMode::Scene`], what the built-in
+    /// presets use; scene files default to [`RadiusMode::Camera`], see
+    /// [`crate::scene::SceneSpec::default_radius_mode`]).
     pub radius_mode: RadiusMode,
-    /// Per-pixel radius: multiple of the pixel footprint (default 1).
+    /// Camera and pixel radius modes: the radius in pixel footprints (default 1).
     pub radius_scale: f32,
     /// The single-stage memory-efficient VCM of [tech. rep. 6.2] (default off).
     pub memory_efficient: bool,
 }
 
-/// How the merging radius is chosen [tech. rep. 6.1].
+/// How the merging radius is chosen [tech. rep. 6.1] (`transport::vcm::radius` has the
+/// rules).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RadiusMode {
-    /// One radius per iteration: `radius_factor` times the scene radius, shrinking with
-    /// the iteration count.
-    Global,
-    /// Per camera sub-path: the pixel's footprint (a ray cone) at its first non-specular
-    /// vertex, times `radius_scale`, clamped to [r/2, 2r] around the global radius r of
-    /// the iteration (so it shrinks the same way).
+    /// One radius per iteration: `radius_factor` times the scene's bounding-sphere
+    /// radius, shrinking with the iteration count (SmallVCM's rule; `--radius-mode scene`,
+    /// formerly `global`).
+    Scene,
+    /// Per camera sub-path: `radius_scale` times the pixel's footprint (a ray cone) at its
+    /// first non-specular vertex, clamped to [r/2, 2r] around `radius_scale` times the
+    /// median such footprint over the image, shrinking with the iteration count. Only
+    /// what the camera sees sets it.
+    Camera,
+    /// Per camera sub-path as [`RadiusMode::Camera`], but clamped to [r/2, 2r] around the
+    /// scene-bound radius r of [`RadiusMode::Scene`].
     Pixel,
+}
+
+impl RadiusMode {
+    /// The mode as `--radius-mode` names it.
+    pub fn parse(s: &str) -> Option<RadiusMode> {
+        match s {
+            "scene" | "global" => Some(RadiusMode::Scene),
+            "camera" => Some(RadiusMode::Camera),
+            "pixel" => Some(RadiusMode::Pixel),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            RadiusMode::Scene => "scene",
+            RadiusMode::Camera => "camera",
+            RadiusMode::Pixel => "pixel",
+        }
+    }
 }
 
 impl Default for Settings {
@@ -139,7 +168,7 @@ impl Default for Settings {
             seed: 1234,
             light_paths: None,
             mis_power: 1.0,
-            radius_mode: RadiusMode::Global,
+            radius_mode: RadiusMode::Scene,
             radius_scale: 1.0,
             memory_efficient: false,
         }

@@ -298,3 +298,31 @@ fn per_pixel_radii_differ_between_paths() {
     let b = it.pixel_radius(0.4);
     assert!(b > a * 1.5, "{a} {b}");
 }
+
+/// The scene files' default: radii follow the footprint, clamped around the median
+/// footprint the camera sees.
+fn camera_settings() -> Settings {
+    Settings {
+        radius_mode: crate::transport::RadiusMode::Camera,
+        ..settings(1.0)
+    }
+}
+
+#[test]
+fn oracle_camera_radius() {
+    run_with(Algorithm::Vcm, &camera_settings());
+    run_with(Algorithm::Bpm, &camera_settings());
+}
+
+#[test]
+fn camera_radii_differ_between_paths() {
+    // The camera-radius oracle is only meaningful if radii vary within the clamp.
+    let s = scene(SCENES[0].0, Projection::Perspective, false);
+    let settings = camera_settings();
+    let it = Iteration::new(&s, Algorithm::Vcm, &settings, 0).unwrap();
+    let typical = s.typical_footprint();
+    let a = it.pixel_radius(typical);
+    let b = it.pixel_radius(1.5 * typical);
+    assert!((a - it.radius).abs() <= 1e-6 * a, "{a} {}", it.radius);
+    assert!((b / a - 1.5).abs() < 1e-4, "{a} {b}");
+}

@@ -200,7 +200,7 @@ pub(super) fn illuminate_pdfs_for(
 /// after the camera-side distance to the first vertex whose material has a non-specular
 /// part, re-derived here from the path.
 pub(super) fn path_radius(scene: &Scene, it: &Iteration, p: &FullPath) -> f32 {
-    if it.settings.radius_mode == crate::transport::RadiusMode::Global {
+    if it.radii.is_global() {
         return it.radius;
     }
     let k = p.v.len() - 1;

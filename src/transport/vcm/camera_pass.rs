@@ -12,8 +12,8 @@ use crate::transport::mis::{self, MisFactors, SubPathMis};
 use crate::transport::observer::{
     Contribution, Event, Observer, PathVertex, Technique, VertexKind,
 };
+use crate::transport::streams;
 use crate::transport::techniques::{EmitterHit, Merging};
-use crate::transport::{streams, RadiusMode};
 
 use super::light_pass::{LightPass, LightVertex};
 use super::merging::{MergeSource, Merger, PendingMerge};
@@ -58,7 +58,7 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
     // fixed at its first non-specular vertex [tech. rep. 6.1].
     let mut factors = it.factors;
     let mut radius = it.radius;
-    let mut radius_fixed = settings.radius_mode == RadiusMode::Global;
+    let mut radius_fixed = it.radii.is_global();
     let mut cone_distance = 0.0f32;
     let f = &mut factors;
     let t = &it.techniques;

@@ -25,15 +25,13 @@ use crate::accel::hash_grid::{GridPoint, HashGrid};
 use crate::math::{Rgb, Vec3};
 use crate::transport::mis::SubPathMis;
 use crate::transport::observer::Observer;
+use crate::transport::streams;
 use crate::transport::techniques::Merging;
-use crate::transport::{streams, RadiusMode};
 
 use super::camera_pass::trace_camera_path;
 use super::light_pass::{trace_light_path, LightVertex, Splat, LIGHT_CHUNK};
 use super::merging::{MergeSource, Merger};
-use super::{
-    add_splats, map_rows, radius, Iteration, ThreadMerger, VcmRenderer, PIXEL_RADIUS_CLAMP,
-};
+use super::{add_splats, map_rows, Iteration, ThreadMerger, VcmRenderer};
 
 /// Longest light sub-path whose vertices a [`CompactVertex`] can store.
 pub const MAX_COMPACT_LENGTH: u32 = 63;
@@ -234,11 +232,7 @@ impl<'s> VcmRenderer<'s> {
         if merging {
             // This iteration's vertices serve the next iteration, whose radius is smaller:
             // their MIS quantities are radius-independent [tech. rep. 6.1].
-            let next_radius = radius(it.scene, it.settings, it.iteration.saturating_add(1));
-            let next_radius = match it.settings.radius_mode {
-                RadiusMode::Global => next_radius,
-                RadiusMode::Pixel => next_radius * PIXEL_RADIUS_CLAMP,
-            };
+            let next_radius = it.radii.max(it.iteration.saturating_add(1));
             self.previous = Some(HashGrid::from_chunks(next, next_radius));
         }
     }

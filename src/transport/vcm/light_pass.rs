@@ -20,7 +20,7 @@ use crate::transport::mis::{self, SubPathMis};
 use crate::transport::observer::{
     Contribution, Event, Observer, PathVertex, Technique, VertexKind,
 };
-use crate::transport::{streams, RadiusMode};
+use crate::transport::streams;
 
 use super::merging::MergeRecord;
 use super::walk::{camera_vertex, counted_occluded, light_normal, scatter, surface_vertex, Walk};
@@ -451,11 +451,10 @@ fn connect_to_camera<O: Observer>(
     let camera_pdf_a = camera.image_to_surface(&proj, e.cos_gen);
     let w = if it.techniques.weighted() {
         // The radius a camera sub-path seeing this vertex directly would use [tech. rep. 6.1].
-        let f = match it.settings.radius_mode {
-            RadiusMode::Global => it.factors,
-            RadiusMode::Pixel => {
-                it.factors_for(it.pixel_radius(it.footprint(-proj.dir_to_camera, proj.distance)))
-            }
+        let f = if it.radii.is_global() {
+            it.factors
+        } else {
+            it.factors_for(it.pixel_radius(it.footprint(-proj.dir_to_camera, proj.distance)))
         };
         mis::light_to_camera_weight(&f, &walk.mis, camera_pdf_a, light_rev_w)
     } else {

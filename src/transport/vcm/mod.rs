@@ -17,6 +17,7 @@ pub mod camera_pass;
 pub mod compact;
 pub mod light_pass;
 pub mod merging;
+pub mod radius;
 mod walk;
 
 use std::sync::Mutex;
@@ -32,7 +33,7 @@ use crate::scene::Scene;
 use super::mis::MisFactors;
 use super::observer::Observer;
 use super::techniques::{Merging, Techniques};
-use super::{Algorithm, RadiusMode, Settings};
+use super::{Algorithm, Settings};
 
 pub use camera_pass::trace_camera_path;
 pub use compact::{CompactVertex, MAX_COMPACT_LENGTH};
@@ -44,6 +45,7 @@ pub use merging::{
     run_merges, ImmediateMerger, MergeRecord, MergeRoute, MergeSource, MergeVertex, Merger,
     PendingMerge, PipelinedMerger,
 };
+pub use radius::{typical_footprint, RadiusSchedule};
 
 use light_pass::trace_light_paths_into;
 
@@ -54,7 +56,10 @@ pub struct Iteration<'s> {
     pub settings: &'s Settings,
     /// Weight constants for the global radius of this iteration.
     pub factors: MisFactors,
-    /// The global merging radius of this iteration.
+    /// Where the iteration's merging radii come from.
+    pub radii: RadiusSchedule,
+    /// The global merging radius of this iteration (the centre of the per-sub-path
+    /// clamp where radii follow the pixel footprint).
     pub radius: f32,
     /// The largest radius any camera sub-path may use (the range search's build radius).
     pub max_radius: f32,
@@ -63,16 +68,6 @@ pub struct Iteration<'s> {
     /// [`MaterialTerms`] of each of the scene's materials (indexed alike).
     pub material_terms: Vec<MaterialTerms>,
 }
-
-/// Merging radius at iteration i: r_0 / (i + 1)^((1 - alpha) / 2).
-pub fn radius(scene: &Scene, settings: &Settings, iteration: u32) -> f32 {
-    let r0 = settings.radius_factor * scene.sphere.radius;
-    let r = r0 / ((iteration as f32 + 1.0).powf(0.5 * (1.0 - settings.radius_alpha)));
-    r.max(1e-7)
-}
-
-/// Factor of the per-pixel radius clamp around the global radius.
-pub(super) const PIXEL_RADIUS_CLAMP: f32 = 2.0;
 
 impl<'s> Iteration<'s> {
     pub fn new(
@@ -88,18 +83,16 @@ impl<'s> Iteration<'s> {
         } else {
             settings.light_paths.unwrap_or(n_pixels).max(1)
         };
-        let radius = radius(scene, settings, iteration);
-        let max_radius = match settings.radius_mode {
-            RadiusMode::Global => radius,
-            RadiusMode::Pixel => radius * PIXEL_RADIUS_CLAMP,
-        };
+        let radii = RadiusSchedule::new(scene, settings, || scene.typical_footprint());
+        let radius = radii.global(iteration);
         let mut it = Iteration {
             scene,
             techniques,
             settings,
             factors: MisFactors::new(1.0, 1.0, 1.0, false, false),
+            radii,
             radius,
-            max_radius,
+            max_radius: radii.max(iteration),
             iteration,
             n_light,
             material_terms: scene.materials.iter().map(MaterialTerms::of).collect(),
@@ -121,30 +114,15 @@ impl<'s> Iteration<'s> {
 
     /// The merging radius of a camera sub-path whose pixel footprint (ray-cone width) at
     /// its first non-specular vertex is `footprint` [tech. rep. 6.1]; the global radius in
-    /// global mode.
+    /// scene mode.
     pub fn pixel_radius(&self, footprint: f32) -> f32 {
-        match self.settings.radius_mode {
-            RadiusMode::Global => self.radius,
-            RadiusMode::Pixel => {
-                let r0 = self.settings.radius_factor * self.scene.sphere.radius;
-                let shrink = self.radius / r0.max(1e-30);
-                let r = (self.settings.radius_scale * footprint)
-                    .clamp(r0 / PIXEL_RADIUS_CLAMP, r0 * PIXEL_RADIUS_CLAMP);
-                (r * shrink).clamp(self.radius / PIXEL_RADIUS_CLAMP, self.max_radius)
-            }
-        }
+        self.radii.path(self.iteration, footprint)
     }
 
     /// Width of a pixel's ray cone after `distance` units along a ray that left the
     /// camera in direction `primary_dir`.
     pub(super) fn footprint(&self, primary_dir: Vec3, distance: f32) -> f32 {
-        let cam = &self.scene.camera;
-        match cam.projection {
-            crate::camera::Projection::Perspective => {
-                distance / cam.pdf_w(primary_dir).max(1e-30).sqrt()
-            }
-            crate::camera::Projection::Orthographic => cam.pixel_size,
-        }
+        radius::footprint(self.scene, primary_dir, distance)
     }
 }
 

@@ -9,7 +9,7 @@ use weld::error::{Error, Result};
 use weld::render::Budget;
 use weld::scene::mitsuba::FileOptions;
 use weld::scene::{CameraSettings, SceneSpec};
-use weld::transport::{Algorithm, Settings};
+use weld::transport::{Algorithm, RadiusMode, Settings};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -85,7 +85,10 @@ pub struct RenderArgs {
     /// Shortest path in segments [default: 0].
     #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub min_path_length: Option<String>,
-    /// Merging radius at the first iteration, relative to the scene radius [default: 0.003].
+    /// Merging radius at the first iteration: with --radius-mode camera (scene files'
+    /// default) in pixel footprints [default: 1]; with scene or pixel (the built-in
+    /// presets' default: scene) relative to the scene's bounding-sphere radius
+    /// [default: 0.003].
     #[arg(long, value_name = "F", allow_hyphen_values = true)]
     pub radius_factor: Option<String>,
     /// Radius reduction exponent alpha in [0, 1] [default: 0.75].
@@ -110,11 +113,14 @@ pub struct RenderArgs {
     /// Power-heuristic exponent beta for MIS [default: 1, the balance heuristic].
     #[arg(long, value_name = "BETA", allow_hyphen_values = true)]
     pub mis_power: Option<String>,
-    /// Merging radius: one global radius per iteration, or per pixel from the pixel's
-    /// footprint at the first non-specular vertex [default: global].
-    #[arg(long, value_name = "global|pixel", allow_hyphen_values = true)]
+    /// Merging radius: per camera sub-path from the pixel's footprint at its first
+    /// non-specular vertex, clamped around the median footprint the camera sees (camera);
+    /// one radius per iteration from the scene's bounding sphere (scene; `global` is an
+    /// alias); or the footprint clamped around the scene radius (pixel) [default: camera
+    /// for scene files, scene for the built-in presets].
+    #[arg(long, value_name = "camera|scene|pixel", allow_hyphen_values = true)]
     pub radius_mode: Option<String>,
-    /// With --radius-mode pixel: the radius in pixel footprints [default: 1].
+    /// With --radius-mode camera or pixel: the radius in pixel footprints [default: 1].
     #[arg(long, value_name = "F", allow_hyphen_values = true)]
     pub radius_scale: Option<String>,
     /// Single-stage VCM that stores light vertices without BSDFs and merges with the
@@ -378,9 +384,6 @@ impl RenderArgs {
                 settings.min_path_length, settings.max_path_length
             )));
         }
-        if let Some(v) = &self.radius_factor {
-            settings.radius_factor = parse_float("--radius-factor", v, 0.0, 1e6, true)? as f32;
-        }
         if let Some(v) = &self.radius_alpha {
             settings.radius_alpha = parse_float("--radius-alpha", v, 0.0, 1.0, false)? as f32;
         }
@@ -394,18 +397,32 @@ impl RenderArgs {
             settings.mis_power = parse_float("--mis-power", v, 0.0, 100.0, true)? as f32;
         }
         settings.radius_mode = match self.radius_mode.as_deref() {
-            None | Some("global") => weld::transport::RadiusMode::Global,
-            Some("pixel") => weld::transport::RadiusMode::Pixel,
-            Some(other) => {
-                return Err(Error::usage(format!(
-                    "--radius-mode: '{other}' is not a radius mode (global or pixel)"
-                )))
-            }
+            None => scene.default_radius_mode(),
+            Some(name) => RadiusMode::parse(name).ok_or_else(|| {
+                Error::usage(format!(
+                    "--radius-mode: '{}' is not a radius mode (camera, scene or pixel)",
+                    weld::error::quote(name)
+                ))
+            })?,
         };
+        if let Some(v) = &self.radius_factor {
+            let f = parse_float("--radius-factor", v, 0.0, 1e6, true)? as f32;
+            // Relative to the pixel footprint where radii follow the camera, to the
+            // scene's radius otherwise.
+            match settings.radius_mode {
+                RadiusMode::Camera => settings.radius_scale = f,
+                RadiusMode::Scene | RadiusMode::Pixel => settings.radius_factor = f,
+            }
+        }
         if let Some(v) = &self.radius_scale {
-            if settings.radius_mode != weld::transport::RadiusMode::Pixel {
+            if settings.radius_mode == RadiusMode::Scene {
                 return Err(Error::usage(
-                    "--radius-scale: only valid with --radius-mode pixel",
+                    "--radius-scale: only valid with --radius-mode camera or pixel",
+                ));
+            }
+            if settings.radius_mode == RadiusMode::Camera && self.radius_factor.is_some() {
+                return Err(Error::usage(
+                    "--radius-scale and --radius-factor both set the camera radius mode's footprint multiple: give one",
                 ));
             }
             settings.radius_scale = parse_float("--radius-scale", v, 0.0, 1e6, true)? as f32;
