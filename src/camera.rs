@@ -6,6 +6,7 @@
 //! all pdfs below are relative to that measure, as in the technical report's eq. (31)
 //! and SmallVCM.
 
+use crate::filter::ImageFilter;
 use crate::geometry::Ray;
 use crate::math::{Vec2, Vec3};
 
@@ -35,6 +36,9 @@ pub struct Camera {
     pub image_plane_dist: f32,
     /// Orthographic: world-space size of one pixel edge.
     pub pixel_size: f32,
+    /// The reconstruction filter: where a pixel's camera samples go and which pixels a
+    /// point seen at a raster position contributes to (default: the box).
+    pub filter: ImageFilter,
 }
 
 /// A point seen from the camera: where it lands on the image and what light tracing needs.
@@ -76,6 +80,7 @@ impl Camera {
             projection: Projection::Perspective,
             image_plane_dist: width as f32 / (2.0 * tan_half),
             pixel_size: 0.0,
+            filter: ImageFilter::box_filter(),
         }
     }
 
@@ -100,7 +105,14 @@ impl Camera {
             projection: Projection::Orthographic,
             image_plane_dist: 0.0,
             pixel_size: plane_width / width as f32,
+            filter: ImageFilter::box_filter(),
         }
+    }
+
+    /// The same camera with reconstruction filter `filter`.
+    pub fn with_filter(mut self, filter: ImageFilter) -> Camera {
+        self.filter = filter;
+        self
     }
 
     /// Offset of a raster position from the image centre, in raster units (x right, y up).
@@ -164,7 +176,8 @@ impl Camera {
     }
 
     /// Where world point `p` lands on the image, if in front of the camera and inside the
-    /// image.
+    /// image or, with a filter wider than the box, close enough to its border to lie in a
+    /// border pixel's support ([`ImageFilter::margin`]).
     #[inline]
     pub fn project(&self, p: Vec3) -> Option<CameraProjection> {
         match self.projection {
@@ -180,7 +193,7 @@ impl Camera {
                     v.dot(self.right) * s + 0.5 * self.width as f32,
                     0.5 * self.height as f32 - v.dot(self.up) * s,
                 );
-                if !self.in_image(raster) {
+                if !self.in_reach(raster) {
                     return None;
                 }
                 let distance = v.length();
@@ -209,7 +222,7 @@ impl Camera {
                     v.dot(self.right) * inv + 0.5 * self.width as f32,
                     0.5 * self.height as f32 - v.dot(self.up) * inv,
                 );
-                if !self.in_image(raster) {
+                if !self.in_reach(raster) {
                     return None;
                 }
                 Some(CameraProjection {
@@ -228,6 +241,20 @@ impl Camera {
     #[inline]
     pub fn raster_to_world(&self, raster: Vec2, depth: f32) -> Vec3 {
         self.generate_ray(raster).at(depth)
+    }
+
+    /// True for raster positions some pixel's filter support contains: inside the image
+    /// for the box, within [`ImageFilter::margin`] of it otherwise.
+    #[inline]
+    pub fn in_reach(&self, raster: Vec2) -> bool {
+        let m = self.filter.margin();
+        if m == 0.0 {
+            return self.in_image(raster);
+        }
+        raster.x > -m
+            && raster.y > -m
+            && raster.x < self.width as f32 + m
+            && raster.y < self.height as f32 + m
     }
 
     #[inline]

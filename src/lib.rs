@@ -1,7 +1,7 @@
 //! Weld: a physically based renderer built around vertex connection and merging.
 //!
 //! Layout: [`math`] (vectors, frames, RNG, sampling), [`geometry`] (shapes, BVH),
-//! [`camera`], [`bsdf`] (materials), [`texture`], [`light`], [`scene`] (built-in scenes),
+//! [`camera`] (with its reconstruction [`filter`]), [`bsdf`] (materials), [`texture`], [`light`], [`scene`] (built-in scenes),
 //! [`accel`] (hash grid for merging), [`transport`] (integrators and MIS),
 //! [`film`] (accumulation), [`image_io`] (file formats), [`render`] (the loop),
 //! [`platform`] (what is about the machine: instruction sets, huge-page buffers,
@@ -26,6 +26,7 @@ pub use error::{Error, Result};
 pub mod bsdf;
 pub mod camera;
 pub mod film;
+pub mod filter;
 pub mod light;
 pub mod render;
 pub mod scene;

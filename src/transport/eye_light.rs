@@ -2,20 +2,21 @@
 //! and the geometric normal.
 
 use crate::math::rng::Rng;
-use crate::math::{Rgb, Vec2};
+use crate::math::Rgb;
 use crate::scene::Scene;
 
 use super::{streams, Settings};
 
-/// One jittered sample for pixel `(x, y)`.
+/// One sample for pixel `(x, y)`, its position drawn from the camera's reconstruction
+/// filter.
 pub fn sample_pixel(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y: u32) -> Rgb {
     let cam = &scene.camera;
     let index = (y * cam.width + x) as u64;
     let mut rng = Rng::new(settings.seed ^ streams::CAMERA, iteration as u64, index);
-    let raster = Vec2::new(x as f32, y as f32) + rng.next_vec2();
+    let (raster, filter_weight) = cam.filter.sample_raster(x, y, rng.next_vec2());
     let ray = cam.generate_ray(raster);
     match scene.intersect(&ray) {
-        Some(hit) => Rgb::splat(hit.point.normal.dot(-ray.dir).abs()),
+        Some(hit) => Rgb::splat(hit.point.normal.dot(-ray.dir).abs()) * filter_weight,
         None => Rgb::ZERO,
     }
 }

@@ -8,7 +8,7 @@
 
 use crate::bsdf::{Bsdf, Transport};
 use crate::math::rng::Rng;
-use crate::math::{pdf_a_to_w, Rgb, Vec2};
+use crate::math::{pdf_a_to_w, Rgb};
 use crate::scene::Scene;
 
 use super::{streams, Settings};
@@ -32,13 +32,16 @@ pub fn sample_pixel(scene: &Scene, settings: &Settings, iteration: u32, x: u32, 
     )
 }
 
-/// One jittered path-traced sample for pixel `(x, y)`.
+/// One path-traced sample for pixel `(x, y)`, its position drawn from the camera's
+/// reconstruction filter.
 #[inline(always)]
 fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y: u32) -> Rgb {
     let cam = &scene.camera;
     let index = (y * cam.width + x) as u64;
     let mut rng = Rng::new(settings.seed ^ streams::CAMERA, iteration as u64, index);
-    let raster = Vec2::new(x as f32, y as f32) + rng.next_vec2();
+    // The raster position drawn from the reconstruction filter, and the weight of the
+    // sample's contribution (1 for the box) [`crate::filter`].
+    let (raster, filter_weight) = cam.filter.sample_raster(x, y, rng.next_vec2());
     let mut ray = cam.generate_ray(raster);
     let beta = settings.mis_power;
 
@@ -131,5 +134,6 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
         ray = Scene::spawn_ray(p, n, s.dir);
         length += 1;
     }
-    color
+    // The filter's weight, once the contributions are formed.
+    color * filter_weight
 }

@@ -170,6 +170,7 @@ fn default_sensor(prims: &[Primitive]) -> SensorDesc {
         width: elements::DEFAULT_WIDTH,
         height: elements::DEFAULT_HEIGHT,
         sample_count: elements::DEFAULT_SAMPLE_COUNT,
+        filter: crate::filter::Filter::MITSUBA_DEFAULT,
         loc: None,
     }
 }
@@ -217,7 +218,8 @@ pub fn make_camera(sensor: &SensorDesc, cam: CameraSettings, focus: Vec3) -> Res
     };
     c.right = r;
     c.up = u;
-    Ok(c)
+    let filter = crate::filter::ImageFilter::new(sensor.filter).map_err(|e| bad(&e.to_string()))?;
+    Ok(c.with_filter(filter))
 }
 
 impl SceneFile {

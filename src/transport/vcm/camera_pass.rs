@@ -6,7 +6,7 @@
 
 use crate::bsdf::{Bsdf, Transport};
 use crate::math::rng::Rng;
-use crate::math::{Rgb, Vec2, Vec3};
+use crate::math::{Rgb, Vec3};
 use crate::scene::Scene;
 use crate::transport::mis::{self, MisFactors, SubPathMis};
 use crate::transport::observer::{
@@ -69,7 +69,10 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
         index as u64,
     );
     let (x, y) = (index % cam.width, index / cam.width);
-    let raster = Vec2::new(x as f32, y as f32) + rng.next_vec2();
+    // The raster position drawn from the reconstruction filter, and the weight of every
+    // contribution of this sub-path (1 for the box), applied once each is formed
+    // [`crate::filter`]. The MIS weights keep the pinhole pdf below.
+    let (raster, filter_weight) = cam.filter.sample_raster(x, y, rng.next_vec2());
     let primary = cam.generate_ray(raster);
     let mut walk = Walk {
         origin: primary.origin,
@@ -114,7 +117,7 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
                 t,
                 pixel: index,
                 weight,
-                value,
+                value: value * filter_weight,
                 light_path,
                 camera_path,
             });
@@ -264,6 +267,7 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
                     radius,
                     factors: *f,
                     pixel: index,
+                    filter_weight,
                 };
                 merger.merge(it, source, vertex, &history, obs);
             }
@@ -285,7 +289,7 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
             break;
         }
     }
-    merger.end_path(color)
+    merger.end_path(color * filter_weight)
 }
 
 /// Weight and (weighted) emission received by a camera sub-path travelling along `dir`

@@ -223,7 +223,7 @@ impl<'s> VcmRenderer<'s> {
             });
         let mut next = Vec::with_capacity(rows.len());
         let lists: Vec<&[Splat]> = rows.iter().map(|(_, s)| &s[..]).collect();
-        add_splats(pixels, &lists);
+        add_splats(&it.scene.camera, pixels, &lists);
         drop(lists);
         for (compact, _) in rows {
             next.push(compact);

@@ -13,7 +13,7 @@ use crate::accel::hash_grid::GridPoint;
 use crate::bsdf::{Bsdf, Transport};
 use crate::camera::Camera;
 use crate::math::rng::Rng;
-use crate::math::{Rgb, Vec3};
+use crate::math::{Rgb, Vec2, Vec3};
 use crate::platform::memory::reserve_huge;
 use crate::scene::Scene;
 use crate::transport::mis::{self, SubPathMis};
@@ -41,8 +41,17 @@ pub struct LightVertex<'s> {
     pub path: u32,
 }
 
-/// Contributions of one light-to-camera connection, to be added to a pixel.
-pub type Splat = (u32, Rgb);
+/// Contribution of one light-to-camera connection (t = 1), to be added to the pixels
+/// whose reconstruction-filter support contains its raster position, each times the
+/// filter's weight there ([`crate::filter::ImageFilter::for_each_pixel`]; the box: the
+/// pixel containing it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Splat {
+    /// Continuous raster position of the light vertex seen from the camera.
+    pub raster: Vec2,
+    /// The contribution before the filter's weight.
+    pub value: Rgb,
+}
 
 /// Where the light sub-paths of one parallel task ([`LIGHT_CHUNK`] consecutive paths) lie:
 /// in the [`LightStore`] of the thread that traced them, as consecutive ranges.
@@ -403,16 +412,26 @@ fn trace_light_path_in<'s, O: Observer>(
                 if let Some((splat, weight)) = connect_to_camera(obs, it, &walk, position, &bsdf) {
                     splats.push(splat);
                     let camera = [camera_vertex(&scene.camera, position)];
-                    obs.contribution(&Contribution {
-                        technique: Technique::LightToCamera,
-                        s: walk.length + 1,
-                        t: 1,
-                        pixel: splat.0,
-                        weight,
-                        value: splat.1,
-                        light_path: history,
-                        camera_path: if O::RECORD_PATHS { &camera } else { &[] },
-                    });
+                    let cam = &scene.camera;
+                    // One contribution per pixel the splat reaches, as added to the image.
+                    cam.filter.for_each_pixel(
+                        splat.raster,
+                        cam.width,
+                        cam.height,
+                        0..cam.height,
+                        |pixel, filter_weight| {
+                            obs.contribution(&Contribution {
+                                technique: Technique::LightToCamera,
+                                s: walk.length + 1,
+                                t: 1,
+                                pixel: pixel as u32,
+                                weight,
+                                value: splat.value * filter_weight,
+                                light_path: history,
+                                camera_path: if O::RECORD_PATHS { &camera } else { &[] },
+                            })
+                        },
+                    );
                 }
             }
         }
@@ -477,7 +496,13 @@ fn connect_to_camera<O: Observer>(
     ) {
         return None;
     }
-    Some(((camera.pixel_index(proj.raster) as u32, contrib), w))
+    Some((
+        Splat {
+            raster: proj.raster,
+            value: contrib,
+        },
+        w,
+    ))
 }
 
 #[cfg(test)]
@@ -550,9 +575,12 @@ mod tests {
                     one.chunk_vertices(ca).iter().map(key).collect::<Vec<_>>(),
                     many.chunk_vertices(cb).iter().map(key).collect::<Vec<_>>()
                 );
-                let splat_bits = |s: &[Splat]| -> Vec<(u32, [u32; 3])> {
+                let splat_bits = |s: &[Splat]| -> Vec<[u32; 5]> {
                     s.iter()
-                        .map(|(p, v)| (*p, [v.x, v.y, v.z].map(f32::to_bits)))
+                        .map(|s| {
+                            let (r, v) = (s.raster, s.value);
+                            [r.x, r.y, v.x, v.y, v.z].map(f32::to_bits)
+                        })
                         .collect()
                 };
                 assert_eq!(

@@ -226,6 +226,9 @@ pub struct PendingMerge<'s> {
     pub(super) factors: MisFactors,
     /// The pixel the contribution belongs to.
     pub(super) pixel: u32,
+    /// The camera sample's reconstruction-filter weight (1 for the box), applied to the
+    /// merges' contribution once it is formed.
+    pub(super) filter_weight: f32,
 }
 
 /// How far ahead [`run_merges`] prefetches for the queued range searches: the bucket-table
@@ -338,7 +341,7 @@ impl PendingMerge<'_> {
         let f = &self.factors;
         let index = self.pixel;
         let report = |s: u32, w: f32, c: Rgb, light_path: &[PathVertex]| {
-            let value = self.throughput * c * f.vm_normalization;
+            let value = self.throughput * c * f.vm_normalization * self.filter_weight;
             if value != Rgb::ZERO {
                 obs.contribution(&Contribution {
                     technique: Technique::Merge,
@@ -382,7 +385,8 @@ impl PendingMerge<'_> {
                 });
             }
         }
-        self.throughput * sum * f.vm_normalization
+        let contribution = self.throughput * sum * f.vm_normalization;
+        contribution * self.filter_weight
     }
 }
 

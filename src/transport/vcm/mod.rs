@@ -25,6 +25,7 @@ use rayon::prelude::*;
 
 use crate::accel::hash_grid::HashGrid;
 use crate::bsdf::MaterialTerms;
+use crate::camera::Camera;
 use crate::math::{Rgb, Vec3};
 use crate::platform::prefetch::prefetch_slice;
 use crate::scene::Scene;
@@ -331,14 +332,16 @@ impl<'s> VcmRenderer<'s> {
             pixels.fill(Rgb::ZERO);
         }
         let splats: Vec<&[Splat]> = light.chunks.iter().map(|c| light.chunk_splats(c)).collect();
-        add_splats(pixels, &splats);
+        add_splats(&it.scene.camera, pixels, &splats);
     }
 }
 
 /// Adds the light-to-camera splats to their pixels, in parallel: each task owns a range of
-/// pixels and reads every list in order, so every pixel receives its splats in the same
-/// order whatever the thread count (the same sums as a serial loop).
-pub(super) fn add_splats(pixels: &mut [Rgb], lists: &[&[Splat]]) {
+/// pixels (of rows, with a filter wider than the box) and reads every list in order, so
+/// every pixel receives its splats in the same order whatever the thread count (the same
+/// sums as a serial loop). Each splat goes to the pixels of `camera`'s filter support,
+/// times the filter's weight there.
+pub(super) fn add_splats(camera: &Camera, pixels: &mut [Rgb], lists: &[&[Splat]]) {
     let total: usize = lists.iter().map(|l| l.len()).sum();
     if total == 0 {
         return;
@@ -348,17 +351,40 @@ pub(super) fn add_splats(pixels: &mut [Rgb], lists: &[&[Splat]]) {
     } else {
         1
     };
-    let per = pixels.len().div_ceil(tasks).max(1);
+    let filter = &camera.filter;
+    let (w, h) = (camera.width, camera.height);
+    if filter.is_box() {
+        // The pixel containing the splat, weight 1.
+        let per = pixels.len().div_ceil(tasks).max(1);
+        pixels
+            .par_chunks_mut(per)
+            .enumerate()
+            .for_each(|(k, part)| {
+                let lo = k * per;
+                for list in lists {
+                    for s in *list {
+                        let p = camera.pixel_index(s.raster);
+                        if let Some(px) = p.checked_sub(lo).and_then(|i| part.get_mut(i)) {
+                            *px += s.value;
+                        }
+                    }
+                }
+            });
+        return;
+    }
+    let rows_per = (h as usize).div_ceil(tasks).max(1);
     pixels
-        .par_chunks_mut(per)
+        .par_chunks_mut(rows_per * w as usize)
         .enumerate()
         .for_each(|(k, part)| {
-            let lo = k * per;
+            let first_row = (k * rows_per) as u32;
+            let rows = first_row..(first_row + rows_per as u32).min(h);
+            let lo = first_row as usize * w as usize;
             for list in lists {
-                for &(p, v) in *list {
-                    if let Some(px) = (p as usize).checked_sub(lo).and_then(|i| part.get_mut(i)) {
-                        *px += v;
-                    }
+                for s in *list {
+                    filter.for_each_pixel(s.raster, w, h, rows.clone(), |p, weight| {
+                        part[p - lo] += s.value * weight;
+                    });
                 }
             }
         });

@@ -1,5 +1,5 @@
-//! The sensor and what it holds: the film (size) and the sampler (sample count), and
-//! the integrator's path length.
+//! The sensor and what it holds: the film (size and reconstruction filter) and the
+//! sampler (sample count), and the integrator's path length.
 
 use std::rc::Rc;
 
@@ -9,6 +9,7 @@ use super::props::{number, Props};
 use super::{Loader, DEFAULT_HEIGHT, DEFAULT_SAMPLE_COUNT, DEFAULT_WIDTH};
 use crate::camera::Projection;
 use crate::error::Result;
+use crate::filter::Filter;
 
 /// Largest film side accepted.
 const MAX_FILM_SIDE: i64 = 1 << 16;
@@ -34,6 +35,8 @@ pub struct SensorDesc {
     pub width: u32,
     pub height: u32,
     pub sample_count: u64,
+    /// The film's `<rfilter>` (Mitsuba's default, a Gaussian, when it names none).
+    pub filter: Filter,
     pub loc: Option<Loc>,
 }
 
@@ -146,6 +149,7 @@ impl Loader<'_> {
         }
         let (mut width, mut height, mut sample_count) =
             (DEFAULT_WIDTH, DEFAULT_HEIGHT, DEFAULT_SAMPLE_COUNT);
+        let mut filter = Filter::MITSUBA_DEFAULT;
         let (mut have_film, mut have_sampler) = (false, false);
         for (i, obj) in p.objects.iter().enumerate() {
             let t = self.resolve(obj)?;
@@ -153,7 +157,7 @@ impl Loader<'_> {
                 "film" if !have_film => {
                     p.objects_used[i].set(true);
                     have_film = true;
-                    (width, height) = self.film(&t)?;
+                    (width, height, filter) = self.film(&t)?;
                 }
                 "sampler" if !have_sampler => {
                     p.objects_used[i].set(true);
@@ -172,11 +176,12 @@ impl Loader<'_> {
             width,
             height,
             sample_count,
+            filter,
             loc: Some(node.loc.clone()),
         }))
     }
 
-    pub(super) fn film(&mut self, node: &Rc<Node>) -> Result<(u32, u32)> {
+    pub(super) fn film(&mut self, node: &Rc<Node>) -> Result<(u32, u32, Filter)> {
         let p = Props::new(node)?;
         let ty = node.attr("type").unwrap_or("");
         if !matches!(ty, "hdrfilm" | "specfilm" | "ldrfilm") {
@@ -209,24 +214,74 @@ impl Loader<'_> {
             "attach_log",
             "high_quality_edges",
         ]);
+        let mut filter = Filter::MITSUBA_DEFAULT;
+        let mut have_filter = false;
         for (i, obj) in p.objects.iter().enumerate() {
             let t = self.resolve(obj)?;
-            if t.tag == "rfilter" {
+            if t.tag == "rfilter" && !have_filter {
                 p.objects_used[i].set(true);
-                let fty = t.attr("type").unwrap_or("");
-                if fty != "box" {
-                    self.warn(
-                        &t.loc,
-                        format!("{}: reconstruction filter '{fty}' is not supported: using a box filter", t.describe()),
-                    );
-                } else {
-                    let fp = Props::new(&t)?;
-                    self.finish(&fp);
-                }
+                have_filter = true;
+                filter = self.rfilter(&t)?;
             }
         }
         self.finish(&p);
-        Ok((w, h))
+        Ok((w, h, filter))
+    }
+
+    /// A film's reconstruction filter, with Mitsuba 3's parameters and defaults.
+    pub(super) fn rfilter(&mut self, node: &Rc<Node>) -> Result<Filter> {
+        let p = Props::new(node)?;
+        let ty = node.attr("type").unwrap_or("");
+        let Some(default) = Filter::with_defaults(ty) else {
+            self.unsupported(
+                node,
+                &format!(
+                    "the reconstruction filters are {}",
+                    Filter::NAMES.join(", ")
+                ),
+                "Mitsuba's default gaussian filter is used",
+            )?;
+            p.consume(&["radius", "stddev", "B", "C", "lobes"]);
+            return Ok(Filter::MITSUBA_DEFAULT);
+        };
+        let float = |name: &str, d: f32| -> Result<f32> {
+            Ok(p.float(name)?.map_or(d, |v| v as f32))
+        };
+        let (filter, param) = match default {
+            Filter::Tent { radius } => (
+                Filter::Tent {
+                    radius: float("radius", radius)?,
+                },
+                "radius",
+            ),
+            Filter::Gaussian { stddev } => (
+                Filter::Gaussian {
+                    stddev: float("stddev", stddev)?,
+                },
+                "stddev",
+            ),
+            Filter::Mitchell { b, c } => (
+                Filter::Mitchell {
+                    b: float("B", b)?,
+                    c: float("C", c)?,
+                },
+                "B",
+            ),
+            Filter::Lanczos { lobes } => {
+                let n = p.int("lobes")?.unwrap_or(lobes as i64);
+                let lobes = u32::try_from(n).unwrap_or(0);
+                (Filter::Lanczos { lobes }, "lobes")
+            }
+            f => (f, ""),
+        };
+        if let Err(msg) = filter.check() {
+            return Err(match p.find(param) {
+                Some(par) => par.error(format!("in {}: {msg}", node.describe())),
+                None => node.error(msg),
+            });
+        }
+        self.finish(&p);
+        Ok(filter)
     }
 
     pub(super) fn sampler(&mut self, node: &Rc<Node>) -> Result<u64> {
@@ -257,6 +312,7 @@ mod tests {
             width: 1,
             height: 1,
             sample_count: 1,
+            filter: Filter::MITSUBA_DEFAULT,
             loc: None,
         };
         assert_eq!(s(40.0, FovAxis::X).x_fov(2.0), 40.0);
