@@ -298,3 +298,23 @@ fn per_pixel_radii_differ_between_paths() {
     let b = it.pixel_radius(0.4);
     assert!(b > a * 1.5, "{a} {b}");
 }
+
+#[test]
+fn oracle_with_a_wide_reconstruction_filter() {
+    // The weights keep the pinhole camera pdf whatever the filter: camera samples drawn
+    // from the filter's table and light-to-camera connections that land outside the image
+    // (within the filter's reach of a border pixel) are checked like any other.
+    for algorithm in [Algorithm::Bpt, Algorithm::Vcm] {
+        let mut s = scene(SCENES[0].0, Projection::Perspective, false);
+        let lanczos = crate::filter::Filter::Lanczos { lobes: 3 };
+        s.camera.filter = crate::filter::ImageFilter::new(lanczos).unwrap();
+        let c = check_scene(&s, algorithm, &settings(1.0), 40);
+        assert!(c.checked > 0, "{algorithm:?}: nothing checked");
+        assert!(
+            c.techniques
+                .iter()
+                .any(|(t, _)| *t == Technique::LightToCamera),
+            "{algorithm:?}: no light-to-camera path checked"
+        );
+    }
+}

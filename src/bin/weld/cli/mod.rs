@@ -118,7 +118,10 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
             return Err(Error::io(dir, "--technique-images: not a directory"));
         }
     }
-    let scene = job.scene.build_with(job.camera, &job.file_options)?;
+    let mut scene = job.scene.build_with(job.camera, &job.file_options)?;
+    if let Some(filter) = job.filter {
+        scene.camera.filter = weld::filter::ImageFilter::new(filter)?;
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(job.threads)
         .build()

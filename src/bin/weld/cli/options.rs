@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 
 use weld::camera::Projection;
+use weld::filter::Filter;
 use weld::error::{Error, Result};
 use weld::render::Budget;
 use weld::scene::mitsuba::FileOptions;
@@ -104,6 +105,10 @@ pub struct RenderArgs {
         allow_hyphen_values = true
     )]
     pub camera: Option<String>,
+    /// Reconstruction filter, with Mitsuba 3's parameters: box tent gaussian mitchell
+    /// catmullrom lanczos [default: the scene file's rfilter; box for built-in scenes].
+    #[arg(long, value_name = "NAME", allow_hyphen_values = true)]
+    pub rfilter: Option<String>,
     /// Light sub-paths per iteration [default: the number of pixels].
     #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub light_paths: Option<String>,
@@ -200,6 +205,8 @@ pub struct Job {
     pub technique_images: Option<PathBuf>,
     /// Per-technique images also unweighted (`--unweighted`).
     pub unweighted: bool,
+    /// The reconstruction filter replacing the scene's (`--rfilter`).
+    pub filter: Option<Filter>,
 }
 
 /// Parses an unsigned integer option.
@@ -444,6 +451,12 @@ impl RenderArgs {
                 )));
             }
         }
+        let filter = match self.rfilter.as_deref() {
+            None => None,
+            Some(name) => Some(
+                Filter::parse(name).map_err(|e| Error::usage(format!("--rfilter: {e}")))?,
+            ),
+        };
         let output = match &self.output {
             Some(p) => p.clone(),
             None => PathBuf::from(format!("{}_{}.png", scene.slug(), algorithm.name())),
@@ -463,6 +476,7 @@ impl RenderArgs {
             file_options,
             technique_images: self.technique_images.clone(),
             unweighted: self.unweighted,
+            filter,
         })
     }
 }
