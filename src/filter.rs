@@ -75,8 +75,14 @@ impl Filter {
     pub const MITSUBA_DEFAULT: Filter = Filter::Gaussian { stddev: 0.5 };
 
     /// The names Mitsuba's `<rfilter type="...">` (and `--rfilter`) accept.
-    pub const NAMES: [&'static str; 6] =
-        ["box", "tent", "gaussian", "mitchell", "catmullrom", "lanczos"];
+    pub const NAMES: [&'static str; 6] = [
+        "box",
+        "tent",
+        "gaussian",
+        "mitchell",
+        "catmullrom",
+        "lanczos",
+    ];
 
     /// The filter named `name` with Mitsuba's default parameters.
     pub fn with_defaults(name: &str) -> Option<Filter> {
@@ -200,7 +206,9 @@ fn mitchell_netravali(x: f32, b: f32, c: f32) -> f32 {
     let v = if x < 1.0 {
         (12.0 - 9.0 * b - 6.0 * c) * x3 + (-18.0 + 12.0 * b + 6.0 * c) * x2 + (6.0 - 2.0 * b)
     } else if x < 2.0 {
-        (-b - 6.0 * c) * x3 + (6.0 * b + 30.0 * c) * x2 + (-12.0 * b - 48.0 * c) * x
+        (-b - 6.0 * c) * x3
+            + (6.0 * b + 30.0 * c) * x2
+            + (-12.0 * b - 48.0 * c) * x
             + (8.0 * b + 24.0 * c)
     } else {
         0.0
@@ -334,9 +342,12 @@ impl ImageFilter {
     }
 
     /// Draws a 1D offset from the pixel centre with `u` in [0, 1): the offset, in
-    /// [-r, r], and its weight f(x) / (pdf(x) ∫f). Not for the box (see
-    /// [`sample_raster`](Self::sample_raster)).
+    /// [-r, r], and its weight f(x) / (pdf(x) ∫f) (the box: u - 1/2 and 1;
+    /// [`sample_raster`](Self::sample_raster) keeps its historical form).
     pub fn sample_offset(&self, u: f32) -> (f32, f32) {
+        if self.is_box() {
+            return (u - 0.5, 1.0);
+        }
         let last = self.weight_scale.len() - 1;
         let i = (self.cdf.partition_point(|&c| c <= u).max(1) - 1).min(last);
         let p = self.cdf[i + 1] - self.cdf[i];
@@ -355,10 +366,7 @@ impl ImageFilter {
         }
         let (dx, wx) = self.sample_offset(u.x);
         let (dy, wy) = self.sample_offset(u.y);
-        (
-            Vec2::new(x as f32 + 0.5 + dx, y as f32 + 0.5 + dy),
-            wx * wy,
-        )
+        (Vec2::new(x as f32 + 0.5 + dx, y as f32 + 0.5 + dy), wx * wy)
     }
 
     /// The weight f(d) / ∫f (1D) of a splat at offset `d` from a pixel centre.
@@ -404,10 +412,7 @@ impl ImageFilter {
         for (k, i) in (x0..=x1).enumerate() {
             wx[k] = self.splat_weight(raster.x - (i as f32 + 0.5));
         }
-        for j in y0.max(rows.start)..=y1.min(rows.end.saturating_sub(1)) {
-            if j < rows.start || j >= rows.end {
-                continue;
-            }
+        for j in (y0..=y1).filter(|j| rows.contains(j)) {
             let wy = self.splat_weight(raster.y - (j as f32 + 0.5));
             if wy == 0.0 {
                 continue;
@@ -501,7 +506,11 @@ mod tests {
 
         let l = Filter::with_defaults("lanczos").unwrap();
         assert_eq!(l.eval(0.0), 1.0);
-        assert!(close(l.eval(0.5), 6.0 / (std::f64::consts::PI.powi(2)), 1e-6));
+        assert!(close(
+            l.eval(0.5),
+            6.0 / (std::f64::consts::PI.powi(2)),
+            1e-6
+        ));
         assert!(close(l.eval(1.0), 0.0, 1e-6));
         assert!(l.eval(1.5) < 0.0);
         assert_eq!(l.eval(3.5), 0.0);
@@ -552,6 +561,9 @@ mod tests {
         assert_eq!(ImageFilter::box_filter().integral(), 1.0);
     }
 
+    /// A named function of the offset whose weighted mean is checked.
+    type TestFn = Box<dyn Fn(f64) -> f64>;
+
     /// Mean and standard error of `n` samples of `g(x) * weight`.
     fn weighted_mean(t: &ImageFilter, n: usize, seed: u64, g: impl Fn(f32) -> f64) -> (f64, f64) {
         let mut rng = Rng::new(seed, 0, 0);
@@ -564,7 +576,10 @@ mod tests {
             s2 += v * v;
         }
         let m = s / n as f64;
-        (m, ((s2 / n as f64 - m * m).max(0.0) / (n - 1) as f64).sqrt())
+        (
+            m,
+            ((s2 / n as f64 - m * m).max(0.0) / (n - 1) as f64).sqrt(),
+        )
     }
 
     #[test]
@@ -590,7 +605,7 @@ mod tests {
                     .sum::<f64>()
                     / t.integral() as f64
             };
-            let mut checks: Vec<(String, Box<dyn Fn(f64) -> f64>)> = vec![
+            let mut checks: Vec<(String, TestFn)> = vec![
                 ("1".into(), Box::new(|_| 1.0)),
                 ("x^2".into(), Box::new(|x| x * x)),
             ];
@@ -648,7 +663,9 @@ mod tests {
         assert_eq!(count, 16);
         // 1.2 pixels left of the image: column 0 only (its centre is 1.7 away).
         let mut cols = Vec::new();
-        t.for_each_pixel(Vec2::new(-1.2, 5.5), 32, 32, 0..32, |i, _| cols.push(i % 32));
+        t.for_each_pixel(Vec2::new(-1.2, 5.5), 32, 32, 0..32, |i, _| {
+            cols.push(i % 32)
+        });
         assert!(!cols.is_empty() && cols.iter().all(|&c| c == 0));
         assert_eq!(t.margin(), 1.5);
         // Rows split between two calls give the same pixels and weights as one.

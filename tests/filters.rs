@@ -122,7 +122,9 @@ fn rfilters_are_read_with_mitsubas_parameters_and_defaults() {
         assert_eq!(camera_filter(sf), want, "{film}");
     }
     // No sensor at all: Mitsuba's default film, hence its default filter.
-    let sf = load(r#"<scene version="3.0.0"><shape type="sphere"><emitter type="area"/></shape></scene>"#);
+    let sf = load(
+        r#"<scene version="3.0.0"><shape type="sphere"><emitter type="area"/></shape></scene>"#,
+    );
     assert_eq!(camera_filter(sf), Filter::MITSUBA_DEFAULT);
     // Referenced by id.
     let sf = load(
@@ -192,7 +194,12 @@ fn bad_rfilters_are_clear_errors_or_warnings() {
 
 #[test]
 fn built_in_scenes_keep_the_box_filter() {
-    for name in ["smallvcm-0", "cornell", "furnace", "cornell:light-sun+large-mirror"] {
+    for name in [
+        "smallvcm-0",
+        "cornell",
+        "furnace",
+        "cornell:light-sun+large-mirror",
+    ] {
         let s = build(name, 8, 8, Projection::Perspective);
         assert!(s.camera.filter.is_box(), "{name}");
     }
@@ -486,7 +493,11 @@ fn the_same_image_for_one_and_two_threads_with_a_gaussian_filter() {
             let mut bits = Vec::new();
             for i in 0..2 {
                 pool.install(|| render_iteration(&scene, a, &settings, i, &mut pixels));
-                bits.extend(pixels.iter().flat_map(|p| [p.x, p.y, p.z].map(f32::to_bits)));
+                bits.extend(
+                    pixels
+                        .iter()
+                        .flat_map(|p| [p.x, p.y, p.z].map(f32::to_bits)),
+                );
             }
             bits
         };
@@ -500,8 +511,10 @@ fn the_command_line_overrides_the_scenes_filter() {
     std::fs::create_dir_all(&dir).unwrap();
     let run = |filter: Option<&str>, out: &str| {
         let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_weld"));
-        cmd.args(["render", "furnace", "-a", "pt", "-r", "8x6", "-i", "2", "-o"])
-            .arg(dir.join(out));
+        cmd.args([
+            "render", "furnace", "-a", "pt", "-r", "8x6", "-i", "2", "-o",
+        ])
+        .arg(dir.join(out));
         if let Some(f) = filter {
             cmd.args(["--rfilter", f]);
         }
@@ -514,7 +527,10 @@ fn the_command_line_overrides_the_scenes_filter() {
     let o = run(Some("box"), "box2.pfm");
     assert!(o.status.success());
     let (b, l, b2) = (read("box.pfm"), read("lanczos.pfm"), read("box2.pfm"));
-    assert_eq!(b.data, b2.data, "--rfilter box is the built-in scene's filter");
+    assert_eq!(
+        b.data, b2.data,
+        "--rfilter box is the built-in scene's filter"
+    );
     assert_ne!(b.data, l.data, "--rfilter lanczos changed nothing");
     assert!(l.data.iter().all(|p| p.x.is_finite()));
     let o = run(Some("sinc"), "sinc.pfm");

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 
 use weld::camera::Projection;
-use weld::filter::Filter;
 use weld::error::{Error, Result};
+use weld::filter::Filter;
 use weld::render::Budget;
 use weld::scene::mitsuba::FileOptions;
 use weld::scene::{CameraSettings, SceneSpec};
@@ -453,9 +453,9 @@ impl RenderArgs {
         }
         let filter = match self.rfilter.as_deref() {
             None => None,
-            Some(name) => Some(
-                Filter::parse(name).map_err(|e| Error::usage(format!("--rfilter: {e}")))?,
-            ),
+            Some(name) => {
+                Some(Filter::parse(name).map_err(|e| Error::usage(format!("--rfilter: {e}")))?)
+            }
         };
         let output = match &self.output {
             Some(p) => p.clone(),

@@ -244,9 +244,8 @@ impl Loader<'_> {
             p.consume(&["radius", "stddev", "B", "C", "lobes"]);
             return Ok(Filter::MITSUBA_DEFAULT);
         };
-        let float = |name: &str, d: f32| -> Result<f32> {
-            Ok(p.float(name)?.map_or(d, |v| v as f32))
-        };
+        let float =
+            |name: &str, d: f32| -> Result<f32> { Ok(p.float(name)?.map_or(d, |v| v as f32)) };
         let (filter, param) = match default {
             Filter::Tent { radius } => (
                 Filter::Tent {
