@@ -56,12 +56,12 @@ pub struct FileSettings {
     pub projection: Projection,
 }
 
-/// Maps Mitsuba's `max_depth` (segments; -1 unlimited) to a path length.
+/// Maps Mitsuba's `max_depth` (segments; -1 unlimited) to a path length. The loader
+/// refuses 0 (no light at all in Mitsuba); here it gives the shortest path, 1.
 pub fn max_path_length(max_depth: i64) -> u32 {
     match max_depth {
         d if d < 0 => UNLIMITED_PATH_LENGTH,
-        0 => 1,
-        d => d.min(1 << 20) as u32,
+        d => d.clamp(1, 1 << 20) as u32,
     }
 }
 

@@ -20,7 +20,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
-use crate::error::{Error, Result};
+use crate::error::{quote, Error, Result};
 
 /// Largest XML file read.
 pub const MAX_XML_BYTES: u64 = 64 << 20;
@@ -85,9 +85,9 @@ impl Node {
     /// The element as it would be written, with its `type` or `name`: `<bsdf type="diffuse">`.
     pub fn describe(&self) -> String {
         match (self.attr("type"), self.attr("name"), self.attr("id")) {
-            (Some(t), _, _) => format!("<{} type=\"{t}\">", self.tag),
-            (None, Some(n), _) => format!("<{} name=\"{n}\">", self.tag),
-            (None, None, Some(i)) => format!("<{} id=\"{i}\">", self.tag),
+            (Some(t), _, _) => format!("<{} type=\"{}\">", self.tag, quote(t)),
+            (None, Some(n), _) => format!("<{} name=\"{}\">", self.tag, quote(n)),
+            (None, None, Some(i)) => format!("<{} id=\"{}\">", self.tag, quote(i)),
             _ => format!("<{}>", self.tag),
         }
     }
@@ -238,7 +238,7 @@ pub fn parse_str(text: &str, path: &Path, defines: &[(String, String)]) -> Resul
 /// Reads an XML file into a string, with a size limit; `at` is where it was included.
 fn read_xml(path: &Path, at: Option<&Loc>) -> Result<String> {
     let fail = |msg: String| match at {
-        Some(loc) => loc.error(format!("<include>: {}: {msg}", path.display())),
+        Some(loc) => loc.error(format!("<include>: {}: {msg}", quote_path(path))),
         None => Error::io(path, msg),
     };
     let meta = std::fs::metadata(path).map_err(|e| fail(format!("cannot open: {e}")))?;
@@ -301,6 +301,32 @@ fn parse_version(v: &str) -> Option<(u32, u32, u32)> {
     parts.next().is_none().then_some(r)
 }
 
+/// The newest major version of the scene-file format Weld reads (Mitsuba 3's): files of a
+/// later major version may mean something else and are refused.
+pub const NEWEST_MAJOR_VERSION: u32 = 3;
+
+/// Refuses versions Weld cannot read: later major versions than Mitsuba 3's.
+fn check_version(v: (u32, u32, u32), text: &str, loc: &Loc) -> Result<()> {
+    if v.0 > NEWEST_MAJOR_VERSION {
+        return Err(loc.error(format!(
+            "<scene>: version '{}' is not supported (Weld reads Mitsuba scene files up to version 3.x)",
+            quote(text)
+        )));
+    }
+    Ok(())
+}
+
+/// A file path as messages show it: in full on one line when it is of a length a file
+/// system accepts, else cut like any user-supplied value.
+pub fn quote_path(path: &Path) -> String {
+    let s = path.display().to_string();
+    if s.len() <= 1024 {
+        s.chars().flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] }).collect()
+    } else {
+        quote(&s)
+    }
+}
+
 /// Attributes an element must have and may have.
 fn attribute_rules(tag: &str) -> Option<(&'static [&'static str], &'static [&'static str])> {
     Some(match tag {
@@ -355,7 +381,7 @@ impl Parser {
                 format!(
                     "{}: parameter '{}' (-D) is not used",
                     root.loc.file.display(),
-                    p.name
+                    quote(&p.name)
                 )
             })
             .collect();
@@ -381,7 +407,7 @@ impl Parser {
         if el.tag_name().name() != "scene" {
             return Err(loc.error(format!(
                 "<{}>: the root element must be <scene>",
-                el.tag_name().name()
+                quote(el.tag_name().name())
             )));
         }
         let version = el
@@ -390,9 +416,11 @@ impl Parser {
         let version = self.substitute(version, &loc)?;
         let v = parse_version(&version).ok_or_else(|| {
             loc.error(format!(
-                "<scene>: could not parse version number '{version}'"
+                "<scene>: could not parse version number '{}'",
+                quote(&version)
             ))
         })?;
+        check_version(v, &version, &loc)?;
         let ctx = FileCtx {
             legacy: v.0 < 2,
             ..start
@@ -443,7 +471,10 @@ impl Parser {
                         .take_while(|c| c.is_alphanumeric() || *c == '_')
                         .collect();
                     return Err(loc.error(format!(
-                        "undefined parameter '${name}' in \"{value}\" (define it with <default> or -D {name}=...)"
+                        "undefined parameter '${}' in \"{}\" (define it with <default> or -D {}=...)",
+                        quote(&name),
+                        quote(value),
+                        quote(&name)
                     )));
                 }
             }
@@ -474,10 +505,10 @@ impl Parser {
             attrs.push((name, value));
         }
         let (required, optional) =
-            attribute_rules(tag).ok_or_else(|| loc.error(format!("unexpected element <{tag}>")))?;
+            attribute_rules(tag).ok_or_else(|| loc.error(format!("unexpected element <{}>", quote(tag))))?;
         for (n, _) in &attrs {
             if !required.contains(&n.as_str()) && !optional.contains(&n.as_str()) {
-                return Err(loc.error(format!("<{tag}>: unexpected attribute '{n}'")));
+                return Err(loc.error(format!("<{tag}>: unexpected attribute '{}'", quote(n))));
             }
         }
         for r in required {
@@ -508,7 +539,7 @@ impl Parser {
             if !t.trim().is_empty() {
                 return Err(ctx.loc(el).error(format!(
                     "unexpected text '{}'",
-                    t.trim().chars().take(40).collect::<String>()
+                    quote(t.trim())
                 )));
             }
             return Ok(());
@@ -557,7 +588,10 @@ impl Parser {
             "default" => {
                 let name = get("name").unwrap_or_default();
                 if name.contains(',') || name.contains('$') {
-                    return Err(loc.error(format!("<default>: invalid parameter name '{name}'")));
+                    return Err(loc.error(format!(
+                        "<default>: invalid parameter name '{}'",
+                        quote(&name)
+                    )));
                 }
                 if !self.params.iter().any(|p| p.name == name) {
                     self.params.push(Param {
@@ -579,7 +613,7 @@ impl Parser {
                 let dir = resolve_relative(&value, &node_dir(&ctx.file), &self.search_dirs);
                 if !dir.is_dir() {
                     return Err(
-                        loc.error(format!("<path>: directory '{}' not found", dir.display()))
+                        loc.error(format!("<path>: directory '{}' not found", quote_path(&dir)))
                     );
                 }
                 self.search_dirs.insert(0, dir);
@@ -593,7 +627,7 @@ impl Parser {
                     .ids
                     .get(&id)
                     .cloned()
-                    .ok_or_else(|| loc.error(format!("<alias>: unknown id '{id}'")))?;
+                    .ok_or_else(|| loc.error(format!("<alias>: unknown id '{}'", quote(&id))))?;
                 self.add_id(alias, target, &loc)
             }
             "include" => {
@@ -609,13 +643,13 @@ impl Parser {
                     if is_property && tag != "transform" && ch.is_element() {
                         return Err(ctx.loc(ch).error(format!(
                             "<{}> cannot occur inside <{tag}>",
-                            ch.tag_name().name()
+                            quote(ch.tag_name().name())
                         )));
                     }
                     if is_op && ch.is_element() {
                         return Err(ctx.loc(ch).error(format!(
                             "<{}> cannot occur inside <{tag}>",
-                            ch.tag_name().name()
+                            quote(ch.tag_name().name())
                         )));
                     }
                     let ptype = if tag == "bsdf" {
@@ -645,7 +679,8 @@ impl Parser {
     fn add_id(&mut self, id: String, node: Rc<Node>, loc: &Loc) -> Result<()> {
         if let Some(prev) = self.ids.get(&id) {
             return Err(loc.error(format!(
-                "duplicate id '{id}' (first defined at {})",
+                "duplicate id '{}' (first defined at {})",
+                quote(&id),
                 prev.loc
             )));
         }
@@ -665,8 +700,9 @@ impl Parser {
         let path = resolve_relative(name, &node_dir(&loc.file), &self.search_dirs);
         if !path.is_file() {
             return Err(loc.error(format!(
-                "<include>: included file '{name}' not found ({})",
-                path.display()
+                "<include>: included file '{}' not found ({})",
+                quote(name),
+                quote_path(&path)
             )));
         }
         if self.include_stack.len() > MAX_INCLUDE_DEPTH {
@@ -684,7 +720,7 @@ impl Parser {
         if self.include_stack.contains(&canonical) {
             return Err(loc.error(format!(
                 "<include>: '{}' includes itself (include cycle)",
-                path.display()
+                quote_path(&path)
             )));
         }
         let text = read_xml(&path, Some(loc))?;
@@ -703,13 +739,14 @@ impl Parser {
                 let legacy = match el.attribute("version") {
                     Some(v) => {
                         let v = self.substitute(v, &root_loc)?;
-                        parse_version(&v)
-                            .ok_or_else(|| {
-                                root_loc
-                                    .error(format!("<scene>: could not parse version number '{v}'"))
-                            })?
-                            .0
-                            < 2
+                        let parsed = parse_version(&v).ok_or_else(|| {
+                            root_loc.error(format!(
+                                "<scene>: could not parse version number '{}'",
+                                quote(&v)
+                            ))
+                        })?;
+                        check_version(parsed, &v, &root_loc)?;
+                        parsed.0 < 2
                     }
                     None => false,
                 };

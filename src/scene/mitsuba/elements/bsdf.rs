@@ -9,7 +9,7 @@ use super::props::{number, Props};
 use super::texture::{split, ColorUse};
 use super::Loader;
 use crate::bsdf::{Distribution, Material};
-use crate::error::Result;
+use crate::error::{quote, Result};
 use crate::math::Rgb;
 
 impl Loader<'_> {
@@ -43,7 +43,7 @@ impl Loader<'_> {
             "string" => {
                 let s = par.attr("value").unwrap_or("");
                 spectra::named_ior(s)
-                    .ok_or_else(|| par.error(format!("unknown index of refraction '{s}'")))?
+                    .ok_or_else(|| par.error(format!("unknown index of refraction '{}'", quote(s))))?
             }
             _ => return Err(p.wrong_type(par, "a <float> or a <string> naming a material")),
         };
@@ -56,6 +56,15 @@ impl Loader<'_> {
     pub(super) fn default_material(&mut self) -> u32 {
         *self.default_material.get_or_insert_with(|| {
             self.materials.push(Material::lambert(Rgb::splat(0.5)));
+            self.materials.len() as u32 - 1
+        })
+    }
+
+    /// Mitsuba 3's BSDF for a shape with an emitter and no BSDF: diffuse with reflectance
+    /// 0 (the emitter's surface reflects nothing).
+    pub(super) fn emitter_material(&mut self) -> u32 {
+        *self.emitter_material.get_or_insert_with(|| {
+            self.materials.push(Material::lambert(Rgb::ZERO));
             self.materials.len() as u32 - 1
         })
     }
@@ -77,7 +86,7 @@ impl Loader<'_> {
     }
 
     pub(super) fn stand_in(&mut self, node: &Node, what: &str) -> Result<Material> {
-        let kind = node.attr("type").unwrap_or("");
+        let kind = quote(node.attr("type").unwrap_or(""));
         if self.lenient {
             let msg = format!(
                 "{}: unsupported BSDF '{kind}' ({what}): using a grey diffuse stand-in (reflectance 0.5)",
@@ -108,7 +117,9 @@ impl Loader<'_> {
                     None
                 } else {
                     let (eta, k) = spectra::named_conductor(name)
-                        .ok_or_else(|| n.error(format!("unknown conductor material '{name}'")))?;
+                        .ok_or_else(|| {
+                            n.error(format!("unknown conductor material '{}'", quote(name)))
+                        })?;
                     let ext = self.ior(p, "ext_eta", 1.0)?;
                     Some((eta.map(|e| e / ext), k.map(|k| k / ext)))
                 }
@@ -138,9 +149,13 @@ impl Loader<'_> {
                     n,
                     node,
                     format!(
-                        "microfacet distribution '{other}' is not supported (ggx or beckmann; --lenient uses beckmann)"
+                        "microfacet distribution '{}' is not supported (ggx or beckmann; --lenient uses beckmann)",
+                        quote(other)
                     ),
-                    &format!("microfacet distribution '{other}' is not supported: using beckmann"),
+                    &format!(
+                        "microfacet distribution '{}' is not supported: using beckmann",
+                        quote(other)
+                    ),
                 )?;
                 Distribution::Beckmann
             }

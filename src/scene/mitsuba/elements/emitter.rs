@@ -10,7 +10,8 @@ use super::super::transform::Transform;
 use super::props::Props;
 use super::texture::ColorUse;
 use super::Loader;
-use crate::error::Result;
+use super::super::parser::quote_path;
+use crate::error::{quote, Result};
 use crate::light::Light;
 use crate::math::Rgb;
 
@@ -105,9 +106,10 @@ impl Loader<'_> {
                 let path = self.doc.resolve_path(fnode, name);
                 let img = crate::image_io::read_image(&path).map_err(|e| {
                     fnode.loc.error(format!(
-                        "{}: cannot load environment map '{name}' ({}): {e}",
+                        "{}: cannot load environment map '{}' ({}): {e}",
                         node.describe(),
-                        path.display()
+                        quote(name),
+                        quote_path(&path)
                     ))
                 })?;
                 let scale = p.float("scale")?.unwrap_or(1.0);
@@ -132,7 +134,9 @@ impl Loader<'_> {
                 };
                 let map =
                     crate::light::EnvMap::new(img.width, img.height, img.data, scale as f32, frame)
-                        .ok_or_else(|| node.error(format!("environment map '{name}' is empty")))?;
+                        .ok_or_else(|| {
+                            node.error(format!("environment map '{}' is empty", quote(name)))
+                        })?;
                 if self.lights.iter().any(|l| matches!(l, Light::EnvMap(_))) {
                     return Err(node.error("only one envmap emitter is supported"));
                 }

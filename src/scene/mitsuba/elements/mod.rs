@@ -28,7 +28,8 @@
 //! - `thindielectric`: Weld's thin sheet (`Material::thin_dielectric`, index
 //!   `int_ior / ext_ior`); `specular_reflectance` scales the reflection,
 //!   `specular_transmittance` must be 1.
-//! - `null` and a missing BSDF: Mitsuba's default, diffuse with reflectance 0.5.
+//! - `null` and a missing BSDF: Mitsuba's default, diffuse with reflectance 0.5; a shape
+//!   with an emitter and no BSDF gets Mitsuba 3's diffuse with reflectance 0 (black).
 //!
 //! Textures (`bitmap`, `checkerboard`; see [`crate::texture`]) can be given, nested or by
 //! `<ref>`, for every reflectance a BSDF reads: `reflectance`, `diffuse_reflectance`
@@ -49,6 +50,7 @@
 //! of the one [`Loader`].
 
 mod bsdf;
+mod clip;
 mod emitter;
 mod props;
 mod sensor;
@@ -65,7 +67,7 @@ use std::sync::Arc;
 use self::props::Props;
 use super::parser::{Document, Loc, Node, PROPERTY_TAGS};
 use crate::bsdf::Material;
-use crate::error::Result;
+use crate::error::{quote, Result};
 use crate::geometry::{Primitive, SurfaceAttributes};
 use crate::light::Light;
 use crate::math::Rgb;
@@ -105,12 +107,16 @@ pub struct Loader<'d> {
     texture_cache: HashMap<*const Node, Arc<Texture>>,
     attributes: Vec<SurfaceAttributes>,
     default_material: Option<u32>,
+    /// Mitsuba's BSDF for an emitting shape without one: diffuse with reflectance 0.
+    emitter_material: Option<u32>,
     primitives: Vec<Primitive>,
     lights: Vec<Light>,
     background: Option<Rgb>,
     /// Elements being interpreted (reference cycle detection).
     active: Vec<*const Node>,
     sensor: Option<SensorDesc>,
+    /// The first sensor's clipping planes.
+    clip: Option<clip::ClipPlanes>,
     max_depth: Option<i64>,
     degenerate: usize,
 }
@@ -127,11 +133,13 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         texture_cache: HashMap::new(),
         attributes: Vec::new(),
         default_material: None,
+        emitter_material: None,
         primitives: Vec::new(),
         lights: Vec::new(),
         background: None,
         active: Vec::new(),
         sensor: None,
+        clip: None,
         max_depth: None,
         degenerate: 0,
     };
@@ -222,6 +230,11 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
                 l.degenerate
             ));
         }
+        if let (Some(c), Some(s)) = (&l.clip, &l.sensor) {
+            let aspect = s.width as f64 / s.height as f64;
+            let w = clip::clip_warnings(c, s, aspect, &l.primitives);
+            l.warnings.extend(w);
+        }
         if l.sensor.is_none() {
             l.warnings.push(format!(
                 "{}: no <sensor>: placing a 45-degree perspective camera that sees the whole scene",
@@ -251,7 +264,7 @@ impl Loader<'_> {
             if !p.used[i].get() {
                 let msg = format!(
                     "unused parameter '{}' in {}",
-                    par.attr("name").unwrap_or(""),
+                    quote(par.attr("name").unwrap_or("")),
                     p.owner.describe()
                 );
                 self.warn(&par.loc, msg);
@@ -268,7 +281,7 @@ impl Loader<'_> {
     /// An unsupported plugin or feature: an error, or with `lenient` a warning saying
     /// what is done instead (`action`).
     fn unsupported(&mut self, node: &Node, what: &str, action: &str) -> Result<()> {
-        let kind = node.attr("type").unwrap_or(&node.tag);
+        let kind = quote(node.attr("type").unwrap_or(&node.tag));
         if self.lenient {
             let msg = format!(
                 "{}: unsupported plugin '{kind}' ({what}): {action}",
@@ -310,7 +323,7 @@ impl Loader<'_> {
             .ids
             .get(id)
             .cloned()
-            .ok_or_else(|| node.error(format!("reference to unknown id '{id}'")))
+            .ok_or_else(|| node.error(format!("reference to unknown id '{}'", quote(id))))
     }
 
     fn enter(&mut self, node: &Rc<Node>) -> Result<()> {
@@ -328,8 +341,16 @@ impl Loader<'_> {
         if d < -1 {
             let par = p.find("max_depth").unwrap_or(node);
             return Err(par.error(format!(
-                "max_depth must be -1 (unlimited) or at least 0, got {d}"
+                "max_depth must be -1 (unlimited) or at least 1, got {d}"
             )));
+        }
+        // Mitsuba renders no light at all with max_depth 0 (a black image); Weld's paths
+        // have at least one segment, so rather than render something else it refuses.
+        if d == 0 {
+            let par = p.find("max_depth").unwrap_or(node);
+            return Err(par.error(
+                "max_depth 0 renders no light at all in Mitsuba (a black image); Weld refuses it: use 1 for directly visible emitters only",
+            ));
         }
         self.finish(&p);
         Ok(d)

@@ -9,7 +9,7 @@ use glam::DVec3;
 
 use super::super::parser::{Node, PROPERTY_TAGS};
 use super::super::transform::Transform;
-use crate::error::Result;
+use crate::error::{quote, Result};
 
 /// The parameters and nested objects of one element, with the record of what was read.
 pub(super) struct Props<'n> {
@@ -31,7 +31,7 @@ pub(super) fn tokens(s: &str) -> Vec<&str> {
 pub(super) fn number(s: &str, node: &Node) -> Result<f64> {
     match s.trim().parse::<f64>() {
         Ok(x) if x.is_finite() => Ok(x),
-        _ => Err(node.error(format!("'{s}' is not a (finite) number"))),
+        _ => Err(node.error(format!("'{}' is not a (finite) number", quote(s)))),
     }
 }
 
@@ -48,7 +48,10 @@ pub(super) fn xyz(node: &Node, d: f64) -> Result<DVec3> {
         return match numbers(v, node)?.as_slice() {
             [a] => Ok(DVec3::splat(*a)),
             [a, b, c] => Ok(DVec3::new(*a, *b, *c)),
-            _ => Err(node.error(format!("'value' must have 1 or 3 numbers, not \"{v}\""))),
+            _ => Err(node.error(format!(
+                "'value' must have 1 or 3 numbers, not \"{}\"",
+                quote(v)
+            ))),
         };
     }
     let c = |n: &str| node.attr(n).map(|v| number(v, node)).unwrap_or(Ok(d));
@@ -60,7 +63,7 @@ pub(super) fn vec3_attr(node: &Node, name: &str) -> Result<DVec3> {
     let v = node.attr(name).unwrap_or("");
     match numbers(v, node)?.as_slice() {
         [a, b, c] => Ok(DVec3::new(*a, *b, *c)),
-        _ => Err(node.error(format!("'{name}' must have 3 numbers, not \"{v}\""))),
+        _ => Err(node.error(format!("'{name}' must have 3 numbers, not \"{}\"", quote(v)))),
     }
 }
 
@@ -115,7 +118,8 @@ impl<'n> Props<'n> {
                 let name = ch.attr("name").unwrap_or("");
                 if let Some(prev) = params.iter().find(|p| p.attr("name") == Some(name)) {
                     return Err(ch.error(format!(
-                        "parameter '{name}' of {} is given twice (first at {})",
+                        "parameter '{}' of {} is given twice (first at {})",
+                        quote(name),
                         owner.describe(),
                         prev.loc
                     )));
@@ -158,7 +162,7 @@ impl<'n> Props<'n> {
     pub(super) fn wrong_type(&self, p: &Node, expected: &str) -> crate::Error {
         p.loc.error(format!(
             "parameter '{}' of {} must be {expected}, not <{}>",
-            p.attr("name").unwrap_or(""),
+            quote(p.attr("name").unwrap_or("")),
             self.owner.describe(),
             p.tag
         ))
@@ -185,7 +189,7 @@ impl<'n> Props<'n> {
         v.trim()
             .parse::<i64>()
             .map(Some)
-            .map_err(|_| p.error(format!("'{v}' is not an integer")))
+            .map_err(|_| p.error(format!("'{}' is not an integer", quote(v))))
     }
 
     pub(super) fn boolean(&self, name: &str) -> Result<Option<bool>> {
@@ -199,7 +203,7 @@ impl<'n> Props<'n> {
         match v.trim().to_ascii_lowercase().as_str() {
             "true" => Ok(Some(true)),
             "false" => Ok(Some(false)),
-            _ => Err(p.error(format!("'{v}' is not a boolean (true or false)"))),
+            _ => Err(p.error(format!("'{}' is not a boolean (true or false)", quote(v)))),
         }
     }
 

@@ -8,7 +8,7 @@ use super::super::transform::Transform;
 use super::props::{number, Props};
 use super::{Loader, DEFAULT_HEIGHT, DEFAULT_SAMPLE_COUNT, DEFAULT_WIDTH};
 use crate::camera::Projection;
-use crate::error::Result;
+use crate::error::{quote, Result};
 
 /// Largest film side accepted.
 const MAX_FILM_SIDE: i64 = 1 << 16;
@@ -91,9 +91,8 @@ impl Loader<'_> {
             }
         };
         let to_world = p.transform("to_world")?.unwrap_or_default();
+        self.clip = Some(self.clip_planes(node, &p)?);
         p.consume(&[
-            "near_clip",
-            "far_clip",
             "focus_distance",
             "shutter_open",
             "shutter_close",
@@ -118,7 +117,8 @@ impl Loader<'_> {
                             "larger" => FovAxis::Larger,
                             _ => {
                                 return Err(n.error(format!(
-                                    "fov_axis '{a}' is not one of x, y, diagonal, smaller, larger"
+                                    "fov_axis '{}' is not one of x, y, diagonal, smaller, larger",
+                                    quote(a)
                                 )))
                             }
                         },
@@ -128,7 +128,10 @@ impl Loader<'_> {
                     let (s, n) = focal.unwrap_or(("50mm", node));
                     let v = number(s.trim().trim_end_matches("mm"), n)?;
                     if v <= 0.0 {
-                        return Err(n.error(format!("focal_length must be positive, got {s}")));
+                        return Err(n.error(format!(
+                            "focal_length must be positive, got {}",
+                            quote(s)
+                        )));
                     }
                     fov = 2.0
                         * ((36.0f64 * 36.0 + 24.0 * 24.0).sqrt() / (2.0 * v))
@@ -183,8 +186,9 @@ impl Loader<'_> {
             self.warn(
                 &node.loc,
                 format!(
-                    "{}: film type '{ty}' is treated as hdrfilm",
-                    node.describe()
+                    "{}: film type '{}' is treated as hdrfilm",
+                    node.describe(),
+                    quote(ty)
                 ),
             );
         }

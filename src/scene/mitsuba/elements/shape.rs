@@ -9,7 +9,8 @@ use super::super::parser::Node;
 use super::super::transform::Transform;
 use super::props::Props;
 use super::{Loader, DISK_SEGMENTS, SPHERE_RINGS, SPHERE_SEGMENTS};
-use crate::error::Result;
+use super::super::parser::quote_path;
+use crate::error::{quote, Result};
 use crate::geometry::{Primitive, Shape, SurfaceAttributes};
 use crate::light::Light;
 use crate::math::{Rgb, Vec2, Vec3};
@@ -42,6 +43,7 @@ impl Loader<'_> {
         let flip = p.boolean("flip_normals")?.unwrap_or(false);
         let mut material = None;
         let mut radiance = None;
+        let mut has_emitter = false;
         for (i, obj) in p.objects.iter().enumerate() {
             let t = self.resolve(obj)?;
             match t.tag.as_str() {
@@ -61,6 +63,7 @@ impl Loader<'_> {
                         );
                     }
                     p.objects_used[i].set(true);
+                    has_emitter = true;
                     radiance = self.area_emitter(&t)?;
                 }
                 "medium" => {
@@ -72,6 +75,8 @@ impl Loader<'_> {
         }
         let material = match material {
             Some(m) => m,
+            // Mitsuba 3: an emitter without a BSDF reflects nothing.
+            None if has_emitter => self.emitter_material(),
             None => self.default_material(),
         };
         let emits = radiance.is_some_and(|r| r.max_element() > 0.0);
@@ -93,15 +98,16 @@ impl Loader<'_> {
                 }
                 .map_err(|e| {
                     fnode.loc.error(format!(
-                        "{}: cannot load mesh '{name}' ({}): {e}",
+                        "{}: cannot load mesh '{}' ({}): {e}",
                         node.describe(),
-                        path.display()
+                        quote(name),
+                        quote_path(&path)
                     ))
                 })?;
                 if m.triangles.is_empty() {
                     self.warn(
                         &fnode.loc,
-                        format!("{}: mesh '{name}' has no triangles", node.describe()),
+                        format!("{}: mesh '{}' has no triangles", node.describe(), quote(name)),
                     );
                 }
                 mesh_triangles(&m, &to_world, face_normals, flip, flip_uv)

@@ -11,7 +11,8 @@ use super::super::spectra::{self, SpectrumKind};
 use super::super::transform::Transform;
 use super::props::{number, numbers, tokens, Props};
 use super::Loader;
-use crate::error::Result;
+use super::super::parser::quote_path;
+use crate::error::{quote, Result};
 use crate::math::Rgb;
 use crate::texture::{self, Bitmap, Filter, Texture, UvTransform, Wrap};
 
@@ -65,7 +66,8 @@ impl Loader<'_> {
                 let t = self.resolve(obj)?;
                 if t.tag != "texture" {
                     return Err(obj.error(format!(
-                        "parameter '{name}' of {} must be a colour or a texture, not {}",
+                        "parameter '{}' of {} must be a colour or a texture, not {}",
+                        quote(name),
                         p.owner.describe(),
                         t.describe()
                     )));
@@ -155,7 +157,8 @@ impl Loader<'_> {
                     Some(("nearest", _)) => Filter::Nearest,
                     Some((other, n)) => {
                         return Err(n.error(format!(
-                            "filter_type '{other}' is not one of bilinear, nearest"
+                            "filter_type '{}' is not one of bilinear, nearest",
+                            quote(other)
                         )))
                     }
                 };
@@ -165,7 +168,8 @@ impl Loader<'_> {
                     Some(("clamp", _)) => Wrap::Clamp,
                     Some((other, n)) => {
                         return Err(n.error(format!(
-                            "wrap_mode '{other}' is not one of repeat, mirror, clamp"
+                            "wrap_mode '{}' is not one of repeat, mirror, clamp",
+                            quote(other)
                         )))
                     }
                 };
@@ -175,9 +179,10 @@ impl Loader<'_> {
                 let path = self.doc.resolve_path(fnode, name);
                 let image = texture::read_texture_image(&path, raw).map_err(|e| {
                     fnode.loc.error(format!(
-                        "{}: cannot load texture '{name}' ({}): {e}",
+                        "{}: cannot load texture '{}' ({}): {e}",
                         node.describe(),
-                        path.display()
+                        quote(name),
+                        quote_path(&path)
                     ))
                 })?;
                 Texture::Bitmap(Bitmap {
@@ -211,13 +216,20 @@ impl Loader<'_> {
             "rgb" => match numbers(value, par)?.as_slice() {
                 [v] => [*v; 3],
                 [r, g, b] => [*r, *g, *b],
-                _ => return Err(par.error(format!("expected 1 or 3 numbers, not \"{value}\""))),
+                _ => {
+                    return Err(par.error(format!(
+                        "expected 1 or 3 numbers, not \"{}\"",
+                        quote(value)
+                    )))
+                }
             },
             "srgb" => {
                 let enc: [f64; 3] = if let Some(hex) = value.trim().strip_prefix('#') {
                     let ok = hex.len() == 6 && hex.chars().all(|c| c.is_ascii_hexdigit());
                     if !ok {
-                        return Err(par.error(format!("'{value}' is not a colour #rrggbb")));
+                        return Err(
+                            par.error(format!("'{}' is not a colour #rrggbb", quote(value)))
+                        );
                     }
                     let byte = |i: usize| {
                         u8::from_str_radix(&hex[i..i + 2], 16).unwrap_or(0) as f64 / 255.0
@@ -229,7 +241,10 @@ impl Loader<'_> {
                         [r, g, b] => [*r, *g, *b],
                         _ => {
                             return Err(
-                                par.error(format!("expected 1 or 3 numbers, not \"{value}\""))
+                                par.error(format!(
+                                    "expected 1 or 3 numbers, not \"{}\"",
+                                    quote(value)
+                                ))
                             )
                         }
                     }
@@ -277,18 +292,18 @@ impl Loader<'_> {
                 let meta = std::fs::metadata(&path).map_err(|e| {
                     par.error(format!(
                         "cannot open spectrum file '{}': {e}",
-                        path.display()
+                        quote_path(&path)
                     ))
                 })?;
                 if meta.len() > 1 << 20 {
                     return Err(
-                        par.error(format!("spectrum file '{}' is too large", path.display()))
+                        par.error(format!("spectrum file '{}' is too large", quote_path(&path)))
                     );
                 }
                 let s = std::fs::read_to_string(&path).map_err(|e| {
                     par.error(format!(
                         "cannot read spectrum file '{}': {e}",
-                        path.display()
+                        quote_path(&path)
                     ))
                 })?;
                 // "wavelength value" per line, '#' comments.
@@ -301,7 +316,11 @@ impl Loader<'_> {
                     let t: Vec<&str> = line.split_whitespace().collect();
                     if t.len() != 2 {
                         return Err(
-                            par.error(format!("malformed line in '{}': '{line}'", path.display()))
+                            par.error(format!(
+                                "malformed line in '{}': '{}'",
+                                quote_path(&path),
+                                quote(line)
+                            ))
                         );
                     }
                     pairs.push(format!("{}:{}", t[0], t[1]));
@@ -322,7 +341,9 @@ impl Loader<'_> {
         for t in toks {
             let (w, v) = t
                 .split_once(':')
-                .ok_or_else(|| par.error(format!("'{t}' is not a wavelength:value pair")))?;
+                .ok_or_else(|| {
+                    par.error(format!("'{}' is not a wavelength:value pair", quote(t)))
+                })?;
             let (w, v) = (number(w, par)?, number(v, par)?);
             if wl.last().is_some_and(|&last| w < last) {
                 return Err(par.error("wavelengths must be given in increasing order"));
