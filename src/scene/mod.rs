@@ -6,6 +6,7 @@
 pub mod cornell;
 pub mod mesh;
 pub mod mitsuba;
+pub mod serialized;
 
 use std::path::PathBuf;
 

@@ -5,6 +5,7 @@ use std::rc::Rc;
 
 use super::super::parser::Node;
 use super::super::spectra;
+use super::approx::Approx;
 use super::props::{number, Props};
 use super::texture::{split, ColorUse};
 use super::Loader;
@@ -51,6 +52,15 @@ impl Loader<'_> {
             return Err(par.error(format!("the index of refraction must be positive, got {v}")));
         }
         Ok(v)
+    }
+
+    /// The plastics' `nonlinear` (default false): true is not supported and warned.
+    fn nonlinear(&mut self, p: &Props) -> Result<()> {
+        if p.boolean("nonlinear")? == Some(true) {
+            let loc = p.find("nonlinear").map_or(p.owner.loc.clone(), |n| n.loc.clone());
+            self.approximated(Approx::Nonlinear, &loc);
+        }
+        Ok(())
     }
 
     pub(super) fn default_material(&mut self) -> u32 {
@@ -234,7 +244,10 @@ impl Loader<'_> {
                 let (spec, tex) = split(r, one);
                 let f0 = match self.conductor_ior(&p)? {
                     None => [1.0; 3],
-                    Some((eta, k)) => spectra::conductor_f0(eta, k),
+                    Some((eta, k)) => {
+                        self.approximated(Approx::SmoothConductor, &node.loc);
+                        spectra::conductor_f0(eta, k)
+                    }
                 };
                 let f0 = Rgb::new(f0[0] as f32, f0[1] as f32, f0[2] as f32);
                 let mut m = Material::mirror(spec * f0);
@@ -292,7 +305,8 @@ impl Loader<'_> {
                 let (spec, spec_tex) = split(r, one);
                 let int = self.ior(&p, "int_ior", 1.49)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
-                p.consume(&["nonlinear"]);
+                self.nonlinear(&p)?;
+                self.approximated(Approx::SmoothPlastic, &node.loc);
                 let f0 = spectra::dielectric_f0(int / ext) as f32;
                 let mut m = Material {
                     mirror: spec * f0,
@@ -310,7 +324,8 @@ impl Loader<'_> {
                 let (spec, spec_tex) = split(r, one);
                 let int = self.ior(&p, "int_ior", 1.49)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
-                p.consume(&["nonlinear"]);
+                self.nonlinear(&p)?;
+                self.approximated(Approx::RoughPlasticBase, &node.loc);
                 let mut m =
                     Material::rough_plastic(distribution, alpha, (int / ext) as f32, diffuse);
                 if let Some(r) = m.rough.as_mut() {
@@ -338,11 +353,7 @@ impl Loader<'_> {
                 m
             }
             "null" => {
-                let msg = format!(
-                    "{}: the null BSDF is replaced by Mitsuba's default (diffuse 0.5)",
-                    node.describe()
-                );
-                self.warn(&node.loc, msg);
+                self.approximated(Approx::NullBsdf, &node.loc);
                 Material::lambert(Rgb::splat(0.5))
             }
             "roughcoating" => {

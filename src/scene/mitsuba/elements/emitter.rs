@@ -141,6 +141,7 @@ impl Loader<'_> {
                     return Err(node.error("only one envmap emitter is supported"));
                 }
                 p.consume(&["filter_type", "wrap_mode", "raw", "mis_compensation"]);
+                self.approximated(super::approx::Approx::EnvmapNearest, &node.loc);
                 self.lights.push(Light::EnvMap(std::sync::Arc::new(map)));
             }
             "sunsky" | "sky" | "sun" | "projector" | "collimated" => {

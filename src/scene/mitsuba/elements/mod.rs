@@ -49,6 +49,7 @@
 //! spectra and textures); [`props`] reads an element's parameters. Each adds its part
 //! of the one [`Loader`].
 
+mod approx;
 mod bsdf;
 mod clip;
 mod emitter;
@@ -119,6 +120,8 @@ pub struct Loader<'d> {
     clip: Option<clip::ClipPlanes>,
     max_depth: Option<i64>,
     degenerate: usize,
+    /// Approximations warned so far (each once per scene).
+    approximations: Vec<approx::Approx>,
 }
 
 /// Interprets `doc`; with `settings_only` only the sensor and the integrator are read
@@ -142,6 +145,7 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         clip: None,
         max_depth: None,
         degenerate: 0,
+        approximations: Vec::new(),
     };
     let root = &doc.root;
     let scene_props = Props::new(root)?;
@@ -337,6 +341,19 @@ impl Loader<'_> {
 
     fn integrator(&mut self, node: &Rc<Node>) -> Result<i64> {
         let p = Props::new(node)?;
+        // The algorithm comes from -a; integrators that render something other than the
+        // full light transport make a different image.
+        let ty = node.attr("type").unwrap_or("");
+        if matches!(
+            ty,
+            "direct" | "aov" | "depth" | "moment" | "stokes" | "direct_projective"
+        ) {
+            let msg = format!(
+                "{}: integrator '{ty}' does not render full light transport; Weld renders it with the algorithm of -a, so the image differs",
+                node.describe()
+            );
+            self.warn(&node.loc, msg);
+        }
         let d = p.int("max_depth")?.unwrap_or(-1);
         if d < -1 {
             let par = p.find("max_depth").unwrap_or(node);

@@ -205,14 +205,24 @@ impl Loader<'_> {
         let w = side(p.int("width")?, "width", DEFAULT_WIDTH)?;
         let h = side(p.int("height")?, "height", DEFAULT_HEIGHT)?;
         // Output-format options that do not change the rendered values.
-        p.consume(&[
-            "pixel_format",
-            "component_format",
-            "file_format",
-            "banner",
-            "attach_log",
-            "high_quality_edges",
-        ]);
+        p.consume(&["component_format", "file_format", "banner", "attach_log"]);
+        // Weld writes RGB; Mitsuba's luminance or spectral formats differ.
+        if let Some((f, n)) = p.string("pixel_format")? {
+            if !matches!(f, "rgb" | "rgba") {
+                let msg = format!(
+                    "parameter 'pixel_format' = '{}' is not supported: Weld writes RGB",
+                    quote(f)
+                );
+                self.warn(&n.loc, msg);
+            }
+        }
+        if p.boolean("high_quality_edges")? == Some(true) {
+            let at = p.find("high_quality_edges").unwrap_or(node);
+            self.warn(
+                &at.loc,
+                "parameter 'high_quality_edges' = true is not supported: the film's border pixels are filtered as usual",
+            );
+        }
         for (i, obj) in p.objects.iter().enumerate() {
             let t = self.resolve(obj)?;
             if t.tag == "rfilter" {

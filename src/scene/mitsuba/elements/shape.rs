@@ -19,9 +19,12 @@ use crate::scene::mesh::{self, TriMesh};
 impl Loader<'_> {
     pub(super) fn shape(&mut self, node: &Rc<Node>) -> Result<()> {
         let ty = node.attr("type").unwrap_or("");
-        if !matches!(ty, "obj" | "ply" | "rectangle" | "cube" | "sphere" | "disk") {
+        if !matches!(
+            ty,
+            "obj" | "ply" | "serialized" | "rectangle" | "cube" | "sphere" | "disk"
+        ) {
             let what = match ty {
-                "serialized" | "cylinder" | "shapegroup" | "instance" | "heightfield" | "hair"
+                "cylinder" | "shapegroup" | "instance" | "heightfield" | "hair"
                 | "bsplinecurve" | "linearcurve" | "sdfgrid" | "ellipsoids" | "ellipsoidsmesh" => {
                     "not supported by Weld's shapes"
                 }
@@ -82,19 +85,33 @@ impl Loader<'_> {
         let emits = radiance.is_some_and(|r| r.max_element() > 0.0);
         let analytic_flip = flip ^ (to_world.det3() < 0.0);
         let tris: Vec<([DVec3; 3], SurfaceAttributes)> = match ty {
-            "obj" | "ply" => {
+            "obj" | "ply" | "serialized" => {
                 let (name, fnode) = p
                     .string("filename")?
                     .ok_or_else(|| node.error("missing parameter 'filename'"))?;
-                let face_normals = p.boolean("face_normals")?.unwrap_or(false);
+                let mut face_normals = p.boolean("face_normals")?.unwrap_or(false);
                 // Mitsuba flips OBJ texture coordinates by default (v = 0 at the top).
-                let flip_uv = p.boolean("flip_tex_coords")?.unwrap_or(true) && ty == "obj";
-                p.consume(&["collapse"]);
-                let path = self.doc.resolve_path(fnode, name);
-                let m = if ty == "obj" {
-                    mesh::load_obj(&path)
+                let flip_uv = ty == "obj" && p.boolean("flip_tex_coords")?.unwrap_or(true);
+                let shape_index = if ty == "serialized" {
+                    let i = p.int("shape_index")?.unwrap_or(0);
+                    let at = p.find("shape_index").unwrap_or(node);
+                    u32::try_from(i).map_err(|_| {
+                        at.error(format!("shape_index must be in 0..2^32, got {i}"))
+                    })?
                 } else {
-                    mesh::load_ply(&path)
+                    0
+                };
+                if ty == "obj" {
+                    p.consume(&["collapse"]);
+                }
+                let path = self.doc.resolve_path(fnode, name);
+                let m = match ty {
+                    "obj" => mesh::load_obj(&path),
+                    "ply" => mesh::load_ply(&path),
+                    _ => mesh::load_serialized(&path, shape_index).map(|s| {
+                        face_normals |= s.face_normals;
+                        s.mesh
+                    }),
                 }
                 .map_err(|e| {
                     fnode.loc.error(format!(
@@ -104,6 +121,7 @@ impl Loader<'_> {
                         quote_path(&path)
                     ))
                 })?;
+                self.check_flat_shading(&m, face_normals, &node.loc);
                 if m.triangles.is_empty() {
                     self.warn(
                         &fnode.loc,
