@@ -220,7 +220,7 @@ fn huge_values_are_quoted_not_echoed() {
         format!(r#"<scene version="{mid}"/>"#),
         format!(r#"<scene version="3.0.0"><shape type="obj"><string name="filename" value="{mid}.obj"/></shape></scene>"#),
         format!(r#"<scene version="3.0.0"><bsdf type="diffuse" id="{mid}"/><bsdf type="diffuse" id="{mid}"/></scene>"#),
-        format!(r#"<scene version="3.0.0"><sensor type="perspective"><string name="fov_axis" value="{mid}"/></sensor></scene>"#),
+        format!(r#"<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="40"/><string name="fov_axis" value="{mid}"/></sensor></scene>"#),
         format!(r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="roughconductor"><string name="distribution" value="{mid}"/></bsdf></shape></scene>"#),
         format!(r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="diffuse"><spectrum name="reflectance" value="{mid}"/></bsdf></shape></scene>"#),
         format!(r#"<scene version="3.0.0"><{mid}/></scene>"#),

@@ -132,7 +132,7 @@ fn payload(s: &Spec, version: u16, double: bool) -> Vec<u8> {
     }
     raw.extend_from_slice(&(s.positions.len() as u64).to_le_bytes());
     raw.extend_from_slice(&(s.triangles.len() as u64).to_le_bytes());
-    let mut real = |raw: &mut Vec<u8>, x: f64| {
+    let real = |raw: &mut Vec<u8>, x: f64| {
         if double {
             raw.extend_from_slice(&x.to_le_bytes())
         } else {
@@ -338,7 +338,11 @@ fn scene_files_pick_a_shape_and_place_it() {
         ),
     )
     .unwrap();
-    assert!(f.warnings.is_empty(), "{:?}", f.warnings);
+    assert!(
+        f.warnings.iter().all(|w| w.contains("no <sensor>")),
+        "{:?}",
+        f.warnings
+    );
     let t = triangles(&f);
     assert_eq!(t.len(), 1);
     assert_eq!(t[0][0], Vec3::new(10.0, 0.0, 0.0));
@@ -450,7 +454,15 @@ fn counts_no_data_can_back_and_zip_bombs_are_refused_in_bounded_memory() {
     assert!(e.contains("compressed bytes can hold"), "{e}");
     // Counts the compressed size could back but the stream does not: the arrays grow only
     // with the data that arrives, then the stream ends.
-    let f = file_of(&[zlib(&claims(1 << 20, 0, &[0u8; 1000]))], 4);
+    // (Finite reals with random mantissas, which zlib hardly compresses.)
+    let mut state = 1u32;
+    let data: Vec<u8> = (0..8000)
+        .flat_map(|_| {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (1.0 + (state >> 9) as f32 / (1u32 << 23) as f32).to_le_bytes()
+        })
+        .collect();
+    let f = file_of(&[zlib(&claims(1 << 20, 0, &data))], 4);
     let e = bounded_error(&f, 0);
     assert!(e.contains("truncated data") && e.contains("positions"), "{e}");
     // Corrupt compressed bytes.
