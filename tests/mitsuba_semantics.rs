@@ -97,11 +97,14 @@ fn an_emitter_without_a_bsdf_is_black() {
     let f = load(&lit_room(""));
     let emitting = f.primitives.iter().find(|p| p.light.is_some()).unwrap();
     assert_eq!(f.materials[emitting.material as usize].diffuse, Rgb::ZERO);
-    let f = load(&format!(
+    let f = load(
         r#"<scene version="3.0.0"><shape type="rectangle"/>
-        <emitter type="point"><point name="position" x="0" y="0" z="1"/></emitter></scene>"#
-    ));
-    assert_eq!(f.materials[f.primitives[0].material as usize].diffuse, Rgb::splat(0.5));
+        <emitter type="point"><point name="position" x="0" y="0" z="1"/></emitter></scene>"#,
+    );
+    assert_eq!(
+        f.materials[f.primitives[0].material as usize].diffuse,
+        Rgb::splat(0.5)
+    );
 }
 
 #[test]
@@ -121,7 +124,10 @@ fn max_depth_zero_is_refused_and_one_is_direct_emission() {
     std::fs::write(&path, text("0")).unwrap();
     let e = mitsuba::settings(&path, &quiet()).unwrap_err().to_string();
     let _ = std::fs::remove_dir_all(&dir);
-    assert!(e.contains("depth0.xml:3:") && e.contains("max_depth 0"), "{e}");
+    assert!(
+        e.contains("depth0.xml:3:") && e.contains("max_depth 0"),
+        "{e}"
+    );
     assert_eq!(load(&text("1")).settings().max_path_length, 1);
     assert_eq!(load(&text("-1")).settings().max_path_length, 64);
     assert!(load_err(&text("-2")).contains("at least 1"));
@@ -141,10 +147,7 @@ fn clip_scene(params: &str) -> String {
 }
 
 fn clip_warnings(f: &SceneFile) -> Vec<&String> {
-    f.warnings
-        .iter()
-        .filter(|w| w.contains("_clip"))
-        .collect()
+    f.warnings.iter().filter(|w| w.contains("_clip")).collect()
 }
 
 #[test]
@@ -162,8 +165,14 @@ fn clipping_planes_are_warned_where_they_would_clip() {
     let f = load(&clip_scene(r#"<float name="far_clip" value="9"/>"#));
     let w = clip_warnings(&f);
     assert_eq!(w.len(), 1, "{w:?}");
-    assert!(w[0].starts_with("inline.xml:3:") && w[0].contains("far_clip = 9"), "{}", w[0]);
-    let f = load(&clip_scene(r#"<float name="near_clip" value="11"/><float name="far_clip" value="100"/>"#));
+    assert!(
+        w[0].starts_with("inline.xml:3:") && w[0].contains("far_clip = 9"),
+        "{}",
+        w[0]
+    );
+    let f = load(&clip_scene(
+        r#"<float name="near_clip" value="11"/><float name="far_clip" value="100"/>"#,
+    ));
     let w = clip_warnings(&f);
     assert_eq!(w.len(), 1, "{w:?}");
     assert!(w[0].contains("near_clip = 11"), "{}", w[0]);
@@ -173,11 +182,17 @@ fn clipping_planes_are_warned_where_they_would_clip() {
         r#"<shape type="rectangle"><transform name="to_world"><translate z="-20000"/></transform></shape>"#,
     );
     let w = load(&far).warnings;
-    assert!(w.iter().any(|w| w.contains("far_clip = 10000 (Mitsuba's default)")), "{w:?}");
+    assert!(
+        w.iter()
+            .any(|w| w.contains("far_clip = 10000 (Mitsuba's default)")),
+        "{w:?}"
+    );
     // Invalid planes are errors.
     let e = load_err(&clip_scene(r#"<float name="near_clip" value="0"/>"#));
     assert!(e.contains("near_clip must be positive"), "{e}");
-    let e = load_err(&clip_scene(r#"<float name="near_clip" value="2"/><float name="far_clip" value="1"/>"#));
+    let e = load_err(&clip_scene(
+        r#"<float name="near_clip" value="2"/><float name="far_clip" value="1"/>"#,
+    ));
     assert!(e.contains("must be greater than near_clip"), "{e}");
 }
 
@@ -205,7 +220,10 @@ fn versions_weld_cannot_read_are_refused() {
     );
     let _ = std::fs::remove_dir_all(&dir);
     let e = r.unwrap_err().to_string();
-    assert!(e.contains("inc.xml:1:1:") && e.contains("'99.0' is not supported"), "{e}");
+    assert!(
+        e.contains("inc.xml:1:1:") && e.contains("'99.0' is not supported"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -213,17 +231,32 @@ fn huge_values_are_quoted_not_echoed() {
     let huge = "x".repeat(60_000_000);
     let mid = "y".repeat(100_000);
     let cases = [
-        format!(r#"<scene version="3.0.0"><shape type="rectangle"><float name="a" value="1"/><bsdf type="diffuse"><float name="reflectance" value="{huge}"/></bsdf></shape></scene>"#),
+        format!(
+            r#"<scene version="3.0.0"><shape type="rectangle"><float name="a" value="1"/><bsdf type="diffuse"><float name="reflectance" value="{huge}"/></bsdf></shape></scene>"#
+        ),
         format!(r#"<scene version="3.0.0"><shape type="{mid}"/></scene>"#),
-        format!(r#"<scene version="3.0.0"><shape type="rectangle"><ref id="{mid}"/></shape></scene>"#),
+        format!(
+            r#"<scene version="3.0.0"><shape type="rectangle"><ref id="{mid}"/></shape></scene>"#
+        ),
         format!(r#"<scene version="3.0.0"><integer name="{mid}" value="$nothing{mid}"/></scene>"#),
         format!(r#"<scene version="{mid}"/>"#),
-        format!(r#"<scene version="3.0.0"><shape type="obj"><string name="filename" value="{mid}.obj"/></shape></scene>"#),
-        format!(r#"<scene version="3.0.0"><bsdf type="diffuse" id="{mid}"/><bsdf type="diffuse" id="{mid}"/></scene>"#),
-        format!(r#"<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="40"/><string name="fov_axis" value="{mid}"/></sensor></scene>"#),
-        format!(r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="roughconductor"><string name="distribution" value="{mid}"/></bsdf></shape></scene>"#),
-        format!(r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="diffuse"><spectrum name="reflectance" value="{mid}"/></bsdf></shape></scene>"#),
+        format!(
+            r#"<scene version="3.0.0"><shape type="obj"><string name="filename" value="{mid}.obj"/></shape></scene>"#
+        ),
+        format!(
+            r#"<scene version="3.0.0"><bsdf type="diffuse" id="{mid}"/><bsdf type="diffuse" id="{mid}"/></scene>"#
+        ),
+        format!(
+            r#"<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="40"/><string name="fov_axis" value="{mid}"/></sensor></scene>"#
+        ),
+        format!(
+            r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="roughconductor"><string name="distribution" value="{mid}"/></bsdf></shape></scene>"#
+        ),
+        format!(
+            r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="diffuse"><spectrum name="reflectance" value="{mid}"/></bsdf></shape></scene>"#
+        ),
         format!(r#"<scene version="3.0.0"><{mid}/></scene>"#),
+        format!(r#"<scene version="3.0.0"><float name="a" value="&{mid};"/></scene>"#),
     ];
     for text in &cases {
         let e = load_err(text);
@@ -235,7 +268,11 @@ fn huge_values_are_quoted_not_echoed() {
     let f = load(&format!(
         r#"<scene version="3.0.0"><shape type="rectangle"><float name="{mid}" value="1"/></shape><emitter type="constant"/></scene>"#
     ));
-    assert!(f.warnings.iter().all(|w| w.len() < 400), "{:?}", f.warnings.iter().map(|w| w.len()).collect::<Vec<_>>());
+    assert!(
+        f.warnings.iter().all(|w| w.len() < 400),
+        "{:?}",
+        f.warnings.iter().map(|w| w.len()).collect::<Vec<_>>()
+    );
 }
 
 fn warnings_of(body: &str) -> Vec<String> {
@@ -252,16 +289,23 @@ fn count(w: &[String], needle: &str) -> usize {
 #[test]
 fn approximations_are_warned_once_per_scene() {
     let two = |bsdf: &str| {
-        format!(
-            r#"<shape type="rectangle">{bsdf}</shape><shape type="cube">{bsdf}</shape>"#
-        )
+        format!(r#"<shape type="rectangle">{bsdf}</shape><shape type="cube">{bsdf}</shape>"#)
     };
     for (bsdf, needle) in [
         (r#"<bsdf type="plastic"/>"#, "approximation: plastic"),
-        (r#"<bsdf type="roughplastic"/>"#, "approximation: roughplastic"),
-        (r#"<bsdf type="conductor"><string name="material" value="Au"/></bsdf>"#, "approximation: conductor"),
+        (
+            r#"<bsdf type="roughplastic"/>"#,
+            "approximation: roughplastic",
+        ),
+        (
+            r#"<bsdf type="conductor"><string name="material" value="Au"/></bsdf>"#,
+            "approximation: conductor",
+        ),
         (r#"<bsdf type="null"/>"#, "approximation: null"),
-        (r#"<bsdf type="plastic"><boolean name="nonlinear" value="true"/></bsdf>"#, "'nonlinear'"),
+        (
+            r#"<bsdf type="plastic"><boolean name="nonlinear" value="true"/></bsdf>"#,
+            "'nonlinear'",
+        ),
     ] {
         let w = warnings_of(&two(bsdf));
         assert_eq!(count(&w, needle), 1, "{bsdf}: {w:?}");
@@ -269,7 +313,9 @@ fn approximations_are_warned_once_per_scene() {
     // Exact cases are not warned: a perfect mirror, nonlinear false.
     let w = warnings_of(&two(r#"<bsdf type="conductor"/>"#));
     assert_eq!(count(&w, "approximation"), 0, "{w:?}");
-    let w = warnings_of(&two(r#"<bsdf type="roughplastic"><boolean name="nonlinear" value="false"/></bsdf>"#));
+    let w = warnings_of(&two(
+        r#"<bsdf type="roughplastic"><boolean name="nonlinear" value="false"/></bsdf>"#,
+    ));
     assert_eq!(count(&w, "nonlinear"), 0, "{w:?}");
 }
 
@@ -282,7 +328,9 @@ fn unsupported_parameters_that_change_the_image_are_named() {
     };
     let w = film(r#"<string name="pixel_format" value="luminance"/>"#);
     assert_eq!(count(&w, "'pixel_format'"), 1, "{w:?}");
-    let w = film(r#"<string name="pixel_format" value="rgba"/><string name="component_format" value="float16"/>"#);
+    let w = film(
+        r#"<string name="pixel_format" value="rgba"/><string name="component_format" value="float16"/>"#,
+    );
     assert!(w.iter().all(|w| !w.contains("format")), "{w:?}");
     let w = film(r#"<boolean name="high_quality_edges" value="true"/>"#);
     assert_eq!(count(&w, "'high_quality_edges'"), 1, "{w:?}");
@@ -292,7 +340,9 @@ fn unsupported_parameters_that_change_the_image_are_named() {
     let w = warnings_of(r#"<integrator type="path"/>"#);
     assert!(w.iter().all(|w| !w.contains("integrator")), "{w:?}");
     // Parameters nobody reads are named as before (hide_emitters changes the image).
-    let w = warnings_of(r#"<integrator type="path"><boolean name="hide_emitters" value="true"/></integrator>"#);
+    let w = warnings_of(
+        r#"<integrator type="path"><boolean name="hide_emitters" value="true"/></integrator>"#,
+    );
     assert_eq!(count(&w, "unused parameter 'hide_emitters'"), 1, "{w:?}");
 }
 
@@ -300,7 +350,8 @@ fn unsupported_parameters_that_change_the_image_are_named() {
 /// what made Weld 24 % brighter than Mitsuba 3).
 #[test]
 fn spaceship_emitter_is_black() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes/spaceship/spaceship.xml");
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes/spaceship/spaceship.xml");
     if !path.exists() {
         println!("skipping: ../shared is absent");
         return;
@@ -311,4 +362,36 @@ fn spaceship_emitter_is_black() {
     assert!(emitting
         .iter()
         .all(|p| f.materials[p.material as usize].diffuse == Rgb::ZERO));
+}
+
+/// Meshes without vertex normals: Mitsuba 3 computes smooth ones, Weld shades flat, which
+/// differs only where a vertex is shared by faces of different orientation.
+#[test]
+fn flat_shading_of_curved_meshes_is_warned_once() {
+    let dir = std::env::temp_dir().join(format!("weld-flat-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let tetra = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+    let quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+    std::fs::write(dir.join("tetra.obj"), tetra).unwrap();
+    std::fs::write(dir.join("quad.obj"), quad).unwrap();
+    let scene = |shapes: &str| {
+        let f = mitsuba::load_str(
+            &format!(r#"<scene version="3.0.0"><emitter type="constant"/>{shapes}</scene>"#),
+            &dir.join("main.xml"),
+            &quiet(),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        count(&f.warnings, "approximation: a curved mesh")
+    };
+    let obj = |name: &str, extra: &str| {
+        format!(r#"<shape type="obj"><string name="filename" value="{name}"/>{extra}</shape>"#)
+    };
+    let curved = scene(&(obj("tetra.obj", "") + &obj("tetra.obj", "")));
+    let flat = scene(&obj("quad.obj", ""));
+    let faceted = scene(&obj(
+        "tetra.obj",
+        r#"<boolean name="face_normals" value="true"/>"#,
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!((curved, flat, faceted), (1, 0, 0));
 }

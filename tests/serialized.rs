@@ -62,7 +62,10 @@ fn bounded_error(bytes: &[u8], index: u32) -> String {
     let r = parse_serialized(bytes, index);
     let largest = LARGEST.with(|c| c.get());
     let e = match r {
-        Ok(s) => panic!("expected an error, read {} triangles", s.mesh.triangles.len()),
+        Ok(s) => panic!(
+            "expected an error, read {} triangles",
+            s.mesh.triangles.len()
+        ),
         Err(e) => e,
     };
     assert!(!e.contains('\n'), "{e}");
@@ -241,17 +244,15 @@ fn every_shape_of_a_file_in_both_versions_and_precisions() {
             for (i, s) in shapes.iter().enumerate() {
                 let r = parse_serialized(&bytes, i as u32).unwrap();
                 let what = format!("version {version}, double {double}, shape {i}");
-                assert_eq!(
-                    r.name,
-                    if version == 4 { s.name } else { "" },
-                    "{what}"
-                );
+                assert_eq!(r.name, if version == 4 { s.name } else { "" }, "{what}");
                 let want: Vec<Vec3> = s.positions.iter().map(|&p| v3(p)).collect();
                 assert_eq!(r.mesh.positions, want, "{what}");
                 assert_eq!(r.mesh.triangles, s.triangles, "{what}");
                 assert_eq!(
                     r.mesh.normals,
-                    s.normals.as_ref().map(|n| n.iter().map(|&p| v3(p)).collect()),
+                    s.normals
+                        .as_ref()
+                        .map(|n| n.iter().map(|&p| v3(p)).collect()),
                     "{what}"
                 );
                 assert_eq!(
@@ -375,10 +376,16 @@ fn scene_files_pick_a_shape_and_place_it() {
     for (tri, a) in triangles(&f).iter().zip(&f.attributes) {
         let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
         assert!(n.z < 0.0, "{n}");
-        assert!(matches!(a, SurfaceAttributes::Triangle { normals: None, .. }));
+        assert!(matches!(
+            a,
+            SurfaceAttributes::Triangle { normals: None, .. }
+        ));
     }
     // An index past the end, and a negative one, name the element and the file.
-    for (index, needle) in [("2", "shape_index 2 is out of range"), ("-1", "shape_index must be")] {
+    for (index, needle) in [
+        ("2", "shape_index 2 is out of range"),
+        ("-1", "shape_index must be"),
+    ] {
         let e = load(
             &dir,
             &scene_with(&format!(
@@ -441,7 +448,12 @@ fn claims(vertices: u64, triangles: u64, data: &[u8]) -> Vec<u8> {
 #[test]
 fn counts_no_data_can_back_and_zip_bombs_are_refused_in_bounded_memory() {
     // Counts far beyond the compressed bytes.
-    for (v, t) in [(1u64 << 40, 1u64), (3, u64::MAX), (u64::MAX, u64::MAX), (1 << 32, 0)] {
+    for (v, t) in [
+        (1u64 << 40, 1u64),
+        (3, u64::MAX),
+        (u64::MAX, u64::MAX),
+        (1 << 32, 0),
+    ] {
         let f = file_of(&[zlib(&claims(v, t, &[]))], 4);
         let e = bounded_error(&f, 0);
         assert!(e.contains("vertices"), "{v} {t}: {e}");
@@ -464,7 +476,10 @@ fn counts_no_data_can_back_and_zip_bombs_are_refused_in_bounded_memory() {
         .collect();
     let f = file_of(&[zlib(&claims(1 << 20, 0, &data))], 4);
     let e = bounded_error(&f, 0);
-    assert!(e.contains("truncated data") && e.contains("positions"), "{e}");
+    assert!(
+        e.contains("truncated data") && e.contains("positions"),
+        "{e}"
+    );
     // Corrupt compressed bytes.
     let mut z = zlib(&payload(&triangle("t"), 4, false));
     let l = z.len();

@@ -136,7 +136,9 @@ struct Stream<'a> {
 impl Stream<'_> {
     fn exact(&mut self, buf: &mut [u8], what: &str) -> Result<(), String> {
         self.z.read_exact(buf).map_err(|e| match e.kind() {
-            std::io::ErrorKind::UnexpectedEof => format!("truncated data: the stream ends in the {what}"),
+            std::io::ErrorKind::UnexpectedEof => {
+                format!("truncated data: the stream ends in the {what}")
+            }
             _ => format!("corrupt compressed data in the {what}: {e}"),
         })
     }
@@ -223,7 +225,10 @@ impl Gather {
     /// Adds one real; returns the finished vector when `dim` have been added.
     fn push(&mut self, x: f64, what: &str) -> Result<Option<[f64; 3]>, String> {
         if !x.is_finite() || !(x as f32).is_finite() {
-            return Err(format!("{what} of vertex {} is not finite ({x})", self.index));
+            return Err(format!(
+                "{what} of vertex {} is not finite ({x})",
+                self.index
+            ));
         }
         self.part[self.k] = x;
         self.k += 1;
@@ -286,7 +291,8 @@ pub fn parse_serialized(bytes: &[u8], shape_index: u32) -> Result<SerializedShap
             name.push(c[0]);
         }
     }
-    let name = String::from_utf8(name).map_err(|_| "the shape name is not valid UTF-8".to_string())?;
+    let name =
+        String::from_utf8(name).map_err(|_| "the shape name is not valid UTF-8".to_string())?;
     let vertices = s.u64("vertex count")?;
     let triangles = s.u64("triangle count")?;
     if vertices > u32::MAX as u64 {

@@ -320,11 +320,18 @@ fn check_version(v: (u32, u32, u32), text: &str, loc: &Loc) -> Result<()> {
 /// system accepts, else cut like any user-supplied value.
 pub fn quote_path(path: &Path) -> String {
     let s = path.display().to_string();
-    if s.len() <= 1024 {
-        s.chars().flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] }).collect()
-    } else {
-        quote(&s)
+    if s.len() > 1024 {
+        return quote(&s);
     }
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
 }
 
 /// Attributes an element must have and may have.
@@ -504,8 +511,8 @@ impl Parser {
             }
             attrs.push((name, value));
         }
-        let (required, optional) =
-            attribute_rules(tag).ok_or_else(|| loc.error(format!("unexpected element <{}>", quote(tag))))?;
+        let (required, optional) = attribute_rules(tag)
+            .ok_or_else(|| loc.error(format!("unexpected element <{}>", quote(tag))))?;
         for (n, _) in &attrs {
             if !required.contains(&n.as_str()) && !optional.contains(&n.as_str()) {
                 return Err(loc.error(format!("<{tag}>: unexpected attribute '{}'", quote(n))));
@@ -537,10 +544,9 @@ impl Parser {
         if el.is_text() {
             let t = el.text().unwrap_or("");
             if !t.trim().is_empty() {
-                return Err(ctx.loc(el).error(format!(
-                    "unexpected text '{}'",
-                    quote(t.trim())
-                )));
+                return Err(ctx
+                    .loc(el)
+                    .error(format!("unexpected text '{}'", quote(t.trim()))));
             }
             return Ok(());
         }
@@ -612,9 +618,10 @@ impl Parser {
                 let value = get("value").unwrap_or_default();
                 let dir = resolve_relative(&value, &node_dir(&ctx.file), &self.search_dirs);
                 if !dir.is_dir() {
-                    return Err(
-                        loc.error(format!("<path>: directory '{}' not found", quote_path(&dir)))
-                    );
+                    return Err(loc.error(format!(
+                        "<path>: directory '{}' not found",
+                        quote_path(&dir)
+                    )));
                 }
                 self.search_dirs.insert(0, dir);
                 Ok(())
@@ -623,11 +630,10 @@ impl Parser {
                 ensure_no_children(ctx, el, tag)?;
                 let id = get("id").unwrap_or_default();
                 let alias = get("as").unwrap_or_default();
-                let target = self
-                    .ids
-                    .get(&id)
-                    .cloned()
-                    .ok_or_else(|| loc.error(format!("<alias>: unknown id '{}'", quote(&id))))?;
+                let target =
+                    self.ids.get(&id).cloned().ok_or_else(|| {
+                        loc.error(format!("<alias>: unknown id '{}'", quote(&id)))
+                    })?;
                 self.add_id(alias, target, &loc)
             }
             "include" => {
@@ -797,7 +803,12 @@ fn parse_xml_text<'input>(
             file: file.to_path_buf(),
             line: pos.row,
             column: pos.col,
-            message: format!("malformed XML: {msg}"),
+            // The parser's message may hold text of the file (an entity name): cut when long.
+            message: if msg.len() > 200 {
+                format!("malformed XML: {}", quote(&msg))
+            } else {
+                format!("malformed XML: {msg}")
+            },
         }
     })
 }

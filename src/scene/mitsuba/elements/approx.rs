@@ -58,7 +58,7 @@ impl Approx {
 
 impl Loader<'_> {
     /// Records that `a` is used at `at`; the first use in the scene is warned.
-    pub(super) fn approximated(&mut self, a: Approx, at: &Loc) {
+    pub(super) fn warn_approximation(&mut self, a: Approx, at: &Loc) {
         if !self.approximations.contains(&a) {
             self.approximations.push(a);
             let msg = format!("approximation: {}", a.describe());
@@ -72,7 +72,7 @@ impl Loader<'_> {
         if face_normals || m.normals.is_some() || !curved(m) {
             return;
         }
-        self.approximated(Approx::FlatShading, at);
+        self.warn_approximation(Approx::FlatShading, at);
     }
 }
 

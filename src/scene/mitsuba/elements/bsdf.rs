@@ -43,8 +43,9 @@ impl Loader<'_> {
             "float" | "integer" => number(par.attr("value").unwrap_or(""), par)?,
             "string" => {
                 let s = par.attr("value").unwrap_or("");
-                spectra::named_ior(s)
-                    .ok_or_else(|| par.error(format!("unknown index of refraction '{}'", quote(s))))?
+                spectra::named_ior(s).ok_or_else(|| {
+                    par.error(format!("unknown index of refraction '{}'", quote(s)))
+                })?
             }
             _ => return Err(p.wrong_type(par, "a <float> or a <string> naming a material")),
         };
@@ -57,8 +58,10 @@ impl Loader<'_> {
     /// The plastics' `nonlinear` (default false): true is not supported and warned.
     fn nonlinear(&mut self, p: &Props) -> Result<()> {
         if p.boolean("nonlinear")? == Some(true) {
-            let loc = p.find("nonlinear").map_or(p.owner.loc.clone(), |n| n.loc.clone());
-            self.approximated(Approx::Nonlinear, &loc);
+            let loc = p
+                .find("nonlinear")
+                .map_or(p.owner.loc.clone(), |n| n.loc.clone());
+            self.warn_approximation(Approx::Nonlinear, &loc);
         }
         Ok(())
     }
@@ -126,10 +129,9 @@ impl Loader<'_> {
                 if name == "none" {
                     None
                 } else {
-                    let (eta, k) = spectra::named_conductor(name)
-                        .ok_or_else(|| {
-                            n.error(format!("unknown conductor material '{}'", quote(name)))
-                        })?;
+                    let (eta, k) = spectra::named_conductor(name).ok_or_else(|| {
+                        n.error(format!("unknown conductor material '{}'", quote(name)))
+                    })?;
                     let ext = self.ior(p, "ext_eta", 1.0)?;
                     Some((eta.map(|e| e / ext), k.map(|k| k / ext)))
                 }
@@ -245,7 +247,7 @@ impl Loader<'_> {
                 let f0 = match self.conductor_ior(&p)? {
                     None => [1.0; 3],
                     Some((eta, k)) => {
-                        self.approximated(Approx::SmoothConductor, &node.loc);
+                        self.warn_approximation(Approx::SmoothConductor, &node.loc);
                         spectra::conductor_f0(eta, k)
                     }
                 };
@@ -306,7 +308,7 @@ impl Loader<'_> {
                 let int = self.ior(&p, "int_ior", 1.49)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
                 self.nonlinear(&p)?;
-                self.approximated(Approx::SmoothPlastic, &node.loc);
+                self.warn_approximation(Approx::SmoothPlastic, &node.loc);
                 let f0 = spectra::dielectric_f0(int / ext) as f32;
                 let mut m = Material {
                     mirror: spec * f0,
@@ -325,7 +327,7 @@ impl Loader<'_> {
                 let int = self.ior(&p, "int_ior", 1.49)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
                 self.nonlinear(&p)?;
-                self.approximated(Approx::RoughPlasticBase, &node.loc);
+                self.warn_approximation(Approx::RoughPlasticBase, &node.loc);
                 let mut m =
                     Material::rough_plastic(distribution, alpha, (int / ext) as f32, diffuse);
                 if let Some(r) = m.rough.as_mut() {
@@ -353,7 +355,7 @@ impl Loader<'_> {
                 m
             }
             "null" => {
-                self.approximated(Approx::NullBsdf, &node.loc);
+                self.warn_approximation(Approx::NullBsdf, &node.loc);
                 Material::lambert(Rgb::splat(0.5))
             }
             "roughcoating" => {

@@ -5,12 +5,12 @@ use std::rc::Rc;
 
 use glam::DVec3;
 
+use super::super::parser::quote_path;
 use super::super::parser::Node;
 use super::super::transform::Transform;
 use super::props::Props;
 use super::texture::ColorUse;
 use super::Loader;
-use super::super::parser::quote_path;
 use crate::error::{quote, Result};
 use crate::light::Light;
 use crate::math::Rgb;
@@ -141,7 +141,7 @@ impl Loader<'_> {
                     return Err(node.error("only one envmap emitter is supported"));
                 }
                 p.consume(&["filter_type", "wrap_mode", "raw", "mis_compensation"]);
-                self.approximated(super::approx::Approx::EnvmapNearest, &node.loc);
+                self.warn_approximation(super::approx::Approx::EnvmapNearest, &node.loc);
                 self.lights.push(Light::EnvMap(std::sync::Arc::new(map)));
             }
             "sunsky" | "sky" | "sun" | "projector" | "collimated" => {

@@ -63,7 +63,10 @@ pub(super) fn vec3_attr(node: &Node, name: &str) -> Result<DVec3> {
     let v = node.attr(name).unwrap_or("");
     match numbers(v, node)?.as_slice() {
         [a, b, c] => Ok(DVec3::new(*a, *b, *c)),
-        _ => Err(node.error(format!("'{name}' must have 3 numbers, not \"{}\"", quote(v)))),
+        _ => Err(node.error(format!(
+            "'{name}' must have 3 numbers, not \"{}\"",
+            quote(v)
+        ))),
     }
 }
 

@@ -92,11 +92,7 @@ impl Loader<'_> {
         };
         let to_world = p.transform("to_world")?.unwrap_or_default();
         self.clip = Some(self.clip_planes(node, &p)?);
-        p.consume(&[
-            "focus_distance",
-            "shutter_open",
-            "shutter_close",
-        ]);
+        p.consume(&["focus_distance", "shutter_open", "shutter_close"]);
         let (mut fov, mut fov_axis) = (45.0, FovAxis::X);
         if projection == Projection::Perspective {
             let f = p.float("fov")?;
@@ -128,10 +124,9 @@ impl Loader<'_> {
                     let (s, n) = focal.unwrap_or(("50mm", node));
                     let v = number(s.trim().trim_end_matches("mm"), n)?;
                     if v <= 0.0 {
-                        return Err(n.error(format!(
-                            "focal_length must be positive, got {}",
-                            quote(s)
-                        )));
+                        return Err(
+                            n.error(format!("focal_length must be positive, got {}", quote(s)))
+                        );
                     }
                     fov = 2.0
                         * ((36.0f64 * 36.0 + 24.0 * 24.0).sqrt() / (2.0 * v))

@@ -5,11 +5,11 @@ use std::rc::Rc;
 
 use glam::DVec3;
 
+use super::super::parser::quote_path;
 use super::super::parser::Node;
 use super::super::transform::Transform;
 use super::props::Props;
 use super::{Loader, DISK_SEGMENTS, SPHERE_RINGS, SPHERE_SEGMENTS};
-use super::super::parser::quote_path;
 use crate::error::{quote, Result};
 use crate::geometry::{Primitive, Shape, SurfaceAttributes};
 use crate::light::Light;
@@ -95,9 +95,8 @@ impl Loader<'_> {
                 let shape_index = if ty == "serialized" {
                     let i = p.int("shape_index")?.unwrap_or(0);
                     let at = p.find("shape_index").unwrap_or(node);
-                    u32::try_from(i).map_err(|_| {
-                        at.error(format!("shape_index must be in 0..2^32, got {i}"))
-                    })?
+                    u32::try_from(i)
+                        .map_err(|_| at.error(format!("shape_index must be in 0..2^32, got {i}")))?
                 } else {
                     0
                 };
@@ -125,7 +124,11 @@ impl Loader<'_> {
                 if m.triangles.is_empty() {
                     self.warn(
                         &fnode.loc,
-                        format!("{}: mesh '{}' has no triangles", node.describe(), quote(name)),
+                        format!(
+                            "{}: mesh '{}' has no triangles",
+                            node.describe(),
+                            quote(name)
+                        ),
                     );
                 }
                 mesh_triangles(&m, &to_world, face_normals, flip, flip_uv)

@@ -6,12 +6,12 @@ use std::sync::Arc;
 
 use glam::DVec3;
 
+use super::super::parser::quote_path;
 use super::super::parser::Node;
 use super::super::spectra::{self, SpectrumKind};
 use super::super::transform::Transform;
 use super::props::{number, numbers, tokens, Props};
 use super::Loader;
-use super::super::parser::quote_path;
 use crate::error::{quote, Result};
 use crate::math::Rgb;
 use crate::texture::{self, Bitmap, Filter, Texture, UvTransform, Wrap};
@@ -217,10 +217,9 @@ impl Loader<'_> {
                 [v] => [*v; 3],
                 [r, g, b] => [*r, *g, *b],
                 _ => {
-                    return Err(par.error(format!(
-                        "expected 1 or 3 numbers, not \"{}\"",
-                        quote(value)
-                    )))
+                    return Err(
+                        par.error(format!("expected 1 or 3 numbers, not \"{}\"", quote(value)))
+                    )
                 }
             },
             "srgb" => {
@@ -240,12 +239,10 @@ impl Loader<'_> {
                         [v] => [*v; 3],
                         [r, g, b] => [*r, *g, *b],
                         _ => {
-                            return Err(
-                                par.error(format!(
-                                    "expected 1 or 3 numbers, not \"{}\"",
-                                    quote(value)
-                                ))
-                            )
+                            return Err(par.error(format!(
+                                "expected 1 or 3 numbers, not \"{}\"",
+                                quote(value)
+                            )))
                         }
                     }
                 };
@@ -296,9 +293,10 @@ impl Loader<'_> {
                     ))
                 })?;
                 if meta.len() > 1 << 20 {
-                    return Err(
-                        par.error(format!("spectrum file '{}' is too large", quote_path(&path)))
-                    );
+                    return Err(par.error(format!(
+                        "spectrum file '{}' is too large",
+                        quote_path(&path)
+                    )));
                 }
                 let s = std::fs::read_to_string(&path).map_err(|e| {
                     par.error(format!(
@@ -315,13 +313,11 @@ impl Loader<'_> {
                     }
                     let t: Vec<&str> = line.split_whitespace().collect();
                     if t.len() != 2 {
-                        return Err(
-                            par.error(format!(
-                                "malformed line in '{}': '{}'",
-                                quote_path(&path),
-                                quote(line)
-                            ))
-                        );
+                        return Err(par.error(format!(
+                            "malformed line in '{}': '{}'",
+                            quote_path(&path),
+                            quote(line)
+                        )));
                     }
                     pairs.push(format!("{}:{}", t[0], t[1]));
                 }
@@ -339,11 +335,9 @@ impl Loader<'_> {
         }
         let (mut wl, mut vals) = (Vec::new(), Vec::new());
         for t in toks {
-            let (w, v) = t
-                .split_once(':')
-                .ok_or_else(|| {
-                    par.error(format!("'{}' is not a wavelength:value pair", quote(t)))
-                })?;
+            let (w, v) = t.split_once(':').ok_or_else(|| {
+                par.error(format!("'{}' is not a wavelength:value pair", quote(t)))
+            })?;
             let (w, v) = (number(w, par)?, number(v, par)?);
             if wl.last().is_some_and(|&last| w < last) {
                 return Err(par.error("wavelengths must be given in increasing order"));
