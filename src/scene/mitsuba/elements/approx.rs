@@ -41,7 +41,7 @@ impl Approx {
                 "roughplastic: the diffuse base is weighted by (1 - F(in)) (1 - F(out)), without Mitsuba's internal-reflection normalisation and 1/eta^2"
             }
             Approx::Nonlinear => {
-                "parameter 'nonlinear' = true is not supported: ignored (the diffuse base is not darkened by internal scattering)"
+                "parameter 'nonlinear' = true is not supported: ignored (the colour shift of internal scattering is not modelled)"
             }
             Approx::NullBsdf => {
                 "null: replaced by Mitsuba's default diffuse 0.5 (Mitsuba's null BSDF is invisible)"
