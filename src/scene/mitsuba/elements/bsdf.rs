@@ -5,11 +5,12 @@ use std::rc::Rc;
 
 use super::super::parser::Node;
 use super::super::spectra;
+use super::approx::Approx;
 use super::props::{number, Props};
 use super::texture::{split, ColorUse};
 use super::Loader;
 use crate::bsdf::{Distribution, Material};
-use crate::error::Result;
+use crate::error::{quote, Result};
 use crate::math::Rgb;
 
 impl Loader<'_> {
@@ -42,8 +43,9 @@ impl Loader<'_> {
             "float" | "integer" => number(par.attr("value").unwrap_or(""), par)?,
             "string" => {
                 let s = par.attr("value").unwrap_or("");
-                spectra::named_ior(s)
-                    .ok_or_else(|| par.error(format!("unknown index of refraction '{s}'")))?
+                spectra::named_ior(s).ok_or_else(|| {
+                    par.error(format!("unknown index of refraction '{}'", quote(s)))
+                })?
             }
             _ => return Err(p.wrong_type(par, "a <float> or a <string> naming a material")),
         };
@@ -53,9 +55,29 @@ impl Loader<'_> {
         Ok(v)
     }
 
+    /// The plastics' `nonlinear` (default false): true is not supported and warned.
+    fn nonlinear(&mut self, p: &Props) -> Result<()> {
+        if p.boolean("nonlinear")? == Some(true) {
+            let loc = p
+                .find("nonlinear")
+                .map_or(p.owner.loc.clone(), |n| n.loc.clone());
+            self.warn_approximation(Approx::Nonlinear, &loc);
+        }
+        Ok(())
+    }
+
     pub(super) fn default_material(&mut self) -> u32 {
         *self.default_material.get_or_insert_with(|| {
             self.materials.push(Material::lambert(Rgb::splat(0.5)));
+            self.materials.len() as u32 - 1
+        })
+    }
+
+    /// Mitsuba 3's BSDF for a shape with an emitter and no BSDF: diffuse with reflectance
+    /// 0 (the emitter's surface reflects nothing).
+    pub(super) fn emitter_material(&mut self) -> u32 {
+        *self.emitter_material.get_or_insert_with(|| {
+            self.materials.push(Material::lambert(Rgb::ZERO));
             self.materials.len() as u32 - 1
         })
     }
@@ -77,7 +99,7 @@ impl Loader<'_> {
     }
 
     pub(super) fn stand_in(&mut self, node: &Node, what: &str) -> Result<Material> {
-        let kind = node.attr("type").unwrap_or("");
+        let kind = quote(node.attr("type").unwrap_or(""));
         if self.lenient {
             let msg = format!(
                 "{}: unsupported BSDF '{kind}' ({what}): using a grey diffuse stand-in (reflectance 0.5)",
@@ -107,8 +129,9 @@ impl Loader<'_> {
                 if name == "none" {
                     None
                 } else {
-                    let (eta, k) = spectra::named_conductor(name)
-                        .ok_or_else(|| n.error(format!("unknown conductor material '{name}'")))?;
+                    let (eta, k) = spectra::named_conductor(name).ok_or_else(|| {
+                        n.error(format!("unknown conductor material '{}'", quote(name)))
+                    })?;
                     let ext = self.ior(p, "ext_eta", 1.0)?;
                     Some((eta.map(|e| e / ext), k.map(|k| k / ext)))
                 }
@@ -138,9 +161,13 @@ impl Loader<'_> {
                     n,
                     node,
                     format!(
-                        "microfacet distribution '{other}' is not supported (ggx or beckmann; --lenient uses beckmann)"
+                        "microfacet distribution '{}' is not supported (ggx or beckmann; --lenient uses beckmann)",
+                        quote(other)
                     ),
-                    &format!("microfacet distribution '{other}' is not supported: using beckmann"),
+                    &format!(
+                        "microfacet distribution '{}' is not supported: using beckmann",
+                        quote(other)
+                    ),
                 )?;
                 Distribution::Beckmann
             }
@@ -219,7 +246,10 @@ impl Loader<'_> {
                 let (spec, tex) = split(r, one);
                 let f0 = match self.conductor_ior(&p)? {
                     None => [1.0; 3],
-                    Some((eta, k)) => spectra::conductor_f0(eta, k),
+                    Some((eta, k)) => {
+                        self.warn_approximation(Approx::SmoothConductor, &node.loc);
+                        spectra::conductor_f0(eta, k)
+                    }
                 };
                 let f0 = Rgb::new(f0[0] as f32, f0[1] as f32, f0[2] as f32);
                 let mut m = Material::mirror(spec * f0);
@@ -277,7 +307,8 @@ impl Loader<'_> {
                 let (spec, spec_tex) = split(r, one);
                 let int = self.ior(&p, "int_ior", 1.49)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
-                p.consume(&["nonlinear"]);
+                self.nonlinear(&p)?;
+                self.warn_approximation(Approx::SmoothPlastic, &node.loc);
                 let f0 = spectra::dielectric_f0(int / ext) as f32;
                 let mut m = Material {
                     mirror: spec * f0,
@@ -295,7 +326,8 @@ impl Loader<'_> {
                 let (spec, spec_tex) = split(r, one);
                 let int = self.ior(&p, "int_ior", 1.49)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
-                p.consume(&["nonlinear"]);
+                self.nonlinear(&p)?;
+                self.warn_approximation(Approx::RoughPlasticBase, &node.loc);
                 let mut m =
                     Material::rough_plastic(distribution, alpha, (int / ext) as f32, diffuse);
                 if let Some(r) = m.rough.as_mut() {
@@ -323,11 +355,7 @@ impl Loader<'_> {
                 m
             }
             "null" => {
-                let msg = format!(
-                    "{}: the null BSDF is replaced by Mitsuba's default (diffuse 0.5)",
-                    node.describe()
-                );
-                self.warn(&node.loc, msg);
+                self.warn_approximation(Approx::NullBsdf, &node.loc);
                 Material::lambert(Rgb::splat(0.5))
             }
             "roughcoating" => {

@@ -5,12 +5,13 @@ use std::rc::Rc;
 
 use glam::DVec3;
 
+use super::super::parser::quote_path;
 use super::super::parser::Node;
 use super::super::transform::Transform;
 use super::props::Props;
 use super::texture::ColorUse;
 use super::Loader;
-use crate::error::Result;
+use crate::error::{quote, Result};
 use crate::light::Light;
 use crate::math::Rgb;
 
@@ -105,9 +106,10 @@ impl Loader<'_> {
                 let path = self.doc.resolve_path(fnode, name);
                 let img = crate::image_io::read_image(&path).map_err(|e| {
                     fnode.loc.error(format!(
-                        "{}: cannot load environment map '{name}' ({}): {e}",
+                        "{}: cannot load environment map '{}' ({}): {e}",
                         node.describe(),
-                        path.display()
+                        quote(name),
+                        quote_path(&path)
                     ))
                 })?;
                 let scale = p.float("scale")?.unwrap_or(1.0);
@@ -132,11 +134,14 @@ impl Loader<'_> {
                 };
                 let map =
                     crate::light::EnvMap::new(img.width, img.height, img.data, scale as f32, frame)
-                        .ok_or_else(|| node.error(format!("environment map '{name}' is empty")))?;
+                        .ok_or_else(|| {
+                            node.error(format!("environment map '{}' is empty", quote(name)))
+                        })?;
                 if self.lights.iter().any(|l| matches!(l, Light::EnvMap(_))) {
                     return Err(node.error("only one envmap emitter is supported"));
                 }
                 p.consume(&["filter_type", "wrap_mode", "raw", "mis_compensation"]);
+                self.warn_approximation(super::approx::Approx::EnvmapNearest, &node.loc);
                 self.lights.push(Light::EnvMap(std::sync::Arc::new(map)));
             }
             "sunsky" | "sky" | "sun" | "projector" | "collimated" => {

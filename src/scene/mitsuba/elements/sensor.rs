@@ -8,7 +8,7 @@ use super::super::transform::Transform;
 use super::props::{number, Props};
 use super::{Loader, DEFAULT_HEIGHT, DEFAULT_SAMPLE_COUNT, DEFAULT_WIDTH};
 use crate::camera::Projection;
-use crate::error::Result;
+use crate::error::{quote, Result};
 use crate::filter::Filter;
 
 /// Largest film side accepted.
@@ -94,13 +94,8 @@ impl Loader<'_> {
             }
         };
         let to_world = p.transform("to_world")?.unwrap_or_default();
-        p.consume(&[
-            "near_clip",
-            "far_clip",
-            "focus_distance",
-            "shutter_open",
-            "shutter_close",
-        ]);
+        self.clip = Some(self.clip_planes(node, &p)?);
+        p.consume(&["focus_distance", "shutter_open", "shutter_close"]);
         let (mut fov, mut fov_axis) = (45.0, FovAxis::X);
         if projection == Projection::Perspective {
             let f = p.float("fov")?;
@@ -121,7 +116,8 @@ impl Loader<'_> {
                             "larger" => FovAxis::Larger,
                             _ => {
                                 return Err(n.error(format!(
-                                    "fov_axis '{a}' is not one of x, y, diagonal, smaller, larger"
+                                    "fov_axis '{}' is not one of x, y, diagonal, smaller, larger",
+                                    quote(a)
                                 )))
                             }
                         },
@@ -131,7 +127,9 @@ impl Loader<'_> {
                     let (s, n) = focal.unwrap_or(("50mm", node));
                     let v = number(s.trim().trim_end_matches("mm"), n)?;
                     if v <= 0.0 {
-                        return Err(n.error(format!("focal_length must be positive, got {s}")));
+                        return Err(
+                            n.error(format!("focal_length must be positive, got {}", quote(s)))
+                        );
                     }
                     fov = 2.0
                         * ((36.0f64 * 36.0 + 24.0 * 24.0).sqrt() / (2.0 * v))
@@ -188,8 +186,9 @@ impl Loader<'_> {
             self.warn(
                 &node.loc,
                 format!(
-                    "{}: film type '{ty}' is treated as hdrfilm",
-                    node.describe()
+                    "{}: film type '{}' is treated as hdrfilm",
+                    node.describe(),
+                    quote(ty)
                 ),
             );
         }
@@ -206,14 +205,24 @@ impl Loader<'_> {
         let w = side(p.int("width")?, "width", DEFAULT_WIDTH)?;
         let h = side(p.int("height")?, "height", DEFAULT_HEIGHT)?;
         // Output-format options that do not change the rendered values.
-        p.consume(&[
-            "pixel_format",
-            "component_format",
-            "file_format",
-            "banner",
-            "attach_log",
-            "high_quality_edges",
-        ]);
+        p.consume(&["component_format", "file_format", "banner", "attach_log"]);
+        // Weld writes RGB; Mitsuba's luminance or spectral formats differ.
+        if let Some((f, n)) = p.string("pixel_format")? {
+            if !matches!(f, "rgb" | "rgba") {
+                let msg = format!(
+                    "parameter 'pixel_format' = '{}' is not supported: Weld writes RGB",
+                    quote(f)
+                );
+                self.warn(&n.loc, msg);
+            }
+        }
+        if p.boolean("high_quality_edges")? == Some(true) {
+            let at = p.find("high_quality_edges").unwrap_or(node);
+            self.warn(
+                &at.loc,
+                "parameter 'high_quality_edges' = true is not supported: the film's border pixels are filtered as usual",
+            );
+        }
         let mut filter = Filter::MITSUBA_DEFAULT;
         let mut have_filter = false;
         for (i, obj) in p.objects.iter().enumerate() {

@@ -5,11 +5,12 @@ use std::rc::Rc;
 
 use glam::DVec3;
 
+use super::super::parser::quote_path;
 use super::super::parser::Node;
 use super::super::transform::Transform;
 use super::props::Props;
 use super::{Loader, DISK_SEGMENTS, SPHERE_RINGS, SPHERE_SEGMENTS};
-use crate::error::Result;
+use crate::error::{quote, Result};
 use crate::geometry::{Primitive, Shape, SurfaceAttributes};
 use crate::light::Light;
 use crate::math::{Rgb, Vec2, Vec3};
@@ -18,9 +19,12 @@ use crate::scene::mesh::{self, TriMesh};
 impl Loader<'_> {
     pub(super) fn shape(&mut self, node: &Rc<Node>) -> Result<()> {
         let ty = node.attr("type").unwrap_or("");
-        if !matches!(ty, "obj" | "ply" | "rectangle" | "cube" | "sphere" | "disk") {
+        if !matches!(
+            ty,
+            "obj" | "ply" | "serialized" | "rectangle" | "cube" | "sphere" | "disk"
+        ) {
             let what = match ty {
-                "serialized" | "cylinder" | "shapegroup" | "instance" | "heightfield" | "hair"
+                "cylinder" | "shapegroup" | "instance" | "heightfield" | "hair"
                 | "bsplinecurve" | "linearcurve" | "sdfgrid" | "ellipsoids" | "ellipsoidsmesh" => {
                     "not supported by Weld's shapes"
                 }
@@ -42,6 +46,7 @@ impl Loader<'_> {
         let flip = p.boolean("flip_normals")?.unwrap_or(false);
         let mut material = None;
         let mut radiance = None;
+        let mut has_emitter = false;
         for (i, obj) in p.objects.iter().enumerate() {
             let t = self.resolve(obj)?;
             match t.tag.as_str() {
@@ -61,6 +66,7 @@ impl Loader<'_> {
                         );
                     }
                     p.objects_used[i].set(true);
+                    has_emitter = true;
                     radiance = self.area_emitter(&t)?;
                 }
                 "medium" => {
@@ -72,36 +78,57 @@ impl Loader<'_> {
         }
         let material = match material {
             Some(m) => m,
+            // Mitsuba 3: an emitter without a BSDF reflects nothing.
+            None if has_emitter => self.emitter_material(),
             None => self.default_material(),
         };
         let emits = radiance.is_some_and(|r| r.max_element() > 0.0);
         let analytic_flip = flip ^ (to_world.det3() < 0.0);
         let tris: Vec<([DVec3; 3], SurfaceAttributes)> = match ty {
-            "obj" | "ply" => {
+            "obj" | "ply" | "serialized" => {
                 let (name, fnode) = p
                     .string("filename")?
                     .ok_or_else(|| node.error("missing parameter 'filename'"))?;
-                let face_normals = p.boolean("face_normals")?.unwrap_or(false);
+                let mut face_normals = p.boolean("face_normals")?.unwrap_or(false);
                 // Mitsuba flips OBJ texture coordinates by default (v = 0 at the top).
-                let flip_uv = p.boolean("flip_tex_coords")?.unwrap_or(true) && ty == "obj";
-                p.consume(&["collapse"]);
-                let path = self.doc.resolve_path(fnode, name);
-                let m = if ty == "obj" {
-                    mesh::load_obj(&path)
+                let flip_uv = ty == "obj" && p.boolean("flip_tex_coords")?.unwrap_or(true);
+                let shape_index = if ty == "serialized" {
+                    let i = p.int("shape_index")?.unwrap_or(0);
+                    let at = p.find("shape_index").unwrap_or(node);
+                    u32::try_from(i)
+                        .map_err(|_| at.error(format!("shape_index must be in 0..2^32, got {i}")))?
                 } else {
-                    mesh::load_ply(&path)
+                    0
+                };
+                if ty == "obj" {
+                    p.consume(&["collapse"]);
+                }
+                let path = self.doc.resolve_path(fnode, name);
+                let m = match ty {
+                    "obj" => mesh::load_obj(&path),
+                    "ply" => mesh::load_ply(&path),
+                    _ => mesh::load_serialized(&path, shape_index).map(|s| {
+                        face_normals |= s.face_normals;
+                        s.mesh
+                    }),
                 }
                 .map_err(|e| {
                     fnode.loc.error(format!(
-                        "{}: cannot load mesh '{name}' ({}): {e}",
+                        "{}: cannot load mesh '{}' ({}): {e}",
                         node.describe(),
-                        path.display()
+                        quote(name),
+                        quote_path(&path)
                     ))
                 })?;
+                self.check_flat_shading(&m, face_normals, &node.loc);
                 if m.triangles.is_empty() {
                     self.warn(
                         &fnode.loc,
-                        format!("{}: mesh '{name}' has no triangles", node.describe()),
+                        format!(
+                            "{}: mesh '{}' has no triangles",
+                            node.describe(),
+                            quote(name)
+                        ),
                     );
                 }
                 mesh_triangles(&m, &to_world, face_normals, flip, flip_uv)
