@@ -1,7 +1,41 @@
-//! Accumulation of pixel estimates over iterations.
+//! Accumulation of pixel estimates over iterations, and the gate every radiance estimate
+//! passes on its way to an iteration's image ([`admit`]).
 
 use crate::image_io::Image;
 use crate::math::Rgb;
+
+/// Whether a radiance estimate may reach the image: every channel finite and not
+/// negative. One NaN or infinite sample would spoil its pixel for the rest of the render,
+/// and no estimator of radiance gives a negative value (reconstruction filter weights,
+/// which may be negative, are applied after this test, to the estimate that passed it).
+#[inline]
+pub fn is_valid_estimate(c: Rgb) -> bool {
+    c.is_finite() && c.min_element() >= 0.0
+}
+
+/// `estimate` if it is valid ([`is_valid_estimate`]), else black, with the drop counted in
+/// `dropped`. Every contribution of every algorithm passes here before it is added to an
+/// iteration's image: a camera sub-path's estimate (with its merges), a light-tracing
+/// splat, an eye-light or path-tracing sample. Counts are summed, so the total does not
+/// depend on the thread count.
+#[inline]
+pub fn admit(estimate: Rgb, dropped: &mut u64) -> Rgb {
+    if is_valid_estimate(estimate) {
+        estimate
+    } else {
+        *dropped += 1;
+        Rgb::ZERO
+    }
+}
+
+/// [`admit`] for every estimate of `estimates` in place; returns how many were dropped.
+pub fn admit_all(estimates: &mut [Rgb]) -> u64 {
+    let mut dropped = 0;
+    for e in estimates {
+        *e = admit(*e, &mut dropped);
+    }
+    dropped
+}
 
 /// The running sum of per-iteration images (in f64, so long renders lose no precision).
 #[derive(Clone, Debug)]
@@ -58,5 +92,30 @@ impl Accumulator {
             );
         }
         img
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn admit_drops_and_counts_non_finite_and_negative_estimates() {
+        let mut v = vec![
+            Rgb::new(0.5, 0.0, 2.0),
+            Rgb::new(f32::NAN, 1.0, 1.0),
+            Rgb::new(1.0, f32::INFINITY, 1.0),
+            Rgb::new(1.0, 1.0, f32::NEG_INFINITY),
+            Rgb::new(1.0, -1e-6, 1.0),
+            Rgb::new(-0.0, 0.0, f32::MAX),
+        ];
+        assert_eq!(admit_all(&mut v), 4);
+        assert_eq!(v[0], Rgb::new(0.5, 0.0, 2.0));
+        assert!(v[1..5].iter().all(|c| *c == Rgb::ZERO));
+        assert_eq!(v[5].z, f32::MAX);
+        let mut n = 0;
+        assert_eq!(admit(Rgb::splat(f32::NAN), &mut n), Rgb::ZERO);
+        assert_eq!(admit(Rgb::ONE, &mut n), Rgb::ONE);
+        assert_eq!(n, 1);
     }
 }

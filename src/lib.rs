@@ -3,7 +3,8 @@
 //! Layout: [`math`] (vectors, frames, RNG, sampling), [`geometry`] (shapes, BVH),
 //! [`camera`], [`bsdf`] (materials), [`texture`], [`light`], [`scene`] (built-in scenes),
 //! [`accel`] (hash grid for merging), [`transport`] (integrators and MIS),
-//! [`film`] (accumulation), [`image_io`] (file formats), [`render`] (the loop),
+//! [`film`] (accumulation), [`image_io`] (file formats), [`input`] (bounded reads of
+//! input files), [`render`] (the loop),
 //! [`platform`] (what is about the machine: instruction sets, huge-page buffers,
 //! prefetch hints).
 //!
@@ -19,6 +20,7 @@ pub mod accel;
 pub mod error;
 pub mod geometry;
 pub mod image_io;
+pub mod input;
 pub mod math;
 pub mod platform;
 

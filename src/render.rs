@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::film::Accumulator;
+use crate::film::{admit, Accumulator};
 use crate::image_io::Image;
 use crate::math::Rgb;
 use crate::scene::Scene;
@@ -25,16 +25,21 @@ pub struct Rendered {
     pub image: Image,
     pub iterations: u64,
     pub seconds: f64,
+    /// Estimates dropped over all iterations because they were not finite or had a
+    /// negative channel ([`crate::film::admit`]); 0 for a healthy scene. The same for a
+    /// seed whatever the thread count.
+    pub dropped: u64,
 }
 
-/// Renders one iteration (one estimate per pixel) into `pixels`.
+/// Renders one iteration (one estimate per pixel) into `pixels`; returns how many
+/// estimates were dropped as non-finite or negative ([`crate::film::admit`]).
 pub fn render_iteration(
     scene: &Scene,
     algorithm: Algorithm,
     settings: &Settings,
     iteration: u32,
     pixels: &mut [Rgb],
-) {
+) -> u64 {
     render_iteration_observed(scene, algorithm, settings, iteration, pixels, &NoObserver)
 }
 
@@ -48,7 +53,7 @@ pub fn render_iteration_observed<O: Observer>(
     iteration: u32,
     pixels: &mut [Rgb],
     obs: &O,
-) {
+) -> u64 {
     IterationRenderer::default().render(scene, algorithm, settings, iteration, pixels, obs)
 }
 
@@ -60,7 +65,8 @@ pub struct IterationRenderer<'s> {
 }
 
 impl<'s> IterationRenderer<'s> {
-    /// Renders iteration `iteration` into `pixels` (overwritten).
+    /// Renders iteration `iteration` into `pixels` (overwritten); returns how many
+    /// estimates were dropped as non-finite or negative ([`crate::film::admit`]).
     pub fn render<O: Observer>(
         &mut self,
         scene: &'s Scene,
@@ -69,7 +75,7 @@ impl<'s> IterationRenderer<'s> {
         iteration: u32,
         pixels: &mut [Rgb],
         obs: &O,
-    ) {
+    ) -> u64 {
         let w = scene.camera.width;
         match algorithm {
             Algorithm::EyeLight | Algorithm::PathTracing => {
@@ -83,20 +89,23 @@ impl<'s> IterationRenderer<'s> {
                     // leaves of many rows can leave a thread idle at the end).
                     .with_max_len(1)
                     .enumerate()
-                    .for_each(|(y, row)| {
+                    .map(|(y, row)| {
+                        let mut dropped = 0;
                         for (x, px) in row.iter_mut().enumerate() {
-                            *px = f(scene, settings, iteration, x as u32, y as u32);
+                            let estimate = f(scene, settings, iteration, x as u32, y as u32);
+                            *px = admit(estimate, &mut dropped);
                         }
-                    });
+                        dropped
+                    })
+                    .sum()
             }
             Algorithm::LightTracing
             | Algorithm::Ppm
             | Algorithm::Bpm
             | Algorithm::Bpt
-            | Algorithm::Vcm => {
-                self.vcm
-                    .render_iteration(scene, algorithm, settings, iteration, pixels, obs);
-            }
+            | Algorithm::Vcm => self
+                .vcm
+                .render_iteration(scene, algorithm, settings, iteration, pixels, obs),
         }
     }
 }
@@ -110,6 +119,8 @@ pub struct Progress {
     pub seconds: f64,
     /// The budget the render runs to.
     pub budget: Budget,
+    /// Estimates dropped so far as non-finite or negative ([`Rendered::dropped`]).
+    pub dropped: u64,
 }
 
 /// A progress callback that ignores what it is told.
@@ -145,6 +156,7 @@ pub fn render_observed<O: Observer>(
     let mut pixels = vec![Rgb::ZERO; w * h];
     let start = Instant::now();
     let mut iteration: u32 = 0;
+    let mut dropped = 0u64;
     loop {
         let done = match budget {
             Budget::Iterations(n) => acc.iterations() >= n,
@@ -153,19 +165,21 @@ pub fn render_observed<O: Observer>(
         if done {
             break;
         }
-        renderer.render(scene, algorithm, settings, iteration, &mut pixels, obs);
+        dropped += renderer.render(scene, algorithm, settings, iteration, &mut pixels, obs);
         acc.add_iteration(&pixels);
         iteration = iteration.wrapping_add(1);
         progress(&Progress {
             iterations: acc.iterations(),
             seconds: start.elapsed().as_secs_f64(),
             budget,
+            dropped,
         });
     }
     Rendered {
         image: acc.image(),
         iterations: acc.iterations(),
         seconds: start.elapsed().as_secs_f64(),
+        dropped,
     }
 }
 
@@ -201,5 +215,80 @@ mod tests {
         assert!(seen.iter().all(|p| p.budget == budget));
         assert!(seen.windows(2).all(|w| w[0].seconds <= w[1].seconds));
         assert!(seen.last().unwrap().seconds <= r.seconds);
+    }
+
+    /// A scene whose materials give NaN and negative reflectances: every algorithm drops
+    /// the estimates they spoil (counted, the same count for any thread count) and still
+    /// makes a finite, non-negative image; the healthy scene drops nothing.
+    #[test]
+    fn non_finite_and_negative_estimates_are_dropped_and_counted() {
+        let cam = CameraSettings {
+            width: 12,
+            height: 10,
+            projection: Projection::Perspective,
+        };
+        let healthy = SceneSpec::parse("smallvcm-1").unwrap().build(cam).unwrap();
+        let mut broken = SceneSpec::parse("smallvcm-1").unwrap().build(cam).unwrap();
+        let n = broken.materials.len();
+        for (i, m) in broken.materials.iter_mut().enumerate() {
+            m.diffuse = if i % 2 == 0 {
+                Rgb::new(f32::NAN, 0.5, 0.5)
+            } else {
+                Rgb::new(-0.5, 0.5, 0.5)
+            };
+        }
+        assert!(n >= 2);
+        let run = |scene: &Scene, algorithm, settings: &Settings, threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut last = 0;
+            let r = pool.install(|| {
+                render(
+                    scene,
+                    algorithm,
+                    settings,
+                    Budget::Iterations(2),
+                    &mut |p| last = p.dropped,
+                )
+            });
+            assert_eq!(last, r.dropped, "{algorithm:?}: the last progress report");
+            r
+        };
+        // A large merging radius, so that the few light vertices of a tiny image merge.
+        let settings = Settings {
+            radius_factor: 0.1,
+            ..Settings::default()
+        };
+        let memory_efficient = Settings {
+            memory_efficient: true,
+            ..settings.clone()
+        };
+        let cases = Algorithm::ALL
+            .iter()
+            .map(|&a| (a, settings.clone()))
+            .chain([(Algorithm::Vcm, memory_efficient)]);
+        for (algorithm, settings) in cases {
+            let h = run(&healthy, algorithm, &settings, 2);
+            assert_eq!(h.dropped, 0, "{algorithm:?}");
+            let r = run(&broken, algorithm, &settings, 1);
+            let finite = r
+                .image
+                .data
+                .iter()
+                .all(|c| c.is_finite() && c.min_element() >= 0.0);
+            assert!(
+                finite,
+                "{algorithm:?}: the image is not finite and non-negative"
+            );
+            if algorithm != Algorithm::EyeLight {
+                // Eye light reads no material.
+                assert!(r.dropped > 0, "{algorithm:?}: nothing dropped");
+            }
+            let again = run(&broken, algorithm, &settings, 3);
+            assert_eq!(again.dropped, r.dropped, "{algorithm:?}: thread count");
+            assert_eq!(again.image, r.image, "{algorithm:?}: thread count");
+        }
     }
 }

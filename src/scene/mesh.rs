@@ -14,7 +14,9 @@
 use std::io::{BufReader, Cursor};
 use std::path::Path;
 
+use crate::error::quote;
 use crate::math::{Vec2, Vec3};
+use crate::scene::MAX_COORDINATE;
 
 /// Largest mesh file read (bytes).
 pub const MAX_MESH_FILE_BYTES: u64 = 4 << 30;
@@ -32,19 +34,10 @@ pub struct TriMesh {
     pub triangles: Vec<[u32; 3]>,
 }
 
-/// Reads a whole mesh file, refusing files above [`MAX_MESH_FILE_BYTES`].
-fn read_bounded(path: &Path) -> Result<Vec<u8>, String> {
-    let meta = std::fs::metadata(path).map_err(|e| format!("cannot open: {e}"))?;
-    if !meta.is_file() {
-        return Err("not a regular file".into());
-    }
-    if meta.len() > MAX_MESH_FILE_BYTES {
-        return Err(format!(
-            "file is too large ({} bytes, at most {MAX_MESH_FILE_BYTES})",
-            meta.len()
-        ));
-    }
-    std::fs::read(path).map_err(|e| format!("cannot read: {e}"))
+/// Reads a whole mesh file, refusing anything but a regular file and files above
+/// [`MAX_MESH_FILE_BYTES`] ([`crate::input::read_bounded`]).
+pub(crate) fn read_bounded(path: &Path) -> Result<Vec<u8>, String> {
+    crate::input::read_bounded(path, MAX_MESH_FILE_BYTES)
 }
 
 /// Loads an OBJ file.
@@ -94,16 +87,20 @@ fn check_obj_text(bytes: &[u8]) -> Result<&str, String> {
                         if part.is_empty() {
                             if k == 0 {
                                 return Err(format!(
-                                    "line {line_no}: face vertex '{w}' has no position index"
+                                    "line {line_no}: face vertex '{}' has no position index",
+                                    quote(w)
                                 ));
                             }
                             continue;
                         }
                         if k > 2 {
-                            return Err(format!("line {line_no}: malformed face vertex '{w}'"));
+                            return Err(format!(
+                                "line {line_no}: malformed face vertex '{}'",
+                                quote(w)
+                            ));
                         }
                         let x: i64 = part.parse().map_err(|_| {
-                            format!("line {line_no}: '{part}' is not a vertex index")
+                            format!("line {line_no}: '{}' is not a vertex index", quote(part))
                         })?;
                         let count = [nv, nt, nn][k];
                         // unsigned_abs: i64::MIN has no positive counterpart
@@ -182,16 +179,47 @@ pub fn parse_obj(bytes: &[u8]) -> Result<TriMesh, String> {
     }
     mesh.normals = normals.filter(|n| !n.is_empty() && n.len() == mesh.positions.len());
     mesh.uvs = uvs.filter(|t| !t.is_empty() && t.len() == mesh.positions.len());
+    check_normals(&mesh)?;
     Ok(mesh)
 }
 
+/// Refuses vertex normals that are not finite (they would become NaN shading frames).
+fn check_normals(mesh: &TriMesh) -> Result<(), String> {
+    let bad = mesh
+        .normals
+        .as_deref()
+        .and_then(|ns| ns.iter().position(|n| !n.is_finite()));
+    match bad {
+        Some(i) => Err(format!("the normal of vertex {i} is not finite")),
+        None => Ok(()),
+    }
+}
+
+/// A vertex position, refused unless finite and within [`MAX_COORDINATE`] (object space;
+/// the scene checks world space again, [`crate::scene::Scene::new`]).
 fn finite_vec(x: f64, y: f64, z: f64) -> Result<Vec3, String> {
     let v = Vec3::new(x as f32, y as f32, z as f32);
-    if v.is_finite() {
-        Ok(v)
-    } else {
+    if !v.is_finite() {
         Err(format!("vertex ({x}, {y}, {z}) is not finite"))
+    } else if v.abs().max_element() > MAX_COORDINATE {
+        Err(format!(
+            "vertex ({x:e}, {y:e}, {z:e}) lies beyond {MAX_COORDINATE:e}, the largest coordinate a finite image allows"
+        ))
+    } else {
+        Ok(v)
     }
+}
+
+/// A message of `ply-rs-bw` on one line: its lines (a summary, then the offending text
+/// and a debug dump of the cause) each cut by [`quote`] and joined by "; ".
+fn ply_message(e: &ply_rs_bw::parser::ParseError) -> String {
+    e.to_string()
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .map(quote)
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// A PLY vertex: position, optional normal and texture coordinates.
@@ -320,12 +348,13 @@ pub fn parse_ply(bytes: &[u8]) -> Result<TriMesh, String> {
     let mut reader = Reader::new(BufReader::new(Cursor::new(bytes)));
     let header = Parser::<PlySkip>::new()
         .read_header(&mut reader)
-        .map_err(|e| format!("malformed PLY header: {e}"))?;
+        .map_err(|e| format!("malformed PLY header: {}", ply_message(&e)))?;
     let size = bytes.len();
     for (name, el) in &header.elements {
         if el.count > size {
             return Err(format!(
-                "PLY element '{name}' claims {} entries, more than the file's {size} bytes can hold",
+                "PLY element '{}' claims {} entries, more than the file's {size} bytes can hold",
+                quote(name),
                 el.count
             ));
         }
@@ -358,7 +387,9 @@ pub fn parse_ply(bytes: &[u8]) -> Result<TriMesh, String> {
     let mut faces: Vec<PlyFace> = Vec::new();
     let mut have_faces = false;
     for (name, el) in &header.elements {
-        let err = |e: ply_rs_bw::parser::ParseError| format!("malformed PLY '{name}' data: {e}");
+        let err = |e: ply_rs_bw::parser::ParseError| {
+            format!("malformed PLY '{}' data: {}", quote(name), ply_message(&e))
+        };
         match name.as_str() {
             "vertex" => {
                 verts = Parser::<PlyVertex>::new()
@@ -429,6 +460,7 @@ pub fn parse_ply(bytes: &[u8]) -> Result<TriMesh, String> {
             ]);
         }
     }
+    check_normals(&mesh)?;
     Ok(mesh)
 }
 

@@ -131,6 +131,13 @@ impl Intersection {
     }
 }
 
+/// Largest magnitude of a world-space coordinate (of a vertex, a sphere, a light or the
+/// camera) a scene may have. Two points within it are at most 2e18 apart in each
+/// coordinate, so squared distances (3 * 4e36) stay well below f32's largest value
+/// (3.4e38) and the pdf conversions between solid angle and area stay finite; at 1e20 a
+/// squared distance overflows and the weights become NaN.
+pub const MAX_COORDINATE: f32 = 1e18;
+
 /// How the camera of a scene is set up.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CameraSettings {
@@ -151,6 +158,7 @@ impl Scene {
         if lights.is_empty() {
             return Err(Error::scene(format!("scene '{name}' has no light source")));
         }
+        check_coordinates(&name, &primitives, &lights, &camera)?;
         let shapes: Vec<_> = primitives.iter().map(|p| p.shape).collect();
         let bvh = Bvh::build(&shapes);
         let bounds = bvh.bounds();
@@ -332,6 +340,63 @@ impl Scene {
         }
         i
     }
+}
+
+/// Refuses a scene with a world-space coordinate that is not finite or beyond
+/// [`MAX_COORDINATE`]: its image could not be finite. The error names the scene (a scene
+/// file's path) and the first offending primitive, light or the camera.
+fn check_coordinates(
+    name: &str,
+    primitives: &[Primitive],
+    lights: &[Light],
+    camera: &Camera,
+) -> Result<()> {
+    let ok = |v: Vec3| v.is_finite() && v.abs().max_element() <= MAX_COORDINATE;
+    let fail = |what: String, v: Vec3| {
+        Err(Error::scene(format!(
+            "scene '{name}': {what} has a coordinate that is not finite or beyond {MAX_COORDINATE:e} ({:e}, {:e}, {:e}), so its image could not be finite",
+            v.x,
+            v.y,
+            v.z
+        )))
+    };
+    for (i, p) in primitives.iter().enumerate() {
+        match p.shape {
+            Shape::Triangle { a, b, c } => {
+                for v in [a, b, c] {
+                    if !ok(v) {
+                        return fail(format!("triangle {i}"), v);
+                    }
+                }
+            }
+            Shape::Sphere { center, radius } => {
+                let extent = Vec3::splat(radius);
+                for v in [center, center + extent, center - extent] {
+                    if !ok(v) {
+                        return fail(format!("sphere {i}"), v);
+                    }
+                }
+            }
+        }
+    }
+    for (i, l) in lights.iter().enumerate() {
+        let points = match *l {
+            Light::Area { p0, e1, e2, .. } => vec![p0, p0 + e1, p0 + e2],
+            Light::Point { position, .. } | Light::Spot { position, .. } => vec![position],
+            Light::Directional { .. } | Light::Background { .. } | Light::EnvMap(_) => vec![],
+        };
+        for v in points {
+            if !ok(v) {
+                return fail(format!("light {i}"), v);
+            }
+        }
+    }
+    for v in [camera.position, camera.forward, camera.right, camera.up] {
+        if !ok(v) {
+            return fail("the camera".into(), v);
+        }
+    }
+    Ok(())
 }
 
 /// Cumulative light-selection distribution proportional to power (uniform when the

@@ -161,14 +161,15 @@ fn oct_decode(e: [u16; 2]) -> Vec3 {
 impl<'s> VcmRenderer<'s> {
     /// The single-stage variant [tech. rep. 6.2]: per pixel, trace a light sub-path,
     /// connect the camera sub-path to it and merge with the previous iteration's light
-    /// vertices; keep only compact copies of this iteration's light vertices.
+    /// vertices; keep only compact copies of this iteration's light vertices. Returns the
+    /// number of dropped estimates ([`crate::film::admit`]).
     pub(super) fn memory_efficient_iteration<O: Observer, M: Merger<'s>>(
         &mut self,
         it: &Iteration<'s>,
         mergers: &mut Vec<ThreadMerger<M>>,
         pixels: &mut [Rgb],
         obs: &O,
-    ) {
+    ) -> u64 {
         let merging = it.techniques.merging != Merging::Off;
         if merging && self.previous.is_none() {
             // The first iteration merges with an initial set of light sub-paths, traced
@@ -183,7 +184,7 @@ impl<'s> VcmRenderer<'s> {
             None
         };
         let merge = previous.map(MergeSource::Compact);
-        let rows: Vec<(Vec<CompactVertex>, Vec<Splat>)> =
+        let rows: Vec<(Vec<CompactVertex>, Vec<Splat>, u64)> =
             map_rows(mergers, pixels, w, |y, row, merger| {
                 let mut compact = Vec::new();
                 let mut splats = Vec::new();
@@ -219,13 +220,15 @@ impl<'s> VcmRenderer<'s> {
                 if let Some(source) = merge {
                     merger.end_row(it, source, (y * w) as u32, row, obs);
                 }
-                (compact, splats)
+                // The row's camera sub-paths' estimates, merges included.
+                let dropped = crate::film::admit_all(row);
+                (compact, splats, dropped)
             });
         let mut next = Vec::with_capacity(rows.len());
-        let lists: Vec<&[Splat]> = rows.iter().map(|(_, s)| &s[..]).collect();
-        add_splats(pixels, &lists);
+        let lists: Vec<&[Splat]> = rows.iter().map(|(_, s, _)| &s[..]).collect();
+        let dropped = add_splats(pixels, &lists) + rows.iter().map(|r| r.2).sum::<u64>();
         drop(lists);
-        for (compact, _) in rows {
+        for (compact, _, _) in rows {
             next.push(compact);
         }
         // The previous iteration's vertices are done with: free them before the next grid
@@ -241,6 +244,7 @@ impl<'s> VcmRenderer<'s> {
             };
             self.previous = Some(HashGrid::from_chunks(next, next_radius));
         }
+        dropped
     }
 }
 

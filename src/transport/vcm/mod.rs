@@ -25,6 +25,7 @@ use rayon::prelude::*;
 
 use crate::accel::hash_grid::HashGrid;
 use crate::bsdf::MaterialTerms;
+use crate::film::admit_all;
 use crate::math::{Rgb, Vec3};
 use crate::platform::prefetch::prefetch_slice;
 use crate::scene::Scene;
@@ -150,7 +151,8 @@ impl<'s> Iteration<'s> {
 
 /// Renders one iteration of a VCM-family algorithm into `pixels` (overwritten), reporting
 /// every contribution to `obs` (for iterations without an observer and for every
-/// algorithm, [`crate::render::render_iteration`]).
+/// algorithm, [`crate::render::render_iteration`]). Returns how many estimates were
+/// dropped as non-finite or negative ([`crate::film::admit`]).
 pub fn render_iteration_observed<O: Observer>(
     scene: &Scene,
     algorithm: Algorithm,
@@ -158,7 +160,7 @@ pub fn render_iteration_observed<O: Observer>(
     iteration: u32,
     pixels: &mut [Rgb],
     obs: &O,
-) {
+) -> u64 {
     VcmRenderer::default().render_iteration(scene, algorithm, settings, iteration, pixels, obs)
 }
 
@@ -201,7 +203,8 @@ impl<'s> VcmRenderer<'s> {
         }
     }
 
-    /// Renders iteration `iteration` into `pixels` (overwritten).
+    /// Renders iteration `iteration` into `pixels` (overwritten); returns how many
+    /// estimates were dropped as non-finite or negative ([`crate::film::admit`]).
     pub fn render_iteration<O: Observer>(
         &mut self,
         scene: &'s Scene,
@@ -210,36 +213,39 @@ impl<'s> VcmRenderer<'s> {
         iteration: u32,
         pixels: &mut [Rgb],
         obs: &O,
-    ) {
+    ) -> u64 {
         let Some(it) = Iteration::new(scene, algorithm, settings, iteration) else {
-            return;
+            return 0;
         };
         match self.route {
             MergeRoute::Pipelined => {
                 let mut mergers = std::mem::take(&mut self.pipelined);
-                self.iteration(&it, &mut mergers, pixels, obs);
+                let dropped = self.iteration(&it, &mut mergers, pixels, obs);
                 self.pipelined = mergers;
+                dropped
             }
             MergeRoute::Immediate => {
                 let mut mergers = std::mem::take(&mut self.immediate);
-                self.iteration(&it, &mut mergers, pixels, obs);
+                let dropped = self.iteration(&it, &mut mergers, pixels, obs);
                 self.immediate = mergers;
+                dropped
             }
         }
     }
 
-    /// One iteration of the variant `it`'s settings choose, its merges run by `M`.
+    /// One iteration of the variant `it`'s settings choose, its merges run by `M`;
+    /// returns the number of dropped estimates.
     fn iteration<O: Observer, M: Merger<'s>>(
         &mut self,
         it: &Iteration<'s>,
         mergers: &mut Vec<ThreadMerger<M>>,
         pixels: &mut [Rgb],
         obs: &O,
-    ) {
+    ) -> u64 {
         if it.settings.memory_efficient {
-            self.memory_efficient_iteration(it, mergers, pixels, obs);
+            self.memory_efficient_iteration(it, mergers, pixels, obs)
         } else {
-            self.two_stage_iteration(it, mergers, pixels, obs);
+            self.two_stage_iteration(it, mergers, pixels, obs)
         }
     }
 }
@@ -276,14 +282,14 @@ fn map_rows<M: Default + Send, R: Send>(
 const LIGHT_PATH_PREFETCH_LINES: usize = 12;
 
 impl<'s> VcmRenderer<'s> {
-    /// The two-stage iteration [tech. rep. 2.3].
+    /// The two-stage iteration [tech. rep. 2.3]; returns the number of dropped estimates.
     fn two_stage_iteration<O: Observer, M: Merger<'s>>(
         &mut self,
         it: &Iteration<'s>,
         mergers: &mut Vec<ThreadMerger<M>>,
         pixels: &mut [Rgb],
         obs: &O,
-    ) {
+    ) -> u64 {
         trace_light_paths_into(it, obs, &mut self.light);
         let light = &self.light;
         let grid = if it.techniques.merging != Merging::Off {
@@ -300,9 +306,10 @@ impl<'s> VcmRenderer<'s> {
             None
         };
         let w = it.scene.camera.width as usize;
+        let mut dropped = 0;
         if it.techniques.traces_camera_paths() {
             let merge = grid.map(|g| MergeSource::Full(g, light));
-            map_rows(mergers, pixels, w, |y, row, merger| {
+            let rows = map_rows(mergers, pixels, w, |y, row, merger| {
                 for (x, px) in row.iter_mut().enumerate() {
                     let index = (y * w + x) as u32;
                     let p = (index % it.n_light) as usize;
@@ -326,22 +333,26 @@ impl<'s> VcmRenderer<'s> {
                 if let Some(source) = merge {
                     merger.end_row(it, source, (y * w) as u32, row, obs);
                 }
+                // The row's camera sub-paths' estimates, merges included.
+                admit_all(row)
             });
+            dropped += rows.iter().sum::<u64>();
         } else {
             pixels.fill(Rgb::ZERO);
         }
         let splats: Vec<&[Splat]> = light.chunks.iter().map(|c| light.chunk_splats(c)).collect();
-        add_splats(pixels, &splats);
+        dropped + add_splats(pixels, &splats)
     }
 }
 
 /// Adds the light-to-camera splats to their pixels, in parallel: each task owns a range of
 /// pixels and reads every list in order, so every pixel receives its splats in the same
-/// order whatever the thread count (the same sums as a serial loop).
-pub(super) fn add_splats(pixels: &mut [Rgb], lists: &[&[Splat]]) {
+/// order whatever the thread count (the same sums as a serial loop). Each splat passes
+/// [`crate::film::admit`]; returns how many were dropped.
+pub(super) fn add_splats(pixels: &mut [Rgb], lists: &[&[Splat]]) -> u64 {
     let total: usize = lists.iter().map(|l| l.len()).sum();
     if total == 0 {
-        return;
+        return 0;
     }
     let tasks = if total >= 1 << 14 {
         rayon::current_num_threads().clamp(1, 64)
@@ -352,14 +363,17 @@ pub(super) fn add_splats(pixels: &mut [Rgb], lists: &[&[Splat]]) {
     pixels
         .par_chunks_mut(per)
         .enumerate()
-        .for_each(|(k, part)| {
+        .map(|(k, part)| {
             let lo = k * per;
+            let mut dropped = 0;
             for list in lists {
                 for &(p, v) in *list {
                     if let Some(px) = (p as usize).checked_sub(lo).and_then(|i| part.get_mut(i)) {
-                        *px += v;
+                        *px += crate::film::admit(v, &mut dropped);
                     }
                 }
             }
-        });
+            dropped
+        })
+        .sum()
 }
