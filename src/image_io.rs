@@ -3,10 +3,16 @@
 //!
 //! Writers never leave half a file behind: [`write_image`] encodes in memory,
 //! writes a temporary file next to the target, flushes it and renames it over
-//! the target. NaN and infinite pixel values never make a writer fail or panic.
+//! the target (an output path that is a symbolic link is written through to the
+//! file it names). NaN and infinite pixel values never make a writer fail or panic.
+//!
+//! Readers read regular files only, of at most [`MAX_IMAGE_FILE_BYTES`] and
+//! [`MAX_IMAGE_PIXELS`] ([`crate::input::read_bounded`]), and refuse images with
+//! NaN or infinite values, naming the file and the texel; [`read_radiance_image`]
+//! (textures, environment maps) refuses negative values too.
 
 use std::fs;
-use std::io::{BufReader, Cursor, Write};
+use std::io::{Cursor, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -191,19 +197,54 @@ impl ImageFormat {
 
 static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
+/// Most symbolic links followed from an output path to the file written.
+const MAX_OUTPUT_LINKS: usize = 40;
+
+/// The file an output path names: `path` itself, or, when it is a symbolic link
+/// (to a link ...), the file at the end of the chain, which need not exist yet.
+/// Writers replace that file and leave the links as they are.
+///
+/// # Errors
+/// A link that cannot be read, or more than 40 links in a row (a cycle).
+pub fn resolve_output(path: &Path) -> Result<PathBuf> {
+    let mut p = path.to_path_buf();
+    for _ in 0..MAX_OUTPUT_LINKS {
+        match fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let target = fs::read_link(&p)
+                    .map_err(|e| Error::io(path, format!("cannot read the link: {e}")))?;
+                // A relative target is relative to the link's directory; an absolute
+                // one replaces the path.
+                p = match p.parent() {
+                    Some(dir) => dir.join(target),
+                    None => target,
+                };
+            }
+            _ => return Ok(p),
+        }
+    }
+    Err(Error::io(
+        path,
+        format!("more than {MAX_OUTPUT_LINKS} symbolic links in a row"),
+    ))
+}
+
 /// Writes the image in the format its extension names.
 ///
-/// The bytes go to a temporary file in the same directory
+/// The bytes go to a temporary file in the same directory as the target
 /// (`.name.tmp-<pid>-<counter>`), which is flushed to disk and then renamed over
-/// `path`, so no reader ever sees half an image. On any error the temporary
-/// file is removed and no file is left behind. Errors name the path.
+/// the target, so no reader ever sees half an image. The target is `path`, or
+/// the file a symbolic link `path` names ([`resolve_output`]): the link stays and
+/// the file it points to is replaced. On any error the temporary file is removed
+/// and no file is left behind. Errors name the path.
 pub fn write_image(path: &Path, img: &Image) -> Result<()> {
     let format = ImageFormat::from_path(path)?;
     let bytes = encode_named(img, format, path)?;
-    let file_name = path
+    let target = resolve_output(path)?;
+    let file_name = target
         .file_name()
         .ok_or_else(|| Error::io(path, "not a file name"))?;
-    let dir = match path.parent() {
+    let dir = match target.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
@@ -228,7 +269,7 @@ pub fn write_image(path: &Path, img: &Image) -> Result<()> {
     drop(file);
     let result = written
         .map_err(|e| Error::io(path, format!("cannot write {}: {e}", tmp.display())))
-        .and_then(|()| fs::rename(&tmp, path).map_err(|e| Error::io(path, e)));
+        .and_then(|()| fs::rename(&tmp, &target).map_err(|e| Error::io(path, e)));
     if result.is_err() {
         let _ = fs::remove_file(&tmp);
     }
@@ -367,12 +408,74 @@ fn encode_png(img: &Image, name: &Path) -> Result<Vec<u8>> {
 /// magnitude of the scale is ignored. Malformed input is [`Error::Image`] with
 /// the path and what is wrong.
 pub fn read_pfm(path: &Path) -> Result<Image> {
-    let bytes = fs::read(path).map_err(|e| Error::io(path, e))?;
-    decode_pfm(&bytes, path)
+    let img = decode_pfm(&read_file(path)?, path)?;
+    check_texels(&img, path, Texels::Finite)?;
+    Ok(img)
 }
 
-/// Decodes PFM bytes like [`read_pfm`]; `name` is used in error messages.
-/// Never panics, and never allocates more than the bytes present justify.
+/// Largest image file read (bytes).
+pub const MAX_IMAGE_FILE_BYTES: u64 = 1 << 30;
+
+/// Most pixels of an image read (a 16384 x 8192 environment map; 1.5 GiB as linear RGB).
+pub const MAX_IMAGE_PIXELS: usize = 1 << 27;
+
+/// The bytes of an image file ([`crate::input::read_bounded`]).
+fn read_file(path: &Path) -> Result<Vec<u8>> {
+    crate::input::read_bounded(path, MAX_IMAGE_FILE_BYTES).map_err(|e| Error::io(path, e))
+}
+
+/// Error unless a `width x height` image is within [`MAX_IMAGE_PIXELS`].
+fn check_pixel_count(width: usize, height: usize, path: &Path) -> Result<()> {
+    match width.checked_mul(height) {
+        Some(n) if n <= MAX_IMAGE_PIXELS => Ok(()),
+        _ => Err(Error::image(
+            path,
+            format!("a {width}x{height} image is too large (at most {MAX_IMAGE_PIXELS} pixels)"),
+        )),
+    }
+}
+
+/// Which texel values an image read may hold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Texels {
+    /// Finite values (reference images may hold negative values, from filters with
+    /// negative lobes).
+    Finite,
+    /// Finite, non-negative values (radiance and reflectance).
+    Radiance,
+}
+
+/// Error naming the first texel (column, row from the top) that `allowed` excludes.
+fn check_texels(img: &Image, path: &Path, allowed: Texels) -> Result<()> {
+    let bad = |c: Rgb| !c.is_finite() || (allowed == Texels::Radiance && c.min_element() < 0.0);
+    let Some(i) = img.data.iter().position(|&c| bad(c)) else {
+        return Ok(());
+    };
+    let c = img.data[i];
+    let what = if c.is_nan() {
+        "NaN"
+    } else if !c.is_finite() {
+        "infinite"
+    } else {
+        "negative"
+    };
+    let w = img.width.max(1);
+    Err(Error::image(
+        path,
+        format!(
+            "texel ({}, {}) (column, row from the top) is {what}: ({}, {}, {}); an image that could not give a finite, non-negative result is refused",
+            i % w,
+            i / w,
+            c.x,
+            c.y,
+            c.z
+        ),
+    ))
+}
+
+/// Decodes PFM bytes like [`read_pfm`] (without its check of the values); `name`
+/// is used in error messages. Never panics, and never allocates more than the
+/// bytes present justify.
 pub fn decode_pfm(bytes: &[u8], name: &Path) -> Result<Image> {
     let err = |msg: String| Error::image(name, format!("invalid PFM: {msg}"));
     let mut pos = 0usize;
@@ -451,6 +554,7 @@ pub fn decode_pfm(bytes: &[u8], name: &Path) -> Result<Image> {
         )));
     }
 
+    check_pixel_count(width, height, name)?;
     let mut img = Image::new(width, height);
     let mut samples = data.chunks_exact(4).map(|b| {
         let b = [b[0], b[1], b[2], b[3]];
@@ -478,42 +582,82 @@ pub fn decode_pfm(bytes: &[u8], name: &Path) -> Result<Image> {
 }
 
 /// Reads `.exr`, `.hdr`, `.png` or `.pfm` (by extension, any case) into a
-/// linear image; PNG is sRGB-decoded to linear. Errors name the path.
+/// linear image; PNG is sRGB-decoded to linear. Only regular files, of at most
+/// [`MAX_IMAGE_FILE_BYTES`] and [`MAX_IMAGE_PIXELS`], and only finite values
+/// (negative ones pass: see [`read_radiance_image`]). Errors name the path (and
+/// the first bad texel).
 pub fn read_image(path: &Path) -> Result<Image> {
-    match ImageFormat::from_path(path)? {
-        ImageFormat::Pfm => read_pfm(path),
-        ImageFormat::Exr => read_exr(path),
-        ImageFormat::Hdr => read_with_image_crate(path, image::ImageFormat::Hdr, false),
-        ImageFormat::Png => read_with_image_crate(path, image::ImageFormat::Png, true),
-    }
+    read_checked(path, Texels::Finite)
+}
+
+/// [`read_image`] for images of radiance or reflectance (textures, environment
+/// maps): a negative value is refused too, naming the texel.
+pub fn read_radiance_image(path: &Path) -> Result<Image> {
+    read_checked(path, Texels::Radiance)
+}
+
+fn read_checked(path: &Path, allowed: Texels) -> Result<Image> {
+    let img = match ImageFormat::from_path(path)? {
+        ImageFormat::Pfm => decode_pfm(&read_file(path)?, path)?,
+        ImageFormat::Exr => read_exr(path)?,
+        ImageFormat::Hdr => read_encoded(path, image::ImageFormat::Hdr, false)?,
+        ImageFormat::Png => read_encoded(path, image::ImageFormat::Png, true)?,
+    };
+    check_texels(&img, path, allowed)?;
+    Ok(img)
 }
 
 fn read_exr(path: &Path) -> Result<Image> {
-    use exr::prelude::Vec2;
-    if let Err(e) = fs::metadata(path) {
-        return Err(Error::io(path, e));
-    }
-    let result = exr::prelude::read_first_rgba_layer_from_file(
-        path,
-        |size: Vec2<usize>, _channels| Image::new(size.width(), size.height()),
-        |img: &mut Image, Vec2(x, y): Vec2<usize>, (r, g, b, _a): (f32, f32, f32, f32)| {
-            let w = img.width;
-            if let Some(p) = img.data.get_mut(y * w + x) {
-                *p = Rgb::new(r, g, b);
-            }
-        },
-    )
-    .map_err(|e| Error::image(path, format!("cannot read EXR: {e}")))?;
-    Ok(result.layer_data.channel_data.pixels)
+    use exr::prelude::{ReadChannels, ReadLayers, Vec2};
+    let bytes = read_file(path)?;
+    let result = exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(
+            // A header claiming more than the pixel cap gets no pixel buffer (and
+            // is refused below).
+            |size: Vec2<usize>, _channels| match check_pixel_count(size.0, size.1, path) {
+                Ok(()) => Image::new(size.width(), size.height()),
+                Err(_) => Image {
+                    width: size.0,
+                    height: size.1,
+                    data: Vec::new(),
+                },
+            },
+            |img: &mut Image, Vec2(x, y): Vec2<usize>, (r, g, b, _a): (f32, f32, f32, f32)| {
+                let w = img.width;
+                if let Some(p) = img.data.get_mut(y * w + x) {
+                    *p = Rgb::new(r, g, b);
+                }
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(Cursor::new(bytes))
+        .map_err(|e| Error::image(path, format!("cannot read EXR: {e}")))?;
+    let img = result.layer_data.channel_data.pixels;
+    check_pixel_count(img.width, img.height, path)?;
+    Ok(img)
 }
 
-fn read_with_image_crate(path: &Path, format: image::ImageFormat, srgb: bool) -> Result<Image> {
-    let file = fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let decoded = image::ImageReader::with_format(BufReader::new(file), format)
+/// Reads a PNG, JPEG or HDR file with the `image` crate into a linear image
+/// (sRGB-decoded when `srgb`); regular files within the caps only, never empty.
+pub(crate) fn read_encoded(path: &Path, format: image::ImageFormat, srgb: bool) -> Result<Image> {
+    let bytes = read_file(path)?;
+    let mut reader = image::ImageReader::with_format(Cursor::new(bytes), format);
+    let mut limits = image::Limits::default();
+    // Room for the decoder's buffer of the largest image read, at 16 bytes a pixel.
+    limits.max_alloc = Some(MAX_IMAGE_PIXELS as u64 * 16);
+    reader.limits(limits);
+    let decoded = reader
         .decode()
         .map_err(|e| Error::image(path, e))?
         .into_rgb32f();
     let (w, h) = (decoded.width() as usize, decoded.height() as usize);
+    if w == 0 || h == 0 {
+        return Err(Error::image(path, "the image is empty"));
+    }
+    check_pixel_count(w, h, path)?;
     let data = decoded
         .pixels()
         .map(|p| {
@@ -822,6 +966,58 @@ mod tests {
         assert_eq!(
             fs::read(dir.join("a.pfm")).unwrap(),
             encode(&img, ImageFormat::Pfm).unwrap()
+        );
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Every reader refuses NaN and infinite values, naming the file and the texel;
+    /// negative values pass [`read_image`] (references) but not [`read_radiance_image`].
+    #[test]
+    fn readers_refuse_non_finite_texels() {
+        let dir = temp_dir("texels");
+        for (name, v, what, radiance_only) in [
+            ("nan.pfm", f32::NAN, "NaN", false),
+            ("inf.exr", f32::INFINITY, "infinite", false),
+            ("neg.pfm", -1.0, "negative", true),
+        ] {
+            let mut img = test_image();
+            img.data[7 * 2 + 3].y = v;
+            let path = dir.join(name);
+            write_image(&path, &img).unwrap();
+            let e = read_radiance_image(&path).unwrap_err().to_string();
+            assert!(
+                e.contains(name) && e.contains("texel (3, 2)") && e.contains(what),
+                "{e}"
+            );
+            assert_eq!(read_image(&path).is_ok(), radiance_only, "{name}");
+        }
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn an_output_link_is_written_through_to_its_target() {
+        let dir = temp_dir("link");
+        let img = test_image();
+        fs::create_dir(dir.join("sub")).unwrap();
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink("sub/t.pfm", dir.join("l.pfm")).unwrap();
+            write_image(&dir.join("l.pfm"), &img).unwrap();
+            write_image(&dir.join("l.pfm"), &img).unwrap();
+            assert!(fs::symlink_metadata(dir.join("l.pfm"))
+                .unwrap()
+                .file_type()
+                .is_symlink());
+            assert_eq!(read_pfm(&dir.join("sub/t.pfm")).unwrap(), img);
+            assert_eq!(list(&dir.join("sub")), vec!["t.pfm"]);
+            assert_eq!(
+                resolve_output(&dir.join("l.pfm")).unwrap(),
+                dir.join("sub/t.pfm")
+            );
+        }
+        assert_eq!(
+            resolve_output(&dir.join("x.pfm")).unwrap(),
+            dir.join("x.pfm")
         );
         fs::remove_dir_all(&dir).unwrap();
     }

@@ -176,21 +176,16 @@ impl Bitmap {
     }
 }
 
-/// sRGB transfer function to linear.
-fn srgb_to_linear(c: f32) -> f32 {
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
 /// Reads a texture image as linear RGB. PNG and JPEG are 8- or 16-bit encoded values:
 /// sRGB-decoded unless `raw`; EXR, HDR and PFM are linear already. The format comes from
-/// the extension.
+/// the extension. Read as every input is ([`crate::input::read_bounded`]: regular files
+/// only, with a size cap), and refused when a texel is NaN, infinite or negative (naming
+/// the texel): a reflectance like that cannot give a finite, non-negative image, and
+/// replacing it would render something other than the file says.
 ///
 /// # Errors
-/// An unknown extension, a missing file, or a file the decoder rejects.
+/// An unknown extension, a missing file, a file that is not regular or too large, a file
+/// the decoder rejects, or a texel that is not a finite non-negative value.
 pub fn read_texture_image(path: &Path, raw: bool) -> Result<Image> {
     let ext = path
         .extension()
@@ -199,7 +194,7 @@ pub fn read_texture_image(path: &Path, raw: bool) -> Result<Image> {
     let format = match ext.as_str() {
         "png" => image::ImageFormat::Png,
         "jpg" | "jpeg" => image::ImageFormat::Jpeg,
-        "exr" | "hdr" | "pfm" => return crate::image_io::read_image(path),
+        "exr" | "hdr" | "pfm" => return crate::image_io::read_radiance_image(path),
         _ => {
             return Err(Error::image(
                 path,
@@ -207,21 +202,8 @@ pub fn read_texture_image(path: &Path, raw: bool) -> Result<Image> {
             ))
         }
     };
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let decoded = image::ImageReader::with_format(std::io::BufReader::new(file), format)
-        .decode()
-        .map_err(|e| Error::image(path, e))?
-        .into_rgb32f();
-    let (w, h) = (decoded.width() as usize, decoded.height() as usize);
-    if w == 0 || h == 0 {
-        return Err(Error::image(path, "the image is empty"));
-    }
-    let mut img = Image::new(w, h);
-    for (d, p) in img.data.iter_mut().zip(decoded.pixels()) {
-        let c = if raw { p.0 } else { p.0.map(srgb_to_linear) };
-        *d = Rgb::from_array(c);
-    }
-    Ok(img)
+    // 8- and 16-bit codes decode to [0, 1]: always finite and non-negative.
+    crate::image_io::read_encoded(path, format, !raw)
 }
 
 #[cfg(test)]

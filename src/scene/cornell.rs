@@ -175,7 +175,9 @@ pub fn parse_flags(name: &str) -> Result<Builtin> {
                 .ok_or_else(|| {
                     let names: Vec<_> = Flag::ALL.iter().map(|f| f.name()).collect();
                     Error::scene(format!(
-                        "unknown Cornell box flag '{part}' in scene '{name}' (flags: {})",
+                        "unknown Cornell box flag '{}' in scene '{}' (flags: {})",
+                        crate::error::quote(part),
+                        crate::error::quote(name),
                         names.join(", ")
                     ))
                 })?;
@@ -187,13 +189,15 @@ pub fn parse_flags(name: &str) -> Result<Builtin> {
             || flags.has(Flag::LightBackground))
         {
             return Err(Error::scene(format!(
-                "scene '{name}' has no light: add one of light-ceiling, light-sun, light-point, light-background"
+                "scene '{}' has no light: add one of light-ceiling, light-sun, light-point, light-background",
+                crate::error::quote(name)
             )));
         }
         return Ok(Builtin::Cornell(flags));
     }
     Err(Error::scene(format!(
-        "unknown scene '{name}' (built-in scenes: smallvcm-0..smallvcm-3, cornell, cornell:FLAG+FLAG, furnace; see `weld scenes`)"
+        "unknown scene '{}' (built-in scenes: smallvcm-0..smallvcm-3, cornell, cornell:FLAG+FLAG, furnace; see `weld scenes`)",
+        crate::error::quote(name)
     )))
 }
 

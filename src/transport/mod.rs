@@ -85,7 +85,8 @@ impl Algorithm {
             .ok_or_else(|| {
                 let names: Vec<_> = Algorithm::ALL.iter().map(|a| a.name()).collect();
                 Error::usage(format!(
-                    "unknown algorithm '{s}' (one of: {})",
+                    "unknown algorithm '{}' (one of: {})",
+                    crate::error::quote(s),
                     names.join(" ")
                 ))
             })

@@ -36,8 +36,12 @@ impl Bar {
             Budget::Iterations(_) => bar.set_position(p.iterations),
             Budget::Time(t) => bar.set_position(((p.seconds / t) * 1000.0).min(1000.0) as u64),
         }
+        let dropped = match p.dropped {
+            0 => String::new(),
+            n => format!(", {n} dropped"),
+        };
         bar.set_message(format!(
-            "{} it, {:.1} s, {:.2} it/s",
+            "{} it, {:.1} s, {:.2} it/s{dropped}",
             p.iterations,
             p.seconds,
             p.iterations as f64 / p.seconds.max(1e-9)

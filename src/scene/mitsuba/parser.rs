@@ -241,17 +241,7 @@ fn read_xml(path: &Path, at: Option<&Loc>) -> Result<String> {
         Some(loc) => loc.error(format!("<include>: {}: {msg}", path.display())),
         None => Error::io(path, msg),
     };
-    let meta = std::fs::metadata(path).map_err(|e| fail(format!("cannot open: {e}")))?;
-    if !meta.is_file() {
-        return Err(fail("not a regular file".into()));
-    }
-    if meta.len() > MAX_XML_BYTES {
-        return Err(fail(format!(
-            "file is too large ({} bytes, at most {MAX_XML_BYTES})",
-            meta.len()
-        )));
-    }
-    let bytes = std::fs::read(path).map_err(|e| fail(format!("cannot read: {e}")))?;
+    let bytes = crate::input::read_bounded(path, MAX_XML_BYTES).map_err(fail)?;
     String::from_utf8(bytes).map_err(|e| {
         let ok = &e.as_bytes()[..e.utf8_error().valid_up_to()];
         let line = 1 + ok.iter().filter(|&&b| b == b'\n').count();

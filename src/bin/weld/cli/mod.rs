@@ -1,6 +1,7 @@
 //! The `weld` command line: `render` (the default), `scenes`, `report`, `bench`.
 //!
-//! Every error is one line on stderr and exit status 2; nothing is written on error.
+//! Every error is one line on stderr ([`one_line`]) and exit status 2; nothing is written
+//! on error.
 
 pub mod options;
 
@@ -11,7 +12,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 use weld::error::{Error, Result};
-use weld::image_io::{write_image, ImageFormat};
+use weld::image_io::{resolve_output, write_image, ImageFormat};
 use weld::render::{render, render_observed, Budget, Progress, Rendered};
 use weld::scene::cornell;
 use weld::transport::technique_images::{self, PageInfo, TechniqueImages};
@@ -41,7 +42,7 @@ pub fn run(args: &[String]) -> ExitCode {
                     // One line: clap's first line, without its usage block.
                     let text = e.render().to_string();
                     let line = text.lines().next().unwrap_or("invalid arguments");
-                    eprintln!("weld: {}", line.trim_start_matches("error: "));
+                    eprintln!("weld: {}", one_line(line.trim_start_matches("error: ")));
                     ExitCode::from(2)
                 }
             };
@@ -57,10 +58,33 @@ pub fn run(args: &[String]) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("weld: {e}");
+            eprintln!("weld: {}", one_line(&e.to_string()));
             ExitCode::from(2)
         }
     }
+}
+
+/// Most characters of an error message printed.
+const MAX_ERROR_CHARS: usize = 400;
+
+/// An error message as printed: one line (control characters, newlines included, shown as
+/// escapes) and at most [`MAX_ERROR_CHARS`] characters, whatever text from files or the
+/// command line it quotes (values are cut shorter where they are quoted, with
+/// [`weld::error::quote`]; this is the last guard).
+pub fn one_line(message: &str) -> String {
+    let mut out = String::new();
+    for (chars, c) in message.chars().enumerate() {
+        if chars == MAX_ERROR_CHARS {
+            out.push_str(&format!("... ({} bytes)", message.len()));
+            break;
+        }
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
 }
 
 fn cmd_scenes() -> Result<()> {
@@ -82,16 +106,18 @@ fn cmd_scenes() -> Result<()> {
     Ok(())
 }
 
-/// Checks that `path`'s directory exists and can hold a new file, without leaving one.
+/// Checks that the directory of the file `path` names (itself, or the target of a
+/// symbolic link, [`resolve_output`]) exists and can hold a new file, without leaving one.
 pub fn check_writable(path: &Path) -> Result<()> {
-    let dir = match path.parent() {
+    let target = resolve_output(path)?;
+    let dir = match target.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
     if !dir.is_dir() {
         return Err(Error::io(path, "output directory does not exist"));
     }
-    if path.is_dir() {
+    if target.is_dir() {
         return Err(Error::io(path, "output path is a directory"));
     }
     let probe = dir.join(format!(".weld-probe-{}", std::process::id()));
@@ -119,6 +145,7 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
         }
     }
     let scene = job.scene.build_with(job.camera, &job.file_options)?;
+    check_merging_radius(&job, &scene)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(job.threads)
         .build()
@@ -140,8 +167,12 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
         Some(dir) => render_technique_images(&pool, &job, &scene, dir)?,
     };
     write_image(&output, &rendered.image)?;
+    let dropped = match rendered.dropped {
+        0 => String::new(),
+        n => format!("; dropped {n} non-finite or negative samples"),
+    };
     eprintln!(
-        "{} {} {}x{}: {} iterations in {:.2} s ({:.2} it/s) -> {}",
+        "{} {} {}x{}: {} iterations in {:.2} s ({:.2} it/s) -> {}{dropped}",
         job.algorithm.name(),
         scene.name,
         scene.camera.width,
@@ -151,6 +182,31 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
         rendered.iterations as f64 / rendered.seconds.max(1e-9),
         output.display()
     );
+    Ok(())
+}
+
+/// Refuses a merging radius that cannot give a finite image: the weights multiply the
+/// disc's area by the number of light sub-paths (eta_VCM = pi r^2 n_VM, [tech. rep. (20)]),
+/// which must stay finite in f32 for the largest radius a camera sub-path may use (twice
+/// the global radius, with `--radius-mode pixel`).
+fn check_merging_radius(job: &options::Job, scene: &weld::scene::Scene) -> Result<()> {
+    let merges = weld::transport::techniques::Techniques::of(job.algorithm)
+        .is_some_and(|t| t.vertex_merging());
+    if !merges {
+        return Ok(());
+    }
+    let r = 2.0 * weld::transport::vcm::radius(scene, &job.settings, 0);
+    let n_light = job
+        .settings
+        .light_paths
+        .unwrap_or(scene.camera.width * scene.camera.height) as f32;
+    let eta = std::f32::consts::PI * r * r * n_light;
+    if !eta.is_finite() {
+        return Err(Error::usage(format!(
+            "--radius-factor {}: a merging radius of {r:e} in a scene of radius {:e} is too large: pi r^2 times {n_light} light sub-paths overflows",
+            job.settings.radius_factor, scene.sphere.radius
+        )));
+    }
     Ok(())
 }
 

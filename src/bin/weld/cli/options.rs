@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 
 use weld::camera::Projection;
-use weld::error::{Error, Result};
+use weld::error::{quote, Error, Result};
 use weld::render::Budget;
 use weld::scene::mitsuba::FileOptions;
 use weld::scene::{CameraSettings, SceneSpec};
@@ -204,10 +204,12 @@ pub struct Job {
 
 /// Parses an unsigned integer option.
 pub fn parse_count(name: &str, v: &str, min: u64) -> Result<u64> {
-    let n: u64 = v
-        .trim()
-        .parse()
-        .map_err(|_| Error::usage(format!("{name}: '{v}' is not a non-negative integer")))?;
+    let n: u64 = v.trim().parse().map_err(|_| {
+        Error::usage(format!(
+            "{name}: '{}' is not a non-negative integer",
+            quote(v)
+        ))
+    })?;
     if n < min {
         return Err(Error::usage(format!(
             "{name}: must be at least {min}, got {n}"
@@ -221,9 +223,12 @@ pub fn parse_float(name: &str, v: &str, lo: f64, hi: f64, lo_open: bool) -> Resu
     let x: f64 = v
         .trim()
         .parse()
-        .map_err(|_| Error::usage(format!("{name}: '{v}' is not a number")))?;
+        .map_err(|_| Error::usage(format!("{name}: '{}' is not a number", quote(v))))?;
     if !x.is_finite() {
-        return Err(Error::usage(format!("{name}: must be finite, got '{v}'")));
+        return Err(Error::usage(format!(
+            "{name}: must be finite, got '{}'",
+            quote(v)
+        )));
     }
     if x < lo || (lo_open && x == lo) || x > hi {
         let range = if lo_open {
@@ -252,28 +257,68 @@ const BYTES_PER_PIXEL: u64 = 512;
 
 /// Parses `WxH`, refusing zero, malformed and too large resolutions.
 pub fn parse_resolution(v: &str) -> Result<(u32, u32)> {
-    let bad = || Error::usage(format!("-r: '{v}' is not a resolution WxH (e.g. 512x512)"));
+    let bad = || {
+        Error::usage(format!(
+            "-r: '{}' is not a resolution WxH (e.g. 512x512)",
+            quote(v)
+        ))
+    };
     let (w, h) = v.trim().split_once(['x', 'X']).ok_or_else(bad)?;
     let w: u64 = w.trim().parse().map_err(|_| bad())?;
     let h: u64 = h.trim().parse().map_err(|_| bad())?;
     if w == 0 || h == 0 {
         return Err(Error::usage(format!(
-            "-r: resolution must be at least 1x1, got {v}"
+            "-r: resolution must be at least 1x1, got {}",
+            quote(v)
         )));
     }
     let pixels = w.saturating_mul(h);
+    check_memory(
+        &format!("-r: {w}x{h}"),
+        pixels > MAX_PIXELS,
+        pixels.saturating_mul(BYTES_PER_PIXEL),
+    )?;
+    Ok((w as u32, h as u32))
+}
+
+/// Most light sub-paths an iteration may trace (as many as the largest image has pixels).
+const MAX_LIGHT_PATHS: u64 = MAX_PIXELS;
+/// Vertices the light pass makes room for per light sub-path, each with its BSDF and its
+/// range-search record ([`weld::transport::vcm::bytes_per_stored_vertex`]).
+const LIGHT_VERTICES_PER_PATH: u64 = 4;
+
+/// Approximate bytes `n` light sub-paths an iteration need.
+fn light_path_bytes(n: u64) -> u64 {
+    let per_path = LIGHT_VERTICES_PER_PATH * weld::transport::vcm::bytes_per_stored_vertex() as u64;
+    n.saturating_mul(per_path)
+}
+
+/// Refuses what `what` asks for when it is over its fixed limit (`over_limit`) or needs
+/// more than the available memory, before anything is allocated: the error says both.
+fn check_memory(what: &str, over_limit: bool, need: u64) -> Result<()> {
     let available = available_memory();
-    let need = pixels.saturating_mul(BYTES_PER_PIXEL);
-    if pixels > MAX_PIXELS || available.is_some_and(|a| need > a) {
+    if over_limit || available.is_some_and(|a| need > a) {
         return Err(Error::usage(format!(
-            "-r: {w}x{h} is too large: it needs about {} MiB{}",
+            "{what} is too large: it needs about {} MiB{}",
             need / (1 << 20),
             available
                 .map(|a| format!(", {} MiB are available", a / (1 << 20)))
                 .unwrap_or_default()
         )));
     }
-    Ok((w as u32, h as u32))
+    Ok(())
+}
+
+/// Parses `--light-paths` and checks its memory as `-r`'s is (together with the image's:
+/// both are allocated for the render).
+fn parse_light_paths(v: &str, pixels: u64) -> Result<u32> {
+    let n = parse_count("--light-paths", v, 1)?;
+    check_memory(
+        &format!("--light-paths {n}"),
+        n > MAX_LIGHT_PATHS,
+        light_path_bytes(n).saturating_add(pixels.saturating_mul(BYTES_PER_PIXEL)),
+    )?;
+    Ok(n as u32)
 }
 
 /// Available memory in bytes (Linux `MemAvailable`), if known.
@@ -290,12 +335,13 @@ pub fn parse_defines(defs: &[String]) -> Result<Vec<(String, String)>> {
         .map(|d| {
             let (name, value) = d
                 .split_once('=')
-                .ok_or_else(|| Error::usage(format!("-D: '{d}' is not NAME=VALUE")))?;
+                .ok_or_else(|| Error::usage(format!("-D: '{}' is not NAME=VALUE", quote(d))))?;
             let name = name.trim();
             if name.is_empty() || name.contains(['$', ',']) || name.chars().any(char::is_whitespace)
             {
                 return Err(Error::usage(format!(
-                    "-D: '{name}' is not a parameter name"
+                    "-D: '{}' is not a parameter name",
+                    quote(name)
                 )));
             }
             Ok((name.to_string(), value.to_string()))
@@ -358,7 +404,8 @@ impl RenderArgs {
             Some("orthographic") => Projection::Orthographic,
             Some(other) => {
                 return Err(Error::usage(format!(
-                    "--camera: '{other}' is not a camera (perspective or orthographic)"
+                    "--camera: '{}' is not a camera (perspective or orthographic)",
+                    quote(other)
                 )))
             }
         };
@@ -388,7 +435,8 @@ impl RenderArgs {
             settings.seed = parse_count("--seed", v, 0)?;
         }
         if let Some(v) = &self.light_paths {
-            settings.light_paths = Some(parse_count("--light-paths", v, 1)?.min(1 << 26) as u32);
+            let pixels = u64::from(width) * u64::from(height);
+            settings.light_paths = Some(parse_light_paths(v, pixels)?);
         }
         if let Some(v) = &self.mis_power {
             settings.mis_power = parse_float("--mis-power", v, 0.0, 100.0, true)? as f32;
@@ -398,7 +446,8 @@ impl RenderArgs {
             Some("pixel") => weld::transport::RadiusMode::Pixel,
             Some(other) => {
                 return Err(Error::usage(format!(
-                    "--radius-mode: '{other}' is not a radius mode (global or pixel)"
+                    "--radius-mode: '{}' is not a radius mode (global or pixel)",
+                    quote(other)
                 )))
             }
         };

@@ -103,7 +103,7 @@ impl Loader<'_> {
                     .string("filename")?
                     .ok_or_else(|| node.error("missing parameter 'filename'"))?;
                 let path = self.doc.resolve_path(fnode, name);
-                let img = crate::image_io::read_image(&path).map_err(|e| {
+                let img = crate::image_io::read_radiance_image(&path).map_err(|e| {
                     fnode.loc.error(format!(
                         "{}: cannot load environment map '{name}' ({}): {e}",
                         node.describe(),

@@ -274,23 +274,9 @@ impl Loader<'_> {
             (Some(v), None) => v.to_string(),
             (None, Some(f)) => {
                 let path = self.doc.resolve_path(par, f);
-                let meta = std::fs::metadata(&path).map_err(|e| {
-                    par.error(format!(
-                        "cannot open spectrum file '{}': {e}",
-                        path.display()
-                    ))
-                })?;
-                if meta.len() > 1 << 20 {
-                    return Err(
-                        par.error(format!("spectrum file '{}' is too large", path.display()))
-                    );
-                }
-                let s = std::fs::read_to_string(&path).map_err(|e| {
-                    par.error(format!(
-                        "cannot read spectrum file '{}': {e}",
-                        path.display()
-                    ))
-                })?;
+                let s = crate::input::read_bounded(&path, 1 << 20)
+                    .and_then(|b| String::from_utf8(b).map_err(|_| "not valid UTF-8".into()))
+                    .map_err(|e| par.error(format!("spectrum file '{}': {e}", path.display())))?;
                 // "wavelength value" per line, '#' comments.
                 let mut pairs = Vec::new();
                 for line in s.lines() {
