@@ -65,8 +65,7 @@ pub const QUOTE_CHARS: usize = 40;
 /// when it was cut, so that a hostile 60 MB attribute never ends up on the terminal.
 pub fn quote(value: &str) -> String {
     let mut out = String::new();
-    let mut chars = 0;
-    for c in value.chars() {
+    for (chars, c) in value.chars().enumerate() {
         if chars == QUOTE_CHARS {
             out.push_str(&format!("... ({} bytes)", value.len()));
             return out;
@@ -76,7 +75,6 @@ pub fn quote(value: &str) -> String {
         } else {
             out.push(c);
         }
-        chars += 1;
     }
     out
 }
