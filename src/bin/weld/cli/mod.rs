@@ -187,15 +187,18 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
 
 /// Refuses a merging radius that cannot give a finite image: the weights multiply the
 /// disc's area by the number of light sub-paths (eta_VCM = pi r^2 n_VM, [tech. rep. (20)]),
-/// which must stay finite in f32 for the largest radius a camera sub-path may use (twice
-/// the global radius, with `--radius-mode pixel`).
+/// which must stay finite in f32 for the largest radius a camera sub-path may use at the
+/// first iteration (radii only shrink after it).
 fn check_merging_radius(job: &options::Job, scene: &weld::scene::Scene) -> Result<()> {
     let merges = weld::transport::techniques::Techniques::of(job.algorithm)
         .is_some_and(|t| t.vertex_merging());
     if !merges {
         return Ok(());
     }
-    let r = 2.0 * weld::transport::vcm::radius(scene, &job.settings, 0);
+    let r = weld::transport::vcm::RadiusSchedule::new(scene, &job.settings, || {
+        scene.typical_footprint()
+    })
+    .max(0);
     let n_light = job
         .settings
         .light_paths
@@ -203,8 +206,8 @@ fn check_merging_radius(job: &options::Job, scene: &weld::scene::Scene) -> Resul
     let eta = std::f32::consts::PI * r * r * n_light;
     if !eta.is_finite() {
         return Err(Error::usage(format!(
-            "--radius-factor {}: a merging radius of {r:e} in a scene of radius {:e} is too large: pi r^2 times {n_light} light sub-paths overflows",
-            job.settings.radius_factor, scene.sphere.radius
+            "--radius-factor / --radius-scale: a merging radius of {r:e} in a scene of radius {:e} is too large: pi r^2 times {n_light} light sub-paths overflows",
+            scene.sphere.radius
         )));
     }
     Ok(())
