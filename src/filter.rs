@@ -321,6 +321,17 @@ impl ImageFilter {
         self.filter == Filter::Box
     }
 
+    /// True when the filter takes negative values somewhere in its support (Mitchell and
+    /// Catmull-Rom cubics with C > 0, Lanczos), so that filtered estimates may legitimately
+    /// be negative.
+    pub fn has_negative_lobes(&self) -> bool {
+        match self.filter {
+            Filter::Box | Filter::Tent { .. } | Filter::Gaussian { .. } => false,
+            Filter::Mitchell { c, .. } => c > 0.0,
+            Filter::CatmullRom | Filter::Lanczos { .. } => true,
+        }
+    }
+
     /// Half-width of the support, in pixels.
     pub fn radius(&self) -> f32 {
         self.radius
