@@ -13,11 +13,28 @@
 //! ([`SubPathMis::scatter`], [`SubPathMis::scatter_specular`]). Full-path weights are
 //! formed from the two vertices being joined (`*_weight` functions, eq. (37)).
 //!
-//! Every pdf ratio passes through [`MisFactors::mis`], which raises it to the power
-//! `beta` of the power heuristic [tech. rep. (12)] (`beta = 1`: the balance heuristic).
+//! The power heuristic [tech. rep. (12)] raises every pdf ratio to the power `beta`
+//! (`beta = 1`: the balance heuristic). Raised that way, ratios overflow f32 (and f64) for
+//! large `beta`: 10^50 is already out of range. So each quantity is carried as its
+//! gamma-th root, gamma = max(1, beta) (the *carried form*):
+//! - `beta <= 1` (gamma = 1): the report's quantity itself, every ratio raised to `beta`
+//!   ([`MisFactors::ratio`]) and sums added ([`MisFactors::sum`]). A power below one
+//!   brings a ratio closer to 1, so nothing overflows that the balance heuristic keeps
+//!   finite. At `beta = 1` this is the arithmetic of (31)-(63) unchanged.
+//! - `beta > 1` (gamma = beta): the beta-th root. A product of powered ratios is then the
+//!   product of the raw ratios, and a sum of powered terms a beta-norm, computed with its
+//!   largest term m factored out, m (sum (x_i / m)^beta)^(1/beta) ([`MisFactors::sum`]):
+//!   every carried value lies between the largest raw term and the number of terms times
+//!   it, as finite as the balance heuristic's.
+//!
+//! The full-path weight 1 / (1 + w_light + w_camera) [tech. rep. (37)] comes out of the
+//! carried partial weights W (w = W^gamma) as (1/m)^beta / ((1/m)^beta + (W_light/m)^beta
+//! + (W_camera/m)^beta) with m = max(1, W_light, W_camera) ([`full_weight`]): every term is
+//! at most 1, the denominator at least 1.
+//!
 //! Technique families are switched off by zeroing their factor [tech. rep. 5.5, 5.6]:
-//! `vm_weight = mis(eta_vcm)` is 0 without merging (BPT), `vc_weight = mis(1 / eta_vcm)` is
-//! 0 without connections (BPM).
+//! `vm_weight` (eta_vcm in carried form) is 0 without merging (BPT), `vc_weight`
+//! (1 / eta_vcm) is 0 without connections (BPM).
 
 /// The constants of one iteration's weights.
 #[derive(Clone, Copy, Debug)]
@@ -28,9 +45,9 @@ pub struct MisFactors {
     pub n_light: f32,
     /// 1 / n_light.
     pub inv_n_light: f32,
-    /// mis(eta_vcm), or 0 when merging is off.
+    /// eta_vcm in carried form ([`MisFactors::ratio`]), or 0 when merging is off.
     pub vm_weight: f32,
-    /// mis(1 / eta_vcm), or 0 when connections are off.
+    /// 1 / eta_vcm in carried form, or 0 when connections are off.
     pub vc_weight: f32,
     /// 1 / (pi r^2 n_light): normalisation of a merged contribution.
     pub vm_normalization: f32,
@@ -60,24 +77,60 @@ impl MisFactors {
             vc_weight: 0.0,
             vm_normalization: 1.0 / (std::f32::consts::PI * radius * radius * n_light),
         };
-        f.vm_weight = if merging { f.mis(eta) } else { 0.0 }; // [tech. rep. 5.5]
-        f.vc_weight = if connection { f.mis(1.0 / eta) } else { 0.0 }; // [tech. rep. 5.6]
+        f.vm_weight = if merging { f.ratio(eta) } else { 0.0 }; // [tech. rep. 5.5]
+        f.vc_weight = if connection { f.ratio(1.0 / eta) } else { 0.0 }; // [tech. rep. 5.6]
         f
     }
 
-    /// A pdf ratio raised to the power-heuristic exponent [tech. rep. (12)].
+    /// A pdf ratio in carried form: raised to the power-heuristic exponent [tech. rep.
+    /// (12)] for `beta <= 1`, the ratio itself (the beta-th root of its power) above.
     #[inline]
-    pub fn mis(&self, x: f32) -> f32 {
-        if self.beta == 1.0 {
+    pub fn ratio(&self, x: f32) -> f32 {
+        if self.beta >= 1.0 {
             x
         } else {
             x.powf(self.beta)
         }
     }
+
+    /// The sum of two powered terms, in carried form: a + b for `beta <= 1`, the
+    /// beta-norm (a^beta + b^beta)^(1/beta) above.
+    #[inline]
+    pub fn sum(&self, a: f32, b: f32) -> f32 {
+        if self.beta <= 1.0 {
+            a + b
+        } else {
+            beta_norm(self.beta, [a, b])
+        }
+    }
+
+    /// The sum of three powered terms, in carried form: (a + b) + c for `beta <= 1`.
+    #[inline]
+    pub fn sum3(&self, a: f32, b: f32, c: f32) -> f32 {
+        if self.beta <= 1.0 {
+            a + b + c
+        } else {
+            beta_norm(self.beta, [a, b, c])
+        }
+    }
+}
+
+/// (sum x_i^beta)^(1/beta) for non-negative x_i, computed as m (sum (x_i / m)^beta)^(1/beta)
+/// with m the largest term, so that no power exceeds 1 (nor the sum, N). All terms zero
+/// give 0; an infinite or NaN term gives what the plain sum gives.
+#[inline(never)]
+fn beta_norm<const N: usize>(beta: f32, x: [f32; N]) -> f32 {
+    let m = x.iter().fold(0.0f32, |m, &v| m.max(v));
+    if !(m > 0.0 && m < f32::INFINITY) {
+        return x.iter().sum();
+    }
+    let s: f32 = x.iter().map(|&v| (v / m).powf(beta)).sum();
+    m * s.powf(1.0 / beta)
 }
 
 /// The three MIS quantities of a sub-path vertex, in the radius-independent form
-/// [tech. rep. 6.1].
+/// [tech. rep. 6.1] and in carried form (see the module documentation: for `beta > 1`
+/// each is the beta-th root of the report's quantity). All three are non-negative.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SubPathMis {
     pub d_vcm: f32,
@@ -99,13 +152,13 @@ impl SubPathMis {
         is_delta: bool,
         is_finite: bool,
     ) -> SubPathMis {
-        let d_vcm = f.mis(direct_pdf / emission_pdf_w); // [tech. rep. (56)], (48)
+        let d_vcm = f.ratio(direct_pdf / emission_pdf_w); // [tech. rep. (56)], (48)
         let c_vc = if is_delta {
             0.0 // [tech. rep. (49)]
         } else {
             // g_0 reverse: the cosine at the light; 1 for lights at infinity [tech. rep. 5.1]
             let cos = if is_finite { cos_at_light } else { 1.0 };
-            f.mis(cos / emission_pdf_w) // [tech. rep. (57)]
+            f.ratio(cos / emission_pdf_w) // [tech. rep. (57)]
         };
         SubPathMis {
             d_vcm,
@@ -119,9 +172,9 @@ impl SubPathMis {
     #[inline]
     pub fn camera_start(f: &MisFactors, camera_pdf_w: f32) -> SubPathMis {
         SubPathMis {
-            d_vcm: f.mis(f.n_light / camera_pdf_w), // [tech. rep. (56)]
-            c_vc: 0.0,                              // [tech. rep. (57)]
-            c_vm: 0.0,                              // [tech. rep. (58)]
+            d_vcm: f.ratio(f.n_light / camera_pdf_w), // [tech. rep. (56)]
+            c_vc: 0.0,                                // [tech. rep. (57)]
+            c_vm: 0.0,                                // [tech. rep. (58)]
         }
     }
 
@@ -132,9 +185,9 @@ impl SubPathMis {
     #[inline]
     pub fn arrive(&mut self, f: &MisFactors, dist: f32, cos_fix: f32, distance_factor: bool) {
         if distance_factor {
-            self.d_vcm *= f.mis(dist * dist); // [tech. rep. (59)]: 1 / p_i, area measure
+            self.d_vcm *= f.ratio(dist * dist); // [tech. rep. (59)]: 1 / p_i, area measure
         }
-        let inv_cos = 1.0 / f.mis(cos_fix.abs());
+        let inv_cos = 1.0 / f.ratio(cos_fix.abs());
         self.d_vcm *= inv_cos; // [tech. rep. (56), (59)]
         self.c_vc *= inv_cos; // [tech. rep. (57), (60)]
         self.c_vm *= inv_cos; // [tech. rep. (58), (61)]
@@ -147,11 +200,11 @@ impl SubPathMis {
     #[inline]
     pub fn scatter(&mut self, f: &MisFactors, cos_out: f32, inv_pdf_fwd_w: f32, pdf_rev_w: f32) {
         let inv_fwd = inv_pdf_fwd_w;
-        let g_over_p = f.mis(cos_out * inv_fwd);
-        let rev = f.mis(pdf_rev_w);
-        self.c_vc = g_over_p * (self.d_vcm + rev * self.c_vc); // [tech. rep. (60)]
-        self.c_vm = g_over_p * (1.0 + rev * self.c_vm); // [tech. rep. (61)]
-        self.d_vcm = f.mis(inv_fwd); // [tech. rep. (59)]
+        let g_over_p = f.ratio(cos_out * inv_fwd);
+        let rev = f.ratio(pdf_rev_w);
+        self.c_vc = g_over_p * f.sum(self.d_vcm, rev * self.c_vc); // [tech. rep. (60)]
+        self.c_vm = g_over_p * f.sum(1.0, rev * self.c_vm); // [tech. rep. (61)]
+        self.d_vcm = f.ratio(inv_fwd); // [tech. rep. (59)]
     }
 
     /// The walk sampled a specular lobe: forward and reverse selection probabilities are
@@ -159,28 +212,58 @@ impl SubPathMis {
     #[inline]
     pub fn scatter_specular(&mut self, f: &MisFactors, cos_out: f32) {
         self.d_vcm = 0.0; // [tech. rep. (53)]
-        self.c_vc *= f.mis(cos_out); // [tech. rep. (54)]
-        self.c_vm *= f.mis(cos_out); // [tech. rep. (55)]
+        self.c_vc *= f.ratio(cos_out); // [tech. rep. (54)]
+        self.c_vm *= f.ratio(cos_out); // [tech. rep. (55)]
     }
 
     /// d_VC for the radius of `f` [tech. rep. (62)] (the VM term vanishes without merging).
     #[inline]
     pub fn d_vc(&self, f: &MisFactors) -> f32 {
-        self.c_vc + f.vm_weight * self.c_vm // [tech. rep. (62)]
+        f.sum(self.c_vc, f.vm_weight * self.c_vm) // [tech. rep. (62)]
     }
 
     /// d_VM for the radius of `f` [tech. rep. (63)] (the VC term vanishes without
     /// connections).
     #[inline]
     pub fn d_vm(&self, f: &MisFactors) -> f32 {
-        f.vc_weight * self.c_vc + self.c_vm // [tech. rep. (63)]
+        f.sum(f.vc_weight * self.c_vc, self.c_vm) // [tech. rep. (63)]
     }
 }
 
-/// The full-path weight from the two partial weights [tech. rep. (37)].
+/// The full-path weight from the two partial weights in carried form [tech. rep. (37)]:
+/// 1 / (w_light + 1 + w_camera) with w = W^gamma (module documentation), in [0, 1].
 #[inline]
-pub fn full_weight(w_light: f32, w_camera: f32) -> f32 {
-    1.0 / (w_light + 1.0 + w_camera) // [tech. rep. (37)]
+pub fn full_weight(f: &MisFactors, w_light: f32, w_camera: f32) -> f32 {
+    if f.beta <= 1.0 {
+        1.0 / (w_light + 1.0 + w_camera) // [tech. rep. (37)]
+    } else {
+        power_full_weight(f.beta, w_light, w_camera) // [tech. rep. (37)]
+    }
+}
+
+/// 1 / (1 + W_light^beta + W_camera^beta) as (1/m)^beta / ((1/m)^beta + (W_light/m)^beta
+/// + (W_camera/m)^beta), m = max(1, W_light, W_camera): no power exceeds 1. An infinite
+/// partial weight gives 0, as 1 / inf does; a NaN one gives NaN.
+#[inline(never)]
+fn power_full_weight(beta: f32, w_light: f32, w_camera: f32) -> f32 {
+    let m = 1.0f32.max(w_light).max(w_camera);
+    if m == f32::INFINITY {
+        return 0.0;
+    }
+    let own = m.powf(-beta);
+    own / (own + (w_light / m).powf(beta) + (w_camera / m).powf(beta))
+}
+
+/// The power-heuristic weight of a technique with pdf `a` against one other with pdf `b`
+/// [tech. rep. (12)], a^beta / (a^beta + b^beta), written 1 / (1 + (b/a)^beta) for `beta`
+/// other than 1 so that no power of a pdf overflows (a ratio that does gives weight 0).
+#[inline]
+pub fn power_heuristic(a: f32, b: f32, beta: f32) -> f32 {
+    if beta == 1.0 {
+        a / (a + b)
+    } else {
+        1.0 / (1.0 + (b / a).powf(beta))
+    }
 }
 
 /// Weight of a camera sub-path that hit an emitter (s = 0). `direct_pdf_a` and
@@ -193,8 +276,11 @@ pub fn emitter_hit_weight(
     emission_pdf_w: f32,
 ) -> f32 {
     // Partial light weight is 0 [tech. rep. (42)].
-    let w_camera = f.mis(direct_pdf_a) * camera.d_vcm + f.mis(emission_pdf_w) * camera.d_vc(f); // [tech. rep. (43)]
-    full_weight(0.0, w_camera)
+    let w_camera = f.sum(
+        f.ratio(direct_pdf_a) * camera.d_vcm,
+        f.ratio(emission_pdf_w) * camera.d_vc(f),
+    ); // [tech. rep. (43)]
+    full_weight(f, 0.0, w_camera)
 }
 
 /// Weight of next event estimation (s = 1).
@@ -220,11 +306,16 @@ pub fn next_event_weight(
 ) -> f32 {
     // p_0 reverse / p0_connect as a ratio of solid-angle pdfs at the camera vertex: the
     // light's distance and cosine cancel [tech. rep. (44)].
-    let w_light = f.mis(bsdf_fwd_w * inv_direct_pdf_w); // [tech. rep. (44)]
-                                                        // (p0_trace / p0_connect) p_{t-1} reverse = emission_pdf_a * g / direct_pdf_a
+    let w_light = f.ratio(bsdf_fwd_w * inv_direct_pdf_w); // [tech. rep. (44)]
+                                                          // (p0_trace / p0_connect) p_{t-1} reverse = emission_pdf_a * g / direct_pdf_a
     let ratio = emission_pdf_w * cos_to_light * inv_direct_pdf_w / cos_at_light;
-    let w_camera = f.mis(ratio) * (f.vm_weight + camera.d_vcm + camera.d_vc(f) * f.mis(bsdf_rev_w)); // [tech. rep. (45)]
-    full_weight(w_light, w_camera)
+    let w_camera = f.ratio(ratio)
+        * f.sum3(
+            f.vm_weight,
+            camera.d_vcm,
+            camera.d_vc(f) * f.ratio(bsdf_rev_w),
+        ); // [tech. rep. (45)]
+    full_weight(f, w_light, w_camera)
 }
 
 /// Weight of connecting light vertex y_{s-1} to camera vertex z_{t-1} (s, t > 1).
@@ -241,11 +332,19 @@ pub fn connection_weight(
     light_rev_w: f32,
     camera_rev_w: f32,
 ) -> f32 {
-    let w_light =
-        f.mis(camera_fwd_a) * (f.vm_weight + light.d_vcm + light.d_vc(f) * f.mis(light_rev_w)); // [tech. rep. (40)]
-    let w_camera =
-        f.mis(light_fwd_a) * (f.vm_weight + camera.d_vcm + camera.d_vc(f) * f.mis(camera_rev_w)); // [tech. rep. (41)]
-    full_weight(w_light, w_camera)
+    let w_light = f.ratio(camera_fwd_a)
+        * f.sum3(
+            f.vm_weight,
+            light.d_vcm,
+            light.d_vc(f) * f.ratio(light_rev_w),
+        ); // [tech. rep. (40)]
+    let w_camera = f.ratio(light_fwd_a)
+        * f.sum3(
+            f.vm_weight,
+            camera.d_vcm,
+            camera.d_vc(f) * f.ratio(camera_rev_w),
+        ); // [tech. rep. (41)]
+    full_weight(f, w_light, w_camera)
 }
 
 /// Weight of connecting light vertex y_{s-1} to the camera (t = 1). `camera_pdf_a`: area
@@ -259,9 +358,13 @@ pub fn light_to_camera_weight(
     light_rev_w: f32,
 ) -> f32 {
     // n_light divides: it is the number of samples this technique takes.
-    let w_light = f.mis(camera_pdf_a * f.inv_n_light)
-        * (f.vm_weight + light.d_vcm + light.d_vc(f) * f.mis(light_rev_w)); // [tech. rep. (46)]
-    full_weight(w_light, 0.0) // [tech. rep. (47)]
+    let w_light = f.ratio(camera_pdf_a * f.inv_n_light)
+        * f.sum3(
+            f.vm_weight,
+            light.d_vcm,
+            light.d_vc(f) * f.ratio(light_rev_w),
+        ); // [tech. rep. (46)]
+    full_weight(f, w_light, 0.0) // [tech. rep. (47)]
 }
 
 /// Weight of merging light vertex y_{s-1} with camera vertex z_{t-1} (s, t > 1).
@@ -276,7 +379,13 @@ pub fn merge_weight(
     camera_fwd_w: f32,
     camera_rev_w: f32,
 ) -> f32 {
-    let w_light = light.d_vcm * f.vc_weight + light.d_vm(f) * f.mis(camera_fwd_w); // [tech. rep. (38)]
-    let w_camera = camera.d_vcm * f.vc_weight + camera.d_vm(f) * f.mis(camera_rev_w); // [tech. rep. (39)]
-    full_weight(w_light, w_camera)
+    let w_light = f.sum(
+        light.d_vcm * f.vc_weight,
+        light.d_vm(f) * f.ratio(camera_fwd_w),
+    ); // [tech. rep. (38)]
+    let w_camera = f.sum(
+        camera.d_vcm * f.vc_weight,
+        camera.d_vm(f) * f.ratio(camera_rev_w),
+    ); // [tech. rep. (39)]
+    full_weight(f, w_light, w_camera)
 }

@@ -11,18 +11,8 @@ use crate::math::rng::Rng;
 use crate::math::{pdf_a_to_w, Rgb, Vec2};
 use crate::scene::Scene;
 
+use super::mis::power_heuristic;
 use super::{streams, Settings};
-
-/// Power-heuristic weight of a technique with pdf `a` against one with pdf `b`.
-#[inline]
-fn mis2(a: f32, b: f32, beta: f32) -> f32 {
-    if beta == 1.0 {
-        a / (a + b)
-    } else {
-        let (a, b) = (a.powf(beta), b.powf(beta));
-        a / (a + b)
-    }
-}
 
 /// [`sample_pixel_in`] in the copy for the selected instruction set ([`crate::platform::isa`]).
 pub fn sample_pixel(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y: u32) -> Rgb {
@@ -55,7 +45,11 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
                 if length >= settings.min_path_length {
                     if let Some(r) = scene.lights[bg as usize].radiance(&scene.sphere, ray.dir) {
                         let w = if length > 1 && !last_delta {
-                            mis2(last_pdf_w, r.direct_pdf_a * scene.light_pick_prob(bg), beta)
+                            power_heuristic(
+                                last_pdf_w,
+                                r.direct_pdf_a * scene.light_pick_prob(bg),
+                                beta,
+                            )
                         } else {
                             1.0
                         };
@@ -74,7 +68,7 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
                         let cos = hit.point.normal.dot(-ray.dir);
                         let light_pdf_w = pdf_a_to_w(r.direct_pdf_a, hit.t, cos)
                             * scene.light_pick_prob(light_id);
-                        mis2(last_pdf_w, light_pdf_w, beta)
+                        power_heuristic(last_pdf_w, light_pdf_w, beta)
                     } else {
                         1.0
                     };
@@ -106,7 +100,7 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
                     let w = if light.is_delta() {
                         1.0
                     } else {
-                        mis2(ill.direct_pdf_w * pick, e.pdf_fwd_w * cont, beta)
+                        power_heuristic(ill.direct_pdf_w * pick, e.pdf_fwd_w * cont, beta)
                     };
                     let contrib = ill.radiance * e.f * (w * e.cos_gen / (pick * ill.direct_pdf_w));
                     if contrib != Rgb::ZERO && !scene.occluded(p, n, ill.dir_to_light, ill.distance)
