@@ -55,7 +55,7 @@ pub struct MisFactors {
 
 /// eta_VCM = (n_VM / n_VC) pi r^2 [tech. rep. (20)], with n_VC = 1 (one light sub-path is
 /// connected to each camera sub-path) and n_VM = n_light.
-#[inline]
+#[inline(always)]
 pub fn eta_vcm(n_light: f32, radius: f32) -> f32 {
     n_light * std::f32::consts::PI * radius * radius // [tech. rep. (20)]
 }
@@ -84,18 +84,18 @@ impl MisFactors {
 
     /// A pdf ratio in carried form: raised to the power-heuristic exponent [tech. rep.
     /// (12)] for `beta <= 1`, the ratio itself (the beta-th root of its power) above.
-    #[inline]
+    #[inline(always)]
     pub fn ratio(&self, x: f32) -> f32 {
         if self.beta >= 1.0 {
             x
         } else {
-            x.powf(self.beta)
+            power(x, self.beta)
         }
     }
 
     /// The sum of two powered terms, in carried form: a + b for `beta <= 1`, the
     /// beta-norm (a^beta + b^beta)^(1/beta) above.
-    #[inline]
+    #[inline(always)]
     pub fn sum(&self, a: f32, b: f32) -> f32 {
         if self.beta <= 1.0 {
             a + b
@@ -105,7 +105,7 @@ impl MisFactors {
     }
 
     /// The sum of three powered terms, in carried form: (a + b) + c for `beta <= 1`.
-    #[inline]
+    #[inline(always)]
     pub fn sum3(&self, a: f32, b: f32, c: f32) -> f32 {
         if self.beta <= 1.0 {
             a + b + c
@@ -115,9 +115,21 @@ impl MisFactors {
     }
 }
 
+// The routes that raise to a power (`beta != 1`) are out of line and cold, so that the
+// balance heuristic's stay as short as they were: a `powf` inlined into a caller may be
+// evaluated before the branch that selects it.
+
+/// x^beta.
+#[cold]
+#[inline(never)]
+fn power(x: f32, beta: f32) -> f32 {
+    x.powf(beta)
+}
+
 /// (sum x_i^beta)^(1/beta) for non-negative x_i, computed as m (sum (x_i / m)^beta)^(1/beta)
 /// with m the largest term, so that no power exceeds 1 (nor the sum, N). All terms zero
 /// give 0; an infinite or NaN term gives what the plain sum gives.
+#[cold]
 #[inline(never)]
 fn beta_norm<const N: usize>(beta: f32, x: [f32; N]) -> f32 {
     let m = x.iter().fold(0.0f32, |m, &v| m.max(v));
@@ -143,7 +155,7 @@ impl SubPathMis {
     /// before the first hit, or (48)-(50) for delta lights. Pdfs include the
     /// light-selection probability: `direct_pdf` is p0_connect (area, or solid angle for
     /// the background), `emission_pdf_w` is p0_trace times the direction pdf.
-    #[inline]
+    #[inline(always)]
     pub fn light_start(
         f: &MisFactors,
         direct_pdf: f32,
@@ -169,7 +181,7 @@ impl SubPathMis {
 
     /// A camera sub-path leaves the camera, which chose its direction with solid-angle pdf
     /// `camera_pdf_w` (or positional density, orthographic) [tech. rep. (56)-(58)].
-    #[inline]
+    #[inline(always)]
     pub fn camera_start(f: &MisFactors, camera_pdf_w: f32) -> SubPathMis {
         SubPathMis {
             d_vcm: f.ratio(f.n_light / camera_pdf_w), // [tech. rep. (56)]
@@ -182,7 +194,7 @@ impl SubPathMis {
     /// area measure, dist^2 / |cos| [tech. rep. (4)]. `distance_factor` is false for the
     /// first segment of paths that start at infinity (lights at infinity, orthographic
     /// cameras), whose pdfs stay in solid-angle measure [tech. rep. 5.1, 5.2].
-    #[inline]
+    #[inline(always)]
     pub fn arrive(&mut self, f: &MisFactors, dist: f32, cos_fix: f32, distance_factor: bool) {
         if distance_factor {
             self.d_vcm *= f.ratio(dist * dist); // [tech. rep. (59)]: 1 / p_i, area measure
@@ -197,7 +209,7 @@ impl SubPathMis {
     /// divides by it too: one division for both), the reverse direction's pdf being
     /// `pdf_rev_w`, both including Russian roulette; `cos_out` is the cosine at this vertex
     /// towards the new direction. Parts of [tech. rep. (59)-(61)] known now.
-    #[inline]
+    #[inline(always)]
     pub fn scatter(&mut self, f: &MisFactors, cos_out: f32, inv_pdf_fwd_w: f32, pdf_rev_w: f32) {
         let inv_fwd = inv_pdf_fwd_w;
         let g_over_p = f.ratio(cos_out * inv_fwd);
@@ -209,7 +221,7 @@ impl SubPathMis {
 
     /// The walk sampled a specular lobe: forward and reverse selection probabilities are
     /// equal and cancel [tech. rep. (52)], so only the cosine remains [tech. rep. (53)-(55)].
-    #[inline]
+    #[inline(always)]
     pub fn scatter_specular(&mut self, f: &MisFactors, cos_out: f32) {
         self.d_vcm = 0.0; // [tech. rep. (53)]
         self.c_vc *= f.ratio(cos_out); // [tech. rep. (54)]
@@ -217,14 +229,14 @@ impl SubPathMis {
     }
 
     /// d_VC for the radius of `f` [tech. rep. (62)] (the VM term vanishes without merging).
-    #[inline]
+    #[inline(always)]
     pub fn d_vc(&self, f: &MisFactors) -> f32 {
         f.sum(self.c_vc, f.vm_weight * self.c_vm) // [tech. rep. (62)]
     }
 
     /// d_VM for the radius of `f` [tech. rep. (63)] (the VC term vanishes without
     /// connections).
-    #[inline]
+    #[inline(always)]
     pub fn d_vm(&self, f: &MisFactors) -> f32 {
         f.sum(f.vc_weight * self.c_vc, self.c_vm) // [tech. rep. (63)]
     }
@@ -232,7 +244,7 @@ impl SubPathMis {
 
 /// The full-path weight from the two partial weights in carried form [tech. rep. (37)]:
 /// 1 / (w_light + 1 + w_camera) with w = W^gamma (module documentation), in [0, 1].
-#[inline]
+#[inline(always)]
 pub fn full_weight(f: &MisFactors, w_light: f32, w_camera: f32) -> f32 {
     if f.beta <= 1.0 {
         1.0 / (w_light + 1.0 + w_camera) // [tech. rep. (37)]
@@ -241,9 +253,11 @@ pub fn full_weight(f: &MisFactors, w_light: f32, w_camera: f32) -> f32 {
     }
 }
 
-/// 1 / (1 + W_light^beta + W_camera^beta) as (1/m)^beta / ((1/m)^beta + (W_light/m)^beta
-/// + (W_camera/m)^beta), m = max(1, W_light, W_camera): no power exceeds 1. An infinite
-/// partial weight gives 0, as 1 / inf does; a NaN one gives NaN.
+/// [`full_weight`] for `beta > 1`: 1 / (1 + W_light^beta + W_camera^beta) as (1/m)^beta /
+/// ((1/m)^beta + (W_light/m)^beta + (W_camera/m)^beta), m = max(1, W_light, W_camera), so
+/// that no power exceeds 1. An infinite partial weight gives 0, as 1 / inf does; a NaN one
+/// gives NaN.
+#[cold]
 #[inline(never)]
 fn power_full_weight(beta: f32, w_light: f32, w_camera: f32) -> f32 {
     let m = 1.0f32.max(w_light).max(w_camera);
@@ -257,18 +271,25 @@ fn power_full_weight(beta: f32, w_light: f32, w_camera: f32) -> f32 {
 /// The power-heuristic weight of a technique with pdf `a` against one other with pdf `b`
 /// [tech. rep. (12)], a^beta / (a^beta + b^beta), written 1 / (1 + (b/a)^beta) for `beta`
 /// other than 1 so that no power of a pdf overflows (a ratio that does gives weight 0).
-#[inline]
+#[inline(always)]
 pub fn power_heuristic(a: f32, b: f32, beta: f32) -> f32 {
     if beta == 1.0 {
         a / (a + b)
     } else {
-        1.0 / (1.0 + (b / a).powf(beta))
+        power_ratio_weight(b / a, beta)
     }
+}
+
+/// 1 / (1 + r^beta).
+#[cold]
+#[inline(never)]
+fn power_ratio_weight(r: f32, beta: f32) -> f32 {
+    1.0 / (1.0 + r.powf(beta))
 }
 
 /// Weight of a camera sub-path that hit an emitter (s = 0). `direct_pdf_a` and
 /// `emission_pdf_w` include the light-selection probability [tech. rep. (42), (43)].
-#[inline]
+#[inline(always)]
 pub fn emitter_hit_weight(
     f: &MisFactors,
     camera: &SubPathMis,
@@ -292,7 +313,7 @@ pub fn emitter_hit_weight(
 /// - `emission_pdf_w`, `cos_at_light`: from the light, the former with selection
 ///   probability,
 /// - `cos_to_light`: cosine at the camera vertex.
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn next_event_weight(
     f: &MisFactors,
@@ -322,7 +343,7 @@ pub fn next_event_weight(
 /// `camera_fwd_a`: area pdf of the camera BSDF generating the light vertex;
 /// `light_fwd_a`: area pdf of the light BSDF generating the camera vertex; the reverse
 /// pdfs are each vertex's own solid-angle reverse pdfs (with continuation).
-#[inline]
+#[inline(always)]
 pub fn connection_weight(
     f: &MisFactors,
     light: &SubPathMis,
@@ -350,7 +371,7 @@ pub fn connection_weight(
 /// Weight of connecting light vertex y_{s-1} to the camera (t = 1). `camera_pdf_a`: area
 /// density of the camera sampling this vertex; `light_rev_w`: the light vertex's reverse
 /// pdf towards its predecessor (with continuation).
-#[inline]
+#[inline(always)]
 pub fn light_to_camera_weight(
     f: &MisFactors,
     light: &SubPathMis,
@@ -371,7 +392,7 @@ pub fn light_to_camera_weight(
 /// `camera_fwd_w`: camera BSDF pdf of the light vertex's incoming direction (camera
 /// continuation); `camera_rev_w`: the reverse, with the *light* vertex's continuation,
 /// which would govern the light walk had it continued.
-#[inline]
+#[inline(always)]
 pub fn merge_weight(
     f: &MisFactors,
     light: &SubPathMis,
@@ -388,4 +409,326 @@ pub fn merge_weight(
         camera.d_vm(f) * f.ratio(camera_rev_w),
     ); // [tech. rep. (39)]
     full_weight(f, w_light, w_camera)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::rng::Rng;
+
+    /// A path x_0 (on an area light) .. x_k (the camera), given by what the walks feed the
+    /// weight functions. Index i is vertex x_i.
+    struct Path {
+        k: usize,
+        /// |x_i x_{i+1}|.
+        dist: Vec<f32>,
+        /// Cosine at x_i towards x_{i+1} (at x_0: the light's).
+        cos_next: Vec<f32>,
+        /// Cosine at x_i towards x_{i-1} (unused at x_0 and at the camera x_k).
+        cos_prev: Vec<f32>,
+        /// Solid-angle pdf with which a light walk at x_i samples x_{i+1}: at x_0 the
+        /// emitted direction's, inside the BSDF's (unused at x_k).
+        light_w: Vec<f32>,
+        /// Solid-angle pdf with which a camera walk at x_i samples x_{i-1}: at x_k the
+        /// camera's, inside the BSDF's (unused at x_0).
+        camera_w: Vec<f32>,
+        /// Area pdf of x_0 (p0_trace = p0_connect, with the selection probability).
+        light_a: f32,
+    }
+
+    fn log_uniform(rng: &mut Rng, lo: f64, hi: f64) -> f32 {
+        (lo * (hi / lo).powf(rng.next_f32() as f64)) as f32
+    }
+
+    fn random_path(rng: &mut Rng, k: usize) -> Path {
+        let mut v = |n: usize, lo: f64, hi: f64| -> Vec<f32> {
+            (0..n).map(|_| log_uniform(rng, lo, hi)).collect()
+        };
+        Path {
+            k,
+            dist: v(k, 1e-2, 1e2),
+            cos_next: v(k, 1e-3, 1.0),
+            cos_prev: v(k + 1, 1e-3, 1.0),
+            light_w: v(k, 1e-5, 1e5),
+            camera_w: v(k + 1, 1e-5, 1e5),
+            light_a: v(1, 1e-3, 1e3)[0],
+        }
+    }
+
+    /// Which technique samples the path: `Merge(j)` merges at x_j, the others are named
+    /// by s, the number of light sub-path vertices.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    enum Tech {
+        EmitterHit,
+        NextEvent,
+        Connection(usize),
+        LightToCamera,
+        Merge(usize),
+    }
+
+    /// Every technique of the set with the natural log of its path pdf (in f64, from the
+    /// same f32 numbers: the explicit side of [tech. rep. (12)]).
+    fn technique_log_pdfs(
+        p: &Path,
+        n_light: f32,
+        radius: f32,
+        vc: bool,
+        vm: bool,
+    ) -> Vec<(Tech, f64)> {
+        let k = p.k;
+        let sq = |d: f32| d as f64 * d as f64;
+        // area densities of the light walk (pl) and the camera walk (pc) at each vertex
+        let mut pl = vec![p.light_a as f64; k];
+        for i in 1..k {
+            pl[i] = p.light_w[i - 1] as f64 * p.cos_prev[i] as f64 / sq(p.dist[i - 1]);
+        }
+        let pc: Vec<f64> = (0..k)
+            .map(|i| p.camera_w[i + 1] as f64 * p.cos_next[i] as f64 / sq(p.dist[i]))
+            .collect();
+        let ln = |a: &[f64]| a.iter().map(|x| x.ln()).sum::<f64>();
+        let mut out = Vec::new();
+        if vc {
+            out.push((Tech::EmitterHit, ln(&pc)));
+            out.push((Tech::NextEvent, ln(&pl[..1]) + ln(&pc[1..])));
+            for s in 2..k {
+                out.push((Tech::Connection(s), ln(&pl[..s]) + ln(&pc[s..])));
+            }
+            out.push((Tech::LightToCamera, (n_light as f64).ln() + ln(&pl)));
+        }
+        if vm {
+            let area = (std::f64::consts::PI * sq(radius) * n_light as f64).ln();
+            for j in 1..k {
+                out.push((Tech::Merge(j), area + ln(&pl[..=j]) + ln(&pc[j..])));
+            }
+        }
+        out
+    }
+
+    /// The explicit power-heuristic weights [tech. rep. (12)], with the largest pdf
+    /// factored out so that f64 does not overflow either.
+    fn explicit_weights(log_pdfs: &[(Tech, f64)], beta: f64) -> Vec<f64> {
+        let m = log_pdfs.iter().map(|t| t.1).fold(f64::MIN, f64::max);
+        let e: Vec<f64> = log_pdfs.iter().map(|t| (beta * (t.1 - m)).exp()).collect();
+        let sum: f64 = e.iter().sum();
+        e.iter().map(|x| x / sum).collect()
+    }
+
+    /// The recursive weights, the walks' quantities fed as the walks feed them.
+    fn recursive_weights(p: &Path, f: &MisFactors, techniques: &[(Tech, f64)]) -> Vec<f32> {
+        let k = p.k;
+        let area_to_w = |a: f32, d: f32, cos: f32| a * (d * d) / cos;
+        let w_to_area = |w: f32, d: f32, cos: f32| w * cos / (d * d);
+        let emission_w = p.light_a * p.light_w[0];
+        // the light walk: light[i] at x_i once arrived (i >= 1)
+        let mut light = vec![SubPathMis::default(); k];
+        let mut m = SubPathMis::light_start(f, p.light_a, emission_w, p.cos_next[0], false, true);
+        for i in 1..k {
+            m.arrive(f, p.dist[i - 1], p.cos_prev[i], true);
+            light[i] = m;
+            m.scatter(f, p.cos_next[i], 1.0 / p.light_w[i], p.camera_w[i]);
+        }
+        // the camera walk: camera[i] at x_i once arrived (i < k)
+        let mut camera = vec![SubPathMis::default(); k];
+        let mut m = SubPathMis::camera_start(f, p.camera_w[k]);
+        for i in (0..k).rev() {
+            m.arrive(f, p.dist[i], p.cos_next[i], true);
+            camera[i] = m;
+            if i > 0 {
+                m.scatter(f, p.cos_prev[i], 1.0 / p.camera_w[i], p.light_w[i]);
+            }
+        }
+        techniques
+            .iter()
+            .map(|&(t, _)| match t {
+                Tech::EmitterHit => emitter_hit_weight(f, &camera[0], p.light_a, emission_w),
+                Tech::NextEvent => next_event_weight(
+                    f,
+                    &camera[1],
+                    p.camera_w[1],
+                    p.light_w[1],
+                    1.0 / area_to_w(p.light_a, p.dist[0], p.cos_next[0]),
+                    emission_w,
+                    p.cos_next[0],
+                    p.cos_prev[1],
+                ),
+                Tech::Connection(s) => connection_weight(
+                    f,
+                    &light[s - 1],
+                    &camera[s],
+                    w_to_area(p.camera_w[s], p.dist[s - 1], p.cos_next[s - 1]),
+                    w_to_area(p.light_w[s - 1], p.dist[s - 1], p.cos_prev[s]),
+                    p.camera_w[s - 1],
+                    p.light_w[s],
+                ),
+                Tech::LightToCamera => light_to_camera_weight(
+                    f,
+                    &light[k - 1],
+                    w_to_area(p.camera_w[k], p.dist[k - 1], p.cos_next[k - 1]),
+                    p.camera_w[k - 1],
+                ),
+                Tech::Merge(j) => {
+                    merge_weight(f, &light[j], &camera[j], p.camera_w[j], p.light_w[j])
+                }
+            })
+            .collect()
+    }
+
+    /// What [`check_paths`] saw.
+    #[derive(Debug, Default)]
+    struct Seen {
+        paths: usize,
+        /// Largest ratio between two technique pdfs of a checked path.
+        max_ratio: f64,
+        /// Largest error of a weight and of a path's sum of weights, in units of the
+        /// tolerance.
+        worst_weight: f64,
+        worst_sum: f64,
+    }
+
+    /// Tolerance for a weight of a path with k segments. Each vertex adds a few roundings
+    /// to a carried partial weight (its products, one sum or beta-norm, each within a
+    /// few ulps: at most 4 eps per vertex, so 4 k eps in all), and the full weight raises
+    /// the partial weights to gamma = max(1, beta), which multiplies relative errors by
+    /// gamma. A weight w then errs by at most about w (1 - w) 2 gamma 4 k eps <= 2 gamma k
+    /// eps; the weights of a path sum to one, so their sum errs by as much again.
+    fn tolerance(beta: f32, k: usize) -> f64 {
+        2.0 * beta.max(1.0) as f64 * k as f64 * f32::EPSILON as f64
+    }
+
+    /// Random paths whose technique pdfs lie within `max_ratio` of each other, through the
+    /// recursive weights and the explicit ones.
+    fn check_paths(beta: f32, vc: bool, vm: bool, max_ratio: f64) -> Seen {
+        let mut rng = Rng::new(0x315, beta.to_bits() as u64, (vc as u64) << 1 | vm as u64);
+        let mut seen = Seen::default();
+        for attempt in 0..200_000 {
+            if seen.paths >= 2000 {
+                break;
+            }
+            let k = 2 + attempt % 7;
+            let p = random_path(&mut rng, k);
+            let n_light = log_uniform(&mut rng, 1e3, 1e6);
+            let radius = log_uniform(&mut rng, 1e-4, 1e-1);
+            let pdfs = technique_log_pdfs(&p, n_light, radius, vc, vm);
+            let lo = pdfs.iter().map(|t| t.1).fold(f64::MAX, f64::min);
+            let hi = pdfs.iter().map(|t| t.1).fold(f64::MIN, f64::max);
+            if hi - lo > max_ratio.ln() {
+                continue;
+            }
+            let f = MisFactors::new(beta, n_light, radius, vc, vm);
+            let recursive = recursive_weights(&p, &f, &pdfs);
+            let explicit = explicit_weights(&pdfs, beta as f64);
+            let tol = tolerance(beta, k);
+            let mut sum = 0.0;
+            for ((t, _), (&w, &e)) in pdfs.iter().zip(recursive.iter().zip(&explicit)) {
+                assert!(
+                    w.is_finite() && (0.0..=1.0).contains(&w),
+                    "beta {beta} k {k} {t:?}: weight {w}"
+                );
+                let err = (w as f64 - e).abs();
+                assert!(
+                    err <= tol,
+                    "beta {beta} k {k} {t:?}: recursive {w} vs explicit {e} (tolerance {tol})"
+                );
+                seen.worst_weight = seen.worst_weight.max(err / tol);
+                sum += w as f64;
+            }
+            let err = (sum - 1.0).abs();
+            assert!(err <= tol, "beta {beta} k {k}: weights sum to {sum}");
+            seen.worst_sum = seen.worst_sum.max(err / tol);
+            seen.max_ratio = seen.max_ratio.max((hi - lo).exp());
+            seen.paths += 1;
+        }
+        eprintln!("beta {beta} vc {vc} vm {vm}: {seen:?}");
+        seen
+    }
+
+    #[test]
+    fn weights_at_beta_50_are_finite_and_sum_to_one_for_pdf_ratios_up_to_1e30() {
+        // The powered ratios reach 1e1500 here: out of reach of f32 and f64 alike.
+        for (vc, vm) in [(true, true), (true, false), (false, true)] {
+            let seen = check_paths(50.0, vc, vm, 1e30);
+            assert!(seen.paths >= 2000, "{seen:?}");
+            assert!(
+                seen.max_ratio > 1e28,
+                "ratios up to 1e30 not reached: {seen:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn weights_agree_with_the_explicit_ones_at_every_power() {
+        // Below 1 the quantities are the powered ones, above 1 their beta-th roots; 1 is
+        // both (the balance heuristic).
+        for beta in [0.25, 1.0, 2.0, 10.0] {
+            for (vc, vm) in [(true, true), (true, false), (false, true)] {
+                let seen = check_paths(beta, vc, vm, 1e30);
+                assert!(seen.paths >= 2000 && seen.max_ratio > 1e28, "{seen:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn beta_norm_factors_out_the_largest_term() {
+        let close = |a: f32, b: f64| ((a as f64 - b) / b).abs() < 4.0 * f32::EPSILON as f64;
+        assert_eq!(beta_norm(50.0, [0.0, 0.0]), 0.0);
+        assert_eq!(beta_norm(50.0, [1e-30, 1e30]), 1e30);
+        assert!(close(
+            beta_norm(50.0, [1e30, 1e30]),
+            1e30 * 2f64.powf(1.0 / 50.0)
+        ));
+        assert!(close(beta_norm(2.0, [3e30, 4e30, 0.0]), 5e30));
+        assert_eq!(beta_norm(50.0, [f32::INFINITY, 1.0]), f32::INFINITY);
+        assert!(beta_norm(50.0, [f32::NAN, 1.0]).is_nan());
+    }
+
+    #[test]
+    fn full_weight_at_beta_50_stays_in_range() {
+        let f = MisFactors::new(50.0, 1e5, 1e-2, true, true);
+        for (wl, wc, expect) in [
+            (0.0, 0.0, 1.0),
+            (1e30, 0.0, 0.0),
+            (1e30, 1e30, 0.0),
+            (1e-30, 1e-30, 1.0),
+            (1.0, 0.0, 0.5),
+            (1.0, 1.0, 1.0 / 3.0),
+            (f32::INFINITY, 1.0, 0.0),
+        ] {
+            let w = full_weight(&f, wl, wc);
+            assert!((w - expect).abs() < 1e-6, "{wl} {wc}: {w} vs {expect}");
+        }
+        assert!(full_weight(&f, f32::NAN, 1.0).is_nan());
+    }
+
+    #[test]
+    fn factors_at_beta_50_are_finite() {
+        // eta_vcm^50 overflows for any eta_vcm above 5.7: the carried form is eta_vcm.
+        let f = MisFactors::new(50.0, 1e6, 0.1, true, true);
+        assert_eq!(f.vm_weight, eta_vcm(1e6, 0.1));
+        assert_eq!(f.vc_weight, 1.0 / eta_vcm(1e6, 0.1));
+        let f = MisFactors::new(0.5, 1e6, 0.1, true, true);
+        assert_eq!(f.vm_weight, eta_vcm(1e6, 0.1).powf(0.5));
+    }
+
+    #[test]
+    fn two_technique_weights_at_beta_50_sum_to_one() {
+        for (a, b) in [
+            (1e30, 1e-30),
+            (1e-30, 1e30),
+            (3.0, 2.0),
+            (1e20, 1e21),
+            (5.0, 0.0),
+        ] {
+            let (x, y) = (power_heuristic(a, b, 50.0), power_heuristic(b, a, 50.0));
+            assert!(
+                x.is_finite() && y.is_finite() && (0.0..=1.0).contains(&x),
+                "{a} {b}"
+            );
+            assert!(
+                (x + y - 1.0).abs() <= 50.0 * f32::EPSILON,
+                "{a} {b}: {x} + {y}"
+            );
+        }
+        assert_eq!(power_heuristic(3.0, 1.0, 1.0), 0.75);
+        assert!((power_heuristic(3.0, 1.0, 2.0) - 0.9).abs() < 1e-6);
+    }
 }
