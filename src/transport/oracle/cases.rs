@@ -19,6 +19,10 @@ fn settings(beta: f32) -> Settings {
         max_path_length: 8,
         radius_factor: 0.05,
         mis_power: beta,
+        // At large powers a path's weight goes almost all to one technique and the others
+        // weigh (and contribute) exactly nothing, so they are not recorded: more light
+        // sub-paths keep every light's merged paths in the sample.
+        light_paths: (beta > 2.0).then_some(1200),
         ..Settings::default()
     }
 }
@@ -279,6 +283,23 @@ fn oracle_full_vcm() {
 #[test]
 fn oracle_full_vcm_power_heuristic() {
     run(Algorithm::Vcm, 2.0);
+}
+
+#[test]
+fn oracle_large_powers() {
+    // The powered pdf ratios overflow f32 from beta = 10 on (and f64 at 50): the carried
+    // beta-th roots must not.
+    for beta in [10.0, 50.0] {
+        for algorithm in [Algorithm::Bpt, Algorithm::Bpm, Algorithm::Vcm] {
+            run(algorithm, beta);
+        }
+    }
+}
+
+#[test]
+fn oracle_power_heuristic_connections_and_merging_alone() {
+    run(Algorithm::Bpt, 2.0);
+    run(Algorithm::Bpm, 2.0);
 }
 
 #[test]

@@ -21,6 +21,14 @@ use super::{Coverage, FullPath, Oracle, Recorder};
 /// weighs paths it sampled). Its explicit weight still counts in the sum.
 pub(super) const NEGLIGIBLE_WEIGHT: f64 = 1e-30;
 
+/// Relative tolerance of a weight at `beta`. The renderer's pdfs come from f32 geometry
+/// and the oracle's from f64, so they differ by a small relative error d; a power-heuristic
+/// weight w moves by about beta w (1 - w) d for it (each pdf ratio is raised to beta), so
+/// the tolerance that holds d below 1e-4 at the balance heuristic grows with beta.
+pub(super) fn weight_tolerance(beta: f32) -> f64 {
+    1e-4 * (beta as f64).max(1.0)
+}
+
 /// Which microfacet kinds the path scatters at (non-delta interior vertices), and whether
 /// it is refracted through a rough dielectric.
 pub(super) fn microfacet_coverage(scene: &Scene, p: &FullPath) -> ([bool; 3], bool) {
@@ -99,6 +107,7 @@ pub(super) fn check_scene(
         f: it.factors,
     };
     let mut cov = Coverage::default();
+    let tol = weight_tolerance(settings.mis_power);
     let records = rec.records.into_inner().unwrap();
     for r in &records {
         if r.technique.is_merge() {
@@ -122,11 +131,11 @@ pub(super) fn check_scene(
             .unwrap_or_else(|| panic!("{algorithm:?}: the oracle finds no pdf for the technique that made the path: {r:?}"));
         // (a) the weight the renderer used equals the explicit one
         let w = r.weight as f64;
-        if (w - explicit).abs() > 1e-4 * explicit.max(1e-3) {
+        if (w - explicit).abs() > tol * explicit.max(1e-3) {
             print_vertex_pdfs(scene, &p);
         }
         assert!(
-            (w - explicit).abs() <= 1e-4 * explicit.max(1e-3),
+            (w - explicit).abs() <= tol * explicit.max(1e-3),
             "{} {algorithm:?} {:?} s={} t={} k={k}: renderer weight {w} vs explicit {explicit}; techniques {pdfs:?}",
             scene.name,
             r.technique,
@@ -146,7 +155,7 @@ pub(super) fn check_scene(
                 continue;
             }
             assert!(
-                (rw - e).abs() <= 1e-4 * e.max(1e-3),
+                (rw - e).abs() <= tol * e.max(1e-3),
                 "{algorithm:?} replay {tech:?} s={j} k={k}: recursive {rw} vs explicit {e} (path made by {:?} s={})\n{pdfs:?}\n{:#?}\n{r:#?}",
                 r.technique,
                 r.s,
@@ -156,7 +165,7 @@ pub(super) fn check_scene(
             sum_explicit += e;
         }
         assert!(
-            (sum_recursive - 1.0).abs() < 1e-4,
+            (sum_recursive - 1.0).abs() < tol,
             "{algorithm:?}: recursive weights sum to {sum_recursive}"
         );
         assert!((sum_explicit - 1.0).abs() < 1e-9);

@@ -182,7 +182,9 @@ impl Oracle<'_> {
         out
     }
 
-    /// Explicit weight of technique (tech, s) [tech. rep. (12)].
+    /// Explicit weight of technique (tech, s) [tech. rep. (12)], every pdf taken relative
+    /// to the largest so that no power overflows (a ratio of 1e7 would overflow f64 at
+    /// beta = 50).
     pub(super) fn explicit_weight(
         &self,
         pdfs: &[(Technique, usize, f64)],
@@ -191,8 +193,9 @@ impl Oracle<'_> {
     ) -> Option<f64> {
         let beta = self.it.settings.mis_power as f64;
         let own = pdfs.iter().find(|(t, j, _)| *t == tech && *j == s)?.2;
-        let sum: f64 = pdfs.iter().map(|(_, _, q)| (q / own).powf(beta)).sum();
-        Some(1.0 / sum)
+        let m = pdfs.iter().map(|(_, _, q)| *q).fold(own, f64::max);
+        let sum: f64 = pdfs.iter().map(|(_, _, q)| (q / m).powf(beta)).sum();
+        Some((own / m).powf(beta) / sum)
     }
 
     /// The renderer's recursive MIS quantities for the light walk over x_0 .. x_{s-1}.
