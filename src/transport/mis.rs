@@ -28,8 +28,8 @@
 //!   it, as finite as the balance heuristic's.
 //!
 //! The full-path weight 1 / (1 + w_light + w_camera) [tech. rep. (37)] comes out of the
-//! carried partial weights W (w = W^gamma) as (1/m)^beta / ((1/m)^beta + (W_light/m)^beta
-//! + (W_camera/m)^beta) with m = max(1, W_light, W_camera) ([`full_weight`]): every term is
+//! carried partial weights W (w = W^gamma) as (1/m)^beta / ((1/m)^beta + (W_light/m)^beta +
+//! (W_camera/m)^beta) with m = max(1, W_light, W_camera) ([`full_weight`]): every term is
 //! at most 1, the denominator at least 1.
 //!
 //! Technique families are switched off by zeroing their factor [tech. rep. 5.5, 5.6]:
@@ -468,6 +468,7 @@ mod tests {
 
     /// Every technique of the set with the natural log of its path pdf (in f64, from the
     /// same f32 numbers: the explicit side of [tech. rep. (12)]).
+    #[allow(clippy::needless_range_loop)] // indices i and i - 1 side by side
     fn technique_log_pdfs(
         p: &Path,
         n_light: f32,
@@ -514,6 +515,7 @@ mod tests {
     }
 
     /// The recursive weights, the walks' quantities fed as the walks feed them.
+    #[allow(clippy::needless_range_loop)] // indices i and i - 1 side by side
     fn recursive_weights(p: &Path, f: &MisFactors, techniques: &[(Tech, f64)]) -> Vec<f32> {
         let k = p.k;
         let area_to_w = |a: f32, d: f32, cos: f32| a * (d * d) / cos;
