@@ -1,4 +1,4 @@
-//! Shapes (triangles, analytic spheres), rays, hits and robust ray offsets.
+//! Shapes (triangles, analytic spheres and disks), rays, hits and robust ray offsets.
 //!
 //! The BVH over all primitives lives in [`bvh`]; [`supporting`] finds the walls that no
 //! shadow segment inside the scene can cross.
@@ -90,8 +90,16 @@ impl Aabb {
 pub enum Shape {
     /// Triangle (a, b, c); geometric normal `normalize(cross(b - a, c - a))`.
     Triangle { a: Vec3, b: Vec3, c: Vec3 },
-    /// Sphere; geometric normal points outwards.
+    /// Sphere; geometric normal points outwards (a scene may turn it inwards for a sphere
+    /// that emits inwards, see `Scene::intersect`).
     Sphere { center: Vec3, radius: f32 },
+    /// Flat disk of `radius` about `center` in the plane through it perpendicular to the
+    /// unit `normal`, which is its geometric normal (its front side).
+    Disk {
+        center: Vec3,
+        normal: Vec3,
+        radius: f32,
+    },
 }
 
 /// A shape with its material and, if it emits, the index of its light.
@@ -133,6 +141,13 @@ pub enum SurfaceAttributes {
     /// Mitsuba's sphere parameterisation: u = phi / (2 pi), v = theta / pi of the point
     /// in the sphere's local frame (unit `axes` x, y, z about `center`).
     Sphere { center: Vec3, axes: [Vec3; 3] },
+    /// Mitsuba's disk parameterisation: u = r / `radius`, v = phi / (2 pi) of the point in
+    /// the disk's local frame (unit `axes` x, y in its plane about `center`).
+    Disk {
+        center: Vec3,
+        axes: [Vec3; 2],
+        radius: f32,
+    },
 }
 
 /// Interpolated shading normals closer than this (squared distance) to the geometric
@@ -190,6 +205,26 @@ impl SurfaceAttributes {
                 );
                 (normal, uv)
             }
+            (
+                SurfaceAttributes::Disk {
+                    center,
+                    axes,
+                    radius,
+                },
+                _,
+            ) => {
+                let d = p - center;
+                let (x, y) = (d.dot(axes[0]), d.dot(axes[1]));
+                let mut phi = y.atan2(x);
+                if phi < 0.0 {
+                    phi += 2.0 * std::f32::consts::PI;
+                }
+                let uv = Vec2::new(
+                    ((x * x + y * y).sqrt() / radius).min(1.0),
+                    phi * (0.5 * std::f32::consts::FRAC_1_PI),
+                );
+                (normal, if uv.is_finite() { uv } else { Vec2::ZERO })
+            }
             _ => (normal, Vec2::ZERO),
         }
     }
@@ -203,6 +238,18 @@ impl Shape {
                 min: center - Vec3::splat(radius),
                 max: center + Vec3::splat(radius),
             },
+            Shape::Disk {
+                center,
+                normal,
+                radius,
+            } => {
+                // Per axis, the disk reaches radius * sin(angle between the axis and normal).
+                let reach = (Vec3::ONE - normal * normal).max(Vec3::ZERO).sqrt() * radius;
+                Aabb {
+                    min: center - reach,
+                    max: center + reach,
+                }
+            }
         }
     }
 
@@ -212,6 +259,11 @@ impl Shape {
         match *self {
             Shape::Triangle { a, b, c } => intersect_triangle(ray, a, b, c, t_max),
             Shape::Sphere { center, radius } => intersect_sphere(ray, center, radius, t_max),
+            Shape::Disk {
+                center,
+                normal,
+                radius,
+            } => intersect_disk(ray, center, normal, radius, t_max),
         }
     }
 
@@ -229,6 +281,14 @@ impl Shape {
                 SurfacePoint {
                     position: center + n * radius,
                     normal: n,
+                }
+            }
+            Shape::Disk { center, normal, .. } => {
+                // Projected onto the plane, which cancels the error of the ray's distance.
+                let p = ray.at(t);
+                SurfacePoint {
+                    position: p - normal * (p - center).dot(normal),
+                    normal,
                 }
             }
         }
@@ -296,6 +356,31 @@ pub fn intersect_sphere(ray: &Ray, center: Vec3, radius: f32, t_max: f32) -> Opt
     }
 }
 
+/// Ray/disk test (two-sided): the distance to the disk's plane, and whether the point
+/// there lies within `radius` of the centre (the rim included). Rays parallel to the plane
+/// never hit it.
+#[inline(always)]
+pub fn intersect_disk(
+    ray: &Ray,
+    center: Vec3,
+    normal: Vec3,
+    radius: f32,
+    t_max: f32,
+) -> Option<f32> {
+    let denom = ray.dir.dot(normal);
+    if denom == 0.0 || !denom.is_finite() {
+        return None;
+    }
+    let t = (center - ray.origin).dot(normal) / denom;
+    if !(t > 0.0 && t < t_max) {
+        return None;
+    }
+    let d = ray.at(t) - center;
+    // The in-plane offset: d's part along the normal is rounding error only.
+    let in_plane = d - normal * d.dot(normal);
+    (in_plane.length_squared() <= radius * radius).then_some(t)
+}
+
 /// Scale of the offset that moves a ray origin off the surface it starts on: relative to
 /// the magnitude of the coordinates, so it stays above the rounding error of the hit point.
 #[inline]
@@ -327,6 +412,59 @@ mod tests {
         let t = intersect_sphere(&r, Vec3::ZERO, 1.0, f32::INFINITY).unwrap();
         assert!((t - 1.0).abs() < 1e-5);
         assert!(intersect_sphere(&r, Vec3::new(0.0, 0.0, -3.0), 1.0, f32::INFINITY).is_none());
+    }
+
+    /// Ray/disk: hits from both sides at the plane's distance, misses beyond the rim, along
+    /// the plane and behind the origin; hit points lie on the disk's plane; the bounds hold
+    /// every rim point; rays leaving the disk from offset origins never re-hit it.
+    #[test]
+    fn disk_hit_miss_bounds_and_offsets() {
+        let center = Vec3::new(0.3, -0.2, 1.5);
+        let normal = Vec3::new(0.2, -0.5, 0.8).normalize();
+        let radius = 0.7;
+        let disk = Shape::Disk {
+            center,
+            normal,
+            radius,
+        };
+        let frame = crate::math::Frame::from_z(normal);
+        let mut rng = crate::math::rng::Rng::new(10, 0, 0);
+        let b = disk.bounds();
+        for k in 0..20_000 {
+            let phi = 2.0 * std::f32::consts::PI * rng.next_f32();
+            let rim = center + (frame.x * phi.cos() + frame.y * phi.sin()) * radius;
+            assert!(rim.cmpge(b.min - 1e-5).all() && rim.cmple(b.max + 1e-5).all());
+            // A target inside (r < 0.95 R) or outside (r > 1.05 R) the disk.
+            let r = radius * if k % 2 == 0 { 0.95 * rng.next_f32().sqrt() } else { 1.05 + rng.next_f32() };
+            let target = center + (frame.x * phi.cos() + frame.y * phi.sin()) * r;
+            let w = crate::math::sampling::uniform_sphere(rng.next_vec2()).0;
+            if w.dot(normal).abs() < 1e-2 {
+                continue;
+            }
+            let origin = target + w * (0.1 + 3.0 * rng.next_f32());
+            let ray = Ray::new(origin, (target - origin).normalize());
+            let dist = (target - origin).length();
+            let hit = disk.intersect(&ray, f32::INFINITY);
+            if k % 2 == 0 {
+                let t = hit.expect("a ray aimed inside the disk hits it");
+                assert!((t - dist).abs() < 1e-4 * dist.max(1.0));
+                let sp = disk.surface_point(&ray, t);
+                assert!((sp.position - center).dot(normal).abs() < 1e-6);
+                assert_eq!(sp.normal, normal);
+                assert!(disk.intersect(&ray, t * 0.999).is_none(), "t_max excludes");
+                // Leaving from the hit, on either side, never hits the disk again.
+                let d = crate::math::sampling::uniform_sphere(rng.next_vec2()).0;
+                let o = offset_origin(sp.position, normal, d);
+                assert!(disk.intersect(&Ray::new(o, d), f32::INFINITY).is_none());
+            } else {
+                assert!(hit.is_none(), "beyond the rim");
+            }
+            // The reverse ray (the disk behind its origin) misses.
+            assert!(disk.intersect(&Ray::new(origin, -ray.dir), f32::INFINITY).is_none());
+        }
+        // Along the plane: no hit.
+        let along = Ray::new(center - frame.x * 2.0, frame.x);
+        assert!(disk.intersect(&along, f32::INFINITY).is_none());
     }
 
     #[test]

@@ -76,6 +76,15 @@ fn shape_extent(s: &Shape, plane: &Plane, sign: f32) -> f32 {
             .max(sign * plane.side(b))
             .max(sign * plane.side(c)),
         Shape::Sphere { center, radius } => sign * plane.side(center) + radius.abs(),
+        Shape::Disk {
+            center,
+            normal,
+            radius,
+        } => {
+            // The rim reaches radius * sin(angle between the two normals) off the centre.
+            let cos = plane.normal.dot(normal);
+            sign * plane.side(center) + radius.abs() * (1.0 - cos * cos).max(0.0).sqrt()
+        }
     }
 }
 
@@ -103,6 +112,11 @@ pub fn supporting_triangles(shapes: &[Shape], extra: &[Vec3]) -> Vec<bool> {
     let finite = |s: &Shape| match *s {
         Shape::Triangle { a, b, c } => a.is_finite() && b.is_finite() && c.is_finite(),
         Shape::Sphere { center, radius } => center.is_finite() && radius.is_finite(),
+        Shape::Disk {
+            center,
+            normal,
+            radius,
+        } => center.is_finite() && normal.is_finite() && radius.is_finite(),
     };
     if all.is_empty()
         || !all.min.is_finite()
@@ -128,6 +142,16 @@ pub fn supporting_triangles(shapes: &[Shape], extra: &[Vec3]) -> Vec<bool> {
                         .fold((f32::NEG_INFINITY, a), |m, x| if x.0 > m.0 { x } else { m }),
                     Shape::Sphere { center, radius } => {
                         let p = center + dir.normalize() * radius.abs();
+                        (dir.dot(p), p)
+                    }
+                    Shape::Disk {
+                        center,
+                        normal,
+                        radius,
+                    } => {
+                        // The rim point farthest along dir's part in the disk's plane.
+                        let along = (dir - normal * dir.dot(normal)).normalize_or_zero();
+                        let p = center + along * radius.abs();
                         (dir.dot(p), p)
                     }
                 }

@@ -436,7 +436,7 @@ mod tests {
                 } else {
                     Rgb::new(0.1 + 0.05 * c as f32, 0.2, 0.05 * r as f32) * 2.0
                 };
-                let hit = light.radiance(&s, d).unwrap();
+                let hit = light.radiance(&s, Vec3::ZERO, Vec3::ZERO, d).unwrap();
                 assert!(
                     (hit.radiance - expect).abs().max_element() < 1e-5,
                     "{c} {r}"
@@ -460,7 +460,7 @@ mod tests {
             close(ill.direct_pdf_w, e.direct_pdf_a);
             close(ill.emission_pdf_w, e.emission_pdf_w);
             assert_eq!(ill.radiance, e.energy);
-            let hit = light.radiance(&s, ill.dir_to_light).unwrap();
+            let hit = light.radiance(&s, Vec3::ZERO, Vec3::ZERO, ill.dir_to_light).unwrap();
             assert_eq!(hit.radiance, ill.radiance);
             assert_eq!(hit.radiance, map.lookup(ill.dir_to_light));
             close(hit.direct_pdf_a, ill.direct_pdf_w);
@@ -503,7 +503,7 @@ mod tests {
         let mut rng = Rng::new(33, 0, 0);
         for _ in 0..1000 {
             let (d, _) = uniform_sphere(rng.next_vec2());
-            let h = light.radiance(&s, d).unwrap();
+            let h = light.radiance(&s, Vec3::ZERO, Vec3::ZERO, d).unwrap();
             assert_eq!(h.radiance, c);
             assert!(h.direct_pdf_a > 0.0);
         }

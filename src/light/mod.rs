@@ -1,4 +1,5 @@
-//! Light sources: one-sided triangle area lights ([`area`]), point and spot lights
+//! Light sources: one-sided triangle area lights ([`area`]), analytic sphere and disk
+//! lights ([`sphere`], [`disk`]), point and spot lights
 //! ([`point`]), directional lights ([`directional`]), and the lights at infinity that
 //! surround the scene, a constant background and an environment map ([`infinite`]).
 //!
@@ -12,6 +13,9 @@
 //! - [`Light::radiance`]: what a camera sub-path that hits the light receives.
 //!
 //! Light-selection probabilities are *not* included; the caller multiplies them in.
+//! The next-event pdf of a sphere seen from outside depends on the receiving point (cone
+//! sampling, [`sphere`]): [`Light::has_receiver_dependent_pdf`] says so, and
+//! [`Light::direct_pdf_a`] evaluates p_connect for any receiver.
 //! Lights at infinity (directional, background, environment map) place their emission on
 //! a disc of the scene's bounding-sphere radius and handle MIS in solid-angle measure
 //! [tech. rep. 5.1].
@@ -25,8 +29,10 @@
 
 pub mod area;
 pub mod directional;
+pub mod disk;
 pub mod infinite;
 pub mod point;
+pub mod sphere;
 #[cfg(test)]
 mod testing;
 
@@ -59,6 +65,24 @@ pub enum Light {
         e1: Vec3,
         e2: Vec3,
         frame: Frame,
+        inv_area: f32,
+        radiance: Rgb,
+    },
+    /// Sphere about `center` emitting `radiance` on its outside, or with `inward` on its
+    /// inside (see [`sphere`]); `inv_area` = 1 / (4 pi radius^2).
+    Sphere {
+        center: Vec3,
+        radius: f32,
+        inward: bool,
+        inv_area: f32,
+        radiance: Rgb,
+    },
+    /// Disk of `radius` about `center` in the plane of `frame.x`, `frame.y`, emitting
+    /// `radiance` on the side of `frame.z`; `inv_area` = 1 / (pi radius^2).
+    Disk {
+        center: Vec3,
+        frame: Frame,
+        radius: f32,
         inv_area: f32,
         radiance: Rgb,
     },
@@ -117,7 +141,9 @@ pub struct Emission {
     pub emission_pdf_w: f32,
     /// Pdf with which [`Light::illuminate`] would choose this position: area pdf for area
     /// lights, 1 for point and directional lights, the direction's solid-angle pdf for the
-    /// background.
+    /// background. For lights whose pdf depends on the receiver
+    /// ([`Light::has_receiver_dependent_pdf`]) it is only the area sampling's; the walk
+    /// takes [`Light::direct_pdf_a`] from its first vertex instead.
     pub direct_pdf_a: f32,
     /// Cosine at the light (1 for lights without a surface).
     pub cos_at_light: f32,
@@ -127,8 +153,8 @@ pub struct Emission {
 #[derive(Clone, Copy, Debug)]
 pub struct HitRadiance {
     pub radiance: Rgb,
-    /// Pdf of next event estimation choosing this point (area measure; solid angle for the
-    /// background).
+    /// Pdf of next event estimation from the previous vertex choosing this point (area
+    /// measure; solid angle for the background).
     pub direct_pdf_a: f32,
     /// Pdf of emission producing this point and direction.
     pub emission_pdf_w: f32,
@@ -146,7 +172,11 @@ impl Light {
     #[inline]
     pub fn is_delta(&self) -> bool {
         match self {
-            Light::Area { .. } | Light::Background { .. } | Light::EnvMap(_) => false,
+            Light::Area { .. }
+            | Light::Sphere { .. }
+            | Light::Disk { .. }
+            | Light::Background { .. }
+            | Light::EnvMap(_) => false,
             Light::Point { .. } | Light::Directional { .. } | Light::Spot { .. } => true,
         }
     }
@@ -156,8 +186,52 @@ impl Light {
     #[inline]
     pub fn is_finite(&self) -> bool {
         match self {
-            Light::Area { .. } | Light::Point { .. } | Light::Spot { .. } => true,
+            Light::Area { .. }
+            | Light::Sphere { .. }
+            | Light::Disk { .. }
+            | Light::Point { .. }
+            | Light::Spot { .. } => true,
             Light::Directional { .. } | Light::Background { .. } | Light::EnvMap(_) => false,
+        }
+    }
+
+    /// Whether next event estimation picks points of this light with a density that
+    /// depends on the receiving point (spheres, by cone sampling from outside): the MIS
+    /// quantities of a light sub-path starting on it are completed at its first vertex
+    /// [tech. rep. (56)].
+    #[inline]
+    pub fn has_receiver_dependent_pdf(&self) -> bool {
+        matches!(self, Light::Sphere { .. })
+    }
+
+    /// p_connect: the area density with which [`Light::illuminate`] from `receiver` picks
+    /// `point` of this light (a point on it, seen from the receiver), without the
+    /// light-selection probability. Finite lights with a surface only (0 otherwise).
+    #[inline]
+    pub fn direct_pdf_a(&self, receiver: Vec3, point: Vec3) -> f32 {
+        match self {
+            Light::Sphere {
+                center,
+                radius,
+                inward,
+                inv_area,
+                ..
+            } => sphere::direct_pdf_a(*center, *radius, *inward, *inv_area, receiver, point),
+            Light::Area { inv_area, .. } | Light::Disk { inv_area, .. } => *inv_area,
+            _ => 0.0,
+        }
+    }
+
+    /// Unit normal on the emitting side at `point` of the light (zero for lights without
+    /// a surface).
+    #[inline]
+    pub fn surface_normal(&self, point: Vec3) -> Vec3 {
+        match self {
+            Light::Area { frame, .. } | Light::Disk { frame, .. } => frame.z,
+            Light::Sphere { center, inward, .. } => {
+                sphere::emitting_normal(*center, *inward, point)
+            }
+            _ => Vec3::ZERO,
         }
     }
 
@@ -166,6 +240,12 @@ impl Light {
     pub fn power(&self, sphere: &SceneSphere) -> f32 {
         match self {
             Light::Area {
+                inv_area, radiance, ..
+            }
+            | Light::Sphere {
+                inv_area, radiance, ..
+            }
+            | Light::Disk {
                 inv_area, radiance, ..
             } => mean(*radiance) * crate::math::PI / inv_area,
             Light::Point { intensity, .. } => mean(*intensity) * 4.0 * crate::math::PI,
@@ -220,6 +300,22 @@ impl Light {
                 let point = area::point_on(*p0, *e1, *e2, u);
                 area::illuminate(point, frame, *inv_area, *radiance, receiver)
             }
+            Light::Sphere {
+                center,
+                radius,
+                inward,
+                inv_area,
+                radiance,
+            } => sphere::illuminate(
+                *center, *radius, *inward, *inv_area, *radiance, receiver, u,
+            ),
+            Light::Disk {
+                center,
+                frame,
+                radius,
+                inv_area,
+                radiance,
+            } => disk::illuminate(*center, frame, *radius, *inv_area, *radiance, receiver, u),
             Light::Point {
                 position,
                 intensity,
@@ -274,6 +370,22 @@ impl Light {
                 let position = area::point_on(*p0, *e1, *e2, u_pos);
                 area::emit(position, frame, *inv_area, *radiance, u_dir)
             }
+            Light::Sphere {
+                center,
+                radius,
+                inward,
+                inv_area,
+                radiance,
+            } => sphere::emit(
+                *center, *radius, *inward, *inv_area, *radiance, u_dir, u_pos,
+            ),
+            Light::Disk {
+                center,
+                frame,
+                radius,
+                inv_area,
+                radiance,
+            } => disk::emit(*center, frame, *radius, *inv_area, *radiance, u_dir, u_pos),
             Light::Point {
                 position,
                 intensity,
@@ -302,17 +414,39 @@ impl Light {
         }
     }
 
-    /// Radiance received by a camera ray travelling along `ray_dir` that hits this light
-    /// (area lights) or escapes the scene (background). `None` for delta lights and for
-    /// the back side of area lights.
-    pub fn radiance(&self, sphere: &SceneSphere, ray_dir: Vec3) -> Option<HitRadiance> {
+    /// Radiance received by a camera ray travelling along `ray_dir` from the vertex `from`
+    /// that hits this light at `hit` (lights with a surface) or escapes the scene
+    /// (background; `from` and `hit` unused). `None` for delta lights and for the back
+    /// side of lights with a surface.
+    pub fn radiance(
+        &self,
+        sphere: &SceneSphere,
+        from: Vec3,
+        hit: Vec3,
+        ray_dir: Vec3,
+    ) -> Option<HitRadiance> {
         match self {
             Light::Area {
                 frame,
                 inv_area,
                 radiance,
                 ..
+            }
+            | Light::Disk {
+                frame,
+                inv_area,
+                radiance,
+                ..
             } => area::radiance(frame, *inv_area, *radiance, ray_dir),
+            Light::Sphere {
+                center,
+                radius,
+                inward,
+                inv_area,
+                radiance,
+            } => sphere::radiance(
+                *center, *radius, *inward, *inv_area, *radiance, from, hit, ray_dir,
+            ),
             Light::Background { radiance } => {
                 Some(infinite::radiance_background(sphere, *radiance))
             }
@@ -381,7 +515,7 @@ mod tests {
             one(ill.direct_pdf_w as f64 * four_pi);
             one(ill.emission_pdf_w as f64 * four_pi * disc);
             mean_bg_ill += ill.dir_to_light;
-            let hit = background.radiance(&s, ill.dir_to_light).unwrap();
+            let hit = background.radiance(&s, Vec3::ZERO, Vec3::ZERO, ill.dir_to_light).unwrap();
             one(hit.direct_pdf_a as f64 * four_pi);
             one(hit.emission_pdf_w as f64 * four_pi * disc);
         }
@@ -441,7 +575,7 @@ mod tests {
             assert!(ill.distance.is_infinite());
             close(ill.direct_pdf_w, e.direct_pdf_a);
             close(ill.emission_pdf_w, e.emission_pdf_w);
-            let hit = background.radiance(&s, ill.dir_to_light).unwrap();
+            let hit = background.radiance(&s, Vec3::ZERO, Vec3::ZERO, ill.dir_to_light).unwrap();
             assert_eq!(hit.radiance, sky);
             close(hit.direct_pdf_a, ill.direct_pdf_w);
             close(hit.emission_pdf_w, ill.emission_pdf_w);
@@ -454,7 +588,7 @@ mod tests {
             assert_eq!(ill.direct_pdf_w, 1.0);
             assert_eq!(e.direct_pdf_a, 1.0);
             close(ill.emission_pdf_w, e.emission_pdf_w);
-            assert!(sun.radiance(&s, -sun_dir).is_none());
+            assert!(sun.radiance(&s, Vec3::ZERO, Vec3::ZERO, -sun_dir).is_none());
 
             let e = point.emit(&s, ud, up);
             assert_eq!(e.position, Vec3::new(0.0, -0.5, 1.0));
@@ -464,7 +598,7 @@ mod tests {
             assert!((ill.dir_to_light * ill.distance - to).length() < 1e-5);
             close(ill.direct_pdf_w, to.length_squared());
             close(ill.emission_pdf_w, e.emission_pdf_w);
-            assert!(point.radiance(&s, -ill.dir_to_light).is_none());
+            assert!(point.radiance(&s, Vec3::ZERO, Vec3::ZERO, -ill.dir_to_light).is_none());
         }
     }
 

@@ -40,10 +40,12 @@ pub struct Scene {
     pub sphere: SceneSphere,
     /// Light selection: cumulative distribution proportional to each light's power.
     light_cdf: Vec<f32>,
-    /// Unit geometric normal of every triangle, as [`Shape::surface_point`] computes it,
-    /// with its frame's quotient (zero for other shapes): one load instead of a cross
-    /// product, a square root and two divisions on the walks' critical path from one hit
-    /// to the next.
+    /// Unit geometric normal of every triangle and disk, as [`Shape::surface_point`]
+    /// computes it, with its frame's quotient: one load instead of a cross product, a
+    /// square root and two divisions on the walks' critical path from one hit to the next.
+    /// For spheres, `normal` is zero and `quotient` the orientation: 1 for the outward
+    /// normal, -1 for a sphere light that emits inwards, whose geometric normal is turned
+    /// to its emitting side (the inside) as Mitsuba's `flip_normals` does.
     normals: Vec<FlatNormal>,
 }
 
@@ -85,7 +87,12 @@ fn segment_bvh(shapes: &[Shape], camera: &Camera, lights: &[Light]) -> Option<Bv
         match *l {
             Light::Area { p0, e1, e2, .. } => extra.extend([p0, p0 + e1, p0 + e2]),
             Light::Point { position, .. } | Light::Spot { position, .. } => extra.push(position),
-            Light::Directional { .. } | Light::Background { .. } | Light::EnvMap(_) => {}
+            // Spheres and disks are shapes of the scene: the walls already support them.
+            Light::Sphere { .. }
+            | Light::Disk { .. }
+            | Light::Directional { .. }
+            | Light::Background { .. }
+            | Light::EnvMap(_) => {}
         }
     }
     let walls = crate::geometry::supporting::supporting_triangles(shapes, &extra);
@@ -167,9 +174,9 @@ impl Scene {
         };
         let segment_bvh = segment_bvh(&shapes, &camera, &lights);
         let light_cdf = light_cdf(&lights, &sphere);
-        let normals = shapes
+        let normals = primitives
             .iter()
-            .map(|s| match *s {
+            .map(|p| match p.shape {
                 Shape::Triangle { a, b, c } => {
                     let normal = (b - a).cross(c - a).normalize();
                     FlatNormal {
@@ -177,10 +184,18 @@ impl Scene {
                         quotient: Frame::quotient(normal),
                     }
                 }
-                Shape::Sphere { .. } => FlatNormal {
-                    normal: Vec3::ZERO,
-                    quotient: 0.0,
+                Shape::Disk { normal, .. } => FlatNormal {
+                    normal,
+                    quotient: Frame::quotient(normal),
                 },
+                Shape::Sphere { .. } => {
+                    let light = p.light.and_then(|l| lights.get(l as usize));
+                    let inward = matches!(light, Some(Light::Sphere { inward: true, .. }));
+                    FlatNormal {
+                        normal: Vec3::ZERO,
+                        quotient: if inward { -1.0 } else { 1.0 },
+                    }
+                }
             })
             .collect();
         let background = lights
@@ -236,8 +251,15 @@ impl Scene {
                 (point, flat.quotient)
             }
             Shape::Sphere { .. } => {
-                let point = prim.shape.surface_point(ray, hit.t);
+                let mut point = prim.shape.surface_point(ray, hit.t);
+                if self.normals[hit.prim as usize].quotient < 0.0 {
+                    point.normal = -point.normal;
+                }
                 (point, Frame::quotient(point.normal))
+            }
+            Shape::Disk { .. } => {
+                let flat = self.normals[hit.prim as usize];
+                (prim.shape.surface_point(ray, hit.t), flat.quotient)
             }
         };
         let (shading_normal, uv) = match self.attributes.get(hit.prim as usize) {

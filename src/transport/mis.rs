@@ -114,6 +114,34 @@ impl SubPathMis {
         }
     }
 
+    /// [`SubPathMis::light_start`] for a light whose p0_connect depends on the receiving
+    /// point (a sphere sampled by cone from outside): d_VCM of (56) is p0_connect(y0 | y1)
+    /// / p0_trace, and y1 is not known when the sub-path starts. This is `light_start`
+    /// with p0_connect = 1, so d_vcm = 1 / p0_trace, and
+    /// [`SubPathMis::complete_light_start`] multiplies p0_connect(y0 | y1) in once y1 is
+    /// found. The order does not matter: (59) only multiplies d_vcm by dist^2 / |cos_y1|,
+    /// so at y1 both orders give p0_connect(y0 | y1) dist^2 / (p0_trace |cos_y1|), the
+    /// ratio the weights (38), (40), (46) need at y1: next event estimation from y1 (s = 1)
+    /// would have picked y0 with p0_connect(y0 | y1), the light walk with p0_trace.
+    #[inline]
+    pub fn light_start_deferred(
+        f: &MisFactors,
+        emission_pdf_w: f32,
+        cos_at_light: f32,
+        is_finite: bool,
+    ) -> SubPathMis {
+        // [tech. rep. (56)] with p0_connect pending; (57), (58) as for any finite light.
+        Self::light_start(f, 1.0, emission_pdf_w, cos_at_light, false, is_finite)
+    }
+
+    /// Completes [`SubPathMis::light_start_deferred`] at y1: `direct_pdf_a` is
+    /// p0_connect(y0 | y1) per unit area, with the light-selection probability
+    /// [tech. rep. (56)].
+    #[inline]
+    pub fn complete_light_start(&mut self, f: &MisFactors, direct_pdf_a: f32) {
+        self.d_vcm *= f.mis(direct_pdf_a); // [tech. rep. (56)]
+    }
+
     /// A camera sub-path leaves the camera, which chose its direction with solid-angle pdf
     /// `camera_pdf_w` (or positional density, orthographic) [tech. rep. (56)-(58)].
     #[inline]

@@ -8,7 +8,7 @@
 
 use crate::bsdf::{Bsdf, Transport};
 use crate::math::rng::Rng;
-use crate::math::{pdf_a_to_w, Rgb, Vec2};
+use crate::math::{pdf_a_to_w, Rgb, Vec2, Vec3};
 use crate::scene::Scene;
 
 use super::{streams, Settings};
@@ -41,6 +41,9 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
     let raster = Vec2::new(x as f32, y as f32) + rng.next_vec2();
     let mut ray = cam.generate_ray(raster);
     let beta = settings.mis_power;
+    // The vertex the ray left (next event estimation from it would have chosen a light
+    // point with a density that may depend on it: spheres).
+    let mut from = ray.origin;
 
     let mut throughput = Rgb::ONE;
     let mut color = Rgb::ZERO;
@@ -53,7 +56,8 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
             // Escaped: the environment light, if any.
             if let Some(bg) = scene.background {
                 if length >= settings.min_path_length {
-                    if let Some(r) = scene.lights[bg as usize].radiance(&scene.sphere, ray.dir) {
+                    let light = &scene.lights[bg as usize];
+                    if let Some(r) = light.radiance(&scene.sphere, from, Vec3::ZERO, ray.dir) {
                         let w = if length > 1 && !last_delta {
                             mis2(last_pdf_w, r.direct_pdf_a * scene.light_pick_prob(bg), beta)
                         } else {
@@ -69,7 +73,9 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
         // Emission of a hit area light, weighted against next event estimation.
         if let Some(light_id) = hit.light {
             if length >= settings.min_path_length {
-                if let Some(r) = scene.lights[light_id as usize].radiance(&scene.sphere, ray.dir) {
+                let light = &scene.lights[light_id as usize];
+                let hit_at = hit.point.position;
+                if let Some(r) = light.radiance(&scene.sphere, from, hit_at, ray.dir) {
                     let w = if length > 1 && !last_delta {
                         let cos = hit.point.normal.dot(-ray.dir);
                         let light_pdf_w = pdf_a_to_w(r.direct_pdf_a, hit.t, cos)
@@ -129,6 +135,7 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
         last_delta = s.lobe.is_delta();
         throughput *= s.f * (s.cos_gen / pdf);
         ray = Scene::spawn_ray(p, n, s.dir);
+        from = p;
         length += 1;
     }
     color

@@ -77,6 +77,11 @@ fn hittable(s: &Shape) -> bool {
     match *s {
         Shape::Triangle { a, b, c } => a.is_finite() && b.is_finite() && c.is_finite(),
         Shape::Sphere { center, radius } => center.is_finite() && radius.is_finite(),
+        Shape::Disk {
+            center,
+            normal,
+            radius,
+        } => center.is_finite() && normal.is_finite() && radius.is_finite(),
     }
 }
 

@@ -42,7 +42,7 @@ mod build;
 mod traverse;
 
 use super::flat::Flat;
-use super::{intersect_sphere, intersect_triangle_edges, Aabb, Ray, Shape};
+use super::{intersect_disk, intersect_sphere, intersect_triangle_edges, Aabb, Ray, Shape};
 use crate::math::Vec3;
 
 /// Bound on the tree depth (binary, hence also 4-wide); see `traverse::STACK4`.
@@ -125,6 +125,11 @@ const INTERIOR: u32 = u32::MAX;
 enum Prim {
     Triangle { a: Vec3, e1: Vec3, e2: Vec3 },
     Sphere { center: Vec3, radius: f32 },
+    Disk {
+        center: Vec3,
+        normal: Vec3,
+        radius: f32,
+    },
 }
 
 impl Prim {
@@ -136,6 +141,15 @@ impl Prim {
                 e2: c - a,
             },
             Shape::Sphere { center, radius } => Prim::Sphere { center, radius },
+            Shape::Disk {
+                center,
+                normal,
+                radius,
+            } => Prim::Disk {
+                center,
+                normal,
+                radius,
+            },
         }
     }
 
@@ -145,6 +159,11 @@ impl Prim {
         match *self {
             Prim::Triangle { a, e1, e2 } => intersect_triangle_edges(ray, a, e1, e2, t_max),
             Prim::Sphere { center, radius } => intersect_sphere(ray, center, radius, t_max),
+            Prim::Disk {
+                center,
+                normal,
+                radius,
+            } => intersect_disk(ray, center, normal, radius, t_max),
         }
     }
 }

@@ -31,7 +31,7 @@ fn in_box(rng: &mut Rng, half: f32) -> Vec3 {
     (rng.next_vec3() * 2.0 - Vec3::ONE) * half
 }
 
-/// Mixed triangles and spheres from tiny to large, plus axis-aligned "room" quads with
+/// Mixed triangles, spheres and disks from tiny to large, plus axis-aligned "room" quads with
 /// exactly representable coordinates.
 fn random_scene(rng: &mut Rng, n: usize) -> Vec<Shape> {
     let mut shapes = Vec::with_capacity(n + 12);
@@ -45,9 +45,15 @@ fn random_scene(rng: &mut Rng, n: usize) -> Vec<Shape> {
                 b: v(),
                 c: v(),
             });
-        } else {
+        } else if rng.next_f32() < 0.6 {
             shapes.push(Shape::Sphere {
                 center,
+                radius: size,
+            });
+        } else {
+            shapes.push(Shape::Disk {
+                center,
+                normal: uniform_sphere(rng.next_vec2()).0,
                 radius: size,
             });
         }
@@ -105,6 +111,7 @@ fn random_ray(rng: &mut Rng, shapes: &[Shape]) -> Ray {
         _ => match pick(rng) {
             Shape::Triangle { a, .. } => a,
             Shape::Sphere { center, radius } => center + Vec3::splat(radius),
+            Shape::Disk { center, .. } => center,
         },
     };
     let dir = match rng.next_u32() % 3 {
@@ -379,7 +386,7 @@ fn single_primitive() {
 
 fn sphere_center(s: &Shape) -> Vec3 {
     match *s {
-        Shape::Sphere { center, .. } => center,
+        Shape::Sphere { center, .. } | Shape::Disk { center, .. } => center,
         Shape::Triangle { a, b, c } => (a + b + c) / 3.0,
     }
 }

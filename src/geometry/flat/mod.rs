@@ -20,7 +20,7 @@
 //! never contracts), so its distances are bit-identical to the tree's and the scalar
 //! test's; a rectangle's differ from its triangles' by a few units in the last place.
 
-use super::{intersect_sphere, Aabb, Hit, Ray, Shape};
+use super::{intersect_disk, intersect_sphere, Aabb, Hit, Ray, Shape};
 use crate::math::Vec3;
 #[cfg(target_arch = "x86_64")]
 use crate::platform::isa;
@@ -148,7 +148,7 @@ fn by_bounding_face(shapes: &[Shape], hittable: &[u32]) -> Vec<(u32, bool)> {
                 None
             }
         }),
-        Shape::Sphere { .. } => None,
+        Shape::Sphere { .. } | Shape::Disk { .. } => None,
     };
     let faces: Vec<Option<usize>> = hittable.iter().map(|&i| face(i)).collect();
     let mut out = Vec::with_capacity(hittable.len());
@@ -178,6 +178,8 @@ pub struct Flat {
     rects: Vec<Option<Rect>>,
     /// Centre, radius and the caller's index of each sphere.
     spheres: Vec<(Vec3, f32, u32)>,
+    /// Centre, normal, radius and the caller's index of each disk.
+    disks: Vec<(Vec3, Vec3, f32, u32)>,
 }
 
 impl Flat {
@@ -195,6 +197,7 @@ impl Flat {
             ids: Vec::new(),
             rects: Vec::new(),
             spheres: Vec::new(),
+            disks: Vec::new(),
         };
         let mut lane = LANES;
         let hittable: Vec<u32> = hittable.collect();
@@ -238,6 +241,11 @@ impl Flat {
                     lane += 1;
                 }
                 Shape::Sphere { center, radius } => flat.spheres.push((center, radius, i)),
+                Shape::Disk {
+                    center,
+                    normal,
+                    radius,
+                } => flat.disks.push((center, normal, radius, i)),
             }
         }
         flat.rects = vec![None; flat.packets.len()];
@@ -351,6 +359,12 @@ impl Flat {
                 prim = id;
             }
         }
+        for &(center, normal, radius, id) in &self.disks {
+            if let Some(t) = intersect_disk(ray, center, normal, radius, closest) {
+                closest = t;
+                prim = id;
+            }
+        }
         (prim != u32::MAX).then_some(Hit { t: closest, prim })
     }
 
@@ -373,12 +387,17 @@ impl Flat {
         self.occluded_with::<Portable>(ray, t_max)
     }
 
-    /// Whether a sphere is hit with `t` in `(0, t_max)`. A plain loop, always inlined, so
-    /// that it is compiled into the walks' instruction-set copies.
+    /// Whether a sphere or a disk is hit with `t` in `(0, t_max)`. Plain loops, always
+    /// inlined, so that they are compiled into the walks' instruction-set copies.
     #[inline(always)]
     fn sphere_blocks(&self, ray: &Ray, t_max: f32) -> bool {
         for &(c, r, _) in &self.spheres {
             if intersect_sphere(ray, c, r, t_max).is_some() {
+                return true;
+            }
+        }
+        for &(c, n, r, _) in &self.disks {
+            if intersect_disk(ray, c, n, r, t_max).is_some() {
                 return true;
             }
         }
@@ -590,8 +609,8 @@ mod tests {
     }
 
     /// An open box (no front wall at y = -1) whose back wall is tiled 3 x 4 (more triangles
-    /// than a packet holds), with a lamp's quad in the ceiling's plane and spheres and small
-    /// triangles inside.
+    /// than a packet holds), with a lamp's quad in the ceiling's plane and spheres, disks and
+    /// small triangles inside.
     fn room(rng: &mut Rng) -> Vec<Shape> {
         let (x, y, z) = (Vec3::X * 2.0, Vec3::Y * 2.0, Vec3::Z * 2.0);
         let c = Vec3::splat(-1.0);
@@ -613,10 +632,17 @@ mod tests {
         ));
         for _ in 0..6 {
             let centre = (rng.next_vec3() * 2.0 - Vec3::ONE) * 0.7;
-            if rng.next_f32() < 0.5 {
+            let kind = rng.next_f32();
+            if kind < 0.35 {
                 shapes.push(Shape::Sphere {
                     center: centre,
                     radius: 0.2,
+                });
+            } else if kind < 0.6 {
+                shapes.push(Shape::Disk {
+                    center: centre,
+                    normal: uniform_sphere(rng.next_vec2()).0,
+                    radius: 0.25,
                 });
             } else {
                 let mut v = || centre + uniform_sphere(rng.next_vec2()).0 * 0.3;

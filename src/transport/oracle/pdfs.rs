@@ -131,19 +131,55 @@ pub(super) fn scatter_pdf_w(scene: &Scene, x: &Ov, in_dir: Vec3, out_dir: Vec3) 
     sum * cont as f64
 }
 
-/// The renderer's light pdfs for emission along `dir` towards `receiver`:
+/// p0_connect(y0 | receiver) of a sphere light per unit area, re-derived in f64 from the
+/// spec (the module documentation of `light/sphere.rs`): cone sampling, uniform in the
+/// solid angle of the cap seen from a receiver outside an outward-emitting sphere, else
+/// uniform on the sphere. Only which of the two applies is the renderer's decision
+/// ([`crate::light::sphere::cone_of`]), so that a receiver within rounding of the
+/// threshold cannot make the two disagree.
+pub(super) fn sphere_connect_pdf_a(light: &Light, receiver: Vec3, point: Vec3) -> f64 {
+    let Light::Sphere {
+        center,
+        radius,
+        inward,
+        ..
+    } = *light
+    else {
+        return 0.0;
+    };
+    let v = |p: Vec3| glam::DVec3::new(p.x as f64, p.y as f64, p.z as f64);
+    let (c, x, y) = (v(center), v(receiver), v(point));
+    let r = radius as f64;
+    if crate::light::sphere::cone_of(center, radius, inward, receiver).is_none() {
+        return 1.0 / (4.0 * std::f64::consts::PI * r * r);
+    }
+    let sin2_max = r * r / (c - x).length_squared();
+    let solid_angle = 2.0 * std::f64::consts::PI * (1.0 - (1.0 - sin2_max).sqrt());
+    let to = x - y;
+    let cos = ((y - c) / r).dot(to).abs() / to.length();
+    cos / (solid_angle * to.length_squared())
+}
+
+/// The renderer's light pdfs for emission from `x0` along `dir` towards `receiver`:
 /// (direct pdf, emission pdf, cosine at the light), without selection probability.
 pub(super) fn light_pdfs_for(
     scene: &Scene,
     light: &Light,
     dir: Vec3,
+    x0: Vec3,
     receiver: Vec3,
 ) -> (f32, f32, f32) {
     match light {
-        Light::Area { .. } | Light::Background { .. } | Light::EnvMap(_) => {
-            let r = light.radiance(&scene.sphere, -dir).unwrap();
+        Light::Area { .. }
+        | Light::Disk { .. }
+        | Light::Sphere { .. }
+        | Light::Background { .. }
+        | Light::EnvMap(_) => {
+            let r = light.radiance(&scene.sphere, receiver, x0, -dir).unwrap();
             let cos = match light {
-                Light::Area { frame, .. } => frame.z.dot(dir),
+                Light::Area { .. } | Light::Disk { .. } | Light::Sphere { .. } => {
+                    light.surface_normal(x0).dot(dir)
+                }
                 _ => 1.0,
             };
             (r.direct_pdf_a, r.emission_pdf_w, cos)
@@ -158,15 +194,26 @@ pub(super) fn light_pdfs_for(
     }
 }
 
-/// The renderer's next-event pdfs for the light vertex at the start of `seg`:
+/// The renderer's next-event pdfs for the light vertex `x0` at the start of `seg`:
 /// (direct pdf w.r.t. solid angle, emission pdf, cosine at the light).
 pub(super) fn illuminate_pdfs_for(
     scene: &Scene,
     light: &Light,
     seg: Seg,
+    x0: Vec3,
     receiver: Vec3,
 ) -> (f32, f32, f32) {
     match light {
+        Light::Disk { .. } | Light::Sphere { .. } => {
+            let cos = light.surface_normal(x0).dot(seg.dir);
+            let d2 = seg.dist * seg.dist;
+            let r = light.radiance(&scene.sphere, receiver, x0, -seg.dir).unwrap();
+            (
+                light.direct_pdf_a(receiver, x0) * d2 / cos,
+                r.emission_pdf_w,
+                cos,
+            )
+        }
         Light::Area {
             inv_area, frame, ..
         } => {
@@ -184,7 +231,7 @@ pub(super) fn illuminate_pdfs_for(
             1.0,
         ),
         Light::EnvMap(_) => {
-            let r = light.radiance(&scene.sphere, -seg.dir).unwrap();
+            let r = light.radiance(&scene.sphere, receiver, receiver, -seg.dir).unwrap();
             (r.direct_pdf_a, r.emission_pdf_w, 1.0)
         }
         _ => {

@@ -42,6 +42,31 @@ impl Oracle<'_> {
                 let a = pick * *inv_area as f64;
                 (a, a, cos_l / std::f64::consts::PI * cos1 / (d * d))
             }
+            Light::Disk {
+                inv_area, frame, ..
+            } => {
+                let cos_l = frame.z.dot(s0.dir).max(0.0) as f64;
+                let d = s0.dist as f64;
+                let a = pick * *inv_area as f64;
+                (a, a, cos_l / std::f64::consts::PI * cos1 / (d * d))
+            }
+            Light::Sphere {
+                radius,
+                center,
+                inward,
+                ..
+            } => {
+                // p0_trace uniform on the sphere; p0_connect as next event estimation from
+                // x_1 picks x_0 (cone sampling from outside) [tech. rep. (56)].
+                let n = crate::light::sphere::emitting_normal(*center, *inward, p.v[0].position);
+                let cos_l = n.dot(s0.dir).max(0.0) as f64;
+                let d = s0.dist as f64;
+                let r = *radius as f64;
+                let a = pick / (4.0 * std::f64::consts::PI * r * r);
+                let connect =
+                    pick * super::pdfs::sphere_connect_pdf_a(light, p.v[1].position, p.v[0].position);
+                (a, connect, cos_l / std::f64::consts::PI * cos1 / (d * d))
+            }
             Light::Point { .. } => {
                 let d = s0.dist as f64;
                 (pick, pick, 0.25 / std::f64::consts::PI * cos1 / (d * d))
@@ -204,18 +229,27 @@ impl Oracle<'_> {
         };
         let light = self.light_of(&p.v[0]).unwrap();
         let s0 = p.seg[0];
-        let (direct, emission, cos_l) = light_pdfs_for(self.scene, light, s0.dir, p.v[1].position);
-        let mut m = SubPathMis::light_start(
-            f,
-            direct * pick,
-            emission * pick,
-            cos_l,
-            light.is_delta(),
-            light.is_finite(),
-        );
+        let (x0, x1) = (p.v[0].position, p.v[1].position);
+        let (direct, emission, cos_l) = light_pdfs_for(self.scene, light, s0.dir, x0, x1);
+        let deferred = light.has_receiver_dependent_pdf();
+        let mut m = if deferred {
+            SubPathMis::light_start_deferred(f, emission * pick, cos_l, light.is_finite())
+        } else {
+            SubPathMis::light_start(
+                f,
+                direct * pick,
+                emission * pick,
+                cos_l,
+                light.is_delta(),
+                light.is_finite(),
+            )
+        };
         for i in 1..s {
             let cos_fix = p.v[i].n_l.dot(-p.seg[i - 1].dir);
             m.arrive(f, p.seg[i - 1].dist, cos_fix, i > 1 || light.is_finite());
+            if i == 1 && deferred {
+                m.complete_light_start(f, light.direct_pdf_a(x1, x0) * pick);
+            }
             if i + 1 < s {
                 self.replay_scatter(
                     &mut m,
@@ -302,7 +336,10 @@ impl Oracle<'_> {
                 } else {
                     let cam = self.replay_camera(p, t);
                     let light = self.light_of(&p.v[0]).unwrap();
-                    let r = light.radiance(&self.scene.sphere, -p.seg[0].dir).unwrap();
+                    let (x0, x1) = (p.v[0].position, p.v[1].position);
+                    let r = light
+                        .radiance(&self.scene.sphere, x1, x0, -p.seg[0].dir)
+                        .unwrap();
                     mis::emitter_hit_weight(f, &cam, r.direct_pdf_a * pick, r.emission_pdf_w * pick)
                 }
             }
@@ -315,7 +352,7 @@ impl Oracle<'_> {
                 let e = b.evaluate(to_light).unwrap();
                 let c = b.continuation_prob();
                 let (direct_pdf_w, emission, cos_l) =
-                    illuminate_pdfs_for(self.scene, light, p.seg[0], x1.position);
+                    illuminate_pdfs_for(self.scene, light, p.seg[0], p.v[0].position, x1.position);
                 let fwd = if light.is_delta() {
                     0.0
                 } else {

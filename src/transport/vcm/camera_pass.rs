@@ -17,7 +17,7 @@ use crate::transport::{streams, RadiusMode};
 
 use super::light_pass::{LightPass, LightVertex};
 use super::merging::{MergeSource, Merger, PendingMerge};
-use super::walk::{counted_occluded, light_normal, scatter, surface_vertex, Walk};
+use super::walk::{counted_occluded, scatter, surface_vertex, Walk};
 use super::Iteration;
 
 /// Stage 2: the camera sub-path of pixel `index` and everything joined to it; returns
@@ -134,7 +134,7 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
             // The environment light: s = 0 in solid-angle measure [tech. rep. 5.1].
             if let Some(bg) = scene.background {
                 if walk.length >= settings.min_path_length && t.emitter_hit != EmitterHit::Off {
-                    let (w, c) = emitter_contribution(it, f, &walk, bg, ray.dir);
+                    let (w, c) = emitter_contribution(it, f, &walk, bg, Vec3::ZERO, ray.dir);
                     let value = walk.throughput * c;
                     color += value;
                     if O::RECORD_PATHS {
@@ -192,7 +192,7 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
         // s = 0: the camera sub-path hit an emitter.
         if let Some(light_id) = hit.light {
             if walk.length >= settings.min_path_length && t.emitter_hit != EmitterHit::Off {
-                let (w, c) = emitter_contribution(it, f, &walk, light_id, ray.dir);
+                let (w, c) = emitter_contribution(it, f, &walk, light_id, position, ray.dir);
                 let value = walk.throughput * c;
                 color += value;
                 report(
@@ -289,17 +289,20 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
 }
 
 /// Weight and (weighted) emission received by a camera sub-path travelling along `dir`
-/// that hit light `light_id` [tech. rep. (42), (43)].
+/// that hit light `light_id` at `hit` [tech. rep. (42), (43)]. The light's p0_connect is
+/// the one next event estimation from the previous vertex (`walk.origin`) would have had.
 #[inline(always)]
 fn emitter_contribution(
     it: &Iteration,
     f: &MisFactors,
     walk: &Walk,
     light_id: u32,
+    hit: Vec3,
     dir: Vec3,
 ) -> (f32, Rgb) {
     let scene = it.scene;
-    let Some(r) = scene.lights[light_id as usize].radiance(&scene.sphere, dir) else {
+    let light = &scene.lights[light_id as usize];
+    let Some(r) = light.radiance(&scene.sphere, walk.origin, hit, dir) else {
         return (0.0, Rgb::ZERO);
     };
     let w = match it.techniques.emitter_hit {
@@ -378,14 +381,15 @@ fn next_event<O: Observer>(
     {
         return None;
     }
+    let y0_position = if ill.distance.is_finite() {
+        position + ill.dir_to_light * ill.distance
+    } else {
+        Vec3::ZERO
+    };
     let y0 = PathVertex {
         kind: VertexKind::Light { light: light_id },
-        position: if ill.distance.is_finite() {
-            position + ill.dir_to_light * ill.distance
-        } else {
-            Vec3::ZERO
-        },
-        normal: light_normal(light),
+        position: y0_position,
+        normal: light.surface_normal(y0_position),
         dir: -ill.dir_to_light,
         delta: false,
         in_dir: Vec3::ZERO,

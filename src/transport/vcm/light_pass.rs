@@ -23,7 +23,7 @@ use crate::transport::observer::{
 use crate::transport::{streams, RadiusMode};
 
 use super::merging::MergeRecord;
-use super::walk::{camera_vertex, counted_occluded, light_normal, scatter, surface_vertex, Walk};
+use super::walk::{camera_vertex, counted_occluded, scatter, surface_vertex, Walk};
 use super::Iteration;
 
 /// A stored light sub-path vertex (not the vertex on the light itself).
@@ -310,22 +310,28 @@ fn trace_light_path_in<'s, O: Observer>(
     if emission_pdf_w.is_nan() || emission_pdf_w <= 0.0 {
         return;
     }
+    let deferred_start = light.has_receiver_dependent_pdf();
     let mut walk = Walk {
         origin: e.position,
         // The emitter's normal, so that the first ray leaves its surface (without the
         // offset, rounding makes rays from tilted emitters hit their own triangle).
-        origin_normal: light_normal(light),
+        origin_normal: light.surface_normal(e.position),
         dir: e.dir,
         throughput: e.energy * (1.0 / emission_pdf_w),
         length: 1,
-        mis: SubPathMis::light_start(
-            f,
-            direct_pdf,
-            emission_pdf_w,
-            e.cos_at_light,
-            light.is_delta(),
-            light.is_finite(),
-        ),
+        // A receiver-dependent p0_connect is completed at y1 [tech. rep. (56)].
+        mis: if deferred_start {
+            SubPathMis::light_start_deferred(f, emission_pdf_w, e.cos_at_light, light.is_finite())
+        } else {
+            SubPathMis::light_start(
+                f,
+                direct_pdf,
+                emission_pdf_w,
+                e.cos_at_light,
+                light.is_delta(),
+                light.is_finite(),
+            )
+        },
         finite_start: light.is_finite(),
         specular_path: true,
     };
@@ -333,7 +339,7 @@ fn trace_light_path_in<'s, O: Observer>(
         history.push(PathVertex {
             kind: VertexKind::Light { light: light_id },
             position: e.position,
-            normal: light_normal(light),
+            normal: light.surface_normal(e.position),
             dir: e.dir,
             delta: false,
             in_dir: Vec3::ZERO,
@@ -372,6 +378,11 @@ fn trace_light_path_in<'s, O: Observer>(
             walk.length > 1 || walk.finite_start,
         );
         let position = hit.point.position;
+        if deferred_start && walk.length == 1 {
+            // p0_connect(y0 | y1): y1 is found [tech. rep. (56)].
+            let direct_pdf_a = light.direct_pdf_a(position, walk.origin) * pick;
+            walk.mis.complete_light_start(f, direct_pdf_a);
+        }
         if O::RECORD_PATHS {
             history.push(surface_vertex(&hit, ray.dir));
         }

@@ -124,14 +124,6 @@ pub(super) fn camera_vertex(camera: &Camera, p: Vec3) -> PathVertex {
     }
 }
 
-/// Normal of an area light (zero for lights without a surface).
-pub(super) fn light_normal(light: &crate::light::Light) -> Vec3 {
-    match light {
-        crate::light::Light::Area { frame, .. } => frame.z,
-        _ => Vec3::ZERO,
-    }
-}
-
 /// [`Scene::occluded`], counted for observers that count events.
 #[inline(always)]
 pub(super) fn counted_occluded<O: Observer>(

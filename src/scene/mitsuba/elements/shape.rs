@@ -121,6 +121,20 @@ impl Loader<'_> {
                 )
             }
             "disk" => {
+                if emits {
+                    if let Some(disk) = analytic_disk(&to_world, flip) {
+                        self.finish(&p);
+                        self.push_analytic(disk, material, radiance.unwrap_or(Rgb::ZERO));
+                        return Ok(());
+                    }
+                    self.warn(
+                        &node.loc,
+                        format!(
+                            "{}: to_world does not keep the disk circular: tessellated",
+                            node.describe()
+                        ),
+                    );
+                }
                 // Mitsuba's parameterisation uv = (r, phi / 2 pi), at the vertices.
                 let pt = |i: usize| {
                     let a = std::f64::consts::TAU * i as f64 / DISK_SEGMENTS as f64;
@@ -155,31 +169,24 @@ impl Loader<'_> {
                 let t = to_world
                     .then_before(Transform::translate(center))
                     .then_before(Transform::scale(DVec3::splat(radius)));
-                if !emits && !flip {
-                    let c = t.point(DVec3::ZERO);
-                    let axes = [DVec3::X, DVec3::Y, DVec3::Z].map(|a| t.vector(a).length());
-                    let r = axes[0];
-                    if (axes[1] - r).abs() > 1e-6 * r || (axes[2] - r).abs() > 1e-6 * r {
-                        self.warn(
-                            &node.loc,
-                            format!("{}: non-uniform scale: using radius {r}", node.describe()),
-                        );
+                // Analytic when to_world keeps it a sphere; a sphere that does not emit has
+                // only outward normals there, so a flipped one stays tessellated.
+                match analytic_sphere(&t, flip) {
+                    Some(sphere) if emits || !flip => {
+                        self.finish(&p);
+                        let light = radiance.filter(|_| emits);
+                        self.push_analytic(sphere, material, light.unwrap_or(Rgb::ZERO));
+                        return Ok(());
                     }
-                    self.finish(&p);
-                    self.primitives.push(Primitive {
-                        shape: Shape::Sphere {
-                            center: c.as_vec3(),
-                            radius: r as f32,
-                        },
-                        material,
-                        light: None,
-                    });
-                    let axis = |a: DVec3| t.vector(a).normalize_or_zero().as_vec3();
-                    self.attributes.push(SurfaceAttributes::Sphere {
-                        center: c.as_vec3(),
-                        axes: [axis(DVec3::X), axis(DVec3::Y), axis(DVec3::Z)],
-                    });
-                    return Ok(());
+                    Some(_) => {}
+                    None => self.warn(
+                        &node.loc,
+                        format!(
+                            "{}: to_world scales the sphere non-uniformly or shears it: \
+                             tessellated",
+                            node.describe()
+                        ),
+                    ),
                 }
                 place(&sphere(), &t, analytic_flip)
             }
@@ -210,6 +217,146 @@ impl Loader<'_> {
         }
         Ok(())
     }
+}
+
+/// An analytic sphere or disk in world space, with its local axes for Mitsuba's
+/// texture coordinates.
+enum Analytic {
+    /// `inward`: as a light it emits towards its inside (`flip_normals`).
+    Sphere {
+        center: Vec3,
+        radius: f32,
+        axes: [Vec3; 3],
+        inward: bool,
+    },
+    Disk {
+        center: Vec3,
+        normal: Vec3,
+        radius: f32,
+        axes: [Vec3; 2],
+    },
+}
+
+impl Analytic {
+    fn shape(&self) -> Shape {
+        match *self {
+            Analytic::Sphere { center, radius, .. } => Shape::Sphere { center, radius },
+            Analytic::Disk {
+                center,
+                normal,
+                radius,
+                ..
+            } => Shape::Disk {
+                center,
+                normal,
+                radius,
+            },
+        }
+    }
+
+    fn attributes(&self) -> SurfaceAttributes {
+        match *self {
+            Analytic::Sphere { center, axes, .. } => SurfaceAttributes::Sphere { center, axes },
+            Analytic::Disk {
+                center,
+                radius,
+                axes,
+                ..
+            } => SurfaceAttributes::Disk {
+                center,
+                axes,
+                radius,
+            },
+        }
+    }
+
+    fn light(&self, radiance: Rgb) -> Light {
+        match *self {
+            Analytic::Sphere {
+                center,
+                radius,
+                inward,
+                ..
+            } => Light::sphere(center, radius, inward, radiance),
+            Analytic::Disk {
+                center,
+                normal,
+                radius,
+                ..
+            } => Light::disk(center, normal, radius, radiance),
+        }
+    }
+}
+
+impl Loader<'_> {
+    /// Adds an analytic shape: one primitive, and one light when `radiance` is not black.
+    fn push_analytic(&mut self, a: Analytic, material: u32, radiance: Rgb) {
+        let light = (radiance.max_element() > 0.0).then(|| {
+            let id = self.lights.len() as u32;
+            self.lights.push(a.light(radiance));
+            id
+        });
+        self.primitives.push(Primitive {
+            shape: a.shape(),
+            material,
+            light,
+        });
+        self.attributes.push(a.attributes());
+    }
+}
+
+/// Relative tolerance within which a transform counts as a similarity (equal axis lengths,
+/// orthogonal axes).
+const SIMILAR: f64 = 1e-6;
+
+/// Whether unit-sphere axes mapped to `axes` keep their lengths equal and their angles
+/// right, within [`SIMILAR`]; their common length.
+fn similar(axes: &[DVec3]) -> Option<f64> {
+    let r = axes[0].length();
+    // Its area (and 1 / area, for a light) must be a normal f32.
+    let area = (4.0 * std::f64::consts::PI * r * r) as f32;
+    let ok = r > 0.0
+        && area.is_normal()
+        && (1.0 / area).is_normal()
+        && axes.iter().all(|a| (a.length() - r).abs() <= SIMILAR * r)
+        && axes.iter().enumerate().all(|(i, a)| {
+            axes[i + 1..]
+                .iter()
+                .all(|b| a.dot(*b).abs() <= SIMILAR * r * r)
+        });
+    ok.then_some(r)
+}
+
+/// The unit sphere placed by `t` (centre, radius, to_world), if `t` keeps it a sphere
+/// (a uniform scale, rotations, mirrors and translations); `flip` (`flip_normals`) makes a
+/// light of it emit inwards.
+fn analytic_sphere(t: &Transform, flip: bool) -> Option<Analytic> {
+    let axes = [DVec3::X, DVec3::Y, DVec3::Z].map(|a| t.vector(a));
+    let r = similar(&axes)?;
+    Some(Analytic::Sphere {
+        center: t.point(DVec3::ZERO).as_vec3(),
+        radius: r as f32,
+        axes: axes.map(|a| (a / r).as_vec3()),
+        inward: flip,
+    })
+}
+
+/// Mitsuba's unit disk (z = 0, normal +z) placed by `t`, if `t` keeps it circular (its x
+/// and y axes of equal length and orthogonal); the normal is the transformed +z (inverse
+/// transpose, so mirrors turn it as they turn the tessellated disk), negated by `flip`.
+fn analytic_disk(t: &Transform, flip: bool) -> Option<Analytic> {
+    let axes = [DVec3::X, DVec3::Y].map(|a| t.vector(a));
+    let r = similar(&axes)?;
+    let n = t.normal(DVec3::Z).normalize_or_zero();
+    if n == DVec3::ZERO {
+        return None;
+    }
+    Some(Analytic::Disk {
+        center: t.point(DVec3::ZERO).as_vec3(),
+        normal: if flip { -n } else { n }.as_vec3(),
+        radius: r as f32,
+        axes: axes.map(|a| (a / r).as_vec3()),
+    })
 }
 
 /// World-space triangles of a mesh, wound so that their geometric normal is the normal
