@@ -164,6 +164,12 @@ pub(super) fn check_scene(
         match oracle.light_of(&p.v[0]) {
             Some(Light::Spot { .. }) => cov.spot_paths += 1,
             Some(Light::EnvMap(_)) => cov.envmap_paths += 1,
+            Some(Light::Sphere { .. }) => {
+                cov.analytic.insert((r.technique, true));
+            }
+            Some(Light::Disk { .. }) => {
+                cov.analytic.insert((r.technique, false));
+            }
             _ => {}
         }
         let (kinds, refracted) = microfacet_coverage(scene, &p);

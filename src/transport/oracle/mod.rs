@@ -22,9 +22,11 @@
 //! Files by what they hold: [`record`] copies the walks' contributions and rebuilds the
 //! explicit path from them, [`pdfs`] re-derives the vertex densities from the spec,
 //! [`weights`] computes each technique's explicit and recursive weight, [`check`] runs a
-//! scene and compares them, [`cases`] holds the scenes and the tests. The types they
+//! scene and compares them, [`cases`] holds the scenes and the tests, [`analytic`] those
+//! with sphere and disk lights. The types they
 //! share are here.
 
+mod analytic;
 mod cases;
 mod check;
 mod pdfs;
@@ -111,6 +113,8 @@ struct Coverage {
     /// rough dielectric vertex, and paths refracted through a rough dielectric.
     microfacet_paths: [usize; 3],
     rough_refractions: usize,
+    /// Techniques of checked paths starting on a sphere light (`true`) or a disk light.
+    analytic: std::collections::HashSet<(Technique, bool)>,
     /// Techniques of checked paths whose replay overflowed f32, with an explicit weight
     /// below [`check::NEGLIGIBLE_WEIGHT`].
     negligible_replays: usize,
