@@ -432,10 +432,29 @@ fn area_emitters_are_one_triangle_light_each_on_the_normal_side() {
              <emitter type="area"><rgb name="radiance" value="4"/></emitter></shape>
            <shape type="sphere"><float name="radius" value="2"/><emitter type="area"/></shape>"#,
     ));
-    let tess = mitsuba::elements::SPHERE_SEGMENTS * (2 * mitsuba::elements::SPHERE_RINGS - 2);
-    assert_eq!(s.lights.len(), 4 + tess);
-    assert_eq!(s.primitives.len(), 4 + tess);
-    for (i, p) in s.primitives.iter().enumerate() {
+    // The emitting sphere is one analytic sphere light, emitting outwards with Mitsuba's
+    // default radiance 1.
+    assert_eq!(s.lights.len(), 5);
+    assert_eq!(s.primitives.len(), 5);
+    match (&s.primitives[4].shape, &s.lights[4]) {
+        (
+            Shape::Sphere { center, radius },
+            Light::Sphere {
+                radius: r,
+                inward,
+                radiance,
+                ..
+            },
+        ) => {
+            assert_eq!(
+                (*center, *radius, *r, *inward),
+                (Vec3::ZERO, 2.0, 2.0, false)
+            );
+            assert_eq!(*radiance, Rgb::ONE);
+        }
+        other => panic!("an analytic sphere light: {other:?}"),
+    }
+    for (i, p) in s.primitives.iter().enumerate().take(4) {
         let id = p.light.expect("every emitting triangle is a light") as usize;
         let Light::Area {
             frame, radiance, ..
@@ -453,15 +472,7 @@ fn area_emitters_are_one_triangle_light_each_on_the_normal_side() {
                 assert!(close(n, Vec3::Z, 1e-6));
                 assert_eq!(*radiance, Rgb::new(1.0, 2.0, 3.0));
             }
-            2 | 3 => assert!(close(n, -Vec3::Z, 1e-6)),
-            _ => {
-                // the tessellated sphere emits outwards, with Mitsuba's default radiance 1
-                let Shape::Triangle { a, b, c } = p.shape else {
-                    unreachable!()
-                };
-                assert!(n.dot(a + b + c) > 0.0);
-                assert_eq!(*radiance, Rgb::ONE);
-            }
+            _ => assert!(close(n, -Vec3::Z, 1e-6)),
         }
     }
 }

@@ -435,7 +435,12 @@ mod tests {
             let rim = center + (frame.x * phi.cos() + frame.y * phi.sin()) * radius;
             assert!(rim.cmpge(b.min - 1e-5).all() && rim.cmple(b.max + 1e-5).all());
             // A target inside (r < 0.95 R) or outside (r > 1.05 R) the disk.
-            let r = radius * if k % 2 == 0 { 0.95 * rng.next_f32().sqrt() } else { 1.05 + rng.next_f32() };
+            let r = radius
+                * if k % 2 == 0 {
+                    0.95 * rng.next_f32().sqrt()
+                } else {
+                    1.05 + rng.next_f32()
+                };
             let target = center + (frame.x * phi.cos() + frame.y * phi.sin()) * r;
             let w = crate::math::sampling::uniform_sphere(rng.next_vec2()).0;
             if w.dot(normal).abs() < 1e-2 {
@@ -460,7 +465,9 @@ mod tests {
                 assert!(hit.is_none(), "beyond the rim");
             }
             // The reverse ray (the disk behind its origin) misses.
-            assert!(disk.intersect(&Ray::new(origin, -ray.dir), f32::INFINITY).is_none());
+            assert!(disk
+                .intersect(&Ray::new(origin, -ray.dir), f32::INFINITY)
+                .is_none());
         }
         // Along the plane: no hit.
         let along = Ray::new(center - frame.x * 2.0, frame.x);

@@ -369,7 +369,9 @@ mod tests {
                 let from_a = e.direct_pdf_a * dist * dist / e.cos_at_light;
                 assert!(rel_close(ill.direct_pdf_w, from_a, 1e-4));
                 assert_eq!(ill.radiance, radiance);
-                let hit = light.radiance(&s, Vec3::ZERO, Vec3::ZERO, ill.dir_to_light).expect("front side");
+                let hit = light
+                    .radiance(&s, Vec3::ZERO, Vec3::ZERO, ill.dir_to_light)
+                    .expect("front side");
                 assert_eq!(hit.radiance, radiance);
                 let from_hit = hit.direct_pdf_a * ill.distance * ill.distance / ill.cos_at_light;
                 assert!(rel_close(ill.direct_pdf_w, from_hit, 1e-4));
@@ -387,7 +389,9 @@ mod tests {
                 // The same point seen from behind the light.
                 let behind = e.position - e.dir * dist;
                 assert!(light.illuminate(&s, behind, up).is_none());
-                assert!(light.radiance(&s, Vec3::ZERO, Vec3::ZERO, -ill.dir_to_light).is_none());
+                assert!(light
+                    .radiance(&s, Vec3::ZERO, Vec3::ZERO, -ill.dir_to_light)
+                    .is_none());
             }
         }
     }

@@ -88,14 +88,25 @@ mod tests {
         let h = 0.7f32;
         let on_axis = CENTER + n * h;
         let inv: Vec<f64> = (0..200_000)
-            .map(|_| 1.0 / light.illuminate(&s, on_axis, rng.next_vec2()).unwrap().direct_pdf_w as f64)
+            .map(|_| {
+                1.0 / light
+                    .illuminate(&s, on_axis, rng.next_vec2())
+                    .unwrap()
+                    .direct_pdf_w as f64
+            })
             .collect();
         let (mean, sigma) = mean_and_sigma(&inv);
         let (h, r) = (h as f64, RADIUS as f64);
         let omega = 2.0 * std::f64::consts::PI * (1.0 - h / (h * h + r * r).sqrt());
-        assert!((mean - omega).abs() <= 5.0 * sigma + 1e-6 * omega, "{mean} vs {omega}");
+        assert!(
+            (mean - omega).abs() <= 5.0 * sigma + 1e-6 * omega,
+            "{mean} vs {omega}"
+        );
         let frame = Frame::from_z(n);
-        for receiver in [CENTER + n * 0.2 + frame.x * 0.5, CENTER + n * 1.5 - frame.y * 0.2] {
+        for receiver in [
+            CENTER + n * 0.2 + frame.x * 0.5,
+            CENTER + n * 1.5 - frame.y * 0.2,
+        ] {
             let values: Vec<f64> = (0..200_000)
                 .map(|_| {
                     let w = uniform_sphere(rng.next_vec2()).0;
@@ -104,14 +115,16 @@ mod tests {
                         return 0.0;
                     };
                     let cos = n.dot(-w) as f64;
-                    light.direct_pdf_a(receiver, receiver + w * t) as f64 * (t as f64).powi(2)
-                        / cos
+                    light.direct_pdf_a(receiver, receiver + w * t) as f64 * (t as f64).powi(2) / cos
                         * 4.0
                         * std::f64::consts::PI
                 })
                 .collect();
             let (mean, sigma) = mean_and_sigma(&values);
-            assert!((mean - 1.0).abs() <= 5.0 * sigma, "{receiver}: {mean} +- {sigma}");
+            assert!(
+                (mean - 1.0).abs() <= 5.0 * sigma,
+                "{receiver}: {mean} +- {sigma}"
+            );
         }
     }
 
@@ -149,7 +162,11 @@ mod tests {
             let p = x + ill.dir_to_light * ill.distance;
             assert!((p - CENTER).dot(n).abs() < 1e-5);
             let d2 = ill.distance * ill.distance;
-            assert!(rel_close(ill.direct_pdf_w, d2 / (area * ill.cos_at_light), 1e-4));
+            assert!(rel_close(
+                ill.direct_pdf_w,
+                d2 / (area * ill.cos_at_light),
+                1e-4
+            ));
         }
         let c = count as f64;
         let r = RADIUS as f64;

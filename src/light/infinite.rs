@@ -460,7 +460,9 @@ mod tests {
             close(ill.direct_pdf_w, e.direct_pdf_a);
             close(ill.emission_pdf_w, e.emission_pdf_w);
             assert_eq!(ill.radiance, e.energy);
-            let hit = light.radiance(&s, Vec3::ZERO, Vec3::ZERO, ill.dir_to_light).unwrap();
+            let hit = light
+                .radiance(&s, Vec3::ZERO, Vec3::ZERO, ill.dir_to_light)
+                .unwrap();
             assert_eq!(hit.radiance, ill.radiance);
             assert_eq!(hit.radiance, map.lookup(ill.dir_to_light));
             close(hit.direct_pdf_a, ill.direct_pdf_w);

@@ -306,9 +306,7 @@ impl Light {
                 inward,
                 inv_area,
                 radiance,
-            } => sphere::illuminate(
-                *center, *radius, *inward, *inv_area, *radiance, receiver, u,
-            ),
+            } => sphere::illuminate(*center, *radius, *inward, *inv_area, *radiance, receiver, u),
             Light::Disk {
                 center,
                 frame,
@@ -515,7 +513,9 @@ mod tests {
             one(ill.direct_pdf_w as f64 * four_pi);
             one(ill.emission_pdf_w as f64 * four_pi * disc);
             mean_bg_ill += ill.dir_to_light;
-            let hit = background.radiance(&s, Vec3::ZERO, Vec3::ZERO, ill.dir_to_light).unwrap();
+            let hit = background
+                .radiance(&s, Vec3::ZERO, Vec3::ZERO, ill.dir_to_light)
+                .unwrap();
             one(hit.direct_pdf_a as f64 * four_pi);
             one(hit.emission_pdf_w as f64 * four_pi * disc);
         }
@@ -575,7 +575,9 @@ mod tests {
             assert!(ill.distance.is_infinite());
             close(ill.direct_pdf_w, e.direct_pdf_a);
             close(ill.emission_pdf_w, e.emission_pdf_w);
-            let hit = background.radiance(&s, Vec3::ZERO, Vec3::ZERO, ill.dir_to_light).unwrap();
+            let hit = background
+                .radiance(&s, Vec3::ZERO, Vec3::ZERO, ill.dir_to_light)
+                .unwrap();
             assert_eq!(hit.radiance, sky);
             close(hit.direct_pdf_a, ill.direct_pdf_w);
             close(hit.emission_pdf_w, ill.emission_pdf_w);
@@ -598,7 +600,9 @@ mod tests {
             assert!((ill.dir_to_light * ill.distance - to).length() < 1e-5);
             close(ill.direct_pdf_w, to.length_squared());
             close(ill.emission_pdf_w, e.emission_pdf_w);
-            assert!(point.radiance(&s, Vec3::ZERO, Vec3::ZERO, -ill.dir_to_light).is_none());
+            assert!(point
+                .radiance(&s, Vec3::ZERO, Vec3::ZERO, -ill.dir_to_light)
+                .is_none());
         }
     }
 

@@ -249,7 +249,9 @@ mod tests {
                 assert!(rel_close(ill.direct_pdf_w, dist * dist, 1e-4));
                 assert!(rel_close(ill.emission_pdf_w, e.emission_pdf_w, 1e-6));
                 assert!((ill.radiance - e.energy).abs().max_element() < 1e-3 * intensity.x);
-                assert!(light.radiance(&s, Vec3::ZERO, Vec3::ZERO, -ill.dir_to_light).is_none());
+                assert!(light
+                    .radiance(&s, Vec3::ZERO, Vec3::ZERO, -ill.dir_to_light)
+                    .is_none());
             }
         }
         let mean_cos = sum_cos / n as f64;

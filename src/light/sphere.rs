@@ -115,7 +115,10 @@ pub(super) fn illuminate(
             let disc = (radius * radius - dc * dc * sin2_t).max(0.0);
             let t = dc * cos_t - disc.sqrt();
             let n = (receiver + dir * t - center).normalize();
-            (center + n * radius, Some(1.0 / (2.0 * PI * one_minus_cos_max)))
+            (
+                center + n * radius,
+                Some(1.0 / (2.0 * PI * one_minus_cos_max)),
+            )
         }
         None => (center + uniform_sphere(u).0 * radius, None),
     };
@@ -253,7 +256,10 @@ mod tests {
                 lit.push(4.0 * std::f64::consts::PI);
             }
             let (mean, sigma) = mean_and_sigma(&values);
-            assert!((mean - 1.0).abs() <= 5.0 * sigma, "case {ci}: {mean} +- {sigma}");
+            assert!(
+                (mean - 1.0).abs() <= 5.0 * sigma,
+                "case {ci}: {mean} +- {sigma}"
+            );
             let (omega, omega_sigma) = mean_and_sigma(&lit);
             let inv: Vec<f64> = (0..n)
                 .map(|_| {
@@ -267,11 +273,22 @@ mod tests {
             let (m, sg) = mean_and_sigma(&inv);
             if let Some((one_minus_cos, _)) = cone_of(CENTER, RADIUS, inward, r) {
                 let d2 = (CENTER - r).length_squared() as f64;
-                let exact = 2.0 * std::f64::consts::PI
+                let exact = 2.0
+                    * std::f64::consts::PI
                     * (1.0 - (1.0 - (RADIUS as f64).powi(2) / d2).sqrt());
-                assert!(rel_close(one_minus_cos, (exact / (2.0 * std::f64::consts::PI)) as f32, 1e-4));
-                assert!((m - exact).abs() < 1e-4 * exact, "case {ci}: {m} vs {exact}");
-                assert!((omega - exact).abs() <= 5.0 * omega_sigma, "case {ci}: {omega} vs {exact}");
+                assert!(rel_close(
+                    one_minus_cos,
+                    (exact / (2.0 * std::f64::consts::PI)) as f32,
+                    1e-4
+                ));
+                assert!(
+                    (m - exact).abs() < 1e-4 * exact,
+                    "case {ci}: {m} vs {exact}"
+                );
+                assert!(
+                    (omega - exact).abs() <= 5.0 * omega_sigma,
+                    "case {ci}: {omega} vs {exact}"
+                );
             } else {
                 let tol = 5.0 * (sg * sg + omega_sigma * omega_sigma).sqrt();
                 assert!((m - omega).abs() <= tol, "case {ci}: {m} vs {omega}");
@@ -302,10 +319,17 @@ mod tests {
             let sin = (local.x * local.x + local.y * local.y).sqrt().max(1e-12);
             sum_x += (local.x / sin) as f64;
             sum_y += (local.y / sin) as f64;
-            assert!(rel_close(ill.direct_pdf_w, 1.0 / (2.0 * PI * one_minus_cos), 1e-5));
+            assert!(rel_close(
+                ill.direct_pdf_w,
+                1.0 / (2.0 * PI * one_minus_cos),
+                1e-5
+            ));
         }
         let expect = n as f64 / 20.0;
-        let chi2: f64 = bins.iter().map(|&b| (b as f64 - expect).powi(2) / expect).sum();
+        let chi2: f64 = bins
+            .iter()
+            .map(|&b| (b as f64 - expect).powi(2) / expect)
+            .sum();
         assert!(chi2 < 60.0, "chi-square {chi2}: {bins:?}");
         let tol = 5.0 * (0.5 / n as f64).sqrt();
         assert!((sum_x / n as f64).abs() < tol && (sum_y / n as f64).abs() < tol);
@@ -326,11 +350,17 @@ mod tests {
             for _ in 0..20_000 {
                 let ill = light.illuminate(&s, r, rng.next_vec2()).unwrap();
                 let p = r + ill.dir_to_light * ill.distance;
-                let hit = light.radiance(&s, r, p, ill.dir_to_light).expect("lit side");
+                let hit = light
+                    .radiance(&s, r, p, ill.dir_to_light)
+                    .expect("lit side");
                 let d2 = ill.distance * ill.distance;
                 let from_a = hit.direct_pdf_a * d2 / ill.cos_at_light;
                 if ill.cos_at_light > 0.02 {
-                    assert!(rel_close(ill.direct_pdf_w, from_a, 1e-3), "{} vs {from_a}", ill.direct_pdf_w);
+                    assert!(
+                        rel_close(ill.direct_pdf_w, from_a, 1e-3),
+                        "{} vs {from_a}",
+                        ill.direct_pdf_w
+                    );
                     assert!(rel_close(hit.emission_pdf_w, ill.emission_pdf_w, 1e-3));
                 }
                 assert_eq!(hit.radiance, Rgb::new(1.0, 2.0, 3.0));
@@ -342,7 +372,11 @@ mod tests {
                 assert!(((e.position - CENTER).length() - RADIUS).abs() < 1e-5);
                 let n = light.surface_normal(e.position);
                 assert!((e.dir.dot(n) - e.cos_at_light).abs() < 1e-5);
-                assert!(rel_close(e.direct_pdf_a, 1.0 / (4.0 * PI * RADIUS * RADIUS), 1e-5));
+                assert!(rel_close(
+                    e.direct_pdf_a,
+                    1.0 / (4.0 * PI * RADIUS * RADIUS),
+                    1e-5
+                ));
                 if e.cos_at_light < 0.02 {
                     continue;
                 }
@@ -372,7 +406,11 @@ mod tests {
         for inward in [false, true] {
             let light = Light::sphere(CENTER, RADIUS, inward, Rgb::new(1.0, 2.0, 3.0));
             let power = light.power(&s);
-            assert!(rel_close(power, PI * 2.0 * 4.0 * PI * RADIUS * RADIUS, 1e-5));
+            assert!(rel_close(
+                power,
+                PI * 2.0 * 4.0 * PI * RADIUS * RADIUS,
+                1e-5
+            ));
             let mut rng = Rng::new(44, inward as u64, 0);
             let n = 100_000;
             let (mut off, mut z2, mut cos) = (Vec3::ZERO, 0.0f64, 0.0f64);

@@ -123,8 +123,15 @@ const INTERIOR: u32 = u32::MAX;
 /// precomputed (triangle edges: the values `Shape::intersect` computes on the fly).
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Prim {
-    Triangle { a: Vec3, e1: Vec3, e2: Vec3 },
-    Sphere { center: Vec3, radius: f32 },
+    Triangle {
+        a: Vec3,
+        e1: Vec3,
+        e2: Vec3,
+    },
+    Sphere {
+        center: Vec3,
+        radius: f32,
+    },
     Disk {
         center: Vec3,
         normal: Vec3,

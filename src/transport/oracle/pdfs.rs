@@ -207,7 +207,9 @@ pub(super) fn illuminate_pdfs_for(
         Light::Disk { .. } | Light::Sphere { .. } => {
             let cos = light.surface_normal(x0).dot(seg.dir);
             let d2 = seg.dist * seg.dist;
-            let r = light.radiance(&scene.sphere, receiver, x0, -seg.dir).unwrap();
+            let r = light
+                .radiance(&scene.sphere, receiver, x0, -seg.dir)
+                .unwrap();
             (
                 light.direct_pdf_a(receiver, x0) * d2 / cos,
                 r.emission_pdf_w,
@@ -231,7 +233,9 @@ pub(super) fn illuminate_pdfs_for(
             1.0,
         ),
         Light::EnvMap(_) => {
-            let r = light.radiance(&scene.sphere, receiver, receiver, -seg.dir).unwrap();
+            let r = light
+                .radiance(&scene.sphere, receiver, receiver, -seg.dir)
+                .unwrap();
             (r.direct_pdf_a, r.emission_pdf_w, 1.0)
         }
         _ => {

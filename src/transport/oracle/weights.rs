@@ -63,8 +63,8 @@ impl Oracle<'_> {
                 let d = s0.dist as f64;
                 let r = *radius as f64;
                 let a = pick / (4.0 * std::f64::consts::PI * r * r);
-                let connect =
-                    pick * super::pdfs::sphere_connect_pdf_a(light, p.v[1].position, p.v[0].position);
+                let connect = pick
+                    * super::pdfs::sphere_connect_pdf_a(light, p.v[1].position, p.v[0].position);
                 (a, connect, cos_l / std::f64::consts::PI * cos1 / (d * d))
             }
             Light::Point { .. } => {
