@@ -243,7 +243,7 @@ fn scene_text(emitter_shape: &str, camera_origin: &str) -> String {
         r#"<scene version="3.0.0">
   <sensor type="perspective"><float name="fov" value="50"/>
     <transform name="to_world"><lookat origin="{camera_origin}" target="0, 0, 0.3" up="0, 0, 1"/></transform>
-    <film type="hdrfilm"><integer name="width" value="40"/><integer name="height" value="32"/></film>
+    <film type="hdrfilm"><integer name="width" value="40"/><integer name="height" value="32"/><rfilter type="box"/></film>
   </sensor>
   <bsdf type="diffuse" id="grey"><rgb name="reflectance" value="0.7, 0.6, 0.5"/></bsdf>
   <shape type="rectangle"><transform name="to_world"><scale value="2"/></transform><ref id="grey"/></shape>

@@ -59,7 +59,13 @@ fn refused(dir: &Path, args: &[&str], needles: &[&str]) -> String {
     let t = Instant::now();
     let out = weld(dir, args);
     let took = t.elapsed();
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    // Warnings may come before the error (a scene file's loader reports them as it
+    // goes); the error itself is one line.
+    let err: String = String::from_utf8_lossy(&out.stderr)
+        .lines()
+        .filter(|l| !l.starts_with("weld: warning: "))
+        .map(|l| format!("{l}\n"))
+        .collect();
     let shown: Vec<String> = args.iter().map(|a| a.chars().take(60).collect()).collect();
     let what = format!("weld {}: {:?}: {err:?}", shown.join(" "), out.status);
     assert_eq!(out.status.code(), Some(2), "{what}");

@@ -450,7 +450,11 @@ fn check_coordinates(
             Light::Area { p0, e1, e2, .. } => vec![p0, p0 + e1, p0 + e2],
             Light::Point { position, .. } | Light::Spot { position, .. } => vec![position],
             Light::Sphere { center, radius, .. } | Light::Disk { center, radius, .. } => {
-                vec![center, center + Vec3::splat(radius), center - Vec3::splat(radius)]
+                vec![
+                    center,
+                    center + Vec3::splat(radius),
+                    center - Vec3::splat(radius),
+                ]
             }
             Light::Directional { .. } | Light::Background { .. } | Light::EnvMap(_) => vec![],
         };

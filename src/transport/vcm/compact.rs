@@ -225,7 +225,8 @@ impl<'s> VcmRenderer<'s> {
             });
         let mut next = Vec::with_capacity(rows.len());
         let lists: Vec<&[Splat]> = rows.iter().map(|(_, s, _)| &s[..]).collect();
-        let dropped = add_splats(&it.scene.camera, pixels, &lists) + rows.iter().map(|r| r.2).sum::<u64>();
+        let dropped =
+            add_splats(&it.scene.camera, pixels, &lists) + rows.iter().map(|r| r.2).sum::<u64>();
         drop(lists);
         for (compact, _, _) in rows {
             next.push(compact);

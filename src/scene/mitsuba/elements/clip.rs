@@ -11,7 +11,7 @@ use super::sensor::SensorDesc;
 use super::Loader;
 use crate::camera::Projection;
 use crate::error::Result;
-use crate::geometry::{Aabb, Primitive};
+use crate::geometry::{Aabb, Primitive, Shape};
 
 /// Mitsuba 3's defaults of `near_clip` and `far_clip` (perspective and orthographic).
 pub const DEFAULT_NEAR_CLIP: f64 = 1e-2;
@@ -98,12 +98,21 @@ pub(super) fn clip_warnings(
             (clip.near * clip.near + hx * hx + hy * hy).sqrt()
         }
     };
-    let near_hit = prims
-        .iter()
-        .any(|p| distance_to_box(origin, &p.shape.bounds()) < near_ball);
-    let far_hit = prims
-        .iter()
-        .any(|p| max_depth(&p.shape.bounds(), origin, f) > clip.far);
+    // Spheres by their surface (a sphere around the camera, like an enclosing emitter,
+    // has bounds that hold the camera but a surface far from it); other shapes by their
+    // bounds.
+    let near_hit = prims.iter().any(|p| match p.shape {
+        Shape::Sphere { center, radius } => {
+            ((origin - center.as_dvec3()).length() - radius as f64).abs() < near_ball
+        }
+        _ => distance_to_box(origin, &p.shape.bounds()) < near_ball,
+    });
+    let far_hit = prims.iter().any(|p| match p.shape {
+        Shape::Sphere { center, radius } => {
+            (center.as_dvec3() - origin).dot(f) + radius as f64 > clip.far
+        }
+        _ => max_depth(&p.shape.bounds(), origin, f) > clip.far,
+    });
     let mut out = Vec::new();
     let say = |name: &str, value: f64, at: &Option<Loc>, what: &str| {
         let (loc, given) = match at {
