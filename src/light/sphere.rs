@@ -13,7 +13,7 @@
 //! [`crate::transport::mis::SubPathMis::light_start_deferred`]).
 
 use super::{Emission, HitRadiance, Illumination, Light};
-use crate::math::sampling::{cos_hemisphere, cos_hemisphere_pdf_w, uniform_sphere};
+use crate::math::sampling::{cos_hemisphere_pdf_w, uniform_sphere};
 use crate::math::{Frame, Rgb, Vec2, Vec3, EPS_COSINE, PI};
 
 /// A receiver sees the sphere's cap by cone sampling when its squared distance from the
@@ -156,17 +156,8 @@ pub(super) fn emit(
     let out = uniform_sphere(u_pos).0;
     let position = center + out * radius;
     let frame = Frame::from_z(if inward { -out } else { out });
-    let (mut local, pdf_w) = cos_hemisphere(u_dir);
-    // The walk must leave the surface: bias grazing samples to the threshold.
-    local.z = local.z.max(EPS_COSINE);
-    Emission {
-        energy: radiance * local.z,
-        position,
-        dir: frame.to_world(local),
-        emission_pdf_w: pdf_w * inv_area,
-        direct_pdf_a: inv_area,
-        cos_at_light: local.z,
-    }
+    // From there on, what a flat area light does at that point.
+    super::area::emit(position, &frame, inv_area, radiance, u_dir)
 }
 
 /// What a ray from `from` along `ray_dir` receives where it hits the sphere at `hit`;
