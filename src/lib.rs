@@ -27,6 +27,7 @@ pub mod platform;
 pub use error::{Error, Result};
 pub mod bsdf;
 pub mod camera;
+pub mod control;
 pub mod film;
 pub mod filter;
 pub mod light;

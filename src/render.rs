@@ -5,6 +5,8 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
+pub use crate::control::Control;
+use crate::error::Error;
 use crate::film::{admit_filtered, Accumulator};
 use crate::image_io::Image;
 use crate::math::Rgb;
@@ -23,12 +25,47 @@ pub enum Budget {
 /// What a render produced.
 pub struct Rendered {
     pub image: Image,
+    /// Iterations in the image (with those of a resumed accumulator).
     pub iterations: u64,
     pub seconds: f64,
     /// Estimates dropped over all iterations because they were not finite or had a
     /// negative channel ([`crate::film::admit`]); 0 for a healthy scene. The same for a
-    /// seed whatever the thread count.
+    /// seed whatever the thread count. (Those of this job only.)
     pub dropped: u64,
+    /// The sums the image is the mean of: a checkpoint's content, or a part to merge.
+    pub accumulator: Accumulator,
+    /// The global index of the first iteration this render did not do.
+    pub next_iteration: u64,
+    /// Whether a [`Control`] stopped the render before its budget was spent.
+    pub interrupted: bool,
+}
+
+/// A render as the library runs it: where its iterations start, what it continues, when
+/// it stops.
+#[derive(Clone, Debug)]
+pub struct Job {
+    /// When to stop. With [`Budget::Iterations`] the count includes the iterations of a
+    /// resumed `accumulator`; a time budget counts this job's seconds.
+    pub budget: Budget,
+    /// The global index of the first iteration: random streams and the radius schedule
+    /// depend only on it, so disjoint ranges rendered anywhere add up to the whole.
+    pub first_iteration: u64,
+    /// Sums to continue (a resumed render); `None` starts from zero.
+    pub accumulator: Option<Accumulator>,
+    /// Stop requests from outside ([`Control`]); the default never stops.
+    pub control: Control,
+}
+
+impl Job {
+    /// A job of `budget` from iteration 0, from zero, never stopped from outside.
+    pub fn new(budget: Budget) -> Job {
+        Job {
+            budget,
+            first_iteration: 0,
+            accumulator: None,
+            control: Control::default(),
+        }
+    }
 }
 
 /// Renders one iteration (one estimate per pixel) into `pixels`; returns how many
@@ -62,9 +99,18 @@ pub fn render_iteration_observed<O: Observer>(
 #[derive(Default)]
 pub struct IterationRenderer<'s> {
     vcm: vcm::VcmRenderer<'s>,
+    control: Control,
 }
 
 impl<'s> IterationRenderer<'s> {
+    /// A renderer that stops tracing an iteration when `control` asks to abandon it (the
+    /// iteration's image is then incomplete; see [`Control`]).
+    pub fn with_control(control: Control) -> IterationRenderer<'s> {
+        let mut vcm = vcm::VcmRenderer::default();
+        vcm.set_control(control.clone());
+        IterationRenderer { vcm, control }
+    }
+
     /// Renders iteration `iteration` into `pixels` (overwritten); returns how many
     /// estimates were dropped as non-finite or negative ([`crate::film::admit`]).
     pub fn render<O: Observer>(
@@ -90,6 +136,9 @@ impl<'s> IterationRenderer<'s> {
                     .with_max_len(1)
                     .enumerate()
                     .map(|(y, row)| {
+                        if self.control.abandon_requested() {
+                            return 0;
+                        }
                         let negative_lobes = scene.camera.filter.has_negative_lobes();
                         let mut dropped = 0;
                         for (x, px) in row.iter_mut().enumerate() {
@@ -151,24 +200,64 @@ pub fn render_observed<O: Observer>(
     progress: &mut dyn FnMut(&Progress),
     obs: &O,
 ) -> Rendered {
+    render_job(scene, algorithm, settings, Job::new(budget), progress, obs)
+        .expect("a fresh accumulator fits the image")
+}
+
+/// Runs `job`: global iterations from `job.first_iteration` on, added to its accumulator,
+/// until the budget is spent or `job.control` asks to stop. An iteration abandoned at a
+/// request is not added (the image holds whole iterations only). `progress` is called
+/// after every finished iteration, with the iterations in the accumulator.
+pub fn render_job<O: Observer>(
+    scene: &Scene,
+    algorithm: Algorithm,
+    settings: &Settings,
+    job: Job,
+    progress: &mut dyn FnMut(&Progress),
+    obs: &O,
+) -> Result<Rendered, Error> {
     let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
-    let mut acc = Accumulator::new(w, h);
-    let mut renderer = IterationRenderer::default();
+    let mut acc = match job.accumulator {
+        Some(a) if (a.width, a.height) != (w, h) => {
+            return Err(Error::usage(format!(
+                "the sums to continue are {} x {} pixels, the image {w} x {h}",
+                a.width, a.height
+            )))
+        }
+        Some(a) => a,
+        None => Accumulator::new(w, h),
+    };
+    let control = job.control;
+    let budget = job.budget;
+    let mut renderer = IterationRenderer::with_control(control.clone());
     let mut pixels = vec![Rgb::ZERO; w * h];
     let start = Instant::now();
-    let mut iteration: u32 = 0;
+    let mut next = job.first_iteration;
     let mut dropped = 0u64;
+    let mut rendered_here = 0u64;
+    let mut interrupted = false;
     loop {
         let done = match budget {
             Budget::Iterations(n) => acc.iterations() >= n,
-            Budget::Time(t) => acc.iterations() > 0 && start.elapsed().as_secs_f64() >= t,
+            Budget::Time(t) => rendered_here > 0 && start.elapsed().as_secs_f64() >= t,
         };
         if done {
             break;
         }
-        dropped += renderer.render(scene, algorithm, settings, iteration, &mut pixels, obs);
+        if control.stop_requested() {
+            interrupted = true;
+            break;
+        }
+        // The streams take the index modulo 2^32 (as they always have).
+        let d = renderer.render(scene, algorithm, settings, next as u32, &mut pixels, obs);
+        if control.abandon_requested() {
+            interrupted = true;
+            break;
+        }
+        dropped += d;
         acc.add_iteration(&pixels);
-        iteration = iteration.wrapping_add(1);
+        next += 1;
+        rendered_here += 1;
         progress(&Progress {
             iterations: acc.iterations(),
             seconds: start.elapsed().as_secs_f64(),
@@ -176,12 +265,15 @@ pub fn render_observed<O: Observer>(
             dropped,
         });
     }
-    Rendered {
+    Ok(Rendered {
         image: acc.image(),
         iterations: acc.iterations(),
         seconds: start.elapsed().as_secs_f64(),
         dropped,
-    }
+        accumulator: acc,
+        next_iteration: next,
+        interrupted,
+    })
 }
 
 #[cfg(test)]
@@ -216,6 +308,141 @@ mod tests {
         assert!(seen.iter().all(|p| p.budget == budget));
         assert!(seen.windows(2).all(|w| w[0].seconds <= w[1].seconds));
         assert!(seen.last().unwrap().seconds <= r.seconds);
+    }
+
+    fn tiny(name: &str) -> Scene {
+        let cam = CameraSettings {
+            width: 10,
+            height: 8,
+            projection: Projection::Perspective,
+        };
+        SceneSpec::parse(name).unwrap().build(cam).unwrap()
+    }
+
+    fn job(budget: u64, first: u64, acc: Option<Accumulator>) -> Job {
+        Job {
+            first_iteration: first,
+            accumulator: acc,
+            ..Job::new(Budget::Iterations(budget))
+        }
+    }
+
+    /// A render continued from its sums, and disjoint ranges merged, give the image of one
+    /// uninterrupted render, bit for bit, for every algorithm (memory-efficient VCM too).
+    #[test]
+    fn resumed_and_merged_ranges_equal_the_whole_render() {
+        let scene = tiny("smallvcm-1");
+        let memory_efficient = Settings {
+            memory_efficient: true,
+            ..Settings::default()
+        };
+        let cases = Algorithm::ALL
+            .iter()
+            .map(|&a| (a, Settings::default()))
+            .chain([(Algorithm::Vcm, memory_efficient)]);
+        for (a, settings) in cases {
+            let run = |job| render_job(&scene, a, &settings, job, &mut no_progress, &NoObserver);
+            let whole = run(job(4, 0, None)).unwrap();
+            assert_eq!((whole.iterations, whole.next_iteration), (4, 4));
+            assert!(!whole.interrupted);
+            // Resumed: 0..2, then on to 4 from its sums. (The memory-efficient variant
+            // restarts its light vertices: only its first iteration is comparable.)
+            let first = run(job(2, 0, None)).unwrap();
+            assert_eq!(first.next_iteration, 2);
+            if !settings.memory_efficient {
+                let resumed = run(job(4, 2, Some(first.accumulator.clone()))).unwrap();
+                assert_eq!(resumed.image, whole.image, "{a:?}: resumed");
+                // Merged: 2..4 alone, added to 0..2.
+                let second = run(job(2, 2, None)).unwrap();
+                let mut merged = first.accumulator.clone();
+                merged.merge(&second.accumulator).unwrap();
+                assert_eq!(merged.image(), whole.image, "{a:?}: merged");
+                assert_eq!(merged.iterations(), 4);
+            }
+        }
+        let wrong = Accumulator::new(3, 3);
+        let r = render_job(
+            &scene,
+            Algorithm::PathTracing,
+            &Settings::default(),
+            job(2, 0, Some(wrong)),
+            &mut no_progress,
+            &NoObserver,
+        );
+        assert!(r.is_err());
+    }
+
+    /// A stop request ends the render after the iteration in progress; an abandon request
+    /// discards it: the image holds whole iterations only.
+    #[test]
+    fn stop_and_abandon_requests_end_the_render_with_whole_iterations() {
+        let scene = tiny("smallvcm-0");
+        for a in [Algorithm::PathTracing, Algorithm::Vcm] {
+            for abandon in [false, true] {
+                let control = Control::new();
+                let c = control.clone();
+                let r = render_job(
+                    &scene,
+                    a,
+                    &Settings::default(),
+                    Job {
+                        control,
+                        ..Job::new(Budget::Iterations(100))
+                    },
+                    &mut |p| {
+                        if p.iterations == 3 {
+                            if abandon {
+                                c.request_abandon()
+                            } else {
+                                c.request_stop()
+                            }
+                        }
+                    },
+                    &NoObserver,
+                )
+                .unwrap();
+                assert!(r.interrupted);
+                assert_eq!((r.iterations, r.next_iteration), (3, 3), "{a:?}");
+                let three = render(
+                    &scene,
+                    a,
+                    &Settings::default(),
+                    Budget::Iterations(3),
+                    &mut no_progress,
+                );
+                assert_eq!(r.image, three.image);
+            }
+        }
+        // Abandoned mid-iteration: from another thread, while iterations run.
+        let scene = tiny("smallvcm-1");
+        let control = Control::new();
+        let c = control.clone();
+        let stopper = std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_millis(30));
+            c.request_abandon();
+        });
+        let r = render_job(
+            &scene,
+            Algorithm::Vcm,
+            &Settings::default(),
+            Job {
+                control,
+                ..Job::new(Budget::Iterations(1_000_000))
+            },
+            &mut no_progress,
+            &NoObserver,
+        )
+        .unwrap();
+        stopper.join().unwrap();
+        assert!(r.interrupted && r.iterations < 1_000_000);
+        let same = render(
+            &scene,
+            Algorithm::Vcm,
+            &Settings::default(),
+            Budget::Iterations(r.iterations),
+            &mut no_progress,
+        );
+        assert_eq!(r.image, same.image);
     }
 
     /// A scene whose materials give NaN and negative reflectances: every algorithm drops

@@ -183,7 +183,7 @@ impl<'s> VcmRenderer<'s> {
         };
         let merge = previous.map(MergeSource::Compact);
         let rows: Vec<(Vec<CompactVertex>, Vec<Splat>, u64)> =
-            map_rows(mergers, pixels, w, |y, row, merger| {
+            map_rows(mergers, pixels, w, &it.control, |y, row, merger| {
                 let mut compact = Vec::new();
                 let mut splats = Vec::new();
                 let mut vertices = Vec::new();

@@ -239,7 +239,9 @@ pub(super) fn trace_light_paths_into<'s, O: Observer>(
             let c = c as u32;
             let first = c * LIGHT_CHUNK;
             let mut history = Vec::new();
-            for (i, end) in (first..).zip(ends.iter_mut()) {
+            // An abandoned iteration traces no further chunks (it is discarded).
+            let abandoned = it.control.abandon_requested();
+            for (i, end) in (first..).zip(ends.iter_mut()).filter(|_| !abandoned) {
                 history.clear();
                 trace_light_path(
                     it,

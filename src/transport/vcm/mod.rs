@@ -27,6 +27,7 @@ use rayon::prelude::*;
 use crate::accel::hash_grid::HashGrid;
 use crate::bsdf::MaterialTerms;
 use crate::camera::Camera;
+use crate::control::Control;
 use crate::film::admit_all;
 use crate::math::{Rgb, Vec3};
 use crate::platform::prefetch::prefetch_slice;
@@ -69,6 +70,9 @@ pub struct Iteration<'s> {
     pub n_light: u32,
     /// [`MaterialTerms`] of each of the scene's materials (indexed alike).
     pub material_terms: Vec<MaterialTerms>,
+    /// Abandon requests: the passes stop tracing when one arrives (the caller discards
+    /// the iteration).
+    pub control: Control,
 }
 
 impl<'s> Iteration<'s> {
@@ -98,6 +102,7 @@ impl<'s> Iteration<'s> {
             iteration,
             n_light,
             material_terms: scene.materials.iter().map(MaterialTerms::of).collect(),
+            control: Control::default(),
         };
         it.factors = it.factors_for(radius);
         Some(it)
@@ -159,6 +164,8 @@ pub struct VcmRenderer<'s> {
     grid: Option<HashGrid<MergeRecord>>,
     /// How the camera passes run their merges.
     route: MergeRoute,
+    /// Abandon requests, handed to every iteration.
+    control: Control,
     /// The camera passes' mergers of each route, one per thread (buffers reused).
     pipelined: Vec<ThreadMerger<PipelinedMerger<'s>>>,
     immediate: Vec<ThreadMerger<ImmediateMerger>>,
@@ -182,8 +189,15 @@ impl<'s> VcmRenderer<'s> {
         }
     }
 
+    /// Stops tracing an iteration when `control` asks to abandon it (see
+    /// [`crate::control`]).
+    pub fn set_control(&mut self, control: Control) {
+        self.control = control;
+    }
+
     /// Renders iteration `iteration` into `pixels` (overwritten); returns how many
-    /// estimates were dropped as non-finite or negative ([`crate::film::admit`]).
+    /// estimates were dropped as non-finite or negative ([`crate::film::admit`]). After an
+    /// abandon request the image is incomplete and must be discarded.
     pub fn render_iteration<O: Observer>(
         &mut self,
         scene: &'s Scene,
@@ -193,9 +207,10 @@ impl<'s> VcmRenderer<'s> {
         pixels: &mut [Rgb],
         obs: &O,
     ) -> u64 {
-        let Some(it) = Iteration::new(scene, algorithm, settings, iteration) else {
+        let Some(mut it) = Iteration::new(scene, algorithm, settings, iteration) else {
             return 0;
         };
+        it.control = self.control.clone();
         match self.route {
             MergeRoute::Pipelined => {
                 let mut mergers = std::mem::take(&mut self.pipelined);
@@ -234,10 +249,14 @@ impl<'s> VcmRenderer<'s> {
 /// per thread across iterations, so their buffers are reused); returns the rows' results
 /// in row order. One row a task, so that the threads finish together (rayon's default
 /// leaves of up to 64 rows can leave a thread idle at the end of the pass).
-fn map_rows<M: Default + Send, R: Send>(
+///
+/// Once `control` asks to abandon the iteration, the remaining rows are not traced (their
+/// results are `R::default()`; the caller discards the iteration).
+fn map_rows<M: Default + Send, R: Send + Default>(
     mergers: &mut Vec<ThreadMerger<M>>,
     pixels: &mut [Rgb],
     width: usize,
+    control: &Control,
     trace_row: impl Fn(usize, &mut [Rgb], &mut M) -> R + Sync,
 ) -> Vec<R> {
     let threads = rayon::current_num_threads().max(1);
@@ -248,6 +267,9 @@ fn map_rows<M: Default + Send, R: Send>(
         .with_max_len(1)
         .enumerate()
         .map(|(y, row)| {
+            if control.abandon_requested() {
+                return R::default();
+            }
             let slot = rayon::current_thread_index().unwrap_or(0) % threads;
             // Only this thread takes this lock while it runs a task: never contended.
             let mut merger = mergers[slot].0.lock().unwrap_or_else(|e| e.into_inner());
@@ -288,7 +310,7 @@ impl<'s> VcmRenderer<'s> {
         let mut dropped = 0;
         if it.techniques.traces_camera_paths() {
             let merge = grid.map(|g| MergeSource::Full(g, light));
-            let rows = map_rows(mergers, pixels, w, |y, row, merger| {
+            let rows = map_rows(mergers, pixels, w, &it.control, |y, row, merger| {
                 for (x, px) in row.iter_mut().enumerate() {
                     let index = (y * w + x) as u32;
                     let p = (index % it.n_light) as usize;
