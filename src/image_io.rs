@@ -240,6 +240,15 @@ pub fn resolve_output(path: &Path) -> Result<PathBuf> {
 pub fn write_image(path: &Path, img: &Image) -> Result<()> {
     let format = ImageFormat::from_path(path)?;
     let bytes = encode_named(img, format, path)?;
+    write_file_atomic(path, &bytes)
+}
+
+/// Writes `bytes` to `path` as [`write_image`] writes an image: through a temporary file
+/// beside the target (`.name.tmp-<pid>-<counter>`), flushed and renamed over it, so that
+/// no reader ever sees half a file; on any error nothing is left behind. While the
+/// temporary file exists it is listed for [`remove_pending_temporaries`]. Errors name the
+/// path.
+pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let target = resolve_output(path)?;
     let file_name = target
         .file_name()
@@ -257,13 +266,14 @@ pub fn write_image(path: &Path, img: &Image) -> Result<()> {
     ));
     let tmp = dir.join(tmp_name);
 
+    let pending = Pending::new(&tmp);
     let mut file = fs::OpenOptions::new()
         .write(true)
         .create_new(true)
         .open(&tmp)
         .map_err(|e| Error::io(path, format!("cannot create {}: {e}", tmp.display())))?;
     let written = file
-        .write_all(&bytes)
+        .write_all(bytes)
         .and_then(|()| file.flush())
         .and_then(|()| file.sync_all());
     drop(file);
@@ -273,7 +283,46 @@ pub fn write_image(path: &Path, img: &Image) -> Result<()> {
     if result.is_err() {
         let _ = fs::remove_file(&tmp);
     }
+    drop(pending);
     result
+}
+
+/// The temporary files of the atomic writes in progress (of every thread).
+static PENDING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// A temporary file listed in [`PENDING`] while it lives.
+struct Pending(PathBuf);
+
+impl Pending {
+    fn new(tmp: &Path) -> Pending {
+        if let Ok(mut p) = PENDING.lock() {
+            p.push(tmp.to_path_buf());
+        }
+        Pending(tmp.to_path_buf())
+    }
+}
+
+impl Drop for Pending {
+    fn drop(&mut self) {
+        if let Ok(mut p) = PENDING.lock() {
+            if let Some(i) = p.iter().position(|q| *q == self.0) {
+                p.swap_remove(i);
+            }
+        }
+    }
+}
+
+/// Removes the temporary files of the atomic writes in progress ([`write_file_atomic`]):
+/// for a process about to exit in the middle of a write (a second interrupt), so that
+/// it leaves no partial file behind. The targets are untouched.
+pub fn remove_pending_temporaries() {
+    let list = match PENDING.lock() {
+        Ok(p) => p.clone(),
+        Err(p) => p.into_inner().clone(),
+    };
+    for tmp in list {
+        let _ = fs::remove_file(tmp);
+    }
 }
 
 /// Encodes the image to bytes in the given format (used by [`write_image`] and

@@ -33,5 +33,6 @@ pub mod filter;
 pub mod light;
 pub mod render;
 pub mod scene;
+pub mod state;
 pub mod texture;
 pub mod transport;

@@ -216,6 +216,27 @@ pub fn render_job<O: Observer>(
     progress: &mut dyn FnMut(&Progress),
     obs: &O,
 ) -> Result<Rendered, Error> {
+    render_job_with_sums(scene, algorithm, settings, job, progress, obs, &mut |_, _| {})
+}
+
+/// [`render_job`] that also hands `sums` the accumulator and the global index of the next
+/// iteration after every finished iteration (before `progress`): what a checkpoint
+/// stores. The accumulator is borrowed for the call only; a checkpoint that writes in the
+/// background clones it.
+///
+/// For the memory-efficient VCM, a job that starts at iteration i > 0 rebuilds the light
+/// vertices iteration i merges with by re-tracing iteration i - 1's light pass (the
+/// restart rule of [`crate::transport::vcm::VcmRenderer`]), so that any split of a render
+/// into jobs gives the image of the whole, bit for bit.
+pub fn render_job_with_sums<O: Observer>(
+    scene: &Scene,
+    algorithm: Algorithm,
+    settings: &Settings,
+    job: Job,
+    progress: &mut dyn FnMut(&Progress),
+    obs: &O,
+    sums: &mut dyn FnMut(&Accumulator, u64),
+) -> Result<Rendered, Error> {
     let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
     let mut acc = match job.accumulator {
         Some(a) if (a.width, a.height) != (w, h) => {
@@ -258,6 +279,7 @@ pub fn render_job<O: Observer>(
         acc.add_iteration(&pixels);
         next += 1;
         rendered_here += 1;
+        sums(&acc, next);
         progress(&Progress {
             iterations: acc.iterations(),
             seconds: start.elapsed().as_secs_f64(),
@@ -346,19 +368,17 @@ mod tests {
             assert_eq!((whole.iterations, whole.next_iteration), (4, 4));
             assert!(!whole.interrupted);
             // Resumed: 0..2, then on to 4 from its sums. (The memory-efficient variant
-            // restarts its light vertices: only its first iteration is comparable.)
+            // rebuilds iteration 1's light vertices by its restart rule.)
             let first = run(job(2, 0, None)).unwrap();
             assert_eq!(first.next_iteration, 2);
-            if !settings.memory_efficient {
-                let resumed = run(job(4, 2, Some(first.accumulator.clone()))).unwrap();
-                assert_eq!(resumed.image, whole.image, "{a:?}: resumed");
-                // Merged: 2..4 alone, added to 0..2.
-                let second = run(job(2, 2, None)).unwrap();
-                let mut merged = first.accumulator.clone();
-                merged.merge(&second.accumulator).unwrap();
-                assert_eq!(merged.image(), whole.image, "{a:?}: merged");
-                assert_eq!(merged.iterations(), 4);
-            }
+            let resumed = run(job(4, 2, Some(first.accumulator.clone()))).unwrap();
+            assert_eq!(resumed.image, whole.image, "{a:?}: resumed");
+            // Merged: 2..4 alone, added to 0..2.
+            let second = run(job(2, 2, None)).unwrap();
+            let mut merged = first.accumulator.clone();
+            merged.merge(&second.accumulator).unwrap();
+            assert_eq!(merged.image(), whole.image, "{a:?}: merged");
+            assert_eq!(merged.iterations(), 4);
         }
         let wrong = Accumulator::new(3, 3);
         let r = render_job(

@@ -179,6 +179,24 @@ pub struct CameraSettings {
 }
 
 impl Scene {
+    /// Writes everything the image of this scene depends on (every primitive with its
+    /// shading attributes, material, texture and light, and the camera with its
+    /// reconstruction filter) in `Debug` form: what [`crate::state::Fingerprint`] hashes.
+    /// What is derived from these (the BVHs, the light-selection table) is left out.
+    pub fn write_content(&self, out: &mut dyn std::fmt::Write) -> std::fmt::Result {
+        write!(
+            out,
+            "{:?}{:?}{:?}{:?}{:?}{:?}{:?}",
+            self.primitives,
+            self.attributes,
+            self.materials,
+            self.lights,
+            self.background,
+            self.camera,
+            self.sphere
+        )
+    }
+
     /// Assembles a scene; builds the BVH and the bounding sphere.
     pub fn new(
         name: String,

@@ -170,10 +170,18 @@ impl<'s> VcmRenderer<'s> {
     ) -> u64 {
         let merging = it.techniques.merging != Merging::Off;
         if merging && self.previous.is_none() {
-            // The first iteration merges with an initial set of light sub-paths, traced
-            // for merging only: every iteration's estimator then has the same form.
-            let initial = trace_compact_light_paths(it, obs);
-            self.previous = Some(HashGrid::from_chunks(initial, it.max_radius));
+            self.previous = Some(if it.iteration == 0 {
+                // The first iteration merges with an initial set of light sub-paths, traced
+                // for merging only: every iteration's estimator then has the same form.
+                let initial = trace_compact_light_paths(it, obs);
+                HashGrid::from_chunks(initial, it.max_radius)
+            } else {
+                // The restart rule: a renderer that starts at iteration i > 0 (a resumed
+                // render, a range of a split one) rebuilds the vertices iteration i - 1
+                // left by re-tracing that iteration's light pass, so that it merges with
+                // exactly what the uninterrupted render merges with.
+                retrace_previous_light_pass(it)
+            });
         }
         let w = it.scene.camera.width as usize;
         let previous = if merging {
@@ -242,6 +250,47 @@ impl<'s> VcmRenderer<'s> {
         }
         dropped
     }
+}
+
+/// The restart rule of the memory-efficient variant: the range search over the compact
+/// light vertices of iteration `it.iteration - 1`, as that iteration built it for `it`
+/// (the same light sub-paths, from the same streams, in the same rows and order, with the
+/// same build radius). Nothing is observed: the contributions of iteration i - 1 belong
+/// to it, not to `it`.
+fn retrace_previous_light_pass<'s>(it: &Iteration<'s>) -> HashGrid<CompactVertex> {
+    let previous = it.at(it.iteration - 1);
+    let w = it.scene.camera.width as usize;
+    let h = it.scene.camera.height as usize;
+    let rows: Vec<Vec<CompactVertex>> = (0..h)
+        .into_par_iter()
+        .with_max_len(1)
+        .map(|y| {
+            let mut compact = Vec::new();
+            let mut vertices = Vec::new();
+            let mut history = Vec::new();
+            for x in 0..w {
+                vertices.clear();
+                history.clear();
+                trace_light_path(
+                    &previous,
+                    (y * w + x) as u32,
+                    streams::LIGHT,
+                    &mut vertices,
+                    None,
+                    &mut history,
+                    &crate::transport::observer::NoObserver,
+                );
+                compact.extend(
+                    vertices
+                        .iter()
+                        .filter(|v| v.length <= MAX_COMPACT_LENGTH)
+                        .map(|v| v.compact()),
+                );
+            }
+            compact
+        })
+        .collect();
+    HashGrid::from_chunks(rows, previous.radii.max(it.iteration))
 }
 
 /// The initial light pass of the memory-efficient variant: light sub-paths used for

@@ -108,6 +108,27 @@ impl<'s> Iteration<'s> {
         Some(it)
     }
 
+    /// Iteration `iteration` of the same render (its radius and weight constants), as
+    /// [`Iteration::new`] would make it.
+    pub fn at(&self, iteration: u32) -> Iteration<'s> {
+        let radius = self.radii.global(iteration);
+        let mut it = Iteration {
+            scene: self.scene,
+            techniques: self.techniques,
+            settings: self.settings,
+            factors: self.factors,
+            radii: self.radii,
+            radius,
+            max_radius: self.radii.max(iteration),
+            iteration,
+            n_light: self.n_light,
+            material_terms: self.material_terms.clone(),
+            control: self.control.clone(),
+        };
+        it.factors = it.factors_for(radius);
+        it
+    }
+
     /// Weight constants for merging radius `r` [tech. rep. (20)].
     pub fn factors_for(&self, r: f32) -> MisFactors {
         MisFactors::new(
