@@ -1,8 +1,9 @@
-//! The `weld` command line: `render` (the default), `scenes`, `report`, `bench`.
+//! The `weld` command line: `render` (the default), `scenes`, `report`, `bench`, `merge`.
 //!
 //! Every error is one line on stderr ([`one_line`]) and exit status 2; nothing is written
 //! on error.
 
+pub mod farm;
 pub mod options;
 
 use std::io::Write;
@@ -13,12 +14,18 @@ use clap::Parser;
 
 use weld::error::{Error, Result};
 use weld::image_io::{resolve_output, write_image, ImageFormat};
-use weld::render::{render, render_observed, Budget, Progress, Rendered};
+use weld::render::{
+    render_job_with_sums, render_observed, Budget, Control, Job as RenderJob, Progress, Rendered,
+};
+use weld::state::{Fingerprint, State};
+use weld::transport::observer::NoObserver;
 use weld::scene::cornell;
 use weld::transport::technique_images::{self, PageInfo, TechniqueImages};
 
 use crate::progress::Bar;
 
+use farm::checkpoint::Checkpointer;
+use farm::signals::Interrupts;
 use options::{Cli, Command, RenderArgs};
 
 /// Runs the command line with the process's arguments.
@@ -48,15 +55,17 @@ pub fn run(args: &[String]) -> ExitCode {
             };
         }
     };
+    let done = |r: Result<()>| r.map(|()| ExitCode::SUCCESS);
     let result = match cli.command {
         None => cmd_render(&RenderArgs::default()),
         Some(Command::Render(a)) => cmd_render(&a),
-        Some(Command::Scenes) => cmd_scenes(),
-        Some(Command::Report(a)) => crate::report::run(&a),
-        Some(Command::Bench(a)) => crate::bench::run(&a),
+        Some(Command::Scenes) => done(cmd_scenes()),
+        Some(Command::Report(a)) => done(crate::report::run(&a)),
+        Some(Command::Bench(a)) => done(crate::bench::run(&a)),
+        Some(Command::Merge(a)) => done(farm::merge::run(&a)),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("weld: {}", one_line(&e.to_string()));
             ExitCode::from(2)
@@ -134,11 +143,16 @@ pub fn check_writable(path: &Path) -> Result<()> {
     }
 }
 
-fn cmd_render(a: &RenderArgs) -> Result<()> {
+/// Renders; the exit status is 0, or 128 + the signal's number after an interruption
+/// whose finished iterations were written.
+fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
     let job = a.resolve()?;
     let output = job.output.clone();
     ImageFormat::from_path(&output)?;
     check_writable(&output)?;
+    if let Some(c) = &job.plan.checkpoint {
+        check_writable(c)?;
+    }
     if let Some(dir) = &job.technique_images {
         if dir.exists() && !dir.is_dir() {
             return Err(Error::io(dir, "--technique-images: not a directory"));
@@ -153,29 +167,90 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
         .num_threads(job.threads)
         .build()
         .map_err(|e| Error::usage(format!("cannot start {} threads: {e}", job.threads)))?;
+    let fingerprint = Fingerprint::of(&scene, job.algorithm, &job.settings);
+    // A resumed state: the same render, continued where its one range ends.
+    let plan = &job.plan;
+    let (start, resumed) = match &plan.resume {
+        None => (plan.first(), None),
+        Some(path) => {
+            let state = State::read(path)?;
+            let name = path.display().to_string();
+            let refuse = |e: String| Error::usage(format!("--resume {name}: {e}"));
+            state
+                .fingerprint
+                .check(&name, &fingerprint, "this render")
+                .map_err(refuse)?;
+            let start = state.resume_point(plan.first()).map_err(refuse)?;
+            (start, Some(state.into_accumulator()))
+        }
+    };
+    let control = Control::new();
+    let interrupts = Interrupts::install(control.clone())?;
+    let budget = plan.budget(job.budget);
     let rendered = match &job.technique_images {
         None => {
-            let mut bar = Bar::new(job.budget);
+            let mut bar = Bar::new(budget);
             let mut progress = |p: &Progress| bar.update(p);
-            pool.install(|| {
-                render(
+            let mut checkpoints = plan
+                .checkpoint
+                .clone()
+                .map(|c| Checkpointer::new(c, plan.every, fingerprint.clone(), plan.first()));
+            let mut sums = |acc: &weld::film::Accumulator, next: u64| {
+                if let Some(c) = &mut checkpoints {
+                    c.after_iteration(acc, next);
+                }
+            };
+            let job_spec = RenderJob {
+                budget,
+                first_iteration: start,
+                accumulator: resumed,
+                control,
+            };
+            let rendered = pool.install(|| {
+                render_job_with_sums(
                     &scene,
                     job.algorithm,
                     &job.settings,
-                    job.budget,
+                    job_spec,
                     &mut progress,
+                    &NoObserver,
+                    &mut sums,
                 )
-            })
+            })?;
+            drop(bar);
+            write_image(&output, &rendered.image)?;
+            if let Some(c) = checkpoints {
+                c.finish(rendered.accumulator.clone(), rendered.next_iteration)?;
+            }
+            rendered
         }
-        Some(dir) => render_technique_images(&pool, &job, &scene, dir)?,
+        Some(dir) => {
+            let r = render_technique_images(&pool, &job, &scene, dir)?;
+            write_image(&output, &r.image)?;
+            r
+        }
     };
-    write_image(&output, &rendered.image)?;
     let dropped = match rendered.dropped {
         0 => String::new(),
         n => format!("; dropped {n} non-finite or negative samples"),
     };
+    let state = plan
+        .checkpoint
+        .as_ref()
+        .map(|c| format!(", state {}", c.display()))
+        .unwrap_or_default();
+    if let Some(signal) = interrupts.received() {
+        eprintln!(
+            "weld: interrupted by {}: wrote the {} finished iterations (up to iteration {}) to {}{state}",
+            farm::signals::name(signal),
+            rendered.iterations,
+            rendered.next_iteration,
+            output.display()
+        );
+        return Ok(ExitCode::from((128 + signal) as u8));
+    }
     eprintln!(
-        "{} {} {}x{}: {} iterations in {:.2} s ({:.2} it/s) -> {}{dropped}",
+        "{} {} {}x{}: {} iterations in {:.2} s ({:.2} it/s) -> {}{state}{dropped}",
         job.algorithm.name(),
         scene.name,
         scene.camera.width,
@@ -185,7 +260,7 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
         rendered.iterations as f64 / rendered.seconds.max(1e-9),
         output.display()
     );
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Refuses a merging radius that cannot give a finite image: the weights multiply the
@@ -233,7 +308,7 @@ fn render_technique_images(
             scene,
             job.algorithm,
             &job.settings,
-            job.budget,
+            job.plan.budget(job.budget),
             &mut progress,
             &obs,
         )

@@ -33,6 +33,8 @@ pub enum Command {
     Report(ReportArgs),
     /// Print throughput figures.
     Bench(BenchArgs),
+    /// Add the states of parts of one render into its image (and state).
+    Merge(MergeArgs),
 }
 
 /// Options of `weld render`. Numbers are parsed here, not by clap, so every error is one
@@ -147,6 +149,41 @@ pub struct RenderArgs {
     /// (contributions divided by their MIS weight).
     #[arg(long)]
     pub unweighted: bool,
+    /// Render the K-th (from 0) of N contiguous ranges of the -i budget, or `auto`: the
+    /// part from SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT (Slurm job arrays) or
+    /// JOB_COMPLETION_INDEX with --parts N (Kubernetes Indexed Jobs). The state goes to
+    /// --checkpoint FILE [default: OUTPUT.state], for `weld merge`.
+    #[arg(long, value_name = "K/N|auto")]
+    pub part: Option<String>,
+    /// With --part auto: the number of parts (needed with JOB_COMPLETION_INDEX).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub parts: Option<String>,
+    /// Write the render's state (sums, iterations, fingerprint) to FILE atomically every
+    /// --checkpoint-every seconds, at the end and at interruption [default with a range
+    /// or part: OUTPUT.state; with --resume: the resumed file].
+    #[arg(long, value_name = "FILE")]
+    pub checkpoint: Option<PathBuf>,
+    /// Seconds between checkpoints [default: 60].
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
+    pub checkpoint_every: Option<String>,
+    /// Continue the render whose state FILE holds (the same scene and settings; -i counts
+    /// its iterations too).
+    #[arg(long, value_name = "FILE")]
+    pub resume: Option<PathBuf>,
+}
+
+/// Options of `weld merge`.
+#[derive(Args, Debug, Clone)]
+pub struct MergeArgs {
+    /// State files of parts of one render (`--part`, `-i FIRST..END`, `--checkpoint`).
+    #[arg(required = true, value_name = "STATE")]
+    pub states: Vec<PathBuf>,
+    /// The merged image; the extension picks the format: .exr .pfm .hdr .png.
+    #[arg(short = 'o', long = "output", value_name = "FILE", required = true)]
+    pub output: PathBuf,
+    /// Also write the merged state (it can be merged again or resumed).
+    #[arg(long, value_name = "FILE")]
+    pub state: Option<PathBuf>,
 }
 
 #[derive(Args, Debug, Default, Clone)]
@@ -213,6 +250,8 @@ pub struct Job {
     pub unweighted: bool,
     /// The reconstruction filter replacing the scene's (`--rfilter`).
     pub filter: Option<Filter>,
+    /// Iteration range, checkpoints, resume ([`super::farm`]).
+    pub plan: super::farm::Plan,
 }
 
 /// Parses an unsigned integer option.
@@ -402,11 +441,19 @@ impl RenderArgs {
         // A scene file supplies the defaults of -r, -i, --max-path-length and --camera.
         let file = scene.file_settings(&file_options)?;
         let default_iterations = file.map_or(1, |f| f.sample_count);
-        let budget = parse_budget(
-            self.iterations.as_ref(),
-            self.time.as_ref(),
-            default_iterations,
-        )?;
+        // `-i FIRST..END` is a range of global iterations ([`super::farm`]).
+        let range = self
+            .iterations
+            .as_deref()
+            .map(super::farm::parse_range)
+            .transpose()?
+            .flatten();
+        let count = if range.is_some() {
+            None
+        } else {
+            self.iterations.as_ref()
+        };
+        let budget = parse_budget(count, self.time.as_ref(), default_iterations)?;
         let (width, height) = match (&self.resolution, &file) {
             (None, Some(f)) => parse_resolution(&format!("{}x{}", f.width, f.height))?,
             (r, _) => parse_resolution(r.as_deref().unwrap_or("512x512"))?,
@@ -526,7 +573,9 @@ impl RenderArgs {
             Some(p) => p.clone(),
             None => PathBuf::from(format!("{}_{}.png", scene.slug(), algorithm.name())),
         };
+        let plan = super::farm::resolve(self, range, budget, self.time.is_some(), &output)?;
         Ok(Job {
+            plan,
             scene,
             algorithm,
             settings,

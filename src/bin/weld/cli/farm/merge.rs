@@ -1,0 +1,48 @@
+//! `weld merge STATE... -o OUT.exr [--state OUT.state]`: adds the states of parts of one
+//! render ([`weld::state::merge`]) into its image and, optionally, its merged state.
+
+use weld::error::{Error, Result};
+use weld::image_io::{write_image, ImageFormat};
+use weld::state::{merge, show, State};
+
+use super::super::check_writable;
+use super::super::options::MergeArgs;
+
+pub fn run(a: &MergeArgs) -> Result<()> {
+    ImageFormat::from_path(&a.output)?;
+    check_writable(&a.output)?;
+    if let Some(s) = &a.state {
+        check_writable(s)?;
+    }
+    let states = a
+        .states
+        .iter()
+        .map(|p| State::read(p))
+        .collect::<Result<Vec<_>>>()?;
+    let names: Vec<String> = a.states.iter().map(|p| p.display().to_string()).collect();
+    let merged = merge(&states, &names).map_err(|e| Error::usage(format!("merge: {e}")))?;
+    for g in &merged.gaps {
+        eprintln!(
+            "weld: warning: no state holds iterations {} (a part missing?)",
+            show(g)
+        );
+    }
+    let state = merged.state;
+    write_image(&a.output, &state.accumulator().image())?;
+    if let Some(s) = &a.state {
+        state.write(s)?;
+    }
+    let ranges: Vec<String> = state.ranges().iter().map(show).collect();
+    eprintln!(
+        "merged {} states: {} iterations ({}) -> {}{}",
+        states.len(),
+        state.accumulator().iterations(),
+        ranges.join(", "),
+        a.output.display(),
+        a.state
+            .as_ref()
+            .map(|s| format!(", state {}", s.display()))
+            .unwrap_or_default()
+    );
+    Ok(())
+}
