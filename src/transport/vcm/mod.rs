@@ -48,7 +48,7 @@ pub use merging::{
     run_merges, ImmediateMerger, MergeRecord, MergeRoute, MergeSource, MergeVertex, Merger,
     PendingMerge, PipelinedMerger,
 };
-pub use radius::{typical_footprint, RadiusSchedule};
+pub use radius::{check_merging_radius, typical_footprint, RadiusSchedule};
 
 use light_pass::trace_light_paths_into;
 

@@ -33,6 +33,35 @@ use crate::math::{Vec2, Vec3};
 use crate::scene::Scene;
 use crate::transport::{RadiusMode, Settings};
 
+/// Refuses a merging radius that cannot give a finite image (the command line and the
+/// Python bindings check every job with it): the weights multiply the disc's area by the
+/// number of light sub-paths (eta_VCM = pi r^2 n_VM, [tech. rep. (20)]), which must stay
+/// finite in f32 for the largest radius a camera sub-path may use at the first iteration
+/// (radii only shrink after it). Algorithms that do not merge pass.
+pub fn check_merging_radius(
+    scene: &Scene,
+    algorithm: crate::transport::Algorithm,
+    settings: &Settings,
+) -> crate::error::Result<()> {
+    let merges =
+        crate::transport::techniques::Techniques::of(algorithm).is_some_and(|t| t.vertex_merging());
+    if !merges {
+        return Ok(());
+    }
+    let r = RadiusSchedule::new(scene, settings, || scene.typical_footprint()).max(0);
+    let n_light = settings
+        .light_paths
+        .unwrap_or(scene.camera.width * scene.camera.height) as f32;
+    let eta = std::f32::consts::PI * r * r * n_light;
+    if !eta.is_finite() {
+        return Err(crate::error::Error::usage(format!(
+            "--radius-factor / --radius-scale: a merging radius of {r:e} in a scene of radius {:e} is too large: pi r^2 times {n_light} light sub-paths overflows",
+            scene.sphere.radius
+        )));
+    }
+    Ok(())
+}
+
 /// Factor of the per-sub-path radius clamp around the iteration's typical radius.
 pub(crate) const PIXEL_RADIUS_CLAMP: f32 = 2.0;
 

@@ -188,32 +188,10 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
     Ok(())
 }
 
-/// Refuses a merging radius that cannot give a finite image: the weights multiply the
-/// disc's area by the number of light sub-paths (eta_VCM = pi r^2 n_VM, [tech. rep. (20)]),
-/// which must stay finite in f32 for the largest radius a camera sub-path may use at the
-/// first iteration (radii only shrink after it).
+/// Refuses a merging radius that cannot give a finite image
+/// ([`weld::transport::vcm::check_merging_radius`]).
 fn check_merging_radius(job: &options::Job, scene: &weld::scene::Scene) -> Result<()> {
-    let merges = weld::transport::techniques::Techniques::of(job.algorithm)
-        .is_some_and(|t| t.vertex_merging());
-    if !merges {
-        return Ok(());
-    }
-    let r = weld::transport::vcm::RadiusSchedule::new(scene, &job.settings, || {
-        scene.typical_footprint()
-    })
-    .max(0);
-    let n_light = job
-        .settings
-        .light_paths
-        .unwrap_or(scene.camera.width * scene.camera.height) as f32;
-    let eta = std::f32::consts::PI * r * r * n_light;
-    if !eta.is_finite() {
-        return Err(Error::usage(format!(
-            "--radius-factor / --radius-scale: a merging radius of {r:e} in a scene of radius {:e} is too large: pi r^2 times {n_light} light sub-paths overflows",
-            scene.sphere.radius
-        )));
-    }
-    Ok(())
+    weld::transport::vcm::check_merging_radius(scene, job.algorithm, &job.settings)
 }
 
 /// Renders `job` through a [`TechniqueImages`] observer and writes the per-technique
