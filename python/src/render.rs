@@ -23,7 +23,7 @@ use weld::transport::Algorithm;
 use crate::errors::{panic_error, IntoPy};
 use crate::images::to_array;
 use crate::options::{self, Value};
-use crate::scene::Scene;
+use crate::scene::{BuiltFor, Scene};
 use crate::sums::Sums;
 
 /// How long the calling thread waits, without the GIL, between checks for signals.
@@ -89,6 +89,8 @@ enum Message {
 
 struct Outcome {
     rendered: Rendered,
+    /// The scene rendered (built for the job, or reused).
+    scene: Arc<BuiltScene>,
     techniques: Option<Vec<TechniqueImage>>,
 }
 
@@ -183,9 +185,17 @@ pub fn render(py: Python<'_>, scene: &Scene, request: RenderRequest<'_>) -> PyRe
             "unweighted: only valid together with techniques=True",
         ));
     }
-    // The scene as loaded where the camera set-up is the same, else built anew (on the
-    // worker, without the GIL).
-    let reuse = (job.camera == scene.camera && job.filter.is_none()).then(|| scene.built.clone());
+    // The scene as loaded where the camera set-up is the same, or as built for the last
+    // render with this one, else built anew (on the worker, without the GIL).
+    let reuse = if job.camera == scene.camera && job.filter.is_none() {
+        Some(scene.built.clone())
+    } else {
+        scene.other.lock().ok().and_then(|o| {
+            o.as_ref()
+                .filter(|b| b.camera == job.camera && b.filter == job.filter)
+                .map(|b| b.scene.clone())
+        })
+    };
     let control = Control::new();
     let (tx, rx) = mpsc::channel::<Message>();
     // In a mutex, so that a reference to it may go to the thread that waits without the
@@ -238,6 +248,15 @@ pub fn render(py: Python<'_>, scene: &Scene, request: RenderRequest<'_>) -> PyRe
                     return Err(PyRuntimeError::new_err("weld: the render thread failed"));
                 }
                 let outcome = done.map_err(PyRuntimeError::new_err)?.py_err(py)?;
+                if !Arc::ptr_eq(&outcome.scene, &scene.built) {
+                    if let Ok(mut other) = scene.other.lock() {
+                        *other = Some(BuiltFor {
+                            camera: job.camera,
+                            filter: job.filter,
+                            scene: outcome.scene.clone(),
+                        });
+                    }
+                }
                 return make_render(py, job.algorithm, first_iteration, outcome);
             }
             Err(RecvTimeoutError::Timeout) => {}
@@ -319,6 +338,7 @@ fn run(
             let images = obs.images(rendered.iterations);
             Ok(Outcome {
                 rendered,
+                scene: scene.clone(),
                 techniques: Some(images),
             })
         } else {
@@ -332,6 +352,7 @@ fn run(
             )?;
             Ok(Outcome {
                 rendered,
+                scene: scene.clone(),
                 techniques: None,
             })
         }
@@ -347,6 +368,7 @@ fn make_render(
     let Outcome {
         rendered,
         techniques,
+        ..
     } = outcome;
     let image = to_array(py, &rendered.image)?.unbind();
     let sums = Py::new(

@@ -2,13 +2,14 @@
 //! a scene file with `-D` parameters), built once at its default camera.
 
 use std::path::PathBuf;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
 use weld::camera::Projection;
+use weld::filter::Filter;
 use weld::math::Vec3;
 use weld::scene::CameraSettings;
 
@@ -29,6 +30,16 @@ pub struct Scene {
     /// The camera set-up `built` was built with.
     pub camera: CameraSettings,
     pub built: Arc<weld::scene::Scene>,
+    /// The scene last built for another camera set-up or filter by `render` (kept, so
+    /// that a series of renders at one resolution builds it once).
+    pub other: Mutex<Option<BuiltFor>>,
+}
+
+/// A scene built for a camera set-up and a replaced reconstruction filter.
+pub struct BuiltFor {
+    pub camera: CameraSettings,
+    pub filter: Option<Filter>,
+    pub scene: Arc<weld::scene::Scene>,
 }
 
 /// A scene parameter's value as a scene file reads it: `true`/`false` for booleans,
@@ -74,6 +85,7 @@ pub fn load(
             lenient,
             camera: job.camera,
             built: Arc::new(built),
+            other: Mutex::new(None),
         })
     })
 }

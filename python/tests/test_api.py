@@ -100,8 +100,11 @@ def test_same_pixels_as_the_command_line(weld_bin, tmp_path, scene, kwargs, args
     out = tmp_path / "cli.pfm"
     subprocess.run([weld_bin, "render", scene, *args, "-o", str(out)], check=True,
                    capture_output=True)
-    r = weld.load(scene).render(**kwargs)
-    assert np.array_equal(bits(r.image), bits(weld.read(out)))
+    loaded = weld.load(scene)
+    expected = bits(weld.read(out))
+    # The second render reuses the scene built for the first's camera set-up.
+    for _ in range(2):
+        assert np.array_equal(bits(loaded.render(**kwargs).image), expected)
 
 
 def test_scene_file_with_parameters_matches_the_command_line(weld_bin, tmp_path, scene_file):
