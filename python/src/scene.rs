@@ -164,8 +164,24 @@ impl Scene {
         options::keywords()
     }
 
-    /// Renders the scene; see `weld.Scene.render` in `weld/__init__.py` for the
-    /// arguments.
+    /// Renders the scene and returns a `weld.Render`.
+    ///
+    /// algorithm: el pt lt ppm bpm bpt vcm (default vcm). iterations: how many (default:
+    /// a scene file's sample count, else 1); time: seconds instead (wins; at least one
+    /// iteration). resolution: (W, H) or "WxH" (default: the scene's). seed: default
+    /// 1234. threads: default all cores; the image is the same whatever the count.
+    /// progress: called on this thread after every iteration with (iterations, seconds).
+    /// techniques: record per-technique images (`Render.techniques()`), unweighted too
+    /// with unweighted=True. first_iteration: global index of the first iteration (a
+    /// range of a larger render whose `Render.sums` merge). Other keywords: the command
+    /// line's options in snake_case (`Scene.options()`): max_path_length,
+    /// min_path_length, radius_factor, radius_alpha, radius_mode, radius_scale,
+    /// mis_power, memory_efficient, light_paths, rfilter, camera; None means the default.
+    ///
+    /// The same seed and options give the same pixels as `weld render`, bit for bit. The
+    /// GIL is released while rendering; Ctrl-C stops the render within the iteration in
+    /// progress and raises KeyboardInterrupt. Raises ValueError naming the option for bad
+    /// options, SceneError or OSError where the scene must be rebuilt and cannot be.
     #[pyo3(signature = (
         algorithm = None, iterations = None, time = None, resolution = None, seed = None,
         threads = None, progress = None, techniques = false, unweighted = false,
