@@ -54,11 +54,11 @@ class Scene:
         """The render options accepted as keywords (the command line's, snake_case)."""
     def render(
         self,
-        algorithm: Optional[str] = "vcm",
+        algorithm: Optional[str] = None,
         iterations: Optional[int] = None,
         time: Optional[float] = None,
         resolution: Union[None, Tuple[int, int], str] = None,
-        seed: Optional[int] = 1234,
+        seed: Optional[int] = None,
         threads: Optional[int] = None,
         progress: Optional[Callable[[int, float], Any]] = None,
         techniques: bool = False,
@@ -78,9 +78,10 @@ class Scene:
         camera: Optional[str] = ...,
         **options: Any,
     ) -> Render:
-        """Renders with ``algorithm`` (el pt lt ppm bpm bpt vcm) for ``iterations``
+        """Renders with ``algorithm`` (el pt lt ppm bpm bpt vcm; None: vcm) for ``iterations``
         (default: the file's sample count, else 1) or ``time`` seconds (wins; at least one
-        iteration). ``resolution`` (W, H) or "WxH" (default: the scene's). ``threads``:
+        iteration). ``resolution`` (W, H) or "WxH" (default: the scene's). ``seed``: None
+        is 1234. ``threads``:
         default all cores; the image is the same whatever the count. ``progress`` is
         called after every iteration with (iterations, seconds). ``techniques=True``
         records per-technique images (``Render.techniques()``). ``first_iteration``:
