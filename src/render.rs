@@ -216,7 +216,15 @@ pub fn render_job<O: Observer>(
     progress: &mut dyn FnMut(&Progress),
     obs: &O,
 ) -> Result<Rendered, Error> {
-    render_job_with_sums(scene, algorithm, settings, job, progress, obs, &mut |_, _| {})
+    render_job_with_sums(
+        scene,
+        algorithm,
+        settings,
+        job,
+        progress,
+        obs,
+        &mut |_, _| {},
+    )
 }
 
 /// [`render_job`] that also hands `sums` the accumulator and the global index of the next

@@ -28,7 +28,10 @@ fn whole(d: &Path) -> Vec<u8> {
     let mut args = vec!["render"];
     args.extend(WELD_ARGS.split(' '));
     args.extend(["-o", out.to_str().unwrap()]);
-    let s = Command::new(env!("CARGO_BIN_EXE_weld")).args(&args).output().unwrap();
+    let s = Command::new(env!("CARGO_BIN_EXE_weld"))
+        .args(&args)
+        .output()
+        .unwrap();
     assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
     std::fs::read(out).unwrap()
 }
@@ -84,7 +87,10 @@ fn slurm_scripts_render_parts_and_merge_them() {
             .env("SLURM_ARRAY_TASK_MIN", "1")
             .env("SLURM_ARRAY_TASK_COUNT", "4"),
     );
-    assert_eq!(std::fs::read(parts.join("part-2.exr.state")).unwrap(), before);
+    assert_eq!(
+        std::fs::read(parts.join("part-2.exr.state")).unwrap(),
+        before
+    );
     std::fs::remove_dir_all(&d).unwrap();
 }
 
@@ -133,7 +139,10 @@ fn kubernetes_manifests_render_parts_and_merge_them() {
     assert_eq!(field(&render, "completionMode"), "Indexed");
     let n: u32 = field(&render, "completions").parse().unwrap();
     let script = container_script(&render);
-    assert!(script.contains(&format!("--parts {n}")), "--parts must equal completions: {script}");
+    assert!(
+        script.contains(&format!("--parts {n}")),
+        "--parts must equal completions: {script}"
+    );
     let claim = field(&pvc, "name");
     assert_eq!(field(&render, "claimName"), claim);
     assert_eq!(field(&merge, "claimName"), claim);
@@ -148,8 +157,15 @@ fn kubernetes_manifests_render_parts_and_merge_them() {
         s.replace("/parts", vol.to_str().unwrap())
             .replace("cornell -a vcm -r 1024x1024 -i 4096", WELD_ARGS)
     };
-    assert!(local(&script).contains(WELD_ARGS), "the manifest's render options changed: update this test");
-    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
+    assert!(
+        local(&script).contains(WELD_ARGS),
+        "the manifest's render options changed: update this test"
+    );
+    let path = format!(
+        "{}:{}",
+        bin.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
     for k in 0..n {
         run_ok(
             Command::new("sh")
@@ -158,11 +174,20 @@ fn kubernetes_manifests_render_parts_and_merge_them() {
                 .env("JOB_COMPLETION_INDEX", k.to_string()),
         );
     }
-    run_ok(Command::new("sh").args(["-c", &local(&container_script(&merge))]).env("PATH", &path));
+    run_ok(
+        Command::new("sh")
+            .args(["-c", &local(&container_script(&merge))])
+            .env("PATH", &path),
+    );
     assert_eq!(std::fs::read(vol.join("merged.exr")).unwrap(), whole(&d));
     std::fs::remove_dir_all(&d).unwrap();
 
-    if Command::new("kubectl").arg("version").arg("--client").output().is_err() {
+    if Command::new("kubectl")
+        .arg("version")
+        .arg("--client")
+        .output()
+        .is_err()
+    {
         println!("kubectl not installed: skipping kubectl apply --dry-run=client");
         return;
     }
@@ -172,11 +197,16 @@ fn kubernetes_manifests_render_parts_and_merge_them() {
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    if !out.status.success() && (err.contains("connection refused") || err.contains("no configuration")) {
+    if !out.status.success()
+        && (err.contains("connection refused") || err.contains("no configuration"))
+    {
         println!("kubectl reaches no cluster (its dry run needs the API's schemas): skipping kubectl apply --dry-run=client");
         return;
     }
-    assert!(out.status.success(), "kubectl apply --dry-run=client: {err}");
+    assert!(
+        out.status.success(),
+        "kubectl apply --dry-run=client: {err}"
+    );
 }
 
 /// The Slurm path end to end where `sbatch` works: `deploy/slurm/submit` runs a 4-part
@@ -185,7 +215,10 @@ fn kubernetes_manifests_render_parts_and_merge_them() {
 /// (`deploy/slurm/local-cluster start` starts a single-node one).
 #[test]
 fn slurm_end_to_end() {
-    let works = Command::new("sinfo").arg("-h").output().is_ok_and(|o| o.status.success());
+    let works = Command::new("sinfo")
+        .arg("-h")
+        .output()
+        .is_ok_and(|o| o.status.success());
     if !works {
         println!("no running Slurm (sinfo fails or is not installed): skipping the end-to-end Slurm test");
         return;
@@ -199,7 +232,11 @@ fn slurm_end_to_end() {
         .env("WELD", env!("CARGO_BIN_EXE_weld"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "submit: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "submit: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let merged = parts.join("merged.exr");
     let t = Instant::now();
     while !parts.join("merged.exr.state").exists() {

@@ -93,7 +93,9 @@ fn signals_write_the_finished_iterations_and_resume_bit_identically() {
             std::thread::sleep(Duration::from_millis(20));
         }
         let pid = child.id().to_string();
-        let killed = Command::new("kill").args([&format!("-{signal}"), &pid]).status();
+        let killed = Command::new("kill")
+            .args([&format!("-{signal}"), &pid])
+            .status();
         assert!(killed.unwrap().success());
         let result = child.wait_with_output().unwrap();
         let err = String::from_utf8_lossy(&result.stderr);
@@ -130,6 +132,50 @@ fn signals_write_the_finished_iterations_and_resume_bit_identically() {
     std::fs::remove_dir_all(&d).unwrap();
 }
 
+/// A second signal exits at once (with the signal's status) and leaves no temporary
+/// file; whatever image and state exist are whole files.
+#[test]
+fn a_second_signal_exits_at_once_leaving_no_partial_file() {
+    let d = dir("second");
+    for delay in [0, 5, 30] {
+        let _ = std::fs::remove_file(d.join("s.state"));
+        let mut child = Command::new(env!("CARGO_BIN_EXE_weld"))
+            .current_dir(&d)
+            .args(["render", "-r", "256x192", "-a", "vcm", "-i", "100000000"])
+            .args([
+                "--checkpoint",
+                "s.state",
+                "--checkpoint-every",
+                "0.01",
+                "-o",
+                "s.exr",
+            ])
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let t = Instant::now();
+        while !d.join("s.state").exists() {
+            assert!(t.elapsed() < Duration::from_secs(60), "no checkpoint");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let pid = child.id().to_string();
+        let kill = || Command::new("kill").args(["-INT", &pid]).status().unwrap();
+        assert!(kill().success());
+        std::thread::sleep(Duration::from_millis(delay));
+        // The process may have finished writing and exited already.
+        let _ = kill();
+        let result = child.wait_with_output().unwrap();
+        assert_eq!(result.status.code(), Some(130));
+        no_temporaries(&d);
+        let st = State::read(&d.join("s.state")).unwrap();
+        assert!(st.accumulator().iterations() > 0);
+        if d.join("s.exr").exists() {
+            read_image(&d.join("s.exr")).unwrap();
+        }
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
 /// Two, three and seven parts merged, in order and not, equal the whole render bit for
 /// bit, with 1 and 2 threads; merged states merge again; overlaps are refused and gaps
 /// reported.
@@ -139,7 +185,17 @@ fn parts_merged_equal_the_whole_render() {
     let total = "14";
     for threads in ["1", "2"] {
         for algo in ["vcm", "bpt"] {
-            let base = ["render", "-r", "32x24", "-a", algo, "-i", total, "--threads", threads];
+            let base = [
+                "render",
+                "-r",
+                "32x24",
+                "-a",
+                algo,
+                "-i",
+                total,
+                "--threads",
+                threads,
+            ];
             let mut whole = base.to_vec();
             whole.extend(["-o", "whole.exr"]);
             ok(&d, &whole);
@@ -157,7 +213,11 @@ fn parts_merged_equal_the_whole_render() {
                 merge.extend(states.iter().map(String::as_str));
                 merge.extend(["-o", "merged.exr", "--state", "merged.state"]);
                 ok(&d, &merge);
-                assert_eq!(bytes(&d.join("merged.exr")), bytes(&d.join("whole.exr")), "{algo} {n} parts, {threads} threads");
+                assert_eq!(
+                    bytes(&d.join("merged.exr")),
+                    bytes(&d.join("whole.exr")),
+                    "{algo} {n} parts, {threads} threads"
+                );
                 // Reversed, and in two rounds (the first and last, then the rest).
                 let mut rev: Vec<&str> = vec!["merge"];
                 rev.extend(states.iter().rev().map(String::as_str));
@@ -165,9 +225,21 @@ fn parts_merged_equal_the_whole_render() {
                 ok(&d, &rev);
                 assert_eq!(bytes(&d.join("rev.exr")), bytes(&d.join("whole.exr")));
                 let ends = [states[0].as_str(), states[n - 1].as_str()];
-                let out = weld(&d, &["merge", ends[0], ends[1], "-o", "ends.exr", "--state", "ends.state"]);
+                let out = weld(
+                    &d,
+                    &[
+                        "merge",
+                        ends[0],
+                        ends[1],
+                        "-o",
+                        "ends.exr",
+                        "--state",
+                        "ends.state",
+                    ],
+                );
                 assert!(out.status.success());
-                let warned = String::from_utf8_lossy(&out.stderr).contains("warning: no state holds iterations");
+                let warned = String::from_utf8_lossy(&out.stderr)
+                    .contains("warning: no state holds iterations");
                 assert_eq!(warned, n > 2);
                 let mut rest: Vec<&str> = vec!["merge", "ends.state"];
                 rest.extend(states[1..n - 1].iter().map(String::as_str));
@@ -187,7 +259,9 @@ fn parts_merged_equal_the_whole_render() {
 #[test]
 fn states_of_another_render_are_refused() {
     let d = dir("fingerprint");
-    let base = ["render", "-r", "32x24", "-a", "vcm", "-i", "0..2", "-o", "a.exr"];
+    let base = [
+        "render", "-r", "32x24", "-a", "vcm", "-i", "0..2", "-o", "a.exr",
+    ];
     ok(&d, &base);
     let changes: [(&[&str], &str); 13] = [
         (&["-a", "bpt"], "algorithm"),
@@ -221,19 +295,68 @@ fn states_of_another_render_are_refused() {
         let mut args = with(change, "4");
         args.extend(["--resume", "a.exr.state", "-o", "b.exr"]);
         let e = refused(&d, &args);
-        assert!(e.contains("fingerprints") && e.contains(what), "{change:?}: {e}");
+        assert!(
+            e.contains("fingerprints") && e.contains(what),
+            "{change:?}: {e}"
+        );
         // Merged with a part of the changed render.
         let mut part = with(change, "2..4");
         part.extend(["-o", "c.exr"]);
         ok(&d, &part);
         let e = refused(&d, &["merge", "a.exr.state", "c.exr.state", "-o", "m.exr"]);
-        assert!(e.contains("fingerprints") && e.contains(what), "{change:?}: {e}");
+        assert!(
+            e.contains("fingerprints") && e.contains(what),
+            "{change:?}: {e}"
+        );
     }
     // Another scene.
-    let e = refused(&d, &["render", "smallvcm-1", "-r", "32x24", "-i", "4", "--resume", "a.exr.state", "-o", "b.exr"]);
+    let e = refused(
+        &d,
+        &[
+            "render",
+            "smallvcm-1",
+            "-r",
+            "32x24",
+            "-i",
+            "4",
+            "--resume",
+            "a.exr.state",
+            "-o",
+            "b.exr",
+        ],
+    );
     assert!(e.contains("scene"), "{e}");
+    // A budget below the state's iterations.
+    let e = refused(
+        &d,
+        &[
+            "render",
+            "-r",
+            "32x24",
+            "-i",
+            "1",
+            "--resume",
+            "a.exr.state",
+            "-o",
+            "b.exr",
+        ],
+    );
+    assert!(e.contains("beyond"), "{e}");
     // A range that does not continue the state's.
-    let e = refused(&d, &["render", "-r", "32x24", "-i", "1..4", "--resume", "a.exr.state", "-o", "b.exr"]);
+    let e = refused(
+        &d,
+        &[
+            "render",
+            "-r",
+            "32x24",
+            "-i",
+            "1..4",
+            "--resume",
+            "a.exr.state",
+            "-o",
+            "b.exr",
+        ],
+    );
     assert!(e.contains("not a range starting at 1"), "{e}");
     assert!(!d.join("b.exr").exists() && !d.join("m.exr").exists());
     std::fs::remove_dir_all(&d).unwrap();
@@ -252,15 +375,28 @@ fn broken_state_files_give_clean_errors() {
     let mut long = good.clone();
     long.extend_from_slice(b"trailing");
     let cases: [(&str, Vec<u8>, &str); 5] = [
-        ("truncated.state", good[..good.len() - 100].to_vec(), "truncated"),
+        (
+            "truncated.state",
+            good[..good.len() - 100].to_vec(),
+            "truncated",
+        ),
         ("corrupt.state", corrupt, "checksum"),
         ("long.state", long, "bytes after the end"),
-        ("foreign.state", b"P6\n1 1\n255\n...".to_vec(), "not a Weld state file"),
+        (
+            "foreign.state",
+            b"P6\n1 1\n255\n...".to_vec(),
+            "not a Weld state file",
+        ),
         ("empty.state", Vec::new(), "not a Weld state file"),
     ];
     for (name, content, what) in cases {
         std::fs::write(d.join(name), content).unwrap();
-        let e = refused(&d, &["render", "-r", "32x24", "-i", "4", "--resume", name, "-o", "b.exr"]);
+        let e = refused(
+            &d,
+            &[
+                "render", "-r", "32x24", "-i", "4", "--resume", name, "-o", "b.exr",
+            ],
+        );
         assert!(e.contains(name) && e.contains(what), "{e}");
         let e = refused(&d, &["merge", "a.exr.state", name, "-o", "m.exr"]);
         assert!(e.contains(name) && e.contains(what), "{e}");
@@ -286,7 +422,10 @@ fn range_and_part_options_are_checked() {
         (&["--part", "0/2", "-i", "0..4"], "give one"),
         (&["--parts", "4"], "--part auto"),
         (&["--checkpoint-every", "5"], "--checkpoint"),
-        (&["--checkpoint", "s.state", "--checkpoint-every", "0"], "--checkpoint-every"),
+        (
+            &["--checkpoint", "s.state", "--checkpoint-every", "0"],
+            "--checkpoint-every",
+        ),
     ] {
         let mut all = vec!["render", "-r", "8x8", "-o", "x.exr"];
         all.extend(args);
@@ -296,7 +435,9 @@ fn range_and_part_options_are_checked() {
     // --part auto outside a scheduler, and with a Kubernetes index.
     let out = Command::new(env!("CARGO_BIN_EXE_weld"))
         .current_dir(&d)
-        .args(["render", "-r", "8x8", "-i", "4", "--part", "auto", "-o", "x.exr"])
+        .args([
+            "render", "-r", "8x8", "-i", "4", "--part", "auto", "-o", "x.exr",
+        ])
         .env_remove("SLURM_ARRAY_TASK_ID")
         .env_remove("JOB_COMPLETION_INDEX")
         .output()
@@ -304,13 +445,22 @@ fn range_and_part_options_are_checked() {
     assert_eq!(out.status.code(), Some(2));
     let out = Command::new(env!("CARGO_BIN_EXE_weld"))
         .current_dir(&d)
-        .args(["render", "-r", "8x8", "-i", "4", "--part", "auto", "--parts", "2", "-o", "k.exr"])
+        .args([
+            "render", "-r", "8x8", "-i", "4", "--part", "auto", "--parts", "2", "-o", "k.exr",
+        ])
         .env_remove("SLURM_ARRAY_TASK_ID")
         .env("JOB_COMPLETION_INDEX", "1")
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(State::read(&d.join("k.exr.state")).unwrap().ranges(), [2..4]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        State::read(&d.join("k.exr.state")).unwrap().ranges(),
+        [2..4]
+    );
     let _ = SMALL;
     std::fs::remove_dir_all(&d).unwrap();
 }

@@ -64,10 +64,7 @@ impl Fingerprint {
             ("scene", hash_of(|w| scene.write_content(w))),
         ];
         Fingerprint {
-            items: items
-                .into_iter()
-                .map(|(k, v)| (k.to_string(), v))
-                .collect(),
+            items: items.into_iter().map(|(k, v)| (k.to_string(), v)).collect(),
         }
     }
 
@@ -229,18 +226,75 @@ mod tests {
     fn every_input_of_the_image_changes_the_fingerprint() {
         let s = Settings::default();
         let base = Fingerprint::of(&scene("smallvcm-0", 8), Algorithm::Vcm, &s);
-        assert_eq!(base, Fingerprint::of(&scene("smallvcm-0", 8), Algorithm::Vcm, &s));
+        assert_eq!(
+            base,
+            Fingerprint::of(&scene("smallvcm-0", 8), Algorithm::Vcm, &s)
+        );
         assert_eq!(Fingerprint::from_text(&base.to_text()).unwrap(), base);
         let changed: Vec<(Settings, &str)> = vec![
-            (Settings { seed: 7, ..s.clone() }, "seed"),
-            (Settings { max_path_length: 3, ..s.clone() }, "max_path_length"),
-            (Settings { min_path_length: 1, ..s.clone() }, "min_path_length"),
-            (Settings { radius_factor: 0.01, ..s.clone() }, "radius_factor"),
-            (Settings { radius_alpha: 0.5, ..s.clone() }, "radius_alpha"),
-            (Settings { light_paths: Some(9), ..s.clone() }, "light_paths"),
-            (Settings { mis_power: 2.0, ..s.clone() }, "mis_power"),
-            (Settings { radius_scale: 2.0, ..s.clone() }, "radius_scale"),
-            (Settings { memory_efficient: true, ..s.clone() }, "memory_efficient"),
+            (
+                Settings {
+                    seed: 7,
+                    ..s.clone()
+                },
+                "seed",
+            ),
+            (
+                Settings {
+                    max_path_length: 3,
+                    ..s.clone()
+                },
+                "max_path_length",
+            ),
+            (
+                Settings {
+                    min_path_length: 1,
+                    ..s.clone()
+                },
+                "min_path_length",
+            ),
+            (
+                Settings {
+                    radius_factor: 0.01,
+                    ..s.clone()
+                },
+                "radius_factor",
+            ),
+            (
+                Settings {
+                    radius_alpha: 0.5,
+                    ..s.clone()
+                },
+                "radius_alpha",
+            ),
+            (
+                Settings {
+                    light_paths: Some(9),
+                    ..s.clone()
+                },
+                "light_paths",
+            ),
+            (
+                Settings {
+                    mis_power: 2.0,
+                    ..s.clone()
+                },
+                "mis_power",
+            ),
+            (
+                Settings {
+                    radius_scale: 2.0,
+                    ..s.clone()
+                },
+                "radius_scale",
+            ),
+            (
+                Settings {
+                    memory_efficient: true,
+                    ..s.clone()
+                },
+                "memory_efficient",
+            ),
         ];
         for (t, name) in changed {
             let f = Fingerprint::of(&scene("smallvcm-0", 8), Algorithm::Vcm, &t);
@@ -248,11 +302,17 @@ mod tests {
             assert!(d.starts_with(name), "{name}: {d}");
         }
         let f = Fingerprint::of(&scene("smallvcm-0", 8), Algorithm::Bpt, &s);
-        assert!(base.check("a", &f, "b").unwrap_err().contains("algorithm: vcm in a, bpt in b"));
+        assert!(base
+            .check("a", &f, "b")
+            .unwrap_err()
+            .contains("algorithm: vcm in a, bpt in b"));
         let f = Fingerprint::of(&scene("smallvcm-0", 9), Algorithm::Vcm, &s);
         assert!(base.check("a", &f, "b").unwrap_err().contains("resolution"));
         let f = Fingerprint::of(&scene("smallvcm-1", 8), Algorithm::Vcm, &s);
-        assert!(base.check("a", &f, "b").unwrap_err().contains("scene's content"));
+        assert!(base
+            .check("a", &f, "b")
+            .unwrap_err()
+            .contains("scene's content"));
         assert!(Fingerprint::from_text("").is_err());
         assert!(Fingerprint::from_text("no equals sign").is_err());
     }

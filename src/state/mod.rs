@@ -227,7 +227,12 @@ impl State {
                 .map_err(|_| "a channel name is not UTF-8".to_string())?
                 .to_string();
             let components = r.u32()?;
-            limit(&format!("components of channel {name}"), components, 1, MAX_COMPONENTS)?;
+            limit(
+                &format!("components of channel {name}"),
+                components,
+                1,
+                MAX_COMPONENTS,
+            )?;
             headers.push((name, components as u64));
         }
         // The file's length against the header's.
@@ -312,10 +317,17 @@ pub struct Merged {
 /// first iterations, whatever their order here; the result's image equals that of one
 /// render of the union of the ranges (bit for bit: [`crate::film::Sum`]).
 pub fn merge(states: &[State], names: &[String]) -> Result<Merged, String> {
-    let name = |i: usize| names.get(i).cloned().unwrap_or_else(|| format!("state {i}"));
+    let name = |i: usize| {
+        names
+            .get(i)
+            .cloned()
+            .unwrap_or_else(|| format!("state {i}"))
+    };
     let first = states.first().ok_or("no state to merge")?;
     for (i, s) in states.iter().enumerate().skip(1) {
-        first.fingerprint.check(&name(0), &s.fingerprint, &name(i))?;
+        first
+            .fingerprint
+            .check(&name(0), &s.fingerprint, &name(i))?;
     }
     // Overlaps, between any two inputs.
     let mut all: Vec<(Range<u64>, usize)> = states

@@ -13,10 +13,15 @@ pub fn part_range(total: u64, k: u64, n: u64) -> Result<Range<u64>, String> {
         return Err("the number of parts must be at least 1".into());
     }
     if k >= n {
-        return Err(format!("part {k} of {n} does not exist (parts are 0 to {})", n - 1));
+        return Err(format!(
+            "part {k} of {n} does not exist (parts are 0 to {})",
+            n - 1
+        ));
     }
     if n > total {
-        return Err(format!("{n} parts of {total} iterations: more parts than iterations"));
+        return Err(format!(
+            "{n} parts of {total} iterations: more parts than iterations"
+        ));
     }
     let start = |k: u64| ((k as u128 * total as u128) / n as u128) as u64;
     Ok(start(k)..start(k + 1))
@@ -77,22 +82,25 @@ pub fn auto_part(
         let k = id.checked_sub(min).ok_or_else(|| {
             format!("SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}")
         })?;
-        let n = match (number("SLURM_ARRAY_TASK_COUNT")?, parts) {
-            (Some(c), Some(p)) if c != p => {
-                return Err(format!(
-                    "--parts {p} disagrees with SLURM_ARRAY_TASK_COUNT {c}"
-                ))
-            }
-            (Some(c), _) => c,
-            (None, Some(p)) => p,
-            (None, None) => {
-                return Err("SLURM_ARRAY_TASK_ID is set but neither SLURM_ARRAY_TASK_COUNT nor --parts N".into())
-            }
-        };
+        let n =
+            match (number("SLURM_ARRAY_TASK_COUNT")?, parts) {
+                (Some(c), Some(p)) if c != p => {
+                    return Err(format!(
+                        "--parts {p} disagrees with SLURM_ARRAY_TASK_COUNT {c}"
+                    ))
+                }
+                (Some(c), _) => c,
+                (None, Some(p)) => p,
+                (None, None) => return Err(
+                    "SLURM_ARRAY_TASK_ID is set but neither SLURM_ARRAY_TASK_COUNT nor --parts N"
+                        .into(),
+                ),
+            };
         return Ok((k, n));
     }
     if let Some(k) = number("JOB_COMPLETION_INDEX")? {
-        let n = parts.ok_or("JOB_COMPLETION_INDEX is set: give the number of parts with --parts N")?;
+        let n =
+            parts.ok_or("JOB_COMPLETION_INDEX is set: give the number of parts with --parts N")?;
         return Ok((k, n));
     }
     Err("--part auto: neither SLURM_ARRAY_TASK_ID (a Slurm job array) nor JOB_COMPLETION_INDEX (a Kubernetes Indexed Job) is set".into())
@@ -125,7 +133,10 @@ mod tests {
 
     #[test]
     fn specs_parse() {
-        assert_eq!(PartSpec::parse("2/7").unwrap(), PartSpec::Index { k: 2, n: 7 });
+        assert_eq!(
+            PartSpec::parse("2/7").unwrap(),
+            PartSpec::Index { k: 2, n: 7 }
+        );
         assert_eq!(PartSpec::parse("auto").unwrap(), PartSpec::Auto);
         for bad in ["", "2", "a/b", "2/", "-1/3", "1/2/3"] {
             assert!(PartSpec::parse(bad).is_err(), "{bad}");
@@ -133,13 +144,20 @@ mod tests {
     }
 
     fn env<'a>(vars: &'a [(&'a str, &'a str)]) -> impl Fn(&str) -> Option<String> + 'a {
-        move |name| vars.iter().find(|(k, _)| *k == name).map(|(_, v)| v.to_string())
+        move |name| {
+            vars.iter()
+                .find(|(k, _)| *k == name)
+                .map(|(_, v)| v.to_string())
+        }
     }
 
     /// The index mapping of Slurm job arrays and Kubernetes Indexed Jobs, without either.
     #[test]
     fn scheduler_indices_map_to_parts() {
-        let slurm = [("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_COUNT", "4")];
+        let slurm = [
+            ("SLURM_ARRAY_TASK_ID", "2"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ];
         assert_eq!(auto_part(&env(&slurm), None).unwrap(), (2, 4));
         assert_eq!(auto_part(&env(&slurm), Some(4)).unwrap(), (2, 4));
         assert!(auto_part(&env(&slurm), Some(5)).is_err());
@@ -153,7 +171,9 @@ mod tests {
         let k8s = [("JOB_COMPLETION_INDEX", "3")];
         assert_eq!(auto_part(&env(&k8s), Some(4)).unwrap(), (3, 4));
         assert!(auto_part(&env(&k8s), None).unwrap_err().contains("--parts"));
-        assert!(auto_part(&env(&[]), Some(4)).unwrap_err().contains("neither"));
+        assert!(auto_part(&env(&[]), Some(4))
+            .unwrap_err()
+            .contains("neither"));
         let bad = [("JOB_COMPLETION_INDEX", "x")];
         assert!(auto_part(&env(&bad), Some(4)).is_err());
     }

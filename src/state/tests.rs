@@ -123,7 +123,10 @@ fn merged_parts_equal_the_whole_render() {
     assert_eq!(m02.state.ranges(), &[0..3, 6..9]);
     assert!(m02.state.resume_point(0).is_err());
     let again = merge(&[round_trip(&m02.state), parts[1].clone()], &names).unwrap();
-    assert_eq!(again.state.accumulator().image(), whole.accumulator().image());
+    assert_eq!(
+        again.state.accumulator().image(),
+        whole.accumulator().image()
+    );
     // Overlap.
     let e = merge(&[parts[0].clone(), whole.clone()], &names).unwrap_err();
     assert!(e.contains("overlap"), "{e}");
@@ -137,7 +140,15 @@ fn merged_parts_equal_the_whole_render() {
 #[test]
 fn broken_state_files_are_refused_with_clean_errors() {
     let scene = scene();
-    let s = run(&scene, Algorithm::PathTracing, &Settings::default(), 0, 2, None, None);
+    let s = run(
+        &scene,
+        Algorithm::PathTracing,
+        &Settings::default(),
+        0,
+        2,
+        None,
+        None,
+    );
     let good = s.to_bytes();
     assert_eq!(State::from_bytes(&good).unwrap(), s);
     let err = |b: &[u8]| State::from_bytes(b).unwrap_err();
@@ -151,7 +162,12 @@ fn broken_state_files_are_refused_with_clean_errors() {
     long.extend_from_slice(&[0; 17]);
     assert!(err(&long).contains("17 bytes after the end"));
     // Corrupted: one bit anywhere after the header's sizes.
-    for at in [HEADER_BYTES + 3, good.len() / 2, good.len() - 40, good.len() - 1] {
+    for at in [
+        HEADER_BYTES + 3,
+        good.len() / 2,
+        good.len() - 40,
+        good.len() - 1,
+    ] {
         let mut bad = good.clone();
         bad[at] ^= 0x10;
         assert!(err(&bad).contains("checksum"), "{at}");

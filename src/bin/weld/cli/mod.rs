@@ -17,9 +17,9 @@ use weld::image_io::{resolve_output, write_image, ImageFormat};
 use weld::render::{
     render_job_with_sums, render_observed, Budget, Control, Job as RenderJob, Progress, Rendered,
 };
+use weld::scene::cornell;
 use weld::state::{Fingerprint, State};
 use weld::transport::observer::NoObserver;
-use weld::scene::cornell;
 use weld::transport::technique_images::{self, PageInfo, TechniqueImages};
 
 use crate::progress::Bar;
@@ -181,11 +181,22 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
                 .check(&name, &fingerprint, "this render")
                 .map_err(refuse)?;
             let start = state.resume_point(plan.first()).map_err(refuse)?;
+            if let Some(r) = plan.range.as_ref().filter(|r| start > r.end) {
+                return Err(refuse(format!(
+                    "it holds iterations {}..{start}, beyond the {}..{} asked for",
+                    r.start, r.start, r.end
+                )));
+            }
             (start, Some(state.into_accumulator()))
         }
     };
+    // Signals stop the render gracefully where its finished iterations can be written
+    // (not the per-technique images, which a signal still ends at once).
     let control = Control::new();
-    let interrupts = Interrupts::install(control.clone())?;
+    let interrupts = match job.technique_images {
+        None => Some(Interrupts::install(control.clone())?),
+        Some(_) => None,
+    };
     let budget = plan.budget(job.budget);
     let rendered = match &job.technique_images {
         None => {
@@ -239,7 +250,7 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
         .as_ref()
         .map(|c| format!(", state {}", c.display()))
         .unwrap_or_default();
-    if let Some(signal) = interrupts.received() {
+    if let Some(signal) = interrupts.as_ref().and_then(Interrupts::received) {
         eprintln!(
             "weld: interrupted by {}: wrote the {} finished iterations (up to iteration {}) to {}{state}",
             farm::signals::name(signal),

@@ -86,7 +86,9 @@ pub fn resolve(
         ));
     }
     if a.parts.is_some() && a.part.as_deref().map(str::trim) != Some("auto") {
-        return Err(Error::usage("--parts: only valid together with --part auto"));
+        return Err(Error::usage(
+            "--parts: only valid together with --part auto",
+        ));
     }
     let part = match a.part.as_deref() {
         None => None,
@@ -100,18 +102,19 @@ pub fn resolve(
                 Budget::Iterations(n) => n,
                 Budget::Time(_) => unreachable!("refused above"),
             };
-            let (k, n) = match PartSpec::parse(p).map_err(|e| Error::usage(format!("--part: {e}")))? {
-                PartSpec::Index { k, n } => (k, n),
-                PartSpec::Auto => {
-                    let parts = a
-                        .parts
-                        .as_ref()
-                        .map(|v| parse_count("--parts", v, 1))
-                        .transpose()?;
-                    auto_part(&|name| std::env::var(name).ok(), parts)
-                        .map_err(|e| Error::usage(format!("--part auto: {e}")))?
-                }
-            };
+            let (k, n) =
+                match PartSpec::parse(p).map_err(|e| Error::usage(format!("--part: {e}")))? {
+                    PartSpec::Index { k, n } => (k, n),
+                    PartSpec::Auto => {
+                        let parts = a
+                            .parts
+                            .as_ref()
+                            .map(|v| parse_count("--parts", v, 1))
+                            .transpose()?;
+                        auto_part(&|name| std::env::var(name).ok(), parts)
+                            .map_err(|e| Error::usage(format!("--part auto: {e}")))?
+                    }
+                };
             Some(part_range(total, k, n).map_err(|e| Error::usage(format!("--part: {e}")))?)
         }
     };

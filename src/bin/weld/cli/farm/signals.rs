@@ -34,7 +34,10 @@ impl Interrupts {
             for signal in signals.forever() {
                 if seen.load(Ordering::SeqCst) != 0 {
                     weld::image_io::remove_pending_temporaries();
-                    eprintln!("weld: {}: stopped at once, nothing more written", name(signal));
+                    eprintln!(
+                        "weld: {}: stopped at once, nothing more written",
+                        name(signal)
+                    );
                     std::process::exit(128 + signal);
                 }
                 seen.store(signal, Ordering::SeqCst);
