@@ -5,6 +5,10 @@
 //! `sbatch` is installed (`deploy/slurm/local-cluster` starts a single-node one). Each
 //! optional part says when it skips.
 
+// Lists of iteration ranges with one range are what these tests mean (clippy takes
+// `[0..2]` for a mistaken array of the range's values).
+#![allow(clippy::single_range_in_vec_init)]
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};

@@ -2,6 +2,10 @@
 //! line: signals sent to a child `weld render`, checkpoints resumed, parts merged, states
 //! refused for another render or for being broken.
 
+// Lists of iteration ranges with one range are what these tests mean (clippy takes
+// `[0..2]` for a mistaken array of the range's values).
+#![allow(clippy::single_range_in_vec_init)]
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -80,7 +84,7 @@ fn signals_write_the_finished_iterations_and_resume_bit_identically() {
         args.extend(extra);
         let (s, o) = (state.to_str().unwrap(), out.to_str().unwrap());
         args.extend(["--checkpoint", s, "--checkpoint-every", "0.05", "-o", o]);
-        let mut child = Command::new(env!("CARGO_BIN_EXE_weld"))
+        let child = Command::new(env!("CARGO_BIN_EXE_weld"))
             .current_dir(&d)
             .args(&args)
             .stderr(Stdio::piped())
@@ -139,7 +143,7 @@ fn a_second_signal_exits_at_once_leaving_no_partial_file() {
     let d = dir("second");
     for delay in [0, 5, 30] {
         let _ = std::fs::remove_file(d.join("s.state"));
-        let mut child = Command::new(env!("CARGO_BIN_EXE_weld"))
+        let child = Command::new(env!("CARGO_BIN_EXE_weld"))
             .current_dir(&d)
             .args(["render", "-r", "256x192", "-a", "vcm", "-i", "100000000"])
             .args([

@@ -1,3 +1,7 @@
+// Lists of iteration ranges with one range are what these tests mean (clippy takes
+// `[0..2]` for a mistaken array of the range's values).
+#![allow(clippy::single_range_in_vec_init)]
+
 use super::*;
 use crate::camera::Projection;
 use crate::render::{render_job, Budget, Control, Job};

@@ -40,7 +40,7 @@ impl Checkpointer {
     }
 
     fn state(&self, acc: Accumulator, next: u64) -> Result<State> {
-        let ranges: Vec<Range<u64>> = vec![self.first..next];
+        let ranges: Vec<Range<u64>> = std::iter::once(self.first..next).collect();
         State::new(self.fingerprint.clone(), ranges, acc)
             .map_err(|e| Error::io(&self.path, format!("state: {e}")))
     }
