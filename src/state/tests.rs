@@ -200,3 +200,29 @@ fn broken_state_files_are_refused_with_clean_errors() {
     // A width that fits the limits but not the file.
     assert!(with(12, 1 << 13).contains("truncated"));
 }
+
+/// Every channel of the accumulator travels, not only the radiance sums (AOVs added with
+/// `add_channel`), and merges.
+#[test]
+fn every_channel_travels_and_merges() {
+    let scene = scene();
+    let mut s = run(&scene, Algorithm::PathTracing, &Settings::default(), 0, 2, None, None);
+    let mut acc = s.accumulator().clone();
+    acc.add_channel("albedo", 3);
+    acc.add_channel("depth", 1);
+    for (i, v) in acc.channel_mut("depth").unwrap().data.iter_mut().enumerate() {
+        v.add(i as f64 * 0.25);
+        v.add(1e-20);
+    }
+    s = State::new(s.fingerprint.clone(), vec![0..2], acc).unwrap();
+    let back = round_trip(&s);
+    assert_eq!(back, s);
+    let depth = back.accumulator().channel("depth").unwrap();
+    assert_eq!((depth.components, depth.data[3].hi, depth.data[3].lo), (1, 0.75, 1e-20));
+    let mut other = s.accumulator().clone();
+    other.merge(&Accumulator::new(1, 1)).unwrap_err();
+    let later = State::new(s.fingerprint.clone(), vec![5..7], other).unwrap();
+    let m = merge(&[later, s], &["later".into(), "first".into()]).unwrap();
+    assert_eq!(m.gaps, [2..5]);
+    assert_eq!(m.state.accumulator().channels().len(), 4);
+}
