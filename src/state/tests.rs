@@ -206,11 +206,25 @@ fn broken_state_files_are_refused_with_clean_errors() {
 #[test]
 fn every_channel_travels_and_merges() {
     let scene = scene();
-    let mut s = run(&scene, Algorithm::PathTracing, &Settings::default(), 0, 2, None, None);
+    let mut s = run(
+        &scene,
+        Algorithm::PathTracing,
+        &Settings::default(),
+        0,
+        2,
+        None,
+        None,
+    );
     let mut acc = s.accumulator().clone();
     acc.add_channel("albedo", 3);
     acc.add_channel("depth", 1);
-    for (i, v) in acc.channel_mut("depth").unwrap().data.iter_mut().enumerate() {
+    for (i, v) in acc
+        .channel_mut("depth")
+        .unwrap()
+        .data
+        .iter_mut()
+        .enumerate()
+    {
         v.add(i as f64 * 0.25);
         v.add(1e-20);
     }
@@ -218,7 +232,10 @@ fn every_channel_travels_and_merges() {
     let back = round_trip(&s);
     assert_eq!(back, s);
     let depth = back.accumulator().channel("depth").unwrap();
-    assert_eq!((depth.components, depth.data[3].hi, depth.data[3].lo), (1, 0.75, 1e-20));
+    assert_eq!(
+        (depth.components, depth.data[3].hi, depth.data[3].lo),
+        (1, 0.75, 1e-20)
+    );
     let mut other = s.accumulator().clone();
     other.merge(&Accumulator::new(1, 1)).unwrap_err();
     let later = State::new(s.fingerprint.clone(), vec![5..7], other).unwrap();
