@@ -1,3 +1,7 @@
+// Lists of iteration ranges with one range are what these tests mean (clippy takes
+// `[0..2]` for a mistaken array of the range's values).
+#![allow(clippy::single_range_in_vec_init)]
+
 use super::*;
 use crate::camera::Projection;
 use crate::render::{render_job, Budget, Control, Job};
@@ -123,7 +127,10 @@ fn merged_parts_equal_the_whole_render() {
     assert_eq!(m02.state.ranges(), &[0..3, 6..9]);
     assert!(m02.state.resume_point(0).is_err());
     let again = merge(&[round_trip(&m02.state), parts[1].clone()], &names).unwrap();
-    assert_eq!(again.state.accumulator().image(), whole.accumulator().image());
+    assert_eq!(
+        again.state.accumulator().image(),
+        whole.accumulator().image()
+    );
     // Overlap.
     let e = merge(&[parts[0].clone(), whole.clone()], &names).unwrap_err();
     assert!(e.contains("overlap"), "{e}");
@@ -137,7 +144,15 @@ fn merged_parts_equal_the_whole_render() {
 #[test]
 fn broken_state_files_are_refused_with_clean_errors() {
     let scene = scene();
-    let s = run(&scene, Algorithm::PathTracing, &Settings::default(), 0, 2, None, None);
+    let s = run(
+        &scene,
+        Algorithm::PathTracing,
+        &Settings::default(),
+        0,
+        2,
+        None,
+        None,
+    );
     let good = s.to_bytes();
     assert_eq!(State::from_bytes(&good).unwrap(), s);
     let err = |b: &[u8]| State::from_bytes(b).unwrap_err();
@@ -151,7 +166,12 @@ fn broken_state_files_are_refused_with_clean_errors() {
     long.extend_from_slice(&[0; 17]);
     assert!(err(&long).contains("17 bytes after the end"));
     // Corrupted: one bit anywhere after the header's sizes.
-    for at in [HEADER_BYTES + 3, good.len() / 2, good.len() - 40, good.len() - 1] {
+    for at in [
+        HEADER_BYTES + 3,
+        good.len() / 2,
+        good.len() - 40,
+        good.len() - 1,
+    ] {
         let mut bad = good.clone();
         bad[at] ^= 0x10;
         assert!(err(&bad).contains("checksum"), "{at}");
@@ -179,4 +199,47 @@ fn broken_state_files_are_refused_with_clean_errors() {
     assert!(with(44, u32::MAX).contains("fingerprint"));
     // A width that fits the limits but not the file.
     assert!(with(12, 1 << 13).contains("truncated"));
+}
+
+/// Every channel of the accumulator travels, not only the radiance sums (AOVs added with
+/// `add_channel`), and merges.
+#[test]
+fn every_channel_travels_and_merges() {
+    let scene = scene();
+    let mut s = run(
+        &scene,
+        Algorithm::PathTracing,
+        &Settings::default(),
+        0,
+        2,
+        None,
+        None,
+    );
+    let mut acc = s.accumulator().clone();
+    acc.add_channel("albedo", 3);
+    acc.add_channel("depth", 1);
+    for (i, v) in acc
+        .channel_mut("depth")
+        .unwrap()
+        .data
+        .iter_mut()
+        .enumerate()
+    {
+        v.add(i as f64 * 0.25);
+        v.add(1e-20);
+    }
+    s = State::new(s.fingerprint.clone(), vec![0..2], acc).unwrap();
+    let back = round_trip(&s);
+    assert_eq!(back, s);
+    let depth = back.accumulator().channel("depth").unwrap();
+    assert_eq!(
+        (depth.components, depth.data[3].hi, depth.data[3].lo),
+        (1, 0.75, 1e-20)
+    );
+    let mut other = s.accumulator().clone();
+    other.merge(&Accumulator::new(1, 1)).unwrap_err();
+    let later = State::new(s.fingerprint.clone(), vec![5..7], other).unwrap();
+    let m = merge(&[later, s], &["later".into(), "first".into()]).unwrap();
+    assert_eq!(m.gaps, [2..5]);
+    assert_eq!(m.state.accumulator().channels().len(), 4);
 }
