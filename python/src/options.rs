@@ -27,13 +27,19 @@ pub enum Value {
 
 /// Long options of `weld render` that Python takes elsewhere or not at all: the output
 /// (renders return arrays), scene parameters and leniency (`weld.load`), per-technique
-/// images (`techniques=True`, `unweighted=True`).
+/// images (`techniques=True`, `unweighted=True`), and the command line's state files and
+/// parts (Python renders ranges with `first_iteration` and merges `Sums`).
 const NOT_KEYWORDS: &[&str] = &[
     "output",
     "define",
     "lenient",
     "technique-images",
     "unweighted",
+    "checkpoint",
+    "checkpoint-every",
+    "resume",
+    "part",
+    "parts",
 ];
 
 /// Short options of the command line and their Python names, for error messages.
