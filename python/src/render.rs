@@ -25,6 +25,7 @@ use crate::images::to_array;
 use crate::options::{self, Value};
 use crate::scene::{BuiltFor, Scene};
 use crate::sums::Sums;
+use weld::state::{Fingerprint, State};
 
 /// How long the calling thread waits, without the GIL, between checks for signals.
 const SLICE: Duration = Duration::from_millis(20);
@@ -257,7 +258,7 @@ pub fn render(py: Python<'_>, scene: &Scene, request: RenderRequest<'_>) -> PyRe
                         });
                     }
                 }
-                return make_render(py, job.algorithm, first_iteration, outcome);
+                return make_render(py, &job, first_iteration, outcome);
             }
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => {
@@ -361,22 +362,25 @@ fn run(
 
 fn make_render(
     py: Python<'_>,
-    algorithm: Algorithm,
+    job: &options::Job,
     first_iteration: u64,
     outcome: Outcome,
 ) -> PyResult<Render> {
+    let algorithm = job.algorithm;
     let Outcome {
         rendered,
         techniques,
-        ..
+        scene,
     } = outcome;
     let image = to_array(py, &rendered.image)?.unbind();
-    let sums = Py::new(
-        py,
-        Sums {
-            acc: rendered.accumulator,
-        },
-    )?;
+    // The sums as a state of the iterations done, with the fingerprint `weld merge` checks.
+    let state = py.detach(|| {
+        let fingerprint = Fingerprint::of(&scene, algorithm, &job.settings);
+        let ranges = vec![first_iteration..rendered.next_iteration];
+        State::new(fingerprint, ranges, rendered.accumulator)
+    });
+    let state = state.map_err(|e| PyRuntimeError::new_err(format!("weld: {e}")))?;
+    let sums = Py::new(py, Sums { state })?;
     Ok(Render {
         image,
         iterations: rendered.iterations,

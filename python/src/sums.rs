@@ -1,31 +1,18 @@
-//! `weld.Sums`: a render's per-pixel sums ([`weld::film::Accumulator`]), for Python to
-//! ship between processes (pickle: Ray) and merge exactly.
-//!
-//! The serialised form is this module's own, small format (below). It stands in for the
-//! state files of the checkpoint work (`weld::state`); switching [`Sums::to_bytes`] and
-//! [`Sums::from_bytes`] to that format changes nothing else.
-//!
-//! Format, little-endian: the magic `WELDSUMS1\n`; width, height and iterations (u64
-//! each); the channel count (u32); per channel its name's length (u32) and UTF-8 bytes,
-//! its components (u32) and its `width * height * components` sums as (hi, lo) pairs of
-//! f64.
+//! `weld.Sums`: a render's state ([`weld::state::State`]: the per-pixel sums, the
+//! iteration ranges they hold and the fingerprint of the scene and settings), for Python
+//! to ship between processes (pickle: Ray) and merge exactly, with the checks of
+//! `weld merge` (same fingerprint, disjoint ranges). Its bytes are a state file's, so
+//! `weld merge` reads what Python writes (`open(p, "wb").write(sums.to_bytes())`).
 
 use numpy::PyArray3;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyTuple};
 
-use weld::film::{Accumulator, Channel, Sum};
+use weld::state::{merge, State};
 
 use crate::errors::guard;
 use crate::images::to_array;
-
-const MAGIC: &[u8] = b"WELDSUMS1\n";
-
-/// Most channels and longest channel name a serialised accumulator may have (a bound
-/// against hostile input; real ones have a handful of short names).
-const MAX_CHANNELS: u32 = 1024;
-const MAX_NAME_BYTES: u32 = 4096;
 
 /// The per-pixel sums of a render's iterations (radiance, its squares, any other
 /// channel): merge the sums of disjoint iteration ranges of the same render, in any
@@ -33,7 +20,7 @@ const MAX_NAME_BYTES: u32 = 4096;
 #[pyclass(module = "weld")]
 #[derive(Clone)]
 pub struct Sums {
-    pub acc: Accumulator,
+    pub state: State,
 }
 
 #[pymethods]
@@ -41,59 +28,78 @@ impl Sums {
     /// Width of the image in pixels.
     #[getter]
     fn width(&self) -> usize {
-        self.acc.width
+        self.state.accumulator().width
     }
 
     /// Height of the image in pixels.
     #[getter]
     fn height(&self) -> usize {
-        self.acc.height
+        self.state.accumulator().height
     }
 
     /// Iterations summed.
     #[getter]
     fn iterations(&self) -> u64 {
-        self.acc.iterations()
+        self.state.accumulator().iterations()
     }
 
     /// Names of the channels, radiance first.
     #[getter]
     fn channels(&self) -> Vec<String> {
-        self.acc.channels().iter().map(|c| c.name.clone()).collect()
+        self.state
+            .accumulator()
+            .channels()
+            .iter()
+            .map(|c| c.name.clone())
+            .collect()
     }
 
-    /// Adds the sums of `other` (disjoint iterations of the same render: same size,
-    /// same channels). Raises ValueError when they do not fit.
+    /// The global iteration ranges held, as (first, end) pairs.
+    #[getter]
+    fn ranges(&self) -> Vec<(u64, u64)> {
+        self.state
+            .ranges()
+            .iter()
+            .map(|r| (r.start, r.end))
+            .collect()
+    }
+
+    /// Adds the sums of `other`: disjoint iterations of the same render (the same scene
+    /// and settings: the fingerprints must be equal). Raises ValueError when they do not
+    /// fit, naming what differs.
     fn merge(&mut self, other: &Sums) -> PyResult<()> {
         guard(|| {
-            self.acc
-                .merge(&other.acc)
-                .map_err(|e| PyValueError::new_err(format!("Sums.merge: {e}")))
+            let both = [self.state.clone(), other.state.clone()];
+            let names = ["these sums".to_string(), "the other sums".to_string()];
+            let merged = merge(&both, &names)
+                .map_err(|e| PyValueError::new_err(format!("Sums.merge: {e}")))?;
+            self.state = merged.state;
+            Ok(())
         })
     }
 
     /// The mean image over the iterations: (H, W, 3) float32.
     fn image<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f32>>> {
-        guard(|| to_array(py, &self.acc.image()))
+        guard(|| to_array(py, &self.state.accumulator().image()))
     }
 
     /// The per-pixel variance of the mean, from the spread of the iterations' estimates
     /// (zero below two iterations): (H, W, 3) float32.
     fn variance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f32>>> {
-        guard(|| to_array(py, &self.acc.variance_of_mean()))
+        guard(|| to_array(py, &self.state.accumulator().variance_of_mean()))
     }
 
     /// The sums as bytes ([`Sums::from_bytes`] reads them back).
     fn to_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
-        PyBytes::new(py, &encode(&self.acc))
+        PyBytes::new(py, &self.state.to_bytes())
     }
 
     /// Sums from [`Sums::to_bytes`]'s bytes; ValueError when they are not such bytes.
     #[staticmethod]
     fn from_bytes(data: &[u8]) -> PyResult<Sums> {
         guard(|| {
-            decode(data)
-                .map(|acc| Sums { acc })
+            State::from_bytes(data)
+                .map(|state| Sums { state })
                 .map_err(|e| PyValueError::new_err(format!("Sums.from_bytes: {e}")))
         })
     }
@@ -112,112 +118,10 @@ impl Sums {
     fn __repr__(&self) -> String {
         format!(
             "Sums({} x {}, {} iterations, channels {:?})",
-            self.acc.width,
-            self.acc.height,
-            self.acc.iterations(),
+            self.state.accumulator().width,
+            self.state.accumulator().height,
+            self.state.accumulator().iterations(),
             self.channels()
         )
-    }
-}
-
-/// The bytes of `acc` in this module's format.
-fn encode(acc: &Accumulator) -> Vec<u8> {
-    let mut out = MAGIC.to_vec();
-    for v in [acc.width as u64, acc.height as u64, acc.iterations()] {
-        out.extend(v.to_le_bytes());
-    }
-    out.extend((acc.channels().len() as u32).to_le_bytes());
-    for c in acc.channels() {
-        out.extend((c.name.len() as u32).to_le_bytes());
-        out.extend(c.name.as_bytes());
-        out.extend((c.components as u32).to_le_bytes());
-        for s in &c.data {
-            out.extend(s.hi.to_le_bytes());
-            out.extend(s.lo.to_le_bytes());
-        }
-    }
-    out
-}
-
-/// Reads bytes of this module's format, checking every length against what is left
-/// before allocating.
-fn decode(data: &[u8]) -> Result<Accumulator, String> {
-    let mut r = Reader { data, at: 0 };
-    if r.take(MAGIC.len())? != MAGIC {
-        return Err("not Weld sums (bad magic)".into());
-    }
-    let width = usize::try_from(r.u64()?).map_err(|_| "width too large")?;
-    let height = usize::try_from(r.u64()?).map_err(|_| "height too large")?;
-    let iterations = r.u64()?;
-    let pixels = width
-        .checked_mul(height)
-        .ok_or_else(|| format!("{width} x {height} pixels overflow"))?;
-    let count = r.u32()?;
-    if count > MAX_CHANNELS {
-        return Err(format!("{count} channels (at most {MAX_CHANNELS})"));
-    }
-    let mut channels = Vec::new();
-    for _ in 0..count {
-        let len = r.u32()?;
-        if len > MAX_NAME_BYTES {
-            return Err(format!("a channel name of {len} bytes"));
-        }
-        let name = String::from_utf8(r.take(len as usize)?.to_vec())
-            .map_err(|_| "a channel name is not UTF-8")?;
-        let components = r.u32()? as usize;
-        let values = pixels
-            .checked_mul(components)
-            .filter(|n| n.checked_mul(16).is_some_and(|b| b <= r.left()))
-            .ok_or_else(|| format!("channel {name}: fewer bytes than its sums need"))?;
-        let mut sums = Vec::with_capacity(values);
-        for _ in 0..values {
-            let hi = f64::from_le_bytes(r.array()?);
-            let lo = f64::from_le_bytes(r.array()?);
-            sums.push(Sum { hi, lo });
-        }
-        channels.push(Channel {
-            name,
-            components,
-            data: sums,
-        });
-    }
-    if r.left() != 0 {
-        return Err(format!("{} bytes after the sums", r.left()));
-    }
-    Accumulator::from_parts(width, height, iterations, channels)
-}
-
-/// Reads a byte slice front to back.
-struct Reader<'a> {
-    data: &'a [u8],
-    at: usize,
-}
-
-impl<'a> Reader<'a> {
-    fn left(&self) -> usize {
-        self.data.len() - self.at
-    }
-
-    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
-        if n > self.left() {
-            return Err("the data ends early".into());
-        }
-        let s = &self.data[self.at..self.at + n];
-        self.at += n;
-        Ok(s)
-    }
-
-    fn array<const N: usize>(&mut self) -> Result<[u8; N], String> {
-        let mut a = [0u8; N];
-        a.copy_from_slice(self.take(N)?);
-        Ok(a)
-    }
-
-    fn u64(&mut self) -> Result<u64, String> {
-        Ok(u64::from_le_bytes(self.array()?))
-    }
-
-    fn u32(&mut self) -> Result<u32, String> {
-        Ok(u32::from_le_bytes(self.array()?))
     }
 }

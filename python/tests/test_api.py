@@ -140,6 +140,14 @@ def test_merged_ranges_equal_the_whole_render_bit_for_bit():
     assert np.array_equal(bits(merged.image()), bits(whole.image))
     back = weld.Sums.from_bytes(merged.to_bytes())
     assert np.array_equal(bits(back.image()), bits(whole.image))
+    assert merged.ranges == [(0, 5)] and back.ranges == [(0, 5)]
+    # The checks of `weld merge`: overlapping ranges and other settings are refused.
+    with pytest.raises(ValueError, match="overlap"):
+        merged.merge(parts[1].sums)
+    other_seed = scene.render(iterations=1, first_iteration=5, **dict(opts, seed=7))
+    with pytest.raises(ValueError, match="seed"):
+        merged.merge(other_seed.sums)
+    assert merged.iterations == 5
 
 
 # --- exceptions ---------------------------------------------------------------------

@@ -124,13 +124,18 @@ class Sums:
     def iterations(self) -> int: ...
     @property
     def channels(self) -> List[str]: ...
+    @property
+    def ranges(self) -> List[Tuple[int, int]]:
+        """The global iteration ranges held, as (first, end) pairs."""
     def merge(self, other: Sums) -> None:
-        """Adds the sums of disjoint iterations of the same render (ValueError if they
-        do not fit)."""
+        """Adds the sums of disjoint iterations of the same render: the same scene and
+        settings (fingerprint) and no overlap, as `weld merge` checks (ValueError
+        otherwise, naming what differs)."""
     def image(self) -> ImageArray:
         """The mean image over the iterations."""
     def variance(self) -> ImageArray:
         """The per-pixel variance of the mean (zero below two iterations)."""
-    def to_bytes(self) -> bytes: ...
+    def to_bytes(self) -> bytes:
+        """The bytes of a Weld state file (`weld merge` reads them)."""
     @staticmethod
     def from_bytes(data: bytes) -> Sums: ...
