@@ -12,7 +12,8 @@
 //! - [`Light::emit`]: the first vertex and direction of a light sub-path;
 //! - [`Light::radiance`]: what a camera sub-path that hits the light receives.
 //!
-//! Light-selection probabilities are *not* included; the caller multiplies them in.
+//! Light-selection probabilities are *not* included; the caller multiplies them in
+//! ([`selection`] says which distributions choose lights, [`bvh`] holds the light BVH).
 //! The next-event pdf of a sphere seen from outside depends on the receiving point (cone
 //! sampling, [`sphere`]): [`Light::has_receiver_dependent_pdf`] says so, and
 //! [`Light::direct_pdf_a`] evaluates p_connect for any receiver.
@@ -28,16 +29,19 @@
 //! would divide by it.
 
 pub mod area;
+pub mod bvh;
 pub mod directional;
 pub mod disk;
 pub mod infinite;
 pub mod point;
+pub mod selection;
 pub mod sphere;
 #[cfg(test)]
 mod testing;
 
 pub use infinite::EnvMap;
 pub use point::{cone_pdf_w, spot_falloff};
+pub use selection::{EmissionSampler, LightSampler};
 
 use crate::math::{Frame, Rgb, Vec2, Vec3};
 

@@ -17,7 +17,7 @@ use crate::geometry::bvh::Bvh;
 use crate::geometry::{
     offset_origin, offset_scale, Primitive, Ray, Shape, SurfaceAttributes, SurfacePoint,
 };
-use crate::light::{Light, SceneSphere};
+use crate::light::{EmissionSampler, Light, LightSampler, SceneSphere};
 use crate::math::{Frame, Vec2, Vec3};
 
 /// A scene ready to render.
@@ -41,6 +41,8 @@ pub struct Scene {
     pub sphere: SceneSphere,
     /// Light selection: cumulative distribution proportional to each light's power.
     light_cdf: Vec<f32>,
+    /// The light BVH of next event estimation's `bvh` sampler.
+    light_bvh: crate::light::bvh::LightBvh,
     /// Unit geometric normal of every triangle and disk, as [`Shape::surface_point`]
     /// computes it, with its frame's quotient: one load instead of a cross product, a
     /// square root and two divisions on the walks' critical path from one hit to the next.
@@ -207,6 +209,7 @@ impl Scene {
         };
         let segment_bvh = segment_bvh(&shapes, &camera, &lights);
         let light_cdf = light_cdf(&lights, &sphere);
+        let light_bvh = crate::light::bvh::LightBvh::build(&lights, &sphere);
         let normals = primitives
             .iter()
             .map(|p| match p.shape {
@@ -247,6 +250,7 @@ impl Scene {
             camera,
             sphere,
             light_cdf,
+            light_bvh,
             normals,
             footprint_cache: std::sync::Mutex::new(None),
         })
@@ -397,6 +401,61 @@ impl Scene {
         };
         let i = self.skip_empty(i);
         (i as u32, self.light_pick_prob(i as u32))
+    }
+
+    /// Next event estimation's choice of a light for receiver `p` with geometric normal
+    /// `n` (either orientation: the BVH uses |cos|), `u` in [0, 1): the light and
+    /// P_sel(l | p, n), or `None` when the sampler sees no light reaching `p`.
+    #[inline(always)]
+    pub fn select_light(
+        &self,
+        sampler: LightSampler,
+        p: Vec3,
+        n: Vec3,
+        u: f32,
+    ) -> Option<(u32, f32)> {
+        match sampler {
+            LightSampler::Power => Some(self.pick_light(u)),
+            LightSampler::Uniform => {
+                let count = self.lights.len();
+                let i = ((u * count as f32) as usize).min(count - 1);
+                Some((i as u32, 1.0 / count as f32))
+            }
+            LightSampler::Bvh => self.light_bvh.sample(p, n, u),
+        }
+    }
+
+    /// P_sel(light | p, n): the probability that [`Scene::select_light`] returns `light`.
+    #[inline(always)]
+    pub fn select_pdf(&self, sampler: LightSampler, light: u32, p: Vec3, n: Vec3) -> f32 {
+        match sampler {
+            LightSampler::Power => self.light_pick_prob(light),
+            LightSampler::Uniform => 1.0 / self.lights.len() as f32,
+            LightSampler::Bvh => self.light_bvh.pdf(light, p, n),
+        }
+    }
+
+    /// A light sub-path's choice of its light with `u` in [0, 1): the light and P_emit(l).
+    #[inline(always)]
+    pub fn pick_emitter(&self, sampler: EmissionSampler, u: f32) -> (u32, f32) {
+        match sampler {
+            EmissionSampler::Power => self.pick_light(u),
+            EmissionSampler::Uniform => {
+                let (i, p) = self
+                    .select_light(LightSampler::Uniform, Vec3::ZERO, Vec3::ZERO, u)
+                    .unwrap_or((0, 1.0));
+                (i, p)
+            }
+        }
+    }
+
+    /// P_emit(light): the probability that [`Scene::pick_emitter`] returns `light`.
+    #[inline(always)]
+    pub fn emitter_pdf(&self, sampler: EmissionSampler, light: u32) -> f32 {
+        match sampler {
+            EmissionSampler::Power => self.light_pick_prob(light),
+            EmissionSampler::Uniform => 1.0 / self.lights.len() as f32,
+        }
     }
 
     /// Moves past lights with zero selection probability (rounding at the CDF's end).
@@ -553,6 +612,27 @@ impl SceneSpec {
         match self {
             SceneSpec::Builtin(_) => crate::transport::RadiusMode::Scene,
             SceneSpec::File(_) => crate::transport::RadiusMode::Camera,
+        }
+    }
+
+    /// The light sampler of next event estimation when no `--light-sampler` is given: the
+    /// light BVH for scene files, power for the built-in presets (SmallVCM's rule, so
+    /// that they compare with SmallVCM).
+    pub fn default_light_sampler(&self) -> LightSampler {
+        match self {
+            SceneSpec::Builtin(_) => LightSampler::Power,
+            SceneSpec::File(_) => LightSampler::Bvh,
+        }
+    }
+
+    /// The Russian roulette when no `--rr` is given: SmallVCM's for the built-in presets,
+    /// the throughput-driven one for scene files (README, "Russian roulette").
+    pub fn default_roulette(&self) -> crate::transport::Roulette {
+        match self {
+            SceneSpec::Builtin(_) => crate::transport::Roulette::SmallVcm,
+            SceneSpec::File(_) => crate::transport::Roulette::Throughput {
+                start: crate::transport::Roulette::THROUGHPUT_START,
+            },
         }
     }
 

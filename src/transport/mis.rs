@@ -32,6 +32,67 @@
 //! (W_camera/m)^beta) with m = max(1, W_light, W_camera) ([`full_weight`]): every term is
 //! at most 1, the denominator at least 1.
 //!
+//! # Light selection that depends on the receiver
+//! Next event estimation from a vertex x with geometric normal n chooses light l with
+//! P_sel(l | x, n) (`light::selection`; with the light BVH it depends on x and n), then a
+//! point y of it with p_connect(y | x) (per unit area). A light sub-path chooses its light
+//! with P_emit(l), independent of any receiver, and y0 with p_trace(y0). So, for a light
+//! vertex y0 and the vertex x next to it on a full path,
+//!
+//!   p0_connect(y0 | x) = P_sel(l | x, n_x) p_connect(y0 | x),
+//!   p0_trace(y0)       = P_emit(l) p_trace(y0),
+//!
+//! and these are the two pdfs the report's weights use for the light end of a path
+//! [tech. rep. (42)-(45), (56)]. They enter the recursive quantities in three places:
+//! 1. **The light sub-path's d_VCM at y1** [tech. rep. (56), (59)]: d_VCM(y1) =
+//!    p0_connect(y0 | y1) dist^2 / (p0_trace |cos_y1|): next event estimation *from y1*
+//!    would have chosen y0 with P_sel(l | y1, n_y1). y1 is unknown when the sub-path
+//!    leaves the light, so the walk starts with p0_connect = 1
+//!    ([`SubPathMis::light_start_deferred`]) and multiplies P_sel(l | y1, n_y1)
+//!    p_connect(y0 | y1) in at y1 ([`SubPathMis::complete_light_start`]): (59) only
+//!    multiplies d_vcm, so the order does not matter. This is the same completion that
+//!    cone-sampled sphere lights need; a receiver-independent selection (`power`,
+//!    `uniform`) needs none and keeps (56) as it was.
+//! 2. **A camera sub-path that hits an emitter** (s = 0) [tech. rep. (43)]: the ratio
+//!    p0_connect / p_{t-1} uses P_sel(l | z_prev, n_prev) for the *previous camera vertex*
+//!    z_prev (the one next event estimation would have run from), and p0_trace (in the
+//!    d_VC term) uses P_emit(l).
+//! 3. **Next event estimation** (s = 1) [tech. rep. (44), (45)]: the contribution divides
+//!    by P_sel(l | z, n_z) p_connect, the weight's p0_connect is the same, and its
+//!    p0_trace uses P_emit(l).
+//!
+//! Every other weight sees the light end only through the light sub-path's d_VCM and d_VC
+//! at y1, so (1) covers connections, light-to-camera and merging. The normal is used as
+//! |cos| (both orientations give the same bits), so the light walk (which sees the
+//! surface from the other side) and the camera walk agree. Where P_sel = 0 (the BVH sees
+//! the light below the receiver's horizon), next event estimation cannot choose the light
+//! and the other techniques' weights, with p0_connect = 0, take the whole path: still a
+//! partition of unity.
+//!
+//! # Russian roulette
+//! Every pdf of the walks carries the probability q of continuing at the vertex it
+//! scatters from [tech. rep. (34)-(36)]; the reverse pdf at a vertex needs the q the
+//! *other* walk would have had there.
+//! - `--rr smallvcm` (SmallVCM's): q is the BSDF's albedo seen from the fixed direction, a
+//!   function of the vertex and one direction only, so both walks compute the other's q
+//!   (`continuation_rev`): every pdf of the weights is the sampling's, exactly.
+//! - `--rr throughput` (Mitsuba's): q = min(0.95, max channel of T / T_start) from the 5th
+//!   vertex of a sub-path on, 1 before. At a camera vertex, the light walk's q depends on
+//!   the light sub-path's throughput up to that vertex, which depends on every vertex of
+//!   the light sub-path and on the technique that joins them: no quantity of fixed size
+//!   carried along one sub-path can hold it, and the recursion (59)-(61) would not factor.
+//!   Exactness is possible only where one walk alone decides: path tracing, whose two
+//!   techniques (emitter hit and next event estimation) meet at a camera vertex whose q
+//!   the camera walk knows; `transport::path_tracer` uses that q, exactly. For the
+//!   bidirectional family the weights use, for every technique, in both directions, the
+//!   albedo-based q-hat of SmallVCM in place of q. The weights are then the power
+//!   heuristic for pdfs p-hat that differ from the sampling's only by q / q-hat at each
+//!   vertex, computed by the same function of the path whichever technique sampled it,
+//!   so they still sum to one over the techniques (a partition of unity; the oracle
+//!   checks it); the estimator stays unbiased because the throughput divides by the q
+//!   that played (`vcm::walk::scatter`). What is lost is only the optimality of the
+//!   weights, where q and q-hat differ.
+//!
 //! Technique families are switched off by zeroing their factor [tech. rep. 5.5, 5.6]:
 //! `vm_weight` (eta_vcm in carried form) is 0 without merging (BPT), `vc_weight`
 //! (1 / eta_vcm) is 0 without connections (BPM).
@@ -193,10 +254,12 @@ impl SubPathMis {
         f: &MisFactors,
         emission_pdf_w: f32,
         cos_at_light: f32,
+        is_delta: bool,
         is_finite: bool,
     ) -> SubPathMis {
-        // [tech. rep. (56)] with p0_connect pending; (57), (58) as for any finite light.
-        Self::light_start(f, 1.0, emission_pdf_w, cos_at_light, false, is_finite)
+        // [tech. rep. (56)] with p0_connect pending; (57), (58) or (49), (50) as for any
+        // light.
+        Self::light_start(f, 1.0, emission_pdf_w, cos_at_light, is_delta, is_finite)
     }
 
     /// Completes [`SubPathMis::light_start_deferred`] at y1: `direct_pdf_a` is

@@ -21,6 +21,7 @@ pub mod techniques;
 pub mod vcm;
 
 use crate::error::{Error, Result};
+use crate::light::{EmissionSampler, LightSampler};
 
 /// A rendering algorithm.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -119,6 +120,78 @@ pub struct Settings {
     pub radius_scale: f32,
     /// The single-stage memory-efficient VCM of [tech. rep. 6.2] (default off).
     pub memory_efficient: bool,
+    /// How next event estimation chooses a light (default [`LightSampler::Power`],
+    /// SmallVCM's rule, what the built-in presets use; scene files default to
+    /// [`LightSampler::Bvh`], see [`crate::scene::SceneSpec::default_light_sampler`]).
+    pub light_sampler: LightSampler,
+    /// How light sub-paths choose their light (default [`EmissionSampler::Power`]:
+    /// photons of equal power).
+    pub emission_sampler: EmissionSampler,
+    /// Russian roulette (default [`Roulette::SmallVcm`]; scene files default to
+    /// [`crate::scene::SceneSpec::default_roulette`]).
+    pub roulette: Roulette,
+}
+
+/// Russian roulette: the probability with which a walk continues at a vertex.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Roulette {
+    /// SmallVCM's: the BSDF's albedo (largest channel, at most 1), from the first vertex
+    /// on. It depends only on the vertex and the two directions, so every reverse pdf
+    /// carries it exactly.
+    SmallVcm,
+    /// Mitsuba's: from the `start`-th scattering vertex of a sub-path on (vertex index
+    /// counted from 1), the largest channel of the sub-path's throughput relative to its
+    /// start, at most 0.95; 1 before. See `transport::mis` for how the weights carry it.
+    Throughput { start: u32 },
+}
+
+impl Roulette {
+    /// The depth from which the throughput-driven roulette plays (Mitsuba's `rr_depth`).
+    pub const THROUGHPUT_START: u32 = 5;
+
+    /// The roulette `--rr` names.
+    pub fn parse(s: &str) -> Result<Roulette> {
+        match s {
+            "smallvcm" => Ok(Roulette::SmallVcm),
+            "throughput" => Ok(Roulette::Throughput {
+                start: Roulette::THROUGHPUT_START,
+            }),
+            _ => Err(Error::usage(format!(
+                "--rr: unknown roulette '{}' (one of: smallvcm throughput)",
+                crate::error::quote(s)
+            ))),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Roulette::SmallVcm => "smallvcm",
+            Roulette::Throughput { .. } => "throughput",
+        }
+    }
+
+    /// The probability of continuing at the `vertex`-th scattering vertex of a sub-path
+    /// (1 = the first hit) whose throughput's largest channel relative to its start's is
+    /// `relative`, given the BSDF's albedo-based `albedo_cont` (SmallVCM's).
+    #[inline(always)]
+    pub fn continuation(self, albedo_cont: f32, vertex: u32, relative: f32) -> f32 {
+        match self {
+            Roulette::SmallVcm => albedo_cont,
+            Roulette::Throughput { start } => {
+                if albedo_cont <= 0.0 {
+                    0.0
+                } else if vertex < start {
+                    1.0
+                } else {
+                    if relative.is_finite() {
+                        relative.clamp(0.0, 0.95)
+                    } else {
+                        0.0
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// How the merging radius is chosen [tech. rep. 6.1] (`transport::vcm::radius` has the
@@ -172,6 +245,9 @@ impl Default for Settings {
             radius_mode: RadiusMode::Scene,
             radius_scale: 1.0,
             memory_efficient: false,
+            light_sampler: LightSampler::Power,
+            emission_sampler: EmissionSampler::Power,
+            roulette: Roulette::SmallVcm,
         }
     }
 }

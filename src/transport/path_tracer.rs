@@ -3,7 +3,7 @@
 //! the balance heuristic).
 //!
 //! Path lengths count segments: a directly visible light has length 1. Russian roulette
-//! uses the spec's continuation probability. Surfaces that emit and reflect (the furnace)
+//! follows `Settings::roulette`, lights are chosen by `Settings::light_sampler`. Surfaces that emit and reflect (the furnace)
 //! add their emission and scatter on.
 
 use crate::bsdf::{Bsdf, Transport};
@@ -37,6 +37,9 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
     // The vertex the ray left (next event estimation from it would have chosen a light
     // point with a density that may depend on it: spheres).
     let mut from = ray.origin;
+    // Its geometric normal (zero at the camera), for receiver-dependent light selection.
+    let mut from_normal = Vec3::ZERO;
+    let sampler = settings.light_sampler;
 
     let mut throughput = Rgb::ONE;
     let mut color = Rgb::ZERO;
@@ -54,7 +57,7 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
                         let w = if length > 1 && !last_delta {
                             power_heuristic(
                                 last_pdf_w,
-                                r.direct_pdf_a * scene.light_pick_prob(bg),
+                                r.direct_pdf_a * scene.select_pdf(sampler, bg, from, from_normal),
                                 beta,
                             )
                         } else {
@@ -76,7 +79,7 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
                     let w = if length > 1 && !last_delta {
                         let cos = hit.point.normal.dot(-ray.dir);
                         let light_pdf_w = pdf_a_to_w(r.direct_pdf_a, hit.t, cos)
-                            * scene.light_pick_prob(light_id);
+                            * scene.select_pdf(sampler, light_id, from, from_normal);
                         power_heuristic(last_pdf_w, light_pdf_w, beta)
                     } else {
                         1.0
@@ -92,7 +95,14 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
         let Some(bsdf) = Bsdf::at(material, ray.dir, &hit.shading(), Transport::Radiance) else {
             break;
         };
-        let cont = bsdf.continuation_prob();
+        // The roulette's continuation here: known exactly to both techniques that meet
+        // at this vertex (BSDF sampling and next event estimation), so the weights carry
+        // it whichever roulette is used.
+        let cont = settings.roulette.continuation(
+            bsdf.continuation_prob(),
+            length,
+            throughput.max_element(),
+        );
         if cont == 0.0 {
             break;
         }
@@ -101,10 +111,14 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
 
         // Next event estimation.
         if !bsdf.is_delta() && length + 1 >= settings.min_path_length {
-            let (light_id, pick) = scene.pick_light(rng.next_f32());
-            let light = &scene.lights[light_id as usize];
+            let u_light = rng.next_f32();
             let u = rng.next_vec2();
-            if let Some(ill) = light.illuminate(&scene.sphere, p, u) {
+            let selected = scene.select_light(sampler, p, n, u_light);
+            if let Some(((light_id, pick), ill)) = selected.and_then(|(l, pick)| {
+                let ill = scene.lights[l as usize].illuminate(&scene.sphere, p, u)?;
+                Some(((l, pick), ill))
+            }) {
+                let light = &scene.lights[light_id as usize];
                 if let Some(e) = bsdf.evaluate(ill.dir_to_light) {
                     let w = if light.is_delta() {
                         1.0
@@ -133,6 +147,7 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
         throughput *= s.f * (s.cos_gen / pdf);
         ray = Scene::spawn_ray(p, n, s.dir);
         from = p;
+        from_normal = n;
         length += 1;
     }
     // The filter's weight, once the contributions are formed.

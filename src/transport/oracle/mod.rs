@@ -29,6 +29,7 @@
 mod analytic;
 mod cases;
 mod check;
+mod many_lights;
 mod pdfs;
 mod record;
 mod weights;

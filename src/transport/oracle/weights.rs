@@ -20,13 +20,28 @@ impl Oracle<'_> {
         }
     }
 
+    /// The light-selection probabilities of x_0's light: P_emit (a light sub-path's
+    /// choice, part of p0_trace) and P_sel(l | x_1, n_1) (next event estimation's from
+    /// x_1, part of p0_connect). The selection pdfs are the renderer's, tested on their
+    /// own against the frequencies of their sampling (`light/bvh.rs`, `scene`).
+    pub(super) fn picks(&self, p: &FullPath) -> (f32, f32) {
+        let VertexKind::Light { light } = p.v[0].kind else {
+            return (0.0, 0.0);
+        };
+        let settings = self.it.settings;
+        let x1 = &p.v[1];
+        (
+            self.scene.emitter_pdf(settings.emission_sampler, light),
+            self.scene
+                .select_pdf(settings.light_sampler, light, x1.position, x1.n_l),
+        )
+    }
+
     /// pl[i] for every vertex, with pl[0] = p0_trace, and p0_connect separately.
     pub(super) fn light_pdfs(&self, p: &FullPath) -> (Vec<f64>, f64) {
         let k = p.v.len() - 1;
-        let pick = match p.v[0].kind {
-            VertexKind::Light { light } => self.scene.light_pick_prob(light) as f64,
-            _ => 0.0,
-        };
+        let (pick, pick_connect) = self.picks(p);
+        let (pick, pick_connect) = (pick as f64, pick_connect as f64);
         let r = self.scene.sphere.radius as f64;
         let disc = 1.0 / (std::f64::consts::PI * r * r);
         let mut pl = vec![0.0f64; k + 1];
@@ -39,16 +54,24 @@ impl Oracle<'_> {
             } => {
                 let cos_l = frame.z.dot(s0.dir).max(0.0) as f64;
                 let d = s0.dist as f64;
-                let a = pick * *inv_area as f64;
-                (a, a, cos_l / std::f64::consts::PI * cos1 / (d * d))
+                let a = *inv_area as f64;
+                (
+                    pick * a,
+                    pick_connect * a,
+                    cos_l / std::f64::consts::PI * cos1 / (d * d),
+                )
             }
             Light::Disk {
                 inv_area, frame, ..
             } => {
                 let cos_l = frame.z.dot(s0.dir).max(0.0) as f64;
                 let d = s0.dist as f64;
-                let a = pick * *inv_area as f64;
-                (a, a, cos_l / std::f64::consts::PI * cos1 / (d * d))
+                let a = *inv_area as f64;
+                (
+                    pick * a,
+                    pick_connect * a,
+                    cos_l / std::f64::consts::PI * cos1 / (d * d),
+                )
             }
             Light::Sphere {
                 radius,
@@ -63,29 +86,33 @@ impl Oracle<'_> {
                 let d = s0.dist as f64;
                 let r = *radius as f64;
                 let a = pick / (4.0 * std::f64::consts::PI * r * r);
-                let connect = pick
+                let connect = pick_connect
                     * super::pdfs::sphere_connect_pdf_a(light, p.v[1].position, p.v[0].position);
                 (a, connect, cos_l / std::f64::consts::PI * cos1 / (d * d))
             }
             Light::Point { .. } => {
                 let d = s0.dist as f64;
-                (pick, pick, 0.25 / std::f64::consts::PI * cos1 / (d * d))
+                (
+                    pick,
+                    pick_connect,
+                    0.25 / std::f64::consts::PI * cos1 / (d * d),
+                )
             }
-            Light::Directional { .. } => (pick, pick, disc * cos1),
+            Light::Directional { .. } => (pick, pick_connect, disc * cos1),
             Light::Background { .. } => {
                 let u = 0.25 / std::f64::consts::PI;
-                (pick * u, pick * u, disc * cos1)
+                (pick * u, pick_connect * u, disc * cos1)
             }
             Light::Spot { cos_cutoff, .. } => {
                 // directions uniform in the cone
                 let d = s0.dist as f64;
                 let cone = 1.0 / (2.0 * std::f64::consts::PI * (1.0 - *cos_cutoff as f64));
-                (pick, pick, cone * cos1 / (d * d))
+                (pick, pick_connect, cone * cos1 / (d * d))
             }
             Light::EnvMap(map) => {
                 // the map's direction pdf (tested on its own in light/infinite.rs), disc position
                 let u = map.pdf_w(-s0.dir) as f64;
-                (pick * u, pick * u, disc * cos1)
+                (pick * u, pick_connect * u, disc * cos1)
             }
         };
         pl[0] = p0_trace;
@@ -226,21 +253,25 @@ impl Oracle<'_> {
     /// The renderer's recursive MIS quantities for the light walk over x_0 .. x_{s-1}.
     pub(super) fn replay_light(&self, p: &FullPath, s: usize) -> SubPathMis {
         let f = &self.f;
-        let pick = match p.v[0].kind {
-            VertexKind::Light { light } => self.scene.light_pick_prob(light),
-            _ => 0.0,
-        };
+        let (pick, pick_connect) = self.picks(p);
+        let sampler = self.it.settings.light_sampler;
         let light = self.light_of(&p.v[0]).unwrap();
         let s0 = p.seg[0];
         let (x0, x1) = (p.v[0].position, p.v[1].position);
         let (direct, emission, cos_l) = light_pdfs_for(self.scene, light, s0.dir, x0, x1);
-        let deferred = light.has_receiver_dependent_pdf();
+        let deferred = light.has_receiver_dependent_pdf() || sampler.depends_on_receiver();
         let mut m = if deferred {
-            SubPathMis::light_start_deferred(f, emission * pick, cos_l, light.is_finite())
+            SubPathMis::light_start_deferred(
+                f,
+                emission * pick,
+                cos_l,
+                light.is_delta(),
+                light.is_finite(),
+            )
         } else {
             SubPathMis::light_start(
                 f,
-                direct * pick,
+                direct * pick_connect,
                 emission * pick,
                 cos_l,
                 light.is_delta(),
@@ -251,7 +282,12 @@ impl Oracle<'_> {
             let cos_fix = p.v[i].n_l.dot(-p.seg[i - 1].dir);
             m.arrive(f, p.seg[i - 1].dist, cos_fix, i > 1 || light.is_finite());
             if i == 1 && deferred {
-                m.complete_light_start(f, light.direct_pdf_a(x1, x0) * pick);
+                let own = if light.has_receiver_dependent_pdf() {
+                    light.direct_pdf_a(x1, x0)
+                } else {
+                    direct
+                };
+                m.complete_light_start(f, own * pick_connect);
             }
             if i + 1 < s {
                 self.replay_scatter(
@@ -327,10 +363,7 @@ impl Oracle<'_> {
     pub(super) fn recursive_weight(&self, p: &FullPath, tech: Technique, s: usize) -> f64 {
         let f = &self.f;
         let k = p.v.len() - 1;
-        let pick = match p.v[0].kind {
-            VertexKind::Light { light } => self.scene.light_pick_prob(light),
-            _ => 0.0,
-        };
+        let (pick, pick_connect) = self.picks(p);
         let t = k + 1 - s + usize::from(tech.is_merge());
         let w = match tech {
             Technique::EmitterHit => {
@@ -343,7 +376,12 @@ impl Oracle<'_> {
                     let r = light
                         .radiance(&self.scene.sphere, x1, x0, -p.seg[0].dir)
                         .unwrap();
-                    mis::emitter_hit_weight(f, &cam, r.direct_pdf_a * pick, r.emission_pdf_w * pick)
+                    mis::emitter_hit_weight(
+                        f,
+                        &cam,
+                        r.direct_pdf_a * pick_connect,
+                        r.emission_pdf_w * pick,
+                    )
                 }
             }
             Technique::NextEvent => {
@@ -366,7 +404,7 @@ impl Oracle<'_> {
                     &cam,
                     fwd,
                     e.pdf_rev_w * e.continuation_rev,
-                    1.0 / (direct_pdf_w * pick),
+                    1.0 / (direct_pdf_w * pick_connect),
                     emission * pick,
                     cos_l,
                     e.cos_gen,

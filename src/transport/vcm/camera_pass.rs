@@ -83,6 +83,8 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
         mis: SubPathMis::camera_start(f, cam.pdf_w(primary.dir)), // [tech. rep. (31)]
         finite_start: cam.is_finite(),
         specular_path: true,
+        roulette: settings.roulette,
+        rr_scale: 1.0,
     };
     let mut color = Rgb::ZERO;
     let ppm = t.merging == Merging::FirstNonSpecularUnweighted;
@@ -322,12 +324,21 @@ fn emitter_contribution(
             if walk.length == 1 {
                 1.0 // directly visible: no other technique samples it
             } else {
-                let pick = scene.light_pick_prob(light_id);
+                // P_sel as next event estimation from the previous vertex would have had
+                // it, P_emit as a light sub-path has it (`transport::mis`).
+                let settings = it.settings;
+                let pick = scene.select_pdf(
+                    settings.light_sampler,
+                    light_id,
+                    walk.origin,
+                    walk.origin_normal,
+                );
+                let pick_emit = scene.emitter_pdf(settings.emission_sampler, light_id);
                 mis::emitter_hit_weight(
                     f,
                     &walk.mis,
                     r.direct_pdf_a * pick,
-                    r.emission_pdf_w * pick,
+                    r.emission_pdf_w * pick_emit,
                 )
             }
         }
@@ -348,9 +359,13 @@ fn next_event<O: Observer>(
     rng: &mut Rng,
 ) -> Option<(f32, Rgb, PathVertex)> {
     let scene = it.scene;
-    let (light_id, pick) = scene.pick_light(rng.next_f32());
-    let light = &scene.lights[light_id as usize];
+    let settings = it.settings;
+    let u_light = rng.next_f32();
     let u = rng.next_vec2();
+    let (light_id, pick) =
+        scene.select_light(settings.light_sampler, position, bsdf.normal(), u_light)?;
+    let pick_emit = scene.emitter_pdf(settings.emission_sampler, light_id);
+    let light = &scene.lights[light_id as usize];
     let ill = light.illuminate(&scene.sphere, position, u)?;
     let e = bsdf.evaluate(ill.dir_to_light)?;
     let cont = bsdf.continuation_prob();
@@ -368,7 +383,7 @@ fn next_event<O: Observer>(
         bsdf_fwd_w,
         bsdf_rev_w,
         inv_direct_pdf_w,
-        ill.emission_pdf_w * pick,
+        ill.emission_pdf_w * pick_emit,
         ill.cos_at_light,
         e.cos_gen,
     );

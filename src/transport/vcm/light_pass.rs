@@ -305,21 +305,22 @@ fn trace_light_path_in<'s, O: Observer>(
     let mut rng = Rng::new(settings.seed ^ stream, it.iteration as u64, index as u64);
 
     // Start on a light [tech. rep. (31)-(33), (48)-(50)].
-    let (light_id, pick) = scene.pick_light(rng.next_f32());
+    let (light_id, pick_emit) = scene.pick_emitter(settings.emission_sampler, rng.next_f32());
     let light = &scene.lights[light_id as usize];
+    let sampler = settings.light_sampler;
     if O::COUNT_EVENTS {
         obs.event(Event::LightPath);
     }
     let u_dir = rng.next_vec2();
     let u_pos = rng.next_vec2();
     let e = light.emit(&scene.sphere, u_dir, u_pos);
-    let emission_pdf_w = e.emission_pdf_w * pick;
-    let direct_pdf = e.direct_pdf_a * pick;
+    let emission_pdf_w = e.emission_pdf_w * pick_emit;
     // Also rejects NaN.
     if emission_pdf_w.is_nan() || emission_pdf_w <= 0.0 {
         return;
     }
-    let deferred_start = light.has_receiver_dependent_pdf();
+    // p0_connect depends on y1 where the light's own pdf or the light selection does.
+    let deferred_start = light.has_receiver_dependent_pdf() || sampler.depends_on_receiver();
     let mut walk = Walk {
         origin: e.position,
         // The emitter's normal, so that the first ray leaves its surface (without the
@@ -330,11 +331,18 @@ fn trace_light_path_in<'s, O: Observer>(
         length: 1,
         // A receiver-dependent p0_connect is completed at y1 [tech. rep. (56)].
         mis: if deferred_start {
-            SubPathMis::light_start_deferred(f, emission_pdf_w, e.cos_at_light, light.is_finite())
+            SubPathMis::light_start_deferred(
+                f,
+                emission_pdf_w,
+                e.cos_at_light,
+                light.is_delta(),
+                light.is_finite(),
+            )
         } else {
+            let pick = scene.select_pdf(sampler, light_id, Vec3::ZERO, Vec3::ZERO);
             SubPathMis::light_start(
                 f,
-                direct_pdf,
+                e.direct_pdf_a * pick,
                 emission_pdf_w,
                 e.cos_at_light,
                 light.is_delta(),
@@ -343,7 +351,10 @@ fn trace_light_path_in<'s, O: Observer>(
         },
         finite_start: light.is_finite(),
         specular_path: true,
+        roulette: settings.roulette,
+        rr_scale: 1.0,
     };
+    walk.rr_scale = 1.0 / walk.throughput.max_element();
     if O::RECORD_PATHS {
         history.push(PathVertex {
             kind: VertexKind::Light { light: light_id },
@@ -389,8 +400,15 @@ fn trace_light_path_in<'s, O: Observer>(
         let position = hit.point.position;
         if deferred_start && walk.length == 1 {
             // p0_connect(y0 | y1): y1 is found [tech. rep. (56)].
-            let direct_pdf_a = light.direct_pdf_a(position, walk.origin) * pick;
-            walk.mis.complete_light_start(f, direct_pdf_a);
+            // P_sel(l | y1) p_connect(y0 | y1), as next event estimation from y1 would
+            // choose y0.
+            let pick = scene.select_pdf(sampler, light_id, position, bsdf.normal());
+            let own = if light.has_receiver_dependent_pdf() {
+                light.direct_pdf_a(position, walk.origin)
+            } else {
+                e.direct_pdf_a
+            };
+            walk.mis.complete_light_start(f, own * pick);
         }
         if O::RECORD_PATHS {
             history.push(surface_vertex(&hit, ray.dir));

@@ -9,6 +9,7 @@ use crate::math::{Rgb, Vec3};
 use crate::scene::Scene;
 use crate::transport::mis::{MisFactors, SubPathMis};
 use crate::transport::observer::{Event, Observer, PathVertex, VertexKind};
+use crate::transport::Roulette;
 
 /// The state of a random walk (light or camera sub-path).
 #[derive(Clone, Copy, Debug)]
@@ -26,6 +27,10 @@ pub(super) struct Walk {
     pub(super) finite_start: bool,
     /// Every scattering so far was specular.
     pub(super) specular_path: bool,
+    /// The roulette, and 1 / the largest channel of the starting throughput (what the
+    /// throughput-driven roulette measures the throughput against).
+    pub(super) roulette: Roulette,
+    pub(super) rr_scale: f32,
 }
 
 /// Samples the next direction, applies Russian roulette and advances the MIS quantities
@@ -54,9 +59,20 @@ pub(super) fn scatter(
     }
     // Russian roulette before sampling (its probability does not depend on the sampled
     // direction), so that a walk that stops draws no direction. The random numbers are
-    // drawn in the same order either way: the same paths as sampling first.
+    // drawn in the same order either way: the same paths as sampling first. The MIS
+    // quantities carry the albedo-based continuation `cont` whichever roulette plays
+    // (`transport::mis`, "Russian roulette"); the throughput divides by the one that
+    // played, `q`.
     let cont = bsdf.continuation_prob();
-    if rng.next_f32() > cont {
+    let q = match walk.roulette {
+        Roulette::SmallVcm => cont,
+        r => r.continuation(
+            cont,
+            walk.length,
+            walk.throughput.max_element() * walk.rr_scale,
+        ),
+    };
+    if rng.next_f32() > q {
         return (false, false);
     }
     let Some(s) = bsdf.sample(rnd) else {
@@ -69,6 +85,7 @@ pub(super) fn scatter(
     } else {
         (s.pdf_fwd_w, s.pdf_rev_w)
     };
+    let raw_fwd_w = pdf_fwd_w;
     let pdf_fwd_w = pdf_fwd_w * cont;
     let pdf_rev_w = pdf_rev_w * s.continuation_rev;
     let inv_pdf_fwd_w = 1.0 / pdf_fwd_w; // the one division of the step
@@ -78,7 +95,11 @@ pub(super) fn scatter(
         walk.mis.scatter(f, s.cos_gen, inv_pdf_fwd_w, pdf_rev_w);
         walk.specular_path = false;
     }
-    walk.throughput *= s.f * (s.cos_gen * inv_pdf_fwd_w);
+    if q == cont {
+        walk.throughput *= s.f * (s.cos_gen * inv_pdf_fwd_w);
+    } else {
+        walk.throughput *= s.f * (s.cos_gen / (raw_fwd_w * q));
+    }
     walk.origin = position;
     walk.origin_normal = bsdf.normal();
     walk.dir = s.dir;

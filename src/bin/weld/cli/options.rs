@@ -132,6 +132,20 @@ pub struct RenderArgs {
     /// previous iteration's (much less memory; one light sub-path per pixel).
     #[arg(long)]
     pub memory_efficient: bool,
+    // Light selection and roulette (issue 25).
+    /// How next event estimation chooses a light: uniformly, in proportion to power, or
+    /// by the light BVH's importance seen from the receiver [default: bvh for scene
+    /// files, power for the built-in presets].
+    #[arg(long, value_name = "uniform|power|bvh", allow_hyphen_values = true)]
+    pub light_sampler: Option<String>,
+    /// How light sub-paths choose their light [default: power, photons of equal power].
+    #[arg(long, value_name = "power|uniform", allow_hyphen_values = true)]
+    pub emission_sampler: Option<String>,
+    /// Russian roulette: SmallVCM's (the albedo, from the first bounce) or Mitsuba's
+    /// (the throughput, from the fifth vertex) [default: throughput for scene files,
+    /// smallvcm for the built-in presets].
+    #[arg(long, value_name = "smallvcm|throughput", allow_hyphen_values = true)]
+    pub rr: Option<String>,
     /// Scene files: set parameter NAME (replaces `$NAME`, wins over <default>); repeatable.
     #[arg(short = 'D', long = "define", value_name = "NAME=VALUE")]
     pub define: Vec<String>,
@@ -451,6 +465,17 @@ impl RenderArgs {
         if let Some(v) = &self.mis_power {
             settings.mis_power = parse_float("--mis-power", v, 0.0, 100.0, true)? as f32;
         }
+        settings.light_sampler = match self.light_sampler.as_deref() {
+            None => scene.default_light_sampler(),
+            Some(name) => weld::light::LightSampler::parse(name)?,
+        };
+        if let Some(name) = self.emission_sampler.as_deref() {
+            settings.emission_sampler = weld::light::EmissionSampler::parse(name)?;
+        }
+        settings.roulette = match self.rr.as_deref() {
+            None => scene.default_roulette(),
+            Some(name) => weld::transport::Roulette::parse(name)?,
+        };
         settings.radius_mode = match self.radius_mode.as_deref() {
             None => scene.default_radius_mode(),
             Some(name) => RadiusMode::parse(name).ok_or_else(|| {
