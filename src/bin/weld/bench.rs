@@ -98,7 +98,85 @@ fn median_seconds(
     Ok((all_s, median(t_one)))
 }
 
+/// `weld bench --efficiency`: relMSE against the reference, seconds, and their product
+/// (the efficiency figure: lower is better) for each algorithm of `-a`, at `-i`
+/// iterations, with the scene's default settings (a scene file's path length, light
+/// sampler, roulette and radius rule) unless `--light-sampler` or `--rr` say otherwise.
+fn efficiency(a: &BenchArgs, reference: &std::path::Path) -> Result<()> {
+    let spec = SceneSpec::parse(a.scene.as_deref().unwrap_or("smallvcm-0"))?;
+    let algorithms = a
+        .algorithm
+        .as_deref()
+        .unwrap_or("pt")
+        .split(',')
+        .map(Algorithm::parse)
+        .collect::<Result<Vec<_>>>()?;
+    let iterations = a
+        .iterations
+        .as_ref()
+        .map(|v| parse_count("-i", v, 1))
+        .transpose()?
+        .unwrap_or(8);
+    let threads = parse_threads(a.threads.as_ref())?;
+    let reference = weld::image_io::read_image(reference)?;
+    let cam = CameraSettings {
+        width: reference.width as u32,
+        height: reference.height as u32,
+        projection: weld::camera::Projection::Perspective,
+    };
+    let opts = weld::scene::mitsuba::FileOptions::default();
+    let file = spec.file_settings(&opts)?;
+    let scene = spec.build_with(cam, &opts)?;
+    let mut settings = Settings {
+        light_sampler: spec.default_light_sampler(),
+        roulette: spec.default_roulette(),
+        radius_mode: spec.default_radius_mode(),
+        ..Settings::default()
+    };
+    if let Some(f) = &file {
+        settings.max_path_length = f.max_path_length;
+    }
+    if let Some(name) = a.light_sampler.as_deref() {
+        settings.light_sampler = weld::light::LightSampler::parse(name)?;
+    }
+    if let Some(name) = a.rr.as_deref() {
+        settings.roulette = weld::transport::Roulette::parse(name)?;
+    }
+    println!("scene {} -", scene.name);
+    println!("threads {} -", threads);
+    println!("light_sampler {} -", settings.light_sampler.name());
+    println!("rr {} -", settings.roulette.name());
+    let pool = pool(threads)?;
+    for algorithm in algorithms {
+        let r = pool.install(|| {
+            render(
+                &scene,
+                algorithm,
+                &settings,
+                Budget::Iterations(iterations),
+                &mut no_progress,
+            )
+        });
+        let e = weld::image_io::rel_mse(&r.image, &reference)?;
+        println!(
+            "efficiency {} relmse {:.6} seconds {:.3} relmse_x_seconds {:.6} iterations {}",
+            algorithm.name(),
+            e,
+            r.seconds,
+            e * r.seconds,
+            r.iterations
+        );
+    }
+    Ok(())
+}
+
 pub fn run(a: &BenchArgs) -> Result<()> {
+    if a.efficiency {
+        let Some(reference) = &a.reference else {
+            return Err(Error::usage("--efficiency needs --reference REF"));
+        };
+        return efficiency(a, reference);
+    }
     let spec = SceneSpec::parse(a.scene.as_deref().unwrap_or("smallvcm-0"))?;
     let algorithm = Algorithm::parse(a.algorithm.as_deref().unwrap_or("vcm"))?;
     let iterations = a

@@ -207,6 +207,20 @@ pub struct BenchArgs {
     /// BVH, and Embree 3 when built with `--features embree`) instead of rendering.
     #[arg(long)]
     pub rays: bool,
+    /// Efficiency instead of throughput: render `-i` iterations of each algorithm of `-a`
+    /// (a comma-separated list, e.g. `pt,bpt,vcm`) at the reference's resolution and
+    /// print relMSE against `--reference`, the seconds, and their product.
+    #[arg(long, requires = "reference")]
+    pub efficiency: bool,
+    /// With --efficiency: the reference image (PFM or EXR, linear).
+    #[arg(long, value_name = "REF")]
+    pub reference: Option<std::path::PathBuf>,
+    /// With --efficiency: as `weld render --light-sampler` [default: the scene's].
+    #[arg(long, value_name = "uniform|power|bvh")]
+    pub light_sampler: Option<String>,
+    /// With --efficiency: as `weld render --rr` [default: the scene's].
+    #[arg(long, value_name = "smallvcm|throughput")]
+    pub rr: Option<String>,
 }
 
 /// A validated render job.
