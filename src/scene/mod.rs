@@ -625,15 +625,11 @@ impl SceneSpec {
         }
     }
 
-    /// The Russian roulette when no `--rr` is given: SmallVCM's for the built-in presets,
-    /// the throughput-driven one for scene files (README, "Russian roulette").
+    /// The Russian roulette when no `--rr` is given: SmallVCM's, for the built-in presets
+    /// (so that they compare with SmallVCM) and for scene files, where it measured the more
+    /// efficient with the light BVH (README, "Light selection and Russian roulette").
     pub fn default_roulette(&self) -> crate::transport::Roulette {
-        match self {
-            SceneSpec::Builtin(_) => crate::transport::Roulette::SmallVcm,
-            SceneSpec::File(_) => crate::transport::Roulette::Throughput {
-                start: crate::transport::Roulette::THROUGHPUT_START,
-            },
-        }
+        crate::transport::Roulette::SmallVcm
     }
 
     /// A file-name-friendly form of the name.

@@ -127,7 +127,7 @@ pub struct Settings {
     /// How light sub-paths choose their light (default [`EmissionSampler::Power`]:
     /// photons of equal power).
     pub emission_sampler: EmissionSampler,
-    /// Russian roulette (default [`Roulette::SmallVcm`]; scene files default to
+    /// Russian roulette (default [`Roulette::SmallVcm`], for scene files too: see
     /// [`crate::scene::SceneSpec::default_roulette`]).
     pub roulette: Roulette,
 }

@@ -142,8 +142,7 @@ pub struct RenderArgs {
     #[arg(long, value_name = "power|uniform", allow_hyphen_values = true)]
     pub emission_sampler: Option<String>,
     /// Russian roulette: SmallVCM's (the albedo, from the first bounce) or Mitsuba's
-    /// (the throughput, from the fifth vertex) [default: throughput for scene files,
-    /// smallvcm for the built-in presets].
+    /// (the throughput, from the fifth vertex) [default: smallvcm].
     #[arg(long, value_name = "smallvcm|throughput", allow_hyphen_values = true)]
     pub rr: Option<String>,
     /// Scene files: set parameter NAME (replaces `$NAME`, wins over <default>); repeatable.
