@@ -136,6 +136,19 @@ pub struct RenderArgs {
     /// previous iteration's (much less memory; one light sub-path per pixel).
     #[arg(long)]
     pub memory_efficient: bool,
+    // Light selection and roulette (issue 25).
+    /// How next event estimation chooses a light: uniformly, in proportion to power, or
+    /// by the light BVH's importance seen from the receiver [default: bvh for scene
+    /// files, power for the built-in presets].
+    #[arg(long, value_name = "uniform|power|bvh", allow_hyphen_values = true)]
+    pub light_sampler: Option<String>,
+    /// How light sub-paths choose their light [default: power, photons of equal power].
+    #[arg(long, value_name = "power|uniform", allow_hyphen_values = true)]
+    pub emission_sampler: Option<String>,
+    /// Russian roulette: SmallVCM's (the albedo, from the first bounce) or Mitsuba's
+    /// (the throughput, from the fifth vertex) [default: smallvcm].
+    #[arg(long, value_name = "smallvcm|throughput", allow_hyphen_values = true)]
+    pub rr: Option<String>,
     /// Scene files: set parameter NAME (replaces `$NAME`, wins over <default>); repeatable.
     #[arg(short = 'D', long = "define", value_name = "NAME=VALUE")]
     pub define: Vec<String>,
@@ -232,6 +245,20 @@ pub struct BenchArgs {
     /// BVH, and Embree 3 when built with `--features embree`) instead of rendering.
     #[arg(long)]
     pub rays: bool,
+    /// Efficiency instead of throughput: render `-i` iterations of each algorithm of `-a`
+    /// (a comma-separated list, e.g. `pt,bpt,vcm`) at the reference's resolution and
+    /// print relMSE against `--reference`, the seconds, and their product.
+    #[arg(long, requires = "reference")]
+    pub efficiency: bool,
+    /// With --efficiency: the reference image (PFM or EXR, linear).
+    #[arg(long, value_name = "REF")]
+    pub reference: Option<std::path::PathBuf>,
+    /// With --efficiency: as `weld render --light-sampler` [default: the scene's].
+    #[arg(long, value_name = "uniform|power|bvh")]
+    pub light_sampler: Option<String>,
+    /// With --efficiency: as `weld render --rr` [default: the scene's].
+    #[arg(long, value_name = "smallvcm|throughput")]
+    pub rr: Option<String>,
 }
 
 /// A validated render job.
@@ -500,6 +527,17 @@ impl RenderArgs {
         if let Some(v) = &self.mis_power {
             settings.mis_power = parse_float("--mis-power", v, 0.0, 100.0, true)? as f32;
         }
+        settings.light_sampler = match self.light_sampler.as_deref() {
+            None => scene.default_light_sampler(),
+            Some(name) => weld::light::LightSampler::parse(name)?,
+        };
+        if let Some(name) = self.emission_sampler.as_deref() {
+            settings.emission_sampler = weld::light::EmissionSampler::parse(name)?;
+        }
+        settings.roulette = match self.rr.as_deref() {
+            None => scene.default_roulette(),
+            Some(name) => weld::transport::Roulette::parse(name)?,
+        };
         settings.radius_mode = match self.radius_mode.as_deref() {
             None => scene.default_radius_mode(),
             Some(name) => RadiusMode::parse(name).ok_or_else(|| {
