@@ -240,6 +240,11 @@ pub fn resolve_output(path: &Path) -> Result<PathBuf> {
 pub fn write_image(path: &Path, img: &Image) -> Result<()> {
     let format = ImageFormat::from_path(path)?;
     let bytes = encode_named(img, format, path)?;
+    write_bytes(path, &bytes)
+}
+
+/// Writes `bytes` to `path` atomically, as [`write_image`] describes.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
     let target = resolve_output(path)?;
     let file_name = target
         .file_name()
@@ -263,7 +268,7 @@ pub fn write_image(path: &Path, img: &Image) -> Result<()> {
         .open(&tmp)
         .map_err(|e| Error::io(path, format!("cannot create {}: {e}", tmp.display())))?;
     let written = file
-        .write_all(&bytes)
+        .write_all(bytes)
         .and_then(|()| file.flush())
         .and_then(|()| file.sync_all());
     drop(file);
@@ -274,6 +279,160 @@ pub fn write_image(path: &Path, img: &Image) -> Result<()> {
         let _ = fs::remove_file(&tmp);
     }
     result
+}
+
+/// A named per-pixel output beside an image (an AOV): `channels.len()` values a pixel,
+/// pixels row-major from the top row, in `data`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layer {
+    /// The layer's name, the prefix of its EXR channels (`albedo` in `albedo.R`).
+    pub name: String,
+    /// The channels within the layer (`R`, `G`, `B` or `X`, `Y`, `Z`, or one).
+    pub channels: Vec<String>,
+    pub width: usize,
+    pub height: usize,
+    pub data: Vec<f32>,
+}
+
+impl Layer {
+    /// The layer as an RGB image (one channel shown grey); with `visualise`, as an 8-bit
+    /// format shows it: X, Y, Z channels (normals) mapped from [-1, 1] to [0, 1].
+    pub fn to_image(&self, visualise: bool) -> Image {
+        let k = self.channels.len().max(1);
+        let xyz = self.channels.first().is_some_and(|c| c == "X");
+        let data = self
+            .data
+            .chunks_exact(k)
+            .map(|c| {
+                let p = match c {
+                    [v] => Rgb::splat(*v),
+                    [r, g, b, ..] => Rgb::new(*r, *g, *b),
+                    _ => Rgb::ZERO,
+                };
+                if visualise && xyz {
+                    p * 0.5 + Rgb::splat(0.5)
+                } else {
+                    p
+                }
+            })
+            .collect();
+        Image {
+            width: self.width,
+            height: self.height,
+            data,
+        }
+    }
+}
+
+/// The file a layer goes to beside the image `path` in formats without layers:
+/// `out.png` gives `out.albedo.png`.
+pub fn sibling_path(path: &Path, layer: &str) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = match path.extension() {
+        Some(ext) => format!("{stem}.{layer}.{}", ext.to_string_lossy()),
+        None => format!("{stem}.{layer}"),
+    };
+    path.with_file_name(name)
+}
+
+/// Writes the image with extra layers: in an EXR file as channels `NAME.C` beside `R`,
+/// `G`, `B` (one part, as other renderers write their AOVs); in the other formats as
+/// sibling files ([`sibling_path`]), PNG showing normals mapped to [0, 1]. Returns the
+/// files written. Each file is written atomically ([`write_image`]).
+pub fn write_image_with_layers(path: &Path, img: &Image, layers: &[Layer]) -> Result<Vec<PathBuf>> {
+    let format = ImageFormat::from_path(path)?;
+    if layers.is_empty() {
+        write_image(path, img)?;
+        return Ok(vec![path.to_path_buf()]);
+    }
+    if format == ImageFormat::Exr {
+        img.check_len(path)?;
+        let bytes = encode_exr_layers(img, layers, path)?;
+        write_bytes(path, &bytes)?;
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let mut written = Vec::new();
+    for layer in layers {
+        let sibling = sibling_path(path, &layer.name);
+        write_image(&sibling, &layer.to_image(format == ImageFormat::Png))?;
+        written.push(sibling);
+    }
+    write_image(path, img)?;
+    written.insert(0, path.to_path_buf());
+    Ok(written)
+}
+
+fn encode_exr_layers(img: &Image, layers: &[Layer], name: &Path) -> Result<Vec<u8>> {
+    use exr::prelude::{
+        AnyChannel, AnyChannels, Encoding, FlatSamples, LayerAttributes, SmallVec, WritableImage,
+    };
+    if img.width == 0 || img.height == 0 {
+        return Err(Error::image(name, "cannot encode an empty image"));
+    }
+    let plane = |k: usize| FlatSamples::F32(img.data.iter().map(|p| p.to_array()[k]).collect());
+    let mut list: SmallVec<[AnyChannel<FlatSamples>; 4]> = SmallVec::new();
+    for (k, c) in ["R", "G", "B"].into_iter().enumerate() {
+        list.push(AnyChannel::new(c, plane(k)));
+    }
+    for layer in layers {
+        let k = layer.channels.len();
+        if (layer.width, layer.height) != (img.width, img.height)
+            || k == 0
+            || layer.data.len() != k * img.data.len()
+        {
+            return Err(Error::image(
+                name,
+                format!("layer {} does not fit the {}x{} image", layer.name, img.width, img.height),
+            ));
+        }
+        for (i, c) in layer.channels.iter().enumerate() {
+            let values = layer.data.iter().skip(i).step_by(k).copied().collect();
+            list.push(AnyChannel::new(
+                format!("{}.{c}", layer.name).as_str(),
+                FlatSamples::F32(values),
+            ));
+        }
+    }
+    let layer = exr::prelude::Layer::new(
+        (img.width, img.height),
+        LayerAttributes::default(),
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(list),
+    );
+    let mut out = Cursor::new(Vec::new());
+    exr::prelude::Image::from_layer(layer)
+        .write()
+        .to_buffered(&mut out)
+        .map_err(|e| Error::image(name, format!("EXR encoding failed: {e}")))?;
+    Ok(out.into_inner())
+}
+
+/// Every channel of an EXR file's first layer by name (`R`, `albedo.R`, ...), each
+/// `width * height` values from the top row: for tests and tools that read AOVs.
+pub fn read_exr_channels(path: &Path) -> Result<(usize, usize, Vec<(String, Vec<f32>)>)> {
+    use exr::prelude::{ReadChannels, ReadLayers};
+    let bytes = read_file(path)?;
+    let image = exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(Cursor::new(bytes))
+        .map_err(|e| Error::image(path, format!("cannot read EXR: {e}")))?;
+    let size = image.layer_data.size;
+    check_pixel_count(size.0, size.1, path)?;
+    let channels = image
+        .layer_data
+        .channel_data
+        .list
+        .iter()
+        .map(|c| (c.name.to_string(), c.sample_data.values_as_f32().collect()))
+        .collect();
+    Ok((size.0, size.1, channels))
 }
 
 /// Encodes the image to bytes in the given format (used by [`write_image`] and

@@ -25,6 +25,7 @@ pub mod math;
 pub mod platform;
 
 pub use error::{Error, Result};
+pub mod aov;
 pub mod bsdf;
 pub mod camera;
 pub mod control;

@@ -1,4 +1,5 @@
-//! The `weld` command line: `render` (the default), `scenes`, `report` and `bench`.
+//! The `weld` command line: `render` (the default), `scenes`, `report`, `compare` and
+//! `bench`.
 //!
 //! The front end is a client of the library like any other: it parses options into the
 //! library's settings ([`cli::options`]), runs renders through [`weld::render`], and
@@ -7,6 +8,8 @@
 
 mod bench;
 mod cli;
+mod compare;
+mod denoise;
 mod progress;
 mod ray_bench;
 mod report;

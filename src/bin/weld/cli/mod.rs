@@ -27,9 +27,35 @@ pub fn main() -> ExitCode {
     run(&args)
 }
 
+/// Iterations of the first image: what `weld` renders with no arguments (the default
+/// scene, converged to the eye; the README gives its time).
+pub const FIRST_IMAGE_ITERATIONS: u64 = 40;
+
+/// `args` with `render` inserted where the first argument is neither a subcommand nor a
+/// top-level flag (`weld -a pt`, `weld cornell -i 4`), so that render's options work
+/// without the word.
+fn with_default_command(args: &[String]) -> Vec<String> {
+    use clap::CommandFactory;
+    let mut out = args.to_vec();
+    let Some(first) = args.get(1) else {
+        return out;
+    };
+    let cmd = Cli::command();
+    let is_subcommand = first == "help"
+        || cmd
+            .get_subcommands()
+            .any(|s| s.get_name() == first || s.get_all_aliases().any(|a| a == first));
+    let top_level = matches!(first.as_str(), "-h" | "--help" | "-V" | "--version");
+    if !is_subcommand && !top_level {
+        out.insert(1, "render".to_string());
+    }
+    out
+}
+
 /// Runs the command line with `args` (the first is the program name).
 pub fn run(args: &[String]) -> ExitCode {
-    let cli = match Cli::try_parse_from(args) {
+    let args = with_default_command(args);
+    let cli = match Cli::try_parse_from(&args) {
         Ok(cli) => cli,
         Err(e) => {
             use clap::error::ErrorKind;
@@ -49,8 +75,12 @@ pub fn run(args: &[String]) -> ExitCode {
         }
     };
     let result = match cli.command {
-        None => cmd_render(&RenderArgs::default()),
+        None => cmd_render(&RenderArgs {
+            iterations: Some(FIRST_IMAGE_ITERATIONS.to_string()),
+            ..RenderArgs::default()
+        }),
         Some(Command::Render(a)) => cmd_render(&a),
+        Some(Command::Compare(a)) => crate::compare::run(&a),
         Some(Command::Scenes) => cmd_scenes(),
         Some(Command::Report(a)) => crate::report::run(&a),
         Some(Command::Bench(a)) => crate::bench::run(&a),
@@ -169,22 +199,100 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
         }
         Some(dir) => render_technique_images(&pool, &job, &scene, dir)?,
     };
-    write_image(&output, &rendered.image)?;
+    let mut rendered = rendered;
+    write_outputs(&pool, &job, &scene, &mut rendered)?;
     let dropped = match rendered.dropped {
         0 => String::new(),
         n => format!("; dropped {n} non-finite or negative samples"),
     };
     eprintln!(
-        "{} {} {}x{}: {} iterations in {:.2} s ({:.2} it/s) -> {}{dropped}",
+        "{} {} {}x{}: {} in {:.2} s ({:.2} it/s) -> {}{dropped}",
         job.algorithm.name(),
         scene.name,
         scene.camera.width,
         scene.camera.height,
-        rendered.iterations,
+        count(rendered.iterations, "iteration"),
         rendered.seconds,
         rendered.iterations as f64 / rendered.seconds.max(1e-9),
         output.display()
     );
+    eprintln!("{}", convergence_line(&rendered.accumulator));
+    Ok(())
+}
+
+/// `n` and the noun, singular for one ("1 iteration", "2 iterations").
+pub fn count(n: u64, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
+/// The line a render ends with: the image's mean relative standard error
+/// ([`weld::aov::mean_relative_standard_error`]).
+pub fn convergence_line(acc: &weld::film::Accumulator) -> String {
+    match weld::aov::mean_relative_standard_error(acc) {
+        Some(e) => format!(
+            "mean relative standard error {:.2} % (over pixels and colour channels with a positive mean)",
+            100.0 * e
+        ),
+        None if acc.iterations() < 2 => {
+            "mean relative standard error: needs at least 2 iterations".to_string()
+        }
+        None => "mean relative standard error: the image is black".to_string(),
+    }
+}
+
+/// Writes the image, its AOVs (`--aov`) and its denoised version (`--denoise`): the AOV
+/// pass runs here over the iterations the render did, adding its channels to the sums.
+fn write_outputs(
+    pool: &rayon::ThreadPool,
+    job: &options::Job,
+    scene: &weld::scene::Scene,
+    rendered: &mut Rendered,
+) -> Result<()> {
+    use weld::aov;
+    if job.aovs.is_empty() {
+        return write_image(&job.output, &rendered.image);
+    }
+    let first = rendered.next_iteration - rendered.iterations;
+    pool.install(|| {
+        aov::accumulate(
+            scene,
+            job.settings.seed,
+            first..rendered.next_iteration,
+            &job.aovs,
+            &mut rendered.accumulator,
+        )
+    });
+    let layers = aov::layers(&rendered.accumulator, &job.aovs);
+    let written =
+        weld::image_io::write_image_with_layers(&job.output, &rendered.image, &layers)?;
+    if job.denoise {
+        let find = |a: aov::Aov| {
+            layers
+                .iter()
+                .find(|l| l.name == a.name())
+                .and_then(aov::layer_image)
+                .ok_or_else(|| Error::usage("--denoise: the albedo and normal are missing"))
+        };
+        let denoised = crate::denoise::denoise(
+            &rendered.image,
+            &find(aov::Aov::Albedo)?,
+            &find(aov::Aov::Normal)?,
+        )?;
+        let path = weld::image_io::sibling_path(&job.output, "denoised");
+        write_image(&path, &denoised)?;
+        eprintln!("denoised -> {} (raw image kept in {})", path.display(), job.output.display());
+    }
+    if written.len() > 1 {
+        let names: Vec<String> = written[1..].iter().map(|p| p.display().to_string()).collect();
+        eprintln!("output variables -> {}", names.join(", "));
+    } else {
+        let names: Vec<&str> = job.aovs.iter().map(|a| a.name()).collect();
+        eprintln!("output variables in {}: {}", job.output.display(), names.join(", "));
+    }
     Ok(())
 }
 
@@ -242,10 +350,10 @@ fn render_technique_images(
     let images = obs.images(rendered.iterations);
     let info = PageInfo {
         description: format!(
-            "{} {} {w}x{h}, {} iterations",
+            "{} {} {w}x{h}, {}",
             job.algorithm.name(),
             scene.name,
-            rendered.iterations
+            count(rendered.iterations, "iteration")
         ),
         max_path_length: job.settings.max_path_length,
     };
@@ -261,7 +369,7 @@ fn render_technique_images(
 /// The budget a job runs for (for reports and benches that reuse the render options).
 pub fn describe_budget(b: Budget) -> String {
     match b {
-        Budget::Iterations(n) => format!("{n} iterations"),
+        Budget::Iterations(n) => count(n, "iteration"),
         Budget::Time(t) => format!("{t} s"),
     }
 }

@@ -33,6 +33,34 @@ pub enum Command {
     Report(ReportArgs),
     /// Print throughput figures.
     Bench(BenchArgs),
+    /// Render a scene with several algorithms at equal time into an HTML page with
+    /// error maps and a plot of relMSE against time.
+    Compare(CompareArgs),
+}
+
+/// Options of `weld compare`.
+#[derive(Args, Debug, Default, Clone)]
+pub struct CompareArgs {
+    /// Built-in scene name or Mitsuba scene file [default: smallvcm-0].
+    pub scene: Option<String>,
+    /// Algorithms, comma-separated [default: pt,bpt,vcm].
+    #[arg(short = 'a', long = "algorithms", value_name = "LIST")]
+    pub algorithms: Option<String>,
+    /// Seconds per algorithm [default: 10].
+    #[arg(short = 't', long = "time", value_name = "SECONDS")]
+    pub time: Option<String>,
+    /// Reference image (.exr .pfm .hdr) [default: the run's most converged image].
+    #[arg(long, value_name = "FILE")]
+    pub reference: Option<PathBuf>,
+    /// Resolution WxH [default: 512x512, or the scene file's film].
+    #[arg(short = 'r', long = "resolution", value_name = "WxH")]
+    pub resolution: Option<String>,
+    /// Output directory [default: compare].
+    #[arg(short = 'o', long = "output", value_name = "DIR")]
+    pub output: Option<PathBuf>,
+    /// Worker threads [default: all cores].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<String>,
 }
 
 /// Options of `weld render`. Numbers are parsed here, not by clap, so every error is one
@@ -52,10 +80,12 @@ pub struct RenderArgs {
         allow_hyphen_values = true
     )]
     pub algorithm: Option<String>,
-    /// Number of iterations (one sample per pixel each) [default: 1].
+    /// Number of iterations (one sample per pixel each; `--spp` is an alias)
+    /// [default: 1; `weld` alone renders the first image's count].
     #[arg(
         short = 'i',
         long = "iterations",
+        visible_alias = "spp",
         value_name = "N",
         allow_hyphen_values = true
     )]
@@ -147,6 +177,15 @@ pub struct RenderArgs {
     /// (contributions divided by their MIS weight).
     #[arg(long)]
     pub unweighted: bool,
+    /// Also write output variables, any of albedo,normal,depth,position,variance,samples
+    /// (comma-separated): extra layers of an EXR output (albedo.R, normal.X, depth.Z,
+    /// ...), sibling files (OUT.albedo.png, ...) for other formats.
+    #[arg(long, value_name = "LIST")]
+    pub aov: Option<String>,
+    /// Also write a denoised image (OUT.denoised.EXT) with Intel Open Image Denoise, from
+    /// the albedo and normal (needs a build with `--features oidn`).
+    #[arg(long)]
+    pub denoise: bool,
 }
 
 #[derive(Args, Debug, Default, Clone)]
@@ -213,6 +252,10 @@ pub struct Job {
     pub unweighted: bool,
     /// The reconstruction filter replacing the scene's (`--rfilter`).
     pub filter: Option<Filter>,
+    /// Output variables to write (`--aov`; with `--denoise`, albedo and normal added).
+    pub aovs: Vec<weld::aov::Aov>,
+    /// Write a denoised image too (`--denoise`).
+    pub denoise: bool,
 }
 
 /// Parses an unsigned integer option.
@@ -526,7 +569,21 @@ impl RenderArgs {
             Some(p) => p.clone(),
             None => PathBuf::from(format!("{}_{}.png", scene.slug(), algorithm.name())),
         };
+        let mut aovs = match &self.aov {
+            Some(list) => weld::aov::Aov::parse_list(list)?,
+            None => Vec::new(),
+        };
+        if self.denoise {
+            crate::denoise::check_available()?;
+            for a in [weld::aov::Aov::Albedo, weld::aov::Aov::Normal] {
+                if !aovs.contains(&a) {
+                    aovs.push(a);
+                }
+            }
+        }
         Ok(Job {
+            aovs,
+            denoise: self.denoise,
             scene,
             algorithm,
             settings,
