@@ -211,15 +211,15 @@ pub fn accumulate(
     let wants = |a: Aov| aovs.contains(&a);
     let mut samples = vec![AovSample::default(); w * h];
     for iteration in iterations {
-        if aovs.iter().any(|a| a.accumulator_channel().is_some() && *a != Aov::Samples) {
-            samples
-                .par_chunks_mut(w)
-                .enumerate()
-                .for_each(|(y, row)| {
-                    for (x, s) in row.iter_mut().enumerate() {
-                        *s = sample_pixel(scene, seed, iteration, x as u32, y as u32);
-                    }
-                });
+        if aovs
+            .iter()
+            .any(|a| a.accumulator_channel().is_some() && *a != Aov::Samples)
+        {
+            samples.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+                for (x, s) in row.iter_mut().enumerate() {
+                    *s = sample_pixel(scene, seed, iteration, x as u32, y as u32);
+                }
+            });
         }
         let add = |acc: &mut Accumulator, name: &str, value: &dyn Fn(&AovSample) -> [f32; 3]| {
             let Some(c) = acc.channel_mut(name) else {
@@ -352,7 +352,10 @@ mod tests {
         let all = Aov::parse_list("albedo,normal,depth,position,variance,samples").unwrap();
         assert_eq!(all, Aov::ALL);
         let e = Aov::parse_list("albedo,colour").unwrap_err().to_string();
-        assert!(e.contains("'colour'") && e.contains("albedo, normal"), "{e}");
+        assert!(
+            e.contains("'colour'") && e.contains("albedo, normal"),
+            "{e}"
+        );
         assert!(Aov::parse_list("depth,depth").is_err());
         assert!(Aov::parse_list("").is_err());
     }

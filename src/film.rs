@@ -366,7 +366,11 @@ mod tests {
         // Values 1, 3, 0.5, 2.5: mean 1.75, squared deviations 4.25 in all, sample variance
         // 4.25 / 3, of the mean 4.25 / 12 (and four times that for twice the values).
         let var = all.variance_of_mean();
-        assert!((var.data[5].x - 4.25 / 12.0).abs() < 1e-6, "{:?}", var.data[5]);
+        assert!(
+            (var.data[5].x - 4.25 / 12.0).abs() < 1e-6,
+            "{:?}",
+            var.data[5]
+        );
         assert!((var.data[5].y - 4.25 / 3.0).abs() < 1e-6);
         assert_eq!(var.data[5].z, 0.0);
         let mut a = Accumulator::new(3, 2);

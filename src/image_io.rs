@@ -385,7 +385,10 @@ fn encode_exr_layers(img: &Image, layers: &[Layer], name: &Path) -> Result<Vec<u
         {
             return Err(Error::image(
                 name,
-                format!("layer {} does not fit the {}x{} image", layer.name, img.width, img.height),
+                format!(
+                    "layer {} does not fit the {}x{} image",
+                    layer.name, img.width, img.height
+                ),
             ));
         }
         for (i, c) in layer.channels.iter().enumerate() {

@@ -679,7 +679,9 @@ fn no_arguments_renders_the_default_scene() {
     let err = weld_ok(dir.path(), &[]);
     assert_eq!(dir.entries(), ["smallvcm-0_vcm.png"]);
     let s = parse_summary(only_line(&err), "vcm", "smallvcm-0", "512x512");
-    assert_eq!(s.iterations, 1);
+    // The first image's fixed count (README, "A first image").
+    assert_eq!(s.iterations, 40);
+    assert!(err.contains("mean relative standard error"), "{err}");
     let img = read_image(&dir.join("smallvcm-0_vcm.png")).unwrap();
     assert_eq!((img.width, img.height), (512, 512));
 }

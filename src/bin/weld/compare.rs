@@ -24,10 +24,9 @@ use weld::transport::{Algorithm, Settings};
 
 use crate::cli::options::{parse_float, CompareArgs, RenderArgs};
 
-/// One point of a convergence curve: the image after `iterations`, `seconds` into the
-/// render.
+/// One point of a convergence curve: the image `seconds` into the render (after a power
+/// of two of the iterations, or at its end).
 pub struct Point {
-    pub iterations: u64,
     pub seconds: f64,
     pub image: Image,
 }
@@ -86,7 +85,6 @@ pub fn sample_curve(
         let seconds = start.elapsed().as_secs_f64();
         next = r.next_iteration;
         points.push(Point {
-            iterations: r.iterations,
             seconds,
             image: r.image,
         });
@@ -171,7 +169,10 @@ pub fn plot_svg(title: &str, curves: &[(String, Vec<(f64, f64)>)]) -> Result<Str
             let (r, g, b) = COLOURS[i % COLOURS.len()];
             let colour = RGBColor(r, g, b);
             chart
-                .draw_series(LineSeries::new(points.iter().copied(), colour.stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    points.iter().copied(),
+                    colour.stroke_width(2),
+                ))
                 .map_err(|e| failed(&e))?
                 .label(name.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
@@ -181,6 +182,7 @@ pub fn plot_svg(title: &str, curves: &[(String, Vec<(f64, f64)>)]) -> Result<Str
         }
         chart
             .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .draw()
@@ -250,13 +252,16 @@ pub enum ReferenceSource {
 /// none can be estimated).
 pub fn most_converged(runs: &[(Algorithm, Sampled)]) -> Option<usize> {
     let key = |s: &Sampled| {
-        weld::aov::mean_relative_standard_error(&s.accumulator)
-            .unwrap_or(f64::INFINITY)
+        weld::aov::mean_relative_standard_error(&s.accumulator).unwrap_or(f64::INFINITY)
     };
     (0..runs.len()).min_by(|&a, &b| {
-        key(&runs[a].1)
-            .total_cmp(&key(&runs[b].1))
-            .then(runs[b].1.accumulator.iterations().cmp(&runs[a].1.accumulator.iterations()))
+        key(&runs[a].1).total_cmp(&key(&runs[b].1)).then(
+            runs[b]
+                .1
+                .accumulator
+                .iterations()
+                .cmp(&runs[a].1.accumulator.iterations()),
+        )
     })
 }
 
@@ -316,7 +321,8 @@ pub fn run(a: &CompareArgs) -> Result<()> {
     let reference_file = match &a.reference {
         Some(p) => {
             let img = read_image(p)?;
-            if (img.width, img.height) != (first.camera.width as usize, first.camera.height as usize)
+            if (img.width, img.height)
+                != (first.camera.width as usize, first.camera.height as usize)
             {
                 return Err(Error::image(
                     p,
@@ -337,7 +343,13 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         .map_err(|e| Error::usage(format!("cannot start {} threads: {e}", first.threads)))?;
     let mut runs = Vec::new();
     for job in &jobs {
-        let s = sample_curve(&pool, &scene, job.algorithm, &job.settings, Budget::Time(seconds))?;
+        let s = sample_curve(
+            &pool,
+            &scene,
+            job.algorithm,
+            &job.settings,
+            Budget::Time(seconds),
+        )?;
         eprintln!(
             "{}: {} in {:.2} s",
             job.algorithm.name(),
@@ -347,7 +359,10 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         runs.push((job.algorithm, s));
     }
     let (reference, source) = match reference_file {
-        Some(img) => (img, ReferenceSource::File(a.reference.clone().unwrap_or_default())),
+        Some(img) => (
+            img,
+            ReferenceSource::File(a.reference.clone().unwrap_or_default()),
+        ),
         None => {
             let i = most_converged(&runs).ok_or_else(|| Error::usage("-a: no algorithm"))?;
             eprintln!(
@@ -357,7 +372,10 @@ pub fn run(a: &CompareArgs) -> Result<()> {
             (runs[i].1.image(), ReferenceSource::MostConverged(runs[i].0))
         }
     };
-    let title = format!("{} {}x{}, {seconds} s each", scene.name, scene.camera.width, scene.camera.height);
+    let title = format!(
+        "{} {}x{}, {seconds} s each",
+        scene.name, scene.camera.width, scene.camera.height
+    );
     let index = write_page(&dir, &title, &runs, &reference, &source)?;
     eprintln!("comparison written to {}", index.display());
     Ok(())
@@ -378,7 +396,10 @@ pub fn write_page(
         let name = alg.name();
         let image = s.image();
         write_image(&dir.join(format!("{name}.png")), &image)?;
-        write_image(&dir.join(format!("{name}-error.png")), &error_map(&image, reference))?;
+        write_image(
+            &dir.join(format!("{name}-error.png")),
+            &error_map(&image, reference),
+        )?;
         let e = rel_mse(&image, reference)?;
         let mrse = weld::aov::mean_relative_standard_error(&s.accumulator)
             .map(|v| format!("{:.2} %", 100.0 * v))
@@ -443,7 +464,15 @@ mod tests {
         .unwrap();
         let doc = roxmltree::Document::parse(&svg).unwrap();
         assert_eq!(doc.root_element().tag_name().name(), "svg");
-        assert!(svg.contains(">pt<") && svg.contains(">vcm<"), "legend");
+        let texts: Vec<&str> = doc
+            .descendants()
+            .filter_map(|n| n.text())
+            .map(str::trim)
+            .collect();
+        assert!(
+            texts.contains(&"pt") && texts.contains(&"vcm"),
+            "legend: {texts:?}"
+        );
         // An empty plot still draws.
         roxmltree::Document::parse(&plot_svg("t", &[]).unwrap()).unwrap();
     }

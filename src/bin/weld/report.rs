@@ -11,7 +11,16 @@ use crate::cli::describe_budget;
 use crate::cli::options::{parse_budget, parse_resolution, parse_threads, ReportArgs};
 use weld::error::{Error, Result};
 use weld::image_io::{read_image, rel_mse, write_image, Image};
-use weld::render::{no_progress, render, Budget};
+use weld::render::Budget;
+
+use crate::compare::{most_converged, plot_svg, rel_mse_curve, sample_curve, write_text};
+
+/// What a cell shows of its render.
+struct Cell0 {
+    image: Image,
+    iterations: u64,
+    seconds: f64,
+}
 use weld::scene::{CameraSettings, SceneSpec};
 use weld::transport::{Algorithm, Settings};
 
@@ -64,6 +73,7 @@ pub fn run(a: &ReportArgs) -> Result<()> {
         projection: weld::camera::Projection::Perspective,
     };
     let mut rows = Vec::new();
+    let mut plots = Vec::new();
     for preset in PRESETS {
         let scene = SceneSpec::parse(preset)?.build(cam)?;
         let reference: Option<Image> = match &a.reference_dir {
@@ -86,8 +96,17 @@ pub fn run(a: &ReportArgs) -> Result<()> {
             None => None,
         };
         let mut cells = Vec::new();
+        let mut runs = Vec::new();
         for algo in Algorithm::ALL {
-            let r = pool.install(|| render(&scene, algo, &settings, budget, &mut no_progress));
+            // Sampled at powers of two of the iterations for the plot (the same image as
+            // one uninterrupted render).
+            let sampled = sample_curve(&pool, &scene, algo, &settings, budget)?;
+            let r = Cell0 {
+                image: sampled.image(),
+                iterations: sampled.accumulator.iterations(),
+                seconds: sampled.seconds,
+            };
+            runs.push((algo, sampled));
             let file = format!("{preset}-{}.png", algo.name());
             write_image(&dir.join(&file), &r.image)?;
             let rel = reference
@@ -109,9 +128,27 @@ pub fn run(a: &ReportArgs) -> Result<()> {
                 mean: (m.x + m.y + m.z) / 3.0,
             });
         }
+        let plot = format!("{preset}-relmse.svg");
+        let (reference, note) = match &reference {
+            Some(r) => (r.clone(), "against the reference"),
+            None => {
+                let i = most_converged(&runs).unwrap_or(0);
+                (
+                    runs[i].1.image(),
+                    "against the most converged image (no reference)",
+                )
+            }
+        };
+        let curves = runs
+            .iter()
+            .map(|(a, s)| Ok((a.name().to_string(), rel_mse_curve(s, &reference)?)))
+            .collect::<Result<Vec<_>>>()?;
+        let svg = plot_svg(&format!("{preset}: relMSE {note}"), &curves)?;
+        write_text(&dir.join(&plot), &svg)?;
+        plots.push(plot);
         rows.push((preset, cells));
     }
-    let html = page(&rows, budget, width, height, &settings);
+    let html = page(&rows, &plots, budget, width, height, &settings);
     let index = dir.join("index.html");
     let tmp = dir.join(".index.html.tmp");
     std::fs::write(&tmp, html).map_err(|e| Error::io(&tmp, e))?;
@@ -120,13 +157,20 @@ pub fn run(a: &ReportArgs) -> Result<()> {
     Ok(())
 }
 
-fn page(rows: &[(&str, Vec<Cell>)], budget: Budget, w: u32, h: u32, s: &Settings) -> String {
+fn page(
+    rows: &[(&str, Vec<Cell>)],
+    plots: &[String],
+    budget: Budget,
+    w: u32,
+    h: u32,
+    s: &Settings,
+) -> String {
     let mut o = String::new();
     let _ = write!(
         o,
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>Weld report</title>\n<style>\
 body{{font-family:sans-serif;background:#222;color:#ddd}} table{{border-collapse:collapse}} \
-td,th{{padding:4px;text-align:center;vertical-align:top}} img{{width:256px;image-rendering:pixelated}} \
+td,th{{padding:4px;text-align:center;vertical-align:top}} img{{width:256px;image-rendering:pixelated}} img.plot{{width:480px;background:#fff}} \
 .meta{{font-size:12px;color:#aaa}}</style></head><body>\n<h1>Weld: all presets x all algorithms</h1>\n\
 <p>{w}x{h}, budget {} per image; max path length {}, radius factor {}, alpha {}, seed {}.</p>\n<table>\n<tr><th>scene</th>",
         describe_budget(budget),
@@ -138,8 +182,8 @@ td,th{{padding:4px;text-align:center;vertical-align:top}} img{{width:256px;image
     for a in Algorithm::ALL {
         let _ = write!(o, "<th>{} ({})</th>", a.name(), a.description());
     }
-    o.push_str("</tr>\n");
-    for (preset, cells) in rows {
+    o.push_str("<th>relMSE against time</th></tr>\n");
+    for ((preset, cells), plot) in rows.iter().zip(plots) {
         let _ = write!(o, "<tr><th>{preset}</th>");
         for c in cells {
             let rel = c
@@ -152,8 +196,14 @@ td,th{{padding:4px;text-align:center;vertical-align:top}} img{{width:256px;image
                 c.file, c.file, c.iterations, c.seconds, c.mean, rel
             );
         }
+        let _ = write!(
+            o,
+            "<td><img class=\"plot\" src=\"{plot}\" alt=\"relMSE against time\"></td>"
+        );
         o.push_str("</tr>\n");
     }
-    o.push_str("</table></body></html>\n");
+    o.push_str("</table>\n");
+    o.push_str(crate::compare::LOAD_CHECK_SCRIPT);
+    o.push_str("</body></html>\n");
     o
 }

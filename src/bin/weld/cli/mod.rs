@@ -205,8 +205,12 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
         0 => String::new(),
         n => format!("; dropped {n} non-finite or negative samples"),
     };
+    let convergence = match weld::aov::mean_relative_standard_error(&rendered.accumulator) {
+        Some(e) => format!("; mean relative standard error {:.2} %", 100.0 * e),
+        None => String::new(),
+    };
     eprintln!(
-        "{} {} {}x{}: {} in {:.2} s ({:.2} it/s) -> {}{dropped}",
+        "{} {} {}x{}: {} in {:.2} s ({:.2} it/s) -> {}{dropped}{convergence}",
         job.algorithm.name(),
         scene.name,
         scene.camera.width,
@@ -216,7 +220,6 @@ fn cmd_render(a: &RenderArgs) -> Result<()> {
         rendered.iterations as f64 / rendered.seconds.max(1e-9),
         output.display()
     );
-    eprintln!("{}", convergence_line(&rendered.accumulator));
     Ok(())
 }
 
@@ -226,21 +229,6 @@ pub fn count(n: u64, noun: &str) -> String {
         format!("1 {noun}")
     } else {
         format!("{n} {noun}s")
-    }
-}
-
-/// The line a render ends with: the image's mean relative standard error
-/// ([`weld::aov::mean_relative_standard_error`]).
-pub fn convergence_line(acc: &weld::film::Accumulator) -> String {
-    match weld::aov::mean_relative_standard_error(acc) {
-        Some(e) => format!(
-            "mean relative standard error {:.2} % (over pixels and colour channels with a positive mean)",
-            100.0 * e
-        ),
-        None if acc.iterations() < 2 => {
-            "mean relative standard error: needs at least 2 iterations".to_string()
-        }
-        None => "mean relative standard error: the image is black".to_string(),
     }
 }
 
@@ -267,8 +255,7 @@ fn write_outputs(
         )
     });
     let layers = aov::layers(&rendered.accumulator, &job.aovs);
-    let written =
-        weld::image_io::write_image_with_layers(&job.output, &rendered.image, &layers)?;
+    let written = weld::image_io::write_image_with_layers(&job.output, &rendered.image, &layers)?;
     if job.denoise {
         let find = |a: aov::Aov| {
             layers
@@ -284,14 +271,25 @@ fn write_outputs(
         )?;
         let path = weld::image_io::sibling_path(&job.output, "denoised");
         write_image(&path, &denoised)?;
-        eprintln!("denoised -> {} (raw image kept in {})", path.display(), job.output.display());
+        eprintln!(
+            "denoised -> {} (raw image kept in {})",
+            path.display(),
+            job.output.display()
+        );
     }
     if written.len() > 1 {
-        let names: Vec<String> = written[1..].iter().map(|p| p.display().to_string()).collect();
+        let names: Vec<String> = written[1..]
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect();
         eprintln!("output variables -> {}", names.join(", "));
     } else {
         let names: Vec<&str> = job.aovs.iter().map(|a| a.name()).collect();
-        eprintln!("output variables in {}: {}", job.output.display(), names.join(", "));
+        eprintln!(
+            "output variables in {}: {}",
+            job.output.display(),
+            names.join(", ")
+        );
     }
     Ok(())
 }
