@@ -978,6 +978,45 @@ mod tests {
     }
 
     #[test]
+    fn layers_go_beside_the_image_or_into_the_exr() {
+        assert_eq!(
+            sibling_path(Path::new("dir/out.png"), "albedo"),
+            Path::new("dir/out.albedo.png")
+        );
+        let dir = temp_dir("layers");
+        let img = test_image();
+        let n = img.data.len();
+        let layer = Layer {
+            name: "depth".into(),
+            channels: vec!["Z".into()],
+            width: img.width,
+            height: img.height,
+            data: (0..n).map(|i| i as f32).collect(),
+        };
+        let exr = dir.join("a.exr");
+        assert_eq!(
+            write_image_with_layers(&exr, &img, std::slice::from_ref(&layer)).unwrap(),
+            [exr.clone()]
+        );
+        assert_eq!(read_exr(&exr).unwrap(), img);
+        let (_, _, channels) = read_exr_channels(&exr).unwrap();
+        let depth = &channels.iter().find(|(c, _)| c == "depth.Z").unwrap().1;
+        assert_eq!(depth, &layer.data);
+        let pfm = dir.join("a.pfm");
+        let written = write_image_with_layers(&pfm, &img, &[layer.clone()]).unwrap();
+        assert_eq!(written, [pfm.clone(), dir.join("a.depth.pfm")]);
+        assert_eq!(
+            read_pfm(&dir.join("a.depth.pfm")).unwrap().data[3],
+            Rgb::splat(3.0)
+        );
+        // A layer of another size is refused, and nothing is left.
+        let bad = Layer { width: 1, ..layer };
+        assert!(write_image_with_layers(&dir.join("b.exr"), &img, &[bad]).is_err());
+        assert!(!dir.join("b.exr").exists());
+        let _ = fs::remove_dir_all(&dir);
+    }
+
+    #[test]
     fn exr_round_trip_is_exact() {
         let dir = temp_dir("exr");
         let path = dir.join("a.exr");
