@@ -725,8 +725,11 @@ fn report_writes_a_page_with_all_28_images() {
         String::from_utf8_lossy(&out.stderr)
     );
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
-    assert_eq!(html.matches("<img ").count(), 28);
+    // 28 images and a relMSE plot per preset.
+    assert_eq!(html.matches("<img ").count(), 32);
     for preset in 0..4 {
+        let plot = format!("smallvcm-{preset}-relmse.svg");
+        assert!(html.contains(&plot) && dir.join(&plot).is_file(), "{plot}");
         for algo in ["el", "pt", "lt", "ppm", "bpm", "bpt", "vcm"] {
             let f = format!("smallvcm-{preset}-{algo}.png");
             assert!(html.contains(&f) && dir.join(&f).is_file(), "{f}");
@@ -750,7 +753,7 @@ fn report_writes_a_page_with_all_28_images() {
         String::from_utf8_lossy(&out.stderr)
     );
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
-    assert_eq!(html.matches("relMSE").count(), 7);
+    assert_eq!(html.matches("<br>relMSE").count(), 7);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

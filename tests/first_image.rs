@@ -88,3 +88,45 @@ fn denoise_without_the_feature_says_how_to_enable_it() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// With the `oidn` feature (and the library found at build time): `--denoise` writes the
+/// denoised image beside the raw one, finite and of the same size, and less noisy than
+/// the raw image by its pixel-to-pixel differences (at two samples a pixel these are
+/// mostly noise).
+#[cfg(feature = "oidn")]
+#[test]
+fn denoise_writes_the_denoised_image_beside_the_raw_one() {
+    use weld::image_io::read_image;
+    let dir = temp_dir("denoised");
+    let (code, err) = weld(
+        &dir,
+        &[
+            "cornell",
+            "-a",
+            "pt",
+            "-r",
+            "48x32",
+            "-i",
+            "2",
+            "--denoise",
+            "-o",
+            "out.pfm",
+        ],
+    );
+    assert_eq!(code, Some(0), "{err}");
+    let raw = read_image(&dir.join("out.pfm")).unwrap();
+    let denoised = read_image(&dir.join("out.denoised.pfm")).unwrap();
+    assert_eq!((raw.width, raw.height), (denoised.width, denoised.height));
+    assert!(denoised.data.iter().all(|p| p.is_finite()));
+    let roughness = |img: &weld::image_io::Image| -> f64 {
+        img.data
+            .windows(2)
+            .map(|w| f64::from((w[0].x - w[1].x).abs()))
+            .sum::<f64>()
+    };
+    assert!(
+        roughness(&denoised) < roughness(&raw),
+        "denoising did not smooth the image"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
