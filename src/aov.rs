@@ -325,7 +325,7 @@ pub fn mean_relative_standard_error(acc: &Accumulator) -> Option<f64> {
 }
 
 /// The sums of one channel (for tests that check merging).
-pub fn channel_sums<'a>(acc: &'a Accumulator, aov: Aov) -> Option<&'a [Sum]> {
+pub fn channel_sums(acc: &Accumulator, aov: Aov) -> Option<&[Sum]> {
     Some(&acc.channel(aov.accumulator_channel()?)?.data)
 }
 

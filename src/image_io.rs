@@ -413,9 +413,12 @@ fn encode_exr_layers(img: &Image, layers: &[Layer], name: &Path) -> Result<Vec<u
     Ok(out.into_inner())
 }
 
+/// An EXR file's channels: width, height and each channel's name with its values.
+pub type ExrChannels = (usize, usize, Vec<(String, Vec<f32>)>);
+
 /// Every channel of an EXR file's first layer by name (`R`, `albedo.R`, ...), each
 /// `width * height` values from the top row: for tests and tools that read AOVs.
-pub fn read_exr_channels(path: &Path) -> Result<(usize, usize, Vec<(String, Vec<f32>)>)> {
+pub fn read_exr_channels(path: &Path) -> Result<ExrChannels> {
     use exr::prelude::{ReadChannels, ReadLayers};
     let bytes = read_file(path)?;
     let image = exr::prelude::read()
@@ -996,14 +999,14 @@ mod tests {
         let exr = dir.join("a.exr");
         assert_eq!(
             write_image_with_layers(&exr, &img, std::slice::from_ref(&layer)).unwrap(),
-            [exr.clone()]
+            std::slice::from_ref(&exr)
         );
         assert_eq!(read_exr(&exr).unwrap(), img);
         let (_, _, channels) = read_exr_channels(&exr).unwrap();
         let depth = &channels.iter().find(|(c, _)| c == "depth.Z").unwrap().1;
         assert_eq!(depth, &layer.data);
         let pfm = dir.join("a.pfm");
-        let written = write_image_with_layers(&pfm, &img, &[layer.clone()]).unwrap();
+        let written = write_image_with_layers(&pfm, &img, std::slice::from_ref(&layer)).unwrap();
         assert_eq!(written, [pfm.clone(), dir.join("a.depth.pfm")]);
         assert_eq!(
             read_pfm(&dir.join("a.depth.pfm")).unwrap().data[3],

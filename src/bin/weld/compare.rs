@@ -404,11 +404,11 @@ pub fn write_page(
         let mrse = weld::aov::mean_relative_standard_error(&s.accumulator)
             .map(|v| format!("{:.2} %", 100.0 * v))
             .unwrap_or_else(|| "n/a".into());
-        let _ = write!(
+        let _ = writeln!(
             rows,
             "<tr><th>{name}<br><span class=\"meta\">{}</span></th>\
 <td><img src=\"{name}.png\" alt=\"{name}\"></td><td><img src=\"{name}-error.png\" alt=\"{name} error\"></td>\
-<td class=\"meta\">{}<br>{:.2} s<br>relMSE {e:.3e}<br>mean rel. std. error {mrse}</td></tr>\n",
+<td class=\"meta\">{}<br>{:.2} s<br>relMSE {e:.3e}<br>mean rel. std. error {mrse}</td></tr>",
             alg.description(),
             crate::cli::count(s.accumulator.iterations(), "iteration"),
             s.seconds,
