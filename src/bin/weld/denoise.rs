@@ -24,7 +24,8 @@ pub fn denoise(color: &Image, albedo: &Image, normal: &Image) -> Result<Image> {
     let (input, albedo, normal) = (flat(color), flat(albedo), flat(normal));
     let mut output = vec![0.0f32; input.len()];
     let device = oidn::Device::new().map_err(|e| Error::usage(format!("--denoise: {e:?}")))?;
-    oidn::RayTracing::new(&device)
+    oidn::RayTracing::try_new(&device)
+        .map_err(|e| Error::usage(format!("--denoise: {e:?}")))?
         .hdr(true)
         .albedo_normal(&albedo, &normal)
         .image_dimensions(color.width, color.height)
