@@ -12,17 +12,17 @@ use crate::cli::options::{parse_budget, parse_resolution, parse_threads, ReportA
 use weld::error::{Error, Result};
 use weld::image_io::{read_image, rel_mse, write_image, Image};
 use weld::render::Budget;
+use weld::scene::{CameraSettings, SceneSpec};
+use weld::transport::{Algorithm, Settings};
 
 use crate::compare::{most_converged, plot_svg, rel_mse_curve, sample_curve, write_text};
 
 /// What a cell shows of its render.
-struct Cell0 {
+struct Rendering {
     image: Image,
     iterations: u64,
     seconds: f64,
 }
-use weld::scene::{CameraSettings, SceneSpec};
-use weld::transport::{Algorithm, Settings};
 
 /// The presets a report shows.
 pub const PRESETS: [&str; 4] = ["smallvcm-0", "smallvcm-1", "smallvcm-2", "smallvcm-3"];
@@ -101,7 +101,7 @@ pub fn run(a: &ReportArgs) -> Result<()> {
             // Sampled at powers of two of the iterations for the plot (the same image as
             // one uninterrupted render).
             let sampled = sample_curve(&pool, &scene, algo, &settings, budget)?;
-            let r = Cell0 {
+            let r = Rendering {
                 image: sampled.image(),
                 iterations: sampled.accumulator.iterations(),
                 seconds: sampled.seconds,
