@@ -229,8 +229,10 @@ pub fn render_job<O: Observer>(
 
 /// [`render_job`] that also hands `sums` the accumulator and the global index of the next
 /// iteration after every finished iteration (before `progress`): what a checkpoint
-/// stores. The accumulator is borrowed for the call only; a checkpoint that writes in the
-/// background clones it.
+/// stores, and where per-iteration passes of other channels (the AOVs of
+/// [`crate::aov`]) add their sums, so that every channel holds the same iterations. The
+/// accumulator is borrowed for the call only; a checkpoint that writes in the background
+/// clones it.
 ///
 /// For the memory-efficient VCM, a job that starts at iteration i > 0 rebuilds the light
 /// vertices iteration i merges with by re-tracing iteration i - 1's light pass (the
@@ -243,7 +245,7 @@ pub fn render_job_with_sums<O: Observer>(
     job: Job,
     progress: &mut dyn FnMut(&Progress),
     obs: &O,
-    sums: &mut dyn FnMut(&Accumulator, u64),
+    sums: &mut dyn FnMut(&mut Accumulator, u64),
 ) -> Result<Rendered, Error> {
     let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
     let mut acc = match job.accumulator {
@@ -287,7 +289,7 @@ pub fn render_job_with_sums<O: Observer>(
         acc.add_iteration(&pixels);
         next += 1;
         rendered_here += 1;
-        sums(&acc, next);
+        sums(&mut acc, next);
         progress(&Progress {
             iterations: acc.iterations(),
             seconds: start.elapsed().as_secs_f64(),

@@ -679,7 +679,9 @@ fn no_arguments_renders_the_default_scene() {
     let err = weld_ok(dir.path(), &[]);
     assert_eq!(dir.entries(), ["smallvcm-0_vcm.png"]);
     let s = parse_summary(only_line(&err), "vcm", "smallvcm-0", "512x512");
-    assert_eq!(s.iterations, 1);
+    // The first image's fixed count (README, "A first image").
+    assert_eq!(s.iterations, 40);
+    assert!(err.contains("mean relative standard error"), "{err}");
     let img = read_image(&dir.join("smallvcm-0_vcm.png")).unwrap();
     assert_eq!((img.width, img.height), (512, 512));
 }
@@ -723,8 +725,11 @@ fn report_writes_a_page_with_all_28_images() {
         String::from_utf8_lossy(&out.stderr)
     );
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
-    assert_eq!(html.matches("<img ").count(), 28);
+    // 28 images and a relMSE plot per preset.
+    assert_eq!(html.matches("<img ").count(), 32);
     for preset in 0..4 {
+        let plot = format!("smallvcm-{preset}-relmse.svg");
+        assert!(html.contains(&plot) && dir.join(&plot).is_file(), "{plot}");
         for algo in ["el", "pt", "lt", "ppm", "bpm", "bpt", "vcm"] {
             let f = format!("smallvcm-{preset}-{algo}.png");
             assert!(html.contains(&f) && dir.join(&f).is_file(), "{f}");
@@ -748,7 +753,7 @@ fn report_writes_a_page_with_all_28_images() {
         String::from_utf8_lossy(&out.stderr)
     );
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
-    assert_eq!(html.matches("relMSE").count(), 7);
+    assert_eq!(html.matches("<br>relMSE").count(), 7);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -28,7 +28,8 @@ pub enum Value {
 /// Long options of `weld render` that Python takes elsewhere or not at all: the output
 /// (renders return arrays), scene parameters and leniency (`weld.load`), per-technique
 /// images (`techniques=True`, `unweighted=True`), and the command line's state files and
-/// parts (Python renders ranges with `first_iteration` and merges `Sums`).
+/// parts (Python renders ranges with `first_iteration` and merges `Sums`), and the output
+/// variables and denoiser, which write files beside an output.
 const NOT_KEYWORDS: &[&str] = &[
     "output",
     "define",
@@ -40,6 +41,8 @@ const NOT_KEYWORDS: &[&str] = &[
     "resume",
     "part",
     "parts",
+    "aov",
+    "denoise",
 ];
 
 /// Short options of the command line and their Python names, for error messages.

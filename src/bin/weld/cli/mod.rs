@@ -34,9 +34,35 @@ pub fn main() -> ExitCode {
     run(&args)
 }
 
+/// Iterations of the first image: what `weld` renders with no arguments (the default
+/// scene, converged to the eye; the README gives its time).
+pub const FIRST_IMAGE_ITERATIONS: u64 = 40;
+
+/// `args` with `render` inserted where the first argument is neither a subcommand nor a
+/// top-level flag (`weld -a pt`, `weld cornell -i 4`), so that render's options work
+/// without the word.
+fn with_default_command(args: &[String]) -> Vec<String> {
+    use clap::CommandFactory;
+    let mut out = args.to_vec();
+    let Some(first) = args.get(1) else {
+        return out;
+    };
+    let cmd = Cli::command();
+    let is_subcommand = first == "help"
+        || cmd
+            .get_subcommands()
+            .any(|s| s.get_name() == first || s.get_all_aliases().any(|a| a == first));
+    let top_level = matches!(first.as_str(), "-h" | "--help" | "-V" | "--version");
+    if !is_subcommand && !top_level {
+        out.insert(1, "render".to_string());
+    }
+    out
+}
+
 /// Runs the command line with `args` (the first is the program name).
 pub fn run(args: &[String]) -> ExitCode {
-    let cli = match Cli::try_parse_from(args) {
+    let args = with_default_command(args);
+    let cli = match Cli::try_parse_from(&args) {
         Ok(cli) => cli,
         Err(e) => {
             use clap::error::ErrorKind;
@@ -57,12 +83,16 @@ pub fn run(args: &[String]) -> ExitCode {
     };
     let done = |r: Result<()>| r.map(|()| ExitCode::SUCCESS);
     let result = match cli.command {
-        None => cmd_render(&RenderArgs::default()),
+        None => cmd_render(&RenderArgs {
+            iterations: Some(FIRST_IMAGE_ITERATIONS.to_string()),
+            ..RenderArgs::default()
+        }),
         Some(Command::Render(a)) => cmd_render(&a),
         Some(Command::Scenes) => done(cmd_scenes()),
         Some(Command::Report(a)) => done(crate::report::run(&a)),
         Some(Command::Bench(a)) => done(crate::bench::run(&a)),
         Some(Command::Merge(a)) => done(farm::merge::run(&a)),
+        Some(Command::Compare(a)) => done(crate::compare::run(&a)),
     };
     match result {
         Ok(code) => code,
@@ -147,6 +177,9 @@ pub fn check_writable(path: &Path) -> Result<()> {
 /// whose finished iterations were written.
 fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
     let job = a.resolve()?;
+    if job.denoise {
+        crate::denoise::check_available()?;
+    }
     let output = job.output.clone();
     ImageFormat::from_path(&output)?;
     check_writable(&output)?;
@@ -187,9 +220,30 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
                     r.start, r.start, r.end
                 )));
             }
+            let mut expected = weld::film::Accumulator::new(0, 0);
+            weld::aov::add_channels(&mut expected, &job.aovs);
+            let names = |a: &weld::film::Accumulator| {
+                a.channels().iter().map(|c| c.name.clone()).collect::<Vec<_>>()
+            };
+            if names(state.accumulator()) != names(&expected) {
+                return Err(refuse(format!(
+                    "it holds the channels [{}], this render sums [{}] (give the same --aov)",
+                    names(state.accumulator()).join(", "),
+                    names(&expected).join(", ")
+                )));
+            }
             (start, Some(state.into_accumulator()))
         }
     };
+    // A fresh render with AOVs sums their channels from its first iteration on.
+    let resumed = resumed.or_else(|| {
+        (!job.aovs.is_empty()).then(|| {
+            let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+            let mut acc = weld::film::Accumulator::new(w, h);
+            weld::aov::add_channels(&mut acc, &job.aovs);
+            acc
+        })
+    });
     // Signals stop the render gracefully where its finished iterations can be written
     // (not the per-technique images, which a signal still ends at once).
     let control = Control::new();
@@ -206,7 +260,13 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
                 .checkpoint
                 .clone()
                 .map(|c| Checkpointer::new(c, plan.every, fingerprint.clone(), plan.first()));
-            let mut sums = |acc: &weld::film::Accumulator, next: u64| {
+            // The AOV pass of each finished iteration, before its checkpoint, so that every
+            // channel of the sums holds the same iterations.
+            let mut sums = |acc: &mut weld::film::Accumulator, next: u64| {
+                if !job.aovs.is_empty() {
+                    let it = next - 1..next;
+                    weld::aov::accumulate(&scene, job.settings.seed, it, &job.aovs, acc);
+                }
                 if let Some(c) = &mut checkpoints {
                     c.after_iteration(acc, next);
                 }
@@ -229,15 +289,22 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
                 )
             })?;
             drop(bar);
-            write_image(&output, &rendered.image)?;
+            write_outputs(&job, &rendered)?;
             if let Some(c) = checkpoints {
                 c.finish(rendered.accumulator.clone(), rendered.next_iteration)?;
             }
             rendered
         }
         Some(dir) => {
-            let r = render_technique_images(&pool, &job, &scene, dir)?;
-            write_image(&output, &r.image)?;
+            let mut r = render_technique_images(&pool, &job, &scene, dir)?;
+            if !job.aovs.is_empty() {
+                let it = r.next_iteration - r.iterations..r.next_iteration;
+                let acc = &mut r.accumulator;
+                pool.install(|| {
+                    weld::aov::accumulate(&scene, job.settings.seed, it, &job.aovs, acc)
+                });
+            }
+            write_outputs(&job, &r)?;
             r
         }
     };
@@ -252,21 +319,25 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
         .unwrap_or_default();
     if let Some(signal) = interrupts.as_ref().and_then(Interrupts::received) {
         eprintln!(
-            "weld: interrupted by {}: wrote the {} finished iterations (up to iteration {}) to {}{state}",
+            "weld: interrupted by {}: wrote the {} finished (up to iteration {}) to {}{state}",
             farm::signals::name(signal),
-            rendered.iterations,
+            count(rendered.iterations, "iteration"),
             rendered.next_iteration,
             output.display()
         );
         return Ok(ExitCode::from((128 + signal) as u8));
     }
+    let convergence = match weld::aov::mean_relative_standard_error(&rendered.accumulator) {
+        Some(e) => format!("; mean relative standard error {:.2} %", 100.0 * e),
+        None => String::new(),
+    };
     eprintln!(
-        "{} {} {}x{}: {} iterations in {:.2} s ({:.2} it/s) -> {}{state}{dropped}",
+        "{} {} {}x{}: {} in {:.2} s ({:.2} it/s) -> {}{state}{dropped}{convergence}",
         job.algorithm.name(),
         scene.name,
         scene.camera.width,
         scene.camera.height,
-        rendered.iterations,
+        count(rendered.iterations, "iteration"),
         rendered.seconds,
         rendered.iterations as f64 / rendered.seconds.max(1e-9),
         output.display()
@@ -274,8 +345,66 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Refuses a merging radius that cannot give a finite image
-/// ([`weld::transport::vcm::check_merging_radius`]).
+/// `n` and the noun, singular for one ("1 iteration", "2 iterations").
+pub fn count(n: u64, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
+/// Writes the image, its AOVs (`--aov`, summed in the accumulator's channels) and its
+/// denoised version (`--denoise`).
+fn write_outputs(job: &options::Job, rendered: &Rendered) -> Result<()> {
+    use weld::aov;
+    if job.aovs.is_empty() {
+        return write_image(&job.output, &rendered.image);
+    }
+    let layers = aov::layers(&rendered.accumulator, &job.aovs);
+    let written = weld::image_io::write_image_with_layers(&job.output, &rendered.image, &layers)?;
+    if job.denoise {
+        let find = |a: aov::Aov| {
+            layers
+                .iter()
+                .find(|l| l.name == a.name())
+                .and_then(aov::layer_image)
+                .ok_or_else(|| Error::usage("--denoise: the albedo and normal are missing"))
+        };
+        let denoised = crate::denoise::denoise(
+            &rendered.image,
+            &find(aov::Aov::Albedo)?,
+            &find(aov::Aov::Normal)?,
+        )?;
+        let path = weld::image_io::sibling_path(&job.output, "denoised");
+        write_image(&path, &denoised)?;
+        eprintln!(
+            "denoised -> {} (raw image kept in {})",
+            path.display(),
+            job.output.display()
+        );
+    }
+    if written.len() > 1 {
+        let names: Vec<String> = written[1..]
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect();
+        eprintln!("output variables -> {}", names.join(", "));
+    } else {
+        let names: Vec<&str> = job.aovs.iter().map(|a| a.name()).collect();
+        eprintln!(
+            "output variables in {}: {}",
+            job.output.display(),
+            names.join(", ")
+        );
+    }
+    Ok(())
+}
+
+/// Refuses a merging radius that cannot give a finite image: the weights multiply the
+/// disc's area by the number of light sub-paths (eta_VCM = pi r^2 n_VM, [tech. rep. (20)]),
+/// which must stay finite in f32 for the largest radius a camera sub-path may use at the
+/// first iteration (radii only shrink after it).
 fn check_merging_radius(job: &options::Job, scene: &weld::scene::Scene) -> Result<()> {
     weld::transport::vcm::check_merging_radius(scene, job.algorithm, &job.settings)
 }
@@ -306,10 +435,10 @@ fn render_technique_images(
     let images = obs.images(rendered.iterations);
     let info = PageInfo {
         description: format!(
-            "{} {} {w}x{h}, {} iterations",
+            "{} {} {w}x{h}, {}",
             job.algorithm.name(),
             scene.name,
-            rendered.iterations
+            count(rendered.iterations, "iteration")
         ),
         max_path_length: job.settings.max_path_length,
     };
@@ -325,7 +454,7 @@ fn render_technique_images(
 /// The budget a job runs for (for reports and benches that reuse the render options).
 pub fn describe_budget(b: Budget) -> String {
     match b {
-        Budget::Iterations(n) => format!("{n} iterations"),
+        Budget::Iterations(n) => count(n, "iteration"),
         Budget::Time(t) => format!("{t} s"),
     }
 }
