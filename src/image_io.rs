@@ -308,6 +308,10 @@ impl Drop for Pending {
             if let Some(i) = p.iter().position(|q| *q == self.0) {
                 p.swap_remove(i);
             }
+        }
+    }
+}
+
 /// A named per-pixel output beside an image (an AOV): `channels.len()` values a pixel,
 /// pixels row-major from the top row, in `data`.
 #[derive(Clone, Debug, PartialEq)]
@@ -362,6 +366,8 @@ pub fn remove_pending_temporaries() {
     for tmp in list {
         let _ = fs::remove_file(tmp);
     }
+}
+
 /// The file a layer goes to beside the image `path` in formats without layers:
 /// `out.png` gives `out.albedo.png`.
 pub fn sibling_path(path: &Path, layer: &str) -> PathBuf {

@@ -223,7 +223,10 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
             let mut expected = weld::film::Accumulator::new(0, 0);
             weld::aov::add_channels(&mut expected, &job.aovs);
             let names = |a: &weld::film::Accumulator| {
-                a.channels().iter().map(|c| c.name.clone()).collect::<Vec<_>>()
+                a.channels()
+                    .iter()
+                    .map(|c| c.name.clone())
+                    .collect::<Vec<_>>()
             };
             if names(state.accumulator()) != names(&expected) {
                 return Err(refuse(format!(

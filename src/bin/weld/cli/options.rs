@@ -215,6 +215,15 @@ pub struct RenderArgs {
     /// its iterations too).
     #[arg(long, value_name = "FILE")]
     pub resume: Option<PathBuf>,
+    /// Also write output variables, any of albedo,normal,depth,position,variance,samples
+    /// (comma-separated): extra layers of an EXR output (albedo.R, normal.X, depth.Z,
+    /// ...), sibling files (OUT.albedo.png, ...) for other formats.
+    #[arg(long, value_name = "LIST")]
+    pub aov: Option<String>,
+    /// Also write a denoised image (OUT.denoised.EXT) with Intel Open Image Denoise, from
+    /// the albedo and normal (needs a build with `--features oidn`).
+    #[arg(long)]
+    pub denoise: bool,
 }
 
 /// Options of `weld merge`.
@@ -229,15 +238,6 @@ pub struct MergeArgs {
     /// Also write the merged state (it can be merged again or resumed).
     #[arg(long, value_name = "FILE")]
     pub state: Option<PathBuf>,
-    /// Also write output variables, any of albedo,normal,depth,position,variance,samples
-    /// (comma-separated): extra layers of an EXR output (albedo.R, normal.X, depth.Z,
-    /// ...), sibling files (OUT.albedo.png, ...) for other formats.
-    #[arg(long, value_name = "LIST")]
-    pub aov: Option<String>,
-    /// Also write a denoised image (OUT.denoised.EXT) with Intel Open Image Denoise, from
-    /// the albedo and normal (needs a build with `--features oidn`).
-    #[arg(long)]
-    pub denoise: bool,
 }
 
 #[derive(Args, Debug, Default, Clone)]
