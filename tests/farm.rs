@@ -468,3 +468,92 @@ fn range_and_part_options_are_checked() {
     let _ = SMALL;
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// Output variables travel with the sums: parts rendered with `--aov` and merged give the
+/// whole render's EXR channels, bit for bit (albedo, normal, variance, ...), a resumed render
+/// continues them, and a state is not resumed with other output variables.
+#[test]
+fn output_variables_merge_and_resume_with_the_image() {
+    use weld::image_io::read_exr_channels;
+    let d = dir("aov");
+    let base = [
+        "render",
+        "-r",
+        "24x16",
+        "-a",
+        "bpt",
+        "--aov",
+        "albedo,normal,variance,samples",
+    ];
+    let run = |extra: &[&str]| {
+        let mut args = base.to_vec();
+        args.extend(extra);
+        ok(&d, &args);
+    };
+    run(&["-i", "6", "-o", "whole.exr"]);
+    run(&["-i", "0..2", "-o", "a.exr"]);
+    run(&["-i", "2..6", "-o", "b.exr"]);
+    ok(
+        &d,
+        &["merge", "b.exr.state", "a.exr.state", "-o", "merged.exr"],
+    );
+    let whole = read_exr_channels(&d.join("whole.exr")).unwrap();
+    let merged = read_exr_channels(&d.join("merged.exr")).unwrap();
+    let names: Vec<&str> = whole.2.iter().map(|(n, _)| n.as_str()).collect();
+    for want in ["R", "albedo.R", "normal.X", "variance.R", "samples.Y"] {
+        assert!(names.contains(&want), "{want} missing from {names:?}");
+    }
+    assert_same_channels(&whole, &merged, "merged");
+    // Resumed: 0..2 continued to 6.
+    run(&[
+        "-i",
+        "6",
+        "--resume",
+        "a.exr.state",
+        "--checkpoint",
+        "c.state",
+        "-o",
+        "resumed.exr",
+    ]);
+    let resumed = read_exr_channels(&d.join("resumed.exr")).unwrap();
+    assert_same_channels(&whole, &resumed, "resumed");
+    // Without the output variables the state's channels do not fit.
+    let err = refused(
+        &d,
+        &[
+            "render",
+            "-r",
+            "24x16",
+            "-a",
+            "bpt",
+            "-i",
+            "6",
+            "--resume",
+            "a.exr.state",
+            "-o",
+            "x.exr",
+        ],
+    );
+    assert!(err.contains("channels"), "{err}");
+    no_temporaries(&d);
+}
+
+/// The same EXR channels with the same values, bit for bit (naming the first that differs).
+fn assert_same_channels(
+    a: &weld::image_io::ExrChannels,
+    b: &weld::image_io::ExrChannels,
+    what: &str,
+) {
+    assert_eq!((a.0, a.1), (b.0, b.1), "{what}: size");
+    let names =
+        |c: &weld::image_io::ExrChannels| c.2.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
+    assert_eq!(names(a), names(b), "{what}: channels");
+    for ((name, x), (_, y)) in a.2.iter().zip(&b.2) {
+        if let Some(i) = (0..x.len()).find(|&i| x[i].to_bits() != y[i].to_bits()) {
+            panic!(
+                "{what}: channel {name} differs at {i}: {} against {}",
+                x[i], y[i]
+            );
+        }
+    }
+}

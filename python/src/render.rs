@@ -376,7 +376,7 @@ fn make_render(
     // The sums as a state of the iterations done, with the fingerprint `weld merge` checks.
     let state = py.detach(|| {
         let fingerprint = Fingerprint::of(&scene, algorithm, &job.settings);
-        let ranges = vec![first_iteration..rendered.next_iteration];
+        let ranges = std::iter::once(first_iteration..rendered.next_iteration).collect();
         State::new(fingerprint, ranges, rendered.accumulator)
     });
     let state = state.map_err(|e| PyRuntimeError::new_err(format!("weld: {e}")))?;

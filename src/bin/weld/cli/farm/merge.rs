@@ -1,8 +1,9 @@
 //! `weld merge STATE... -o OUT.exr [--state OUT.state]`: adds the states of parts of one
 //! render ([`weld::state::merge`]) into its image and, optionally, its merged state.
 
+use weld::aov::{layers, Aov};
 use weld::error::{Error, Result};
-use weld::image_io::{write_image, ImageFormat};
+use weld::image_io::{write_image_with_layers, ImageFormat};
 use weld::state::{merge, show, State};
 
 use super::super::check_writable;
@@ -28,7 +29,20 @@ pub fn run(a: &MergeArgs) -> Result<()> {
         );
     }
     let state = merged.state;
-    write_image(&a.output, &state.accumulator().image())?;
+    // The output variables the parts summed (`--aov`) go with the image, as `weld render`
+    // writes them, and with them the variance (always in the sums).
+    let acc = state.accumulator();
+    let mut aovs: Vec<Aov> = Aov::ALL
+        .into_iter()
+        .filter(|a| {
+            a.accumulator_channel()
+                .is_some_and(|c| acc.channel(c).is_some())
+        })
+        .collect();
+    if !aovs.is_empty() {
+        aovs.push(Aov::Variance);
+    }
+    write_image_with_layers(&a.output, &acc.image(), &layers(acc, &aovs))?;
     if let Some(s) = &a.state {
         state.write(s)?;
     }
