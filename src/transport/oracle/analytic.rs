@@ -17,7 +17,7 @@ use super::Coverage;
 
 /// The box with a mirror ball and a glossy floor; its ceiling light kept (`others`) or
 /// turned into plain geometry.
-fn base(projection: Projection, others: bool) -> Scene {
+pub(super) fn base(projection: Projection, others: bool) -> Scene {
     let mut s = SceneSpec::parse("cornell:light-ceiling+small-mirror+glossy-floor")
         .unwrap()
         .build(CameraSettings {
@@ -37,7 +37,7 @@ fn base(projection: Projection, others: bool) -> Scene {
 
 /// Adds `light` as a shape and a light. Black, as the box's ceiling light: the explicit
 /// paths have no vertex that both emits and scatters.
-fn add(s: &mut Scene, shape: Shape, light: Light) {
+pub(super) fn add(s: &mut Scene, shape: Shape, light: Light) {
     s.materials.push(crate::bsdf::Material::black());
     s.primitives.push(Primitive {
         shape,

@@ -6,10 +6,10 @@
 //! would have had it.
 
 use crate::camera::Projection;
-use crate::geometry::{Primitive, Shape};
+use crate::geometry::Shape;
 use crate::light::{EmissionSampler, Light, LightSampler};
 use crate::math::{Rgb, Vec3};
-use crate::scene::{CameraSettings, Scene, SceneSpec};
+use crate::scene::Scene;
 use crate::transport::observer::Technique;
 use crate::transport::techniques::{EmitterHit, Techniques};
 use crate::transport::{Algorithm, Roulette, Settings};
@@ -19,23 +19,9 @@ use super::Coverage;
 
 /// The box (glossy floor, mirror ball) with its ceiling light and seven more.
 pub(super) fn many_lights_scene(projection: Projection) -> Scene {
-    let mut s = SceneSpec::parse("cornell:light-ceiling+small-mirror+glossy-floor")
-        .unwrap()
-        .build(CameraSettings {
-            width: 12,
-            height: 10,
-            projection,
-        })
-        .unwrap();
-    let mut add = |shape: Shape, light: Light| {
-        s.materials.push(crate::bsdf::Material::black());
-        s.primitives.push(Primitive {
-            shape,
-            material: s.materials.len() as u32 - 1,
-            light: Some(s.lights.len() as u32),
-        });
-        s.lights.push(light);
-    };
+    // The analytic-emitter cases' box, its ceiling light kept, and their way of adding one.
+    let mut s = super::analytic::base(projection, true);
+    let mut add = |shape: Shape, light: Light| super::analytic::add(&mut s, shape, light);
     // Five spheres after Veach's: radii 0.02 to 0.66, powers 10^(0.8 i) (three decades).
     for i in 0..5 {
         let radius = 0.02 * 2.4f32.powi(i);
