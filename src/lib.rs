@@ -4,7 +4,8 @@
 //! [`camera`] (with its reconstruction [`filter`]), [`bsdf`] (materials), [`texture`], [`light`], [`scene`] (built-in scenes),
 //! [`accel`] (hash grid for merging), [`transport`] (integrators and MIS),
 //! [`film`] (accumulation), [`image_io`] (file formats), [`input`] (bounded reads of
-//! input files), [`render`] (the loop),
+//! input files), [`request`] (the render request: options, validation, orchestration; the
+//! one entry point of a render), [`render`] (its loop),
 //! [`platform`] (what is about the machine: instruction sets, huge-page buffers,
 //! prefetch hints).
 //!
@@ -33,6 +34,7 @@ pub mod film;
 pub mod filter;
 pub mod light;
 pub mod render;
+pub mod request;
 pub mod scene;
 pub mod state;
 pub mod texture;

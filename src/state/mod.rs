@@ -8,7 +8,7 @@
 //! and of the settings that change the image. The memory-efficient VCM also hands each
 //! iteration's light vertices to the next; a state does not store them: a render that
 //! starts at iteration i > 0 re-traces iteration i - 1's light pass (the restart rule,
-//! [`crate::render::render_job_with_sums`]).
+//! [`crate::request::RenderRequest::run`]).
 //!
 //! # File format (version 1)
 //! Little-endian throughout:

@@ -4,7 +4,8 @@
 
 use super::*;
 use crate::camera::Projection;
-use crate::render::{render_job, Budget, Control, Job};
+use crate::render::{Budget, Control};
+use crate::request::{Hooks, RenderRequest};
 use crate::scene::{CameraSettings, Scene, SceneSpec};
 use crate::transport::observer::NoObserver;
 use crate::transport::{Algorithm, Settings};
@@ -30,33 +31,30 @@ fn run(
     stop_at: Option<u64>,
 ) -> State {
     let fp = Fingerprint::of(scene, a, settings);
-    let (start, acc) = match from {
-        Some(s) => {
-            assert_eq!(s.fingerprint, fp);
-            (s.resume_point(first).unwrap(), Some(s.into_accumulator()))
-        }
-        None => (first, None),
-    };
+    let acc = from.map(|s| {
+        assert_eq!(s.fingerprint, fp);
+        assert_eq!(
+            s.resume_point(first).unwrap(),
+            first + s.accumulator().iterations()
+        );
+        s.into_accumulator()
+    });
     let control = Control::new();
     let c = control.clone();
-    let r = render_job(
-        scene,
-        a,
-        settings,
-        Job {
-            budget: Budget::Iterations(end - first),
-            first_iteration: start,
-            accumulator: acc,
-            control,
-        },
-        &mut |p| {
-            if Some(p.iterations) == stop_at {
-                c.request_stop();
-            }
-        },
-        &NoObserver,
-    )
-    .unwrap();
+    let mut request = RenderRequest::of(a, settings.clone(), Budget::Iterations(end - first))
+        .starting_at(first);
+    request.accumulator = acc;
+    let mut stop = |p: &crate::render::Progress| {
+        if Some(p.iterations) == stop_at {
+            c.request_stop();
+        }
+    };
+    let hooks = Hooks {
+        control,
+        progress: Some(&mut stop),
+        observer: &NoObserver,
+    };
+    let r = request.run(scene, hooks).unwrap();
     State::new(fp, vec![first..r.next_iteration], r.accumulator).unwrap()
 }
 

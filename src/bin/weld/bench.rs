@@ -9,12 +9,13 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
-use crate::cli::options::{parse_count, parse_resolution, parse_threads, BenchArgs};
+use crate::cli::options::BenchArgs;
 use weld::error::{Error, Result};
-use weld::render::{no_progress, render, render_observed, Budget};
-use weld::scene::{CameraSettings, Scene, SceneSpec};
+use weld::render::Budget;
+use weld::request::{Hooks, Options, RenderRequest};
+use weld::scene::Scene;
 use weld::transport::observer::{Contribution, Event, Observer};
-use weld::transport::{Algorithm, Settings};
+use weld::transport::Algorithm;
 
 /// Peak resident memory of this process in bytes (Linux `VmHWM`), if known.
 pub fn peak_rss() -> Option<u64> {
@@ -68,26 +69,24 @@ fn pool(n: usize) -> Result<rayon::ThreadPool> {
 /// alike instead of biasing their ratio, the 1 -> N speed-up.
 fn median_seconds(
     scene: &Scene,
-    algorithm: Algorithm,
-    settings: &Settings,
+    request: &RenderRequest,
     iterations: u64,
     threads: usize,
 ) -> Result<(f64, Option<f64>)> {
-    let all = pool(threads)?;
-    let one = if threads > 1 { Some(pool(1)?) } else { None };
-    let run = |pool: &rayon::ThreadPool, budget| {
-        pool.install(|| render(scene, algorithm, settings, budget, &mut no_progress))
-            .seconds
+    let run = |threads: usize, n: u64| -> Result<f64> {
+        let mut r = request.clone().with_budget(Budget::Iterations(n));
+        r.threads = Some(threads);
+        Ok(r.run(scene, Hooks::default())?.seconds)
     };
-    run(&all, Budget::Iterations(1));
-    if let Some(one) = &one {
-        run(one, Budget::Iterations(1));
+    run(threads, 1)?;
+    if threads > 1 {
+        run(1, 1)?;
     }
     let (mut t_all, mut t_one) = (Vec::new(), Vec::new());
     for _ in 0..3 {
-        t_all.push(run(&all, Budget::Iterations(iterations)));
-        if let Some(one) = &one {
-            t_one.push(run(one, Budget::Iterations(iterations)));
+        t_all.push(run(threads, iterations)?);
+        if threads > 1 {
+            t_one.push(run(1, iterations)?);
         }
     }
     let median = |mut t: Vec<f64>| {
@@ -98,12 +97,25 @@ fn median_seconds(
     Ok((all_s, median(t_one)))
 }
 
+/// The options of a bench: the scene, `-i` (default 8), the threads, and `extra`.
+fn bench_options(a: &BenchArgs, extra: &[(&str, &str)]) -> Result<Options> {
+    let mut o = Options::new();
+    o.set("scene", a.scene.as_deref().unwrap_or("smallvcm-0"))?;
+    o.set("iterations", a.iterations.as_deref().unwrap_or("8"))?;
+    if let Some(t) = &a.threads {
+        o.set("threads", t)?;
+    }
+    for (name, v) in extra {
+        o.set(name, v)?;
+    }
+    Ok(o)
+}
+
 /// `weld bench --efficiency`: relMSE against the reference, seconds, and their product
 /// (the efficiency figure: lower is better) for each algorithm of `-a`, at `-i`
 /// iterations, with the scene's default settings (a scene file's path length, light
 /// sampler, roulette and radius rule) unless `--light-sampler` or `--rr` say otherwise.
 fn efficiency(a: &BenchArgs, reference: &std::path::Path) -> Result<()> {
-    let spec = SceneSpec::parse(a.scene.as_deref().unwrap_or("smallvcm-0"))?;
     let algorithms = a
         .algorithm
         .as_deref()
@@ -111,52 +123,28 @@ fn efficiency(a: &BenchArgs, reference: &std::path::Path) -> Result<()> {
         .split(',')
         .map(Algorithm::parse)
         .collect::<Result<Vec<_>>>()?;
-    let iterations = a
-        .iterations
-        .as_ref()
-        .map(|v| parse_count("-i", v, 1))
-        .transpose()?
-        .unwrap_or(8);
-    let threads = parse_threads(a.threads.as_ref())?;
     let reference = weld::image_io::read_image(reference)?;
-    let cam = CameraSettings {
-        width: reference.width as u32,
-        height: reference.height as u32,
-        projection: weld::camera::Projection::Perspective,
-    };
-    let opts = weld::scene::mitsuba::FileOptions::default();
-    let file = spec.file_settings(&opts)?;
-    let scene = spec.build_with(cam, &opts)?;
-    let mut settings = Settings {
-        light_sampler: spec.default_light_sampler(),
-        roulette: spec.default_roulette(),
-        radius_mode: spec.default_radius_mode(),
-        ..Settings::default()
-    };
-    if let Some(f) = &file {
-        settings.max_path_length = f.max_path_length;
-    }
+    let resolution = format!("{}x{}", reference.width, reference.height);
+    let mut extra = vec![("resolution", resolution.as_str())];
     if let Some(name) = a.light_sampler.as_deref() {
-        settings.light_sampler = weld::light::LightSampler::parse(name)?;
+        extra.push(("light-sampler", name));
     }
     if let Some(name) = a.rr.as_deref() {
-        settings.roulette = weld::transport::Roulette::parse(name)?;
+        extra.push(("rr", name));
     }
+    let options = bench_options(a, &extra)?;
+    let request = RenderRequest::new(&options)?;
+    let scene = request.load_scene()?;
     println!("scene {} -", scene.name);
-    println!("threads {} -", threads);
-    println!("light_sampler {} -", settings.light_sampler.name());
-    println!("rr {} -", settings.roulette.name());
-    let pool = pool(threads)?;
+    println!("threads {} -", request.threads.unwrap_or(1));
+    println!("light_sampler {} -", request.settings.light_sampler.name());
+    println!("rr {} -", request.settings.roulette.name());
     for algorithm in algorithms {
-        let r = pool.install(|| {
-            render(
-                &scene,
-                algorithm,
-                &settings,
-                Budget::Iterations(iterations),
-                &mut no_progress,
-            )
-        });
+        let r = RenderRequest {
+            algorithm,
+            ..request.clone()
+        }
+        .run(&scene, Hooks::default())?;
         let e = weld::image_io::rel_mse(&r.image, &reference)?;
         println!(
             "efficiency {} relmse {:.6} seconds {:.3} relmse_x_seconds {:.6} iterations {}",
@@ -177,30 +165,29 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         };
         return efficiency(a, reference);
     }
-    let spec = SceneSpec::parse(a.scene.as_deref().unwrap_or("smallvcm-0"))?;
-    let algorithm = Algorithm::parse(a.algorithm.as_deref().unwrap_or("vcm"))?;
-    let iterations = a
-        .iterations
-        .as_ref()
-        .map(|v| parse_count("-i", v, 1))
-        .transpose()?
-        .unwrap_or(8);
-    let (width, height) = parse_resolution(a.resolution.as_deref().unwrap_or("512x512"))?;
-    let threads = parse_threads(a.threads.as_ref())?;
-    let cam = CameraSettings {
-        width,
-        height,
-        projection: weld::camera::Projection::Perspective,
+    let mut extra = vec![(
+        "resolution",
+        a.resolution.as_deref().unwrap_or("512x512"),
+    )];
+    if let Some(name) = a.algorithm.as_deref() {
+        extra.push(("algorithm", name));
+    }
+    let request = RenderRequest::new(&bench_options(a, &extra)?)?;
+    let algorithm = request.algorithm;
+    let iterations = match request.budget {
+        Budget::Iterations(n) => n,
+        Budget::Time(_) => 8,
     };
+    let threads = request.threads.unwrap_or(1);
+    let (width, height) = (request.camera.width, request.camera.height);
     let t0 = Instant::now();
-    let scene = spec.build(cam)?;
+    let scene = request.load_scene()?;
     let build_s = t0.elapsed().as_secs_f64();
     if a.rays {
         return pool(threads)?.install(|| crate::ray_bench::run(&scene, threads));
     }
-    let settings = Settings::default();
 
-    let (all, one) = median_seconds(&scene, algorithm, &settings, iterations, threads)?;
+    let (all, one) = median_seconds(&scene, &request, iterations, threads)?;
     let its = iterations as f64 / all;
     println!("scene {} -", scene.name);
     println!("algorithm {} -", algorithm.name());
@@ -221,16 +208,12 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         println!("camera_paths_per_second {:.0} paths/s", its * pixels);
     } else {
         let counter = Counter::default();
-        pool(threads)?.install(|| {
-            render_observed(
-                &scene,
-                algorithm,
-                &settings,
-                Budget::Iterations(iterations),
-                &mut no_progress,
-                &counter,
-            )
-        });
+        let hooks = Hooks {
+            observer: &counter,
+            control: Default::default(),
+            progress: None,
+        };
+        request.run(&scene, hooks)?;
         let rate = |c: &AtomicU64| c.load(Ordering::Relaxed) as f64 / all;
         println!(
             "camera_paths_per_second {:.0} paths/s",

@@ -4,7 +4,7 @@
 //!
 //! The curves are sampled during the render at powers of two of the iterations: the
 //! render runs in ranges 0..1, 1..2, 2..4, 4..8, ..., each continuing the sums of the one
-//! before ([`weld::render::Job`]), so the image after each range is the accumulator's
+//! before ([`RenderRequest::accumulator`]), so the image after each range is the accumulator's
 //! image at iteration 2^k, the same as an uninterrupted render's. The last point is where
 //! the time ran out. Without `--reference` the reference is the run's most converged image
 //! (the lowest mean relative standard error), which the page and stderr say.
@@ -17,10 +17,11 @@ use weld::error::{quote, Error, Result};
 use weld::film::Accumulator;
 use weld::image_io::{read_image, rel_mse, write_image, Image};
 use weld::math::Rgb;
-use weld::render::{render_job, Budget, Control, Job, Progress};
+use weld::render::{Budget, Control, Progress};
+use weld::request::{Hooks, RenderRequest};
 use weld::scene::Scene;
 use weld::transport::observer::NoObserver;
-use weld::transport::{Algorithm, Settings};
+use weld::transport::Algorithm;
 
 use crate::cli::options::{parse_float, CompareArgs, RenderArgs};
 
@@ -45,19 +46,12 @@ impl Sampled {
     }
 }
 
-/// Renders `algorithm` to `budget`, keeping the image at every power of two of the
+/// Renders `request` to `budget`, keeping the image at every power of two of the
 /// iterations and at the end ([`Point`]).
-pub fn sample_curve(
-    pool: &rayon::ThreadPool,
-    scene: &Scene,
-    algorithm: Algorithm,
-    settings: &Settings,
-    budget: Budget,
-) -> Result<Sampled> {
+pub fn sample_curve(scene: &Scene, request: &RenderRequest, budget: Budget) -> Result<Sampled> {
     let start = Instant::now();
     let mut points = Vec::new();
-    let mut accumulator = None;
-    let mut next = 0u64;
+    let mut accumulator: Option<Accumulator> = None;
     let mut target = 1u64;
     loop {
         let control = Control::new();
@@ -74,16 +68,15 @@ pub fn sample_curve(
                 }
             }
         };
-        let job = Job {
-            budget: Budget::Iterations(limit),
-            first_iteration: next,
-            accumulator: accumulator.take(),
+        let mut range = request.clone().with_budget(Budget::Iterations(limit));
+        range.accumulator = accumulator.take();
+        let hooks = Hooks {
             control,
+            progress: Some(&mut progress),
+            observer: &NoObserver,
         };
-        let r = pool
-            .install(|| render_job(scene, algorithm, settings, job, &mut progress, &NoObserver))?;
+        let r = range.run(scene, hooks)?;
         let seconds = start.elapsed().as_secs_f64();
-        next = r.next_iteration;
         points.push(Point {
             seconds,
             image: r.image,
@@ -313,11 +306,12 @@ pub fn run(a: &CompareArgs) -> Result<()> {
                 algorithm: Some(alg.name().to_string()),
                 ..base.clone()
             }
-            .resolve()
+            .options()
+            .and_then(|o| RenderRequest::new(&o))
         })
         .collect::<Result<Vec<_>>>()?;
     let first = &jobs[0];
-    let scene = first.scene.build_with(first.camera, &first.file_options)?;
+    let scene = first.load_scene()?;
     let reference_file = match &a.reference {
         Some(p) => {
             let img = read_image(p)?;
@@ -337,19 +331,9 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         None => None,
     };
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(first.threads)
-        .build()
-        .map_err(|e| Error::usage(format!("cannot start {} threads: {e}", first.threads)))?;
     let mut runs = Vec::new();
     for job in &jobs {
-        let s = sample_curve(
-            &pool,
-            &scene,
-            job.algorithm,
-            &job.settings,
-            Budget::Time(seconds),
-        )?;
+        let s = sample_curve(&scene, job, Budget::Time(seconds))?;
         eprintln!(
             "{}: {} in {:.2} s",
             job.algorithm.name(),

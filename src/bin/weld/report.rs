@@ -8,11 +8,12 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::cli::describe_budget;
-use crate::cli::options::{parse_budget, parse_resolution, parse_threads, ReportArgs};
+use crate::cli::options::{parse_resolution, parse_threads, ReportArgs};
+use weld::request::parse::parse_budget;
 use weld::error::{Error, Result};
 use weld::image_io::{read_image, rel_mse, write_image, Image};
 use weld::render::Budget;
-use weld::scene::{CameraSettings, SceneSpec};
+use weld::request::{Options, RenderRequest};
 use weld::transport::{Algorithm, Settings};
 
 use crate::compare::{most_converged, plot_svg, rel_mse_curve, sample_curve, write_text};
@@ -62,20 +63,17 @@ pub fn run(a: &ReportArgs) -> Result<()> {
             return Err(Error::io(r, "reference directory does not exist"));
         }
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| Error::usage(format!("cannot start {threads} threads: {e}")))?;
-    let settings = Settings::default();
-    let cam = CameraSettings {
-        width,
-        height,
-        projection: weld::camera::Projection::Perspective,
-    };
+    // The presets' own settings (their defaults): each cell is `weld render PRESET -a ALGO`.
+    let mut options = Options::new();
+    options.resolution = Some((width, height));
+    options.threads = Some(threads);
+    let settings = RenderRequest::new(&options)?.settings;
     let mut rows = Vec::new();
     let mut plots = Vec::new();
     for preset in PRESETS {
-        let scene = SceneSpec::parse(preset)?.build(cam)?;
+        options.scene = Some(preset.to_string());
+        let request = RenderRequest::new(&options)?;
+        let scene = request.load_scene()?;
         let reference: Option<Image> = match &a.reference_dir {
             Some(r) => match find_reference(r, preset)? {
                 Some(p) => {
@@ -100,7 +98,11 @@ pub fn run(a: &ReportArgs) -> Result<()> {
         for algo in Algorithm::ALL {
             // Sampled at powers of two of the iterations for the plot (the same image as
             // one uninterrupted render).
-            let sampled = sample_curve(&pool, &scene, algo, &settings, budget)?;
+            let cell = RenderRequest {
+                algorithm: algo,
+                ..request.clone()
+            };
+            let sampled = sample_curve(&scene, &cell, budget)?;
             let r = Rendering {
                 image: sampled.image(),
                 iterations: sampled.accumulator.iterations(),

@@ -14,17 +14,14 @@ use clap::Parser;
 
 use weld::error::{Error, Result};
 use weld::image_io::{resolve_output, write_image, ImageFormat};
-use weld::render::{
-    render_job_with_sums, render_observed, Budget, Control, Job as RenderJob, Progress, Rendered,
-};
+use weld::render::{Budget, Control, Progress, Rendered};
+use weld::request::{Hooks, RenderRequest};
 use weld::scene::cornell;
-use weld::state::{Fingerprint, State};
 use weld::transport::observer::NoObserver;
 use weld::transport::technique_images::{self, PageInfo, TechniqueImages};
 
 use crate::progress::Bar;
 
-use farm::checkpoint::Checkpointer;
 use farm::signals::Interrupts;
 use options::{Cli, Command, RenderArgs};
 
@@ -176,146 +173,64 @@ pub fn check_writable(path: &Path) -> Result<()> {
 /// Renders; the exit status is 0, or 128 + the signal's number after an interruption
 /// whose finished iterations were written.
 fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
-    let job = a.resolve()?;
-    if job.denoise {
+    let request = RenderRequest::new(&a.options()?)?;
+    if request.denoise {
         crate::denoise::check_available()?;
     }
-    let output = job.output.clone();
+    let output = request.output.clone();
     ImageFormat::from_path(&output)?;
     check_writable(&output)?;
-    if let Some(c) = &job.plan.checkpoint {
+    if let Some(c) = &request.plan.checkpoint {
         check_writable(c)?;
     }
-    if let Some(dir) = &job.technique_images {
+    if let Some(dir) = &request.technique_images {
         if dir.exists() && !dir.is_dir() {
             return Err(Error::io(dir, "--technique-images: not a directory"));
         }
     }
-    let mut scene = job.scene.build_with(job.camera, &job.file_options)?;
-    if let Some(filter) = job.filter {
-        scene.camera.filter = weld::filter::ImageFilter::new(filter)?;
-    }
-    check_merging_radius(&job, &scene)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(job.threads)
-        .build()
-        .map_err(|e| Error::usage(format!("cannot start {} threads: {e}", job.threads)))?;
-    let fingerprint = Fingerprint::of(&scene, job.algorithm, &job.settings);
-    // A resumed state: the same render, continued where its one range ends.
-    let plan = &job.plan;
-    let (start, resumed) = match &plan.resume {
-        None => (plan.first(), None),
-        Some(path) => {
-            let state = State::read(path)?;
-            let name = path.display().to_string();
-            let refuse = |e: String| Error::usage(format!("--resume {name}: {e}"));
-            state
-                .fingerprint
-                .check(&name, &fingerprint, "this render")
-                .map_err(refuse)?;
-            let start = state.resume_point(plan.first()).map_err(refuse)?;
-            if let Some(r) = plan.range.as_ref().filter(|r| start > r.end) {
-                return Err(refuse(format!(
-                    "it holds iterations {}..{start}, beyond the {}..{} asked for",
-                    r.start, r.start, r.end
-                )));
-            }
-            let mut expected = weld::film::Accumulator::new(0, 0);
-            weld::aov::add_channels(&mut expected, &job.aovs);
-            let names = |a: &weld::film::Accumulator| {
-                a.channels()
-                    .iter()
-                    .map(|c| c.name.clone())
-                    .collect::<Vec<_>>()
-            };
-            if names(state.accumulator()) != names(&expected) {
-                return Err(refuse(format!(
-                    "it holds the channels [{}], this render sums [{}] (give the same --aov)",
-                    names(state.accumulator()).join(", "),
-                    names(&expected).join(", ")
-                )));
-            }
-            (start, Some(state.into_accumulator()))
-        }
-    };
-    // A fresh render with AOVs sums their channels from its first iteration on.
-    let resumed = resumed.or_else(|| {
-        (!job.aovs.is_empty()).then(|| {
-            let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
-            let mut acc = weld::film::Accumulator::new(w, h);
-            weld::aov::add_channels(&mut acc, &job.aovs);
-            acc
-        })
-    });
+    let scene = request.load_scene()?;
     // Signals stop the render gracefully where its finished iterations can be written
     // (not the per-technique images, which a signal still ends at once).
     let control = Control::new();
-    let interrupts = match job.technique_images {
+    let interrupts = match request.technique_images {
         None => Some(Interrupts::install(control.clone())?),
         Some(_) => None,
     };
-    let budget = plan.budget(job.budget);
-    let rendered = match &job.technique_images {
+    let mut bar = Bar::new(request.plan.budget(request.budget));
+    let mut progress = |p: &Progress| bar.update(p);
+    let rendered = match &request.technique_images {
         None => {
-            let mut bar = Bar::new(budget);
-            let mut progress = |p: &Progress| bar.update(p);
-            let mut checkpoints = plan
-                .checkpoint
-                .clone()
-                .map(|c| Checkpointer::new(c, plan.every, fingerprint.clone(), plan.first()));
-            // The AOV pass of each finished iteration, before its checkpoint, so that every
-            // channel of the sums holds the same iterations.
-            let mut sums = |acc: &mut weld::film::Accumulator, next: u64| {
-                if !job.aovs.is_empty() {
-                    let it = next - 1..next;
-                    weld::aov::accumulate(&scene, job.settings.seed, it, &job.aovs, acc);
-                }
-                if let Some(c) = &mut checkpoints {
-                    c.after_iteration(acc, next);
-                }
-            };
-            let job_spec = RenderJob {
-                budget,
-                first_iteration: start,
-                accumulator: resumed,
+            let hooks = Hooks {
                 control,
+                progress: Some(&mut progress),
+                observer: &NoObserver,
             };
-            let rendered = pool.install(|| {
-                render_job_with_sums(
-                    &scene,
-                    job.algorithm,
-                    &job.settings,
-                    job_spec,
-                    &mut progress,
-                    &NoObserver,
-                    &mut sums,
-                )
-            })?;
+            let rendered = request.run(&scene, hooks)?;
             drop(bar);
-            write_outputs(&job, &rendered)?;
-            if let Some(c) = checkpoints {
-                c.finish(rendered.accumulator.clone(), rendered.next_iteration)?;
-            }
+            write_outputs(&request, &rendered)?;
             rendered
         }
         Some(dir) => {
-            let mut r = render_technique_images(&pool, &job, &scene, dir)?;
-            if !job.aovs.is_empty() {
-                let it = r.next_iteration - r.iterations..r.next_iteration;
-                let acc = &mut r.accumulator;
-                pool.install(|| {
-                    weld::aov::accumulate(&scene, job.settings.seed, it, &job.aovs, acc)
-                });
-            }
-            write_outputs(&job, &r)?;
-            r
+            let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+            let obs = TechniqueImages::new(w, h, request.unweighted);
+            let hooks = Hooks {
+                control,
+                progress: Some(&mut progress),
+                observer: &obs,
+            };
+            let rendered = request.run(&scene, hooks)?;
+            drop(bar);
+            write_technique_images(&request, &scene, &obs, &rendered, dir)?;
+            write_outputs(&request, &rendered)?;
+            rendered
         }
     };
     let dropped = match rendered.dropped {
         0 => String::new(),
         n => format!("; dropped {n} non-finite or negative samples"),
     };
-    let state = plan
+    let state = request
+        .plan
         .checkpoint
         .as_ref()
         .map(|c| format!(", state {}", c.display()))
@@ -336,7 +251,7 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
     };
     eprintln!(
         "{} {} {}x{}: {} in {:.2} s ({:.2} it/s) -> {}{state}{dropped}{convergence}",
-        job.algorithm.name(),
+        request.algorithm.name(),
         scene.name,
         scene.camera.width,
         scene.camera.height,
@@ -359,7 +274,7 @@ pub fn count(n: u64, noun: &str) -> String {
 
 /// Writes the image, its AOVs (`--aov`, summed in the accumulator's channels) and its
 /// denoised version (`--denoise`).
-fn write_outputs(job: &options::Job, rendered: &Rendered) -> Result<()> {
+fn write_outputs(job: &RenderRequest, rendered: &Rendered) -> Result<()> {
     use weld::aov;
     if job.aovs.is_empty() {
         return write_image(&job.output, &rendered.image);
@@ -404,46 +319,25 @@ fn write_outputs(job: &options::Job, rendered: &Rendered) -> Result<()> {
     Ok(())
 }
 
-/// Refuses a merging radius that cannot give a finite image: the weights multiply the
-/// disc's area by the number of light sub-paths (eta_VCM = pi r^2 n_VM, [tech. rep. (20)]),
-/// which must stay finite in f32 for the largest radius a camera sub-path may use at the
-/// first iteration (radii only shrink after it).
-fn check_merging_radius(job: &options::Job, scene: &weld::scene::Scene) -> Result<()> {
-    weld::transport::vcm::check_merging_radius(scene, job.algorithm, &job.settings)
-}
-
-/// Renders `job` through a [`TechniqueImages`] observer and writes the per-technique
-/// images into `dir` (before the main image, which the caller writes).
-fn render_technique_images(
-    pool: &rayon::ThreadPool,
-    job: &options::Job,
+/// Writes the per-technique images `obs` recorded into `dir` (before the main image,
+/// which the caller writes).
+fn write_technique_images(
+    request: &RenderRequest,
     scene: &weld::scene::Scene,
+    obs: &TechniqueImages,
+    rendered: &Rendered,
     dir: &Path,
-) -> Result<Rendered> {
-    let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
-    let obs = TechniqueImages::new(w, h, job.unweighted);
-    let mut bar = Bar::new(job.budget);
-    let mut progress = |p: &Progress| bar.update(p);
-    let rendered = pool.install(|| {
-        render_observed(
-            scene,
-            job.algorithm,
-            &job.settings,
-            job.plan.budget(job.budget),
-            &mut progress,
-            &obs,
-        )
-    });
-    drop(bar);
+) -> Result<()> {
+    let (w, h) = (scene.camera.width, scene.camera.height);
     let images = obs.images(rendered.iterations);
     let info = PageInfo {
         description: format!(
             "{} {} {w}x{h}, {}",
-            job.algorithm.name(),
+            request.algorithm.name(),
             scene.name,
             count(rendered.iterations, "iteration")
         ),
-        max_path_length: job.settings.max_path_length,
+        max_path_length: request.settings.max_path_length,
     };
     let files = technique_images::write_dir(dir, &rendered.image, &images, &info)?;
     eprintln!(
@@ -451,7 +345,7 @@ fn render_technique_images(
         images.len(),
         dir.join("index.html").display()
     );
-    Ok(rendered)
+    Ok(())
 }
 
 /// The budget a job runs for (for reports and benches that reuse the render options).

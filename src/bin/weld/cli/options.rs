@@ -1,18 +1,15 @@
-//! Command-line options and their validation into a render job.
+//! The command line's options: clap's parse of the words, and their hand-over to the
+//! library's [`Options`] (whose parser checks every value; its messages name the options
+//! as they are spelt here).
 
-use std::ops::Range;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
-use weld::camera::Projection;
-use weld::error::{quote, Error, Result};
-use weld::filter::Filter;
-use weld::render::Budget;
-use weld::scene::mitsuba::FileOptions;
-use weld::scene::{CameraSettings, SceneSpec};
-use weld::state::{auto_part, part_range, PartSpec};
-use weld::transport::{Algorithm, RadiusMode, Settings};
+use weld::error::Result;
+use weld::request::Options;
+
+pub use weld::request::parse::{parse_float, parse_resolution, parse_threads};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -166,7 +163,6 @@ pub struct RenderArgs {
     /// previous iteration's (much less memory; one light sub-path per pixel).
     #[arg(long)]
     pub memory_efficient: bool,
-    // Light selection and roulette (issue 25).
     /// How next event estimation chooses a light: uniformly, in proportion to power, or
     /// by the light BVH's importance seen from the receiver [default: bvh for scene
     /// files, power for the built-in presets].
@@ -300,535 +296,63 @@ pub struct BenchArgs {
     pub rr: Option<String>,
 }
 
-/// A validated render job.
-#[derive(Clone, Debug)]
-pub struct Job {
-    pub scene: SceneSpec,
-    pub algorithm: Algorithm,
-    pub settings: Settings,
-    pub budget: Budget,
-    pub camera: CameraSettings,
-    pub output: PathBuf,
-    pub threads: usize,
-    /// How to load a scene file (`-D`, `--lenient`).
-    pub file_options: FileOptions,
-    /// Directory for per-technique images (`--technique-images`).
-    pub technique_images: Option<PathBuf>,
-    /// Per-technique images also unweighted (`--unweighted`).
-    pub unweighted: bool,
-    /// The reconstruction filter replacing the scene's (`--rfilter`).
-    pub filter: Option<Filter>,
-    /// Iteration range, checkpoints, resume ([`super::farm`]).
-    pub plan: Plan,
-    /// Output variables to write (`--aov`; with `--denoise`, albedo and normal added).
-    pub aovs: Vec<weld::aov::Aov>,
-    /// Write a denoised image too (`--denoise`).
-    pub denoise: bool,
-}
-
-/// Parses an unsigned integer option.
-pub fn parse_count(name: &str, v: &str, min: u64) -> Result<u64> {
-    let n: u64 = v.trim().parse().map_err(|_| {
-        Error::usage(format!(
-            "{name}: '{}' is not a non-negative integer",
-            quote(v)
-        ))
-    })?;
-    if n < min {
-        return Err(Error::usage(format!(
-            "{name}: must be at least {min}, got {n}"
-        )));
-    }
-    Ok(n)
-}
-
-/// Parses a finite floating-point option within [lo, hi] (`lo_open`: excluding lo).
-pub fn parse_float(name: &str, v: &str, lo: f64, hi: f64, lo_open: bool) -> Result<f64> {
-    let x: f64 = v
-        .trim()
-        .parse()
-        .map_err(|_| Error::usage(format!("{name}: '{}' is not a number", quote(v))))?;
-    if !x.is_finite() {
-        return Err(Error::usage(format!(
-            "{name}: must be finite, got '{}'",
-            quote(v)
-        )));
-    }
-    if x < lo || (lo_open && x == lo) || x > hi {
-        let range = if lo_open {
-            format!("> {lo}")
-        } else {
-            format!(">= {lo}")
-        };
-        let hi_s = if hi.is_finite() {
-            format!(" and <= {hi}")
-        } else {
-            String::new()
-        };
-        return Err(Error::usage(format!(
-            "{name}: must be {range}{hi_s}, got {x}"
-        )));
-    }
-    Ok(x)
-}
-
-/// Most pixels any image may have, whatever the memory (the render also needs about
-/// 0.5 KB per pixel for light vertices and accumulation).
-const MAX_PIXELS: u64 = 1 << 26;
-/// Approximate bytes a render needs per pixel (accumulator, iteration buffer, light
-/// vertices of the bidirectional algorithms).
-const BYTES_PER_PIXEL: u64 = 512;
-
-/// Parses `WxH`, refusing zero, malformed and too large resolutions.
-pub fn parse_resolution(v: &str) -> Result<(u32, u32)> {
-    let bad = || {
-        Error::usage(format!(
-            "-r: '{}' is not a resolution WxH (e.g. 512x512)",
-            quote(v)
-        ))
-    };
-    let (w, h) = v.trim().split_once(['x', 'X']).ok_or_else(bad)?;
-    let w: u64 = w.trim().parse().map_err(|_| bad())?;
-    let h: u64 = h.trim().parse().map_err(|_| bad())?;
-    if w == 0 || h == 0 {
-        return Err(Error::usage(format!(
-            "-r: resolution must be at least 1x1, got {}",
-            quote(v)
-        )));
-    }
-    let pixels = w.saturating_mul(h);
-    check_memory(
-        &format!("-r: {w}x{h}"),
-        pixels > MAX_PIXELS,
-        pixels.saturating_mul(BYTES_PER_PIXEL),
-    )?;
-    Ok((w as u32, h as u32))
-}
-
-/// Most light sub-paths an iteration may trace (as many as the largest image has pixels).
-const MAX_LIGHT_PATHS: u64 = MAX_PIXELS;
-/// Vertices the light pass makes room for per light sub-path, each with its BSDF and its
-/// range-search record ([`weld::transport::vcm::bytes_per_stored_vertex`]).
-const LIGHT_VERTICES_PER_PATH: u64 = 4;
-
-/// Approximate bytes `n` light sub-paths an iteration need.
-fn light_path_bytes(n: u64) -> u64 {
-    let per_path = LIGHT_VERTICES_PER_PATH * weld::transport::vcm::bytes_per_stored_vertex() as u64;
-    n.saturating_mul(per_path)
-}
-
-/// Refuses what `what` asks for when it is over its fixed limit (`over_limit`) or needs
-/// more than the available memory, before anything is allocated: the error says both.
-fn check_memory(what: &str, over_limit: bool, need: u64) -> Result<()> {
-    let available = available_memory();
-    if over_limit || available.is_some_and(|a| need > a) {
-        return Err(Error::usage(format!(
-            "{what} is too large: it needs about {} MiB{}",
-            need / (1 << 20),
-            available
-                .map(|a| format!(", {} MiB are available", a / (1 << 20)))
-                .unwrap_or_default()
-        )));
-    }
-    Ok(())
-}
-
-/// Parses `--light-paths` and checks its memory as `-r`'s is (together with the image's:
-/// both are allocated for the render).
-fn parse_light_paths(v: &str, pixels: u64) -> Result<u32> {
-    let n = parse_count("--light-paths", v, 1)?;
-    check_memory(
-        &format!("--light-paths {n}"),
-        n > MAX_LIGHT_PATHS,
-        light_path_bytes(n).saturating_add(pixels.saturating_mul(BYTES_PER_PIXEL)),
-    )?;
-    Ok(n as u32)
-}
-
-/// Available memory in bytes (Linux `MemAvailable`), if known.
-fn available_memory() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = s.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
-}
-
-/// Parses `-D NAME=VALUE` options.
-pub fn parse_defines(defs: &[String]) -> Result<Vec<(String, String)>> {
-    defs.iter()
-        .map(|d| {
-            let (name, value) = d
-                .split_once('=')
-                .ok_or_else(|| Error::usage(format!("-D: '{}' is not NAME=VALUE", quote(d))))?;
-            let name = name.trim();
-            if name.is_empty() || name.contains(['$', ',']) || name.chars().any(char::is_whitespace)
-            {
-                return Err(Error::usage(format!(
-                    "-D: '{}' is not a parameter name",
-                    quote(name)
-                )));
-            }
-            Ok((name.to_string(), value.to_string()))
-        })
-        .collect()
-}
-
-/// Parses `--threads`.
-pub fn parse_threads(v: Option<&String>) -> Result<usize> {
-    match v {
-        None => Ok(std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)),
-        Some(v) => Ok(parse_count("--threads", v, 1)?.min(4096) as usize),
-    }
-}
-
-/// Parses `-i` / `-t` into a budget (time wins when both are given).
-pub fn parse_budget(
-    iterations: Option<&String>,
-    time: Option<&String>,
-    default_iterations: u64,
-) -> Result<Budget> {
-    let its = iterations.map(|v| parse_count("-i", v, 1)).transpose()?;
-    let t = time
-        .map(|v| parse_float("-t", v, 0.0, 1e9, true))
-        .transpose()?;
-    Ok(match (t, its) {
-        (Some(t), _) => Budget::Time(t),
-        (None, Some(n)) => Budget::Iterations(n),
-        (None, None) => Budget::Iterations(default_iterations),
-    })
-}
-
 impl RenderArgs {
-    /// Validates every option into a job.
-    pub fn resolve(&self) -> Result<Job> {
-        let scene = SceneSpec::parse(self.scene.as_deref().unwrap_or("smallvcm-0"))?;
-        let algorithm = Algorithm::parse(self.algorithm.as_deref().unwrap_or("vcm"))?;
-        let file_options = FileOptions {
-            defines: parse_defines(&self.define)?,
-            lenient: self.lenient,
-            quiet: false,
-        };
-        // A scene file supplies the defaults of -r, -i, --max-path-length and --camera.
-        let file = scene.file_settings(&file_options)?;
-        let default_iterations = file.map_or(1, |f| f.sample_count);
-        // `-i FIRST..END` is a range of global iterations ([`super::farm`]).
-        let range = self
-            .iterations
-            .as_deref()
-            .map(parse_range)
-            .transpose()?
-            .flatten();
-        let count = if range.is_some() {
-            None
-        } else {
-            self.iterations.as_ref()
-        };
-        let budget = parse_budget(count, self.time.as_ref(), default_iterations)?;
-        let (width, height) = match (&self.resolution, &file) {
-            (None, Some(f)) => parse_resolution(&format!("{}x{}", f.width, f.height))?,
-            (r, _) => parse_resolution(r.as_deref().unwrap_or("512x512"))?,
-        };
-        let projection = match self.camera.as_deref() {
-            None => file.map_or(Projection::Perspective, |f| f.projection),
-            Some("perspective") => Projection::Perspective,
-            Some("orthographic") => Projection::Orthographic,
-            Some(other) => {
-                return Err(Error::usage(format!(
-                    "--camera: '{}' is not a camera (perspective or orthographic)",
-                    quote(other)
-                )))
-            }
-        };
-        let mut settings = Settings::default();
-        if let Some(f) = &file {
-            settings.max_path_length = f.max_path_length;
-        }
-        if let Some(v) = &self.max_path_length {
-            settings.max_path_length = parse_count("--max-path-length", v, 1)?.min(1 << 20) as u32;
-        }
-        if let Some(v) = &self.min_path_length {
-            settings.min_path_length = parse_count("--min-path-length", v, 0)?.min(1 << 20) as u32;
-        }
-        if settings.min_path_length > settings.max_path_length {
-            return Err(Error::usage(format!(
-                "--min-path-length {} is longer than --max-path-length {}",
-                settings.min_path_length, settings.max_path_length
-            )));
-        }
-        if let Some(v) = &self.radius_alpha {
-            settings.radius_alpha = parse_float("--radius-alpha", v, 0.0, 1.0, false)? as f32;
-        }
-        if let Some(v) = &self.seed {
-            settings.seed = parse_count("--seed", v, 0)?;
-        }
-        if let Some(v) = &self.light_paths {
-            let pixels = u64::from(width) * u64::from(height);
-            settings.light_paths = Some(parse_light_paths(v, pixels)?);
-        }
-        if let Some(v) = &self.mis_power {
-            settings.mis_power = parse_float("--mis-power", v, 0.0, 100.0, true)? as f32;
-        }
-        settings.light_sampler = match self.light_sampler.as_deref() {
-            None => scene.default_light_sampler(),
-            Some(name) => weld::light::LightSampler::parse(name)?,
-        };
-        if let Some(name) = self.emission_sampler.as_deref() {
-            settings.emission_sampler = weld::light::EmissionSampler::parse(name)?;
-        }
-        settings.roulette = match self.rr.as_deref() {
-            None => scene.default_roulette(),
-            Some(name) => weld::transport::Roulette::parse(name)?,
-        };
-        settings.radius_mode = match self.radius_mode.as_deref() {
-            None => scene.default_radius_mode(),
-            Some(name) => RadiusMode::parse(name).ok_or_else(|| {
-                Error::usage(format!(
-                    "--radius-mode: '{}' is not a radius mode (camera, scene or pixel)",
-                    weld::error::quote(name)
-                ))
-            })?,
-        };
-        if let Some(v) = &self.radius_factor {
-            let f = parse_float("--radius-factor", v, 0.0, 1e6, true)? as f32;
-            // Relative to the pixel footprint where radii follow the camera, to the
-            // scene's radius otherwise.
-            match settings.radius_mode {
-                RadiusMode::Camera => settings.radius_scale = f,
-                RadiusMode::Scene | RadiusMode::Pixel => settings.radius_factor = f,
+    /// The library's options of these arguments, each value checked by
+    /// [`Options::set`].
+    pub fn options(&self) -> Result<Options> {
+        let mut o = Options::new();
+        let text: [(&str, &Option<String>); 22] = [
+            ("scene", &self.scene),
+            ("algorithm", &self.algorithm),
+            ("iterations", &self.iterations),
+            ("time", &self.time),
+            ("resolution", &self.resolution),
+            ("max-path-length", &self.max_path_length),
+            ("min-path-length", &self.min_path_length),
+            ("radius-alpha", &self.radius_alpha),
+            ("seed", &self.seed),
+            ("light-paths", &self.light_paths),
+            ("mis-power", &self.mis_power),
+            ("light-sampler", &self.light_sampler),
+            ("emission-sampler", &self.emission_sampler),
+            ("rr", &self.rr),
+            ("radius-mode", &self.radius_mode),
+            ("radius-factor", &self.radius_factor),
+            ("radius-scale", &self.radius_scale),
+            ("threads", &self.threads),
+            ("camera", &self.camera),
+            ("rfilter", &self.rfilter),
+            ("part", &self.part),
+            ("parts", &self.parts),
+        ];
+        for (name, value) in text {
+            if let Some(v) = value {
+                o.set(name, v)?;
             }
         }
-        if let Some(v) = &self.radius_scale {
-            if settings.radius_mode == RadiusMode::Scene {
-                return Err(Error::usage(
-                    "--radius-scale: only valid with --radius-mode camera or pixel",
-                ));
-            }
-            if settings.radius_mode == RadiusMode::Camera && self.radius_factor.is_some() {
-                return Err(Error::usage(
-                    "--radius-scale and --radius-factor both set the camera radius mode's footprint multiple: give one",
-                ));
-            }
-            settings.radius_scale = parse_float("--radius-scale", v, 0.0, 1e6, true)? as f32;
+        for d in &self.define {
+            o.set("define", d)?;
         }
-        if self.memory_efficient {
-            if self.light_paths.is_some() {
-                return Err(Error::usage(
-                    "--memory-efficient traces one light sub-path per pixel: --light-paths cannot be given",
-                ));
-            }
-            if settings.max_path_length > weld::transport::photon::MAX_COMPACT_LENGTH + 1 {
-                return Err(Error::usage(format!(
-                    "--memory-efficient stores light vertices of at most {} segments: --max-path-length must be at most {}",
-                    weld::transport::photon::MAX_COMPACT_LENGTH,
-                    weld::transport::photon::MAX_COMPACT_LENGTH + 1
-                )));
-            }
-            settings.memory_efficient = true;
+        if let Some(v) = &self.checkpoint_every {
+            o.set("checkpoint-every", v)?;
         }
-        let threads = parse_threads(self.threads.as_ref())?;
-        if self.unweighted && self.technique_images.is_none() {
-            return Err(Error::usage(
-                "--unweighted: only valid together with --technique-images DIR",
-            ));
+        if let Some(v) = &self.aov {
+            o.set("aov", v)?;
         }
+        // Paths as given (not through text: they need not be UTF-8).
+        o.output = self.output.clone();
+        o.checkpoint = self.checkpoint.clone();
+        o.resume = self.resume.clone();
         if let Some(dir) = &self.technique_images {
             if dir.as_os_str().is_empty() {
-                return Err(Error::usage(
-                    "--technique-images: the directory name is empty",
-                ));
+                o.set("technique-images", "")?;
             }
-            if matches!(algorithm, Algorithm::EyeLight | Algorithm::PathTracing) {
-                return Err(Error::usage(format!(
-                    "--technique-images: per-technique images need one of lt ppm bpm bpt vcm, not -a {}",
-                    algorithm.name()
-                )));
-            }
+            o.technique_images = Some(dir.clone());
         }
-        let filter = match self.rfilter.as_deref() {
-            None => None,
-            Some(name) => {
-                Some(Filter::parse(name).map_err(|e| Error::usage(format!("--rfilter: {e}")))?)
-            }
-        };
-        let output = match &self.output {
-            Some(p) => p.clone(),
-            None => PathBuf::from(format!("{}_{}.png", scene.slug(), algorithm.name())),
-        };
-        let plan = resolve_plan(self, range, budget, self.time.is_some(), &output)?;
-        let mut aovs = match &self.aov {
-            Some(list) => weld::aov::Aov::parse_list(list)?,
-            None => Vec::new(),
-        };
-        if self.denoise {
-            // (Whether this build can denoise is checked where it renders: this file
-            // depends on the library only, for the Python extension that shares it.)
-            for a in [weld::aov::Aov::Albedo, weld::aov::Aov::Normal] {
-                if !aovs.contains(&a) {
-                    aovs.push(a);
-                }
-            }
-        }
-        Ok(Job {
-            plan,
-            aovs,
-            denoise: self.denoise,
-            scene,
-            algorithm,
-            settings,
-            budget,
-            camera: CameraSettings {
-                width,
-                height,
-                projection,
-            },
-            output,
-            threads,
-            file_options,
-            technique_images: self.technique_images.clone(),
-            unweighted: self.unweighted,
-            filter,
-        })
+        o.memory_efficient = self.memory_efficient;
+        o.lenient = self.lenient;
+        o.unweighted = self.unweighted;
+        o.denoise = self.denoise;
+        Ok(o)
     }
-}
-
-// Iteration ranges and checkpoints (`-i FIRST..END`, `--part`, `--checkpoint`, `--resume`):
-// what a render does and where its state goes (used by [`super::farm`]; kept here, with
-// the rest of the options' validation, so that this file depends on the library only).
-
-/// Seconds between checkpoints by default.
-pub const DEFAULT_CHECKPOINT_EVERY: f64 = 60.0;
-
-/// Which iterations a render does and where its state goes.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Plan {
-    /// Global iterations to render; `None` with a time budget (from iteration 0).
-    pub range: Option<Range<u64>>,
-    /// Where the state is written (periodically, at the end and at interruption).
-    pub checkpoint: Option<PathBuf>,
-    /// Seconds between checkpoints.
-    pub every: f64,
-    /// The state to continue.
-    pub resume: Option<PathBuf>,
-}
-
-impl Plan {
-    /// The global index of the first iteration the state's sums hold.
-    pub fn first(&self) -> u64 {
-        self.range.as_ref().map_or(0, |r| r.start)
-    }
-
-    /// The budget of the library's job: the whole range (the count includes a resumed
-    /// state's iterations), or the time.
-    pub fn budget(&self, budget: Budget) -> Budget {
-        match &self.range {
-            Some(r) => Budget::Iterations(r.end - r.start),
-            None => budget,
-        }
-    }
-}
-
-/// `FIRST..END` of `-i`, if it is one.
-pub fn parse_range(v: &str) -> Result<Option<Range<u64>>> {
-    let Some((a, b)) = v.trim().split_once("..") else {
-        return Ok(None);
-    };
-    let first = parse_count("-i FIRST..END", a, 0)?;
-    let end = parse_count("-i FIRST..END", b, 0)?;
-    if end <= first {
-        return Err(Error::usage(format!(
-            "-i: the range '{}' is empty (END must be greater than FIRST)",
-            quote(v)
-        )));
-    }
-    Ok(Some(first..end))
-}
-
-/// The output path with `.state` appended: where a part's state goes by default.
-pub fn default_state_path(output: &Path) -> PathBuf {
-    let mut s = output.as_os_str().to_owned();
-    s.push(".state");
-    PathBuf::from(s)
-}
-
-/// Resolves the options of this module: `range` from `-i FIRST..END`, `budget` from `-i N`
-/// / `-t`, `time_given` whether `-t` was.
-pub fn resolve_plan(
-    a: &RenderArgs,
-    range: Option<Range<u64>>,
-    budget: Budget,
-    time_given: bool,
-    output: &Path,
-) -> Result<Plan> {
-    if time_given && (range.is_some() || a.part.is_some()) {
-        return Err(Error::usage(
-            "-t: a time budget cannot be combined with -i FIRST..END or --part",
-        ));
-    }
-    if a.parts.is_some() && a.part.as_deref().map(str::trim) != Some("auto") {
-        return Err(Error::usage(
-            "--parts: only valid together with --part auto",
-        ));
-    }
-    let part = match a.part.as_deref() {
-        None => None,
-        Some(p) => {
-            if range.is_some() {
-                return Err(Error::usage(
-                    "--part and -i FIRST..END both choose the iterations: give one",
-                ));
-            }
-            let total = match budget {
-                Budget::Iterations(n) => n,
-                Budget::Time(_) => unreachable!("refused above"),
-            };
-            let (k, n) =
-                match PartSpec::parse(p).map_err(|e| Error::usage(format!("--part: {e}")))? {
-                    PartSpec::Index { k, n } => (k, n),
-                    PartSpec::Auto => {
-                        let parts = a
-                            .parts
-                            .as_ref()
-                            .map(|v| parse_count("--parts", v, 1))
-                            .transpose()?;
-                        auto_part(&|name| std::env::var(name).ok(), parts)
-                            .map_err(|e| Error::usage(format!("--part auto: {e}")))?
-                    }
-                };
-            Some(part_range(total, k, n).map_err(|e| Error::usage(format!("--part: {e}")))?)
-        }
-    };
-    let split = range.is_some() || part.is_some();
-    let range = range.or(part).or(match budget {
-        Budget::Iterations(n) => Some(0..n),
-        Budget::Time(_) => None,
-    });
-    let every = match &a.checkpoint_every {
-        None => DEFAULT_CHECKPOINT_EVERY,
-        Some(v) => parse_float("--checkpoint-every", v, 0.0, 1e9, true)?,
-    };
-    let checkpoint = match (&a.checkpoint, &a.resume) {
-        (Some(c), _) => Some(c.clone()),
-        (None, Some(r)) => Some(r.clone()),
-        (None, None) if split => Some(default_state_path(output)),
-        (None, None) => None,
-    };
-    if a.checkpoint_every.is_some() && checkpoint.is_none() {
-        return Err(Error::usage(
-            "--checkpoint-every: only valid together with --checkpoint FILE (or a range, a part or --resume)",
-        ));
-    }
-    let plan = Plan {
-        range,
-        checkpoint,
-        every,
-        resume: a.resume.clone(),
-    };
-    if a.technique_images.is_some() && (plan.checkpoint.is_some() || plan.resume.is_some()) {
-        return Err(Error::usage(
-            "--technique-images: per-technique images cannot be checkpointed, resumed or split into parts",
-        ));
-    }
-    Ok(plan)
 }

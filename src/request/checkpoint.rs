@@ -9,9 +9,9 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use weld::error::{Error, Result};
-use weld::film::Accumulator;
-use weld::state::{Fingerprint, State};
+use crate::error::{Error, Result};
+use crate::film::Accumulator;
+use crate::state::{Fingerprint, State};
 
 /// The checkpoints of one render.
 pub struct Checkpointer {
