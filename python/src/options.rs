@@ -1,22 +1,15 @@
-//! Keyword arguments into a render job, through the command line's own options.
+//! Keyword arguments into a render request, through the library's options.
 //!
 //! Python's options are `weld render`'s long options in snake_case
 //! (`max_path_length=5` is `--max-path-length 5`). They are handed, as text, to the
-//! command line's parser and validation (`src/bin/weld/cli/options.rs`, compiled into
-//! this crate as it is), so that the same options make the same job, the same defaults
-//! and the same errors as the command line, and an option added there is an option here.
-//! Error messages name the options the Python way (`max_path_length: ...`).
-
-use clap::{ArgAction, CommandFactory, Parser};
+//! library's parser ([`weld::request::Options::set`], the command line's too) and its
+//! validation ([`weld::request::RenderRequest::new`]), so that the same options make the
+//! same request, the same defaults and the same errors as the command line, and an option
+//! added there is an option here. Error messages name the options the Python way
+//! (`max_path_length: ...`).
 
 use weld::error::{quote, Error, Result};
-
-/// `weld render`'s option set and its validation, shared with the command line.
-#[allow(dead_code, clippy::all)]
-#[path = "../../src/bin/weld/cli/options.rs"]
-mod cli;
-
-pub use cli::Job;
+use weld::request::{Options, RenderRequest, OPTION_NAMES};
 
 /// An option's value from Python: a flag's `True`/`False`, or any other value as text.
 #[derive(Clone, Debug)]
@@ -56,49 +49,41 @@ const SHORT_NAMES: &[(&str, &str)] = &[
 
 /// The render options Python accepts as keywords, snake_case, sorted.
 pub fn keywords() -> Vec<String> {
-    let command = cli::Cli::command();
-    let mut names: Vec<String> = command
-        .find_subcommand("render")
-        .map(|render| {
-            render
-                .get_arguments()
-                .filter_map(|a| a.get_long())
-                .filter(|long| !NOT_KEYWORDS.contains(long))
-                .map(|long| long.replace('-', "_"))
-                .collect()
-        })
-        .unwrap_or_default();
+    let mut names: Vec<String> = OPTION_NAMES
+        .iter()
+        .map(|o| o.long)
+        .filter(|long| *long != "scene" && !NOT_KEYWORDS.contains(long))
+        .map(|long| long.replace('-', "_"))
+        .collect();
     names.sort();
     names
 }
 
 /// Validates a render of `scene` (a built-in name or a file) with scene parameters
 /// `defines`, `lenient` loading and `options` (snake_case names, Python values) into the
-/// job the command line would make of the same options.
+/// request the command line would make of the same options.
 pub fn resolve(
     scene: &str,
     defines: &[(String, String)],
     lenient: bool,
     options: &[(String, Value)],
-) -> Result<Job> {
-    let command = cli::Cli::command();
-    let render = command
-        .find_subcommand("render")
-        .ok_or_else(|| Error::usage("the command line has no render command"))?;
-    let mut argv: Vec<String> = vec!["weld".into(), "render".into()];
+) -> Result<RenderRequest> {
+    let python = |e: Error| match e {
+        Error::Usage(message) => Error::Usage(python_names(&message)),
+        other => other,
+    };
+    let mut o = Options::new();
+    o.scene = Some(scene.to_string());
     for (name, value) in defines {
-        argv.push("-D".into());
-        argv.push(format!("{name}={value}"));
+        o.set("define", &format!("{name}={value}")).map_err(python)?;
     }
-    if lenient {
-        argv.push("--lenient".into());
-    }
+    o.lenient = lenient;
     for (name, value) in options {
         let long = name.replace('_', "-");
-        let arg = render
-            .get_arguments()
-            .find(|a| a.get_long() == Some(long.as_str()))
-            .filter(|_| !name.contains('-') && !NOT_KEYWORDS.contains(&long.as_str()))
+        let option = OPTION_NAMES
+            .iter()
+            .find(|o| o.long == long)
+            .filter(|o| o.long != "scene" && !name.contains('-') && !NOT_KEYWORDS.contains(&o.long))
             .ok_or_else(|| {
                 Error::usage(format!(
                     "unknown option '{}' (options: {})",
@@ -106,54 +91,27 @@ pub fn resolve(
                     keywords().join(", ")
                 ))
             })?;
-        let is_flag = matches!(arg.get_action(), ArgAction::SetTrue);
-        match (value, is_flag) {
-            (Value::Flag(true), true) => argv.push(format!("--{long}")),
-            (Value::Flag(false), true) => {}
-            (Value::Text(t), true) => {
-                return Err(Error::usage(format!(
-                    "{name}: expected True or False, got '{}'",
-                    quote(t)
-                )))
-            }
-            (Value::Flag(b), false) => {
-                return Err(Error::usage(format!(
-                    "{name}: expected a number or a name, got {}",
-                    if *b { "True" } else { "False" }
-                )))
-            }
-            (Value::Text(t), false) => argv.push(format!("--{long}={t}")),
+        match (value, option.flag) {
+            (Value::Flag(b), true) => o.set(&long, if *b { "true" } else { "false" }),
+            (Value::Text(t), true) => Err(Error::usage(format!(
+                "{name}: expected True or False, got '{}'",
+                quote(t)
+            ))),
+            (Value::Flag(b), false) => Err(Error::usage(format!(
+                "{name}: expected a number or a name, got {}",
+                if *b { "True" } else { "False" }
+            ))),
+            (Value::Text(t), false) => o.set(&long, t),
         }
+        .map_err(python)?;
     }
-    // The scene last, after `--`, so that no name is taken for an option.
-    argv.push("--".into());
-    argv.push(scene.to_string());
-    let parsed = cli::Cli::try_parse_from(&argv).map_err(|e| {
-        let text = e.render().to_string();
-        let line = text.lines().next().unwrap_or("invalid options").to_string();
-        Error::usage(python_names(line.trim_start_matches("error: ")))
-    })?;
-    let args = match parsed.command {
-        Some(cli::Command::Render(args)) => args,
-        _ => return Err(Error::usage("the options did not make a render")),
-    };
-    args.resolve().map_err(|e| match e {
-        Error::Usage(message) => Error::Usage(python_names(&message)),
-        other => other,
-    })
+    RenderRequest::new(&o).map_err(python)
 }
 
 /// `message` with the command line's option names (`--max-path-length`, `-r`) in their
 /// Python spelling (`max_path_length`, `resolution`).
 fn python_names(message: &str) -> String {
-    let mut longs: Vec<String> = cli::Cli::command()
-        .find_subcommand("render")
-        .map(|r| {
-            r.get_arguments()
-                .filter_map(|a| a.get_long().map(str::to_string))
-                .collect()
-        })
-        .unwrap_or_default();
+    let mut longs: Vec<&str> = OPTION_NAMES.iter().map(|o| o.long).collect();
     // Longest first, so that no name is replaced inside a longer one.
     longs.sort_by_key(|l| std::cmp::Reverse(l.len()));
     let mut out = message.to_string();

@@ -14,18 +14,19 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyFloat, PyInt, PyString, PyTuple};
 
-use weld::render::{render_job, Control, Job, Progress, Rendered};
-use weld::scene::Scene as BuiltScene;
+use weld::render::{Control, Progress, Rendered};
+use weld::request::{Hooks, RenderRequest as Request};
+use weld::filter::Filter;
+use weld::scene::{CameraSettings, Scene as BuiltScene};
 use weld::transport::observer::NoObserver;
 use weld::transport::technique_images::{TechniqueImage, TechniqueImages};
 use weld::transport::Algorithm;
 
 use crate::errors::{panic_error, IntoPy};
 use crate::images::to_array;
-use crate::options::{self, Value};
-use crate::scene::{BuiltFor, Scene};
+use crate::options::Value;
 use crate::sums::Sums;
-use weld::state::{Fingerprint, State};
+use weld::state::State;
 
 /// How long the calling thread waits, without the GIL, between checks for signals.
 const SLICE: Duration = Duration::from_millis(20);
@@ -72,7 +73,7 @@ pub fn resolution_value(v: &Bound<'_, PyAny>) -> PyResult<Value> {
 
 /// What `Scene.render` asks for beyond the job.
 pub struct RenderRequest<'py> {
-    pub job: options::Job,
+    pub job: Request,
     pub progress: Option<Bound<'py, PyAny>>,
     /// Record per-technique images.
     pub techniques: bool,
@@ -80,6 +81,22 @@ pub struct RenderRequest<'py> {
     pub unweighted: bool,
     /// Global index of the first iteration (a range of a larger render).
     pub first_iteration: u64,
+}
+
+/// A scene built for a camera set-up and a replaced reconstruction filter.
+pub struct BuiltFor {
+    pub camera: CameraSettings,
+    pub filter: Option<Filter>,
+    pub scene: Arc<BuiltScene>,
+}
+
+/// The built scenes a render may reuse: the one loaded at its default camera set-up, and
+/// the one last built for another (kept, so that a series of renders at one resolution
+/// builds it once).
+pub struct Scenes<'a> {
+    pub camera: CameraSettings,
+    pub built: &'a Arc<BuiltScene>,
+    pub other: &'a Mutex<Option<BuiltFor>>,
 }
 
 /// What the worker sends the calling thread.
@@ -167,7 +184,7 @@ impl Render {
 }
 
 /// Runs `request` on `scene`: see the module's documentation.
-pub fn render(py: Python<'_>, scene: &Scene, request: RenderRequest<'_>) -> PyResult<Render> {
+pub fn render(py: Python<'_>, scene: Scenes<'_>, request: RenderRequest<'_>) -> PyResult<Render> {
     let RenderRequest {
         job,
         progress,
@@ -188,12 +205,12 @@ pub fn render(py: Python<'_>, scene: &Scene, request: RenderRequest<'_>) -> PyRe
     }
     // The scene as loaded where the camera set-up is the same, or as built for the last
     // render with this one, else built anew (on the worker, without the GIL).
-    let reuse = if job.camera == scene.camera && job.filter.is_none() {
+    let reuse = if job.fits(scene.camera, None) {
         Some(scene.built.clone())
     } else {
         scene.other.lock().ok().and_then(|o| {
             o.as_ref()
-                .filter(|b| b.camera == job.camera && b.filter == job.filter)
+                .filter(|b| job.fits(b.camera, b.filter))
                 .map(|b| b.scene.clone())
         })
     };
@@ -249,7 +266,7 @@ pub fn render(py: Python<'_>, scene: &Scene, request: RenderRequest<'_>) -> PyRe
                     return Err(PyRuntimeError::new_err("weld: the render thread failed"));
                 }
                 let outcome = done.map_err(PyRuntimeError::new_err)?.py_err(py)?;
-                if !Arc::ptr_eq(&outcome.scene, &scene.built) {
+                if !Arc::ptr_eq(&outcome.scene, scene.built) {
                     if let Ok(mut other) = scene.other.lock() {
                         *other = Some(BuiltFor {
                             camera: job.camera,
@@ -290,9 +307,9 @@ fn finish(worker: std::thread::JoinHandle<()>, result: PyResult<Render>) -> PyRe
     result
 }
 
-/// The worker: builds the scene if needed, then renders the job on its own pool.
+/// The worker: builds the scene if needed, then runs the request on its own pool.
 fn run(
-    job: &options::Job,
+    job: &Request,
     reuse: Option<Arc<BuiltScene>>,
     control: Control,
     first_iteration: u64,
@@ -302,67 +319,45 @@ fn run(
 ) -> weld::Result<Outcome> {
     let scene = match reuse {
         Some(s) => s,
-        None => {
-            let mut s = job.scene.build_with(job.camera, &job.file_options)?;
-            if let Some(filter) = job.filter {
-                s.camera.filter = weld::filter::ImageFilter::new(filter)?;
-            }
-            Arc::new(s)
-        }
+        None => Arc::new(job.load_scene()?),
     };
-    weld::transport::vcm::check_merging_radius(&scene, job.algorithm, &job.settings)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(job.threads)
-        .build()
-        .map_err(|e| weld::Error::usage(format!("cannot start {} threads: {e}", job.threads)))?;
-    let render_job_of = Job {
-        budget: job.budget,
-        first_iteration,
-        accumulator: None,
-        control,
-    };
+    let request = job.clone().starting_at(first_iteration);
     let mut report = |p: &Progress| {
         let _ = tx.send(Message::Progress(p.iterations, p.seconds));
     };
     let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
-    pool.install(|| {
-        if techniques {
-            let obs = TechniqueImages::new(w, h, unweighted);
-            let rendered = render_job(
-                &scene,
-                job.algorithm,
-                &job.settings,
-                render_job_of,
-                &mut report,
-                &obs,
-            )?;
-            let images = obs.images(rendered.iterations);
-            Ok(Outcome {
-                rendered,
-                scene: scene.clone(),
-                techniques: Some(images),
-            })
-        } else {
-            let rendered = render_job(
-                &scene,
-                job.algorithm,
-                &job.settings,
-                render_job_of,
-                &mut report,
-                &NoObserver,
-            )?;
-            Ok(Outcome {
-                rendered,
-                scene: scene.clone(),
-                techniques: None,
-            })
-        }
-    })
+    if techniques {
+        let obs = TechniqueImages::new(w, h, unweighted);
+        let hooks = Hooks {
+            control,
+            progress: Some(&mut report),
+            observer: &obs,
+        };
+        let rendered = request.run(&scene, hooks)?;
+        let images = obs.images(rendered.iterations);
+        Ok(Outcome {
+            rendered,
+            scene: scene.clone(),
+            techniques: Some(images),
+        })
+    } else {
+        let hooks = Hooks {
+            control,
+            progress: Some(&mut report),
+            observer: &NoObserver,
+        };
+        let rendered = request.run(&scene, hooks)?;
+        Ok(Outcome {
+            rendered,
+            scene: scene.clone(),
+            techniques: None,
+        })
+    }
 }
 
 fn make_render(
     py: Python<'_>,
-    job: &options::Job,
+    job: &Request,
     first_iteration: u64,
     outcome: Outcome,
 ) -> PyResult<Render> {
@@ -375,7 +370,7 @@ fn make_render(
     let image = to_array(py, &rendered.image)?.unbind();
     // The sums as a state of the iterations done, with the fingerprint `weld merge` checks.
     let state = py.detach(|| {
-        let fingerprint = Fingerprint::of(&scene, algorithm, &job.settings);
+        let fingerprint = job.fingerprint(&scene);
         let ranges = std::iter::once(first_iteration..rendered.next_iteration).collect();
         State::new(fingerprint, ranges, rendered.accumulator)
     });

@@ -9,13 +9,12 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
 use weld::camera::Projection;
-use weld::filter::Filter;
 use weld::math::Vec3;
 use weld::scene::CameraSettings;
 
 use crate::errors::{guard, IntoPy};
 use crate::options;
-use crate::render::{self, Render, RenderRequest};
+use crate::render::{self, BuiltFor, Render, RenderRequest, Scenes};
 
 /// A loaded scene: built at its default resolution (a file's film, 512 x 512 for the
 /// built-in scenes) and camera; `render` rebuilds it where its options change either.
@@ -33,13 +32,6 @@ pub struct Scene {
     /// The scene last built for another camera set-up or filter by `render` (kept, so
     /// that a series of renders at one resolution builds it once).
     pub other: Mutex<Option<BuiltFor>>,
-}
-
-/// A scene built for a camera set-up and a replaced reconstruction filter.
-pub struct BuiltFor {
-    pub camera: CameraSettings,
-    pub filter: Option<Filter>,
-    pub scene: Arc<weld::scene::Scene>,
 }
 
 /// A scene parameter's value as a scene file reads it: `true`/`false` for booleans,
@@ -77,7 +69,7 @@ pub fn load(
         }
         let job = options::resolve(&name, &defines, lenient, &[]).py_err(py)?;
         let built = py
-            .detach(|| job.scene.build_with(job.camera, &job.file_options))
+            .detach(|| job.load_scene())
             .py_err(py)?;
         Ok(Scene {
             name,
@@ -229,9 +221,14 @@ impl Scene {
             }
             let job =
                 options::resolve(&self.name, &self.defines, self.lenient, &opts).py_err(py)?;
+            let scenes = Scenes {
+                camera: self.camera,
+                built: &self.built,
+                other: &self.other,
+            };
             render::render(
                 py,
-                self,
+                scenes,
                 RenderRequest {
                     job,
                     progress,
