@@ -1,8 +1,8 @@
 //! The compiled half of the `weld` Python package (`weld._weld`): scenes, renders, sums
-//! and image files, with NumPy arrays. `python/weld/__init__.py` re-exports it with
-//! docstrings; `python/weld/_weld.pyi` types it.
+//! and image files, with NumPy arrays. `python/python/weld/__init__.py` re-exports it with
+//! docstrings; `python/python/weld/_weld.pyi` types it.
 //!
-//! Layout: [`options`] (keyword arguments into the command line's render job),
+//! Layout: [`options`] (keyword arguments into the library's render request),
 //! [`scene`] (`weld.load`, `Scene`), [`render`] (`Scene.render` on a worker thread,
 //! `Render`), [`sums`] (`Sums`: an accumulator Python can pickle and merge, for Ray),
 //! [`images`] (`weld.read`, `weld.write`, arrays), [`errors`] (Weld's errors as Python

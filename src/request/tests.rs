@@ -283,3 +283,96 @@ fn non_finite_and_negative_estimates_are_dropped_and_counted() {
         assert_eq!(again.image, r.image, "{algorithm:?}: thread count");
     }
 }
+
+/// The built-in presets' request, with no option given, renders with the default
+/// settings (those the golden images and SmallVCM comparisons are made with), and the
+/// options set by name land in the settings.
+#[test]
+fn a_presets_defaults_are_the_default_settings_and_options_apply() {
+    let request = RenderRequest::new(&Options::new()).unwrap();
+    assert_eq!(request.settings, Settings::default());
+    assert_eq!(request.algorithm, Algorithm::Vcm);
+    assert_eq!((request.camera.width, request.camera.height), (512, 512));
+    assert_eq!(request.budget, Budget::Iterations(1));
+    let o = Options::new()
+        .with(&[
+            ("scene", "smallvcm-2"),
+            ("algorithm", "bpt"),
+            ("max-path-length", "4"),
+            ("seed", "7"),
+            ("resolution", "32x16"),
+            ("iterations", "2..6"),
+        ])
+        .unwrap();
+    let r = RenderRequest::new(&o).unwrap();
+    assert_eq!(r.settings.max_path_length, 4);
+    assert_eq!(r.settings.seed, 7);
+    assert_eq!(r.plan.range, Some(2..6));
+    assert_eq!(r.plan.budget(r.budget), Budget::Iterations(4));
+    // A range's state goes beside the output by default.
+    assert_eq!(
+        r.plan.checkpoint.as_deref(),
+        Some(std::path::Path::new("smallvcm-2_bpt.png.state"))
+    );
+}
+
+/// Options that contradict each other are refused with the command line's messages.
+#[test]
+fn contradicting_options_are_refused() {
+    let refused = |pairs: &[(&str, &str)]| {
+        let o = Options::new().with(pairs).unwrap();
+        RenderRequest::new(&o).unwrap_err().to_string()
+    };
+    assert!(refused(&[("min-path-length", "5"), ("max-path-length", "3")])
+        .contains("--min-path-length 5 is longer than --max-path-length 3"));
+    assert!(refused(&[("radius-mode", "scene"), ("radius-scale", "2")])
+        .starts_with("--radius-scale: only valid with"));
+    assert!(refused(&[("time", "1"), ("iterations", "0..4")]).starts_with("-t: "));
+    assert!(refused(&[("unweighted", "true")]).starts_with("--unweighted: "));
+    assert!(refused(&[("memory-efficient", "true"), ("light-paths", "10")])
+        .starts_with("--memory-efficient traces one light sub-path per pixel"));
+}
+
+/// A request's state written at the end is resumed to the image of one uninterrupted
+/// render, and a state of another render is refused.
+#[test]
+fn a_checkpointed_request_resumes_to_the_whole_render() {
+    let dir = std::env::temp_dir().join(format!("weld-request-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let state = dir.join("part.state");
+    let base = |its: &str| {
+        Options::new()
+            .with(&[
+                ("scene", "smallvcm-1"),
+                ("resolution", "10x8"),
+                ("iterations", its),
+                ("threads", "2"),
+            ])
+            .unwrap()
+    };
+    let whole = RenderRequest::new(&base("4")).unwrap();
+    let scene = whole.load_scene().unwrap();
+    let whole = whole.run(&scene, Hooks::default()).unwrap();
+    let mut first = base("2");
+    first.checkpoint = Some(state.clone());
+    let first = RenderRequest::new(&first).unwrap();
+    first.run(&scene, Hooks::default()).unwrap();
+    assert!(state.exists());
+    let mut rest = base("4");
+    rest.resume = Some(state.clone());
+    let rest = RenderRequest::new(&rest).unwrap();
+    let resumed = rest.run(&scene, Hooks::default()).unwrap();
+    assert_eq!(resumed.image, whole.image);
+    let mut other = base("4");
+    other.set("seed", "9").unwrap();
+    other.resume = Some(state.clone());
+    let e = match RenderRequest::new(&other)
+        .unwrap()
+        .run(&scene, Hooks::default())
+    {
+        Ok(_) => panic!("a state of another seed was resumed"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.starts_with("--resume "), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
