@@ -3,8 +3,8 @@
 //! Layout: [`math`] (vectors, frames, RNG, sampling), [`geometry`] (shapes, BVH),
 //! [`camera`] (with its reconstruction [`filter`]), [`bsdf`] (materials), [`texture`], [`light`], [`scene`] (built-in scenes),
 //! [`accel`] (hash grid for merging), [`transport`] (integrators and MIS),
-//! [`film`] (accumulation), [`image_io`] (file formats), [`input`] (bounded reads of
-//! input files), [`render`] (the loop),
+//! [`film`] (accumulation), [`image_io`] (file formats), [`fs`] (atomic writes of every
+//! output file), [`input`] (bounded reads of input files), [`render`] (the loop),
 //! [`platform`] (what is about the machine: instruction sets, huge-page buffers,
 //! prefetch hints).
 //!
@@ -18,6 +18,7 @@
 
 pub mod accel;
 pub mod error;
+pub mod fs;
 pub mod geometry;
 pub mod image_io;
 pub mod input;

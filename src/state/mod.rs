@@ -298,9 +298,9 @@ impl State {
         State::from_bytes(&bytes).map_err(|e| Error::io(path, format!("state file: {e}")))
     }
 
-    /// Writes the state file atomically ([`crate::image_io::write_file_atomic`]).
+    /// Writes the state file atomically ([`crate::fs::write_file_atomic`]).
     pub fn write(&self, path: &Path) -> Result<()> {
-        crate::image_io::write_file_atomic(path, &self.to_bytes())
+        crate::fs::write_file_atomic(path, &self.to_bytes())
     }
 }
 

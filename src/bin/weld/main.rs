@@ -10,9 +10,11 @@ mod bench;
 mod cli;
 mod compare;
 mod denoise;
+mod pages;
 mod progress;
 mod ray_bench;
 mod report;
+mod text;
 
 fn main() -> std::process::ExitCode {
     cli::main()

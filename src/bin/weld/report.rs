@@ -4,18 +4,18 @@
 //! `--reference-dir`, each image's relMSE against `REFDIR/PRESET-*.pfm` (the first
 //! match in name order) is shown as well.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::cli::describe_budget;
-use crate::cli::options::{parse_budget, parse_resolution, parse_threads, ReportArgs};
 use weld::error::{Error, Result};
+use weld::fs::write_file_atomic;
 use weld::image_io::{read_image, rel_mse, write_image, Image};
-use weld::render::Budget;
 use weld::scene::{CameraSettings, SceneSpec};
 use weld::transport::{Algorithm, Settings};
 
-use crate::compare::{most_converged, plot_svg, rel_mse_curve, sample_curve, write_text};
+use crate::cli::options::{parse_budget, parse_resolution, parse_threads, ReportArgs};
+use crate::compare::{most_converged, rel_mse_curve, sample_curve};
+use crate::pages::plot::plot_svg;
+use crate::pages::report::{write_page, Cell};
 
 /// What a cell shows of its render.
 struct Rendering {
@@ -26,15 +26,6 @@ struct Rendering {
 
 /// The presets a report shows.
 pub const PRESETS: [&str; 4] = ["smallvcm-0", "smallvcm-1", "smallvcm-2", "smallvcm-3"];
-
-/// One rendered cell of the report.
-struct Cell {
-    file: String,
-    iterations: u64,
-    seconds: f64,
-    rel_mse: Option<f64>,
-    mean: f32,
-}
 
 /// Finds `DIR/PRESET-*.pfm` (first in name order).
 fn find_reference(dir: &Path, preset: &str) -> Result<Option<PathBuf>> {
@@ -144,66 +135,11 @@ pub fn run(a: &ReportArgs) -> Result<()> {
             .map(|(a, s)| Ok((a.name().to_string(), rel_mse_curve(s, &reference)?)))
             .collect::<Result<Vec<_>>>()?;
         let svg = plot_svg(&format!("{preset}: relMSE {note}"), &curves)?;
-        write_text(&dir.join(&plot), &svg)?;
+        write_file_atomic(&dir.join(&plot), svg.as_bytes())?;
         plots.push(plot);
         rows.push((preset, cells));
     }
-    let html = page(&rows, &plots, budget, width, height, &settings);
-    let index = dir.join("index.html");
-    let tmp = dir.join(".index.html.tmp");
-    std::fs::write(&tmp, html).map_err(|e| Error::io(&tmp, e))?;
-    std::fs::rename(&tmp, &index).map_err(|e| Error::io(&index, e))?;
+    let index = write_page(&dir, &rows, &plots, budget, width, height, &settings)?;
     eprintln!("report written to {}", index.display());
     Ok(())
-}
-
-fn page(
-    rows: &[(&str, Vec<Cell>)],
-    plots: &[String],
-    budget: Budget,
-    w: u32,
-    h: u32,
-    s: &Settings,
-) -> String {
-    let mut o = String::new();
-    let _ = write!(
-        o,
-        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>Weld report</title>\n<style>\
-body{{font-family:sans-serif;background:#222;color:#ddd}} table{{border-collapse:collapse}} \
-td,th{{padding:4px;text-align:center;vertical-align:top}} img{{width:256px;image-rendering:pixelated}} img.plot{{width:480px;background:#fff}} \
-.meta{{font-size:12px;color:#aaa}}</style></head><body>\n<h1>Weld: all presets x all algorithms</h1>\n\
-<p>{w}x{h}, budget {} per image; max path length {}, radius factor {}, alpha {}, seed {}.</p>\n<table>\n<tr><th>scene</th>",
-        describe_budget(budget),
-        s.max_path_length,
-        s.radius_factor,
-        s.radius_alpha,
-        s.seed
-    );
-    for a in Algorithm::ALL {
-        let _ = write!(o, "<th>{} ({})</th>", a.name(), a.description());
-    }
-    o.push_str("<th>relMSE against time</th></tr>\n");
-    for ((preset, cells), plot) in rows.iter().zip(plots) {
-        let _ = write!(o, "<tr><th>{preset}</th>");
-        for c in cells {
-            let rel = c
-                .rel_mse
-                .map(|r| format!("<br>relMSE {r:.4}"))
-                .unwrap_or_default();
-            let _ = write!(
-                o,
-                "<td><img src=\"{}\" alt=\"{}\"><div class=\"meta\">{} it, {:.2} s, mean {:.4}{}</div></td>",
-                c.file, c.file, c.iterations, c.seconds, c.mean, rel
-            );
-        }
-        let _ = write!(
-            o,
-            "<td><img class=\"plot\" src=\"{plot}\" alt=\"relMSE against time\"></td>"
-        );
-        o.push_str("</tr>\n");
-    }
-    o.push_str("</table>\n");
-    o.push_str(crate::compare::LOAD_CHECK_SCRIPT);
-    o.push_str("</body></html>\n");
-    o
 }

@@ -7,22 +7,25 @@ pub mod farm;
 pub mod options;
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::ExitCode;
 
 use clap::Parser;
 
 use weld::error::{Error, Result};
-use weld::image_io::{resolve_output, write_image, ImageFormat};
+use weld::fs::check_writable;
+use weld::image_io::{write_image, ImageFormat};
 use weld::render::{
-    render_job_with_sums, render_observed, Budget, Control, Job as RenderJob, Progress, Rendered,
+    render_job_with_sums, render_observed, Control, Job as RenderJob, Progress, Rendered,
 };
 use weld::scene::cornell;
 use weld::state::{Fingerprint, State};
 use weld::transport::observer::NoObserver;
-use weld::transport::technique_images::{self, PageInfo, TechniqueImages};
+use weld::transport::technique_images::TechniqueImages;
 
+use crate::pages::technique_images::{self, PageInfo};
 use crate::progress::Bar;
+use crate::text::count;
 
 use farm::checkpoint::Checkpointer;
 use farm::signals::Interrupts;
@@ -143,34 +146,6 @@ fn cmd_scenes() -> Result<()> {
         w(&mut out, format!("  {:<17} {}", f.name(), f.description()))?;
     }
     Ok(())
-}
-
-/// Checks that the directory of the file `path` names (itself, or the target of a
-/// symbolic link, [`resolve_output`]) exists and can hold a new file, without leaving one.
-pub fn check_writable(path: &Path) -> Result<()> {
-    let target = resolve_output(path)?;
-    let dir = match target.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    if !dir.is_dir() {
-        return Err(Error::io(path, "output directory does not exist"));
-    }
-    if target.is_dir() {
-        return Err(Error::io(path, "output path is a directory"));
-    }
-    let probe = dir.join(format!(".weld-probe-{}", std::process::id()));
-    match std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&probe)
-    {
-        Ok(_) => {
-            let _ = std::fs::remove_file(&probe);
-            Ok(())
-        }
-        Err(e) => Err(Error::io(path, format!("cannot write output: {e}"))),
-    }
 }
 
 /// Renders; the exit status is 0, or 128 + the signal's number after an interruption
@@ -348,15 +323,6 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// `n` and the noun, singular for one ("1 iteration", "2 iterations").
-pub fn count(n: u64, noun: &str) -> String {
-    if n == 1 {
-        format!("1 {noun}")
-    } else {
-        format!("{n} {noun}s")
-    }
-}
-
 /// Writes the image, its AOVs (`--aov`, summed in the accumulator's channels) and its
 /// denoised version (`--denoise`).
 fn write_outputs(job: &options::Job, rendered: &Rendered) -> Result<()> {
@@ -452,12 +418,4 @@ fn render_technique_images(
         dir.join("index.html").display()
     );
     Ok(rendered)
-}
-
-/// The budget a job runs for (for reports and benches that reuse the render options).
-pub fn describe_budget(b: Budget) -> String {
-    match b {
-        Budget::Iterations(n) => count(n, "iteration"),
-        Budget::Time(t) => format!("{t} s"),
-    }
 }
