@@ -3,8 +3,10 @@
 //!
 //! The front end is a client of the library like any other: it parses options into the
 //! library's settings ([`cli::options`]), runs renders through [`weld::render`], and
-//! writes images through [`weld::image_io`]. `bench` and `report` (timings, ray casting
-//! alone, comparison pages) are front-end tools; the library never needs them.
+//! writes images through [`weld::image_io`]. `bench`, `report` and `compare` (timings,
+//! ray casting alone, comparison pages) are front-end tools; the library never needs
+//! them. The HTML pages live in [`pages`], the small text helpers the subcommands share
+//! in [`text`].
 
 mod bench;
 mod cli;
