@@ -6,7 +6,7 @@ use weld::error::{Error, Result};
 use weld::image_io::{write_image_with_layers, ImageFormat};
 use weld::state::{merge, show, State};
 
-use super::super::check_writable;
+use weld::fs::check_writable;
 use super::super::options::MergeArgs;
 
 pub fn run(a: &MergeArgs) -> Result<()> {

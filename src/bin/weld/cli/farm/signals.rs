@@ -1,7 +1,7 @@
 //! SIGINT and SIGTERM during `weld render`: the first asks the render to stop after the
 //! iteration in progress (and to abandon it if that takes more than [`GRACE`]), so that
 //! the finished iterations are written; a second exits at once, removing the temporary
-//! files of the writes in progress ([`weld::image_io::remove_pending_temporaries`]).
+//! files of the writes in progress ([`weld::fs::remove_pending_temporaries`]).
 
 use std::sync::atomic::{AtomicI32, Ordering};
 use std::sync::Arc;
@@ -33,7 +33,7 @@ impl Interrupts {
         std::thread::spawn(move || {
             for signal in signals.forever() {
                 if seen.load(Ordering::SeqCst) != 0 {
-                    weld::image_io::remove_pending_temporaries();
+                    weld::fs::remove_pending_temporaries();
                     eprintln!(
                         "weld: {}: stopped at once, nothing more written",
                         name(signal)
