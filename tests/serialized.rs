@@ -14,7 +14,6 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use weld::geometry::{Shape, SurfaceAttributes};
 use weld::math::{Vec2, Vec3};
-use weld::scene::mesh;
 use weld::scene::mitsuba::{self, FileOptions};
 use weld::scene::serialized::{
     parse_serialized, DOUBLE_PRECISION, FACE_NORMALS, FORMAT_ID, HAS_COLORS, HAS_NORMALS,
@@ -533,5 +532,5 @@ fn unreadable_files_name_the_file() {
         assert!(e.contains(name) && e.contains("scene.xml:"), "{e}");
         assert!(!e.contains('\n'));
     }
-    assert!(mesh::load_serialized(Path::new("/nonexistent/x.serialized"), 0).is_err());
+    assert!(weld::scene::serialized::load_serialized(Path::new("/nonexistent/x.serialized"), 0).is_err());
 }

@@ -11,6 +11,12 @@ pub mod supporting;
 
 use crate::math::{Vec2, Vec3};
 
+/// pbrt's `gamma(3)` with the unit roundoff `2^-24`.
+const GAMMA3: f32 = 3.0 * (f32::EPSILON * 0.5) / (1.0 - 3.0 * (f32::EPSILON * 0.5));
+/// Scale of the far slab distance that keeps a box test conservative under rounding (the
+/// tree's and the flat packets' slab tests).
+pub(crate) const FAR_SCALE: f32 = 1.0 + 2.0 * GAMMA3;
+
 /// A ray `origin + t * dir`, `t` in `(0, t_max)`. `dir` is unit length.
 #[derive(Clone, Copy, Debug)]
 pub struct Ray {

@@ -1,5 +1,5 @@
 //! Triangle meshes from Wavefront OBJ (through `tobj`) and PLY (through `ply-rs-bw`) files,
-//! and from Mitsuba's serialized files (`super::serialized`).
+//! (Mitsuba's serialized files are read by `super::serialized` into the same [`TriMesh`]).
 //!
 //! Only what the renderer needs is kept: positions, per-vertex normals when the file has
 //! them (they decide the orientation of a face the way Mitsuba's shading normals do, and
@@ -49,14 +49,6 @@ pub fn load_obj(path: &Path) -> Result<TriMesh, String> {
 /// Loads a PLY file (ASCII or binary).
 pub fn load_ply(path: &Path) -> Result<TriMesh, String> {
     parse_ply(&read_bounded(path)?)
-}
-
-/// Loads shape `shape_index` of a Mitsuba serialized file (see [`super::serialized`]).
-pub fn load_serialized(
-    path: &Path,
-    shape_index: u32,
-) -> Result<super::serialized::SerializedShape, String> {
-    super::serialized::parse_serialized(&read_bounded(path)?, shape_index)
 }
 
 /// Largest magnitude accepted for an OBJ index (keeps tobj's index arithmetic far from

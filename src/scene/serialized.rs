@@ -20,6 +20,7 @@
 //! Errors are one-line messages; the scene loader adds the file and the element.
 
 use std::io::Read;
+use std::path::Path;
 
 use flate2::read::ZlibDecoder;
 
@@ -248,6 +249,11 @@ fn reserve_some<T>(v: &mut Vec<T>, count: u64) {
         let left = count.saturating_sub(v.len() as u64);
         v.reserve(left.min(CHUNK as u64) as usize);
     }
+}
+
+/// Loads shape `shape_index` of a serialized file.
+pub fn load_serialized(path: &Path, shape_index: u32) -> Result<SerializedShape, String> {
+    parse_serialized(&super::mesh::read_bounded(path)?, shape_index)
 }
 
 /// Parses shape `shape_index` of a serialized file.

@@ -48,11 +48,6 @@ use crate::math::Vec3;
 /// Bound on the tree depth (binary, hence also 4-wide); see `traverse::STACK4`.
 const STACK_SIZE: usize = 64;
 
-/// pbrt's `gamma(3)` with the unit roundoff `2^-24`.
-const GAMMA3: f32 = 3.0 * (f32::EPSILON * 0.5) / (1.0 - 3.0 * (f32::EPSILON * 0.5));
-/// Scale of the far slab distance that keeps the box test conservative under rounding.
-pub(super) const FAR_SCALE: f32 = 1.0 + 2.0 * GAMMA3;
-
 /// A flattened BVH node (32 bytes).
 ///
 /// Leaf (`count >= 1`): `offset` is the first of its `count` primitives in

@@ -1,8 +1,8 @@
 //! The queries: closest hit and any hit through the 4-wide nodes, with a slab test four
 //! children at a time and a fixed-size stack.
 
-use super::{Bvh, Node4, FAR_SCALE, INTERIOR, STACK_SIZE};
-use crate::geometry::{Hit, Ray};
+use super::{Bvh, Node4, INTERIOR, STACK_SIZE};
+use crate::geometry::{Hit, Ray, FAR_SCALE};
 
 /// Traversal stack entries of the 4-wide BVH: a visit pushes at most 3, and the 4-wide
 /// depth is at most the binary depth (below `STACK_SIZE`).

@@ -77,7 +77,7 @@ impl PacketBounds {
         t_max: f32,
     ) -> (u32, [f32; LANES]) {
         let mut t0 = [0.0f32; LANES];
-        let mut t1 = [t_max * super::bvh::FAR_SCALE; LANES];
+        let mut t1 = [t_max * super::FAR_SCALE; LANES];
         let mut plane = [f32::INFINITY; LANES];
         for a in 0..3 {
             let (near, far) = if inv[a].is_sign_negative() {
@@ -86,7 +86,7 @@ impl PacketBounds {
                 (&self.lo[a], &self.hi[a])
             };
             let tn = L::scaled_distance(near, o[a], inv[a], 1.0);
-            let tf = L::scaled_distance(far, o[a], inv[a], super::bvh::FAR_SCALE);
+            let tf = L::scaled_distance(far, o[a], inv[a], super::FAR_SCALE);
             t0 = L::larger(tn, t0);
             t1 = L::smaller(tf, t1);
             plane = L::select(&self.plane_axis[a], tn, plane);
@@ -100,7 +100,7 @@ impl PacketBounds {
     #[inline(always)]
     fn overlapping<L: Lanes>(&self, o: [f32; 3], inv: [f32; 3], t_max: f32) -> u32 {
         let mut t0 = [0.0f32; LANES];
-        let mut t1 = [t_max * super::bvh::FAR_SCALE; LANES];
+        let mut t1 = [t_max * super::FAR_SCALE; LANES];
         for a in 0..3 {
             // The near and far planes depend only on the ray's direction.
             let (near, far) = if inv[a].is_sign_negative() {
@@ -109,7 +109,7 @@ impl PacketBounds {
                 (&self.lo[a], &self.hi[a])
             };
             let tn = L::scaled_distance(near, o[a], inv[a], 1.0);
-            let tf = L::scaled_distance(far, o[a], inv[a], super::bvh::FAR_SCALE);
+            let tf = L::scaled_distance(far, o[a], inv[a], super::FAR_SCALE);
             t0 = L::larger(tn, t0);
             t1 = L::smaller(tf, t1);
         }

@@ -15,6 +15,7 @@ use crate::geometry::{Primitive, Shape, SurfaceAttributes};
 use crate::light::Light;
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::scene::mesh::{self, TriMesh};
+use crate::scene::serialized;
 
 impl Loader<'_> {
     pub(super) fn shape(&mut self, node: &Rc<Node>) -> Result<()> {
@@ -107,7 +108,7 @@ impl Loader<'_> {
                 let m = match ty {
                     "obj" => mesh::load_obj(&path),
                     "ply" => mesh::load_ply(&path),
-                    _ => mesh::load_serialized(&path, shape_index).map(|s| {
+                    _ => serialized::load_serialized(&path, shape_index).map(|s| {
                         face_normals |= s.face_normals;
                         s.mesh
                     }),
