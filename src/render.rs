@@ -99,6 +99,8 @@ pub fn render_iteration_observed<O: Observer>(
 #[derive(Default)]
 pub struct IterationRenderer<'s> {
     vcm: vcm::VcmRenderer<'s>,
+    /// The path tracer, built at the render's first path-traced iteration.
+    path_tracer: Option<path_tracer::PathTracer<'s>>,
     control: Control,
 }
 
@@ -108,7 +110,11 @@ impl<'s> IterationRenderer<'s> {
     pub fn with_control(control: Control) -> IterationRenderer<'s> {
         let mut vcm = vcm::VcmRenderer::default();
         vcm.set_control(control.clone());
-        IterationRenderer { vcm, control }
+        IterationRenderer {
+            vcm,
+            path_tracer: None,
+            control,
+        }
     }
 
     /// Renders iteration `iteration` into `pixels` (overwritten); returns how many
@@ -125,9 +131,15 @@ impl<'s> IterationRenderer<'s> {
         let w = scene.camera.width;
         match algorithm {
             Algorithm::EyeLight | Algorithm::PathTracing => {
-                let f = match algorithm {
-                    Algorithm::EyeLight => eye_light::sample_pixel,
-                    _ => path_tracer::sample_pixel,
+                let pt = algorithm == Algorithm::PathTracing;
+                let is_for = |t: &path_tracer::PathTracer| t.is_for(scene, settings);
+                if pt && !self.path_tracer.as_ref().is_some_and(is_for) {
+                    self.path_tracer = Some(path_tracer::PathTracer::new(scene, settings));
+                }
+                let tracer = self.path_tracer.as_ref().filter(|_| pt);
+                let f = |scene, settings, iteration, x, y| match tracer {
+                    Some(t) => t.sample_pixel(settings, iteration, x, y),
+                    None => eye_light::sample_pixel(scene, settings, iteration, x, y),
                 };
                 pixels
                     .par_chunks_mut(w as usize)

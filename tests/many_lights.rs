@@ -8,7 +8,7 @@
 mod common;
 
 use common::*;
-use weld::light::{EmissionSampler, LightSampler};
+use weld::light::{EmissionSamplerKind, LightSamplerKind};
 use weld::scene::{CameraSettings, SceneSpec};
 use weld::transport::{Algorithm, Roulette, Settings};
 
@@ -25,7 +25,7 @@ fn stats(a: Algorithm, settings: &Settings, iterations: usize) -> Stats {
     render_stats(&scene, a, settings, iterations)
 }
 
-fn settings(sampler: LightSampler, roulette: Roulette) -> Settings {
+fn settings(sampler: LightSamplerKind, roulette: Roulette) -> Settings {
     Settings {
         max_path_length: 6,
         light_sampler: sampler,
@@ -36,7 +36,7 @@ fn settings(sampler: LightSampler, roulette: Roulette) -> Settings {
 
 #[test]
 fn pt_bpt_and_vcm_agree_on_many_lights_with_the_light_bvh() {
-    let s = settings(LightSampler::Bvh, Roulette::SmallVcm);
+    let s = settings(LightSamplerKind::Bvh, Roulette::SmallVcm);
     let pt = stats(Algorithm::PathTracing, &s, 256);
     for a in [Algorithm::Bpt, Algorithm::Vcm] {
         let x = stats(a, &s, 96);
@@ -49,34 +49,34 @@ fn pt_bpt_and_vcm_agree_on_many_lights_with_the_light_bvh() {
 fn samplers_and_roulettes_agree_on_many_lights() {
     let reference = stats(
         Algorithm::PathTracing,
-        &settings(LightSampler::Bvh, Roulette::SmallVcm),
+        &settings(LightSamplerKind::Bvh, Roulette::SmallVcm),
         256,
     );
     let throughput = Roulette::Throughput { start: 2 };
     for (a, sampler, roulette, emission) in [
         (
             Algorithm::PathTracing,
-            LightSampler::Power,
+            LightSamplerKind::Power,
             throughput,
-            EmissionSampler::Power,
+            EmissionSamplerKind::Power,
         ),
         (
             Algorithm::PathTracing,
-            LightSampler::Uniform,
+            LightSamplerKind::Uniform,
             Roulette::SmallVcm,
-            EmissionSampler::Power,
+            EmissionSamplerKind::Power,
         ),
         (
             Algorithm::Bpt,
-            LightSampler::Bvh,
+            LightSamplerKind::Bvh,
             throughput,
-            EmissionSampler::Uniform,
+            EmissionSamplerKind::Uniform,
         ),
         (
             Algorithm::Vcm,
-            LightSampler::Uniform,
+            LightSamplerKind::Uniform,
             throughput,
-            EmissionSampler::Power,
+            EmissionSamplerKind::Power,
         ),
     ] {
         let s = Settings {

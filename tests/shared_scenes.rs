@@ -20,7 +20,7 @@ use weld::image_io::{read_pfm, rel_mse, Image};
 use weld::math::Rgb;
 use weld::render::render_iteration;
 use weld::scene::mitsuba::{self, FileOptions, SceneFile};
-use weld::scene::{CameraSettings, Scene, SceneSpec};
+use weld::scene::{CameraSettings, Scene};
 use weld::transport::{Algorithm, Settings};
 
 const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared");
@@ -143,7 +143,7 @@ fn scene_of(file: &Loaded, w: u32, h: u32) -> Scene {
 fn settings_of(file: &Loaded) -> Settings {
     Settings {
         max_path_length: file.max_path_length,
-        radius_mode: SceneSpec::File(PathBuf::from(&file.name)).default_radius_mode(),
+        radius_mode: Settings::defaults_for(weld::scene::SceneKind::File).radius_mode,
         ..Settings::default()
     }
 }

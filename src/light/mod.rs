@@ -13,7 +13,8 @@
 //! - [`Light::radiance`]: what a camera sub-path that hits the light receives.
 //!
 //! Light-selection probabilities are *not* included; the caller multiplies them in
-//! ([`selection`] says which distributions choose lights, [`bvh`] holds the light BVH).
+//! ([`sampler`] holds the samplers that choose lights, [`selection`] their kinds as the
+//! options name them, [`bvh`] the light BVH).
 //! The next-event pdf of a sphere seen from outside depends on the receiving point (cone
 //! sampling, [`sphere`]): [`Light::has_receiver_dependent_pdf`] says so, and
 //! [`Light::direct_pdf_a`] evaluates p_connect for any receiver.
@@ -34,6 +35,7 @@ pub mod directional;
 pub mod disk;
 pub mod infinite;
 pub mod point;
+pub mod sampler;
 pub mod selection;
 pub mod sphere;
 #[cfg(test)]
@@ -41,7 +43,8 @@ mod testing;
 
 pub use infinite::EnvMap;
 pub use point::{cone_pdf_w, spot_falloff};
-pub use selection::{EmissionSampler, LightSampler};
+pub use sampler::{EmissionSampler, LightSampleContext, LightSampler};
+pub use selection::{EmissionSamplerKind, LightSamplerKind};
 
 use crate::math::{Frame, Rgb, Vec2, Vec3};
 

@@ -1,6 +1,7 @@
-//! Which light a walk uses: the light-selection distributions of next event estimation
-//! ([`LightSampler`], `--light-sampler`) and of light sub-paths ([`EmissionSampler`],
-//! `--emission-sampler`).
+//! Which light-selection distributions a render uses, as the options name them: next event
+//! estimation's ([`LightSamplerKind`], `--light-sampler`) and the light sub-paths'
+//! ([`EmissionSamplerKind`], `--emission-sampler`). The samplers themselves, built from a
+//! kind and a scene's lights, are [`super::sampler`]'s.
 //!
 //! Next event estimation from a receiving point chooses a light with probability
 //! P_sel(l | p, n); that probability is part of p_connect in the MIS weights, and with the
@@ -12,7 +13,7 @@ use crate::error::{Error, Result};
 
 /// How next event estimation chooses a light.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum LightSampler {
+pub enum LightSamplerKind {
     /// Every light with the same probability (Mitsuba 3's rule).
     Uniform,
     /// In proportion to the light's power (SmallVCM's rule; the built-in presets' default).
@@ -22,24 +23,24 @@ pub enum LightSampler {
     Bvh,
 }
 
-impl LightSampler {
-    pub const ALL: [LightSampler; 3] = [
-        LightSampler::Uniform,
-        LightSampler::Power,
-        LightSampler::Bvh,
+impl LightSamplerKind {
+    pub const ALL: [LightSamplerKind; 3] = [
+        LightSamplerKind::Uniform,
+        LightSamplerKind::Power,
+        LightSamplerKind::Bvh,
     ];
 
     pub fn name(self) -> &'static str {
         match self {
-            LightSampler::Uniform => "uniform",
-            LightSampler::Power => "power",
-            LightSampler::Bvh => "bvh",
+            LightSamplerKind::Uniform => "uniform",
+            LightSamplerKind::Power => "power",
+            LightSamplerKind::Bvh => "bvh",
         }
     }
 
     /// The sampler `--light-sampler` names.
-    pub fn parse(s: &str) -> Result<LightSampler> {
-        LightSampler::ALL
+    pub fn parse(s: &str) -> Result<LightSamplerKind> {
+        LightSamplerKind::ALL
             .into_iter()
             .find(|l| l.name() == s)
             .ok_or_else(|| {
@@ -53,13 +54,13 @@ impl LightSampler {
     /// Whether the probability of a light depends on the receiving point.
     #[inline]
     pub fn depends_on_receiver(self) -> bool {
-        self == LightSampler::Bvh
+        self == LightSamplerKind::Bvh
     }
 }
 
 /// How light sub-paths choose their light.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum EmissionSampler {
+pub enum EmissionSamplerKind {
     /// In proportion to power: every light sub-path starts with the same power (photons of
     /// equal power), the default.
     Power,
@@ -67,19 +68,20 @@ pub enum EmissionSampler {
     Uniform,
 }
 
-impl EmissionSampler {
-    pub const ALL: [EmissionSampler; 2] = [EmissionSampler::Power, EmissionSampler::Uniform];
+impl EmissionSamplerKind {
+    pub const ALL: [EmissionSamplerKind; 2] =
+        [EmissionSamplerKind::Power, EmissionSamplerKind::Uniform];
 
     pub fn name(self) -> &'static str {
         match self {
-            EmissionSampler::Power => "power",
-            EmissionSampler::Uniform => "uniform",
+            EmissionSamplerKind::Power => "power",
+            EmissionSamplerKind::Uniform => "uniform",
         }
     }
 
     /// The sampler `--emission-sampler` names.
-    pub fn parse(s: &str) -> Result<EmissionSampler> {
-        EmissionSampler::ALL
+    pub fn parse(s: &str) -> Result<EmissionSamplerKind> {
+        EmissionSamplerKind::ALL
             .into_iter()
             .find(|l| l.name() == s)
             .ok_or_else(|| {

@@ -17,7 +17,7 @@ use crate::geometry::bvh::Bvh;
 use crate::geometry::{
     offset_origin, offset_scale, Primitive, Ray, Shape, SurfaceAttributes, SurfacePoint,
 };
-use crate::light::{EmissionSampler, Light, LightSampler, SceneSphere};
+use crate::light::{Light, SceneSphere};
 use crate::math::{Frame, Vec2, Vec3};
 
 /// A scene ready to render.
@@ -39,10 +39,6 @@ pub struct Scene {
     pub background: Option<u32>,
     pub camera: Camera,
     pub sphere: SceneSphere,
-    /// Light selection: cumulative distribution proportional to each light's power.
-    light_cdf: Vec<f32>,
-    /// The light BVH of next event estimation's `bvh` sampler.
-    light_bvh: crate::light::bvh::LightBvh,
     /// Unit geometric normal of every triangle and disk, as [`Shape::surface_point`]
     /// computes it, with its frame's quotient: one load instead of a cross product, a
     /// square root and two divisions on the walks' critical path from one hit to the next.
@@ -50,30 +46,6 @@ pub struct Scene {
     /// normal, -1 for a sphere light that emits inwards, whose geometric normal is turned
     /// to its emitting side (the inside) as Mitsuba's `flip_normals` does.
     normals: Vec<FlatNormal>,
-    /// [`crate::transport::vcm::typical_footprint`] for the camera it was computed with
-    /// (the camera is public, so a changed camera recomputes it).
-    footprint_cache: std::sync::Mutex<Option<(CameraKey, f32)>>,
-}
-
-/// The camera's parameters that the pixel footprint depends on, bit for bit.
-type CameraKey = [u32; 17];
-
-fn camera_key(c: &Camera) -> CameraKey {
-    let v = |v: Vec3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
-    let mut k = [0u32; 17];
-    for (i, x) in [c.position, c.forward, c.right, c.up]
-        .into_iter()
-        .flat_map(v)
-        .enumerate()
-    {
-        k[i] = x;
-    }
-    k[12] = c.width;
-    k[13] = c.height;
-    k[14] = c.projection as u32;
-    k[15] = c.image_plane_dist.to_bits();
-    k[16] = c.pixel_size.to_bits();
-    k
 }
 
 /// A triangle's unit normal and [`Frame::quotient`] of it (16 bytes: one load a hit).
@@ -184,7 +156,7 @@ impl Scene {
     /// Writes everything the image of this scene depends on (every primitive with its
     /// shading attributes, material, texture and light, and the camera with its
     /// reconstruction filter) in `Debug` form: what [`crate::state::Fingerprint`] hashes.
-    /// What is derived from these (the BVHs, the light-selection table) is left out.
+    /// What is derived from these (the BVHs, the normals) is left out.
     pub fn write_content(&self, out: &mut dyn std::fmt::Write) -> std::fmt::Result {
         write!(
             out,
@@ -226,8 +198,6 @@ impl Scene {
             }
         };
         let segment_bvh = segment_bvh(&shapes, &camera, &lights);
-        let light_cdf = light_cdf(&lights, &sphere);
-        let light_bvh = crate::light::bvh::LightBvh::build(&lights, &sphere);
         let normals = primitives
             .iter()
             .map(|p| match p.shape {
@@ -267,29 +237,8 @@ impl Scene {
             background,
             camera,
             sphere,
-            light_cdf,
-            light_bvh,
             normals,
-            footprint_cache: std::sync::Mutex::new(None),
         })
-    }
-
-    /// The median pixel footprint at the first non-specular vertex the camera sees
-    /// ([`crate::transport::vcm::typical_footprint`]), computed once per camera.
-    pub fn typical_footprint(&self) -> f32 {
-        let key = camera_key(&self.camera);
-        let mut cache = self
-            .footprint_cache
-            .lock()
-            .unwrap_or_else(|e| e.into_inner());
-        if let Some((k, f)) = *cache {
-            if k == key {
-                return f;
-            }
-        }
-        let f = crate::transport::vcm::typical_footprint(self);
-        *cache = Some((key, f));
-        f
     }
 
     /// Adds shading normals and texture coordinates: one entry per primitive (or none).
@@ -397,92 +346,6 @@ impl Scene {
             .as_ref()
             .map_or(0, |b| self.primitives.len() - b.len())
     }
-
-    /// Probability of picking light `id` for next event estimation or emission (the same
-    /// distribution for both: p0_connect and p0_trace carry it).
-    #[inline]
-    pub fn light_pick_prob(&self, id: u32) -> f32 {
-        let i = id as usize;
-        let lo = if i == 0 { 0.0 } else { self.light_cdf[i - 1] };
-        self.light_cdf[i] - lo
-    }
-
-    /// Picks a light in proportion to its power with `u` in [0, 1); returns it and its
-    /// selection probability.
-    #[inline(always)]
-    pub fn pick_light(&self, u: f32) -> (u32, f32) {
-        let n = self.light_cdf.len();
-        let i = if n <= 16 {
-            self.light_cdf.iter().position(|&c| u < c).unwrap_or(n - 1)
-        } else {
-            self.light_cdf.partition_point(|&c| c <= u).min(n - 1)
-        };
-        let i = self.skip_empty(i);
-        (i as u32, self.light_pick_prob(i as u32))
-    }
-
-    /// Next event estimation's choice of a light for receiver `p` with geometric normal
-    /// `n` (either orientation: the BVH uses |cos|), `u` in [0, 1): the light and
-    /// P_sel(l | p, n), or `None` when the sampler sees no light reaching `p`.
-    #[inline(always)]
-    pub fn select_light(
-        &self,
-        sampler: LightSampler,
-        p: Vec3,
-        n: Vec3,
-        u: f32,
-    ) -> Option<(u32, f32)> {
-        match sampler {
-            LightSampler::Power => Some(self.pick_light(u)),
-            LightSampler::Uniform => {
-                let count = self.lights.len();
-                let i = ((u * count as f32) as usize).min(count - 1);
-                Some((i as u32, 1.0 / count as f32))
-            }
-            LightSampler::Bvh => self.light_bvh.sample(p, n, u),
-        }
-    }
-
-    /// P_sel(light | p, n): the probability that [`Scene::select_light`] returns `light`.
-    #[inline(always)]
-    pub fn select_pdf(&self, sampler: LightSampler, light: u32, p: Vec3, n: Vec3) -> f32 {
-        match sampler {
-            LightSampler::Power => self.light_pick_prob(light),
-            LightSampler::Uniform => 1.0 / self.lights.len() as f32,
-            LightSampler::Bvh => self.light_bvh.pdf(light, p, n),
-        }
-    }
-
-    /// A light sub-path's choice of its light with `u` in [0, 1): the light and P_emit(l).
-    #[inline(always)]
-    pub fn pick_emitter(&self, sampler: EmissionSampler, u: f32) -> (u32, f32) {
-        match sampler {
-            EmissionSampler::Power => self.pick_light(u),
-            EmissionSampler::Uniform => {
-                let (i, p) = self
-                    .select_light(LightSampler::Uniform, Vec3::ZERO, Vec3::ZERO, u)
-                    .unwrap_or((0, 1.0));
-                (i, p)
-            }
-        }
-    }
-
-    /// P_emit(light): the probability that [`Scene::pick_emitter`] returns `light`.
-    #[inline(always)]
-    pub fn emitter_pdf(&self, sampler: EmissionSampler, light: u32) -> f32 {
-        match sampler {
-            EmissionSampler::Power => self.light_pick_prob(light),
-            EmissionSampler::Uniform => 1.0 / self.lights.len() as f32,
-        }
-    }
-
-    /// Moves past lights with zero selection probability (rounding at the CDF's end).
-    fn skip_empty(&self, mut i: usize) -> usize {
-        while i > 0 && self.light_pick_prob(i as u32) <= 0.0 {
-            i -= 1;
-        }
-        i
-    }
 }
 
 /// Refuses a scene with a world-space coordinate that is not finite or beyond
@@ -549,28 +412,15 @@ fn check_coordinates(
     Ok(())
 }
 
-/// Cumulative light-selection distribution proportional to power (uniform when the
-/// powers are not all positive and finite).
-fn light_cdf(lights: &[Light], sphere: &SceneSphere) -> Vec<f32> {
-    let powers: Vec<f64> = lights.iter().map(|l| l.power(sphere) as f64).collect();
-    let total: f64 = powers.iter().sum();
-    let uniform = !(total > 0.0 && total.is_finite()) || powers.iter().any(|p| !(*p >= 0.0));
-    let mut acc = 0.0f64;
-    let mut cdf: Vec<f32> = powers
-        .iter()
-        .map(|p| {
-            acc += if uniform { 1.0 } else { *p };
-            acc as f32
-        })
-        .collect();
-    let last = acc as f32;
-    for c in &mut cdf {
-        *c /= last;
-    }
-    if let Some(c) = cdf.last_mut() {
-        *c = 1.0;
-    }
-    cdf
+/// What kind of scene a [`SceneSpec`] names: the options' defaults differ between the
+/// two (the built-in presets keep SmallVCM's rules, so that they compare with SmallVCM;
+/// `transport::Settings::defaults_for` has them).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SceneKind {
+    /// A built-in scene ([`cornell`]).
+    Preset,
+    /// A Mitsuba scene file ([`mitsuba`]).
+    File,
 }
 
 /// A scene as named on the command line: a built-in name or a file.
@@ -623,31 +473,12 @@ impl SceneSpec {
         }
     }
 
-    /// The merging-radius rule of the scene when no `--radius-mode` is given: the
-    /// footprint the camera sees for scene files, the scene-bound radius for the built-in
-    /// presets (SmallVCM's rule, so that they compare with SmallVCM).
-    pub fn default_radius_mode(&self) -> crate::transport::RadiusMode {
+    /// Whether the spec names a built-in scene or a file.
+    pub fn kind(&self) -> SceneKind {
         match self {
-            SceneSpec::Builtin(_) => crate::transport::RadiusMode::Scene,
-            SceneSpec::File(_) => crate::transport::RadiusMode::Camera,
+            SceneSpec::Builtin(_) => SceneKind::Preset,
+            SceneSpec::File(_) => SceneKind::File,
         }
-    }
-
-    /// The light sampler of next event estimation when no `--light-sampler` is given: the
-    /// light BVH for scene files, power for the built-in presets (SmallVCM's rule, so
-    /// that they compare with SmallVCM).
-    pub fn default_light_sampler(&self) -> LightSampler {
-        match self {
-            SceneSpec::Builtin(_) => LightSampler::Power,
-            SceneSpec::File(_) => LightSampler::Bvh,
-        }
-    }
-
-    /// The Russian roulette when no `--rr` is given: SmallVCM's, for the built-in presets
-    /// (so that they compare with SmallVCM) and for scene files, where it measured the more
-    /// efficient with the light BVH (README, "Light selection and Russian roulette").
-    pub fn default_roulette(&self) -> crate::transport::Roulette {
-        crate::transport::Roulette::SmallVcm
     }
 
     /// A file-name-friendly form of the name.

@@ -21,7 +21,8 @@ pub mod techniques;
 pub mod vcm;
 
 use crate::error::{Error, Result};
-use crate::light::{EmissionSampler, LightSampler};
+use crate::light::{EmissionSamplerKind, LightSamplerKind};
+use crate::scene::SceneKind;
 
 /// A rendering algorithm.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -114,21 +115,21 @@ pub struct Settings {
     pub mis_power: f32,
     /// Where merging radii come from (default: [`RadiusMode::Scene`], what the built-in
     /// presets use; scene files default to [`RadiusMode::Camera`], see
-    /// [`crate::scene::SceneSpec::default_radius_mode`]).
+    /// [`Settings::defaults_for`]).
     pub radius_mode: RadiusMode,
     /// Camera and pixel radius modes: the radius in pixel footprints (default 1).
     pub radius_scale: f32,
     /// The single-stage memory-efficient VCM of [tech. rep. 6.2] (default off).
     pub memory_efficient: bool,
-    /// How next event estimation chooses a light (default [`LightSampler::Power`],
+    /// How next event estimation chooses a light (default [`LightSamplerKind::Power`],
     /// SmallVCM's rule, what the built-in presets use; scene files default to
-    /// [`LightSampler::Bvh`], see [`crate::scene::SceneSpec::default_light_sampler`]).
-    pub light_sampler: LightSampler,
-    /// How light sub-paths choose their light (default [`EmissionSampler::Power`]:
+    /// [`LightSamplerKind::Bvh`], see [`Settings::defaults_for`]).
+    pub light_sampler: LightSamplerKind,
+    /// How light sub-paths choose their light (default [`EmissionSamplerKind::Power`]:
     /// photons of equal power).
-    pub emission_sampler: EmissionSampler,
+    pub emission_sampler: EmissionSamplerKind,
     /// Russian roulette (default [`Roulette::SmallVcm`], for scene files too: see
-    /// [`crate::scene::SceneSpec::default_roulette`]).
+    /// [`Settings::defaults_for`]).
     pub roulette: Roulette,
 }
 
@@ -200,7 +201,7 @@ impl Roulette {
 pub enum RadiusMode {
     /// One radius per iteration: `radius_factor` times the scene's bounding-sphere
     /// radius, shrinking with the iteration count (SmallVCM's rule; `--radius-mode scene`,
-    /// formerly `global`).
+    /// or its alias `global`).
     Scene,
     /// Per camera sub-path: `radius_scale` times the pixel's footprint (a ray cone) at its
     /// first non-specular vertex, clamped to [r/2, 2r] around `radius_scale` times the
@@ -245,9 +246,30 @@ impl Default for Settings {
             radius_mode: RadiusMode::Scene,
             radius_scale: 1.0,
             memory_efficient: false,
-            light_sampler: LightSampler::Power,
-            emission_sampler: EmissionSampler::Power,
+            light_sampler: LightSamplerKind::Power,
+            emission_sampler: EmissionSamplerKind::Power,
             roulette: Roulette::SmallVcm,
+        }
+    }
+}
+
+impl Settings {
+    /// The defaults for a kind of scene, where they differ from [`Settings::default`]:
+    /// the built-in presets keep SmallVCM's rules (the scene-bound radius, power light
+    /// selection), so that they compare with SmallVCM; scene files take radii from the
+    /// footprint the camera sees and choose lights with the light BVH. The Russian
+    /// roulette is SmallVCM's for both: with the light BVH it measured the more efficient
+    /// on scene files (README, "Light selection and Russian roulette").
+    pub fn defaults_for(kind: SceneKind) -> Settings {
+        let (radius_mode, light_sampler) = match kind {
+            SceneKind::Preset => (RadiusMode::Scene, LightSamplerKind::Power),
+            SceneKind::File => (RadiusMode::Camera, LightSamplerKind::Bvh),
+        };
+        Settings {
+            radius_mode,
+            light_sampler,
+            roulette: Roulette::SmallVcm,
+            ..Settings::default()
         }
     }
 }

@@ -3,10 +3,12 @@
 //! the balance heuristic).
 //!
 //! Path lengths count segments: a directly visible light has length 1. Russian roulette
-//! follows `Settings::roulette`, lights are chosen by `Settings::light_sampler`. Surfaces that emit and reflect (the furnace)
-//! add their emission and scatter on.
+//! follows `Settings::roulette`; lights are chosen by the [`PathTracer`]'s sampler, of the
+//! kind `Settings::light_sampler` names. Surfaces that emit and reflect (the furnace) add
+//! their emission and scatter on.
 
 use crate::bsdf::{Bsdf, Transport};
+use crate::light::{LightSampleContext, LightSampler};
 use crate::math::rng::Rng;
 use crate::math::{pdf_a_to_w, Rgb, Vec3};
 use crate::scene::Scene;
@@ -14,18 +16,50 @@ use crate::scene::Scene;
 use super::mis::power_heuristic;
 use super::{streams, Settings};
 
-/// [`sample_pixel_in`] in the copy for the selected instruction set ([`crate::platform::isa`]).
-pub fn sample_pixel(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y: u32) -> Rgb {
-    crate::platform::isa::dispatch(
-        #[inline(always)]
-        || sample_pixel_in(scene, settings, iteration, x, y),
-    )
+/// The path tracer of a render: its scene and the light sampler of its next event
+/// estimation, built once.
+pub struct PathTracer<'s> {
+    scene: &'s Scene,
+    sampler: LightSampler,
+}
+
+impl<'s> PathTracer<'s> {
+    /// The path tracer of `scene` with the light sampler `settings` names.
+    pub fn new(scene: &'s Scene, settings: &Settings) -> PathTracer<'s> {
+        PathTracer {
+            scene,
+            sampler: LightSampler::new(settings.light_sampler, &scene.lights, &scene.sphere),
+        }
+    }
+
+    /// Whether this is the path tracer of `scene` with the sampler `settings` names (the
+    /// scene is borrowed while the tracer lives, so an equal address is the same scene).
+    pub fn is_for(&self, scene: &Scene, settings: &Settings) -> bool {
+        std::ptr::eq(self.scene, scene) && self.sampler.kind() == settings.light_sampler
+    }
+
+    /// [`sample_pixel_in`] in the copy for the selected instruction set
+    /// ([`crate::platform::isa`]).
+    pub fn sample_pixel(&self, settings: &Settings, iteration: u32, x: u32, y: u32) -> Rgb {
+        let (scene, sampler) = (self.scene, &self.sampler);
+        crate::platform::isa::dispatch(
+            #[inline(always)]
+            || sample_pixel_in(scene, sampler, settings, iteration, x, y),
+        )
+    }
 }
 
 /// One path-traced sample for pixel `(x, y)`, its position drawn from the camera's
 /// reconstruction filter.
 #[inline(always)]
-fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y: u32) -> Rgb {
+fn sample_pixel_in(
+    scene: &Scene,
+    sampler: &LightSampler,
+    settings: &Settings,
+    iteration: u32,
+    x: u32,
+    y: u32,
+) -> Rgb {
     let cam = &scene.camera;
     let index = (y * cam.width + x) as u64;
     let mut rng = Rng::new(settings.seed ^ streams::CAMERA, iteration as u64, index);
@@ -39,7 +73,6 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
     let mut from = ray.origin;
     // Its geometric normal (zero at the camera), for receiver-dependent light selection.
     let mut from_normal = Vec3::ZERO;
-    let sampler = settings.light_sampler;
 
     let mut throughput = Rgb::ONE;
     let mut color = Rgb::ZERO;
@@ -57,7 +90,8 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
                         let w = if length > 1 && !last_delta {
                             power_heuristic(
                                 last_pdf_w,
-                                r.direct_pdf_a * scene.select_pdf(sampler, bg, from, from_normal),
+                                r.direct_pdf_a
+                                    * sampler.pmf(LightSampleContext::new(from, from_normal), bg),
                                 beta,
                             )
                         } else {
@@ -79,7 +113,7 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
                     let w = if length > 1 && !last_delta {
                         let cos = hit.point.normal.dot(-ray.dir);
                         let light_pdf_w = pdf_a_to_w(r.direct_pdf_a, hit.t, cos)
-                            * scene.select_pdf(sampler, light_id, from, from_normal);
+                            * sampler.pmf(LightSampleContext::new(from, from_normal), light_id);
                         power_heuristic(last_pdf_w, light_pdf_w, beta)
                     } else {
                         1.0
@@ -113,7 +147,7 @@ fn sample_pixel_in(scene: &Scene, settings: &Settings, iteration: u32, x: u32, y
         if !bsdf.is_delta() && length + 1 >= settings.min_path_length {
             let u_light = rng.next_f32();
             let u = rng.next_vec2();
-            let selected = scene.select_light(sampler, p, n, u_light);
+            let selected = sampler.sample(LightSampleContext::new(p, n), u_light);
             if let Some(((light_id, pick), ill)) = selected.and_then(|(l, pick)| {
                 let ill = scene.lights[l as usize].illuminate(&scene.sphere, p, u)?;
                 Some(((l, pick), ill))

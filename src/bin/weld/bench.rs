@@ -127,17 +127,12 @@ fn efficiency(a: &BenchArgs, reference: &std::path::Path) -> Result<()> {
     let opts = weld::scene::mitsuba::FileOptions::default();
     let file = spec.file_settings(&opts)?;
     let scene = spec.build_with(cam, &opts)?;
-    let mut settings = Settings {
-        light_sampler: spec.default_light_sampler(),
-        roulette: spec.default_roulette(),
-        radius_mode: spec.default_radius_mode(),
-        ..Settings::default()
-    };
+    let mut settings = Settings::defaults_for(spec.kind());
     if let Some(f) = &file {
         settings.max_path_length = f.max_path_length;
     }
     if let Some(name) = a.light_sampler.as_deref() {
-        settings.light_sampler = weld::light::LightSampler::parse(name)?;
+        settings.light_sampler = weld::light::LightSamplerKind::parse(name)?;
     }
     if let Some(name) = a.rr.as_deref() {
         settings.roulette = weld::transport::Roulette::parse(name)?;

@@ -341,7 +341,7 @@ fn camera_radii_differ_between_paths() {
     let s = scene(SCENES[0].0, Projection::Perspective, false);
     let settings = camera_settings();
     let it = Iteration::new(&s, Algorithm::Vcm, &settings, 0).unwrap();
-    let typical = s.typical_footprint();
+    let typical = crate::transport::vcm::typical_footprint(&s);
     let a = it.pixel_radius(typical);
     let b = it.pixel_radius(1.5 * typical);
     assert!((a - it.radius).abs() <= 1e-6 * a, "{a} {}", it.radius);

@@ -7,7 +7,7 @@
 
 use crate::camera::Projection;
 use crate::geometry::Shape;
-use crate::light::{EmissionSampler, Light, LightSampler};
+use crate::light::{EmissionSamplerKind, Light, LightSamplerKind};
 use crate::math::{Rgb, Vec3};
 use crate::scene::Scene;
 use crate::transport::observer::Technique;
@@ -52,7 +52,11 @@ pub(super) fn many_lights_scene(projection: Projection) -> Scene {
     Scene::new(s.name, s.primitives, s.materials, s.lights, s.camera).unwrap()
 }
 
-fn settings(sampler: LightSampler, emission: EmissionSampler, roulette: Roulette) -> Settings {
+fn settings(
+    sampler: LightSamplerKind,
+    emission: EmissionSamplerKind,
+    roulette: Roulette,
+) -> Settings {
     Settings {
         max_path_length: 6,
         radius_factor: 0.05,
@@ -67,10 +71,13 @@ fn settings(sampler: LightSampler, emission: EmissionSampler, roulette: Roulette
 /// throughput-driven one from the second vertex, so that it plays on these short paths),
 /// and requires every technique of the algorithm to have been checked with each sampler.
 fn run(algorithm: Algorithm) {
-    for sampler in LightSampler::ALL {
+    for sampler in LightSamplerKind::ALL {
         for (emission, roulette) in [
-            (EmissionSampler::Power, Roulette::SmallVcm),
-            (EmissionSampler::Uniform, Roulette::Throughput { start: 2 }),
+            (EmissionSamplerKind::Power, Roulette::SmallVcm),
+            (
+                EmissionSamplerKind::Uniform,
+                Roulette::Throughput { start: 2 },
+            ),
         ] {
             let settings = settings(sampler, emission, roulette);
             let mut all = Coverage::default();

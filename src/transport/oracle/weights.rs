@@ -3,7 +3,7 @@
 
 use crate::bsdf::{Bsdf, Transport};
 use crate::camera::{Camera, Projection};
-use crate::light::Light;
+use crate::light::{Light, LightSampleContext};
 use crate::math::Vec3;
 use crate::transport::mis::{self, SubPathMis};
 use crate::transport::observer::{Technique, VertexKind};
@@ -23,17 +23,18 @@ impl Oracle<'_> {
     /// The light-selection probabilities of x_0's light: P_emit (a light sub-path's
     /// choice, part of p0_trace) and P_sel(l | x_1, n_1) (next event estimation's from
     /// x_1, part of p0_connect). The selection pdfs are the renderer's, tested on their
-    /// own against the frequencies of their sampling (`light/bvh.rs`, `scene`).
+    /// own against the frequencies of their sampling (`light/bvh.rs`, `light/sampler.rs`).
     pub(super) fn picks(&self, p: &FullPath) -> (f32, f32) {
         let VertexKind::Light { light } = p.v[0].kind else {
             return (0.0, 0.0);
         };
-        let settings = self.it.settings;
+        let lights = &self.it.lights;
         let x1 = &p.v[1];
         (
-            self.scene.emitter_pdf(settings.emission_sampler, light),
-            self.scene
-                .select_pdf(settings.light_sampler, light, x1.position, x1.n_l),
+            lights.emission.pmf(light),
+            lights
+                .next_event
+                .pmf(LightSampleContext::new(x1.position, x1.n_l), light),
         )
     }
 
@@ -254,7 +255,7 @@ impl Oracle<'_> {
     pub(super) fn replay_light(&self, p: &FullPath, s: usize) -> SubPathMis {
         let f = &self.f;
         let (pick, pick_connect) = self.picks(p);
-        let sampler = self.it.settings.light_sampler;
+        let sampler = &self.it.lights.next_event;
         let light = self.light_of(&p.v[0]).unwrap();
         let s0 = p.seg[0];
         let (x0, x1) = (p.v[0].position, p.v[1].position);

@@ -5,6 +5,7 @@
 //! to a [`Merger`], which runs it at once or later).
 
 use crate::bsdf::{Bsdf, Transport};
+use crate::light::LightSampleContext;
 use crate::math::rng::Rng;
 use crate::math::{Rgb, Vec3};
 use crate::scene::Scene;
@@ -326,14 +327,9 @@ fn emitter_contribution(
             } else {
                 // P_sel as next event estimation from the previous vertex would have had
                 // it, P_emit as a light sub-path has it (`transport::mis`).
-                let settings = it.settings;
-                let pick = scene.select_pdf(
-                    settings.light_sampler,
-                    light_id,
-                    walk.origin,
-                    walk.origin_normal,
-                );
-                let pick_emit = scene.emitter_pdf(settings.emission_sampler, light_id);
+                let from = LightSampleContext::new(walk.origin, walk.origin_normal);
+                let pick = it.lights.next_event.pmf(from, light_id);
+                let pick_emit = it.lights.emission.pmf(light_id);
                 mis::emitter_hit_weight(
                     f,
                     &walk.mis,
@@ -359,12 +355,11 @@ fn next_event<O: Observer>(
     rng: &mut Rng,
 ) -> Option<(f32, Rgb, PathVertex)> {
     let scene = it.scene;
-    let settings = it.settings;
     let u_light = rng.next_f32();
     let u = rng.next_vec2();
-    let (light_id, pick) =
-        scene.select_light(settings.light_sampler, position, bsdf.normal(), u_light)?;
-    let pick_emit = scene.emitter_pdf(settings.emission_sampler, light_id);
+    let receiver = LightSampleContext::new(position, bsdf.normal());
+    let (light_id, pick) = it.lights.next_event.sample(receiver, u_light)?;
+    let pick_emit = it.lights.emission.pmf(light_id);
     let light = &scene.lights[light_id as usize];
     let ill = light.illuminate(&scene.sphere, position, u)?;
     let e = bsdf.evaluate(ill.dir_to_light)?;

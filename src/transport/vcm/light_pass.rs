@@ -12,6 +12,7 @@ use rayon::prelude::*;
 use crate::accel::hash_grid::GridPoint;
 use crate::bsdf::{Bsdf, Transport};
 use crate::camera::Camera;
+use crate::light::LightSampleContext;
 use crate::math::rng::Rng;
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::platform::memory::reserve_huge;
@@ -22,7 +23,6 @@ use crate::transport::observer::{
 };
 use crate::transport::streams;
 
-use super::merging::MergeRecord;
 use super::walk::{camera_vertex, counted_occluded, scatter, surface_vertex, Walk};
 use super::Iteration;
 
@@ -90,18 +90,8 @@ impl<'s> LightStore<'s> {
     }
 }
 
-/// Memory per stored light vertex of the two-stage variant: the vertex with its BSDF (for
-/// connections and, through the grid build, merging), and the grid's sorted record,
-/// position copy and two build keys (the bucket by input index, then by partition slot).
-pub fn bytes_per_stored_vertex() -> usize {
-    std::mem::size_of::<LightVertex>()
-        + std::mem::size_of::<MergeRecord>()
-        + std::mem::size_of::<Vec3>()
-        + 2 * std::mem::size_of::<u32>()
-}
-
 /// The grid is built from the stored vertices themselves: its build reads them twice (the
-/// positions, then everything a [`MergeRecord`] takes), where a separate copy written by
+/// positions, then everything a [`super::records::MergeRecord`] takes), where a separate copy written by
 /// the light pass would cost memory (every page of it faulted in by the first iteration)
 /// and the light pass's stores.
 impl GridPoint for LightVertex<'_> {
@@ -307,9 +297,9 @@ fn trace_light_path_in<'s, O: Observer>(
     let mut rng = Rng::new(settings.seed ^ stream, it.iteration as u64, index as u64);
 
     // Start on a light [tech. rep. (31)-(33), (48)-(50)].
-    let (light_id, pick_emit) = scene.pick_emitter(settings.emission_sampler, rng.next_f32());
+    let (light_id, pick_emit) = it.lights.emission.sample(rng.next_f32());
     let light = &scene.lights[light_id as usize];
-    let sampler = settings.light_sampler;
+    let sampler = &it.lights.next_event;
     if O::COUNT_EVENTS {
         obs.event(Event::LightPath);
     }
@@ -341,7 +331,7 @@ fn trace_light_path_in<'s, O: Observer>(
                 light.is_finite(),
             )
         } else {
-            let pick = scene.select_pdf(sampler, light_id, Vec3::ZERO, Vec3::ZERO);
+            let pick = sampler.pmf(LightSampleContext::NONE, light_id);
             SubPathMis::light_start(
                 f,
                 e.direct_pdf_a * pick,
@@ -404,7 +394,7 @@ fn trace_light_path_in<'s, O: Observer>(
             // p0_connect(y0 | y1): y1 is found [tech. rep. (56)].
             // P_sel(l | y1) p_connect(y0 | y1), as next event estimation from y1 would
             // choose y0.
-            let pick = scene.select_pdf(sampler, light_id, position, bsdf.normal());
+            let pick = sampler.pmf(LightSampleContext::new(position, bsdf.normal()), light_id);
             let own = if light.has_receiver_dependent_pdf() {
                 light.direct_pdf_a(position, walk.origin)
             } else {

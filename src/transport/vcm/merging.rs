@@ -23,8 +23,8 @@ use crate::math::{Rgb, Vec3};
 use crate::transport::mis::{self, MisFactors, SubPathMis};
 use crate::transport::observer::{Contribution, Event, Observer, PathVertex, Technique};
 
-use super::compact::CompactVertex;
-use super::light_pass::{LightPass, LightVertex};
+use super::light_pass::LightPass;
+use super::records::{CompactVertex, MergeRecord, MergeVertex};
 use super::Iteration;
 
 /// Which [`Merger`] a renderer's camera passes use.
@@ -387,91 +387,6 @@ impl PendingMerge<'_> {
         }
         let contribution = self.throughput * sum * f.vm_normalization;
         contribution * self.filter_weight
-    }
-}
-
-/// A stored light vertex as merging sees it.
-pub trait MergeVertex {
-    fn throughput(&self) -> Rgb;
-    /// Segments from the light.
-    fn length(&self) -> u32;
-    /// Unit direction towards the previous light vertex.
-    fn dir_fix(&self) -> Vec3;
-    fn mis(&self) -> SubPathMis;
-    /// Russian-roulette probability of the light walk continuing from here (a compact
-    /// vertex, which has no BSDF, takes the camera vertex's).
-    fn continuation(&self, camera_continuation: f32) -> f32;
-}
-
-/// What merging needs of a light vertex of this iteration, at full precision, stored
-/// sorted by grid cell (48 bytes instead of the vertex's BSDF-carrying 152).
-#[derive(Clone, Copy, Debug)]
-pub struct MergeRecord {
-    throughput: Rgb,
-    dir_fix: Vec3,
-    mis: SubPathMis,
-    length: u32,
-    continuation: f32,
-    /// Index of the full vertex (for recorded paths).
-    vertex: u32,
-}
-
-impl MergeRecord {
-    pub(super) fn new(v: &LightVertex, vertex: u32) -> MergeRecord {
-        MergeRecord {
-            throughput: v.throughput,
-            dir_fix: v.bsdf.world_dir_fix(),
-            mis: v.mis,
-            length: v.length,
-            continuation: v.bsdf.continuation_prob(),
-            vertex,
-        }
-    }
-}
-
-impl MergeVertex for MergeRecord {
-    #[inline]
-    fn throughput(&self) -> Rgb {
-        self.throughput
-    }
-    #[inline]
-    fn length(&self) -> u32 {
-        self.length
-    }
-    #[inline]
-    fn dir_fix(&self) -> Vec3 {
-        self.dir_fix
-    }
-    #[inline]
-    fn mis(&self) -> SubPathMis {
-        self.mis
-    }
-    #[inline]
-    fn continuation(&self, _: f32) -> f32 {
-        self.continuation
-    }
-}
-
-impl MergeVertex for CompactVertex {
-    #[inline]
-    fn throughput(&self) -> Rgb {
-        CompactVertex::throughput(self)
-    }
-    #[inline]
-    fn length(&self) -> u32 {
-        CompactVertex::length(self)
-    }
-    #[inline]
-    fn dir_fix(&self) -> Vec3 {
-        CompactVertex::dir_fix(self)
-    }
-    #[inline]
-    fn mis(&self) -> SubPathMis {
-        CompactVertex::mis(self)
-    }
-    #[inline]
-    fn continuation(&self, camera_continuation: f32) -> f32 {
-        camera_continuation
     }
 }
 

@@ -7,8 +7,9 @@
 //! pixel with emitter hits (s = 0), next event (s = 1), connection to the vertices of this
 //! pixel's light sub-path, and merging with all stored vertices within the radius
 //! ([`merging`]: what a merge computes, and the two [`Merger`]s that run it, the
-//! reference [`ImmediateMerger`] and the pipelined one renders use). [`compact`] is the
-//! memory-efficient single-stage variant [tech. rep. 6.2]; [`walk`] what both walks share.
+//! reference [`ImmediateMerger`] and the pipelined one renders use). [`records`] holds
+//! what merging reads of a stored light vertex; [`compact`] is the memory-efficient
+//! single-stage variant [tech. rep. 6.2]; [`walk`] what both walks share.
 //!
 //! Which techniques run is read from [`Techniques`] only. All weights come from
 //! [`super::mis`].
@@ -18,9 +19,10 @@ pub mod compact;
 pub mod light_pass;
 pub mod merging;
 pub mod radius;
+pub mod records;
 mod walk;
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 
@@ -29,6 +31,7 @@ use crate::bsdf::MaterialTerms;
 use crate::camera::Camera;
 use crate::control::Control;
 use crate::film::admit_all;
+use crate::light::{EmissionSampler, LightSampler};
 use crate::math::{Rgb, Vec3};
 use crate::platform::prefetch::prefetch_slice;
 use crate::scene::Scene;
@@ -39,16 +42,14 @@ use super::techniques::{Merging, Techniques};
 use super::{Algorithm, Settings};
 
 pub use camera_pass::trace_camera_path;
-pub use compact::{CompactVertex, MAX_COMPACT_LENGTH};
-pub use light_pass::{
-    bytes_per_stored_vertex, trace_light_paths, LightChunk, LightPass, LightStore, LightVertex,
-    Splat,
-};
+pub use light_pass::{trace_light_paths, LightChunk, LightPass, LightStore, LightVertex, Splat};
 pub use merging::{
-    run_merges, ImmediateMerger, MergeRecord, MergeRoute, MergeSource, MergeVertex, Merger,
-    PendingMerge, PipelinedMerger,
+    run_merges, ImmediateMerger, MergeRoute, MergeSource, Merger, PendingMerge, PipelinedMerger,
 };
 pub use radius::{check_merging_radius, typical_footprint, RadiusSchedule};
+pub use records::{
+    bytes_per_stored_vertex, CompactVertex, MergeRecord, MergeVertex, MAX_COMPACT_LENGTH,
+};
 
 use light_pass::trace_light_paths_into;
 
@@ -70,17 +71,62 @@ pub struct Iteration<'s> {
     pub n_light: u32,
     /// [`MaterialTerms`] of each of the scene's materials (indexed alike).
     pub material_terms: Vec<MaterialTerms>,
+    /// The render's light samplers (built once per render, shared by its iterations).
+    pub lights: Arc<LightSamplers>,
     /// Abandon requests: the passes stop tracing when one arrives (the caller discards
     /// the iteration).
     pub control: Control,
 }
 
+/// The light samplers of a VCM-family render: next event estimation's (camera sub-paths,
+/// and the light sub-paths' p0_connect) and the light sub-paths' choice of their emitter.
+#[derive(Clone, Debug)]
+pub struct LightSamplers {
+    pub next_event: LightSampler,
+    pub emission: EmissionSampler,
+}
+
+impl LightSamplers {
+    /// The samplers `settings` name over `scene`'s lights.
+    pub fn new(scene: &Scene, settings: &Settings) -> LightSamplers {
+        LightSamplers {
+            next_event: LightSampler::new(settings.light_sampler, &scene.lights, &scene.sphere),
+            emission: EmissionSampler::new(settings.emission_sampler, &scene.lights, &scene.sphere),
+        }
+    }
+
+    /// Whether these are the samplers `settings` name.
+    pub fn are_for(&self, settings: &Settings) -> bool {
+        self.next_event.kind() == settings.light_sampler
+            && self.emission.kind() == settings.emission_sampler
+    }
+}
+
 impl<'s> Iteration<'s> {
+    /// One iteration on its own: builds the light samplers and, in camera radius mode,
+    /// measures the typical footprint ([`radius::typical_footprint`]). A render's
+    /// iterations share both ([`Iteration::with_lights`], as [`VcmRenderer`] does).
     pub fn new(
         scene: &'s Scene,
         algorithm: Algorithm,
         settings: &'s Settings,
         iteration: u32,
+    ) -> Option<Iteration<'s>> {
+        let lights = Arc::new(LightSamplers::new(scene, settings));
+        Iteration::with_lights(scene, algorithm, settings, iteration, lights, || {
+            radius::typical_footprint(scene)
+        })
+    }
+
+    /// The iteration with the render's light samplers and typical footprint (only read in
+    /// camera radius mode).
+    pub fn with_lights(
+        scene: &'s Scene,
+        algorithm: Algorithm,
+        settings: &'s Settings,
+        iteration: u32,
+        lights: Arc<LightSamplers>,
+        typical: impl FnOnce() -> f32,
     ) -> Option<Iteration<'s>> {
         let techniques = Techniques::of(algorithm)?;
         let n_pixels = scene.camera.width * scene.camera.height;
@@ -89,7 +135,7 @@ impl<'s> Iteration<'s> {
         } else {
             settings.light_paths.unwrap_or(n_pixels).max(1)
         };
-        let radii = RadiusSchedule::new(scene, settings, || scene.typical_footprint());
+        let radii = RadiusSchedule::new(scene, settings, typical);
         let radius = radii.global(iteration);
         let mut it = Iteration {
             scene,
@@ -102,6 +148,7 @@ impl<'s> Iteration<'s> {
             iteration,
             n_light,
             material_terms: scene.materials.iter().map(MaterialTerms::of).collect(),
+            lights,
             control: Control::default(),
         };
         it.factors = it.factors_for(radius);
@@ -123,6 +170,7 @@ impl<'s> Iteration<'s> {
             iteration,
             n_light: self.n_light,
             material_terms: self.material_terms.clone(),
+            lights: self.lights.clone(),
             control: self.control.clone(),
         };
         it.factors = it.factors_for(radius);
@@ -190,6 +238,33 @@ pub struct VcmRenderer<'s> {
     /// The camera passes' mergers of each route, one per thread (buffers reused).
     pipelined: Vec<ThreadMerger<PipelinedMerger<'s>>>,
     immediate: Vec<ThreadMerger<ImmediateMerger>>,
+    /// What the render's iterations share, set up at its first iteration.
+    setup: Option<RenderSetup<'s>>,
+}
+
+/// What a render sets up once for its scene and settings: the light samplers (the light
+/// BVH's build among them) and the typical footprint of camera radius mode.
+struct RenderSetup<'s> {
+    /// The scene they were made for: borrowed for the renderer's lifetime, so unchanged
+    /// while it lives, and another scene lives at another address.
+    scene: &'s Scene,
+    lights: Arc<LightSamplers>,
+    /// [`radius::typical_footprint`] of `scene`, once measured.
+    typical: Option<f32>,
+}
+
+impl<'s> RenderSetup<'s> {
+    fn new(scene: &'s Scene, settings: &Settings) -> RenderSetup<'s> {
+        RenderSetup {
+            scene,
+            lights: Arc::new(LightSamplers::new(scene, settings)),
+            typical: None,
+        }
+    }
+
+    fn is_for(&self, scene: &Scene, settings: &Settings) -> bool {
+        std::ptr::eq(self.scene, scene) && self.lights.are_for(settings)
+    }
 }
 
 /// One thread's merger, alone on its cache lines (128 bytes: a line and the one the
@@ -228,7 +303,22 @@ impl<'s> VcmRenderer<'s> {
         pixels: &mut [Rgb],
         obs: &O,
     ) -> u64 {
-        let Some(mut it) = Iteration::new(scene, algorithm, settings, iteration) else {
+        if !self
+            .setup
+            .as_ref()
+            .is_some_and(|s| s.is_for(scene, settings))
+        {
+            self.setup = None;
+        }
+        let setup = self
+            .setup
+            .get_or_insert_with(|| RenderSetup::new(scene, settings));
+        let lights = setup.lights.clone();
+        let typical = &mut setup.typical;
+        let footprint = || *typical.get_or_insert_with(|| radius::typical_footprint(scene));
+        let Some(mut it) =
+            Iteration::with_lights(scene, algorithm, settings, iteration, lights, footprint)
+        else {
             return 0;
         };
         it.control = self.control.clone();

@@ -48,7 +48,7 @@ pub fn check_merging_radius(
     if !merges {
         return Ok(());
     }
-    let r = RadiusSchedule::new(scene, settings, || scene.typical_footprint()).max(0);
+    let r = RadiusSchedule::new(scene, settings, || typical_footprint(scene)).max(0);
     let n_light = settings
         .light_paths
         .unwrap_or(scene.camera.width * scene.camera.height) as f32;

@@ -541,7 +541,7 @@ impl RenderArgs {
                 )))
             }
         };
-        let mut settings = Settings::default();
+        let mut settings = Settings::defaults_for(scene.kind());
         if let Some(f) = &file {
             settings.max_path_length = f.max_path_length;
         }
@@ -570,19 +570,17 @@ impl RenderArgs {
         if let Some(v) = &self.mis_power {
             settings.mis_power = parse_float("--mis-power", v, 0.0, 100.0, true)? as f32;
         }
-        settings.light_sampler = match self.light_sampler.as_deref() {
-            None => scene.default_light_sampler(),
-            Some(name) => weld::light::LightSampler::parse(name)?,
-        };
-        if let Some(name) = self.emission_sampler.as_deref() {
-            settings.emission_sampler = weld::light::EmissionSampler::parse(name)?;
+        if let Some(name) = self.light_sampler.as_deref() {
+            settings.light_sampler = weld::light::LightSamplerKind::parse(name)?;
         }
-        settings.roulette = match self.rr.as_deref() {
-            None => scene.default_roulette(),
-            Some(name) => weld::transport::Roulette::parse(name)?,
-        };
+        if let Some(name) = self.emission_sampler.as_deref() {
+            settings.emission_sampler = weld::light::EmissionSamplerKind::parse(name)?;
+        }
+        if let Some(name) = self.rr.as_deref() {
+            settings.roulette = weld::transport::Roulette::parse(name)?;
+        }
         settings.radius_mode = match self.radius_mode.as_deref() {
-            None => scene.default_radius_mode(),
+            None => settings.radius_mode,
             Some(name) => RadiusMode::parse(name).ok_or_else(|| {
                 Error::usage(format!(
                     "--radius-mode: '{}' is not a radius mode (camera, scene or pixel)",
