@@ -381,7 +381,7 @@ fn resolve_settings(
     height: u32,
 ) -> Result<Settings> {
     use crate::transport::RadiusMode;
-    let mut settings = Settings::default();
+    let mut settings = Settings::defaults_for(scene.kind());
     if let Some(n) = file_max_path_length {
         settings.max_path_length = n;
     }
@@ -410,14 +410,18 @@ fn resolve_settings(
     if let Some(b) = o.mis_power {
         settings.mis_power = b;
     }
-    settings.light_sampler = o
-        .light_sampler
-        .unwrap_or_else(|| scene.default_light_sampler());
+    if let Some(k) = o.light_sampler {
+        settings.light_sampler = k;
+    }
     if let Some(e) = o.emission_sampler {
         settings.emission_sampler = e;
     }
-    settings.roulette = o.rr.unwrap_or_else(|| scene.default_roulette());
-    settings.radius_mode = o.radius_mode.unwrap_or_else(|| scene.default_radius_mode());
+    if let Some(r) = o.rr {
+        settings.roulette = r;
+    }
+    if let Some(m) = o.radius_mode {
+        settings.radius_mode = m;
+    }
     if let Some(f) = o.radius_factor {
         // Relative to the pixel footprint where radii follow the camera, to the scene's
         // radius otherwise.

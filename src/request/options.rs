@@ -13,7 +13,7 @@ use crate::aov::Aov;
 use crate::camera::Projection;
 use crate::error::{quote, Error, Result};
 use crate::filter::Filter;
-use crate::light::{EmissionSampler, LightSampler};
+use crate::light::{EmissionSamplerKind, LightSamplerKind};
 use crate::state::PartSpec;
 use crate::transport::{Algorithm, RadiusMode, Roulette};
 
@@ -72,9 +72,9 @@ pub struct Options {
     /// Single-stage VCM with compact light vertices.
     pub memory_efficient: bool,
     /// [default: bvh for scene files, power for the built-in presets].
-    pub light_sampler: Option<LightSampler>,
+    pub light_sampler: Option<LightSamplerKind>,
     /// [default: power].
-    pub emission_sampler: Option<EmissionSampler>,
+    pub emission_sampler: Option<EmissionSamplerKind>,
     /// Russian roulette [default: the scene's].
     pub rr: Option<Roulette>,
     /// Scene-file parameters (`$NAME`), in the order given.
@@ -253,8 +253,8 @@ impl Options {
             }
             "radius-scale" => self.radius_scale = Some(float(0.0, 1e6, true)? as f32),
             "memory-efficient" => self.memory_efficient = parse_flag(name, v)?,
-            "light-sampler" => self.light_sampler = Some(LightSampler::parse(v)?),
-            "emission-sampler" => self.emission_sampler = Some(EmissionSampler::parse(v)?),
+            "light-sampler" => self.light_sampler = Some(LightSamplerKind::parse(v)?),
+            "emission-sampler" => self.emission_sampler = Some(EmissionSamplerKind::parse(v)?),
             "rr" => self.rr = Some(Roulette::parse(v)?),
             "define" => self
                 .defines
