@@ -1,14 +1,13 @@
 //! Fresnel reflectances: smooth dielectric, thin dielectric sheet, conductor.
 
-use super::Material;
-
-/// Fresnel reflectance of a material's smooth or thin dielectric for a direction with
-/// local cosine `cos` (signed); 1 without an index of refraction.
+/// Fresnel reflectance of a smooth dielectric of index `ior`, or of a thin dielectric
+/// sheet of index `thin_ior` where it is one (a material's `thin_ior` and `ior`), for a
+/// direction with local cosine `cos` (signed); 1 without an index of refraction.
 #[inline]
-pub(super) fn fresnel_fix(material: &Material, cos: f32) -> f32 {
-    match material.thin_ior {
-        Some(ior) => thin_reflectance(cos.abs(), ior),
-        None => fresnel_dielectric(cos, material.ior),
+pub(super) fn fresnel_fix(thin_ior: Option<f32>, ior: Option<f32>, cos: f32) -> f32 {
+    match thin_ior {
+        Some(thin) => thin_reflectance(cos.abs(), thin),
+        None => fresnel_dielectric(cos, ior),
     }
 }
 

@@ -1,11 +1,43 @@
 //! Materials: a sum of optional parts (Lambert, Phong, mirror, smooth or thin dielectric,
-//! one microfacet part) and their textures.
+//! one microfacet part, whose parameters are here and whose BSDF is in `microfacet.rs`)
+//! and their textures.
 
 use std::sync::Arc;
 
-use super::{Distribution, Microfacet, MicrofacetKind};
 use crate::math::{Rgb, Vec2};
 use crate::texture::Texture;
+
+/// Microfacet normal distributions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Distribution {
+    Ggx,
+    Beckmann,
+}
+
+/// What the microfacets are made of.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MicrofacetKind {
+    /// A metal with complex index of refraction `eta + i k` per channel (relative to the
+    /// outside).
+    Conductor { eta: Rgb, k: Rgb },
+    /// A dielectric coat (index `ior` inside, 1 outside) over the material's diffuse part;
+    /// reflection only.
+    Plastic { ior: f32 },
+    /// A rough dielectric interface (index `ior` inside, 1 outside): reflection and
+    /// refraction.
+    Dielectric { ior: f32 },
+}
+
+/// An isotropic microfacet BSDF part.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Microfacet {
+    pub distribution: Distribution,
+    /// Roughness (the distribution's width parameter).
+    pub alpha: f32,
+    pub kind: MicrofacetKind,
+    /// Weight of the microfacet reflection.
+    pub specular: Rgb,
+}
 
 /// A material: a sum of optional parts.
 #[derive(Clone, Debug, PartialEq)]

@@ -24,41 +24,10 @@
 //! `1 - F(cos_fix)` for the dielectric's transmission like smooth glass).
 
 use super::fresnel::{fresnel_conductor, fresnel_dielectric};
+use super::material::{Distribution, Microfacet, MicrofacetKind};
 use super::terms::DirTerms;
 use super::{Bsdf, BsdfSample, Lobe, Lobes, Transport};
 use crate::math::{Rgb, Vec3, EPS_COSINE, PI};
-
-/// Microfacet normal distributions.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Distribution {
-    Ggx,
-    Beckmann,
-}
-
-/// What the microfacets are made of.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum MicrofacetKind {
-    /// A metal with complex index of refraction `eta + i k` per channel (relative to the
-    /// outside).
-    Conductor { eta: Rgb, k: Rgb },
-    /// A dielectric coat (index `ior` inside, 1 outside) over the material's diffuse part;
-    /// reflection only.
-    Plastic { ior: f32 },
-    /// A rough dielectric interface (index `ior` inside, 1 outside): reflection and
-    /// refraction.
-    Dielectric { ior: f32 },
-}
-
-/// An isotropic microfacet BSDF part.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Microfacet {
-    pub distribution: Distribution,
-    /// Roughness (the distribution's width parameter).
-    pub alpha: f32,
-    pub kind: MicrofacetKind,
-    /// Weight of the microfacet reflection.
-    pub specular: Rgb,
-}
 
 impl Microfacet {
     /// The distribution of normals D(m) for the local normal `m` (m.z > 0).

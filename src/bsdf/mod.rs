@@ -49,8 +49,7 @@ mod terms;
 mod test_support;
 
 pub use fresnel::{fresnel_conductor, fresnel_dielectric, thin_reflectance};
-pub use material::{Material, MaterialTextures};
-pub use microfacet::{Distribution, Microfacet, MicrofacetKind};
+pub use material::{Distribution, Material, MaterialTextures, Microfacet, MicrofacetKind};
 pub use shading::ShadingGeometry;
 pub use terms::MaterialTerms;
 

@@ -15,7 +15,7 @@ impl Bsdf<'_> {
     /// [`DirTerms::new`](super::terms::DirTerms::new) computes it.
     #[inline]
     fn fresnel(&self) -> f32 {
-        fresnel_fix(self.material, self.local_fix.z)
+        fresnel_fix(self.material.thin_ior, self.material.ior, self.local_fix.z)
     }
 
     /// The mirror lobe's direction and value (`f` pre-divided by the cosine); `None` where

@@ -57,7 +57,7 @@ impl DirTerms {
     /// [`DirTerms::dependent`] itself.
     #[inline(always)]
     fn dependent_in(material: &Material, tint: &Tint, cos: f32) -> DirTerms {
-        let fresnel = fresnel_fix(material, cos);
+        let fresnel = fresnel_fix(material.thin_ior, material.ior, cos);
         let refracts = material.ior.is_some() || material.thin_ior.is_some();
         let diffuse = material.diffuse * tint.diffuse;
         let phong = material.phong * tint.specular;

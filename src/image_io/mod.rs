@@ -20,6 +20,7 @@
 
 mod exr;
 mod hdr;
+mod layer;
 mod layers;
 mod metrics;
 mod pfm;
@@ -34,7 +35,8 @@ use crate::math::Rgb;
 use crate::{Error, Result};
 
 pub use exr::{read_exr_channels, ExrChannels};
-pub use layers::{sibling_path, write_image_with_layers, Layer};
+pub use layer::Layer;
+pub use layers::{sibling_path, write_image_with_layers};
 pub use metrics::rel_mse;
 pub use pfm::{decode_pfm, read_pfm};
 

@@ -17,8 +17,7 @@ use crate::light::{EmissionSamplerKind, LightSamplerKind};
 use crate::state::PartSpec;
 use crate::transport::{Algorithm, RadiusMode, Roulette};
 
-use super::parse::{parse_count, parse_defines, parse_float, parse_resolution};
-use super::plan::parse_range;
+use super::parse::{parse_count, parse_defines, parse_float, parse_range, parse_resolution};
 
 /// What `-i` asks for: a count of iterations, or a range of global iterations (a part of a
 /// larger render).

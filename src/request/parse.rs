@@ -1,6 +1,8 @@
 //! Parsers of option values and the limits they are checked against: every message names
 //! the option as the command line spells it (`--max-path-length: ...`, `-r: ...`).
 
+use std::ops::Range;
+
 use crate::error::{quote, Error, Result};
 use crate::render::Budget;
 
@@ -195,4 +197,20 @@ pub fn parse_budget_typed(iterations: Option<u64>, time: Option<f64>, default_it
         (None, Some(n)) => Budget::Iterations(n),
         (None, None) => Budget::Iterations(default_iterations),
     }
+}
+
+/// `FIRST..END` of `-i`, if it is one.
+pub fn parse_range(v: &str) -> Result<Option<Range<u64>>> {
+    let Some((a, b)) = v.trim().split_once("..") else {
+        return Ok(None);
+    };
+    let first = parse_count("-i FIRST..END", a, 0)?;
+    let end = parse_count("-i FIRST..END", b, 0)?;
+    if end <= first {
+        return Err(Error::usage(format!(
+            "-i: the range '{}' is empty (END must be greater than FIRST)",
+            quote(v)
+        )));
+    }
+    Ok(Some(first..end))
 }

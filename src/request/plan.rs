@@ -4,12 +4,11 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use crate::error::{quote, Error, Result};
+use crate::error::{Error, Result};
 use crate::render::Budget;
 use crate::state::{auto_part, part_range, PartSpec};
 
 use super::options::Options;
-use super::parse::parse_count;
 
 /// Seconds between checkpoints by default.
 pub const DEFAULT_CHECKPOINT_EVERY: f64 = 60.0;
@@ -58,22 +57,6 @@ impl Plan {
             None => budget,
         }
     }
-}
-
-/// `FIRST..END` of `-i`, if it is one.
-pub fn parse_range(v: &str) -> Result<Option<Range<u64>>> {
-    let Some((a, b)) = v.trim().split_once("..") else {
-        return Ok(None);
-    };
-    let first = parse_count("-i FIRST..END", a, 0)?;
-    let end = parse_count("-i FIRST..END", b, 0)?;
-    if end <= first {
-        return Err(Error::usage(format!(
-            "-i: the range '{}' is empty (END must be greater than FIRST)",
-            quote(v)
-        )));
-    }
-    Ok(Some(first..end))
 }
 
 /// The output path with `.state` appended: where a part's state goes by default.
