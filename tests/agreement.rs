@@ -5,9 +5,9 @@
 //! plus a small relative allowance for the bias of merging (consistent, not unbiased)
 //! and for fireflies the spread of few iterations underestimates.
 
-mod common;
+mod support;
 
-use common::*;
+use support::*;
 use weld::bsdf::Bsdf;
 use weld::camera::Projection;
 use weld::image_io::rel_mse;
@@ -69,6 +69,7 @@ fn lt_mask(name: &str) -> Vec<bool> {
 }
 
 #[test]
+#[ignore = "slow tier: four presets, three algorithms, 96 iterations each"]
 fn bidirectional_algorithms_agree_on_every_preset() {
     for p in 0..4 {
         let name = format!("smallvcm-{p}");
@@ -160,6 +161,7 @@ fn vcm_matches_the_reference_renders() {
 }
 
 #[test]
+#[ignore = "slow tier: convergence over 256 iterations of path tracing"]
 fn path_tracing_and_vcm_converge_to_the_mitsuba_reference() {
     // Mitsuba 3, 8192 spp at 512 x 512, block-averaged to 128 x 128.
     let reference = reference("cornell-mitsuba.pfm").downsample(4).unwrap();

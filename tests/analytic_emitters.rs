@@ -4,15 +4,16 @@
 //! for the sphere seen from outside (cone sampling against uniform sampling of its
 //! triangles) a clearly lower variance.
 
-use std::fs;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+mod support;
 
+use std::fs;
+use std::path::Path;
+
+use support::{render_iteration, TempDir};
 use weld::camera::Projection;
 use weld::geometry::Shape;
 use weld::light::Light;
 use weld::math::{Rgb, Vec3};
-use weld::render::render_iteration;
 use weld::scene::mitsuba::{self, FileOptions, SceneFile};
 use weld::scene::{CameraSettings, Scene};
 use weld::transport::{Algorithm, Settings};
@@ -138,29 +139,6 @@ fn shapes_a_transform_deforms_stay_tessellated_with_a_warning() {
 }
 
 // ---------------------------------------------------------------- analytic vs tessellated
-
-/// A fresh directory under the system temporary directory, removed on drop.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        static N: AtomicU64 = AtomicU64::new(0);
-        let dir = std::env::temp_dir().join(format!(
-            "weld-analytic-{tag}-{}-{}",
-            std::process::id(),
-            N.fetch_add(1, Ordering::Relaxed)
-        ));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        TempDir(dir)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
-}
 
 /// A triangle mesh as OBJ text and its total area (f64).
 struct Mesh {
@@ -390,8 +368,8 @@ fn analytic_emitters_match_their_tessellation_with_less_noise() {
         } else {
             "0.3, -3, 1.4"
         };
-        let analytic = build(&dir.0, &case.analytic, camera);
-        let tessellated = build(&dir.0, &case.tessellated, camera);
+        let analytic = build(&dir, &case.analytic, camera);
+        let tessellated = build(&dir, &case.tessellated, camera);
         assert_eq!(analytic.lights.len(), 1, "{}", case.name);
         assert!(tessellated.lights.len() > 500, "{}", case.name);
         for algorithm in [Algorithm::PathTracing, Algorithm::Bpt, Algorithm::Vcm] {

@@ -2,69 +2,27 @@
 //! diffuse wall, sibling files for other formats, and the variance of the mean (it shrinks
 //! as 1 / iterations, and its sums merge exactly).
 
-use std::path::PathBuf;
-use std::process::Command;
+mod support;
 
+use support::{ok, render_range, TempDir};
 use weld::aov::{self, Aov};
 use weld::camera::Projection;
 use weld::film::Accumulator;
 use weld::image_io::{read_exr_channels, read_image};
 use weld::math::Rgb;
-use weld::render::{no_progress, render_job, Budget, Job};
-use weld::scene::{CameraSettings, Scene, SceneSpec};
-use weld::transport::observer::NoObserver;
+use weld::scene::Scene;
 use weld::transport::{Algorithm, Settings};
 
 fn scene(name: &str, w: u32, h: u32) -> Scene {
-    let cam = CameraSettings {
-        width: w,
-        height: h,
-        projection: Projection::Perspective,
-    };
-    SceneSpec::parse(name).unwrap().build(cam).unwrap()
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("weld-aov-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn weld(dir: &std::path::Path, args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_weld"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(out.status.success(), "weld {args:?}: {err}");
-    err
-}
-
-fn render_range(scene: &Scene, a: Algorithm, first: u64, n: u64) -> Accumulator {
-    let job = Job {
-        first_iteration: first,
-        ..Job::new(Budget::Iterations(n))
-    };
-    render_job(
-        scene,
-        a,
-        &Settings::default(),
-        job,
-        &mut no_progress,
-        &NoObserver,
-    )
-    .unwrap()
-    .accumulator
+    support::build(name, w, h, Projection::Perspective)
 }
 
 /// `weld render --aov ...` to EXR: the layers are named as other renderers name them, and
 /// hold the library's values bit for bit (the radiance, the AOV means, the variance).
 #[test]
 fn exr_layers_have_the_conventional_names_and_the_librarys_values() {
-    let dir = temp_dir("exr");
-    weld(
+    let dir = TempDir::new("exr");
+    ok(
         &dir,
         &[
             "render",
@@ -141,7 +99,6 @@ fn exr_layers_have_the_conventional_names_and_the_librarys_values() {
         zero += usize::from(n.length() == 0.0);
     }
     assert!(zero < w * h / 20, "{zero} pixels without a normal");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The albedo of the Cornell box's diffuse walls equals their reflectance (the spec's
@@ -181,8 +138,8 @@ fn the_albedo_of_a_diffuse_wall_is_its_reflectance() {
 /// Sibling files for formats without layers: `out.albedo.png`, ...
 #[test]
 fn other_formats_get_sibling_files() {
-    let dir = temp_dir("siblings");
-    let err = weld(
+    let dir = TempDir::new("siblings");
+    let err = ok(
         &dir,
         &[
             "cornell",
@@ -195,7 +152,8 @@ fn other_formats_get_sibling_files() {
             "-o",
             "out.pfm",
         ],
-    );
+    )
+    .stderr;
     assert!(
         err.contains("out.albedo.pfm") && err.contains("out.depth.pfm"),
         "{err}"
@@ -207,7 +165,6 @@ fn other_formats_get_sibling_files() {
         .data
         .iter()
         .all(|p| p.x > 0.0 && p.x == p.y && p.y == p.z));
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The variance of the mean shrinks as 1 / iterations: n times it (the per-iteration

@@ -2,52 +2,22 @@
 //! huge indices, deep nesting and exponential expansion (entities, parameters, includes)
 //! are errors, never a panic, a hang or an allocation out of proportion to the input.
 //!
-//! A global allocator records the largest single allocation request of the current
-//! thread, so each case can state how much memory it may ask for at once (the input is a
-//! few hundred bytes; a loader that trusted a header would ask for gigabytes).
+//! The recording allocator ([`support::alloc`]) notes the largest single allocation
+//! request of the current thread, so each case can state how much memory it may ask for
+//! at once (the input is a few hundred bytes; a loader that trusted a header would ask
+//! for gigabytes).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+mod support;
+
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
+
+use support::alloc::{largest_allocation, Recording};
+use support::TempDir;
 
 use weld::scene::mesh;
 use weld::scene::mitsuba::{self, FileOptions};
-
-struct Recording;
-
-thread_local! {
-    static LARGEST: Cell<usize> = const { Cell::new(0) };
-}
-
-fn note(size: usize) {
-    let _ = LARGEST.try_with(|c| {
-        if size > c.get() {
-            c.set(size)
-        }
-    });
-}
-
-// SAFETY: forwards every call to the system allocator unchanged; `note` neither allocates
-// nor panics.
-unsafe impl GlobalAlloc for Recording {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note(layout.size());
-        System.alloc(layout)
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note(layout.size());
-        System.alloc_zeroed(layout)
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note(new_size);
-        System.realloc(ptr, layout, new_size)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-}
 
 #[global_allocator]
 static ALLOCATOR: Recording = Recording;
@@ -55,11 +25,9 @@ static ALLOCATOR: Recording = Recording;
 /// Runs `f` on this thread and returns its result, the largest single allocation it asked
 /// for, and how long it took.
 fn measured<T>(f: impl FnOnce() -> T) -> (T, usize, Duration) {
-    LARGEST.with(|c| c.set(0));
     let t = Instant::now();
-    let r = f();
-    let elapsed = t.elapsed();
-    (r, LARGEST.with(|c| c.get()), elapsed)
+    let (r, largest) = largest_allocation(f);
+    (r, largest, t.elapsed())
 }
 
 /// At most this much at once for inputs of a few hundred bytes (or a few files of them).
@@ -213,24 +181,6 @@ fn exponential_xml_expansion_is_bounded() {
     assert!(e.contains("substitution"), "{e}");
 }
 
-/// A fresh directory under the system temporary directory, removed on drop.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        let dir = std::env::temp_dir().join(format!("weld-bounded-{tag}-{}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        TempDir(dir)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
-}
-
 #[test]
 fn include_bombs_and_cycles_are_bounded() {
     let d = TempDir::new("includes");
@@ -243,12 +193,12 @@ fn include_bombs_and_cycles_are_bounded() {
             "<shape type=\"sphere\"/><shape type=\"sphere\"/>".to_string()
         };
         fs::write(
-            d.0.join(format!("f{i}.xml")),
+            d.join(format!("f{i}.xml")),
             format!("<scene version=\"3.0.0\">{body}</scene>"),
         )
         .unwrap();
     }
-    let top = d.0.join("top.xml");
+    let top = d.join("top.xml");
     let t = Instant::now();
     let text = "<scene version=\"3.0.0\"><include filename=\"f0.xml\"/></scene>";
     let (r, largest, elapsed) = measured(|| load_str(text, &top));
@@ -265,13 +215,13 @@ fn include_bombs_and_cycles_are_bounded() {
     // a cycle through three files
     for (a, b) in [("c0", "c1"), ("c1", "c2"), ("c2", "c0")] {
         fs::write(
-            d.0.join(format!("{a}.xml")),
+            d.join(format!("{a}.xml")),
             format!("<scene version=\"3.0.0\"><include filename=\"{b}.xml\"/></scene>"),
         )
         .unwrap();
     }
     let e = assert_bounded("cycle", || {
-        mitsuba::load(&d.0.join("c0.xml"), &quiet()).map_err(|e| e.to_string())
+        mitsuba::load(&d.join("c0.xml"), &quiet()).map_err(|e| e.to_string())
     });
     assert!(e.contains("cycle"), "{e}");
     assert!(t.elapsed() < Duration::from_secs(4));

@@ -5,12 +5,13 @@
 //!
 //! Every case runs the real binary in its own fresh temporary directory.
 
+mod support;
+
 use std::fs;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
+use support::{entries, ok, refused, TempDir};
 use weld::image_io::read_image;
 
 const ALGORITHMS: [&str; 7] = ["el", "pt", "lt", "ppm", "bpm", "bpt", "vcm"];
@@ -34,86 +35,8 @@ const FLAGS: [&str; 9] = [
     "glossy-floor",
 ];
 
-/// A fresh, empty directory under the system temporary directory, removed on drop.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        static N: AtomicU64 = AtomicU64::new(0);
-        let dir = std::env::temp_dir().join(format!(
-            "weld-cli-test-{tag}-{}-{}",
-            std::process::id(),
-            N.fetch_add(1, Ordering::Relaxed)
-        ));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        TempDir(dir)
-    }
-
-    fn path(&self) -> &Path {
-        &self.0
-    }
-
-    fn join(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-
-    /// Every entry of the directory, hidden ones included, sorted.
-    fn entries(&self) -> Vec<String> {
-        entries(&self.0)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
-}
-
-fn entries(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    names
-}
-
-/// Runs `weld ARGS` in `dir`; stdin is closed, stdout and stderr are pipes.
-fn weld(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_weld"))
-        .args(args)
-        .current_dir(dir)
-        .stdin(std::process::Stdio::null())
-        .output()
-        .expect("cannot run the weld binary")
-}
-
 fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
-}
-
-fn describe(args: &[&str], out: &Output) -> String {
-    format!(
-        "weld {}\nstatus: {:?}\nstdout: {}\nstderr: {}",
-        args.join(" "),
-        out.status,
-        text(&out.stdout),
-        text(&out.stderr)
-    )
-}
-
-/// Runs a command that must succeed and returns its stderr.
-fn weld_ok(dir: &Path, args: &[&str]) -> String {
-    let out = weld(dir, args);
-    assert!(
-        out.status.success(),
-        "expected success:\n{}",
-        describe(args, &out)
-    );
-    let err = text(&out.stderr);
-    assert!(!err.contains("panicked"), "{}", describe(args, &out));
-    err
 }
 
 /// The numbers of the summary line `ALGO SCENE WxH: N iterations in S s (R it/s) -> FILE`.
@@ -228,22 +151,17 @@ fn quick(args: &[&str]) -> Vec<String> {
     v
 }
 
-/// Runs a command that must fail: exit status 2, exactly one non-empty line on stderr
-/// that contains every `needle`, no panic, nothing on stdout. Returns stderr.
+/// Runs a command that must be refused ([`support::refused`]) with an error line that
+/// contains every `needle`. Returns the line.
 fn expect_error(dir: &Path, args: &[&str], needles: &[&str]) -> String {
-    let out = weld(dir, args);
-    let what = describe(args, &out);
-    assert_eq!(out.status.code(), Some(2), "exit status must be 2:\n{what}");
-    let err = text(&out.stderr);
-    assert!(!err.contains("panicked"), "panic:\n{what}");
-    let lines: Vec<&str> = err.lines().collect();
-    assert_eq!(lines.len(), 1, "stderr must be exactly one line:\n{what}");
-    assert!(!lines[0].trim().is_empty(), "empty error line:\n{what}");
-    assert!(err.ends_with('\n'), "error line is not terminated:\n{what}");
+    let err = refused(dir, args);
     for n in needles {
-        assert!(lines[0].contains(n), "error line lacks '{n}':\n{what}");
+        assert!(
+            err.contains(n),
+            "error line lacks '{n}': weld {}: {err}",
+            args.join(" ")
+        );
     }
-    assert!(out.stdout.is_empty(), "stdout on error:\n{what}");
     err
 }
 
@@ -396,7 +314,7 @@ fn every_output_format_writes_exactly_that_file() {
         let dir = TempDir::new(ext);
         let name = format!("a.{ext}");
         let args = ["render", "-r", "16x8", "-a", "el", "-o", &name];
-        let err = weld_ok(dir.path(), &args);
+        let err = ok(dir.path(), &args).stderr;
         assert_eq!(
             dir.entries(),
             std::slice::from_ref(&name),
@@ -429,7 +347,7 @@ fn every_output_format_writes_exactly_that_file() {
 fn output_extension_is_case_insensitive_and_may_be_in_a_subdirectory() {
     let dir = TempDir::new("sub");
     fs::create_dir(dir.join("out")).unwrap();
-    weld_ok(
+    ok(
         dir.path(),
         &["render", "-r", "16x8", "-a", "el", "-o", "out/B.PFM"],
     );
@@ -444,7 +362,7 @@ fn output_extension_is_case_insensitive_and_may_be_in_a_subdirectory() {
 fn overwriting_an_existing_output_leaves_no_temporary_file() {
     let dir = TempDir::new("overwrite");
     fs::write(dir.join("a.pfm"), b"old").unwrap();
-    weld_ok(
+    ok(
         dir.path(),
         &["render", "-r", "16x8", "-a", "el", "-o", "a.pfm"],
     );
@@ -461,7 +379,7 @@ fn time_budget_runs_at_least_one_iteration() {
         "render", "cornell", "-a", "pt", "-r", "16x16", "-t", "0.2", "-o", "t.pfm",
     ];
     let start = Instant::now();
-    let err = weld_ok(dir.path(), &args);
+    let err = ok(dir.path(), &args).stderr;
     let wall = start.elapsed();
     assert!(wall < Duration::from_secs(5), "-t 0.2 took {wall:?}");
     assert_eq!(dir.entries(), ["t.pfm"]);
@@ -476,7 +394,7 @@ fn time_budget_wins_over_iterations() {
     // A huge -i with a short -t must stop after the time, not the iterations.
     let dir = TempDir::new("time-wins");
     let start = Instant::now();
-    weld_ok(
+    ok(
         dir.path(),
         &[
             "render",
@@ -502,7 +420,7 @@ fn summary_line_names_algorithm_scene_resolution_iterations_and_rate() {
     let args = [
         "render", "furnace", "-a", "bpt", "-r", "24x16", "-i", "3", "-o", "s.pfm",
     ];
-    let err = weld_ok(dir.path(), &args);
+    let err = ok(dir.path(), &args).stderr;
     // stderr is a pipe here: no progress bar, only the summary line.
     let line = only_line(&err);
     let s = parse_summary(line, "bpt", "furnace", "24x16");
@@ -524,10 +442,9 @@ fn summary_line_names_algorithm_scene_resolution_iterations_and_rate() {
 #[test]
 fn scenes_lists_presets_and_flags() {
     let dir = TempDir::new("scenes");
-    let out = weld(dir.path(), &["scenes"]);
-    assert!(out.status.success(), "{}", describe(&["scenes"], &out));
-    assert!(out.stderr.is_empty(), "{}", describe(&["scenes"], &out));
-    let list = text(&out.stdout);
+    let out = ok(dir.path(), &["scenes"]);
+    assert!(out.stderr.is_empty(), "{}", out.describe());
+    let list = out.stdout_text();
     let words: Vec<&str> = list.split_whitespace().collect();
     for name in PRESETS.iter().chain(FLAGS.iter()) {
         assert!(words.contains(name), "`weld scenes` lacks {name}:\n{list}");
@@ -558,7 +475,7 @@ fn render_bytes(dir: &TempDir, algorithm: &str, seed: &str, threads: &str, name:
         "--threads",
         threads,
     ];
-    weld_ok(dir.path(), &args);
+    ok(dir.path(), &args);
     fs::read(dir.join(name)).unwrap()
 }
 
@@ -606,7 +523,7 @@ fn every_algorithm_on_every_preset() {
             let args = [
                 "render", scene, "-a", alg, "-r", "16x16", "-i", "1", "-o", &name,
             ];
-            let err = weld_ok(dir.path(), &args);
+            let err = ok(dir.path(), &args).stderr;
             let s = parse_summary(only_line(&err), alg, scene, "16x16");
             assert_eq!(s.iterations, 1);
             let img = read_image(&dir.join(&name)).unwrap();
@@ -642,7 +559,7 @@ fn orthographic_camera() {
             "-o",
             "o.pfm",
         ];
-        weld_ok(dir.path(), &args);
+        ok(dir.path(), &args);
         assert_eq!(dir.entries(), ["o.pfm"]);
         let floats = pfm_floats(&fs::read(dir.join("o.pfm")).unwrap());
         assert!(
@@ -664,7 +581,7 @@ fn orthographic_camera() {
             "-o",
             "p.pfm",
         ];
-        weld_ok(dir.path(), &args);
+        ok(dir.path(), &args);
         assert!(fs::read(dir.join("o.pfm")).unwrap() != fs::read(dir.join("p.pfm")).unwrap());
     }
 }
@@ -673,10 +590,12 @@ fn orthographic_camera() {
 // 6. Defaults
 // ---------------------------------------------------------------------------------------
 
+/// The full-size first image (512 x 512, 40 iterations of VCM).
 #[test]
+#[ignore = "slow tier: the full-size first image"]
 fn no_arguments_renders_the_default_scene() {
     let dir = TempDir::new("noargs");
-    let err = weld_ok(dir.path(), &[]);
+    let err = ok(dir.path(), &[]).stderr;
     assert_eq!(dir.entries(), ["smallvcm-0_vcm.png"]);
     let s = parse_summary(only_line(&err), "vcm", "smallvcm-0", "512x512");
     // The first image's fixed count (README, "A first image").
@@ -689,7 +608,7 @@ fn no_arguments_renders_the_default_scene() {
 #[test]
 fn default_output_name_follows_scene_and_algorithm() {
     let dir = TempDir::new("defname");
-    weld_ok(
+    ok(
         dir.path(),
         &["render", "furnace", "-a", "pt", "-r", "16x16"],
     );
@@ -702,9 +621,8 @@ fn default_output_name_follows_scene_and_algorithm() {
 fn help_and_version_exit_zero() {
     let dir = TempDir::new("help");
     for args in [&["--help"][..], &["render", "--help"], &["--version"]] {
-        let out = weld(dir.path(), args);
-        assert!(out.status.success(), "{}", describe(args, &out));
-        assert!(!out.stdout.is_empty(), "{}", describe(args, &out));
+        let out = ok(dir.path(), args);
+        assert!(!out.stdout.is_empty(), "{}", out.describe());
     }
     assert_eq!(dir.entries(), Vec::<String>::new());
 }
@@ -712,18 +630,9 @@ fn help_and_version_exit_zero() {
 /// `weld report` renders every preset with every algorithm into one page: 28 images.
 #[test]
 fn report_writes_a_page_with_all_28_images() {
-    let dir = std::env::temp_dir().join(format!("weld-report-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_weld"))
-        .args(["report", "-i", "1", "-r", "16x16", "-o"])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let tmp = TempDir::new("report");
+    let dir = tmp.join("report");
+    ok(&tmp, &["report", "-i", "1", "-r", "16x16", "-o", "report"]);
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
     // 28 images and a relMSE plot per preset.
     assert_eq!(html.matches("<img ").count(), 32);
@@ -740,35 +649,28 @@ fn report_writes_a_page_with_all_28_images() {
     std::fs::create_dir_all(&refs).unwrap();
     let img = weld::image_io::Image::new(16, 16);
     weld::image_io::write_image(&refs.join("smallvcm-1-test.pfm"), &img).unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_weld"))
-        .args(["report", "-i", "1", "-r", "16x16", "-o"])
-        .arg(&dir)
-        .arg("--reference-dir")
-        .arg(&refs)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    ok(
+        &tmp,
+        &[
+            "report",
+            "-i",
+            "1",
+            "-r",
+            "16x16",
+            "-o",
+            "report",
+            "--reference-dir",
+            "report/refs",
+        ],
     );
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
     assert_eq!(html.matches("<br>relMSE").count(), 7);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The per-pixel radius and memory-efficient options are validated.
 #[test]
 fn radius_mode_and_memory_efficient_options() {
-    let dir = std::env::temp_dir().join(format!("weld-modes-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let run = |args: &[&str]| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_weld"))
-            .current_dir(&dir)
-            .args(args)
-            .output()
-            .unwrap()
-    };
+    let dir = TempDir::new("modes");
     for bad in [
         &[
             "render",
@@ -812,40 +714,31 @@ fn radius_mode_and_memory_efficient_options() {
             "x.pfm",
         ][..],
     ] {
-        let out = run(bad);
-        assert_eq!(out.status.code(), Some(2), "{bad:?}");
-        assert_eq!(
-            String::from_utf8_lossy(&out.stderr).lines().count(),
-            1,
-            "{bad:?}"
-        );
+        refused(&dir, bad);
         assert!(!dir.join("x.pfm").exists());
     }
-    let out = run(&[
-        "render",
-        "-r",
-        "8x8",
-        "-i",
-        "2",
-        "--radius-mode",
-        "pixel",
-        "--memory-efficient",
-        "-o",
-        "x.pfm",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    ok(
+        &dir,
+        &[
+            "render",
+            "-r",
+            "8x8",
+            "-i",
+            "2",
+            "--radius-mode",
+            "pixel",
+            "--memory-efficient",
+            "-o",
+            "x.pfm",
+        ],
     );
     assert!(dir.join("x.pfm").is_file());
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn bench_prints_every_figure() {
-    // `weld bench` prints one `name value unit` line per figure of issue 6, with
-    // plausible values, and writes no file.
+    // `weld bench` prints one `name value unit` line per figure, with plausible values,
+    // and writes no file.
     let dir = TempDir::new("bench");
     let args = [
         "bench",
@@ -859,9 +752,7 @@ fn bench_prints_every_figure() {
         "--threads",
         "2",
     ];
-    let out = weld(&dir.0, &args);
-    assert!(out.status.success(), "{}", describe(&args, &out));
-    let stdout = text(&out.stdout);
+    let stdout = ok(&dir, &args).stdout_text();
     let value = |name: &str| -> f64 {
         let line = stdout
             .lines()
@@ -899,11 +790,7 @@ fn bench_prints_every_figure() {
         value("merge_candidates_accepted_per_second")
             <= value("merge_candidates_examined_per_second")
     );
-    assert!(
-        entries(&dir.0).is_empty(),
-        "bench wrote {:?}",
-        entries(&dir.0)
-    );
+    assert!(dir.entries().is_empty(), "bench wrote {:?}", dir.entries());
 }
 
 #[test]
@@ -920,9 +807,7 @@ fn bench_rays_times_the_same_rays_per_backend() {
         "--threads",
         "2",
     ];
-    let out = weld(&dir.0, &args);
-    assert!(out.status.success(), "{}", describe(&args, &out));
-    let stdout = text(&out.stdout);
+    let stdout = ok(&dir, &args).stdout_text();
     let mut figures = std::collections::HashMap::new();
     for line in stdout.lines() {
         let fields: Vec<&str> = line.split_whitespace().collect();
@@ -955,9 +840,5 @@ fn bench_rays_times_the_same_rays_per_backend() {
     } else {
         assert_eq!(embree, Some("absent"));
     }
-    assert!(
-        entries(&dir.0).is_empty(),
-        "bench wrote {:?}",
-        entries(&dir.0)
-    );
+    assert!(dir.entries().is_empty(), "bench wrote {:?}", dir.entries());
 }

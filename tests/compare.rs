@@ -3,27 +3,12 @@
 //! in a real headless browser (Debian's `chromium`; skipped, saying so, where it is
 //! absent).
 
-use std::path::{Path, PathBuf};
+mod support;
+
+use std::path::Path;
 use std::process::Command;
 
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("weld-compare-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn weld(dir: &Path, args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_weld"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use support::{ok, refused, TempDir};
 
 /// The values of every `src="..."` and `href="..."` in `html`.
 fn references(html: &str) -> Vec<String> {
@@ -75,12 +60,11 @@ fn check_page(dir: &Path, algorithms: &[&str]) -> String {
 
 #[test]
 fn the_page_refers_to_existing_files_and_its_plot_parses() {
-    let dir = temp_dir("page");
+    let dir = TempDir::new("page");
     let args = [
         "compare", "cornell", "-a", "pt,vcm", "-t", "0.4", "-r", "40x30", "-o", "out",
     ];
-    let (ok, err) = weld(&dir, &args);
-    assert!(ok, "{err}");
+    let err = ok(&dir, &args).stderr;
     assert!(
         err.contains("most converged"),
         "the fallback is said on stderr: {err}"
@@ -88,13 +72,12 @@ fn the_page_refers_to_existing_files_and_its_plot_parses() {
     let html = check_page(&dir.join("out"), &["pt", "vcm"]);
     assert!(html.contains("most converged"), "and on the page");
     // With a reference file: it is named, and the fallback is not.
-    let (ok, err) = weld(
+    ok(
         &dir,
         &[
             "cornell", "-a", "pt", "-r", "40x30", "-i", "8", "-o", "ref.pfm",
         ],
     );
-    assert!(ok, "{err}");
     let args = [
         "compare",
         "cornell",
@@ -109,8 +92,7 @@ fn the_page_refers_to_existing_files_and_its_plot_parses() {
         "-o",
         "with-ref",
     ];
-    let (ok, err) = weld(&dir, &args);
-    assert!(ok, "{err}");
+    let err = ok(&dir, &args).stderr;
     let html = check_page(&dir.join("with-ref"), &["pt", "bpt"]);
     assert!(html.contains("Reference: ref.pfm") && !html.contains("most converged"));
     // A reference of another size: one line, status 2.
@@ -128,16 +110,8 @@ fn the_page_refers_to_existing_files_and_its_plot_parses() {
         "-o",
         "bad",
     ];
-    let out = Command::new(env!("CARGO_BIN_EXE_weld"))
-        .args(args)
-        .current_dir(&dir)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert_eq!(err.lines().count(), 1, "{err}");
+    let err = refused(&dir, &args);
     assert!(err.contains("ref.pfm") && err.contains("40x30"), "{err}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The browser: `chromium` (or `chromium-browser`) on the PATH.
@@ -158,12 +132,11 @@ fn the_page_loads_in_a_headless_browser() {
         println!("skipped: no chromium on the PATH (apt-get install chromium)");
         return;
     };
-    let dir = temp_dir("browser");
+    let dir = TempDir::new("browser");
     let args = [
         "compare", "cornell", "-a", "pt,vcm", "-t", "0.3", "-r", "32x24", "-o", "out",
     ];
-    let (ok, err) = weld(&dir, &args);
-    assert!(ok, "{err}");
+    let err = ok(&dir, &args).stderr;
     let page = dir.join("out").join("index.html");
     let profile = dir.join("profile");
     let out = Command::new(browser)
@@ -187,5 +160,4 @@ fn the_page_loads_in_a_headless_browser() {
     );
     assert!(dom.contains("data-images=\"all loaded\""), "images: {dom}");
     assert!(dom.contains("data-errors=\"none\""), "script errors: {dom}");
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -9,16 +9,13 @@
 // `[0..2]` for a mistaken array of the range's values).
 #![allow(clippy::single_range_in_vec_init)]
 
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-fn dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("weld-deploy-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use support::{ok, run_command, TempDir, WELD};
 
 fn repo(p: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
@@ -32,36 +29,27 @@ fn whole(d: &Path) -> Vec<u8> {
     let mut args = vec!["render"];
     args.extend(WELD_ARGS.split(' '));
     args.extend(["-o", out.to_str().unwrap()]);
-    let s = Command::new(env!("CARGO_BIN_EXE_weld"))
-        .args(&args)
-        .output()
-        .unwrap();
-    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    ok(d, &args);
     std::fs::read(out).unwrap()
 }
 
 fn run_ok(cmd: &mut Command) {
-    let out = cmd.output().unwrap();
-    assert!(
-        out.status.success(),
-        "{cmd:?}: {}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_command(cmd);
+    assert!(out.success(), "{}", out.describe());
 }
 
 /// The array script's tasks 1 to 4 (`--array=1-4`) and the merge script, as Slurm runs
 /// them: the merged image equals the whole render.
 #[test]
 fn slurm_scripts_render_parts_and_merge_them() {
-    let d = dir("slurm-scripts");
+    let d = TempDir::new("slurm-scripts");
     let parts = d.join("parts");
     for id in 1..=4 {
         run_ok(
             Command::new("bash")
                 .arg(repo("deploy/slurm/render-array.sbatch"))
                 .current_dir(&d)
-                .env("WELD", env!("CARGO_BIN_EXE_weld"))
+                .env("WELD", WELD)
                 .env("OUT_DIR", &parts)
                 .env("WELD_ARGS", WELD_ARGS)
                 .env("SLURM_ARRAY_TASK_ID", id.to_string())
@@ -74,7 +62,7 @@ fn slurm_scripts_render_parts_and_merge_them() {
         Command::new("bash")
             .arg(repo("deploy/slurm/merge.sbatch"))
             .current_dir(&d)
-            .env("WELD", env!("CARGO_BIN_EXE_weld"))
+            .env("WELD", WELD)
             .env("OUT_DIR", &parts),
     );
     assert_eq!(std::fs::read(parts.join("merged.exr")).unwrap(), whole(&d));
@@ -84,7 +72,7 @@ fn slurm_scripts_render_parts_and_merge_them() {
         Command::new("bash")
             .arg(repo("deploy/slurm/render-array.sbatch"))
             .current_dir(&d)
-            .env("WELD", env!("CARGO_BIN_EXE_weld"))
+            .env("WELD", WELD)
             .env("OUT_DIR", &parts)
             .env("WELD_ARGS", WELD_ARGS)
             .env("SLURM_ARRAY_TASK_ID", "3")
@@ -95,7 +83,6 @@ fn slurm_scripts_render_parts_and_merge_them() {
         std::fs::read(parts.join("part-2.exr.state")).unwrap(),
         before
     );
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 /// The shell script of a manifest's container (`args: - |` block, or a one-line `- exec`).
@@ -151,12 +138,12 @@ fn kubernetes_manifests_render_parts_and_merge_them() {
     assert_eq!(field(&render, "claimName"), claim);
     assert_eq!(field(&merge, "claimName"), claim);
     // The pods' commands, on this machine, at a small size.
-    let d = dir("kubernetes");
+    let d = TempDir::new("kubernetes");
     let vol = d.join("parts");
     std::fs::create_dir_all(&vol).unwrap();
     let bin = d.join("bin");
     std::fs::create_dir_all(&bin).unwrap();
-    std::os::unix::fs::symlink(env!("CARGO_BIN_EXE_weld"), bin.join("weld")).unwrap();
+    std::os::unix::fs::symlink(WELD, bin.join("weld")).unwrap();
     let local = |s: &str| {
         s.replace("/parts", vol.to_str().unwrap())
             .replace("cornell -a vcm -r 1024x1024 -i 4096", WELD_ARGS)
@@ -184,7 +171,6 @@ fn kubernetes_manifests_render_parts_and_merge_them() {
             .env("PATH", &path),
     );
     assert_eq!(std::fs::read(vol.join("merged.exr")).unwrap(), whole(&d));
-    std::fs::remove_dir_all(&d).unwrap();
 
     if Command::new("kubectl")
         .arg("version")
@@ -195,22 +181,17 @@ fn kubernetes_manifests_render_parts_and_merge_them() {
         println!("kubectl not installed: skipping kubectl apply --dry-run=client");
         return;
     }
-    let out = Command::new("kubectl")
-        .args(["apply", "--dry-run=client", "-f"])
-        .arg(repo("deploy/kubernetes"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    if !out.status.success()
-        && (err.contains("connection refused") || err.contains("no configuration"))
-    {
+    let out = run_command(
+        Command::new("kubectl")
+            .args(["apply", "--dry-run=client", "-f"])
+            .arg(repo("deploy/kubernetes")),
+    );
+    let err = &out.stderr;
+    if !out.success() && (err.contains("connection refused") || err.contains("no configuration")) {
         println!("kubectl reaches no cluster (its dry run needs the API's schemas): skipping kubectl apply --dry-run=client");
         return;
     }
-    assert!(
-        out.status.success(),
-        "kubectl apply --dry-run=client: {err}"
-    );
+    assert!(out.success(), "kubectl apply --dry-run=client: {err}");
 }
 
 /// The Slurm path end to end where `sbatch` works: `deploy/slurm/submit` runs a 4-part
@@ -218,6 +199,7 @@ fn kubernetes_manifests_render_parts_and_merge_them() {
 /// render. Skips, saying so, where Slurm is not installed or not running
 /// (`deploy/slurm/local-cluster start` starts a single-node one).
 #[test]
+#[ignore = "slow tier: a render on a real Slurm (CI starts a single-node one)"]
 fn slurm_end_to_end() {
     let works = Command::new("sinfo")
         .arg("-h")
@@ -227,30 +209,25 @@ fn slurm_end_to_end() {
         println!("no running Slurm (sinfo fails or is not installed): skipping the end-to-end Slurm test");
         return;
     }
-    let d = dir("slurm-e2e");
+    let d = TempDir::new("slurm-e2e");
     let parts = d.join("parts");
     let mut args = vec!["4".to_string(), parts.display().to_string()];
     args.extend(WELD_ARGS.split(' ').map(String::from));
-    let out = Command::new(repo("deploy/slurm/submit"))
-        .args(&args)
-        .env("WELD", env!("CARGO_BIN_EXE_weld"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "submit: {}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = run_command(
+        Command::new(repo("deploy/slurm/submit"))
+            .args(&args)
+            .env("WELD", WELD),
     );
+    assert!(out.success(), "submit: {}", out.describe());
     let merged = parts.join("merged.exr");
     let t = Instant::now();
     while !parts.join("merged.exr.state").exists() {
         assert!(
             t.elapsed() < Duration::from_secs(120),
             "the merge job did not finish in 2 minutes: {}",
-            String::from_utf8_lossy(&out.stdout)
+            out.stdout_text()
         );
         std::thread::sleep(Duration::from_millis(200));
     }
     assert_eq!(std::fs::read(&merged).unwrap(), whole(&d));
-    std::fs::remove_dir_all(&d).unwrap();
 }

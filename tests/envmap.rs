@@ -1,9 +1,9 @@
 //! A constant environment map renders like the constant background of the same radiance
 //! (image means within 5 standard errors plus 1 %), with the path tracer and with VCM.
 
-mod common;
+mod support;
 
-use common::*;
+use support::*;
 use weld::camera::Projection;
 use weld::light::{EnvMap, Light};
 use weld::scene::Scene;

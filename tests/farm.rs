@@ -6,47 +6,15 @@
 // `[0..2]` for a mistaken array of the range's values).
 #![allow(clippy::single_range_in_vec_init)]
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+mod support;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use support::{ok, refused, run_command, weld_command, Run, TempDir};
 use weld::image_io::read_image;
 use weld::state::State;
-
-/// A fresh directory for one test.
-fn dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("weld-farm-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn weld(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_weld"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn ok(dir: &Path, args: &[&str]) {
-    let out = weld(dir, args);
-    assert!(
-        out.status.success(),
-        "weld {}: {}",
-        args.join(" "),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-/// The one-line error of a refused command (exit status 2).
-fn refused(dir: &Path, args: &[&str]) -> String {
-    let out = weld(dir, args);
-    let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert_eq!(out.status.code(), Some(2), "weld {}: {err}", args.join(" "));
-    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    err
-}
 
 fn bytes(p: &Path) -> Vec<u8> {
     std::fs::read(p).unwrap()
@@ -60,8 +28,6 @@ fn no_temporaries(dir: &Path) {
     }
 }
 
-const SMALL: [&str; 2] = ["-r", "32x24"];
-
 /// A signal sent to a child render by its id: it writes the finished iterations (a valid
 /// image equal to a render of that many iterations, and its state), leaves no temporary
 /// file and exits 130 (SIGINT) or 143 (SIGTERM); the state then resumes to the image of
@@ -69,7 +35,7 @@ const SMALL: [&str; 2] = ["-r", "32x24"];
 /// issue.
 #[test]
 fn signals_write_the_finished_iterations_and_resume_bit_identically() {
-    let d = dir("signals");
+    let d = TempDir::new("signals");
     let cases: [(&str, &[&str], &str, i32); 4] = [
         ("pt", &[], "INT", 130),
         ("bpt", &[], "TERM", 143),
@@ -84,8 +50,7 @@ fn signals_write_the_finished_iterations_and_resume_bit_identically() {
         args.extend(extra);
         let (s, o) = (state.to_str().unwrap(), out.to_str().unwrap());
         args.extend(["--checkpoint", s, "--checkpoint-every", "0.05", "-o", o]);
-        let child = Command::new(env!("CARGO_BIN_EXE_weld"))
-            .current_dir(&d)
+        let child = weld_command(&d)
             .args(&args)
             .stderr(Stdio::piped())
             .spawn()
@@ -101,9 +66,9 @@ fn signals_write_the_finished_iterations_and_resume_bit_identically() {
             .args([&format!("-{signal}"), &pid])
             .status();
         assert!(killed.unwrap().success());
-        let result = child.wait_with_output().unwrap();
-        let err = String::from_utf8_lossy(&result.stderr);
-        assert_eq!(result.status.code(), Some(code), "{algo}: {err}");
+        let result = Run::from_output(args.join(" "), child.wait_with_output().unwrap());
+        let err = &result.stderr;
+        assert_eq!(result.code, Some(code), "{algo}: {err}");
         assert!(err.contains("interrupted by SIG"), "{err}");
         no_temporaries(&d);
         let st = State::read(&state).unwrap();
@@ -133,18 +98,16 @@ fn signals_write_the_finished_iterations_and_resume_bit_identically() {
         assert_eq!(bytes(&fresh), bytes(&out), "{algo} {extra:?}: resumed");
         assert_eq!(State::read(&state).unwrap().ranges(), [0..n + 3]);
     }
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 /// A second signal exits at once (with the signal's status) and leaves no temporary
 /// file; whatever image and state exist are whole files.
 #[test]
 fn a_second_signal_exits_at_once_leaving_no_partial_file() {
-    let d = dir("second");
+    let d = TempDir::new("second");
     for delay in [0, 5, 30] {
         let _ = std::fs::remove_file(d.join("s.state"));
-        let child = Command::new(env!("CARGO_BIN_EXE_weld"))
-            .current_dir(&d)
+        let child = weld_command(&d)
             .args(["render", "-r", "256x192", "-a", "vcm", "-i", "100000000"])
             .args([
                 "--checkpoint",
@@ -168,8 +131,8 @@ fn a_second_signal_exits_at_once_leaving_no_partial_file() {
         std::thread::sleep(Duration::from_millis(delay));
         // The process may have finished writing and exited already.
         let _ = kill();
-        let result = child.wait_with_output().unwrap();
-        assert_eq!(result.status.code(), Some(130));
+        let result = Run::from_output("weld render".into(), child.wait_with_output().unwrap());
+        assert_eq!(result.code, Some(130), "{}", result.describe());
         no_temporaries(&d);
         let st = State::read(&d.join("s.state")).unwrap();
         assert!(st.accumulator().iterations() > 0);
@@ -177,7 +140,6 @@ fn a_second_signal_exits_at_once_leaving_no_partial_file() {
             read_image(&d.join("s.exr")).unwrap();
         }
     }
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 /// Two, three and seven parts merged, in order and not, equal the whole render bit for
@@ -185,7 +147,7 @@ fn a_second_signal_exits_at_once_leaving_no_partial_file() {
 /// reported.
 #[test]
 fn parts_merged_equal_the_whole_render() {
-    let d = dir("parts");
+    let d = TempDir::new("parts");
     let total = "14";
     for threads in ["1", "2"] {
         for algo in ["vcm", "bpt"] {
@@ -229,7 +191,7 @@ fn parts_merged_equal_the_whole_render() {
                 ok(&d, &rev);
                 assert_eq!(bytes(&d.join("rev.exr")), bytes(&d.join("whole.exr")));
                 let ends = [states[0].as_str(), states[n - 1].as_str()];
-                let out = weld(
+                let out = ok(
                     &d,
                     &[
                         "merge",
@@ -241,9 +203,7 @@ fn parts_merged_equal_the_whole_render() {
                         "ends.state",
                     ],
                 );
-                assert!(out.status.success());
-                let warned = String::from_utf8_lossy(&out.stderr)
-                    .contains("warning: no state holds iterations");
+                let warned = out.stderr.contains("warning: no state holds iterations");
                 assert_eq!(warned, n > 2);
                 let mut rest: Vec<&str> = vec!["merge", "ends.state"];
                 rest.extend(states[1..n - 1].iter().map(String::as_str));
@@ -256,13 +216,12 @@ fn parts_merged_equal_the_whole_render() {
         }
     }
     no_temporaries(&d);
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 /// A state resumed or merged with any setting changed is refused, naming what differs.
 #[test]
 fn states_of_another_render_are_refused() {
-    let d = dir("fingerprint");
+    let d = TempDir::new("fingerprint");
     let base = [
         "render", "-r", "32x24", "-a", "vcm", "-i", "0..2", "-o", "a.exr",
     ];
@@ -313,64 +272,27 @@ fn states_of_another_render_are_refused() {
             "{change:?}: {e}"
         );
     }
-    // Another scene.
-    let e = refused(
-        &d,
-        &[
-            "render",
-            "smallvcm-1",
-            "-r",
-            "32x24",
-            "-i",
-            "4",
-            "--resume",
-            "a.exr.state",
-            "-o",
-            "b.exr",
-        ],
-    );
-    assert!(e.contains("scene"), "{e}");
-    // A budget below the state's iterations.
-    let e = refused(
-        &d,
-        &[
-            "render",
-            "-r",
-            "32x24",
-            "-i",
-            "1",
-            "--resume",
-            "a.exr.state",
-            "-o",
-            "b.exr",
-        ],
-    );
-    assert!(e.contains("beyond"), "{e}");
-    // A range that does not continue the state's.
-    let e = refused(
-        &d,
-        &[
-            "render",
-            "-r",
-            "32x24",
-            "-i",
-            "1..4",
-            "--resume",
-            "a.exr.state",
-            "-o",
-            "b.exr",
-        ],
-    );
-    assert!(e.contains("not a range starting at 1"), "{e}");
+    // Another scene, a budget below the state's iterations, a range that does not
+    // continue the state's.
+    for (args, what) in [
+        (&["smallvcm-1", "-i", "4"][..], "scene"),
+        (&["-i", "1"], "beyond"),
+        (&["-i", "1..4"], "not a range starting at 1"),
+    ] {
+        let mut all = vec!["render", "-r", "32x24"];
+        all.extend(args);
+        all.extend(["--resume", "a.exr.state", "-o", "b.exr"]);
+        let e = refused(&d, &all);
+        assert!(e.contains(what), "{args:?}: {e}");
+    }
     assert!(!d.join("b.exr").exists() && !d.join("m.exr").exists());
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 /// Truncated, corrupted, oversized and foreign state files: one-line errors naming the
 /// file, for --resume and for merge.
 #[test]
 fn broken_state_files_give_clean_errors() {
-    let d = dir("broken");
+    let d = TempDir::new("broken");
     ok(&d, &["render", "-r", "32x24", "-i", "0..2", "-o", "a.exr"]);
     let good = bytes(&d.join("a.exr.state"));
     let mut corrupt = good.clone();
@@ -410,13 +332,12 @@ fn broken_state_files_give_clean_errors() {
     let e = refused(&d, &["merge", "missing.state", "-o", "m.exr"]);
     assert!(e.contains("missing.state"), "{e}");
     assert!(!d.join("b.exr").exists() && !d.join("m.exr").exists());
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 /// The options' own errors.
 #[test]
 fn range_and_part_options_are_checked() {
-    let d = dir("options");
+    let d = TempDir::new("options");
     for (args, what) in [
         (&["-i", "5..3"][..], "empty"),
         (&["-i", "a..3"], "-i FIRST..END"),
@@ -437,36 +358,28 @@ fn range_and_part_options_are_checked() {
         assert!(e.contains(what), "{args:?}: {e}");
     }
     // --part auto outside a scheduler, and with a Kubernetes index.
-    let out = Command::new(env!("CARGO_BIN_EXE_weld"))
-        .current_dir(&d)
-        .args([
-            "render", "-r", "8x8", "-i", "4", "--part", "auto", "-o", "x.exr",
-        ])
-        .env_remove("SLURM_ARRAY_TASK_ID")
-        .env_remove("JOB_COMPLETION_INDEX")
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let out = Command::new(env!("CARGO_BIN_EXE_weld"))
-        .current_dir(&d)
-        .args([
-            "render", "-r", "8x8", "-i", "4", "--part", "auto", "--parts", "2", "-o", "k.exr",
-        ])
-        .env_remove("SLURM_ARRAY_TASK_ID")
-        .env("JOB_COMPLETION_INDEX", "1")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = run_command(
+        weld_command(&d)
+            .args([
+                "render", "-r", "8x8", "-i", "4", "--part", "auto", "-o", "x.exr",
+            ])
+            .env_remove("SLURM_ARRAY_TASK_ID")
+            .env_remove("JOB_COMPLETION_INDEX"),
     );
+    assert_eq!(out.code, Some(2), "{}", out.describe());
+    let out = run_command(
+        weld_command(&d)
+            .args([
+                "render", "-r", "8x8", "-i", "4", "--part", "auto", "--parts", "2", "-o", "k.exr",
+            ])
+            .env_remove("SLURM_ARRAY_TASK_ID")
+            .env("JOB_COMPLETION_INDEX", "1"),
+    );
+    assert!(out.success(), "{}", out.describe());
     assert_eq!(
         State::read(&d.join("k.exr.state")).unwrap().ranges(),
         [2..4]
     );
-    let _ = SMALL;
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 /// Output variables travel with the sums: parts rendered with `--aov` and merged give the
@@ -475,7 +388,7 @@ fn range_and_part_options_are_checked() {
 #[test]
 fn output_variables_merge_and_resume_with_the_image() {
     use weld::image_io::read_exr_channels;
-    let d = dir("aov");
+    let d = TempDir::new("aov");
     let base = [
         "render",
         "-r",

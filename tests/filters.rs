@@ -10,15 +10,14 @@
 //! the per-iteration estimates, times 5, plus a small relative allowance where merging
 //! (consistent, not unbiased) takes part.
 
-mod common;
+mod support;
 
 use std::path::Path;
 
-use common::*;
+use support::*;
 use weld::camera::Projection;
 use weld::filter::{Filter, ImageFilter};
 use weld::math::Rgb;
-use weld::render::render_iteration;
 use weld::scene::cornell::{FURNACE_ALBEDO, FURNACE_RADIANCE};
 use weld::scene::mitsuba::{self, FileOptions, SceneFile};
 use weld::scene::{CameraSettings, Scene};
@@ -507,25 +506,20 @@ fn the_same_image_for_one_and_two_threads_with_a_gaussian_filter() {
 
 #[test]
 fn the_command_line_overrides_the_scenes_filter() {
-    let dir = std::env::temp_dir().join(format!("weld-filters-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let run = |filter: Option<&str>, out: &str| {
-        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_weld"));
-        cmd.args([
-            "render", "furnace", "-a", "pt", "-r", "8x6", "-i", "2", "-o",
-        ])
-        .arg(dir.join(out));
+    let dir = TempDir::new("cli");
+    let args = |filter: Option<&'static str>, out: &'static str| {
+        let mut args = vec![
+            "render", "furnace", "-a", "pt", "-r", "8x6", "-i", "2", "-o", out,
+        ];
         if let Some(f) = filter {
-            cmd.args(["--rfilter", f]);
+            args.extend(["--rfilter", f]);
         }
-        cmd.output().unwrap()
+        args
     };
     let read = |out: &str| weld::image_io::read_pfm(&dir.join(out)).unwrap();
-    assert!(run(None, "box.pfm").status.success());
-    let o = run(Some("lanczos"), "lanczos.pfm");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = run(Some("box"), "box2.pfm");
-    assert!(o.status.success());
+    ok(&dir, &args(None, "box.pfm"));
+    ok(&dir, &args(Some("lanczos"), "lanczos.pfm"));
+    ok(&dir, &args(Some("box"), "box2.pfm"));
     let (b, l, b2) = (read("box.pfm"), read("lanczos.pfm"), read("box2.pfm"));
     assert_eq!(
         b.data, b2.data,
@@ -533,12 +527,6 @@ fn the_command_line_overrides_the_scenes_filter() {
     );
     assert_ne!(b.data, l.data, "--rfilter lanczos changed nothing");
     assert!(l.data.iter().all(|p| p.x.is_finite()));
-    let o = run(Some("sinc"), "sinc.pfm");
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        err.contains("--rfilter") && err.contains("sinc") && err.trim().lines().count() == 1,
-        "{err}"
-    );
-    let _ = std::fs::remove_dir_all(&dir);
+    let err = refused(&dir, &args(Some("sinc"), "sinc.pfm"));
+    assert!(err.contains("--rfilter") && err.contains("sinc"), "{err}");
 }

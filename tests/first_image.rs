@@ -3,72 +3,42 @@
 //! the first image, is tested in `tests/cli.rs`; the progress text by the binary's unit
 //! tests, since the bar shows only on a terminal.)
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod support;
 
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("weld-first-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// Runs `weld ARGS` in `dir`: (exit status, stderr).
-fn weld(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_weld"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap();
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use support::{ok, refused, run, TempDir};
 
 #[test]
 fn render_options_work_without_the_word_render() {
-    let dir = temp_dir("bare");
-    let (code, err) = weld(&dir, &["-a", "pt", "-r", "16x12", "-i", "2"]);
-    assert_eq!(code, Some(0), "{err}");
+    let dir = TempDir::new("bare");
+    ok(&dir, &["-a", "pt", "-r", "16x12", "-i", "2"]);
     assert!(dir.join("smallvcm-0_pt.png").is_file());
-    let (code, err) = weld(&dir, &["cornell", "-i", "4", "-r", "16x12"]);
-    assert_eq!(code, Some(0), "{err}");
+    let err = ok(&dir, &["cornell", "-i", "4", "-r", "16x12"]).stderr;
     assert!(err.contains("4 iterations"), "{err}");
     assert!(dir.join("cornell_vcm.png").is_file());
     // The other subcommands keep working, and an unknown word is a scene name.
-    let (code, _) = weld(&dir, &["scenes"]);
-    assert_eq!(code, Some(0));
-    let (code, err) = weld(&dir, &["no-such-scene", "-r", "8x8"]);
-    assert_eq!(code, Some(2));
-    assert!(
-        err.contains("unknown scene 'no-such-scene'") && err.lines().count() == 1,
-        "{err}"
-    );
-    let _ = std::fs::remove_dir_all(&dir);
+    ok(&dir, &["scenes"]);
+    let err = refused(&dir, &["no-such-scene", "-r", "8x8"]);
+    assert!(err.contains("unknown scene 'no-such-scene'"), "{err}");
 }
 
 #[test]
 fn spp_is_an_alias_of_iterations_and_one_iteration_is_singular() {
-    let dir = temp_dir("spp");
+    let dir = TempDir::new("spp");
     for args in [
         &["render", "furnace", "-r", "8x8", "--spp", "3"][..],
         &["furnace", "-r", "8x8", "--spp", "3"][..],
         &["furnace", "-r", "8x8", "-i", "3"][..],
     ] {
-        let (code, err) = weld(&dir, args);
-        assert_eq!(code, Some(0), "{err}");
+        let err = ok(&dir, args).stderr;
         assert!(err.contains(": 3 iterations in"), "{args:?}: {err}");
         assert!(err.contains("mean relative standard error"), "{err}");
     }
-    let (code, err) = weld(&dir, &["render", "furnace", "-r", "8x8"]);
-    assert_eq!(code, Some(0), "{err}");
+    let err = ok(&dir, &["render", "furnace", "-r", "8x8"]).stderr;
     assert!(err.contains(": 1 iteration in"), "{err}");
     // One iteration has no spread: no error estimate.
     assert!(!err.contains("standard error"), "{err}");
-    let (code, err) = weld(&dir, &["render", "--spp", "0"]);
-    assert_eq!(code, Some(2), "{err}");
-    let _ = std::fs::remove_dir_all(&dir);
+    let out = run(&dir, &["render", "--spp", "0"]);
+    assert_eq!(out.code, Some(2), "{}", out.describe());
 }
 
 #[test]
@@ -77,16 +47,10 @@ fn denoise_without_the_feature_says_how_to_enable_it() {
         println!("skipped: this build has the oidn feature");
         return;
     }
-    let dir = temp_dir("denoise");
-    let (code, err) = weld(&dir, &["cornell", "-r", "8x8", "--denoise"]);
-    assert_eq!(code, Some(2));
-    assert_eq!(err.lines().count(), 1, "{err}");
+    let dir = TempDir::new("denoise");
+    let err = refused(&dir, &["cornell", "-r", "8x8", "--denoise"]);
     assert!(err.contains("--features oidn"), "{err}");
-    assert!(
-        std::fs::read_dir(&dir).unwrap().next().is_none(),
-        "nothing written"
-    );
-    let _ = std::fs::remove_dir_all(&dir);
+    assert!(dir.entries().is_empty(), "nothing written");
 }
 
 /// With the `oidn` feature (and the library found at build time): `--denoise` writes the
@@ -97,8 +61,8 @@ fn denoise_without_the_feature_says_how_to_enable_it() {
 #[test]
 fn denoise_writes_the_denoised_image_beside_the_raw_one() {
     use weld::image_io::read_image;
-    let dir = temp_dir("denoised");
-    let (code, err) = weld(
+    let dir = TempDir::new("denoised");
+    ok(
         &dir,
         &[
             "cornell",
@@ -113,7 +77,6 @@ fn denoise_writes_the_denoised_image_beside_the_raw_one() {
             "out.pfm",
         ],
     );
-    assert_eq!(code, Some(0), "{err}");
     let raw = read_image(&dir.join("out.pfm")).unwrap();
     let denoised = read_image(&dir.join("out.denoised.pfm")).unwrap();
     assert_eq!((raw.width, raw.height), (denoised.width, denoised.height));
@@ -128,5 +91,4 @@ fn denoise_writes_the_denoised_image_beside_the_raw_one() {
         roughness(&denoised) < roughness(&raw),
         "denoising did not smooth the image"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -3,9 +3,9 @@
 //! segments, with every algorithm (light tracing lacks the directly visible emission,
 //! k = 1, and progressive photon mapping merges at the first vertex only).
 
-mod common;
+mod support;
 
-use common::*;
+use support::*;
 use weld::camera::Projection;
 use weld::scene::cornell::{FURNACE_ALBEDO, FURNACE_RADIANCE};
 use weld::transport::{Algorithm, Settings};

@@ -5,50 +5,14 @@
 //!
 //! Every case runs in its own fresh temporary directory.
 
+mod support;
+
 use std::fs;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
+use std::process::Command;
 use std::time::{Duration, Instant};
 
-/// A fresh, empty directory under the system temporary directory, removed on drop.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        static N: AtomicU64 = AtomicU64::new(0);
-        let dir = std::env::temp_dir().join(format!(
-            "weld-hostile-{tag}-{}-{}",
-            std::process::id(),
-            N.fetch_add(1, Ordering::Relaxed)
-        ));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        TempDir(dir)
-    }
-
-    fn write(&self, name: &str, bytes: &[u8]) -> PathBuf {
-        let p = self.0.join(name);
-        fs::write(&p, bytes).unwrap();
-        p
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
-}
-
-/// Runs `weld ARGS` in `dir` with stdin closed.
-fn weld(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_weld"))
-        .args(args)
-        .current_dir(dir)
-        .stdin(std::process::Stdio::null())
-        .output()
-        .expect("cannot run the weld binary")
-}
+use support::{entries, ok, run, TempDir};
 
 /// Most bytes an error line may have (values are cut to 40 characters where quoted).
 const SHORT: usize = 600;
@@ -57,18 +21,19 @@ const SHORT: usize = 600;
 /// short line on stderr containing every needle, and without writing `out.pfm`.
 fn refused(dir: &Path, args: &[&str], needles: &[&str]) -> String {
     let t = Instant::now();
-    let out = weld(dir, args);
+    let out = run(dir, args);
     let took = t.elapsed();
     // Warnings may come before the error (a scene file's loader reports them as it
     // goes); the error itself is one line.
-    let err: String = String::from_utf8_lossy(&out.stderr)
+    let err: String = out
+        .stderr
         .lines()
         .filter(|l| !l.starts_with("weld: warning: "))
         .map(|l| format!("{l}\n"))
         .collect();
     let shown: Vec<String> = args.iter().map(|a| a.chars().take(60).collect()).collect();
-    let what = format!("weld {}: {:?}: {err:?}", shown.join(" "), out.status);
-    assert_eq!(out.status.code(), Some(2), "{what}");
+    let what = format!("weld {}: {:?}: {err:?}", shown.join(" "), out.code);
+    assert_eq!(out.code, Some(2), "{what}");
     assert_eq!(err.lines().count(), 1, "one line: {what}");
     assert!(err.len() < SHORT, "short: {what}");
     assert!(err.starts_with("weld: "), "{what}");
@@ -128,7 +93,7 @@ fn scene_refused(d: &TempDir, xml: &str, extra: &[&str], needles: &[&str]) -> St
     d.write("s.xml", xml.as_bytes());
     let mut args = RENDER.to_vec();
     args.extend_from_slice(extra);
-    refused(&d.0, &args, needles)
+    refused(&d, &args, needles)
 }
 
 #[test]
@@ -147,20 +112,19 @@ fn textures_and_environment_maps_with_nan_infinite_or_negative_texels_are_refuse
     // The same files, healthy, render.
     d.write("ok.pfm", &pfm_with(0.25));
     d.write("s.xml", textured("ok.pfm").as_bytes());
-    let out = weld(&d.0, &RENDER);
-    assert!(out.status.success(), "{:?}", out);
+    ok(&d, &RENDER);
 }
 
 #[cfg(unix)]
 #[test]
 fn inputs_that_are_devices_fifos_or_directories_are_never_read() {
     let d = TempDir::new("devices");
-    std::os::unix::fs::symlink("/dev/zero", d.0.join("zero.png")).unwrap();
-    std::os::unix::fs::symlink("/dev/zero", d.0.join("zero.exr")).unwrap();
-    std::os::unix::fs::symlink("/dev/zero", d.0.join("zero.obj")).unwrap();
-    fs::create_dir(d.0.join("dir.pfm")).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", d.join("zero.png")).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", d.join("zero.exr")).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", d.join("zero.obj")).unwrap();
+    fs::create_dir(d.join("dir.pfm")).unwrap();
     let fifo = Command::new("mkfifo")
-        .arg(d.0.join("fifo.png"))
+        .arg(d.join("fifo.png"))
         .status()
         .is_ok_and(|s| s.success());
     let mut cases = vec![
@@ -243,12 +207,12 @@ fn options_that_cannot_give_an_image_are_refused() {
     }
     // Today's abort on a 25 GB allocation: the memory check of -r.
     refused(
-        &d.0,
+        &d,
         &with(&["--light-paths", "100000000"]),
         &["--light-paths", "too large", "MiB"],
     );
     refused(
-        &d.0,
+        &d,
         &with(&["--light-paths", &(1u64 << 40).to_string()]),
         &["--light-paths", "too large"],
     );
@@ -259,23 +223,23 @@ fn options_that_cannot_give_an_image_are_refused() {
             .as_bytes(),
     );
     refused(
-        &d.0,
+        &d,
         &["render", "s.xml", "--radius-factor", "1e6", "-o", "out.pfm"],
         &["--radius-factor", "too large"],
     );
     // Long and multi-line values are cut and escaped.
     let long = "9".repeat(100_000);
-    let err = refused(&d.0, &with(&["-i", &long]), &["-i", "(100000 bytes)"]);
+    let err = refused(&d, &with(&["-i", &long]), &["-i", "(100000 bytes)"]);
     assert!(err.len() < 200, "{err}");
-    refused(&d.0, &with(&["-a", "v\ncm"]), &["v\\ncm"]);
-    refused(&d.0, &with(&["--seed", "1\n2"]), &["1\\n2"]);
+    refused(&d, &with(&["-a", "v\ncm"]), &["v\\ncm"]);
+    refused(&d, &with(&["--seed", "1\n2"]), &["1\\n2"]);
     refused(
-        &d.0,
+        &d,
         &["render", "-o", "no-such-dir/a\nb.pfm"],
         &["a\\nb.pfm"],
     );
     refused(
-        &d.0,
+        &d,
         &["render", &format!("cornell:{long}")],
         &["(100000 bytes)"],
     );
@@ -285,37 +249,31 @@ fn options_that_cannot_give_an_image_are_refused() {
 #[test]
 fn an_output_that_is_a_symbolic_link_is_written_through_to_its_target() {
     let d = TempDir::new("symlink");
-    fs::create_dir(d.0.join("images")).unwrap();
+    fs::create_dir(d.join("images")).unwrap();
     d.write("images/target.pfm", b"old");
-    std::os::unix::fs::symlink("images/target.pfm", d.0.join("link.pfm")).unwrap();
+    std::os::unix::fs::symlink("images/target.pfm", d.join("link.pfm")).unwrap();
     // A dangling link: its target is created.
-    std::os::unix::fs::symlink("images/new.pfm", d.0.join("dangling.pfm")).unwrap();
+    std::os::unix::fs::symlink("images/new.pfm", d.join("dangling.pfm")).unwrap();
     for link in ["link.pfm", "dangling.pfm"] {
-        let out = weld(&d.0, &["render", "-r", "4x4", "-a", "el", "-o", link]);
-        assert!(out.status.success(), "{out:?}");
-        let meta = fs::symlink_metadata(d.0.join(link)).unwrap();
+        ok(&d, &["render", "-r", "4x4", "-a", "el", "-o", link]);
+        let meta = fs::symlink_metadata(d.join(link)).unwrap();
         assert!(
             meta.file_type().is_symlink(),
             "{link}: the link was replaced"
         );
     }
     for target in ["images/target.pfm", "images/new.pfm"] {
-        let img = weld::image_io::read_image(&d.0.join(target)).unwrap();
+        let img = weld::image_io::read_image(&d.join(target)).unwrap();
         assert_eq!((img.width, img.height), (4, 4), "{target}");
     }
     // Nothing else is left behind (no temporary file beside the link or the target).
-    let mut names: Vec<String> = fs::read_dir(d.0.join("images"))
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    assert_eq!(names, ["new.pfm", "target.pfm"]);
-    assert_eq!(fs::read_dir(&d.0).unwrap().count(), 3);
+    assert_eq!(entries(&d.join("images")), ["new.pfm", "target.pfm"]);
+    assert_eq!(d.entries().len(), 3);
     // A cycle of links is an error, not a hang.
-    std::os::unix::fs::symlink("b.pfm", d.0.join("a.pfm")).unwrap();
-    std::os::unix::fs::symlink("a.pfm", d.0.join("b.pfm")).unwrap();
+    std::os::unix::fs::symlink("b.pfm", d.join("a.pfm")).unwrap();
+    std::os::unix::fs::symlink("a.pfm", d.join("b.pfm")).unwrap();
     refused(
-        &d.0,
+        &d,
         &["render", "-r", "4x4", "-o", "a.pfm"],
         &["a.pfm", "symbolic links"],
     );

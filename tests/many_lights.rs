@@ -5,9 +5,9 @@
 //! of the per-iteration estimates, plus 3 % of the image mean for merging's bias and for
 //! fireflies few iterations underestimate.
 
-mod common;
+mod support;
 
-use common::*;
+use support::*;
 use weld::light::{EmissionSampler, LightSampler};
 use weld::scene::{CameraSettings, SceneSpec};
 use weld::transport::{Algorithm, Roulette, Settings};

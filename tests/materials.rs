@@ -4,9 +4,9 @@
 //! strongly tilted vertex normals path tracing, light tracing, bidirectional path tracing
 //! and VCM agree, which is what the adjoint correction of light sub-paths is for).
 
-mod common;
+mod support;
 
-use common::*;
+use support::*;
 use weld::bsdf::Material;
 use weld::camera::{Camera, Projection};
 use weld::geometry::{Primitive, Shape, SurfaceAttributes};

@@ -4,11 +4,13 @@
 //! prefetches and vector scan). On several scenes, with every merging algorithm, the
 //! memory-efficient variant, per-pixel radii and on several thread counts.
 
+mod support;
+
 use std::sync::Mutex;
 
 use weld::camera::Projection;
 use weld::math::Rgb;
-use weld::scene::{CameraSettings, Scene, SceneSpec};
+use weld::scene::Scene;
 use weld::transport::observer::{Contribution, Event, NoObserver, Observer};
 use weld::transport::vcm::{MergeRoute, VcmRenderer};
 use weld::transport::{Algorithm, RadiusMode, Settings};
@@ -16,12 +18,7 @@ use weld::transport::{Algorithm, RadiusMode, Settings};
 const ITERATIONS: u32 = 3;
 
 fn scene(name: &str) -> Scene {
-    let cam = CameraSettings {
-        width: 40,
-        height: 32,
-        projection: Projection::Perspective,
-    };
-    SceneSpec::parse(name).unwrap().build(cam).unwrap()
+    support::build(name, 40, 32, Projection::Perspective)
 }
 
 /// The bits of every pixel of every iteration of a render by `route`.

@@ -3,9 +3,9 @@
 //! tracing when large stray geometry is added to a scene (with the scene-bound radius of
 //! SmallVCM's rule, such geometry inflated the radius and biased VCM by tens of percent).
 
-mod common;
+mod support;
 
-use common::*;
+use support::*;
 use weld::camera::Projection;
 use weld::geometry::{Primitive, Shape};
 use weld::scene::{CameraSettings, Scene, SceneSpec};
@@ -74,8 +74,8 @@ fn unseen_geometry_does_not_change_the_camera_radius() {
     for i in [0u32, 5] {
         let a = Iteration::new(&plain, Algorithm::Vcm, &settings, i).unwrap();
         let b = Iteration::new(&stray, Algorithm::Vcm, &settings, i).unwrap();
-        // Equal up to rounding: with the triangle, the walls are no longer on the faces of
-        // the scene's bounds, so they are hit by the triangle test instead of the
+        // Equal up to rounding: with the triangle, the walls are not on the faces of the
+        // scene's bounds, so they are hit by the triangle test instead of the
         // rectangle slab test, whose distances differ in the last place.
         let close = |x: f32, y: f32| (x / y - 1.0).abs() < 1e-5;
         assert!(
@@ -134,8 +134,8 @@ fn vcm_agrees_with_pt_with_stray_geometry() {
 
 #[test]
 fn scene_and_pixel_modes_keep_their_meaning() {
-    // The presets' rule and the former per-pixel rule give the radii they gave before the
-    // camera mode existed (SmallVCM's r_0 = 0.003 * scene radius, shrinking).
+    // The presets' rule (scene mode) and the pixel mode's base radius are SmallVCM's
+    // r_0 = 0.003 * scene radius, shrinking.
     let s = cornell(32, 32);
     let scene_mode = Settings::default();
     let it = Iteration::new(&s, Algorithm::Vcm, &scene_mode, 3).unwrap();
@@ -155,20 +155,15 @@ fn scene_and_pixel_modes_keep_their_meaning() {
 /// pixel footprints for the camera mode.
 #[test]
 fn command_line_defaults_and_names() {
-    let dir = std::env::temp_dir().join(format!("weld-radius-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = TempDir::new("cli");
     let file = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/tests/data/cornell-scene/cornell.xml"
     );
     let render = |scene: &str, extra: &[&str], out: &str| -> Vec<u8> {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_weld"))
-            .current_dir(&dir)
-            .args(["render", scene, "-r", "24x24", "-i", "2", "-o", out])
-            .args(extra)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let mut args = vec!["render", scene, "-r", "24x24", "-i", "2", "-o", out];
+        args.extend(extra);
+        ok(&dir, &args);
         std::fs::read(dir.join(out)).unwrap()
     };
     let file_default = render(file, &[], "a.pfm");
@@ -205,5 +200,4 @@ fn command_line_defaults_and_names() {
         preset,
         render("cornell", &["--radius-mode", "camera"], "i.pfm")
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -4,9 +4,9 @@
 //! `tests/agreement.rs`: five standard errors from the per-iteration spread, plus a
 //! small relative allowance for the bias of merging, which the weights redistribute.
 
-mod common;
+mod support;
 
-use common::*;
+use support::*;
 use weld::camera::Projection;
 use weld::transport::{Algorithm, Settings};
 

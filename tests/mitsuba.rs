@@ -4,14 +4,13 @@
 //! and the element), the Cornell box file against the built-in box, the public scenes of
 //! `../shared` when present, and random / mutated input for the parsers.
 
-mod common;
+mod support;
 
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
+use support::{ok, refused, TempDir};
 use weld::camera::Projection;
 use weld::geometry::Shape;
 use weld::light::Light;
@@ -21,37 +20,6 @@ use weld::scene::mesh;
 use weld::scene::mitsuba::{self, FileOptions, SceneFile};
 use weld::scene::{CameraSettings, SceneSpec};
 use weld::transport::{Algorithm, Settings};
-
-/// A fresh directory under the system temporary directory, removed on drop.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        static N: AtomicU64 = AtomicU64::new(0);
-        let dir = std::env::temp_dir().join(format!(
-            "weld-mitsuba-{tag}-{}-{}",
-            std::process::id(),
-            N.fetch_add(1, Ordering::Relaxed)
-        ));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        TempDir(dir)
-    }
-
-    /// Writes `text` to `name` (creating directories) and returns the path.
-    fn write(&self, name: &str, text: &[u8]) -> PathBuf {
-        let p = self.0.join(name);
-        fs::create_dir_all(p.parent().unwrap()).unwrap();
-        fs::write(&p, text).unwrap();
-        p
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
-}
 
 fn quiet() -> FileOptions {
     FileOptions {
@@ -720,7 +688,7 @@ fn includes_resolve_against_the_including_file() {
         "b.xml",
         b"<scene version=\"3.0.0\">\n\n<include filename=\"a.xml\"/></scene>",
     );
-    let e = mitsuba::load(&d.0.join("a.xml"), &quiet())
+    let e = mitsuba::load(&d.join("a.xml"), &quiet())
         .unwrap_err()
         .to_string();
     assert!(
@@ -876,47 +844,40 @@ fn every_kind_of_error_names_the_place_and_the_element() {
 #[test]
 fn the_command_line_reports_errors_with_status_2() {
     let d = TempDir::new("cli");
-    let bad = d.write("bad.xml", b"<scene version=\"3.0.0\">\n  <shape type=\"rectangle\"><bsdf type=\"ward\"/></shape>\n</scene>");
-    let out = Command::new(env!("CARGO_BIN_EXE_weld"))
-        .args(["render", bad.to_str().unwrap(), "-r", "8x8", "-o"])
-        .arg(d.0.join("o.png"))
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
+    d.write("bad.xml", b"<scene version=\"3.0.0\">\n  <shape type=\"rectangle\"><bsdf type=\"ward\"/></shape>\n</scene>");
+    let err = refused(&d, &["render", "bad.xml", "-r", "8x8", "-o", "o.png"]);
     assert!(err.contains("bad.xml:2:27: <bsdf type=\"ward\">"), "{err}");
-    assert!(!d.0.join("o.png").exists());
+    assert!(!d.join("o.png").exists());
     // --lenient renders it (with a warning), -D feeds parameters
-    let ok = d.write(
+    d.write(
         "ok.xml",
         scene(r#"<default name="w" value="4"/><sensor type="perspective"><film type="hdrfilm"><integer name="width" value="$w"/><integer name="height" value="2"/></film></sensor>
                  <shape type="rectangle"><transform name="to_world"><translate z="3"/></transform><bsdf type="ward"/></shape>
                  <emitter type="constant"/>"#)
         .as_bytes(),
     );
-    let out = Command::new(env!("CARGO_BIN_EXE_weld"))
-        .args([
+    let err = ok(
+        &d,
+        &[
             "render",
-            ok.to_str().unwrap(),
+            "ok.xml",
             "--lenient",
             "-D",
             "w=6",
             "-a",
             "pt",
             "-o",
-        ])
-        .arg(d.0.join("ok.pfm"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
+            "ok.pfm",
+        ],
+    )
+    .stderr;
     assert!(
         err.contains("weld: warning:") && err.contains("stand-in"),
         "{err}"
     );
     // film size and sample count come from the file unless given
     assert!(err.contains("6x2: 4 iterations"), "{err}");
-    let img = weld::image_io::read_image(&d.0.join("ok.pfm")).unwrap();
+    let img = weld::image_io::read_image(&d.join("ok.pfm")).unwrap();
     assert_eq!((img.width, img.height), (6, 2));
 }
 
@@ -945,7 +906,7 @@ fn cornell_file_matches_the_built_in_box() {
         (512, 512, 64, 10)
     );
 
-    let builtin = common::build("cornell", 64, 64, Projection::Perspective);
+    let builtin = support::build("cornell", 64, 64, Projection::Perspective);
     let bc = &builtin.camera;
     let fc = file.camera(cam(64, 64)).unwrap();
     assert!(
@@ -990,8 +951,8 @@ fn cornell_file_matches_the_built_in_box() {
         max_path_length: st.max_path_length,
         ..Settings::default()
     };
-    let a = common::render_stats(&scene, Algorithm::PathTracing, &settings, 64);
-    let b = common::render_stats(&builtin, Algorithm::PathTracing, &settings, 64);
+    let a = support::render_stats(&scene, Algorithm::PathTracing, &settings, 64);
+    let b = support::render_stats(&builtin, Algorithm::PathTracing, &settings, 64);
     let rel = (a.mean - b.mean).abs() / b.mean;
     assert!(
         rel < 0.02,
@@ -1000,7 +961,7 @@ fn cornell_file_matches_the_built_in_box() {
         b.mean,
         100.0 * rel
     );
-    common::assert_blocks_agree("cornell.xml vs cornell", &a, &b, 5.0, 0.05, None);
+    support::assert_blocks_agree("cornell.xml vs cornell", &a, &b, 5.0, 0.05, None);
 }
 
 // ---------------------------------------------------------------- ../shared scenes
@@ -1027,7 +988,7 @@ fn shared_scenes_load_and_render() {
             .build_with(cam(32, 32), &opts)
             .unwrap();
         let mut pixels = vec![Rgb::ZERO; 32 * 32];
-        weld::render::render_iteration(
+        support::render_iteration(
             &scene,
             Algorithm::PathTracing,
             &Settings::default(),
@@ -1261,7 +1222,7 @@ fn spot_and_envmap_emitters() {
     for (i, p) in img.data.iter_mut().enumerate() {
         *p = Rgb::new(i as f32 + 1.0, 0.5, 0.25);
     }
-    let map = dir.0.join("sky.pfm");
+    let map = dir.join("sky.pfm");
     weld::image_io::write_image(&map, &img).unwrap();
     let text = scene(&format!(
         r#"<emitter type="spot"><rgb name="intensity" value="7"/><float name="cutoff_angle" value="40"/>
@@ -1374,11 +1335,11 @@ fn diffuse_at(scene: &weld::scene::Scene, x: f32, y: f32) -> Rgb {
 fn bitmap_and_checkerboard_textures() {
     use weld::texture::{Filter, Texture, Wrap};
     let d = TempDir::new("tex");
-    write_rgb8(&d.0.join("rb.png"), 2, 1, &[[255, 0, 0], [0, 0, 255]]);
-    write_rgb8(&d.0.join("grey.jpg"), 8, 8, &[[128, 128, 128]; 64]);
+    write_rgb8(&d.join("rb.png"), 2, 1, &[[255, 0, 0], [0, 0, 255]]);
+    write_rgb8(&d.join("grey.jpg"), 8, 8, &[[128, 128, 128]; 64]);
     let mut exr = weld::image_io::Image::new(2, 1);
     exr.data = vec![Rgb::new(0.25, 0.5, 0.75), Rgb::new(0.1, 0.2, 0.3)];
-    weld::image_io::write_image(&d.0.join("lin.exr"), &exr).unwrap();
+    weld::image_io::write_image(&d.join("lin.exr"), &exr).unwrap();
     let xml = scene(
         r#"<texture type="checkerboard" id="chk">
              <rgb name="color0" value="0.9"/><rgb name="color1" value="0.1"/>
@@ -1625,7 +1586,7 @@ fn texture_errors_name_the_place() {
     d.write("bad.png", b"this is not a PNG file");
     d.write("bad.exr", b"nor an EXR");
     d.write("pic.tga", b"");
-    write_rgb8(&d.0.join("ok.png"), 1, 1, &[[1, 2, 3]]);
+    write_rgb8(&d.join("ok.png"), 1, 1, &[[1, 2, 3]]);
     let cases: [(&str, &str); 8] = [
         (
             r#"<string name="filename" value="missing.png"/>"#,

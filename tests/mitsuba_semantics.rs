@@ -1,11 +1,15 @@
-//! Mitsuba 3's meaning of scene files where Weld used to differ silently: an emitter
+//! Mitsuba 3's meaning of scene files where a reader could differ from it silently: an emitter
 //! without a BSDF is black (as an explicit black diffuse BSDF, bit for bit), `max_depth` 0
 //! is refused, `near_clip` / `far_clip` are warned when geometry lies where Mitsuba clips,
 //! versions Weld cannot read are refused, user values in messages are quoted (a 60 MB
 //! attribute never reaches the terminal), and approximations and unsupported parameters
 //! that change the image are warned, each approximation once per scene.
 
+mod support;
+
 use std::path::Path;
+
+use support::TempDir;
 
 use weld::camera::Projection;
 use weld::math::Rgb;
@@ -66,13 +70,7 @@ fn render(text: &str) -> Vec<Rgb> {
     let mut sum = vec![Rgb::ZERO; 24 * 24];
     let mut pixels = vec![Rgb::ZERO; 24 * 24];
     for i in 0..2 {
-        weld::render::render_iteration(
-            &scene,
-            Algorithm::Vcm,
-            &Settings::default(),
-            i,
-            &mut pixels,
-        );
+        support::render_iteration(&scene, Algorithm::Vcm, &Settings::default(), i, &mut pixels);
         for (s, p) in sum.iter_mut().zip(&pixels) {
             *s += *p;
         }
@@ -118,12 +116,9 @@ fn max_depth_zero_is_refused_and_one_is_direct_emission() {
     assert!(e.starts_with("inline.xml:3:"), "{e}");
     assert!(e.contains("max_depth 0") && e.contains("no light"), "{e}");
     // The settings route (what -r/-i/--max-path-length defaults come from) refuses it too.
-    let dir = std::env::temp_dir().join(format!("weld-semantics-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("depth0.xml");
-    std::fs::write(&path, text("0")).unwrap();
+    let dir = TempDir::new("depth");
+    let path = dir.write("depth0.xml", text("0"));
     let e = mitsuba::settings(&path, &quiet()).unwrap_err().to_string();
-    let _ = std::fs::remove_dir_all(&dir);
     assert!(
         e.contains("depth0.xml:3:") && e.contains("max_depth 0"),
         "{e}"
@@ -210,15 +205,13 @@ fn versions_weld_cannot_read_are_refused() {
         ));
     }
     // An included file of a later version is refused too, naming it.
-    let dir = std::env::temp_dir().join(format!("weld-version-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("inc.xml"), "<scene version=\"99.0\">\n</scene>").unwrap();
+    let dir = TempDir::new("version");
+    dir.write("inc.xml", "<scene version=\"99.0\">\n</scene>");
     let r = mitsuba::load_str(
         "<scene version=\"3.0.0\"><include filename=\"inc.xml\"/></scene>",
         &dir.join("main.xml"),
         &quiet(),
     );
-    let _ = std::fs::remove_dir_all(&dir);
     let e = r.unwrap_err().to_string();
     assert!(
         e.contains("inc.xml:1:1:") && e.contains("'99.0' is not supported"),
@@ -346,8 +339,9 @@ fn unsupported_parameters_that_change_the_image_are_named() {
     assert_eq!(count(&w, "unused parameter 'hide_emitters'"), 1, "{w:?}");
 }
 
-/// The shared spaceship scene: its emitting sphere has no BSDF and is black now (this was
-/// what made Weld 24 % brighter than Mitsuba 3).
+/// The shared spaceship scene: its emitting sphere has no BSDF and is black, as in
+/// Mitsuba 3 (an emitter with a default white BSDF would make the image about 24 %
+/// brighter than Mitsuba 3's).
 #[test]
 fn spaceship_emitter_is_black() {
     let path =
@@ -368,12 +362,11 @@ fn spaceship_emitter_is_black() {
 /// differs only where a vertex is shared by faces of different orientation.
 #[test]
 fn flat_shading_of_curved_meshes_is_warned_once() {
-    let dir = std::env::temp_dir().join(format!("weld-flat-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = TempDir::new("flat");
     let tetra = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
     let quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
-    std::fs::write(dir.join("tetra.obj"), tetra).unwrap();
-    std::fs::write(dir.join("quad.obj"), quad).unwrap();
+    dir.write("tetra.obj", tetra);
+    dir.write("quad.obj", quad);
     let scene = |shapes: &str| {
         let f = mitsuba::load_str(
             &format!(r#"<scene version="3.0.0"><emitter type="constant"/>{shapes}</scene>"#),
@@ -392,6 +385,5 @@ fn flat_shading_of_curved_meshes_is_warned_once() {
         "tetra.obj",
         r#"<boolean name="face_normals" value="true"/>"#,
     ));
-    let _ = std::fs::remove_dir_all(&dir);
     assert_eq!((curved, flat, faceted), (1, 0, 0));
 }

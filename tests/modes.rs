@@ -3,9 +3,9 @@
 //! within noise-derived tolerances: 5 standard errors plus a 3 % allowance for the
 //! different merging bias of different radii).
 
-mod common;
+mod support;
 
-use common::*;
+use support::*;
 use weld::camera::Projection;
 use weld::transport::{Algorithm, RadiusMode, Settings};
 
@@ -67,6 +67,7 @@ fn modes_agree_on_smallvcm_1() {
 }
 
 #[test]
+#[ignore = "slow tier: every radius mode against a reference, 96 iterations each"]
 fn modes_agree_on_smallvcm_2() {
     check("smallvcm-2");
 }
@@ -82,16 +83,7 @@ fn memory_efficient_mode_is_deterministic() {
             .num_threads(threads)
             .build()
             .unwrap();
-        pool.install(|| {
-            weld::render::render(
-                &scene,
-                Algorithm::Vcm,
-                &s,
-                weld::render::Budget::Iterations(2),
-                &mut weld::render::no_progress,
-            )
-        })
-        .image
+        pool.install(|| render(&scene, Algorithm::Vcm, &s, 2)).image
     };
     assert_eq!(run(1).data, run(2).data);
 }

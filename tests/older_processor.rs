@@ -5,8 +5,12 @@
 
 #![cfg(target_arch = "x86_64")]
 
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+use support::{run_command, TempDir, WELD};
 
 fn qemu() -> Option<PathBuf> {
     std::env::var_os("PATH")?
@@ -16,25 +20,16 @@ fn qemu() -> Option<PathBuf> {
         .find(|p| p.is_file())
 }
 
-fn out_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("weld-{test}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
+/// Runs `cmd`, which must succeed; returns its stdout.
 fn run(cmd: &mut Command) -> String {
-    let out = cmd.output().expect("cannot start the command");
-    assert!(
-        out.status.success(),
-        "{cmd:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
+    let out = run_command(cmd);
+    assert!(out.success(), "{}", out.describe());
+    out.stdout_text()
 }
 
 #[test]
 fn weld_isa_baseline_holds_the_portable_code_and_renders_the_same_image() {
-    let weld = env!("CARGO_BIN_EXE_weld");
+    let weld = WELD;
     let bench = |isa: Option<&str>| {
         let mut cmd = Command::new(weld);
         cmd.args(["bench", "smallvcm-0", "-a", "pt", "-i", "1", "-r", "8x8"]);
@@ -50,7 +45,7 @@ fn weld_isa_baseline_holds_the_portable_code_and_renders_the_same_image() {
         detected.contains("isa baseline -") || detected.contains("isa x86-64-v3 -"),
         "bench said:\n{detected}"
     );
-    let dir = out_dir("weld-isa");
+    let dir = TempDir::new("isa");
     let args = [
         "render",
         "smallvcm-1",
@@ -76,7 +71,6 @@ fn weld_isa_baseline_holds_the_portable_code_and_renders_the_same_image() {
         std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(),
         "WELD_ISA=baseline changed the image"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -85,8 +79,8 @@ fn nehalem_runs_the_default_build_and_renders_the_same_images() {
         eprintln!("skipped: qemu-x86_64 not installed (apt-get install qemu-user)");
         return;
     };
-    let weld = env!("CARGO_BIN_EXE_weld");
-    let dir = out_dir("nehalem");
+    let weld = WELD;
+    let dir = TempDir::new("nehalem");
     // The detection under emulation: the portable copy.
     let bench = run(Command::new(&qemu).args(["-cpu", "Nehalem", weld]).args([
         "bench",
@@ -124,5 +118,4 @@ fn nehalem_runs_the_default_build_and_renders_the_same_images() {
             "{scene} {algorithm}: the Nehalem image differs from the native one"
         );
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }

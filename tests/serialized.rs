@@ -5,12 +5,14 @@
 //! dictionaries, counts no data can back, zip bombs, bad indices, non-finite values), each
 //! a one-line error naming what is wrong, in bounded memory.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+mod support;
+
 use std::fs;
 use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
+
+use support::alloc::{largest_allocation, Recording};
+use support::TempDir;
 
 use weld::geometry::{Shape, SurfaceAttributes};
 use weld::math::{Vec2, Vec3};
@@ -22,45 +24,13 @@ use weld::scene::serialized::{
 };
 
 // The largest single allocation of this thread, to bound what hostile files ask for.
-struct Recording;
-
-thread_local! {
-    static LARGEST: Cell<usize> = const { Cell::new(0) };
-}
-
-fn note(size: usize) {
-    let _ = LARGEST.try_with(|c| c.set(c.get().max(size)));
-}
-
-// SAFETY: forwards every call to the system allocator unchanged; `note` neither allocates
-// nor panics.
-unsafe impl GlobalAlloc for Recording {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note(layout.size());
-        System.alloc(layout)
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note(layout.size());
-        System.alloc_zeroed(layout)
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note(new_size);
-        System.realloc(ptr, layout, new_size)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-}
-
 #[global_allocator]
 static ALLOCATOR: Recording = Recording;
 
 /// The error of parsing `bytes` (which must fail), checked to be one line and to have
 /// asked for at most 1 MiB at once.
 fn bounded_error(bytes: &[u8], index: u32) -> String {
-    LARGEST.with(|c| c.set(0));
-    let r = parse_serialized(bytes, index);
-    let largest = LARGEST.with(|c| c.get());
+    let (r, largest) = largest_allocation(|| parse_serialized(bytes, index));
     let e = match r {
         Ok(s) => panic!(
             "expected an error, read {} triangles",
@@ -195,35 +165,6 @@ fn write_file(shapes: &[Spec], version: u16, double: bool) -> Vec<u8> {
     file_of(&streams, version)
 }
 
-/// A fresh directory under the system temporary directory, removed on drop.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new() -> TempDir {
-        static N: AtomicU64 = AtomicU64::new(0);
-        let dir = std::env::temp_dir().join(format!(
-            "weld-serialized-{}-{}",
-            std::process::id(),
-            N.fetch_add(1, Ordering::Relaxed)
-        ));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        TempDir(dir)
-    }
-
-    fn write(&self, name: &str, bytes: &[u8]) -> PathBuf {
-        let p = self.0.join(name);
-        fs::write(&p, bytes).unwrap();
-        p
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
-}
-
 fn v3(p: [f64; 3]) -> Vec3 {
     Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32)
 }
@@ -307,7 +248,7 @@ fn load(dir: &TempDir, text: &str) -> Result<mitsuba::SceneFile, String> {
         quiet: true,
         ..Default::default()
     };
-    mitsuba::load_str(text, &dir.0.join("scene.xml"), &opts).map_err(|e| e.to_string())
+    mitsuba::load_str(text, &dir.join("scene.xml"), &opts).map_err(|e| e.to_string())
 }
 
 fn triangles(f: &mitsuba::SceneFile) -> Vec<[Vec3; 3]> {
@@ -322,7 +263,7 @@ fn triangles(f: &mitsuba::SceneFile) -> Vec<[Vec3; 3]> {
 
 #[test]
 fn scene_files_pick_a_shape_and_place_it() {
-    let dir = TempDir::new();
+    let dir = TempDir::new("scene");
     dir.write(
         "two.serialized",
         &write_file(&[quad("a", 0.0), triangle("b")], 4, false),
@@ -520,8 +461,8 @@ fn bad_indices_values_and_names_are_errors() {
 /// naming the file.
 #[test]
 fn unreadable_files_name_the_file() {
-    let dir = TempDir::new();
-    fs::create_dir_all(dir.0.join("d.serialized")).unwrap();
+    let dir = TempDir::new("scene");
+    fs::create_dir_all(dir.join("d.serialized")).unwrap();
     for name in ["missing.serialized", "d.serialized"] {
         let e = load(
             &dir,

@@ -9,16 +9,15 @@
 //! estimates, times 5, plus a small relative allowance for the bias of merging and for the
 //! fireflies that the spread of a few iterations underestimates.
 
-mod common;
+mod support;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use common::*;
+use support::*;
 use weld::camera::{Camera, Projection};
 use weld::image_io::{read_pfm, rel_mse, Image};
 use weld::math::Rgb;
-use weld::render::render_iteration;
 use weld::scene::mitsuba::{self, FileOptions, SceneFile};
 use weld::scene::{CameraSettings, Scene, SceneSpec};
 use weld::transport::{Algorithm, Settings};
@@ -217,11 +216,13 @@ fn check_against_mitsuba(algorithm: Algorithm, short: usize, long: usize) {
 }
 
 #[test]
+#[ignore = "slow tier: convergence over 1024 iterations"]
 fn cornell_file_pt_converges_to_the_mitsuba_reference() {
     check_against_mitsuba(Algorithm::PathTracing, 256, 1024);
 }
 
 #[test]
+#[ignore = "slow tier: convergence over 512 iterations"]
 fn cornell_file_vcm_converges_to_the_mitsuba_reference() {
     check_against_mitsuba(Algorithm::Vcm, 128, 512);
 }

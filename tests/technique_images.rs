@@ -3,29 +3,21 @@
 //! technique families it uses, path lengths respect the maximum, and the command line
 //! writes the directory and rejects invalid combinations.
 
+mod support;
+
 use std::collections::BTreeSet;
 use std::fs;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicU64, Ordering};
 
+use support::{entries, ok, refused, render, render_observed, run, TempDir};
 use weld::camera::Projection;
 use weld::image_io::{read_image, Image};
 use weld::math::Rgb;
-use weld::render::{no_progress, render, render_observed, Budget};
-use weld::scene::{CameraSettings, Scene, SceneSpec};
+use weld::scene::Scene;
 use weld::transport::technique_images::{Family, TechniqueImage, TechniqueImages};
 use weld::transport::{Algorithm, Settings};
 
 fn build(name: &str, w: u32, h: u32) -> Scene {
-    SceneSpec::parse(name)
-        .unwrap()
-        .build(CameraSettings {
-            width: w,
-            height: h,
-            projection: Projection::Perspective,
-        })
-        .unwrap()
+    support::build(name, w, h, Projection::Perspective)
 }
 
 /// Renders 2 iterations through the observer; returns the final image and the technique
@@ -37,14 +29,7 @@ fn render_split(
 ) -> (Image, Vec<TechniqueImage>) {
     let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
     let obs = TechniqueImages::new(w, h, true);
-    let r = render_observed(
-        scene,
-        algorithm,
-        settings,
-        Budget::Iterations(2),
-        &mut no_progress,
-        &obs,
-    );
+    let r = render_observed(scene, algorithm, settings, 2, &obs);
     assert_eq!(r.iterations, 2);
     (r.image, obs.images(r.iterations))
 }
@@ -105,13 +90,7 @@ fn weighted_technique_images_sum_to_the_final_image() {
             let (fin, images) = render_split(&scene, algorithm, &settings);
             assert_sums_to_final(&label, &fin, &images);
             // The observer does not change the main image.
-            let plain = render(
-                &scene,
-                algorithm,
-                &settings,
-                Budget::Iterations(2),
-                &mut no_progress,
-            );
+            let plain = render(&scene, algorithm, &settings, 2);
             assert!(plain.image == fin, "{label}: observing changed the image");
             for ti in &images {
                 let k = ti.key.path_length();
@@ -219,56 +198,6 @@ fn path_lengths_stop_at_the_maximum() {
 
 // ---- command line -------------------------------------------------------------------
 
-/// A fresh, empty directory, removed on drop.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        static N: AtomicU64 = AtomicU64::new(0);
-        let dir = std::env::temp_dir().join(format!(
-            "weld-technique-images-{tag}-{}-{}",
-            std::process::id(),
-            N.fetch_add(1, Ordering::Relaxed)
-        ));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        TempDir(dir)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
-}
-
-fn entries(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
-
-fn weld(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_weld"))
-        .args(args)
-        .current_dir(dir)
-        .stdin(std::process::Stdio::null())
-        .output()
-        .expect("cannot run the weld binary")
-}
-
-fn describe(args: &[&str], out: &Output) -> String {
-    format!(
-        "weld {}\nstatus: {:?}\nstderr: {}",
-        args.join(" "),
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    )
-}
-
 #[test]
 fn cli_writes_the_technique_directory() {
     let tmp = TempDir::new("ok");
@@ -286,11 +215,10 @@ fn cli_writes_the_technique_directory() {
         "-o",
         "x.exr",
     ];
-    let out = weld(&tmp.0, &args);
-    assert!(out.status.success(), "{}", describe(&args, &out));
-    let t = tmp.0.join("T");
+    ok(&tmp, &args);
+    let t = tmp.join("T");
     assert!(t.join("index.html").is_file(), "no T/index.html");
-    assert!(tmp.0.join("x.exr").is_file());
+    assert!(tmp.join("x.exr").is_file());
     let files = entries(&t);
     let vc: Vec<_> = files
         .iter()
@@ -334,11 +262,10 @@ fn cli_technique_images_sum_to_the_output_and_unweighted_variants_exist() {
         "-o",
         "x.pfm",
     ];
-    let out = weld(&tmp.0, &args);
-    assert!(out.status.success(), "{}", describe(&args, &out));
-    let t = tmp.0.join("out/T");
+    ok(&tmp, &args);
+    let t = tmp.join("out/T");
     let files = entries(&t);
-    let fin = read_image(&tmp.0.join("x.pfm")).unwrap();
+    let fin = read_image(&tmp.join("x.pfm")).unwrap();
     assert_eq!(read_image(&t.join("final.exr")).unwrap(), fin);
     let mut sum = vec![0.0f64; fin.data.len() * 3];
     let mut n = 0;
@@ -371,22 +298,9 @@ fn cli_technique_images_sum_to_the_output_and_unweighted_variants_exist() {
 /// Exit status 2, one line on stderr that contains `needle`, nothing written.
 fn assert_usage_error(args: &[&str], needle: &str) {
     let tmp = TempDir::new("err");
-    let out = weld(&tmp.0, args);
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert_eq!(out.status.code(), Some(2), "{}", describe(args, &out));
-    assert_eq!(
-        err.trim_end().lines().count(),
-        1,
-        "{}",
-        describe(args, &out)
-    );
-    assert!(err.contains(needle), "{}", describe(args, &out));
-    assert!(!err.contains("panicked"), "{}", describe(args, &out));
-    assert!(
-        entries(&tmp.0).is_empty(),
-        "left behind: {:?}",
-        entries(&tmp.0)
-    );
+    let err = refused(&tmp, args);
+    assert!(err.contains(needle), "weld {}: {err}", args.join(" "));
+    assert!(tmp.entries().is_empty(), "left behind: {:?}", tmp.entries());
 }
 
 #[test]
@@ -438,7 +352,7 @@ fn cli_rejects_invalid_combinations() {
 #[test]
 fn cli_rejects_a_file_as_the_technique_directory() {
     let tmp = TempDir::new("file");
-    fs::write(tmp.0.join("T"), b"not a directory").unwrap();
+    fs::write(tmp.join("T"), b"not a directory").unwrap();
     let args = [
         "render",
         "cornell",
@@ -449,9 +363,9 @@ fn cli_rejects_a_file_as_the_technique_directory() {
         "-o",
         "x.exr",
     ];
-    let out = weld(&tmp.0, &args);
-    assert_eq!(out.status.code(), Some(2), "{}", describe(&args, &out));
-    assert_eq!(entries(&tmp.0), vec!["T".to_string()]);
+    let out = run(&tmp, &args);
+    assert_eq!(out.code, Some(2), "{}", out.describe());
+    assert_eq!(tmp.entries(), vec!["T".to_string()]);
 }
 
 #[test]

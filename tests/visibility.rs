@@ -2,7 +2,7 @@
 //! grazing angle (a light facing a ceiling a little below it, as in the Mitsuba `cbox`
 //! scene with its upside-down light).
 
-mod common;
+mod support;
 
 use std::path::Path;
 
@@ -27,8 +27,8 @@ fn load(xml: &str, w: u32, h: u32) -> Scene {
 }
 
 /// Light sub-paths leave a tilted emitter without hitting it again: light tracing (which
-/// starts every path there) gives the image path tracing gives. Before the first ray was
-/// offset off the emitter, rounding killed about half of these paths.
+/// starts every path there) gives the image path tracing gives. Without the first ray's
+/// offset off the emitter, rounding would kill about half of these paths.
 #[test]
 fn light_paths_leave_a_tilted_emitter() {
     let xml = r#"<scene version="3.0.0">
@@ -52,11 +52,11 @@ fn light_paths_leave_a_tilted_emitter() {
         max_path_length: 2,
         ..Settings::default()
     };
-    let pt = common::render_stats(&scene, Algorithm::PathTracing, &settings, 64);
-    let lt = common::render_stats(&scene, Algorithm::LightTracing, &settings, 64);
+    let pt = support::render_stats(&scene, Algorithm::PathTracing, &settings, 64);
+    let lt = support::render_stats(&scene, Algorithm::LightTracing, &settings, 64);
     // 5 standard errors of the difference (the spread of the per-iteration means); a loss
     // of half the light paths is hundreds of them.
-    common::assert_means_agree("lt vs pt, tilted emitter", &pt, &lt, 5.0, 0.0);
+    support::assert_means_agree("lt vs pt, tilted emitter", &pt, &lt, 5.0, 0.0);
 }
 
 #[test]

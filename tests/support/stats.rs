@@ -1,14 +1,13 @@
-//! Shared helpers of the statistical tests: render a scene iteration by iteration and
-//! measure the noise from the spread of the per-iteration estimates.
-
-#![allow(dead_code)]
+//! The statistics of the noise tests: render a scene iteration by iteration and measure
+//! the noise from the spread of the per-iteration estimates.
 
 use weld::camera::Projection;
 use weld::image_io::{read_pfm, Image};
 use weld::math::Rgb;
-use weld::render::render_iteration;
 use weld::scene::{CameraSettings, Scene, SceneSpec};
 use weld::transport::{Algorithm, Settings};
+
+use super::render::render_iteration;
 
 /// Side of the square blocks whose means are compared.
 pub const BLOCK: usize = 8;

@@ -1,0 +1,22 @@
+//! The shared harness of the integration tests, included by each test file with
+//! `mod support;`: a runner of the `weld` binary ([`bin`]), temporary directories that
+//! clean up after themselves ([`temp`]), the recording allocator of the bounded-memory
+//! tests ([`alloc`]), the few functions through which tests call the library's render
+//! entry points ([`render`]), and the statistics of the noise tests ([`stats`]).
+//!
+//! Each test file is its own crate and uses only part of this module.
+
+#![allow(dead_code, unused_imports)]
+
+pub mod alloc;
+pub mod bin;
+pub mod render;
+pub mod stats;
+pub mod temp;
+
+pub use bin::{ok, refused, run, run_command, weld_command, Run, WELD};
+pub use render::{
+    render, render_iteration, render_iteration_observed, render_job, render_observed, render_range,
+};
+pub use stats::*;
+pub use temp::{entries, TempDir};
