@@ -193,13 +193,8 @@ fn recorded(
 /// the reference route, and its image is the one rendered without an observer.
 #[test]
 fn recording_observers_see_the_pipelined_route_unchanged() {
-    let cam = CameraSettings {
-        width: 24,
-        height: 20,
-        projection: Projection::Perspective,
-    };
     for name in ["smallvcm-2", "cornell"] {
-        let scene = SceneSpec::parse(name).unwrap().build(cam).unwrap();
+        let scene = support::build(name, 24, 20, Projection::Perspective);
         for algorithm in [Algorithm::Vcm, Algorithm::Bpm] {
             for (label, settings) in &variants()[..2] {
                 let pipelined = recorded(&scene, algorithm, settings, MergeRoute::Pipelined);
