@@ -92,7 +92,7 @@ fn the_page_refers_to_existing_files_and_its_plot_parses() {
         "-o",
         "with-ref",
     ];
-    let err = ok(&dir, &args).stderr;
+    ok(&dir, &args);
     let html = check_page(&dir.join("with-ref"), &["pt", "bpt"]);
     assert!(html.contains("Reference: ref.pfm") && !html.contains("most converged"));
     // A reference of another size: one line, status 2.
@@ -136,7 +136,7 @@ fn the_page_loads_in_a_headless_browser() {
     let args = [
         "compare", "cornell", "-a", "pt,vcm", "-t", "0.3", "-r", "32x24", "-o", "out",
     ];
-    let err = ok(&dir, &args).stderr;
+    ok(&dir, &args);
     let page = dir.join("out").join("index.html");
     let profile = dir.join("profile");
     let out = Command::new(browser)

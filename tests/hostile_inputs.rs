@@ -104,13 +104,13 @@ fn textures_and_environment_maps_with_nan_infinite_or_negative_texels_are_refuse
         ("inf.pfm", f32::INFINITY, "infinite"),
         ("neg.pfm", -0.25, "negative"),
     ] {
-        d.write(name, &pfm_with(bad));
+        d.write(name, pfm_with(bad));
         for xml in [textured(name), env_lit(name)] {
             scene_refused(&d, &xml, &[], &[name, "texel (1, 0)", what]);
         }
     }
     // The same files, healthy, render.
-    d.write("ok.pfm", &pfm_with(0.25));
+    d.write("ok.pfm", pfm_with(0.25));
     d.write("s.xml", textured("ok.pfm").as_bytes());
     ok(&d, &RENDER);
 }

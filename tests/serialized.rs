@@ -266,7 +266,7 @@ fn scene_files_pick_a_shape_and_place_it() {
     let dir = TempDir::new("scene");
     dir.write(
         "two.serialized",
-        &write_file(&[quad("a", 0.0), triangle("b")], 4, false),
+        write_file(&[quad("a", 0.0), triangle("b")], 4, false),
     );
     // shape_index 1 with a translation.
     let f = load(
