@@ -2,8 +2,7 @@
 //! algorithm (and the settings that change the walks: memory-efficient VCM, per-pixel
 //! radii, the power heuristic, the orthographic camera, path-length limits, light path
 //! counts, mesh and file scenes), hashed bit for bit and compared with the hashes stored in
-//! `tests/data/golden-hashes.txt`, which were written by the code before the layout of
-//! the architecture issue was made. A changed hash means a changed image: intended
+//! `tests/data/golden-hashes.txt`. A changed hash means a changed image: intended
 //! changes rewrite the file with `WELD_BLESS_GOLDEN=1 cargo test --release --test golden`
 //! and say why in the commit.
 //!

@@ -444,7 +444,7 @@ fn resolve_settings(
         settings.radius_scale = s;
     }
     if o.memory_efficient {
-        let max = crate::transport::photon::MAX_COMPACT_LENGTH;
+        let max = crate::transport::vcm::MAX_COMPACT_LENGTH;
         if o.light_paths.is_some() {
             return Err(Error::usage(
                 "--memory-efficient traces one light sub-path per pixel: --light-paths cannot be given",

@@ -15,7 +15,6 @@ pub mod observer;
 #[cfg(test)]
 mod oracle;
 pub mod path_tracer;
-pub mod photon;
 pub mod technique_images;
 pub mod techniques;
 pub mod vcm;

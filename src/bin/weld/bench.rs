@@ -250,7 +250,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         );
         println!(
             "bytes_per_stored_light_vertex_memory_efficient {} bytes",
-            std::mem::size_of::<weld::transport::photon::CompactVertex>()
+            std::mem::size_of::<weld::transport::vcm::CompactVertex>()
         );
     }
     if let Some(one) = one {
