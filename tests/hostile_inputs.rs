@@ -93,7 +93,7 @@ fn scene_refused(d: &TempDir, xml: &str, extra: &[&str], needles: &[&str]) -> St
     d.write("s.xml", xml.as_bytes());
     let mut args = RENDER.to_vec();
     args.extend_from_slice(extra);
-    refused(&d, &args, needles)
+    refused(d, &args, needles)
 }
 
 #[test]
