@@ -473,5 +473,8 @@ fn unreadable_files_name_the_file() {
         assert!(e.contains(name) && e.contains("scene.xml:"), "{e}");
         assert!(!e.contains('\n'));
     }
-    assert!(weld::scene::serialized::load_serialized(Path::new("/nonexistent/x.serialized"), 0).is_err());
+    assert!(
+        weld::scene::serialized::load_serialized(Path::new("/nonexistent/x.serialized"), 0)
+            .is_err()
+    );
 }

@@ -75,7 +75,8 @@ pub fn resolve(
     let mut o = Options::new();
     o.scene = Some(scene.to_string());
     for (name, value) in defines {
-        o.set("define", &format!("{name}={value}")).map_err(python)?;
+        o.set("define", &format!("{name}={value}"))
+            .map_err(python)?;
     }
     o.lenient = lenient;
     for (name, value) in options {

@@ -14,9 +14,9 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyFloat, PyInt, PyString, PyTuple};
 
+use weld::filter::Filter;
 use weld::render::{Control, Progress, Rendered};
 use weld::request::{Hooks, RenderRequest as Request};
-use weld::filter::Filter;
 use weld::scene::{CameraSettings, Scene as BuiltScene};
 use weld::transport::observer::NoObserver;
 use weld::transport::technique_images::{TechniqueImage, TechniqueImages};

@@ -68,9 +68,7 @@ pub fn load(
             }
         }
         let job = options::resolve(&name, &defines, lenient, &[]).py_err(py)?;
-        let built = py
-            .detach(|| job.load_scene())
-            .py_err(py)?;
+        let built = py.detach(|| job.load_scene()).py_err(py)?;
         Ok(Scene {
             name,
             defines,

@@ -335,7 +335,11 @@ impl RenderRequest {
 
     /// The resume point and sums of the state in `path`, checked to be this render's: the
     /// same fingerprint, a range that this request's continues, the same channels.
-    fn resume(&self, path: &std::path::Path, fingerprint: &Fingerprint) -> Result<(u64, Accumulator)> {
+    fn resume(
+        &self,
+        path: &std::path::Path,
+        fingerprint: &Fingerprint,
+    ) -> Result<(u64, Accumulator)> {
         let plan = &self.plan;
         let state = State::read(path)?;
         let name = path.display().to_string();

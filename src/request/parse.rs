@@ -103,7 +103,8 @@ const LIGHT_VERTICES_PER_PATH: u64 = 4;
 
 /// Approximate bytes `n` light sub-paths an iteration need.
 pub(crate) fn light_path_bytes(n: u64) -> u64 {
-    let per_path = LIGHT_VERTICES_PER_PATH * crate::transport::vcm::bytes_per_stored_vertex() as u64;
+    let per_path =
+        LIGHT_VERTICES_PER_PATH * crate::transport::vcm::bytes_per_stored_vertex() as u64;
     n.saturating_mul(per_path)
 }
 
@@ -191,7 +192,11 @@ pub fn parse_budget(
 }
 
 /// The budget of `-i` / `-t` values (time wins when both are given).
-pub fn parse_budget_typed(iterations: Option<u64>, time: Option<f64>, default_iterations: u64) -> Budget {
+pub fn parse_budget_typed(
+    iterations: Option<u64>,
+    time: Option<f64>,
+    default_iterations: u64,
+) -> Budget {
     match (time, iterations) {
         (Some(t), _) => Budget::Time(t),
         (None, Some(n)) => Budget::Iterations(n),

@@ -29,7 +29,6 @@ fn render(
 
 fn no_progress(_: &Progress) {}
 
-
 /// The callback hears of every iteration, in order, with the budget and growing times.
 #[test]
 fn progress_is_reported_after_every_iteration() {
@@ -155,21 +154,15 @@ fn stop_and_abandon_requests_end_the_render_with_whole_iterations() {
         for abandon in [false, true] {
             let control = Control::new();
             let c = control.clone();
-            let r = controlled(
-                &scene,
-                a,
-                100,
-                control,
-                &mut |p| {
-                    if p.iterations == 3 {
-                        if abandon {
-                            c.request_abandon()
-                        } else {
-                            c.request_stop()
-                        }
+            let r = controlled(&scene, a, 100, control, &mut |p| {
+                if p.iterations == 3 {
+                    if abandon {
+                        c.request_abandon()
+                    } else {
+                        c.request_stop()
                     }
-                },
-            );
+                }
+            });
             assert!(r.interrupted);
             assert_eq!((r.iterations, r.next_iteration), (3, 3), "{a:?}");
             let three = render(
@@ -190,13 +183,7 @@ fn stop_and_abandon_requests_end_the_render_with_whole_iterations() {
         std::thread::sleep(std::time::Duration::from_millis(30));
         c.request_abandon();
     });
-    let r = controlled(
-        &scene,
-        Algorithm::Vcm,
-        1_000_000,
-        control,
-        &mut no_progress,
-    );
+    let r = controlled(&scene, Algorithm::Vcm, 1_000_000, control, &mut no_progress);
     stopper.join().unwrap();
     assert!(r.interrupted && r.iterations < 1_000_000);
     let same = render(
@@ -323,14 +310,18 @@ fn contradicting_options_are_refused() {
         let o = Options::new().with(pairs).unwrap();
         RenderRequest::new(&o).unwrap_err().to_string()
     };
-    assert!(refused(&[("min-path-length", "5"), ("max-path-length", "3")])
-        .contains("--min-path-length 5 is longer than --max-path-length 3"));
+    assert!(
+        refused(&[("min-path-length", "5"), ("max-path-length", "3")])
+            .contains("--min-path-length 5 is longer than --max-path-length 3")
+    );
     assert!(refused(&[("radius-mode", "scene"), ("radius-scale", "2")])
         .starts_with("--radius-scale: only valid with"));
     assert!(refused(&[("time", "1"), ("iterations", "0..4")]).starts_with("-t: "));
     assert!(refused(&[("unweighted", "true")]).starts_with("--unweighted: "));
-    assert!(refused(&[("memory-efficient", "true"), ("light-paths", "10")])
-        .starts_with("--memory-efficient traces one light sub-path per pixel"));
+    assert!(
+        refused(&[("memory-efficient", "true"), ("light-paths", "10")])
+            .starts_with("--memory-efficient traces one light sub-path per pixel")
+    );
 }
 
 /// A request's state written at the end is resumed to the image of one uninterrupted

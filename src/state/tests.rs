@@ -41,8 +41,8 @@ fn run(
     });
     let control = Control::new();
     let c = control.clone();
-    let mut request = RenderRequest::of(a, settings.clone(), Budget::Iterations(end - first))
-        .starting_at(first);
+    let mut request =
+        RenderRequest::of(a, settings.clone(), Budget::Iterations(end - first)).starting_at(first);
     request.accumulator = acc;
     let mut stop = |p: &crate::render::Progress| {
         if Some(p.iterations) == stop_at {

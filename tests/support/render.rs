@@ -35,7 +35,9 @@ pub fn render_observed<O: Observer>(
         control: Default::default(),
         progress: None,
     };
-    request.run(scene, hooks).expect("a healthy request renders")
+    request
+        .run(scene, hooks)
+        .expect("a healthy request renders")
 }
 
 /// The sums of the `n` global iterations from `first` on, with the default settings.

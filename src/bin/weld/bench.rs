@@ -165,10 +165,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         };
         return efficiency(a, reference);
     }
-    let mut extra = vec![(
-        "resolution",
-        a.resolution.as_deref().unwrap_or("512x512"),
-    )];
+    let mut extra = vec![("resolution", a.resolution.as_deref().unwrap_or("512x512"))];
     if let Some(name) = a.algorithm.as_deref() {
         extra.push(("algorithm", name));
     }

@@ -13,10 +13,10 @@ use weld::request::{Options, RenderRequest};
 use weld::transport::Algorithm;
 
 use crate::cli::options::{parse_resolution, parse_threads, ReportArgs};
-use weld::request::parse::parse_budget;
 use crate::compare::{most_converged, rel_mse_curve, sample_curve};
 use crate::pages::plot::plot_svg;
 use crate::pages::report::{write_page, Cell};
+use weld::request::parse::parse_budget;
 
 /// What a cell shows of its render.
 struct Rendering {

@@ -6,8 +6,8 @@ use weld::error::{Error, Result};
 use weld::image_io::{write_image_with_layers, ImageFormat};
 use weld::state::{merge, show, State};
 
-use weld::fs::check_writable;
 use super::super::options::MergeArgs;
+use weld::fs::check_writable;
 
 pub fn run(a: &MergeArgs) -> Result<()> {
     ImageFormat::from_path(&a.output)?;

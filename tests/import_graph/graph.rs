@@ -1,432 +1,66 @@
-//! The file-level import graph of each crate of the repository has no circles.
-//!
-//! Three crates, each read from its root: the library (`src/lib.rs`), the command line
-//! (`src/bin/weld/main.rs`) and the Python extension (`python/src/lib.rs`). A crate's
-//! modules are found from its root's `mod` declarations (`#[path]` included); every file
-//! is a node, and an edge A -> B says that code in A names an item that B defines:
-//!
-//! - `use crate::...`, `use super::...`, `use self::...` and uses that start at a child
-//!   module or at a module brought in by another `use`;
-//! - inline paths in code that start the same way (`crate::a::b::Item`,
-//!   `super::x::f(...)`, `child::f(...)`, `alias::Item`).
-//!
-//! A path is resolved to the file that defines the item it names, not to the module it
-//! passes through: a module's `use` (re-exports, `pub use`, and the names a child sees
-//! in its parent) is followed to where the name is defined, so `use super::Thing`
-//! where the parent only re-exports `Thing` from a sibling is an edge to the sibling. A
-//! path that ends at a module (`use super::mis;`) is no edge by itself; the paths that
-//! go on through it (`mis::weight(...)`) are.
-//!
-//! Parents and children. A module's file declares its submodules and is built from
-//! them: its edges to its own descendants are left out (its re-exports, and the dispatch
-//! of a closed set into one file per member, as `light/mod.rs` into `light/area.rs`).
-//! A descendant's edge to an ancestor counts like any other, resolved to the file that
-//! defines the item: `super::Thing` defined in the parent is an edge to the parent,
-//! `super::Thing` that the parent only re-exports from a sibling is an edge to the
-//! sibling. So a parent and its child never make a circle alone: they are in one when
-//! the loop leaves the parent's subtree, a real mutual dependency on items across the
-//! boundary of a module (two siblings that use each other's items, or a subtree that
-//! uses an outside module that uses it back).
-//!
-//! Test code is left out: modules under `#[cfg(test)]` (inline `mod tests { .. }` and
-//! test-only files), and `#[cfg(test)]` uses. Tests may use any layer.
-//!
-//! A failure prints each circle as its strongly connected set of files, and one
-//! shortest loop through it with the `file:line` of each import that makes an edge.
+//! The file-level import graph of a crate: its modules, their uses resolved to the files
+//! that define the items, and its circles (strongly connected sets).
 
+#![allow(unused_imports)]
 use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet, VecDeque};
 use std::path::{Path, PathBuf};
 
-fn repository() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use super::tokens::*;
 
-/// Fails with the circles of the crate whose root is `root` (relative to the repository).
-fn assert_no_circles(root: &str) {
-    let graph = Graph::load(&repository(), Path::new(root)).unwrap_or_else(|e| panic!("{e}"));
-    let circles = graph.circles();
-    assert!(
-        circles.is_empty(),
-        "import circles in the crate of {root}:\n{}",
-        graph.describe(&circles)
-    );
-}
+pub(crate) type ModId = usize;
+pub(crate) type FileId = usize;
 
-#[test]
-fn library_has_no_import_circles() {
-    assert_no_circles("src/lib.rs");
-}
-
-#[test]
-fn command_line_has_no_import_circles() {
-    assert_no_circles("src/bin/weld/main.rs");
-}
-
-#[test]
-fn python_extension_has_no_import_circles() {
-    assert_no_circles("python/src/lib.rs");
-}
-
-/// A temporary directory removed on drop.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Scratch {
-        let dir =
-            std::env::temp_dir().join(format!("weld-import-graph-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Scratch(dir)
-    }
-
-    fn write(&self, path: &str, text: &str) {
-        let p = self.0.join(path);
-        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
-        std::fs::write(p, text).unwrap();
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-/// The circles of a synthetic crate (as sorted lists of file names).
-fn circles_of(files: &[(&str, &str)]) -> Vec<Vec<String>> {
-    let name = files
-        .iter()
-        .map(|(p, _)| p.len())
-        .sum::<usize>()
-        .to_string();
-    let dir = Scratch::new(&format!("{name}-{}", files.len()));
-    for (path, text) in files {
-        dir.write(path, text);
-    }
-    let graph = Graph::load(&dir.0, Path::new("lib.rs")).unwrap();
-    graph
-        .circles()
-        .iter()
-        .map(|c| c.iter().map(|&f| graph.files[f].path.clone()).collect())
-        .collect()
-}
-
-#[test]
-fn finds_a_circle_through_uses_and_inline_paths() {
-    let circles = circles_of(&[
-        ("lib.rs", "pub mod a;\npub mod b;\npub mod c;\n"),
-        ("a.rs", "use crate::b::B;\npub struct A;\n"),
-        // An inline path, through a re-export of the parent.
-        (
-            "b.rs",
-            "pub struct B;\nfn f() { let _ = crate::c::make(); }\n",
-        ),
-        ("c/mod.rs", "mod inner;\npub use inner::make;\n"),
-        ("c/inner.rs", "use crate::a::A;\npub fn make() -> A { A }\n"),
-    ]);
-    assert_eq!(
-        circles,
-        vec![vec![
-            "a.rs".to_string(),
-            "b.rs".to_string(),
-            "c/inner.rs".to_string()
-        ]]
-    );
-}
-
-#[test]
-fn a_parent_and_its_children_are_one_module() {
-    // The parent re-exports its children and defines what they share: no circle.
-    let facade = circles_of(&[
-        ("lib.rs", "pub mod p;\n"),
-        (
-            "p/mod.rs",
-            "mod x;\nmod y;\nmod z;\npub use x::X;\npub use y::Y;\npub struct Shared;\n",
-        ),
-        (
-            "p/x.rs",
-            "use super::{Shared, Y};\npub struct X(Shared, Y);\n",
-        ),
-        ("p/y.rs", "pub struct Y;\n"),
-        // Test code is left out.
-        (
-            "p/z.rs",
-            "#[cfg(test)]\nmod tests { use super::super::X; }\n",
-        ),
-    ]);
-    assert!(facade.is_empty(), "{facade:?}");
-    // The parent's code uses the child's item and the child the parent's: one module.
-    let inside = circles_of(&[
-        ("lib.rs", "pub mod p;\n"),
-        (
-            "p/mod.rs",
-            "mod x;\npub use x::X;\npub struct Shared;\npub fn f(x: X) {}\n",
-        ),
-        ("p/x.rs", "pub struct X(super::Shared);\n"),
-    ]);
-    assert!(inside.is_empty(), "{inside:?}");
-    // A child that uses its parent, whose item uses an outside module that uses the child.
-    let across = circles_of(&[
-        ("lib.rs", "pub mod p;\npub mod q;\n"),
-        (
-            "p/mod.rs",
-            "mod x;\npub use x::X;\npub struct Shared(crate::q::Q);\n",
-        ),
-        ("p/x.rs", "pub struct X(super::Shared);\n"),
-        ("q.rs", "pub struct Q;\nfn f(_: crate::p::X) {}\n"),
-    ]);
-    assert_eq!(
-        across,
-        vec![vec![
-            "p/mod.rs".to_string(),
-            "p/x.rs".to_string(),
-            "q.rs".to_string()
-        ]]
-    );
-}
-
-#[test]
-fn the_tokenizer_skips_comments_strings_and_lifetimes() {
-    let circles = circles_of(&[
-        ("lib.rs", "pub mod a;\npub mod b;\n"),
-        (
-            "a.rs",
-            "// use crate::b::B;\n/* crate::b::B /* nested */ crate::b::B */\n\
-             fn f<'a>(s: &'a str) -> char { let _ = \"crate::b::B\"; let _ = r#\"crate::b::B\"#; '\\'' }\n\
-             pub struct A;\n",
-        ),
-        ("b.rs", "use crate::a::A;\npub struct B;\n"),
-    ]);
-    assert!(circles.is_empty(), "{circles:?}");
-}
-
-// ------------------------------------------------------------------------------- tokens
-
-#[derive(Clone, Debug, PartialEq)]
-enum Tok {
-    Ident(String),
-    Str(String),
-    /// `::`
-    Path,
-    Punct(char),
-}
-
-/// The tokens of a Rust source with their line numbers; comments are dropped, literals
-/// kept whole (strings as [`Tok::Str`], characters and numbers as punctuation `'0'`).
-fn tokenize(src: &str) -> Vec<(Tok, usize)> {
-    let c: Vec<char> = src.chars().collect();
-    let mut out = Vec::new();
-    let (mut i, mut line) = (0, 1);
-    let is_ident = |ch: char| ch == '_' || ch.is_alphanumeric();
-    while i < c.len() {
-        let ch = c[i];
-        let next = c.get(i + 1).copied().unwrap_or('\0');
-        if ch == '\n' {
-            line += 1;
-            i += 1;
-        } else if ch.is_whitespace() {
-            i += 1;
-        } else if ch == '/' && next == '/' {
-            while i < c.len() && c[i] != '\n' {
-                i += 1;
-            }
-        } else if ch == '/' && next == '*' {
-            let mut depth = 0;
-            while i < c.len() {
-                if c[i] == '/' && c.get(i + 1) == Some(&'*') {
-                    depth += 1;
-                    i += 2;
-                } else if c[i] == '*' && c.get(i + 1) == Some(&'/') {
-                    depth -= 1;
-                    i += 2;
-                    if depth == 0 {
-                        break;
-                    }
-                } else {
-                    if c[i] == '\n' {
-                        line += 1;
-                    }
-                    i += 1;
-                }
-            }
-        } else if let Some((len, hashes)) = raw_string_start(&c[i..]) {
-            // r"..", r#".."#, br"..": up to the quote followed by as many hashes.
-            let start_line = line;
-            let mut j = i + len;
-            let mut text = String::new();
-            while j < c.len() {
-                if c[j] == '"'
-                    && c[j + 1..]
-                        .iter()
-                        .take(hashes)
-                        .filter(|&&h| h == '#')
-                        .count()
-                        == hashes
-                {
-                    j += 1 + hashes;
-                    break;
-                }
-                if c[j] == '\n' {
-                    line += 1;
-                }
-                text.push(c[j]);
-                j += 1;
-            }
-            out.push((Tok::Str(text), start_line));
-            i = j;
-        } else if ch == '"' || ((ch == 'b' || ch == 'c') && next == '"') {
-            let start_line = line;
-            let mut j = if ch == '"' { i + 1 } else { i + 2 };
-            let mut text = String::new();
-            while j < c.len() && c[j] != '"' {
-                if c[j] == '\\' {
-                    j += 1;
-                }
-                if c.get(j) == Some(&'\n') {
-                    line += 1;
-                }
-                if let Some(&x) = c.get(j) {
-                    text.push(x);
-                }
-                j += 1;
-            }
-            out.push((Tok::Str(text), start_line));
-            i = j + 1;
-        } else if ch == '\'' || (ch == 'b' && next == '\'') {
-            // A character literal ('x', '\n', b'x') or a lifetime ('a, 'static).
-            let j = if ch == 'b' { i + 1 } else { i };
-            if c.get(j + 1) == Some(&'\\') {
-                // Past the escaped character, to the closing quote.
-                let mut k = j + 3;
-                while k < c.len() && c[k] != '\'' {
-                    k += 1;
-                }
-                out.push((Tok::Punct('0'), line));
-                i = k + 1;
-            } else if c.get(j + 2) == Some(&'\'') {
-                out.push((Tok::Punct('0'), line));
-                i = j + 3;
-            } else {
-                let mut k = j + 1;
-                while k < c.len() && is_ident(c[k]) {
-                    k += 1;
-                }
-                out.push((Tok::Punct('\''), line));
-                i = k;
-            }
-        } else if ch.is_ascii_digit() {
-            let mut j = i;
-            while j < c.len()
-                && (is_ident(c[j])
-                    || (c[j] == '.' && c.get(j + 1).is_some_and(|d| d.is_ascii_digit())))
-            {
-                j += 1;
-            }
-            out.push((Tok::Punct('0'), line));
-            i = j;
-        } else if is_ident(ch) {
-            let mut j = i;
-            while j < c.len() && is_ident(c[j]) {
-                j += 1;
-            }
-            let word: String = c[i..j].iter().collect();
-            // Raw identifiers: r#type.
-            if word == "r" && c.get(j) == Some(&'#') && c.get(j + 1).is_some_and(|&x| is_ident(x)) {
-                let mut k = j + 1;
-                while k < c.len() && is_ident(c[k]) {
-                    k += 1;
-                }
-                out.push((Tok::Ident(c[j + 1..k].iter().collect()), line));
-                i = k;
-            } else {
-                out.push((Tok::Ident(word), line));
-                i = j;
-            }
-        } else if ch == ':' && next == ':' {
-            out.push((Tok::Path, line));
-            i += 2;
-        } else {
-            out.push((Tok::Punct(ch), line));
-            i += 1;
-        }
-    }
-    out
-}
-
-/// The length of a raw string's opening (`r#"`: 3) and its number of hashes.
-fn raw_string_start(c: &[char]) -> Option<(usize, usize)> {
-    let mut i = 0;
-    if matches!(c.first(), Some('b') | Some('c')) {
-        i += 1;
-    }
-    if c.get(i) != Some(&'r') {
-        return None;
-    }
-    i += 1;
-    let mut hashes = 0;
-    while c.get(i) == Some(&'#') {
-        hashes += 1;
-        i += 1;
-    }
-    (c.get(i) == Some(&'"')).then_some((i + 1, hashes))
-}
-
-// -------------------------------------------------------------------------------- graph
-
-type ModId = usize;
-type FileId = usize;
-
-struct Module {
-    parent: Option<ModId>,
-    file: FileId,
-    children: HashMap<String, ModId>,
+pub(crate) struct Module {
+    pub(crate) parent: Option<ModId>,
+    pub(crate) file: FileId,
+    pub(crate) children: HashMap<String, ModId>,
     /// Items defined at the module's top level.
-    items: HashSet<String>,
+    pub(crate) items: HashSet<String>,
     /// Indices into [`Graph::uses`] of the module's top-level uses.
-    uses: Vec<usize>,
-    test_only: bool,
+    pub(crate) uses: Vec<usize>,
+    pub(crate) test_only: bool,
 }
 
 /// One imported name of a `use` (a group gives one each).
-struct Use {
+pub(crate) struct Use {
     /// The module the `use` is written in.
-    ctx: ModId,
-    segments: Vec<String>,
+    pub(crate) ctx: ModId,
+    pub(crate) segments: Vec<String>,
     /// The name it brings in; `None` for a glob.
-    name: Option<String>,
-    public: bool,
-    line: usize,
+    pub(crate) name: Option<String>,
+    pub(crate) public: bool,
+    pub(crate) line: usize,
 }
 
-struct File {
-    path: String,
+pub(crate) struct File {
+    pub(crate) path: String,
     /// Identifiers in the file's code outside `use` items (of its non-test modules).
-    idents: HashSet<String>,
+    pub(crate) idents: HashSet<String>,
     /// Uses written in the file (indices into [`Graph::uses`], non-test only).
-    uses: Vec<usize>,
+    pub(crate) uses: Vec<usize>,
     /// Inline paths: the module they are written in, their segments, their line.
-    paths: Vec<(ModId, Vec<String>, usize)>,
+    pub(crate) paths: Vec<(ModId, Vec<String>, usize)>,
 }
 
 /// What a path names.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Res {
+pub(crate) enum Res {
     Module(ModId),
     Item(FileId),
 }
 
-struct Graph {
-    modules: Vec<Module>,
-    files: Vec<File>,
-    uses: Vec<Use>,
+pub(crate) struct Graph {
+    pub(crate) modules: Vec<Module>,
+    pub(crate) files: Vec<File>,
+    pub(crate) uses: Vec<Use>,
 }
 
 /// Deepest chain of re-exports followed.
-const MAX_DEPTH: usize = 32;
+pub(crate) const MAX_DEPTH: usize = 32;
 
 impl Graph {
     /// Reads the crate whose root file is `root` (relative to `base`).
-    fn load(base: &Path, root: &Path) -> Result<Graph, String> {
+    pub(crate) fn load(base: &Path, root: &Path) -> Result<Graph, String> {
         let mut g = Graph {
             modules: Vec::new(),
             files: Vec::new(),
@@ -439,7 +73,7 @@ impl Graph {
     /// Parses `path` as the module declared in `parent` (the root when `None`);
     /// `owns_dir`: whether its children sit in its own directory (`mod.rs`, `lib.rs`,
     /// `main.rs`, or a `#[path]` file).
-    fn read_file(
+    pub(crate) fn read_file(
         &mut self,
         base: &Path,
         path: &Path,
@@ -468,7 +102,12 @@ impl Graph {
         Ok(module)
     }
 
-    fn new_module(&mut self, parent: Option<ModId>, file: FileId, test_only: bool) -> ModId {
+    pub(crate) fn new_module(
+        &mut self,
+        parent: Option<ModId>,
+        file: FileId,
+        test_only: bool,
+    ) -> ModId {
         self.modules.push(Module {
             parent,
             file,
@@ -481,7 +120,7 @@ impl Graph {
     }
 
     /// Walks a file's tokens: module declarations, items, uses, inline paths.
-    fn parse(
+    pub(crate) fn parse(
         &mut self,
         base: &Path,
         toks: &[(Tok, usize)],
@@ -648,7 +287,7 @@ impl Graph {
 
     /// What `segments`, written in module `ctx`, names; `None` for other crates and
     /// names that are not modules' (locals, prelude).
-    fn resolve(&self, ctx: ModId, segments: &[String], depth: usize) -> Option<Res> {
+    pub(crate) fn resolve(&self, ctx: ModId, segments: &[String], depth: usize) -> Option<Res> {
         if depth > MAX_DEPTH || segments.is_empty() {
             return None;
         }
@@ -672,7 +311,7 @@ impl Graph {
         self.walk(start, rest, depth)
     }
 
-    fn crate_root(&self, mut m: ModId) -> ModId {
+    pub(crate) fn crate_root(&self, mut m: ModId) -> ModId {
         while let Some(p) = self.modules[m].parent {
             m = p;
         }
@@ -680,7 +319,7 @@ impl Graph {
     }
 
     /// `segments` from inside module `m`: its children, items and imports.
-    fn walk(&self, m: ModId, segments: &[String], depth: usize) -> Option<Res> {
+    pub(crate) fn walk(&self, m: ModId, segments: &[String], depth: usize) -> Option<Res> {
         let Some(first) = segments.first() else {
             return Some(Res::Module(m));
         };
@@ -693,7 +332,7 @@ impl Graph {
     }
 
     /// What `m::name` is: a child module, an item of `m`, or what one of `m`'s uses brings.
-    fn member(&self, m: ModId, name: &str, depth: usize) -> Option<Res> {
+    pub(crate) fn member(&self, m: ModId, name: &str, depth: usize) -> Option<Res> {
         let module = &self.modules[m];
         if let Some(&c) = module.children.get(name) {
             return Some(Res::Module(c));
@@ -724,7 +363,7 @@ impl Graph {
 
     /// The edges of the graph: for each file, the files it imports from, each with the
     /// line of one import that makes the edge.
-    fn edges(&self) -> Vec<BTreeMap<FileId, usize>> {
+    pub(crate) fn edges(&self) -> Vec<BTreeMap<FileId, usize>> {
         let mut edges = vec![BTreeMap::new(); self.files.len()];
         for (f, file) in self.files.iter().enumerate() {
             let mut add = |to: FileId, line: usize| {
@@ -764,7 +403,7 @@ impl Graph {
     }
 
     /// Whether file `to` is one of the submodules (at any depth) of file `f`'s module.
-    fn contains(&self, f: FileId, to: FileId) -> bool {
+    pub(crate) fn contains(&self, f: FileId, to: FileId) -> bool {
         let outer = self.file_module(f);
         let mut m = self.modules[self.file_module(to)].parent;
         while let Some(p) = m {
@@ -777,14 +416,14 @@ impl Graph {
     }
 
     /// The module a file is (the outermost of the modules it holds).
-    fn file_module(&self, f: FileId) -> ModId {
+    pub(crate) fn file_module(&self, f: FileId) -> ModId {
         (0..self.modules.len())
             .find(|&m| self.modules[m].file == f)
             .unwrap_or(0)
     }
 
     /// The strongly connected sets of more than one file (each sorted by path), sorted.
-    fn circles(&self) -> Vec<Vec<FileId>> {
+    pub(crate) fn circles(&self) -> Vec<Vec<FileId>> {
         let edges = self.edges();
         let mut sccs = tarjan(&edges);
         for c in &mut sccs {
@@ -796,7 +435,7 @@ impl Graph {
     }
 
     /// Each circle's files and one shortest loop through its first file, edge by edge.
-    fn describe(&self, circles: &[Vec<FileId>]) -> String {
+    pub(crate) fn describe(&self, circles: &[Vec<FileId>]) -> String {
         let edges = self.edges();
         let mut out = String::new();
         for c in circles {
@@ -815,7 +454,7 @@ impl Graph {
 }
 
 /// The name an item keyword at `toks[i]` defines, if it is one.
-fn item_name(toks: &[(Tok, usize)], i: usize) -> Option<String> {
+pub(crate) fn item_name(toks: &[(Tok, usize)], i: usize) -> Option<String> {
     let word = |k: usize| match toks.get(k) {
         Some((Tok::Ident(s), _)) => Some(s.as_str()),
         _ => None,
@@ -847,7 +486,7 @@ fn item_name(toks: &[(Tok, usize)], i: usize) -> Option<String> {
 }
 
 /// The index of the bracket closing the one at `toks[open]`.
-fn matching(toks: &[(Tok, usize)], open: usize, o: char, c: char) -> usize {
+pub(crate) fn matching(toks: &[(Tok, usize)], open: usize, o: char, c: char) -> usize {
     let mut depth = 0;
     for (k, (t, _)) in toks.iter().enumerate().skip(open) {
         if *t == Tok::Punct(o) {
@@ -864,7 +503,7 @@ fn matching(toks: &[(Tok, usize)], open: usize, o: char, c: char) -> usize {
 
 /// The imports of a use tree (the tokens between `use` and `;`): full segments, and the
 /// name each brings in (`None` for a glob).
-fn use_tree(
+pub(crate) fn use_tree(
     toks: &[(Tok, usize)],
     prefix: &mut Vec<String>,
     out: &mut Vec<(Vec<String>, Option<String>)>,
@@ -937,7 +576,7 @@ fn use_tree(
 }
 
 /// A path with `/` separators and no `..` or `.` components.
-fn normalize(p: &Path) -> String {
+pub(crate) fn normalize(p: &Path) -> String {
     let mut parts: Vec<String> = Vec::new();
     for c in p.components() {
         match c {
@@ -952,7 +591,7 @@ fn normalize(p: &Path) -> String {
 }
 
 /// Tarjan's strongly connected components of a graph given as adjacency maps.
-fn tarjan(edges: &[BTreeMap<FileId, usize>]) -> Vec<Vec<FileId>> {
+pub(crate) fn tarjan(edges: &[BTreeMap<FileId, usize>]) -> Vec<Vec<FileId>> {
     struct State<'a> {
         edges: &'a [BTreeMap<FileId, usize>],
         index: Vec<Option<usize>>,
@@ -962,7 +601,7 @@ fn tarjan(edges: &[BTreeMap<FileId, usize>]) -> Vec<Vec<FileId>> {
         next: usize,
         out: Vec<Vec<FileId>>,
     }
-    fn visit(s: &mut State, v: FileId) {
+    pub(crate) fn visit(s: &mut State, v: FileId) {
         s.index[v] = Some(s.next);
         s.low[v] = s.next;
         s.next += 1;
@@ -1010,7 +649,7 @@ fn tarjan(edges: &[BTreeMap<FileId, usize>]) -> Vec<Vec<FileId>> {
 }
 
 /// The edges of a shortest loop from `start` back to itself within `inside`.
-fn shortest_loop(
+pub(crate) fn shortest_loop(
     edges: &[BTreeMap<FileId, usize>],
     start: FileId,
     inside: &HashSet<FileId>,
