@@ -221,7 +221,7 @@ impl Graph {
                         .find(|&k| toks[k].0 == Tok::Punct(';'))
                         .unwrap_or(toks.len());
                     let mut imports = Vec::new();
-                    use_tree(&toks[i + 1..end], &mut Vec::new(), &mut imports);
+                    use_tree(&toks[i + 1..end], &[], &mut imports);
                     if !(test_here || cfg_test) {
                         for (segments, name) in imports {
                             let u = self.uses.len();
@@ -505,10 +505,10 @@ pub(crate) fn matching(toks: &[(Tok, usize)], open: usize, o: char, c: char) -> 
 /// name each brings in (`None` for a glob).
 pub(crate) fn use_tree(
     toks: &[(Tok, usize)],
-    prefix: &mut Vec<String>,
+    prefix: &[String],
     out: &mut Vec<(Vec<String>, Option<String>)>,
 ) {
-    let mut segments = prefix.clone();
+    let mut segments = prefix.to_vec();
     let mut i = 0;
     // A leading `::` names another crate.
     if toks.first().map(|t| &t.0) == Some(&Tok::Path) {
@@ -548,7 +548,7 @@ pub(crate) fn use_tree(
                         Tok::Punct('}') if d > 0 => d -= 1,
                         Tok::Punct(',') | Tok::Punct('}') if d == 0 => {
                             if k > start {
-                                use_tree(&toks[start..k], &mut segments.clone(), out);
+                                use_tree(&toks[start..k], &segments, out);
                             }
                             start = k + 1;
                         }
