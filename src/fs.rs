@@ -331,20 +331,39 @@ pub fn identity(path: &Path) -> PathBuf {
     }
 }
 
-/// Whether `a` and `b` name one file: the same [`identity`], or (where both exist) the
-/// same file system object (hard links).
-pub fn same_file(a: &Path, b: &Path) -> bool {
-    if identity(a) == identity(b) {
-        return true;
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        if let (Ok(x), Ok(y)) = (fs::metadata(a), fs::metadata(b)) {
-            return x.dev() == y.dev() && x.ino() == y.ino();
+/// What tells files apart: the [`identity`] of a path and, where it exists, its file
+/// system object (device and inode: hard links of one file are one file).
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct FileId {
+    pub path: PathBuf,
+    node: Option<(u64, u64)>,
+}
+
+impl FileId {
+    /// The [`FileId`] of what `path` names.
+    pub fn of(path: &Path) -> FileId {
+        #[cfg(unix)]
+        let node = {
+            use std::os::unix::fs::MetadataExt;
+            fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
+        };
+        #[cfg(not(unix))]
+        let node = None;
+        FileId {
+            path: identity(path),
+            node,
         }
     }
-    false
+
+    /// Whether the two name one file.
+    pub fn same(&self, other: &FileId) -> bool {
+        self.path == other.path || (self.node.is_some() && self.node == other.node)
+    }
+}
+
+/// Whether `a` and `b` name one file ([`FileId::same`]).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    FileId::of(a).same(&FileId::of(b))
 }
 
 /// A path as messages show it, cut short like any value a user gave.

@@ -46,6 +46,9 @@ pub struct Scene {
     /// normal, -1 for a sphere light that emits inwards, whose geometric normal is turned
     /// to its emitting side (the inside) as Mitsuba's `flip_normals` does.
     normals: Vec<FlatNormal>,
+    /// Every file the scene was loaded from (the scene file, its includes, meshes,
+    /// textures, environment maps, spectra), canonical: outputs never overwrite them.
+    pub inputs: Vec<PathBuf>,
 }
 
 /// A triangle's unit normal and [`Frame::quotient`] of it (16 bytes: one load a hit).
@@ -238,6 +241,7 @@ impl Scene {
             camera,
             sphere,
             normals,
+            inputs: Vec::new(),
         })
     }
 

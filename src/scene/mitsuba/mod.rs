@@ -79,6 +79,8 @@ pub struct SceneFile {
     /// Mitsuba's `max_depth` (-1: unlimited).
     pub max_depth: i64,
     pub warnings: Vec<String>,
+    /// Every file read ([`parser::Document::inputs`]).
+    pub inputs: Vec<PathBuf>,
 }
 
 fn emit_warnings(warnings: &[String], opts: &FileOptions) {
@@ -113,6 +115,7 @@ fn finish_load(path: &Path, doc: &parser::Document, opts: &FileOptions) -> Resul
         sensor: l.sensor,
         max_depth: l.max_depth,
         warnings: l.warnings,
+        inputs: doc.inputs(),
     })
 }
 
@@ -252,7 +255,9 @@ impl SceneFile {
                 self.path.display()
             )));
         }
-        Scene::new(name, self.primitives, self.materials, self.lights, camera)?
-            .with_attributes(self.attributes)
+        let mut scene = Scene::new(name, self.primitives, self.materials, self.lights, camera)?
+            .with_attributes(self.attributes)?;
+        scene.inputs = self.inputs;
+        Ok(scene)
     }
 }

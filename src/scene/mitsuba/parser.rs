@@ -151,14 +151,31 @@ pub struct Document {
     pub search_dirs: Vec<PathBuf>,
     /// Messages about the file that do not stop loading (e.g. unused `-D` parameters).
     pub warnings: Vec<String>,
+    /// Every file read for the scene, canonical where it exists ([`Document::inputs`]).
+    inputs: std::cell::RefCell<Vec<PathBuf>>,
 }
 
 impl Document {
     /// Resolves a file name used by `node`: absolute, or relative to the file that contains
     /// the element, then to the `<path>` directories.
     pub fn resolve_path(&self, node: &Node, name: &str) -> PathBuf {
-        resolve_relative(name, &node.dir(), &self.search_dirs)
+        let path = resolve_relative(name, &node.dir(), &self.search_dirs);
+        self.inputs.borrow_mut().push(canonical(&path));
+        path
     }
+
+    /// The scene file, its includes and every file a [`Document::resolve_path`] named,
+    /// canonical where they exist, in the order first used.
+    pub fn inputs(&self) -> Vec<PathBuf> {
+        let mut seen = std::collections::HashSet::new();
+        let inputs = self.inputs.borrow();
+        inputs.iter().filter(|p| seen.insert(*p)).cloned().collect()
+    }
+}
+
+/// `path` with its links and `..` resolved, where it exists.
+fn canonical(path: &Path) -> PathBuf {
+    std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
 }
 
 fn resolve_relative(name: &str, dir: &Path, search: &[PathBuf]) -> PathBuf {
@@ -214,13 +231,16 @@ struct Parser {
     includes: usize,
     /// Bytes produced by `$name` substitution so far.
     substituted: usize,
+    /// The files read: the scene file and its includes.
+    inputs: Vec<PathBuf>,
 }
 
 /// Parses a scene file with command-line parameters `defines` (`-D name=value`).
 pub fn parse_file(path: &Path, defines: &[(String, String)]) -> Result<Document> {
     let mut p = Parser::new(defines);
     let text = read_xml(path, None)?;
-    let canonical = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    let canonical = canonical(path);
+    p.inputs.push(canonical.clone());
     p.include_stack.push(canonical);
     let root = p.root(&text, path)?;
     Ok(p.finish(root))
@@ -366,6 +386,7 @@ impl Parser {
             nodes: 0,
             includes: 0,
             substituted: 0,
+            inputs: Vec::new(),
         }
     }
 
@@ -387,6 +408,7 @@ impl Parser {
             ids: self.ids,
             search_dirs: self.search_dirs,
             warnings,
+            inputs: std::cell::RefCell::new(self.inputs),
         }
     }
 
@@ -720,6 +742,7 @@ impl Parser {
             )));
         }
         let text = read_xml(&path, Some(loc))?;
+        self.inputs.push(canonical.clone());
         let file: Rc<Path> = Rc::from(path.as_path());
         let doc = parse_xml_text(&text, &file)?;
         let el = doc.root_element();
