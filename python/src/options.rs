@@ -32,6 +32,7 @@ const NOT_KEYWORDS: &[&str] = &[
     "checkpoint",
     "checkpoint-every",
     "resume",
+    "overwrite",
     "part",
     "parts",
     "aov",

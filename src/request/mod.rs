@@ -6,15 +6,18 @@
 //! What a request does, in order:
 //! 1. [`RenderRequest::new`]: every option checked against the others and against the
 //!    scene file's defaults (film, sampler, integrator), memory limits, path lengths,
-//!    ranges and parts ([`plan`]).
+//!    ranges and parts ([`plan`]), and the files it writes: none twice, none over an
+//!    input, a state file that exists only continued or replaced on request ([`outputs`]).
 //! 2. [`RenderRequest::load_scene`]: the scene built for the request's camera and filter.
-//! 3. [`RenderRequest::run`]: the merging radius checked against the built scene, a state
+//! 3. [`RenderRequest::run`]: the merging radius checked against the built scene (and the
+//!    state file against the scene's files, [`Scene::inputs`]), a state
 //!    resumed (its fingerprint, range and channels checked), output variables summed per
 //!    iteration, checkpoints written ([`checkpoint`]), iterations rendered on the request's
 //!    threads until the budget is spent or the [`Control`] asks to stop.
 
 pub mod checkpoint;
 pub mod options;
+pub mod outputs;
 pub mod parse;
 pub mod plan;
 
@@ -33,6 +36,7 @@ use crate::transport::{vcm, Algorithm, Settings};
 
 pub use checkpoint::Checkpointer;
 pub use options::{Iterations, OptionName, Options, OPTION_NAMES};
+pub use outputs::Output;
 pub use plan::Plan;
 
 use parse::{parse_budget_typed, parse_light_paths, parse_resolution_typed};
@@ -200,7 +204,7 @@ impl RenderRequest {
                 }
             }
         }
-        Ok(RenderRequest {
+        let request = RenderRequest {
             scene: Some(scene),
             file_options,
             algorithm,
@@ -220,7 +224,9 @@ impl RenderRequest {
             aovs,
             denoise: o.denoise,
             accumulator: None,
-        })
+        };
+        request.check_outputs_early()?;
+        Ok(request)
     }
 
     /// Builds the request's scene for its camera, with its filter.
@@ -256,6 +262,7 @@ impl RenderRequest {
     /// state file that cannot be written; never for a healthy request and scene.
     pub fn run<O: Observer>(&self, scene: &Scene, hooks: Hooks<'_, O>) -> Result<Rendered> {
         vcm::check_merging_radius(scene, self.algorithm, &self.settings)?;
+        self.check_state_output(scene)?;
         match self.threads {
             None => self.run_here(scene, hooks),
             Some(n) => {

@@ -94,6 +94,9 @@ pub struct Options {
     pub checkpoint_every: Option<f64>,
     /// The state to continue.
     pub resume: Option<PathBuf>,
+    /// Replace a state file that exists (the checkpoint, or a range's or part's
+    /// `OUTPUT.state`) instead of refusing it.
+    pub overwrite: bool,
     /// Output variables.
     pub aov: Option<Vec<Aov>>,
     /// Also a denoised image (adds the albedo and normal to the output variables).
@@ -167,6 +170,7 @@ pub const OPTION_NAMES: &[OptionName] = &[
     value("checkpoint"),
     value("checkpoint-every"),
     value("resume"),
+    flag("overwrite"),
     value("aov"),
     flag("denoise"),
 ];
@@ -255,9 +259,17 @@ impl Options {
             "light-sampler" => self.light_sampler = Some(LightSamplerKind::parse(v)?),
             "emission-sampler" => self.emission_sampler = Some(EmissionSamplerKind::parse(v)?),
             "rr" => self.rr = Some(Roulette::parse(v)?),
-            "define" => self
-                .defines
-                .extend(parse_defines(std::slice::from_ref(&v.to_string()))?),
+            "define" => {
+                for (n, value) in parse_defines(std::slice::from_ref(&v.to_string()))? {
+                    if self.defines.iter().any(|(m, _)| *m == n) {
+                        return Err(Error::usage(format!(
+                            "-D: parameter '{}' is given twice",
+                            quote(&n)
+                        )));
+                    }
+                    self.defines.push((n, value));
+                }
+            }
             "lenient" => self.lenient = parse_flag(name, v)?,
             "technique-images" => {
                 if v.is_empty() {
@@ -276,6 +288,7 @@ impl Options {
             "checkpoint" => self.checkpoint = Some(path()?),
             "checkpoint-every" => self.checkpoint_every = Some(float(0.0, 1e9, true)?),
             "resume" => self.resume = Some(path()?),
+            "overwrite" => self.overwrite = parse_flag(name, v)?,
             "aov" => self.aov = Some(Aov::parse_list(v)?),
             "denoise" => self.denoise = parse_flag(name, v)?,
             _ => {

@@ -1,5 +1,7 @@
 //! Which iterations a render does and where its state goes: iteration ranges
-//! (`-i FIRST..END`), parts (`--part K/N`, `--part auto`), checkpoints and resumes.
+//! (`-i FIRST..END`), parts (`--part K/N`, `--part auto`), checkpoints and resumes. A
+//! state file that exists is written only when it is the one resumed or `--overwrite`
+//! is given ([`super::outputs::check_fresh_state`]).
 
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -9,6 +11,7 @@ use crate::render::Budget;
 use crate::state::{auto_part, part_range, PartSpec};
 
 use super::options::Options;
+use super::outputs::{check_fresh_state, state_option, StateFrom};
 
 /// Seconds between checkpoints by default.
 pub const DEFAULT_CHECKPOINT_EVERY: f64 = 60.0;
@@ -23,6 +26,8 @@ pub struct Plan {
     pub start: u64,
     /// Where the state is written (periodically, at the end and at interruption).
     pub checkpoint: Option<PathBuf>,
+    /// Where the path of `checkpoint` came from (for messages).
+    pub checkpoint_from: StateFrom,
     /// Seconds between checkpoints.
     pub every: f64,
     /// The state to continue.
@@ -39,6 +44,7 @@ impl Plan {
             },
             start: 0,
             checkpoint: None,
+            checkpoint_from: StateFrom::Checkpoint,
             every: DEFAULT_CHECKPOINT_EVERY,
             resume: None,
         }
@@ -107,21 +113,35 @@ pub fn resolve_plan(
         Budget::Iterations(n) => Some(0..n),
         Budget::Time(_) => None,
     });
-    let checkpoint = match (&o.checkpoint, &o.resume) {
-        (Some(c), _) => Some(c.clone()),
-        (None, Some(r)) => Some(r.clone()),
-        (None, None) if split => Some(default_state_path(output)),
-        (None, None) => None,
+    let (checkpoint, checkpoint_from) = match (&o.checkpoint, &o.resume) {
+        (Some(c), _) => (Some(c.clone()), StateFrom::Checkpoint),
+        (None, Some(r)) => (Some(r.clone()), StateFrom::Resume),
+        (None, None) if split => (Some(default_state_path(output)), StateFrom::Default),
+        (None, None) => (None, StateFrom::Checkpoint),
     };
+    if o.overwrite && checkpoint.is_none() {
+        return Err(Error::usage(
+            "--overwrite: only valid together with a state file (--checkpoint FILE, a range or a part)",
+        ));
+    }
     if o.checkpoint_every.is_some() && checkpoint.is_none() {
         return Err(Error::usage(
             "--checkpoint-every: only valid together with --checkpoint FILE (or a range, a part or --resume)",
         ));
     }
+    if let Some(c) = &checkpoint {
+        check_fresh_state(
+            state_option(checkpoint_from),
+            c,
+            o.resume.as_deref(),
+            o.overwrite,
+        )?;
+    }
     let plan = Plan {
         range,
         start: 0,
         checkpoint,
+        checkpoint_from,
         every: o.checkpoint_every.unwrap_or(DEFAULT_CHECKPOINT_EVERY),
         resume: o.resume.clone(),
     };

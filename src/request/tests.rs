@@ -367,3 +367,95 @@ fn a_checkpointed_request_resumes_to_the_whole_render() {
     assert!(e.starts_with("--resume "), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The files a request writes: none twice, none one of its inputs (the scene file, the
+/// resumed state, the scene's files), a state file that exists only continued or replaced
+/// with `overwrite`; a scene parameter given once.
+#[test]
+fn outputs_never_collide_nor_replace_inputs_or_states() {
+    let dir = std::env::temp_dir().join(format!("weld-request-outputs-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    let refused = |pairs: &[(&str, &str)]| {
+        let o = Options::new().with(pairs).unwrap();
+        RenderRequest::new(&o).unwrap_err().to_string()
+    };
+    let base = [("resolution", "8x8"), ("iterations", "1")];
+    let with = |more: &[(&'static str, String)]| {
+        let mut o = Options::new().with(&base).unwrap();
+        for (n, v) in more {
+            o.set(n, v).unwrap();
+        }
+        o
+    };
+    // Two outputs on one file.
+    let e = refused(&[("output", &p("x.exr")), ("checkpoint", &p("x.exr"))]);
+    assert!(
+        e.contains("-o") && e.contains("--checkpoint") && e.contains("one file"),
+        "{e}"
+    );
+    let e = refused(&[
+        ("output", &p("a.png")),
+        ("aov", "albedo"),
+        ("checkpoint", &p("a.albedo.png")),
+    ]);
+    assert!(e.contains("albedo") && e.contains("one file"), "{e}");
+    // The scene file as the output.
+    let xml = p("s.xml");
+    std::fs::write(&xml, "<scene version=\"3.0.0\"/>").unwrap();
+    let e = refused(&[("scene", &xml), ("output", &xml)]);
+    assert!(e.contains("the scene file"), "{e}");
+    // A state that exists: refused, continued, or replaced on request.
+    let state = p("s.state");
+    std::fs::write(&state, b"a state").unwrap();
+    let e = refused(&[("checkpoint", &state)]);
+    assert!(e.contains("--resume") && e.contains("--overwrite"), "{e}");
+    let e = refused(&[("iterations", "0..2"), ("output", &p("s"))]);
+    assert!(
+        e.contains("OUTPUT.state") && e.contains("--overwrite"),
+        "{e}"
+    );
+    RenderRequest::new(&with(&[
+        ("checkpoint", state.clone()),
+        ("overwrite", "true".into()),
+    ]))
+    .unwrap();
+    RenderRequest::new(&with(&[("resume", state.clone())])).unwrap();
+    assert!(refused(&[("overwrite", "true")]).starts_with("--overwrite: "));
+    // The resumed state is an input of every other output.
+    let e = refused(&[
+        ("resume", &state),
+        ("checkpoint", &p("t.state")),
+        ("output", &state),
+    ]);
+    assert!(e.contains("--resume reads"), "{e}");
+    // One of the scene's files as the state or the image: refused before rendering.
+    let request = RenderRequest::new(&with(&[
+        ("checkpoint", p("new.state")),
+        ("output", p("o.pfm")),
+    ]))
+    .unwrap();
+    let mut scene = request.load_scene().unwrap();
+    request.check_outputs(&scene).unwrap();
+    scene.inputs = vec![dir.join("o.pfm")];
+    assert!(request
+        .check_outputs(&scene)
+        .unwrap_err()
+        .to_string()
+        .contains("-o"));
+    scene.inputs = vec![dir.join("new.state")];
+    let e = match request.run(&scene, Hooks::default()) {
+        Ok(_) => panic!("a scene's file was written over"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("one of the scene's files"), "{e}");
+    assert!(!dir.join("new.state").exists());
+    // A scene parameter given twice.
+    let e = Options::new()
+        .with(&[("define", "a=1"), ("define", "a=2")])
+        .unwrap_err()
+        .to_string();
+    assert_eq!(e, "-D: parameter 'a' is given twice");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

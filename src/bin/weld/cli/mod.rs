@@ -13,9 +13,9 @@ use std::process::ExitCode;
 use clap::Parser;
 
 use weld::error::{Error, Result};
-use weld::fs::check_writable;
 use weld::image_io::{write_image, ImageFormat};
 use weld::render::{Control, Progress, Rendered};
+use weld::request::outputs::check_all_writable;
 use weld::request::{Hooks, RenderRequest};
 use weld::scene::cornell;
 use weld::transport::observer::NoObserver;
@@ -154,16 +154,14 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
     }
     let output = request.output.clone();
     ImageFormat::from_path(&output)?;
-    check_writable(&output)?;
-    if let Some(c) = &request.plan.checkpoint {
-        check_writable(c)?;
-    }
+    check_all_writable(&request.outputs())?;
     if let Some(dir) = &request.technique_images {
         if dir.exists() && !dir.is_dir() {
             return Err(Error::io(dir, "--technique-images: not a directory"));
         }
     }
     let scene = request.load_scene()?;
+    request.check_outputs(&scene)?;
     // Signals stop the render gracefully where its finished iterations can be written
     // (not the per-technique images, which a signal still ends at once).
     let control = Control::new();

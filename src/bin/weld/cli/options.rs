@@ -211,6 +211,11 @@ pub struct RenderArgs {
     /// its iterations too).
     #[arg(long, value_name = "FILE")]
     pub resume: Option<PathBuf>,
+    /// Replace a state file that exists (--checkpoint FILE, or a range's or part's
+    /// OUTPUT.state) instead of refusing it; without this, a render refuses to write over
+    /// a state other than the one it resumes.
+    #[arg(long)]
+    pub overwrite: bool,
     /// Also write output variables, any of albedo,normal,depth,position,variance,samples
     /// (comma-separated): extra layers of an EXR output (albedo.R, normal.X, depth.Z,
     /// ...), sibling files (OUT.albedo.png, ...) for other formats.
@@ -353,6 +358,7 @@ impl RenderArgs {
         o.lenient = self.lenient;
         o.unweighted = self.unweighted;
         o.denoise = self.denoise;
+        o.overwrite = self.overwrite;
         Ok(o)
     }
 }

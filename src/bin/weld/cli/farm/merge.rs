@@ -1,20 +1,30 @@
 //! `weld merge STATE... -o OUT.exr [--state OUT.state]`: adds the states of parts of one
-//! render ([`weld::state::merge`]) into its image and, optionally, its merged state.
+//! render ([`weld::state::merge`]) into its image and, optionally, its merged state. The
+//! image, its output variables' sibling files and the state are distinct files, none of
+//! them one of the states merged ([`weld::request::outputs`]).
 
 use weld::aov::{layers, Aov};
 use weld::error::{Error, Result};
-use weld::image_io::{write_image_with_layers, ImageFormat};
+use weld::image_io::{sibling_path, write_image_with_layers, ImageFormat};
+use weld::request::outputs::{check_all_writable, check_distinct, check_not_inputs, Input, Output};
 use weld::state::{merge, show, State};
 
 use super::super::options::MergeArgs;
-use weld::fs::check_writable;
 
 pub fn run(a: &MergeArgs) -> Result<()> {
-    ImageFormat::from_path(&a.output)?;
-    check_writable(&a.output)?;
+    let format = ImageFormat::from_path(&a.output)?;
+    let mut outputs = vec![Output::new("-o", &a.output)];
     if let Some(s) = &a.state {
-        check_writable(s)?;
+        outputs.push(Output::new("--state", s));
     }
+    let inputs: Vec<Input> = a
+        .states
+        .iter()
+        .map(|p| Input::new("one of the states merged", p))
+        .collect();
+    check_distinct(&outputs)?;
+    check_not_inputs(&outputs, &inputs)?;
+    check_all_writable(&outputs)?;
     let states = a
         .states
         .iter()
@@ -41,6 +51,18 @@ pub fn run(a: &MergeArgs) -> Result<()> {
         .collect();
     if !aovs.is_empty() {
         aovs.push(Aov::Variance);
+    }
+    // Formats other than EXR put the output variables in sibling files.
+    if format != ImageFormat::Exr {
+        for v in &aovs {
+            outputs.push(Output::new(
+                format!("the output variable {}", v.name()),
+                sibling_path(&a.output, v.name()),
+            ));
+        }
+        check_distinct(&outputs)?;
+        check_not_inputs(&outputs, &inputs)?;
+        check_all_writable(&outputs)?;
     }
     write_image_with_layers(&a.output, &acc.image(), &layers(acc, &aovs))?;
     if let Some(s) = &a.state {
