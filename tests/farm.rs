@@ -170,7 +170,8 @@ fn parts_merged_equal_the_whole_render() {
                     let part = format!("{k}/{n}");
                     let out = format!("part{k}.exr");
                     let mut args = base.to_vec();
-                    args.extend(["--part", &part, "-o", &out]);
+                    // Each round renders the parts again into the same files.
+                    args.extend(["--part", &part, "--overwrite", "-o", &out]);
                     ok(&d, &args);
                     states.push(format!("{out}.state"));
                 }
@@ -263,7 +264,8 @@ fn states_of_another_render_are_refused() {
         );
         // Merged with a part of the changed render.
         let mut part = with(change, "2..4");
-        part.extend(["-o", "c.exr"]);
+        // Every change renders its part into the same files.
+        part.extend(["--overwrite", "-o", "c.exr"]);
         ok(&d, &part);
         let e = refused(&d, &["merge", "a.exr.state", "c.exr.state", "-o", "m.exr"]);
         assert!(
