@@ -526,7 +526,7 @@ fn long_names_render_or_are_refused_before_any_work() {
     let name = format!("{}.pfm", "n".repeat(246));
     assert_eq!(name.len(), 250);
     ok(&d, &render(&["-o", &name]));
-    assert_eq!(d.entries(), [name.clone()]);
+    assert_eq!(d.entries(), std::slice::from_ref(&name));
     // OUTPUT.state of a range is 256 bytes: refused before the render.
     let t = std::time::Instant::now();
     refused_untouched(
