@@ -301,23 +301,47 @@ impl Accumulator {
 
     /// The per-pixel, per-colour-channel variance of the mean, estimated from the spread of
     /// the per-iteration estimates: (sum of squares - n mean^2) / (n (n - 1)); zero below
-    /// two iterations, and never negative (rounding clamped).
+    /// two iterations, never negative (rounding clamped) and never infinite: a variance
+    /// beyond f32's largest value (estimates near it) is clamped to that value
+    /// ([`Accumulator::clamped_variances`] counts them).
     pub fn variance_of_mean(&self) -> Image {
         let mut img = Image::new(self.width, self.height);
-        let n = self.iterations as f64;
-        if self.iterations < 2 {
-            return img;
-        }
-        let sums = self.channels[0].data.chunks_exact(3);
-        let squares = self.channels[1].data.chunks_exact(3);
-        for (d, (s, q)) in img.data.iter_mut().zip(sums.zip(squares)) {
-            let v = |k: usize| {
-                let mean = s[k].value() / n;
-                (((q[k].value() - n * mean * mean) / (n * (n - 1.0))).max(0.0)) as f32
-            };
-            *d = Rgb::new(v(0), v(1), v(2));
+        let max = f64::from(f32::MAX);
+        for (d, v) in img.data.iter_mut().zip(self.variances()) {
+            let v = v.map(|v| v.min(max) as f32);
+            *d = Rgb::new(v[0], v[1], v[2]);
         }
         img
+    }
+
+    /// How many pixel channels of [`Accumulator::variance_of_mean`] are clamped to f32's
+    /// largest value (0 for any render whose estimates stay well within f32).
+    pub fn clamped_variances(&self) -> u64 {
+        let max = f64::from(f32::MAX);
+        self.variances()
+            .flat_map(|v| v.into_iter())
+            .filter(|&v| v > max)
+            .count() as u64
+    }
+
+    /// The variance of the mean of each pixel's three colour channels, in f64 (no pixel
+    /// below two iterations).
+    fn variances(&self) -> impl Iterator<Item = [f64; 3]> + '_ {
+        let n = self.iterations as f64;
+        let pixels = if self.iterations < 2 {
+            0
+        } else {
+            self.width * self.height
+        };
+        let sums = self.channels[0].data.chunks_exact(3);
+        let squares = self.channels[1].data.chunks_exact(3);
+        sums.zip(squares).take(pixels).map(move |(s, q)| {
+            let v = |k: usize| {
+                let mean = s[k].value() / n;
+                ((q[k].value() - n * mean * mean) / (n * (n - 1.0))).max(0.0)
+            };
+            [v(0), v(1), v(2)]
+        })
     }
 }
 
@@ -408,6 +432,24 @@ mod tests {
         extra.add_channel("albedo", 3);
         assert!(extra.merge(&b).is_err());
         assert_eq!(Accumulator::new(3, 2).variance_of_mean().data[0], Rgb::ZERO);
+    }
+
+    /// Estimates near f32's largest value: the variance of the mean is clamped to it, and
+    /// counted, never infinite.
+    #[test]
+    fn variances_beyond_f32_are_clamped_and_counted() {
+        let mut a = Accumulator::new(3, 2);
+        a.add_iteration(&constant(0.0));
+        a.add_iteration(&constant(f32::MAX / 2.0));
+        let var = a.variance_of_mean();
+        assert!(var.data.iter().all(|p| p.is_finite()));
+        assert_eq!(var.data[0].x, f32::MAX);
+        // Pixels of 6, the first two channels of each (the third is 0).
+        assert_eq!(a.clamped_variances(), 6);
+        let mut b = Accumulator::new(3, 2);
+        b.add_iteration(&constant(1.0));
+        b.add_iteration(&constant(3.0));
+        assert_eq!(b.clamped_variances(), 0);
     }
 
     #[test]

@@ -33,12 +33,54 @@ pub struct Rendered {
     /// negative channel ([`crate::film::admit`]); 0 for a healthy scene. The same for a
     /// seed whatever the thread count. (Those of this job only.)
     pub dropped: u64,
+    /// Camera samples of this job: pixels times the iterations it rendered (what
+    /// [`Rendered::check_dropped`] measures `dropped` against).
+    pub samples: u64,
     /// The sums the image is the mean of: a checkpoint's content, or a part to merge.
     pub accumulator: Accumulator,
     /// The global index of the first iteration this render did not do.
     pub next_iteration: u64,
     /// Whether a [`Control`] stopped the render before its budget was spent.
     pub interrupted: bool,
+}
+
+/// Most estimates a render may drop ([`Rendered::dropped`]), as a fraction of its camera
+/// samples ([`Rendered::samples`]), before its image is refused as meaningless.
+pub const MAX_DROPPED_FRACTION: f64 = 0.5;
+
+impl Rendered {
+    /// `Ok` unless the image is made of dropped estimates: every estimate of the render
+    /// was dropped (the image is black and something was dropped), or more than
+    /// [`MAX_DROPPED_FRACTION`] of its camera samples' worth. Clients call it before
+    /// writing or returning the image, so that a scene whose estimates are all non-finite
+    /// or negative is an error, not a black image; a partial drop under the fraction is
+    /// only counted ([`Rendered::dropped`]).
+    ///
+    /// # Errors
+    /// [`Error::Scene`] saying how many estimates were dropped.
+    pub fn check_dropped(&self) -> Result<()> {
+        if self.dropped == 0 || self.samples == 0 {
+            return Ok(());
+        }
+        let black = self.image.data.iter().all(|p| *p == Rgb::ZERO);
+        let fraction = self.dropped as f64 / self.samples as f64;
+        if black {
+            return Err(Error::scene(format!(
+                "every estimate was dropped as non-finite or negative ({} dropped, {} camera samples): the scene gives no valid estimate, no image written",
+                self.dropped, self.samples
+            )));
+        }
+        if fraction > MAX_DROPPED_FRACTION {
+            return Err(Error::scene(format!(
+                "{} estimates were dropped as non-finite or negative, {:.0} % of the {} camera samples (at most {:.0} % are allowed): no image written",
+                self.dropped,
+                (100.0 * fraction).min(1e6),
+                self.samples,
+                100.0 * MAX_DROPPED_FRACTION
+            )));
+        }
+        Ok(())
+    }
 }
 
 /// The loop's part of a request: where its iterations start, what it continues, when it
@@ -226,6 +268,7 @@ pub(crate) fn run_loop<O: Observer>(
         iterations: acc.iterations(),
         seconds: start.elapsed().as_secs_f64(),
         dropped,
+        samples: (w * h) as u64 * rendered_here,
         accumulator: acc,
         next_iteration: next,
         interrupted,

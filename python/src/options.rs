@@ -109,6 +109,35 @@ pub fn resolve(
     RenderRequest::new(&o).map_err(python)
 }
 
+/// The global index of the first iteration of `job` from `first_iteration`'s value
+/// (0 when not given): a non-negative integer from which the job's iterations fit the
+/// 64-bit indices (a time budget keeps at least 2^63 of them).
+pub fn first_iteration(value: Option<Value>, job: &RenderRequest) -> Result<u64> {
+    let name = "first_iteration";
+    let text = match value {
+        None => return Ok(0),
+        Some(Value::Text(t)) => t,
+        Some(Value::Flag(b)) => {
+            return Err(Error::usage(format!(
+                "{name}: expected a non-negative integer, got {}",
+                if b { "True" } else { "False" }
+            )))
+        }
+    };
+    let first = weld::request::parse::parse_count(name, &text, 0)?;
+    let room = match job.budget {
+        weld::render::Budget::Iterations(n) => n,
+        weld::render::Budget::Time(_) => 1 << 63,
+    };
+    if first.checked_add(room).is_none() {
+        return Err(Error::usage(format!(
+            "{name}: {first} + {room} iterations pass the largest iteration index, {}",
+            u64::MAX
+        )));
+    }
+    Ok(first)
+}
+
 /// `message` with the command line's option names (`--max-path-length`, `-r`) in their
 /// Python spelling (`max_path_length`, `resolution`).
 fn python_names(message: &str) -> String {

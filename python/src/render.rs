@@ -334,6 +334,7 @@ fn run(
             observer: &obs,
         };
         let rendered = request.run(&scene, hooks)?;
+        rendered.check_dropped()?;
         let images = obs.images(rendered.iterations);
         Ok(Outcome {
             rendered,
@@ -347,6 +348,7 @@ fn run(
             observer: &NoObserver,
         };
         let rendered = request.run(&scene, hooks)?;
+        rendered.check_dropped()?;
         Ok(Outcome {
             rendered,
             scene: scene.clone(),

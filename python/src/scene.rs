@@ -175,7 +175,7 @@ impl Scene {
     #[pyo3(signature = (
         algorithm = None, iterations = None, time = None, resolution = None, seed = None,
         threads = None, progress = None, techniques = false, unweighted = false,
-        first_iteration = 0, **options
+        first_iteration = None, **options
     ))]
     #[allow(clippy::too_many_arguments)]
     fn render(
@@ -190,7 +190,7 @@ impl Scene {
         progress: Option<Bound<'_, PyAny>>,
         techniques: bool,
         unweighted: bool,
-        first_iteration: u64,
+        first_iteration: Option<&Bound<'_, PyAny>>,
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Render> {
         guard(|| {
@@ -219,6 +219,11 @@ impl Scene {
             }
             let job =
                 options::resolve(&self.name, &self.defines, self.lenient, &opts).py_err(py)?;
+            let first_iteration = match first_iteration.filter(|v| !v.is_none()) {
+                Some(v) => Some(render::option_value("first_iteration", v)?),
+                None => None,
+            };
+            let first_iteration = options::first_iteration(first_iteration, &job).py_err(py)?;
             let scenes = Scenes {
                 camera: self.camera,
                 built: &self.built,

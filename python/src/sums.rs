@@ -66,14 +66,26 @@ impl Sums {
 
     /// Adds the sums of `other`: disjoint iterations of the same render (the same scene
     /// and settings: the fingerprints must be equal). Raises ValueError when they do not
-    /// fit, naming what differs.
-    fn merge(&mut self, other: &Sums) -> PyResult<()> {
+    /// fit, naming what differs, and for sums merged with themselves (whose iterations
+    /// overlap).
+    fn merge(slf: &Bound<'_, Self>, other: &Bound<'_, Sums>) -> PyResult<()> {
         guard(|| {
-            let both = [self.state.clone(), other.state.clone()];
+            if slf.is(other) {
+                return Err(PyValueError::new_err(
+                    "Sums.merge: these sums are the other sums (a merge with themselves adds their iterations twice)",
+                ));
+            }
+            let theirs = other.try_borrow().map_err(|e| {
+                PyValueError::new_err(format!("Sums.merge: the other sums are in use: {e}"))
+            })?;
+            let mut ours = slf.try_borrow_mut().map_err(|e| {
+                PyValueError::new_err(format!("Sums.merge: these sums are in use: {e}"))
+            })?;
+            let both = [ours.state.clone(), theirs.state.clone()];
             let names = ["these sums".to_string(), "the other sums".to_string()];
             let merged = merge(&both, &names)
                 .map_err(|e| PyValueError::new_err(format!("Sums.merge: {e}")))?;
-            self.state = merged.state;
+            ours.state = merged.state;
             Ok(())
         })
     }

@@ -223,7 +223,7 @@ impl Options {
             "radius-factor" => self.radius_factor = Some(float(0.0, 1e6, true)? as f32),
             "radius-alpha" => self.radius_alpha = Some(float(0.0, 1.0, false)? as f32),
             "seed" => self.seed = Some(count(0)?),
-            "threads" => self.threads = Some(count(1)?.min(4096) as usize),
+            "threads" => self.threads = Some(super::parse::check_threads(count(1)?)?),
             "camera" => {
                 self.camera = Some(match v {
                     "perspective" => Projection::Perspective,

@@ -46,7 +46,8 @@ pub fn parse_float(name: &str, v: &str, lo: f64, hi: f64, lo_open: bool) -> Resu
             String::new()
         };
         return Err(Error::usage(format!(
-            "{name}: must be {range}{hi_s}, got {x}"
+            "{name}: must be {range}{hi_s}, got '{}'",
+            quote(v.trim())
         )));
     }
     Ok(x)
@@ -170,11 +171,34 @@ pub fn all_cores() -> usize {
         .unwrap_or(1)
 }
 
-/// Parses `--threads` [default: all cores] (at most 4096).
+/// Threads per logical core that `--threads` may ask for (see [`max_threads`]).
+pub const THREADS_PER_CORE: usize = 4;
+/// Threads `--threads` may always ask for, whatever the core count (see [`max_threads`]).
+pub const MIN_THREAD_LIMIT: usize = 64;
+
+/// Most threads a render may start: [`THREADS_PER_CORE`] per logical core, and at least
+/// [`MIN_THREAD_LIMIT`]. More only costs: each thread is started and joined every
+/// iteration's parallel pass, so that 100,000 threads make a tiny image take a minute.
+pub fn max_threads() -> usize {
+    (THREADS_PER_CORE * all_cores()).max(MIN_THREAD_LIMIT)
+}
+
+/// `n` threads of `--threads`, or an error above [`max_threads`].
+pub fn check_threads(n: u64) -> Result<usize> {
+    let max = max_threads();
+    if n > max as u64 {
+        return Err(Error::usage(format!(
+            "--threads: at most {max} threads on this machine ({THREADS_PER_CORE} per logical core, at least {MIN_THREAD_LIMIT}), got {n}"
+        )));
+    }
+    Ok(n as usize)
+}
+
+/// Parses `--threads` [default: all cores] (at most [`max_threads`]).
 pub fn parse_threads(v: Option<&String>) -> Result<usize> {
     match v {
         None => Ok(all_cores()),
-        Some(v) => Ok(parse_count("--threads", v, 1)?.min(4096) as usize),
+        Some(v) => check_threads(parse_count("--threads", v, 1)?),
     }
 }
 

@@ -6,6 +6,8 @@
 //! setting cannot be forgotten here), the scene through
 //! [`Scene::write_content`] (every primitive, material, texture, light and the camera
 //! with its reconstruction filter: whatever files and `-D` parameters built it), hashed.
+//! The sign of the reconstruction filter's weights is an item of its own
+//! ([`super::meaning::FILTER_WEIGHTS`]): it says whether negative sums are valid.
 //! Thread counts and time budgets change nothing in the image and are not part of it.
 
 use std::fmt::Write as _;
@@ -62,6 +64,14 @@ impl Fingerprint {
                 hash_of(|w: &mut dyn std::fmt::Write| write!(w, "{cam:?}")),
             ),
             ("scene", hash_of(|w| scene.write_content(w))),
+            (
+                super::meaning::FILTER_WEIGHTS,
+                match cam.filter.has_negative_lobes() {
+                    true => super::meaning::FILTER_SIGNED,
+                    false => super::meaning::FILTER_NON_NEGATIVE,
+                }
+                .to_string(),
+            ),
         ];
         Fingerprint {
             items: items.into_iter().map(|(k, v)| (k.to_string(), v)).collect(),
@@ -71,6 +81,14 @@ impl Fingerprint {
     /// The `(key, value)` items, in order.
     pub fn items(&self) -> &[(String, String)] {
         &self.items
+    }
+
+    /// The value of the item `key`, if there is one.
+    pub fn get(&self, key: &str) -> Option<&str> {
+        self.items
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
     }
 
     /// The text form stored in state files: one `key=value` line per item.

@@ -31,9 +31,12 @@
 //!
 //! Reading checks the header's sizes against their limits and against the file's length
 //! before allocating anything, then the checksum, then that every sum is finite and the
-//! ranges are consistent; each failure is a one-line error naming the file.
+//! ranges are consistent, then the meaning of the sums ([`meaning`]: not negative, means
+//! within f32, the resolution the fingerprint's); each failure is a one-line error naming
+//! the file. A merge's result is checked for meaning too.
 
 pub mod fingerprint;
+pub mod meaning;
 pub mod parts;
 
 use std::ops::Range;
@@ -280,6 +283,8 @@ impl State {
         }
         let acc = Accumulator::from_parts(width as usize, height as usize, iterations, channels)?;
         let fingerprint = Fingerprint::from_text(&fp_text)?;
+        meaning::check_resolution(&fingerprint, width, height)?;
+        meaning::check_sums(&acc, &fingerprint)?;
         let state = State::new(fingerprint, ranges, acc)?;
         if state.next_iteration != next {
             return Err(format!(
@@ -361,6 +366,7 @@ pub fn merge(states: &[State], names: &[String]) -> Result<Merged, String> {
         }
         at = r.end;
     }
+    meaning::check_sums(&acc, &first.fingerprint)?;
     let state = State::new(first.fingerprint.clone(), ranges, acc)?;
     Ok(Merged { state, gaps })
 }

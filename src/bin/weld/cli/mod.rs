@@ -72,10 +72,7 @@ pub fn run(args: &[String]) -> ExitCode {
                     ExitCode::SUCCESS
                 }
                 _ => {
-                    // One line: clap's first line, without its usage block.
-                    let text = e.render().to_string();
-                    let line = text.lines().next().unwrap_or("invalid arguments");
-                    eprintln!("weld: {}", one_line(line.trim_start_matches("error: ")));
+                    eprintln!("weld: {}", one_line(&options::clap_message(&e)));
                     ExitCode::from(2)
                 }
             };
@@ -182,6 +179,7 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
             };
             let rendered = request.run(&scene, hooks)?;
             drop(bar);
+            rendered.check_dropped()?;
             write_outputs(&request, &rendered)?;
             rendered
         }
@@ -195,6 +193,7 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
             };
             let rendered = request.run(&scene, hooks)?;
             drop(bar);
+            rendered.check_dropped()?;
             write_technique_images(&request, &scene, &obs, &rendered, dir)?;
             write_outputs(&request, &rendered)?;
             rendered

@@ -296,6 +296,53 @@ pub struct BenchArgs {
     pub rr: Option<String>,
 }
 
+/// clap's error as one line: its message (with the arguments it lists: the missing
+/// required ones, the valid values) and its tips, without the usage block, every value it
+/// echoes from the command line cut short ([`weld::error::quote`]).
+pub fn clap_message(e: &clap::Error) -> String {
+    use clap::error::ContextValue;
+    let text = e.render().to_string();
+    let mut message = String::new();
+    for line in text.lines().map(str::trim) {
+        if line.starts_with("Usage:") || line.starts_with("For more information") {
+            break;
+        }
+        let line = line.trim_start_matches("error: ");
+        if line.is_empty() {
+            continue;
+        }
+        let joint = if message.is_empty() {
+            ""
+        } else if message.ends_with(':') {
+            " "
+        } else if line.starts_with("tip:") {
+            "; "
+        } else {
+            ", "
+        };
+        message.push_str(joint);
+        message.push_str(line);
+    }
+    if message.is_empty() {
+        message = format!("invalid arguments ({})", e.kind());
+    }
+    // The values clap quotes, cut where they are long.
+    for (_, value) in e.context() {
+        let values = match value {
+            ContextValue::String(s) => vec![s.clone()],
+            ContextValue::Strings(v) => v.clone(),
+            _ => Vec::new(),
+        };
+        for v in values
+            .iter()
+            .filter(|v| v.chars().count() > weld::error::QUOTE_CHARS)
+        {
+            message = message.replace(v.as_str(), &weld::error::quote(v));
+        }
+    }
+    message
+}
+
 impl RenderArgs {
     /// The library's options of these arguments, each value checked by
     /// [`Options::set`].
