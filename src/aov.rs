@@ -17,11 +17,14 @@
 //! - `depth`: the distance along the camera ray to the first hit; `position`: that hit's
 //!   world position (specular surfaces not followed).
 //! - `variance`: the per-pixel variance of the mean of the radiance image, from the sums
-//!   of squares ([`Accumulator::variance_of_mean`]); needs no pass of its own.
+//!   of squares ([`Accumulator::variance_of_mean`]); needs no pass of its own. It is
+//!   never infinite: a variance beyond f32 (estimates near f32's largest value) is
+//!   clamped to f32's largest value, with a warning ([`clamped_variance_warning`]).
 //! - `samples`: the number of camera samples of each pixel.
 //!
 //! A sample that escapes counts 0 for albedo, normal, depth and position (the mean over a
-//! pixel crossing a silhouette blends the two sides, as a box filter does).
+//! pixel crossing a silhouette blends the two sides, as a box filter does); so does a
+//! non-finite value.
 
 use std::ops::Range;
 
@@ -228,7 +231,10 @@ pub fn accumulate(
             let k = c.components;
             for (sums, s) in c.data.chunks_exact_mut(k).zip(&samples) {
                 for (sum, v) in sums.iter_mut().zip(value(s)) {
-                    sum.add(f64::from(v));
+                    // A non-finite value (a broken material's albedo) would spoil the
+                    // pixel's sum and the state holding it: it counts 0, as the
+                    // radiance's dropped estimates do.
+                    sum.add(if v.is_finite() { f64::from(v) } else { 0.0 });
                 }
             }
         };
@@ -279,6 +285,21 @@ pub fn layer(acc: &Accumulator, aov: Aov) -> Option<Layer> {
     })
 }
 
+/// The warning to print when the `variance` layer of `aovs` has values clamped to f32's
+/// largest value ([`Accumulator::clamped_variances`]); `None` when it has none.
+pub fn clamped_variance_warning(acc: &Accumulator, aovs: &[Aov]) -> Option<String> {
+    if !aovs.contains(&Aov::Variance) {
+        return None;
+    }
+    match acc.clamped_variances() {
+        0 => None,
+        n => Some(format!(
+            "the variance of {n} pixel channels is beyond f32's largest value and clamped to it ({:e}) in the variance layer",
+            f32::MAX
+        )),
+    }
+}
+
 /// The layers of `aovs` from `acc` (those whose channels it has).
 pub fn layers(acc: &Accumulator, aovs: &[Aov]) -> Vec<Layer> {
     aovs.iter().filter_map(|&a| layer(acc, a)).collect()
@@ -303,20 +324,20 @@ pub fn layer_image(layer: &Layer) -> Option<Image> {
 
 /// The image's mean relative standard error: the mean, over the colour channels of every
 /// pixel whose mean in that channel is positive, of the standard error of the mean
-/// (the square root of [`Accumulator::variance_of_mean`]) divided by the mean. `None`
-/// below two iterations (no spread to estimate from) or when no channel is positive.
+/// (the square root of the variance of [`Accumulator::variance_of_mean`], in f64 and not
+/// clamped) divided by the mean. `None` below two iterations (no spread to estimate from)
+/// or when no channel is positive.
 pub fn mean_relative_standard_error(acc: &Accumulator) -> Option<f64> {
     if acc.iterations() < 2 {
         return None;
     }
     let mean = acc.image();
-    let var = acc.variance_of_mean();
     let mut sum = 0.0f64;
     let mut count = 0u64;
-    for (m, v) in mean.data.iter().zip(&var.data) {
-        for (m, v) in m.to_array().into_iter().zip(v.to_array()) {
+    for (m, v) in mean.data.iter().zip(acc.variances()) {
+        for (m, v) in m.to_array().into_iter().zip(v) {
             if m > 0.0 && m.is_finite() {
-                sum += f64::from(v).sqrt() / f64::from(m);
+                sum += v.sqrt() / f64::from(m);
                 count += 1;
             }
         }

@@ -324,9 +324,9 @@ impl Accumulator {
             .count() as u64
     }
 
-    /// The variance of the mean of each pixel's three colour channels, in f64 (no pixel
-    /// below two iterations).
-    fn variances(&self) -> impl Iterator<Item = [f64; 3]> + '_ {
+    /// The variance of the mean of each pixel's three colour channels, in f64, unclamped
+    /// (no pixel below two iterations).
+    pub(crate) fn variances(&self) -> impl Iterator<Item = [f64; 3]> + '_ {
         let n = self.iterations as f64;
         let pixels = if self.iterations < 2 {
             0
@@ -444,8 +444,8 @@ mod tests {
         let var = a.variance_of_mean();
         assert!(var.data.iter().all(|p| p.is_finite()));
         assert_eq!(var.data[0].x, f32::MAX);
-        // Pixels of 6, the first two channels of each (the third is 0).
-        assert_eq!(a.clamped_variances(), 6);
+        // Six pixels, the first two channels of each (the third is 0).
+        assert_eq!(a.clamped_variances(), 12);
         let mut b = Accumulator::new(3, 2);
         b.add_iteration(&constant(1.0));
         b.add_iteration(&constant(3.0));

@@ -1,5 +1,5 @@
-//! Small text helpers the subcommands share: counted nouns and budgets as the messages
-//! and pages print them.
+//! Small text helpers the subcommands share: counted nouns, budgets and figures as the
+//! messages and pages print them.
 
 use weld::render::Budget;
 
@@ -9,6 +9,16 @@ pub fn count(n: u64, noun: &str) -> String {
         format!("1 {noun}")
     } else {
         format!("{n} {noun}s")
+    }
+}
+
+/// `x` with two decimals, or in scientific notation where that would print more than a
+/// dozen digits (a figure of a summary line stays short, whatever the image).
+pub fn bounded(x: f64) -> String {
+    if x.is_finite() && x.abs() < 1e9 {
+        format!("{x:.2}")
+    } else {
+        format!("{x:.2e}")
     }
 }
 
@@ -30,5 +40,7 @@ mod tests {
         assert_eq!(count(0, "image"), "0 images");
         assert_eq!(describe_budget(Budget::Iterations(3)), "3 iterations");
         assert_eq!(describe_budget(Budget::Time(2.5)), "2.5 s");
+        assert_eq!(bounded(12.345), "12.35");
+        assert_eq!(bounded(3.4e40), "3.40e40");
     }
 }

@@ -220,7 +220,10 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
         return Ok(ExitCode::from((128 + signal) as u8));
     }
     let convergence = match weld::aov::mean_relative_standard_error(&rendered.accumulator) {
-        Some(e) => format!("; mean relative standard error {:.2} %", 100.0 * e),
+        Some(e) => format!(
+            "; mean relative standard error {} %",
+            crate::text::bounded(100.0 * e)
+        ),
         None => String::new(),
     };
     eprintln!(
@@ -245,6 +248,9 @@ fn write_outputs(job: &RenderRequest, rendered: &Rendered) -> Result<()> {
         return write_image(&job.output, &rendered.image);
     }
     let layers = aov::layers(&rendered.accumulator, &job.aovs);
+    if let Some(w) = aov::clamped_variance_warning(&rendered.accumulator, &job.aovs) {
+        eprintln!("weld: warning: {w}");
+    }
     let written = weld::image_io::write_image_with_layers(&job.output, &rendered.image, &layers)?;
     if job.denoise {
         let find = |a: aov::Aov| {

@@ -42,6 +42,9 @@ pub fn run(a: &MergeArgs) -> Result<()> {
     if !aovs.is_empty() {
         aovs.push(Aov::Variance);
     }
+    if let Some(w) = weld::aov::clamped_variance_warning(acc, &aovs) {
+        eprintln!("weld: warning: {w}");
+    }
     write_image_with_layers(&a.output, &acc.image(), &layers(acc, &aovs))?;
     if let Some(s) = &a.state {
         state.write(s)?;
