@@ -6,8 +6,8 @@
 //! setting cannot be forgotten here), the scene through
 //! [`Scene::write_content`] (every primitive, material, texture, light and the camera
 //! with its reconstruction filter: whatever files and `-D` parameters built it), hashed.
-//! The sign of the reconstruction filter's weights is an item of its own
-//! ([`super::meaning::FILTER_WEIGHTS`]): it says whether negative sums are valid.
+//! A reconstruction filter with negative lobes adds an item of its own
+//! ([`super::meaning::FILTER_WEIGHTS`]): negative sums are valid only there.
 //! Thread counts and time budgets change nothing in the image and are not part of it.
 
 use std::fmt::Write as _;
@@ -54,7 +54,7 @@ impl Fingerprint {
     /// The fingerprint of rendering `scene` with `algorithm` and `settings`.
     pub fn of(scene: &Scene, algorithm: Algorithm, settings: &Settings) -> Fingerprint {
         let cam = &scene.camera;
-        let items = vec![
+        let mut items = vec![
             ("algorithm", algorithm.name().to_string()),
             ("settings", format!("{settings:?}")),
             ("resolution", format!("{}x{}", cam.width, cam.height)),
@@ -64,15 +64,16 @@ impl Fingerprint {
                 hash_of(|w: &mut dyn std::fmt::Write| write!(w, "{cam:?}")),
             ),
             ("scene", hash_of(|w| scene.write_content(w))),
+        ];
+        // Only where negative sums are valid, so that the fingerprints of the renders with
+        // other filters stay those of states written without the item.
+        let signed = cam.filter.has_negative_lobes().then(|| {
             (
                 super::meaning::FILTER_WEIGHTS,
-                match cam.filter.has_negative_lobes() {
-                    true => super::meaning::FILTER_SIGNED,
-                    false => super::meaning::FILTER_NON_NEGATIVE,
-                }
-                .to_string(),
-            ),
-        ];
+                super::meaning::FILTER_SIGNED.to_string(),
+            )
+        });
+        items.extend(signed);
         Fingerprint {
             items: items.into_iter().map(|(k, v)| (k.to_string(), v)).collect(),
         }
@@ -331,6 +332,16 @@ mod tests {
             .check("a", &f, "b")
             .unwrap_err()
             .contains("scene's content"));
+        // A filter with negative lobes says so (negative sums are valid there); others
+        // add nothing.
+        use crate::state::meaning::{FILTER_SIGNED, FILTER_WEIGHTS};
+        let mut lanczos = scene("smallvcm-0", 8);
+        let filter = crate::filter::Filter::parse("lanczos").unwrap();
+        lanczos.camera.filter = crate::filter::ImageFilter::new(filter).unwrap();
+        let f = Fingerprint::of(&lanczos, Algorithm::Vcm, &s);
+        assert_eq!(f.get(FILTER_WEIGHTS), Some(FILTER_SIGNED));
+        assert_eq!(base.get(FILTER_WEIGHTS), None);
+        assert_eq!(base.get("resolution"), Some("8x6"));
         assert!(Fingerprint::from_text("").is_err());
         assert!(Fingerprint::from_text("no equals sign").is_err());
     }

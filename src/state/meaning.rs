@@ -14,13 +14,12 @@ use crate::film::{Accumulator, RADIANCE, RADIANCE_SQUARED};
 
 use super::Fingerprint;
 
-/// The fingerprint item naming the sign of the reconstruction filter's weights
-/// ([`FILTER_SIGNED`] or [`FILTER_NON_NEGATIVE`]).
+/// The fingerprint item of a reconstruction filter with negative lobes, whose value is
+/// [`FILTER_SIGNED`]: negative estimates, and sums, are valid. Without it, the filter's
+/// weights are not negative.
 pub const FILTER_WEIGHTS: &str = "filter_weights";
-/// [`FILTER_WEIGHTS`] of a filter with negative lobes (negative estimates are valid).
+/// [`FILTER_WEIGHTS`] of a filter with negative lobes.
 pub const FILTER_SIGNED: &str = "signed";
-/// [`FILTER_WEIGHTS`] of a filter without negative lobes.
-pub const FILTER_NON_NEGATIVE: &str = "non-negative";
 
 /// The channel of per-pixel sample counts (summed, not averaged: [`crate::aov`]).
 const SAMPLES: &str = "aov.samples";
