@@ -274,3 +274,37 @@ pub(crate) fn run_loop<O: Observer>(
         interrupted,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rendered(pixel: Rgb, dropped: u64, samples: u64) -> Rendered {
+        let mut acc = Accumulator::new(2, 1);
+        acc.add_iteration(&[pixel, Rgb::ZERO]);
+        Rendered {
+            image: acc.image(),
+            iterations: 1,
+            seconds: 0.0,
+            dropped,
+            samples,
+            accumulator: acc,
+            next_iteration: 1,
+            interrupted: false,
+        }
+    }
+
+    /// A black image of dropped estimates, or more drops than the fraction allows, is an
+    /// error; a partial drop and a healthy render are not.
+    #[test]
+    fn renders_made_of_dropped_estimates_are_errors() {
+        assert!(rendered(Rgb::ZERO, 0, 2).check_dropped().is_ok());
+        assert!(rendered(Rgb::ONE, 1, 2).check_dropped().is_ok());
+        let e = rendered(Rgb::ZERO, 1, 2).check_dropped().unwrap_err();
+        assert!(e.to_string().contains("every estimate was dropped"), "{e}");
+        let e = rendered(Rgb::ONE, 3, 4).check_dropped().unwrap_err();
+        assert!(e.to_string().contains("75 %"), "{e}");
+        // Nothing rendered (an interruption before the first iteration): nothing to judge.
+        assert!(rendered(Rgb::ZERO, 1, 0).check_dropped().is_ok());
+    }
+}
