@@ -72,10 +72,7 @@ pub fn run(args: &[String]) -> ExitCode {
                     ExitCode::SUCCESS
                 }
                 _ => {
-                    // One line: clap's first line, without its usage block.
-                    let text = e.render().to_string();
-                    let line = text.lines().next().unwrap_or("invalid arguments");
-                    eprintln!("weld: {}", one_line(line.trim_start_matches("error: ")));
+                    eprintln!("weld: {}", one_line(&options::clap_message(&e)));
                     ExitCode::from(2)
                 }
             };
@@ -180,6 +177,7 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
             };
             let rendered = request.run(&scene, hooks)?;
             drop(bar);
+            rendered.check_dropped()?;
             write_outputs(&request, &rendered)?;
             rendered
         }
@@ -193,6 +191,7 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
             };
             let rendered = request.run(&scene, hooks)?;
             drop(bar);
+            rendered.check_dropped()?;
             write_technique_images(&request, &scene, &obs, &rendered, dir)?;
             write_outputs(&request, &rendered)?;
             rendered
@@ -219,7 +218,10 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
         return Ok(ExitCode::from((128 + signal) as u8));
     }
     let convergence = match weld::aov::mean_relative_standard_error(&rendered.accumulator) {
-        Some(e) => format!("; mean relative standard error {:.2} %", 100.0 * e),
+        Some(e) => format!(
+            "; mean relative standard error {} %",
+            crate::text::bounded(100.0 * e)
+        ),
         None => String::new(),
     };
     eprintln!(
@@ -244,6 +246,9 @@ fn write_outputs(job: &RenderRequest, rendered: &Rendered) -> Result<()> {
         return write_image(&job.output, &rendered.image);
     }
     let layers = aov::layers(&rendered.accumulator, &job.aovs);
+    if let Some(w) = aov::clamped_variance_warning(&rendered.accumulator, &job.aovs) {
+        eprintln!("weld: warning: {w}");
+    }
     let written = weld::image_io::write_image_with_layers(&job.output, &rendered.image, &layers)?;
     if job.denoise {
         let find = |a: aov::Aov| {

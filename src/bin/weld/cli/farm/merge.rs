@@ -64,6 +64,9 @@ pub fn run(a: &MergeArgs) -> Result<()> {
         check_not_inputs(&outputs, &inputs)?;
         check_all_writable(&outputs)?;
     }
+    if let Some(w) = weld::aov::clamped_variance_warning(acc, &aovs) {
+        eprintln!("weld: warning: {w}");
+    }
     write_image_with_layers(&a.output, &acc.image(), &layers(acc, &aovs))?;
     if let Some(s) = &a.state {
         state.write(s)?;
