@@ -11,7 +11,9 @@
 //! mirrored, also for `to_world` transforms with a reflection).
 
 pub mod elements;
+mod params;
 pub mod parser;
+mod positions;
 pub mod spectra;
 pub mod transform;
 

@@ -20,6 +20,8 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
+use super::params::Params;
+use super::positions::Positions;
 use crate::error::{quote, Error, Result};
 
 /// Largest XML file read.
@@ -179,33 +181,27 @@ fn resolve_relative(name: &str, dir: &Path, search: &[PathBuf]) -> PathBuf {
     first
 }
 
-struct Param {
-    name: String,
-    value: String,
-    used: bool,
-    from_command_line: bool,
-}
-
 /// Per-file state while converting.
 struct FileCtx<'a, 'input> {
-    doc: &'a roxmltree::Document<'input>,
+    /// Line and column of elements, found incrementally (elements come in document order).
+    positions: &'a Positions<'input>,
     file: Rc<Path>,
     legacy: bool,
 }
 
 impl FileCtx<'_, '_> {
     fn loc(&self, node: roxmltree::Node) -> Loc {
-        let p = self.doc.text_pos_at(node.range().start);
+        let (line, col) = self.positions.at(node.range().start);
         Loc {
             file: self.file.clone(),
-            line: p.row,
-            col: p.col,
+            line,
+            col,
         }
     }
 }
 
 struct Parser {
-    params: Vec<Param>,
+    params: Params,
     ids: HashMap<String, Rc<Node>>,
     include_stack: Vec<PathBuf>,
     search_dirs: Vec<PathBuf>,
@@ -351,15 +347,7 @@ fn attribute_rules(tag: &str) -> Option<(&'static [&'static str], &'static [&'st
 impl Parser {
     fn new(defines: &[(String, String)]) -> Parser {
         Parser {
-            params: defines
-                .iter()
-                .map(|(n, v)| Param {
-                    name: n.clone(),
-                    value: v.clone(),
-                    used: false,
-                    from_command_line: true,
-                })
-                .collect(),
+            params: Params::new(defines),
             ids: HashMap::new(),
             include_stack: Vec::new(),
             search_dirs: Vec::new(),
@@ -394,9 +382,10 @@ impl Parser {
     fn root(&mut self, text: &str, path: &Path) -> Result<Rc<Node>> {
         let file: Rc<Path> = Rc::from(path);
         let doc = parse_xml_text(text, &file)?;
+        let positions = Positions::new(text);
         let el = doc.root_element();
         let start = FileCtx {
-            doc: &doc,
+            positions: &positions,
             file: file.clone(),
             legacy: false,
         };
@@ -445,14 +434,8 @@ impl Parser {
         while let Some(i) = rest.find('$') {
             out.push_str(&rest[..i]);
             let after = &rest[i + 1..];
-            let best = self
-                .params
-                .iter_mut()
-                .filter(|p| after.starts_with(p.name.as_str()))
-                .max_by_key(|p| p.name.len());
-            match best {
+            match self.params.longest_prefix(after) {
                 Some(p) => {
-                    p.used = true;
                     self.substituted += p.value.len();
                     if self.substituted > MAX_SUBSTITUTED_BYTES {
                         return Err(loc.error(format!(
@@ -589,14 +572,8 @@ impl Parser {
                         quote(&name)
                     )));
                 }
-                if !self.params.iter().any(|p| p.name == name) {
-                    self.params.push(Param {
-                        name,
-                        value: get("value").unwrap_or_default(),
-                        used: false,
-                        from_command_line: false,
-                    });
-                }
+                self.params
+                    .add_default(&name, &get("value").unwrap_or_default());
                 ensure_no_children(ctx, el, tag)?;
                 Ok(())
             }
@@ -722,9 +699,10 @@ impl Parser {
         let text = read_xml(&path, Some(loc))?;
         let file: Rc<Path> = Rc::from(path.as_path());
         let doc = parse_xml_text(&text, &file)?;
+        let positions = Positions::new(&text);
         let el = doc.root_element();
         let start = FileCtx {
-            doc: &doc,
+            positions: &positions,
             file: file.clone(),
             legacy: false,
         };

@@ -3,6 +3,7 @@
 //! records which were read so that the rest can be reported as unused.
 
 use std::cell::Cell;
+use std::collections::HashMap;
 use std::rc::Rc;
 
 use glam::DVec3;
@@ -116,10 +117,12 @@ impl<'n> Props<'n> {
     pub(super) fn new(owner: &'n Node) -> Result<Props<'n>> {
         let mut params: Vec<&Node> = Vec::new();
         let mut objects = Vec::new();
+        // Names seen so far, for the check of repeated parameters in linear time.
+        let mut names: HashMap<&str, &Node> = HashMap::new();
         for ch in &owner.children {
             if PROPERTY_TAGS.contains(&ch.tag.as_str()) {
                 let name = ch.attr("name").unwrap_or("");
-                if let Some(prev) = params.iter().find(|p| p.attr("name") == Some(name)) {
+                if let Some(prev) = names.insert(name, ch) {
                     return Err(ch.error(format!(
                         "parameter '{}' of {} is given twice (first at {})",
                         quote(name),
