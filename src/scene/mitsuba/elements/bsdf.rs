@@ -6,6 +6,7 @@ use std::rc::Rc;
 use super::super::parser::Node;
 use super::super::spectra;
 use super::approx::Approx;
+use super::checks::{radiometric, single};
 use super::props::{number, Props};
 use super::texture::{split, ColorUse};
 use super::Loader;
@@ -262,8 +263,9 @@ impl Loader<'_> {
                 let (spec, spec_tex) = split(r, one);
                 // material="none": a perfect reflector (eta 0, k 1 gives F = 1).
                 let (eta, k) = self.conductor_ior(&p)?.unwrap_or(([0.0; 3], [1.0; 3]));
-                let rgb = |c: [f64; 3]| Rgb::new(c[0] as f32, c[1] as f32, c[2] as f32);
-                let mut m = Material::rough_conductor(distribution, alpha, rgb(eta), rgb(k));
+                let eta = radiometric(eta, node, "the relative index of refraction eta")?;
+                let k = radiometric(k, node, "the relative absorption k")?;
+                let mut m = Material::rough_conductor(distribution, alpha, eta, k);
                 if let Some(r) = m.rough.as_mut() {
                     r.specular = spec;
                 }
@@ -276,7 +278,7 @@ impl Loader<'_> {
                 let r = self.reflectance(&p, "specular_reflectance")?;
                 let (spec, tex) = split(r, one);
                 self.unit_transmittance(node, &p)?;
-                let eta = (int / ext) as f32;
+                let eta = relative_ior(int, ext, node)?;
                 let mut m = if ty == "dielectric" {
                     Material::glass(eta)
                 } else {
@@ -293,7 +295,7 @@ impl Loader<'_> {
                 let r = self.reflectance(&p, "specular_reflectance")?;
                 let (spec, tex) = split(r, one);
                 self.unit_transmittance(node, &p)?;
-                let mut m = Material::rough_dielectric(distribution, alpha, (int / ext) as f32);
+                let mut m = Material::rough_dielectric(distribution, alpha, relative_ior(int, ext, node)?);
                 if let Some(r) = m.rough.as_mut() {
                     r.specular = spec;
                 }
@@ -309,7 +311,7 @@ impl Loader<'_> {
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
                 self.nonlinear(&p)?;
                 self.warn_approximation(Approx::SmoothPlastic, &node.loc);
-                let f0 = spectra::dielectric_f0(int / ext) as f32;
+                let f0 = spectra::dielectric_f0(relative_ior(int, ext, node)? as f64) as f32;
                 let mut m = Material {
                     mirror: spec * f0,
                     ..Material::lambert(diffuse * (1.0 - f0))
@@ -329,7 +331,7 @@ impl Loader<'_> {
                 self.nonlinear(&p)?;
                 self.warn_approximation(Approx::RoughPlasticBase, &node.loc);
                 let mut m =
-                    Material::rough_plastic(distribution, alpha, (int / ext) as f32, diffuse);
+                    Material::rough_plastic(distribution, alpha, relative_ior(int, ext, node)?, diffuse);
                 if let Some(r) = m.rough.as_mut() {
                     r.specular = spec;
                 }
@@ -374,4 +376,18 @@ impl Loader<'_> {
         self.finish(&p);
         Ok(m)
     }
+}
+
+/// The relative index of refraction `int / ext` as the f32 the BSDF uses: refused unless
+/// it is a positive normal number there (a ratio of extreme indices could overflow or
+/// vanish).
+fn relative_ior(int: f64, ext: f64, node: &Node) -> Result<f32> {
+    let eta = single(int / ext, node, "the relative index of refraction int_ior / ext_ior")?;
+    if !eta.is_normal() {
+        return Err(node.error(format!(
+            "the relative index of refraction int_ior / ext_ior = {:e} is too small for single precision",
+            int / ext
+        )));
+    }
+    Ok(eta)
 }

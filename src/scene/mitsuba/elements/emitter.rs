@@ -8,6 +8,7 @@ use glam::DVec3;
 use super::super::parser::quote_path;
 use super::super::parser::Node;
 use super::super::transform::Transform;
+use super::checks::{emitter_scale, radiometric, world_point};
 use super::props::Props;
 use super::texture::ColorUse;
 use super::Loader;
@@ -34,7 +35,7 @@ impl Loader<'_> {
                     (None, None) => DVec3::ZERO,
                 };
                 self.lights.push(Light::Point {
-                    position: position.as_vec3(),
+                    position: world_point(position, node, "the light's position")?,
                     intensity,
                 });
             }
@@ -62,7 +63,13 @@ impl Loader<'_> {
                 let radiance = self
                     .color(&p, "radiance", ColorUse::Emission)?
                     .unwrap_or(Rgb::ONE);
-                *self.background.get_or_insert(Rgb::ZERO) += radiance;
+                let sum = *self.background.get_or_insert(Rgb::ZERO) + radiance;
+                let channels = sum.to_array().map(f64::from);
+                self.background = Some(radiometric(
+                    channels,
+                    node,
+                    "the radiance of the constant emitters together",
+                )?);
             }
             "area" => return Err(node.error("an area emitter must be nested in a <shape>")),
             "spot" => {
@@ -92,7 +99,7 @@ impl Loader<'_> {
                     .try_normalize()
                     .ok_or_else(|| node.error("the spot direction (to_world z axis) is zero"))?;
                 self.lights.push(Light::spot(
-                    t.point(DVec3::ZERO).as_vec3(),
+                    world_point(t.point(DVec3::ZERO), node, "the light's position")?,
                     d.as_vec3(),
                     intensity,
                     cutoff as f32,
@@ -113,6 +120,16 @@ impl Loader<'_> {
                     ))
                 })?;
                 let scale = p.float("scale")?.unwrap_or(1.0);
+                let scale = emitter_scale(scale, p.find("scale").unwrap_or(node))?;
+                scaled_texels(&img, scale).map_err(|(x, y, v)| {
+                    fnode.loc.error(format!(
+                        "{}: texel ({x}, {y}) (column, row from the top) of environment map '{}' \
+                         times the scale {scale:e} reaches {v:e} (a channel or the sum of the \
+                         three), beyond single precision (3.4e38)",
+                        node.describe(),
+                        quote(name)
+                    ))
+                })?;
                 let t = p.transform("to_world")?.unwrap_or(Transform::IDENTITY);
                 // The rotation part of to_world (Gram-Schmidt; a mirroring is kept).
                 let z = t.vector(DVec3::Z).try_normalize();
@@ -175,4 +192,19 @@ impl Loader<'_> {
         self.finish(&p);
         Ok(Some(r))
     }
+}
+
+/// Checks that every texel of an environment map times `scale`, and the sum of its
+/// channels (its mean is the map's integral), is finite in single precision; the first
+/// texel that is not (column, row, the product).
+fn scaled_texels(img: &crate::image_io::Image, scale: f64) -> std::result::Result<(), (usize, usize, f64)> {
+    let w = img.width.max(1);
+    for (i, c) in img.data.iter().enumerate() {
+        let channels = c.to_array().map(|x| x as f64 * scale);
+        let sum: f64 = channels.iter().sum();
+        if !channels.iter().chain([&sum]).all(|&x| super::checks::fits_f32(x)) {
+            return Err((i % w, i / w, sum.max(channels[0]).max(channels[1]).max(channels[2])));
+        }
+    }
+    Ok(())
 }

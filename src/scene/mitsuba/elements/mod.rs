@@ -51,8 +51,10 @@
 
 mod approx;
 mod bsdf;
+mod checks;
 mod clip;
 mod emitter;
+mod plugins;
 mod props;
 mod sensor;
 mod shape;
@@ -148,6 +150,11 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         approximations: Vec::new(),
     };
     let root = &doc.root;
+    // Unknown plugins are errors wherever they stand (with `lenient`, the elements that
+    // use them warn instead).
+    if !lenient {
+        plugins::check_known(root)?;
+    }
     let scene_props = Props::new(root)?;
     for ch in &root.children {
         if PROPERTY_TAGS.contains(&ch.tag.as_str()) {
@@ -229,7 +236,7 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         }
         if l.degenerate > 0 {
             l.warnings.push(format!(
-                "{}: {} degenerate (zero-area) triangles were dropped",
+                "{}: {} degenerate triangles were dropped (zero area in single precision after to_world: tiny, or too small for their distance from the origin)",
                 root.loc.file.display(),
                 l.degenerate
             ));

@@ -10,6 +10,7 @@ use glam::DVec3;
 
 use super::super::parser::{Node, PROPERTY_TAGS};
 use super::super::transform::Transform;
+use super::checks::{fits_f32, NOT_FINITE};
 use crate::error::{quote, Result};
 
 /// The parameters and nested objects of one element, with the record of what was read.
@@ -28,11 +29,12 @@ pub(super) fn tokens(s: &str) -> Vec<&str> {
         .collect()
 }
 
-/// Parses a finite number; `node` names the element in the error.
+/// Parses a number that is finite in single precision (`1e39` is refused like `inf`);
+/// `node` names the element in the error.
 pub(super) fn number(s: &str, node: &Node) -> Result<f64> {
     match s.trim().parse::<f64>() {
-        Ok(x) if x.is_finite() => Ok(x),
-        _ => Err(node.error(format!("'{}' is not a (finite) number", quote(s)))),
+        Ok(x) if fits_f32(x) => Ok(x),
+        _ => Err(node.error(format!("'{}' {NOT_FINITE}", quote(s)))),
     }
 }
 
@@ -107,8 +109,10 @@ pub fn transform_of(node: &Node) -> Result<Transform> {
         };
         t = t.then(m);
     }
-    if !t.is_finite() {
-        return Err(node.error("the transform is not finite"));
+    if !t.m.to_cols_array().iter().all(|&x| fits_f32(x)) {
+        return Err(node.error(
+            "the transform is not finite in single precision (an entry beyond 3.4e38)",
+        ));
     }
     Ok(t)
 }

@@ -8,6 +8,7 @@ use glam::DVec3;
 use super::super::parser::quote_path;
 use super::super::parser::Node;
 use super::super::transform::Transform;
+use super::checks::world_point;
 use super::props::Props;
 use super::{Loader, DISK_SEGMENTS, SPHERE_RINGS, SPHERE_SEGMENTS};
 use crate::error::{quote, Result};
@@ -149,11 +150,16 @@ impl Loader<'_> {
                 )
             }
             "disk" => {
+                check_extent(&to_world, 2, node)?;
                 if emits {
-                    if let Some(disk) = analytic_disk(&to_world, flip) {
-                        self.finish(&p);
-                        self.push_analytic(disk, material, radiance.unwrap_or(Rgb::ZERO));
-                        return Ok(());
+                    match analytic_disk(&to_world, flip) {
+                        Ok(disk) => {
+                            self.finish(&p);
+                            self.push_analytic(disk, material, radiance.unwrap_or(Rgb::ZERO));
+                            return Ok(());
+                        }
+                        Err(NotAnalytic::TooSmall(r)) => return Err(too_small_to_emit(node, r)),
+                        Err(NotAnalytic::Distorted) => {}
                     }
                     self.warn(
                         &node.loc,
@@ -197,17 +203,33 @@ impl Loader<'_> {
                 let t = to_world
                     .then_before(Transform::translate(center))
                     .then_before(Transform::scale(DVec3::splat(radius)));
+                check_extent(&t, 3, node)?;
                 // Analytic when to_world keeps it a sphere; a sphere that does not emit has
                 // only outward normals there, so a flipped one stays tessellated.
                 match analytic_sphere(&t, flip) {
-                    Some(sphere) if emits || !flip => {
+                    Ok(sphere) if emits || !flip => {
                         self.finish(&p);
                         let light = radiance.filter(|_| emits);
                         self.push_analytic(sphere, material, light.unwrap_or(Rgb::ZERO));
                         return Ok(());
                     }
-                    Some(_) => {}
-                    None => self.warn(
+                    Ok(_) => {}
+                    Err(NotAnalytic::TooSmall(r)) if emits => {
+                        return Err(too_small_to_emit(node, r));
+                    }
+                    Err(NotAnalytic::TooSmall(r)) => {
+                        self.finish(&p);
+                        self.warn(
+                            &node.loc,
+                            format!(
+                                "{}: its radius in world space, {r:e}, is too small for single \
+                                 precision (its area underflows): the sphere is skipped",
+                                node.describe()
+                            ),
+                        );
+                        return Ok(());
+                    }
+                    Err(NotAnalytic::Distorted) => self.warn(
                         &node.loc,
                         format!(
                             "{}: to_world scales the sphere non-uniformly or shears it: \
@@ -221,13 +243,16 @@ impl Loader<'_> {
             _ => Vec::new(),
         };
         self.finish(&p);
+        let (count, mut kept) = (tris.len(), 0);
         for ([a, b, c], attributes) in tris {
-            let (a, b, c) = (a.as_vec3(), b.as_vec3(), c.as_vec3());
+            let vertex = |v: DVec3| world_point(v, node, "a triangle's vertex");
+            let (a, b, c) = (vertex(a)?, vertex(b)?, vertex(c)?);
             let area = 0.5 * (b - a).cross(c - a).length();
             if !(area > 0.0 && (1.0 / area).is_finite()) {
                 self.degenerate += 1;
                 continue;
             }
+            kept += 1;
             let light = if emits {
                 let id = self.lights.len() as u32;
                 self.lights
@@ -243,8 +268,39 @@ impl Loader<'_> {
             });
             self.attributes.push(attributes);
         }
+        if emits && count > 0 && kept == 0 {
+            return Err(node.error(
+                "every triangle of this emitting shape is degenerate (zero area in single \
+                 precision after to_world), so it cannot emit",
+            ));
+        }
         Ok(())
     }
+}
+
+/// The error for an emitting sphere or disk of world-space radius `r` whose area is not
+/// a normal f32 (it could not emit: its pdfs divide by the area).
+fn too_small_to_emit(node: &Node, r: f64) -> crate::Error {
+    node.error(format!(
+        "an emitter of radius {r:e} in world space is too small for single precision \
+         (its area underflows), so it could not emit"
+    ))
+}
+
+/// Refuses an analytic shape (the unit sphere, or with `axes` 2 the unit disk, placed by
+/// `t`) whose bounding box reaches beyond the largest world coordinate.
+fn check_extent(t: &Transform, axes: usize, node: &Node) -> Result<()> {
+    let c = t.point(DVec3::ZERO);
+    let cols = [DVec3::X, DVec3::Y, DVec3::Z].map(|a| t.vector(a));
+    let mut half = DVec3::ZERO;
+    for col in &cols[..axes] {
+        half += *col * *col;
+    }
+    let half = DVec3::new(half.x.sqrt(), half.y.sqrt(), half.z.sqrt());
+    for v in [c - half, c + half] {
+        world_point(v, node, "the shape's extent")?;
+    }
+    Ok(())
 }
 
 /// An analytic sphere or disk in world space, with its local axes for Mitsuba's
@@ -337,31 +393,47 @@ impl Loader<'_> {
 /// orthogonal axes).
 const SIMILAR: f64 = 1e-6;
 
+/// Why a placed sphere or disk is not kept analytic.
+enum NotAnalytic {
+    /// `to_world` scales it non-uniformly or shears it.
+    Distorted,
+    /// Its world-space radius makes its area (or 1 / area) not a normal f32.
+    TooSmall(f64),
+}
+
 /// Whether unit-sphere axes mapped to `axes` keep their lengths equal and their angles
 /// right, within [`SIMILAR`]; their common length.
-fn similar(axes: &[DVec3]) -> Option<f64> {
+fn similar(axes: &[DVec3]) -> std::result::Result<f64, NotAnalytic> {
     let r = axes[0].length();
-    // Its area (and 1 / area, for a light) must be a normal f32.
-    let area = (4.0 * std::f64::consts::PI * r * r) as f32;
-    let ok = r > 0.0
-        && area.is_normal()
-        && (1.0 / area).is_normal()
+    let shape_kept = r > 0.0
         && axes.iter().all(|a| (a.length() - r).abs() <= SIMILAR * r)
         && axes.iter().enumerate().all(|(i, a)| {
             axes[i + 1..]
                 .iter()
                 .all(|b| a.dot(*b).abs() <= SIMILAR * r * r)
         });
-    ok.then_some(r)
+    if !shape_kept {
+        return Err(if r > 0.0 || !r.is_finite() {
+            NotAnalytic::Distorted
+        } else {
+            NotAnalytic::TooSmall(r)
+        });
+    }
+    // Its area (and 1 / area, for a light) must be a normal f32.
+    let area = (4.0 * std::f64::consts::PI * r * r) as f32;
+    if !(area.is_normal() && (1.0 / area).is_normal()) {
+        return Err(NotAnalytic::TooSmall(r));
+    }
+    Ok(r)
 }
 
 /// The unit sphere placed by `t` (centre, radius, to_world), if `t` keeps it a sphere
 /// (a uniform scale, rotations, mirrors and translations); `flip` (`flip_normals`) makes a
 /// light of it emit inwards.
-fn analytic_sphere(t: &Transform, flip: bool) -> Option<Analytic> {
+fn analytic_sphere(t: &Transform, flip: bool) -> std::result::Result<Analytic, NotAnalytic> {
     let axes = [DVec3::X, DVec3::Y, DVec3::Z].map(|a| t.vector(a));
     let r = similar(&axes)?;
-    Some(Analytic::Sphere {
+    Ok(Analytic::Sphere {
         center: t.point(DVec3::ZERO).as_vec3(),
         radius: r as f32,
         axes: axes.map(|a| (a / r).as_vec3()),
@@ -372,14 +444,14 @@ fn analytic_sphere(t: &Transform, flip: bool) -> Option<Analytic> {
 /// Mitsuba's unit disk (z = 0, normal +z) placed by `t`, if `t` keeps it circular (its x
 /// and y axes of equal length and orthogonal); the normal is the transformed +z (inverse
 /// transpose, so mirrors turn it as they turn the tessellated disk), negated by `flip`.
-fn analytic_disk(t: &Transform, flip: bool) -> Option<Analytic> {
+fn analytic_disk(t: &Transform, flip: bool) -> std::result::Result<Analytic, NotAnalytic> {
     let axes = [DVec3::X, DVec3::Y].map(|a| t.vector(a));
     let r = similar(&axes)?;
     let n = t.normal(DVec3::Z).normalize_or_zero();
     if n == DVec3::ZERO {
-        return None;
+        return Err(NotAnalytic::Distorted);
     }
-    Some(Analytic::Disk {
+    Ok(Analytic::Disk {
         center: t.point(DVec3::ZERO).as_vec3(),
         normal: if flip { -n } else { n }.as_vec3(),
         radius: r as f32,

@@ -10,6 +10,7 @@ use super::super::parser::quote_path;
 use super::super::parser::Node;
 use super::super::spectra::{self, SpectrumKind};
 use super::super::transform::Transform;
+use super::checks::{radiometric, single};
 use super::props::{number, numbers, tokens, Props};
 use super::Loader;
 use crate::error::{quote, Result};
@@ -32,16 +33,18 @@ pub(super) fn split(r: Option<Reflectance>, default: Rgb) -> (Rgb, Option<Arc<Te
     }
 }
 
-/// The action of a transform on the (u, v, 0) plane.
-pub(super) fn uv_transform(t: &Transform) -> UvTransform {
+/// The action of a transform on the (u, v, 0) plane, each entry finite in single
+/// precision (else an error at `at`).
+pub(super) fn uv_transform(t: &Transform, at: &Node) -> Result<UvTransform> {
     let o = t.point(DVec3::ZERO);
     let (ex, ey) = (t.point(DVec3::X) - o, t.point(DVec3::Y) - o);
-    UvTransform {
+    let s = |x: f64| single(x, at, "an entry of to_uv");
+    Ok(UvTransform {
         m: [
-            [ex.x as f32, ey.x as f32, o.x as f32],
-            [ex.y as f32, ey.y as f32, o.y as f32],
+            [s(ex.x)?, s(ey.x)?, s(o.x)?],
+            [s(ex.y)?, s(ey.y)?, s(o.y)?],
         ],
-    }
+    })
 }
 
 /// How a colour parameter is used (decides the spectrum conversion).
@@ -144,9 +147,10 @@ impl Loader<'_> {
 
     pub(super) fn texture_of(&mut self, node: &Rc<Node>) -> Result<Texture> {
         let p = Props::new(node)?;
-        let to_uv = p
-            .transform("to_uv")?
-            .map_or(UvTransform::IDENTITY, |t| uv_transform(&t));
+        let to_uv = match p.transform("to_uv")? {
+            Some(t) => uv_transform(&t, p.find("to_uv").unwrap_or(node))?,
+            None => UvTransform::IDENTITY,
+        };
         let t = match node.attr("type").unwrap_or("") {
             "bitmap" => {
                 let (name, fnode) = p
@@ -256,9 +260,7 @@ impl Loader<'_> {
             _ => return Err(p.wrong_type(par, "a colour (<rgb>, <srgb>, <spectrum> or <float>)")),
         };
         let mut rgb = rgb;
-        if rgb.iter().any(|c| !c.is_finite()) {
-            return Err(par.error("the colour is not finite"));
-        }
+        radiometric(rgb, par, "the colour")?;
         if usage == ColorUse::Reflectance && rgb.iter().any(|c| !(0.0..=1.0).contains(c)) {
             let msg = format!(
                 "{}: reflectance {:?} is outside [0, 1]: clamped",
@@ -276,7 +278,7 @@ impl Loader<'_> {
             self.warn(&par.loc, msg);
             rgb = rgb.map(|c| c.max(0.0));
         }
-        Ok(Rgb::new(rgb[0] as f32, rgb[1] as f32, rgb[2] as f32))
+        radiometric(rgb, par, "the colour")
     }
 
     /// `<spectrum value="400:0.1, 500:0.2"/>`, `value="0.5"` (constant) or `filename=".spd"`.
