@@ -295,7 +295,8 @@ impl Loader<'_> {
                 let r = self.reflectance(&p, "specular_reflectance")?;
                 let (spec, tex) = split(r, one);
                 self.unit_transmittance(node, &p)?;
-                let mut m = Material::rough_dielectric(distribution, alpha, relative_ior(int, ext, node)?);
+                let mut m =
+                    Material::rough_dielectric(distribution, alpha, relative_ior(int, ext, node)?);
                 if let Some(r) = m.rough.as_mut() {
                     r.specular = spec;
                 }
@@ -330,8 +331,12 @@ impl Loader<'_> {
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
                 self.nonlinear(&p)?;
                 self.warn_approximation(Approx::RoughPlasticBase, &node.loc);
-                let mut m =
-                    Material::rough_plastic(distribution, alpha, relative_ior(int, ext, node)?, diffuse);
+                let mut m = Material::rough_plastic(
+                    distribution,
+                    alpha,
+                    relative_ior(int, ext, node)?,
+                    diffuse,
+                );
                 if let Some(r) = m.rough.as_mut() {
                     r.specular = spec;
                 }
@@ -382,7 +387,11 @@ impl Loader<'_> {
 /// it is a positive normal number there (a ratio of extreme indices could overflow or
 /// vanish).
 fn relative_ior(int: f64, ext: f64, node: &Node) -> Result<f32> {
-    let eta = single(int / ext, node, "the relative index of refraction int_ior / ext_ior")?;
+    let eta = single(
+        int / ext,
+        node,
+        "the relative index of refraction int_ior / ext_ior",
+    )?;
     if !eta.is_normal() {
         return Err(node.error(format!(
             "the relative index of refraction int_ior / ext_ior = {:e} is too small for single precision",

@@ -197,13 +197,24 @@ impl Loader<'_> {
 /// Checks that every texel of an environment map times `scale`, and the sum of its
 /// channels (its mean is the map's integral), is finite in single precision; the first
 /// texel that is not (column, row, the product).
-fn scaled_texels(img: &crate::image_io::Image, scale: f64) -> std::result::Result<(), (usize, usize, f64)> {
+fn scaled_texels(
+    img: &crate::image_io::Image,
+    scale: f64,
+) -> std::result::Result<(), (usize, usize, f64)> {
     let w = img.width.max(1);
     for (i, c) in img.data.iter().enumerate() {
         let channels = c.to_array().map(|x| x as f64 * scale);
         let sum: f64 = channels.iter().sum();
-        if !channels.iter().chain([&sum]).all(|&x| super::checks::fits_f32(x)) {
-            return Err((i % w, i / w, sum.max(channels[0]).max(channels[1]).max(channels[2])));
+        if !channels
+            .iter()
+            .chain([&sum])
+            .all(|&x| super::checks::fits_f32(x))
+        {
+            return Err((
+                i % w,
+                i / w,
+                sum.max(channels[0]).max(channels[1]).max(channels[2]),
+            ));
         }
     }
     Ok(())

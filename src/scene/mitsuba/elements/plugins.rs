@@ -11,6 +11,7 @@ use crate::error::{quote, Result};
 
 /// Known plugin types per tag; tags not listed (media, volumes, phase functions,
 /// subsurface) are refused by the loader whatever their type.
+#[rustfmt::skip]
 const KNOWN: &[(&str, &[&str])] = &[
     (
         "shape",

@@ -110,9 +110,9 @@ pub fn transform_of(node: &Node) -> Result<Transform> {
         t = t.then(m);
     }
     if !t.m.to_cols_array().iter().all(|&x| fits_f32(x)) {
-        return Err(node.error(
-            "the transform is not finite in single precision (an entry beyond 3.4e38)",
-        ));
+        return Err(
+            node.error("the transform is not finite in single precision (an entry beyond 3.4e38)")
+        );
     }
     Ok(t)
 }

@@ -95,7 +95,11 @@ impl Loader<'_> {
         };
         let to_world = p.transform("to_world")?.unwrap_or_default();
         let at = p.find("to_world").unwrap_or(node);
-        super::checks::world_point(to_world.point(glam::DVec3::ZERO), at, "the camera's position")?;
+        super::checks::world_point(
+            to_world.point(glam::DVec3::ZERO),
+            at,
+            "the camera's position",
+        )?;
         self.clip = Some(self.clip_planes(node, &p)?);
         p.consume(&["focus_distance", "shutter_open", "shutter_close"]);
         let (mut fov, mut fov_axis) = (45.0, FovAxis::X);

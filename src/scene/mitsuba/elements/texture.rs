@@ -40,10 +40,7 @@ pub(super) fn uv_transform(t: &Transform, at: &Node) -> Result<UvTransform> {
     let (ex, ey) = (t.point(DVec3::X) - o, t.point(DVec3::Y) - o);
     let s = |x: f64| single(x, at, "an entry of to_uv");
     Ok(UvTransform {
-        m: [
-            [s(ex.x)?, s(ey.x)?, s(o.x)?],
-            [s(ex.y)?, s(ey.y)?, s(o.y)?],
-        ],
+        m: [[s(ex.x)?, s(ey.x)?, s(o.x)?], [s(ex.y)?, s(ey.y)?, s(o.y)?]],
     })
 }
 
