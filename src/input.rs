@@ -75,11 +75,24 @@ fn open_regular(path: &Path) -> Result<File, String> {
 
 fn not_regular(meta: &std::fs::Metadata) -> String {
     let what = if meta.is_dir() {
-        "a directory"
+        "it is a directory"
     } else {
-        "a device, FIFO or socket"
+        "it is a device, FIFO or socket"
     };
     format!("not a regular file ({what})")
+}
+
+/// Refuses a path that names a directory, with the message [`read_bounded`] gives:
+/// for the callers that look at a name (its extension) before they read, so that a
+/// directory is reported as one rather than as a name of the wrong kind.
+///
+/// # Errors
+/// `path` is a directory (or a link to one).
+pub fn refuse_directory(path: &Path) -> Result<(), String> {
+    match std::fs::metadata(path) {
+        Ok(meta) if meta.is_dir() => Err(not_regular(&meta)),
+        _ => Ok(()),
+    }
 }
 
 #[cfg(test)]
@@ -112,7 +125,10 @@ mod tests {
         let e = read_bounded(&dir.join("missing"), 10).unwrap_err();
         assert!(e.starts_with("cannot open"), "{e}");
         let e = read_bounded(&dir, 10).unwrap_err();
-        assert!(e.contains("not a regular file"), "{e}");
+        assert!(e.contains("not a regular file (it is a directory)"), "{e}");
+        assert_eq!(refuse_directory(&dir).unwrap_err(), e);
+        assert!(refuse_directory(&p).is_ok());
+        assert!(refuse_directory(&dir.join("missing")).is_ok());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

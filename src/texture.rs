@@ -187,6 +187,7 @@ impl Bitmap {
 /// An unknown extension, a missing file, a file that is not regular or too large, a file
 /// the decoder rejects, or a texel that is not a finite non-negative value.
 pub fn read_texture_image(path: &Path, raw: bool) -> Result<Image> {
+    crate::input::refuse_directory(path).map_err(|e| Error::io(path, e))?;
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())

@@ -243,6 +243,54 @@ fn check_pixel_count(width: usize, height: usize, path: &Path) -> Result<()> {
     }
 }
 
+/// What `bytes` look like, for messages about a file that is not what its name says:
+/// a kind from the first bytes ("a PNG image", "text"), never the bytes themselves.
+pub(crate) fn content_kind(bytes: &[u8]) -> &'static str {
+    const MAGICS: &[(&[u8], &str)] = &[
+        (b"\x89PNG", "a PNG image"),
+        (b"\x76\x2f\x31\x01", "an OpenEXR image"),
+        (b"#?RADIANCE", "a Radiance HDR image"),
+        (b"#?RGBE", "a Radiance HDR image"),
+        (b"\xff\xd8\xff", "a JPEG image"),
+        (b"P1", "a Netpbm image"),
+        (b"P2", "a Netpbm image"),
+        (b"P3", "a Netpbm image"),
+        (b"P4", "a Netpbm image"),
+        (b"P5", "a Netpbm image"),
+        (b"P6", "a Netpbm image"),
+        (b"ply", "a PLY mesh"),
+        (b"\x1f\x8b", "gzip data"),
+        (b"PK\x03\x04", "a zip archive"),
+        (b"<", "XML or HTML"),
+    ];
+    if bytes.is_empty() {
+        return "an empty file";
+    }
+    if let Some((_, kind)) = MAGICS.iter().find(|(m, _)| bytes.starts_with(m)) {
+        return kind;
+    }
+    let head = &bytes[..bytes.len().min(512)];
+    let text = std::str::from_utf8(head).is_ok_and(|s| {
+        s.chars()
+            .all(|c| !c.is_control() || c.is_ascii_whitespace())
+    });
+    if text {
+        "text"
+    } else {
+        "binary data"
+    }
+}
+
+/// A value read from a file's header, as messages show it: ` 'value'` when it is short
+/// and printable ASCII, else nothing (the message says what is wrong without it).
+pub(crate) fn excerpt(value: &str) -> String {
+    if value.len() <= 16 && value.bytes().all(|b| b.is_ascii_graphic()) {
+        format!(" '{value}'")
+    } else {
+        String::new()
+    }
+}
+
 /// Which texel values an image read may hold.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Texels {
@@ -297,6 +345,7 @@ pub fn read_radiance_image(path: &Path) -> Result<Image> {
 }
 
 fn read_checked(path: &Path, allowed: Texels) -> Result<Image> {
+    crate::input::refuse_directory(path).map_err(|e| Error::io(path, e))?;
     let img = match ImageFormat::from_path(path)? {
         ImageFormat::Pfm => decode_pfm(&read_file(path)?, path)?,
         ImageFormat::Exr => exr::read_exr(path)?,

@@ -58,16 +58,21 @@ pub fn decode_pfm(bytes: &[u8], name: &Path) -> Result<Image> {
             .map_err(|_| err(format!("{what} is not text")))
     };
 
-    let magic = token("magic number")?;
+    // What a file that is not a PFM holds is named by its kind, never echoed.
+    let not_pfm = || {
+        Error::image(
+            name,
+            format!(
+                "not a PFM file (it does not start with 'PF' or 'Pf'; it looks like {})",
+                super::content_kind(bytes)
+            ),
+        )
+    };
+    let magic = token("magic number").map_err(|_| not_pfm())?;
     let channels = match magic.as_str() {
         "PF" => 3usize,
         "Pf" => 1usize,
-        other => {
-            return Err(err(format!(
-                "magic number is '{}', expected 'PF' or 'Pf'",
-                other.escape_default()
-            )))
-        }
+        _ => return Err(not_pfm()),
     };
     let mut dim = |what: &str| -> Result<usize> {
         let t = token(what)?;
@@ -75,8 +80,8 @@ pub fn decode_pfm(bytes: &[u8], name: &Path) -> Result<Image> {
             Ok(0) => Err(err(format!("{what} is 0"))),
             Ok(v) => Ok(v),
             Err(_) => Err(err(format!(
-                "{what} '{}' is not a positive integer",
-                t.escape_default()
+                "{what}{} is not a positive integer",
+                super::excerpt(&t)
             ))),
         }
     };
@@ -89,8 +94,8 @@ pub fn decode_pfm(bytes: &[u8], name: &Path) -> Result<Image> {
         .filter(|s: &f32| s.is_finite() && *s != 0.0)
         .ok_or_else(|| {
             err(format!(
-                "scale '{}' is not a finite non-zero number",
-                scale_text.escape_default()
+                "scale{} is not a finite non-zero number",
+                super::excerpt(&scale_text)
             ))
         })?;
     let little_endian = scale < 0.0;
@@ -228,7 +233,11 @@ mod tests {
         for (what, bytes) in cases {
             match decode_pfm(&bytes, name) {
                 Err(e @ Error::Image { .. }) => {
-                    assert!(e.to_string().contains("bad.pfm"), "{what}: {e}")
+                    let e = e.to_string();
+                    assert!(e.contains("bad.pfm"), "{what}: {e}");
+                    // Nothing of the file beyond a short printable excerpt.
+                    assert!(e.len() < 200 && e.is_ascii(), "{what}: {e}");
+                    assert!(!e.contains("P6"), "{what}: {e}");
                 }
                 other => panic!("{what}: expected an image error, got {other:?}"),
             }

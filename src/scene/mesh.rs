@@ -346,6 +346,13 @@ pub fn parse_ply(bytes: &[u8]) -> Result<TriMesh, String> {
     use ply_rs_bw::parser::{Parser, Reader};
     use ply_rs_bw::ply::PropertyType;
 
+    // What a file that is not a PLY holds is named by its kind, never echoed.
+    if !(bytes.starts_with(b"ply\n") || bytes.starts_with(b"ply\r\n")) {
+        return Err(format!(
+            "not a PLY file (it does not start with a line 'ply'; it looks like {})",
+            crate::image_io::content_kind(bytes)
+        ));
+    }
     let mut reader = Reader::new(BufReader::new(Cursor::new(bytes)));
     let header = Parser::<PlySkip>::new()
         .read_header(&mut reader)

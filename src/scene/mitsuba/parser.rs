@@ -671,7 +671,15 @@ impl Parser {
         out: &mut Vec<Rc<Node>>,
     ) -> Result<()> {
         let path = resolve_relative(name, &node_dir(&loc.file), &self.search_dirs);
-        if !path.is_file() {
+        if path.is_dir() {
+            return Err(loc.error(format!(
+                "<include>: '{}' ({}) is a directory, not a scene file",
+                quote(name),
+                quote_path(&path)
+            )));
+        }
+        // A device or FIFO is refused by the read, as not a regular file.
+        if !path.exists() {
             return Err(loc.error(format!(
                 "<include>: included file '{}' not found ({})",
                 quote(name),

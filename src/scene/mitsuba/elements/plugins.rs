@@ -9,8 +9,10 @@
 use super::super::parser::Node;
 use crate::error::{quote, Result};
 
-/// Known plugin types per tag; tags not listed (media, volumes, phase functions,
-/// subsurface) are refused by the loader whatever their type.
+/// Known plugin types per tag. Tags not listed: media, volumes, phase functions and
+/// subsurface models are refused by the loader whatever their type; an integrator of
+/// any type is read for its `max_depth` only (the algorithm comes from `-a`), so the
+/// integrators of Mitsuba's forks (`guided_path`) load too.
 #[rustfmt::skip]
 const KNOWN: &[(&str, &[&str])] = &[
     (
@@ -68,15 +70,6 @@ const KNOWN: &[(&str, &[&str])] = &[
         "rfilter",
         &["box", "tent", "gaussian", "mitchell", "catmullrom", "lanczos"],
     ),
-    (
-        "integrator",
-        &[
-            "path", "volpath", "volpathmis", "direct", "aov", "depth", "moment", "stokes",
-            "ptracer", "prb", "prb_basic", "prbvolpath", "direct_projective", "prb_projective",
-            "ao", "bdpt", "erpt", "mlt", "pssmlt", "ppm", "sppm", "photonmapper", "vpl",
-            "adaptive", "irrcache", "multichannel", "field", "volpath_simple",
-        ],
-    ),
 ];
 
 /// Whether `ty` is a plugin of `tag` (every type is, for tags without a list).
@@ -115,5 +108,6 @@ mod tests {
         assert!(!is_known("bsdf", "no_such"));
         assert!(!is_known("shape", "diffuse"));
         assert!(is_known("medium", "anything"));
+        assert!(is_known("integrator", "guided_path"));
     }
 }
