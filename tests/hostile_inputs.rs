@@ -278,3 +278,334 @@ fn an_output_that_is_a_symbolic_link_is_written_through_to_its_target() {
         &["a.pfm", "symbolic links"],
     );
 }
+
+/// Renders `s.xml` (from `xml`), which must be refused; besides `refused`'s checks, no
+/// warning may come before the error (a warning for the same cause would mislead).
+fn scene_refused_alone(d: &TempDir, xml: &str, needles: &[&str]) -> String {
+    d.write("s.xml", xml.as_bytes());
+    let out = run(d, &RENDER);
+    assert!(
+        !out.stderr.contains("weld: warning: "),
+        "a warning before the refusal: {}",
+        out.stderr
+    );
+    refused(d, &RENDER, needles)
+}
+
+/// A point light and `shape`.
+fn lit(shape: &str) -> String {
+    scene(&format!(
+        r#"<emitter type="point"><point name="position" x="0" y="0" z="-3"/></emitter>
+{shape}"#
+    ))
+}
+
+/// Each radiometric quantity, BSDF parameter and transform of a scene file, given as
+/// `VALUE`: 1e39 (finite in f64, infinite in f32) is refused exactly as `inf` is.
+#[test]
+fn values_beyond_single_precision_are_refused_like_infinite_ones() {
+    let d = TempDir::new("single");
+    d.write("ok.pfm", pfm_with(0.25));
+    let cases = [
+        r#"<emitter type="point"><rgb name="intensity" value="VALUE"/></emitter><shape type="rectangle"/>"#,
+        r#"<emitter type="point"><float name="intensity" value="VALUE"/></emitter><shape type="rectangle"/>"#,
+        r#"<emitter type="spot"><spectrum name="intensity" value="VALUE"/></emitter><shape type="rectangle"/>"#,
+        r#"<emitter type="directional"><rgb name="irradiance" value="1, VALUE, 1"/></emitter><shape type="rectangle"/>"#,
+        r#"<emitter type="constant"><rgb name="radiance" value="VALUE"/></emitter><shape type="rectangle"/>"#,
+        r#"<shape type="rectangle"><emitter type="area"><rgb name="radiance" value="VALUE"/></emitter></shape>"#,
+        r#"<emitter type="envmap"><string name="filename" value="ok.pfm"/><float name="scale" value="VALUE"/></emitter><shape type="rectangle"/>"#,
+        r#"<emitter type="constant"/><shape type="rectangle"><bsdf type="dielectric"><float name="int_ior" value="VALUE"/></bsdf></shape>"#,
+        r#"<emitter type="constant"/><shape type="rectangle"><bsdf type="roughconductor"><float name="alpha" value="VALUE"/></bsdf></shape>"#,
+        r#"<emitter type="constant"/><shape type="rectangle"><bsdf type="roughconductor"><rgb name="eta" value="VALUE"/><rgb name="k" value="1"/></bsdf></shape>"#,
+        r#"<emitter type="constant"/><shape type="rectangle"><bsdf type="phong"><float name="exponent" value="VALUE"/></bsdf></shape>"#,
+        r#"<emitter type="constant"/><shape type="sphere"><float name="radius" value="VALUE"/></shape>"#,
+        r#"<emitter type="constant"/><shape type="rectangle"><transform name="to_world"><scale value="VALUE"/></transform></shape>"#,
+        r#"<emitter type="constant"/><shape type="rectangle"><transform name="to_world"><translate y="VALUE"/></transform></shape>"#,
+        r#"<emitter type="constant"/><shape type="rectangle"><transform name="to_world"><matrix value="1 0 0 0 0 1 0 0 0 0 1 VALUE 0 0 0 1"/></transform></shape>"#,
+        r#"<emitter type="constant"/><shape type="rectangle"><transform name="to_world"><rotate y="1" angle="VALUE"/></transform></shape>"#,
+    ];
+    for case in cases {
+        let inf = scene_refused(&d, &scene(&case.replace("VALUE", "inf")), &[], &["s.xml"]);
+        let big = scene_refused(&d, &scene(&case.replace("VALUE", "1e39")), &[], &["s.xml"]);
+        assert_eq!(big.replace("1e39", "inf"), inf, "{case}");
+    }
+    // Products of values that each fit: refused, naming what overflows.
+    for (body, needle) in [
+        (
+            r#"<emitter type="constant"/><shape type="rectangle"><transform name="to_world"><scale value="1e30"/><scale value="1e30"/></transform></shape>"#,
+            "single precision",
+        ),
+        (
+            r#"<emitter type="constant"><rgb name="radiance" value="3e38"/></emitter><emitter type="constant"><rgb name="radiance" value="3e38"/></emitter><shape type="rectangle"/>"#,
+            "single precision",
+        ),
+        (
+            r#"<emitter type="constant"/><shape type="rectangle"><bsdf type="dielectric"><float name="int_ior" value="3e38"/><float name="ext_ior" value="1e-30"/></bsdf></shape>"#,
+            "index of refraction",
+        ),
+        (
+            r#"<emitter type="point"><spectrum name="intensity" value="3e38"/></emitter><shape type="rectangle"/>"#,
+            "single precision",
+        ),
+    ] {
+        scene_refused(&d, &scene(body), &[], &["s.xml", needle]);
+    }
+}
+
+/// A 1 x 1 colour PFM holding `v` in every channel.
+fn pfm_of(v: f32) -> Vec<u8> {
+    let mut b = b"PF\n1 1\n-1.0\n".to_vec();
+    for _ in 0..3 {
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    b
+}
+
+#[test]
+fn environment_maps_whose_texels_times_their_scale_overflow_or_whose_scale_is_negative_are_refused()
+{
+    let d = TempDir::new("envscale");
+    d.write("big.pfm", pfm_of(3e38));
+    d.write("mid.pfm", pfm_of(1e38));
+    let env = |file: &str, scale: &str| {
+        scene(&format!(
+            r#"<emitter type="envmap"><string name="filename" value="{file}"/><float name="scale" value="{scale}"/></emitter>
+<shape type="rectangle"/>"#
+        ))
+    };
+    // A texel times the scale, and the sum of a texel's channels (the map's integral).
+    for (file, scale) in [("big.pfm", "2"), ("mid.pfm", "10"), ("big.pfm", "1")] {
+        scene_refused(
+            &d,
+            &env(file, scale),
+            &[],
+            &["s.xml", file, "texel (0, 0)", "single precision"],
+        );
+    }
+    for scale in ["-1", "-1e-3", "-inf"] {
+        scene_refused(&d, &env("mid.pfm", scale), &[], &["s.xml"]);
+    }
+    scene_refused(&d, &env("mid.pfm", "-1"), &[], &["scale", "negative"]);
+    // Within range, the same maps render.
+    d.write("s.xml", env("mid.pfm", "1").as_bytes());
+    ok(&d, &RENDER);
+    d.write("s.xml", env("mid.pfm", "0").as_bytes());
+    ok(
+        &d,
+        &["render", "s.xml", "-a", "pt", "-i", "1", "-o", "zero.pfm"],
+    );
+}
+
+/// Every path a coordinate can take into world space: refused beyond 1e18 at the
+/// element, and never as a shape that silently vanishes with a "degenerate triangles"
+/// warning.
+#[test]
+fn coordinates_beyond_1e18_are_refused_on_every_path() {
+    let d = TempDir::new("far");
+    d.write(
+        "unit.ply",
+        b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n0 1 0\n1 0 0\n3 0 1 2\n",
+    );
+    let shape = |ty: &str, transform: &str| {
+        let file = if ty == "ply" {
+            r#"<string name="filename" value="unit.ply"/>"#
+        } else {
+            ""
+        };
+        format!(
+            r#"<shape type="{ty}">{file}<transform name="to_world">{transform}</transform></shape>"#
+        )
+    };
+    let transforms = [
+        r#"<translate x="1e19"/>"#,
+        r#"<translate value="0 -2e18 0"/>"#,
+        r#"<scale value="1e19"/>"#,
+        r#"<scale value="1e9"/><scale value="1e10"/>"#,
+        r#"<matrix value="1 0 0 1e19 0 1 0 0 0 0 1 0 0 0 0 1"/>"#,
+        r#"<matrix value="1e19 0 0 0 1 0 0 0 1"/>"#,
+        r#"<lookat origin="1e19, 0, 0" target="0, 0, 0"/>"#,
+        r#"<lookat origin="0, 0, 0" target="0, 0, 1" up="0, 1, 0"/><translate z="-5e18"/>"#,
+    ];
+    for ty in ["rectangle", "cube", "sphere", "disk", "ply"] {
+        for t in transforms {
+            let xml = scene(&format!(r#"<emitter type="constant"/>{}"#, shape(ty, t)));
+            scene_refused_alone(&d, &xml, &["s.xml:6:", "beyond 1e18"]);
+        }
+    }
+    // A sphere's centre and radius, a light's position.
+    for body in [
+        r#"<emitter type="constant"/><shape type="sphere"><float name="radius" value="2e18"/></shape>"#,
+        r#"<emitter type="constant"/><shape type="sphere"><point name="center" x="0" y="1e19" z="0"/></shape>"#,
+        r#"<emitter type="point"><point name="position" x="0" y="0" z="2e18"/></emitter><shape type="rectangle"/>"#,
+        r#"<emitter type="spot"><transform name="to_world"><translate x="1e19"/></transform></emitter><shape type="rectangle"/>"#,
+    ] {
+        scene_refused_alone(&d, &scene(body), &["s.xml:6:", "beyond 1e18"]);
+    }
+    // The camera's lookat.
+    let camera =
+        lit(r#"<shape type="rectangle"/>"#).replace("origin=\"0,0,-5\"", "origin=\"0,0,-1e19\"");
+    scene_refused_alone(&d, &camera, &["s.xml:3:", "camera", "beyond 1e18"]);
+}
+
+/// An emitter too small for single precision is refused with that cause, not warned
+/// about as something else first and then refused for having no emitter.
+#[test]
+fn emitters_too_small_for_single_precision_are_refused_with_their_cause() {
+    let d = TempDir::new("tiny");
+    for body in [
+        r#"<shape type="sphere"><float name="radius" value="1e-30"/><emitter type="area"/></shape>"#,
+        r#"<shape type="sphere"><transform name="to_world"><scale value="1e-25"/></transform><emitter type="area"/></shape>"#,
+        r#"<shape type="disk"><transform name="to_world"><scale value="1e-30"/></transform><emitter type="area"/></shape>"#,
+    ] {
+        scene_refused_alone(
+            &d,
+            &scene(body),
+            &["s.xml:6:", "too small for single precision"],
+        );
+    }
+    let flat = scene(
+        r#"<shape type="rectangle"><transform name="to_world"><scale value="1e-30"/></transform><emitter type="area"/></shape>"#,
+    );
+    scene_refused_alone(&d, &flat, &["s.xml:6:", "degenerate", "cannot emit"]);
+    // A tiny sphere that does not emit is skipped, with a warning that says why.
+    d.write(
+        "s.xml",
+        lit(r#"<shape type="sphere"><float name="radius" value="1e-30"/></shape>"#).as_bytes(),
+    );
+    let out = ok(&d, &RENDER);
+    assert!(
+        out.stderr.contains("too small for single precision"),
+        "{}",
+        out.stderr
+    );
+    assert!(!out.stderr.contains("non-uniform"), "{}", out.stderr);
+}
+
+/// Mitsuba 3 refuses a plugin of unknown type wherever it stands: also an object at the
+/// top of the file that nothing references, and one inside an include.
+#[test]
+fn unknown_plugins_are_errors_at_their_line() {
+    let d = TempDir::new("plugins");
+    for body in [
+        r#"<bsdf type="no_such" id="x"/>"#,
+        r#"<texture type="no_such" id="t"/>"#,
+        r#"<bsdf type="diffuse" id="x"><texture type="no_such" name="reflectance"/></bsdf>"#,
+        r#"<shape type="rectangle"><bsdf type="twosided"><bsdf type="no_such"/></bsdf></shape>"#,
+        r#"<emitter type="no_such"/>"#,
+        r#"<shape type="no_such"/>"#,
+    ] {
+        let xml = lit(&format!("<shape type=\"rectangle\"/>\n{body}"));
+        scene_refused(&d, &xml, &[], &["s.xml:8:", "unknown", "'no_such'"]);
+    }
+    d.write(
+        "inc.xml",
+        "<scene version=\"3.0.0\">\n\n<bsdf type=\"no_such\" id=\"y\"/>\n</scene>\n",
+    );
+    let xml = lit(r#"<shape type="rectangle"/><include filename="inc.xml"/>"#);
+    scene_refused(&d, &xml, &[], &["inc.xml:3:", "'no_such'"]);
+    // A known plugin that nothing references still loads, and so does any integrator.
+    let xml = lit(
+        r#"<shape type="rectangle"/><bsdf type="roughplastic" id="unused"/><integrator type="guided_path"/>"#,
+    );
+    d.write("s.xml", xml.as_bytes());
+    ok(&d, &RENDER);
+}
+
+#[test]
+fn includes_and_textures_that_are_directories_say_so() {
+    let d = TempDir::new("dirs");
+    for dir in ["sub", "tex.png", "env.exr", "plain"] {
+        fs::create_dir(d.join(dir)).unwrap();
+    }
+    let include = lit(r#"<shape type="rectangle"/><include filename="sub"/>"#);
+    let err = scene_refused(&d, &include, &[], &["s.xml:7:", "sub", "is a directory"]);
+    assert!(!err.contains("not found"), "{err}");
+    for xml in [
+        textured("tex.png"),
+        textured("plain"),
+        env_lit("env.exr"),
+        env_lit("plain"),
+    ] {
+        let err = scene_refused(&d, &xml, &[], &["is a directory"]);
+        assert!(
+            !err.contains("not found") && !err.contains("format"),
+            "{err}"
+        );
+    }
+}
+
+/// A file that is not what its name says is named by its kind; its bytes never reach
+/// the terminal (they may be anything: another format, a secret, control characters).
+#[test]
+fn the_content_of_a_file_that_is_not_what_it_claims_is_not_echoed() {
+    let d = TempDir::new("magic");
+    let secret = b"SECRET-0123456789abcdefghijklmnopqrstuvwxyz-SECRET\n".repeat(3);
+    let mut binary = b"\x1b[31mXY".to_vec();
+    binary.extend((0..64u8).map(|i| i.wrapping_mul(37)));
+    for (name, bytes) in [
+        ("a.pfm", secret.clone()),
+        ("b.pfm", binary.clone()),
+        ("c.pfm", b"P6\n1 1\n255\n\0\0\0".to_vec()),
+        ("d.pfm", b"PF\nSECRETSECRETSECRETSECRET 1\n-1\n".to_vec()),
+        ("e.ply", secret.clone()),
+        ("f.ply", binary.clone()),
+    ] {
+        d.write(name, &bytes);
+        let xmls = if name.ends_with(".ply") {
+            vec![lit(&format!(
+                r#"<shape type="ply"><string name="filename" value="{name}"/></shape>"#
+            ))]
+        } else {
+            vec![textured(name), env_lit(name)]
+        };
+        for xml in xmls {
+            let err = scene_refused(&d, &xml, &[], &[name]);
+            assert!(!err.contains("SECRET"), "{name}: {err}");
+            assert!(!err.contains("XY") && !err.contains("P6"), "{name}: {err}");
+            assert!(
+                err.trim_end().chars().all(|c| !c.is_control()),
+                "{name}: {err:?}"
+            );
+        }
+    }
+    let err = scene_refused(&d, &textured("a.pfm"), &[], &["not a PFM file", "text"]);
+    assert!(err.len() < 300, "{err}");
+    scene_refused(&d, &textured("c.pfm"), &[], &["not a PFM file", "Netpbm"]);
+    scene_refused(&d, &env_lit("b.pfm"), &[], &["not a PFM file", "binary"]);
+}
+
+/// Loading is linear in the size of the scene file: 20,000 shapes, each with a
+/// transform (and in the second file, each with its own `<default>`, BSDF and `<ref>`),
+/// load and render in a few seconds (quadratic loading took more than a minute).
+#[test]
+fn scene_files_load_in_time_linear_in_their_size() {
+    let d = TempDir::new("linear");
+    let n = 20_000;
+    let mut plain = String::new();
+    let mut named = String::new();
+    for i in 0..n {
+        plain.push_str(&format!(
+            "<shape type=\"sphere\"><float name=\"radius\" value=\"0.1\"/><transform name=\"to_world\"><translate x=\"{i}\"/></transform></shape>\n"
+        ));
+        named.push_str(&format!(
+            "<default name=\"x{i}\" value=\"{i}\"/><bsdf type=\"diffuse\" id=\"b{i}\"/>\n"
+        ));
+    }
+    for i in 0..n {
+        named.push_str(&format!(
+            "<shape type=\"rectangle\"><ref id=\"b{i}\"/><transform name=\"to_world\"><translate x=\"$x{i}\"/></transform></shape>\n"
+        ));
+    }
+    for body in [plain, named] {
+        d.write("s.xml", lit(&body).as_bytes());
+        let t = Instant::now();
+        ok(
+            &d,
+            &[
+                "render", "s.xml", "-a", "pt", "-i", "1", "-r", "4x4", "-o", "out.pfm",
+            ],
+        );
+        let took = t.elapsed();
+        assert!(took < Duration::from_secs(20), "{n} shapes took {took:?}");
+    }
+}
