@@ -1,8 +1,8 @@
 //! Load time of generated Mitsuba scene files against their size: 25,000, 50,000 and
 //! 100,000 shapes, each with a `<translate>`, a `<ref>` to a BSDF of its own and a `$name`
 //! parameter with its `<default>`. Prints seconds per file and microseconds per shape;
-//! linear loading keeps the last column flat (a scan from the start of the file for every
-//! element made it grow with the size).
+//! linear loading keeps the last column flat (quadratic loading would make it grow with
+//! the size).
 //!
 //! `cargo bench --bench scene_load` (release build, no test harness; the argument
 //! `--quick` stops after 25,000 shapes).

@@ -576,7 +576,7 @@ fn the_content_of_a_file_that_is_not_what_it_claims_is_not_echoed() {
 
 /// Loading is linear in the size of the scene file: 20,000 shapes, each with a
 /// transform (and in the second file, each with its own `<default>`, BSDF and `<ref>`),
-/// load and render in a few seconds (quadratic loading took more than a minute).
+/// load and render in a few seconds (quadratic loading would take minutes).
 #[test]
 fn scene_files_load_in_time_linear_in_their_size() {
     let d = TempDir::new("linear");

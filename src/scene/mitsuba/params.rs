@@ -2,7 +2,7 @@
 //! `$name` substitution needs: the longest parameter name that starts the text after a
 //! `$`. Names are kept in a byte trie, so one lookup costs at most the length of the
 //! text up to the next `$` (names never contain `$`), whatever the number of parameters;
-//! a scan of every parameter at every `$` made 40,000 defaults take seconds.
+//! a scan of every parameter at every `$` would make substitution quadratic.
 
 use std::collections::HashMap;
 

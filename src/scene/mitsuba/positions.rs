@@ -1,7 +1,7 @@
 //! Line and column of byte offsets in a scene file's text, found incrementally: the parser
 //! asks for the position of every element in document order, so each question scans only
 //! the text since the previous one, and loading stays linear in the size of the file
-//! (a scan from the start for every element made 20,000 elements take a minute).
+//! (a scan from the start of the text for every element would make it quadratic).
 //!
 //! Lines and columns are counted as roxmltree counts them in its own messages: 1-based,
 //! a line ends at `\n`, a column counts characters (not bytes) since the line's start.

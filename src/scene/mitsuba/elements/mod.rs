@@ -46,7 +46,9 @@
 //!
 //! Files by element: [`sensor`] (sensor, film, sampler), [`bsdf`] (materials),
 //! [`emitter`] (lights), [`shape`] (geometry and tessellations), [`texture`] (colours,
-//! spectra and textures); [`props`] reads an element's parameters. Each adds its part
+//! spectra and textures); [`props`] reads an element's parameters, [`checks`] holds the
+//! single-precision and world-coordinate checks every number passes, [`plugins`] the
+//! known plugin names (an unknown one is an error wherever it stands). Each adds its part
 //! of the one [`Loader`].
 
 mod approx;
