@@ -3,12 +3,14 @@
 //! records which were read so that the rest can be reported as unused.
 
 use std::cell::Cell;
+use std::collections::HashMap;
 use std::rc::Rc;
 
 use glam::DVec3;
 
 use super::super::parser::{Node, PROPERTY_TAGS};
 use super::super::transform::Transform;
+use super::checks::{fits_f32, NOT_FINITE};
 use crate::error::{quote, Result};
 
 /// The parameters and nested objects of one element, with the record of what was read.
@@ -27,11 +29,12 @@ pub(super) fn tokens(s: &str) -> Vec<&str> {
         .collect()
 }
 
-/// Parses a finite number; `node` names the element in the error.
+/// Parses a number that is finite in single precision (`1e39` is refused like `inf`);
+/// `node` names the element in the error.
 pub(super) fn number(s: &str, node: &Node) -> Result<f64> {
     match s.trim().parse::<f64>() {
-        Ok(x) if x.is_finite() => Ok(x),
-        _ => Err(node.error(format!("'{}' is not a (finite) number", quote(s)))),
+        Ok(x) if fits_f32(x) => Ok(x),
+        _ => Err(node.error(format!("'{}' {NOT_FINITE}", quote(s)))),
     }
 }
 
@@ -106,8 +109,10 @@ pub fn transform_of(node: &Node) -> Result<Transform> {
         };
         t = t.then(m);
     }
-    if !t.is_finite() {
-        return Err(node.error("the transform is not finite"));
+    if !t.m.to_cols_array().iter().all(|&x| fits_f32(x)) {
+        return Err(
+            node.error("the transform is not finite in single precision (an entry beyond 3.4e38)")
+        );
     }
     Ok(t)
 }
@@ -116,10 +121,12 @@ impl<'n> Props<'n> {
     pub(super) fn new(owner: &'n Node) -> Result<Props<'n>> {
         let mut params: Vec<&Node> = Vec::new();
         let mut objects = Vec::new();
+        // Names seen so far, for the check of repeated parameters in linear time.
+        let mut names: HashMap<&str, &Node> = HashMap::new();
         for ch in &owner.children {
             if PROPERTY_TAGS.contains(&ch.tag.as_str()) {
                 let name = ch.attr("name").unwrap_or("");
-                if let Some(prev) = params.iter().find(|p| p.attr("name") == Some(name)) {
+                if let Some(prev) = names.insert(name, ch) {
                     return Err(ch.error(format!(
                         "parameter '{}' of {} is given twice (first at {})",
                         quote(name),
