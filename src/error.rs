@@ -79,9 +79,28 @@ pub fn quote(value: &str) -> String {
     out
 }
 
+/// A number as error messages show it: as Rust prints it when that is short, else in
+/// scientific notation (`1e38`, never 39 digits).
+pub fn number<T: std::fmt::Display + std::fmt::LowerExp>(v: T) -> String {
+    let plain = v.to_string();
+    if plain.len() <= 16 {
+        plain
+    } else {
+        format!("{v:e}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn numbers_are_shown_short() {
+        assert_eq!(number(0.5f32), "0.5");
+        assert_eq!(number(-3e38f32), "-3e38");
+        assert_eq!(number(f64::MAX), "1.7976931348623157e308");
+        assert_eq!(number(f32::INFINITY), "inf");
+    }
 
     #[test]
     fn quote_keeps_short_values_and_cuts_long_ones_to_one_line() {

@@ -142,7 +142,7 @@ impl Filter {
         let radius = |what: &str, v: f32, r: f32| {
             if !(v > 0.0 && r <= MAX_RADIUS) {
                 Err(format!(
-                    "{what} must be positive with a support radius of at most {MAX_RADIUS} pixels, got {v}"
+                    "{what} must be positive with a support radius of at most {MAX_RADIUS} pixels, got {}", crate::error::number(v)
                 ))
             } else {
                 Ok(())
@@ -158,7 +158,7 @@ impl Filter {
                     Ok(())
                 } else {
                     Err(format!(
-                        "mitchell 'B' and 'C' must be finite and at most 16 in magnitude, got {b} and {c}"
+                        "mitchell 'B' and 'C' must be finite and at most 16 in magnitude, got {} and {}", crate::error::number(b), crate::error::number(c)
                     ))
                 }
             }

@@ -66,7 +66,7 @@ impl Rendered {
         let fraction = self.dropped as f64 / self.samples as f64;
         if black {
             return Err(Error::scene(format!(
-                "every estimate was dropped as non-finite or negative ({} dropped, {} camera samples): the scene gives no valid estimate, no image written",
+                "the image is black and {} estimates were dropped as non-finite or negative ({} camera samples): the scene gives no valid estimate, no image written",
                 self.dropped, self.samples
             )));
         }
@@ -301,7 +301,11 @@ mod tests {
         assert!(rendered(Rgb::ZERO, 0, 2).check_dropped().is_ok());
         assert!(rendered(Rgb::ONE, 1, 2).check_dropped().is_ok());
         let e = rendered(Rgb::ZERO, 1, 2).check_dropped().unwrap_err();
-        assert!(e.to_string().contains("every estimate was dropped"), "{e}");
+        assert!(
+            e.to_string()
+                .contains("the image is black and 1 estimates were dropped"),
+            "{e}"
+        );
         let e = rendered(Rgb::ONE, 3, 4).check_dropped().unwrap_err();
         assert!(e.to_string().contains("75 %"), "{e}");
         // Nothing rendered (an interruption before the first iteration): nothing to judge.

@@ -386,8 +386,11 @@ fn environment_maps_whose_texels_times_their_scale_overflow_or_whose_scale_is_ne
         scene_refused(&d, &env("mid.pfm", scale), &[], &["s.xml"]);
     }
     scene_refused(&d, &env("mid.pfm", "-1"), &[], &["scale", "negative"]);
-    // Within range, the same maps render.
-    d.write("s.xml", env("mid.pfm", "1").as_bytes());
+    // Texels in range whose map's power overflows (1e38 over the scene's sphere) are
+    // refused for that; a bright map within range, and a zero scale, render.
+    scene_refused(&d, &env("mid.pfm", "1"), &[], &["s.xml", "power", "environment map"]);
+    d.write("low.pfm", pfm_of(1e30));
+    d.write("s.xml", env("low.pfm", "1").as_bytes());
     ok(&d, &RENDER);
     d.write("s.xml", env("mid.pfm", "0").as_bytes());
     ok(
@@ -479,6 +482,22 @@ fn emitters_too_small_for_single_precision_are_refused_with_their_cause() {
         out.stderr
     );
     assert!(!out.stderr.contains("non-uniform"), "{}", out.stderr);
+}
+
+/// An emitter whose every value fits f32 but whose power (what light selection weighs
+/// it by, and what a light path starts with) does not is refused, for each kind of
+/// emitter, rather than rendered black or infinite.
+#[test]
+fn emitters_whose_power_overflows_single_precision_are_refused() {
+    let d = TempDir::new("power");
+    for body in [
+        r#"<emitter type="point"><point name="position" x="0" y="0" z="-3"/><rgb name="intensity" value="3e38"/></emitter><shape type="rectangle"/>"#,
+        r#"<emitter type="spot"><transform name="to_world"><lookat origin="0,0,-3" target="0,0,0"/></transform><float name="cutoff_angle" value="90"/><rgb name="intensity" value="3e38"/></emitter><shape type="rectangle"/>"#,
+        r#"<shape type="rectangle"><transform name="to_world"><scale value="1e3"/></transform><emitter type="area"><rgb name="radiance" value="3e38"/></emitter></shape>"#,
+        r#"<emitter type="constant"><rgb name="radiance" value="1e38"/></emitter><shape type="rectangle"/>"#,
+    ] {
+        scene_refused_alone(&d, &scene(body), &["power", "overflows single precision"]);
+    }
 }
 
 /// Mitsuba 3 refuses a plugin of unknown type wherever it stands: also an object at the

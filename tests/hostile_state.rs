@@ -201,13 +201,13 @@ fn thread_counts_beyond_the_machine_are_refused_quickly() {
     );
 }
 
-/// A scene file: an 8 x 8 camera looking at a large diffuse rectangle with a point light
-/// of `intensity` a thousandth above it.
-fn point_lit(intensity: &str) -> String {
+/// A scene file: an 8 x 8 camera `distance` from a large diffuse rectangle, with a point
+/// light of `intensity` a thousandth above it.
+fn point_lit(intensity: &str, distance: &str) -> String {
     format!(
         r#"<scene version="3.0.0">
 <sensor type="perspective">
-  <transform name="to_world"><lookat origin="0,0,5" target="0,0,0" up="0,1,0"/></transform>
+  <transform name="to_world"><lookat origin="0,0,{distance}" target="0,0,0" up="0,1,0"/></transform>
   <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film>
 </sensor>
 <emitter type="point"><point name="position" x="0" y="0" z="0.001"/><rgb name="intensity" value="{intensity}"/></emitter>
@@ -217,18 +217,19 @@ fn point_lit(intensity: &str) -> String {
     )
 }
 
-/// Every estimate non-finite: an error (exit 2, one line, no image, no temporary), for
-/// every algorithm that traces the light; a partial drop renders and is counted.
+/// Every estimate non-finite (the camera sees only points a hundredth from a light whose
+/// power still fits f32, so that every estimate of its irradiance overflows): an error
+/// (exit 2, one line, no image, no temporary); a partial drop renders and is counted.
 #[test]
 fn renders_of_dropped_estimates_are_errors() {
     let d = TempDir::new("dropped");
-    d.write("all.xml", point_lit("3e38"));
-    for a in ["lt", "vcm", "bpm"] {
+    d.write("all.xml", point_lit("2e37", "0.02"));
+    for a in ["pt", "lt", "bpt", "vcm", "bpm"] {
         let e = refused(&d, &["all.xml", "-a", a, "-i", "2", "-o", "out.pfm"]);
         assert!(e.contains("dropped") && e.len() < SHORT, "{a}: {e}");
         assert_eq!(support::entries(&d), ["all.xml"], "{a}: wrote something");
     }
-    d.write("some.xml", point_lit("1e37"));
+    d.write("some.xml", point_lit("1e37", "5"));
     let args = [
         "some.xml", "-a", "vcm", "-r", "16x16", "-i", "4", "-o", "out.pfm",
     ];
@@ -242,7 +243,7 @@ fn renders_of_dropped_estimates_are_errors() {
 #[test]
 fn variances_and_the_summary_never_print_inf() {
     let d = TempDir::new("inf");
-    d.write("bright.xml", point_lit("1e35"));
+    d.write("bright.xml", point_lit("1e35", "5"));
     let args = [
         "bright.xml",
         "-a",

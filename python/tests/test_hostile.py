@@ -109,10 +109,10 @@ def test_renders_of_dropped_estimates_are_value_errors(tmp_path):
     path.write_text(
         """<scene version="3.0.0">
 <sensor type="perspective">
-  <transform name="to_world"><lookat origin="0,0,5" target="0,0,0" up="0,1,0"/></transform>
+  <transform name="to_world"><lookat origin="0,0,0.02" target="0,0,0" up="0,1,0"/></transform>
   <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film>
 </sensor>
-<emitter type="point"><point name="position" x="0" y="0" z="0.001"/><rgb name="intensity" value="3e38"/></emitter>
+<emitter type="point"><point name="position" x="0" y="0" z="0.001"/><rgb name="intensity" value="2e37"/></emitter>
 <shape type="rectangle"><transform name="to_world"><scale value="10"/></transform></shape>
 </scene>
 """

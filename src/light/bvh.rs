@@ -236,8 +236,12 @@ impl LightBounds {
             let sin_i = safe_sqrt(1.0 - cos_i * cos_i);
             importance *= cos_sub_clamped(sin_i, cos_i, sin_b, cos_b);
         }
+        // An importance beyond f32 (a light whose power fits, seen from very near) is the
+        // largest finite one, never zero: a light that can reach p must stay choosable.
         if importance.is_finite() {
             importance.max(0.0)
+        } else if importance == f32::INFINITY {
+            f32::MAX
         } else {
             0.0
         }
@@ -350,7 +354,13 @@ impl LightBvh {
         let b = self.nodes[self.nodes[i].second as usize]
             .bounds
             .importance(p, n);
-        let sum = a + b;
+        let mut sum = a + b;
+        let (mut a, mut b) = (a, b);
+        if sum == f32::INFINITY {
+            // Two importances near f32's largest: halved (exactly), their ratio kept.
+            (a, b) = (0.5 * a, 0.5 * b);
+            sum = a + b;
+        }
         if !(sum > 0.0) {
             return None;
         }
@@ -585,5 +595,39 @@ mod tests {
         let front = Vec3::new(0.3, 0.3, 2.0);
         assert!(b.importance(front, Vec3::Z) > 0.0);
         assert_eq!(b.importance(Vec3::new(0.3, 0.3, -2.0), Vec3::Z), 0.0);
+    }
+
+    /// Lights whose power fits f32 but whose importance seen from very near does not stay
+    /// choosable: every light is chosen with a positive probability, the sampled
+    /// probability is the pdf, and the pdfs sum to one.
+    #[test]
+    fn importances_beyond_single_precision_keep_every_light_choosable() {
+        let s = sphere();
+        let bright = Rgb::splat(2e37);
+        let lights = [
+            Light::Point {
+                position: Vec3::new(0.0, 0.0, 1e-3),
+                intensity: bright,
+            },
+            Light::Point {
+                position: Vec3::new(2e-3, 0.0, 1e-3),
+                intensity: bright,
+            },
+            Light::Point {
+                position: Vec3::new(0.5, 0.5, 0.5),
+                intensity: Rgb::ONE,
+            },
+        ];
+        let bvh = LightBvh::build(&lights, &s);
+        let (p, n) = (Vec3::new(1e-3, 0.0, 0.0), Vec3::Z);
+        let sum: f32 = (0..3).map(|l| bvh.pdf(l, p, n)).sum();
+        assert!((sum - 1.0).abs() < 1e-5, "{sum}");
+        for l in 0..2 {
+            assert!(bvh.pdf(l, p, n) > 0.1, "light {l}: {}", bvh.pdf(l, p, n));
+        }
+        for k in 0..64 {
+            let (l, pmf) = bvh.sample(p, n, (k as f32 + 0.5) / 64.0).expect("a light");
+            assert_eq!(pmf, bvh.pdf(l, p, n));
+        }
     }
 }

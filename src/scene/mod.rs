@@ -200,6 +200,7 @@ impl Scene {
                 radius: ((bounds.max - bounds.min).length() * 0.5).max(1e-6),
             }
         };
+        check_powers(&name, &lights, &sphere)?;
         let segment_bvh = segment_bvh(&shapes, &camera, &lights);
         let normals = primitives
             .iter()
@@ -355,6 +356,31 @@ impl Scene {
 /// Refuses a scene with a world-space coordinate that is not finite or beyond
 /// [`MAX_COORDINATE`]: its image could not be finite. The error names the scene (a scene
 /// file's path) and the first offending primitive, light or the camera.
+/// Refuses a light whose power (what light selection and the light BVH weigh it by) is
+/// not finite in single precision: an emission too strong for its size, whose estimates
+/// would overflow too, so that it never turns into a black or infinite image.
+fn check_powers(name: &str, lights: &[Light], sphere: &SceneSphere) -> Result<()> {
+    for light in lights {
+        let power = light.power(sphere);
+        if !power.is_finite() {
+            let what = match light {
+                Light::Area { .. } => "an area light",
+                Light::Sphere { .. } => "a sphere light",
+                Light::Disk { .. } => "a disk light",
+                Light::Point { .. } => "a point light",
+                Light::Directional { .. } => "a directional light",
+                Light::Background { .. } => "a constant background",
+                Light::Spot { .. } => "a spot light",
+                Light::EnvMap(_) => "an environment map",
+            };
+            return Err(Error::scene(format!(
+                "scene '{name}': the power of {what} overflows single precision (its emission is too strong for its size)"
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn check_coordinates(
     name: &str,
     primitives: &[Primitive],

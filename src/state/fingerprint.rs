@@ -7,7 +7,7 @@
 //! [`Scene::write_content`] (every primitive, material, texture, light and the camera
 //! with its reconstruction filter: whatever files and `-D` parameters built it), hashed.
 //! A reconstruction filter with negative lobes adds an item of its own
-//! ([`super::meaning::FILTER_WEIGHTS`]): negative sums are valid only there.
+//! ([`FILTER_WEIGHTS`]): negative sums are valid only there.
 //! Thread counts and time budgets change nothing in the image and are not part of it.
 
 use std::fmt::Write as _;
@@ -16,6 +16,13 @@ use sha2::{Digest, Sha256};
 
 use crate::scene::Scene;
 use crate::transport::{Algorithm, Settings};
+
+/// The fingerprint item of a reconstruction filter with negative lobes, whose value is
+/// [`FILTER_SIGNED`]: negative estimates, and sums, are valid. Without it, the filter's
+/// weights are not negative.
+pub const FILTER_WEIGHTS: &str = "filter_weights";
+/// [`FILTER_WEIGHTS`] of a filter with negative lobes.
+pub const FILTER_SIGNED: &str = "signed";
 
 /// What a render's image depends on besides its iterations (see the module docs).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -67,12 +74,10 @@ impl Fingerprint {
         ];
         // Only where negative sums are valid, so that the fingerprints of the renders with
         // other filters stay those of states written without the item.
-        let signed = cam.filter.has_negative_lobes().then(|| {
-            (
-                super::meaning::FILTER_WEIGHTS,
-                super::meaning::FILTER_SIGNED.to_string(),
-            )
-        });
+        let signed = cam
+            .filter
+            .has_negative_lobes()
+            .then(|| (FILTER_WEIGHTS, FILTER_SIGNED.to_string()));
         items.extend(signed);
         Fingerprint {
             items: items.into_iter().map(|(k, v)| (k.to_string(), v)).collect(),
@@ -334,7 +339,7 @@ mod tests {
             .contains("scene's content"));
         // A filter with negative lobes says so (negative sums are valid there); others
         // add nothing.
-        use crate::state::meaning::{FILTER_SIGNED, FILTER_WEIGHTS};
+        use super::{FILTER_SIGNED, FILTER_WEIGHTS};
         let mut lanczos = scene("smallvcm-0", 8);
         let filter = crate::filter::Filter::parse("lanczos").unwrap();
         lanczos.camera.filter = crate::filter::ImageFilter::new(filter).unwrap();

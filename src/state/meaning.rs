@@ -12,14 +12,8 @@
 
 use crate::film::{Accumulator, RADIANCE, RADIANCE_SQUARED};
 
+pub use super::fingerprint::{FILTER_SIGNED, FILTER_WEIGHTS};
 use super::Fingerprint;
-
-/// The fingerprint item of a reconstruction filter with negative lobes, whose value is
-/// [`FILTER_SIGNED`]: negative estimates, and sums, are valid. Without it, the filter's
-/// weights are not negative.
-pub const FILTER_WEIGHTS: &str = "filter_weights";
-/// [`FILTER_WEIGHTS`] of a filter with negative lobes.
-pub const FILTER_SIGNED: &str = "signed";
 
 /// The channel of per-pixel sample counts (summed, not averaged: [`crate::aov`]).
 const SAMPLES: &str = "aov.samples";

@@ -197,7 +197,7 @@ pub fn make_camera(sensor: &SensorDesc, cam: CameraSettings, focus: Vec3) -> Res
         (Projection::Perspective, Projection::Perspective) => {
             let fov = sensor.x_fov(aspect);
             if !(fov > 0.0 && fov < 180.0) {
-                return Err(bad(&format!("the horizontal field of view must be in (0, 180) degrees, got {fov}")));
+                return Err(bad(&format!("the horizontal field of view must be in (0, 180) degrees, got {}", crate::error::number(fov))));
             }
             Camera::perspective(pos, f, u, w, h, fov as f32)
         }

@@ -51,7 +51,10 @@ impl Loader<'_> {
             _ => return Err(p.wrong_type(par, "a <float> or a <string> naming a material")),
         };
         if v <= 0.0 {
-            return Err(par.error(format!("the index of refraction must be positive, got {v}")));
+            return Err(par.error(format!(
+                "the index of refraction must be positive, got {}",
+                crate::error::number(v)
+            )));
         }
         Ok(v)
     }
@@ -199,7 +202,10 @@ impl Loader<'_> {
         };
         if !(alpha > 0.0 && alpha.is_finite()) {
             let par = p.find("alpha").unwrap_or(node);
-            return Err(par.error(format!("alpha must be positive, got {alpha}")));
+            return Err(par.error(format!(
+                "alpha must be positive, got {}",
+                crate::error::number(alpha)
+            )));
         }
         // Below 1e-4 the distribution's f32 arithmetic breaks down.
         Ok((distribution, (alpha as f32).max(1e-4)))

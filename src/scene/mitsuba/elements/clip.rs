@@ -44,7 +44,10 @@ impl Loader<'_> {
         };
         if c.near <= 0.0 {
             let at = p.find("near_clip").unwrap_or(node);
-            return Err(at.error(format!("near_clip must be positive, got {}", c.near)));
+            return Err(at.error(format!(
+                "near_clip must be positive, got {}",
+                crate::error::number(c.near)
+            )));
         }
         if c.far <= c.near {
             let at = p.find("far_clip").or(p.find("near_clip")).unwrap_or(node);

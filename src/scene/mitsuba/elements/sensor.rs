@@ -147,7 +147,8 @@ impl Loader<'_> {
             if !(fov > 0.0 && fov < 180.0) {
                 let par = p.find("fov").unwrap_or(node);
                 return Err(par.error(format!(
-                    "the field of view must be in (0, 180) degrees, got {fov}"
+                    "the field of view must be in (0, 180) degrees, got {}",
+                    crate::error::number(fov)
                 )));
             }
         }
