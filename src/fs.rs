@@ -13,6 +13,10 @@
 //!   (it is opened without blocking: no reader is an error, never a hang);
 //! - anything else (a directory, a block device, a socket): refused.
 //!
+//! A file this process read as an input ([`crate::input::was_read`]) is never written,
+//! whichever command or client writes: the last guard behind the checks that refuse such
+//! an output before any work is spent.
+//!
 //! The temporary files of the writes in progress are listed, so that a process about to
 //! exit in the middle of one can remove them ([`remove_pending_temporaries`]).
 //! [`same_file`] tells whether two paths name one file, for the checks that a render
@@ -198,6 +202,7 @@ pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if kind.in_place() {
         return write_in_place(path, &target, kind, bytes);
     }
+    refuse_input(path, &target, kind)?;
     let file_name = target
         .file_name()
         .ok_or_else(|| Error::io(path, "not a file name"))?;
@@ -314,6 +319,29 @@ pub fn check_writable(path: &Path) -> Result<()> {
         }
         Err(e) => Err(Error::io(path, format!("cannot write output: {e}"))),
     }
+}
+
+/// Refuses an output `path` that names (after its links) a file this process read as an
+/// input ([`crate::input::was_read`]): for commands that check their outputs before a
+/// long render.
+///
+/// # Errors
+/// [`Error::Io`] naming `path`, as [`write_file_atomic`] would refuse it.
+pub fn check_not_input(path: &Path) -> Result<()> {
+    let (target, kind) = output_kind(path)?;
+    refuse_input(path, &target, kind)
+}
+
+/// Refuses the regular file `target` (named `path`) when this process read it as an
+/// input ([`crate::input::was_read`]).
+fn refuse_input(path: &Path, target: &Path, kind: OutputKind) -> Result<()> {
+    if kind == OutputKind::Regular && crate::input::was_read(target) {
+        return Err(Error::io(
+            path,
+            "is one of the inputs this run read (a scene file, include, mesh, texture, image or environment map): Weld never writes over its inputs",
+        ));
+    }
+    Ok(())
 }
 
 /// The file a path names, for comparisons: after its links, made absolute with the
@@ -433,6 +461,34 @@ mod tests {
             .collect();
         names.sort();
         names
+    }
+
+    /// A file read as an input is never written (nor passes the early check), also
+    /// through a link; a state read to be replaced, and other files, are written.
+    #[test]
+    fn files_read_as_inputs_are_never_written() {
+        let dir = temp_dir("inputs");
+        let input = dir.join("texture.pfm");
+        fs::write(&input, b"input").unwrap();
+        crate::input::read_bounded(&input, 100).unwrap();
+        let e = write_file_atomic(&input, b"output")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("never writes over its inputs"), "{e}");
+        assert!(check_not_input(&input).is_err());
+        #[cfg(unix)]
+        {
+            let link = dir.join("out.pfm");
+            std::os::unix::fs::symlink(&input, &link).unwrap();
+            assert!(write_file_atomic(&link, b"output").is_err());
+        }
+        assert_eq!(fs::read(&input).unwrap(), b"input");
+        let state = dir.join("run.state");
+        fs::write(&state, b"state").unwrap();
+        crate::input::read_bounded_replaceable(&state, 100).unwrap();
+        write_file_atomic(&state, b"next").unwrap();
+        assert_eq!(fs::read(&state).unwrap(), b"next");
+        fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -6,10 +6,78 @@
 //! block the open), and the *opened* file's metadata decides, so a path swapped between
 //! the check and the open cannot slip through. The read itself is limited to one byte
 //! more than the cap, so a file that grows while it is read is refused too.
+//!
+//! Every file read here is remembered for the life of the process ([`was_read`]), so that
+//! no write of this process ever replaces one of its inputs, whichever command or client
+//! writes it ([`crate::fs::write_file_atomic`] asks). State files, which a resumed render
+//! replaces by design, are read without being remembered ([`read_bounded_replaceable`]);
+//! the request and `merge` keep their own rules for them.
 
 use std::fs::{File, OpenOptions};
 use std::io::Read;
 use std::path::Path;
+use std::sync::Mutex;
+
+/// What tells the files read apart: device, inode and the time of the inode's last
+/// change where there are such (an inode freed and reused by a new file is another
+/// file), else the canonical path.
+#[derive(Clone, Debug, PartialEq, Eq)]
+enum ReadId {
+    #[cfg(unix)]
+    Node(u64, u64, i64, i64),
+    #[cfg(not(unix))]
+    Path(std::path::PathBuf),
+}
+
+/// The files this process has read as inputs ([`read_bounded`]).
+static READ: Mutex<Vec<ReadId>> = Mutex::new(Vec::new());
+
+/// Most files remembered: beyond it the oldest are forgotten (a long-lived Python
+/// process that loads scene after scene stays bounded).
+const MAX_REMEMBERED: usize = 1 << 16;
+
+fn id_of(path: &Path, meta: &std::fs::Metadata) -> Option<ReadId> {
+    #[cfg(unix)]
+    {
+        let _ = path;
+        use std::os::unix::fs::MetadataExt;
+        Some(ReadId::Node(
+            meta.dev(),
+            meta.ino(),
+            meta.ctime(),
+            meta.ctime_nsec(),
+        ))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = meta;
+        std::fs::canonicalize(path).ok().map(ReadId::Path)
+    }
+}
+
+fn remember(path: &Path, meta: &std::fs::Metadata) {
+    let Some(id) = id_of(path, meta) else { return };
+    if let Ok(mut read) = READ.lock() {
+        if !read.contains(&id) {
+            if read.len() >= MAX_REMEMBERED {
+                read.remove(0);
+            }
+            read.push(id);
+        }
+    }
+}
+
+/// Whether the file `path` names (after its links) is one this process has read as an
+/// input ([`read_bounded`]): a file no write of this process may replace.
+pub fn was_read(path: &Path) -> bool {
+    let Ok(meta) = std::fs::metadata(path) else {
+        return false;
+    };
+    let Some(id) = id_of(path, &meta) else {
+        return false;
+    };
+    READ.lock().map(|r| r.contains(&id)).unwrap_or(false)
+}
 
 /// Reads the regular file at `path`, refusing anything else and files of more than `cap`
 /// bytes. The error is a short message without the path (the caller names the file and
@@ -18,11 +86,25 @@ use std::path::Path;
 /// # Errors
 /// The file cannot be opened or read, is not a regular file, or is larger than `cap`.
 pub fn read_bounded(path: &Path, cap: u64) -> Result<Vec<u8>, String> {
+    read(path, cap, true)
+}
+
+/// [`read_bounded`] for a file this process may replace afterwards (a state file that a
+/// resumed render continues): read the same way, not remembered as an input.
+///
+/// # Errors
+/// As [`read_bounded`].
+pub fn read_bounded_replaceable(path: &Path, cap: u64) -> Result<Vec<u8>, String> {
+    read(path, cap, false)
+}
+
+fn read(path: &Path, cap: u64, protect: bool) -> Result<Vec<u8>, String> {
     let file = open_regular(path)?;
-    let len = file
-        .metadata()
-        .map_err(|e| format!("cannot read: {e}"))?
-        .len();
+    let meta = file.metadata().map_err(|e| format!("cannot read: {e}"))?;
+    if protect {
+        remember(path, &meta);
+    }
+    let len = meta.len();
     if len > cap {
         return Err(too_large(len, cap));
     }

@@ -365,6 +365,56 @@ fn an_output_never_replaces_a_scene_input() {
     assert!(!d.join("o.pfm").exists());
 }
 
+/// `weld compare` never writes its page's files over an input: a
+/// reference image inside the output directory under the name of a page file, or a
+/// scene's texture there, is refused before anything is rendered or written.
+#[test]
+fn pages_never_replace_an_input() {
+    let d = TempDir::new("pages");
+    fs::create_dir(d.join("out")).unwrap();
+    ok(
+        &d,
+        &[
+            "render",
+            "cornell",
+            "-i",
+            "1",
+            "-r",
+            "16x12",
+            "-o",
+            "out/reference.png",
+        ],
+    );
+    refused_untouched(
+        &d,
+        &[
+            "compare",
+            "cornell",
+            "-a",
+            "pt",
+            "-t",
+            "0.1",
+            "-r",
+            "16x12",
+            "--reference",
+            "out/reference.png",
+            "-o",
+            "out",
+        ],
+        &["out/reference.png", "never writes over its inputs"],
+    );
+    // A scene whose texture has the name of a page file in the output directory.
+    scene_with_inputs(&d);
+    let inc = fs::read_to_string(d.join("inc.xml")).unwrap();
+    fs::copy(d.join("out/reference.png"), d.join("out/pt.png")).unwrap();
+    fs::write(d.join("inc.xml"), inc.replace("tex.pfm", "out/pt.png")).unwrap();
+    refused_untouched(
+        &d,
+        &["compare", "scene.xml", "-a", "pt", "-t", "0.1", "-o", "out"],
+        &["out/pt.png"],
+    );
+}
+
 /// `weld merge` never writes its image or state over one of the states it merges, nor
 /// both on one file.
 #[test]

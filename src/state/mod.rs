@@ -295,10 +295,10 @@ impl State {
         Ok(state)
     }
 
-    /// Reads a state file, bounded like every input ([`crate::input::read_bounded`]);
+    /// Reads a state file, bounded like every input ([`crate::input::read_bounded_replaceable`]);
     /// errors name the file.
     pub fn read(path: &Path) -> Result<State> {
-        let bytes = crate::input::read_bounded(path, MAX_STATE_FILE_BYTES)
+        let bytes = crate::input::read_bounded_replaceable(path, MAX_STATE_FILE_BYTES)
             .map_err(|e| Error::io(path, e))?;
         State::from_bytes(&bytes).map_err(|e| Error::io(path, format!("state file: {e}")))
     }

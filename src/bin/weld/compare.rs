@@ -193,6 +193,15 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         }
         None => None,
     };
+    // The page's files are checked before any render: none may be an input (the
+    // reference, the scene's files) nor a node Weld does not write.
+    if dir.is_dir() {
+        for file in crate::pages::compare::page_files(&algorithms) {
+            let path = dir.join(file);
+            weld::fs::check_writable(&path)?;
+            weld::fs::check_not_input(&path)?;
+        }
+    }
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     let mut runs = Vec::new();
     for job in &jobs {

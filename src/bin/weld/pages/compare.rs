@@ -84,6 +84,22 @@ fn false_colour(t: f32) -> Rgb {
     Rgb::new(lerp(a.0, b.0), lerp(a.1, b.1), lerp(a.2, b.2))
 }
 
+/// The files [`write_page`] writes into its directory for `algorithms`, so that a
+/// command can check them before it renders.
+pub fn page_files(algorithms: &[Algorithm]) -> Vec<String> {
+    let mut files: Vec<String> = algorithms
+        .iter()
+        .flat_map(|a| {
+            [
+                format!("{}.png", a.name()),
+                format!("{}-error.png", a.name()),
+            ]
+        })
+        .collect();
+    files.extend(["reference.png", "relmse.svg", "index.html"].map(String::from));
+    files
+}
+
 /// Writes the images, error maps, plot and `index.html` of a comparison into `dir`;
 /// returns the page's path.
 pub fn write_page(
