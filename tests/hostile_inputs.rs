@@ -388,7 +388,12 @@ fn environment_maps_whose_texels_times_their_scale_overflow_or_whose_scale_is_ne
     scene_refused(&d, &env("mid.pfm", "-1"), &[], &["scale", "negative"]);
     // Texels in range whose map's power overflows (1e38 over the scene's sphere) are
     // refused for that; a bright map within range, and a zero scale, render.
-    scene_refused(&d, &env("mid.pfm", "1"), &[], &["s.xml", "power", "environment map"]);
+    scene_refused(
+        &d,
+        &env("mid.pfm", "1"),
+        &[],
+        &["s.xml", "power", "environment map"],
+    );
     d.write("low.pfm", pfm_of(1e30));
     d.write("s.xml", env("low.pfm", "1").as_bytes());
     ok(&d, &RENDER);
