@@ -121,16 +121,20 @@ fn root() -> bool {
     unsafe { libc::geteuid() == 0 }
 }
 
-/// Makes the node `path` (`mknod`, or `mkfifo` for a FIFO) inside a test's directory.
-fn make_node(path: &Path, mode: libc::mode_t, dev: libc::dev_t) {
+/// Makes the node `path` (`mknod`, or `mkfifo` for a FIFO) inside a test's directory;
+/// false (said on stderr) where even root may not make device nodes (a container
+/// without the capability), so that the caller skips.
+fn make_node(path: &Path, mode: libc::mode_t, dev: libc::dev_t) -> bool {
     use std::os::unix::ffi::OsStrExt;
     let c = std::ffi::CString::new(path.as_os_str().as_bytes()).unwrap();
     // SAFETY: a valid NUL-terminated path; mknod creates that node only.
-    assert_eq!(
-        unsafe { libc::mknod(c.as_ptr(), mode, dev) },
-        0,
-        "mknod {path:?}"
-    );
+    if unsafe { libc::mknod(c.as_ptr(), mode, dev) } == 0 {
+        return true;
+    }
+    let e = std::io::Error::last_os_error();
+    assert_eq!(e.raw_os_error(), Some(libc::EPERM), "mknod {path:?}: {e}");
+    eprintln!("skipped the device nodes: mknod {path:?} is not permitted here ({e})");
+    false
 }
 
 const RENDER: [&str; 5] = ["render", "-r", "8x8", "-i", "1"];
@@ -145,7 +149,7 @@ fn render<'a>(more: &[&'a str]) -> Vec<&'a str> {
 #[test]
 fn a_fifo_behind_a_link_is_written_in_place() {
     let d = TempDir::new("fifo");
-    make_node(&d.join("pipe.pfm"), libc::S_IFIFO | 0o600, 0);
+    assert!(make_node(&d.join("pipe.pfm"), libc::S_IFIFO | 0o600, 0));
     std::os::unix::fs::symlink("pipe.pfm", d.join("out.pfm")).unwrap();
     for out in ["out.pfm", "pipe.pfm"] {
         let reader = {
@@ -211,11 +215,18 @@ fn a_device_behind_a_link_is_written_in_place_and_other_nodes_refused() {
         eprintln!("skipped the device nodes: mknod needs root");
         return;
     }
-    make_node(
+    if !make_node(
         &d.join("null.pfm"),
         libc::S_IFCHR | 0o666,
         libc::makedev(1, 3),
-    );
+    ) {
+        return;
+    }
+    // A device cgroup may forbid opening the node made.
+    if let Err(e) = fs::OpenOptions::new().write(true).open(d.join("null.pfm")) {
+        eprintln!("skipped the device nodes: the null device made here cannot be opened ({e})");
+        return;
+    }
     std::os::unix::fs::symlink("null.pfm", d.join("out.pfm")).unwrap();
     std::os::unix::fs::symlink("null.pfm", d.join("state")).unwrap();
     ok(&d, &render(&["-o", "out.pfm"]));
@@ -228,7 +239,9 @@ fn a_device_behind_a_link_is_written_in_place_and_other_nodes_refused() {
         assert!(m.file_type().is_char_device(), "{p}");
         assert_eq!(m.rdev(), libc::makedev(1, 3));
     }
-    make_node(&d.join("block"), libc::S_IFBLK | 0o600, libc::makedev(7, 0));
+    if !make_node(&d.join("block"), libc::S_IFBLK | 0o600, libc::makedev(7, 0)) {
+        return;
+    }
     std::os::unix::fs::symlink("block", d.join("b.pfm")).unwrap();
     refused_untouched(&d, &render(&["-o", "b.pfm"]), &["block device"]);
     refused_untouched(
