@@ -21,7 +21,7 @@ use std::sync::Mutex;
 /// What tells the files read apart: device, inode and the time of the inode's last
 /// change where there are such (an inode freed and reused by a new file is another
 /// file), else the canonical path.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 enum ReadId {
     #[cfg(unix)]
     Node(u64, u64, i64, i64),
@@ -29,8 +29,16 @@ enum ReadId {
     Path(std::path::PathBuf),
 }
 
-/// The files this process has read as inputs ([`read_bounded`]).
-static READ: Mutex<Vec<ReadId>> = Mutex::new(Vec::new());
+/// The files this process has read as inputs ([`read_bounded`]): a set to look them up,
+/// and their order, to forget the oldest beyond [`MAX_REMEMBERED`].
+#[derive(Default)]
+struct Remembered {
+    ids: std::collections::HashSet<ReadId>,
+    order: std::collections::VecDeque<ReadId>,
+}
+
+static READ: std::sync::LazyLock<Mutex<Remembered>> =
+    std::sync::LazyLock::new(|| Mutex::new(Remembered::default()));
 
 /// Most files remembered: beyond it the oldest are forgotten (a long-lived Python
 /// process that loads scene after scene stays bounded).
@@ -58,11 +66,13 @@ fn id_of(path: &Path, meta: &std::fs::Metadata) -> Option<ReadId> {
 fn remember(path: &Path, meta: &std::fs::Metadata) {
     let Some(id) = id_of(path, meta) else { return };
     if let Ok(mut read) = READ.lock() {
-        if !read.contains(&id) {
-            if read.len() >= MAX_REMEMBERED {
-                read.remove(0);
+        if read.ids.insert(id.clone()) {
+            read.order.push_back(id);
+            if read.order.len() > MAX_REMEMBERED {
+                if let Some(oldest) = read.order.pop_front() {
+                    read.ids.remove(&oldest);
+                }
             }
-            read.push(id);
         }
     }
 }
@@ -76,7 +86,7 @@ pub fn was_read(path: &Path) -> bool {
     let Some(id) = id_of(path, &meta) else {
         return false;
     };
-    READ.lock().map(|r| r.contains(&id)).unwrap_or(false)
+    READ.lock().map(|r| r.ids.contains(&id)).unwrap_or(false)
 }
 
 /// Reads the regular file at `path`, refusing anything else and files of more than `cap`
