@@ -327,16 +327,16 @@ fn unsupported_parameters_that_change_the_image_are_named() {
     assert!(w.iter().all(|w| !w.contains("format")), "{w:?}");
     let w = film(r#"<boolean name="high_quality_edges" value="true"/>"#);
     assert_eq!(count(&w, "'high_quality_edges'"), 1, "{w:?}");
-    // Integrators that do not render full light transport.
+    // Integrators: `direct` is paths of two segments (exact), `path` is not warned, and
+    // the parameters that change the image are read.
     let w = warnings_of(r#"<integrator type="direct"/>"#);
-    assert_eq!(count(&w, "integrator 'direct'"), 1, "{w:?}");
+    assert!(w.iter().all(|w| !w.contains("integrator")), "{w:?}");
     let w = warnings_of(r#"<integrator type="path"/>"#);
     assert!(w.iter().all(|w| !w.contains("integrator")), "{w:?}");
-    // Parameters nobody reads are named (hide_emitters changes the image).
     let w = warnings_of(
         r#"<integrator type="path"><boolean name="hide_emitters" value="true"/></integrator>"#,
     );
-    assert_eq!(count(&w, "unused parameter 'hide_emitters'"), 1, "{w:?}");
+    assert!(w.iter().all(|w| !w.contains("hide_emitters")), "{w:?}");
 }
 
 /// The shared spaceship scene: its emitting sphere has no BSDF and is black, as in

@@ -177,7 +177,7 @@ impl RenderRequest {
             .camera
             .or(file.map(|f| f.projection))
             .unwrap_or(crate::camera::Projection::Perspective);
-        let settings = resolve_settings(o, &scene, file.map(|f| f.max_path_length), width, height)?;
+        let settings = resolve_settings(o, &scene, file.as_ref(), width, height)?;
         if o.unweighted && o.technique_images.is_none() {
             return Err(Error::usage(
                 "--unweighted: only valid together with --technique-images DIR",
@@ -381,20 +381,23 @@ impl RenderRequest {
     }
 }
 
-/// The transport settings of `o` on `scene` (`file_max_path_length`: the scene file's),
-/// for an image of `width` x `height` (the light sub-paths' memory is checked with the
-/// image's).
+/// The transport settings of `o` on `scene` (`file`: what the scene file says: its path
+/// lengths and roulette depth, which the options override), for an image of `width` x
+/// `height` (the light sub-paths' memory is checked with the image's).
 fn resolve_settings(
     o: &Options,
     scene: &SceneSpec,
-    file_max_path_length: Option<u32>,
+    file: Option<&crate::scene::mitsuba::FileSettings>,
     width: u32,
     height: u32,
 ) -> Result<Settings> {
-    use crate::transport::RadiusMode;
+    use crate::transport::{RadiusMode, Roulette};
     let mut settings = Settings::defaults_for(scene.kind());
-    if let Some(n) = file_max_path_length {
-        settings.max_path_length = n;
+    if let Some(f) = file {
+        settings.max_path_length = f.max_path_length;
+        if let Some(n) = f.min_path_length {
+            settings.min_path_length = n;
+        }
     }
     if let Some(n) = o.max_path_length {
         settings.max_path_length = n;
@@ -403,8 +406,12 @@ fn resolve_settings(
         settings.min_path_length = n;
     }
     if settings.min_path_length > settings.max_path_length {
+        let min = match o.min_path_length {
+            Some(_) => "--min-path-length",
+            None => "the scene's hide_emitters (shortest path)",
+        };
         return Err(Error::usage(format!(
-            "--min-path-length {} is longer than --max-path-length {}",
+            "{min} {} is longer than --max-path-length {}",
             settings.min_path_length, settings.max_path_length
         )));
     }
@@ -429,6 +436,12 @@ fn resolve_settings(
     }
     if let Some(r) = o.rr {
         settings.roulette = r;
+    }
+    // The file's `rr_depth` is where Mitsuba's roulette starts: the same for Weld's.
+    if let (Roulette::Throughput { start }, Some(d)) =
+        (&mut settings.roulette, file.and_then(|f| f.rr_depth))
+    {
+        *start = d;
     }
     if let Some(m) = o.radius_mode {
         settings.radius_mode = m;

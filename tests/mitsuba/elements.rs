@@ -486,6 +486,8 @@ fn sensor_film_sampler_and_integrator() {
             height: 576,
             sample_count: 4,
             max_path_length: mitsuba::UNLIMITED_PATH_LENGTH,
+            min_path_length: None,
+            rr_depth: None,
             projection: Projection::Perspective,
         }
     );
@@ -494,13 +496,20 @@ fn sensor_film_sampler_and_integrator() {
 }
 
 #[test]
-fn unused_parameters_are_warnings() {
-    let s = mitsuba::load_str(
-        &scene("\n<shape type=\"rectangle\"><bsdf type=\"diffuse\">\n   <float name=\"bogus\" value=\"1\"/></bsdf></shape>"),
-        Path::new("inline.xml"),
-        &quiet(),
-    )
-    .unwrap();
+fn unused_parameters_are_errors_and_warnings_when_lenient() {
+    let text = scene(
+        "\n<shape type=\"rectangle\"><bsdf type=\"diffuse\">\n   <float name=\"bogus\" value=\"1\"/></bsdf></shape>",
+    );
+    let e = mitsuba::load_str(&text, Path::new("inline.xml"), &quiet())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with(
+            "inline.xml:3:4: parameter 'bogus' of <bsdf type=\"diffuse\"> is not supported"
+        ),
+        "{e}"
+    );
+    let s = mitsuba::load_str(&text, Path::new("inline.xml"), &lenient()).unwrap();
     let unused: Vec<&String> = s.warnings.iter().filter(|w| w.contains("unused")).collect();
     assert_eq!(
         unused,

@@ -159,10 +159,12 @@ fn version_0_5_files_are_upgraded() {
     // fov 40 along y on a 2:1 image
     let fx = 2.0 * (20f32.to_radians().tan() * 2.0).atan();
     assert!((c.image_plane_dist - 16.0 / (0.5 * fx).tan()).abs() < 1e-3);
-    // the same names in a version 3 file are not upgraded: they are unused parameters
-    let s = load(&scene(
-        r#"<sensor type="perspective"><float name="nearClip" value="1"/></sensor>"#,
-    ));
+    // the same names in a version 3 file are not upgraded: they are parameters nobody
+    // reads, refused (lenient: warned)
+    let text = scene(r#"<sensor type="perspective"><float name="nearClip" value="1"/></sensor>"#);
+    let e = load_err(&text, &FileOptions::default());
+    assert!(e.contains("parameter 'nearClip'"), "{e}");
+    let s = mitsuba::load_str(&text, Path::new("inline.xml"), &lenient()).unwrap();
     assert!(
         s.warnings
             .iter()

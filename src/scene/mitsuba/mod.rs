@@ -21,6 +21,7 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 
+pub use self::elements::IntegratorDesc;
 use self::elements::{FovAxis, SensorDesc};
 use self::transform::Transform;
 use super::{CameraSettings, Scene};
@@ -55,6 +56,11 @@ pub struct FileSettings {
     pub sample_count: u64,
     /// The integrator's `max_depth` as a path length in segments.
     pub max_path_length: u32,
+    /// The shortest path in segments: 2 where the integrator hides directly visible
+    /// emitters (`hide_emitters`), else `None` (Weld's default).
+    pub min_path_length: Option<u32>,
+    /// The integrator's `rr_depth` (the start of `--rr throughput`'s roulette).
+    pub rr_depth: Option<u32>,
     pub projection: Projection,
 }
 
@@ -78,8 +84,8 @@ pub struct SceneFile {
     pub lights: Vec<Light>,
     /// The first sensor; `None`: a default camera is placed.
     pub sensor: Option<SensorDesc>,
-    /// Mitsuba's `max_depth` (-1: unlimited).
-    pub max_depth: i64,
+    /// What the integrator says about the image (`max_depth`, `hide_emitters`, ...).
+    pub integrator: IntegratorDesc,
     pub warnings: Vec<String>,
     /// Every file read ([`parser::Document::inputs`]).
     pub inputs: Vec<PathBuf>,
@@ -115,18 +121,20 @@ fn finish_load(path: &Path, doc: &parser::Document, opts: &FileOptions) -> Resul
         materials: l.materials,
         lights: l.lights,
         sensor: l.sensor,
-        max_depth: l.max_depth,
+        integrator: l.integrator,
         warnings: l.warnings,
         inputs: doc.inputs(),
     })
 }
 
-fn settings_of(sensor: Option<&SensorDesc>, max_depth: i64) -> FileSettings {
+fn settings_of(sensor: Option<&SensorDesc>, integrator: &IntegratorDesc) -> FileSettings {
     FileSettings {
         width: sensor.map_or(elements::DEFAULT_WIDTH, |s| s.width),
         height: sensor.map_or(elements::DEFAULT_HEIGHT, |s| s.height),
         sample_count: sensor.map_or(elements::DEFAULT_SAMPLE_COUNT, |s| s.sample_count),
-        max_path_length: max_path_length(max_depth),
+        max_path_length: max_path_length(integrator.max_depth),
+        min_path_length: integrator.hide_emitters.then_some(2),
+        rr_depth: integrator.rr_depth.map(|d| d.clamp(1, 1 << 20) as u32),
         projection: sensor.map_or(Projection::Perspective, |s| s.projection),
     }
 }
@@ -136,7 +144,7 @@ fn settings_of(sensor: Option<&SensorDesc>, max_depth: i64) -> FileSettings {
 pub fn settings(path: &Path, opts: &FileOptions) -> Result<FileSettings> {
     let doc = parser::parse_file(path, &opts.defines)?;
     let l = elements::load(&doc, opts.lenient, true)?;
-    Ok(settings_of(l.sensor.as_ref(), l.max_depth))
+    Ok(settings_of(l.sensor.as_ref(), &l.integrator))
 }
 
 /// Orthonormal camera axes (forward, up, right) of a Mitsuba `to_world`: forward = +z,
@@ -230,7 +238,7 @@ pub fn make_camera(sensor: &SensorDesc, cam: CameraSettings, focus: Vec3) -> Res
 impl SceneFile {
     /// The file's rendering settings.
     pub fn settings(&self) -> FileSettings {
-        settings_of(self.sensor.as_ref(), self.max_depth)
+        settings_of(self.sensor.as_ref(), &self.integrator)
     }
 
     /// The camera for `cam` (the file's sensor, or the default one).

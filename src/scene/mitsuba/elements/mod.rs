@@ -2,10 +2,13 @@
 //! shapes, BSDFs, emitters and their parameters, turned into Weld's primitives, materials
 //! and lights.
 //!
-//! Every parameter an element is given must be read by the code for its plugin; what is
-//! left is reported as a warning ("unused parameter"), as Mitsuba reports it (Mitsuba
-//! stops; Weld goes on). Plugins Weld cannot render are errors, or with `lenient` warnings
-//! with a stand-in (a grey diffuse BSDF) or without the object.
+//! Every parameter an element is given must be read by the code for its plugin (those
+//! that change only the noise are consumed explicitly); what is left is an error, as in
+//! Mitsuba 3, since Weld would render the image without it (with `lenient`: a warning,
+//! "unused parameter"). The integrator's parameters are the exception: they choose an
+//! estimator, and the few that change the image are read ([`integrator`]). Plugins Weld
+//! cannot render are errors, or with `lenient` warnings with a stand-in (a grey diffuse
+//! BSDF) or without the object.
 //!
 //! Material approximations (Weld's materials are Lambert + Phong + mirror + smooth glass):
 //! - `conductor`: a perfect mirror whose reflectance is the conductor's unpolarised Fresnel
@@ -56,12 +59,14 @@ mod bsdf;
 mod checks;
 mod clip;
 mod emitter;
+mod integrator;
 mod plugins;
 mod props;
 mod sensor;
 mod shape;
 mod texture;
 
+pub use integrator::IntegratorDesc;
 pub use props::transform_of;
 pub use sensor::{FovAxis, SensorDesc};
 
@@ -97,8 +102,8 @@ pub struct Loaded {
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
     pub sensor: Option<SensorDesc>,
-    /// Mitsuba's `max_depth` of the integrator (-1: unlimited).
-    pub max_depth: i64,
+    /// What the integrator says about the image.
+    pub integrator: IntegratorDesc,
     pub warnings: Vec<String>,
 }
 
@@ -122,10 +127,13 @@ pub struct Loader<'d> {
     sensor: Option<SensorDesc>,
     /// The first sensor's clipping planes.
     clip: Option<clip::ClipPlanes>,
-    max_depth: Option<i64>,
+    integrator: Option<IntegratorDesc>,
     degenerate: usize,
     /// Approximations warned so far (each once per scene).
     approximations: Vec<approx::Approx>,
+    /// The first parameter or object that nobody read (strict mode), reported once the
+    /// top-level element holding it is interpreted.
+    unread: Option<crate::Error>,
 }
 
 /// Interprets `doc`; with `settings_only` only the sensor and the integrator are read
@@ -147,9 +155,10 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         active: Vec::new(),
         sensor: None,
         clip: None,
-        max_depth: None,
+        integrator: None,
         degenerate: 0,
         approximations: Vec::new(),
+        unread: None,
     };
     let root = &doc.root;
     // Unknown plugins are errors wherever they stand (with `lenient`, the elements that
@@ -165,8 +174,8 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         let node = l.resolve(ch)?;
         match node.tag.as_str() {
             "integrator" => {
-                if l.max_depth.is_none() {
-                    l.max_depth = Some(l.integrator(&node)?);
+                if l.integrator.is_none() {
+                    l.integrator = Some(l.integrator(&node)?);
                 } else {
                     l.warn(
                         &node.loc,
@@ -222,11 +231,17 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
                 }
             }
         }
+        if let Some(e) = l.unread.take() {
+            return Err(e);
+        }
     }
     if !settings_only {
         // Objects of the scene were dealt with above; only stray parameters are reported.
         scene_props.objects_used.iter().for_each(|u| u.set(true));
         l.finish(&scene_props);
+        if let Some(e) = l.unread.take() {
+            return Err(e);
+        }
         if let Some(bg) = l.background {
             if l.lights.iter().any(|x| matches!(x, Light::EnvMap(_))) {
                 return Err(crate::Error::scene(format!(
@@ -261,7 +276,7 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         materials: l.materials,
         lights: l.lights,
         sensor: l.sensor,
-        max_depth: l.max_depth.unwrap_or(-1),
+        integrator: l.integrator.unwrap_or(IntegratorDesc::DEFAULT),
         warnings: l.warnings,
     })
 }
@@ -271,22 +286,37 @@ impl Loader<'_> {
         self.warnings.push(format!("{loc}: {msg}"));
     }
 
-    /// Warnings for everything `p`'s element was given that nobody read.
+    /// Everything `p`'s element was given that nobody read: Weld does not render what it
+    /// would change, so without `lenient` the first such parameter or object is an error
+    /// (returned when the element's top-level object is done, see [`load`]), as in
+    /// Mitsuba 3; with `lenient` each is a warning and the image is rendered without it.
     fn finish(&mut self, p: &Props) {
         for (i, par) in p.params.iter().enumerate() {
             if !p.used[i].get() {
-                let msg = format!(
-                    "unused parameter '{}' in {}",
-                    quote(par.attr("name").unwrap_or("")),
-                    p.owner.describe()
-                );
-                self.warn(&par.loc, msg);
+                let name = quote(par.attr("name").unwrap_or(""));
+                if self.lenient {
+                    let msg = format!("unused parameter '{name}' in {}", p.owner.describe());
+                    self.warn(&par.loc, msg);
+                } else if self.unread.is_none() {
+                    self.unread = Some(par.loc.error(format!(
+                        "parameter '{name}' of {} is not supported: Weld cannot render what it changes (--lenient renders without it, warned)",
+                        p.owner.describe()
+                    )));
+                }
             }
         }
         for (i, obj) in p.objects.iter().enumerate() {
             if !p.objects_used[i].get() {
-                let msg = format!("unused {} in {}", obj.describe(), p.owner.describe());
-                self.warn(&obj.loc, msg);
+                if self.lenient {
+                    let msg = format!("unused {} in {}", obj.describe(), p.owner.describe());
+                    self.warn(&obj.loc, msg);
+                } else if self.unread.is_none() {
+                    self.unread = Some(obj.loc.error(format!(
+                        "{} in {} is not supported there: Weld cannot render what it changes (--lenient renders without it, warned)",
+                        obj.describe(),
+                        p.owner.describe()
+                    )));
+                }
             }
         }
     }
@@ -346,39 +376,5 @@ impl Loader<'_> {
         }
         self.active.push(key);
         Ok(())
-    }
-
-    fn integrator(&mut self, node: &Rc<Node>) -> Result<i64> {
-        let p = Props::new(node)?;
-        // The algorithm comes from -a; integrators that render something other than the
-        // full light transport make a different image.
-        let ty = node.attr("type").unwrap_or("");
-        if matches!(
-            ty,
-            "direct" | "aov" | "depth" | "moment" | "stokes" | "direct_projective"
-        ) {
-            let msg = format!(
-                "{}: integrator '{ty}' does not render full light transport; Weld renders it with the algorithm of -a, so the image differs",
-                node.describe()
-            );
-            self.warn(&node.loc, msg);
-        }
-        let d = p.int("max_depth")?.unwrap_or(-1);
-        if d < -1 {
-            let par = p.find("max_depth").unwrap_or(node);
-            return Err(par.error(format!(
-                "max_depth must be -1 (unlimited) or at least 1, got {d}"
-            )));
-        }
-        // Mitsuba renders no light at all with max_depth 0 (a black image); Weld's paths
-        // have at least one segment, so rather than render something else it refuses.
-        if d == 0 {
-            let par = p.find("max_depth").unwrap_or(node);
-            return Err(par.error(
-                "max_depth 0 renders no light at all in Mitsuba (a black image); Weld refuses it: use 1 for directly visible emitters only",
-            ));
-        }
-        self.finish(&p);
-        Ok(d)
     }
 }

@@ -308,6 +308,11 @@ impl Loader<'_> {
             let par = p.find("sample_count").unwrap_or(node);
             return Err(par.error(format!("sample_count must be at least 1, got {n}")));
         }
+        // Every other parameter of a sampler (its seed, jitter, dimension, scrambling)
+        // changes the noise, not the expected image: Weld uses its own random streams.
+        for used in &p.used {
+            used.set(true);
+        }
         self.finish(&p);
         Ok(n as u64)
     }
