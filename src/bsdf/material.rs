@@ -70,6 +70,48 @@ pub struct Material {
     pub thin_ior: Option<f32>,
     /// Textures that multiply reflectances per hit (evaluated by [`Bsdf::at`](super::Bsdf::at)).
     pub textures: MaterialTextures,
+    /// Mitsuba 3's exact models of its `conductor`, `plastic` and `roughplastic` and the
+    /// dielectrics' `specular_transmittance` (all `None` for Weld's own materials).
+    pub exact: Exact,
+}
+
+/// Mitsuba 3's models that Weld's own materials do not have (see [`super::exact`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Exact {
+    /// The mirror lobe of a smooth conductor (Mitsuba's `conductor`): `mirror` times the
+    /// unpolarised Fresnel reflectance of the complex index `eta + i k` per channel at the
+    /// fixed direction; front side only.
+    pub conductor: Option<Conductor>,
+    /// A dielectric coat over the diffuse part (Mitsuba's `plastic`, or with a
+    /// `MicrofacetKind::Plastic` part its `roughplastic`); front side only.
+    pub coat: Option<Coat>,
+    /// Multiplies the value of every transmission (smooth, thin or rough dielectric;
+    /// Mitsuba's `specular_transmittance`), not its sampling probability. `None`: 1.
+    pub transmittance: Option<Rgb>,
+}
+
+/// A conductor's complex index of refraction `eta + i k` per channel (relative to the
+/// outside).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Conductor {
+    pub eta: Rgb,
+    pub k: Rgb,
+}
+
+/// The coat of Mitsuba's plastics: the diffuse part's value is
+/// `diffuse T(cos_fix) T(cos_gen) / (eta^2 pi)` (`diffuse` already divided by
+/// `1 - fdr_int`, or per channel by `1 - diffuse fdr_int` for `nonlinear`, at load time),
+/// T the coat's transmission: `1 - F(cos)` for a smooth coat, the rough coat's table
+/// otherwise. A smooth coat reflects with the `mirror` lobe times F(cos_fix).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Coat {
+    /// Relative index of refraction of the coat (inside over outside).
+    pub eta: f32,
+    /// Mitsuba's `specular_sampling_weight`: mean(specular) / (mean(diffuse) +
+    /// mean(specular)), with the reflectances as given.
+    pub specular_weight: f32,
+    /// The rough coat's tables (`None`: smooth).
+    pub rough: Option<Arc<super::exact::RoughCoat>>,
 }
 
 /// Textures of a material, each multiplying a group of reflectances at a hit's texture
@@ -115,6 +157,7 @@ impl Material {
             rough: None,
             thin_ior: None,
             textures: MaterialTextures::default(),
+            exact: Exact::default(),
         }
     }
 
@@ -203,7 +246,11 @@ impl Material {
     /// True when lobe selection depends on the fixed direction (Fresnel terms).
     #[inline]
     pub(super) fn direction_dependent(&self) -> bool {
-        self.ior.is_some() || self.rough.is_some() || self.thin_ior.is_some()
+        self.ior.is_some()
+            || self.rough.is_some()
+            || self.thin_ior.is_some()
+            || self.exact.conductor.is_some()
+            || self.exact.coat.is_some()
     }
 
     /// True when some lobe transmits (smooth, thin or rough dielectric).

@@ -264,9 +264,12 @@ impl Bsdf<'_> {
         }
         let mf = self.material.microfacet(&self.tint)?;
         let fix = self.local_fix;
-        let (f, pdf_fwd) = mf.eval(fix, gen, self.transport);
+        let (mut f, pdf_fwd) = mf.eval(fix, gen, self.transport);
         if f == Rgb::ZERO {
             return None;
+        }
+        if fix.z * gen.z < 0.0 {
+            f = super::exact::transmitted(self.material, f);
         }
         let (_, pdf_rev) = mf.eval(gen, fix, self.transport);
         Some(Lobes {

@@ -35,8 +35,10 @@
 //! - one file per lobe: [`lambert`] (with the plain diffuse wall's fast path), [`phong`],
 //!   [`specular`] (the delta lobes: mirror, smooth and thin dielectric), [`microfacet`];
 //! - [`fresnel`]: the Fresnel reflectances;
+//! - [`exact`]: Mitsuba 3's conductor, plastic coats and transmittance ([`Exact`]);
 //! - [`terms`]: the cached lobe-selection and roulette terms the fast paths use.
 
+mod exact;
 mod fresnel;
 mod lambert;
 mod material;
@@ -49,7 +51,10 @@ mod terms;
 mod test_support;
 
 pub use fresnel::{fresnel_conductor, fresnel_dielectric, thin_reflectance};
-pub use material::{Distribution, Material, MaterialTextures, Microfacet, MicrofacetKind};
+pub use exact::{fresnel_diffuse_reflectance, RoughCoat};
+pub use material::{
+    Coat, Conductor, Distribution, Exact, Material, MaterialTextures, Microfacet, MicrofacetKind,
+};
 pub use shading::ShadingGeometry;
 pub use terms::MaterialTerms;
 

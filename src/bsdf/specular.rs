@@ -4,8 +4,12 @@
 //! `1 - F`, radiance scaled by the squared index ratio) or a thin sheet (straight
 //! through, weight `1 - R'`). Delta lobes never evaluate; sampled, their `f` is
 //! pre-divided by the cosine (see the module contract). The Fresnel term at the fixed
-//! direction is the same function ([`fresnel_fix`]) the lobe selection uses.
+//! direction is the same function ([`fresnel_fix`]) the lobe selection uses; Mitsuba's
+//! smooth conductor and plastic weight the mirror by their own Fresnel factor
+//! ([`mirror_fresnel`], shared with their lobe selection), and `specular_transmittance`
+//! multiplies the transmissions ([`transmitted`]).
 
+use super::exact::{mirror_fresnel, transmitted};
 use super::fresnel::fresnel_fix;
 use super::{Bsdf, Transport};
 use crate::math::{Rgb, Vec3};
@@ -23,6 +27,11 @@ impl Bsdf<'_> {
     #[inline(always)]
     pub(super) fn sample_reflect(&self, ng: Option<Vec3>) -> Option<(Vec3, Rgb)> {
         let gen = reflect_local(self.local_fix);
+        if let Some(fresnel) = mirror_fresnel(self.material, self.local_fix.z) {
+            let factor = self.shading_factor(gen, ng)? / gen.z.abs();
+            let f = self.material.mirror * self.tint.specular * fresnel * factor;
+            return Some((gen, f));
+        }
         let f = self.material.mirror
             * self.tint.specular
             * (self.fresnel() / gen.z.abs() * self.shading_factor(gen, ng)?);
@@ -34,7 +43,7 @@ impl Bsdf<'_> {
     pub(super) fn sample_thin_transmit(&self, ng: Option<Vec3>) -> Option<(Vec3, Rgb)> {
         let gen = -self.local_fix;
         let f = Rgb::splat((1.0 - self.fresnel()) / gen.z.abs() * self.shading_factor(gen, ng)?);
-        Some((gen, f))
+        Some((gen, transmitted(self.material, f)))
     }
 
     /// A smooth dielectric's refraction by Snell's law; `None` at total internal reflection
@@ -62,7 +71,7 @@ impl Bsdf<'_> {
         let f = Rgb::splat(
             (1.0 - self.fresnel()) * scale / cos_t.abs() * self.shading_factor(gen, ng)?,
         );
-        Some((gen, f))
+        Some((gen, transmitted(self.material, f)))
     }
 }
 

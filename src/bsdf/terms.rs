@@ -57,6 +57,9 @@ impl DirTerms {
     /// [`DirTerms::dependent`] itself.
     #[inline(always)]
     fn dependent_in(material: &Material, tint: &Tint, cos: f32) -> DirTerms {
+        if let Some(t) = super::exact::dir_terms(material, tint, cos) {
+            return t;
+        }
         let fresnel = fresnel_fix(material.thin_ior, material.ior, cos);
         let refracts = material.ior.is_some() || material.thin_ior.is_some();
         let diffuse = material.diffuse * tint.diffuse;

@@ -1,5 +1,5 @@
-//! BSDFs: Mitsuba's material plugins as Weld's materials (the approximations are listed
-//! in the parent module's documentation).
+//! BSDFs: Mitsuba's material plugins as Weld's materials (what each becomes is listed in
+//! the parent module's documentation).
 
 use std::rc::Rc;
 
@@ -10,29 +10,17 @@ use super::checks::{radiometric, single};
 use super::props::{number, Props};
 use super::texture::{split, ColorUse};
 use super::Loader;
-use crate::bsdf::{Distribution, Material};
+use crate::bsdf::{fresnel_diffuse_reflectance, Coat, Conductor, Distribution, Material, RoughCoat};
 use crate::error::{quote, Result};
 use crate::math::Rgb;
 
 impl Loader<'_> {
-    /// Checks that `specular_transmittance` is absent or 1 (Weld's dielectrics transmit
-    /// everything the interface does not reflect); lenient: ignored with a warning.
-    pub(super) fn unit_transmittance(&mut self, node: &Node, p: &Props) -> Result<()> {
-        if let Some(t) = self.color(p, "specular_transmittance", ColorUse::Reflectance)? {
-            if t != Rgb::ONE {
-                let par = p.find("specular_transmittance").unwrap_or(node);
-                if !self.lenient {
-                    return Err(par.error(
-                        "specular_transmittance other than 1 is not supported (--lenient ignores it)",
-                    ));
-                }
-                self.warn(
-                    &par.loc,
-                    "specular_transmittance other than 1 is not supported: ignored",
-                );
-            }
-        }
-        Ok(())
+    /// A dielectric's `specular_transmittance` (absent or 1: `None`): a factor on the
+    /// value of its transmissions, as Mitsuba's.
+    pub(super) fn transmittance(&mut self, p: &Props) -> Result<Option<Rgb>> {
+        Ok(self
+            .color(p, "specular_transmittance", ColorUse::Reflectance)?
+            .filter(|&t| t != Rgb::ONE))
     }
 
     /// An index of refraction: a number or a name from Mitsuba's list.
@@ -59,15 +47,35 @@ impl Loader<'_> {
         Ok(v)
     }
 
-    /// The plastics' `nonlinear` (default false): true is not supported and warned.
-    fn nonlinear(&mut self, p: &Props) -> Result<()> {
-        if p.boolean("nonlinear")? == Some(true) {
-            let loc = p
-                .find("nonlinear")
-                .map_or(p.owner.loc.clone(), |n| n.loc.clone());
-            self.warn_approximation(Approx::Nonlinear, &loc);
-        }
-        Ok(())
+    /// The plastics' diffuse reflectance divided by Mitsuba's internal-scattering
+    /// normalisation `1 - fdr_int` (`nonlinear`, default false: per channel
+    /// `1 - diffuse fdr_int`, which a texture cannot take: refused there), and Mitsuba's
+    /// `specular_sampling_weight`.
+    fn plastic_diffuse(
+        &mut self,
+        p: &Props,
+        node: &Node,
+        diffuse: Rgb,
+        textured: bool,
+        specular: Rgb,
+        fdr_int: f32,
+    ) -> Result<(Rgb, f32)> {
+        let nonlinear = p.boolean("nonlinear")? == Some(true);
+        let d = if nonlinear {
+            if textured {
+                let par = p.find("nonlinear").unwrap_or(node);
+                return Err(par.error(
+                    "nonlinear with a textured diffuse_reflectance is not supported",
+                ));
+            }
+            diffuse / (Rgb::ONE - diffuse * fdr_int)
+        } else {
+            diffuse / (1.0 - fdr_int)
+        };
+        let mean = |c: Rgb| (c.x + c.y + c.z) / 3.0;
+        let (dm, sm) = (mean(diffuse), mean(specular));
+        let weight = if dm + sm > 0.0 { sm / (dm + sm) } else { 0.5 };
+        Ok((d, weight))
     }
 
     pub(super) fn default_material(&mut self) -> u32 {
@@ -251,15 +259,13 @@ impl Loader<'_> {
             "conductor" => {
                 let r = self.reflectance(&p, "specular_reflectance")?;
                 let (spec, tex) = split(r, one);
-                let f0 = match self.conductor_ior(&p)? {
-                    None => [1.0; 3],
-                    Some((eta, k)) => {
-                        self.warn_approximation(Approx::SmoothConductor, &node.loc);
-                        spectra::conductor_f0(eta, k)
-                    }
-                };
-                let f0 = Rgb::new(f0[0] as f32, f0[1] as f32, f0[2] as f32);
-                let mut m = Material::mirror(spec * f0);
+                let mut m = Material::mirror(spec);
+                // material="none" (the default): a perfect mirror.
+                if let Some((eta, k)) = self.conductor_ior(&p)? {
+                    let eta = radiometric(eta, node, "the relative index of refraction eta")?;
+                    let k = radiometric(k, node, "the relative absorption k")?;
+                    m.exact.conductor = Some(Conductor { eta, k });
+                }
                 m.textures.specular = tex;
                 m
             }
@@ -283,7 +289,7 @@ impl Loader<'_> {
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
                 let r = self.reflectance(&p, "specular_reflectance")?;
                 let (spec, tex) = split(r, one);
-                self.unit_transmittance(node, &p)?;
+                let transmittance = self.transmittance(&p)?;
                 let eta = relative_ior(int, ext, node)?;
                 let mut m = if ty == "dielectric" {
                     Material::glass(eta)
@@ -291,6 +297,7 @@ impl Loader<'_> {
                     Material::thin_dielectric(eta)
                 };
                 m.mirror = spec;
+                m.exact.transmittance = transmittance;
                 m.textures.specular = tex;
                 m
             }
@@ -300,12 +307,13 @@ impl Loader<'_> {
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
                 let r = self.reflectance(&p, "specular_reflectance")?;
                 let (spec, tex) = split(r, one);
-                self.unit_transmittance(node, &p)?;
+                let transmittance = self.transmittance(&p)?;
                 let mut m =
                     Material::rough_dielectric(distribution, alpha, relative_ior(int, ext, node)?);
                 if let Some(r) = m.rough.as_mut() {
                     r.specular = spec;
                 }
+                m.exact.transmittance = transmittance;
                 m.textures.specular = tex;
                 m
             }
@@ -316,13 +324,20 @@ impl Loader<'_> {
                 let (spec, spec_tex) = split(r, one);
                 let int = self.ior(&p, "int_ior", 1.49)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
-                self.nonlinear(&p)?;
-                self.warn_approximation(Approx::SmoothPlastic, &node.loc);
-                let f0 = spectra::dielectric_f0(relative_ior(int, ext, node)? as f64) as f32;
+                let eta = relative_ior(int, ext, node)?;
+                let fdr_int = fresnel_diffuse_reflectance(1.0 / eta);
+                let textured = diffuse_tex.is_some();
+                let (diffuse, weight) =
+                    self.plastic_diffuse(&p, node, diffuse, textured, spec, fdr_int)?;
                 let mut m = Material {
-                    mirror: spec * f0,
-                    ..Material::lambert(diffuse * (1.0 - f0))
+                    mirror: spec,
+                    ..Material::lambert(diffuse)
                 };
+                m.exact.coat = Some(Coat {
+                    eta,
+                    specular_weight: weight,
+                    rough: None,
+                });
                 m.textures.diffuse = diffuse_tex;
                 m.textures.specular = spec_tex;
                 m
@@ -335,17 +350,21 @@ impl Loader<'_> {
                 let (spec, spec_tex) = split(r, one);
                 let int = self.ior(&p, "int_ior", 1.49)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
-                self.nonlinear(&p)?;
-                self.warn_approximation(Approx::RoughPlasticBase, &node.loc);
-                let mut m = Material::rough_plastic(
-                    distribution,
-                    alpha,
-                    relative_ior(int, ext, node)?,
-                    diffuse,
-                );
+                let eta = relative_ior(int, ext, node)?;
+                let table = RoughCoat::of(distribution, alpha, eta);
+                let textured = diffuse_tex.is_some();
+                let fdr_int = table.internal_reflectance;
+                let (diffuse, weight) =
+                    self.plastic_diffuse(&p, node, diffuse, textured, spec, fdr_int)?;
+                let mut m = Material::rough_plastic(distribution, alpha, eta, diffuse);
                 if let Some(r) = m.rough.as_mut() {
                     r.specular = spec;
                 }
+                m.exact.coat = Some(Coat {
+                    eta,
+                    specular_weight: weight,
+                    rough: Some(table),
+                });
                 m.textures.diffuse = diffuse_tex;
                 m.textures.specular = spec_tex;
                 m

@@ -1,0 +1,291 @@
+//! Mitsuba 3's models that Weld's own materials lack ([`Exact`]): the smooth conductor's
+//! per-channel complex Fresnel mirror, the plastics' coat (smooth `plastic`, rough
+//! `roughplastic`) with Mitsuba's internal-scattering normalisation, and the rough coat's
+//! tabulated transmission ([`RoughCoat`]).
+//!
+//! Lobe selection follows Mitsuba's `specular_sampling_weight` w: a smooth coat reflects
+//! with probability `F w / (F w + (1 - F)(1 - w))` (F at the fixed direction), a rough
+//! coat selects its microfacet lobe with `(1 - T) w / ((1 - T) w + T (1 - w))` (T the
+//! table's transmission at the fixed direction); the rest goes to the diffuse lobe. A
+//! conductor has one lobe. Russian roulette: the maximum channel of the reflected albedo
+//! estimate `diffuse T + specular (1 - T)` (coats) or `specular F_c` (conductor),
+//! clamped to 1. Everything depends on the fixed direction only, and the reverse terms
+//! are the same functions of the generated direction (the contract of [`super`]).
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+use super::fresnel::{fresnel_conductor, fresnel_dielectric};
+use super::material::{Coat, Distribution, Exact, Tint};
+use super::terms::{DirTerms, LobeProbs};
+use super::Material;
+use crate::math::{luminance, max_channel, Rgb};
+
+/// Cosines at which a [`RoughCoat`] is tabulated: `max(1e-6, i / (RES - 1))`.
+pub const RES: usize = 64;
+
+/// Mitsuba's approximation of the diffuse Fresnel reflectance of a dielectric interface
+/// with relative index `eta` (transmitted over incident side): Egan and Hilgeman's fit
+/// below 1, d'Eon and Irving's polynomial in 1 / eta above.
+pub fn fresnel_diffuse_reflectance(eta: f32) -> f32 {
+    let inv = 1.0 / eta;
+    if eta < 1.0 {
+        0.0636 * inv + eta * (eta * -1.4399 + 0.7099) + 0.6681
+    } else {
+        let c = [0.919317f32, -3.4793, 6.75335, -7.80989, 4.98554, -1.36881];
+        c.iter().rev().fold(0.0, |acc, &k| acc * inv + k)
+    }
+}
+
+/// A rough dielectric coat's tables, as Mitsuba's `roughplastic` precomputes them:
+/// `transmittance[i] = 1 - R(mu_i, eta)` and `internal_reflectance =
+/// 2 mean_i(R(mu_i, 1 / eta) mu_i)`, R(mu, eta) the directional albedo of the coat's
+/// microfacet reflection (Fresnel included, specular 1) at incident cosine mu, over the
+/// [`RES`] cosines `mu_i`.
+#[derive(Debug, PartialEq)]
+pub struct RoughCoat {
+    pub transmittance: [f32; RES],
+    pub internal_reflectance: f32,
+}
+
+/// Cache key: distribution, alpha and eta bits.
+type Key = (bool, u32, u32);
+
+impl RoughCoat {
+    /// The tables for a coat of relative index `eta` with the given roughness, computed
+    /// once per process for each (distribution, alpha, eta).
+    pub fn of(distribution: Distribution, alpha: f32, eta: f32) -> Arc<RoughCoat> {
+        static CACHE: OnceLock<Mutex<HashMap<Key, Arc<RoughCoat>>>> = OnceLock::new();
+        let key = (
+            distribution == Distribution::Ggx,
+            alpha.to_bits(),
+            eta.to_bits(),
+        );
+        let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+        if let Some(c) = cache.lock().ok().and_then(|c| c.get(&key).cloned()) {
+            return c;
+        }
+        let c = Arc::new(RoughCoat::compute(distribution, alpha as f64, eta as f64));
+        if let Ok(mut map) = cache.lock() {
+            map.insert(key, c.clone());
+        }
+        c
+    }
+
+    fn compute(distribution: Distribution, alpha: f64, eta: f64) -> RoughCoat {
+        let mut transmittance = [0.0f32; RES];
+        let mut internal = 0.0f64;
+        for (i, t) in transmittance.iter_mut().enumerate() {
+            let mu = (i as f64 / (RES - 1) as f64).max(1e-6);
+            *t = (1.0 - rough_reflectance(distribution, alpha, mu, eta)) as f32;
+            internal += rough_reflectance(distribution, alpha, mu, 1.0 / eta) * mu;
+        }
+        RoughCoat {
+            transmittance,
+            internal_reflectance: (2.0 * internal / RES as f64) as f32,
+        }
+    }
+
+    /// The transmission at cosine `cos` in [0, 1], interpolated linearly between the
+    /// table's entries.
+    pub fn transmittance_at(&self, cos: f32) -> f32 {
+        let x = cos.clamp(0.0, 1.0) * (RES - 1) as f32;
+        let i = (x as usize).min(RES - 2);
+        let w1 = x - i as f32;
+        (1.0 - w1) * self.transmittance[i] + w1 * self.transmittance[i + 1]
+    }
+}
+
+/// Directional albedo of a rough dielectric interface's reflection (relative index `eta`,
+/// transmitted over incident side; specular 1) at incident cosine `mu`: the mean of
+/// F(wi.m) G1(wo, m) over the visible normals m of wi, integrated by the midpoint rule
+/// over the unit square that maps to microfacet normals with density D(m) m.z (each
+/// weighted by the visible-normal density over D(m) m.z, G1(wi, m) wi.m / (mu m.z)); the
+/// azimuth over half a turn (wi lies in the xz plane: the integrand is symmetric in y).
+pub fn rough_reflectance(distribution: Distribution, alpha: f64, mu: f64, eta: f64) -> f64 {
+    const N_THETA: usize = 256;
+    const N_PHI: usize = 64;
+    let wi = glam::DVec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+    let a2 = alpha * alpha;
+    let mut sum = 0.0;
+    for i in 0..N_THETA {
+        let u = (i as f64 + 0.5) / N_THETA as f64;
+        let tan2 = match distribution {
+            Distribution::Beckmann => -a2 * (1.0 - u).ln(),
+            Distribution::Ggx => a2 * u / (1.0 - u),
+        };
+        let cos_m = 1.0 / (1.0 + tan2).sqrt();
+        let sin_m = tan2.sqrt() * cos_m;
+        for j in 0..N_PHI {
+            let phi = std::f64::consts::PI * (j as f64 + 0.5) / N_PHI as f64;
+            let m = glam::DVec3::new(sin_m * phi.cos(), sin_m * phi.sin(), cos_m);
+            let c = wi.dot(m);
+            if c <= 0.0 {
+                continue;
+            }
+            let wo = 2.0 * c * m - wi;
+            if wo.z <= 0.0 {
+                continue;
+            }
+            let visible = g1(distribution, alpha, wi, m) * c / (mu * cos_m);
+            sum += visible * fresnel_f64(c, eta) * g1(distribution, alpha, wo, m);
+        }
+    }
+    sum / (N_THETA * N_PHI) as f64
+}
+
+/// Smith's G1 in f64 (the same forms as the renderer's: Beckmann's rational fit, GGX
+/// exact).
+fn g1(distribution: Distribution, alpha: f64, v: glam::DVec3, m: glam::DVec3) -> f64 {
+    if v.dot(m) * v.z <= 0.0 {
+        return 0.0;
+    }
+    let tan2 = (v.x * v.x + v.y * v.y) / (v.z * v.z);
+    if tan2 == 0.0 {
+        return 1.0;
+    }
+    match distribution {
+        Distribution::Beckmann => {
+            let a = 1.0 / (alpha * tan2.sqrt());
+            if a >= 1.6 {
+                1.0
+            } else {
+                (3.535 * a + 2.181 * a * a) / (1.0 + 2.276 * a + 2.577 * a * a)
+            }
+        }
+        Distribution::Ggx => 2.0 / (1.0 + (1.0 + alpha * alpha * tan2).sqrt()),
+    }
+}
+
+/// Unpolarised dielectric Fresnel reflectance in f64 for incident cosine `c` > 0 and
+/// relative index `eta` (transmitted over incident side); 1 at total internal reflection.
+pub fn fresnel_f64(c: f64, eta: f64) -> f64 {
+    let sin_t2 = (1.0 - c * c) / (eta * eta);
+    if sin_t2 >= 1.0 {
+        return 1.0;
+    }
+    let cos_t = (1.0 - sin_t2).sqrt();
+    let rs = (c - eta * cos_t) / (c + eta * cos_t);
+    let rp = (eta * c - cos_t) / (eta * c + cos_t);
+    0.5 * (rs * rs + rp * rp)
+}
+
+impl Coat {
+    /// The coat's transmission T at the local cosine `cos` (0 on the back side).
+    pub fn transmission(&self, cos: f32) -> f32 {
+        if !(cos > 0.0) {
+            return 0.0;
+        }
+        match &self.rough {
+            Some(table) => table.transmittance_at(cos),
+            None => 1.0 - fresnel_dielectric(cos, Some(self.eta)),
+        }
+    }
+}
+
+impl Exact {
+    /// True when some exact model changes the lobe selection (a conductor or a coat).
+    #[inline]
+    pub(super) fn selects(&self) -> bool {
+        self.conductor.is_some() || self.coat.is_some()
+    }
+}
+
+/// The mirror lobe's Fresnel factor of an exact model at the fixed direction's local
+/// cosine `cos` (0 on the back side): the conductor's per channel or the smooth coat's;
+/// `None` for the other materials (their mirror keeps [`super::fresnel::fresnel_fix`]).
+pub(super) fn mirror_fresnel(material: &Material, cos: f32) -> Option<Rgb> {
+    let exact = &material.exact;
+    if let Some(c) = &exact.conductor {
+        if !(cos > 0.0) {
+            return Some(Rgb::ZERO);
+        }
+        let (eta, k) = (c.eta, c.k);
+        return Some(Rgb::new(
+            fresnel_conductor(cos, eta.x, k.x),
+            fresnel_conductor(cos, eta.y, k.y),
+            fresnel_conductor(cos, eta.z, k.z),
+        ));
+    }
+    match &exact.coat {
+        Some(coat) if coat.rough.is_none() => Some(if cos > 0.0 {
+            Rgb::splat(fresnel_dielectric(cos, Some(coat.eta)))
+        } else {
+            Rgb::ZERO
+        }),
+        _ => None,
+    }
+}
+
+/// The lobe-selection and roulette terms of an exact model (see the module
+/// documentation) for the fixed direction's local cosine `cos`; `None` when the material
+/// has none (conductor or coat).
+pub(super) fn dir_terms(material: &Material, tint: &Tint, cos: f32) -> Option<DirTerms> {
+    let exact = &material.exact;
+    if !exact.selects() {
+        return None;
+    }
+    let none = DirTerms {
+        probs: LobeProbs::default(),
+        coat: 0.0,
+        continuation: 0.0,
+    };
+    if !(cos > 0.0) {
+        return Some(none); // one-sided, as Mitsuba's
+    }
+    let specular = material.mirror * tint.specular;
+    if exact.conductor.is_some() {
+        let reflect = specular * mirror_fresnel(material, cos)?;
+        if luminance(reflect) < 1e-9 {
+            return Some(none);
+        }
+        return Some(DirTerms {
+            probs: LobeProbs {
+                reflect: 1.0,
+                ..LobeProbs::default()
+            },
+            coat: 1.0,
+            continuation: max_channel(reflect).clamp(0.0, 1.0),
+        });
+    }
+    let coat = exact.coat.as_ref()?;
+    let t = coat.transmission(cos);
+    let w = coat.specular_weight;
+    let (p_spec, p_diff) = ((1.0 - t) * w, t * (1.0 - w));
+    let total = p_spec + p_diff;
+    if !(total > 0.0) {
+        return Some(none);
+    }
+    let p_spec = p_spec / total;
+    let mut probs = LobeProbs {
+        diffuse: 1.0 - p_spec,
+        ..LobeProbs::default()
+    };
+    let spec = match material.microfacet(tint) {
+        Some(mf) => {
+            probs.glossy = p_spec;
+            mf.specular
+        }
+        None => {
+            probs.reflect = p_spec;
+            specular
+        }
+    };
+    let diffuse = material.diffuse * tint.diffuse;
+    let albedo = diffuse * t + spec * (1.0 - t);
+    Some(DirTerms {
+        probs,
+        coat: t / coat.eta,
+        continuation: max_channel(albedo).clamp(1e-3, 1.0),
+    })
+}
+
+/// The transmission factor of `material` (Mitsuba's `specular_transmittance`) applied
+/// to a transmitted value `f`.
+#[inline]
+pub(super) fn transmitted(material: &Material, f: Rgb) -> Rgb {
+    match material.exact.transmittance {
+        Some(t) => f * t,
+        None => f,
+    }
+}
