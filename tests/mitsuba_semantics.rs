@@ -284,28 +284,20 @@ fn approximations_are_warned_once_per_scene() {
     let two = |bsdf: &str| {
         format!(r#"<shape type="rectangle">{bsdf}</shape><shape type="cube">{bsdf}</shape>"#)
     };
-    for (bsdf, needle) in [
-        (r#"<bsdf type="plastic"/>"#, "approximation: plastic"),
-        (
-            r#"<bsdf type="roughplastic"/>"#,
-            "approximation: roughplastic",
-        ),
-        (
-            r#"<bsdf type="conductor"><string name="material" value="Au"/></bsdf>"#,
-            "approximation: conductor",
-        ),
-        (r#"<bsdf type="null"/>"#, "approximation: null"),
-        (
-            r#"<bsdf type="plastic"><boolean name="nonlinear" value="true"/></bsdf>"#,
-            "'nonlinear'",
-        ),
-    ] {
+    for (bsdf, needle) in [(r#"<bsdf type="null"/>"#, "approximation: null")] {
         let w = warnings_of(&two(bsdf));
         assert_eq!(count(&w, needle), 1, "{bsdf}: {w:?}");
     }
-    // Exact cases are not warned: a perfect mirror, nonlinear false.
-    let w = warnings_of(&two(r#"<bsdf type="conductor"/>"#));
-    assert_eq!(count(&w, "approximation"), 0, "{w:?}");
+    // Exact cases are not warned: conductors, plastics (nonlinear or not).
+    for bsdf in [
+        r#"<bsdf type="conductor"/>"#,
+        r#"<bsdf type="conductor"><string name="material" value="Au"/></bsdf>"#,
+        r#"<bsdf type="plastic"><boolean name="nonlinear" value="true"/></bsdf>"#,
+        r#"<bsdf type="roughplastic"/>"#,
+    ] {
+        let w = warnings_of(&two(bsdf));
+        assert_eq!(count(&w, "approximation"), 0, "{w:?}");
+    }
     let w = warnings_of(&two(
         r#"<bsdf type="roughplastic"><boolean name="nonlinear" value="false"/></bsdf>"#,
     ));

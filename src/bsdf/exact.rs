@@ -289,3 +289,131 @@ pub(super) fn transmitted(material: &Material, f: Rgb) -> Rgb {
         None => f,
     }
 }
+
+impl Material {
+    /// Mitsuba's smooth `conductor`: a mirror of reflectance `specular` times the complex
+    /// Fresnel reflectance of `eta + i k` (relative to the outside), front side only.
+    pub fn conductor(specular: Rgb, eta: Rgb, k: Rgb) -> Material {
+        let mut m = Material::mirror(specular);
+        m.exact.conductor = Some(super::material::Conductor { eta, k });
+        m
+    }
+
+    /// Mitsuba's `plastic` (`rough` `None`) or `roughplastic` (`Some((distribution,
+    /// alpha))`): a dielectric coat of relative index `eta` reflecting `specular` over a
+    /// diffuse base of reflectance `diffuse`, with Mitsuba's internal-scattering
+    /// normalisation (`nonlinear`: per channel) and its `specular_sampling_weight`.
+    pub fn plastic(
+        diffuse: Rgb,
+        specular: Rgb,
+        eta: f32,
+        nonlinear: bool,
+        rough: Option<(Distribution, f32)>,
+    ) -> Material {
+        let table = rough.map(|(d, alpha)| RoughCoat::of(d, alpha, eta));
+        let fdr_int = match &table {
+            Some(t) => t.internal_reflectance,
+            None => fresnel_diffuse_reflectance(1.0 / eta),
+        };
+        let base = if nonlinear {
+            diffuse / (Rgb::ONE - diffuse * fdr_int)
+        } else {
+            diffuse / (1.0 - fdr_int)
+        };
+        let mean = |c: Rgb| (c.x + c.y + c.z) / 3.0;
+        let (dm, sm) = (mean(diffuse), mean(specular));
+        let specular_weight = if dm + sm > 0.0 { sm / (dm + sm) } else { 0.5 };
+        let mut m = match rough {
+            Some((d, alpha)) => {
+                let mut m = Material::rough_plastic(d, alpha, eta, base);
+                if let Some(r) = m.rough.as_mut() {
+                    r.specular = specular;
+                }
+                m
+            }
+            None => Material {
+                mirror: specular,
+                ..Material::lambert(base)
+            },
+        };
+        m.exact.coat = Some(Coat {
+            eta,
+            specular_weight,
+            rough: table,
+        });
+        m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bsdf::test_support::*;
+
+    /// Mitsuba's fits: Fdr 0.0918 outside and 0.5968 inside glass of 1.5 (1e-3), each
+    /// within 1 % of the exact 2 int F(mu) mu dmu.
+    #[test]
+    fn diffuse_fresnel_reflectance_fits() {
+        let exact = |eta: f64| {
+            let n = 100_000;
+            (0..n)
+                .map(|i| {
+                    let mu = (i as f64 + 0.5) / n as f64;
+                    2.0 * fresnel_f64(mu, eta) * mu / n as f64
+                })
+                .sum::<f64>()
+        };
+        assert!((fresnel_diffuse_reflectance(1.5) - 0.0918).abs() < 1e-3);
+        assert!((fresnel_diffuse_reflectance(1.0 / 1.5) - 0.5968).abs() < 1e-3);
+        for eta in [1.33f32, 1.5, 1.8] {
+            for e in [eta, 1.0 / eta] {
+                let (fit, x) = (fresnel_diffuse_reflectance(e) as f64, exact(e as f64));
+                assert!((fit - x).abs() < 0.01 * x, "{e}: {fit} vs {x}");
+            }
+        }
+    }
+
+    /// The rough coat's tables tend to the smooth interface's as alpha -> 0: T(mu) =
+    /// 1 - F(mu) (2e-3 for mu >= 0.1) and the internal reflectance to 2 mean(F_int mu)
+    /// (5e-3); rougher coats transmit less at grazing angles than smooth ones reflect
+    /// there would suggest (T stays in [0, 1]).
+    #[test]
+    fn rough_coat_tends_to_the_smooth_coat() {
+        for d in DISTRIBUTIONS {
+            let c = RoughCoat::of(d, 1e-3, 1.5);
+            let mut smooth_internal = 0.0;
+            for i in 0..RES {
+                let mu = (i as f64 / (RES - 1) as f64).max(1e-6);
+                smooth_internal += 2.0 * fresnel_f64(mu, 1.0 / 1.5) * mu / RES as f64;
+                if mu >= 0.1 {
+                    let want = 1.0 - fresnel_f64(mu, 1.5);
+                    assert!(
+                        (c.transmittance[i] as f64 - want).abs() < 2e-3,
+                        "{d:?} {mu}"
+                    );
+                }
+            }
+            let got = c.internal_reflectance as f64;
+            assert!(
+                (got - smooth_internal).abs() < 5e-3,
+                "{got} vs {smooth_internal}"
+            );
+            let r = RoughCoat::of(d, 0.5, 1.5);
+            assert!(r.transmittance.iter().all(|t| (0.0..=1.0).contains(t)));
+            assert!(Arc::ptr_eq(&r, &RoughCoat::of(d, 0.5, 1.5)));
+        }
+    }
+
+    /// Chi-square fit of Mitsuba's rough plastic (both lobes, Mitsuba's selection) and
+    /// of the smooth plastic's diffuse lobe is covered by `tests/bsdf_exact.rs`.
+    #[test]
+    fn chi2_exact_rough_plastic() {
+        for (di, &d) in DISTRIBUTIONS.iter().enumerate() {
+            for (k, &t) in FIX_ANGLES.iter().enumerate() {
+                let m =
+                    Material::plastic(Rgb::new(0.3, 0.5, 0.7), Rgb::ONE, 1.5, true, Some((d, 0.3)));
+                chi2_case(&m, t, 200_000, 900 + 3 * di as u64 + k as u64);
+            }
+        }
+    }
+}

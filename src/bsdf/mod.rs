@@ -50,8 +50,8 @@ mod terms;
 #[cfg(test)]
 mod test_support;
 
-pub use fresnel::{fresnel_conductor, fresnel_dielectric, thin_reflectance};
 pub use exact::{fresnel_diffuse_reflectance, RoughCoat};
+pub use fresnel::{fresnel_conductor, fresnel_dielectric, thin_reflectance};
 pub use material::{
     Coat, Conductor, Distribution, Exact, Material, MaterialTextures, Microfacet, MicrofacetKind,
 };

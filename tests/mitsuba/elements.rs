@@ -165,16 +165,19 @@ fn bsdfs() {
         r#"<bsdf type="conductor"><string name="material" value="none"/><rgb name="specular_reflectance" value="0.5"/></bsdf>"#,
     );
     assert_eq!(m.mirror, Rgb::splat(0.5));
+    // named metals and eta / k: Mitsuba's conductor (complex Fresnel per channel)
     let au = material_of(r#"<bsdf type="conductor"><string name="material" value="Au"/></bsdf>"#);
+    let c = au.exact.conductor.expect("gold is a conductor");
+    assert_eq!(au.mirror, Rgb::ONE);
     assert!(
-        au.mirror.x > 0.9 && au.mirror.z < 0.5,
-        "gold {:?}",
-        au.mirror
+        (c.eta.x - 0.1431).abs() < 1e-3 && (c.k.z - 1.6032).abs() < 1e-3,
+        "{c:?}"
     );
     let m = material_of(
         r#"<bsdf type="conductor"><float name="eta" value="2"/><float name="k" value="0"/></bsdf>"#,
     );
-    assert!((m.mirror.x - 1.0 / 9.0).abs() < 1e-6, "{:?}", m.mirror);
+    let c = m.exact.conductor.unwrap();
+    assert_eq!((c.eta, c.k), (Rgb::splat(2.0), Rgb::ZERO));
 
     // dielectrics: ior = int / ext, names
     let m = material_of(
@@ -191,13 +194,19 @@ fn bsdfs() {
         "bk7 in air by default"
     );
 
-    // plastic: diffuse (1 - F0) + mirror F0 at normal incidence
+    // plastic: Mitsuba's coat (diffuse / (1 - fdr_int), mirror weighted by F)
     let m = material_of(
         r#"<bsdf type="plastic"><rgb name="diffuse_reflectance" value="0.5"/><float name="int_ior" value="1.5"/><float name="ext_ior" value="1"/></bsdf>"#,
     );
+    let fdr_int = weld::bsdf::fresnel_diffuse_reflectance(1.0 / 1.5);
+    assert!((fdr_int - 0.5968).abs() < 1e-3, "{fdr_int}");
     assert!(
-        (m.mirror.x - 0.04).abs() < 1e-6 && (m.diffuse.x - 0.48).abs() < 1e-6,
+        m.mirror == Rgb::ONE && (m.diffuse.x - 0.5 / (1.0 - fdr_int)).abs() < 1e-6,
         "{m:?}"
+    );
+    let coat = m.exact.coat.unwrap();
+    assert!(
+        coat.eta == 1.5 && coat.rough.is_none() && (coat.specular_weight - 2.0 / 3.0).abs() < 1e-6
     );
 
     // null and missing: Mitsuba's default diffuse 0.5

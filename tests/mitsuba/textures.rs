@@ -109,7 +109,8 @@ fn bitmap_and_checkerboard_textures() {
         vec![Rgb::new(1.0, 0.0, 0.0), Rgb::new(0.0, 0.0, 1.0)]
     );
     assert_eq!(mat(0).diffuse, Rgb::ONE);
-    // the checkerboard is shared; plastic keeps its (1 - F0) factor
+    // the checkerboard is shared; plastic keeps its internal-scattering normalisation
+    let norm = 1.0 / (1.0 - weld::bsdf::fresnel_diffuse_reflectance(1.000277 / 1.49));
     let (c1, c2) = (
         mat(1).textures.diffuse.clone().unwrap(),
         mat(2).textures.diffuse.clone().unwrap(),
@@ -118,7 +119,7 @@ fn bitmap_and_checkerboard_textures() {
     assert!(matches!(*c1, Texture::Checkerboard { color0, to_uv, .. }
         if color0 == Rgb::splat(0.9) && to_uv.m == [[2.0, 0.0, 0.0], [0.0, 2.0, 0.0]]));
     assert!(
-        (mat(1).diffuse.x - (1.0 - 0.0387)).abs() < 2e-3,
+        (mat(1).diffuse.x - norm).abs() < 1e-5,
         "{:?}",
         mat(1).diffuse
     );
@@ -171,12 +172,12 @@ fn bitmap_and_checkerboard_textures() {
             .into_scene("tex2".into(), cam(8, 8))
             .unwrap()
     };
-    let f = 1.0 - 0.0387;
+    let f = norm;
     // uv (0.125, 0.125) -> (0.25, 0.25): color0; uv (0.375, 0.125) -> (0.75, 0.25): color1
     let v = diffuse_at(&sc, -0.75, -0.75);
-    assert!((v.x - 0.9 * f).abs() < 2e-3, "{v}");
+    assert!((v.x - 0.9 * f).abs() < 1e-4, "{v}");
     let v = diffuse_at(&sc, -0.25, -0.75);
-    assert!((v.x - 0.1 * f).abs() < 1e-3, "{v}");
+    assert!((v.x - 0.1 * f).abs() < 1e-4, "{v}");
 }
 
 /// OBJ `vt` / `vn` and PLY `u, v` / `nx, ny, nz` become per-primitive attributes in the

@@ -14,7 +14,7 @@ use crate::transport::{Algorithm, Settings};
 use super::check::check_scene;
 use super::Coverage;
 
-fn settings(beta: f32) -> Settings {
+pub(super) fn settings(beta: f32) -> Settings {
     Settings {
         max_path_length: 8,
         radius_factor: 0.05,
@@ -47,7 +47,7 @@ fn spot_envmap_scene(projection: Projection) -> Scene {
 
 /// `name` with its constant background replaced by a small synthetic environment map and a
 /// spot light added.
-fn spot_envmap_variant(name: &str, projection: Projection) -> Scene {
+pub(super) fn spot_envmap_variant(name: &str, projection: Projection) -> Scene {
     let s = scene(name, projection, false);
     let (w, h) = (8, 4);
     let pixels: Vec<Rgb> = (0..w * h)
@@ -81,7 +81,7 @@ fn spot_envmap_variant(name: &str, projection: Projection) -> Scene {
 }
 
 /// Oracle scene with microfacet materials, a spot light and an environment map.
-const MICROFACET: &str =
+pub(super) const MICROFACET: &str =
     "cornell:light-ceiling+light-background+small-mirror+small-glass+glossy-floor";
 
 /// [`MICROFACET`]: the constant background becomes an environment map and a spot light is

@@ -30,6 +30,9 @@ pub(super) const REFRACT: usize = 4;
 /// albedos (the microfacet reflectance counted like the mirror's) plus the transmitted
 /// ones, clamped to 1.
 pub(super) fn lobes(m: &Material, cos_fix: f32) -> ([f32; 5], f32) {
+    if let Some(exact) = super::exact::exact_lobes(m, cos_fix) {
+        return exact;
+    }
     let f = fresnel_dielectric(cos_fix, m.ior);
     let refr = if m.ior.is_some() { 1.0 - f } else { 0.0 };
     let (mf_reflect, mf_transmit, coat) = match &m.rough {

@@ -10,7 +10,7 @@ use super::checks::{radiometric, single};
 use super::props::{number, Props};
 use super::texture::{split, ColorUse};
 use super::Loader;
-use crate::bsdf::{fresnel_diffuse_reflectance, Coat, Conductor, Distribution, Material, RoughCoat};
+use crate::bsdf::{Distribution, Material};
 use crate::error::{quote, Result};
 use crate::math::Rgb;
 
@@ -47,35 +47,16 @@ impl Loader<'_> {
         Ok(v)
     }
 
-    /// The plastics' diffuse reflectance divided by Mitsuba's internal-scattering
-    /// normalisation `1 - fdr_int` (`nonlinear`, default false: per channel
-    /// `1 - diffuse fdr_int`, which a texture cannot take: refused there), and Mitsuba's
-    /// `specular_sampling_weight`.
-    fn plastic_diffuse(
-        &mut self,
-        p: &Props,
-        node: &Node,
-        diffuse: Rgb,
-        textured: bool,
-        specular: Rgb,
-        fdr_int: f32,
-    ) -> Result<(Rgb, f32)> {
+    /// The plastics' `nonlinear` (default false); refused with a textured
+    /// `diffuse_reflectance` (its per-channel normalisation would need the texture's
+    /// values).
+    fn nonlinear(&mut self, p: &Props, node: &Node, textured: bool) -> Result<bool> {
         let nonlinear = p.boolean("nonlinear")? == Some(true);
-        let d = if nonlinear {
-            if textured {
-                let par = p.find("nonlinear").unwrap_or(node);
-                return Err(par.error(
-                    "nonlinear with a textured diffuse_reflectance is not supported",
-                ));
-            }
-            diffuse / (Rgb::ONE - diffuse * fdr_int)
-        } else {
-            diffuse / (1.0 - fdr_int)
-        };
-        let mean = |c: Rgb| (c.x + c.y + c.z) / 3.0;
-        let (dm, sm) = (mean(diffuse), mean(specular));
-        let weight = if dm + sm > 0.0 { sm / (dm + sm) } else { 0.5 };
-        Ok((d, weight))
+        if nonlinear && textured {
+            let par = p.find("nonlinear").unwrap_or(node);
+            return Err(par.error("nonlinear with a textured diffuse_reflectance is not supported"));
+        }
+        Ok(nonlinear)
     }
 
     pub(super) fn default_material(&mut self) -> u32 {
@@ -259,13 +240,15 @@ impl Loader<'_> {
             "conductor" => {
                 let r = self.reflectance(&p, "specular_reflectance")?;
                 let (spec, tex) = split(r, one);
-                let mut m = Material::mirror(spec);
                 // material="none" (the default): a perfect mirror.
-                if let Some((eta, k)) = self.conductor_ior(&p)? {
-                    let eta = radiometric(eta, node, "the relative index of refraction eta")?;
-                    let k = radiometric(k, node, "the relative absorption k")?;
-                    m.exact.conductor = Some(Conductor { eta, k });
-                }
+                let mut m = match self.conductor_ior(&p)? {
+                    None => Material::mirror(spec),
+                    Some((eta, k)) => {
+                        let eta = radiometric(eta, node, "the relative index of refraction eta")?;
+                        let k = radiometric(k, node, "the relative absorption k")?;
+                        Material::conductor(spec, eta, k)
+                    }
+                };
                 m.textures.specular = tex;
                 m
             }
@@ -325,19 +308,8 @@ impl Loader<'_> {
                 let int = self.ior(&p, "int_ior", 1.49)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
                 let eta = relative_ior(int, ext, node)?;
-                let fdr_int = fresnel_diffuse_reflectance(1.0 / eta);
-                let textured = diffuse_tex.is_some();
-                let (diffuse, weight) =
-                    self.plastic_diffuse(&p, node, diffuse, textured, spec, fdr_int)?;
-                let mut m = Material {
-                    mirror: spec,
-                    ..Material::lambert(diffuse)
-                };
-                m.exact.coat = Some(Coat {
-                    eta,
-                    specular_weight: weight,
-                    rough: None,
-                });
+                let nonlinear = self.nonlinear(&p, node, diffuse_tex.is_some())?;
+                let mut m = Material::plastic(diffuse, spec, eta, nonlinear, None);
                 m.textures.diffuse = diffuse_tex;
                 m.textures.specular = spec_tex;
                 m
@@ -351,20 +323,9 @@ impl Loader<'_> {
                 let int = self.ior(&p, "int_ior", 1.49)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
                 let eta = relative_ior(int, ext, node)?;
-                let table = RoughCoat::of(distribution, alpha, eta);
-                let textured = diffuse_tex.is_some();
-                let fdr_int = table.internal_reflectance;
-                let (diffuse, weight) =
-                    self.plastic_diffuse(&p, node, diffuse, textured, spec, fdr_int)?;
-                let mut m = Material::rough_plastic(distribution, alpha, eta, diffuse);
-                if let Some(r) = m.rough.as_mut() {
-                    r.specular = spec;
-                }
-                m.exact.coat = Some(Coat {
-                    eta,
-                    specular_weight: weight,
-                    rough: Some(table),
-                });
+                let nonlinear = self.nonlinear(&p, node, diffuse_tex.is_some())?;
+                let rough = Some((distribution, alpha));
+                let mut m = Material::plastic(diffuse, spec, eta, nonlinear, rough);
                 m.textures.diffuse = diffuse_tex;
                 m.textures.specular = spec_tex;
                 m
