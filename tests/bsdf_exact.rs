@@ -195,7 +195,7 @@ fn plastic_furnace_matches_the_numeric_integral() {
 
 /// White furnace: a white plastic (smooth and rough) reflects at most 1 (+ 4 sigma and
 /// 3e-3: Mitsuba's fitted fdr_int makes the smooth white plastic's albedo 1.001 at
-/// eta 1.5); the rough one loses energy to single scattering.
+/// eta 1.5); the rough ones lose energy to single scattering (about 0.73 for GGX 0.3).
 #[test]
 fn white_plastics_reflect_at_most_one() {
     for rough in [
@@ -210,7 +210,7 @@ fn white_plastics_reflect_at_most_one() {
                 mean[0] <= 1.0 + 4.0 * se[0] + 3e-3,
                 "{rough:?} {theta}: {mean:?}"
             );
-            assert!(mean[0] > 0.8, "{rough:?} {theta}: {mean:?}");
+            assert!(mean[0] > 0.6, "{rough:?} {theta}: {mean:?}");
         }
     }
 }
@@ -305,7 +305,7 @@ fn smooth_plastic_selects_with_mitsubas_weight() {
                 if s.lobe == Lobe::Reflect {
                     hits += 1;
                     let wt = s.f.x * s.cos_gen / s.pdf_fwd_w;
-                    assert!(((wt as f64) - 0.5 * f).abs() < 1e-4 * (1.0 + 0.5 * f));
+                    assert!(((wt as f64) - 0.5 * f / p).abs() < 1e-4 * (1.0 + 0.5 * f / p));
                 }
             }
         }

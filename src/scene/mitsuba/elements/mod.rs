@@ -7,27 +7,31 @@
 //! stops; Weld goes on). Plugins Weld cannot render are errors, or with `lenient` warnings
 //! with a stand-in (a grey diffuse BSDF) or without the object.
 //!
-//! Material approximations (Weld's materials are Lambert + Phong + mirror + smooth glass):
-//! - `conductor`: a perfect mirror whose reflectance is the conductor's unpolarised Fresnel
-//!   reflectance at normal incidence per RGB channel (F0 from `eta`, `k` or a named
-//!   `material`), times `specular_reflectance`; `material="none"` (the default) is a
-//!   perfect mirror. The angular dependence of the Fresnel term is dropped.
-//! - `plastic`: Lambert with `diffuse_reflectance * (1 - F0)` plus a mirror with
-//!   `specular_reflectance * F0`, F0 the dielectric Fresnel reflectance at normal incidence
-//!   for `int_ior / ext_ior` (defaults 1.49 and air). The angular Fresnel and the internal
-//!   scattering (`nonlinear`) are dropped.
+//! Materials (Weld's materials plus Mitsuba 3's exact models, `crate::bsdf::Exact`):
+//! - `conductor`: a mirror of `specular_reflectance` times the unpolarised complex Fresnel
+//!   reflectance per RGB channel (`eta`, `k` or a named `material`, relative to
+//!   `ext_eta`), front side only (`Material::conductor`); `material="none"` (the
+//!   default) is a perfect mirror.
+//! - `plastic`: Mitsuba 3's smooth plastic (`Material::plastic`): a mirror
+//!   `specular_reflectance F(cos_i)` and a diffuse part
+//!   `d / (1 - fdr_int) (1 - F_i) (1 - F_o) / (eta^2 pi)` (per channel
+//!   `d / (1 - d fdr_int)` with `nonlinear`, refused with a textured diffuse), eta
+//!   `int_ior / ext_ior` (defaults 1.49 and air), fdr_int Mitsuba's fitted diffuse Fresnel
+//!   reflectance, sampled with Mitsuba's `specular_sampling_weight`.
 //! - `dielectric`: smooth glass with index `int_ior / ext_ior`; `specular_reflectance`
-//!   scales the reflection, `specular_transmittance` must be 1.
+//!   scales the reflection, `specular_transmittance` the refraction.
 //! - `phong` (Mitsuba 0.5): Lambert + normalised Phong.
 //! - `roughconductor`, `roughplastic`, `roughdielectric`: Weld's microfacet BSDFs
 //!   (`crate::bsdf::Microfacet`), `distribution` `beckmann` (default) or `ggx`, isotropic
-//!   `alpha` (default 0.1); anisotropic `alpha_u`/`alpha_v` are errors (lenient: their
-//!   mean). `roughplastic`'s base is weighted by the smooth Fresnel transmission of both
-//!   directions, without Mitsuba's internal-reflection normalisation and 1/eta^2;
+//!   `alpha` (default 0.1); anisotropic `alpha_u`/`alpha_v` are errors (Weld's shading
+//!   frame is not Mitsuba's dp/du frame; lenient: their mean). `roughplastic` is
+//!   Mitsuba 3's: the microfacet coat over `d / (1 - R_int) T_i T_o / (eta^2 pi)`, its
+//!   tables T and R_int integrated numerically at load time (`crate::bsdf::RoughCoat`);
+//!   `roughdielectric`'s `specular_transmittance` scales its refraction;
 //!   `sample_visible` is accepted and ignored (Weld samples D(m) |m.n|).
 //! - `thindielectric`: Weld's thin sheet (`Material::thin_dielectric`, index
 //!   `int_ior / ext_ior`); `specular_reflectance` scales the reflection,
-//!   `specular_transmittance` must be 1.
+//!   `specular_transmittance` the transmission.
 //! - `null` and a missing BSDF: Mitsuba's default, diffuse with reflectance 0.5; a shape
 //!   with an emitter and no BSDF gets Mitsuba 3's diffuse with reflectance 0 (black).
 //!
@@ -35,7 +39,7 @@
 //! `<ref>`, for every reflectance a BSDF reads: `reflectance`, `diffuse_reflectance`
 //! (diffuse, plastic, roughplastic, phong) and `specular_reflectance` (conductors,
 //! dielectrics, plastics, phong); the material keeps its constant factors (e.g. the
-//! plastic's 1 - F0) and the texture multiplies them at each hit. `to_uv` may be any
+//! plastic's 1 / (1 - fdr_int)) and the texture multiplies them at each hit. `to_uv` may be any
 //! transform: its action on the (u, v, 0) plane is used. Texture coordinates: OBJ `vt`
 //! (flipped, v -> 1 - v, unless `flip_tex_coords` is false, as Mitsuba does), PLY
 //! `u, v` / `s, t` / `texture_u, texture_v`, and Mitsuba's parameterisations of the
