@@ -248,7 +248,10 @@ fn rough_bsdfs_map_to_microfacets() {
     }
     // roughplastic: diffuse 0.5 under a 1.49 / 1.000277 coat
     let m = material_of(r#"<bsdf type="roughplastic"><float name="alpha" value="0.2"/></bsdf>"#);
-    assert_eq!(m.diffuse, Rgb::splat(0.5));
+    let table = m.exact.coat.as_ref().unwrap().rough.clone().unwrap();
+    let r_int = table.internal_reflectance;
+    assert!(r_int > 0.4 && r_int < 0.6, "{r_int}");
+    assert_eq!(m.diffuse, Rgb::splat(0.5 / (1.0 - r_int)));
     let r = m.rough.unwrap();
     assert_eq!((r.distribution, r.alpha), (Distribution::Beckmann, 0.2));
     match r.kind {

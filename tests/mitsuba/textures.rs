@@ -172,7 +172,10 @@ fn bitmap_and_checkerboard_textures() {
             .into_scene("tex2".into(), cam(8, 8))
             .unwrap()
     };
-    let f = norm;
+    // seen and evaluated along the normal: both coat transmissions (1 - F0) and 1 / eta^2
+    let eta = 1.49f32 / 1.000277;
+    let t = 1.0 - ((eta - 1.0) / (eta + 1.0)).powi(2);
+    let f = norm * t * t / (eta * eta);
     // uv (0.125, 0.125) -> (0.25, 0.25): color0; uv (0.375, 0.125) -> (0.75, 0.25): color1
     let v = diffuse_at(&sc, -0.75, -0.75);
     assert!((v.x - 0.9 * f).abs() < 1e-4, "{v}");
@@ -276,14 +279,10 @@ fn thin_dielectric_mapping() {
     );
     let m = material_of(r#"<bsdf type="thindielectric"/>"#);
     assert!((m.thin_ior.unwrap() - 1.5046 / 1.000277).abs() < 1e-5);
-    let e = load_err(
-        &scene("<shape type=\"rectangle\"><bsdf type=\"thindielectric\">\n<rgb name=\"specular_transmittance\" value=\"0.5\"/></bsdf></shape>"),
-        &quiet(),
+    let m = material_of(
+        r#"<bsdf type="thindielectric"><rgb name="specular_transmittance" value="0.5"/></bsdf>"#,
     );
-    assert!(
-        e.starts_with("inline.xml:2:1:") && e.contains("specular_transmittance"),
-        "{e}"
-    );
+    assert_eq!(m.exact.transmittance, Some(Rgb::splat(0.5)));
 }
 
 /// One failing input per new kind of error, each at the offending element's
