@@ -294,7 +294,6 @@ fn approximations_are_warned_once_per_scene() {
             r#"<bsdf type="conductor"><string name="material" value="Au"/></bsdf>"#,
             "approximation: conductor",
         ),
-        (r#"<bsdf type="null"/>"#, "approximation: null"),
         (
             r#"<bsdf type="plastic"><boolean name="nonlinear" value="true"/></bsdf>"#,
             "'nonlinear'",

@@ -70,6 +70,14 @@ pub struct Material {
     pub thin_ior: Option<f32>,
     /// Textures that multiply reflectances per hit (evaluated by [`Bsdf::at`](super::Bsdf::at)).
     pub textures: MaterialTextures,
+    /// Opacity alpha in [0, 1] of Mitsuba's `mask` (`None`: opaque, 1). The parts above
+    /// are scaled by alpha (through the per-hit tint) and a straight pass-through, the
+    /// [`Lobe::Refract`](super::Lobe::Refract) lobe with the generated direction the
+    /// reverse of the fixed one, carries 1 - alpha (with `thin_ior`: the sheet's
+    /// transmission scaled by alpha plus 1 - alpha). Never together with `ior` or a rough
+    /// dielectric part (their transmission is not scaled by the tint; the loader refuses
+    /// such masks). Alpha 0 with no other part is Mitsuba's `null` ([`Material::null`]).
+    pub opacity: Option<f32>,
 }
 
 /// Textures of a material, each multiplying a group of reflectances at a hit's texture
@@ -115,6 +123,7 @@ impl Material {
             rough: None,
             thin_ior: None,
             textures: MaterialTextures::default(),
+            opacity: None,
         }
     }
 
@@ -149,6 +158,33 @@ impl Material {
             thin_ior: Some(ior),
             ..Material::lambert(Rgb::ZERO)
         }
+    }
+
+    /// Mitsuba's `null`: invisible, everything passes straight through (a delta
+    /// [`Lobe::Refract`](super::Lobe::Refract) lobe of weight 1, never connected or merged).
+    pub fn null() -> Material {
+        Material {
+            opacity: Some(0.0),
+            ..Material::black()
+        }
+    }
+
+    /// `material` seen through Mitsuba's `mask` of constant opacity `alpha` (clamped to
+    /// [0, 1]; a mask of a mask multiplies the opacities).
+    pub fn masked(material: Material, alpha: f32) -> Material {
+        let alpha = alpha.clamp(0.0, 1.0) * material.opacity.unwrap_or(1.0);
+        Material {
+            opacity: Some(alpha),
+            ..material
+        }
+    }
+
+    /// True for a material that lets everything through and scatters nothing else
+    /// (Mitsuba's `null`, or a mask of opacity 0): the one place that decides whether a
+    /// surface is a pure boundary (the Mitsuba loader leaves such shapes without an
+    /// emitter out of the geometry).
+    pub fn is_null(&self) -> bool {
+        self.opacity == Some(0.0)
     }
 
     /// A material that reflects nothing (the emitting side of an area light).
@@ -203,7 +239,32 @@ impl Material {
     /// True when lobe selection depends on the fixed direction (Fresnel terms).
     #[inline]
     pub(super) fn direction_dependent(&self) -> bool {
-        self.ior.is_some() || self.rough.is_some() || self.thin_ior.is_some()
+        // A mask's terms do not depend on the direction, but they are per hit and its
+        // pass-through is summed where the direction-dependent terms are.
+        self.ior.is_some() || self.rough.is_some() || self.thin_ior.is_some() || self.opacity.is_some()
+    }
+
+    /// The tint `tint` with a mask's opacity folded in (the parts scaled by alpha).
+    #[inline]
+    pub(super) fn masked_tint(&self, tint: Tint) -> Tint {
+        match self.opacity {
+            None => tint,
+            Some(a) => Tint {
+                diffuse: tint.diffuse * a,
+                specular: tint.specular * a,
+            },
+        }
+    }
+
+    /// The weight of the straight pass-through lobe for a thin sheet's transmission
+    /// `sheet` (0 for a material without `thin_ior`): `sheet` without a mask, else
+    /// `sheet alpha + 1 - alpha`.
+    #[inline]
+    pub(super) fn pass_through(&self, sheet: f32) -> f32 {
+        match self.opacity {
+            None => sheet,
+            Some(a) => sheet * a + (1.0 - a),
+        }
     }
 
     /// True when some lobe transmits (smooth, thin or rough dielectric).

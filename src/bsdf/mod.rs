@@ -34,9 +34,11 @@
 //! - [`shading`]: [`ShadingGeometry`] and the shading-normal (adjoint) correction;
 //! - one file per lobe: [`lambert`] (with the plain diffuse wall's fast path), [`phong`],
 //!   [`specular`] (the delta lobes: mirror, smooth and thin dielectric), [`microfacet`];
+//! - [`combine`]: materials built from materials (Mitsuba's `mask` and `blendbsdf`);
 //! - [`fresnel`]: the Fresnel reflectances;
 //! - [`terms`]: the cached lobe-selection and roulette terms the fast paths use.
 
+pub mod combine;
 mod fresnel;
 mod lambert;
 mod material;
@@ -259,6 +261,7 @@ impl<'m> Bsdf<'m> {
                 } else {
                     Tint::at(&material.textures, geo.uv)
                 };
+                let tint = material.masked_tint(tint);
                 let t = DirTerms::new(material, &tint, local_fix.z);
                 (tint, t, MaterialTerms::lambert(material, &t))
             }
@@ -479,7 +482,7 @@ impl<'m> Bsdf<'m> {
                 let (gen, f) = self.sample_reflect(ng)?;
                 (gen, f, p.reflect, p.reflect, self.continuation_from(gen))
             }
-            Lobe::Refract if self.material.thin_ior.is_some() => {
+            Lobe::Refract if self.material.thin_ior.is_some() || self.material.opacity.is_some() => {
                 let (gen, f) = self.sample_thin_transmit(ng)?;
                 (gen, f, p.refract, p.refract, self.continuation_from(gen))
             }

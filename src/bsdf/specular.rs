@@ -29,11 +29,14 @@ impl Bsdf<'_> {
         Some((gen, f))
     }
 
-    /// A thin sheet's transmission: straight through, no index ratio.
+    /// A thin sheet's transmission or a mask's pass-through: straight through, no index
+    /// ratio (without `thin_ior` the Fresnel term is 1 and only the mask's 1 - alpha is
+    /// left).
     #[inline(always)]
     pub(super) fn sample_thin_transmit(&self, ng: Option<Vec3>) -> Option<(Vec3, Rgb)> {
         let gen = -self.local_fix;
-        let f = Rgb::splat((1.0 - self.fresnel()) / gen.z.abs() * self.shading_factor(gen, ng)?);
+        let w = self.material.pass_through(1.0 - self.fresnel());
+        let f = Rgb::splat(w / gen.z.abs() * self.shading_factor(gen, ng)?);
         Some((gen, f))
     }
 

@@ -92,7 +92,9 @@ impl DirTerms {
         let albedo_phong = luminance(phong);
         let albedo_glossy = luminance(glossy_reflect) + glossy_transmit;
         let albedo_reflect = fresnel * luminance(mirror);
-        let albedo_refract = if refracts { 1.0 - fresnel } else { 0.0 };
+        // A mask's pass-through adds to the straight (thin) transmission.
+        let refract_term = material.pass_through(if refracts { 1.0 - fresnel } else { 0.0 });
+        let albedo_refract = refract_term;
         let total = albedo_diffuse + albedo_phong + albedo_glossy + albedo_reflect + albedo_refract;
         let (probs, continuation) = if total < 1e-9 {
             (LobeProbs::default(), 0.0)
@@ -107,7 +109,6 @@ impl DirTerms {
             };
             // The spec's Russian roulette: max channel of the reflectances plus (1 - F);
             // the microfacet reflectance counts like the mirror's.
-            let refract_term = if refracts { 1.0 - fresnel } else { 0.0 };
             let c = max_channel(diffuse * coat + phong + mirror * fresnel + glossy_reflect)
                 + refract_term
                 + glossy_transmit;

@@ -200,11 +200,7 @@ fn bsdfs() {
         "{m:?}"
     );
 
-    // null and missing: Mitsuba's default diffuse 0.5
-    assert_eq!(
-        material_of(r#"<bsdf type="null"/>"#).diffuse,
-        Rgb::splat(0.5)
-    );
+    // missing: Mitsuba's default diffuse 0.5 (null: see tests/bsdf_plugins.rs)
     assert_eq!(material_of("").diffuse, Rgb::splat(0.5));
 }
 

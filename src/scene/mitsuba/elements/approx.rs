@@ -18,8 +18,6 @@ pub(super) enum Approx {
     RoughPlasticBase,
     /// `nonlinear` of `plastic` / `roughplastic` set to true: ignored.
     Nonlinear,
-    /// `null`: a diffuse 0.5 surface instead of an invisible one.
-    NullBsdf,
     /// `envmap`: looked up at the nearest pixel (Mitsuba interpolates bilinearly).
     EnvmapNearest,
     /// A curved mesh without vertex normals: shaded flat (Mitsuba computes smooth vertex
@@ -42,9 +40,6 @@ impl Approx {
             }
             Approx::Nonlinear => {
                 "parameter 'nonlinear' = true is not supported: ignored (the colour shift of internal scattering is not modelled)"
-            }
-            Approx::NullBsdf => {
-                "null: replaced by Mitsuba's default diffuse 0.5 (Mitsuba's null BSDF is invisible)"
             }
             Approx::EnvmapNearest => {
                 "envmap: looked up at the nearest pixel (Mitsuba interpolates bilinearly)"

@@ -367,9 +367,8 @@ impl Loader<'_> {
                 m.textures.specular = spec_tex;
                 m
             }
-            "null" => {
-                self.warn_approximation(Approx::NullBsdf, &node.loc);
-                Material::lambert(Rgb::splat(0.5))
+            _ if super::bsdf_wrappers::WRAPPERS.contains(&ty) => {
+                self.wrapper_material(node, ty, &p)?
             }
             "roughcoating" => {
                 return self.stand_in(
@@ -377,7 +376,7 @@ impl Loader<'_> {
                     "rough coatings are not yet supported by the renderer's materials",
                 );
             }
-            "bumpmap" | "normalmap" | "mask" | "blendbsdf" | "principled" | "principledthin"
+            "bumpmap" | "normalmap" | "principled" | "principledthin"
             | "measured" | "pplastic" | "hair" | "polarizer" | "retarder" | "circular"
             | "coating" | "difftrans" | "ward" | "irawan" | "dipole" | "mixturebsdf" => {
                 return self.stand_in(node, "not supported by the renderer's materials");

@@ -53,6 +53,7 @@
 
 mod approx;
 mod bsdf;
+mod bsdf_wrappers;
 mod checks;
 mod clip;
 mod emitter;

@@ -243,6 +243,9 @@ impl Loader<'_> {
             _ => Vec::new(),
         };
         self.finish(&p);
+        if self.leaves_out(material, emits) {
+            return Ok(());
+        }
         let (count, mut kept) = (tris.len(), 0);
         for ([a, b, c], attributes) in tris {
             let vertex = |v: DVec3| world_point(v, node, "a triangle's vertex");
@@ -375,6 +378,9 @@ impl Analytic {
 impl Loader<'_> {
     /// Adds an analytic shape: one primitive, and one light when `radiance` is not black.
     fn push_analytic(&mut self, a: Analytic, material: u32, radiance: Rgb) {
+        if self.leaves_out(material, radiance.max_element() > 0.0) {
+            return;
+        }
         let light = (radiance.max_element() > 0.0).then(|| {
             let id = self.lights.len() as u32;
             self.lights.push(a.light(radiance));

@@ -1,0 +1,93 @@
+//! Mitsuba's BSDFs that wrap or combine other BSDFs: `null` (invisible), `mask` (an
+//! opacity over a nested BSDF) and `blendbsdf` (a weighted sum of two nested BSDFs). The
+//! materials are built by
+//! [`crate::bsdf::combine`]; this file reads the parameters and decides which shapes with
+//! an invisible material are left out of the geometry ([`Loader::leaves_out`]).
+
+use std::rc::Rc;
+
+use super::super::parser::Node;
+use super::props::Props;
+use super::texture::Reflectance;
+use super::Loader;
+use crate::bsdf::{combine, Material};
+use crate::error::Result;
+use crate::math::{luminance, Rgb};
+
+/// The plugins this file interprets.
+pub(super) const WRAPPERS: &[&str] = &["null", "mask", "blendbsdf"];
+
+impl Loader<'_> {
+    /// The material of a wrapper BSDF of type `ty` (one of [`WRAPPERS`]).
+    pub(super) fn wrapper_material(
+        &mut self,
+        node: &Rc<Node>,
+        ty: &str,
+        p: &Props,
+    ) -> Result<Material> {
+        match ty {
+            "null" => Ok(Material::null()),
+            "mask" => {
+                let alpha = self.scalar(node, p, "opacity", 0.5)?;
+                let nested = self.nested_bsdfs(node, p, 1)?;
+                let inner = self.materials[nested[0] as usize].clone();
+                combine::mask(&inner, alpha).map_err(|why| node.error(why))
+            }
+            "blendbsdf" => {
+                let w = self.scalar(node, p, "weight", 0.5)?;
+                let nested = self.nested_bsdfs(node, p, 2)?;
+                let a = self.materials[nested[0] as usize].clone();
+                let b = self.materials[nested[1] as usize].clone();
+                combine::blend(&a, &b, w).map_err(|why| node.error(why))
+            }
+            _ => self.stand_in(node, "unknown BSDF plugin"),
+        }
+    }
+
+    /// A constant scalar parameter in [0, 1] (`<float>`, a grey colour's luminance as
+    /// Mitsuba's `eval_1` takes it); a texture is refused.
+    fn scalar(&mut self, node: &Node, p: &Props, name: &str, default: f32) -> Result<f32> {
+        let at = p.find(name).unwrap_or(node);
+        let v = match self.reflectance(p, name)? {
+            None => default,
+            Some(Reflectance::Constant(c)) => luminance(c.clamp(Rgb::ZERO, Rgb::ONE)),
+            Some(Reflectance::Textured(_)) => {
+                return Err(at.error(format!(
+                    "a textured '{name}' is not supported (give a constant)"
+                )));
+            }
+        };
+        if !v.is_finite() {
+            return Err(at.error(format!("'{name}' must be a number in [0, 1]")));
+        }
+        Ok(v.clamp(0.0, 1.0))
+    }
+
+    /// The `count` nested `<bsdf>` elements of a wrapper (marked used), as material indices.
+    fn nested_bsdfs(&mut self, node: &Node, p: &Props, count: usize) -> Result<Vec<u32>> {
+        let mut found = Vec::new();
+        for (i, obj) in p.objects.iter().enumerate() {
+            let t = self.resolve(obj)?;
+            if t.tag == "bsdf" {
+                p.objects_used[i].set(true);
+                found.push(t);
+            }
+        }
+        if found.len() != count {
+            return Err(node.error(format!(
+                "needs exactly {count} nested <bsdf>, found {}",
+                found.len()
+            )));
+        }
+        found.iter().map(|t| self.bsdf(t)).collect()
+    }
+
+    /// True when a shape with material `material` and no emission is left out of the
+    /// geometry: an invisible surface ([`Material::is_null`]) without a medium changes
+    /// no path, so leaving it out is exact (and faster than passing through it). A null
+    /// shape that emits is kept: its emission is seen and light passes straight through
+    /// it. The one place that decides it (media will turn such shapes into boundaries).
+    pub(super) fn leaves_out(&self, material: u32, emits: bool) -> bool {
+        !emits && self.materials[material as usize].is_null()
+    }
+}
