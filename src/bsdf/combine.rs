@@ -169,7 +169,9 @@ fn sum(a: &Material, b: &Material) -> Result<Material, &'static str> {
         opacity: ob,
     } = b.clone();
     if oa.is_some() || ob.is_some() {
-        return Err("a blend of masked materials with a textured or nested opacity is not supported");
+        return Err(
+            "a blend of masked materials with a textured or nested opacity is not supported",
+        );
     }
     if sa != sb {
         return Err("a blend of a one-sided and a two-sided BSDF is not supported");
@@ -178,9 +180,9 @@ fn sum(a: &Material, b: &Material) -> Result<Material, &'static str> {
         return Err("a blend of two Phong lobes with different exponents is not supported");
     }
     let rough = match (ra, rb) {
-        (Some(_), Some(_)) => {
-            return Err("a blend of two microfacet BSDFs is not supported (one microfacet part per material)")
-        }
+        (Some(_), Some(_)) => return Err(
+            "a blend of two microfacet BSDFs is not supported (one microfacet part per material)",
+        ),
         (r, None) | (None, r) => r,
     };
     let plastic_a = matches!(ra.map(|r| r.kind), Some(MicrofacetKind::Plastic { .. }));
@@ -188,7 +190,8 @@ fn sum(a: &Material, b: &Material) -> Result<Material, &'static str> {
     if (plastic_a && db != Rgb::ZERO) || (plastic_b && da != Rgb::ZERO) {
         return Err("a blend of a rough plastic with another diffuse part is not supported (the plastic's coat would weight both)");
     }
-    let delta = |m: Rgb, i: Option<f32>, t: Option<f32>| m != Rgb::ZERO || i.is_some() || t.is_some();
+    let delta =
+        |m: Rgb, i: Option<f32>, t: Option<f32>| m != Rgb::ZERO || i.is_some() || t.is_some();
     if (ia.is_some() || ta.is_some()) && delta(mb, ib, tb)
         || (ib.is_some() || tb.is_some()) && delta(ma, ia, ta)
     {
@@ -224,4 +227,252 @@ fn sum(a: &Material, b: &Material) -> Result<Material, &'static str> {
         textures,
         opacity: None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bsdf::test_support::*;
+
+    fn lambert(c: f32) -> Material {
+        Material::lambert(Rgb::splat(c))
+    }
+
+    /// Masks and blends of every kind the loader accepts.
+    fn cases() -> Vec<(&'static str, Material)> {
+        let gold = gold(Distribution::Ggx, 0.3);
+        let two = Material {
+            two_sided: true,
+            ..lambert(0.7)
+        };
+        vec![
+            ("mask 0.5 white", mask(&lambert(1.0), 0.5).unwrap()),
+            ("mask 0.3 two-sided", mask(&two, 0.3).unwrap()),
+            ("mask 0.4 gold", mask(&gold, 0.4).unwrap()),
+            (
+                "mask 0.6 thin",
+                mask(&Material::thin_dielectric(1.5), 0.6).unwrap(),
+            ),
+            (
+                "mask of mask",
+                mask(&mask(&glossy(20.0), 0.5).unwrap(), 0.5).unwrap(),
+            ),
+            ("null", Material::null()),
+            (
+                "blend diffuse gold",
+                blend(&lambert(0.8), &gold, 0.3).unwrap(),
+            ),
+            (
+                "blend null diffuse",
+                blend(&Material::null(), &lambert(0.9), 0.6).unwrap(),
+            ),
+            (
+                "blend mirror phong",
+                blend(&Material::mirror(Rgb::ONE), &glossy(30.0), 0.5).unwrap(),
+            ),
+        ]
+    }
+
+    /// Energy: the Monte Carlo albedo (f cos / pdf over 100k samples, delta lobes included)
+    /// never exceeds 1 + 4 sigma; masks of white Lambert, of a thin sheet and `null` keep
+    /// exactly all the energy (1 within 4 sigma + 1e-5), a mask passes 1 - alpha straight
+    /// through (the pass-through's mean weight matches within 4 of its sigma + 1e-5).
+    #[test]
+    fn masks_and_blends_conserve_energy() {
+        let normal = test_normal();
+        for (ci, (name, m)) in cases().iter().enumerate() {
+            for (k, &theta) in [0.0f32, 40.0, 75.0].iter().enumerate() {
+                let bsdf = bsdf_from(m, dir_at(normal, theta, 0.3), normal, Transport::Radiance);
+                let mut rng = Rng::new(36, ci as u64, k as u64);
+                let n = 100_000;
+                let (mut sum, mut sum2, mut pass, mut pass2) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+                for _ in 0..n {
+                    let Some(s) = bsdf.sample(rng.next_vec3()) else {
+                        continue;
+                    };
+                    let w = (s.f * s.cos_gen / s.pdf_fwd_w).max_element() as f64;
+                    sum += w;
+                    sum2 += w * w;
+                    if s.lobe == Lobe::Refract && m.thin_ior.is_none() {
+                        assert!((s.dir - bsdf.world_dir_fix() * -1.0).length() < 1e-5);
+                        pass += w;
+                        pass2 += w * w;
+                    }
+                }
+                let mean = sum / n as f64;
+                let sigma = ((sum2 / n as f64 - mean * mean).max(0.0) / n as f64).sqrt();
+                let tol = 4.0 * sigma + 1e-5;
+                assert!(mean <= 1.0 + tol, "{name} at {theta}: albedo {mean}");
+                if matches!(*name, "mask 0.5 white" | "mask 0.6 thin" | "null") {
+                    assert!(
+                        (mean - 1.0).abs() <= tol,
+                        "{name} at {theta}: albedo {mean}"
+                    );
+                }
+                if let Some(a) = m.opacity.filter(|_| m.thin_ior.is_none()) {
+                    let want = 1.0 - a as f64;
+                    let p = pass / n as f64;
+                    let sigma_pass = ((pass2 / n as f64 - p * p).max(0.0) / n as f64).sqrt();
+                    assert!(
+                        (p - want).abs() <= 4.0 * sigma_pass + 1e-5,
+                        "{name}: pass-through {} vs {want}",
+                        pass / n as f64
+                    );
+                }
+            }
+        }
+    }
+
+    /// The values are the definitions: a mask's non-delta value is alpha times the nested
+    /// one, a blend's (1 - w) A + w B (1e-5 relative), for random direction pairs, both
+    /// transports, flat and with a shading normal.
+    #[test]
+    fn values_are_the_scaled_sums() {
+        let gold = gold(Distribution::Beckmann, 0.2);
+        let pairs: Vec<(Material, Vec<(f32, Material)>)> = vec![
+            (mask(&gold, 0.4).unwrap(), vec![(0.4, gold.clone())]),
+            (
+                blend(&lambert(0.8), &gold, 0.3).unwrap(),
+                vec![(0.7, lambert(0.8)), (0.3, gold.clone())],
+            ),
+            (
+                blend(&glossy(10.0), &Material::mirror(Rgb::ONE), 0.25).unwrap(),
+                vec![(0.75, glossy(10.0))],
+            ),
+        ];
+        let mut rng = Rng::new(36, 7, 7);
+        let mut compared = 0;
+        for (m, parts) in &pairs {
+            for k in 0..4000 {
+                let geo = random_geometry(&mut rng, k % 2 == 0);
+                let ray = uniform_sphere(rng.next_vec2()).0;
+                let gen = uniform_sphere(rng.next_vec2()).0;
+                let transport = TRANSPORTS[k % 2];
+                let got = Bsdf::at(m, ray, &geo, transport).and_then(|b| b.evaluate(gen));
+                let want = parts
+                    .iter()
+                    .filter_map(|(w, p)| {
+                        Bsdf::at(p, ray, &geo, transport)
+                            .and_then(|b| b.evaluate(gen))
+                            .map(|e| e.f * *w)
+                    })
+                    .fold(None, |acc: Option<Rgb>, f| {
+                        Some(acc.unwrap_or(Rgb::ZERO) + f)
+                    });
+                match (got, want) {
+                    (Some(g), Some(w)) => {
+                        compared += 1;
+                        assert!(rgb_close(g.f, w, 1e-5), "{m:?}: {} vs {w}", g.f);
+                    }
+                    (None, None) => {}
+                    (g, w) => panic!("{m:?}: {g:?} vs {w:?}"),
+                }
+            }
+        }
+        assert!(compared > 1500, "{compared}");
+    }
+
+    /// Reciprocity: f(a, b) == f(b, a) and pdf_rev_w(a -> b) == pdf_fwd_w(b -> a) (1e-4
+    /// relative) for every case and random pairs; the pass-through's pdfs are equal both
+    /// ways (a delta lobe's selection probability is the same from either side).
+    #[test]
+    fn masks_and_blends_are_reciprocal() {
+        let normal = test_normal();
+        let mut rng = Rng::new(36, 9, 9);
+        for (name, m) in cases() {
+            let mut nonzero = 0;
+            for _ in 0..4000 {
+                let (a, b) = (
+                    uniform_sphere(rng.next_vec2()).0,
+                    uniform_sphere(rng.next_vec2()).0,
+                );
+                if a.dot(normal).abs() < 1e-2 || b.dot(normal).abs() < 1e-2 {
+                    continue;
+                }
+                let (ba, bb) = (
+                    bsdf_from(&m, a, normal, Transport::Radiance),
+                    bsdf_from(&m, b, normal, Transport::Radiance),
+                );
+                match (ba.evaluate(b), bb.evaluate(a)) {
+                    (Some(x), Some(y)) => {
+                        nonzero += 1;
+                        assert!(rgb_close(x.f, y.f, 1e-4), "{name}: {} vs {}", x.f, y.f);
+                        assert!(rel_close(x.pdf_rev_w, y.pdf_fwd_w, 1e-4), "{name}");
+                        assert!(rel_close(x.pdf_fwd_w, y.pdf_rev_w, 1e-4), "{name}");
+                    }
+                    (None, None) => {}
+                    other => panic!("{name}: only one direction evaluates: {other:?}"),
+                }
+                if let Some(s) = ba.sample(Vec3::new(0.5, 0.5, 1.0 - 1e-7)) {
+                    if s.lobe == Lobe::Refract {
+                        assert_eq!(s.pdf_fwd_w, s.pdf_rev_w, "{name}");
+                        let back = bsdf_from(&m, s.dir, normal, Transport::Radiance);
+                        assert!(rel_close(
+                            back.delta_probability(),
+                            ba.delta_probability(),
+                            1e-5
+                        ));
+                    }
+                }
+            }
+            let has_non_delta = m.diffuse != Rgb::ZERO || m.phong != Rgb::ZERO || m.rough.is_some();
+            assert!(!has_non_delta || nonzero > 500, "{name}: {nonzero}");
+        }
+    }
+
+    /// Chi-square fit of the non-delta sampling of masks and blends to their pdf (the
+    /// pass-through falls in the rejected cell: the acceptance fraction is the non-delta
+    /// pdf's integral, 1 - P(pass-through)).
+    #[test]
+    fn chi2_masks_and_blends() {
+        for (ci, (name, m)) in cases().iter().enumerate() {
+            if m.diffuse == Rgb::ZERO && m.phong == Rgb::ZERO && m.rough.is_none() {
+                continue;
+            }
+            for (k, &t) in FIX_ANGLES.iter().enumerate() {
+                eprintln!("{name}");
+                chi2_case(m, t, 100_000, 360 + (ci * 3 + k) as u64);
+            }
+        }
+    }
+
+    /// What cannot be summed or masked is refused, naming what collides; weights 0 and 1
+    /// pick one side whatever the other is.
+    #[test]
+    fn collisions_are_refused() {
+        let gold = gold(Distribution::Ggx, 0.3);
+        let glass = Material::glass(1.5);
+        let rough_glass = Material::rough_dielectric(Distribution::Ggx, 0.3, 1.5);
+        assert!(mask(&glass, 0.5).unwrap_err().contains("dielectric"));
+        assert!(mask(&rough_glass, 0.5).unwrap_err().contains("dielectric"));
+        assert!(blend(&gold, &gold, 0.5).unwrap_err().contains("microfacet"));
+        assert!(blend(&glass, &lambert(0.5), 0.5)
+            .unwrap_err()
+            .contains("dielectric"));
+        assert!(blend(&glossy(10.0), &glossy(20.0), 0.5)
+            .unwrap_err()
+            .contains("exponents"));
+        let two = Material {
+            two_sided: true,
+            ..lambert(0.5)
+        };
+        assert!(blend(&two, &lambert(0.5), 0.5)
+            .unwrap_err()
+            .contains("two-sided"));
+        let textured = with_random_textures(&mut Rng::new(1, 2, 3), lambert(0.5));
+        if textured.textures.diffuse.is_some() {
+            assert!(blend(&textured, &lambert(0.2), 0.5)
+                .unwrap_err()
+                .contains("diffuse"));
+            // the same texture on both sides sums
+            let b = blend(&textured, &textured, 0.5).unwrap();
+            assert_eq!(b.textures.diffuse, textured.textures.diffuse);
+        }
+        assert_eq!(blend(&glass, &gold, 0.0).unwrap(), glass);
+        assert_eq!(blend(&glass, &gold, 1.0).unwrap(), gold);
+        let b = blend(&Material::null(), &lambert(1.0), 0.25).unwrap();
+        assert_eq!(b.opacity, Some(0.25));
+        assert!((b.diffuse.x - 1.0).abs() < 1e-6);
+        assert!(Material::null().is_null() && !mask(&lambert(1.0), 0.01).unwrap().is_null());
+    }
 }

@@ -241,7 +241,10 @@ impl Material {
     pub(super) fn direction_dependent(&self) -> bool {
         // A mask's terms do not depend on the direction, but they are per hit and its
         // pass-through is summed where the direction-dependent terms are.
-        self.ior.is_some() || self.rough.is_some() || self.thin_ior.is_some() || self.opacity.is_some()
+        self.ior.is_some()
+            || self.rough.is_some()
+            || self.thin_ior.is_some()
+            || self.opacity.is_some()
     }
 
     /// The tint `tint` with a mask's opacity folded in (the parts scaled by alpha).

@@ -482,7 +482,9 @@ impl<'m> Bsdf<'m> {
                 let (gen, f) = self.sample_reflect(ng)?;
                 (gen, f, p.reflect, p.reflect, self.continuation_from(gen))
             }
-            Lobe::Refract if self.material.thin_ior.is_some() || self.material.opacity.is_some() => {
+            Lobe::Refract
+                if self.material.thin_ior.is_some() || self.material.opacity.is_some() =>
+            {
                 let (gen, f) = self.sample_thin_transmit(ng)?;
                 (gen, f, p.refract, p.refract, self.continuation_from(gen))
             }

@@ -105,7 +105,7 @@ pub(super) const SUB: usize = 16;
 /// direction at `theta_fix_deg` from the normal.
 ///
 /// Generated directions are binned on the front hemisphere of the local frame
-/// (20 theta x 40 phi bins), plus one cell for rejected samples (`None`). Expected
+/// (20 theta x 40 phi bins), plus one cell for rejected samples (`None`) and delta-lobe samples. Expected
 /// counts: N times the pdf integrated over each bin with a 16 x 16 midpoint rule
 /// (exact solid angle per sub-cell); the rejected cell expects N (1 - integral).
 /// Also checks that each sample's value and pdfs agree with `evaluate` and that the
@@ -143,7 +143,12 @@ pub(super) fn chi2_case_on(
             observed[cells] += 1.0;
             continue;
         };
-        assert!(!s.lobe.is_delta());
+        if s.lobe.is_delta() {
+            // Delta lobes (a mask's pass-through) fall outside the non-delta pdf's
+            // integral, in the rejected cell: the acceptance check below still holds.
+            observed[cells] += 1.0;
+            continue;
+        }
         let e = bsdf
             .evaluate(s.dir)
             .expect("sampled direction must evaluate to non-zero");

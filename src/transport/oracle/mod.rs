@@ -23,13 +23,14 @@
 //! explicit path from them, [`pdfs`] re-derives the vertex densities from the spec,
 //! [`weights`] computes each technique's explicit and recursive weight, [`check`] runs a
 //! scene and compares them, [`cases`] holds the scenes and the tests, [`analytic`] those
-//! with sphere and disk lights. The types they
+//! with sphere and disk lights, [`mask`] the one with opacity masks. The types they
 //! share are here.
 
 mod analytic;
 mod cases;
 mod check;
 mod many_lights;
+mod mask;
 mod pdfs;
 mod record;
 mod weights;

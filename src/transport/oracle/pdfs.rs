@@ -28,7 +28,8 @@ pub(super) const REFRACT: usize = 4;
 /// `lum(specular) F(cos_fix) + 1 - F(cos_fix)` for a rough dielectric; mirror
 /// `F lum(mirror)`; refraction `1 - F`. Continuation: the maximum channel of the reflected
 /// albedos (the microfacet reflectance counted like the mirror's) plus the transmitted
-/// ones, clamped to 1.
+/// ones, clamped to 1. A mask of opacity alpha multiplies all of these by alpha and adds
+/// 1 - alpha to the refraction (its straight pass-through) and to the continuation.
 pub(super) fn lobes(m: &Material, cos_fix: f32) -> ([f32; 5], f32) {
     let f = fresnel_dielectric(cos_fix, m.ior);
     let refr = if m.ior.is_some() { 1.0 - f } else { 0.0 };
@@ -64,13 +65,20 @@ pub(super) fn lobes(m: &Material, cos_fix: f32) -> ([f32; 5], f32) {
     a[GLOSSY] = luminance(mf_reflect) + mf_transmit;
     a[REFLECT] = f * luminance(m.mirror);
     a[REFRACT] = refr;
+    // A mask scales every albedo by alpha and passes 1 - alpha straight through.
+    let (alpha, pass) = super::mask::opacity(m);
+    a = a.map(|x| x * alpha);
+    a[REFRACT] += pass;
     let total: f32 = a.iter().sum();
     if total < 1e-9 {
         return ([0.0; 5], 0.0);
     }
-    let cont =
-        (max_channel(m.diffuse * coat + m.phong + m.mirror * f + mf_reflect) + refr + mf_transmit)
-            .clamp(0.0, 1.0);
+    let cont = (alpha
+        * (max_channel(m.diffuse * coat + m.phong + m.mirror * f + mf_reflect)
+            + refr
+            + mf_transmit)
+        + pass)
+        .clamp(0.0, 1.0);
     (a.map(|x| x / total), cont)
 }
 
