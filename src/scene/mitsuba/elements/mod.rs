@@ -28,8 +28,10 @@
 //! - `thindielectric`: Weld's thin sheet (`Material::thin_dielectric`, index
 //!   `int_ior / ext_ior`); `specular_reflectance` scales the reflection,
 //!   `specular_transmittance` must be 1.
-//! - `null` and a missing BSDF: Mitsuba's default, diffuse with reflectance 0.5; a shape
-//!   with an emitter and no BSDF gets Mitsuba 3's diffuse with reflectance 0 (black).
+//! - a missing BSDF: Mitsuba's default, diffuse with reflectance 0.5; a shape with an
+//!   emitter and no BSDF gets Mitsuba 3's diffuse with reflectance 0 (black).
+//! - `null`, `mask`, `blendbsdf`: see `bsdf_wrappers.rs` (a `null` shape without an
+//!   emitter is left out of the geometry).
 //!
 //! Textures (`bitmap`, `checkerboard`; see [`crate::texture`]) can be given, nested or by
 //! `<ref>`, for every reflectance a BSDF reads: `reflectance`, `diffuse_reflectance`

@@ -1,0 +1,207 @@
+//! Mitsuba's wrapper BSDFs in scene files: `null` (invisible), `mask` (opacity) and
+//! `blendbsdf` (weighted sum): how the loader builds them and what it refuses, a known
+//! answer (a mask of opacity 0.5 in front of an emitter shows half its radiance), and
+//! agreement of `pt`, `bpt` and `vcm` block by block on the small scenes under
+//! tests/data/mitsuba36/bsdf_plugins/.
+
+mod support;
+
+use std::path::Path;
+
+use support::*;
+use weld::camera::Projection;
+use weld::math::Rgb;
+use weld::scene::mitsuba::{self, FileOptions, SceneFile};
+use weld::scene::{CameraSettings, Scene};
+use weld::transport::{Algorithm, Settings};
+
+fn quiet() -> FileOptions {
+    FileOptions {
+        quiet: true,
+        ..Default::default()
+    }
+}
+
+fn load(body: &str) -> SceneFile {
+    let text = format!("<scene version=\"3.0.0\">{body}</scene>");
+    mitsuba::load_str(&text, Path::new("inline.xml"), &quiet())
+        .unwrap_or_else(|e| panic!("{e}\n{text}"))
+}
+
+fn load_err(body: &str) -> String {
+    let text = format!("<scene version=\"3.0.0\">{body}</scene>");
+    match mitsuba::load_str(&text, Path::new("inline.xml"), &quiet()) {
+        Ok(_) => panic!("expected an error for\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn material_of(bsdf: &str) -> weld::bsdf::Material {
+    let s = load(&format!("<shape type=\"rectangle\">{bsdf}</shape>"));
+    s.materials[s.primitives[0].material as usize].clone()
+}
+
+const DIFFUSE: &str = r#"<bsdf type="diffuse"><rgb name="reflectance" value="0.5"/></bsdf>"#;
+
+#[test]
+fn null_shapes_without_emitters_are_left_out() {
+    let s = load(
+        r#"<shape type="sphere"><bsdf type="null"/></shape>
+           <shape type="rectangle"><bsdf type="null"/></shape>
+           <shape type="cube"><bsdf type="mask"><float name="opacity" value="0"/><bsdf type="diffuse"/></bsdf></shape>
+           <shape type="rectangle"><bsdf type="null"/>
+             <emitter type="area"><rgb name="radiance" value="2"/></emitter></shape>"#,
+    );
+    // Only the emitting rectangle's two triangles are kept, with the invisible material.
+    assert_eq!(s.primitives.len(), 2, "{:?}", s.primitives);
+    assert_eq!(s.lights.len(), 2);
+    let m = &s.materials[s.primitives[0].material as usize];
+    assert!(m.is_null(), "{m:?}");
+    assert!(
+        !s.warnings.iter().any(|w| w.contains("null")),
+        "{:?}",
+        s.warnings
+    );
+}
+
+#[test]
+fn masks_and_blends_build_their_materials() {
+    let m = material_of(&format!(
+        r#"<bsdf type="mask"><float name="opacity" value="0.3"/>{DIFFUSE}</bsdf>"#
+    ));
+    assert_eq!(m.opacity, Some(0.3));
+    assert_eq!(m.diffuse, Rgb::splat(0.5));
+    // Mitsuba's default opacity is 0.5.
+    assert_eq!(material_of(&format!(r#"<bsdf type="mask">{DIFFUSE}</bsdf>"#)).opacity, Some(0.5));
+    let m = material_of(&format!(
+        r#"<bsdf type="blendbsdf"><float name="weight" value="0.25"/>{DIFFUSE}
+             <bsdf type="conductor"/></bsdf>"#
+    ));
+    assert!((m.diffuse.x - 0.375).abs() < 1e-6 && (m.mirror.x - 0.25).abs() < 1e-6, "{m:?}");
+    assert_eq!(m.opacity, None);
+    let m = material_of(&format!(
+        r#"<bsdf type="blendbsdf"><float name="weight" value="0.6"/><bsdf type="null"/>{DIFFUSE}</bsdf>"#
+    ));
+    assert_eq!(m.opacity, Some(0.6));
+    assert!((m.diffuse.x - 0.5).abs() < 1e-6, "{m:?}");
+}
+
+#[test]
+fn what_cannot_be_built_is_refused() {
+    let shape = |b: &str| format!("<shape type=\"rectangle\">{b}</shape>");
+    for (bsdf, needle) in [
+        (
+            r#"<bsdf type="mask"><bsdf type="dielectric"/></bsdf>"#.to_string(),
+            "dielectric",
+        ),
+        (
+            r#"<bsdf type="mask"><texture name="opacity" type="checkerboard"/><bsdf type="diffuse"/></bsdf>"#
+                .to_string(),
+            "textured 'opacity'",
+        ),
+        (
+            r#"<bsdf type="blendbsdf"><bsdf type="roughconductor"/><bsdf type="roughplastic"/></bsdf>"#
+                .to_string(),
+            "microfacet",
+        ),
+        (
+            format!(r#"<bsdf type="blendbsdf"><texture name="weight" type="checkerboard"/>{DIFFUSE}{DIFFUSE}</bsdf>"#),
+            "textured 'weight'",
+        ),
+        (
+            format!(r#"<bsdf type="blendbsdf">{DIFFUSE}</bsdf>"#),
+            "exactly 2 nested",
+        ),
+        (r#"<bsdf type="mask"/>"#.to_string(), "exactly 1 nested"),
+        (
+            format!(r#"<bsdf type="bumpmap">{DIFFUSE}</bsdf>"#),
+            "unsupported BSDF 'bumpmap'",
+        ),
+        (
+            format!(r#"<bsdf type="normalmap">{DIFFUSE}</bsdf>"#),
+            "unsupported BSDF 'normalmap'",
+        ),
+    ] {
+        let e = load_err(&shape(&bsdf));
+        assert!(e.contains(needle), "{bsdf}: {e}");
+    }
+}
+
+fn scene_of(body: &str, width: u32, height: u32) -> Scene {
+    load(body)
+        .into_scene(
+            "inline".into(),
+            CameraSettings {
+                width,
+                height,
+                projection: Projection::Perspective,
+            },
+        )
+        .unwrap()
+}
+
+/// A black card masked with opacity 0.5 covers the whole view of an emitter of radiance
+/// (1, 2, 3): every pixel shows half of it, (0.5, 1, 1.5), in every algorithm (the only
+/// path is the pass-through, so without noise; 1e-5 relative).
+#[test]
+fn mask_of_opacity_half_shows_half_the_radiance() {
+    let s = scene_of(
+        r#"<sensor type="perspective"><float name="fov" value="30"/>
+             <transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform></sensor>
+           <shape type="rectangle"><transform name="to_world"><scale value="10"/><translate z="-1"/></transform>
+             <emitter type="area"><rgb name="radiance" value="1, 2, 3"/></emitter></shape>
+           <shape type="rectangle"><transform name="to_world"><scale value="10"/></transform>
+             <bsdf type="mask"><float name="opacity" value="0.5"/>
+               <bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf></bsdf></shape>"#,
+        16,
+        16,
+    );
+    let want = Rgb::new(0.5, 1.0, 1.5);
+    for a in [Algorithm::PathTracing, Algorithm::Bpt, Algorithm::Vcm] {
+        let mut pixels = vec![Rgb::ZERO; 256];
+        render_iteration(&s, a, &Settings::default(), 0, &mut pixels);
+        for p in &pixels {
+            assert!((*p - want).abs().max_element() <= 1e-5 * 1.5, "{a:?}: {p} vs {want}");
+        }
+    }
+}
+
+fn file_scene(name: &str) -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/mitsuba36/bsdf_plugins")
+        .join(name);
+    build(path.to_str().unwrap(), 32, 32, Projection::Perspective)
+}
+
+/// `pt`, `bpt` and `vcm` agree block by block (5 standard errors plus 1 % of the image
+/// mean) on the scene `name`.
+fn agree(name: &str) {
+    let s = file_scene(name);
+    let settings = Settings {
+        max_path_length: 6,
+        ..Settings::default()
+    };
+    let pt = render_stats(&s, Algorithm::PathTracing, &settings, 96);
+    assert!(pt.mean > 0.01, "{name}: black image");
+    for a in [Algorithm::Bpt, Algorithm::Vcm] {
+        let other = render_stats(&s, a, &settings, 64);
+        let n = assert_blocks_agree(&format!("{name} {a:?} vs pt"), &other, &pt, 5.0, 0.01, None);
+        assert_eq!(n, 16);
+        assert_means_agree(&format!("{name} {a:?} vs pt"), &other, &pt, 5.0, 0.01);
+    }
+}
+
+#[test]
+fn algorithms_agree_on_null() {
+    agree("null.xml");
+}
+
+#[test]
+fn algorithms_agree_on_mask() {
+    agree("mask.xml");
+}
+
+#[test]
+fn algorithms_agree_on_blend() {
+    agree("blend.xml");
+}

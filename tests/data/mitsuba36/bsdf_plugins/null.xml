@@ -1,0 +1,37 @@
+<scene version="3.0.0">
+    <!-- Mitsuba's null BSDF: an invisible sphere (left out) between the light and the floor, and an emitting null rectangle in front of the back wall (its emission is seen, light passes through it). Written for Weld's tests (tests/bsdf_plugins.rs): a floor, a back wall and
+         a small ceiling light, 32 x 32 pixels. -->
+    <integrator type="path"><integer name="max_depth" value="6"/></integrator>
+    <sensor type="perspective">
+        <float name="fov" value="50"/>
+        <transform name="to_world"><lookat origin="0, 1.2, 4" target="0, 0.6, 0" up="0, 1, 0"/></transform>
+        <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
+        <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/><rfilter type="box"/></film>
+    </sensor>
+    <shape type="rectangle">
+        <transform name="to_world"><scale value="3"/><rotate x="1" angle="-90"/></transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.6, 0.6, 0.6"/></bsdf>
+    </shape>
+    <shape type="rectangle">
+        <transform name="to_world"><scale value="3"/><translate value="0, 0, -1.5"/></transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.3, 0.5, 0.7"/></bsdf>
+    </shape>
+    <shape type="rectangle">
+        <transform name="to_world"><scale value="0.5"/><rotate x="1" angle="90"/><translate value="0, 2.5, 0"/></transform>
+        <emitter type="area"><rgb name="radiance" value="12, 11, 10"/></emitter>
+    </shape>
+
+    <shape type="sphere">
+        <point name="center" value="0, 0.8, 0"/><float name="radius" value="0.5"/>
+        <bsdf type="null"/>
+    </shape>
+    <shape type="rectangle">
+        <transform name="to_world"><scale x="0.4" y="0.3"/><translate value="0.6, 0.7, -0.6"/></transform>
+        <bsdf type="null"/>
+        <emitter type="area"><rgb name="radiance" value="2, 1, 0.5"/></emitter>
+    </shape>
+    <shape type="sphere">
+        <point name="center" value="-0.7, 0.35, 0.2"/><float name="radius" value="0.35"/>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.8, 0.3, 0.2"/></bsdf>
+    </shape>
+</scene>
