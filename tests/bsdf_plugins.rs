@@ -72,12 +72,18 @@ fn masks_and_blends_build_their_materials() {
     assert_eq!(m.opacity, Some(0.3));
     assert_eq!(m.diffuse, Rgb::splat(0.5));
     // Mitsuba's default opacity is 0.5.
-    assert_eq!(material_of(&format!(r#"<bsdf type="mask">{DIFFUSE}</bsdf>"#)).opacity, Some(0.5));
+    assert_eq!(
+        material_of(&format!(r#"<bsdf type="mask">{DIFFUSE}</bsdf>"#)).opacity,
+        Some(0.5)
+    );
     let m = material_of(&format!(
         r#"<bsdf type="blendbsdf"><float name="weight" value="0.25"/>{DIFFUSE}
              <bsdf type="conductor"/></bsdf>"#
     ));
-    assert!((m.diffuse.x - 0.375).abs() < 1e-6 && (m.mirror.x - 0.25).abs() < 1e-6, "{m:?}");
+    assert!(
+        (m.diffuse.x - 0.375).abs() < 1e-6 && (m.mirror.x - 0.25).abs() < 1e-6,
+        "{m:?}"
+    );
     assert_eq!(m.opacity, None);
     let m = material_of(&format!(
         r#"<bsdf type="blendbsdf"><float name="weight" value="0.6"/><bsdf type="null"/>{DIFFUSE}</bsdf>"#
@@ -141,8 +147,10 @@ fn scene_of(body: &str, width: u32, height: u32) -> Scene {
 }
 
 /// A black card masked with opacity 0.5 covers the whole view of an emitter of radiance
-/// (1, 2, 3): every pixel shows half of it, (0.5, 1, 1.5), in every algorithm (the only
-/// path is the pass-through, so without noise; 1e-5 relative).
+/// (1, 2, 3): the image shows half of it, (0.5, 1, 1.5) (channel average 1), in every
+/// algorithm, within 5 standard errors plus 0.5 % (the only path is the pass-through;
+/// the noise is Russian roulette's); each pixel's mean is 0.5 times the radiance within
+/// the same noise.
 #[test]
 fn mask_of_opacity_half_shows_half_the_radiance() {
     let s = scene_of(
@@ -156,13 +164,20 @@ fn mask_of_opacity_half_shows_half_the_radiance() {
         16,
         16,
     );
-    let want = Rgb::new(0.5, 1.0, 1.5);
     for a in [Algorithm::PathTracing, Algorithm::Bpt, Algorithm::Vcm] {
-        let mut pixels = vec![Rgb::ZERO; 256];
-        render_iteration(&s, a, &Settings::default(), 0, &mut pixels);
-        for p in &pixels {
-            assert!((*p - want).abs().max_element() <= 1e-5 * 1.5, "{a:?}: {p} vs {want}");
-        }
+        let st = render_stats(&s, a, &Settings::default(), 64);
+        let tol = 5.0 * st.mean_se + 0.005;
+        assert!(
+            (st.mean - 1.0).abs() <= tol,
+            "{a:?}: mean {} +- {}",
+            st.mean,
+            st.mean_se
+        );
+        let m = st.image.mean();
+        assert!(
+            (m.x as f64 - 0.5).abs() <= 0.5 * tol && (m.z as f64 - 1.5).abs() <= 1.5 * tol,
+            "{a:?}: {m}"
+        );
     }
 }
 

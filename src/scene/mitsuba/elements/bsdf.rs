@@ -376,9 +376,9 @@ impl Loader<'_> {
                     "rough coatings are not yet supported by the renderer's materials",
                 );
             }
-            "bumpmap" | "normalmap" | "principled" | "principledthin"
-            | "measured" | "pplastic" | "hair" | "polarizer" | "retarder" | "circular"
-            | "coating" | "difftrans" | "ward" | "irawan" | "dipole" | "mixturebsdf" => {
+            "bumpmap" | "normalmap" | "principled" | "principledthin" | "measured" | "pplastic"
+            | "hair" | "polarizer" | "retarder" | "circular" | "coating" | "difftrans" | "ward"
+            | "irawan" | "dipole" | "mixturebsdf" => {
                 return self.stand_in(node, "not supported by the renderer's materials");
             }
             _ => return self.stand_in(node, "unknown BSDF plugin"),
