@@ -176,6 +176,38 @@ impl Bitmap {
     }
 }
 
+impl Texture {
+    /// The gradient (d/du, d/dv) of the texture's luminance at texture coordinates `uv`,
+    /// as Mitsuba's `eval_1_grad` computes it (what a bump map tilts the normal with): for
+    /// a bilinear bitmap the derivatives of the interpolant within the cell of the point
+    /// (per texel, times the resolution, through the transpose of `to_uv`'s linear part);
+    /// zero for nearest filtering and checkerboards (piecewise constant).
+    pub fn gradient_1(&self, uv: Vec2) -> Vec2 {
+        let Texture::Bitmap(b) = self else {
+            return Vec2::ZERO;
+        };
+        if b.filter == Filter::Nearest {
+            return Vec2::ZERO;
+        }
+        let p = b.to_uv.apply(uv);
+        let (w, h) = (b.image.width as f64, b.image.height as f64);
+        let (x, y) = (texel_coord(p.x) * w - 0.5, texel_coord(p.y) * h - 0.5);
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        let f = |i: i64, j: i64| crate::math::luminance(b.texel(x0 + i, y0 + j));
+        let (f00, f10, f01, f11) = (f(0, 0), f(1, 0), f(0, 1), f(1, 1));
+        // Per texel along x and y.
+        let dx = (1.0 - fy) * (f10 - f00) + fy * (f11 - f01);
+        let dy = (1.0 - fx) * (f01 - f00) + fx * (f11 - f10);
+        let m = &b.to_uv.m;
+        Vec2::new(
+            (m[0][0] * dx + m[1][0] * dy) * w as f32,
+            (m[0][1] * dx + m[1][1] * dy) * h as f32,
+        )
+    }
+}
+
 /// Reads a texture image as linear RGB. PNG and JPEG are 8- or 16-bit encoded values:
 /// sRGB-decoded unless `raw`; EXR, HDR and PFM are linear already. The format comes from
 /// the extension. Read as every input is ([`crate::input::read_bounded`]: regular files

@@ -97,6 +97,7 @@ fn scaled(m: &Material, s: f32) -> Result<Material, &'static str> {
         thin_ior,
         textures,
         opacity,
+        normal_map,
     } = m.clone();
     if ior.is_some() || thin_ior.is_some() || m.rough_transmits() {
         return Err("a blend of a dielectric is not supported (its transmission cannot be scaled by the weight)");
@@ -115,6 +116,7 @@ fn scaled(m: &Material, s: f32) -> Result<Material, &'static str> {
         thin_ior,
         textures,
         opacity,
+        normal_map,
     })
 }
 
@@ -155,6 +157,7 @@ fn sum(a: &Material, b: &Material) -> Result<Material, &'static str> {
         thin_ior: ta,
         textures: xa,
         opacity: oa,
+        normal_map: na,
     } = a.clone();
     let Material {
         diffuse: db,
@@ -167,12 +170,21 @@ fn sum(a: &Material, b: &Material) -> Result<Material, &'static str> {
         thin_ior: tb,
         textures: xb,
         opacity: ob,
+        normal_map: nb,
     } = b.clone();
     if oa.is_some() || ob.is_some() {
         return Err(
             "a blend of masked materials with a textured or nested opacity is not supported",
         );
     }
+    // One perturbed normal per material: both sides need the same one.
+    let normal_map = match (na, nb) {
+        (None, None) => None,
+        (Some(x), Some(y)) if Arc::ptr_eq(&x, &y) || x == y => Some(x),
+        _ => {
+            return Err("a blend of BSDFs with different normal or bump maps is not supported (one perturbed normal per material)")
+        }
+    };
     if sa != sb {
         return Err("a blend of a one-sided and a two-sided BSDF is not supported");
     }
@@ -226,6 +238,7 @@ fn sum(a: &Material, b: &Material) -> Result<Material, &'static str> {
         thin_ior: ta.or(tb),
         textures,
         opacity: None,
+        normal_map,
     })
 }
 

@@ -4,6 +4,7 @@
 
 use std::sync::Arc;
 
+use super::perturb::NormalPerturbation;
 use crate::math::{Rgb, Vec2};
 use crate::texture::Texture;
 
@@ -78,6 +79,10 @@ pub struct Material {
     /// dielectric part (their transmission is not scaled by the tint; the loader refuses
     /// such masks). Alpha 0 with no other part is Mitsuba's `null` ([`Material::null`]).
     pub opacity: Option<f32>,
+    /// A perturbation of the shading normal (Mitsuba's `normalmap`, `bumpmap`; `None`:
+    /// the hit's shading normal), applied per hit by [`crate::scene::Scene::intersect`]
+    /// before the BSDF is set up (see [`super::perturb`]).
+    pub normal_map: Option<Arc<NormalPerturbation>>,
 }
 
 /// Textures of a material, each multiplying a group of reflectances at a hit's texture
@@ -124,6 +129,7 @@ impl Material {
             thin_ior: None,
             textures: MaterialTextures::default(),
             opacity: None,
+            normal_map: None,
         }
     }
 

@@ -35,6 +35,7 @@
 //! - one file per lobe: [`lambert`] (with the plain diffuse wall's fast path), [`phong`],
 //!   [`specular`] (the delta lobes: mirror, smooth and thin dielectric), [`microfacet`];
 //! - [`combine`]: materials built from materials (Mitsuba's `mask` and `blendbsdf`);
+//! - [`perturb`]: perturbed shading normals (Mitsuba's `normalmap` and `bumpmap`);
 //! - [`fresnel`]: the Fresnel reflectances;
 //! - [`terms`]: the cached lobe-selection and roulette terms the fast paths use.
 
@@ -43,6 +44,7 @@ mod fresnel;
 mod lambert;
 mod material;
 mod microfacet;
+pub mod perturb;
 mod phong;
 mod shading;
 mod specular;
@@ -52,6 +54,7 @@ mod test_support;
 
 pub use fresnel::{fresnel_conductor, fresnel_dielectric, thin_reflectance};
 pub use material::{Distribution, Material, MaterialTextures, Microfacet, MicrofacetKind};
+pub use perturb::{NormalPerturbation, PerturbationKind, TangentSpace};
 pub use shading::ShadingGeometry;
 pub use terms::MaterialTerms;
 

@@ -8,6 +8,7 @@ pub mod bvh;
 pub mod embree;
 mod flat;
 pub mod supporting;
+mod tangents;
 
 use crate::math::{Vec2, Vec3};
 

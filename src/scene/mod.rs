@@ -10,7 +10,7 @@ pub mod serialized;
 
 use std::path::PathBuf;
 
-use crate::bsdf::{Material, ShadingGeometry};
+use crate::bsdf::{Material, ShadingGeometry, TangentSpace};
 use crate::camera::{Camera, Projection};
 use crate::error::{Error, Result};
 use crate::geometry::bvh::Bvh;
@@ -119,7 +119,7 @@ pub struct Intersection {
     /// [`Frame::quotient`] of `point.normal`.
     pub normal_quotient: f32,
     /// Unit shading normal (the geometric `point.normal` unless the primitive has vertex
-    /// normals; always on its side).
+    /// normals or its material a normal or bump map; always on its side).
     pub shading_normal: Vec3,
     /// Texture coordinates ((0, 0) without any).
     pub uv: Vec2,
@@ -290,10 +290,27 @@ impl Scene {
                 (prim.shape.surface_point(ray, hit.t), flat.quotient)
             }
         };
-        let (shading_normal, uv) = match self.attributes.get(hit.prim as usize) {
+        let attributes = self.attributes.get(hit.prim as usize);
+        let (mut shading_normal, uv) = match attributes {
             None | Some(SurfaceAttributes::None) => (point.normal, Vec2::ZERO),
             Some(a) => a.shading(&prim.shape, point.position, point.normal),
         };
+        // Normal and bump maps: one check of the material's option on the common path.
+        if let Some(m) = self.materials.get(prim.material as usize) {
+            if let Some(perturbation) = &m.normal_map {
+                let a = attributes.unwrap_or(&SurfaceAttributes::None);
+                let (dp_du, dp_dv) = a.tangents(&prim.shape, point.position, point.normal);
+                let space = TangentSpace {
+                    normal: point.normal,
+                    shading_normal,
+                    uv,
+                    dp_du,
+                    dp_dv,
+                };
+                let back = m.two_sided && point.normal.dot(ray.dir) > 0.0;
+                shading_normal = perturbation.perturb(&space, back);
+            }
+        }
         Some(Intersection {
             t: hit.t,
             point,

@@ -246,6 +246,11 @@ impl Loader<'_> {
                 let i = self.bsdf(&inner[0])?;
                 let mut m = self.materials[i as usize].clone();
                 m.two_sided = true;
+                // `twosided` around a normal or bump map mirrors the perturbed normal on
+                // the back (see `NormalPerturbation::mirrored_back`).
+                if let Some(n) = &mut m.normal_map {
+                    std::sync::Arc::make_mut(n).mirrored_back = true;
+                }
                 m
             }
             "conductor" => {
@@ -376,9 +381,9 @@ impl Loader<'_> {
                     "rough coatings are not yet supported by the renderer's materials",
                 );
             }
-            "bumpmap" | "normalmap" | "principled" | "principledthin" | "measured" | "pplastic"
-            | "hair" | "polarizer" | "retarder" | "circular" | "coating" | "difftrans" | "ward"
-            | "irawan" | "dipole" | "mixturebsdf" => {
+            "principled" | "principledthin" | "measured" | "pplastic" | "hair" | "polarizer"
+            | "retarder" | "circular" | "coating" | "difftrans" | "ward" | "irawan" | "dipole"
+            | "mixturebsdf" => {
                 return self.stand_in(node, "not supported by the renderer's materials");
             }
             _ => return self.stand_in(node, "unknown BSDF plugin"),

@@ -1,21 +1,24 @@
 //! Mitsuba's BSDFs that wrap or combine other BSDFs: `null` (invisible), `mask` (an
-//! opacity over a nested BSDF) and `blendbsdf` (a weighted sum of two nested BSDFs). The
-//! materials are built by
-//! [`crate::bsdf::combine`]; this file reads the parameters and decides which shapes with
-//! an invisible material are left out of the geometry ([`Loader::leaves_out`]).
+//! opacity over a nested BSDF), `blendbsdf` (a weighted sum of two nested BSDFs),
+//! `normalmap` and `bumpmap` (a perturbed shading normal over a nested BSDF). The
+//! materials are built by [`crate::bsdf::combine`] and [`crate::bsdf::perturb`]; this
+//! file reads the parameters and decides which shapes with an invisible material are
+//! left out of the geometry ([`Loader::leaves_out`]).
 
 use std::rc::Rc;
+use std::sync::Arc;
 
 use super::super::parser::Node;
 use super::props::Props;
 use super::texture::Reflectance;
 use super::Loader;
-use crate::bsdf::{combine, Material};
-use crate::error::Result;
+use crate::bsdf::{combine, Material, NormalPerturbation, PerturbationKind};
+use crate::error::{quote, Result};
 use crate::math::{luminance, Rgb};
+use crate::texture::{Texture, UvTransform};
 
 /// The plugins this file interprets.
-pub(super) const WRAPPERS: &[&str] = &["null", "mask", "blendbsdf"];
+pub(super) const WRAPPERS: &[&str] = &["null", "mask", "blendbsdf", "normalmap", "bumpmap"];
 
 impl Loader<'_> {
     /// The material of a wrapper BSDF of type `ty` (one of [`WRAPPERS`]).
@@ -40,8 +43,75 @@ impl Loader<'_> {
                 let b = self.materials[nested[1] as usize].clone();
                 combine::blend(&a, &b, w).map_err(|why| node.error(why))
             }
+            "normalmap" => {
+                let texture = match self.reflectance(p, "normalmap")? {
+                    None => return Err(node.error("missing texture 'normalmap'")),
+                    Some(Reflectance::Textured(t)) => t,
+                    // A constant normal: a texture of one colour.
+                    Some(Reflectance::Constant(c)) => Arc::new(Texture::Checkerboard {
+                        color0: c,
+                        color1: c,
+                        to_uv: UvTransform::IDENTITY,
+                    }),
+                };
+                self.perturbed(node, p, PerturbationKind::NormalMap(texture))
+            }
+            "bumpmap" => {
+                let height = self.height_texture(node, p)?;
+                let scale = match p.float("scale")? {
+                    None => 1.0,
+                    Some(s) => s as f32,
+                };
+                self.perturbed(node, p, PerturbationKind::BumpMap { height, scale })
+            }
             _ => self.stand_in(node, "unknown BSDF plugin"),
         }
+    }
+
+    /// The nested BSDF of a `normalmap` or `bumpmap` with the perturbation `kind`.
+    fn perturbed(
+        &mut self,
+        node: &Rc<Node>,
+        p: &Props,
+        kind: PerturbationKind,
+    ) -> Result<Material> {
+        let nested = self.nested_bsdfs(node, p, 1)?;
+        let mut m = self.materials[nested[0] as usize].clone();
+        if m.normal_map.is_some() {
+            return Err(
+                node.error("a normal or bump map over another normal or bump map is not supported")
+            );
+        }
+        m.normal_map = Some(Arc::new(NormalPerturbation {
+            kind,
+            mirrored_back: false,
+        }));
+        Ok(m)
+    }
+
+    /// The one nested `<texture>` of a `bumpmap` (any name), a `bitmap`: the heights.
+    fn height_texture(&mut self, node: &Rc<Node>, p: &Props) -> Result<Arc<Texture>> {
+        let mut found = Vec::new();
+        for (i, obj) in p.objects.iter().enumerate() {
+            let t = self.resolve(obj)?;
+            if t.tag == "texture" {
+                p.objects_used[i].set(true);
+                found.push(t);
+            }
+        }
+        let [t] = found.as_slice() else {
+            return Err(node.error(format!(
+                "needs exactly 1 nested <texture> (the heights), found {}",
+                found.len()
+            )));
+        };
+        if t.attr("type") != Some("bitmap") {
+            return Err(t.error(format!(
+                "a bump map's heights must be a 'bitmap' texture, not '{}'",
+                quote(t.attr("type").unwrap_or(""))
+            )));
+        }
+        self.texture(t)
     }
 
     /// A constant scalar parameter in [0, 1] (`<float>`, a grey colour's luminance as
