@@ -1,8 +1,10 @@
-//! Mitsuba's wrapper BSDFs in scene files: `null` (invisible), `mask` (opacity) and
-//! `blendbsdf` (weighted sum): how the loader builds them and what it refuses, a known
-//! answer (a mask of opacity 0.5 in front of an emitter shows half its radiance), and
-//! agreement of `pt`, `bpt` and `vcm` block by block on the small scenes under
-//! tests/data/mitsuba36/bsdf_plugins/.
+//! Mitsuba's wrapper BSDFs in scene files: `null` (invisible), `mask` (opacity),
+//! `blendbsdf` (weighted sum), `normalmap` and `bumpmap` (perturbed shading normals): how
+//! the loader builds them and what it refuses, known answers (a mask of opacity 0.5 in
+//! front of an emitter shows half its radiance; flat normal and bump maps render bit for
+//! bit as the nested BSDF alone; a tilted normal map scales a diffuse plane's radiance
+//! under a directional light by the cosine ratio), and agreement of `pt`, `bpt` and `vcm`
+//! block by block on the small scenes under tests/data/mitsuba36/bsdf_plugins/.
 
 mod support;
 
@@ -121,11 +123,22 @@ fn what_cannot_be_built_is_refused() {
         (r#"<bsdf type="mask"/>"#.to_string(), "exactly 1 nested"),
         (
             format!(r#"<bsdf type="bumpmap">{DIFFUSE}</bsdf>"#),
-            "unsupported BSDF 'bumpmap'",
+            "exactly 1 nested <texture>",
+        ),
+        (
+            format!(r#"<bsdf type="bumpmap"><texture type="checkerboard"/>{DIFFUSE}</bsdf>"#),
+            "must be a 'bitmap'",
         ),
         (
             format!(r#"<bsdf type="normalmap">{DIFFUSE}</bsdf>"#),
-            "unsupported BSDF 'normalmap'",
+            "missing texture 'normalmap'",
+        ),
+        (
+            format!(
+                r#"<bsdf type="normalmap"><rgb name="normalmap" value="0.5, 0.5, 1"/>
+                     <bsdf type="normalmap"><rgb name="normalmap" value="0.5, 0.5, 1"/>{DIFFUSE}</bsdf></bsdf>"#
+            ),
+            "over another normal or bump map",
         ),
     ] {
         let e = load_err(&shape(&bsdf));
@@ -219,4 +232,102 @@ fn algorithms_agree_on_mask() {
 #[test]
 fn algorithms_agree_on_blend() {
     agree("blend.xml");
+}
+
+#[test]
+fn algorithms_agree_on_normalmap() {
+    agree("normalmap.xml");
+}
+
+#[test]
+fn algorithms_agree_on_bumpmap() {
+    agree("bumpmap.xml");
+}
+
+/// A plane of size 20 (normal +z, dp/du along +x) with BSDF `bsdf`, seen from above,
+/// lit by a directional light of irradiance 2 arriving from (sin 40, 0, cos 40) degrees;
+/// textures are read from the test data folder.
+fn lit_plane(bsdf: &str) -> Scene {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mitsuba36/bsdf_plugins");
+    let bsdf = bsdf.replace("DATA/", &format!("{}/", dir.display()));
+    let a = 40f32.to_radians();
+    scene_of(
+        &format!(
+            r#"<sensor type="perspective"><float name="fov" value="20"/>
+                 <transform name="to_world"><lookat origin="0, 0.5, 5" target="0, 0, 0" up="0, 1, 0"/></transform></sensor>
+               <emitter type="directional"><vector name="direction" x="{}" y="0" z="{}"/>
+                 <rgb name="irradiance" value="2"/></emitter>
+               <shape type="rectangle"><transform name="to_world"><scale value="10"/></transform>{bsdf}</shape>"#,
+            -a.sin(),
+            -a.cos()
+        ),
+        8,
+        8,
+    )
+}
+
+fn pixels(s: &Scene, a: Algorithm, iteration: u32) -> Vec<Rgb> {
+    let mut p = vec![Rgb::ZERO; (s.camera.width * s.camera.height) as usize];
+    render_iteration(s, a, &Settings::default(), iteration, &mut p);
+    p
+}
+
+const GREY: &str = r#"<bsdf type="diffuse"><rgb name="reflectance" value="0.5"/></bsdf>"#;
+
+/// A normal map of (0.5, 0.5, 1) everywhere and a bump map of uniform height leave the
+/// normal as it is: the images are bit for bit those of the nested BSDF alone.
+#[test]
+fn flat_normal_and_bump_maps_render_as_the_nested_bsdf() {
+    let plain = lit_plane(GREY);
+    let flat = lit_plane(&format!(
+        r#"<bsdf type="normalmap"><texture name="normalmap" type="bitmap">
+             <string name="filename" value="DATA/nm_flat.pfm"/><boolean name="raw" value="true"/></texture>{GREY}</bsdf>"#
+    ));
+    let bump = lit_plane(&format!(
+        r#"<bsdf type="bumpmap"><texture type="bitmap">
+             <string name="filename" value="DATA/height_flat.pfm"/></texture>
+             <float name="scale" value="10"/>{GREY}</bsdf>"#
+    ));
+    assert!(flat.materials.iter().any(|m| m.normal_map.is_some()));
+    for a in [Algorithm::PathTracing, Algorithm::Bpt, Algorithm::Vcm] {
+        for it in 0..2 {
+            let want = pixels(&plain, a, it);
+            assert!(want.iter().any(|p| p.x > 0.0), "{a:?}: black");
+            assert_eq!(pixels(&flat, a, it), want, "{a:?}: normal map");
+            assert_eq!(pixels(&bump, a, it), want, "{a:?}: bump map");
+        }
+    }
+}
+
+/// A normal map tilting the normal 30 degrees towards dp/du (+x), towards the light
+/// arriving 40 degrees from the geometric normal: the diffuse plane's radiance is
+/// (0.5 / pi) 2 cos 10 instead of (0.5 / pi) 2 cos 40, the ratio cos 10 / cos 40 = 1.2856
+/// (a tangent along -x would give cos 70 / cos 40 = 0.4465). The plane sees nothing
+/// else, so the path tracer's next-event estimate is exact (1e-4 relative); `bpt` and
+/// `vcm` reach the same mean within 5 standard errors plus 1 %.
+#[test]
+fn tilted_normal_map_scales_a_diffuse_plane_by_the_cosine_ratio() {
+    let tilted = lit_plane(&format!(
+        r#"<bsdf type="normalmap"><texture name="normalmap" type="bitmap">
+             <string name="filename" value="DATA/nm_tilt.pfm"/><boolean name="raw" value="true"/></texture>{GREY}</bsdf>"#
+    ));
+    let plain = lit_plane(GREY);
+    let (a10, a40) = (10f64.to_radians(), 40f64.to_radians());
+    let want_plain = 0.5 / std::f64::consts::PI * 2.0 * a40.cos();
+    let want = 0.5 / std::f64::consts::PI * 2.0 * a10.cos();
+    for (s, w) in [(&plain, want_plain), (&tilted, want)] {
+        for p in pixels(s, Algorithm::PathTracing, 0) {
+            assert!(((p.x as f64) - w).abs() <= 1e-4 * w, "{p} vs {w}");
+        }
+    }
+    for a in [Algorithm::Bpt, Algorithm::Vcm] {
+        let st = render_stats(&tilted, a, &Settings::default(), 64);
+        let tol = 5.0 * st.mean_se + 0.01 * want;
+        assert!(
+            (st.mean - want).abs() <= tol,
+            "{a:?}: {} +- {} vs {want}",
+            st.mean,
+            st.mean_se
+        );
+    }
 }

@@ -1,0 +1,36 @@
+<scene version="3.0.0">
+    <!-- Mitsuba's bumpmap: a bump-mapped diffuse floor and a two-sided bump-mapped Phong sphere. Written for Weld's tests (tests/bsdf_plugins.rs): a floor, a back wall and
+         a small ceiling light, 32 x 32 pixels. -->
+    <integrator type="path"><integer name="max_depth" value="6"/></integrator>
+    <sensor type="perspective">
+        <float name="fov" value="50"/>
+        <transform name="to_world"><lookat origin="0, 1.2, 4" target="0, 0.6, 0" up="0, 1, 0"/></transform>
+        <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
+        <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/><rfilter type="box"/></film>
+    </sensor>
+    <shape type="rectangle">
+        <transform name="to_world"><scale value="3"/><rotate x="1" angle="-90"/></transform>
+        <bsdf type="bumpmap">
+            <texture type="bitmap"><string name="filename" value="height_bumps.pfm"/><boolean name="raw" value="true"/>
+                <transform name="to_uv"><scale value="2"/></transform></texture>
+            <float name="scale" value="0.5"/>
+            <bsdf type="diffuse"><rgb name="reflectance" value="0.6, 0.6, 0.6"/></bsdf>
+        </bsdf>
+    </shape>
+    <shape type="rectangle">
+        <transform name="to_world"><scale value="3"/><translate value="0, 0, -1.5"/></transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.3, 0.5, 0.7"/></bsdf>
+    </shape>
+    <shape type="rectangle">
+        <transform name="to_world"><scale value="0.5"/><rotate x="1" angle="90"/><translate value="0, 2.5, 0"/></transform>
+        <emitter type="area"><rgb name="radiance" value="12, 11, 10"/></emitter>
+    </shape>
+    <shape type="sphere">
+        <point name="center" value="0.3, 0.6, 0"/><float name="radius" value="0.55"/>
+        <bsdf type="twosided"><bsdf type="bumpmap">
+            <texture type="bitmap"><string name="filename" value="height_bumps.pfm"/><boolean name="raw" value="true"/></texture>
+            <float name="scale" value="0.3"/>
+            <bsdf type="phong"><rgb name="diffuse_reflectance" value="0.4, 0.3, 0.2"/><rgb name="specular_reflectance" value="0.3"/><float name="exponent" value="20"/></bsdf>
+        </bsdf></bsdf>
+    </shape>
+</scene>
