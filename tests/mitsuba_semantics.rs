@@ -284,12 +284,9 @@ fn approximations_are_warned_once_per_scene() {
     let two = |bsdf: &str| {
         format!(r#"<shape type="rectangle">{bsdf}</shape><shape type="cube">{bsdf}</shape>"#)
     };
-    for (bsdf, needle) in [(r#"<bsdf type="null"/>"#, "approximation: null")] {
-        let w = warnings_of(&two(bsdf));
-        assert_eq!(count(&w, needle), 1, "{bsdf}: {w:?}");
-    }
-    // Exact cases are not warned: conductors, plastics (nonlinear or not).
+    // Exact cases are not warned: conductors, plastics (nonlinear or not), null.
     for bsdf in [
+        r#"<bsdf type="null"/>"#,
         r#"<bsdf type="conductor"/>"#,
         r#"<bsdf type="conductor"><string name="material" value="Au"/></bsdf>"#,
         r#"<bsdf type="plastic"><boolean name="nonlinear" value="true"/></bsdf>"#,

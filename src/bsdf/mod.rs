@@ -34,15 +34,19 @@
 //! - [`shading`]: [`ShadingGeometry`] and the shading-normal (adjoint) correction;
 //! - one file per lobe: [`lambert`] (with the plain diffuse wall's fast path), [`phong`],
 //!   [`specular`] (the delta lobes: mirror, smooth and thin dielectric), [`microfacet`];
+//! - [`combine`]: materials built from materials (Mitsuba's `mask` and `blendbsdf`);
+//! - [`perturb`]: perturbed shading normals (Mitsuba's `normalmap` and `bumpmap`);
 //! - [`fresnel`]: the Fresnel reflectances;
 //! - [`exact`]: Mitsuba 3's conductor, plastic coats and transmittance ([`Exact`]);
 //! - [`terms`]: the cached lobe-selection and roulette terms the fast paths use.
 
 mod exact;
+pub mod combine;
 mod fresnel;
 mod lambert;
 mod material;
 mod microfacet;
+pub mod perturb;
 mod phong;
 mod shading;
 mod specular;
@@ -55,6 +59,7 @@ pub use fresnel::{fresnel_conductor, fresnel_dielectric, thin_reflectance};
 pub use material::{
     Coat, Conductor, Distribution, Exact, Material, MaterialTextures, Microfacet, MicrofacetKind,
 };
+pub use perturb::{NormalPerturbation, PerturbationKind, TangentSpace};
 pub use shading::ShadingGeometry;
 pub use terms::MaterialTerms;
 
@@ -264,6 +269,7 @@ impl<'m> Bsdf<'m> {
                 } else {
                     Tint::at(&material.textures, geo.uv)
                 };
+                let tint = material.masked_tint(tint);
                 let t = DirTerms::new(material, &tint, local_fix.z);
                 (tint, t, MaterialTerms::lambert(material, &t))
             }
@@ -484,7 +490,9 @@ impl<'m> Bsdf<'m> {
                 let (gen, f) = self.sample_reflect(ng)?;
                 (gen, f, p.reflect, p.reflect, self.continuation_from(gen))
             }
-            Lobe::Refract if self.material.thin_ior.is_some() => {
+            Lobe::Refract
+                if self.material.thin_ior.is_some() || self.material.opacity.is_some() =>
+            {
                 let (gen, f) = self.sample_thin_transmit(ng)?;
                 (gen, f, p.refract, p.refract, self.continuation_from(gen))
             }

@@ -38,12 +38,28 @@ impl Bsdf<'_> {
         Some((gen, f))
     }
 
-    /// A thin sheet's transmission: straight through, no index ratio.
+    /// A thin sheet's transmission or a mask's pass-through: straight through, no index
+    /// ratio (without `thin_ior` the Fresnel term is 1 and only the mask's 1 - alpha is
+    /// left).
     #[inline(always)]
     pub(super) fn sample_thin_transmit(&self, ng: Option<Vec3>) -> Option<(Vec3, Rgb)> {
         let gen = -self.local_fix;
-        let f = Rgb::splat((1.0 - self.fresnel()) / gen.z.abs() * self.shading_factor(gen, ng)?);
-        Some((gen, transmitted(self.material, f)))
+        let sheet = 1.0 - self.fresnel();
+        let f = match (self.material.exact.transmittance, self.material.opacity) {
+            (None, _) => Rgb::splat(
+                self.material.pass_through(sheet) / gen.z.abs() * self.shading_factor(gen, ng)?,
+            ),
+            (Some(_), None) => transmitted(
+                self.material,
+                Rgb::splat(sheet / gen.z.abs() * self.shading_factor(gen, ng)?),
+            ),
+            // The sheet's transmission is tinted, the mask's pass-through is not.
+            (Some(_), Some(a)) => {
+                (transmitted(self.material, Rgb::splat(sheet)) * a + Rgb::splat(1.0 - a))
+                    * (self.shading_factor(gen, ng)? / gen.z.abs())
+            }
+        };
+        Some((gen, f))
     }
 
     /// A smooth dielectric's refraction by Snell's law; `None` at total internal reflection

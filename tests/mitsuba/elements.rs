@@ -209,11 +209,7 @@ fn bsdfs() {
         coat.eta == 1.5 && coat.rough.is_none() && (coat.specular_weight - 2.0 / 3.0).abs() < 1e-6
     );
 
-    // null and missing: Mitsuba's default diffuse 0.5
-    assert_eq!(
-        material_of(r#"<bsdf type="null"/>"#).diffuse,
-        Rgb::splat(0.5)
-    );
+    // missing: Mitsuba's default diffuse 0.5 (null: see tests/bsdf_plugins.rs)
     assert_eq!(material_of("").diffuse, Rgb::splat(0.5));
 }
 

@@ -23,7 +23,8 @@
 //! explicit path from them, [`pdfs`] re-derives the vertex densities from the spec,
 //! [`weights`] computes each technique's explicit and recursive weight, [`check`] runs a
 //! scene and compares them, [`cases`] holds the scenes and the tests, [`analytic`] those
-//! with sphere and disk lights, [`exact`] Mitsuba's exact models. The types they
+//! with sphere and disk lights, [`exact`] Mitsuba's exact models, [`mask`] the one with
+//! opacity masks. The types they
 //! share are here.
 
 mod analytic;
@@ -31,6 +32,7 @@ mod cases;
 mod check;
 mod exact;
 mod many_lights;
+mod mask;
 mod pdfs;
 mod record;
 mod weights;

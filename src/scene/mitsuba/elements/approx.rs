@@ -8,8 +8,6 @@ use crate::scene::mesh::TriMesh;
 /// The approximations of Mitsuba 3's plugins.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum Approx {
-    /// `null`: a diffuse 0.5 surface instead of an invisible one.
-    NullBsdf,
     /// `envmap`: looked up at the nearest pixel (Mitsuba interpolates bilinearly).
     EnvmapNearest,
     /// A curved mesh without vertex normals: shaded flat (Mitsuba computes smooth vertex
@@ -21,9 +19,6 @@ impl Approx {
     /// What Weld does instead, as the warning says it.
     fn describe(self) -> &'static str {
         match self {
-            Approx::NullBsdf => {
-                "null: replaced by Mitsuba's default diffuse 0.5 (Mitsuba's null BSDF is invisible)"
-            }
             Approx::EnvmapNearest => {
                 "envmap: looked up at the nearest pixel (Mitsuba interpolates bilinearly)"
             }

@@ -5,7 +5,6 @@ use std::rc::Rc;
 
 use super::super::parser::Node;
 use super::super::spectra;
-use super::approx::Approx;
 use super::checks::{radiometric, single};
 use super::props::{number, Props};
 use super::texture::{split, ColorUse};
@@ -235,6 +234,11 @@ impl Loader<'_> {
                 let i = self.bsdf(&inner[0])?;
                 let mut m = self.materials[i as usize].clone();
                 m.two_sided = true;
+                // `twosided` around a normal or bump map mirrors the perturbed normal on
+                // the back (see `NormalPerturbation::mirrored_back`).
+                if let Some(n) = &mut m.normal_map {
+                    std::sync::Arc::make_mut(n).mirrored_back = true;
+                }
                 m
             }
             "conductor" => {
@@ -347,9 +351,8 @@ impl Loader<'_> {
                 m.textures.specular = spec_tex;
                 m
             }
-            "null" => {
-                self.warn_approximation(Approx::NullBsdf, &node.loc);
-                Material::lambert(Rgb::splat(0.5))
+            _ if super::bsdf_wrappers::WRAPPERS.contains(&ty) => {
+                self.wrapper_material(node, ty, &p)?
             }
             "roughcoating" => {
                 return self.stand_in(
@@ -357,9 +360,9 @@ impl Loader<'_> {
                     "rough coatings are not yet supported by the renderer's materials",
                 );
             }
-            "bumpmap" | "normalmap" | "mask" | "blendbsdf" | "principled" | "principledthin"
-            | "measured" | "pplastic" | "hair" | "polarizer" | "retarder" | "circular"
-            | "coating" | "difftrans" | "ward" | "irawan" | "dipole" | "mixturebsdf" => {
+            "principled" | "principledthin" | "measured" | "pplastic" | "hair" | "polarizer"
+            | "retarder" | "circular" | "coating" | "difftrans" | "ward" | "irawan" | "dipole"
+            | "mixturebsdf" => {
                 return self.stand_in(node, "not supported by the renderer's materials");
             }
             _ => return self.stand_in(node, "unknown BSDF plugin"),
