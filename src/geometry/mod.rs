@@ -1,12 +1,14 @@
 //! Shapes (triangles, analytic spheres and disks), rays, hits and robust ray offsets.
 //!
-//! The BVH over all primitives lives in [`bvh`]; [`supporting`] finds the walls that no
-//! shadow segment inside the scene can cross.
+//! The BVH over all primitives lives in [`bvh`]; [`instance`] places shape groups by
+//! instances under a top-level BVH; [`supporting`] finds the walls that no shadow segment
+//! inside the scene can cross.
 
 pub mod bvh;
 #[cfg(feature = "embree")]
 pub mod embree;
 mod flat;
+pub mod instance;
 pub mod supporting;
 
 use crate::math::{Vec2, Vec3};

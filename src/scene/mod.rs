@@ -14,6 +14,7 @@ use crate::bsdf::{Material, ShadingGeometry};
 use crate::camera::{Camera, Projection};
 use crate::error::{Error, Result};
 use crate::geometry::bvh::Bvh;
+use crate::geometry::instance::Instances;
 use crate::geometry::{
     offset_origin, offset_scale, Primitive, Ray, Shape, SurfaceAttributes, SurfacePoint,
 };
@@ -46,6 +47,9 @@ pub struct Scene {
     /// normal, -1 for a sphere light that emits inwards, whose geometric normal is turned
     /// to its emitting side (the inside) as Mitsuba's `flip_normals` does.
     normals: Vec<FlatNormal>,
+    /// Shape groups placed by instances, tested after `bvh` (`None` without instances,
+    /// which then cost one test of this field a query).
+    instances: Option<Instances>,
     /// Every file the scene was loaded from (the scene file, its includes, meshes,
     /// textures, environment maps, spectra), canonical: outputs never overwrite them.
     pub inputs: Vec<PathBuf>,
@@ -67,7 +71,13 @@ const SEGMENT_BVH_SMALL: usize = 4096;
 /// whose planes support the scene's shapes, its camera (the pinhole, or the corners of the
 /// orthographic image plane) and its point-like lights. `None` when that leaves out nothing
 /// or the scene is large (see [`SEGMENT_BVH_SMALL`]).
-fn segment_bvh(shapes: &[Shape], camera: &Camera, lights: &[Light]) -> Option<Bvh> {
+/// `points` are more points the planes must support (the corners of the instances' box).
+fn segment_bvh(
+    shapes: &[Shape],
+    camera: &Camera,
+    lights: &[Light],
+    points: &[Vec3],
+) -> Option<Bvh> {
     if shapes.len() > SEGMENT_BVH_SMALL {
         return None;
     }
@@ -85,6 +95,7 @@ fn segment_bvh(shapes: &[Shape], camera: &Camera, lights: &[Light]) -> Option<Bv
             ]
         }
     };
+    extra.extend_from_slice(points);
     for l in lights {
         match *l {
             Light::Area { p0, e1, e2, .. } => extra.extend([p0, p0 + e1, p0 + e2]),
@@ -171,7 +182,11 @@ impl Scene {
             self.background,
             self.camera,
             self.sphere
-        )
+        )?;
+        match &self.instances {
+            Some(i) => i.write_content(out),
+            None => Ok(()),
+        }
     }
 
     /// Assembles a scene; builds the BVH and the bounding sphere.
@@ -188,20 +203,9 @@ impl Scene {
         check_coordinates(&name, &primitives, &lights, &camera)?;
         let shapes: Vec<_> = primitives.iter().map(|p| p.shape).collect();
         let bvh = Bvh::build(&shapes);
-        let bounds = bvh.bounds();
-        let sphere = if bounds.is_empty() {
-            SceneSphere {
-                center: Vec3::ZERO,
-                radius: 1.0,
-            }
-        } else {
-            SceneSphere {
-                center: bounds.centroid(),
-                radius: ((bounds.max - bounds.min).length() * 0.5).max(1e-6),
-            }
-        };
+        let sphere = bounding_sphere(bvh.bounds());
         check_powers(&name, &lights, &sphere)?;
-        let segment_bvh = segment_bvh(&shapes, &camera, &lights);
+        let segment_bvh = segment_bvh(&shapes, &camera, &lights, &[]);
         let normals = primitives
             .iter()
             .map(|p| match p.shape {
@@ -242,8 +246,52 @@ impl Scene {
             camera,
             sphere,
             normals,
+            instances: None,
             inputs: Vec::new(),
         })
+    }
+
+    /// Adds shape groups placed by instances (none: the scene is unchanged). The bounding
+    /// sphere grows to hold them and the walls left out of shadow segments must support
+    /// them too.
+    ///
+    /// # Errors
+    /// When an instance reaches beyond [`MAX_COORDINATE`], or a light's power overflows
+    /// in the grown bounding sphere.
+    pub fn with_instances(mut self, instances: Instances) -> Result<Scene> {
+        if instances.is_empty() {
+            return Ok(self);
+        }
+        let b = instances.bounds();
+        for v in [b.min, b.max] {
+            if !(v.is_finite() && v.abs().max_element() <= MAX_COORDINATE) {
+                return Err(Error::scene(format!(
+                    "scene '{}': an instance reaches a coordinate that is not finite or beyond {MAX_COORDINATE:e} ({:e}, {:e}, {:e}), so its image could not be finite",
+                    self.name, v.x, v.y, v.z
+                )));
+            }
+        }
+        self.sphere = bounding_sphere(self.bvh.bounds().union(b));
+        check_powers(&self.name, &self.lights, &self.sphere)?;
+        let corners: Vec<Vec3> = (0..8)
+            .map(|k| {
+                let pick = |bit: usize, lo: f32, hi: f32| if k & bit == 0 { lo } else { hi };
+                Vec3::new(
+                    pick(1, b.min.x, b.max.x),
+                    pick(2, b.min.y, b.max.y),
+                    pick(4, b.min.z, b.max.z),
+                )
+            })
+            .collect();
+        let shapes: Vec<_> = self.primitives.iter().map(|p| p.shape).collect();
+        self.segment_bvh = segment_bvh(&shapes, &self.camera, &self.lights, &corners);
+        self.instances = Some(instances);
+        Ok(self)
+    }
+
+    /// The shape groups and instances, if the scene has any.
+    pub fn instances(&self) -> Option<&Instances> {
+        self.instances.as_ref()
     }
 
     /// Adds shading normals and texture coordinates: one entry per primitive (or none).
@@ -267,7 +315,40 @@ impl Scene {
     /// Closest intersection along `ray` (whose origin is already offset off any surface).
     #[inline(always)]
     pub fn intersect(&self, ray: &Ray) -> Option<Intersection> {
+        if let Some(instances) = &self.instances {
+            return self.intersect_with(instances, ray);
+        }
         let hit = self.bvh.intersect(ray, f32::INFINITY)?;
+        Some(self.primitive_intersection(ray, hit))
+    }
+
+    /// [`Scene::intersect`] in a scene with instances: the closer of the primitives' hit
+    /// and the instances' (out of line: scenes without instances never come here).
+    #[inline(never)]
+    fn intersect_with(&self, instances: &Instances, ray: &Ray) -> Option<Intersection> {
+        let hit = self.bvh.intersect(ray, f32::INFINITY);
+        let t_max = hit.map_or(f32::INFINITY, |h| h.t);
+        let Some(ih) = instances.intersect(ray, t_max) else {
+            return hit.map(|h| self.primitive_intersection(ray, h));
+        };
+        let s = instances.surface(ray, &ih)?;
+        Some(Intersection {
+            t: ih.t,
+            point: SurfacePoint {
+                position: s.position,
+                normal: s.normal,
+            },
+            normal_quotient: Frame::quotient(s.normal),
+            shading_normal: s.shading_normal,
+            uv: s.uv,
+            material: s.material,
+            light: None,
+        })
+    }
+
+    /// The intersection with primitive `hit.prim` of the scene's own list.
+    #[inline(always)]
+    fn primitive_intersection(&self, ray: &Ray, hit: crate::geometry::Hit) -> Intersection {
         let prim = &self.primitives[hit.prim as usize];
         let (point, normal_quotient) = match prim.shape {
             Shape::Triangle { .. } => {
@@ -294,7 +375,7 @@ impl Scene {
             None | Some(SurfaceAttributes::None) => (point.normal, Vec2::ZERO),
             Some(a) => a.shading(&prim.shape, point.position, point.normal),
         };
-        Some(Intersection {
+        Intersection {
             t: hit.t,
             point,
             normal_quotient,
@@ -302,7 +383,7 @@ impl Scene {
             uv,
             material: prim.material,
             light: prim.light,
-        })
+        }
     }
 
     /// A ray leaving surface point `p` (geometric normal `n`) along `dir`.
@@ -327,7 +408,9 @@ impl Scene {
     fn occluded_in(&self, segments: &Bvh, p: Vec3, n: Vec3, dir: Vec3, distance: f32) -> bool {
         let origin = offset_origin(p, n, dir);
         if !distance.is_finite() {
-            return self.bvh.occluded(&Ray::new(origin, dir), f32::INFINITY);
+            let ray = Ray::new(origin, dir);
+            return self.bvh.occluded(&ray, f32::INFINITY)
+                || self.instances_occlude(&ray, f32::INFINITY);
         }
         // The ray is re-aimed from the offset origin at the target: a ray parallel to `dir`
         // would pass the target at the offset's distance and, where the target's surface
@@ -341,7 +424,17 @@ impl Scene {
             return false;
         }
         // One division, not one a coordinate.
-        segments.occluded(&Ray::new(origin, to_far * (1.0 / d)), t_max)
+        let ray = Ray::new(origin, to_far * (1.0 / d));
+        segments.occluded(&ray, t_max) || self.instances_occlude(&ray, t_max)
+    }
+
+    /// Whether an instance blocks `ray` before `t_max` (false without instances).
+    #[inline(always)]
+    fn instances_occlude(&self, ray: &Ray, t_max: f32) -> bool {
+        match &self.instances {
+            None => false,
+            Some(i) => i.occluded(ray, t_max),
+        }
     }
 
     /// How many primitives finite shadow segments leave out (the walls found by
@@ -350,6 +443,21 @@ impl Scene {
         self.segment_bvh
             .as_ref()
             .map_or(0, |b| self.primitives.len() - b.len())
+    }
+}
+
+/// The sphere around `bounds` (the unit sphere at the origin when it is empty).
+fn bounding_sphere(bounds: crate::geometry::Aabb) -> SceneSphere {
+    if bounds.is_empty() {
+        SceneSphere {
+            center: Vec3::ZERO,
+            radius: 1.0,
+        }
+    } else {
+        SceneSphere {
+            center: bounds.centroid(),
+            radius: ((bounds.max - bounds.min).length() * 0.5).max(1e-6),
+        }
     }
 }
 
