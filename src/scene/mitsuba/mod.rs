@@ -76,6 +76,8 @@ pub struct SceneFile {
     pub attributes: Vec<SurfaceAttributes>,
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
+    /// Shape groups placed by instances (`None` without instances).
+    pub instances: Option<crate::geometry::instance::Instances>,
     /// The first sensor; `None`: a default camera is placed.
     pub sensor: Option<SensorDesc>,
     /// Mitsuba's `max_depth` (-1: unlimited).
@@ -114,6 +116,7 @@ fn finish_load(path: &Path, doc: &parser::Document, opts: &FileOptions) -> Resul
         attributes: l.attributes,
         materials: l.materials,
         lights: l.lights,
+        instances: l.instances,
         sensor: l.sensor,
         max_depth: l.max_depth,
         warnings: l.warnings,
@@ -259,6 +262,9 @@ impl SceneFile {
         }
         let mut scene = Scene::new(name, self.primitives, self.materials, self.lights, camera)?
             .with_attributes(self.attributes)?;
+        if let Some(instances) = self.instances {
+            scene = scene.with_instances(instances)?;
+        }
         scene.inputs = self.inputs;
         Ok(scene)
     }

@@ -56,6 +56,7 @@ mod bsdf;
 mod checks;
 mod clip;
 mod emitter;
+mod instance;
 mod plugins;
 mod props;
 mod sensor;
@@ -96,6 +97,8 @@ pub struct Loaded {
     pub attributes: Vec<SurfaceAttributes>,
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
+    /// Shape groups placed by instances (`None` without instances).
+    pub instances: Option<crate::geometry::instance::Instances>,
     pub sensor: Option<SensorDesc>,
     /// Mitsuba's `max_depth` of the integrator (-1: unlimited).
     pub max_depth: i64,
@@ -126,6 +129,8 @@ pub struct Loader<'d> {
     degenerate: usize,
     /// Approximations warned so far (each once per scene).
     approximations: Vec<approx::Approx>,
+    /// Shape groups and instances ([`instance`]).
+    instancing: instance::Instancing,
 }
 
 /// Interprets `doc`; with `settings_only` only the sensor and the integrator are read
@@ -150,6 +155,7 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         max_depth: None,
         degenerate: 0,
         approximations: Vec::new(),
+        instancing: Default::default(),
     };
     let root = &doc.root;
     // Unknown plugins are errors wherever they stand (with `lenient`, the elements that
@@ -255,7 +261,9 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
             ));
         }
     }
+    let instances = std::mem::take(&mut l.instancing).finish()?;
     Ok(Loaded {
+        instances,
         primitives: l.primitives,
         attributes: l.attributes,
         materials: l.materials,

@@ -21,6 +21,11 @@ use crate::scene::serialized;
 impl Loader<'_> {
     pub(super) fn shape(&mut self, node: &Rc<Node>) -> Result<()> {
         let ty = node.attr("type").unwrap_or("");
+        match ty {
+            "shapegroup" => return self.shapegroup(node).map(|_| ()),
+            "instance" => return self.instance(node),
+            _ => {}
+        }
         if !matches!(
             ty,
             "obj" | "ply" | "serialized" | "rectangle" | "cube" | "sphere" | "disk"
