@@ -45,7 +45,8 @@
 //! normals (see [`crate::bsdf::Bsdf`] for the adjoint correction).
 //!
 //! Files by element: [`sensor`] (sensor, film, sampler), [`bsdf`] (materials),
-//! [`emitter`] (lights), [`shape`] (geometry and tessellations), [`texture`] (colours,
+//! [`emitter`] (lights), [`shape`] (geometry and tessellations), [`instance`] (shape
+//! groups and their instances), [`texture`] (colours,
 //! spectra and textures); [`props`] reads an element's parameters, [`checks`] holds the
 //! single-precision and world-coordinate checks every number passes, [`plugins`] the
 //! known plugin names (an unknown one is an error wherever it stands). Each adds its part
