@@ -197,11 +197,11 @@ fn what_mitsuba_refuses_is_refused() {
     let cube = r#"<shape type="cube"><ref id="grey"/></shape>"#;
     let cases = [
         (
-            format!(r#"<shape type="shapegroup" id="g"><shape type="sphere"><emitter type="area"/></shape></shape>"#),
+            r#"<shape type="shapegroup" id="g"><shape type="sphere"><emitter type="area"/></shape></shape>"#.to_string(),
             "instancing of emitters is not supported",
         ),
         (
-            format!(r#"<shape type="shapegroup" id="g"><emitter type="point"/></shape>"#),
+            r#"<shape type="shapegroup" id="g"><emitter type="point"/></shape>"#.to_string(),
             "a shape group holds shapes only",
         ),
         (
