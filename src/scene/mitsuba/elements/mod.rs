@@ -54,7 +54,8 @@
 //! normals (see [`crate::bsdf::Bsdf`] for the adjoint correction).
 //!
 //! Files by element: [`sensor`] (sensor, film, sampler), [`bsdf`] (materials),
-//! [`emitter`] (lights), [`shape`] (geometry and tessellations), [`texture`] (colours,
+//! [`emitter`] (lights), [`shape`] (geometry and tessellations), [`instance`] (shape
+//! groups and their instances), [`texture`] (colours,
 //! spectra and textures); [`props`] reads an element's parameters, [`checks`] holds the
 //! single-precision and world-coordinate checks every number passes, [`plugins`] the
 //! known plugin names (an unknown one is an error wherever it stands). Each adds its part
@@ -66,6 +67,7 @@ mod bsdf_wrappers;
 mod checks;
 mod clip;
 mod emitter;
+mod instance;
 mod integrator;
 mod plugins;
 mod props;
@@ -108,6 +110,8 @@ pub struct Loaded {
     pub attributes: Vec<SurfaceAttributes>,
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
+    /// Shape groups placed by instances (`None` without instances).
+    pub instances: Option<crate::geometry::instance::Instances>,
     pub sensor: Option<SensorDesc>,
     /// What the integrator says about the image.
     pub integrator: IntegratorDesc,
@@ -141,6 +145,8 @@ pub struct Loader<'d> {
     /// The first parameter or object that nobody read (strict mode), reported once the
     /// top-level element holding it is interpreted.
     unread: Option<crate::Error>,
+    /// Shape groups and instances ([`instance`]).
+    instancing: instance::Instancing,
 }
 
 /// Interprets `doc`; with `settings_only` only the sensor and the integrator are read
@@ -166,6 +172,7 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         degenerate: 0,
         approximations: Vec::new(),
         unread: None,
+        instancing: Default::default(),
     };
     let root = &doc.root;
     // Unknown plugins are errors wherever they stand (with `lenient`, the elements that
@@ -277,7 +284,9 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
             ));
         }
     }
+    let instances = std::mem::take(&mut l.instancing).finish()?;
     Ok(Loaded {
+        instances,
         primitives: l.primitives,
         attributes: l.attributes,
         materials: l.materials,

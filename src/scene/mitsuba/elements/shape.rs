@@ -21,15 +21,18 @@ use crate::scene::serialized;
 impl Loader<'_> {
     pub(super) fn shape(&mut self, node: &Rc<Node>) -> Result<()> {
         let ty = node.attr("type").unwrap_or("");
+        match ty {
+            "shapegroup" => return self.shapegroup(node).map(|_| ()),
+            "instance" => return self.instance(node),
+            _ => {}
+        }
         if !matches!(
             ty,
             "obj" | "ply" | "serialized" | "rectangle" | "cube" | "sphere" | "disk"
         ) {
             let what = match ty {
-                "cylinder" | "shapegroup" | "instance" | "heightfield" | "hair"
-                | "bsplinecurve" | "linearcurve" | "sdfgrid" | "ellipsoids" | "ellipsoidsmesh" => {
-                    "not supported by Weld's shapes"
-                }
+                "cylinder" | "heightfield" | "hair" | "bsplinecurve" | "linearcurve"
+                | "sdfgrid" | "ellipsoids" | "ellipsoidsmesh" => "not supported by Weld's shapes",
                 _ => "unknown shape plugin",
             };
             return self.unsupported(node, what, "the shape is skipped");
