@@ -193,6 +193,15 @@ fn sum(a: &Material, b: &Material) -> Result<Material, &'static str> {
     if sa != sb {
         return Err("a blend of a one-sided and a two-sided BSDF is not supported");
     }
+    if pa != Rgb::ZERO && pb != Rgb::ZERO && ea != eb {
+        return Err("a blend of two Phong lobes with different exponents is not supported");
+    }
+    let rough = match (ra, rb) {
+        (Some(_), Some(_)) => return Err(
+            "a blend of two microfacet BSDFs is not supported (one microfacet part per material)",
+        ),
+        (r, None) | (None, r) => r,
+    };
     // Neither side is empty here: a coat would weight the other side's parts too, and a
     // conductor's Fresnel factor the other side's mirror.
     if exa.coat.is_some() || exb.coat.is_some() {
@@ -205,15 +214,6 @@ fn sum(a: &Material, b: &Material) -> Result<Material, &'static str> {
         conductor: exa.conductor.or(exb.conductor),
         coat: None,
         transmittance: exa.transmittance.or(exb.transmittance),
-    };
-    if pa != Rgb::ZERO && pb != Rgb::ZERO && ea != eb {
-        return Err("a blend of two Phong lobes with different exponents is not supported");
-    }
-    let rough = match (ra, rb) {
-        (Some(_), Some(_)) => return Err(
-            "a blend of two microfacet BSDFs is not supported (one microfacet part per material)",
-        ),
-        (r, None) | (None, r) => r,
     };
     let plastic_a = matches!(ra.map(|r| r.kind), Some(MicrofacetKind::Plastic { .. }));
     let plastic_b = matches!(rb.map(|r| r.kind), Some(MicrofacetKind::Plastic { .. }));
@@ -506,5 +506,19 @@ mod tests {
         assert_eq!(b.opacity, Some(0.25));
         assert!((b.diffuse.x - 1.0).abs() < 1e-6);
         assert!(Material::null().is_null() && !mask(&lambert(1.0), 0.01).unwrap().is_null());
+        // Mitsuba's exact models: a coat weights everything under it, a conductor's
+        // Fresnel factor its mirror.
+        let plastic = Material::plastic(Rgb::splat(0.5), Rgb::ONE, 1.5, false, None);
+        assert!(blend(&plastic, &lambert(0.5), 0.5)
+            .unwrap_err()
+            .contains("plastic"));
+        let metal = Material::conductor(Rgb::ONE, Rgb::splat(0.2), Rgb::splat(3.0));
+        assert!(blend(&metal, &Material::mirror(Rgb::ONE), 0.5)
+            .unwrap_err()
+            .contains("conductor"));
+        let b = blend(&metal, &lambert(0.5), 0.5).unwrap();
+        assert_eq!(b.exact.conductor, metal.exact.conductor);
+        assert_eq!(b.mirror, Rgb::splat(0.5));
+        assert_eq!(b.diffuse, Rgb::splat(0.25));
     }
 }
