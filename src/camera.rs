@@ -1,10 +1,27 @@
-//! Cameras: pinhole perspective and orthographic.
+//! Cameras: perspective (a pinhole, or a thin lens for depth of field) and orthographic.
 //!
 //! Raster coordinates are continuous: pixel (x, y) covers [x, x+1) x [y, y+1), row 0 at
 //! the top of the image. Both cameras put their image plane where one pixel has unit area
 //! (in raster units), so sampling a raster position uniformly in a pixel has density 1;
 //! all pdfs below are relative to that measure, as in the technical report's eq. (31)
 //! and SmallVCM.
+//!
+//! # Thin lens
+//! A perspective camera with a [`ThinLens`] starts its rays on a disk of radius
+//! `radius` about `position`, perpendicular to `forward` (the lens), and aims them at the
+//! point of the focal plane (depth `focus_distance` along `forward`) that the pinhole
+//! would see through the raster position, as Mitsuba 3's `thinlens` does. The camera
+//! vertex z_0 of a path is then the point on the lens, sampled uniformly with area pdf
+//! [`Camera::lens_pdf_a`] both when a camera sub-path starts and when a light vertex is
+//! connected to the camera (light tracing, t = 1). The two are the same density, so the
+//! ratio p0_connect / p0_trace of [tech. rep. (46), (56)] is 1 and every MIS quantity
+//! keeps its pinhole form; the direction pdf [`Camera::pdf_w`] of a ray leaving a lens
+//! point is the pinhole's `(d / cos)^2 / cos` (the focal plane maps to the image plane by
+//! a constant scale), and the importance W_e = p_lens (d / cos)^2 / cos^4 per unit lens
+//! area, whose cosine at the lens and area pdf cancel in light tracing's estimate. The
+//! brute-force oracle checks this (`transport/oracle/thin_lens.rs`). A camera without a
+//! lens is the pinhole, computed as before: the lens is looked at once per camera ray and
+//! once per light-to-camera connection.
 
 use crate::filter::ImageFilter;
 use crate::geometry::Ray;
@@ -39,6 +56,18 @@ pub struct Camera {
     /// The reconstruction filter: where a pixel's camera samples go and which pixels a
     /// point seen at a raster position contributes to (default: the box).
     pub filter: ImageFilter,
+    /// Perspective only: the thin lens (depth of field); `None` (the default) for a
+    /// pinhole at `position`.
+    pub lens: Option<ThinLens>,
+}
+
+/// A thin lens: an aperture disk about the camera position, perpendicular to the view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThinLens {
+    /// Aperture radius in world units (positive).
+    pub radius: f32,
+    /// Depth of the plane in focus along the view direction, in world units (positive).
+    pub focus_distance: f32,
 }
 
 /// A point seen from the camera: where it lands on the image and what light tracing needs.
@@ -81,6 +110,7 @@ impl Camera {
             image_plane_dist: width as f32 / (2.0 * tan_half),
             pixel_size: 0.0,
             filter: ImageFilter::box_filter(),
+            lens: None,
         }
     }
 
@@ -106,6 +136,7 @@ impl Camera {
             image_plane_dist: 0.0,
             pixel_size: plane_width / width as f32,
             filter: ImageFilter::box_filter(),
+            lens: None,
         }
     }
 
@@ -113,6 +144,57 @@ impl Camera {
     pub fn with_filter(mut self, filter: ImageFilter) -> Camera {
         self.filter = filter;
         self
+    }
+
+    /// The same perspective camera with a thin lens of aperture `radius` focused at depth
+    /// `focus_distance` (both positive and finite); `radius` 0 keeps the pinhole.
+    /// Orthographic cameras keep no lens.
+    pub fn with_thin_lens(mut self, radius: f32, focus_distance: f32) -> Camera {
+        self.lens =
+            (radius > 0.0 && self.projection == Projection::Perspective).then_some(ThinLens {
+                radius,
+                focus_distance,
+            });
+        self
+    }
+
+    /// Area pdf, on the lens, of the lens point z_0 (uniform on the aperture disk):
+    /// `1 / (pi radius^2)`; 1 for cameras without a lens, whose z_0 is fixed.
+    #[inline]
+    pub fn lens_pdf_a(&self) -> f32 {
+        match self.lens {
+            Some(l) => 1.0 / (std::f32::consts::PI * l.radius * l.radius),
+            None => 1.0,
+        }
+    }
+
+    /// The point of the lens that `u` (uniform in the unit square) picks, with density
+    /// [`lens_pdf_a`](Self::lens_pdf_a) (Mitsuba's concentric mapping to the disk).
+    #[inline]
+    pub fn sample_lens(&self, lens: &ThinLens, u: Vec2) -> Vec3 {
+        let d = crate::math::sampling::concentric_disc(u) * lens.radius;
+        self.position + self.right * d.x + self.up * d.y
+    }
+
+    /// The camera ray through `raster`: from the pinhole, or, with a lens, from a lens
+    /// point drawn with `lens_sample` (called only then, so that a pinhole camera draws
+    /// no random numbers for it).
+    #[inline]
+    pub fn sample_ray(&self, raster: Vec2, lens_sample: impl FnOnce() -> Vec2) -> Ray {
+        match &self.lens {
+            None => self.generate_ray(raster),
+            Some(lens) => self.lens_ray(lens, raster, self.sample_lens(lens, lens_sample())),
+        }
+    }
+
+    /// The thin lens's ray through `raster` that starts at lens point `origin`: towards
+    /// the point of the focal plane the pinhole sees through `raster`.
+    #[inline]
+    pub fn lens_ray(&self, lens: &ThinLens, raster: Vec2, origin: Vec3) -> Ray {
+        let c = self.centred(raster);
+        let d = self.forward * self.image_plane_dist + self.right * c.x + self.up * c.y;
+        let focus = self.position + d * (lens.focus_distance / self.image_plane_dist);
+        Ray::new(origin, (focus - origin).normalize())
     }
 
     /// Offset of a raster position from the image centre, in raster units (x right, y up).
@@ -234,6 +316,47 @@ impl Camera {
                 })
             }
         }
+    }
+
+    /// Where world point `p` lands on the image when seen from lens point `lens_point` of
+    /// `lens`: the raster position of the focal-plane point on the line from the lens
+    /// point through `p` (the image of `p` through that part of the lens), with the
+    /// direction, distance and factors of that line as [`project`](Self::project) gives
+    /// them for the pinhole.
+    #[inline]
+    pub fn project_through_lens(
+        &self,
+        lens: &ThinLens,
+        p: Vec3,
+        lens_point: Vec3,
+    ) -> Option<CameraProjection> {
+        let v = p - lens_point;
+        let z = v.dot(self.forward);
+        if z <= 0.0 {
+            return None;
+        }
+        let inv_z = 1.0 / z;
+        // The focal-plane point, relative to the lens centre, seen from the pinhole.
+        let w = (lens_point - self.position) + v * (lens.focus_distance * inv_z);
+        let s = self.image_plane_dist / lens.focus_distance;
+        let raster = Vec2::new(
+            w.dot(self.right) * s + 0.5 * self.width as f32,
+            0.5 * self.height as f32 - w.dot(self.up) * s,
+        );
+        if !self.in_reach(raster) {
+            return None;
+        }
+        let distance = v.length();
+        let inv_distance = 1.0 / distance;
+        let inv_cos = distance * inv_z;
+        let d = self.image_plane_dist * inv_cos;
+        Some(CameraProjection {
+            raster,
+            dir_to_camera: -v * inv_distance,
+            distance,
+            image_to_solid_angle: d * d * inv_cos,
+            inv_distance_sq: inv_distance * inv_distance,
+        })
     }
 
     /// Inverse of [`project`](Self::project) for a point at depth `depth` along the ray

@@ -64,15 +64,22 @@ struct FlatNormal {
 const SEGMENT_BVH_SMALL: usize = 4096;
 
 /// The BVH of the primitives that can block a finite shadow segment: all but the triangles
-/// whose planes support the scene's shapes, its camera (the pinhole, or the corners of the
-/// orthographic image plane) and its point-like lights. `None` when that leaves out nothing
-/// or the scene is large (see [`SEGMENT_BVH_SMALL`]).
+/// whose planes support the scene's shapes, its camera (the pinhole, the corners of the
+/// square holding a thin lens or of the orthographic image plane) and its point-like
+/// lights. `None` when that leaves out nothing or the scene is large (see
+/// [`SEGMENT_BVH_SMALL`]).
 fn segment_bvh(shapes: &[Shape], camera: &Camera, lights: &[Light]) -> Option<Bvh> {
     if shapes.len() > SEGMENT_BVH_SMALL {
         return None;
     }
     let mut extra = match camera.projection {
-        Projection::Perspective => vec![camera.position],
+        // A thin lens: the corners of the square that holds its disk.
+        Projection::Perspective => match camera.lens {
+            Some(l) => [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)]
+                .map(|(a, b)| camera.position + (camera.right * a + camera.up * b) * l.radius)
+                .to_vec(),
+            None => vec![camera.position],
+        },
         Projection::Orthographic => {
             let half_w = camera.right * (0.5 * camera.width as f32 * camera.pixel_size);
             let half_h = camera.up * (0.5 * camera.height as f32 * camera.pixel_size);

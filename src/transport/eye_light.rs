@@ -14,7 +14,7 @@ pub fn sample_pixel(scene: &Scene, settings: &Settings, iteration: u32, x: u32, 
     let index = (y * cam.width + x) as u64;
     let mut rng = Rng::new(settings.seed ^ streams::CAMERA, iteration as u64, index);
     let (raster, filter_weight) = cam.filter.sample_raster(x, y, rng.next_vec2());
-    let ray = cam.generate_ray(raster);
+    let ray = cam.sample_ray(raster, || rng.next_vec2());
     match scene.intersect(&ray) {
         Some(hit) => Rgb::splat(hit.point.normal.dot(-ray.dir).abs()) * filter_weight,
         None => Rgb::ZERO,

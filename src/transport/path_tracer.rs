@@ -66,7 +66,8 @@ fn sample_pixel_in(
     // The raster position drawn from the reconstruction filter, and the weight of the
     // sample's contribution (1 for the box) [`crate::filter`].
     let (raster, filter_weight) = cam.filter.sample_raster(x, y, rng.next_vec2());
-    let mut ray = cam.generate_ray(raster);
+    // From the pinhole, or a point of the thin lens drawn here.
+    let mut ray = cam.sample_ray(raster, || rng.next_vec2());
     let beta = settings.mis_power;
     // The vertex the ray left (next event estimation from it would have chosen a light
     // point with a density that may depend on it: spheres).

@@ -169,6 +169,8 @@ fn default_sensor(prims: &[Primitive]) -> SensorDesc {
     let min_z = if b.is_empty() { -0.5 } else { b.min.z as f64 };
     SensorDesc {
         projection: Projection::Perspective,
+        aperture_radius: 0.0,
+        focus_distance: 1e4, // Mitsuba's far_clip
         to_world: Transform::translate(DVec3::new(center.x, center.y, min_z - distance)),
         fov: 45.0,
         fov_axis: FovAxis::X,
@@ -223,6 +225,9 @@ pub fn make_camera(sensor: &SensorDesc, cam: CameraSettings, focus: Vec3) -> Res
     };
     c.right = r;
     c.up = u;
+    if sensor.aperture_radius > 0.0 {
+        c = c.with_thin_lens(sensor.aperture_radius as f32, sensor.focus_distance as f32);
+    }
     let filter = crate::filter::ImageFilter::new(sensor.filter).map_err(|e| bad(&e.to_string()))?;
     Ok(c.with_filter(filter))
 }

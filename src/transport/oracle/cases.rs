@@ -14,7 +14,7 @@ use crate::transport::{Algorithm, Settings};
 use super::check::check_scene;
 use super::Coverage;
 
-fn settings(beta: f32) -> Settings {
+pub(super) fn settings(beta: f32) -> Settings {
     Settings {
         max_path_length: 8,
         radius_factor: 0.05,
@@ -41,7 +41,7 @@ fn pixel_settings() -> Settings {
 /// environment map and a spot light added.
 const SPOT_ENVMAP: &str = "cornell:light-ceiling+light-background+small-glass+glossy-floor";
 
-fn spot_envmap_scene(projection: Projection) -> Scene {
+pub(super) fn spot_envmap_scene(projection: Projection) -> Scene {
     spot_envmap_variant(SPOT_ENVMAP, projection)
 }
 
@@ -94,7 +94,10 @@ const MICROFACET: &str =
 /// sum to one (or more) from every direction, so that its Russian-roulette probability is
 /// 1 whatever the direction; with true, the rough plastic and conductors have physical
 /// albedos and their continuation probabilities depend on the fixed direction.
-fn microfacet_scene(projection: Projection, direction_dependent_roulette: bool) -> Scene {
+pub(super) fn microfacet_scene(
+    projection: Projection,
+    direction_dependent_roulette: bool,
+) -> Scene {
     use crate::bsdf::Distribution;
     let mut s = spot_envmap_variant(MICROFACET, projection);
     let rgb = Rgb::new;

@@ -91,6 +91,18 @@ pub(super) fn check_scene(
     settings: &Settings,
     cap: usize,
 ) -> Coverage {
+    check_scene_with_lens_factor(scene, algorithm, settings, cap, 1.0)
+}
+
+/// [`check_scene`] with the oracle's lens connection pdf scaled by `lens_connect_factor`
+/// (see [`Oracle::lens_pdfs`]).
+pub(super) fn check_scene_with_lens_factor(
+    scene: &Scene,
+    algorithm: Algorithm,
+    settings: &Settings,
+    cap: usize,
+    lens_connect_factor: f64,
+) -> Coverage {
     let rec = Recorder {
         cap,
         records: Mutex::new(Vec::new()),
@@ -105,6 +117,7 @@ pub(super) fn check_scene(
         it: &it,
         radius: it.radius,
         f: it.factors,
+        lens_connect_factor,
     };
     let mut cov = Coverage::default();
     let tol = weight_tolerance(settings.mis_power);

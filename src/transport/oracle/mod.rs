@@ -23,8 +23,8 @@
 //! explicit path from them, [`pdfs`] re-derives the vertex densities from the spec,
 //! [`weights`] computes each technique's explicit and recursive weight, [`check`] runs a
 //! scene and compares them, [`cases`] holds the scenes and the tests, [`analytic`] those
-//! with sphere and disk lights. The types they
-//! share are here.
+//! with sphere and disk lights, [`thin_lens`] those seen through a thin lens. The types
+//! they share are here.
 
 mod analytic;
 mod cases;
@@ -32,6 +32,7 @@ mod check;
 mod many_lights;
 mod pdfs;
 mod record;
+mod thin_lens;
 mod weights;
 
 use std::sync::Mutex;
@@ -97,6 +98,9 @@ struct Oracle<'a> {
     /// The merging radius every technique of the current path uses, and its constants.
     radius: f32,
     f: MisFactors,
+    /// Factor on the lens pdf of light tracing's connections to a thin-lens camera: 1,
+    /// but in the test that shows the check fails with a wrong one ([`thin_lens`]).
+    lens_connect_factor: f64,
 }
 
 /// What the checks saw, for coverage assertions.

@@ -137,12 +137,29 @@ impl Oracle<'_> {
         (pl, p0_connect)
     }
 
-    /// pc[i] for every vertex (pc[k] = 1 for the camera itself).
+    /// Area density of the lens point z_0 = x_k as a camera sub-path starts
+    /// (p0_trace) and as light tracing connects to the camera (p0_connect): both uniform
+    /// on the aperture disk, `1 / (pi r^2)`; 1 for a pinhole or orthographic camera
+    /// [tech. rep. (46), (56)]. Derived here from the lens radius, apart from the
+    /// renderer; `lens_connect_factor` scales p0_connect (1 but in the test that shows a
+    /// wrong factor fails the check).
+    pub(super) fn lens_pdfs(&self) -> (f64, f64) {
+        match self.scene.camera.lens {
+            Some(l) => {
+                let r = l.radius as f64;
+                let p = 1.0 / (std::f64::consts::PI * r * r);
+                (p, p * self.lens_connect_factor)
+            }
+            None => (1.0, 1.0),
+        }
+    }
+
+    /// pc[i] for every vertex (pc[k] = p0_trace of the camera itself, [`Self::lens_pdfs`]).
     pub(super) fn camera_pdfs(&self, p: &FullPath) -> Vec<f64> {
         let k = p.v.len() - 1;
         let cam: &Camera = &self.scene.camera;
         let mut pc = vec![0.0f64; k + 1];
-        pc[k] = 1.0;
+        pc[k] = self.lens_pdfs().0;
         // Area density of the camera generating x_{k-1}.
         let s = p.seg[k - 1];
         let cos = p.v[k - 1].n_c.dot(s.dir).abs() as f64;
@@ -210,7 +227,7 @@ impl Oracle<'_> {
                 out.push((
                     Technique::LightToCamera,
                     k,
-                    n_light * prod(&pl[..k]) * pc[k],
+                    n_light * prod(&pl[..k]) * self.lens_pdfs().1,
                 ));
             }
         }

@@ -74,13 +74,16 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
     // contribution of this sub-path (1 for the box), applied once each is formed
     // [`crate::filter`]. The MIS weights keep the pinhole pdf below.
     let (raster, filter_weight) = cam.filter.sample_raster(x, y, rng.next_vec2());
-    let primary = cam.generate_ray(raster);
+    // z_0: the pinhole, or a point of the thin lens drawn here (no draw for a pinhole).
+    let primary = cam.sample_ray(raster, || rng.next_vec2());
     let mut walk = Walk {
         origin: primary.origin,
         origin_normal: Vec3::ZERO,
         dir: primary.dir,
         throughput: Rgb::ONE,
         length: 1,
+        // A lens point has the same density here as in light tracing's connections:
+        // p0_connect / p0_trace = 1 [tech. rep. (56)].
         mis: SubPathMis::camera_start(f, cam.pdf_w(primary.dir)), // [tech. rep. (31)]
         finite_start: cam.is_finite(),
         specular_path: true,

@@ -430,10 +430,17 @@ fn trace_light_path_in<'s, O: Observer>(
                 it.techniques.light_to_camera && walk.length + 1 >= settings.min_path_length,
                 splats.as_deref_mut(),
             ) {
-                if let Some((splat, weight)) = connect_to_camera(obs, it, &walk, position, &bsdf) {
+                // z_0: a point of the thin lens drawn for this connection, if any.
+                let cam = &scene.camera;
+                let lens_point = cam.lens.map(|l| cam.sample_lens(&l, rng.next_vec2()));
+                if let Some((splat, weight)) =
+                    connect_to_camera(obs, it, &walk, position, lens_point, &bsdf)
+                {
                     splats.push(splat);
-                    let camera = [camera_vertex(&scene.camera, position)];
-                    let cam = &scene.camera;
+                    let mut camera = [camera_vertex(cam, position)];
+                    if let Some(z0) = lens_point {
+                        camera[0].position = z0;
+                    }
                     // One contribution per pixel the splat reaches, as added to the image.
                     cam.filter.for_each_pixel(
                         splat.raster,
@@ -471,19 +478,24 @@ fn trace_light_path_in<'s, O: Observer>(
     }
 }
 
-/// Light vertex to camera (t = 1) [tech. rep. (46), (47)]. Returns the splat and its
-/// weight.
+/// Light vertex to camera (t = 1) [tech. rep. (46), (47)]: to the pinhole, or to
+/// `lens_point` on a thin lens (sampled with the density camera sub-paths use, so that
+/// p0_trace / p0_connect = 1 in (46)). Returns the splat and its weight.
 #[inline(always)]
 fn connect_to_camera<O: Observer>(
     obs: &O,
     it: &Iteration,
     walk: &Walk,
     position: Vec3,
+    lens_point: Option<Vec3>,
     bsdf: &Bsdf,
 ) -> Option<(Splat, f32)> {
     let scene = it.scene;
     let camera: &Camera = &scene.camera;
-    let proj = camera.project(position)?;
+    let proj = match (&camera.lens, lens_point) {
+        (Some(lens), Some(z0)) => camera.project_through_lens(lens, position, z0)?,
+        _ => camera.project(position)?,
+    };
     let e = bsdf.evaluate(proj.dir_to_camera)?;
     // The reverse walk's roulette is the BSDF's seen from the generated direction.
     let light_rev_w = e.pdf_rev_w * e.continuation_rev;

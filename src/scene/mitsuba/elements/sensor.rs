@@ -1,5 +1,6 @@
 //! The sensor and what it holds: the film (size and reconstruction filter) and the
-//! sampler (sample count), and the integrator's path length.
+//! sampler (sample count), and the integrator's path length. Sensors: `perspective`,
+//! `orthographic` and `thinlens` (a perspective camera with depth of field).
 
 use std::rc::Rc;
 
@@ -28,6 +29,10 @@ pub enum FovAxis {
 #[derive(Clone, Debug)]
 pub struct SensorDesc {
     pub projection: Projection,
+    /// `thinlens`: the aperture radius in world units; 0 for a pinhole.
+    pub aperture_radius: f64,
+    /// `thinlens`: depth of the plane in focus (Mitsuba's default: `far_clip`).
+    pub focus_distance: f64,
     pub to_world: Transform,
     /// Perspective: field of view in degrees along `fov_axis`.
     pub fov: f64,
@@ -71,18 +76,15 @@ impl Loader<'_> {
         let projection = match ty {
             "perspective" => Projection::Perspective,
             "orthographic" => Projection::Orthographic,
-            "thinlens" | "telecentric" => {
+            "thinlens" => Projection::Perspective,
+            "telecentric" => {
                 self.unsupported(
                     node,
-                    "depth of field is not supported",
-                    "rendered without it",
+                    "the telecentric lens is not supported",
+                    "rendered as orthographic, without depth of field",
                 )?;
                 p.consume(&["aperture_radius", "focus_distance"]);
-                if ty == "thinlens" {
-                    Projection::Perspective
-                } else {
-                    Projection::Orthographic
-                }
+                Projection::Orthographic
             }
             _ => {
                 self.unsupported(
@@ -100,7 +102,13 @@ impl Loader<'_> {
             at,
             "the camera's position",
         )?;
-        self.clip = Some(self.clip_planes(node, &p)?);
+        let clip = self.clip_planes(node, &p)?;
+        let (aperture_radius, focus_distance) = if ty == "thinlens" {
+            self.thin_lens(node, &p, &to_world, clip.far)?
+        } else {
+            (0.0, clip.far)
+        };
+        self.clip = Some(clip);
         p.consume(&["focus_distance", "shutter_open", "shutter_close"]);
         let (mut fov, mut fov_axis) = (45.0, FovAxis::X);
         if projection == Projection::Perspective {
@@ -175,6 +183,8 @@ impl Loader<'_> {
         self.finish(&p);
         Ok(Some(SensorDesc {
             projection,
+            aperture_radius,
+            focus_distance,
             to_world,
             fov,
             fov_axis,
@@ -184,6 +194,58 @@ impl Loader<'_> {
             filter,
             loc: Some(node.loc.clone()),
         }))
+    }
+
+    /// A `thinlens` sensor's `aperture_radius` (required, at least 0; 0, or a radius whose
+    /// lens area is below single precision, renders as the pinhole, as Mitsuba's
+    /// smallest radius does) and `focus_distance` (positive; Mitsuba's default is
+    /// `far_clip`). Mitsuba refuses a `to_world` that scales; so does Weld.
+    fn thin_lens(
+        &mut self,
+        node: &Node,
+        p: &Props,
+        to_world: &Transform,
+        far_clip: f64,
+    ) -> Result<(f64, f64)> {
+        let radius = p
+            .float("aperture_radius")?
+            .ok_or_else(|| node.error("thinlens: missing parameter 'aperture_radius'"))?;
+        let at = |name: &str| p.find(name).unwrap_or(node);
+        if !(radius >= 0.0 && (radius as f32).is_finite()) {
+            return Err(at("aperture_radius").error(format!(
+                "aperture_radius must be at least 0 and finite, got {}",
+                crate::error::number(radius)
+            )));
+        }
+        let focus = p.float("focus_distance")?.unwrap_or(far_clip);
+        if !(focus > 0.0 && (focus as f32).is_normal()) {
+            return Err(at("focus_distance").error(format!(
+                "focus_distance must be positive and finite, got {}",
+                crate::error::number(focus)
+            )));
+        }
+        let axes = [glam::DVec3::X, glam::DVec3::Y, glam::DVec3::Z].map(|a| to_world.vector(a));
+        if axes.iter().any(|a| (a.length() - 1.0).abs() > 1e-4) {
+            return Err(at("to_world").error(
+                "thinlens: to_world must not scale (Mitsuba refuses scale factors in a thin \
+                 lens camera's transform)",
+            ));
+        }
+        let area = (std::f64::consts::PI * radius * radius) as f32;
+        if !(area.is_normal() && (1.0 / area).is_normal()) {
+            if radius > 0.0 {
+                self.warn(
+                    &at("aperture_radius").loc,
+                    format!(
+                        "{}: aperture_radius {radius:e} is too small for single precision: \
+                         rendered as a pinhole",
+                        node.describe()
+                    ),
+                );
+            }
+            return Ok((0.0, focus));
+        }
+        Ok((radius, focus))
     }
 
     pub(super) fn film(&mut self, node: &Rc<Node>) -> Result<(u32, u32, Filter)> {
@@ -321,6 +383,8 @@ mod tests {
     fn fov_axis_conversion() {
         let s = |fov, axis| SensorDesc {
             projection: Projection::Perspective,
+            aperture_radius: 0.0,
+            focus_distance: 1e4,
             to_world: Transform::IDENTITY,
             fov,
             fov_axis: axis,
