@@ -358,32 +358,37 @@ fn spaceship_emitter_is_black() {
         .all(|p| f.materials[p.material as usize].diffuse == Rgb::ZERO));
 }
 
-/// Meshes without vertex normals: Mitsuba 3 computes smooth ones, Weld shades flat, which
-/// differs only where a vertex is shared by faces of different orientation.
+/// Meshes without vertex normals get smooth ones, as in Mitsuba 3, with no warning: a
+/// curved mesh shades with vertex normals, a planar one and `face_normals` flat.
 #[test]
-fn flat_shading_of_curved_meshes_is_warned_once() {
-    let dir = TempDir::new("flat");
+fn meshes_without_normals_are_shaded_smoothly() {
+    use weld::geometry::SurfaceAttributes;
+    let dir = TempDir::new("smooth");
     let tetra = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
     let quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
     dir.write("tetra.obj", tetra);
     dir.write("quad.obj", quad);
-    let scene = |shapes: &str| {
+    let smooth = |shape: &str| {
         let f = mitsuba::load_str(
-            &format!(r#"<scene version="3.0.0"><emitter type="constant"/>{shapes}</scene>"#),
+            &format!(r#"<scene version="3.0.0"><emitter type="constant"/>{shape}</scene>"#),
             &dir.join("main.xml"),
             &quiet(),
         )
         .unwrap_or_else(|e| panic!("{e}"));
-        count(&f.warnings, "approximation: a curved mesh")
+        assert!(f.warnings.is_empty(), "{:?}", f.warnings);
+        f.attributes
+            .iter()
+            .filter(|a| matches!(a, SurfaceAttributes::Triangle { normals: Some(_), .. }))
+            .count()
     };
     let obj = |name: &str, extra: &str| {
         format!(r#"<shape type="obj"><string name="filename" value="{name}"/>{extra}</shape>"#)
     };
-    let curved = scene(&(obj("tetra.obj", "") + &obj("tetra.obj", "")));
-    let flat = scene(&obj("quad.obj", ""));
-    let faceted = scene(&obj(
+    let curved = smooth(&obj("tetra.obj", ""));
+    let flat = smooth(&obj("quad.obj", ""));
+    let faceted = smooth(&obj(
         "tetra.obj",
         r#"<boolean name="face_normals" value="true"/>"#,
     ));
-    assert_eq!((curved, flat, faceted), (1, 0, 0));
+    assert_eq!((curved, flat, faceted), (4, 0, 0));
 }

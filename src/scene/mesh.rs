@@ -3,7 +3,8 @@
 //!
 //! Only what the renderer needs is kept: positions, per-vertex normals when the file has
 //! them (they decide the orientation of a face the way Mitsuba's shading normals do, and
-//! are the shading normals), per-vertex texture coordinates when the file has them (OBJ
+//! are the shading normals; a mesh without them gets Mitsuba 3's smooth normals,
+//! [`angle_weighted_normals`]), per-vertex texture coordinates when the file has them (OBJ
 //! `vt`; PLY `u, v`, `s, t`, `texture_u, texture_v` or `texture_s, texture_t`), and
 //! triangles. Polygons are split into triangle fans.
 //!
@@ -14,6 +15,8 @@
 
 use std::io::{BufReader, Cursor};
 use std::path::Path;
+
+use glam::DVec3;
 
 use crate::error::quote;
 use crate::math::{Vec2, Vec3};
@@ -182,6 +185,34 @@ pub fn parse_obj(bytes: &[u8]) -> Result<TriMesh, String> {
     mesh.uvs = uvs.filter(|t| !t.is_empty() && t.len() == mesh.positions.len());
     check_normals(&mesh)?;
     Ok(mesh)
+}
+
+/// Smooth vertex normals as Mitsuba 3 computes them for a mesh that has none (its
+/// `Mesh::recompute_vertex_normals`, after Thürmer and Wüthrich, "Computing vertex normals
+/// from polygonal facets", JGT 1998): every triangle adds its unit face normal (from its
+/// winding) weighted by its angle at the vertex, and the sums are normalised. Mitsuba does
+/// this in world space (after `to_world`), so `positions` should be world positions.
+/// Triangles of zero area add nothing; a vertex whose sum is zero (used by no triangle of
+/// positive area, or by faces that cancel) gets the zero vector, which the shading reads
+/// as "use the geometric normal" (Mitsuba stores an arbitrary (1, 0, 0) there).
+/// `triangles` must index `positions`.
+pub fn angle_weighted_normals(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DVec3> {
+    let mut sums = vec![DVec3::ZERO; positions.len()];
+    for t in triangles {
+        let v = t.map(|i| positions[i as usize]);
+        let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero();
+        if n == DVec3::ZERO {
+            continue;
+        }
+        for j in 0..3 {
+            // The interior angle at vertex j, from the sine and cosine of its two edges
+            // (accurate for small and for nearly straight angles alike).
+            let (e1, e2) = (v[(j + 1) % 3] - v[j], v[(j + 2) % 3] - v[j]);
+            let angle = e1.cross(e2).length().atan2(e1.dot(e2));
+            sums[t[j] as usize] += n * angle;
+        }
+    }
+    sums.iter().map(|s| s.normalize_or_zero()).collect()
 }
 
 /// Refuses vertex normals that are not finite (they would become NaN shading frames).
@@ -531,6 +562,64 @@ mod tests {
             assert_eq!(m.uvs.unwrap()[2], Vec2::new(0.5, 0.75), "{u} {v}");
         }
         assert!(parse_ply(PLY_ASCII.as_bytes()).unwrap().uvs.is_none());
+    }
+
+    /// A corner of a cube (three unit squares meeting at the origin, split into
+    /// triangles unevenly) and a tetrahedron against hand-computed angle-weighted normals.
+    #[test]
+    fn angle_weighted_vertex_normals() {
+        // The corner: faces x = 0 (normal -x), y = 0 (-y), z = 0 (-z) wound outwards of the
+        // cube [0, 1]^3; the z = 0 quad is split at the origin into two triangles, x = 0
+        // and y = 0 are one triangle each. Each face's angle at the origin is pi / 2, so
+        // the normal there is -(1, 1, 1) / sqrt 3 (weighted by area, z = 0 would count
+        // double).
+        let p = [
+            DVec3::ZERO,
+            DVec3::X,
+            DVec3::Y,
+            DVec3::Z,
+            DVec3::new(1.0, 1.0, 0.0),
+            DVec3::new(0.0, 1.0, 1.0),
+        ];
+        let tris = [[0, 4, 1], [0, 2, 4], [0, 3, 2], [0, 1, 3]];
+        let n = angle_weighted_normals(&p, &tris);
+        let want = -DVec3::ONE.normalize();
+        assert!((n[0] - want).length() < 1e-12, "{:?}", n[0]);
+        // Vertex 4 only touches the z = 0 face.
+        assert!((n[4] - -DVec3::Z).length() < 1e-12);
+        // Vertex 1 (on the x axis): pi / 2 in [0, 4, 1] (-z), pi / 4 in [0, 1, 3] (-y).
+        let want = -(DVec3::Z * 2.0 + DVec3::Y).normalize();
+        assert!((n[1] - want).length() < 1e-12, "{:?}", n[1]);
+        // Vertex 2 (on the y axis): pi / 2 in [0, 2, 4] (-z), pi / 4 in [0, 3, 2] (-x).
+        let want = -(DVec3::Z * 2.0 + DVec3::X).normalize();
+        assert!((n[2] - want).length() < 1e-12, "{:?}", n[2]);
+        // Unused vertices get zero.
+        assert_eq!(n[5], DVec3::ZERO);
+
+        // Two triangles at the origin: angle pi / 2 and area 1/2 in the z = 0 plane
+        // (normal +z), angle atan(1/10) and area 5 in the x = 0 plane (normal +x).
+        let p = [
+            DVec3::ZERO,
+            DVec3::X,
+            DVec3::Y,
+            DVec3::new(0.0, 10.0, 1.0),
+            DVec3::new(0.0, 10.0, 0.0),
+        ];
+        let tris = [[0, 1, 2], [0, 4, 3]];
+        let n = angle_weighted_normals(&p, &tris);
+        let small = (1.0f64).atan2(10.0);
+        let want = (DVec3::Z * std::f64::consts::FRAC_PI_2 + DVec3::X * small).normalize();
+        assert!((n[0] - want).length() < 1e-12, "{:?} vs {want:?}", n[0]);
+        // An area weighting would lean towards +x (area 5 against 1/2): the test fails
+        // for it.
+        let by_area = (DVec3::Z * 0.5 + DVec3::X * 5.0).normalize();
+        assert!((n[0] - by_area).length() > 0.5);
+
+        // A zero-area triangle adds nothing.
+        let p = [DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::new(2.0, 0.0, 0.0)];
+        let n = angle_weighted_normals(&p, &[[0, 1, 2], [0, 1, 3]]);
+        assert!((n[0] - DVec3::Z).length() < 1e-12);
+        assert_eq!(n[3], DVec3::ZERO);
     }
 
     #[test]

@@ -3,7 +3,6 @@
 
 use super::super::parser::Loc;
 use super::Loader;
-use crate::scene::mesh::TriMesh;
 
 /// The approximations of Mitsuba 3's plugins.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -22,9 +21,6 @@ pub(super) enum Approx {
     NullBsdf,
     /// `envmap`: looked up at the nearest pixel (Mitsuba interpolates bilinearly).
     EnvmapNearest,
-    /// A curved mesh without vertex normals: shaded flat (Mitsuba computes smooth vertex
-    /// normals).
-    FlatShading,
 }
 
 impl Approx {
@@ -49,9 +45,6 @@ impl Approx {
             Approx::EnvmapNearest => {
                 "envmap: looked up at the nearest pixel (Mitsuba interpolates bilinearly)"
             }
-            Approx::FlatShading => {
-                "a curved mesh without vertex normals is shaded with face normals (Mitsuba 3 computes smooth vertex normals; set face_normals to silence this)"
-            }
         }
     }
 }
@@ -65,35 +58,4 @@ impl Loader<'_> {
             self.warn(at, msg);
         }
     }
-
-    /// Warns (once per scene) about a mesh that Mitsuba would shade smoothly and Weld
-    /// shades flat: no vertex normals, not `face_normals`, and not planar.
-    pub(super) fn check_flat_shading(&mut self, m: &TriMesh, face_normals: bool, at: &Loc) {
-        if face_normals || m.normals.is_some() || !curved(m) {
-            return;
-        }
-        self.warn_approximation(Approx::FlatShading, at);
-    }
-}
-
-/// Whether some vertex is shared by triangles whose normals differ (by more than about
-/// 0.5 degrees): there computed vertex normals would differ from the face normals.
-fn curved(m: &TriMesh) -> bool {
-    let mut seen = vec![crate::math::Vec3::ZERO; m.positions.len()];
-    for t in &m.triangles {
-        let [a, b, c] = t.map(|i| m.positions[i as usize]);
-        let n = (b - a).cross(c - a).normalize_or_zero();
-        if n == crate::math::Vec3::ZERO {
-            continue;
-        }
-        for &i in t {
-            let s = &mut seen[i as usize];
-            if *s == crate::math::Vec3::ZERO {
-                *s = n;
-            } else if n.dot(*s) < 0.99996 {
-                return true;
-            }
-        }
-    }
-    false
 }

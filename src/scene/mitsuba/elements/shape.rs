@@ -122,7 +122,6 @@ impl Loader<'_> {
                         quote_path(&path)
                     ))
                 })?;
-                self.check_flat_shading(&m, face_normals, &node.loc);
                 if m.triangles.is_empty() {
                     self.warn(
                         &fnode.loc,
@@ -460,10 +459,13 @@ fn analytic_disk(t: &Transform, flip: bool) -> std::result::Result<Analytic, Not
 }
 
 /// World-space triangles of a mesh, wound so that their geometric normal is the normal
-/// Mitsuba shades with: the vertex normals' side when the mesh has them and
-/// `face_normals` is off, the winding otherwise; `flip` reverses (and negates the shading
-/// normals). With their attributes: the world-space unit vertex normals (unless
-/// `face_normals`) and the texture coordinates (v -> 1 - v with `flip_uv`).
+/// Mitsuba shades with: the vertex normals' side unless `face_normals`, the winding
+/// otherwise; `flip` reverses (and negates the shading normals). The vertex normals are
+/// the file's, or where it has none Mitsuba 3's smooth ones computed from the world-space
+/// positions ([`mesh::angle_weighted_normals`]). With their attributes: the world-space
+/// unit vertex normals (unless `face_normals`; computed ones are left out on a triangle
+/// where all three equal its face normal, so flat parts shade exactly flat) and the
+/// texture coordinates (v -> 1 - v with `flip_uv`).
 fn mesh_triangles(
     m: &TriMesh,
     t: &Transform,
@@ -472,12 +474,11 @@ fn mesh_triangles(
     flip_uv: bool,
 ) -> Vec<([DVec3; 3], SurfaceAttributes)> {
     let pts: Vec<DVec3> = m.positions.iter().map(|p| t.point(p.as_dvec3())).collect();
-    let normals: Option<Vec<DVec3>> = if face_normals {
-        None
-    } else {
-        m.normals
-            .as_ref()
-            .map(|ns| ns.iter().map(|n| t.normal(n.as_dvec3())).collect())
+    let computed = !face_normals && m.normals.is_none();
+    let normals: Option<Vec<DVec3>> = match &m.normals {
+        _ if face_normals => None,
+        Some(ns) => Some(ns.iter().map(|n| t.normal(n.as_dvec3())).collect()),
+        None => Some(mesh::angle_weighted_normals(&pts, &m.triangles)),
     };
     let unit: Option<Vec<Vec3>> = normals.as_ref().map(|ns| {
         ns.iter()
@@ -514,11 +515,22 @@ fn mesh_triangles(
                 }
             }
             let order = if swap { [i, k, j] } else { [i, j, k] };
-            let attributes = if unit.is_none() && uvs.is_none() {
+            let face = (b - a).cross(c - a).normalize_or_zero();
+            let vertex_normals = match (&normals, &unit) {
+                (Some(ns), Some(us)) => {
+                    let flat = computed
+                        && [i, j, k]
+                            .iter()
+                            .all(|&v| ns[v as usize].dot(face) > FLAT_COSINE);
+                    (!flat).then(|| order.map(|v| us[v as usize]))
+                }
+                _ => None,
+            };
+            let attributes = if vertex_normals.is_none() && uvs.is_none() {
                 SurfaceAttributes::None
             } else {
                 SurfaceAttributes::Triangle {
-                    normals: unit.as_ref().map(|n| order.map(|v| n[v as usize])),
+                    normals: vertex_normals,
                     uvs: uvs.as_ref().map(|u| order.map(|v| u[v as usize])),
                 }
             };
@@ -526,6 +538,10 @@ fn mesh_triangles(
         })
         .collect()
 }
+
+/// Cosine above which a computed vertex normal counts as its triangle's face normal
+/// (about 1e-6 radians apart: rounding, not curvature).
+const FLAT_COSINE: f64 = 1.0 - 5e-13;
 
 /// A local triangle with its vertex texture coordinates.
 type UvTriangle = ([DVec3; 3], [Vec2; 3]);
@@ -642,5 +658,38 @@ mod tests {
             assert!(n.length() > 0.0);
             assert!(n.dot(t[0] + t[1] + t[2]) > 0.0);
         }
+    }
+
+    /// A mesh without normals gets the angle-weighted ones (a tetrahedron's vertex 0:
+    /// three right angles, normal -(1, 1, 1) / sqrt 3), flipped with `flip_normals`;
+    /// `face_normals` keeps it flat, and a planar mesh stays flat.
+    #[test]
+    fn meshes_without_normals_shade_smoothly_unless_face_normals() {
+        let tetra = crate::scene::mesh::parse_obj(
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
+        )
+        .unwrap();
+        let id = Transform::default();
+        let first_normal = |tris: &[([DVec3; 3], SurfaceAttributes)]| match tris[0].1 {
+            SurfaceAttributes::Triangle {
+                normals: Some(n), ..
+            } => Some(n[0]),
+            _ => None,
+        };
+        let want = -Vec3::ONE.normalize();
+        let smooth = mesh_triangles(&tetra, &id, false, false, false);
+        let n = first_normal(&smooth).expect("computed normals");
+        assert!((n - want).length() < 1e-6, "{n:?}");
+        assert_eq!(smooth[0].0[0], DVec3::ZERO, "vertex 0 stays first");
+        let flipped = mesh_triangles(&tetra, &id, false, true, false);
+        let n = first_normal(&flipped).expect("computed normals");
+        assert!((n + want).length() < 1e-6, "{n:?}");
+        let faceted = mesh_triangles(&tetra, &id, true, false, false);
+        assert!(faceted.iter().all(|t| t.1 == SurfaceAttributes::None));
+        let quad =
+            crate::scene::mesh::parse_obj(b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n")
+                .unwrap();
+        let flat = mesh_triangles(&quad, &id, false, false, false);
+        assert!(flat.iter().all(|t| t.1 == SurfaceAttributes::None));
     }
 }
