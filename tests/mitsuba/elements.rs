@@ -17,7 +17,7 @@ fn analytic_shapes_and_their_orientation() {
            <shape type="rectangle"><boolean name="flip_normals" value="true"/></shape>"#,
     ));
     let p = &s.primitives;
-    assert_eq!(p.len(), 2 + 12 + 64 + 1 + 2 + 2);
+    assert_eq!(p.len(), 2 + 12 + 1 + 1 + 2 + 2);
     // rectangle: the z = 0 square, normal +z
     for t in &p[0..2] {
         assert!(close(tri_normal(&t.shape), Vec3::Z, 1e-6));
@@ -35,15 +35,15 @@ fn analytic_shapes_and_their_orientation() {
         };
         assert!(tri_normal(&t.shape).dot((a + b + c) / 3.0) > 0.0);
     }
-    // disk rotated +90 degrees about x: +z goes to -y
-    for t in &p[14..78] {
-        assert!(
-            close(tri_normal(&t.shape), -Vec3::Y, 1e-5),
-            "{:?}",
-            tri_normal(&t.shape)
-        );
+    // disk rotated +90 degrees about x, analytic: +z goes to -y
+    match p[14].shape {
+        Shape::Disk { center, normal, radius } => {
+            assert!(close(normal, -Vec3::Y, 1e-6), "{normal:?}");
+            assert!(close(center, Vec3::ZERO, 1e-6) && (radius - 1.0).abs() < 1e-6);
+        }
+        _ => panic!("a disk that stays circular is analytic"),
     }
-    match p[78].shape {
+    match p[15].shape {
         Shape::Sphere { center, radius } => {
             assert_eq!(center, Vec3::new(1.0, 2.0, 3.0));
             assert_eq!(radius, 0.5);
@@ -51,8 +51,8 @@ fn analytic_shapes_and_their_orientation() {
         _ => panic!("a non-emitting sphere stays analytic"),
     }
     // a mirroring transform turns the normal with it (inverse transpose): -z
-    assert!(close(tri_normal(&p[79].shape), -Vec3::Z, 1e-6));
-    assert!(close(tri_normal(&p[81].shape), -Vec3::Z, 1e-6));
+    assert!(close(tri_normal(&p[16].shape), -Vec3::Z, 1e-6));
+    assert!(close(tri_normal(&p[18].shape), -Vec3::Z, 1e-6));
     // no bsdf: Mitsuba's default diffuse 0.5, shared
     assert!(p.iter().all(|x| x.material == p[0].material));
     assert_eq!(s.materials[p[0].material as usize].diffuse, Rgb::splat(0.5));

@@ -1,5 +1,7 @@
-//! Shapes: meshes (OBJ, PLY, serialized) and Mitsuba's analytic shapes, tessellated,
-//! placed in the world and given their material, emission and texture coordinates.
+//! Shapes: meshes (OBJ, PLY, serialized) and Mitsuba's analytic shapes, placed in the
+//! world and given their material, emission and texture coordinates. Spheres and disks
+//! stay analytic where `to_world` keeps their shape (tessellated otherwise, warned);
+//! rectangles and cubes are triangles.
 
 use std::rc::Rc;
 
@@ -150,23 +152,37 @@ impl Loader<'_> {
             }
             "disk" => {
                 check_extent(&to_world, 2, node)?;
-                if emits {
-                    match analytic_disk(&to_world, flip) {
-                        Ok(disk) => {
-                            self.finish(&p);
-                            self.push_analytic(disk, material, radiance.unwrap_or(Rgb::ZERO));
-                            return Ok(());
-                        }
-                        Err(NotAnalytic::TooSmall(r)) => return Err(too_small_to_emit(node, r)),
-                        Err(NotAnalytic::Distorted) => {}
+                // Analytic (intersection, Mitsuba's uv and normal) when to_world keeps it
+                // circular; an ellipse is tessellated, with a warning.
+                match analytic_disk(&to_world, flip) {
+                    Ok(disk) => {
+                        self.finish(&p);
+                        let light = radiance.filter(|_| emits);
+                        self.push_analytic(disk, material, light.unwrap_or(Rgb::ZERO));
+                        return Ok(());
                     }
-                    self.warn(
+                    Err(NotAnalytic::TooSmall(r)) if emits => {
+                        return Err(too_small_to_emit(node, r))
+                    }
+                    Err(NotAnalytic::TooSmall(r)) => {
+                        self.finish(&p);
+                        self.warn(
+                            &node.loc,
+                            format!(
+                                "{}: its radius in world space, {r:e}, is too small for single \
+                                 precision (its area underflows): the disk is skipped",
+                                node.describe()
+                            ),
+                        );
+                        return Ok(());
+                    }
+                    Err(NotAnalytic::Distorted) => self.warn(
                         &node.loc,
                         format!(
                             "{}: to_world does not keep the disk circular: tessellated",
                             node.describe()
                         ),
-                    );
+                    ),
                 }
                 // Mitsuba's parameterisation uv = (r, phi / 2 pi), at the vertices.
                 let pt = |i: usize| {
