@@ -1,7 +1,8 @@
 //! Mitsuba 3's `thinlens` sensor and analytic shapes in scene files: how the loader
 //! reads them, and renders that must agree (pt, bpt and vcm block by block on a
-//! defocused scene; a thin lens of aperture 0 bit for bit with the perspective camera,
-//! a tiny one within the noise).
+//! defocused scene and on one of analytic disks and a mesh without vertex normals; a
+//! thin lens of aperture 0 bit for bit with the perspective camera, a tiny one within the
+//! noise).
 //!
 //! Tolerance of the agreement tests: 5 standard errors of the 8 x 8 block means (from
 //! the spread of the per-iteration estimates) plus 1 % of the image mean.
@@ -206,4 +207,164 @@ fn a_wide_aperture_blurs_what_is_out_of_focus() {
         worst > 10.0,
         "largest block difference {worst} standard errors"
     );
+}
+
+// ---------------------------------------------------------------- shapes
+
+/// The scene of analytic non-emitting disks and a mesh without vertex normals.
+fn disks_and_smooth_mesh() -> SceneFile {
+    mitsuba::load(&data("shapes/disk_smooth.xml"), &options(&[])).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Non-emitting disks are analytic (the flipped one facing down, towards the camera)
+/// and the octahedron without normals shades with computed smooth normals.
+#[test]
+fn disks_stay_analytic_and_meshes_without_normals_are_smooth() {
+    use weld::geometry::{Shape, SurfaceAttributes};
+    let f = disks_and_smooth_mesh();
+    let disks: Vec<_> = f
+        .primitives
+        .iter()
+        .filter_map(|p| match p.shape {
+            Shape::Disk { normal, .. } => Some(normal),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(disks.len(), 2, "two analytic disks");
+    assert!(disks[0].z < -0.9 && disks[0].y > 0.3, "{:?}", disks[0]);
+    assert!(
+        disks[1].y < -0.8 && disks[1].z < -0.4,
+        "flipped: {:?}",
+        disks[1]
+    );
+    let smooth = f
+        .attributes
+        .iter()
+        .filter(|a| {
+            matches!(
+                a,
+                SurfaceAttributes::Triangle {
+                    normals: Some(_),
+                    ..
+                }
+            )
+        })
+        .count();
+    assert_eq!(smooth, 8, "the octahedron's faces shade smoothly");
+    assert!(f.warnings.is_empty(), "{:?}", f.warnings);
+}
+
+#[test]
+fn pt_bpt_and_vcm_agree_on_disks_and_smooth_normals() {
+    let s = scene_of(disks_and_smooth_mesh());
+    let pt = render_stats(&s, Algorithm::PathTracing, &settings(), 96);
+    let bpt = render_stats(&s, Algorithm::Bpt, &settings(), 64);
+    let vcm = render_stats(&s, Algorithm::Vcm, &settings(), 64);
+    assert_blocks_agree("shapes pt vs bpt", &pt, &bpt, 5.0, 0.01, None);
+    assert_blocks_agree("shapes pt vs vcm", &pt, &vcm, 5.0, 0.01, None);
+    assert_blocks_agree("shapes bpt vs vcm", &bpt, &vcm, 5.0, 0.01, None);
+}
+
+/// The scene of two open cylinders.
+fn cylinders() -> SceneFile {
+    mitsuba::load(&data("shapes/cylinder.xml"), &options(&[])).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Both tubes are analytic and placed as Mitsuba 3 places them (p0, p1, radius, then
+/// to_world; flip_normals turns the normal inwards), with Mitsuba's uv: u = phi / 2 pi
+/// from the x axis of its frame of p1 - p0, v the height over the length.
+#[test]
+fn cylinders_are_analytic_with_mitsubas_placement_and_uv() {
+    use weld::geometry::{Ray, Shape};
+    let f = cylinders();
+    assert!(f.warnings.is_empty(), "{:?}", f.warnings);
+    let tubes: Vec<_> = f
+        .primitives
+        .iter()
+        .zip(&f.attributes)
+        .filter(|(p, _)| matches!(p.shape, Shape::Cylinder { .. }))
+        .collect();
+    assert_eq!(tubes.len(), 2);
+    let close = |a: weld::math::Vec3, b: weld::math::Vec3| (a - b).length() < 1e-5;
+    let (upright, attributes) = tubes[0];
+    let Shape::Cylinder {
+        base,
+        axis,
+        radius,
+        length,
+        inward,
+    } = upright.shape
+    else {
+        unreachable!()
+    };
+    assert!(close(base, weld::math::Vec3::new(-0.7, 0.0, 0.3)) && close(axis, weld::math::Vec3::Y));
+    assert!((radius - 0.4).abs() < 1e-6 && (length - 1.2).abs() < 1e-6 && !inward);
+    // Mitsuba's frame of +y has x = +x and y = -z: the point towards -z lies at
+    // phi = 90 degrees, u = 1/4, halfway up.
+    let target = base + weld::math::Vec3::new(0.0, 0.6, -0.4);
+    let origin = target - weld::math::Vec3::Z * 2.0;
+    let ray = Ray::new(origin, weld::math::Vec3::Z);
+    let t = upright.shape.intersect(&ray, f32::INFINITY).expect("hit");
+    assert!((t - 2.0).abs() < 1e-5, "{t}");
+    let sp = upright.shape.surface_point(&ray, t);
+    assert!(close(sp.normal, -weld::math::Vec3::Z), "{:?}", sp.normal);
+    let (_, uv) = attributes.shading(&upright.shape, sp.position, sp.normal);
+    assert!(
+        (uv.x - 0.25).abs() < 1e-5 && (uv.y - 0.5).abs() < 1e-5,
+        "{uv:?}"
+    );
+
+    let Shape::Cylinder {
+        base,
+        axis,
+        radius,
+        length,
+        inward,
+    } = tubes[1].0.shape
+    else {
+        unreachable!()
+    };
+    let s = 0.5f32;
+    let c = 0.75f32.sqrt();
+    let want_axis = weld::math::Vec3::new(s, 0.0, c);
+    let want_base = weld::math::Vec3::new(0.8, 0.3, -0.3) - want_axis * 0.3;
+    assert!(
+        close(axis, want_axis) && close(base, want_base),
+        "{axis:?} {base:?}"
+    );
+    assert!((radius - 0.3).abs() < 1e-6 && (length - 0.6).abs() < 1e-6 && inward);
+}
+
+#[test]
+fn cylinders_refuse_what_they_cannot_render() {
+    let e = load_err(
+        "<shape type=\"cylinder\"><emitter type=\"area\"><rgb name=\"radiance\" value=\"1\"/></emitter></shape>",
+    );
+    assert!(e.contains("emitting cylinder"), "{e}");
+    let e = load_err(
+        "<shape type=\"cylinder\"><transform name=\"to_world\"><scale x=\"2\" y=\"1\" z=\"1\"/></transform></shape>",
+    );
+    assert!(e.contains("circular"), "{e}");
+    let e = load_err("<shape type=\"cylinder\"><point name=\"p1\" value=\"0, 0, 0\"/></shape>");
+    assert!(e.contains("p0 and p1"), "{e}");
+    let e = load_err("<shape type=\"cylinder\"><float name=\"radius\" value=\"-1\"/></shape>");
+    assert!(e.contains("radius"), "{e}");
+    // A scale along the axis only is allowed: it lengthens the tube.
+    let text = "<scene version=\"3.0.0\"><shape type=\"cylinder\"><transform name=\"to_world\"><scale x=\"1\" y=\"1\" z=\"3\"/></transform></shape></scene>";
+    let f = mitsuba::load_str(text, Path::new("inline.xml"), &options(&[])).unwrap();
+    match f.primitives[0].shape {
+        weld::geometry::Shape::Cylinder { length, .. } => assert!((length - 3.0).abs() < 1e-6),
+        _ => panic!("not a cylinder"),
+    }
+}
+
+#[test]
+fn pt_bpt_and_vcm_agree_on_cylinders() {
+    let s = scene_of(cylinders());
+    let pt = render_stats(&s, Algorithm::PathTracing, &settings(), 96);
+    let bpt = render_stats(&s, Algorithm::Bpt, &settings(), 64);
+    let vcm = render_stats(&s, Algorithm::Vcm, &settings(), 64);
+    assert_blocks_agree("cylinders pt vs bpt", &pt, &bpt, 5.0, 0.01, None);
+    assert_blocks_agree("cylinders pt vs vcm", &pt, &vcm, 5.0, 0.01, None);
+    assert_blocks_agree("cylinders bpt vs vcm", &bpt, &vcm, 5.0, 0.01, None);
 }

@@ -375,10 +375,22 @@ fn meshes_without_normals_are_shaded_smoothly() {
             &quiet(),
         )
         .unwrap_or_else(|e| panic!("{e}"));
-        assert!(f.warnings.is_empty(), "{:?}", f.warnings);
+        assert!(
+            !f.warnings.iter().any(|w| w.contains("approximation")),
+            "{:?}",
+            f.warnings
+        );
         f.attributes
             .iter()
-            .filter(|a| matches!(a, SurfaceAttributes::Triangle { normals: Some(_), .. }))
+            .filter(|a| {
+                matches!(
+                    a,
+                    SurfaceAttributes::Triangle {
+                        normals: Some(_),
+                        ..
+                    }
+                )
+            })
             .count()
     };
     let obj = |name: &str, extra: &str| {

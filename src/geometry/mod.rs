@@ -1,9 +1,11 @@
-//! Shapes (triangles, analytic spheres and disks), rays, hits and robust ray offsets.
+//! Shapes (triangles, analytic spheres, disks and cylinders), rays, hits and robust ray
+//! offsets.
 //!
 //! The BVH over all primitives lives in [`bvh`]; [`supporting`] finds the walls that no
 //! shadow segment inside the scene can cross.
 
 pub mod bvh;
+pub mod cylinder;
 #[cfg(feature = "embree")]
 pub mod embree;
 mod flat;
@@ -106,6 +108,16 @@ pub enum Shape {
         normal: Vec3,
         radius: f32,
     },
+    /// Mitsuba's open tube (no caps) of `radius` about the segment from `base` to
+    /// `base + length * axis` (`axis` unit); geometric normal away from the axis, towards
+    /// it when `inward` ([`cylinder`]).
+    Cylinder {
+        base: Vec3,
+        axis: Vec3,
+        radius: f32,
+        length: f32,
+        inward: bool,
+    },
 }
 
 /// A shape with its material and, if it emits, the index of its light.
@@ -153,6 +165,13 @@ pub enum SurfaceAttributes {
         center: Vec3,
         axes: [Vec3; 2],
         radius: f32,
+    },
+    /// Mitsuba's cylinder parameterisation: u = phi / (2 pi), v = z / `length` of the
+    /// point in the tube's local frame (unit `axes` x, y, z about `base`, z its axis).
+    Cylinder {
+        base: Vec3,
+        axes: [Vec3; 3],
+        length: f32,
     },
 }
 
@@ -231,6 +250,18 @@ impl SurfaceAttributes {
                 );
                 (normal, if uv.is_finite() { uv } else { Vec2::ZERO })
             }
+            (SurfaceAttributes::Cylinder { base, axes, length }, _) => {
+                let d = p - base;
+                let mut phi = d.dot(axes[1]).atan2(d.dot(axes[0]));
+                if phi < 0.0 {
+                    phi += 2.0 * std::f32::consts::PI;
+                }
+                let uv = Vec2::new(
+                    phi * (0.5 * std::f32::consts::FRAC_1_PI),
+                    d.dot(axes[2]) / length,
+                );
+                (normal, if uv.is_finite() { uv } else { Vec2::ZERO })
+            }
             _ => (normal, Vec2::ZERO),
         }
     }
@@ -256,6 +287,13 @@ impl Shape {
                     max: center + reach,
                 }
             }
+            Shape::Cylinder {
+                base,
+                axis,
+                radius,
+                length,
+                ..
+            } => cylinder::cylinder_bounds(base, axis, radius, length),
         }
     }
 
@@ -270,6 +308,13 @@ impl Shape {
                 normal,
                 radius,
             } => intersect_disk(ray, center, normal, radius, t_max),
+            Shape::Cylinder {
+                base,
+                axis,
+                radius,
+                length,
+                ..
+            } => cylinder::intersect_cylinder(ray, base, axis, radius, length, t_max),
         }
     }
 
@@ -297,6 +342,13 @@ impl Shape {
                     normal,
                 }
             }
+            Shape::Cylinder {
+                base,
+                axis,
+                radius,
+                inward,
+                ..
+            } => cylinder::cylinder_point(ray, t, base, axis, radius, inward),
         }
     }
 }

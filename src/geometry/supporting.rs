@@ -85,6 +85,18 @@ fn shape_extent(s: &Shape, plane: &Plane, sign: f32) -> f32 {
             let cos = plane.normal.dot(normal);
             sign * plane.side(center) + radius.abs() * (1.0 - cos * cos).max(0.0).sqrt()
         }
+        Shape::Cylinder {
+            base,
+            axis,
+            radius,
+            length,
+            ..
+        } => {
+            // The farther of its two end circles (each as a disk's rim).
+            let cos = plane.normal.dot(axis);
+            let rim = radius.abs() * (1.0 - cos * cos).max(0.0).sqrt();
+            (sign * plane.side(base)).max(sign * plane.side(base + axis * length)) + rim
+        }
     }
 }
 
@@ -117,6 +129,13 @@ pub fn supporting_triangles(shapes: &[Shape], extra: &[Vec3]) -> Vec<bool> {
             normal,
             radius,
         } => center.is_finite() && normal.is_finite() && radius.is_finite(),
+        Shape::Cylinder {
+            base,
+            axis,
+            radius,
+            length,
+            ..
+        } => base.is_finite() && axis.is_finite() && radius.is_finite() && length.is_finite(),
     };
     if all.is_empty()
         || !all.min.is_finite()
@@ -152,6 +171,23 @@ pub fn supporting_triangles(shapes: &[Shape], extra: &[Vec3]) -> Vec<bool> {
                         // The rim point farthest along dir's part in the disk's plane.
                         let along = (dir - normal * dir.dot(normal)).normalize_or_zero();
                         let p = center + along * radius.abs();
+                        (dir.dot(p), p)
+                    }
+                    Shape::Cylinder {
+                        base,
+                        axis,
+                        radius,
+                        length,
+                        ..
+                    } => {
+                        // The rim point farthest along dir, on the end farther along it.
+                        let along = (dir - axis * dir.dot(axis)).normalize_or_zero();
+                        let end = if dir.dot(axis) > 0.0 {
+                            base + axis * length
+                        } else {
+                            base
+                        };
+                        let p = end + along * radius.abs();
                         (dir.dot(p), p)
                     }
                 }

@@ -223,6 +223,11 @@ impl Scene {
                     normal,
                     quotient: Frame::quotient(normal),
                 },
+                // Cylinders carry their side in the shape.
+                Shape::Cylinder { .. } => FlatNormal {
+                    normal: Vec3::ZERO,
+                    quotient: 1.0,
+                },
                 Shape::Sphere { .. } => {
                     let light = p.light.and_then(|l| lights.get(l as usize));
                     let inward = matches!(light, Some(Light::Sphere { inward: true, .. }));
@@ -295,6 +300,10 @@ impl Scene {
             Shape::Disk { .. } => {
                 let flat = self.normals[hit.prim as usize];
                 (prim.shape.surface_point(ray, hit.t), flat.quotient)
+            }
+            Shape::Cylinder { .. } => {
+                let point = prim.shape.surface_point(ray, hit.t);
+                (point, Frame::quotient(point.normal))
             }
         };
         let (shading_normal, uv) = match self.attributes.get(hit.prim as usize) {
@@ -417,6 +426,14 @@ fn check_coordinates(
                 for v in [center, center + extent, center - extent] {
                     if !ok(v) {
                         return fail(format!("sphere or disk {i}"), v);
+                    }
+                }
+            }
+            Shape::Cylinder { .. } => {
+                let b = p.shape.bounds();
+                for v in [b.min, b.max] {
+                    if !ok(v) {
+                        return fail(format!("cylinder {i}"), v);
                     }
                 }
             }

@@ -185,8 +185,8 @@ fn every_kind_of_error_names_the_place_and_the_element() {
     let cases: [(&str, &str, &str); 12] = [
         // (body placed on line 2 col 1, expected "line:col: <element>", fragment)
         (
-            "<shape type=\"cylinder\"/>",
-            "2:1: <shape type=\"cylinder\">",
+            "<shape type=\"heightfield\"/>",
+            "2:1: <shape type=\"heightfield\">",
             "unsupported",
         ),
         (

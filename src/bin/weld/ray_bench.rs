@@ -38,7 +38,7 @@ pub fn triangles(scene: &Scene) -> Vec<[Vec3; 3]> {
         .iter()
         .filter_map(|p| match p.shape {
             Shape::Triangle { a, b, c } => Some([a, b, c]),
-            Shape::Sphere { .. } | Shape::Disk { .. } => None,
+            Shape::Sphere { .. } | Shape::Disk { .. } | Shape::Cylinder { .. } => None,
         })
         .collect()
 }

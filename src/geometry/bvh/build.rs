@@ -82,6 +82,13 @@ fn hittable(s: &Shape) -> bool {
             normal,
             radius,
         } => center.is_finite() && normal.is_finite() && radius.is_finite(),
+        Shape::Cylinder {
+            base,
+            axis,
+            radius,
+            length,
+            ..
+        } => base.is_finite() && axis.is_finite() && radius.is_finite() && length.is_finite(),
     }
 }
 

@@ -41,6 +41,7 @@
 mod build;
 mod traverse;
 
+use super::cylinder::intersect_cylinder;
 use super::flat::Flat;
 use super::{intersect_disk, intersect_sphere, intersect_triangle_edges, Aabb, Ray, Shape};
 use crate::math::Vec3;
@@ -132,6 +133,12 @@ enum Prim {
         normal: Vec3,
         radius: f32,
     },
+    Cylinder {
+        base: Vec3,
+        axis: Vec3,
+        radius: f32,
+        length: f32,
+    },
 }
 
 impl Prim {
@@ -152,6 +159,18 @@ impl Prim {
                 normal,
                 radius,
             },
+            Shape::Cylinder {
+                base,
+                axis,
+                radius,
+                length,
+                ..
+            } => Prim::Cylinder {
+                base,
+                axis,
+                radius,
+                length,
+            },
         }
     }
 
@@ -166,6 +185,12 @@ impl Prim {
                 normal,
                 radius,
             } => intersect_disk(ray, center, normal, radius, t_max),
+            Prim::Cylinder {
+                base,
+                axis,
+                radius,
+                length,
+            } => intersect_cylinder(ray, base, axis, radius, length, t_max),
         }
     }
 }

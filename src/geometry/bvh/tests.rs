@@ -50,11 +50,19 @@ fn random_scene(rng: &mut Rng, n: usize) -> Vec<Shape> {
                 center,
                 radius: size,
             });
-        } else {
+        } else if rng.next_f32() < 0.5 {
             shapes.push(Shape::Disk {
                 center,
                 normal: uniform_sphere(rng.next_vec2()).0,
                 radius: size,
+            });
+        } else {
+            shapes.push(Shape::Cylinder {
+                base: center,
+                axis: uniform_sphere(rng.next_vec2()).0,
+                radius: size,
+                length: 2.0 * size,
+                inward: false,
             });
         }
     }
@@ -112,6 +120,7 @@ fn random_ray(rng: &mut Rng, shapes: &[Shape]) -> Ray {
             Shape::Triangle { a, .. } => a,
             Shape::Sphere { center, radius } => center + Vec3::splat(radius),
             Shape::Disk { center, .. } => center,
+            Shape::Cylinder { base, .. } => base,
         },
     };
     let dir = match rng.next_u32() % 3 {
@@ -387,6 +396,7 @@ fn single_primitive() {
 fn sphere_center(s: &Shape) -> Vec3 {
     match *s {
         Shape::Sphere { center, .. } | Shape::Disk { center, .. } => center,
+        Shape::Cylinder { base, .. } => base,
         Shape::Triangle { a, b, c } => (a + b + c) / 3.0,
     }
 }

@@ -4,8 +4,9 @@
 //! tree only adds traversal (box tests, child ordering, a stack, unpredictable branches)
 //! to the primitive tests. [`Flat`] keeps the triangles in packets of [`LANES`] in
 //! structure-of-arrays form and tests each packet with one branch-free lane loop, which
-//! LLVM turns into 8-wide SIMD; spheres are tested one by one after the triangles (before
-//! them for bounded shadow segments, which spheres block far more often than walls). One
+//! LLVM turns into 8-wide SIMD; spheres (and disks and cylinders) are tested one by one
+//! after the triangles (before them for bounded shadow segments, which spheres block far
+//! more often than walls). One
 //! vector slab test over the packets' boxes tells which packets a ray may meet, and only
 //! those are tested. The walls of a room (the triangles on the faces of the bounding box)
 //! get packets of their own, one face each: such a packet's box is flat and tight, and a
@@ -20,6 +21,7 @@
 //! never contracts), so its distances are bit-identical to the tree's and the scalar
 //! test's; a rectangle's differ from its triangles' by a few units in the last place.
 
+use super::cylinder::intersect_cylinder;
 use super::{intersect_disk, intersect_sphere, Aabb, Hit, Ray, Shape};
 use crate::math::Vec3;
 #[cfg(target_arch = "x86_64")]
@@ -148,7 +150,7 @@ fn by_bounding_face(shapes: &[Shape], hittable: &[u32]) -> Vec<(u32, bool)> {
                 None
             }
         }),
-        Shape::Sphere { .. } | Shape::Disk { .. } => None,
+        Shape::Sphere { .. } | Shape::Disk { .. } | Shape::Cylinder { .. } => None,
     };
     let faces: Vec<Option<usize>> = hittable.iter().map(|&i| face(i)).collect();
     let mut out = Vec::with_capacity(hittable.len());
@@ -180,6 +182,8 @@ pub struct Flat {
     spheres: Vec<(Vec3, f32, u32)>,
     /// Centre, normal, radius and the caller's index of each disk.
     disks: Vec<(Vec3, Vec3, f32, u32)>,
+    /// Base, axis, radius, length and the caller's index of each cylinder.
+    cylinders: Vec<(Vec3, Vec3, f32, f32, u32)>,
 }
 
 impl Flat {
@@ -198,6 +202,7 @@ impl Flat {
             rects: Vec::new(),
             spheres: Vec::new(),
             disks: Vec::new(),
+            cylinders: Vec::new(),
         };
         let mut lane = LANES;
         let hittable: Vec<u32> = hittable.collect();
@@ -246,6 +251,13 @@ impl Flat {
                     normal,
                     radius,
                 } => flat.disks.push((center, normal, radius, i)),
+                Shape::Cylinder {
+                    base,
+                    axis,
+                    radius,
+                    length,
+                    ..
+                } => flat.cylinders.push((base, axis, radius, length, i)),
             }
         }
         flat.rects = vec![None; flat.packets.len()];
@@ -365,6 +377,12 @@ impl Flat {
                 prim = id;
             }
         }
+        for &(base, axis, radius, length, id) in &self.cylinders {
+            if let Some(t) = intersect_cylinder(ray, base, axis, radius, length, closest) {
+                closest = t;
+                prim = id;
+            }
+        }
         (prim != u32::MAX).then_some(Hit { t: closest, prim })
     }
 
@@ -398,6 +416,11 @@ impl Flat {
         }
         for &(c, n, r, _) in &self.disks {
             if intersect_disk(ray, c, n, r, t_max).is_some() {
+                return true;
+            }
+        }
+        for &(b, a, r, l, _) in &self.cylinders {
+            if intersect_cylinder(ray, b, a, r, l, t_max).is_some() {
                 return true;
             }
         }
@@ -609,8 +632,8 @@ mod tests {
     }
 
     /// An open box (no front wall at y = -1) whose back wall is tiled 3 x 4 (more triangles
-    /// than a packet holds), with a lamp's quad in the ceiling's plane and spheres, disks and
-    /// small triangles inside.
+    /// than a packet holds), with a lamp's quad in the ceiling's plane and spheres, disks,
+    /// cylinders and small triangles inside.
     fn room(rng: &mut Rng) -> Vec<Shape> {
         let (x, y, z) = (Vec3::X * 2.0, Vec3::Y * 2.0, Vec3::Z * 2.0);
         let c = Vec3::splat(-1.0);
@@ -638,11 +661,19 @@ mod tests {
                     center: centre,
                     radius: 0.2,
                 });
-            } else if kind < 0.6 {
+            } else if kind < 0.5 {
                 shapes.push(Shape::Disk {
                     center: centre,
                     normal: uniform_sphere(rng.next_vec2()).0,
                     radius: 0.25,
+                });
+            } else if kind < 0.65 {
+                shapes.push(Shape::Cylinder {
+                    base: centre,
+                    axis: uniform_sphere(rng.next_vec2()).0,
+                    radius: 0.15,
+                    length: 0.4,
+                    inward: false,
                 });
             } else {
                 let mut v = || centre + uniform_sphere(rng.next_vec2()).0 * 0.3;

@@ -1,6 +1,7 @@
 //! The oracle on scenes with analytic sphere and disk lights: a sphere seen from outside
-//! (cone sampling, p_connect depending on the receiver), a disk, both with and without the
-//! box's ceiling light, and the box inside a large sphere that emits inwards (area
+//! (cone sampling, p_connect depending on the receiver), a disk (and a diffuse open
+//! cylinder that paths scatter on, outside and inside), both with and without the box's
+//! ceiling light, and the box inside a large sphere that emits inwards (area
 //! sampling from inside, the camera inside it).
 
 use crate::camera::Projection;
@@ -70,6 +71,18 @@ fn sphere_and_disk(projection: Projection, others: bool) -> Scene {
         },
         Light::disk(center, normal, radius, Rgb::new(10.0, 15.0, 20.0)),
     );
+    let wall = s.primitives[0].material;
+    s.primitives.push(Primitive {
+        shape: Shape::Cylinder {
+            base: Vec3::new(0.5, -0.9, -0.3),
+            axis: Vec3::new(0.1, 1.0, 0.2).normalize(),
+            radius: 0.2,
+            length: 0.8,
+            inward: false,
+        },
+        material: wall,
+        light: None,
+    });
     Scene::new(s.name, s.primitives, s.materials, s.lights, s.camera).unwrap()
 }
 

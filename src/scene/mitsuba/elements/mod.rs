@@ -40,11 +40,12 @@
 //! (flipped, v -> 1 - v, unless `flip_tex_coords` is false, as Mitsuba does), PLY
 //! `u, v` / `s, t` / `texture_u, texture_v`, and Mitsuba's parameterisations of the
 //! rectangle ((x + 1) / 2, (y + 1) / 2), sphere (phi / 2 pi, theta / pi in its local frame),
-//! disk (r, phi / 2 pi; interpolated over the tessellation) and cube ([0, 1]^2 per face).
+//! disk (r, phi / 2 pi), cylinder (phi / 2 pi, height / length) and cube ([0, 1]^2 per
+//! face).
 //! Mesh vertex normals (OBJ `vn`, PLY `nx ny nz`, serialized normals; for a mesh without
-//! them Mitsuba 3's angle-weighted smooth normals, [`crate::scene::mesh::angle_weighted_normals`];
-//! none with `face_normals`) become shading normals (see [`crate::bsdf::Bsdf`] for the
-//! adjoint correction).
+//! them Mitsuba 3's angle-weighted smooth normals,
+//! [`crate::scene::mesh::angle_weighted_normals`]; none with `face_normals`) become
+//! shading normals (see [`crate::bsdf::Bsdf`] for the adjoint correction).
 //!
 //! Files by element: [`sensor`] (sensor, film, sampler), [`bsdf`] (materials),
 //! [`emitter`] (lights), [`shape`] (geometry and tessellations), [`texture`] (colours,

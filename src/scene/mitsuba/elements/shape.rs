@@ -1,6 +1,7 @@
 //! Shapes: meshes (OBJ, PLY, serialized) and Mitsuba's analytic shapes, placed in the
 //! world and given their material, emission and texture coordinates. Spheres and disks
 //! stay analytic where `to_world` keeps their shape (tessellated otherwise, warned);
+//! cylinders are analytic (a `to_world` that would make them elliptic is refused);
 //! rectangles and cubes are triangles.
 
 use std::rc::Rc;
@@ -25,11 +26,11 @@ impl Loader<'_> {
         let ty = node.attr("type").unwrap_or("");
         if !matches!(
             ty,
-            "obj" | "ply" | "serialized" | "rectangle" | "cube" | "sphere" | "disk"
+            "obj" | "ply" | "serialized" | "rectangle" | "cube" | "sphere" | "disk" | "cylinder"
         ) {
             let what = match ty {
-                "cylinder" | "shapegroup" | "instance" | "heightfield" | "hair"
-                | "bsplinecurve" | "linearcurve" | "sdfgrid" | "ellipsoids" | "ellipsoidsmesh" => {
+                "shapegroup" | "instance" | "heightfield" | "hair" | "bsplinecurve"
+                | "linearcurve" | "sdfgrid" | "ellipsoids" | "ellipsoidsmesh" => {
                     "not supported by Weld's shapes"
                 }
                 _ => "unknown shape plugin",
@@ -204,6 +205,10 @@ impl Loader<'_> {
                     })
                     .collect();
                 place(&local, &to_world, analytic_flip)
+            }
+            "cylinder" => {
+                self.cylinder(node, &p, &to_world, flip, material, emits)?;
+                return Ok(());
             }
             "cube" => place(&cube(), &to_world, analytic_flip),
             "sphere" => {
@@ -388,6 +393,104 @@ impl Analytic {
 }
 
 impl Loader<'_> {
+    /// Mitsuba 3's `cylinder` (`p0`, `p1`, `radius`; an open tube), analytic. Mitsuba
+    /// places the unit tube (radius 1 about z in [0, 1]) by to_world * translate(p0) *
+    /// frame(p1 - p0) * scale(radius, radius, |p1 - p0|), the frame built from the
+    /// direction as its `coordinate_system` does (Duff et al. 2017), and keeps the
+    /// rotation and the scales of that: the frame fixes where u = 0 lies. A to_world that
+    /// shears the tube or scales it unequally across its axis is refused (Mitsuba warns
+    /// and renders a circular tube), and so is an emitting cylinder (Weld has no cylinder
+    /// light). A mirror turns the normal inwards, as `flip_normals` does.
+    fn cylinder(
+        &mut self,
+        node: &Node,
+        p: &Props,
+        to_world: &Transform,
+        flip: bool,
+        material: u32,
+        emits: bool,
+    ) -> Result<()> {
+        let p0 = p.vector("p0")?.unwrap_or(DVec3::ZERO);
+        let p1 = p.vector("p1")?.unwrap_or(DVec3::Z);
+        let radius = p.float("radius")?.unwrap_or(1.0);
+        self.finish(p);
+        if emits {
+            return self.unsupported(
+                node,
+                "an emitting cylinder is not supported (Weld has no cylinder light)",
+                "the shape is skipped",
+            );
+        }
+        let d = p1 - p0;
+        let len = d.length();
+        if !(len > 0.0) {
+            return Err(p
+                .find("p1")
+                .unwrap_or(node)
+                .error("p0 and p1 must differ (the cylinder's axis has no length)"));
+        }
+        if radius <= 0.0 {
+            return Err(p
+                .find("radius")
+                .unwrap_or(node)
+                .error("the radius must be positive"));
+        }
+        let [s, t] = mitsuba_basis(d / len);
+        let x = to_world.vector(s * radius);
+        let y = to_world.vector(t * radius);
+        let z = to_world.vector(d);
+        let (r, l) = (x.length(), z.length());
+        let circular = r > 0.0
+            && l > 0.0
+            && (y.length() - r).abs() <= SIMILAR * r
+            && x.dot(y).abs() <= SIMILAR * r * r
+            && x.dot(z).abs() <= SIMILAR * r * l
+            && y.dot(z).abs() <= SIMILAR * r * l;
+        if !circular {
+            return self.unsupported(
+                node,
+                "a to_world that shears the cylinder or scales it unequally across its axis                  is not supported (the tube would not stay circular)",
+                "the shape is skipped",
+            );
+        }
+        let base = world_point(to_world.point(p0), node, "the cylinder's p0")?;
+        world_point(to_world.point(p1), node, "the cylinder's p1")?;
+        let (radius_w, length_w) = (r as f32, l as f32);
+        if !(radius_w.is_normal() && length_w.is_normal()) {
+            self.warn(
+                &node.loc,
+                format!(
+                    "{}: its radius or length in world space is too small for single                      precision: the cylinder is skipped",
+                    node.describe()
+                ),
+            );
+            return Ok(());
+        }
+        let axes = [x / r, y / r, z / l].map(|a| a.as_vec3());
+        let shape = Shape::Cylinder {
+            base,
+            axis: axes[2],
+            radius: radius_w,
+            length: length_w,
+            inward: flip ^ (x.cross(y).dot(z) < 0.0),
+        };
+        let b = shape.bounds();
+        for v in [b.min, b.max] {
+            world_point(v.as_dvec3(), node, "the cylinder's extent")?;
+        }
+        self.primitives.push(Primitive {
+            shape,
+            material,
+            light: None,
+        });
+        self.attributes.push(SurfaceAttributes::Cylinder {
+            base,
+            axes,
+            length: length_w,
+        });
+        Ok(())
+    }
+
     /// Adds an analytic shape: one primitive, and one light when `radiance` is not black.
     fn push_analytic(&mut self, a: Analytic, material: u32, radiance: Rgb) {
         let light = (radiance.max_element() > 0.0).then(|| {
@@ -402,6 +505,18 @@ impl Loader<'_> {
         });
         self.attributes.push(a.attributes());
     }
+}
+
+/// The tangent vectors Mitsuba 3's `coordinate_system` gives the unit vector `n` (Duff et
+/// al., "Building an orthonormal basis, revisited", JCGT 2017): (s, t, n) is right-handed.
+fn mitsuba_basis(n: DVec3) -> [DVec3; 2] {
+    let sign = 1f64.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    [
+        DVec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        DVec3::new(b, sign + n.y * n.y * a, -n.y),
+    ]
 }
 
 /// Relative tolerance within which a transform counts as a similarity (equal axis lengths,
@@ -480,8 +595,8 @@ fn analytic_disk(t: &Transform, flip: bool) -> std::result::Result<Analytic, Not
 /// the file's, or where it has none Mitsuba 3's smooth ones computed from the world-space
 /// positions ([`mesh::angle_weighted_normals`]). With their attributes: the world-space
 /// unit vertex normals (unless `face_normals`; computed ones are left out on a triangle
-/// where all three equal its face normal, so flat parts shade exactly flat) and the
-/// texture coordinates (v -> 1 - v with `flip_uv`).
+/// where all three lie within [`FLAT_COSINE`] of its face normal, so flat parts shade
+/// exactly flat) and the texture coordinates (v -> 1 - v with `flip_uv`).
 fn mesh_triangles(
     m: &TriMesh,
     t: &Transform,
@@ -555,9 +670,13 @@ fn mesh_triangles(
         .collect()
 }
 
-/// Cosine above which a computed vertex normal counts as its triangle's face normal
-/// (about 1e-6 radians apart: rounding, not curvature).
-const FLAT_COSINE: f64 = 1.0 - 5e-13;
+/// Cosine above which a computed vertex normal counts as its triangle's face normal (0.5
+/// degrees apart): a triangle whose three computed normals are all that close shades flat,
+/// so that a quad whose corners are a little out of plane (the shared `cbox` scene's red
+/// wall, 0.24 degrees) renders as a flat wall. Mitsuba interpolates them; the Lambert
+/// factor differs by at most a relative tan(theta) * 0.0087 (0.0087 rad is 0.5 degrees),
+/// on such triangles only.
+const FLAT_COSINE: f64 = 0.999_961_923;
 
 /// A local triangle with its vertex texture coordinates.
 type UvTriangle = ([DVec3; 3], [Vec2; 3]);
