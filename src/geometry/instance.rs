@@ -398,7 +398,9 @@ impl Instances {
         let local = prim.shape.surface_point(&hit.object_ray, hit.t_object);
         let position = match prim.shape {
             Shape::Triangle { .. } => ray.at(hit.t),
-            Shape::Sphere { .. } | Shape::Disk { .. } => inst.to_world.point(local.position),
+            Shape::Sphere { .. } | Shape::Disk { .. } | Shape::Cylinder { .. } => {
+                inst.to_world.point(local.position)
+            }
         };
         let to_world_normal = |n: Vec3| inst.to_object.transpose_vector(n).normalize_or_zero();
         let normal = to_world_normal(local.normal);

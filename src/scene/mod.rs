@@ -68,10 +68,11 @@ struct FlatNormal {
 const SEGMENT_BVH_SMALL: usize = 4096;
 
 /// The BVH of the primitives that can block a finite shadow segment: all but the triangles
-/// whose planes support the scene's shapes, its camera (the pinhole, or the corners of the
-/// orthographic image plane) and its point-like lights. `None` when that leaves out nothing
-/// or the scene is large (see [`SEGMENT_BVH_SMALL`]).
-/// `points` are more points the planes must support (the corners of the instances' box).
+/// whose planes support the scene's shapes, its camera (the pinhole, the corners of the
+/// square holding a thin lens or of the orthographic image plane) and its point-like
+/// lights. `None` when that leaves out nothing or the scene is large (see
+/// [`SEGMENT_BVH_SMALL`]). `points` are more points the planes must support (the corners
+/// of the instances' box).
 fn segment_bvh(
     shapes: &[Shape],
     camera: &Camera,
@@ -82,7 +83,13 @@ fn segment_bvh(
         return None;
     }
     let mut extra = match camera.projection {
-        Projection::Perspective => vec![camera.position],
+        // A thin lens: the corners of the square that holds its disk.
+        Projection::Perspective => match camera.lens {
+            Some(l) => [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)]
+                .map(|(a, b)| camera.position + (camera.right * a + camera.up * b) * l.radius)
+                .to_vec(),
+            None => vec![camera.position],
+        },
         Projection::Orthographic => {
             let half_w = camera.right * (0.5 * camera.width as f32 * camera.pixel_size);
             let half_h = camera.up * (0.5 * camera.height as f32 * camera.pixel_size);
@@ -219,6 +226,11 @@ impl Scene {
                 Shape::Disk { normal, .. } => FlatNormal {
                     normal,
                     quotient: Frame::quotient(normal),
+                },
+                // Cylinders carry their side in the shape.
+                Shape::Cylinder { .. } => FlatNormal {
+                    normal: Vec3::ZERO,
+                    quotient: 1.0,
                 },
                 Shape::Sphere { .. } => {
                     let light = p.light.and_then(|l| lights.get(l as usize));
@@ -369,6 +381,10 @@ impl Scene {
             Shape::Disk { .. } => {
                 let flat = self.normals[hit.prim as usize];
                 (prim.shape.surface_point(ray, hit.t), flat.quotient)
+            }
+            Shape::Cylinder { .. } => {
+                let point = prim.shape.surface_point(ray, hit.t);
+                (point, Frame::quotient(point.normal))
             }
         };
         let attributes = self.attributes.get(hit.prim as usize);
@@ -535,6 +551,14 @@ fn check_coordinates(
                 for v in [center, center + extent, center - extent] {
                     if !ok(v) {
                         return fail(format!("sphere or disk {i}"), v);
+                    }
+                }
+            }
+            Shape::Cylinder { .. } => {
+                let b = p.shape.bounds();
+                for v in [b.min, b.max] {
+                    if !ok(v) {
+                        return fail(format!("cylinder {i}"), v);
                     }
                 }
             }

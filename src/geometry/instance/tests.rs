@@ -105,7 +105,7 @@ fn flatten(g: &Group, placements: &[(u32, DMat4)]) -> (Vec<Primitive>, Vec<Surfa
                     center: p(center),
                     radius: radius * det.abs().cbrt() as f32,
                 },
-                Shape::Disk { .. } => unreachable!(),
+                Shape::Disk { .. } | Shape::Cylinder { .. } => unreachable!(),
             };
             let attr = match *a {
                 SurfaceAttributes::Triangle { normals, uvs } => SurfaceAttributes::Triangle {

@@ -24,8 +24,8 @@
 //! [`weights`] computes each technique's explicit and recursive weight, [`check`] runs a
 //! scene and compares them, [`cases`] holds the scenes and the tests, [`analytic`] those
 //! with sphere and disk lights, [`exact`] Mitsuba's exact models, [`mask`] the one with
-//! opacity masks. The types they
-//! share are here.
+//! opacity masks, [`thin_lens`] those seen through a thin lens. The types they share are
+//! here.
 
 mod analytic;
 mod cases;
@@ -35,6 +35,7 @@ mod many_lights;
 mod mask;
 mod pdfs;
 mod record;
+mod thin_lens;
 mod weights;
 
 use std::sync::Mutex;
@@ -100,6 +101,9 @@ struct Oracle<'a> {
     /// The merging radius every technique of the current path uses, and its constants.
     radius: f32,
     f: MisFactors,
+    /// Factor on the lens pdf of light tracing's connections to a thin-lens camera: 1,
+    /// but in the test that shows the check fails with a wrong one ([`thin_lens`]).
+    lens_connect_factor: f64,
 }
 
 /// What the checks saw, for coverage assertions.

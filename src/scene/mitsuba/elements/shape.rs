@@ -1,5 +1,8 @@
-//! Shapes: meshes (OBJ, PLY, serialized) and Mitsuba's analytic shapes, tessellated,
-//! placed in the world and given their material, emission and texture coordinates.
+//! Shapes: meshes (OBJ, PLY, serialized) and Mitsuba's analytic shapes, placed in the
+//! world and given their material, emission and texture coordinates. Spheres and disks
+//! stay analytic where `to_world` keeps their shape (tessellated otherwise, warned);
+//! cylinders are analytic (a `to_world` that would make them elliptic is refused);
+//! rectangles and cubes are triangles.
 
 use std::rc::Rc;
 
@@ -28,11 +31,11 @@ impl Loader<'_> {
         }
         if !matches!(
             ty,
-            "obj" | "ply" | "serialized" | "rectangle" | "cube" | "sphere" | "disk"
+            "obj" | "ply" | "serialized" | "rectangle" | "cube" | "sphere" | "disk" | "cylinder"
         ) {
             let what = match ty {
-                "cylinder" | "heightfield" | "hair" | "bsplinecurve" | "linearcurve"
-                | "sdfgrid" | "ellipsoids" | "ellipsoidsmesh" => "not supported by Weld's shapes",
+                "heightfield" | "hair" | "bsplinecurve" | "linearcurve" | "sdfgrid"
+                | "ellipsoids" | "ellipsoidsmesh" => "not supported by Weld's shapes",
                 _ => "unknown shape plugin",
             };
             return self.unsupported(node, what, "the shape is skipped");
@@ -125,7 +128,6 @@ impl Loader<'_> {
                         quote_path(&path)
                     ))
                 })?;
-                self.check_flat_shading(&m, face_normals, &node.loc);
                 if m.triangles.is_empty() {
                     self.warn(
                         &fnode.loc,
@@ -154,23 +156,37 @@ impl Loader<'_> {
             }
             "disk" => {
                 check_extent(&to_world, 2, node)?;
-                if emits {
-                    match analytic_disk(&to_world, flip) {
-                        Ok(disk) => {
-                            self.finish(&p);
-                            self.push_analytic(disk, material, radiance.unwrap_or(Rgb::ZERO));
-                            return Ok(());
-                        }
-                        Err(NotAnalytic::TooSmall(r)) => return Err(too_small_to_emit(node, r)),
-                        Err(NotAnalytic::Distorted) => {}
+                // Analytic (intersection, Mitsuba's uv and normal) when to_world keeps it
+                // circular; an ellipse is tessellated, with a warning.
+                match analytic_disk(&to_world, flip) {
+                    Ok(disk) => {
+                        self.finish(&p);
+                        let light = radiance.filter(|_| emits);
+                        self.push_analytic(disk, material, light.unwrap_or(Rgb::ZERO));
+                        return Ok(());
                     }
-                    self.warn(
+                    Err(NotAnalytic::TooSmall(r)) if emits => {
+                        return Err(too_small_to_emit(node, r))
+                    }
+                    Err(NotAnalytic::TooSmall(r)) => {
+                        self.finish(&p);
+                        self.warn(
+                            &node.loc,
+                            format!(
+                                "{}: its radius in world space, {r:e}, is too small for single \
+                                 precision (its area underflows): the disk is skipped",
+                                node.describe()
+                            ),
+                        );
+                        return Ok(());
+                    }
+                    Err(NotAnalytic::Distorted) => self.warn(
                         &node.loc,
                         format!(
                             "{}: to_world does not keep the disk circular: tessellated",
                             node.describe()
                         ),
-                    );
+                    ),
                 }
                 // Mitsuba's parameterisation uv = (r, phi / 2 pi), at the vertices.
                 let pt = |i: usize| {
@@ -192,6 +208,10 @@ impl Loader<'_> {
                     })
                     .collect();
                 place(&local, &to_world, analytic_flip)
+            }
+            "cylinder" => {
+                self.cylinder(node, &p, &to_world, flip, material, emits)?;
+                return Ok(());
             }
             "cube" => place(&cube(), &to_world, analytic_flip),
             "sphere" => {
@@ -379,6 +399,104 @@ impl Analytic {
 }
 
 impl Loader<'_> {
+    /// Mitsuba 3's `cylinder` (`p0`, `p1`, `radius`; an open tube), analytic. Mitsuba
+    /// places the unit tube (radius 1 about z in [0, 1]) by to_world * translate(p0) *
+    /// frame(p1 - p0) * scale(radius, radius, |p1 - p0|), the frame built from the
+    /// direction as its `coordinate_system` does (Duff et al. 2017), and keeps the
+    /// rotation and the scales of that: the frame fixes where u = 0 lies. A to_world that
+    /// shears the tube or scales it unequally across its axis is refused (Mitsuba warns
+    /// and renders a circular tube), and so is an emitting cylinder (Weld has no cylinder
+    /// light). A mirror turns the normal inwards, as `flip_normals` does.
+    fn cylinder(
+        &mut self,
+        node: &Node,
+        p: &Props,
+        to_world: &Transform,
+        flip: bool,
+        material: u32,
+        emits: bool,
+    ) -> Result<()> {
+        let p0 = p.vector("p0")?.unwrap_or(DVec3::ZERO);
+        let p1 = p.vector("p1")?.unwrap_or(DVec3::Z);
+        let radius = p.float("radius")?.unwrap_or(1.0);
+        self.finish(p);
+        if emits {
+            return self.unsupported(
+                node,
+                "an emitting cylinder is not supported (Weld has no cylinder light)",
+                "the shape is skipped",
+            );
+        }
+        let d = p1 - p0;
+        let len = d.length();
+        if !(len > 0.0) {
+            return Err(p
+                .find("p1")
+                .unwrap_or(node)
+                .error("p0 and p1 must differ (the cylinder's axis has no length)"));
+        }
+        if radius <= 0.0 {
+            return Err(p
+                .find("radius")
+                .unwrap_or(node)
+                .error("the radius must be positive"));
+        }
+        let [s, t] = mitsuba_basis(d / len);
+        let x = to_world.vector(s * radius);
+        let y = to_world.vector(t * radius);
+        let z = to_world.vector(d);
+        let (r, l) = (x.length(), z.length());
+        let circular = r > 0.0
+            && l > 0.0
+            && (y.length() - r).abs() <= SIMILAR * r
+            && x.dot(y).abs() <= SIMILAR * r * r
+            && x.dot(z).abs() <= SIMILAR * r * l
+            && y.dot(z).abs() <= SIMILAR * r * l;
+        if !circular {
+            return self.unsupported(
+                node,
+                "a to_world that shears the cylinder or scales it unequally across its axis                  is not supported (the tube would not stay circular)",
+                "the shape is skipped",
+            );
+        }
+        let base = world_point(to_world.point(p0), node, "the cylinder's p0")?;
+        world_point(to_world.point(p1), node, "the cylinder's p1")?;
+        let (radius_w, length_w) = (r as f32, l as f32);
+        if !(radius_w.is_normal() && length_w.is_normal()) {
+            self.warn(
+                &node.loc,
+                format!(
+                    "{}: its radius or length in world space is too small for single                      precision: the cylinder is skipped",
+                    node.describe()
+                ),
+            );
+            return Ok(());
+        }
+        let axes = [x / r, y / r, z / l].map(|a| a.as_vec3());
+        let shape = Shape::Cylinder {
+            base,
+            axis: axes[2],
+            radius: radius_w,
+            length: length_w,
+            inward: flip ^ (x.cross(y).dot(z) < 0.0),
+        };
+        let b = shape.bounds();
+        for v in [b.min, b.max] {
+            world_point(v.as_dvec3(), node, "the cylinder's extent")?;
+        }
+        self.primitives.push(Primitive {
+            shape,
+            material,
+            light: None,
+        });
+        self.attributes.push(SurfaceAttributes::Cylinder {
+            base,
+            axes,
+            length: length_w,
+        });
+        Ok(())
+    }
+
     /// Adds an analytic shape: one primitive, and one light when `radiance` is not black.
     fn push_analytic(&mut self, a: Analytic, material: u32, radiance: Rgb) {
         if self.leaves_out(material, radiance.max_element() > 0.0) {
@@ -396,6 +514,18 @@ impl Loader<'_> {
         });
         self.attributes.push(a.attributes());
     }
+}
+
+/// The tangent vectors Mitsuba 3's `coordinate_system` gives the unit vector `n` (Duff et
+/// al., "Building an orthonormal basis, revisited", JCGT 2017): (s, t, n) is right-handed.
+fn mitsuba_basis(n: DVec3) -> [DVec3; 2] {
+    let sign = 1f64.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    [
+        DVec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        DVec3::new(b, sign + n.y * n.y * a, -n.y),
+    ]
 }
 
 /// Relative tolerance within which a transform counts as a similarity (equal axis lengths,
@@ -469,10 +599,13 @@ fn analytic_disk(t: &Transform, flip: bool) -> std::result::Result<Analytic, Not
 }
 
 /// World-space triangles of a mesh, wound so that their geometric normal is the normal
-/// Mitsuba shades with: the vertex normals' side when the mesh has them and
-/// `face_normals` is off, the winding otherwise; `flip` reverses (and negates the shading
-/// normals). With their attributes: the world-space unit vertex normals (unless
-/// `face_normals`) and the texture coordinates (v -> 1 - v with `flip_uv`).
+/// Mitsuba shades with: the vertex normals' side unless `face_normals`, the winding
+/// otherwise; `flip` reverses (and negates the shading normals). The vertex normals are
+/// the file's, or where it has none Mitsuba 3's smooth ones computed from the world-space
+/// positions ([`mesh::angle_weighted_normals`]). With their attributes: the world-space
+/// unit vertex normals (unless `face_normals`; computed ones are left out on a triangle
+/// where all three lie within [`FLAT_COSINE`] of its face normal, so flat parts shade
+/// exactly flat) and the texture coordinates (v -> 1 - v with `flip_uv`).
 fn mesh_triangles(
     m: &TriMesh,
     t: &Transform,
@@ -481,12 +614,11 @@ fn mesh_triangles(
     flip_uv: bool,
 ) -> Vec<([DVec3; 3], SurfaceAttributes)> {
     let pts: Vec<DVec3> = m.positions.iter().map(|p| t.point(p.as_dvec3())).collect();
-    let normals: Option<Vec<DVec3>> = if face_normals {
-        None
-    } else {
-        m.normals
-            .as_ref()
-            .map(|ns| ns.iter().map(|n| t.normal(n.as_dvec3())).collect())
+    let computed = !face_normals && m.normals.is_none();
+    let normals: Option<Vec<DVec3>> = match &m.normals {
+        _ if face_normals => None,
+        Some(ns) => Some(ns.iter().map(|n| t.normal(n.as_dvec3())).collect()),
+        None => Some(mesh::angle_weighted_normals(&pts, &m.triangles)),
     };
     let unit: Option<Vec<Vec3>> = normals.as_ref().map(|ns| {
         ns.iter()
@@ -523,11 +655,22 @@ fn mesh_triangles(
                 }
             }
             let order = if swap { [i, k, j] } else { [i, j, k] };
-            let attributes = if unit.is_none() && uvs.is_none() {
+            let face = (b - a).cross(c - a).normalize_or_zero();
+            let vertex_normals = match (&normals, &unit) {
+                (Some(ns), Some(us)) => {
+                    let flat = computed
+                        && [i, j, k]
+                            .iter()
+                            .all(|&v| ns[v as usize].dot(face) > FLAT_COSINE);
+                    (!flat).then(|| order.map(|v| us[v as usize]))
+                }
+                _ => None,
+            };
+            let attributes = if vertex_normals.is_none() && uvs.is_none() {
                 SurfaceAttributes::None
             } else {
                 SurfaceAttributes::Triangle {
-                    normals: unit.as_ref().map(|n| order.map(|v| n[v as usize])),
+                    normals: vertex_normals,
                     uvs: uvs.as_ref().map(|u| order.map(|v| u[v as usize])),
                 }
             };
@@ -535,6 +678,14 @@ fn mesh_triangles(
         })
         .collect()
 }
+
+/// Cosine above which a computed vertex normal counts as its triangle's face normal (0.5
+/// degrees apart): a triangle whose three computed normals are all that close shades flat,
+/// so that a quad whose corners are a little out of plane (the shared `cbox` scene's red
+/// wall, 0.24 degrees) renders as a flat wall. Mitsuba interpolates them; the Lambert
+/// factor differs by at most a relative tan(theta) * 0.0087 (0.0087 rad is 0.5 degrees),
+/// on such triangles only.
+const FLAT_COSINE: f64 = 0.999_961_923;
 
 /// A local triangle with its vertex texture coordinates.
 type UvTriangle = ([DVec3; 3], [Vec2; 3]);
@@ -651,5 +802,38 @@ mod tests {
             assert!(n.length() > 0.0);
             assert!(n.dot(t[0] + t[1] + t[2]) > 0.0);
         }
+    }
+
+    /// A mesh without normals gets the angle-weighted ones (a tetrahedron's vertex 0:
+    /// three right angles, normal -(1, 1, 1) / sqrt 3), flipped with `flip_normals`;
+    /// `face_normals` keeps it flat, and a planar mesh stays flat.
+    #[test]
+    fn meshes_without_normals_shade_smoothly_unless_face_normals() {
+        let tetra = crate::scene::mesh::parse_obj(
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
+        )
+        .unwrap();
+        let id = Transform::default();
+        let first_normal = |tris: &[([DVec3; 3], SurfaceAttributes)]| match tris[0].1 {
+            SurfaceAttributes::Triangle {
+                normals: Some(n), ..
+            } => Some(n[0]),
+            _ => None,
+        };
+        let want = -Vec3::ONE.normalize();
+        let smooth = mesh_triangles(&tetra, &id, false, false, false);
+        let n = first_normal(&smooth).expect("computed normals");
+        assert!((n - want).length() < 1e-6, "{n:?}");
+        assert_eq!(smooth[0].0[0], DVec3::ZERO, "vertex 0 stays first");
+        let flipped = mesh_triangles(&tetra, &id, false, true, false);
+        let n = first_normal(&flipped).expect("computed normals");
+        assert!((n + want).length() < 1e-6, "{n:?}");
+        let faceted = mesh_triangles(&tetra, &id, true, false, false);
+        assert!(faceted.iter().all(|t| t.1 == SurfaceAttributes::None));
+        let quad =
+            crate::scene::mesh::parse_obj(b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n")
+                .unwrap();
+        let flat = mesh_triangles(&quad, &id, false, false, false);
+        assert!(flat.iter().all(|t| t.1 == SurfaceAttributes::None));
     }
 }
