@@ -1,7 +1,8 @@
 //! Light sources: one-sided triangle area lights ([`area`]), analytic sphere and disk
 //! lights ([`sphere`], [`disk`]), point and spot lights
 //! ([`point`]), directional lights ([`directional`]), and the lights at infinity that
-//! surround the scene, a constant background and an environment map ([`infinite`]).
+//! surround the scene, a constant background and an environment map ([`infinite`],
+//! the map itself in [`envmap`]).
 //!
 //! Lights are a closed set: [`Light`] is an enum, and each query below is one `match`
 //! that hands the variant's fields to the function of its file.
@@ -33,6 +34,7 @@ pub mod area;
 pub mod bvh;
 pub mod directional;
 pub mod disk;
+pub mod envmap;
 pub mod infinite;
 pub mod point;
 pub mod sampler;
@@ -41,7 +43,7 @@ pub mod sphere;
 #[cfg(test)]
 mod testing;
 
-pub use infinite::EnvMap;
+pub use envmap::EnvMap;
 pub use point::{cone_pdf_w, spot_falloff};
 pub use sampler::{EmissionSampler, LightSampleContext, LightSampler};
 pub use selection::{EmissionSamplerKind, LightSamplerKind};

@@ -215,7 +215,7 @@ fn mesh_sizes_are_checked_against_the_file_size() {
 #[test]
 fn spot_and_envmap_emitters() {
     let dir = TempDir::new("envmap");
-    let mut img = weld::image_io::Image::new(4, 2);
+    let mut img = weld::image_io::Image::new(4, 3);
     for (i, p) in img.data.iter_mut().enumerate() {
         *p = Rgb::new(i as f32 + 1.0, 0.5, 0.25);
     }
@@ -266,20 +266,17 @@ fn spot_and_envmap_emitters() {
     }
     match &s.lights[2] {
         Light::EnvMap(m) => {
-            assert_eq!((m.width(), m.height()), (4, 2));
-            // local -z (u = 0, column 0, upper row slightly above the horizon) is world
-            // -x after the 90 degree rotation about y
-            let up = 0.1;
-            assert_eq!(
-                m.lookup(Vec3::new(-1.0, up, -0.01).normalize()),
-                Rgb::new(1.0, 0.5, 0.25) * 2.0
-            );
-            // local +x is world -z, local +z world +x: u = 3/8 (column 1) is world
-            // (1, 0, -1); lower row: column 1 of row 1
-            assert_eq!(
-                m.lookup(Vec3::new(1.0, -up, -1.0).normalize()),
-                Rgb::new(6.0, 0.5, 0.25) * 2.0
-            );
+            assert_eq!((m.width(), m.height()), (4, 3));
+            // bilinear lookup, texel (c, r) at u = (c + 1/2) / 4, v = r / 2: local
+            // (sin 2 pi u, 0, -cos 2 pi u) on the horizon is texel (c, 1); the 90 degree
+            // rotation about y takes local +x to world -z and local +z to world +x
+            let h = std::f32::consts::FRAC_1_SQRT_2;
+            let texel = |i: f32| Rgb::new(i + 1.0, 0.5, 0.25) * 2.0;
+            assert!(close(m.lookup(Vec3::new(-h, 0.0, -h)), texel(4.0), 1e-4));
+            assert!(close(m.lookup(Vec3::new(h, 0.0, -h)), texel(5.0), 1e-4));
+            // half way between the two: their mean
+            let mid = m.lookup(Vec3::new(0.0, 0.0, -1.0));
+            assert!(close(mid, (texel(4.0) + texel(5.0)) * 0.5, 1e-4), "{mid}");
         }
         l => panic!("{l:?}"),
     }

@@ -20,9 +20,11 @@ fn settings(beta: f32) -> Settings {
         radius_factor: 0.05,
         mis_power: beta,
         // At large powers a path's weight goes almost all to one technique and the others
-        // weigh (and contribute) exactly nothing, so they are not recorded: more light
-        // sub-paths keep every light's merged paths in the sample.
-        light_paths: (beta > 2.0).then_some(1200),
+        // weigh (and contribute) exactly nothing, so they are not recorded; and a few
+        // hundred light sub-paths may miss a small rough sphere altogether. More light
+        // sub-paths keep every light's merged paths and every microfacet kind in the
+        // sample.
+        light_paths: Some(1200),
         ..Settings::default()
     }
 }
@@ -41,7 +43,7 @@ fn pixel_settings() -> Settings {
 /// environment map and a spot light added.
 const SPOT_ENVMAP: &str = "cornell:light-ceiling+light-background+small-glass+glossy-floor";
 
-fn spot_envmap_scene(projection: Projection) -> Scene {
+pub(super) fn spot_envmap_scene(projection: Projection) -> Scene {
     spot_envmap_variant(SPOT_ENVMAP, projection)
 }
 
@@ -260,7 +262,10 @@ fn oracle_microfacet_direction_dependent_roulette() {
         for projection in [Projection::Perspective, Projection::Orthographic] {
             let s = microfacet_scene(projection, true);
             let c = check_scene(&s, algorithm, &settings(1.0), 40);
-            assert!(c.checked > 0 && c.microfacet_paths.iter().all(|&n| n > 0));
+            assert!(
+                c.checked > 0 && c.microfacet_paths.iter().all(|&n| n > 0),
+                "{algorithm:?} {projection:?}: {c:?}"
+            );
         }
     }
 }

@@ -23,12 +23,13 @@
 //! explicit path from them, [`pdfs`] re-derives the vertex densities from the spec,
 //! [`weights`] computes each technique's explicit and recursive weight, [`check`] runs a
 //! scene and compares them, [`cases`] holds the scenes and the tests, [`analytic`] those
-//! with sphere and disk lights. The types they
-//! share are here.
+//! with sphere and disk lights, [`envmap`] the environment map's pdf and its tests. The
+//! types they share are here.
 
 mod analytic;
 mod cases;
 mod check;
+mod envmap;
 mod many_lights;
 mod pdfs;
 mod record;

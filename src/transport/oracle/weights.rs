@@ -111,8 +111,8 @@ impl Oracle<'_> {
                 (pick, pick_connect, cone * cos1 / (d * d))
             }
             Light::EnvMap(map) => {
-                // the map's direction pdf (tested on its own in light/infinite.rs), disc position
-                let u = map.pdf_w(-s0.dir) as f64;
+                // the map's direction pdf (re-derived in oracle/envmap.rs), disc position
+                let u = super::envmap::pdf_w(map, -s0.dir);
                 (pick * u, pick_connect * u, disc * cos1)
             }
         };

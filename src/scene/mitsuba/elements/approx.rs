@@ -20,8 +20,6 @@ pub(super) enum Approx {
     Nonlinear,
     /// `null`: a diffuse 0.5 surface instead of an invisible one.
     NullBsdf,
-    /// `envmap`: looked up at the nearest pixel (Mitsuba interpolates bilinearly).
-    EnvmapNearest,
     /// A curved mesh without vertex normals: shaded flat (Mitsuba computes smooth vertex
     /// normals).
     FlatShading,
@@ -45,9 +43,6 @@ impl Approx {
             }
             Approx::NullBsdf => {
                 "null: replaced by Mitsuba's default diffuse 0.5 (Mitsuba's null BSDF is invisible)"
-            }
-            Approx::EnvmapNearest => {
-                "envmap: looked up at the nearest pixel (Mitsuba interpolates bilinearly)"
             }
             Approx::FlatShading => {
                 "a curved mesh without vertex normals is shaded with face normals (Mitsuba 3 computes smooth vertex normals; set face_normals to silence this)"

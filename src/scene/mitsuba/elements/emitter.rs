@@ -149,16 +149,31 @@ impl Loader<'_> {
                     y: y.as_vec3(),
                     z: z.as_vec3(),
                 };
-                let map =
-                    crate::light::EnvMap::new(img.width, img.height, img.data, scale as f32, frame)
-                        .ok_or_else(|| {
-                            node.error(format!("environment map '{}' is empty", quote(name)))
-                        })?;
+                let img = if img.width < 2 || img.height < 3 {
+                    self.warn(
+                        &fnode.loc,
+                        format!(
+                            "{}: environment map '{}' is {}x{} texels, below Mitsuba 3's minimum \
+                             of 2x3 (Mitsuba refuses it): its texels are repeated to reach it",
+                            node.describe(),
+                            quote(name),
+                            img.width,
+                            img.height
+                        ),
+                    );
+                    repeat_to_minimum(img)
+                } else {
+                    img
+                };
+                let (w, h) = (img.width, img.height);
+                let map = crate::light::EnvMap::new(w, h, img.data, scale as f32, frame)
+                    .ok_or_else(|| {
+                        node.error(format!("environment map '{}' is empty", quote(name)))
+                    })?;
                 if self.lights.iter().any(|l| matches!(l, Light::EnvMap(_))) {
                     return Err(node.error("only one envmap emitter is supported"));
                 }
                 p.consume(&["filter_type", "wrap_mode", "raw", "mis_compensation"]);
-                self.warn_approximation(super::approx::Approx::EnvmapNearest, &node.loc);
                 self.lights.push(Light::EnvMap(std::sync::Arc::new(map)));
             }
             "sunsky" | "sky" | "sun" | "projector" | "collimated" => {
@@ -192,6 +207,21 @@ impl Loader<'_> {
         self.finish(&p);
         Ok(Some(r))
     }
+}
+
+/// `img` enlarged to at least 2 x 3 texels (Mitsuba 3's smallest environment map) by
+/// repeating texels (nearest neighbour).
+fn repeat_to_minimum(img: crate::image_io::Image) -> crate::image_io::Image {
+    let (w, h) = (img.width.max(1), img.height.max(1));
+    let (w2, h2) = (w.max(2), h.max(3));
+    let mut out = crate::image_io::Image::new(w2, h2);
+    for y in 0..h2 {
+        for x in 0..w2 {
+            let src = (y * h / h2) * w + x * w / w2;
+            out.data[y * w2 + x] = img.data.get(src).copied().unwrap_or(Rgb::ZERO);
+        }
+    }
+    out
 }
 
 /// Checks that every texel of an environment map times `scale`, and the sum of its
