@@ -24,12 +24,13 @@
 //! [`weights`] computes each technique's explicit and recursive weight, [`check`] runs a
 //! scene and compares them, [`cases`] holds the scenes and the tests, [`analytic`] those
 //! with sphere and disk lights, [`exact`] Mitsuba's exact models, [`mask`] the one with
-//! opacity masks, [`thin_lens`] those seen through a thin lens. The types they share are
-//! here.
+//! opacity masks, [`thin_lens`] those seen through a thin lens, [`envmap`] the
+//! environment map's pdf and its tests. The types they share are here.
 
 mod analytic;
 mod cases;
 mod check;
+mod envmap;
 mod exact;
 mod many_lights;
 mod mask;

@@ -64,7 +64,6 @@
 //! known plugin names (an unknown one is an error wherever it stands). Each adds its part
 //! of the one [`Loader`].
 
-mod approx;
 mod bsdf;
 mod bsdf_wrappers;
 mod checks;
@@ -143,8 +142,6 @@ pub struct Loader<'d> {
     clip: Option<clip::ClipPlanes>,
     integrator: Option<IntegratorDesc>,
     degenerate: usize,
-    /// Approximations warned so far (each once per scene).
-    approximations: Vec<approx::Approx>,
     /// The first parameter or object that nobody read (strict mode), reported once the
     /// top-level element holding it is interpreted.
     unread: Option<crate::Error>,
@@ -173,7 +170,6 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         clip: None,
         integrator: None,
         degenerate: 0,
-        approximations: Vec::new(),
         unread: None,
         instancing: Default::default(),
     };
