@@ -347,7 +347,7 @@ fn attribute_rules(tag: &str) -> Option<(&'static [&'static str], &'static [&'st
         t if OBJECT_TAGS.contains(&t) => (&["type"], &["id", "name"]),
         "integer" | "float" | "boolean" | "string" => (&["name", "value"], &[]),
         "rgb" | "srgb" => (&["name", "value"], &["intent"]),
-        "spectrum" => (&["name"], &["value", "filename", "intent"]),
+        "spectrum" => (&["name"], &["value", "filename", "intent", "type"]),
         "blackbody" => (&["name"], &["temperature", "scale"]),
         "point" | "vector" => (&["name"], &["value", "x", "y", "z"]),
         "transform" => (&["name"], &[]),
@@ -635,7 +635,9 @@ impl Parser {
                 let own_type = get("type");
                 let mut children = Vec::new();
                 for ch in el.children() {
-                    if is_property && tag != "transform" && ch.is_element() {
+                    // a typed <spectrum> (blackbody) holds its parameters
+                    let holds = tag == "transform" || (tag == "spectrum" && own_type.is_some());
+                    if is_property && !holds && ch.is_element() {
                         return Err(ctx.loc(ch).error(format!(
                             "<{}> cannot occur inside <{tag}>",
                             quote(ch.tag_name().name())

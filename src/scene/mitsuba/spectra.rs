@@ -158,6 +158,42 @@ pub fn spectrum_to_rgb(
     (clamped, clamped != rgb)
 }
 
+/// Planck's spectral radiance of a black body at `temperature` kelvin and `wavelength` nm,
+/// in W m^-2 sr^-1 nm^-1 (Mitsuba's `blackbody` spectrum, with its constants).
+pub fn planck(temperature: f64, wavelength: f64) -> f64 {
+    const C: f64 = 2.997_924_58e8;
+    const H: f64 = 6.626_070_04e-34;
+    const K: f64 = 1.380_648_52e-23;
+    let l = wavelength * 1e-9;
+    1e-9 * 2.0 * H * C * C / (l.powi(5) * ((H * C / (K * l * temperature)).exp() - 1.0))
+}
+
+/// The linear sRGB radiance of a black body at `temperature` kelvin, emitting between
+/// `lambda_min` and `lambda_max` nm (Mitsuba's defaults 360 and 830): the colour Mitsuba
+/// 3's spectral variants record for it (Mitsuba's RGB variants refuse the spectrum). The
+/// film integrates the spectral radiance against the CIE 1931 curves normalised by the
+/// integral of y-bar, then converts XYZ to sRGB; components below zero (saturated reds of
+/// cool bodies fall outside the sRGB gamut) are clamped to 0. Midpoint rule, 1 nm steps
+/// subdivided by 8. Returns the colour and whether clamping changed it.
+pub fn blackbody_rgb(temperature: f64, lambda_min: f64, lambda_max: f64) -> ([f64; 3], bool) {
+    let (lo, hi) = (lambda_min.max(CIE_MIN), lambda_max.min(CIE_MAX));
+    let mut xyz = [0.0f64; 3];
+    if hi > lo && temperature > 0.0 {
+        let steps = (((hi - lo) * 8.0).ceil() as usize).max(1);
+        let dw = (hi - lo) / steps as f64;
+        for i in 0..steps {
+            let w = lo + (i as f64 + 0.5) * dw;
+            let v = planck(temperature, w) * CIE_Y_NORMALIZATION * dw;
+            for (c, t) in xyz.iter_mut().zip(&CIE_XYZ) {
+                *c += table(t, w) * v;
+            }
+        }
+    }
+    let rgb = xyz_to_srgb(xyz);
+    let clamped = rgb.map(|c| if c.is_finite() { c.max(0.0) } else { 0.0 });
+    (clamped, clamped != rgb)
+}
+
 /// The colour Mitsuba 3's RGB variants give a constant spectrum inside an emitter: the
 /// equal-energy white expressed in sRGB (slightly purple), times the value.
 pub fn uniform_emission_rgb(value: f64) -> [f64; 3] {
@@ -305,6 +341,28 @@ mod tests {
             SpectrumKind::Reflectance,
         );
         assert!(rgb[0] > 0.4 && rgb[1] < 0.15 && rgb[2] < 0.15, "{rgb:?}");
+    }
+
+    #[test]
+    fn blackbody_luminance_and_colour() {
+        // Planck at 6500 K, 500 nm: 2 h c^2 / l^5 / (exp(h c / (l k T)) - 1) = 4.61e13
+        // per metre of wavelength, 4.61e4 per nm
+        let b = planck(6500.0, 500.0);
+        assert!((b - 4.61e4).abs() < 0.005 * 4.61e4, "{b}");
+        // luminance Y = int B y-bar / int y-bar: B's mean under y-bar, near B(555 nm) =
+        // 4.27e4 at 6500 K (near the D65 white: channels within 10 %); a 2000 K body
+        // is red-orange
+        let (c, clamped) = blackbody_rgb(6500.0, 360.0, 830.0);
+        let y = 0.212671 * c[0] + 0.715160 * c[1] + 0.072169 * c[2];
+        assert!(!clamped && (y / 4.27e4 - 1.0).abs() < 0.03, "{c:?} Y {y}");
+        assert!(c.iter().all(|&x| (x / y - 1.0).abs() < 0.1), "{c:?}");
+        let (warm, _) = blackbody_rgb(2000.0, 360.0, 830.0);
+        assert!(warm[0] > 2.0 * warm[1] && warm[1] > warm[2], "{warm:?}");
+        // a narrower band has less luminance, and a green colour
+        let (band, _) = blackbody_rgb(6500.0, 500.0, 600.0);
+        let yb = 0.212671 * band[0] + 0.715160 * band[1] + 0.072169 * band[2];
+        assert!(yb < y && yb > 0.5 * y, "{band:?}");
+        assert!(band[1] > band[0] && band[1] > band[2], "{band:?}");
     }
 
     #[test]

@@ -15,6 +15,7 @@ use super::Loader;
 use crate::error::{quote, Result};
 use crate::light::Light;
 use crate::math::Rgb;
+use super::super::spectra;
 
 impl Loader<'_> {
     pub(super) fn scene_emitter(&mut self, node: &Rc<Node>) -> Result<()> {
@@ -93,6 +94,19 @@ impl Loader<'_> {
                 } else {
                     beam
                 };
+                let tex = p.objects.iter().position(|o| o.attr("name") == Some("texture"));
+                if let Some(i) = tex {
+                    // Mitsuba projects the texture through the spot's local (u, v): a
+                    // different image, so never dropped silently.
+                    p.objects_used[i].set(true);
+                    self.approximate(
+                        p.objects[i],
+                        node,
+                        "a spot light's 'texture' (a projected pattern) is not supported",
+                        "its 'texture' (a projected pattern) is not supported: dropped, \
+                         the spot emits its plain intensity",
+                    )?;
+                }
                 let t = p.transform("to_world")?.unwrap_or(Transform::IDENTITY);
                 let d = t
                     .vector(DVec3::Z)
@@ -176,7 +190,14 @@ impl Loader<'_> {
                 p.consume(&["filter_type", "wrap_mode", "raw", "mis_compensation"]);
                 self.lights.push(Light::EnvMap(std::sync::Arc::new(map)));
             }
-            "sunsky" | "sky" | "sun" | "projector" | "collimated" => {
+            "projector" => {
+                return self.unsupported(
+                    node,
+                    "projector emitters (a texture projected from a point) are not supported",
+                    "skipped",
+                );
+            }
+            "sunsky" | "sky" | "sun" | "collimated" => {
                 return self.unsupported(
                     node,
                     "only point, directional, spot, constant, envmap and area emitters are supported",
@@ -248,4 +269,53 @@ fn scaled_texels(
         }
     }
     Ok(())
+}
+
+impl Loader<'_> {
+    /// A black body's colour: `<spectrum type="blackbody">` with `<float>` children
+    /// `temperature` (kelvin), `lambda_min`, `lambda_max` (nm), or the `<blackbody
+    /// temperature=".." scale=".."/>` tag; reduced to linear sRGB as Mitsuba 3's spectral
+    /// variants record it ([`spectra::blackbody_rgb`]). Only an emission can be one.
+    pub(super) fn blackbody(&mut self, par: &Node, usage: ColorUse) -> Result<[f64; 3]> {
+        if usage != ColorUse::Emission {
+            return Err(par.error(
+                "a blackbody spectrum can only be an emitter's radiance, intensity or irradiance",
+            ));
+        }
+        let number = |name: &str, v: &str| {
+            let t = v.trim();
+            let t = t.strip_suffix('K').unwrap_or(t).trim();
+            t.parse::<f64>().map_err(|_| {
+                par.error(format!("'{name}' must be a number, not \"{}\"", quote(v)))
+            })
+        };
+        let (temperature, range, scale) = if par.tag == "blackbody" {
+            let t = par.attr("temperature").ok_or_else(|| par.error("missing 'temperature'"))?;
+            let scale = par.attr("scale").map(|s| number("scale", s)).transpose()?;
+            (number("temperature", t)?, (360.0, 830.0), scale.unwrap_or(1.0))
+        } else {
+            let p = Props::new(par)?;
+            let t = p.float("temperature")?;
+            let lo = p.float("lambda_min")?.unwrap_or(360.0);
+            let hi = p.float("lambda_max")?.unwrap_or(830.0);
+            self.finish(&p);
+            let t = t.ok_or_else(|| par.error("missing parameter 'temperature'"))?;
+            (t, (lo, hi), 1.0)
+        };
+        if !(temperature.is_finite() && temperature > 0.0) {
+            return Err(par.error("'temperature' must be a positive number of kelvin"));
+        }
+        if !(range.0.is_finite() && range.1.is_finite() && range.0 < range.1) {
+            return Err(par.error("'lambda_min' must be below 'lambda_max'"));
+        }
+        let (rgb, clamped) = spectra::blackbody_rgb(temperature, range.0, range.1);
+        if clamped {
+            let msg = format!(
+                "{}: the black body's colour lies outside sRGB: negative components clamped to 0",
+                par.describe()
+            );
+            self.warn(&par.loc, msg);
+        }
+        Ok(rgb.map(|c| c * scale))
+    }
 }

@@ -249,11 +249,9 @@ impl Loader<'_> {
                 };
                 enc.map(spectra::srgb_to_linear)
             }
+            "spectrum" if par.attr("type") == Some("blackbody") => self.blackbody(par, usage)?,
             "spectrum" => self.spectrum(par, usage)?,
-            "blackbody" => {
-                self.unsupported(par, "blackbody spectra are not supported", "using 1")?;
-                [1.0; 3]
-            }
+            "blackbody" => self.blackbody(par, usage)?,
             _ => return Err(p.wrong_type(par, "a colour (<rgb>, <srgb>, <spectrum> or <float>)")),
         };
         let mut rgb = rgb;
