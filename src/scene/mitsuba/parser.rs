@@ -580,7 +580,9 @@ impl Parser {
         if tag == "scene" {
             return Err(loc.error("<scene> cannot be nested"));
         }
-        let container = parent == "scene" || OBJECT_TAGS.contains(&parent);
+        // a typed <spectrum> (blackbody) holds its parameters
+        let typed_spectrum = parent == "spectrum" && parent_type.is_some();
+        let container = parent == "scene" || OBJECT_TAGS.contains(&parent) || typed_spectrum;
         if !container && !parent_is_transform {
             return Err(loc.error(format!("<{tag}> cannot occur inside <{parent}>")));
         }
@@ -635,7 +637,6 @@ impl Parser {
                 let own_type = get("type");
                 let mut children = Vec::new();
                 for ch in el.children() {
-                    // a typed <spectrum> (blackbody) holds its parameters
                     let holds = tag == "transform" || (tag == "spectrum" && own_type.is_some());
                     if is_property && !holds && ch.is_element() {
                         return Err(ctx.loc(ch).error(format!(
@@ -649,7 +650,7 @@ impl Parser {
                             quote(ch.tag_name().name())
                         )));
                     }
-                    let ptype = if tag == "bsdf" {
+                    let ptype = if tag == "bsdf" || tag == "spectrum" {
                         own_type.as_deref()
                     } else {
                         None

@@ -7,6 +7,7 @@ use glam::DVec3;
 
 use super::super::parser::quote_path;
 use super::super::parser::Node;
+use super::super::spectra;
 use super::super::transform::Transform;
 use super::checks::{emitter_scale, radiometric, world_point};
 use super::props::Props;
@@ -15,7 +16,6 @@ use super::Loader;
 use crate::error::{quote, Result};
 use crate::light::Light;
 use crate::math::Rgb;
-use super::super::spectra;
 
 impl Loader<'_> {
     pub(super) fn scene_emitter(&mut self, node: &Rc<Node>) -> Result<()> {
@@ -94,7 +94,10 @@ impl Loader<'_> {
                 } else {
                     beam
                 };
-                let tex = p.objects.iter().position(|o| o.attr("name") == Some("texture"));
+                let tex = p
+                    .objects
+                    .iter()
+                    .position(|o| o.attr("name") == Some("texture"));
                 if let Some(i) = tex {
                     // Mitsuba projects the texture through the spot's local (u, v): a
                     // different image, so never dropped silently.
@@ -285,14 +288,19 @@ impl Loader<'_> {
         let number = |name: &str, v: &str| {
             let t = v.trim();
             let t = t.strip_suffix('K').unwrap_or(t).trim();
-            t.parse::<f64>().map_err(|_| {
-                par.error(format!("'{name}' must be a number, not \"{}\"", quote(v)))
-            })
+            t.parse::<f64>()
+                .map_err(|_| par.error(format!("'{name}' must be a number, not \"{}\"", quote(v))))
         };
         let (temperature, range, scale) = if par.tag == "blackbody" {
-            let t = par.attr("temperature").ok_or_else(|| par.error("missing 'temperature'"))?;
+            let t = par
+                .attr("temperature")
+                .ok_or_else(|| par.error("missing 'temperature'"))?;
             let scale = par.attr("scale").map(|s| number("scale", s)).transpose()?;
-            (number("temperature", t)?, (360.0, 830.0), scale.unwrap_or(1.0))
+            (
+                number("temperature", t)?,
+                (360.0, 830.0),
+                scale.unwrap_or(1.0),
+            )
         } else {
             let p = Props::new(par)?;
             let t = p.float("temperature")?;
