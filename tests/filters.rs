@@ -180,10 +180,10 @@ fn bad_rfilters_are_clear_errors_or_warnings() {
     .unwrap();
     assert!(sf.warnings.iter().any(|w| w.contains("sinc")));
     assert_eq!(camera_filter(sf), Filter::MITSUBA_DEFAULT);
-    // A parameter the filter does not have is reported.
-    let sf = load(&film_scene(
-        r#"<rfilter type="box"><float name="radius" value="2"/></rfilter>"#,
-    ));
+    // A parameter the filter does not have is refused (lenient: reported).
+    let text = film_scene(r#"<rfilter type="box"><float name="radius" value="2"/></rfilter>"#);
+    assert!(mitsuba::load_str(&text, Path::new("inline.xml"), &quiet(false)).is_err());
+    let sf = mitsuba::load_str(&text, Path::new("inline.xml"), &quiet(true)).unwrap();
     assert!(
         sf.warnings.iter().any(|w| w.contains("radius")),
         "{:?}",

@@ -29,6 +29,15 @@ fn load(text: &str) -> SceneFile {
         .unwrap_or_else(|e| panic!("{e}\n{text}"))
 }
 
+fn load_lenient(text: &str) -> SceneFile {
+    let opts = FileOptions {
+        lenient: true,
+        ..quiet()
+    };
+    mitsuba::load_str(text, Path::new("inline.xml"), &opts)
+        .unwrap_or_else(|e| panic!("{e}\n{text}"))
+}
+
 fn load_err(text: &str) -> String {
     match mitsuba::load_str(text, Path::new("inline.xml"), &quiet()) {
         Ok(_) => panic!("expected an error for\n{text}"),
@@ -257,8 +266,8 @@ fn huge_values_are_quoted_not_echoed() {
         assert!(!e.contains('\n'), "{e}");
         assert!(e.starts_with("inline.xml:1:"), "{e}");
     }
-    // Warnings too: an unused parameter with a long name.
-    let f = load(&format!(
+    // Warnings too (lenient): an unused parameter with a long name.
+    let f = load_lenient(&format!(
         r#"<scene version="3.0.0"><shape type="rectangle"><float name="{mid}" value="1"/></shape><emitter type="constant"/></scene>"#
     ));
     assert!(

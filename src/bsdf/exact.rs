@@ -16,13 +16,9 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use super::fresnel::{fresnel_conductor, fresnel_dielectric};
-use super::material::{Coat, Distribution, Exact, Tint};
-use super::terms::{DirTerms, LobeProbs};
+use super::material::{Coat, Distribution, Exact, RoughCoat, RES};
 use super::Material;
-use crate::math::{luminance, max_channel, Rgb};
-
-/// Cosines at which a [`RoughCoat`] is tabulated: `max(1e-6, i / (RES - 1))`.
-pub const RES: usize = 64;
+use crate::math::Rgb;
 
 /// Mitsuba's approximation of the diffuse Fresnel reflectance of a dielectric interface
 /// with relative index `eta` (transmitted over incident side): Egan and Hilgeman's fit
@@ -35,17 +31,6 @@ pub fn fresnel_diffuse_reflectance(eta: f32) -> f32 {
         let c = [0.919317f32, -3.4793, 6.75335, -7.80989, 4.98554, -1.36881];
         c.iter().rev().fold(0.0, |acc, &k| acc * inv + k)
     }
-}
-
-/// A rough dielectric coat's tables, as Mitsuba's `roughplastic` precomputes them:
-/// `transmittance[i] = 1 - R(mu_i, eta)` and `internal_reflectance =
-/// 2 mean_i(R(mu_i, 1 / eta) mu_i)`, R(mu, eta) the directional albedo of the coat's
-/// microfacet reflection (Fresnel included, specular 1) at incident cosine mu, over the
-/// [`RES`] cosines `mu_i`.
-#[derive(Debug, PartialEq)]
-pub struct RoughCoat {
-    pub transmittance: [f32; RES],
-    pub internal_reflectance: f32,
 }
 
 /// Cache key: distribution, alpha and eta bits.
@@ -215,69 +200,6 @@ pub(super) fn mirror_fresnel(material: &Material, cos: f32) -> Option<Rgb> {
         }),
         _ => None,
     }
-}
-
-/// The lobe-selection and roulette terms of an exact model (see the module
-/// documentation) for the fixed direction's local cosine `cos`; `None` when the material
-/// has none (conductor or coat).
-pub(super) fn dir_terms(material: &Material, tint: &Tint, cos: f32) -> Option<DirTerms> {
-    let exact = &material.exact;
-    if !exact.selects() {
-        return None;
-    }
-    let none = DirTerms {
-        probs: LobeProbs::default(),
-        coat: 0.0,
-        continuation: 0.0,
-    };
-    if !(cos > 0.0) {
-        return Some(none); // one-sided, as Mitsuba's
-    }
-    let specular = material.mirror * tint.specular;
-    if exact.conductor.is_some() {
-        let reflect = specular * mirror_fresnel(material, cos)?;
-        if luminance(reflect) < 1e-9 {
-            return Some(none);
-        }
-        return Some(DirTerms {
-            probs: LobeProbs {
-                reflect: 1.0,
-                ..LobeProbs::default()
-            },
-            coat: 1.0,
-            continuation: max_channel(reflect).clamp(0.0, 1.0),
-        });
-    }
-    let coat = exact.coat.as_ref()?;
-    let t = coat.transmission(cos);
-    let w = coat.specular_weight;
-    let (p_spec, p_diff) = ((1.0 - t) * w, t * (1.0 - w));
-    let total = p_spec + p_diff;
-    if !(total > 0.0) {
-        return Some(none);
-    }
-    let p_spec = p_spec / total;
-    let mut probs = LobeProbs {
-        diffuse: 1.0 - p_spec,
-        ..LobeProbs::default()
-    };
-    let spec = match material.microfacet(tint) {
-        Some(mf) => {
-            probs.glossy = p_spec;
-            mf.specular
-        }
-        None => {
-            probs.reflect = p_spec;
-            specular
-        }
-    };
-    let diffuse = material.diffuse * tint.diffuse;
-    let albedo = diffuse * t + spec * (1.0 - t);
-    Some(DirTerms {
-        probs,
-        coat: t / coat.eta,
-        continuation: max_channel(albedo).clamp(1e-3, 1.0),
-    })
 }
 
 /// The transmission factor of `material` (Mitsuba's `specular_transmittance`) applied

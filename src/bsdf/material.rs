@@ -124,7 +124,7 @@ pub struct Coat {
     /// mean(specular)), with the reflectances as given.
     pub specular_weight: f32,
     /// The rough coat's tables (`None`: smooth).
-    pub rough: Option<Arc<super::exact::RoughCoat>>,
+    pub rough: Option<Arc<RoughCoat>>,
 }
 
 /// Textures of a material, each multiplying a group of reflectances at a hit's texture
@@ -368,4 +368,18 @@ mod tests {
             assert_eq!(bits(t.specular), bits(Tint::ONE.specular));
         }
     }
+}
+
+/// Cosines at which a [`RoughCoat`] is tabulated: `max(1e-6, i / (RES - 1))`.
+pub const RES: usize = 64;
+
+/// A rough dielectric coat's tables, as Mitsuba's `roughplastic` precomputes them:
+/// `transmittance[i] = 1 - R(mu_i, eta)` and `internal_reflectance =
+/// 2 mean_i(R(mu_i, 1 / eta) mu_i)`, R(mu, eta) the directional albedo of the coat's
+/// microfacet reflection (Fresnel included, specular 1) at incident cosine mu, over the
+/// [`RES`] cosines `mu_i`.
+#[derive(Debug, PartialEq)]
+pub struct RoughCoat {
+    pub transmittance: [f32; RES],
+    pub internal_reflectance: f32,
 }

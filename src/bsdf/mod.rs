@@ -40,8 +40,8 @@
 //! - [`exact`]: Mitsuba 3's conductor, plastic coats and transmittance ([`Exact`]);
 //! - [`terms`]: the cached lobe-selection and roulette terms the fast paths use.
 
-mod exact;
 pub mod combine;
+mod exact;
 mod fresnel;
 mod lambert;
 mod material;
@@ -54,10 +54,11 @@ mod terms;
 #[cfg(test)]
 mod test_support;
 
-pub use exact::{fresnel_diffuse_reflectance, RoughCoat};
+pub use exact::fresnel_diffuse_reflectance;
 pub use fresnel::{fresnel_conductor, fresnel_dielectric, thin_reflectance};
 pub use material::{
     Coat, Conductor, Distribution, Exact, Material, MaterialTextures, Microfacet, MicrofacetKind,
+    RoughCoat,
 };
 pub use perturb::{NormalPerturbation, PerturbationKind, TangentSpace};
 pub use shading::ShadingGeometry;

@@ -8,6 +8,7 @@
 //! and [`Bsdf::at_with`](super::Bsdf::at_with) with precomputed [`MaterialTerms`] and
 //! with the terms computed at the hit.
 
+use super::exact::mirror_fresnel;
 use super::fresnel::{fresnel_conductor, fresnel_dielectric, fresnel_fix};
 use super::material::{MaterialTextures, Tint};
 use super::{Material, MicrofacetKind};
@@ -57,7 +58,7 @@ impl DirTerms {
     /// [`DirTerms::dependent`] itself.
     #[inline(always)]
     fn dependent_in(material: &Material, tint: &Tint, cos: f32) -> DirTerms {
-        if let Some(t) = super::exact::dir_terms(material, tint, cos) {
+        if let Some(t) = exact_dir_terms(material, tint, cos) {
             return t;
         }
         let fresnel = fresnel_fix(material.thin_ior, material.ior, cos);
@@ -322,4 +323,67 @@ mod tests {
         }
         assert!(cached > 2000, "{cached}");
     }
+}
+
+/// The lobe-selection and roulette terms of an exact model (see the module
+/// documentation) for the fixed direction's local cosine `cos`; `None` when the material
+/// has none (conductor or coat).
+fn exact_dir_terms(material: &Material, tint: &Tint, cos: f32) -> Option<DirTerms> {
+    let exact = &material.exact;
+    if !exact.selects() {
+        return None;
+    }
+    let none = DirTerms {
+        probs: LobeProbs::default(),
+        coat: 0.0,
+        continuation: 0.0,
+    };
+    if !(cos > 0.0) {
+        return Some(none); // one-sided, as Mitsuba's
+    }
+    let specular = material.mirror * tint.specular;
+    if exact.conductor.is_some() {
+        let reflect = specular * mirror_fresnel(material, cos)?;
+        if luminance(reflect) < 1e-9 {
+            return Some(none);
+        }
+        return Some(DirTerms {
+            probs: LobeProbs {
+                reflect: 1.0,
+                ..LobeProbs::default()
+            },
+            coat: 1.0,
+            continuation: max_channel(reflect).clamp(0.0, 1.0),
+        });
+    }
+    let coat = exact.coat.as_ref()?;
+    let t = coat.transmission(cos);
+    let w = coat.specular_weight;
+    let (p_spec, p_diff) = ((1.0 - t) * w, t * (1.0 - w));
+    let total = p_spec + p_diff;
+    if !(total > 0.0) {
+        return Some(none);
+    }
+    let p_spec = p_spec / total;
+    let mut probs = LobeProbs {
+        diffuse: 1.0 - p_spec,
+        ..LobeProbs::default()
+    };
+    let spec = match material.microfacet(tint) {
+        Some(mf) => {
+            probs.glossy = p_spec;
+            mf.specular
+        }
+        None => {
+            probs.reflect = p_spec;
+            specular
+        }
+    };
+    let diffuse = material.diffuse * tint.diffuse;
+    let albedo = diffuse * t + spec * (1.0 - t);
+    Some(DirTerms {
+        probs,
+        coat: t / coat.eta,
+        continuation: max_channel(albedo).clamp(1e-3, 1.0),
+    })
 }
