@@ -211,6 +211,69 @@ pub(super) enum NonDelta {
     General,
 }
 
+/// The lobe-selection and roulette terms of an exact model (see the module
+/// documentation) for the fixed direction's local cosine `cos`; `None` when the material
+/// has none (conductor or coat).
+fn exact_dir_terms(material: &Material, tint: &Tint, cos: f32) -> Option<DirTerms> {
+    let exact = &material.exact;
+    if !exact.selects() {
+        return None;
+    }
+    let none = DirTerms {
+        probs: LobeProbs::default(),
+        coat: 0.0,
+        continuation: 0.0,
+    };
+    if !(cos > 0.0) {
+        return Some(none); // one-sided, as Mitsuba's
+    }
+    let specular = material.mirror * tint.specular;
+    if exact.conductor.is_some() {
+        let reflect = specular * mirror_fresnel(material, cos)?;
+        if luminance(reflect) < 1e-9 {
+            return Some(none);
+        }
+        return Some(DirTerms {
+            probs: LobeProbs {
+                reflect: 1.0,
+                ..LobeProbs::default()
+            },
+            coat: 1.0,
+            continuation: max_channel(reflect).clamp(0.0, 1.0),
+        });
+    }
+    let coat = exact.coat.as_ref()?;
+    let t = coat.transmission(cos);
+    let w = coat.specular_weight;
+    let (p_spec, p_diff) = ((1.0 - t) * w, t * (1.0 - w));
+    let total = p_spec + p_diff;
+    if !(total > 0.0) {
+        return Some(none);
+    }
+    let p_spec = p_spec / total;
+    let mut probs = LobeProbs {
+        diffuse: 1.0 - p_spec,
+        ..LobeProbs::default()
+    };
+    let spec = match material.microfacet(tint) {
+        Some(mf) => {
+            probs.glossy = p_spec;
+            mf.specular
+        }
+        None => {
+            probs.reflect = p_spec;
+            specular
+        }
+    };
+    let diffuse = material.diffuse * tint.diffuse;
+    let albedo = diffuse * t + spec * (1.0 - t);
+    Some(DirTerms {
+        probs,
+        coat: t / coat.eta,
+        continuation: max_channel(albedo).clamp(1e-3, 1.0),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -323,67 +386,4 @@ mod tests {
         }
         assert!(cached > 2000, "{cached}");
     }
-}
-
-/// The lobe-selection and roulette terms of an exact model (see the module
-/// documentation) for the fixed direction's local cosine `cos`; `None` when the material
-/// has none (conductor or coat).
-fn exact_dir_terms(material: &Material, tint: &Tint, cos: f32) -> Option<DirTerms> {
-    let exact = &material.exact;
-    if !exact.selects() {
-        return None;
-    }
-    let none = DirTerms {
-        probs: LobeProbs::default(),
-        coat: 0.0,
-        continuation: 0.0,
-    };
-    if !(cos > 0.0) {
-        return Some(none); // one-sided, as Mitsuba's
-    }
-    let specular = material.mirror * tint.specular;
-    if exact.conductor.is_some() {
-        let reflect = specular * mirror_fresnel(material, cos)?;
-        if luminance(reflect) < 1e-9 {
-            return Some(none);
-        }
-        return Some(DirTerms {
-            probs: LobeProbs {
-                reflect: 1.0,
-                ..LobeProbs::default()
-            },
-            coat: 1.0,
-            continuation: max_channel(reflect).clamp(0.0, 1.0),
-        });
-    }
-    let coat = exact.coat.as_ref()?;
-    let t = coat.transmission(cos);
-    let w = coat.specular_weight;
-    let (p_spec, p_diff) = ((1.0 - t) * w, t * (1.0 - w));
-    let total = p_spec + p_diff;
-    if !(total > 0.0) {
-        return Some(none);
-    }
-    let p_spec = p_spec / total;
-    let mut probs = LobeProbs {
-        diffuse: 1.0 - p_spec,
-        ..LobeProbs::default()
-    };
-    let spec = match material.microfacet(tint) {
-        Some(mf) => {
-            probs.glossy = p_spec;
-            mf.specular
-        }
-        None => {
-            probs.reflect = p_spec;
-            specular
-        }
-    };
-    let diffuse = material.diffuse * tint.diffuse;
-    let albedo = diffuse * t + spec * (1.0 - t);
-    Some(DirTerms {
-        probs,
-        coat: t / coat.eta,
-        continuation: max_channel(albedo).clamp(1e-3, 1.0),
-    })
 }
