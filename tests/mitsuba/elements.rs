@@ -37,7 +37,11 @@ fn analytic_shapes_and_their_orientation() {
     }
     // disk rotated +90 degrees about x, analytic: +z goes to -y
     match p[14].shape {
-        Shape::Disk { center, normal, radius } => {
+        Shape::Disk {
+            center,
+            normal,
+            radius,
+        } => {
             assert!(close(normal, -Vec3::Y, 1e-6), "{normal:?}");
             assert!(close(center, Vec3::ZERO, 1e-6) && (radius - 1.0).abs() < 1e-6);
         }
