@@ -455,7 +455,7 @@ impl Loader<'_> {
         if !circular {
             return self.unsupported(
                 node,
-                "a to_world that shears the cylinder or scales it unequally across its axis                  is not supported (the tube would not stay circular)",
+                "a to_world that shears the cylinder or scales it unequally across its axis is not supported (the tube would not stay circular)",
                 "the shape is skipped",
             );
         }
@@ -466,7 +466,7 @@ impl Loader<'_> {
             self.warn(
                 &node.loc,
                 format!(
-                    "{}: its radius or length in world space is too small for single                      precision: the cylinder is skipped",
+                    "{}: its radius or length in world space is too small for single precision: the cylinder is skipped",
                     node.describe()
                 ),
             );
