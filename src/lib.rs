@@ -35,6 +35,7 @@ pub mod control;
 pub mod film;
 pub mod filter;
 pub mod light;
+pub mod medium;
 pub mod render;
 pub mod request;
 pub mod scene;

@@ -19,6 +19,7 @@ use crate::geometry::{
     offset_origin, offset_scale, Primitive, Ray, Shape, SurfaceAttributes, SurfacePoint,
 };
 use crate::light::{Light, SceneSphere};
+use crate::medium::{SceneMedia, Transition};
 use crate::math::{Frame, Vec2, Vec3};
 
 /// A scene ready to render.
@@ -53,6 +54,8 @@ pub struct Scene {
     /// Every file the scene was loaded from (the scene file, its includes, meshes,
     /// textures, environment maps, spectra), canonical: outputs never overwrite them.
     pub inputs: Vec<PathBuf>,
+    /// Participating media (empty: none, and the walks never look at media).
+    pub media: SceneMedia,
 }
 
 /// A triangle's unit normal and [`Frame::quotient`] of it (16 bytes: one load a hit).
@@ -260,7 +263,52 @@ impl Scene {
             normals,
             instances: None,
             inputs: Vec::new(),
+            media: SceneMedia::default(),
         })
+    }
+
+    /// Adds participating media (none: the scene is unchanged).
+    ///
+    /// # Errors
+    /// When the transitions are neither empty nor one per material, or refer to a medium
+    /// that does not exist.
+    pub fn with_media(mut self, media: SceneMedia) -> Result<Scene> {
+        let n = media.media.len() as u32;
+        if !media.transitions.is_empty() && media.transitions.len() != self.materials.len() {
+            return Err(Error::scene(format!(
+                "scene '{}': {} medium transitions for {} materials",
+                self.name,
+                media.transitions.len(),
+                self.materials.len()
+            )));
+        }
+        let refs = media
+            .transitions
+            .iter()
+            .flatten()
+            .flat_map(|t| [t.interior, t.exterior])
+            .chain([media.camera]);
+        if refs.flatten().any(|m| m >= n) {
+            return Err(Error::scene(format!(
+                "scene '{}': a surface or the camera refers to a medium that does not exist",
+                self.name
+            )));
+        }
+        self.media = media;
+        Ok(self)
+    }
+
+    /// Whether the scene has participating media.
+    #[inline]
+    pub fn has_media(&self) -> bool {
+        !self.media.media.is_empty()
+    }
+
+    /// The media on the two sides of material `material`'s surfaces, if they differ
+    /// from the walk's.
+    #[inline]
+    pub fn transition(&self, material: u32) -> Option<Transition> {
+        self.media.transitions.get(material as usize).copied().flatten()
     }
 
     /// Adds shape groups placed by instances (none: the scene is unchanged). The bounding
