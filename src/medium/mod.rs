@@ -218,7 +218,10 @@ mod tests {
         for c in 0..3 {
             let s = scat[c] / n as f32;
             let p = pass[c] / n as f32;
-            assert!((s - want_scat[c]).abs() < 0.01 * want_scat[c] + 2e-3, "{c} {s}");
+            assert!(
+                (s - want_scat[c]).abs() < 0.01 * want_scat[c] + 2e-3,
+                "{c} {s}"
+            );
             assert!((p - tr[c]).abs() < 0.01 * tr[c] + 2e-3, "{c} {p}");
         }
     }

@@ -16,7 +16,9 @@ const INV_FOUR_PI: f32 = 0.25 * std::f32::consts::FRAC_1_PI;
 pub enum Phase {
     Isotropic,
     /// Henyey-Greenstein with mean cosine `g` in (-1, 1): g > 0 scatters forwards.
-    HenyeyGreenstein { g: f32 },
+    HenyeyGreenstein {
+        g: f32,
+    },
 }
 
 impl Phase {

@@ -112,6 +112,30 @@ pub struct MisFactors {
     pub vc_weight: f32,
     /// 1 / (pi r^2 n_light): normalisation of a merged contribution.
     pub vm_normalization: f32,
+    /// The same three for merging at medium vertices, whose acceptance is the ball
+    /// (4/3) pi r^3 (module documentation, "Media").
+    pub vm_weight_vol: f32,
+    pub vc_weight_vol: f32,
+    pub vm_normalization_vol: f32,
+    /// eta_vol / eta_surf and its inverse in carried form (0 when merging is off): how a
+    /// merge at a vertex of one kind compares with one at the other kind.
+    pub vol_over_surf: f32,
+    pub surf_over_vol: f32,
+}
+
+/// What kind of vertex a sub-path vertex is, where the weights tell them apart (the
+/// merging acceptance: a disk on surfaces, a ball in media).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Site {
+    Surface,
+    Medium,
+}
+
+/// eta for merging at medium vertices: (n_VM / n_VC) (4/3) pi r^3, the volume of the
+/// ball in place of the disk of [tech. rep. (20)].
+#[inline(always)]
+pub fn eta_vol(n_light: f32, radius: f32) -> f32 {
+    n_light * (4.0 / 3.0) * std::f32::consts::PI * radius * radius * radius
 }
 
 /// eta_VCM = (n_VM / n_VC) pi r^2 [tech. rep. (20)], with n_VC = 1 (one light sub-path is
@@ -130,6 +154,7 @@ impl MisFactors {
         merging: bool,
     ) -> MisFactors {
         let eta = eta_vcm(n_light, radius);
+        let eta_v = eta_vol(n_light, radius);
         let mut f = MisFactors {
             beta,
             n_light,
@@ -137,10 +162,43 @@ impl MisFactors {
             vm_weight: 0.0,
             vc_weight: 0.0,
             vm_normalization: 1.0 / (std::f32::consts::PI * radius * radius * n_light),
+            vm_weight_vol: 0.0,
+            vc_weight_vol: 0.0,
+            vm_normalization_vol: 1.0 / eta_v,
+            vol_over_surf: 0.0,
+            surf_over_vol: 0.0,
         };
         f.vm_weight = if merging { f.ratio(eta) } else { 0.0 }; // [tech. rep. 5.5]
         f.vc_weight = if connection { f.ratio(1.0 / eta) } else { 0.0 }; // [tech. rep. 5.6]
+        f.vm_weight_vol = if merging { f.ratio(eta_v) } else { 0.0 };
+        f.vc_weight_vol = if connection {
+            f.ratio(1.0 / eta_v)
+        } else {
+            0.0
+        };
+        if merging {
+            f.vol_over_surf = f.ratio(eta_v / eta);
+            f.surf_over_vol = f.ratio(eta / eta_v);
+        }
         f
+    }
+
+    /// eta of merging at a vertex of `kind`, in carried form (0 without merging).
+    #[inline(always)]
+    pub fn vm_weight_at(&self, kind: Site) -> f32 {
+        match kind {
+            Site::Surface => self.vm_weight,
+            Site::Medium => self.vm_weight_vol,
+        }
+    }
+
+    /// 1 / eta of merging at a vertex of `kind`, in carried form (0 without connections).
+    #[inline(always)]
+    pub fn vc_weight_at(&self, kind: Site) -> f32 {
+        match kind {
+            Site::Surface => self.vc_weight,
+            Site::Medium => self.vc_weight_vol,
+        }
     }
 
     /// A pdf ratio in carried form: raised to the power-heuristic exponent [tech. rep.
@@ -208,7 +266,11 @@ fn beta_norm<const N: usize>(beta: f32, x: [f32; N]) -> f32 {
 pub struct SubPathMis {
     pub d_vcm: f32,
     pub c_vc: f32,
+    /// c_VM of (58), (61) for merges at surface vertices.
     pub c_vm: f32,
+    /// The same sum for merges at medium vertices (exactly 0 without media: every
+    /// operation on it is skipped then, so scenes without media keep their bits).
+    pub c_vm_vol: f32,
 }
 
 impl SubPathMis {
@@ -237,6 +299,7 @@ impl SubPathMis {
             d_vcm,
             c_vc,
             c_vm: 0.0, // [tech. rep. (58)], (50)
+            c_vm_vol: 0.0,
         }
     }
 
@@ -278,6 +341,7 @@ impl SubPathMis {
             d_vcm: f.ratio(f.n_light / camera_pdf_w), // [tech. rep. (56)]
             c_vc: 0.0,                                // [tech. rep. (57)]
             c_vm: 0.0,                                // [tech. rep. (58)]
+            c_vm_vol: 0.0,
         }
     }
 
@@ -296,6 +360,37 @@ impl SubPathMis {
         self.c_vm *= inv_cos; // [tech. rep. (58), (61)]
     }
 
+    /// [`SubPathMis::arrive`] in a scene with media: the forward pdf of the new vertex
+    /// also has the distance pdf `dist_fwd` of reaching it (stopping there if it is a
+    /// medium vertex, passing every medium of the segment), and the reverse pdf of the
+    /// previous vertex has `dist_rev`, the same for the reverse walk. `cos_fix` is 1 at a
+    /// medium vertex (volume measure). See the module documentation, "Media".
+    #[inline]
+    pub fn arrive_media(
+        &mut self,
+        f: &MisFactors,
+        dist: f32,
+        cos_fix: f32,
+        distance_factor: bool,
+        dist_fwd: f32,
+        dist_rev: f32,
+    ) {
+        self.arrive(f, dist, cos_fix, distance_factor);
+        self.pass_media(f, dist_fwd, dist_rev);
+    }
+
+    /// The distance pdfs of a segment through media alone: [`SubPathMis::arrive_media`]
+    /// without the geometric part, for a segment that reaches a light at infinity (whose
+    /// pdfs stay in solid-angle measure).
+    #[inline]
+    pub fn pass_media(&mut self, f: &MisFactors, dist_fwd: f32, dist_rev: f32) {
+        self.d_vcm /= f.ratio(dist_fwd); // 1 / p_i with the distance pdf
+        let r = f.ratio(dist_rev) / f.ratio(dist_fwd); // g reverse / p_i
+        self.c_vc *= r;
+        self.c_vm *= r;
+        self.c_vm_vol *= r;
+    }
+
     /// The walk sampled a non-specular direction with pdf `1 / inv_pdf_fwd_w` (the walk
     /// divides by it too: one division for both), the reverse direction's pdf being
     /// `pdf_rev_w`, both including Russian roulette; `cos_out` is the cosine at this vertex
@@ -307,7 +402,22 @@ impl SubPathMis {
         let rev = f.ratio(pdf_rev_w);
         self.c_vc = g_over_p * f.sum(self.d_vcm, rev * self.c_vc); // [tech. rep. (60)]
         self.c_vm = g_over_p * f.sum(1.0, rev * self.c_vm); // [tech. rep. (61)]
+        if self.c_vm_vol != 0.0 {
+            self.c_vm_vol *= g_over_p * rev; // (61) for the medium vertices behind
+        }
         self.d_vcm = f.ratio(inv_fwd); // [tech. rep. (59)]
+    }
+
+    /// [`SubPathMis::scatter`] at a medium vertex: no cosine (`cos_out` is 1), and the
+    /// merge that (61) counts at this vertex is a volume merge.
+    #[inline]
+    pub fn scatter_medium(&mut self, f: &MisFactors, inv_pdf_fwd_w: f32, pdf_rev_w: f32) {
+        let g_over_p = f.ratio(inv_pdf_fwd_w);
+        let rev = f.ratio(pdf_rev_w);
+        self.c_vc = g_over_p * f.sum(self.d_vcm, rev * self.c_vc); // [tech. rep. (60)]
+        self.c_vm = g_over_p * rev * self.c_vm; // (61): no surface merge here
+        self.c_vm_vol = g_over_p * f.sum(1.0, rev * self.c_vm_vol); // (61), the ball
+        self.d_vcm = f.ratio(inv_pdf_fwd_w); // [tech. rep. (59)]
     }
 
     /// The walk sampled a specular lobe: forward and reverse selection probabilities are
@@ -317,11 +427,21 @@ impl SubPathMis {
         self.d_vcm = 0.0; // [tech. rep. (53)]
         self.c_vc *= f.ratio(cos_out); // [tech. rep. (54)]
         self.c_vm *= f.ratio(cos_out); // [tech. rep. (55)]
+        if self.c_vm_vol != 0.0 {
+            self.c_vm_vol *= f.ratio(cos_out); // [tech. rep. (55)]
+        }
     }
 
     /// d_VC for the radius of `f` [tech. rep. (62)] (the VM term vanishes without merging).
     #[inline(always)]
     pub fn d_vc(&self, f: &MisFactors) -> f32 {
+        if self.c_vm_vol != 0.0 {
+            return f.sum3(
+                self.c_vc,
+                f.vm_weight * self.c_vm,
+                f.vm_weight_vol * self.c_vm_vol,
+            );
+        }
         f.sum(self.c_vc, f.vm_weight * self.c_vm) // [tech. rep. (62)]
     }
 
@@ -329,7 +449,28 @@ impl SubPathMis {
     /// connections).
     #[inline(always)]
     pub fn d_vm(&self, f: &MisFactors) -> f32 {
+        if self.c_vm_vol != 0.0 {
+            return self.d_vm_at(f, Site::Surface);
+        }
         f.sum(f.vc_weight * self.c_vc, self.c_vm) // [tech. rep. (63)]
+    }
+
+    /// d_VM relative to a merge at a vertex of `kind` [tech. rep. (63)]: d_VC / eta of
+    /// that kind.
+    #[inline]
+    pub fn d_vm_at(&self, f: &MisFactors, kind: Site) -> f32 {
+        match kind {
+            Site::Surface => f.sum3(
+                f.vc_weight * self.c_vc,
+                self.c_vm,
+                f.vol_over_surf * self.c_vm_vol,
+            ),
+            Site::Medium => f.sum3(
+                f.vc_weight_vol * self.c_vc,
+                f.surf_over_vol * self.c_vm,
+                self.c_vm_vol,
+            ),
+        }
     }
 }
 
@@ -403,7 +544,12 @@ pub fn emitter_hit_weight(
 ///   probability; the caller divides its contribution by it too: one division for both),
 /// - `emission_pdf_w`, `cos_at_light`: from the light, the former with selection
 ///   probability,
-/// - `cos_to_light`: cosine at the camera vertex.
+/// - `cos_to_light`: cosine at the camera vertex (1 at a medium vertex),
+/// - `camera_kind`: the camera vertex's kind (the eta of a merge there).
+///
+/// With media, `bsdf_fwd_w` includes the distance pdf of the camera walk passing the
+/// segment to the light, and `emission_pdf_w` the light walk's of reaching the camera
+/// vertex (module documentation, "Media").
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn next_event_weight(
@@ -415,6 +561,7 @@ pub fn next_event_weight(
     emission_pdf_w: f32,
     cos_at_light: f32,
     cos_to_light: f32,
+    camera_kind: Site,
 ) -> f32 {
     // p_0 reverse / p0_connect as a ratio of solid-angle pdfs at the camera vertex: the
     // light's distance and cosine cancel [tech. rep. (44)].
@@ -423,7 +570,7 @@ pub fn next_event_weight(
     let ratio = emission_pdf_w * cos_to_light * inv_direct_pdf_w / cos_at_light;
     let w_camera = f.ratio(ratio)
         * f.sum3(
-            f.vm_weight,
+            f.vm_weight_at(camera_kind),
             camera.d_vcm,
             camera.d_vc(f) * f.ratio(bsdf_rev_w),
         ); // [tech. rep. (45)]
@@ -433,8 +580,11 @@ pub fn next_event_weight(
 /// Weight of connecting light vertex y_{s-1} to camera vertex z_{t-1} (s, t > 1).
 /// `camera_fwd_a`: area pdf of the camera BSDF generating the light vertex;
 /// `light_fwd_a`: area pdf of the light BSDF generating the camera vertex; the reverse
-/// pdfs are each vertex's own solid-angle reverse pdfs (with continuation).
+/// pdfs are each vertex's own solid-angle reverse pdfs (with continuation). With media,
+/// the forward pdfs include the distance pdfs of the connecting segment; the kinds say
+/// which eta a merge at each of the two vertices has.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub fn connection_weight(
     f: &MisFactors,
     light: &SubPathMis,
@@ -443,16 +593,18 @@ pub fn connection_weight(
     light_fwd_a: f32,
     light_rev_w: f32,
     camera_rev_w: f32,
+    kinds: [Site; 2],
 ) -> f32 {
+    let [light_kind, camera_kind] = kinds;
     let w_light = f.ratio(camera_fwd_a)
         * f.sum3(
-            f.vm_weight,
+            f.vm_weight_at(light_kind),
             light.d_vcm,
             light.d_vc(f) * f.ratio(light_rev_w),
         ); // [tech. rep. (40)]
     let w_camera = f.ratio(light_fwd_a)
         * f.sum3(
-            f.vm_weight,
+            f.vm_weight_at(camera_kind),
             camera.d_vcm,
             camera.d_vc(f) * f.ratio(camera_rev_w),
         ); // [tech. rep. (41)]
@@ -468,11 +620,12 @@ pub fn light_to_camera_weight(
     light: &SubPathMis,
     camera_pdf_a: f32,
     light_rev_w: f32,
+    light_kind: Site,
 ) -> f32 {
     // n_light divides: it is the number of samples this technique takes.
     let w_light = f.ratio(camera_pdf_a * f.inv_n_light)
         * f.sum3(
-            f.vm_weight,
+            f.vm_weight_at(light_kind),
             light.d_vcm,
             light.d_vc(f) * f.ratio(light_rev_w),
         ); // [tech. rep. (46)]
@@ -490,15 +643,16 @@ pub fn merge_weight(
     camera: &SubPathMis,
     camera_fwd_w: f32,
     camera_rev_w: f32,
+    kind: Site,
 ) -> f32 {
-    let w_light = f.sum(
-        light.d_vcm * f.vc_weight,
-        light.d_vm(f) * f.ratio(camera_fwd_w),
-    ); // [tech. rep. (38)]
-    let w_camera = f.sum(
-        camera.d_vcm * f.vc_weight,
-        camera.d_vm(f) * f.ratio(camera_rev_w),
-    ); // [tech. rep. (39)]
+    // The merged vertex's kind sets the technique's own eta (disk or ball).
+    let (light_vm, camera_vm) = match kind {
+        Site::Surface => (light.d_vm(f), camera.d_vm(f)),
+        Site::Medium => (light.d_vm_at(f, kind), camera.d_vm_at(f, kind)),
+    };
+    let vc = f.vc_weight_at(kind);
+    let w_light = f.sum(light.d_vcm * vc, light_vm * f.ratio(camera_fwd_w)); // [tech. rep. (38)]
+    let w_camera = f.sum(camera.d_vcm * vc, camera_vm * f.ratio(camera_rev_w)); // [tech. rep. (39)]
     full_weight(f, w_light, w_camera)
 }
 
@@ -525,17 +679,25 @@ mod tests {
         camera_w: Vec<f32>,
         /// Area pdf of x_0 (p0_trace = p0_connect, with the selection probability).
         light_a: f32,
+        /// x_i is a medium vertex (never x_0 or x_k): no cosines there, a ball for
+        /// merging.
+        medium: Vec<bool>,
+        /// Distance pdfs of segment x_i x_{i+1}: of the light walk from x_i reaching
+        /// x_{i+1} (`d_l`), of the camera walk from x_{i+1} reaching x_i (`d_c`); 1
+        /// without media.
+        d_l: Vec<f32>,
+        d_c: Vec<f32>,
     }
 
     fn log_uniform(rng: &mut Rng, lo: f64, hi: f64) -> f32 {
         (lo * (hi / lo).powf(rng.next_f32() as f64)) as f32
     }
 
-    fn random_path(rng: &mut Rng, k: usize) -> Path {
+    fn random_path(rng: &mut Rng, k: usize, media: bool) -> Path {
         let mut v = |n: usize, lo: f64, hi: f64| -> Vec<f32> {
             (0..n).map(|_| log_uniform(rng, lo, hi)).collect()
         };
-        Path {
+        let mut p = Path {
             k,
             dist: v(k, 1e-2, 1e2),
             cos_next: v(k, 1e-3, 1.0),
@@ -543,6 +705,30 @@ mod tests {
             light_w: v(k, 1e-5, 1e5),
             camera_w: v(k + 1, 1e-5, 1e5),
             light_a: v(1, 1e-3, 1e3)[0],
+            medium: vec![false; k + 1],
+            d_l: vec![1.0; k],
+            d_c: vec![1.0; k],
+        };
+        if media {
+            // Distance pdfs: pass probabilities (below 1) and stop densities (any).
+            p.d_l = v(k, 1e-3, 1e2);
+            p.d_c = v(k, 1e-3, 1e2);
+            for i in 1..k {
+                if rng.next_f32() < 0.4 {
+                    p.medium[i] = true;
+                    p.cos_next[i] = 1.0;
+                    p.cos_prev[i] = 1.0;
+                }
+            }
+        }
+        p
+    }
+
+    fn site(p: &Path, i: usize) -> Site {
+        if p.medium[i] {
+            Site::Medium
+        } else {
+            Site::Surface
         }
     }
 
@@ -570,12 +756,16 @@ mod tests {
         let k = p.k;
         let sq = |d: f32| d as f64 * d as f64;
         // area densities of the light walk (pl) and the camera walk (pc) at each vertex
+        // (volume densities at medium vertices), with the distance pdfs
         let mut pl = vec![p.light_a as f64; k];
         for i in 1..k {
-            pl[i] = p.light_w[i - 1] as f64 * p.cos_prev[i] as f64 / sq(p.dist[i - 1]);
+            pl[i] = p.light_w[i - 1] as f64 * p.cos_prev[i] as f64 / sq(p.dist[i - 1])
+                * p.d_l[i - 1] as f64;
         }
         let pc: Vec<f64> = (0..k)
-            .map(|i| p.camera_w[i + 1] as f64 * p.cos_next[i] as f64 / sq(p.dist[i]))
+            .map(|i| {
+                p.camera_w[i + 1] as f64 * p.cos_next[i] as f64 / sq(p.dist[i]) * p.d_c[i] as f64
+            })
             .collect();
         let ln = |a: &[f64]| a.iter().map(|x| x.ln()).sum::<f64>();
         let mut out = Vec::new();
@@ -589,8 +779,12 @@ mod tests {
         }
         if vm {
             let area = (std::f64::consts::PI * sq(radius) * n_light as f64).ln();
+            let ball = (4.0 / 3.0 * std::f64::consts::PI * sq(radius) * radius as f64
+                * n_light as f64)
+                .ln();
             for j in 1..k {
-                out.push((Tech::Merge(j), area + ln(&pl[..=j]) + ln(&pc[j..])));
+                let acceptance = if p.medium[j] { ball } else { area };
+                out.push((Tech::Merge(j), acceptance + ln(&pl[..=j]) + ln(&pc[j..])));
             }
         }
         out
@@ -605,9 +799,15 @@ mod tests {
         e.iter().map(|x| x / sum).collect()
     }
 
-    /// The recursive weights, the walks' quantities fed as the walks feed them.
+    /// The recursive weights, the walks' quantities fed as the walks feed them. `wrong`:
+    /// the light walk leaves the reverse distance pdf out (to show the check fails).
     #[allow(clippy::needless_range_loop)] // indices i and i - 1 side by side
-    fn recursive_weights(p: &Path, f: &MisFactors, techniques: &[(Tech, f64)]) -> Vec<f32> {
+    fn recursive_weights(
+        p: &Path,
+        f: &MisFactors,
+        techniques: &[(Tech, f64)],
+        wrong: bool,
+    ) -> Vec<f32> {
         let k = p.k;
         let area_to_w = |a: f32, d: f32, cos: f32| a * (d * d) / cos;
         let w_to_area = |w: f32, d: f32, cos: f32| w * cos / (d * d);
@@ -616,17 +816,24 @@ mod tests {
         let mut light = vec![SubPathMis::default(); k];
         let mut m = SubPathMis::light_start(f, p.light_a, emission_w, p.cos_next[0], false, true);
         for i in 1..k {
-            m.arrive(f, p.dist[i - 1], p.cos_prev[i], true);
+            let rev = if wrong { 1.0 } else { p.d_c[i - 1] };
+            m.arrive_media(f, p.dist[i - 1], p.cos_prev[i], true, p.d_l[i - 1], rev);
             light[i] = m;
-            m.scatter(f, p.cos_next[i], 1.0 / p.light_w[i], p.camera_w[i]);
+            if p.medium[i] {
+                m.scatter_medium(f, 1.0 / p.light_w[i], p.camera_w[i]);
+            } else {
+                m.scatter(f, p.cos_next[i], 1.0 / p.light_w[i], p.camera_w[i]);
+            }
         }
         // the camera walk: camera[i] at x_i once arrived (i < k)
         let mut camera = vec![SubPathMis::default(); k];
         let mut m = SubPathMis::camera_start(f, p.camera_w[k]);
         for i in (0..k).rev() {
-            m.arrive(f, p.dist[i], p.cos_next[i], true);
+            m.arrive_media(f, p.dist[i], p.cos_next[i], true, p.d_c[i], p.d_l[i]);
             camera[i] = m;
-            if i > 0 {
+            if i > 0 && p.medium[i] {
+                m.scatter_medium(f, 1.0 / p.camera_w[i], p.light_w[i]);
+            } else if i > 0 {
                 m.scatter(f, p.cos_prev[i], 1.0 / p.camera_w[i], p.light_w[i]);
             }
         }
@@ -637,31 +844,39 @@ mod tests {
                 Tech::NextEvent => next_event_weight(
                     f,
                     &camera[1],
-                    p.camera_w[1],
+                    p.camera_w[1] * p.d_c[0],
                     p.light_w[1],
                     1.0 / area_to_w(p.light_a, p.dist[0], p.cos_next[0]),
-                    emission_w,
+                    emission_w * p.d_l[0],
                     p.cos_next[0],
                     p.cos_prev[1],
+                    site(p, 1),
                 ),
                 Tech::Connection(s) => connection_weight(
                     f,
                     &light[s - 1],
                     &camera[s],
-                    w_to_area(p.camera_w[s], p.dist[s - 1], p.cos_next[s - 1]),
-                    w_to_area(p.light_w[s - 1], p.dist[s - 1], p.cos_prev[s]),
+                    w_to_area(p.camera_w[s], p.dist[s - 1], p.cos_next[s - 1]) * p.d_c[s - 1],
+                    w_to_area(p.light_w[s - 1], p.dist[s - 1], p.cos_prev[s]) * p.d_l[s - 1],
                     p.camera_w[s - 1],
                     p.light_w[s],
+                    [site(p, s - 1), site(p, s)],
                 ),
                 Tech::LightToCamera => light_to_camera_weight(
                     f,
                     &light[k - 1],
-                    w_to_area(p.camera_w[k], p.dist[k - 1], p.cos_next[k - 1]),
+                    w_to_area(p.camera_w[k], p.dist[k - 1], p.cos_next[k - 1]) * p.d_c[k - 1],
                     p.camera_w[k - 1],
+                    site(p, k - 1),
                 ),
-                Tech::Merge(j) => {
-                    merge_weight(f, &light[j], &camera[j], p.camera_w[j], p.light_w[j])
-                }
+                Tech::Merge(j) => merge_weight(
+                    f,
+                    &light[j],
+                    &camera[j],
+                    p.camera_w[j],
+                    p.light_w[j],
+                    site(p, j),
+                ),
             })
             .collect()
     }
@@ -676,6 +891,9 @@ mod tests {
         /// tolerance.
         worst_weight: f64,
         worst_sum: f64,
+        /// Weights off by more than the tolerance (counted, not asserted, in the check
+        /// that a wrong factor is found).
+        mismatches: usize,
     }
 
     /// Tolerance for a weight of a path with k segments. Each vertex adds a few roundings
@@ -691,14 +909,31 @@ mod tests {
     /// Random paths whose technique pdfs lie within `max_ratio` of each other, through the
     /// recursive weights and the explicit ones.
     fn check_paths(beta: f32, vc: bool, vm: bool, max_ratio: f64) -> Seen {
-        let mut rng = Rng::new(0x315, beta.to_bits() as u64, (vc as u64) << 1 | vm as u64);
+        check_paths_with(beta, vc, vm, max_ratio, false, false)
+    }
+
+    /// [`check_paths`] on paths with medium vertices and distance pdfs (`media`), with the
+    /// light walk's reverse distance pdf left out (`wrong`: mismatches are counted).
+    fn check_paths_with(
+        beta: f32,
+        vc: bool,
+        vm: bool,
+        max_ratio: f64,
+        media: bool,
+        wrong: bool,
+    ) -> Seen {
+        let mut rng = Rng::new(
+            0x315 ^ (media as u64) << 8,
+            beta.to_bits() as u64,
+            (vc as u64) << 1 | vm as u64,
+        );
         let mut seen = Seen::default();
         for attempt in 0..200_000 {
             if seen.paths >= 2000 {
                 break;
             }
             let k = 2 + attempt % 7;
-            let p = random_path(&mut rng, k);
+            let p = random_path(&mut rng, k, media);
             let n_light = log_uniform(&mut rng, 1e3, 1e6);
             let radius = log_uniform(&mut rng, 1e-4, 1e-1);
             let pdfs = technique_log_pdfs(&p, n_light, radius, vc, vm);
@@ -708,10 +943,16 @@ mod tests {
                 continue;
             }
             let f = MisFactors::new(beta, n_light, radius, vc, vm);
-            let recursive = recursive_weights(&p, &f, &pdfs);
+            let recursive = recursive_weights(&p, &f, &pdfs, wrong);
             let explicit = explicit_weights(&pdfs, beta as f64);
             let tol = tolerance(beta, k);
             let mut sum = 0.0;
+            if wrong {
+                let off = recursive.iter().zip(&explicit);
+                seen.mismatches += off.filter(|(&w, &e)| (w as f64 - e).abs() > tol).count();
+                seen.paths += 1;
+                continue;
+            }
             for ((t, _), (&w, &e)) in pdfs.iter().zip(recursive.iter().zip(&explicit)) {
                 assert!(
                     w.is_finite() && (0.0..=1.0).contains(&w),
@@ -758,6 +999,26 @@ mod tests {
                 assert!(seen.paths >= 2000 && seen.max_ratio > 1e28, "{seen:?}");
             }
         }
+    }
+
+    /// Medium vertices (no cosines, a ball for merging) and distance pdfs on every
+    /// segment: the recursion of the module documentation, "Media", against the explicit
+    /// weights.
+    #[test]
+    fn weights_with_medium_vertices_agree_with_the_explicit_ones() {
+        for beta in [1.0, 2.0] {
+            for (vc, vm) in [(true, true), (true, false), (false, true)] {
+                let seen = check_paths_with(beta, vc, vm, 1e30, true, false);
+                assert!(seen.paths >= 2000 && seen.max_ratio > 1e28, "{seen:?}");
+            }
+        }
+    }
+
+    /// Without the reverse distance pdf in the light walk's arrival the check fails.
+    #[test]
+    fn a_missing_reverse_distance_pdf_fails_the_check() {
+        let seen = check_paths_with(1.0, true, true, 1e30, true, true);
+        assert!(seen.mismatches > seen.paths / 2, "{seen:?}");
     }
 
     #[test]

@@ -15,6 +15,8 @@ pub mod observer;
 #[cfg(test)]
 mod oracle;
 pub mod path_tracer;
+pub mod scatter;
+pub mod segment;
 pub mod technique_images;
 pub mod techniques;
 pub mod vcm;

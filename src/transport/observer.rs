@@ -57,6 +57,8 @@ pub enum VertexKind {
     Light { light: u32 },
     /// A scattering surface with material `material`.
     Surface { material: u32 },
+    /// A scattering point of medium `medium`.
+    Medium { medium: u32 },
 }
 
 /// One vertex of a recorded path.

@@ -6,6 +6,13 @@
 //! follows `Settings::roulette`; lights are chosen by the [`PathTracer`]'s sampler, of the
 //! kind `Settings::light_sampler` names. Surfaces that emit and reflect (the furnace) add
 //! their emission and scatter on.
+//!
+//! In scenes with media the walk samples free flights ([`super::segment::trace`]):
+//! medium vertices scatter with the phase function and run next event estimation as
+//! surfaces do, shadow rays carry the transmittance through every medium and boundary,
+//! and a BSDF- or phase-sampled direction's pdf includes the probability of passing the
+//! media to the light it reaches (the same quantity for both techniques, so the weights
+//! still sum to one).
 
 use crate::bsdf::{Bsdf, Transport};
 use crate::light::{LightSampleContext, LightSampler};
@@ -14,6 +21,8 @@ use crate::math::{pdf_a_to_w, Rgb, Vec3};
 use crate::scene::Scene;
 
 use super::mis::power_heuristic;
+use super::scatter::{MediumScatter, Scatter};
+use super::segment::{self, Arrival};
 use super::{streams, Settings};
 
 /// The path tracer of a render: its scene and the light sampler of its next event
@@ -81,39 +90,64 @@ fn sample_pixel_in(
     let mut last_pdf_w = 1.0f32;
     let mut last_delta = true;
     let mut length = 1u32;
+    let media = scene.has_media();
+    // The medium the walk is in (scenes with media).
+    let mut medium = scene.media.camera;
     loop {
-        let Some(hit) = scene.intersect(&ray) else {
-            // Escaped: the environment light, if any.
-            if let Some(bg) = scene.background {
-                if length >= settings.min_path_length {
-                    let light = &scene.lights[bg as usize];
-                    if let Some(r) = light.radiance(&scene.sphere, from, Vec3::ZERO, ray.dir) {
-                        let w = if length > 1 && !last_delta {
-                            power_heuristic(
-                                last_pdf_w,
-                                r.direct_pdf_a
-                                    * sampler.pmf(LightSampleContext::new(from, from_normal), bg),
-                                beta,
-                            )
-                        } else {
-                            1.0
-                        };
-                        color += throughput * r.radiance * w;
+        // The next vertex, and the distance to it (along null boundaries too).
+        let (arrival, dist) = if media {
+            let tr = segment::trace(scene, ray, medium, &mut rng);
+            throughput *= tr.weight;
+            medium = tr.medium;
+            // Hitting a light through media: the BSDF technique passed every run.
+            last_pdf_w *= tr.pdfs.forward(false);
+            if throughput == Rgb::ZERO {
+                break;
+            }
+            (tr.arrival, tr.dist)
+        } else {
+            match scene.intersect(&ray) {
+                Some(h) => (Arrival::Surface(h), h.t),
+                None => (Arrival::Escaped, f32::INFINITY),
+            }
+        };
+        let hit = match arrival {
+            Arrival::Surface(hit) => Some(hit),
+            Arrival::Medium { .. } => None,
+            Arrival::Escaped => {
+                // Escaped: the environment light, if any.
+                if let Some(bg) = scene.background {
+                    if length >= settings.min_path_length {
+                        let light = &scene.lights[bg as usize];
+                        if let Some(r) = light.radiance(&scene.sphere, from, Vec3::ZERO, ray.dir) {
+                            let w = if length > 1 && !last_delta {
+                                power_heuristic(
+                                    last_pdf_w,
+                                    r.direct_pdf_a
+                                        * sampler
+                                            .pmf(LightSampleContext::new(from, from_normal), bg),
+                                    beta,
+                                )
+                            } else {
+                                1.0
+                            };
+                            color += throughput * r.radiance * w;
+                        }
                     }
                 }
+                break;
             }
-            break;
         };
 
         // Emission of a hit area light, weighted against next event estimation.
-        if let Some(light_id) = hit.light {
+        if let Some((hit, light_id)) = hit.and_then(|h| Some((h, h.light?))) {
             if length >= settings.min_path_length {
                 let light = &scene.lights[light_id as usize];
                 let hit_at = hit.point.position;
                 if let Some(r) = light.radiance(&scene.sphere, from, hit_at, ray.dir) {
                     let w = if length > 1 && !last_delta {
                         let cos = hit.point.normal.dot(-ray.dir);
-                        let light_pdf_w = pdf_a_to_w(r.direct_pdf_a, hit.t, cos)
+                        let light_pdf_w = pdf_a_to_w(r.direct_pdf_a, dist, cos)
                             * sampler.pmf(LightSampleContext::new(from, from_normal), light_id);
                         power_heuristic(last_pdf_w, light_pdf_w, beta)
                     } else {
@@ -126,9 +160,28 @@ fn sample_pixel_in(
         if length >= settings.max_path_length {
             break;
         }
-        let material = &scene.materials[hit.material as usize];
-        let Some(bsdf) = Bsdf::at(material, ray.dir, &hit.shading(), Transport::Radiance) else {
-            break;
+        let (bsdf, p, n) = match (hit, arrival) {
+            (Some(hit), _) => {
+                let material = &scene.materials[hit.material as usize];
+                let Some(b) = Bsdf::at(material, ray.dir, &hit.shading(), Transport::Radiance)
+                else {
+                    break;
+                };
+                (Scatter::Surface(b), hit.point.position, hit.point.normal)
+            }
+            (None, Arrival::Medium { position, point }) => {
+                let m = medium.unwrap_or_else(|| unreachable!("a medium vertex has a medium"));
+                let phase = scene.media.media[m as usize].phase();
+                let sc = MediumScatter::new(&point, phase, ray.dir, m);
+                (Scatter::Medium(sc), position, Vec3::ZERO)
+            }
+            (None, _) => break,
+        };
+        // The media on either side of a surface that separates two.
+        let transition = hit.and_then(|h| scene.transition(h.material));
+        let medium_towards = |dir: Vec3| match transition {
+            Some(t) => t.towards(dir, n),
+            None => medium,
         };
         // The roulette's continuation here: known exactly to both techniques that meet
         // at this vertex (BSDF sampling and next event estimation), so the weights carry
@@ -141,8 +194,6 @@ fn sample_pixel_in(
         if cont == 0.0 {
             break;
         }
-        let p = hit.point.position;
-        let n = hit.point.normal;
 
         // Next event estimation.
         if !bsdf.is_delta() && length + 1 >= settings.min_path_length {
@@ -155,15 +206,36 @@ fn sample_pixel_in(
             }) {
                 let light = &scene.lights[light_id as usize];
                 if let Some(e) = bsdf.evaluate(ill.dir_to_light) {
-                    let w = if light.is_delta() {
-                        1.0
+                    if media {
+                        // Visibility and transmittance through media and boundaries.
+                        let dir = ill.dir_to_light;
+                        let start = medium_towards(dir);
+                        if let Some((tr, runs)) =
+                            segment::transmit(scene, p, n, dir, ill.distance, start, &mut rng)
+                        {
+                            let w = if light.is_delta() {
+                                1.0
+                            } else {
+                                let bsdf_pdf = e.pdf_fwd_w * cont * runs.forward(false);
+                                power_heuristic(ill.direct_pdf_w * pick, bsdf_pdf, beta)
+                            };
+                            let c = ill.radiance * e.f * tr * (w * e.cos_gen)
+                                / (pick * ill.direct_pdf_w);
+                            color += throughput * c;
+                        }
                     } else {
-                        power_heuristic(ill.direct_pdf_w * pick, e.pdf_fwd_w * cont, beta)
-                    };
-                    let contrib = ill.radiance * e.f * (w * e.cos_gen / (pick * ill.direct_pdf_w));
-                    if contrib != Rgb::ZERO && !scene.occluded(p, n, ill.dir_to_light, ill.distance)
-                    {
-                        color += throughput * contrib;
+                        let w = if light.is_delta() {
+                            1.0
+                        } else {
+                            power_heuristic(ill.direct_pdf_w * pick, e.pdf_fwd_w * cont, beta)
+                        };
+                        let contrib =
+                            ill.radiance * e.f * (w * e.cos_gen / (pick * ill.direct_pdf_w));
+                        if contrib != Rgb::ZERO
+                            && !scene.occluded(p, n, ill.dir_to_light, ill.distance)
+                        {
+                            color += throughput * contrib;
+                        }
                     }
                 }
             }
@@ -180,6 +252,9 @@ fn sample_pixel_in(
         last_pdf_w = pdf;
         last_delta = s.lobe.is_delta();
         throughput *= s.f * (s.cos_gen / pdf);
+        if media {
+            medium = medium_towards(s.dir);
+        }
         ray = Scene::spawn_ray(p, n, s.dir);
         from = p;
         from_normal = n;

@@ -5,7 +5,7 @@ use crate::bsdf::{Bsdf, Transport};
 use crate::camera::{Camera, Projection};
 use crate::light::{Light, LightSampleContext};
 use crate::math::Vec3;
-use crate::transport::mis::{self, SubPathMis};
+use crate::transport::mis::{self, Site, SubPathMis};
 use crate::transport::observer::{Technique, VertexKind};
 use crate::transport::techniques::{EmitterHit, Techniques};
 
@@ -426,6 +426,7 @@ impl Oracle<'_> {
                     emission * pick,
                     cos_l,
                     e.cos_gen,
+                    Site::Surface,
                 )
             }
             Technique::Connection => {
@@ -447,6 +448,7 @@ impl Oracle<'_> {
                     light_fwd_a,
                     le.pdf_rev_w * le.continuation_rev,
                     ce.pdf_rev_w * ce.continuation_rev,
+                    [Site::Surface; 2],
                 )
             }
             Technique::LightToCamera => {
@@ -465,6 +467,7 @@ impl Oracle<'_> {
                     &lm,
                     camera_pdf_a,
                     le.pdf_rev_w * le.continuation_rev,
+                    Site::Surface,
                 )
             }
             Technique::Merge => {
@@ -479,6 +482,7 @@ impl Oracle<'_> {
                     &cm,
                     e.pdf_fwd_w * cb.continuation_prob(),
                     e.pdf_rev_w * lb.continuation_prob(),
+                    Site::Surface,
                 )
             }
         };

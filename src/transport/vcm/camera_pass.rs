@@ -13,12 +13,16 @@ use crate::transport::mis::{self, MisFactors, SubPathMis};
 use crate::transport::observer::{
     Contribution, Event, Observer, PathVertex, Technique, VertexKind,
 };
+use crate::transport::scatter::{
+    medium_code, medium_towards, surface_sides, MediumScatter, Scatter, SideMedia, NO_MEDIUM,
+};
+use crate::transport::segment::{self, Arrival};
 use crate::transport::streams;
 use crate::transport::techniques::{EmitterHit, Merging};
 
 use super::light_pass::{LightPass, LightVertex};
 use super::merging::{MergeSource, Merger, PendingMerge};
-use super::walk::{counted_occluded, scatter, surface_vertex, Walk};
+use super::walk::{counted_occluded, medium_vertex, scatter, surface_vertex, Walk};
 use super::Iteration;
 
 /// Stage 2: the camera sub-path of pixel `index` and everything joined to it; returns
@@ -89,7 +93,10 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
         specular_path: true,
         roulette: settings.roulette,
         rr_scale: 1.0,
+        medium: scene.media.camera,
+        at_medium: false,
     };
+    let media = scene.has_media();
     let mut color = Rgb::ZERO;
     let ppm = t.merging == Merging::FirstNonSpecularUnweighted;
     if O::COUNT_EVENTS {
@@ -139,67 +146,140 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
         if O::COUNT_EVENTS {
             obs.event(Event::ClosestRay);
         }
-        let Some(hit) = scene.intersect(&ray) else {
-            // The environment light: s = 0 in solid-angle measure [tech. rep. 5.1].
-            if let Some(bg) = scene.background {
-                if walk.length >= settings.min_path_length && t.emitter_hit != EmitterHit::Off {
-                    let (w, c) = emitter_contribution(it, f, &walk, bg, Vec3::ZERO, ray.dir);
-                    let value = walk.throughput * c;
-                    color += value;
-                    if O::RECORD_PATHS {
-                        history.push(PathVertex {
-                            kind: VertexKind::Light { light: bg },
-                            position: Vec3::ZERO,
-                            normal: Vec3::ZERO,
-                            dir: -ray.dir,
-                            delta: false,
-                            in_dir: ray.dir,
-                            in_dist: f32::INFINITY,
-                        });
-                    }
-                    report(
-                        Technique::EmitterHit,
-                        0,
-                        walk.length + 1,
-                        w,
-                        value,
-                        &[],
-                        &history,
-                    );
+        let traced = if media {
+            Some(segment::trace(scene, ray, walk.medium, &mut rng))
+        } else {
+            None
+        };
+        let arrival = match &traced {
+            Some(t) => t.arrival,
+            None => match scene.intersect(&ray) {
+                Some(h) => Arrival::Surface(h),
+                None => Arrival::Escaped,
+            },
+        };
+        let hit = match arrival {
+            Arrival::Surface(h) => Some(h),
+            Arrival::Medium { .. } => None,
+            Arrival::Escaped => {
+                // The environment light: s = 0 in solid-angle measure [tech. rep. 5.1].
+                if let (true, Some(tr)) = (scene.background.is_some(), &traced) {
+                    // Through media: their transmittance, and the distance pdfs in the
+                    // weights (no geometric factor at infinity).
+                    walk.throughput *= tr.weight;
+                    walk.mis
+                        .pass_media(f, tr.pdfs.forward(false), tr.pdfs.reverse(walk.at_medium));
                 }
+                if let Some(bg) = scene.background {
+                    if walk.length >= settings.min_path_length && t.emitter_hit != EmitterHit::Off {
+                        let (w, c) = emitter_contribution(it, f, &walk, bg, Vec3::ZERO, ray.dir);
+                        let value = walk.throughput * c;
+                        color += value;
+                        if O::RECORD_PATHS {
+                            history.push(PathVertex {
+                                kind: VertexKind::Light { light: bg },
+                                position: Vec3::ZERO,
+                                normal: Vec3::ZERO,
+                                dir: -ray.dir,
+                                delta: false,
+                                in_dir: ray.dir,
+                                in_dist: f32::INFINITY,
+                            });
+                        }
+                        report(
+                            Technique::EmitterHit,
+                            0,
+                            walk.length + 1,
+                            w,
+                            value,
+                            &[],
+                            &history,
+                        );
+                    }
+                }
+                break;
             }
-            break;
         };
-        let m = hit.material as usize;
-        let (material, terms) = (&scene.materials[m], &it.material_terms[m]);
-        let Some(bsdf) = Bsdf::at_with(
-            material,
-            terms,
-            ray.dir,
-            &hit.shading(),
-            Transport::Radiance,
-        ) else {
-            break;
+        // The vertex's scattering, the media on its sides, and the distance to it.
+        let (position, bsdf, sides, dist) = match (hit, &traced) {
+            (Some(hit), None) => {
+                let m = hit.material as usize;
+                let (material, terms) = (&scene.materials[m], &it.material_terms[m]);
+                let Some(b) = Bsdf::at_with(
+                    material,
+                    terms,
+                    ray.dir,
+                    &hit.shading(),
+                    Transport::Radiance,
+                ) else {
+                    break;
+                };
+                walk.mis.arrive(
+                    f,
+                    hit.t,
+                    b.cos_theta_fix(),
+                    walk.length > 1 || walk.finite_start,
+                );
+                (
+                    hit.point.position,
+                    Scatter::Surface(b),
+                    [NO_MEDIUM; 2],
+                    hit.t,
+                )
+            }
+            (Some(hit), Some(t)) => {
+                let m = hit.material as usize;
+                let (material, terms) = (&scene.materials[m], &it.material_terms[m]);
+                let Some(b) = Bsdf::at_with(
+                    material,
+                    terms,
+                    ray.dir,
+                    &hit.shading(),
+                    Transport::Radiance,
+                ) else {
+                    break;
+                };
+                walk.arrive_media(f, t, b.cos_theta_fix());
+                let transition = scene.transition(hit.material);
+                let sides = surface_sides(transition, hit.point.normal, b.normal(), walk.medium);
+                (hit.point.position, Scatter::Surface(b), sides, t.dist)
+            }
+            (None, Some(t)) => {
+                let (Arrival::Medium { position, point }, Some(m)) = (t.arrival, walk.medium)
+                else {
+                    break;
+                };
+                let phase = scene.media.media[m as usize].phase();
+                walk.arrive_media(f, t, 1.0);
+                let sc = MediumScatter::new(&point, phase, ray.dir, m);
+                (
+                    position,
+                    Scatter::Medium(sc),
+                    [medium_code(Some(m)); 2],
+                    t.dist,
+                )
+            }
+            (None, None) => break,
         };
-        walk.mis.arrive(
-            f,
-            hit.t,
-            bsdf.cos_theta_fix(),
-            walk.length > 1 || walk.finite_start,
-        );
-        let position = hit.point.position;
-        cone_distance += hit.t;
+        if walk.throughput == Rgb::ZERO {
+            break;
+        }
+        cone_distance += dist;
         if !radius_fixed && !bsdf.is_delta() {
             radius = it.pixel_radius(it.footprint(primary.dir, cone_distance));
             *f = it.factors_for(radius);
             radius_fixed = true;
         }
         if O::RECORD_PATHS {
-            history.push(surface_vertex(&hit, ray.dir));
+            history.push(match (hit, &bsdf) {
+                (Some(hit), _) => surface_vertex(&hit, ray.dir, dist),
+                (None, Scatter::Medium(m)) => medium_vertex(position, m.medium, ray.dir, dist),
+                (None, Scatter::Surface(_)) => unreachable!("a surface vertex has a hit"),
+            });
         }
 
         // s = 0: the camera sub-path hit an emitter.
-        if let Some(light_id) = hit.light {
+        if let Some(light_id) = hit.and_then(|h| h.light) {
             if walk.length >= settings.min_path_length && t.emitter_hit != EmitterHit::Off {
                 let (w, c) = emitter_contribution(it, f, &walk, light_id, position, ray.dir);
                 let value = walk.throughput * c;
@@ -222,7 +302,9 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
         if !bsdf.is_delta() {
             // s = 1: next event estimation.
             if t.next_event && walk.length + 1 >= settings.min_path_length {
-                if let Some((w, c, y0)) = next_event(obs, it, f, &walk, position, &bsdf, &mut rng) {
+                if let Some((w, c, y0)) =
+                    next_event(obs, it, f, &walk, (position, sides), &bsdf, &mut rng)
+                {
                     let value = walk.throughput * c;
                     color += value;
                     report(
@@ -246,7 +328,9 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
                     if total > settings.max_path_length {
                         break;
                     }
-                    if let Some((w, c)) = connect(obs, it, f, &walk, position, &bsdf, lv) {
+                    if let Some((w, c)) =
+                        connect(obs, it, f, &walk, (position, sides), &bsdf, lv, &mut rng)
+                    {
                         let value = walk.throughput * lv.throughput * c;
                         color += value;
                         report(
@@ -281,6 +365,7 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
         let (ok, delta) = scatter(
             f,
             &bsdf,
+            sides,
             position,
             &mut walk,
             &mut rng,
@@ -353,8 +438,8 @@ fn next_event<O: Observer>(
     it: &Iteration,
     f: &MisFactors,
     walk: &Walk,
-    position: Vec3,
-    bsdf: &Bsdf,
+    (position, sides): (Vec3, SideMedia),
+    bsdf: &Scatter,
     rng: &mut Rng,
 ) -> Option<(f32, Rgb, PathVertex)> {
     let scene = it.scene;
@@ -375,26 +460,48 @@ fn next_event<O: Observer>(
     };
     let bsdf_rev_w = e.pdf_rev_w * e.continuation_rev;
     let inv_direct_pdf_w = 1.0 / (ill.direct_pdf_w * pick); // for the weight and the estimate
+                                                            // Through media: the transmittance, and both walks' distance pdfs of the segment.
+    let (tr, dist_fwd, dist_rev) = if scene.has_media() {
+        let dir = ill.dir_to_light;
+        let n = bsdf.normal();
+        let start = medium_towards(sides, n, dir);
+        let (tr, runs) = segment::transmit(scene, position, n, dir, ill.distance, start, rng)?;
+        let at_medium = matches!(bsdf, Scatter::Medium(_));
+        (Some(tr), runs.forward(false), runs.reverse(at_medium))
+    } else {
+        (None, 1.0, 1.0)
+    };
     let w = mis::next_event_weight(
         f,
         &walk.mis,
-        bsdf_fwd_w,
+        bsdf_fwd_w * dist_fwd,
         bsdf_rev_w,
         inv_direct_pdf_w,
-        ill.emission_pdf_w * pick_emit,
+        ill.emission_pdf_w * pick_emit * dist_rev,
         ill.cos_at_light,
         e.cos_gen,
+        bsdf.site(),
     );
     let contrib = ill.radiance * e.f * (w * e.cos_gen * inv_direct_pdf_w);
+    let contrib = match tr {
+        Some(tr) => {
+            if O::COUNT_EVENTS {
+                obs.event(Event::ShadowRay);
+            }
+            contrib * tr
+        }
+        None => contrib,
+    };
     if contrib == Rgb::ZERO
-        || counted_occluded(
-            obs,
-            scene,
-            position,
-            bsdf.normal(),
-            ill.dir_to_light,
-            ill.distance,
-        )
+        || tr.is_none()
+            && counted_occluded(
+                obs,
+                scene,
+                position,
+                bsdf.normal(),
+                ill.dir_to_light,
+                ill.distance,
+            )
     {
         return None;
     }
@@ -419,14 +526,16 @@ fn next_event<O: Observer>(
 /// [tech. rep. (40), (41)]. Returns the weight and the weighted contribution without the
 /// two throughputs.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn connect<O: Observer>(
     obs: &O,
     it: &Iteration,
     f: &MisFactors,
     walk: &Walk,
-    position: Vec3,
-    bsdf: &Bsdf,
+    (position, sides): (Vec3, SideMedia),
+    bsdf: &Scatter,
     lv: &LightVertex,
+    rng: &mut Rng,
 ) -> Option<(f32, Rgb)> {
     let to_light = lv.position - position;
     let dist2 = to_light.length_squared();
@@ -446,17 +555,41 @@ fn connect<O: Observer>(
     // pdf_w_to_a [tech. rep. (4)] with the reciprocal of dist^2.
     let camera_fwd_a = ce.pdf_fwd_w * camera_cont * le.cos_gen.abs() * inv_dist2;
     let light_fwd_a = le.pdf_fwd_w * light_cont * ce.cos_gen.abs() * inv_dist2;
+    // Through media: the transmittance, and each walk's distance pdf of reaching the
+    // other's vertex.
+    let (tr, dist_camera, dist_light) = if it.scene.has_media() {
+        let n = bsdf.normal();
+        let start = medium_towards(sides, n, dir);
+        let (tr, runs) = segment::transmit(it.scene, position, n, dir, dist, start, rng)?;
+        let light_in_medium = matches!(lv.bsdf, Scatter::Medium(_));
+        let camera_in_medium = matches!(bsdf, Scatter::Medium(_));
+        (
+            Some(tr),
+            runs.forward(light_in_medium),
+            runs.reverse(camera_in_medium),
+        )
+    } else {
+        (None, 1.0, 1.0)
+    };
     let w = mis::connection_weight(
         f,
         &lv.mis,
         &walk.mis,
-        camera_fwd_a,
-        light_fwd_a,
+        camera_fwd_a * dist_camera,
+        light_fwd_a * dist_light,
         le.pdf_rev_w * le.continuation_rev,
         ce.pdf_rev_w * ce.continuation_rev,
+        [lv.bsdf.site(), bsdf.site()],
     );
     let g = le.cos_gen * ce.cos_gen * inv_dist2;
     let contrib = ce.f * le.f * (w * g);
+    if let Some(tr) = tr {
+        if O::COUNT_EVENTS {
+            obs.event(Event::ShadowRay);
+        }
+        let contrib = contrib * tr;
+        return (contrib != Rgb::ZERO).then_some((w, contrib));
+    }
     if contrib == Rgb::ZERO || counted_occluded(obs, it.scene, position, bsdf.normal(), dir, dist) {
         return None;
     }

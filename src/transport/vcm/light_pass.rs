@@ -21,9 +21,13 @@ use crate::transport::mis::{self, SubPathMis};
 use crate::transport::observer::{
     Contribution, Event, Observer, PathVertex, Technique, VertexKind,
 };
+use crate::transport::scatter::{
+    medium_code, medium_towards, surface_sides, MediumScatter, Scatter, SideMedia, NO_MEDIUM,
+};
+use crate::transport::segment::{self, Arrival};
 use crate::transport::streams;
 
-use super::walk::{camera_vertex, counted_occluded, scatter, surface_vertex, Walk};
+use super::walk::{camera_vertex, counted_occluded, medium_vertex, scatter, surface_vertex, Walk};
 use super::Iteration;
 
 /// A stored light sub-path vertex (not the vertex on the light itself).
@@ -35,10 +39,12 @@ pub struct LightVertex<'s> {
     /// Number of segments from the light to this vertex (also its index in the recorded
     /// sub-path, y_0 on the light being 0).
     pub length: u32,
-    pub bsdf: Bsdf<'s>,
+    pub bsdf: Scatter<'s>,
     pub mis: SubPathMis,
     /// Index of the light sub-path this vertex belongs to.
     pub path: u32,
+    /// The media on its two sides (scenes with media).
+    pub sides: SideMedia,
 }
 
 /// Contribution of one light-to-camera connection (t = 1), to be added to the pixels
@@ -345,8 +351,14 @@ fn trace_light_path_in<'s, O: Observer>(
         specular_path: true,
         roulette: settings.roulette,
         rr_scale: 1.0,
+        medium: None,
+        at_medium: false,
     };
     walk.rr_scale = 1.0 / walk.throughput.max_element();
+    let media = scene.has_media();
+    if media {
+        walk.medium = segment::medium_at(scene, walk.origin, walk.origin_normal, walk.dir);
+    }
     if O::RECORD_PATHS {
         history.push(PathVertex {
             kind: VertexKind::Light { light: light_id },
@@ -369,27 +381,72 @@ fn trace_light_path_in<'s, O: Observer>(
         if O::COUNT_EVENTS {
             obs.event(Event::ClosestRay);
         }
-        let Some(hit) = scene.intersect(&ray) else {
-            break;
+        // The next vertex: a surface, or (scenes with media) a point of a medium.
+        let (position, bsdf, sides) = if media {
+            let traced = segment::trace(scene, ray, walk.medium, &mut rng);
+            match traced.arrival {
+                Arrival::Escaped => break,
+                Arrival::Surface(hit) => {
+                    let m = hit.material as usize;
+                    let (material, terms) = (&scene.materials[m], &it.material_terms[m]);
+                    let Some(b) = Bsdf::at_with(
+                        material,
+                        terms,
+                        ray.dir,
+                        &hit.shading(),
+                        Transport::Importance,
+                    ) else {
+                        break;
+                    };
+                    walk.arrive_media(f, &traced, b.cos_theta_fix());
+                    let transition = scene.transition(hit.material);
+                    let sides =
+                        surface_sides(transition, hit.point.normal, b.normal(), walk.medium);
+                    if O::RECORD_PATHS {
+                        history.push(surface_vertex(&hit, ray.dir, traced.dist));
+                    }
+                    (hit.point.position, Scatter::Surface(b), sides)
+                }
+                Arrival::Medium { position, point } => {
+                    let Some(m) = walk.medium else { break };
+                    let phase = scene.media.media[m as usize].phase();
+                    walk.arrive_media(f, &traced, 1.0);
+                    if O::RECORD_PATHS {
+                        history.push(medium_vertex(position, m, ray.dir, traced.dist));
+                    }
+                    let sc = MediumScatter::new(&point, phase, ray.dir, m);
+                    (position, Scatter::Medium(sc), [medium_code(Some(m)); 2])
+                }
+            }
+        } else {
+            let Some(hit) = scene.intersect(&ray) else {
+                break;
+            };
+            let m = hit.material as usize;
+            let (material, terms) = (&scene.materials[m], &it.material_terms[m]);
+            let Some(b) = Bsdf::at_with(
+                material,
+                terms,
+                ray.dir,
+                &hit.shading(),
+                Transport::Importance,
+            ) else {
+                break;
+            };
+            walk.mis.arrive(
+                f,
+                hit.t,
+                b.cos_theta_fix(),
+                walk.length > 1 || walk.finite_start,
+            );
+            if O::RECORD_PATHS {
+                history.push(surface_vertex(&hit, ray.dir, hit.t));
+            }
+            (hit.point.position, Scatter::Surface(b), [NO_MEDIUM; 2])
         };
-        let m = hit.material as usize;
-        let (material, terms) = (&scene.materials[m], &it.material_terms[m]);
-        let Some(bsdf) = Bsdf::at_with(
-            material,
-            terms,
-            ray.dir,
-            &hit.shading(),
-            Transport::Importance,
-        ) else {
-            break;
-        };
-        walk.mis.arrive(
-            f,
-            hit.t,
-            bsdf.cos_theta_fix(),
-            walk.length > 1 || walk.finite_start,
-        );
-        let position = hit.point.position;
+        if walk.throughput == Rgb::ZERO {
+            break; // absorbed on the way (media)
+        }
         if deferred_start && walk.length == 1 {
             // p0_connect(y0 | y1): y1 is found [tech. rep. (56)].
             // P_sel(l | y1) p_connect(y0 | y1), as next event estimation from y1 would
@@ -401,9 +458,6 @@ fn trace_light_path_in<'s, O: Observer>(
                 e.direct_pdf_a
             };
             walk.mis.complete_light_start(f, own * pick);
-        }
-        if O::RECORD_PATHS {
-            history.push(surface_vertex(&hit, ray.dir));
         }
         // Light arriving at the back of a wall: it scatters nowhere and connects to nothing
         // (in a closed room, the many vertices on the outside of its walls), and merged it
@@ -424,6 +478,7 @@ fn trace_light_path_in<'s, O: Observer>(
                     bsdf,
                     mis: walk.mis,
                     path: index,
+                    sides,
                 });
             }
             if let (true, Some(splats)) = (
@@ -433,9 +488,15 @@ fn trace_light_path_in<'s, O: Observer>(
                 // z_0: a point of the thin lens drawn for this connection, if any.
                 let cam = &scene.camera;
                 let lens_point = cam.lens.map(|l| cam.sample_lens(&l, rng.next_vec2()));
-                if let Some((splat, weight)) =
-                    connect_to_camera(obs, it, &walk, position, lens_point, &bsdf)
-                {
+                if let Some((splat, weight)) = connect_to_camera(
+                    obs,
+                    it,
+                    &walk,
+                    (position, sides),
+                    lens_point,
+                    &bsdf,
+                    &mut rng,
+                ) {
                     splats.push(splat);
                     let mut camera = [camera_vertex(cam, position)];
                     if let Some(z0) = lens_point {
@@ -466,7 +527,7 @@ fn trace_light_path_in<'s, O: Observer>(
         if walk.length + 2 > settings.max_path_length {
             break;
         }
-        let (ok, delta) = scatter(f, &bsdf, position, &mut walk, &mut rng, false);
+        let (ok, delta) = scatter(f, &bsdf, sides, position, &mut walk, &mut rng, false);
         if O::RECORD_PATHS {
             if let Some(v) = history.last_mut() {
                 v.delta = delta;
@@ -486,9 +547,10 @@ fn connect_to_camera<O: Observer>(
     obs: &O,
     it: &Iteration,
     walk: &Walk,
-    position: Vec3,
+    (position, sides): (Vec3, SideMedia),
     lens_point: Option<Vec3>,
-    bsdf: &Bsdf,
+    bsdf: &Scatter,
+    rng: &mut Rng,
 ) -> Option<(Splat, f32)> {
     let scene = it.scene;
     let camera: &Camera = &scene.camera;
@@ -501,6 +563,17 @@ fn connect_to_camera<O: Observer>(
     let light_rev_w = e.pdf_rev_w * e.continuation_rev;
     // Density of the camera sampling this point, per unit area [tech. rep. (31)].
     let camera_pdf_a = camera.image_to_surface(&proj, e.cos_gen);
+    // Through media: the transmittance, and the camera walk's distance pdf of reaching
+    // this vertex in the weight.
+    let (tr, camera_dist_pdf) = if scene.has_media() {
+        let dir = proj.dir_to_camera;
+        let start = medium_towards(sides, bsdf.normal(), dir);
+        let n = bsdf.normal();
+        let (tr, runs) = segment::transmit(scene, position, n, dir, proj.distance, start, rng)?;
+        (Some(tr), runs.reverse(matches!(bsdf, Scatter::Medium(_))))
+    } else {
+        (None, 1.0)
+    };
     let w = if it.techniques.weighted() {
         // The radius a camera sub-path seeing this vertex directly would use [tech. rep. 6.1].
         let f = if it.radii.is_global() {
@@ -508,7 +581,8 @@ fn connect_to_camera<O: Observer>(
         } else {
             it.factors_for(it.pixel_radius(it.footprint(-proj.dir_to_camera, proj.distance)))
         };
-        mis::light_to_camera_weight(&f, &walk.mis, camera_pdf_a, light_rev_w)
+        let camera_pdf_a = camera_pdf_a * camera_dist_pdf;
+        mis::light_to_camera_weight(&f, &walk.mis, camera_pdf_a, light_rev_w, bsdf.site())
     } else {
         1.0
     };
@@ -517,6 +591,19 @@ fn connect_to_camera<O: Observer>(
     let contrib = walk.throughput * e.f * (w * camera_pdf_a * it.factors.inv_n_light);
     if contrib == Rgb::ZERO {
         return None;
+    }
+    if let Some(tr) = tr {
+        if O::COUNT_EVENTS {
+            obs.event(Event::ShadowRay);
+        }
+        let contrib = contrib * tr;
+        return (contrib != Rgb::ZERO).then_some((
+            Splat {
+                raster: proj.raster,
+                value: contrib,
+            },
+            w,
+        ));
     }
     if counted_occluded(
         obs,

@@ -18,10 +18,10 @@
 //! the result). Observers see the same contributions on both routes, with their paths.
 
 use crate::accel::hash_grid::{HashGrid, Search};
-use crate::bsdf::Bsdf;
 use crate::math::{Rgb, Vec3};
-use crate::transport::mis::{self, MisFactors, SubPathMis};
+use crate::transport::mis::{self, MisFactors, Site, SubPathMis};
 use crate::transport::observer::{Contribution, Event, Observer, PathVertex, Technique};
+use crate::transport::scatter::Scatter;
 
 use super::light_pass::LightPass;
 use super::records::{CompactVertex, MergeRecord, MergeVertex};
@@ -215,7 +215,7 @@ impl MergeSource<'_, '_> {
 /// A camera vertex's range search and merges, kept until they run.
 pub struct PendingMerge<'s> {
     pub(super) position: Vec3,
-    pub(super) bsdf: Bsdf<'s>,
+    pub(super) bsdf: Scatter<'s>,
     /// The camera sub-path's throughput up to the vertex.
     pub(super) throughput: Rgb,
     /// The camera sub-path's length up to the vertex.
@@ -340,8 +340,13 @@ impl PendingMerge<'_> {
     ) -> Rgb {
         let f = &self.factors;
         let index = self.pixel;
+        // A disk on surfaces, a ball in media.
+        let normalization = match self.bsdf.site() {
+            Site::Surface => f.vm_normalization,
+            Site::Medium => f.vm_normalization_vol,
+        };
         let report = |s: u32, w: f32, c: Rgb, light_path: &[PathVertex]| {
-            let value = self.throughput * c * f.vm_normalization * self.filter_weight;
+            let value = self.throughput * c * normalization * self.filter_weight;
             if value != Rgb::ZERO {
                 obs.contribution(&Contribution {
                     technique: Technique::Merge,
@@ -385,12 +390,13 @@ impl PendingMerge<'_> {
                 });
             }
         }
-        let contribution = self.throughput * sum * f.vm_normalization;
+        let contribution = self.throughput * sum * normalization;
         contribution * self.filter_weight
     }
 }
 
-/// Merges camera vertex (with `bsdf`) with light vertex `lv` [tech. rep. (38), (39)].
+/// Merges camera vertex (with `bsdf`) with light vertex `lv` [tech. rep. (38), (39)]:
+/// a surface vertex only with surface photons, a medium vertex only with medium ones.
 /// Returns the weight and the weighted contribution without the camera throughput and
 /// the normalisation.
 #[inline(always)]
@@ -399,11 +405,15 @@ fn merge(
     f: &MisFactors,
     camera_length: u32,
     camera_mis: &SubPathMis,
-    bsdf: &Bsdf,
+    bsdf: &Scatter,
     lv: &impl MergeVertex,
 ) -> Option<(f32, Rgb)> {
     let total = camera_length + lv.length();
     if total > it.settings.max_path_length || total < it.settings.min_path_length {
+        return None;
+    }
+    let site = bsdf.site();
+    if lv.site() != site {
         return None;
     }
     let e = bsdf.evaluate(lv.dir_fix())?;
@@ -413,7 +423,7 @@ fn merge(
         // The reverse continuation comes from the light vertex: it would govern the light
         // walk had it continued.
         let camera_rev_w = e.pdf_rev_w * lv.continuation(cont);
-        mis::merge_weight(f, &lv.mis(), camera_mis, camera_fwd_w, camera_rev_w)
+        mis::merge_weight(f, &lv.mis(), camera_mis, camera_fwd_w, camera_rev_w, site)
     } else {
         1.0
     };

@@ -19,7 +19,7 @@
 
 use crate::accel::hash_grid::GridPoint;
 use crate::math::{Rgb, Vec3};
-use crate::transport::mis::SubPathMis;
+use crate::transport::mis::{Site, SubPathMis};
 
 use super::light_pass::LightVertex;
 
@@ -44,6 +44,9 @@ pub trait MergeVertex {
     /// Russian-roulette probability of the light walk continuing from here (a compact
     /// vertex, which has no BSDF, takes the camera vertex's).
     fn continuation(&self, camera_continuation: f32) -> f32;
+    /// A surface photon or a medium photon (compact vertices: surfaces only; the
+    /// memory-efficient variant renders no media).
+    fn site(&self) -> Site;
 }
 
 /// What merging needs of a light vertex of this iteration, at full precision, stored
@@ -57,6 +60,7 @@ pub struct MergeRecord {
     continuation: f32,
     /// Index of the full vertex (for recorded paths).
     pub(super) vertex: u32,
+    site: Site,
 }
 
 impl MergeRecord {
@@ -68,6 +72,7 @@ impl MergeRecord {
             length: v.length,
             continuation: v.bsdf.continuation_prob(),
             vertex,
+            site: v.bsdf.site(),
         }
     }
 }
@@ -93,6 +98,10 @@ impl MergeVertex for MergeRecord {
     fn continuation(&self, _: f32) -> f32 {
         self.continuation
     }
+    #[inline]
+    fn site(&self) -> Site {
+        self.site
+    }
 }
 
 impl MergeVertex for CompactVertex {
@@ -115,6 +124,10 @@ impl MergeVertex for CompactVertex {
     #[inline]
     fn continuation(&self, camera_continuation: f32) -> f32 {
         camera_continuation
+    }
+    #[inline]
+    fn site(&self) -> Site {
+        Site::Surface
     }
 }
 
@@ -178,6 +191,7 @@ impl CompactVertex {
             d_vcm: self.mis[0].abs(),
             c_vc: self.mis[1].abs(),
             c_vm: self.mis[2].abs(),
+            c_vm_vol: 0.0,
         }
     }
 
@@ -274,6 +288,7 @@ mod tests {
                 d_vcm: rng.next_f32() * 10.0,
                 c_vc: rng.next_f32(),
                 c_vm: 0.0,
+                c_vm_vol: 0.0,
             };
             let p = Vec3::new(rng.next_f32(), -rng.next_f32(), 3.0);
             let t = Rgb::new(rng.next_f32(), 0.0, 25.0);

@@ -2,13 +2,14 @@
 //! (with Russian roulette and the MIS update), the recorded form of its vertices for
 //! observers that record paths, and the counted shadow ray.
 
-use crate::bsdf::Bsdf;
 use crate::camera::Camera;
 use crate::math::rng::Rng;
 use crate::math::{Rgb, Vec3};
 use crate::scene::Scene;
 use crate::transport::mis::{MisFactors, SubPathMis};
 use crate::transport::observer::{Event, Observer, PathVertex, VertexKind};
+use crate::transport::scatter::{medium_towards, Scatter, SideMedia};
+use crate::transport::segment::{Arrival, Traced};
 use crate::transport::Roulette;
 
 /// The state of a random walk (light or camera sub-path).
@@ -31,6 +32,29 @@ pub(super) struct Walk {
     /// throughput-driven roulette measures the throughput against).
     pub(super) roulette: Roulette,
     pub(super) rr_scale: f32,
+    /// The medium the walk travels in (scenes with media; `None`: vacuum).
+    pub(super) medium: Option<u32>,
+    /// The vertex at `origin` is a medium vertex (its reverse distance pdf stops there).
+    pub(super) at_medium: bool,
+}
+
+impl Walk {
+    /// Completes the MIS quantities at a vertex a segment through media reached
+    /// (`transport::mis`, "Media"), and takes its medium.
+    #[inline]
+    pub(super) fn arrive_media(&mut self, f: &MisFactors, traced: &Traced, cos_fix: f32) {
+        let in_medium = matches!(traced.arrival, Arrival::Medium { .. });
+        self.mis.arrive_media(
+            f,
+            traced.dist,
+            cos_fix,
+            self.length > 1 || self.finite_start,
+            traced.pdfs.forward(in_medium),
+            traced.pdfs.reverse(self.at_medium),
+        );
+        self.throughput *= traced.weight;
+        self.medium = traced.medium;
+    }
 }
 
 /// Samples the next direction, applies Russian roulette and advances the MIS quantities
@@ -38,9 +62,11 @@ pub(super) struct Walk {
 /// the specular lobes (progressive photon mapping). Returns whether the walk goes on, and
 /// whether it scattered through a delta lobe.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(super) fn scatter(
     f: &MisFactors,
-    bsdf: &Bsdf,
+    bsdf: &Scatter,
+    sides: SideMedia,
     position: Vec3,
     walk: &mut Walk,
     rng: &mut Rng,
@@ -89,7 +115,10 @@ pub(super) fn scatter(
     let pdf_fwd_w = pdf_fwd_w * cont;
     let pdf_rev_w = pdf_rev_w * s.continuation_rev;
     let inv_pdf_fwd_w = 1.0 / pdf_fwd_w; // the one division of the step
-    if s.lobe.is_delta() {
+    if let Scatter::Medium(_) = bsdf {
+        walk.mis.scatter_medium(f, inv_pdf_fwd_w, pdf_rev_w);
+        walk.specular_path = false;
+    } else if s.lobe.is_delta() {
         walk.mis.scatter_specular(f, s.cos_gen);
     } else {
         walk.mis.scatter(f, s.cos_gen, inv_pdf_fwd_w, pdf_rev_w);
@@ -102,14 +131,20 @@ pub(super) fn scatter(
     }
     walk.origin = position;
     walk.origin_normal = bsdf.normal();
+    walk.medium = medium_towards(sides, walk.origin_normal, s.dir);
+    walk.at_medium = matches!(bsdf, Scatter::Medium(_));
     walk.dir = s.dir;
     walk.length += 1;
     (true, s.lobe.is_delta())
 }
 
-/// The recorded form of a surface hit.
+/// The recorded form of a surface hit the walk reached along `in_dir` over `in_dist`.
 #[inline(always)]
-pub(super) fn surface_vertex(hit: &crate::scene::Intersection, in_dir: Vec3) -> PathVertex {
+pub(super) fn surface_vertex(
+    hit: &crate::scene::Intersection,
+    in_dir: Vec3,
+    in_dist: f32,
+) -> PathVertex {
     PathVertex {
         kind: match hit.light {
             Some(light) => VertexKind::Light { light },
@@ -122,7 +157,20 @@ pub(super) fn surface_vertex(hit: &crate::scene::Intersection, in_dir: Vec3) -> 
         dir: Vec3::ZERO,
         delta: false,
         in_dir,
-        in_dist: hit.t,
+        in_dist,
+    }
+}
+
+/// The recorded form of a medium vertex.
+pub(super) fn medium_vertex(position: Vec3, medium: u32, in_dir: Vec3, in_dist: f32) -> PathVertex {
+    PathVertex {
+        kind: VertexKind::Medium { medium },
+        position,
+        normal: Vec3::ZERO,
+        dir: Vec3::ZERO,
+        delta: false,
+        in_dir,
+        in_dist,
     }
 }
 

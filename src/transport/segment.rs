@@ -1,0 +1,290 @@
+//! Segments through media and invisible boundaries, for scenes with media.
+//!
+//! A walk's segment from one vertex to the next may cross any number of `null`
+//! boundaries (surfaces that only separate media, never path vertices) and runs through
+//! one medium (or vacuum) between each two. [`trace`] samples where it ends (a medium
+//! vertex, a surface, or nowhere); [`transmit`] evaluates a connection between two known
+//! points (blocked, or its transmittance). Both record the runs' lengths and MIS
+//! extinctions in [`SegmentPdfs`], from which the distance pdfs of either direction
+//! follow (`transport::mis`, "Media").
+
+use crate::geometry::{offset_scale, Ray};
+use crate::math::rng::Rng;
+use crate::math::{Rgb, Vec3};
+use crate::medium::{DistancePdf, MediumPoint};
+use crate::scene::{Intersection, Scene};
+
+/// More boundaries than this on one segment end it (a hostile scene of many nested
+/// boundaries costs bounded time; the walk ends there, as at a black surface).
+pub const MAX_CROSSINGS: u32 = 256;
+
+/// The runs of a segment between boundaries, as the MIS weights need them: the first and
+/// the last (extinction, length), and the product of the pass probabilities of those
+/// between.
+#[derive(Clone, Copy, Debug)]
+pub struct SegmentPdfs {
+    first: (Rgb, f32),
+    last: (Rgb, f32),
+    inner: f32,
+    runs: u32,
+}
+
+impl Default for SegmentPdfs {
+    fn default() -> SegmentPdfs {
+        SegmentPdfs {
+            first: (Rgb::ZERO, 0.0),
+            last: (Rgb::ZERO, 0.0),
+            inner: 1.0,
+            runs: 0,
+        }
+    }
+}
+
+impl SegmentPdfs {
+    /// Appends a run of length `t` in a medium of MIS extinction `sigma` (zero: vacuum).
+    #[inline]
+    pub fn push(&mut self, sigma: Rgb, t: f32) {
+        if self.runs >= 2 {
+            self.inner *= DistancePdf::pass(self.last.0, self.last.1);
+        }
+        if self.runs == 0 {
+            self.first = (sigma, t);
+        }
+        self.last = (sigma, t);
+        self.runs += 1;
+    }
+
+    fn end(run: (Rgb, f32), stops: bool) -> f32 {
+        if stops {
+            DistancePdf::stop(run.0, run.1)
+        } else {
+            DistancePdf::pass(run.0, run.1)
+        }
+    }
+
+    /// The distance pdf of a walk from the segment's start reaching its end: passing
+    /// every run, and stopping in the last if the end is a medium vertex.
+    pub fn forward(&self, end_in_medium: bool) -> f32 {
+        match self.runs {
+            0 => 1.0,
+            1 => Self::end(self.first, end_in_medium),
+            _ => {
+                DistancePdf::pass(self.first.0, self.first.1)
+                    * self.inner
+                    * Self::end(self.last, end_in_medium)
+            }
+        }
+    }
+
+    /// The same for a walk from the end back to the start.
+    pub fn reverse(&self, start_in_medium: bool) -> f32 {
+        match self.runs {
+            0 => 1.0,
+            1 => Self::end(self.first, start_in_medium),
+            _ => {
+                Self::end(self.first, start_in_medium)
+                    * self.inner
+                    * DistancePdf::pass(self.last.0, self.last.1)
+            }
+        }
+    }
+}
+
+/// Where a traced segment ends.
+#[derive(Clone, Copy, Debug)]
+pub enum Arrival {
+    Surface(Intersection),
+    Medium {
+        position: Vec3,
+        point: MediumPoint,
+    },
+    /// Nothing ahead (or too many boundaries: then `weight` is zero).
+    Escaped,
+}
+
+/// A sampled segment.
+#[derive(Clone, Copy, Debug)]
+pub struct Traced {
+    pub arrival: Arrival,
+    /// Distance from the segment's start (infinite when escaped).
+    pub dist: f32,
+    /// The throughput factor of the media on the way (Flight weights).
+    pub weight: Rgb,
+    pub pdfs: SegmentPdfs,
+    /// The medium at the end (the one the last run is in).
+    pub medium: Option<u32>,
+}
+
+/// Whether material `m` of a hit without emission is an invisible boundary.
+#[inline]
+fn is_boundary(scene: &Scene, hit: &Intersection) -> bool {
+    hit.light.is_none() && scene.materials[hit.material as usize].is_null()
+}
+
+/// Samples a walk's segment from `ray` (its origin already off any surface), in
+/// `medium`: free flights in each medium, crossing boundaries.
+pub fn trace(scene: &Scene, mut ray: Ray, mut medium: Option<u32>, rng: &mut Rng) -> Traced {
+    let mut pdfs = SegmentPdfs::default();
+    let mut weight = Rgb::ONE;
+    let mut travelled = 0.0f32;
+    for _ in 0..=MAX_CROSSINGS {
+        let hit = scene.intersect(&ray);
+        let t_max = hit.map_or(f32::INFINITY, |h| h.t);
+        match medium {
+            Some(m) => {
+                let med = &scene.media.media[m as usize];
+                let flight = med.sample_flight(ray.origin, ray.dir, t_max, rng);
+                weight *= flight.weight;
+                if let Some(point) = flight.scatter {
+                    pdfs.push(med.mis_sigma(), flight.t);
+                    return Traced {
+                        arrival: Arrival::Medium {
+                            position: ray.at(flight.t),
+                            point,
+                        },
+                        dist: travelled + flight.t,
+                        weight,
+                        pdfs,
+                        medium,
+                    };
+                }
+                pdfs.push(med.mis_sigma(), t_max);
+            }
+            None => pdfs.push(Rgb::ZERO, t_max),
+        }
+        let Some(h) = hit else {
+            return Traced {
+                arrival: Arrival::Escaped,
+                dist: f32::INFINITY,
+                weight,
+                pdfs,
+                medium,
+            };
+        };
+        if let (true, Some(tr)) = (is_boundary(scene, &h), scene.transition(h.material)) {
+            medium = tr.towards(ray.dir, h.point.normal);
+            travelled += h.t;
+            ray = Scene::spawn_ray(h.point.position, h.point.normal, ray.dir);
+            continue;
+        }
+        return Traced {
+            arrival: Arrival::Surface(h),
+            dist: travelled + h.t,
+            weight,
+            pdfs,
+            medium,
+        };
+    }
+    Traced {
+        arrival: Arrival::Escaped,
+        dist: f32::INFINITY,
+        weight: Rgb::ZERO,
+        pdfs,
+        medium,
+    }
+}
+
+/// A connection from `p` (geometric normal `n`, zero at a medium point) along unit `dir`
+/// over `distance` (infinite towards lights at infinity), starting in `medium`: `None`
+/// when a surface other than a boundary blocks it, otherwise its transmittance (an
+/// unbiased estimate in tracked media) and its runs.
+pub fn transmit(
+    scene: &Scene,
+    p: Vec3,
+    n: Vec3,
+    dir: Vec3,
+    distance: f32,
+    mut medium: Option<u32>,
+    rng: &mut Rng,
+) -> Option<(Rgb, SegmentPdfs)> {
+    let mut pdfs = SegmentPdfs::default();
+    let mut tr = Rgb::ONE;
+    let far = p + dir * distance;
+    let mut origin = crate::geometry::offset_origin(p, n, dir);
+    for _ in 0..=MAX_CROSSINGS {
+        // As `Scene::occluded`: the ray re-aimed at the far end from the offset origin,
+        // stopping short of the surface the far end lies on.
+        let (ray, t_max) = if distance.is_finite() {
+            let to_far = far - origin;
+            let d = to_far.length();
+            if !(d > 0.0) {
+                return Some((tr, pdfs));
+            }
+            (
+                Ray::new(origin, to_far * (1.0 / d)),
+                (d * (1.0 - 1e-4) - offset_scale(far), d),
+            )
+        } else {
+            (Ray::new(origin, dir), (f32::INFINITY, f32::INFINITY))
+        };
+        let (reach, run) = t_max;
+        let hit = scene.intersect(&ray).filter(|h| h.t < reach);
+        let t = hit.map_or(run, |h| h.t);
+        match medium {
+            Some(m) => {
+                let med = &scene.media.media[m as usize];
+                tr *= med.transmittance(ray.origin, ray.dir, t, rng);
+                pdfs.push(med.mis_sigma(), t);
+            }
+            None => pdfs.push(Rgb::ZERO, t),
+        }
+        let Some(h) = hit else {
+            return Some((tr, pdfs));
+        };
+        match (is_boundary(scene, &h), scene.transition(h.material)) {
+            (true, Some(t)) => {
+                medium = t.towards(ray.dir, h.point.normal);
+                origin = crate::geometry::offset_origin(h.point.position, h.point.normal, dir);
+            }
+            _ => return None,
+        }
+    }
+    None
+}
+
+/// The medium around point `p` (on a surface of normal `n`, or zero), found along `dir`:
+/// the side of the first boundary or other medium transition the ray meets that faces
+/// `p`; vacuum when it meets none. Where a light sub-path starts, as the camera walk
+/// reaching the light would find it.
+pub fn medium_at(scene: &Scene, p: Vec3, n: Vec3, dir: Vec3) -> Option<u32> {
+    let mut ray = Scene::spawn_ray(p, n, dir);
+    for _ in 0..=MAX_CROSSINGS {
+        let h = scene.intersect(&ray)?;
+        if let Some(t) = scene.transition(h.material) {
+            return t.towards(-ray.dir, h.point.normal);
+        }
+        ray = Scene::spawn_ray(h.point.position, h.point.normal, ray.dir);
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_run_pdfs_are_the_medium_densities() {
+        let s = Rgb::new(0.5, 1.0, 2.0);
+        let mut p = SegmentPdfs::default();
+        p.push(s, 0.7);
+        assert_eq!(p.forward(true), DistancePdf::stop(s, 0.7));
+        assert_eq!(p.forward(false), DistancePdf::pass(s, 0.7));
+        assert_eq!(p.reverse(true), DistancePdf::stop(s, 0.7));
+    }
+
+    #[test]
+    fn several_runs_stop_only_at_their_ends() {
+        let (a, b, c) = (Rgb::splat(1.0), Rgb::ZERO, Rgb::splat(3.0));
+        let mut p = SegmentPdfs::default();
+        p.push(a, 0.5);
+        p.push(b, 2.0);
+        p.push(c, 0.25);
+        let pass = |s, t| DistancePdf::pass(s, t);
+        let stop = |s, t| DistancePdf::stop(s, t);
+        let fwd = pass(a, 0.5) * pass(b, 2.0) * stop(c, 0.25);
+        let rev = stop(a, 0.5) * pass(b, 2.0) * pass(c, 0.25);
+        assert!((p.forward(true) - fwd).abs() < 1e-7);
+        assert!((p.reverse(true) - rev).abs() < 1e-7);
+        assert!((p.forward(false) - pass(a, 0.5) * pass(c, 0.25)).abs() < 1e-7);
+    }
+}
