@@ -29,6 +29,10 @@ pub use phase::Phase;
 use crate::math::rng::Rng;
 use crate::math::{Rgb, Vec3};
 
+/// More boundaries than this on one segment end it (a hostile scene of many nested
+/// boundaries costs bounded time; the walk ends there, as at a black surface).
+pub const MAX_CROSSINGS: u32 = 256;
+
 /// A medium of the scene, referred to by its index in `Scene::media`.
 #[derive(Clone, Debug)]
 pub enum Medium {
@@ -183,6 +187,9 @@ pub struct SceneMedia {
     pub transitions: Vec<Option<Transition>>,
     /// The sensor's medium (Mitsuba's `medium` of the sensor).
     pub camera: Option<u32>,
+    /// The medium of points outside every medium transition: the camera's where the
+    /// camera is outside them too, vacuum otherwise (set by `Scene::with_media`).
+    pub ambient: Option<u32>,
 }
 
 #[cfg(test)]

@@ -295,7 +295,29 @@ impl Scene {
             )));
         }
         self.media = media;
+        // A camera that no transition encloses shares its medium with everything else
+        // outside them all.
+        let cam = (self.camera.position, self.camera.forward);
+        let enclosed = self.enclosing_transition(cam.0, Vec3::ZERO, cam.1);
+        self.media.ambient = match enclosed {
+            None => self.media.camera,
+            Some(_) => None,
+        };
         Ok(self)
+    }
+
+    /// The side facing `p` (on a surface of normal `n`, or zero) of the first medium
+    /// transition along `dir` (`None`: no transition ahead).
+    pub fn enclosing_transition(&self, p: Vec3, n: Vec3, dir: Vec3) -> Option<Option<u32>> {
+        let mut ray = Scene::spawn_ray(p, n, dir);
+        for _ in 0..=crate::medium::MAX_CROSSINGS {
+            let h = self.intersect(&ray)?;
+            if let Some(t) = self.transition(h.material) {
+                return Some(t.towards(-ray.dir, h.point.normal));
+            }
+            ray = Scene::spawn_ray(h.point.position, h.point.normal, ray.dir);
+        }
+        None
     }
 
     /// Whether the scene has participating media.

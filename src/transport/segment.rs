@@ -14,9 +14,7 @@ use crate::math::{Rgb, Vec3};
 use crate::medium::{DistancePdf, MediumPoint};
 use crate::scene::{Intersection, Scene};
 
-/// More boundaries than this on one segment end it (a hostile scene of many nested
-/// boundaries costs bounded time; the walk ends there, as at a black surface).
-pub const MAX_CROSSINGS: u32 = 256;
+pub use crate::medium::MAX_CROSSINGS;
 
 /// The runs of a segment between boundaries, as the MIS weights need them: the first and
 /// the last (extinction, length), and the product of the pass probabilities of those
@@ -244,18 +242,11 @@ pub fn transmit(
 
 /// The medium around point `p` (on a surface of normal `n`, or zero), found along `dir`:
 /// the side of the first boundary or other medium transition the ray meets that faces
-/// `p`; vacuum when it meets none. Where a light sub-path starts, as the camera walk
-/// reaching the light would find it.
+/// `p`; the scene's ambient medium when it meets none (`SceneMedia::ambient`: the
+/// camera's, where the camera too is outside every transition). Where a light sub-path
+/// starts, as the camera walk reaching the light would find it.
 pub fn medium_at(scene: &Scene, p: Vec3, n: Vec3, dir: Vec3) -> Option<u32> {
-    let mut ray = Scene::spawn_ray(p, n, dir);
-    for _ in 0..=MAX_CROSSINGS {
-        let h = scene.intersect(&ray)?;
-        if let Some(t) = scene.transition(h.material) {
-            return t.towards(-ray.dir, h.point.normal);
-        }
-        ray = Scene::spawn_ray(h.point.position, h.point.normal, ray.dir);
-    }
-    None
+    scene.enclosing_transition(p, n, dir).unwrap_or(scene.media.ambient)
 }
 
 #[cfg(test)]

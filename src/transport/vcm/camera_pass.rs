@@ -245,7 +245,7 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
                 (hit.point.position, Scatter::Surface(b), sides, t.dist)
             }
             (None, Some(t)) => {
-                let (Arrival::Medium { position, point }, Some(m)) = (t.arrival, walk.medium)
+                let (Arrival::Medium { position, point }, Some(m)) = (t.arrival, t.medium)
                 else {
                     break;
                 };

@@ -408,7 +408,7 @@ fn trace_light_path_in<'s, O: Observer>(
                     (hit.point.position, Scatter::Surface(b), sides)
                 }
                 Arrival::Medium { position, point } => {
-                    let Some(m) = walk.medium else { break };
+                    let Some(m) = traced.medium else { break };
                     let phase = scene.media.media[m as usize].phase();
                     walk.arrive_media(f, &traced, 1.0);
                     if O::RECORD_PATHS {
