@@ -93,6 +93,65 @@
 //!   that played (`vcm::walk::scatter`). What is lost is only the optimality of the
 //!   weights, where q and q-hat differ.
 //!
+//! # Media
+//! A path may have medium vertices (points inside a participating medium where light
+//! scatters) beside surface vertices; segments run through media and cross `null`
+//! boundaries, which are never vertices. Following Veach's path integral with the volume
+//! measure for medium vertices (Pauly et al. 2000; the UPBP report of Krivanek et al.
+//! 2014, section 4), the area density with which a walk at x_{i-1} generates x_i is
+//!
+//!   p(x_i | x_{i-1}) = p_w(dir) * G_cos(x_i) / |x_{i-1} x_i|^2 * p_dist(x_{i-1} -> x_i),
+//!
+//! with G_cos(x_i) = |cos| at a surface vertex and 1 at a medium vertex, and p_dist the
+//! distance pdf of free-flight sampling: the probability of passing every run of the
+//! segment (one run per medium between boundaries) and, if x_i is a medium vertex, the
+//! density of stopping in the last one there (`segment::SegmentPdfs`). The measurement
+//! contribution has the transmittance T of the segment and sigma_s p at a medium vertex
+//! in place of f_s |cos|; the estimators divide by what they sampled (the walks' flight
+//! weights T / p_dist), so only the pdfs enter the weights.
+//!
+//! The recursion of (56)-(61) holds unchanged in form once its two geometric
+//! conversions carry the distance pdfs. Write p_dist,fwd for the walk's own pdf of
+//! reaching x_i and p_dist,rev for the reverse walk's of reaching x_{i-1} along the same
+//! segment (which stops at x_{i-1} when that is a medium vertex). Then in (59)-(61):
+//!
+//!   d_VCM(x_i) = 1 / p(x_i | x_{i-1})  gains 1 / p_dist,fwd               (59)
+//!   c_VC(x_i), c_VM(x_i)  = g_rev(x_{i-1}) / p(x_i | x_{i-1}) * (...)    (60), (61)
+//!                         gain p_dist,rev / p_dist,fwd,
+//!
+//! because g_rev, the reverse pdf's geometric factor |cos_{i-1}| / dist^2, gains the
+//! reverse distance pdf ([`SubPathMis::arrive_media`]). At a medium vertex the cosines
+//! are 1 ([`SubPathMis::scatter_medium`], and `cos_fix` = 1 in the arrival). Both
+//! distance pdfs are known when the segment has been traced: the walk samples it, and
+//! the reverse pdf is a function of the same runs. A segment that reaches a light at
+//! infinity has no geometric factor but still the distance pdfs
+//! ([`SubPathMis::pass_media`]). The techniques that join two vertices see the joining
+//! segment's distance pdfs in their forward pdfs: next event estimation (the camera walk
+//! passing to the light, the light walk reaching the vertex), connections (each walk
+//! reaching the other's vertex) and light-to-camera (the camera walk reaching the light
+//! vertex); see the `*_weight` functions.
+//!
+//! Merging at a medium vertex accepts photons in a ball, (4/3) pi r^3, where a surface
+//! vertex accepts a disk, pi r^2, so eta differs by the merged vertex's kind ([`Site`]):
+//! eta_vol = n_light (4/3) pi r^3 ([`eta_vol`]). (61)'s "1", the merge at the vertex the
+//! walk scatters from, is therefore counted in one of two sums: `c_vm` for surface
+//! vertices and `c_vm_vol` for medium vertices, and
+//!
+//!   d_VC = c_VC + eta_surf c_VM + eta_vol c_VM,vol                        (62)
+//!   d_VM,kind = d_VC / eta_kind                                            (63)
+//!
+//! with eta_kind the merged vertex's ([`SubPathMis::d_vm_at`]); the eta terms of (40),
+//! (41), (45), (46) are those of the vertex the other walk would merge at (the light
+//! vertex in w_light, the camera vertex in w_camera). A surface photon is found only by
+//! a surface vertex's query and a medium photon only by a medium vertex's.
+//!
+//! Distance pdfs are exact for homogeneous media (channel-averaged, as they are sampled).
+//! Tracked (heterogeneous) media sample with delta tracking against a majorant, whose
+//! pdf has no closed form; their weights use the homogeneous form with a deterministic
+//! extinction (`Medium::mis_sigma`). Every technique then evaluates the same function of
+//! the path, so the weights still sum to one, and the estimators stay unbiased; only the
+//! weights' optimality is lost where the stand-in differs.
+//!
 //! Technique families are switched off by zeroing their factor [tech. rep. 5.5, 5.6]:
 //! `vm_weight` (eta_vcm in carried form) is 0 without merging (BPT), `vc_weight`
 //! (1 / eta_vcm) is 0 without connections (BPM).

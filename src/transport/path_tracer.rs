@@ -96,7 +96,7 @@ fn sample_pixel_in(
     loop {
         // The next vertex, and the distance to it (along null boundaries too).
         let (arrival, dist) = if media {
-            let tr = segment::trace(scene, ray, medium, &mut rng);
+            let tr = segment::trace(scene, ray, from, medium, &mut rng);
             throughput *= tr.weight;
             medium = tr.medium;
             // Hitting a light through media: the BSDF technique passed every run.

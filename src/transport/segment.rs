@@ -119,12 +119,21 @@ fn is_boundary(scene: &Scene, hit: &Intersection) -> bool {
     hit.light.is_none() && scene.materials[hit.material as usize].is_null()
 }
 
-/// Samples a walk's segment from `ray` (its origin already off any surface), in
-/// `medium`: free flights in each medium, crossing boundaries.
-pub fn trace(scene: &Scene, mut ray: Ray, mut medium: Option<u32>, rng: &mut Rng) -> Traced {
+/// Samples a walk's segment from `ray` (its origin already off the surface of the
+/// vertex at `from`), in `medium`: free flights in each medium, crossing boundaries.
+/// The runs' lengths (and the distance) are measured between the points on the
+/// boundaries, not from the offset origins, so that both directions of a segment give
+/// its pdfs the same lengths.
+pub fn trace(
+    scene: &Scene,
+    mut ray: Ray,
+    from: Vec3,
+    mut medium: Option<u32>,
+    rng: &mut Rng,
+) -> Traced {
     let mut pdfs = SegmentPdfs::default();
     let mut weight = Rgb::ONE;
-    let mut travelled = 0.0f32;
+    let mut last = from;
     for _ in 0..=MAX_CROSSINGS {
         let hit = scene.intersect(&ray);
         let t_max = hit.map_or(f32::INFINITY, |h| h.t);
@@ -134,19 +143,18 @@ pub fn trace(scene: &Scene, mut ray: Ray, mut medium: Option<u32>, rng: &mut Rng
                 let flight = med.sample_flight(ray.origin, ray.dir, t_max, rng);
                 weight *= flight.weight;
                 if let Some(point) = flight.scatter {
-                    pdfs.push(med.mis_sigma(), flight.t);
+                    let position = ray.at(flight.t);
+                    pdfs.push(med.mis_sigma(), (position - last).length());
                     return Traced {
-                        arrival: Arrival::Medium {
-                            position: ray.at(flight.t),
-                            point,
-                        },
-                        dist: travelled + flight.t,
+                        arrival: Arrival::Medium { position, point },
+                        dist: (position - from).length(),
                         weight,
                         pdfs,
                         medium,
                     };
                 }
-                pdfs.push(med.mis_sigma(), t_max);
+                let run = hit.map_or(f32::INFINITY, |h| (h.point.position - last).length());
+                pdfs.push(med.mis_sigma(), run);
             }
             None => pdfs.push(Rgb::ZERO, t_max),
         }
@@ -161,13 +169,13 @@ pub fn trace(scene: &Scene, mut ray: Ray, mut medium: Option<u32>, rng: &mut Rng
         };
         if let (true, Some(tr)) = (is_boundary(scene, &h), scene.transition(h.material)) {
             medium = tr.towards(ray.dir, h.point.normal);
-            travelled += h.t;
+            last = h.point.position;
             ray = Scene::spawn_ray(h.point.position, h.point.normal, ray.dir);
             continue;
         }
         return Traced {
             arrival: Arrival::Surface(h),
-            dist: travelled + h.t,
+            dist: (h.point.position - from).length(),
             weight,
             pdfs,
             medium,
@@ -199,6 +207,8 @@ pub fn transmit(
     let mut tr = Rgb::ONE;
     let far = p + dir * distance;
     let mut origin = crate::geometry::offset_origin(p, n, dir);
+    // Runs are measured between the points on the boundaries (see `trace`).
+    let mut last = p;
     for _ in 0..=MAX_CROSSINGS {
         // As `Scene::occluded`: the ray re-aimed at the far end from the offset origin,
         // stopping short of the surface the far end lies on.
@@ -218,13 +228,18 @@ pub fn transmit(
         let (reach, run) = t_max;
         let hit = scene.intersect(&ray).filter(|h| h.t < reach);
         let t = hit.map_or(run, |h| h.t);
+        let length = match (hit, distance.is_finite()) {
+            (Some(h), _) => (h.point.position - last).length(),
+            (None, true) => (far - last).length(),
+            (None, false) => f32::INFINITY,
+        };
         match medium {
             Some(m) => {
                 let med = &scene.media.media[m as usize];
                 tr *= med.transmittance(ray.origin, ray.dir, t, rng);
-                pdfs.push(med.mis_sigma(), t);
+                pdfs.push(med.mis_sigma(), length);
             }
-            None => pdfs.push(Rgb::ZERO, t),
+            None => pdfs.push(Rgb::ZERO, length),
         }
         let Some(h) = hit else {
             return Some((tr, pdfs));
@@ -232,6 +247,7 @@ pub fn transmit(
         match (is_boundary(scene, &h), scene.transition(h.material)) {
             (true, Some(t)) => {
                 medium = t.towards(ray.dir, h.point.normal);
+                last = h.point.position;
                 origin = crate::geometry::offset_origin(h.point.position, h.point.normal, dir);
             }
             _ => return None,

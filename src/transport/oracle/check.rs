@@ -203,6 +203,9 @@ pub(super) fn check_scene_with_lens_factor(
         if p.v.iter().any(|x| x.delta) {
             cov.through_specular += 1;
         }
+        if p.v.iter().any(|x| super::media::medium_of(x).is_some()) {
+            cov.medium_paths += 1;
+        }
         cov.techniques.insert((r.technique, k));
     }
     cov

@@ -34,6 +34,7 @@ mod envmap;
 mod exact;
 mod many_lights;
 mod mask;
+mod media;
 mod pdfs;
 mod record;
 mod thin_lens;
@@ -124,6 +125,8 @@ struct Coverage {
     rough_refractions: usize,
     /// Techniques of checked paths starting on a sphere light (`true`) or a disk light.
     analytic: std::collections::HashSet<(Technique, bool)>,
+    /// Checked paths with a medium vertex.
+    medium_paths: usize,
     /// Techniques of checked paths whose replay overflowed f32, with an explicit weight
     /// below [`check::NEGLIGIBLE_WEIGHT`].
     negligible_replays: usize,

@@ -2,6 +2,7 @@
 //! explicit MIS weight, and the renderer's recursive weight replayed for any technique.
 
 use crate::bsdf::{Bsdf, Transport};
+use crate::transport::scatter::{MediumScatter, Scatter};
 use crate::camera::{Camera, Projection};
 use crate::light::{Light, LightSampleContext};
 use crate::math::Vec3;
@@ -43,12 +44,13 @@ impl Oracle<'_> {
         let k = p.v.len() - 1;
         let (pick, pick_connect) = self.picks(p);
         let (pick, pick_connect) = (pick as f64, pick_connect as f64);
+        let dist = super::media::distance_pdfs(self.scene, p);
         let r = self.scene.sphere.radius as f64;
         let disc = 1.0 / (std::f64::consts::PI * r * r);
         let mut pl = vec![0.0f64; k + 1];
         let light = self.light_of(&p.v[0]).expect("x_0 is on a light");
         let s0 = p.seg[0];
-        let cos1 = p.v[1].n_l.dot(-s0.dir).abs() as f64;
+        let cos1 = self.cos(&p.v[1], p.v[1].n_l, s0.dir);
         let (p0_trace, p0_connect, p1) = match light {
             Light::Area {
                 inv_area, frame, ..
@@ -121,7 +123,7 @@ impl Oracle<'_> {
             pl[1] = if p.v[1].kind == VertexKind::Camera {
                 0.0
             } else {
-                p1
+                p1 * dist[0].0
             };
         }
         for (i, pl_i) in pl.iter_mut().enumerate().skip(2) {
@@ -130,9 +132,9 @@ impl Oracle<'_> {
                 continue;
             }
             let pdf = scatter_pdf_w(self.scene, &p.v[i - 1], p.seg[i - 2].dir, p.seg[i - 1].dir);
-            let cos = p.v[i].n_l.dot(p.seg[i - 1].dir).abs() as f64;
+            let cos = self.cos(&p.v[i], p.v[i].n_l, p.seg[i - 1].dir);
             let d = p.seg[i - 1].dist as f64;
-            *pl_i = pdf * cos / (d * d);
+            *pl_i = pdf * cos / (d * d) * dist[i - 1].0;
         }
         (pl, p0_connect)
     }
@@ -158,11 +160,12 @@ impl Oracle<'_> {
     pub(super) fn camera_pdfs(&self, p: &FullPath) -> Vec<f64> {
         let k = p.v.len() - 1;
         let cam: &Camera = &self.scene.camera;
+        let dist = super::media::distance_pdfs(self.scene, p);
         let mut pc = vec![0.0f64; k + 1];
         pc[k] = self.lens_pdfs().0;
         // Area density of the camera generating x_{k-1}.
         let s = p.seg[k - 1];
-        let cos = p.v[k - 1].n_c.dot(s.dir).abs() as f64;
+        let cos = self.cos(&p.v[k - 1], p.v[k - 1].n_c, s.dir);
         pc[k - 1] = match cam.projection {
             Projection::Perspective => {
                 let d = s.dist as f64;
@@ -175,20 +178,38 @@ impl Oracle<'_> {
             Some(l) if !l.is_finite() => pc[k - 1] = cam.pdf_w(-s.dir) as f64, // solid angle
             _ => {}
         }
+        pc[k - 1] *= dist[k - 1].1;
         for i in (0..k.saturating_sub(1)).rev() {
             let pdf = scatter_pdf_w(self.scene, &p.v[i + 1], -p.seg[i + 1].dir, -p.seg[i].dir);
             let x = &p.v[i];
             pc[i] = match self.light_of(x) {
                 Some(l) if !self.can_hit(l) => 0.0,
-                Some(l) if !l.is_finite() => pdf, // solid angle [tech. rep. 5.1]
+                Some(l) if !l.is_finite() => pdf * dist[i].1, // solid angle [tech. rep. 5.1]
                 _ => {
-                    let cos = x.n_c.dot(p.seg[i].dir).abs() as f64;
+                    let cos = self.cos(x, x.n_c, p.seg[i].dir);
                     let d = p.seg[i].dist as f64;
-                    pdf * cos / (d * d)
+                    pdf * cos / (d * d) * dist[i].1
                 }
             };
         }
         pc
+    }
+
+    /// |cos| at vertex x (normal n) to `dir`: 1 at a medium vertex (volume measure).
+    fn cos(&self, x: &Ov, n: Vec3, dir: Vec3) -> f64 {
+        if super::media::medium_of(x).is_some() {
+            1.0
+        } else {
+            n.dot(dir).abs() as f64
+        }
+    }
+
+    /// Which merging acceptance vertex i has.
+    fn site(&self, p: &FullPath, i: usize) -> Site {
+        match super::media::medium_of(&p.v[i]) {
+            Some(_) => Site::Medium,
+            None => Site::Surface,
+        }
     }
 
     pub(super) fn can_hit(&self, l: &Light) -> bool {
@@ -203,7 +224,10 @@ impl Oracle<'_> {
         let t: &Techniques = &self.it.techniques;
         let n_light = self.it.n_light as f64;
         let r = self.radius as f64;
-        let nd = |i: usize| !p.v[i].delta && p.v[i].material.is_some();
+        let nd = |i: usize| {
+            !p.v[i].delta
+                && (p.v[i].material.is_some() || super::media::medium_of(&p.v[i]).is_some())
+        };
         let prod = |a: &[f64]| a.iter().product::<f64>();
         let mut out = Vec::new();
         let vc = t.vertex_connection();
@@ -234,7 +258,12 @@ impl Oracle<'_> {
         if t.vertex_merging() {
             for j in 2..=k {
                 if nd(j - 1) {
-                    let pdf = prod(&pl[..j]) * prod(&pc[j - 1..]) * std::f64::consts::PI * r * r;
+                    // A disk on surfaces, a ball in media.
+                    let acceptance = match self.site(p, j - 1) {
+                        Site::Surface => std::f64::consts::PI * r * r,
+                        Site::Medium => 4.0 / 3.0 * std::f64::consts::PI * r * r * r,
+                    };
+                    let pdf = prod(&pl[..j]) * prod(&pc[j - 1..]) * acceptance;
                     out.push((Technique::Merge, j, n_light * pdf));
                 }
             }
@@ -296,9 +325,16 @@ impl Oracle<'_> {
                 light.is_finite(),
             )
         };
+        let dist = super::media::distance_pdfs(self.scene, p);
         for i in 1..s {
-            let cos_fix = p.v[i].n_l.dot(-p.seg[i - 1].dir);
-            m.arrive(f, p.seg[i - 1].dist, cos_fix, i > 1 || light.is_finite());
+            let cos_fix = self.cos(&p.v[i], p.v[i].n_l, -p.seg[i - 1].dir) as f32;
+            let (fwd, rev) = (dist[i - 1].0 as f32, dist[i - 1].1 as f32);
+            if self.scene.has_media() {
+                let finite = i > 1 || light.is_finite();
+                m.arrive_media(f, p.seg[i - 1].dist, cos_fix, finite, fwd, rev);
+            } else {
+                m.arrive(f, p.seg[i - 1].dist, cos_fix, i > 1 || light.is_finite());
+            }
             if i == 1 && deferred {
                 let own = if light.has_receiver_dependent_pdf() {
                     light.direct_pdf_a(x1, x0)
@@ -327,18 +363,31 @@ impl Oracle<'_> {
         let k = p.v.len() - 1;
         let cam = &self.scene.camera;
         let mut m = SubPathMis::camera_start(f, cam.pdf_w(-p.seg[k - 1].dir));
+        let dist = super::media::distance_pdfs(self.scene, p);
+        let media = self.scene.has_media();
         for n in 1..t {
             let i = k - n;
             let in_dir = -p.seg[i].dir;
+            let (fwd, rev) = (dist[i].1 as f32, dist[i].0 as f32);
             if self.light_of(&p.v[i]).is_some_and(|l| !l.is_finite()) {
-                break; // escaped to a light at infinity: nothing to convert [tech. rep. 5.1]
+                // Escaped to a light at infinity: nothing to convert [tech. rep. 5.1] but
+                // the media passed.
+                if media {
+                    m.pass_media(f, fwd, rev);
+                }
+                break;
             }
-            m.arrive(
-                f,
-                p.seg[i].dist,
-                p.v[i].n_c.dot(-in_dir),
-                n > 1 || cam.is_finite(),
-            );
+            let cos_fix = self.cos(&p.v[i], p.v[i].n_c, -in_dir) as f32;
+            if media {
+                m.arrive_media(f, p.seg[i].dist, cos_fix, n > 1 || cam.is_finite(), fwd, rev);
+            } else {
+                m.arrive(
+                    f,
+                    p.seg[i].dist,
+                    p.v[i].n_c.dot(-in_dir),
+                    n > 1 || cam.is_finite(),
+                );
+            }
             if n + 1 < t {
                 self.replay_scatter(&mut m, p, i, in_dir, -p.seg[i - 1].dir, Transport::Radiance);
             }
@@ -357,6 +406,12 @@ impl Oracle<'_> {
     ) {
         let f = &self.f;
         let x = &p.v[i];
+        if let Some(medium) = super::media::medium_of(x) {
+            let fwd = super::media::medium_scatter_pdf_w(self.scene, medium, in_dir, out_dir);
+            let rev = super::media::medium_scatter_pdf_w(self.scene, medium, -out_dir, -in_dir);
+            m.scatter_medium(f, 1.0 / fwd as f32, rev as f32);
+            return;
+        }
         let mat = &self.scene.materials[x.material.unwrap() as usize];
         let cos_out = x.n_scatter.dot(out_dir).abs();
         if x.delta {
@@ -383,6 +438,7 @@ impl Oracle<'_> {
         let k = p.v.len() - 1;
         let (pick, pick_connect) = self.picks(p);
         let t = k + 1 - s + usize::from(tech.is_merge());
+        let dist = super::media::distance_pdfs(self.scene, p);
         let w = match tech {
             Technique::EmitterHit => {
                 if k == 1 || self.it.techniques.emitter_hit == EmitterHit::SpecularPathsOnly {
@@ -417,16 +473,17 @@ impl Oracle<'_> {
                 } else {
                     e.pdf_fwd_w * c
                 };
+                let (d_light, d_camera) = (dist[0].0 as f32, dist[0].1 as f32);
                 mis::next_event_weight(
                     f,
                     &cam,
-                    fwd,
+                    fwd * d_camera,
                     e.pdf_rev_w * e.continuation_rev,
                     1.0 / (direct_pdf_w * pick_connect),
-                    emission * pick,
+                    emission * pick * d_light,
                     cos_l,
                     e.cos_gen,
-                    Site::Surface,
+                    self.site(p, 1),
                 )
             }
             Technique::Connection => {
@@ -440,15 +497,16 @@ impl Oracle<'_> {
                 let (lc, cc) = (lb.continuation_prob(), cb.continuation_prob());
                 let camera_fwd_a = crate::math::pdf_w_to_a(ce.pdf_fwd_w * cc, sg.dist, le.cos_gen);
                 let light_fwd_a = crate::math::pdf_w_to_a(le.pdf_fwd_w * lc, sg.dist, ce.cos_gen);
+                let (d_light, d_camera) = (dist[s - 1].0 as f32, dist[s - 1].1 as f32);
                 mis::connection_weight(
                     f,
                     &lm,
                     &cm,
-                    camera_fwd_a,
-                    light_fwd_a,
+                    camera_fwd_a * d_camera,
+                    light_fwd_a * d_light,
                     le.pdf_rev_w * le.continuation_rev,
                     ce.pdf_rev_w * ce.continuation_rev,
-                    [Site::Surface; 2],
+                    [self.site(p, s - 1), self.site(p, s)],
                 )
             }
             Technique::LightToCamera => {
@@ -465,9 +523,9 @@ impl Oracle<'_> {
                 mis::light_to_camera_weight(
                     f,
                     &lm,
-                    camera_pdf_a,
+                    camera_pdf_a * dist[k - 1].1 as f32,
                     le.pdf_rev_w * le.continuation_rev,
-                    Site::Surface,
+                    self.site(p, k - 1),
                 )
             }
             Technique::Merge => {
@@ -482,24 +540,42 @@ impl Oracle<'_> {
                     &cm,
                     e.pdf_fwd_w * cb.continuation_prob(),
                     e.pdf_rev_w * lb.continuation_prob(),
-                    Site::Surface,
+                    self.site(p, s - 1),
                 )
             }
         };
         w as f64
     }
 
-    /// The light walk's BSDF at x_i (arrived along seg[i-1]).
-    pub(super) fn light_bsdf(&self, p: &FullPath, i: usize) -> Bsdf<'_> {
+    /// The light walk's BSDF (or phase function) at x_i (arrived along seg[i-1]).
+    pub(super) fn light_bsdf(&self, p: &FullPath, i: usize) -> Scatter<'_> {
         let x = &p.v[i];
+        if let Some(m) = self.medium_scatter(x, p.seg[i - 1].dir) {
+            return m;
+        }
         let m = &self.scene.materials[x.material.unwrap() as usize];
-        Bsdf::new(m, p.seg[i - 1].dir, x.n_l, Transport::Importance).unwrap()
+        Scatter::Surface(Bsdf::new(m, p.seg[i - 1].dir, x.n_l, Transport::Importance).unwrap())
     }
 
-    /// The camera walk's BSDF at x_i (arrived along -seg[i]).
-    pub(super) fn camera_bsdf(&self, p: &FullPath, i: usize) -> Bsdf<'_> {
+    /// The camera walk's BSDF (or phase function) at x_i (arrived along -seg[i]).
+    pub(super) fn camera_bsdf(&self, p: &FullPath, i: usize) -> Scatter<'_> {
         let x = &p.v[i];
+        if let Some(m) = self.medium_scatter(x, -p.seg[i].dir) {
+            return m;
+        }
         let m = &self.scene.materials[x.material.unwrap() as usize];
-        Bsdf::new(m, -p.seg[i].dir, x.n_c, Transport::Radiance).unwrap()
+        Scatter::Surface(Bsdf::new(m, -p.seg[i].dir, x.n_c, Transport::Radiance).unwrap())
+    }
+
+    /// A medium vertex's phase function for a walk arriving along `in_dir` (the
+    /// roulette re-derived: the albedo's largest channel).
+    fn medium_scatter(&self, x: &Ov, in_dir: Vec3) -> Option<Scatter<'_>> {
+        let medium = super::media::medium_of(x)?;
+        let point = crate::medium::MediumPoint {
+            sigma_s: crate::math::Rgb::ONE,
+            continuation: super::media::medium_continuation(self.scene, medium)?,
+        };
+        let phase = self.scene.media.media[medium as usize].phase();
+        Some(Scatter::Medium(MediumScatter::new(&point, phase, in_dir, medium)))
     }
 }

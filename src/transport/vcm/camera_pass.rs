@@ -147,7 +147,7 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
             obs.event(Event::ClosestRay);
         }
         let traced = if media {
-            Some(segment::trace(scene, ray, walk.medium, &mut rng))
+            Some(segment::trace(scene, ray, walk.origin, walk.medium, &mut rng))
         } else {
             None
         };

@@ -383,7 +383,7 @@ fn trace_light_path_in<'s, O: Observer>(
         }
         // The next vertex: a surface, or (scenes with media) a point of a medium.
         let (position, bsdf, sides) = if media {
-            let traced = segment::trace(scene, ray, walk.medium, &mut rng);
+            let traced = segment::trace(scene, ray, walk.origin, walk.medium, &mut rng);
             match traced.arrival {
                 Arrival::Escaped => break,
                 Arrival::Surface(hit) => {
