@@ -7,9 +7,10 @@
 //! sigma_t(x) = `scale` * the `sigma_t` volume at x; sigma_s(x) = albedo(x) sigma_t(x),
 //! per channel. The medium is bounded by its `sigma_t` grid's world box (Mitsuba's
 //! `intersect_aabb`): outside it sigma_t is zero. A constant `sigma_t` fills all space
-//! here and is sampled in closed form like [`super::Homogeneous`] (Mitsuba bounds it by
-//! its `constvolume`'s unit cube; a loader that wants that places
-//! [`GridVolume::constant`] instead).
+//! here and is sampled in closed form like [`super::Homogeneous`]. Mitsuba bounds even
+//! that by the volume's box (a `constvolume`'s `to_world` applied to the unit cube,
+//! [0, 1]^3 by default): a loader that wants that bound places [`GridVolume::constant`]
+//! with the `constvolume`'s `to_world` instead.
 //!
 //! # Free flight: spectral tracking
 //! Let mu be a bound of every channel of sigma_t along the ray (the majorant, one number
@@ -42,9 +43,9 @@
 //!
 //! unbiased estimates of T_c(t) / p_stop(t) and T_c(s) / p_pass(s) in the sense that
 //! their expectations integrate like the homogeneous medium's closed forms (the tests
-//! check this against an analytic ramp). The null weights of the three channels sum to 3
-//! and none is negative (mu bounds every channel), so their product stays bounded; for
-//! grey media they are all 1 and this is delta tracking. With a majorant per piece the
+//! check this against an analytic ramp). The null weights of the three channels lie in
+//! [0, 3] and sum to 3 (mu bounds every channel), so they average 1 at every collision;
+//! for grey media they are all 1 and this is delta tracking. With a majorant per piece the
 //! process restarts at each piece's start (the exponential is memoryless).
 //!
 //! # Transmittance: ratio tracking
