@@ -639,7 +639,14 @@ fn media_that_cannot_scatter_pass_with_the_transmittance() {
 /// the time each takes on a sparse one.
 #[test]
 fn global_and_grid_majorants_agree_and_their_cost() {
-    let v = unit(GridVolume::cloud(48));
+    // Rotated, with non-zero faces: the corners of its world box outside the grid's cube
+    // hold the clamped edge values (the global bound's pieces of the grid walk).
+    let mut g = GridVolume::cloud(48);
+    g.data.iter_mut().for_each(|v| *v += 0.3);
+    let c = DVec3::splat(0.5);
+    let to_world =
+        DMat4::from_translation(c) * DMat4::from_rotation_y(0.5) * DMat4::from_translation(-c);
+    let v = Volume::placed(Arc::new(g), to_world, false).unwrap();
     let albedo = Rgb::new(0.95, 0.8, 0.6);
     let base = GridMedium::new(v, Volume::Constant(albedo), 20.0, Phase::Isotropic).unwrap();
     let rays: Vec<(Vec3, Vec3)> = {
