@@ -417,6 +417,9 @@ impl SubPathMis {
         self.d_vcm *= inv_cos; // [tech. rep. (56), (59)]
         self.c_vc *= inv_cos; // [tech. rep. (57), (60)]
         self.c_vm *= inv_cos; // [tech. rep. (58), (61)]
+        if self.c_vm_vol != 0.0 {
+            self.c_vm_vol *= inv_cos; // [tech. rep. (58), (61)]
+        }
     }
 
     /// [`SubPathMis::arrive`] in a scene with media: the forward pdf of the new vertex
@@ -495,13 +498,20 @@ impl SubPathMis {
     #[inline(always)]
     pub fn d_vc(&self, f: &MisFactors) -> f32 {
         if self.c_vm_vol != 0.0 {
-            return f.sum3(
-                self.c_vc,
-                f.vm_weight * self.c_vm,
-                f.vm_weight_vol * self.c_vm_vol,
-            );
+            // A switched-off family's sums may have overflowed: left out, not 0 * inf.
+            let (vm, vm_vol) = match f.vm_weight {
+                0.0 => (0.0, 0.0),
+                _ => (f.vm_weight * self.c_vm, f.vm_weight_vol * self.c_vm_vol),
+            };
+            return f.sum3(self.c_vc, vm, vm_vol);
         }
-        f.sum(self.c_vc, f.vm_weight * self.c_vm) // [tech. rep. (62)]
+        // Without merging c_VM may have overflowed: left out, not 0 * inf.
+        let vm = if f.vm_weight == 0.0 {
+            0.0
+        } else {
+            f.vm_weight * self.c_vm
+        };
+        f.sum(self.c_vc, vm) // [tech. rep. (62)]
     }
 
     /// d_VM for the radius of `f` [tech. rep. (63)] (the VC term vanishes without
@@ -511,21 +521,29 @@ impl SubPathMis {
         if self.c_vm_vol != 0.0 {
             return self.d_vm_at(f, Site::Surface);
         }
-        f.sum(f.vc_weight * self.c_vc, self.c_vm) // [tech. rep. (63)]
+        // Without connections c_VC may have overflowed: left out, not 0 * inf.
+        let vc = if f.vc_weight == 0.0 {
+            0.0
+        } else {
+            f.vc_weight * self.c_vc
+        };
+        f.sum(vc, self.c_vm) // [tech. rep. (63)]
     }
 
     /// d_VM relative to a merge at a vertex of `kind` [tech. rep. (63)]: d_VC / eta of
     /// that kind.
     #[inline]
     pub fn d_vm_at(&self, f: &MisFactors, kind: Site) -> f32 {
+        // Without connections c_VC may have overflowed: left out, not 0 * inf.
+        let c_vc = if f.vc_weight == 0.0 { 0.0 } else { self.c_vc };
         match kind {
             Site::Surface => f.sum3(
-                f.vc_weight * self.c_vc,
+                f.vc_weight * c_vc,
                 self.c_vm,
                 f.vol_over_surf * self.c_vm_vol,
             ),
             Site::Medium => f.sum3(
-                f.vc_weight_vol * self.c_vc,
+                f.vc_weight_vol * c_vc,
                 f.surf_over_vol * self.c_vm,
                 self.c_vm_vol,
             ),
@@ -710,8 +728,13 @@ pub fn merge_weight(
         Site::Medium => (light.d_vm_at(f, kind), camera.d_vm_at(f, kind)),
     };
     let vc = f.vc_weight_at(kind);
-    let w_light = f.sum(light.d_vcm * vc, light_vm * f.ratio(camera_fwd_w)); // [tech. rep. (38)]
-    let w_camera = f.sum(camera.d_vcm * vc, camera_vm * f.ratio(camera_rev_w)); // [tech. rep. (39)]
+    // Without connections d_VCM may have overflowed: left out, not 0 * inf.
+    let (light_vc, camera_vc) = match vc {
+        0.0 => (0.0, 0.0),
+        _ => (light.d_vcm * vc, camera.d_vcm * vc),
+    };
+    let w_light = f.sum(light_vc, light_vm * f.ratio(camera_fwd_w)); // [tech. rep. (38)]
+    let w_camera = f.sum(camera_vc, camera_vm * f.ratio(camera_rev_w)); // [tech. rep. (39)]
     full_weight(f, w_light, w_camera)
 }
 
@@ -838,9 +861,9 @@ mod tests {
         }
         if vm {
             let area = (std::f64::consts::PI * sq(radius) * n_light as f64).ln();
-            let ball = (4.0 / 3.0 * std::f64::consts::PI * sq(radius) * radius as f64
-                * n_light as f64)
-                .ln();
+            let ball =
+                (4.0 / 3.0 * std::f64::consts::PI * sq(radius) * radius as f64 * n_light as f64)
+                    .ln();
             for j in 1..k {
                 let acceptance = if p.medium[j] { ball } else { area };
                 out.push((Tech::Merge(j), acceptance + ln(&pl[..=j]) + ln(&pc[j..])));
@@ -928,14 +951,17 @@ mod tests {
                     p.camera_w[k - 1],
                     site(p, k - 1),
                 ),
-                Tech::Merge(j) => merge_weight(
-                    f,
-                    &light[j],
-                    &camera[j],
-                    p.camera_w[j],
-                    p.light_w[j],
-                    site(p, j),
-                ),
+                Tech::Merge(j) => {
+                    let w = merge_weight(
+                        f,
+                        &light[j],
+                        &camera[j],
+                        p.camera_w[j],
+                        p.light_w[j],
+                        site(p, j),
+                    );
+                    w
+                }
             })
             .collect()
     }

@@ -120,12 +120,23 @@ pub(super) fn check_scene_with_lens_factor(
         lens_connect_factor,
     };
     let mut cov = Coverage::default();
-    let tol = weight_tolerance(settings.mis_power);
+    // With media, ten times that: the distance pdfs depend on where rays meet the `null`
+    // boundaries, and the renderer's rays leave each boundary from an offset origin (and
+    // re-aim at the far end), the oracle's from the segment's own line, so the runs'
+    // lengths differ by about the offset (1e-4 of the scene's size): a pass probability
+    // exp(-sigma t) moves by sigma times that.
+    let media = if scene.has_media() { 10.0 } else { 1.0 };
+    let tol = weight_tolerance(settings.mis_power) * media;
     let records = rec.records.into_inner().unwrap();
     for r in &records {
         if r.technique.is_merge() {
             let (y, z) = (r.light_path.last().unwrap(), r.camera_path.last().unwrap());
-            if y.kind != z.kind || y.normal.dot(z.normal) < 0.9999 {
+            // (two points of one medium merge: no normals)
+            let surface = !matches!(
+                y.kind,
+                crate::transport::observer::VertexKind::Medium { .. }
+            );
+            if y.kind != z.kind || surface && y.normal.dot(z.normal) < 0.9999 {
                 // merged across two materials or two faces: no single explicit path
                 cov.skipped_merges += 1;
                 continue;

@@ -4,7 +4,7 @@
 //! the segment again, each run's medium found from the boundaries around it, and the
 //! channel-averaged free-flight densities written out in f64. Cases: the box filled with
 //! fog (the camera inside a medium), a fog ball behind a `null` boundary, a glass ball
-//! holding a scattering medium; a test shows that a reverse distance pdf left out of the
+//! holding a scattering medium, a heterogeneous cloud on a grid; a test shows that a reverse distance pdf left out of the
 //! explicit densities fails the check.
 
 use std::cell::Cell;
@@ -34,19 +34,26 @@ pub(super) fn medium_of(x: &Ov) -> Option<u32> {
     }
 }
 
-/// Roulette at a point of a medium, from the spec: the albedo's largest channel, at most
-/// 1 (homogeneous media; `None` for tracked ones, whose paths the oracle skips).
-pub(super) fn medium_continuation(scene: &Scene, medium: u32) -> Option<f32> {
-    match &scene.media.media[medium as usize] {
-        Medium::Homogeneous(h) => Some(max_channel(h.albedo).min(1.0)),
-        Medium::Grid(_) => None,
-    }
+/// Roulette at point `p` of a medium, from the spec: the albedo's largest channel there,
+/// at most 1 (the grid's albedo lookup is the renderer's, tested on its own).
+pub(super) fn medium_continuation(scene: &Scene, medium: u32, p: Vec3) -> f32 {
+    let albedo = match &scene.media.media[medium as usize] {
+        Medium::Homogeneous(h) => h.albedo,
+        Medium::Grid(g) => g.albedo(p),
+    };
+    max_channel(albedo).min(1.0)
 }
 
 /// Solid-angle pdf (with roulette) of a walk at medium vertex `x` arrived along `in_dir`
 /// sampling `out_dir`: Henyey-Greenstein or isotropic, re-derived.
-pub(super) fn medium_scatter_pdf_w(scene: &Scene, medium: u32, in_dir: Vec3, out_dir: Vec3) -> f64 {
-    let cont = medium_continuation(scene, medium).unwrap_or(0.0) as f64;
+pub(super) fn medium_scatter_pdf_w(
+    scene: &Scene,
+    x: &Ov,
+    medium: u32,
+    in_dir: Vec3,
+    out_dir: Vec3,
+) -> f64 {
+    let cont = medium_continuation(scene, medium, x.position) as f64;
     let inv_4pi = 0.25 / std::f64::consts::PI;
     let p = match scene.media.media[medium as usize].phase() {
         Phase::Isotropic => inv_4pi,
@@ -109,13 +116,27 @@ fn medium_from(scene: &Scene, x: &Ov, dir: Vec3) -> Option<u32> {
 fn runs(scene: &Scene, a: &Ov, dir: Vec3, dist: f32) -> Vec<(Rgb, f64)> {
     let mut out = Vec::new();
     let mut medium = medium_from(scene, a, dir);
-    let mut origin = crate::geometry::offset_origin(a.position, a.n_l, dir);
+    // The camera is on no surface: no offset (the renderer's rays leave it from its
+    // point).
+    let n = if a.kind == VertexKind::Camera {
+        Vec3::ZERO
+    } else {
+        a.n_l
+    };
+    let mut origin = crate::geometry::offset_origin(a.position, n, dir);
     let mut last = a.position;
     let mut left = dist as f64;
     let sigma = |m: Option<u32>| m.map_or(Rgb::ZERO, |m| scene.media.media[m as usize].mis_sigma());
+    let far = a.position + dir * dist;
     for _ in 0..1000 {
+        // Re-aimed at the far end from each offset origin, as the renderer's rays are.
+        let aim = if dist.is_finite() {
+            (far - origin).normalize()
+        } else {
+            dir
+        };
         let hit = scene
-            .intersect(&Ray::new(origin, dir))
+            .intersect(&Ray::new(origin, aim))
             .filter(|h| (h.t as f64) < left * (1.0 - 1e-4) && is_boundary(scene, h));
         let Some(h) = hit else { break };
         // Lengths between the points on the boundaries.
@@ -123,7 +144,9 @@ fn runs(scene: &Scene, a: &Ov, dir: Vec3, dist: f32) -> Vec<(Rgb, f64)> {
         out.push((sigma(medium), run));
         left -= run;
         last = h.point.position;
-        medium = scene.transition(h.material).and_then(|t| t.towards(dir, h.point.normal));
+        medium = scene
+            .transition(h.material)
+            .and_then(|t| t.towards(dir, h.point.normal));
         origin = crate::geometry::offset_origin(h.point.position, h.point.normal, dir);
     }
     out.push((sigma(medium), left));
@@ -141,14 +164,11 @@ pub(super) fn distance_pdfs(scene: &Scene, p: &FullPath) -> Vec<(f64, f64)> {
                 return (1.0, 1.0);
             }
             let (a, b, s) = (&p.v[i], &p.v[i + 1], p.seg[i]);
-            // From the finite end (x_0 may lie at infinity).
-            let mut r = if s.dist.is_finite() {
-                runs(scene, a, s.dir, s.dist)
-            } else {
-                let mut r = runs(scene, b, -s.dir, f32::INFINITY);
-                r.reverse();
-                r
-            };
+            // Traced back from x_{i+1}: it is always finite (x_0 may lie at infinity), and
+            // a merged vertex x_i stands at the light vertex while the camera walk's
+            // segment to it ends at the camera vertex.
+            let mut r = runs(scene, b, -s.dir, s.dist);
+            r.reverse();
             if r.is_empty() {
                 r.push((Rgb::ZERO, 0.0));
             }
@@ -177,6 +197,22 @@ pub(super) fn distance_pdfs(scene: &Scene, p: &FullPath) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// A smooth cloud on a 16^3 grid filling [-0.6, 0.6]^3, albedo 0.9, scale `scale`.
+pub(super) fn cloud(scale: f32) -> Medium {
+    use crate::medium::grid::{GridMedium, GridVolume, Volume};
+    let to_world = glam::DMat4::from_scale_rotation_translation(
+        glam::DVec3::splat(1.2),
+        glam::DQuat::IDENTITY,
+        glam::DVec3::splat(-0.6),
+    );
+    let sigma_t = Volume::placed(std::sync::Arc::new(GridVolume::cloud(16)), to_world, false);
+    let albedo = Volume::Constant(Rgb::splat(0.9));
+    let phase = Phase::HenyeyGreenstein { g: 0.3 };
+    Medium::Grid(Box::new(
+        GridMedium::new(sigma_t.unwrap(), albedo, scale, phase).unwrap(),
+    ))
+}
+
 fn fog(sigma: f32, albedo: f32, g: f32) -> Medium {
     let phase = if g == 0.0 {
         Phase::Isotropic
@@ -188,6 +224,7 @@ fn fog(sigma: f32, albedo: f32, g: f32) -> Medium {
 
 /// The box with a ball of `material` (interior `interior`), the camera in `camera`.
 fn media_scene(
+    name: &str,
     projection: Projection,
     ball: Option<(Material, Vec3, f32)>,
     media: Vec<Medium>,
@@ -217,7 +254,7 @@ fn media_scene(
         }));
     }
     Scene::new(
-        "oracle-media".into(),
+        format!("oracle-media-{name}"),
         primitives,
         materials,
         base.lights.clone(),
@@ -246,18 +283,33 @@ fn settings() -> Settings {
 fn run(algorithm: Algorithm) -> usize {
     let mut with_medium = 0;
     let scenes = [
-        media_scene(Projection::Perspective, None, vec![fog(0.6, 0.8, 0.4)], Some(0)),
         media_scene(
+            "fog",
+            Projection::Perspective,
+            None,
+            vec![fog(0.6, 0.8, 0.4)],
+            Some(0),
+        ),
+        media_scene(
+            "null-ball",
             Projection::Perspective,
             Some((Material::null(), Vec3::new(0.0, 0.0, 0.0), 0.45)),
             vec![fog(3.0, 0.9, 0.0)],
             None,
         ),
         media_scene(
+            "glass",
             Projection::Orthographic,
             Some((Material::glass(1.33), Vec3::new(0.1, -0.3, 0.1), 0.4)),
             vec![fog(2.0, 0.95, -0.3)],
             None,
+        ),
+        media_scene(
+            "cloud",
+            Projection::Perspective,
+            None,
+            vec![cloud(4.0)],
+            Some(0),
         ),
     ];
     for s in &scenes {
@@ -283,5 +335,8 @@ fn oracle_media_fails_with_a_wrong_reverse_distance_pdf() {
     WRONG_REVERSE_FACTOR.with(|f| f.set(0.8));
     let r = std::panic::catch_unwind(|| run(Algorithm::Vcm));
     WRONG_REVERSE_FACTOR.with(|f| f.set(1.0));
-    assert!(r.is_err(), "the oracle accepted a wrong reverse distance pdf");
+    assert!(
+        r.is_err(),
+        "the oracle accepted a wrong reverse distance pdf"
+    );
 }

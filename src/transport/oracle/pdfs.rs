@@ -120,7 +120,7 @@ pub(super) fn facing_normal(m: &Material, n: Vec3, in_dir: Vec3) -> Vec3 {
 /// probabilities of the lobes seen from the fixed direction times each lobe's density.
 pub(super) fn scatter_pdf_w(scene: &Scene, x: &Ov, in_dir: Vec3, out_dir: Vec3) -> f64 {
     if let Some(m) = super::media::medium_of(x) {
-        return super::media::medium_scatter_pdf_w(scene, m, in_dir, out_dir);
+        return super::media::medium_scatter_pdf_w(scene, x, m, in_dir, out_dir);
     }
     let Some(mi) = x.material else { return 0.0 };
     let m = &scene.materials[mi as usize];

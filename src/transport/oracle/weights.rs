@@ -2,12 +2,12 @@
 //! explicit MIS weight, and the renderer's recursive weight replayed for any technique.
 
 use crate::bsdf::{Bsdf, Transport};
-use crate::transport::scatter::{MediumScatter, Scatter};
 use crate::camera::{Camera, Projection};
 use crate::light::{Light, LightSampleContext};
 use crate::math::Vec3;
 use crate::transport::mis::{self, Site, SubPathMis};
 use crate::transport::observer::{Technique, VertexKind};
+use crate::transport::scatter::{MediumScatter, Scatter};
 use crate::transport::techniques::{EmitterHit, Techniques};
 
 use super::pdfs::{illuminate_pdfs_for, light_pdfs_for, scatter_pdf_w};
@@ -379,7 +379,14 @@ impl Oracle<'_> {
             }
             let cos_fix = self.cos(&p.v[i], p.v[i].n_c, -in_dir) as f32;
             if media {
-                m.arrive_media(f, p.seg[i].dist, cos_fix, n > 1 || cam.is_finite(), fwd, rev);
+                m.arrive_media(
+                    f,
+                    p.seg[i].dist,
+                    cos_fix,
+                    n > 1 || cam.is_finite(),
+                    fwd,
+                    rev,
+                );
             } else {
                 m.arrive(
                     f,
@@ -407,8 +414,8 @@ impl Oracle<'_> {
         let f = &self.f;
         let x = &p.v[i];
         if let Some(medium) = super::media::medium_of(x) {
-            let fwd = super::media::medium_scatter_pdf_w(self.scene, medium, in_dir, out_dir);
-            let rev = super::media::medium_scatter_pdf_w(self.scene, medium, -out_dir, -in_dir);
+            let pdf = |a, b| super::media::medium_scatter_pdf_w(self.scene, x, medium, a, b);
+            let (fwd, rev) = (pdf(in_dir, out_dir), pdf(-out_dir, -in_dir));
             m.scatter_medium(f, 1.0 / fwd as f32, rev as f32);
             return;
         }
@@ -573,9 +580,11 @@ impl Oracle<'_> {
         let medium = super::media::medium_of(x)?;
         let point = crate::medium::MediumPoint {
             sigma_s: crate::math::Rgb::ONE,
-            continuation: super::media::medium_continuation(self.scene, medium)?,
+            continuation: super::media::medium_continuation(self.scene, medium, x.position),
         };
         let phase = self.scene.media.media[medium as usize].phase();
-        Some(Scatter::Medium(MediumScatter::new(&point, phase, in_dir, medium)))
+        Some(Scatter::Medium(MediumScatter::new(
+            &point, phase, in_dir, medium,
+        )))
     }
 }
