@@ -178,8 +178,9 @@ pub struct CameraSettings {
 
 impl Scene {
     /// Writes everything the image of this scene depends on (every primitive with its
-    /// shading attributes, material, texture and light, and the camera with its
-    /// reconstruction filter) in `Debug` form: what [`crate::state::Fingerprint`] hashes.
+    /// shading attributes, material, texture and light, the camera with its
+    /// reconstruction filter, and the media with the transitions and the camera's medium
+    /// where there are media) in `Debug` form: what [`crate::state::Fingerprint`] hashes.
     /// What is derived from these (the BVHs, the normals) is left out.
     pub fn write_content(&self, out: &mut dyn std::fmt::Write) -> std::fmt::Result {
         write!(
@@ -193,6 +194,10 @@ impl Scene {
             self.camera,
             self.sphere
         )?;
+        // Only a scene with media writes them: the fingerprints of others stay the same.
+        if self.has_media() {
+            write!(out, "media{:?}", self.media)?;
+        }
         match &self.instances {
             Some(i) => i.write_content(out),
             None => Ok(()),

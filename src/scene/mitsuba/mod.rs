@@ -31,6 +31,7 @@ use crate::error::{Error, Result};
 use crate::geometry::{Aabb, Primitive, SurfaceAttributes};
 use crate::light::Light;
 use crate::math::Vec3;
+use crate::medium::SceneMedia;
 
 /// Path length used for Mitsuba's `max_depth = -1` (unlimited).
 pub const UNLIMITED_PATH_LENGTH: u32 = 64;
@@ -88,6 +89,9 @@ pub struct SceneFile {
     pub sensor: Option<SensorDesc>,
     /// What the integrator says about the image (`max_depth`, `hide_emitters`, ...).
     pub integrator: IntegratorDesc,
+    /// Participating media, the materials' transitions and the sensor's medium (empty
+    /// without media).
+    pub media: SceneMedia,
     pub warnings: Vec<String>,
     /// Every file read ([`parser::Document::inputs`]).
     pub inputs: Vec<PathBuf>,
@@ -125,6 +129,7 @@ fn finish_load(path: &Path, doc: &parser::Document, opts: &FileOptions) -> Resul
         instances: l.instances,
         sensor: l.sensor,
         integrator: l.integrator,
+        media: l.media,
         warnings: l.warnings,
         inputs: doc.inputs(),
     })
@@ -278,6 +283,7 @@ impl SceneFile {
         if let Some(instances) = self.instances {
             scene = scene.with_instances(instances)?;
         }
+        scene = scene.with_media(self.media)?;
         scene.inputs = self.inputs;
         Ok(scene)
     }

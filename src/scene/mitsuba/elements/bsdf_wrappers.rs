@@ -156,8 +156,11 @@ impl Loader<'_> {
     /// geometry: an invisible surface ([`Material::is_null`]) without a medium changes
     /// no path, so leaving it out is exact (and faster than passing through it). A null
     /// shape that emits is kept: its emission is seen and light passes straight through
-    /// it. The one place that decides it (media will turn such shapes into boundaries).
+    /// it; so is one that separates media (a boundary: the walk's medium changes there).
+    /// The one place that decides it.
     pub(super) fn leaves_out(&self, material: u32, emits: bool) -> bool {
-        !emits && self.materials[material as usize].is_null()
+        !emits
+            && self.materials[material as usize].is_null()
+            && !self.media.has_transition(material)
     }
 }

@@ -3,7 +3,7 @@
 //! `to_world` (see [`crate::geometry::instance`]).
 //!
 //! As Mitsuba does, a shape group may hold shapes only: no emitter (on a shape or
-//! alone), no nested `shapegroup` or `instance`; an instance holds exactly one shape
+//! alone), no nested `shapegroup` or `instance`; Weld refuses media on its shapes too; an instance holds exactly one shape
 //! group (by `<ref>` or nested) and `to_world`. Materials are the group's shapes' own.
 //! A group stands for nothing by itself. At most
 //! [`MAX_INSTANCES`](crate::geometry::instance::MAX_INSTANCES) instances are placed.
@@ -99,12 +99,22 @@ impl Loader<'_> {
             }
             let sp = Props::new(&t)?;
             for o in &sp.objects {
-                if self.resolve(o)?.tag == "emitter" {
-                    return Err(o.error(format!(
-                        "{} in {}: instancing of emitters is not supported (as in Mitsuba)",
-                        t.describe(),
-                        node.describe()
-                    )));
+                match self.resolve(o)?.tag.as_str() {
+                    "emitter" => {
+                        return Err(o.error(format!(
+                            "{} in {}: instancing of emitters is not supported (as in Mitsuba)",
+                            t.describe(),
+                            node.describe()
+                        )))
+                    }
+                    "medium" => {
+                        return Err(o.error(format!(
+                            "{} in {}: media on the shapes of a shape group are not supported (give the shapes their media outside the group)",
+                            t.describe(),
+                            node.describe()
+                        )))
+                    }
+                    _ => {}
                 }
             }
             p.objects_used[i].set(true);

@@ -38,7 +38,8 @@
 //! - a missing BSDF: Mitsuba's default, diffuse with reflectance 0.5; a shape with an
 //!   emitter and no BSDF gets Mitsuba 3's diffuse with reflectance 0 (black).
 //! - `null`, `mask`, `blendbsdf`: see `bsdf_wrappers.rs` (a `null` shape without an
-//!   emitter is left out of the geometry).
+//!   emitter or a medium is left out of the geometry; with a medium it is an invisible
+//!   boundary).
 //!
 //! Textures (`bitmap`, `checkerboard`; see [`crate::texture`]) can be given, nested or by
 //! `<ref>`, for every reflectance a BSDF reads: `reflectance`, `diffuse_reflectance`
@@ -58,8 +59,9 @@
 //!
 //! Files by element: [`sensor`] (sensor, film, sampler), [`bsdf`] (materials),
 //! [`emitter`] (lights), [`shape`] (geometry and tessellations), [`instance`] (shape
-//! groups and their instances), [`texture`] (colours,
-//! spectra and textures); [`props`] reads an element's parameters, [`checks`] holds the
+//! groups and their instances), [`texture`] (colours, spectra and textures), [`medium`]
+//! (participating media, their volumes and phase functions, the media of shapes and of
+//! the sensor); [`props`] reads an element's parameters, [`checks`] holds the
 //! single-precision and world-coordinate checks every number passes, [`plugins`] the
 //! known plugin names (an unknown one is an error wherever it stands). Each adds its part
 //! of the one [`Loader`].
@@ -71,6 +73,7 @@ mod clip;
 mod emitter;
 mod instance;
 mod integrator;
+mod medium;
 mod plugins;
 mod props;
 mod sensor;
@@ -117,6 +120,9 @@ pub struct Loaded {
     pub sensor: Option<SensorDesc>,
     /// What the integrator says about the image.
     pub integrator: IntegratorDesc,
+    /// Participating media, the transitions of the materials and the sensor's medium
+    /// (empty without media).
+    pub media: crate::medium::SceneMedia,
     pub warnings: Vec<String>,
 }
 
@@ -147,6 +153,10 @@ pub struct Loader<'d> {
     unread: Option<crate::Error>,
     /// Shape groups and instances ([`instance`]).
     instancing: instance::Instancing,
+    /// Participating media ([`medium`]).
+    media: medium::Media,
+    /// Only the sensor and the integrator are read (no mesh, texture or medium file).
+    settings_only: bool,
 }
 
 /// Interprets `doc`; with `settings_only` only the sensor and the integrator are read
@@ -172,6 +182,8 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         degenerate: 0,
         unread: None,
         instancing: Default::default(),
+        media: Default::default(),
+        settings_only,
     };
     let root = &doc.root;
     // Unknown plugins are errors wherever they stand (with `lenient`, the elements that
@@ -215,7 +227,7 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
             "shape" if !settings_only => l.shape(&node)?,
             "emitter" if !settings_only => l.scene_emitter(&node)?,
             "shape" | "emitter" => {}
-            "bsdf" | "texture" => {
+            "bsdf" | "texture" | "medium" | "volume" | "phase" => {
                 if ch.tag != "ref" && node.attr("id").is_none() && !settings_only {
                     l.warn(
                         &node.loc,
@@ -223,13 +235,9 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
                     );
                 }
             }
-            "medium" | "volume" | "phase" | "subsurface" => {
+            "subsurface" => {
                 if !settings_only {
-                    l.unsupported(
-                        &node,
-                        "participating media and subsurface scattering are not supported",
-                        "skipped",
-                    )?;
+                    l.unsupported(&node, "subsurface scattering is not supported", "skipped")?;
                 }
             }
             _ => {
@@ -284,7 +292,9 @@ pub fn load(doc: &Document, lenient: bool, settings_only: bool) -> Result<Loaded
         }
     }
     let instances = std::mem::take(&mut l.instancing).finish()?;
+    let media = std::mem::take(&mut l.media).finish(l.materials.len());
     Ok(Loaded {
+        media,
         instances,
         primitives: l.primitives,
         attributes: l.attributes,

@@ -9,10 +9,10 @@
 use super::super::parser::Node;
 use crate::error::{quote, Result};
 
-/// Known plugin types per tag. Tags not listed: media, volumes, phase functions and
-/// subsurface models are refused by the loader whatever their type; an integrator of
-/// any type is read for its `max_depth` only (the algorithm comes from `-a`), so the
-/// integrators of Mitsuba's forks (`guided_path`) load too.
+/// Known plugin types per tag. Tags not listed: subsurface models are refused by the
+/// loader whatever their type; an integrator of any type is read for its `max_depth`
+/// only (the algorithm comes from `-a`), so the integrators of Mitsuba's forks
+/// (`guided_path`) load too.
 #[rustfmt::skip]
 const KNOWN: &[(&str, &[&str])] = &[
     (
@@ -66,6 +66,12 @@ const KNOWN: &[(&str, &[&str])] = &[
             "hammersley", "sobol",
         ],
     ),
+    ("medium", &["homogeneous", "heterogeneous"]),
+    ("volume", &["constvolume", "gridvolume"]),
+    (
+        "phase",
+        &["isotropic", "hg", "rayleigh", "sggx", "tabphase", "blendphase"],
+    ),
     (
         "rfilter",
         &["box", "tent", "gaussian", "mitchell", "catmullrom", "lanczos"],
@@ -107,7 +113,9 @@ mod tests {
         assert!(is_known("bsdf", "diffuse"));
         assert!(!is_known("bsdf", "no_such"));
         assert!(!is_known("shape", "diffuse"));
-        assert!(is_known("medium", "anything"));
+        assert!(is_known("medium", "homogeneous"));
+        assert!(!is_known("medium", "anything"));
+        assert!(is_known("subsurface", "anything"));
         assert!(is_known("integrator", "guided_path"));
     }
 }

@@ -1,6 +1,7 @@
 //! The sensor and what it holds: the film (size and reconstruction filter) and the
 //! sampler (sample count), and the integrator's path length. Sensors: `perspective`,
-//! `orthographic` and `thinlens` (a perspective camera with depth of field).
+//! `orthographic` and `thinlens` (a perspective camera with depth of field). A nested or
+//! referenced `<medium>` is the medium the camera is in.
 
 use std::rc::Rc;
 
@@ -163,7 +164,7 @@ impl Loader<'_> {
         let (mut width, mut height, mut sample_count) =
             (DEFAULT_WIDTH, DEFAULT_HEIGHT, DEFAULT_SAMPLE_COUNT);
         let mut filter = Filter::MITSUBA_DEFAULT;
-        let (mut have_film, mut have_sampler) = (false, false);
+        let (mut have_film, mut have_sampler, mut have_medium) = (false, false, false);
         for (i, obj) in p.objects.iter().enumerate() {
             let t = self.resolve(obj)?;
             match t.tag.as_str() {
@@ -176,6 +177,14 @@ impl Loader<'_> {
                     p.objects_used[i].set(true);
                     have_sampler = true;
                     sample_count = self.sampler(&t)?;
+                }
+                // The medium the camera is in.
+                "medium" if !have_medium => {
+                    p.objects_used[i].set(true);
+                    have_medium = true;
+                    if !self.settings_only {
+                        self.media.camera = self.medium(&t)?;
+                    }
                 }
                 _ => {}
             }

@@ -55,6 +55,8 @@ impl Loader<'_> {
         let mut material = None;
         let mut radiance = None;
         let mut has_emitter = false;
+        // The interior and exterior media, when given.
+        let mut media = [None, None];
         for (i, obj) in p.objects.iter().enumerate() {
             let t = self.resolve(obj)?;
             match t.tag.as_str() {
@@ -79,7 +81,7 @@ impl Loader<'_> {
                 }
                 "medium" => {
                     p.objects_used[i].set(true);
-                    self.unsupported(&t, "participating media are not supported", "ignored")?;
+                    self.shape_medium(node, obj, &t, &mut media)?;
                 }
                 _ => {}
             }
@@ -90,6 +92,7 @@ impl Loader<'_> {
             None if has_emitter => self.emitter_material(),
             None => self.default_material(),
         };
+        let material = self.material_with_media(material, media);
         let emits = radiance.is_some_and(|r| r.max_element() > 0.0);
         let analytic_flip = flip ^ (to_world.det3() < 0.0);
         let tris: Vec<([DVec3; 3], SurfaceAttributes)> = match ty {

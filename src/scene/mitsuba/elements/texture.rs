@@ -51,6 +51,12 @@ pub(super) enum ColorUse {
     Emission,
     /// Indices of refraction (`eta`, `k`): not clamped to 1.
     Unbounded,
+    /// A medium's extinction: converted as `Unbounded`, never clamped (the medium refuses
+    /// negative values).
+    Extinction,
+    /// A medium's albedo: spectra converted as reflectances, values never clamped (the
+    /// medium refuses values outside [0, 1]).
+    Albedo,
 }
 
 impl Loader<'_> {
@@ -256,7 +262,9 @@ impl Loader<'_> {
         };
         let mut rgb = rgb;
         radiometric(rgb, par, "the colour")?;
-        if usage == ColorUse::Reflectance && rgb.iter().any(|c| !(0.0..=1.0).contains(c)) {
+        if matches!(usage, ColorUse::Extinction | ColorUse::Albedo) {
+            // Checked by the medium, which refuses what it cannot render.
+        } else if usage == ColorUse::Reflectance && rgb.iter().any(|c| !(0.0..=1.0).contains(c)) {
             let msg = format!(
                 "{}: reflectance {:?} is outside [0, 1]: clamped",
                 par.describe(),
@@ -333,7 +341,7 @@ impl Loader<'_> {
             return Err(par.error("empty spectrum"));
         }
         let kind = match usage {
-            ColorUse::Reflectance => SpectrumKind::Reflectance,
+            ColorUse::Reflectance | ColorUse::Albedo => SpectrumKind::Reflectance,
             _ => SpectrumKind::Unbounded,
         };
         let (rgb, clamped) = spectra::spectrum_to_rgb(&wl, &vals, kind);
