@@ -2,7 +2,8 @@
 //! `mod support;`: a runner of the `weld` binary ([`bin`]), temporary directories that
 //! clean up after themselves ([`temp`]), the recording allocator of the bounded-memory
 //! tests ([`alloc`]), the few functions through which tests call the library's render
-//! entry points ([`render`]), and the statistics of the noise tests ([`stats`]).
+//! entry points ([`render`]), the statistics of the noise tests ([`stats`]), and
+//! Mitsuba `.vol` grids for the media tests ([`vol`]).
 //!
 //! Each test file is its own crate and uses only part of this module.
 
@@ -13,6 +14,7 @@ pub mod bin;
 pub mod render;
 pub mod stats;
 pub mod temp;
+pub mod vol;
 
 pub use bin::{ok, refused, run, run_command, weld_command, Run, WELD};
 pub use render::{
