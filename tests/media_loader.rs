@@ -574,3 +574,35 @@ fn a_truncated_vol_file_is_refused() {
     );
     assert!(err.contains("cannot load volume 't.vol'"), "{err}");
 }
+
+/// An emitting shape may separate media (it stays an emitter, with its own material);
+/// a point light's nested medium is refused as an object Weld cannot place.
+#[test]
+fn emitters_with_media() {
+    let text = format!(
+        r#"<scene version="3.0.0">{SENSOR}
+    <medium type="homogeneous" id="fog"/>
+    <shape type="rectangle">
+        <emitter type="area"><rgb name="radiance" value="2"/></emitter>
+        <ref name="exterior" id="fog"/>
+    </shape>
+</scene>"#
+    );
+    let f = load(&text);
+    assert_eq!(
+        f.lights.len(),
+        3,
+        "the point light and the rectangle's two triangles"
+    );
+    let (m, tr) = transitions(&f)[0];
+    assert_eq!(tr.exterior, Some(0));
+    assert_eq!(primitives_of(&f, m), 2);
+    let text = format!(
+        r#"<scene version="3.0.0">{SENSOR}
+    <medium type="homogeneous" id="fog"/>
+    <emitter type="point"><ref name="medium" id="fog"/></emitter>
+</scene>"#
+    );
+    let err = load_err(&text);
+    assert_at(&err, &text, "<ref name=\"medium\"", "not supported there");
+}
