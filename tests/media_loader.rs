@@ -519,6 +519,24 @@ fn lenient_skips_unsupported_media_with_warnings() {
         "{:?}",
         f.warnings
     );
+    // A medium of an unknown type is left out: the null sphere is no boundary then.
+    let text = with_medium(r#"<medium type="fancy" name="interior"/>"#);
+    let f = mitsuba::load_str(
+        &text,
+        Path::new("inline.xml"),
+        &FileOptions {
+            lenient: true,
+            ..quiet()
+        },
+    )
+    .unwrap();
+    assert!(f.media.media.is_empty());
+    assert!(f.primitives.is_empty());
+    assert!(
+        f.warnings.iter().any(|w| w.contains("fancy")),
+        "{:?}",
+        f.warnings
+    );
 }
 
 #[test]

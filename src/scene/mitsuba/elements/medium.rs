@@ -391,15 +391,16 @@ impl Loader<'_> {
     }
 
     /// The material of a shape with `material` and the media `sides` (interior,
-    /// exterior): `material` itself without media, else a copy made once per
-    /// combination, which carries the transition.
+    /// exterior; `Some(None)`: a medium `lenient` skipped): `material` itself without
+    /// media, else a copy made once per combination, which carries the transition.
     pub(super) fn material_with_media(
         &mut self,
         material: u32,
         sides: [Option<Option<u32>>; 2],
     ) -> u32 {
+        // A medium `lenient` skipped counts as none (vacuum).
         let [interior, exterior] = sides.map(Option::flatten);
-        if sides.iter().all(Option::is_none) {
+        if interior.is_none() && exterior.is_none() {
             return material;
         }
         if let Some(&m) = self.media.variants.get(&(material, interior, exterior)) {
