@@ -82,6 +82,8 @@ impl Media {
             media: self.media,
             transitions,
             camera: self.camera,
+            // Found by `Scene::with_media` from where the camera stands.
+            ambient: None,
         }
     }
 }

@@ -1,0 +1,119 @@
+//! The media scene files of tests/data/media/ rendered: `pt`, `bpt` and `vcm` agree
+//! image-wide and in 8 x 8 block means within 5 standard errors plus 1 % on the fog box
+//! (a `null` boundary), the glass holding a scattering liquid (volumetric caustics), the
+//! heterogeneous cloud (a `.vol` grid), the camera inside fog and the nested media; the
+//! Beer-Lambert slab renders its analytic transmittance; every image is finite.
+
+mod support;
+
+use std::path::Path;
+
+use support::*;
+use weld::camera::Projection;
+use weld::scene::mitsuba::{self, FileOptions};
+use weld::scene::{CameraSettings, Scene, SceneKind};
+use weld::transport::{Algorithm, Settings};
+
+fn scene(name: &str, size: u32) -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/media")
+        .join(name);
+    let opts = FileOptions {
+        quiet: true,
+        ..Default::default()
+    };
+    let file = mitsuba::load(&path, &opts).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let projection = file
+        .sensor
+        .as_ref()
+        .map_or(Projection::Perspective, |s| s.projection);
+    file.into_scene(
+        name.into(),
+        CameraSettings {
+            width: size,
+            height: size,
+            projection,
+        },
+    )
+    .unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+fn settings() -> Settings {
+    Settings {
+        max_path_length: 10,
+        ..Settings::defaults_for(SceneKind::File)
+    }
+}
+
+fn assert_agree(name: &str, iterations: usize) {
+    let s = scene(name, 32);
+    assert!(s.has_media(), "{name}: no media loaded");
+    let st = settings();
+    let pt = render_stats(&s, Algorithm::PathTracing, &st, iterations);
+    assert!(
+        pt.mean > 0.0 && pt.mean.is_finite(),
+        "{name}: pt mean {}",
+        pt.mean
+    );
+    for algo in [Algorithm::Bpt, Algorithm::Vcm] {
+        let other = render_stats(&s, algo, &st, iterations);
+        assert!(
+            other.image.data.iter().all(|p| p.is_finite()),
+            "{name}: {} not finite",
+            algo.name()
+        );
+        let label = format!("{name}: pt vs {}", algo.name());
+        assert_means_agree(&label, &pt, &other, 5.0, 0.01);
+        assert_blocks_agree(&label, &pt, &other, 5.0, 0.01, None);
+    }
+}
+
+#[test]
+fn fog_box_agrees() {
+    assert_agree("fog_box.xml", 64);
+}
+
+#[test]
+fn glass_liquid_agrees() {
+    assert_agree("glass_liquid.xml", 64);
+}
+
+#[test]
+fn cloud_agrees() {
+    assert_agree("cloud.xml", 64);
+}
+
+#[test]
+fn camera_in_fog_agrees() {
+    assert_agree("camera_in_fog.xml", 64);
+}
+
+#[test]
+fn nested_media_agree() {
+    assert_agree("nested.xml", 64);
+}
+
+/// The left half sees the emitter through 0.5 of absorber: exp(-sigma_t 0.5) per channel;
+/// the right half sees it directly.
+#[test]
+fn beer_lambert_slab_is_analytic() {
+    let s = scene("beer_lambert.xml", 32);
+    let want = [0.7788f32, 0.6065, 0.3679];
+    for algo in [Algorithm::PathTracing, Algorithm::Bpt, Algorithm::Vcm] {
+        let st = render_stats(&s, algo, &settings(), 4);
+        for y in 2..30 {
+            for (x, expect) in [(4usize, want), (28, [1.0; 3])] {
+                let p = st.image.get(x, y);
+                for c in 0..3 {
+                    assert!(
+                        (p[c] - expect[c]).abs() < 2e-3,
+                        "{}: pixel ({x}, {y}) channel {c}: {} vs {}",
+                        algo.name(),
+                        p[c],
+                        expect[c]
+                    );
+                }
+            }
+        }
+    }
+}
