@@ -190,3 +190,60 @@ fn absorbing_medium_is_beer_lambert() {
         }
     }
 }
+
+/// A scattering ball of albedo 1 in a uniform environment of radiance 1 (a white
+/// furnace): a medium that does not absorb leaves a uniform radiance field as it is, so
+/// every pixel is 1 (paths long enough that truncation does not show: 64 segments, and
+/// the ball's optical radius is 0.75).
+#[test]
+fn non_absorbing_ball_in_a_furnace_conserves_energy() {
+    let text = r#"<scene version="3.0.0">
+        <sensor type="perspective">
+            <float name="fov" value="30"/>
+            <transform name="to_world"><lookat origin="0,0,4" target="0,0,0" up="0,1,0"/></transform>
+            <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="16"/></film>
+        </sensor>
+        <emitter type="constant"><rgb name="radiance" value="1"/></emitter>
+        <medium type="homogeneous" id="white">
+            <rgb name="sigma_t" value="1.0, 1.5, 2.0"/>
+            <float name="albedo" value="1"/>
+            <phase type="hg"><float name="g" value="0.5"/></phase>
+        </medium>
+        <shape type="sphere">
+            <float name="radius" value="0.5"/>
+            <bsdf type="null"/>
+            <ref name="interior" id="white"/>
+        </shape>
+    </scene>"#;
+    let opts = FileOptions {
+        quiet: true,
+        ..Default::default()
+    };
+    let file = mitsuba::load_str(text, Path::new("furnace.xml"), &opts).unwrap();
+    let cam = CameraSettings {
+        width: 16,
+        height: 16,
+        projection: Projection::Perspective,
+    };
+    let scene = file.into_scene("furnace".into(), cam).unwrap();
+    assert!(scene.has_media());
+    let s = Settings {
+        max_path_length: 64,
+        radius_factor: 0.03,
+        ..Settings::default()
+    };
+    for algo in [Algorithm::PathTracing, Algorithm::Bpt, Algorithm::Vcm] {
+        let st = render_stats(&scene, algo, &s, 64);
+        let tol = 5.0 * st.mean_se + 0.01;
+        assert!(
+            (st.mean - 1.0).abs() <= tol,
+            "{}: furnace mean {} +- {} (want 1)",
+            algo.name(),
+            st.mean,
+            st.mean_se
+        );
+        for (b, (m, se)) in st.block_mean.iter().zip(&st.block_se).enumerate() {
+            assert!((m - 1.0).abs() <= 5.0 * se + 0.01, "{}: block {b}: {m} +- {se}", algo.name());
+        }
+    }
+}
