@@ -33,11 +33,18 @@ pub(super) fn margin(max: f32) -> f32 {
     max * (1.0 + 8.0 * f32::EPSILON)
 }
 
-/// Bounds of sigma_t on a coarse grid over the unit cube.
-#[derive(Clone, Debug)]
+/// Bounds of sigma_t on a coarse grid over the unit cube (a function of the grid: its
+/// `Debug` form shows only the cell counts).
+#[derive(Clone)]
 pub(super) struct MajorantGrid {
     cells: [u32; 3],
     bounds: Vec<f32>,
+}
+
+impl std::fmt::Debug for MajorantGrid {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MajorantGrid").field("cells", &self.cells).finish()
+    }
 }
 
 impl MajorantGrid {

@@ -83,14 +83,32 @@ pub use majorant::MajorantKind;
 pub use tracking::MAX_STEPS;
 
 /// A voxel grid as Mitsuba's `.vol` file holds it: `channels` (1 or 3) floats per voxel,
-/// x fastest, and the bounding box the file states.
-#[derive(Clone, Debug)]
+/// x fastest, and the bounding box the file states. Its `Debug` form (which the state
+/// files' scene fingerprint hashes) shows the voxels as a 64-bit hash of their bits, not
+/// one by one: a large grid would otherwise cost seconds and megabytes per fingerprint.
+#[derive(Clone)]
 pub struct GridVolume {
     pub resolution: [u32; 3],
     pub channels: u32,
     pub data: Vec<f32>,
     pub bbox_min: Vec3,
     pub bbox_max: Vec3,
+}
+
+impl std::fmt::Debug for GridVolume {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // FNV-1a over the voxels' bits: a function of every value, in order.
+        let hash = self.data.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, v| {
+            (h ^ u64::from(v.to_bits())).wrapping_mul(0x0000_0100_0000_01b3)
+        });
+        f.debug_struct("GridVolume")
+            .field("resolution", &self.resolution)
+            .field("channels", &self.channels)
+            .field("data_hash", &format_args!("{hash:016x}"))
+            .field("bbox_min", &self.bbox_min)
+            .field("bbox_max", &self.bbox_max)
+            .finish()
+    }
 }
 
 /// A volume: a constant, or a grid placed in the world.
