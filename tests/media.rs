@@ -243,7 +243,11 @@ fn non_absorbing_ball_in_a_furnace_conserves_energy() {
             st.mean_se
         );
         for (b, (m, se)) in st.block_mean.iter().zip(&st.block_se).enumerate() {
-            assert!((m - 1.0).abs() <= 5.0 * se + 0.01, "{}: block {b}: {m} +- {se}", algo.name());
+            assert!(
+                (m - 1.0).abs() <= 5.0 * se + 0.01,
+                "{}: block {b}: {m} +- {se}",
+                algo.name()
+            );
         }
     }
 }

@@ -19,8 +19,8 @@ use crate::geometry::{
     offset_origin, offset_scale, Primitive, Ray, Shape, SurfaceAttributes, SurfacePoint,
 };
 use crate::light::{Light, SceneSphere};
-use crate::medium::{SceneMedia, Transition};
 use crate::math::{Frame, Vec2, Vec3};
+use crate::medium::{SceneMedia, Transition};
 
 /// A scene ready to render.
 pub struct Scene {
@@ -335,7 +335,11 @@ impl Scene {
     /// from the walk's.
     #[inline]
     pub fn transition(&self, material: u32) -> Option<Transition> {
-        self.media.transitions.get(material as usize).copied().flatten()
+        self.media
+            .transitions
+            .get(material as usize)
+            .copied()
+            .flatten()
     }
 
     /// Adds shape groups placed by instances (none: the scene is unchanged). The bounding

@@ -477,7 +477,7 @@ impl SubPathMis {
         let g_over_p = f.ratio(inv_pdf_fwd_w);
         let rev = f.ratio(pdf_rev_w);
         self.c_vc = g_over_p * f.sum(self.d_vcm, rev * self.c_vc); // [tech. rep. (60)]
-        self.c_vm = g_over_p * rev * self.c_vm; // (61): no surface merge here
+        self.c_vm *= g_over_p * rev; // (61): no surface merge here
         self.c_vm_vol = g_over_p * f.sum(1.0, rev * self.c_vm_vol); // (61), the ball
         self.d_vcm = f.ratio(inv_pdf_fwd_w); // [tech. rep. (59)]
     }
@@ -951,17 +951,14 @@ mod tests {
                     p.camera_w[k - 1],
                     site(p, k - 1),
                 ),
-                Tech::Merge(j) => {
-                    let w = merge_weight(
-                        f,
-                        &light[j],
-                        &camera[j],
-                        p.camera_w[j],
-                        p.light_w[j],
-                        site(p, j),
-                    );
-                    w
-                }
+                Tech::Merge(j) => merge_weight(
+                    f,
+                    &light[j],
+                    &camera[j],
+                    p.camera_w[j],
+                    p.light_w[j],
+                    site(p, j),
+                ),
             })
             .collect()
     }

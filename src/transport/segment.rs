@@ -262,7 +262,9 @@ pub fn transmit(
 /// camera's, where the camera too is outside every transition). Where a light sub-path
 /// starts, as the camera walk reaching the light would find it.
 pub fn medium_at(scene: &Scene, p: Vec3, n: Vec3, dir: Vec3) -> Option<u32> {
-    scene.enclosing_transition(p, n, dir).unwrap_or(scene.media.ambient)
+    scene
+        .enclosing_transition(p, n, dir)
+        .unwrap_or(scene.media.ambient)
 }
 
 #[cfg(test)]

@@ -43,7 +43,9 @@ pub(super) struct MajorantGrid {
 
 impl std::fmt::Debug for MajorantGrid {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("MajorantGrid").field("cells", &self.cells).finish()
+        f.debug_struct("MajorantGrid")
+            .field("cells", &self.cells)
+            .finish()
     }
 }
 

@@ -147,7 +147,13 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
             obs.event(Event::ClosestRay);
         }
         let traced = if media {
-            Some(segment::trace(scene, ray, walk.origin, walk.medium, &mut rng))
+            Some(segment::trace(
+                scene,
+                ray,
+                walk.origin,
+                walk.medium,
+                &mut rng,
+            ))
         } else {
             None
         };
@@ -245,8 +251,7 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
                 (hit.point.position, Scatter::Surface(b), sides, t.dist)
             }
             (None, Some(t)) => {
-                let (Arrival::Medium { position, point }, Some(m)) = (t.arrival, t.medium)
-                else {
+                let (Arrival::Medium { position, point }, Some(m)) = (t.arrival, t.medium) else {
                     break;
                 };
                 let phase = scene.media.media[m as usize].phase();
