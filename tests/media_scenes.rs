@@ -1,8 +1,9 @@
 //! The media scene files of tests/data/media/ rendered: `pt`, `bpt` and `vcm` agree
 //! image-wide and in 8 x 8 block means within 5 standard errors plus 1 % on the fog box
 //! (a `null` boundary), the glass holding a scattering liquid (volumetric caustics), the
-//! heterogeneous cloud (a `.vol` grid), the camera inside fog and the nested media; the
-//! Beer-Lambert slab renders its analytic transmittance; every image is finite.
+//! heterogeneous cloud (a `.vol` grid), the camera inside fog and the nested media, and
+//! `lt`, `bpm` and `ppm` where they apply; the Beer-Lambert slab renders its analytic
+//! transmittance; every image is finite.
 
 mod support;
 
@@ -65,6 +66,33 @@ fn assert_agree(name: &str, iterations: usize) {
         let label = format!("{name}: pt vs {}", algo.name());
         assert_means_agree(&label, &pt, &other, 5.0, 0.01);
         assert_blocks_agree(&label, &pt, &other, 5.0, 0.01, None);
+    }
+}
+
+/// Light tracing and bidirectional photon mapping (scenes whose surfaces are all
+/// diffuse: light tracing sees no specular surface), and progressive photon mapping
+/// (consistent, not unbiased: its radius's blur within 3 %), agree with `pt` too.
+#[test]
+fn light_tracing_and_photon_mapping_agree_in_fog() {
+    for name in ["fog_box.xml", "camera_in_fog.xml", "cloud.xml"] {
+        let s = scene(name, 32);
+        // Light tracing renders no directly visible emitter: paths of two segments or
+        // more for all.
+        let st = Settings {
+            min_path_length: 2,
+            ..settings()
+        };
+        let pt = render_stats(&s, Algorithm::PathTracing, &st, 64);
+        for (algo, rel) in [
+            (Algorithm::LightTracing, 0.01),
+            (Algorithm::Bpm, 0.01),
+            (Algorithm::Ppm, 0.03),
+        ] {
+            let other = render_stats(&s, algo, &st, 64);
+            let label = format!("{name}: pt vs {}", algo.name());
+            assert_means_agree(&label, &pt, &other, 5.0, rel);
+            assert_blocks_agree(&label, &pt, &other, 5.0, rel, None);
+        }
     }
 }
 
