@@ -61,6 +61,7 @@ fn cornell_with(
             transitions,
             camera,
             ambient: None,
+            lights: Vec::new(),
         })
         .unwrap()
 }
@@ -173,6 +174,7 @@ fn absorbing_medium_is_beer_lambert() {
             transitions: vec![],
             camera: Some(0),
             ambient: None,
+            lights: Vec::new(),
         })
         .unwrap();
     let want = Rgb::new(1.0, 2.0, 3.0) * (-sigma * 2.0).exp();

@@ -190,6 +190,9 @@ pub struct SceneMedia {
     /// The medium of points outside every medium transition: the camera's where the
     /// camera is outside them too, vacuum otherwise (set by `Scene::with_media`).
     pub ambient: Option<u32>,
+    /// Per light: the transition of its emitting shape, where that shape separates media
+    /// (set by `Scene::with_media`; a light sub-path starts on the side it emits to).
+    pub lights: Vec<Option<Transition>>,
 }
 
 #[cfg(test)]

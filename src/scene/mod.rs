@@ -308,6 +308,15 @@ impl Scene {
             None => self.media.camera,
             Some(_) => None,
         };
+        let mut lights = vec![None; self.lights.len()];
+        for p in &self.primitives {
+            if let (Some(l), Some(t)) = (p.light, self.transition(p.material)) {
+                if let Some(slot) = lights.get_mut(l as usize) {
+                    *slot = Some(t);
+                }
+            }
+        }
+        self.media.lights = lights;
         Ok(self)
     }
 

@@ -267,6 +267,20 @@ pub fn medium_at(scene: &Scene, p: Vec3, n: Vec3, dir: Vec3) -> Option<u32> {
         .unwrap_or(scene.media.ambient)
 }
 
+/// The medium a light sub-path leaving light `light` at `p` along `dir` starts in: the
+/// side its emitting shape faces `dir` on, where that shape separates media; otherwise
+/// [`medium_at`] (`n`: the light's emitting normal, zero for lights without a surface).
+pub fn light_start_medium(scene: &Scene, light: u32, p: Vec3, n: Vec3, dir: Vec3) -> Option<u32> {
+    if let Some(t) = scene.media.lights.get(light as usize).copied().flatten() {
+        let geometric = match scene.lights[light as usize] {
+            crate::light::Light::Sphere { center, .. } => (p - center).normalize(),
+            _ => n,
+        };
+        return t.towards(dir, geometric);
+    }
+    medium_at(scene, p, n, dir)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -95,6 +95,15 @@ fn medium_from(scene: &Scene, x: &Ov, dir: Vec3) -> Option<u32> {
     if x.kind == VertexKind::Camera {
         return scene.media.camera;
     }
+    if let VertexKind::Light { light } = x.kind {
+        if let Some(t) = scene.media.lights.get(light as usize).copied().flatten() {
+            let outward = match scene.lights[light as usize] {
+                crate::light::Light::Sphere { center, .. } => (x.position - center).normalize(),
+                _ => x.n_l,
+            };
+            return t.towards(dir, outward);
+        }
+    }
     if let Some(t) = x.material.and_then(|m| scene.transition(m)) {
         return t.towards(dir, x.n_l);
     }
@@ -266,6 +275,7 @@ fn media_scene(
         transitions,
         camera,
         ambient: None,
+        lights: Vec::new(),
     })
     .unwrap()
 }

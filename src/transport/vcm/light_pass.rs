@@ -357,7 +357,8 @@ fn trace_light_path_in<'s, O: Observer>(
     walk.rr_scale = 1.0 / walk.throughput.max_element();
     let media = scene.has_media();
     if media {
-        walk.medium = segment::medium_at(scene, walk.origin, walk.origin_normal, walk.dir);
+        let (p, n) = (walk.origin, walk.origin_normal);
+        walk.medium = segment::light_start_medium(scene, light_id, p, n, walk.dir);
     }
     if O::RECORD_PATHS {
         history.push(PathVertex {

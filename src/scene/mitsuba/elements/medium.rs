@@ -84,6 +84,7 @@ impl Media {
             camera: self.camera,
             // Found by `Scene::with_media` from where the camera stands.
             ambient: None,
+            lights: Vec::new(),
         }
     }
 }
