@@ -21,8 +21,9 @@
     </sensor>
 
     <medium type="homogeneous" id="absorber">
-        <rgb name="sigma_t" value="0.5, 1.0, 2.0"/>
+        <rgb name="sigma_t" value="0.25, 0.5, 1.0"/>
         <float name="albedo" value="0"/>
+        <float name="scale" value="2"/>
     </medium>
 
     <!-- the slab: x in [-2, 0], |y| <= 2, z in [0.75, 1.25] -->

@@ -5,9 +5,9 @@
     <include filename="room.xml"/>
 
     <medium type="homogeneous" id="fog">
-        <rgb name="sigma_t" value="1.5, 2.0, 2.5"/>
+        <rgb name="sigma_t" value="0.6, 0.8, 1.0"/>
         <float name="albedo" value="0.8"/>
-        <float name="scale" value="1"/>
+        <float name="scale" value="2.5"/>
         <boolean name="sample_emitters" value="true"/>
         <phase type="isotropic"/>
     </medium>

@@ -14,7 +14,7 @@
             <float name="ext_ior" value="1.0"/>
         </bsdf>
         <medium type="homogeneous" name="interior">
-            <rgb name="sigma_t" value="2.0, 2.0, 2.0"/>
+            <float name="sigma_t" value="2.0"/>
             <rgb name="albedo" value="0.95, 0.9, 0.7"/>
             <phase type="hg">
                 <float name="g" value="0.3"/>
