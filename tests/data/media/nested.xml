@@ -12,7 +12,11 @@
         <float name="albedo" value="0"/>
     </medium>
     <medium type="homogeneous" id="liquid">
-        <spectrum name="sigma_t" value="400:3.0, 550:1.5, 700:0.5"/>
+        <!-- extinction (0.6, 1.5, 3.0): an rgb in [0, 1] times scale, which Mitsuba 3 and
+             Weld read alike (Mitsuba's RGB variants read a <spectrum> sigma_t as a
+             reflectance: D65-weighted and clamped to [0, 1]) -->
+        <rgb name="sigma_t" value="0.2, 0.5, 1.0"/>
+        <float name="scale" value="3"/>
         <rgb name="albedo" value="0.9, 0.8, 0.6"/>
         <phase type="hg"/>
     </medium>
