@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Compares Weld's renders of the media scenes with Mitsuba 3 references, within noise.
 
-Usage: compare_mitsuba_media.py [--block 8] DIR SCENE...
+Usage: compare_mitsuba_media.py [--block 8] [--write-refs REFDIR] DIR SCENE...
 
 For each SCENE (a name such as fog_box) it reads from DIR
   SCENE-mitsuba-s*.pfm           independent Mitsuba renders (seeds), averaged;
@@ -14,7 +14,9 @@ Standard errors: the variance of the mean of K independent renders is estimated 
 their spread (K - 1 degrees of freedom) and, per pixel pooled over a block, from the
 pixels' spread between renders (independent pixels); the larger is used, so that a
 light-tracing technique's correlated pixels are not underestimated. Reads PFM (what
-Weld writes and tools/mitsuba_render.py writes); needs numpy only.
+Weld writes and tools/mitsuba_render.py writes); needs numpy only. With --write-refs,
+also writes the mean of each scene's Mitsuba renders to REFDIR/SCENE.pfm (the references
+of tests/media_mitsuba.rs).
 """
 import argparse
 import glob
@@ -35,6 +37,14 @@ def read_pfm(path):
         data = np.frombuffer(f.read(w * h * channels * 4), dtype=dtype)
     img = data.reshape(h, w, channels)[::-1].astype(np.float64)
     return np.repeat(img, 3, axis=2) if channels == 1 else img
+
+
+def write_pfm(path, rgb):
+    """Colour PFM, little-endian float32, rows bottom to top."""
+    h, w, _ = rgb.shape
+    with open(path, "wb") as f:
+        f.write(f"PF\n{w} {h}\n-1.0\n".encode())
+        f.write(np.ascontiguousarray(rgb[::-1], dtype="<f4").tobytes())
 
 
 def load_runs(pattern):
@@ -75,6 +85,7 @@ def mean_and_var(runs, b):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--block", type=int, default=8)
+    ap.add_argument("--write-refs", metavar="REFDIR")
     ap.add_argument("dir")
     ap.add_argument("scenes", nargs="+")
     a = ap.parse_args()
@@ -85,7 +96,10 @@ def main():
             print(f"{scene}: no Mitsuba render", file=sys.stderr)
             bad = True
             continue
-        _, rb, rvb, rm, rvm = mean_and_var(ref, a.block)
+        rmean, rb, rvb, rm, rvm = mean_and_var(ref, a.block)
+        if a.write_refs:
+            os.makedirs(a.write_refs, exist_ok=True)
+            write_pfm(os.path.join(a.write_refs, f"{scene}.pfm"), rmean)
         print(f"{scene}: Mitsuba {ref.shape[0]} runs, mean "
               + " ".join(f"{v:.5f}" for v in rm)
               + ", rel se " + " ".join(f"{np.sqrt(v) / max(m, 1e-30):.2%}" for v, m in zip(rvm, rm)))
@@ -101,8 +115,9 @@ def main():
             ratio = wm / np.maximum(rm, 1e-30)
             ratio_se = ratio * np.sqrt(wvm / np.maximum(wm, 1e-30) ** 2
                                        + rvm / np.maximum(rm, 1e-30) ** 2)
-            z_mean = (wm - rm) / np.sqrt(np.maximum(wvm + rvm, 1e-300))
-            se = np.sqrt(np.maximum(wvb + rvb, 1e-300))
+            # a zero spread (a noiseless estimate on both sides): z from a relative 1e-6
+            z_mean = (wm - rm) / np.sqrt(np.maximum(wvm + rvm, (1e-6 * rm) ** 2 + 1e-300))
+            se = np.sqrt(np.maximum(wvb + rvb, (1e-6 * rm) ** 2 + 1e-300))
             z = (wb - rb) / se
             # a relative view: the block difference over the image mean
             rel = (wb - rb) / np.maximum(rm, 1e-30)
