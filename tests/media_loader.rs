@@ -204,7 +204,7 @@ fn nested_media_separate_glass_and_liquid() {
     let l = homogeneous(&f.media.media[liquid]);
     // Mitsuba 3's hg default.
     assert_eq!(l.phase, Phase::HenyeyGreenstein { g: 0.8 });
-    // The spectrum falls with the wavelength: red extinction is the least.
+    // The extinction falls with the wavelength: red is the least.
     assert!(
         l.sigma_t.x < l.sigma_t.y && l.sigma_t.y < l.sigma_t.z,
         "{:?}",
