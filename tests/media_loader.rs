@@ -624,3 +624,34 @@ fn emitters_with_media() {
     let err = load_err(&text);
     assert_at(&err, &text, "<ref name=\"medium\"", "not supported there");
 }
+
+/// Mitsuba 3's RGB variants read a `<spectrum>` extinction as a reflectance: weighted,
+/// clamped to [0, 1] with a warning (measured with Mitsuba 3.9: this spectrum renders as
+/// an extinction of (0.848, 1.001, 1.001) in a Beer-Lambert scene).
+#[test]
+fn extinction_spectra_are_read_as_mitsuba_reads_them() {
+    let f = load(
+        r#"<scene version="3.0.0">
+            <medium type="homogeneous" id="m">
+                <spectrum name="sigma_t" value="400:3.0, 550:1.5, 700:0.5"/>
+                <float name="albedo" value="0.5"/>
+            </medium>
+            <shape type="sphere"><bsdf type="null"/><ref name="interior" id="m"/></shape>
+            <shape type="rectangle"><emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>
+        </scene>"#,
+    );
+    let h = homogeneous(&f.media.media[0]);
+    let want = Rgb::new(0.848, 1.0, 1.0);
+    assert!(
+        (h.sigma_t - want).abs().max_element() < 0.01,
+        "sigma_t {} (Mitsuba: {want})",
+        h.sigma_t
+    );
+    assert!(
+        f.warnings
+            .iter()
+            .any(|w| w.contains("read as a reflectance")),
+        "{:?}",
+        f.warnings
+    );
+}

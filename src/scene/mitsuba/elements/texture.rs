@@ -51,8 +51,9 @@ pub(super) enum ColorUse {
     Emission,
     /// Indices of refraction (`eta`, `k`): not clamped to 1.
     Unbounded,
-    /// A medium's extinction: converted as `Unbounded`, never clamped (the medium refuses
-    /// negative values).
+    /// A medium's extinction: an `<rgb>` or `<float>` as given (the medium refuses
+    /// negative values); a `<spectrum>` of wavelength:value pairs as Mitsuba 3's RGB
+    /// variants read it, as a reflectance (clamped to [0, 1], with a warning).
     Extinction,
     /// A medium's albedo: spectra converted as reflectances, values never clamped (the
     /// medium refuses values outside [0, 1]).
@@ -341,15 +342,24 @@ impl Loader<'_> {
             return Err(par.error("empty spectrum"));
         }
         let kind = match usage {
-            ColorUse::Reflectance | ColorUse::Albedo => SpectrumKind::Reflectance,
+            ColorUse::Reflectance | ColorUse::Albedo | ColorUse::Extinction => {
+                SpectrumKind::Reflectance
+            }
             _ => SpectrumKind::Unbounded,
         };
         let (rgb, clamped) = spectra::spectrum_to_rgb(&wl, &vals, kind);
         if clamped {
-            let msg = format!(
-                "{}: spectrum outside the sRGB gamut: clamped",
-                par.describe()
-            );
+            let msg = if usage == ColorUse::Extinction {
+                format!(
+                    "{}: an extinction spectrum is read as a reflectance, as Mitsuba 3's RGB variants read it, and clamped to [0, 1]: give sigma_t as <rgb> or <float> times 'scale' for larger values",
+                    par.describe()
+                )
+            } else {
+                format!(
+                    "{}: spectrum outside the sRGB gamut: clamped",
+                    par.describe()
+                )
+            };
             self.warn(&par.loc, msg);
         }
         Ok(rgb)
