@@ -4,7 +4,7 @@
 //! (s > 1, t > 1), and merging with the stored light vertices within the radius (handed
 //! to a [`Merger`], which runs it at once or later).
 
-use crate::bsdf::{Bsdf, Transport};
+use crate::bsdf::Transport;
 use crate::light::LightSampleContext;
 use crate::math::rng::Rng;
 use crate::math::{Rgb, Vec3};
@@ -22,7 +22,7 @@ use crate::transport::techniques::{EmitterHit, Merging};
 
 use super::light_pass::{LightPass, LightVertex};
 use super::merging::{MergeSource, Merger, PendingMerge};
-use super::walk::{counted_occluded, medium_vertex, scatter, surface_vertex, Walk};
+use super::walk::{counted_occluded, medium_vertex, scatter, surface_bsdf, surface_vertex, Walk};
 use super::Iteration;
 
 /// Stage 2: the camera sub-path of pixel `index` and everything joined to it; returns
@@ -209,15 +209,7 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
         // The vertex's scattering, the media on its sides, and the distance to it.
         let (position, bsdf, sides, dist) = match (hit, &traced) {
             (Some(hit), None) => {
-                let m = hit.material as usize;
-                let (material, terms) = (&scene.materials[m], &it.material_terms[m]);
-                let Some(b) = Bsdf::at_with(
-                    material,
-                    terms,
-                    ray.dir,
-                    &hit.shading(),
-                    Transport::Radiance,
-                ) else {
+                let Some(b) = surface_bsdf(it, &hit, ray.dir, Transport::Radiance) else {
                     break;
                 };
                 walk.mis.arrive(
@@ -234,15 +226,7 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
                 )
             }
             (Some(hit), Some(t)) => {
-                let m = hit.material as usize;
-                let (material, terms) = (&scene.materials[m], &it.material_terms[m]);
-                let Some(b) = Bsdf::at_with(
-                    material,
-                    terms,
-                    ray.dir,
-                    &hit.shading(),
-                    Transport::Radiance,
-                ) else {
+                let Some(b) = surface_bsdf(it, &hit, ray.dir, Transport::Radiance) else {
                     break;
                 };
                 walk.arrive_media(f, t, b.cos_theta_fix());

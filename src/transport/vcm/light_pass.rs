@@ -10,7 +10,7 @@
 use rayon::prelude::*;
 
 use crate::accel::hash_grid::GridPoint;
-use crate::bsdf::{Bsdf, Transport};
+use crate::bsdf::Transport;
 use crate::camera::Camera;
 use crate::light::LightSampleContext;
 use crate::math::rng::Rng;
@@ -27,7 +27,9 @@ use crate::transport::scatter::{
 use crate::transport::segment::{self, Arrival};
 use crate::transport::streams;
 
-use super::walk::{camera_vertex, counted_occluded, medium_vertex, scatter, surface_vertex, Walk};
+use super::walk::{
+    camera_vertex, counted_occluded, medium_vertex, scatter, surface_bsdf, surface_vertex, Walk,
+};
 use super::Iteration;
 
 /// A stored light sub-path vertex (not the vertex on the light itself).
@@ -388,15 +390,7 @@ fn trace_light_path_in<'s, O: Observer>(
             match traced.arrival {
                 Arrival::Escaped => break,
                 Arrival::Surface(hit) => {
-                    let m = hit.material as usize;
-                    let (material, terms) = (&scene.materials[m], &it.material_terms[m]);
-                    let Some(b) = Bsdf::at_with(
-                        material,
-                        terms,
-                        ray.dir,
-                        &hit.shading(),
-                        Transport::Importance,
-                    ) else {
+                    let Some(b) = surface_bsdf(it, &hit, ray.dir, Transport::Importance) else {
                         break;
                     };
                     walk.arrive_media(f, &traced, b.cos_theta_fix());
@@ -423,15 +417,7 @@ fn trace_light_path_in<'s, O: Observer>(
             let Some(hit) = scene.intersect(&ray) else {
                 break;
             };
-            let m = hit.material as usize;
-            let (material, terms) = (&scene.materials[m], &it.material_terms[m]);
-            let Some(b) = Bsdf::at_with(
-                material,
-                terms,
-                ray.dir,
-                &hit.shading(),
-                Transport::Importance,
-            ) else {
+            let Some(b) = surface_bsdf(it, &hit, ray.dir, Transport::Importance) else {
                 break;
             };
             walk.mis.arrive(

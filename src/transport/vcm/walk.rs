@@ -2,6 +2,7 @@
 //! (with Russian roulette and the MIS update), the recorded form of its vertices for
 //! observers that record paths, and the counted shadow ray.
 
+use crate::bsdf::{Bsdf, Transport};
 use crate::camera::Camera;
 use crate::math::rng::Rng;
 use crate::math::{Rgb, Vec3};
@@ -136,6 +137,20 @@ pub(super) fn scatter(
     walk.dir = s.dir;
     walk.length += 1;
     (true, s.lobe.is_delta())
+}
+
+/// The BSDF at surface hit `hit` for a walk travelling along `ray_dir`, with the
+/// iteration's material terms (`None` at grazing directions).
+#[inline(always)]
+pub(super) fn surface_bsdf<'s>(
+    it: &super::Iteration<'s>,
+    hit: &crate::scene::Intersection,
+    ray_dir: Vec3,
+    transport: Transport,
+) -> Option<Bsdf<'s>> {
+    let m = hit.material as usize;
+    let (material, terms) = (&it.scene.materials[m], &it.material_terms[m]);
+    Bsdf::at_with(material, terms, ray_dir, &hit.shading(), transport)
 }
 
 /// The recorded form of a surface hit the walk reached along `in_dir` over `in_dist`.
