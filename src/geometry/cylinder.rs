@@ -21,6 +21,21 @@ pub fn intersect_cylinder(
     length: f32,
     t_max: f32,
 ) -> Option<f32> {
+    let [near, far] = cylinder_hits(ray, base, axis, radius, length, t_max);
+    near.or(far)
+}
+
+/// Both distances in `(0, t_max)` at which `ray` meets the tube, near to far (a ray
+/// crossing a `null` tube passes both). [`intersect_cylinder`] is the first.
+#[inline(always)]
+pub fn cylinder_hits(
+    ray: &Ray,
+    base: Vec3,
+    axis: Vec3,
+    radius: f32,
+    length: f32,
+    t_max: f32,
+) -> [Option<f32>; 2] {
     let (o, d, a) = (
         (ray.origin - base).as_dvec3(),
         ray.dir.as_dvec3(),
@@ -31,7 +46,7 @@ pub fn intersect_cylinder(
     let (op, dp) = (o - a * oz, d - a * dz);
     let aa = dp.length_squared();
     if !(aa > 0.0) {
-        return None;
+        return [None, None];
     }
     let half_b = op.dot(dp);
     let r2 = (radius as f64) * (radius as f64);
@@ -40,7 +55,7 @@ pub fn intersect_cylinder(
     let closest = op - dp * (half_b / aa);
     let disc = (r2 - closest.length_squared()) * aa;
     if !(disc >= 0.0) {
-        return None;
+        return [None, None];
     }
     let q = if half_b > 0.0 {
         -half_b - disc.sqrt()
@@ -55,11 +70,12 @@ pub fn intersect_cylinder(
         (x.min(y), x.max(y))
     };
     let (length, t_max) = (length as f64, t_max as f64);
-    [t0, t1].into_iter().find_map(|t| {
+    let within = |t: f64| {
         let z = oz + t * dz;
         let tf = t as f32;
         (tf > 0.0 && (tf as f64) < t_max && (0.0..=length).contains(&z)).then_some(tf)
-    })
+    };
+    [within(t0), within(t1)]
 }
 
 /// Bounds of the tube: the box of its two end circles (each reaches `radius` times the

@@ -6,6 +6,7 @@
 //! inside the scene can cross.
 
 pub mod bvh;
+pub mod crossings;
 pub mod cylinder;
 #[cfg(feature = "embree")]
 pub mod embree;
@@ -390,13 +391,21 @@ pub fn intersect_triangle_edges(ray: &Ray, a: Vec3, e1: Vec3, e2: Vec3, t_max: f
 /// the distance from the centre to the ray).
 #[inline(always)]
 pub fn intersect_sphere(ray: &Ray, center: Vec3, radius: f32, t_max: f32) -> Option<f32> {
+    let [near, far] = sphere_hits(ray, center, radius, t_max);
+    near.or(far)
+}
+
+/// Both distances in `(0, t_max)` at which `ray` meets the sphere, near to far (a ray
+/// crossing a `null` sphere passes both: [`crossings`]). [`intersect_sphere`] is the first.
+#[inline(always)]
+pub fn sphere_hits(ray: &Ray, center: Vec3, radius: f32, t_max: f32) -> [Option<f32>; 2] {
     let oc = ray.origin - center;
     let b = oc.dot(ray.dir);
     // Distance of the centre from the ray line, squared, computed without cancellation.
     let perp = oc - ray.dir * b;
     let disc = radius * radius - perp.length_squared();
     if disc < 0.0 {
-        return None;
+        return [None, None];
     }
     let sq = disc.sqrt();
     // q has the sign of -b; the two roots are q and c / q.
@@ -408,13 +417,8 @@ pub fn intersect_sphere(ray: &Ray, center: Vec3, radius: f32, t_max: f32) -> Opt
         let r0 = c / q;
         (r0.min(q), r0.max(q))
     };
-    if t0 > 0.0 && t0 < t_max {
-        Some(t0)
-    } else if t1 > 0.0 && t1 < t_max {
-        Some(t1)
-    } else {
-        None
-    }
+    let within = |t: f32| (t > 0.0 && t < t_max).then_some(t);
+    [within(t0), within(t1)]
 }
 
 /// Ray/disk test (two-sided): the distance to the disk's plane, and whether the point

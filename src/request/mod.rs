@@ -262,14 +262,6 @@ impl RenderRequest {
     /// state file that cannot be written; never for a healthy request and scene.
     pub fn run<O: Observer>(&self, scene: &Scene, hooks: Hooks<'_, O>) -> Result<Rendered> {
         vcm::check_merging_radius(scene, self.algorithm, &self.settings)?;
-        if self.settings.memory_efficient && scene.has_media() {
-            // Its compact light vertices hold no medium vertices' merging quantities.
-            return Err(Error::usage(format!(
-                "--memory-efficient does not render participating media (scene '{}' has {}): render without it",
-                scene.name,
-                scene.media.media.len()
-            )));
-        }
         self.check_state_output(scene)?;
         match self.threads {
             None => self.run_here(scene, hooks),

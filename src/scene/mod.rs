@@ -4,6 +4,7 @@
 //! by [`mesh`]); [`SceneSpec`] names a scene the way the command line does.
 
 pub mod cornell;
+mod crossings;
 pub mod mesh;
 pub mod mitsuba;
 pub mod serialized;
@@ -21,6 +22,7 @@ use crate::geometry::{
 use crate::light::{Light, SceneSphere};
 use crate::math::{Frame, Vec2, Vec3};
 use crate::medium::{SceneMedia, Transition};
+use crossings::instance_intersection;
 
 /// A scene ready to render.
 pub struct Scene {
@@ -56,6 +58,9 @@ pub struct Scene {
     pub inputs: Vec<PathBuf>,
     /// Participating media (empty: none, and the walks never look at media).
     pub media: SceneMedia,
+    /// Per primitive: whether it is an invisible boundary between media, which segments
+    /// cross (empty when there is none; see [`Scene::intersect_crossing`]).
+    crossable: Vec<bool>,
 }
 
 /// A triangle's unit normal and [`Frame::quotient`] of it (16 bytes: one load a hit).
@@ -269,6 +274,7 @@ impl Scene {
             instances: None,
             inputs: Vec::new(),
             media: SceneMedia::default(),
+            crossable: Vec::new(),
         })
     }
 
@@ -317,6 +323,7 @@ impl Scene {
             }
         }
         self.media.lights = lights;
+        self.crossable = self.boundaries();
         Ok(self)
     }
 
@@ -428,27 +435,19 @@ impl Scene {
     fn intersect_with(&self, instances: &Instances, ray: &Ray) -> Option<Intersection> {
         let hit = self.bvh.intersect(ray, f32::INFINITY);
         let t_max = hit.map_or(f32::INFINITY, |h| h.t);
-        let Some(ih) = instances.intersect(ray, t_max) else {
-            return hit.map(|h| self.primitive_intersection(ray, h));
-        };
-        let s = instances.surface(ray, &ih)?;
-        Some(Intersection {
-            t: ih.t,
-            point: SurfacePoint {
-                position: s.position,
-                normal: s.normal,
-            },
-            normal_quotient: Frame::quotient(s.normal),
-            shading_normal: s.shading_normal,
-            uv: s.uv,
-            material: s.material,
-            light: None,
-        })
+        match instances.intersect(ray, t_max) {
+            None => hit.map(|h| self.primitive_intersection(ray, h)),
+            Some(ih) => instance_intersection(instances, ray, &ih),
+        }
     }
 
     /// The intersection with primitive `hit.prim` of the scene's own list.
     #[inline(always)]
-    fn primitive_intersection(&self, ray: &Ray, hit: crate::geometry::Hit) -> Intersection {
+    pub(crate) fn primitive_intersection(
+        &self,
+        ray: &Ray,
+        hit: crate::geometry::Hit,
+    ) -> Intersection {
         let prim = &self.primitives[hit.prim as usize];
         let (point, normal_quotient) = match prim.shape {
             Shape::Triangle { .. } => {

@@ -249,6 +249,10 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             "bytes_per_stored_light_vertex_memory_efficient {} bytes",
             std::mem::size_of::<weld::transport::vcm::CompactVertex>()
         );
+        println!(
+            "bytes_per_stored_light_vertex_memory_efficient_media {} bytes",
+            std::mem::size_of::<weld::transport::vcm::CompactMediaVertex>()
+        );
     }
     if let Some(one) = one {
         println!("speedup_1_to_{} {:.3} x", threads, one / all);

@@ -41,9 +41,11 @@
 mod build;
 mod traverse;
 
-use super::cylinder::intersect_cylinder;
+use super::cylinder::{cylinder_hits, intersect_cylinder};
 use super::flat::Flat;
-use super::{intersect_disk, intersect_sphere, intersect_triangle_edges, Aabb, Ray, Shape};
+use super::{
+    intersect_disk, intersect_sphere, intersect_triangle_edges, sphere_hits, Aabb, Ray, Shape,
+};
 use crate::math::Vec3;
 
 /// Bound on the tree depth (binary, hence also 4-wide); see `traverse::STACK4`.
@@ -191,6 +193,22 @@ impl Prim {
                 radius,
                 length,
             } => intersect_cylinder(ray, base, axis, radius, length, t_max),
+        }
+    }
+
+    /// Every distance in `(0, t_max)` at which the ray meets the shape, near to far: a
+    /// sphere or a tube can be met twice.
+    #[inline(always)]
+    fn hits(&self, ray: &Ray, t_max: f32) -> [Option<f32>; 2] {
+        match *self {
+            Prim::Sphere { center, radius } => sphere_hits(ray, center, radius, t_max),
+            Prim::Cylinder {
+                base,
+                axis,
+                radius,
+                length,
+            } => cylinder_hits(ray, base, axis, radius, length, t_max),
+            _ => [self.intersect(ray, t_max), None],
         }
     }
 }

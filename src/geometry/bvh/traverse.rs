@@ -2,7 +2,51 @@
 //! children at a time and a fixed-size stack.
 
 use super::{Bvh, Node4, INTERIOR, STACK_SIZE};
+use crate::geometry::crossings::Crossings;
 use crate::geometry::{Hit, Ray, FAR_SCALE};
+
+/// What the closest-hit traversal does with a primitive it hits: [`Stops`] for every
+/// primitive (the plain query), or [`PassThrough`], which sets aside the hits on
+/// primitives a ray crosses.
+trait Visit {
+    /// False when no primitive is crossed (the test then compiles away).
+    const CROSSES: bool;
+    /// Whether the ray crosses primitive `prim` (the caller's index) instead of stopping.
+    fn crosses(&self, prim: u32) -> bool;
+    /// A crossed primitive's hit.
+    fn crossed(&mut self, hit: Hit);
+}
+
+/// Every hit stops the ray.
+struct Stops;
+
+impl Visit for Stops {
+    const CROSSES: bool = false;
+    #[inline(always)]
+    fn crosses(&self, _: u32) -> bool {
+        false
+    }
+    #[inline(always)]
+    fn crossed(&mut self, _: Hit) {}
+}
+
+/// Rays cross the primitives `crossable` marks; their hits go to `out`.
+struct PassThrough<'a> {
+    crossable: &'a [bool],
+    out: &'a mut Crossings,
+}
+
+impl Visit for PassThrough<'_> {
+    const CROSSES: bool = true;
+    #[inline(always)]
+    fn crosses(&self, prim: u32) -> bool {
+        self.crossable.get(prim as usize).copied().unwrap_or(false)
+    }
+    #[inline(always)]
+    fn crossed(&mut self, hit: Hit) {
+        self.out.offer(hit);
+    }
+}
 
 /// Traversal stack entries of the 4-wide BVH: a visit pushes at most 3, and the 4-wide
 /// depth is at most the binary depth (below `STACK_SIZE`).
@@ -141,13 +185,34 @@ impl Bvh {
     fn intersect_tree(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         crate::platform::isa::dispatch(
             #[inline(always)]
-            || self.intersect_tree_in(ray, t_max),
+            || self.intersect_tree_in(ray, t_max, &mut Stops),
         )
     }
 
-    /// [`Bvh::intersect_tree`] itself.
+    /// The closest hit along `ray` in `(0, t_max)` on a primitive that `crossable` (by the
+    /// caller's index; missing entries are false) does not mark, and in `out` the hits on
+    /// marked primitives nearer than it, after those `out` handed out before
+    /// ([`Crossings::next_batch`]; [`Crossings::finish`] applied). One traversal of the
+    /// tree, whatever the number of marked primitives hit.
+    pub fn intersect_crossing(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        crossable: &[bool],
+        out: &mut Crossings,
+    ) -> Option<Hit> {
+        let mut visit = PassThrough { crossable, out };
+        let hit = crate::platform::isa::dispatch(
+            #[inline(always)]
+            || self.intersect_tree_in(ray, t_max, &mut visit),
+        );
+        out.finish(hit.map_or(t_max, |h| h.t));
+        hit
+    }
+
+    /// [`Bvh::intersect_tree`] itself, with hits on crossed primitives handed to `visit`.
     #[inline(always)]
-    fn intersect_tree_in(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+    fn intersect_tree_in<V: Visit>(&self, ray: &Ray, t_max: f32, visit: &mut V) -> Option<Hit> {
         if self.nodes.is_empty() {
             return None;
         }
@@ -192,6 +257,16 @@ impl Bvh {
                 if let Some(prims) = self.prims.get(first..end) {
                     for (i, p) in prims.iter().enumerate() {
                         if let Some(t) = p.intersect(ray, closest) {
+                            if V::CROSSES {
+                                let prim = self.orig.get(first + i).copied().unwrap_or(u32::MAX);
+                                if visit.crosses(prim) {
+                                    // A crossed sphere or tube: its far side too.
+                                    for t in p.hits(ray, closest).into_iter().flatten() {
+                                        visit.crossed(Hit { t, prim });
+                                    }
+                                    continue;
+                                }
+                            }
                             closest = t;
                             hit = Some(first + i);
                         }

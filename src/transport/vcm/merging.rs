@@ -24,7 +24,7 @@ use crate::transport::observer::{Contribution, Event, Observer, PathVertex, Tech
 use crate::transport::scatter::Scatter;
 
 use super::light_pass::LightPass;
-use super::records::{CompactVertex, MergeRecord, MergeVertex};
+use super::records::{CompactMediaVertex, CompactVertex, MergeRecord, MergeVertex};
 use super::Iteration;
 
 /// Which [`Merger`] a renderer's camera passes use.
@@ -172,6 +172,8 @@ pub enum MergeSource<'a, 's> {
     Full(&'a HashGrid<MergeRecord>, &'a LightPass<'s>),
     /// Compact vertices of the previous iteration (memory-efficient variant).
     Compact(&'a HashGrid<CompactVertex>),
+    /// The same in a scene with media.
+    CompactMedia(&'a HashGrid<CompactMediaVertex>),
 }
 
 impl MergeSource<'_, '_> {
@@ -181,6 +183,7 @@ impl MergeSource<'_, '_> {
         match self {
             MergeSource::Full(grid, _) => grid.search(q, r),
             MergeSource::Compact(grid) => grid.search(q, r),
+            MergeSource::CompactMedia(grid) => grid.search(q, r),
         }
     }
 
@@ -190,6 +193,7 @@ impl MergeSource<'_, '_> {
         match self {
             MergeSource::Full(grid, _) => grid.plan_into(q, r, s),
             MergeSource::Compact(grid) => grid.plan_into(q, r, s),
+            MergeSource::CompactMedia(grid) => grid.plan_into(q, r, s),
         }
     }
 
@@ -199,6 +203,7 @@ impl MergeSource<'_, '_> {
         match self {
             MergeSource::Full(grid, _) => grid.resolve(s),
             MergeSource::Compact(grid) => grid.resolve(s),
+            MergeSource::CompactMedia(grid) => grid.resolve(s),
         }
     }
 
@@ -208,6 +213,7 @@ impl MergeSource<'_, '_> {
         match self {
             MergeSource::Full(grid, _) => grid.prefetch_hits(s),
             MergeSource::Compact(grid) => grid.prefetch_hits(s),
+            MergeSource::CompactMedia(grid) => grid.prefetch_hits(s),
         }
     }
 }
@@ -386,6 +392,14 @@ impl PendingMerge<'_> {
                     if let Some((w, c)) = merge(it, f, self.length, &self.mis, &self.bsdf, lv) {
                         sum += c;
                         report(lv.length() + 1, w, c, &[]);
+                    }
+                });
+            }
+            MergeSource::CompactMedia(grid) => {
+                grid.finish(search, |lv| {
+                    if let Some((w, c)) = merge(it, f, self.length, &self.mis, &self.bsdf, lv) {
+                        sum += c;
+                        report(MergeVertex::length(lv) + 1, w, c, &[]);
                     }
                 });
             }

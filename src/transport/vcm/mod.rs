@@ -48,7 +48,8 @@ pub use merging::{
 };
 pub use radius::{check_merging_radius, typical_footprint, RadiusSchedule};
 pub use records::{
-    bytes_per_stored_vertex, CompactVertex, MergeRecord, MergeVertex, MAX_COMPACT_LENGTH,
+    bytes_per_stored_vertex, CompactMediaVertex, CompactVertex, MergeRecord, MergeVertex,
+    MAX_COMPACT_LENGTH,
 };
 
 use light_pass::trace_light_paths_into;
@@ -226,7 +227,7 @@ pub fn render_iteration_observed<O: Observer>(
 #[derive(Default)]
 pub struct VcmRenderer<'s> {
     /// Range search over the previous iteration's compact light vertices.
-    previous: Option<HashGrid<CompactVertex>>,
+    previous: Option<compact::Previous>,
     /// The two-stage variant's light pass (buffers reused).
     light: LightPass<'s>,
     /// The two-stage variant's range search over `light` (buffers reused).

@@ -44,8 +44,8 @@ pub trait MergeVertex {
     /// Russian-roulette probability of the light walk continuing from here (a compact
     /// vertex, which has no BSDF, takes the camera vertex's).
     fn continuation(&self, camera_continuation: f32) -> f32;
-    /// A surface photon or a medium photon (compact vertices: surfaces only; the
-    /// memory-efficient variant renders no media).
+    /// A surface photon or a medium photon (a [`CompactVertex`]: surfaces only, it serves
+    /// scenes without media).
     fn site(&self) -> Site;
 }
 
@@ -226,6 +226,114 @@ impl GridPoint for CompactVertex {
     }
 }
 
+/// A stored light vertex without its BSDF, in a scene with media (48 bytes): a
+/// [`CompactVertex`] with the medium merging sum `c_vm_vol` (a surface photon's d_VM
+/// reads it too once the sub-path passed a medium vertex [tech. rep. (63)]), the vertex's
+/// kind, and its own continuation probability (in heterogeneous media the albedo, and so
+/// the roulette, varies from point to point; the two-stage variant reads the light
+/// vertex's too).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct CompactMediaVertex {
+    base: CompactVertex,
+    c_vm_vol: f32,
+    /// The continuation probability (at most 1), negated at a medium vertex.
+    continuation: f32,
+}
+
+impl CompactMediaVertex {
+    /// Packs a light vertex of `site` that continues with probability `continuation`.
+    pub fn new(
+        position: Vec3,
+        throughput: Rgb,
+        dir_fix: Vec3,
+        length: u32,
+        mis: &SubPathMis,
+        continuation: f32,
+        site: Site,
+    ) -> CompactMediaVertex {
+        let continuation = continuation.abs();
+        CompactMediaVertex {
+            base: CompactVertex::new(position, throughput, dir_fix, length, mis),
+            c_vm_vol: mis.c_vm_vol,
+            continuation: match site {
+                Site::Surface => continuation,
+                Site::Medium => -continuation,
+            },
+        }
+    }
+}
+
+impl MergeVertex for CompactMediaVertex {
+    #[inline]
+    fn throughput(&self) -> Rgb {
+        self.base.throughput()
+    }
+    #[inline]
+    fn length(&self) -> u32 {
+        self.base.length()
+    }
+    #[inline]
+    fn dir_fix(&self) -> Vec3 {
+        self.base.dir_fix()
+    }
+    #[inline]
+    fn mis(&self) -> SubPathMis {
+        SubPathMis {
+            c_vm_vol: self.c_vm_vol,
+            ..self.base.mis()
+        }
+    }
+    #[inline]
+    fn continuation(&self, _: f32) -> f32 {
+        self.continuation.abs()
+    }
+    #[inline]
+    fn site(&self) -> Site {
+        if self.continuation.is_sign_negative() {
+            Site::Medium
+        } else {
+            Site::Surface
+        }
+    }
+}
+
+impl GridPoint for CompactMediaVertex {
+    #[inline(always)]
+    fn position(&self) -> Vec3 {
+        self.base.position()
+    }
+}
+
+/// What the memory-efficient variant keeps of a light vertex: [`CompactVertex`] in scenes
+/// without media, [`CompactMediaVertex`] in scenes with them.
+pub trait Compacted: MergeVertex + GridPoint + Copy + Send + Sync {
+    /// The compact copy of `v`.
+    fn of(v: &LightVertex) -> Self;
+}
+
+impl Compacted for CompactVertex {
+    #[inline]
+    fn of(v: &LightVertex) -> Self {
+        v.compact()
+    }
+}
+
+impl Compacted for CompactMediaVertex {
+    #[inline]
+    fn of(v: &LightVertex) -> Self {
+        CompactMediaVertex::new(
+            v.position,
+            v.throughput,
+            v.bsdf.world_dir_fix(),
+            v.length,
+            &v.mis,
+            v.bsdf.continuation_prob(),
+            v.bsdf.site(),
+        )
+    }
+}
+
 /// Octahedral encoding of a unit vector into two 16-bit integers.
 fn oct_encode(v: Vec3) -> [u16; 2] {
     let l1 = v.x.abs() + v.y.abs() + v.z.abs();
@@ -277,6 +385,28 @@ mod tests {
     #[test]
     fn compact_vertex_is_40_bytes() {
         assert_eq!(std::mem::size_of::<CompactVertex>(), 40);
+        assert_eq!(std::mem::size_of::<CompactMediaVertex>(), 48);
+    }
+
+    #[test]
+    fn media_vertex_keeps_kind_continuation_and_volume_sum() {
+        let mis = SubPathMis {
+            d_vcm: 2.0,
+            c_vc: 0.5,
+            c_vm: 0.25,
+            c_vm_vol: 7.0,
+        };
+        for (site, cont) in [
+            (Site::Surface, 0.75),
+            (Site::Medium, 0.5),
+            (Site::Medium, 1.0),
+        ] {
+            let v = CompactMediaVertex::new(Vec3::X, Rgb::ONE, Vec3::Z, 9, &mis, cont, site);
+            assert_eq!(v.site(), site);
+            assert_eq!(v.continuation(0.1), cont);
+            assert_eq!(MergeVertex::mis(&v), mis);
+            assert_eq!(MergeVertex::length(&v), 9);
+        }
     }
 
     #[test]

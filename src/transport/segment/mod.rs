@@ -8,6 +8,10 @@
 //! extinctions in [`SegmentPdfs`], from which the distance pdfs of either direction
 //! follow (`transport::mis`, "Media").
 
+#[cfg(test)]
+mod restarting;
+
+use crate::geometry::crossings::Crossings;
 use crate::geometry::{offset_scale, Ray};
 use crate::math::rng::Rng;
 use crate::math::{Rgb, Vec3};
@@ -113,20 +117,16 @@ pub struct Traced {
     pub medium: Option<u32>,
 }
 
-/// Whether material `m` of a hit without emission is an invisible boundary.
-#[inline]
-fn is_boundary(scene: &Scene, hit: &Intersection) -> bool {
-    hit.light.is_none() && scene.materials[hit.material as usize].is_null()
-}
-
 /// Samples a walk's segment from `ray` (its origin already off the surface of the
 /// vertex at `from`), in `medium`: free flights in each medium, crossing boundaries.
 /// The runs' lengths (and the distance) are measured between the points on the
 /// boundaries, not from the offset origins, so that both directions of a segment give
-/// its pdfs the same lengths.
+/// its pdfs the same lengths. The boundaries come from one traversal per
+/// [`crate::geometry::crossings::CROSSINGS_BATCH`] of them
+/// (`restarting::trace_restarting`, in the tests, is the same with a query per boundary).
 pub fn trace(
     scene: &Scene,
-    mut ray: Ray,
+    ray: Ray,
     from: Vec3,
     mut medium: Option<u32>,
     rng: &mut Rng,
@@ -134,66 +134,94 @@ pub fn trace(
     let mut pdfs = SegmentPdfs::default();
     let mut weight = Rgb::ONE;
     let mut last = from;
-    for _ in 0..=MAX_CROSSINGS {
-        let hit = scene.intersect(&ray);
-        let t_max = hit.map_or(f32::INFINITY, |h| h.t);
-        match medium {
-            Some(m) => {
-                let med = &scene.media.media[m as usize];
-                let flight = med.sample_flight(ray.origin, ray.dir, t_max, rng);
-                weight *= flight.weight;
-                if let Some(point) = flight.scatter {
-                    let position = ray.at(flight.t);
-                    pdfs.push(med.mis_sigma(), (position - last).length());
-                    return Traced {
-                        arrival: Arrival::Medium { position, point },
-                        dist: (position - from).length(),
-                        weight,
-                        pdfs,
-                        medium,
-                    };
-                }
-                let run = hit.map_or(f32::INFINITY, |h| (h.point.position - last).length());
-                pdfs.push(med.mis_sigma(), run);
-            }
-            None => pdfs.push(Rgb::ZERO, t_max),
-        }
-        let Some(h) = hit else {
-            return Traced {
-                arrival: Arrival::Escaped,
-                dist: f32::INFINITY,
-                weight,
-                pdfs,
-                medium,
+    let mut crossed = 0u32;
+    let mut crossings = Crossings::default();
+    // Where the run in `medium` starts along `ray`.
+    let mut t0 = 0.0f32;
+    loop {
+        let stop = scene.intersect_crossing(&ray, f32::INFINITY, &mut crossings);
+        let stop_t = stop.map_or(f32::INFINITY, |h| h.t);
+        let complete = crossings.complete(stop_t);
+        // The boundaries, then the stopping surface (or nothing) when the list is whole.
+        let events = crossings
+            .hits()
+            .iter()
+            .map(Some)
+            .chain(complete.then_some(None));
+        for event in events {
+            let (t1, hit) = match event {
+                Some(&b) => (b.t, Some(scene.crossing_point(&ray, b))),
+                None => (stop_t, stop),
             };
-        };
-        if let (true, Some(tr)) = (is_boundary(scene, &h), scene.transition(h.material)) {
-            medium = tr.towards(ray.dir, h.point.normal);
+            match medium {
+                Some(m) => {
+                    let med = &scene.media.media[m as usize];
+                    let flight = med.sample_flight(ray.at(t0), ray.dir, t1 - t0, rng);
+                    weight *= flight.weight;
+                    if let Some(point) = flight.scatter {
+                        let position = ray.at(t0 + flight.t);
+                        pdfs.push(med.mis_sigma(), (position - last).length());
+                        return Traced {
+                            arrival: Arrival::Medium { position, point },
+                            dist: (position - from).length(),
+                            weight,
+                            pdfs,
+                            medium,
+                        };
+                    }
+                    let run = hit.map_or(f32::INFINITY, |h| (h.point.position - last).length());
+                    pdfs.push(med.mis_sigma(), run);
+                }
+                None => pdfs.push(
+                    Rgb::ZERO,
+                    hit.map_or(f32::INFINITY, |h| (h.point.position - last).length()),
+                ),
+            }
+            let Some(h) = hit else {
+                return Traced {
+                    arrival: Arrival::Escaped,
+                    dist: f32::INFINITY,
+                    weight,
+                    pdfs,
+                    medium,
+                };
+            };
+            if event.is_none() {
+                return Traced {
+                    arrival: Arrival::Surface(h),
+                    dist: (h.point.position - from).length(),
+                    weight,
+                    pdfs,
+                    medium,
+                };
+            }
+            crossed += 1;
+            if crossed > MAX_CROSSINGS {
+                return Traced {
+                    arrival: Arrival::Escaped,
+                    dist: f32::INFINITY,
+                    weight: Rgb::ZERO,
+                    pdfs,
+                    medium,
+                };
+            }
+            medium = scene
+                .transition(h.material)
+                .and_then(|tr| tr.towards(ray.dir, h.point.normal));
             last = h.point.position;
-            ray = Scene::spawn_ray(h.point.position, h.point.normal, ray.dir);
-            continue;
+            t0 = t1;
         }
-        return Traced {
-            arrival: Arrival::Surface(h),
-            dist: (h.point.position - from).length(),
-            weight,
-            pdfs,
-            medium,
-        };
-    }
-    Traced {
-        arrival: Arrival::Escaped,
-        dist: f32::INFINITY,
-        weight: Rgb::ZERO,
-        pdfs,
-        medium,
+        // More boundaries than one query holds: the same ray, after the last one crossed.
+        crossings.next_batch();
     }
 }
 
 /// A connection from `p` (geometric normal `n`, zero at a medium point) along unit `dir`
 /// over `distance` (infinite towards lights at infinity), starting in `medium`: `None`
 /// when a surface other than a boundary blocks it, otherwise its transmittance (an
-/// unbiased estimate in tracked media) and its runs.
+/// unbiased estimate in tracked media) and its runs. The boundaries come from one
+/// traversal (`restarting::transmit_restarting`, in the tests, is the same with a query per
+/// boundary).
 pub fn transmit(
     scene: &Scene,
     p: Vec3,
@@ -206,54 +234,75 @@ pub fn transmit(
     let mut pdfs = SegmentPdfs::default();
     let mut tr = Rgb::ONE;
     let far = p + dir * distance;
-    let mut origin = crate::geometry::offset_origin(p, n, dir);
+    let origin = crate::geometry::offset_origin(p, n, dir);
     // Runs are measured between the points on the boundaries (see `trace`).
     let mut last = p;
-    for _ in 0..=MAX_CROSSINGS {
-        // As `Scene::occluded`: the ray re-aimed at the far end from the offset origin,
-        // stopping short of the surface the far end lies on.
-        let (ray, t_max) = if distance.is_finite() {
-            let to_far = far - origin;
-            let d = to_far.length();
-            if !(d > 0.0) {
-                return Some((tr, pdfs));
+    let mut crossed = 0u32;
+    let mut crossings = Crossings::default();
+    // As `Scene::occluded`: the ray aimed at the far end from the offset origin, stopping
+    // short of the surface the far end lies on.
+    let (ray, reach, end) = if distance.is_finite() {
+        let to_far = far - origin;
+        let d = to_far.length();
+        if !(d > 0.0) {
+            return Some((tr, pdfs));
+        }
+        let ray = Ray::new(origin, to_far * (1.0 / d));
+        (ray, d * (1.0 - 1e-4) - offset_scale(far), d)
+    } else {
+        (Ray::new(origin, dir), f32::INFINITY, f32::INFINITY)
+    };
+    // Where the run in `medium` starts along `ray`.
+    let mut t0 = 0.0f32;
+    loop {
+        if scene
+            .intersect_crossing(&ray, reach, &mut crossings)
+            .is_some()
+        {
+            return None;
+        }
+        let complete = crossings.complete(reach);
+        for &b in crossings.hits() {
+            let h = scene.crossing_point(&ray, b);
+            let length = (h.point.position - last).length();
+            match medium {
+                Some(m) => {
+                    let med = &scene.media.media[m as usize];
+                    tr *= med.transmittance(ray.at(t0), ray.dir, b.t - t0, rng);
+                    pdfs.push(med.mis_sigma(), length);
+                }
+                None => pdfs.push(Rgb::ZERO, length),
             }
-            (
-                Ray::new(origin, to_far * (1.0 / d)),
-                (d * (1.0 - 1e-4) - offset_scale(far), d),
-            )
+            crossed += 1;
+            if crossed > MAX_CROSSINGS {
+                return None;
+            }
+            medium = scene
+                .transition(h.material)
+                .and_then(|t| t.towards(ray.dir, h.point.normal));
+            last = h.point.position;
+            t0 = b.t;
+        }
+        if !complete {
+            // More boundaries than one query holds: the same ray, after the last one.
+            crossings.next_batch();
+            continue;
+        }
+        let length = if distance.is_finite() {
+            (far - last).length()
         } else {
-            (Ray::new(origin, dir), (f32::INFINITY, f32::INFINITY))
-        };
-        let (reach, run) = t_max;
-        let hit = scene.intersect(&ray).filter(|h| h.t < reach);
-        let t = hit.map_or(run, |h| h.t);
-        let length = match (hit, distance.is_finite()) {
-            (Some(h), _) => (h.point.position - last).length(),
-            (None, true) => (far - last).length(),
-            (None, false) => f32::INFINITY,
+            f32::INFINITY
         };
         match medium {
             Some(m) => {
                 let med = &scene.media.media[m as usize];
-                tr *= med.transmittance(ray.origin, ray.dir, t, rng);
+                tr *= med.transmittance(ray.at(t0), ray.dir, end - t0, rng);
                 pdfs.push(med.mis_sigma(), length);
             }
             None => pdfs.push(Rgb::ZERO, length),
         }
-        let Some(h) = hit else {
-            return Some((tr, pdfs));
-        };
-        match (is_boundary(scene, &h), scene.transition(h.material)) {
-            (true, Some(t)) => {
-                medium = t.towards(ray.dir, h.point.normal);
-                last = h.point.position;
-                origin = crate::geometry::offset_origin(h.point.position, h.point.normal, dir);
-            }
-            _ => return None,
-        }
+        return Some((tr, pdfs));
     }
-    None
 }
 
 /// The medium around point `p` (on a surface of normal `n`, or zero), found along `dir`:
