@@ -146,6 +146,23 @@ impl LightBounds {
                 },
                 0.0,
             ),
+            Light::TexturedArea(ref t) => (
+                Aabb::EMPTY.grow(t.p0).grow(t.p0 + t.e1).grow(t.p0 + t.e2),
+                Cone {
+                    w: t.frame.z,
+                    cos_theta: 1.0,
+                },
+                0.0,
+            ),
+            // Every projected direction lies within the image's corner angle of the axis.
+            Light::Projector(ref p) => (
+                Aabb::EMPTY.grow(p.position),
+                Cone {
+                    w: p.frame.z,
+                    cos_theta: p.cos_spread(),
+                },
+                1.0,
+            ),
             Light::Sphere { center, radius, .. } => (around(center, radius), Cone::SPHERE, 0.0),
             Light::Point { position, .. } => (Aabb::EMPTY.grow(position), Cone::SPHERE, 0.0),
             Light::Spot {
@@ -482,6 +499,7 @@ mod tests {
             intensity: Rgb::splat(30.0),
             cos_cutoff: 0.8,
             cos_falloff_start: 0.9,
+            texture: None,
         });
         lights.push(Light::Background {
             radiance: Rgb::splat(0.1),

@@ -2,7 +2,10 @@
 //! lights ([`sphere`], [`disk`]), point and spot lights
 //! ([`point`]), directional lights ([`directional`]), and the lights at infinity that
 //! surround the scene, a constant background and an environment map ([`infinite`],
-//! the map itself in [`envmap`]).
+//! the map itself in [`envmap`]). Textured emitters: triangles whose radiance is a
+//! texture ([`textured_area`]), and lights that project a texture from a point, a spot's
+//! `texture` and the projector ([`projection`]); [`cells`] holds the discrete
+//! distribution both sample their cells with.
 //!
 //! Lights are a closed set: [`Light`] is an enum, and each query below is one `match`
 //! that hands the variant's fields to the function of its file.
@@ -32,21 +35,26 @@
 
 pub mod area;
 pub mod bvh;
+pub mod cells;
 pub mod directional;
 pub mod disk;
 pub mod envmap;
 pub mod infinite;
 pub mod point;
+pub mod projection;
 pub mod sampler;
 pub mod selection;
 pub mod sphere;
 #[cfg(test)]
 mod testing;
+pub mod textured_area;
 
 pub use envmap::EnvMap;
 pub use point::{cone_pdf_w, spot_falloff};
+pub use projection::{Projector, SpotTexture};
 pub use sampler::{EmissionSampler, LightSampleContext, LightSampler};
 pub use selection::{EmissionSamplerKind, LightSamplerKind};
+pub use textured_area::TexturedTriangle;
 
 use crate::math::{Frame, Rgb, Vec2, Vec3};
 
@@ -103,14 +111,20 @@ pub enum Light {
     Background { radiance: Rgb },
     /// Spot light at `position` shining along `frame.z` with radiant `intensity` (W/sr)
     /// on its axis, Mitsuba's falloff ([`spot_falloff`]) and no light outside the cone
-    /// of cosine `cos_cutoff`.
+    /// of cosine `cos_cutoff`; with a `texture`, the intensity is also multiplied by the
+    /// texture projected through `frame` ([`SpotTexture`]).
     Spot {
         position: Vec3,
         frame: Frame,
         intensity: Rgb,
         cos_cutoff: f32,
         cos_falloff_start: f32,
+        texture: Option<std::sync::Arc<SpotTexture>>,
     },
+    /// Triangle emitting a textured radiance (see [`TexturedTriangle`]).
+    TexturedArea(std::sync::Arc<TexturedTriangle>),
+    /// Mitsuba's projector: a texture projected from a point (see [`Projector`]).
+    Projector(std::sync::Arc<Projector>),
     /// Image-based environment light at infinity (see [`EnvMap`]).
     EnvMap(std::sync::Arc<EnvMap>),
 }
@@ -182,11 +196,15 @@ impl Light {
     pub fn is_delta(&self) -> bool {
         match self {
             Light::Area { .. }
+            | Light::TexturedArea(_)
             | Light::Sphere { .. }
             | Light::Disk { .. }
             | Light::Background { .. }
             | Light::EnvMap(_) => false,
-            Light::Point { .. } | Light::Directional { .. } | Light::Spot { .. } => true,
+            Light::Point { .. }
+            | Light::Directional { .. }
+            | Light::Spot { .. }
+            | Light::Projector(_) => true,
         }
     }
 
@@ -196,10 +214,12 @@ impl Light {
     pub fn is_finite(&self) -> bool {
         match self {
             Light::Area { .. }
+            | Light::TexturedArea(_)
             | Light::Sphere { .. }
             | Light::Disk { .. }
             | Light::Point { .. }
-            | Light::Spot { .. } => true,
+            | Light::Spot { .. }
+            | Light::Projector(_) => true,
             Light::Directional { .. } | Light::Background { .. } | Light::EnvMap(_) => false,
         }
     }
@@ -227,6 +247,7 @@ impl Light {
                 ..
             } => sphere::direct_pdf_a(*center, *radius, *inward, *inv_area, receiver, point),
             Light::Area { inv_area, .. } | Light::Disk { inv_area, .. } => *inv_area,
+            Light::TexturedArea(t) => t.pdf_a(point),
             _ => 0.0,
         }
     }
@@ -237,6 +258,7 @@ impl Light {
     pub fn surface_normal(&self, point: Vec3) -> Vec3 {
         match self {
             Light::Area { frame, .. } | Light::Disk { frame, .. } => frame.z,
+            Light::TexturedArea(t) => t.frame.z,
             Light::Sphere { center, inward, .. } => {
                 sphere::emitting_normal(*center, *inward, point)
             }
@@ -257,6 +279,8 @@ impl Light {
             | Light::Disk {
                 inv_area, radiance, ..
             } => mean(*radiance) * crate::math::PI / inv_area,
+            Light::TexturedArea(t) => t.integral() * crate::math::PI,
+            Light::Projector(p) => p.power(),
             Light::Point { intensity, .. } => mean(*intensity) * 4.0 * crate::math::PI,
             Light::Directional { irradiance, .. } => {
                 mean(*irradiance) * crate::math::PI * sphere.radius * sphere.radius
@@ -273,8 +297,14 @@ impl Light {
                 intensity,
                 cos_cutoff,
                 cos_falloff_start,
+                texture: None,
                 ..
             } => mean(*intensity) * point::spot_solid_angle(*cos_cutoff, *cos_falloff_start),
+            Light::Spot {
+                intensity,
+                texture: Some(t),
+                ..
+            } => mean(*intensity * t.weighted_solid_angle),
             Light::EnvMap(map) => map.integral() * crate::math::PI * sphere.radius * sphere.radius,
         }
     }
@@ -309,6 +339,11 @@ impl Light {
                 let point = area::point_on(*p0, *e1, *e2, u);
                 area::illuminate(point, frame, *inv_area, *radiance, receiver)
             }
+            Light::TexturedArea(t) => {
+                let (point, pdf_a, radiance) = t.sample(u);
+                area::illuminate(point, &t.frame, pdf_a, radiance, receiver)
+            }
+            Light::Projector(p) => p.illuminate(receiver),
             Light::Sphere {
                 center,
                 radius,
@@ -339,12 +374,13 @@ impl Light {
                 intensity,
                 cos_cutoff,
                 cos_falloff_start,
+                texture,
             } => point::illuminate_spot(
                 *position,
                 frame,
                 *intensity,
-                *cos_cutoff,
-                *cos_falloff_start,
+                (*cos_cutoff, *cos_falloff_start),
+                texture.as_deref(),
                 receiver,
             ),
             Light::EnvMap(map) => infinite::illuminate_envmap(sphere, map, u),
@@ -377,6 +413,11 @@ impl Light {
                 let position = area::point_on(*p0, *e1, *e2, u_pos);
                 area::emit(position, frame, *inv_area, *radiance, u_dir)
             }
+            Light::TexturedArea(t) => {
+                let (position, pdf_a, radiance) = t.sample(u_pos);
+                area::emit(position, &t.frame, pdf_a, radiance, u_dir)
+            }
+            Light::Projector(p) => p.emit(u_dir),
             Light::Sphere {
                 center,
                 radius,
@@ -409,12 +450,13 @@ impl Light {
                 intensity,
                 cos_cutoff,
                 cos_falloff_start,
+                texture,
             } => point::emit_spot(
                 *position,
                 frame,
                 *intensity,
-                *cos_cutoff,
-                *cos_falloff_start,
+                (*cos_cutoff, *cos_falloff_start),
+                texture.as_deref(),
                 u_dir,
             ),
             Light::EnvMap(map) => infinite::emit_envmap(sphere, map, u_dir, u_pos),
@@ -445,6 +487,12 @@ impl Light {
                 radiance,
                 ..
             } => area::radiance(frame, *inv_area, *radiance, ray_dir),
+            Light::TexturedArea(t) => {
+                if t.frame.z.dot(-ray_dir) <= 0.0 {
+                    return None;
+                }
+                area::radiance(&t.frame, t.pdf_a(hit), t.radiance_at(hit), ray_dir)
+            }
             Light::Sphere {
                 center,
                 radius,
@@ -458,7 +506,10 @@ impl Light {
                 Some(infinite::radiance_background(sphere, *radiance))
             }
             Light::EnvMap(map) => Some(infinite::radiance_envmap(sphere, map, ray_dir)),
-            Light::Point { .. } | Light::Directional { .. } | Light::Spot { .. } => None,
+            Light::Point { .. }
+            | Light::Directional { .. }
+            | Light::Spot { .. }
+            | Light::Projector(_) => None,
         }
     }
 }

@@ -2,7 +2,7 @@
 //! in its cone, Mitsuba's falloff). Both are delta in position: `illuminate` reports
 //! `direct_pdf_w = distance^2`, the factor that turns intensity into irradiance.
 
-use super::{Emission, Illumination, Light};
+use super::{Emission, Illumination, Light, SpotTexture};
 use crate::math::sampling::{uniform_sphere, uniform_sphere_pdf_w};
 use crate::math::{Frame, Rgb, Vec2, Vec3};
 
@@ -24,6 +24,39 @@ impl Light {
             intensity,
             cos_cutoff: cutoff.cos(),
             cos_falloff_start: beam.cos(),
+            texture: None,
+        }
+    }
+
+    /// A spot light as [`Light::spot`] whose local frame is `frame` (its `to_world`'s
+    /// rotation), projecting `texture` ([`SpotTexture`]).
+    pub fn textured_spot(
+        position: Vec3,
+        frame: Frame,
+        intensity: Rgb,
+        cutoff_deg: f32,
+        beam_width_deg: f32,
+        texture: std::sync::Arc<crate::texture::Texture>,
+    ) -> Light {
+        let Light::Spot {
+            cos_cutoff,
+            cos_falloff_start,
+            ..
+        } = Light::spot(position, frame.z, intensity, cutoff_deg, beam_width_deg)
+        else {
+            unreachable!("Light::spot makes a spot")
+        };
+        Light::Spot {
+            position,
+            frame,
+            intensity,
+            cos_cutoff,
+            cos_falloff_start,
+            texture: Some(std::sync::Arc::new(SpotTexture::new(
+                texture,
+                cos_cutoff,
+                cos_falloff_start,
+            ))),
         }
     }
 }
@@ -118,8 +151,8 @@ pub(super) fn illuminate_spot(
     position: Vec3,
     frame: &Frame,
     intensity: Rgb,
-    cos_cutoff: f32,
-    cos_falloff_start: f32,
+    (cos_cutoff, cos_falloff_start): (f32, f32),
+    texture: Option<&SpotTexture>,
     receiver: Vec3,
 ) -> Option<Illumination> {
     let (to_light, distance, dist_sqr) = towards(position, receiver)?;
@@ -128,8 +161,12 @@ pub(super) fn illuminate_spot(
     if falloff.is_nan() || falloff <= 0.0 {
         return None;
     }
+    let mut radiance = intensity * falloff;
+    if let Some(t) = texture {
+        radiance *= t.eval(frame.to_local(-dir_to_light));
+    }
     Some(Illumination {
-        radiance: intensity * falloff,
+        radiance,
         dir_to_light,
         distance,
         direct_pdf_w: dist_sqr,
@@ -145,16 +182,21 @@ pub(super) fn emit_spot(
     position: Vec3,
     frame: &Frame,
     intensity: Rgb,
-    cos_cutoff: f32,
-    cos_falloff_start: f32,
+    (cos_cutoff, cos_falloff_start): (f32, f32),
+    texture: Option<&SpotTexture>,
     u_dir: Vec2,
 ) -> Emission {
     let cos_t = 1.0 - u_dir.x * (1.0 - cos_cutoff);
     let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
     let (sp, cp) = (2.0 * crate::math::PI * u_dir.y).sin_cos();
-    let dir = frame.to_world(Vec3::new(cp * sin_t, sp * sin_t, cos_t));
+    let local = Vec3::new(cp * sin_t, sp * sin_t, cos_t);
+    let dir = frame.to_world(local);
+    let mut energy = intensity * spot_falloff(cos_t, cos_cutoff, cos_falloff_start);
+    if let Some(t) = texture {
+        energy *= t.eval(local);
+    }
     Emission {
-        energy: intensity * spot_falloff(cos_t, cos_cutoff, cos_falloff_start),
+        energy,
         position,
         dir,
         emission_pdf_w: cone_pdf_w(cos_cutoff),
@@ -196,6 +238,7 @@ mod tests {
             intensity,
             cos_cutoff,
             cos_falloff_start,
+            ..
         } = light.clone()
         else {
             unreachable!()

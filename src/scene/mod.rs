@@ -109,7 +109,9 @@ fn segment_bvh(
     for l in lights {
         match *l {
             Light::Area { p0, e1, e2, .. } => extra.extend([p0, p0 + e1, p0 + e2]),
+            Light::TexturedArea(ref t) => extra.extend([t.p0, t.p0 + t.e1, t.p0 + t.e2]),
             Light::Point { position, .. } | Light::Spot { position, .. } => extra.push(position),
+            Light::Projector(ref p) => extra.push(p.position),
             // Spheres and disks are shapes of the scene: the walls already support them.
             Light::Sphere { .. }
             | Light::Disk { .. }
@@ -593,7 +595,8 @@ fn check_powers(name: &str, lights: &[Light], sphere: &SceneSphere) -> Result<()
         let power = light.power(sphere);
         if !power.is_finite() {
             let what = match light {
-                Light::Area { .. } => "an area light",
+                Light::Area { .. } | Light::TexturedArea(_) => "an area light",
+                Light::Projector(_) => "a projector",
                 Light::Sphere { .. } => "a sphere light",
                 Light::Disk { .. } => "a disk light",
                 Light::Point { .. } => "a point light",
@@ -655,7 +658,9 @@ fn check_coordinates(
     for (i, l) in lights.iter().enumerate() {
         let points = match *l {
             Light::Area { p0, e1, e2, .. } => vec![p0, p0 + e1, p0 + e2],
+            Light::TexturedArea(ref t) => vec![t.p0, t.p0 + t.e1, t.p0 + t.e2],
             Light::Point { position, .. } | Light::Spot { position, .. } => vec![position],
+            Light::Projector(ref p) => vec![p.position],
             Light::Sphere { center, radius, .. } | Light::Disk { center, radius, .. } => {
                 vec![
                     center,

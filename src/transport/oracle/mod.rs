@@ -25,7 +25,8 @@
 //! scene and compares them, [`cases`] holds the scenes and the tests, [`analytic`] those
 //! with sphere and disk lights, [`exact`] Mitsuba's exact models, [`mask`] the one with
 //! opacity masks, [`thin_lens`] those seen through a thin lens, [`envmap`] the
-//! environment map's pdf and its tests. The types they share are here.
+//! environment map's pdf and its tests, [`textured`] the textured emitters' pdfs and
+//! theirs. The types they share are here.
 
 mod analytic;
 mod cases;
@@ -37,6 +38,7 @@ mod mask;
 mod media;
 mod pdfs;
 mod record;
+mod textured;
 mod thin_lens;
 mod weights;
 

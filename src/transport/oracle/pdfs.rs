@@ -185,21 +185,23 @@ pub(super) fn light_pdfs_for(
 ) -> (f32, f32, f32) {
     match light {
         Light::Area { .. }
+        | Light::TexturedArea(_)
         | Light::Disk { .. }
         | Light::Sphere { .. }
         | Light::Background { .. }
         | Light::EnvMap(_) => {
             let r = light.radiance(&scene.sphere, receiver, x0, -dir).unwrap();
             let cos = match light {
-                Light::Area { .. } | Light::Disk { .. } | Light::Sphere { .. } => {
-                    light.surface_normal(x0).dot(dir)
-                }
+                Light::Area { .. }
+                | Light::TexturedArea(_)
+                | Light::Disk { .. }
+                | Light::Sphere { .. } => light.surface_normal(x0).dot(dir),
                 _ => 1.0,
             };
             (r.direct_pdf_a, r.emission_pdf_w, cos)
         }
         Light::Spot { cos_cutoff, .. } => (1.0, crate::light::cone_pdf_w(*cos_cutoff), 1.0),
-        Light::Point { .. } | Light::Directional { .. } => {
+        Light::Point { .. } | Light::Directional { .. } | Light::Projector(_) => {
             let ill = light
                 .illuminate(&scene.sphere, receiver, crate::math::Vec2::ZERO)
                 .unwrap();
@@ -218,7 +220,7 @@ pub(super) fn illuminate_pdfs_for(
     receiver: Vec3,
 ) -> (f32, f32, f32) {
     match light {
-        Light::Disk { .. } | Light::Sphere { .. } => {
+        Light::Disk { .. } | Light::Sphere { .. } | Light::TexturedArea(_) => {
             let cos = light.surface_normal(x0).dot(seg.dir);
             let d2 = seg.dist * seg.dist;
             let r = light

@@ -93,6 +93,18 @@ impl Oracle<'_> {
                     * super::pdfs::sphere_connect_pdf_a(light, p.v[1].position, p.v[0].position);
                 (a, connect, cos_l / std::f64::consts::PI * cos1 / (d * d))
             }
+            Light::TexturedArea(t) => {
+                let cos_l = t.frame.z.dot(s0.dir).max(0.0) as f64;
+                let d = s0.dist as f64;
+                let a = super::textured::area_pdf_a(t, p.v[0].position);
+                let p1 = cos_l / std::f64::consts::PI * cos1 / (d * d);
+                (pick * a, pick_connect * a, p1)
+            }
+            Light::Projector(pr) => {
+                let d = s0.dist as f64;
+                let u = super::textured::projector_pdf_w(pr, s0.dir);
+                (pick, pick_connect, u * cos1 / (d * d))
+            }
             Light::Point { .. } => {
                 let d = s0.dist as f64;
                 (
