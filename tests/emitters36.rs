@@ -1,7 +1,6 @@
 //! Emitters as Mitsuba 3 renders them: the bilinear environment map and black-body
 //! radiance on small scenes where `pt`, `bpt` and `vcm` agree block by block (5 standard
-//! errors plus 1 %), and the emitter parts Weld does not support (a spot's projected
-//! `texture`, `projector`, textured area radiance) refused in strict mode.
+//! errors plus 1 %), and the emitter parts Weld does not support refused in strict mode.
 
 mod support;
 
@@ -96,8 +95,9 @@ fn load_err(text: &str, opts: &FileOptions) -> String {
 
 #[test]
 fn unsupported_emitter_parts_are_refused_in_strict_mode() {
-    let spot =
-        scene(r#"<emitter type="spot"><texture type="checkerboard" name="texture"/></emitter>"#);
+    // A spot's texture that is not a bitmap or checkerboard (tests/textured_emitters.rs
+    // holds the supported ones and the other refusals).
+    let spot = scene(r#"<emitter type="spot"><texture type="uniform" name="texture"/></emitter>"#);
     let e = load_err(&spot, &quiet());
     assert!(e.contains("texture") && e.contains("spot"), "{e}");
     let lenient = FileOptions {
@@ -106,11 +106,9 @@ fn unsupported_emitter_parts_are_refused_in_strict_mode() {
     };
     let s = mitsuba::load_str(&spot, Path::new("inline.xml"), &lenient).unwrap();
     assert_eq!(s.lights.len(), 1);
-    let projector = scene(r#"<emitter type="projector"><float name="fov" value="30"/></emitter>"#);
-    assert!(load_err(&projector, &quiet()).contains("projector"));
-    let area = r#"<scene version="3.0.0"><shape type="rectangle"><emitter type="area">
+    let area = r#"<scene version="3.0.0"><shape type="sphere"><emitter type="area">
         <texture type="checkerboard" name="radiance"/></emitter></shape></scene>"#;
-    assert!(load_err(area, &quiet()).contains("checkerboard"));
+    assert!(load_err(area, &quiet()).contains("sphere"));
     // a black body is an emission only
     let bsdf = r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="diffuse">
         <spectrum type="blackbody" name="reflectance"><float name="temperature" value="3000"/></spectrum>

@@ -14,8 +14,10 @@ use super::props::Props;
 use super::texture::ColorUse;
 use super::Loader;
 use crate::error::{quote, Result};
-use crate::light::Light;
-use crate::math::Rgb;
+use crate::light::{Light, Projector};
+use crate::math::{Frame, Rgb};
+use crate::texture::Texture;
+use std::sync::Arc;
 
 impl Loader<'_> {
     pub(super) fn scene_emitter(&mut self, node: &Rc<Node>) -> Result<()> {
@@ -94,34 +96,46 @@ impl Loader<'_> {
                 } else {
                     beam
                 };
+                let texture = self.emission_texture(&p, "texture")?;
                 let tex = p
                     .objects
                     .iter()
                     .position(|o| o.attr("name") == Some("texture"));
-                if let Some(i) = tex {
+                if let (Some(i), None) = (tex, &texture) {
                     // Mitsuba projects the texture through the spot's local (u, v): a
                     // different image, so never dropped silently.
                     p.objects_used[i].set(true);
                     self.approximate(
                         p.objects[i],
                         node,
-                        "a spot light's 'texture' (a projected pattern) is not supported",
-                        "its 'texture' (a projected pattern) is not supported: dropped, \
-                         the spot emits its plain intensity",
+                        "a spot light's 'texture' must be a bitmap or checkerboard texture",
+                        "its 'texture' is not a bitmap or checkerboard: dropped, the spot \
+                         emits its plain intensity",
                     )?;
+                }
+                if texture.is_some() && cutoff >= 90.0 {
+                    return Err(node.error(
+                        "a spot light with a 'texture' needs a cutoff_angle below 90 degrees \
+                         (Mitsuba projects the texture through tan(cutoff_angle))",
+                    ));
                 }
                 let t = p.transform("to_world")?.unwrap_or(Transform::IDENTITY);
                 let d = t
                     .vector(DVec3::Z)
                     .try_normalize()
                     .ok_or_else(|| node.error("the spot direction (to_world z axis) is zero"))?;
-                self.lights.push(Light::spot(
-                    world_point(t.point(DVec3::ZERO), node, "the light's position")?,
-                    d.as_vec3(),
-                    intensity,
-                    cutoff as f32,
-                    beam as f32,
-                ));
+                let position = world_point(t.point(DVec3::ZERO), node, "the light's position")?;
+                self.lights.push(match texture {
+                    None => Light::spot(position, d.as_vec3(), intensity, cutoff as f32, beam as f32),
+                    Some(tex) => Light::textured_spot(
+                        position,
+                        rotation_frame(&t, node)?,
+                        intensity,
+                        cutoff as f32,
+                        beam as f32,
+                        tex,
+                    ),
+                });
             }
             "envmap" => {
                 let (name, fnode) = p
@@ -148,24 +162,7 @@ impl Loader<'_> {
                     ))
                 })?;
                 let t = p.transform("to_world")?.unwrap_or(Transform::IDENTITY);
-                // The rotation part of to_world (Gram-Schmidt; a mirroring is kept).
-                let z = t.vector(DVec3::Z).try_normalize();
-                let y = z.and_then(|z| {
-                    let y = t.vector(DVec3::Y);
-                    (y - z * y.dot(z)).try_normalize()
-                });
-                let x = z.zip(y).and_then(|(z, y)| {
-                    let x = t.vector(DVec3::X);
-                    (x - z * x.dot(z) - y * x.dot(y)).try_normalize()
-                });
-                let (Some(x), Some(y), Some(z)) = (x, y, z) else {
-                    return Err(node.error("'to_world' of an envmap must be invertible"));
-                };
-                let frame = crate::math::Frame {
-                    x: x.as_vec3(),
-                    y: y.as_vec3(),
-                    z: z.as_vec3(),
-                };
+                let frame = rotation_frame(&t, node)?;
                 let img = if img.width < 2 || img.height < 3 {
                     self.warn(
                         &fnode.loc,
@@ -193,13 +190,7 @@ impl Loader<'_> {
                 p.consume(&["filter_type", "wrap_mode", "raw", "mis_compensation"]);
                 self.lights.push(Light::EnvMap(std::sync::Arc::new(map)));
             }
-            "projector" => {
-                return self.unsupported(
-                    node,
-                    "projector emitters (a texture projected from a point) are not supported",
-                    "skipped",
-                );
-            }
+            "projector" => self.projector(node, &p)?,
             "sunsky" | "sky" | "sun" | "collimated" => {
                 return self.unsupported(
                     node,
@@ -213,8 +204,13 @@ impl Loader<'_> {
         Ok(())
     }
 
-    /// The radiance of an emitter nested in a shape (`None`: skipped in lenient mode).
-    pub(super) fn area_emitter(&mut self, node: &Rc<Node>) -> Result<Option<Rgb>> {
+    /// The radiance of an emitter nested in a shape, with its texture when `radiance` is a
+    /// `bitmap` or `checkerboard` (the constant is then 1); `None`: skipped in lenient
+    /// mode.
+    pub(super) fn area_emitter(
+        &mut self,
+        node: &Rc<Node>,
+    ) -> Result<Option<(Rgb, Option<Arc<Texture>>)>> {
         if node.attr("type") != Some("area") {
             self.unsupported(
                 node,
@@ -224,12 +220,141 @@ impl Loader<'_> {
             return Ok(None);
         }
         let p = Props::new(node)?;
+        if let Some(tex) = self.emission_texture(&p, "radiance")? {
+            p.consume(&["sampling_weight"]);
+            self.finish(&p);
+            return Ok(Some((Rgb::ONE, Some(tex))));
+        }
         let r = self
             .color(&p, "radiance", ColorUse::Emission)?
             .unwrap_or(Rgb::ONE);
         p.consume(&["sampling_weight"]);
         self.finish(&p);
-        Ok(Some(r))
+        Ok(Some((r, None)))
+    }
+
+    /// The `bitmap` or `checkerboard` texture nested in (or referenced by) `p` under
+    /// `name`, marked used; `None` when that parameter is absent or not such a texture.
+    fn emission_texture(&mut self, p: &Props, name: &str) -> Result<Option<Arc<Texture>>> {
+        if p.find(name).is_some() {
+            return Ok(None);
+        }
+        for (i, obj) in p.objects.iter().enumerate() {
+            if obj.attr("name") != Some(name) {
+                continue;
+            }
+            let t = self.resolve(obj)?;
+            if t.tag == "texture" && matches!(t.attr("type"), Some("bitmap" | "checkerboard")) {
+                p.objects_used[i].set(true);
+                return Ok(Some(self.texture(&t)?));
+            }
+        }
+        Ok(None)
+    }
+}
+
+/// The rotation part of `t` (Gram-Schmidt from its z axis, then y, then x; a mirroring
+/// is kept): an emitter's local frame.
+fn rotation_frame(t: &Transform, node: &Node) -> Result<Frame> {
+    let z = t.vector(DVec3::Z).try_normalize();
+    let y = z.and_then(|z| {
+        let y = t.vector(DVec3::Y);
+        (y - z * y.dot(z)).try_normalize()
+    });
+    let x = z.zip(y).and_then(|(z, y)| {
+        let x = t.vector(DVec3::X);
+        (x - z * x.dot(z) - y * x.dot(y)).try_normalize()
+    });
+    let (Some(x), Some(y), Some(z)) = (x, y, z) else {
+        return Err(node.error(format!(
+            "'to_world' of {} must be invertible",
+            node.describe()
+        )));
+    };
+    Ok(Frame {
+        x: x.as_vec3(),
+        y: y.as_vec3(),
+        z: z.as_vec3(),
+    })
+}
+
+impl Loader<'_> {
+    /// Mitsuba's `projector`: `irradiance` (a bitmap, or a constant as a 1 x 1 image),
+    /// `fov` along `fov_axis` x (the default) or y, `scale`, `to_world` (a rotation and
+    /// a translation: a scaled or sheared one is refused, its projection would differ).
+    fn projector(&mut self, node: &Rc<Node>, p: &Props) -> Result<()> {
+        let texture = self.emission_texture(p, "irradiance")?;
+        let (texture, size) = match texture {
+            Some(t) => match &*t {
+                Texture::Bitmap(b) => {
+                    let size = (b.image.width, b.image.height);
+                    (t.clone(), size)
+                }
+                Texture::Checkerboard { .. } => {
+                    return Err(node.error(
+                        "a projector's 'irradiance' must be a bitmap or a constant (Mitsuba \
+                         takes the image's resolution for the field of view)",
+                    ))
+                }
+            },
+            None => {
+                let c = self
+                    .color(p, "irradiance", ColorUse::Emission)?
+                    .unwrap_or(Rgb::ONE);
+                let mut image = crate::image_io::Image::new(1, 1);
+                image.data[0] = c;
+                let b = crate::texture::Bitmap {
+                    image,
+                    filter: crate::texture::Filter::Nearest,
+                    wrap: crate::texture::Wrap::Clamp,
+                    to_uv: crate::texture::UvTransform::IDENTITY,
+                };
+                (Arc::new(Texture::Bitmap(b)), (1, 1))
+            }
+        };
+        let fov = p.float("fov")?.unwrap_or(90.0);
+        let fov_at = p.find("fov").unwrap_or(node);
+        let aspect = size.0 as f64 / size.1 as f64;
+        let fov_x = match p.string("fov_axis")? {
+            None | Some(("x", _)) => fov,
+            Some(("y", _)) => {
+                2.0 * ((0.5 * fov).to_radians().tan() * aspect).atan().to_degrees()
+            }
+            Some((other, n)) => {
+                return Err(n.error(format!(
+                    "fov_axis '{}' of a projector is not supported (x or y)",
+                    quote(other)
+                )))
+            }
+        };
+        if !(fov_x > 0.0 && fov_x < 180.0) {
+            return Err(fov_at.error("a projector's field of view must be in (0, 180) degrees"));
+        }
+        let scale = p.float("scale")?.unwrap_or(1.0);
+        let scale = emitter_scale(scale, p.find("scale").unwrap_or(node))?;
+        let t = p.transform("to_world")?.unwrap_or(Transform::IDENTITY);
+        let cols = [DVec3::X, DVec3::Y, DVec3::Z].map(|a| t.vector(a));
+        let rigid = (0..3).all(|i| {
+            (cols[i].length() - 1.0).abs() < 1e-4
+                && (0..i).all(|j| cols[i].dot(cols[j]).abs() < 1e-4)
+        });
+        if !rigid {
+            return Err(node.error(
+                "a projector's to_world must be a rotation and a translation (a scaled or \
+                 sheared one is not supported)",
+            ));
+        }
+        let frame = rotation_frame(&t, node)?;
+        let position = world_point(t.point(DVec3::ZERO), node, "the light's position")?;
+        self.lights.push(Light::Projector(Arc::new(Projector::new(
+            position,
+            frame,
+            texture,
+            size,
+            fov_x as f32,
+            scale as f32,
+        ))));
+        Ok(())
     }
 }
 

@@ -16,7 +16,7 @@ use super::props::Props;
 use super::{Loader, DISK_SEGMENTS, SPHERE_RINGS, SPHERE_SEGMENTS};
 use crate::error::{quote, Result};
 use crate::geometry::{Primitive, Shape, SurfaceAttributes};
-use crate::light::Light;
+use crate::light::{Light, TexturedTriangle};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::scene::mesh::{self, TriMesh};
 use crate::scene::serialized;
@@ -54,6 +54,8 @@ impl Loader<'_> {
         let flip = p.boolean("flip_normals")?.unwrap_or(false);
         let mut material = None;
         let mut radiance = None;
+        // A textured radiance (the constant part is then 1).
+        let mut radiance_texture = None;
         let mut has_emitter = false;
         // The interior and exterior media, when given.
         let mut media = [None, None];
@@ -77,7 +79,15 @@ impl Loader<'_> {
                     }
                     p.objects_used[i].set(true);
                     has_emitter = true;
-                    radiance = self.area_emitter(&t)?;
+                    if let Some((r, tex)) = self.area_emitter(&t)? {
+                        radiance = Some(r);
+                        radiance_texture = tex;
+                    }
+                    if radiance_texture.is_some() && matches!(ty, "sphere" | "disk" | "cylinder") {
+                        return Err(t.error(format!(
+                            "a textured radiance on a {ty} is not supported: Weld's {ty} lights                              emit a constant radiance (give the emitter to a mesh or a                              rectangle)"
+                        )));
+                    }
                 }
                 "medium" => {
                     p.objects_used[i].set(true);
@@ -284,8 +294,20 @@ impl Loader<'_> {
             kept += 1;
             let light = if emits {
                 let id = self.lights.len() as u32;
-                self.lights
-                    .push(Light::area(a, b, c, radiance.unwrap_or(Rgb::ZERO)));
+                let light = match &radiance_texture {
+                    None => Light::area(a, b, c, radiance.unwrap_or(Rgb::ZERO)),
+                    Some(tex) => {
+                        let uvs = match attributes {
+                            SurfaceAttributes::Triangle { uvs: Some(uv), .. } => uv,
+                            _ => [Vec2::ZERO; 3],
+                        };
+                        // The area was checked above: the light exists.
+                        let t = TexturedTriangle::new(a, b, c, uvs, tex.clone())
+                            .ok_or_else(|| node.error("a degenerate emitting triangle"))?;
+                        Light::TexturedArea(std::sync::Arc::new(t))
+                    }
+                };
+                self.lights.push(light);
                 Some(id)
             } else {
                 None
