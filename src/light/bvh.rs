@@ -154,14 +154,16 @@ impl LightBounds {
                 },
                 0.0,
             ),
-            // Every projected direction lies within the image's corner angle of the axis.
+            // Every projected direction lies within the image's corner angle of the axis;
+            // theta_e is a small margin beyond it (with theta_e = 0 the importance test
+            // `cos theta' > cos theta_e` would fail everywhere).
             Light::Projector(ref p) => (
                 Aabb::EMPTY.grow(p.position),
                 Cone {
                     w: p.frame.z,
                     cos_theta: p.cos_spread(),
                 },
-                1.0,
+                0.01f32.cos(),
             ),
             Light::Sphere { center, radius, .. } => (around(center, radius), Cone::SPHERE, 0.0),
             Light::Point { position, .. } => (Aabb::EMPTY.grow(position), Cone::SPHERE, 0.0),

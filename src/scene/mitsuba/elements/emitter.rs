@@ -126,7 +126,9 @@ impl Loader<'_> {
                     .ok_or_else(|| node.error("the spot direction (to_world z axis) is zero"))?;
                 let position = world_point(t.point(DVec3::ZERO), node, "the light's position")?;
                 self.lights.push(match texture {
-                    None => Light::spot(position, d.as_vec3(), intensity, cutoff as f32, beam as f32),
+                    None => {
+                        Light::spot(position, d.as_vec3(), intensity, cutoff as f32, beam as f32)
+                    }
                     Some(tex) => Light::textured_spot(
                         position,
                         rotation_frame(&t, node)?,
@@ -318,7 +320,9 @@ impl Loader<'_> {
         let fov_x = match p.string("fov_axis")? {
             None | Some(("x", _)) => fov,
             Some(("y", _)) => {
-                2.0 * ((0.5 * fov).to_radians().tan() * aspect).atan().to_degrees()
+                2.0 * ((0.5 * fov).to_radians().tan() * aspect)
+                    .atan()
+                    .to_degrees()
             }
             Some((other, n)) => {
                 return Err(n.error(format!(
