@@ -185,4 +185,16 @@ fn unsupported_textured_emitters_are_refused() {
     )
     .unwrap();
     assert!(matches!(s.lights[..], [Light::Projector(_)]));
+    // Without a fov, Mitsuba 3.9.1's default: 42.3117 degrees across the 2 : 1 image.
+    let s = mitsuba::load_str(
+        &proj(r#"<texture type="bitmap" name="irradiance"><string name="filename" value="pattern.png"/></texture>"#),
+        &path("inline.xml"),
+        &quiet(),
+    )
+    .unwrap();
+    let [Light::Projector(p)] = &s.lights[..] else {
+        panic!("{} lights", s.lights.len())
+    };
+    let expect = (0.5 * 42.3117f32).to_radians().tan();
+    assert!((p.tan_x - expect).abs() < 1e-4, "{} vs {expect}", p.tan_x);
 }

@@ -282,7 +282,8 @@ fn rotation_frame(t: &Transform, node: &Node) -> Result<Frame> {
 
 impl Loader<'_> {
     /// Mitsuba's `projector`: `irradiance` (a bitmap, or a constant as a 1 x 1 image),
-    /// `fov` along `fov_axis` x (the default) or y, `scale`, `to_world` (a rotation and
+    /// `fov` along `fov_axis` x (the default) or y (without `fov`, Mitsuba's 50 mm lens
+    /// on a 36 x 24 mm film's diagonal: 42.31 degrees across a 2 : 1 image), `scale`, `to_world` (a rotation and
     /// a translation: a scaled or sheared one is refused, its projection would differ).
     fn projector(&mut self, node: &Rc<Node>, p: &Props) -> Result<()> {
         let texture = self.emission_texture(p, "irradiance")?;
@@ -314,10 +315,20 @@ impl Loader<'_> {
                 (Arc::new(Texture::Bitmap(b)), (1, 1))
             }
         };
-        let fov = p.float("fov")?.unwrap_or(90.0);
-        let fov_at = p.find("fov").unwrap_or(node);
         let aspect = size.0 as f64 / size.1 as f64;
+        // Mitsuba's default: a 50 mm lens on the 36 x 24 mm film's diagonal, carried to
+        // the horizontal through the image's aspect.
+        let default_x = {
+            let tan_d = (36.0f64.hypot(24.0)) / (2.0 * 50.0);
+            2.0 * (tan_d * aspect / (1.0 + aspect * aspect).sqrt())
+                .atan()
+                .to_degrees()
+        };
+        let given = p.float("fov")?;
+        let fov = given.unwrap_or(default_x);
+        let fov_at = p.find("fov").unwrap_or(node);
         let fov_x = match p.string("fov_axis")? {
+            _ if given.is_none() => default_x,
             None | Some(("x", _)) => fov,
             Some(("y", _)) => {
                 2.0 * ((0.5 * fov).to_radians().tan() * aspect)
