@@ -328,7 +328,6 @@ impl Loader<'_> {
         let fov = given.unwrap_or(default_x);
         let fov_at = p.find("fov").unwrap_or(node);
         let fov_x = match p.string("fov_axis")? {
-            _ if given.is_none() => default_x,
             None | Some(("x", _)) => fov,
             Some(("y", _)) => {
                 2.0 * ((0.5 * fov).to_radians().tan() * aspect)
@@ -342,6 +341,7 @@ impl Loader<'_> {
                 )))
             }
         };
+        let fov_x = if given.is_none() { default_x } else { fov_x };
         if !(fov_x > 0.0 && fov_x < 180.0) {
             return Err(fov_at.error("a projector's field of view must be in (0, 180) degrees"));
         }
