@@ -29,12 +29,18 @@ pub enum MicrofacetKind {
     Dielectric { ior: f32 },
 }
 
-/// An isotropic microfacet BSDF part.
+/// A microfacet BSDF part, isotropic (`alpha_v == alpha`) or anisotropic (see
+/// [`super::anisotropic`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Microfacet {
     pub distribution: Distribution,
-    /// Roughness (the distribution's width parameter).
+    /// Roughness (the distribution's width parameter) along the shading frame's tangent
+    /// (Mitsuba's `alpha_u`; the only one of an isotropic part).
     pub alpha: f32,
+    /// Roughness along the bitangent (Mitsuba's `alpha_v`): equal to `alpha` for an
+    /// isotropic part. Where they differ the BSDF is evaluated in Mitsuba's shading frame
+    /// (x the tangent dp/du made orthogonal to the shading normal).
+    pub alpha_v: f32,
     pub kind: MicrofacetKind,
     /// Weight of the microfacet reflection.
     pub specular: Rgb,
@@ -247,6 +253,7 @@ impl Material {
             rough: Some(Microfacet {
                 distribution,
                 alpha,
+                alpha_v: alpha,
                 kind: MicrofacetKind::Conductor { eta, k },
                 specular: Rgb::ONE,
             }),
@@ -265,6 +272,7 @@ impl Material {
             rough: Some(Microfacet {
                 distribution,
                 alpha,
+                alpha_v: alpha,
                 kind: MicrofacetKind::Plastic { ior },
                 specular: Rgb::ONE,
             }),
@@ -278,11 +286,30 @@ impl Material {
             rough: Some(Microfacet {
                 distribution,
                 alpha,
+                alpha_v: alpha,
                 kind: MicrofacetKind::Dielectric { ior },
                 specular: Rgb::ONE,
             }),
             ..Material::black()
         }
+    }
+
+    /// `self` with the microfacet part's roughness `alpha_u` along the tangent and `alpha_v`
+    /// along the bitangent (anisotropic where they differ; no change without a microfacet
+    /// part).
+    pub fn with_roughness(mut self, alpha_u: f32, alpha_v: f32) -> Material {
+        if let Some(mf) = self.rough.as_mut() {
+            mf.alpha = alpha_u;
+            mf.alpha_v = alpha_v;
+        }
+        self
+    }
+
+    /// True when the material has an anisotropic microfacet part: its BSDF needs the
+    /// hit's tangent (see [`ShadingGeometry::dp_du`](super::ShadingGeometry::dp_du)).
+    #[inline]
+    pub fn anisotropic(&self) -> bool {
+        self.rough.is_some_and(|mf| mf.anisotropic())
     }
 
     /// True when lobe selection depends on the fixed direction (Fresnel terms).

@@ -1,9 +1,11 @@
 //! Microfacet BSDF parts: the distributions, Smith shadowing, the half-vector sampling,
 //! and the [`Lobe::Glossy`] lobe built from them.
 //!
-//! Microfacet BSDFs (Walter et al. 2007, isotropic GGX or Beckmann, Smith shadowing, the
-//! half vector sampled with density D(m) |m.n|; no visible-normal sampling): one non-delta
-//! lobe, [`Lobe::Glossy`].
+//! Microfacet BSDFs (Walter et al. 2007, GGX or Beckmann, Smith shadowing): one non-delta
+//! lobe, [`Lobe::Glossy`]. Isotropic parts sample the half vector with density
+//! D(m) |m.n| (no visible-normal sampling); anisotropic parts take D, G1 and the
+//! visible-normal sampling of Mitsuba 3 (see [`super::anisotropic`]) in the frame whose
+//! x axis is the tangent.
 //!
 //! - Conductor: `f = specular F_conductor(i.m) D G / (4 |i.n| |o.n|)`, unpolarised
 //!   conductor Fresnel with complex index `eta + i k` per RGB channel. Front side only
@@ -32,6 +34,9 @@ use crate::math::{Rgb, Vec3, EPS_COSINE, PI};
 impl Microfacet {
     /// The distribution of normals D(m) for the local normal `m` (m.z > 0).
     fn d(&self, m: Vec3) -> f32 {
+        if self.anisotropic() {
+            return self.d_aniso(m);
+        }
         let c2 = m.z * m.z;
         if m.z <= 0.0 || c2 <= 0.0 {
             return 0.0;
@@ -50,6 +55,9 @@ impl Microfacet {
 
     /// Smith's monodirectional shadowing for direction `v` and microfacet normal `m`.
     fn g1(&self, v: Vec3, m: Vec3) -> f32 {
+        if self.anisotropic() {
+            return self.g1_aniso(v, m);
+        }
         if v.dot(m) * v.z <= 0.0 {
             return 0.0;
         }
@@ -158,7 +166,12 @@ impl Microfacet {
                 }
             };
             let f = self.specular * fres * (dg / (4.0 * x.z * g.z));
-            let pdf = sel * self.d(h) * h.z / (4.0 * xh);
+            let pdf = if self.anisotropic() {
+                // Visible normals: D_x(h) / (4 x.h).
+                sel * self.visible_pdf(x, h) / (4.0 * xh)
+            } else {
+                sel * self.d(h) * h.z / (4.0 * xh)
+            };
             (f, pdf)
         } else {
             // Refraction (dielectric only).
@@ -191,7 +204,14 @@ impl Microfacet {
                 Transport::Radiance => k,
                 Transport::Importance => k * eta * eta,
             };
-            let pdf = t * d * h.z * eta * eta * (-gh) / denom2;
+            // The density of h (D h.z, or the visible normals' D_x(h)) times the
+            // refraction's Jacobian eta^2 |g.h| / denom^2.
+            let density = if self.anisotropic() {
+                self.visible_pdf(x, h)
+            } else {
+                d * h.z
+            };
+            let pdf = t * density * eta * eta * (-gh) / denom2;
             (Rgb::splat(f), pdf)
         }
     }
@@ -201,7 +221,11 @@ impl Microfacet {
     fn sample(&self, fix: Vec3, u: glam::Vec2, sel: f32) -> Option<Vec3> {
         let flip = fix.z < 0.0;
         let x = if flip { -fix } else { fix };
-        let m = self.sample_normal(u);
+        let m = if self.anisotropic() {
+            self.sample_visible(x, u)
+        } else {
+            self.sample_normal(u)
+        };
         let c = x.dot(m);
         if !(c > 0.0) {
             return None;

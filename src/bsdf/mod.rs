@@ -33,13 +33,15 @@
 //! - [`material`]: [`Material`], its textures;
 //! - [`shading`]: [`ShadingGeometry`] and the shading-normal (adjoint) correction;
 //! - one file per lobe: [`lambert`] (with the plain diffuse wall's fast path), [`phong`],
-//!   [`specular`] (the delta lobes: mirror, smooth and thin dielectric), [`microfacet`];
+//!   [`specular`] (the delta lobes: mirror, smooth and thin dielectric), [`microfacet`]
+//!   (with [`anisotropic`], its distributions where `alpha_u != alpha_v`);
 //! - [`combine`]: materials built from materials (Mitsuba's `mask` and `blendbsdf`);
 //! - [`perturb`]: perturbed shading normals (Mitsuba's `normalmap` and `bumpmap`);
 //! - [`fresnel`]: the Fresnel reflectances;
 //! - [`exact`]: Mitsuba 3's conductor, plastic coats and transmittance ([`Exact`]);
 //! - [`terms`]: the cached lobe-selection and roulette terms the fast paths use.
 
+mod anisotropic;
 pub mod combine;
 mod exact;
 mod fresnel;
@@ -170,7 +172,9 @@ pub struct Bsdf<'m> {
     /// The shading normal n_s (on the side of `normal_g`): the z axis of the shading frame
     /// (see [`Bsdf::frame`]).
     shading_normal: Vec3,
-    /// [`Frame::quotient`] of `shading_normal`: the frame's other axes without a division.
+    /// [`Frame::quotient`] of `shading_normal`: the frame's other axes without a division;
+    /// with an anisotropic lobe ([`NonDelta::Anisotropic`]) the tangent's angle instead
+    /// (see [`Bsdf::frame`]).
     quotient: f32,
     local_fix: Vec3,
     /// The geometric normal (flipped with two-sided materials as the frame is).
@@ -254,7 +258,17 @@ impl<'m> Bsdf<'m> {
         if shaded {
             quotient = Frame::quotient(shading);
         }
-        let frame = Frame::from_z_quotient(shading, quotient);
+        let mut frame = Frame::from_z_quotient(shading, quotient);
+        let anisotropic = material.anisotropic();
+        if anisotropic {
+            // Mitsuba's shading frame: x the tangent dp/du made orthogonal to n_s, kept as
+            // its angle from `Frame::from_z(n_s)`'s x axis (0 where dp/du is unknown or
+            // along n_s).
+            let t = Frame::from_z(shading).to_local(geo.dp_du);
+            let angle = t.y.atan2(t.x);
+            quotient = if angle.is_finite() { angle } else { 0.0 };
+            frame = turned_frame(shading, quotient);
+        }
         let local_fix = frame.to_local(-ray_dir);
         if local_fix.z.abs() < EPS_COSINE {
             return None;
@@ -278,6 +292,8 @@ impl<'m> Bsdf<'m> {
         Some(Bsdf {
             non_delta: if lambert && !shaded {
                 NonDelta::Lambert
+            } else if anisotropic {
+                NonDelta::Anisotropic
             } else {
                 NonDelta::General
             },
@@ -331,9 +347,13 @@ impl<'m> Bsdf<'m> {
     }
 
     /// The shading frame (z = n_s), rebuilt from its stored normal and quotient: the same
-    /// bits as `Frame::from_z(n_s)`.
+    /// bits as `Frame::from_z(n_s)`; with an anisotropic lobe, that frame turned so that x
+    /// is the tangent ([`turned_frame`]).
     #[inline]
     fn frame(&self) -> Frame {
+        if self.non_delta == NonDelta::Anisotropic {
+            return turned_frame(self.shading_normal, self.quotient);
+        }
         Frame::from_z_quotient(self.shading_normal, self.quotient)
     }
 
@@ -360,7 +380,7 @@ impl<'m> Bsdf<'m> {
     pub fn evaluate(&self, world_gen: Vec3) -> Option<BsdfEval> {
         match self.non_delta {
             NonDelta::Lambert => self.eval_lambert(world_gen),
-            NonDelta::General => self.eval_general(world_gen),
+            NonDelta::General | NonDelta::Anisotropic => self.eval_general(world_gen),
         }
     }
 
@@ -524,6 +544,19 @@ impl<'m> Bsdf<'m> {
         } else {
             self.continuation
         }
+    }
+}
+
+/// `Frame::from_z(n)` turned about `n` by `angle` (radians, from its x axis towards its
+/// y axis): the anisotropic lobes' shading frame, x the tangent.
+#[inline(never)]
+fn turned_frame(n: Vec3, angle: f32) -> Frame {
+    let f = Frame::from_z(n);
+    let (s, c) = angle.sin_cos();
+    Frame {
+        x: f.x * c + f.y * s,
+        y: f.y * c - f.x * s,
+        z: n,
     }
 }
 

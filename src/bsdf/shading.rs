@@ -16,6 +16,10 @@ pub struct ShadingGeometry {
     pub normal_quotient: f32,
     pub shading_normal: Vec3,
     pub uv: Vec2,
+    /// The position's derivative along u (dp/du; Mitsuba's), which orients anisotropic
+    /// lobes: known where the material is anisotropic, else zero (any other value is
+    /// read only by anisotropic lobes; zero orients them by [`Frame::from_z`]).
+    pub dp_du: Vec3,
 }
 
 impl ShadingGeometry {
@@ -26,6 +30,7 @@ impl ShadingGeometry {
             normal_quotient: Frame::quotient(normal),
             shading_normal: normal,
             uv: Vec2::ZERO,
+            dp_du: Vec3::ZERO,
         }
     }
 }
@@ -84,6 +89,7 @@ mod tests {
             normal_quotient: Frame::quotient(ng),
             shading_normal: dir_at(ng, deg, 1.3),
             uv: Vec2::ZERO,
+            dp_du: Vec3::ZERO,
         }
     }
 

@@ -209,6 +209,9 @@ pub(super) enum NonDelta {
     Lambert,
     /// Anything else.
     General,
+    /// Anything else, with an anisotropic microfacet lobe: evaluated as `General`, in the
+    /// shading frame whose x axis is the tangent (see `Bsdf::frame`).
+    Anisotropic,
 }
 
 /// The lobe-selection and roulette terms of an exact model (see the module

@@ -303,6 +303,7 @@ pub(super) fn random_material(rng: &mut Rng) -> Material {
     m.rough = Some(Microfacet {
         distribution,
         alpha,
+        alpha_v: alpha,
         kind,
         specular: random_rgb(rng),
     });
@@ -346,6 +347,7 @@ pub(super) fn random_geometry(rng: &mut Rng, shaded: bool) -> ShadingGeometry {
         normal_quotient: Frame::quotient(normal),
         shading_normal,
         uv: rng.next_vec2(),
+        dp_du: uniform_sphere(rng.next_vec2()).0,
     }
 }
 

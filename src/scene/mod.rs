@@ -144,6 +144,8 @@ pub struct Intersection {
     pub shading_normal: Vec3,
     /// Texture coordinates ((0, 0) without any).
     pub uv: Vec2,
+    /// dp/du where the material is anisotropic (it orients the lobe), else zero.
+    pub dp_du: Vec3,
     pub material: u32,
     pub light: Option<u32>,
 }
@@ -157,6 +159,7 @@ impl Intersection {
             normal_quotient: self.normal_quotient,
             shading_normal: self.shading_normal,
             uv: self.uv,
+            dp_du: self.dp_du,
         }
     }
 }
@@ -441,6 +444,7 @@ impl Scene {
             normal_quotient: Frame::quotient(s.normal),
             shading_normal: s.shading_normal,
             uv: s.uv,
+            dp_du: Vec3::ZERO,
             material: s.material,
             light: None,
         })
@@ -480,11 +484,18 @@ impl Scene {
             None | Some(SurfaceAttributes::None) => (point.normal, Vec2::ZERO),
             Some(a) => a.shading(&prim.shape, point.position, point.normal),
         };
-        // Normal and bump maps: one check of the material's option on the common path.
+        // Normal and bump maps, anisotropic lobes: one check of the material's options on
+        // the common path.
+        let mut tangent = Vec3::ZERO;
         if let Some(m) = self.materials.get(prim.material as usize) {
+            if m.anisotropic() && m.normal_map.is_none() {
+                let a = attributes.unwrap_or(&SurfaceAttributes::None);
+                tangent = a.tangents(&prim.shape, point.position, point.normal).0;
+            }
             if let Some(perturbation) = &m.normal_map {
                 let a = attributes.unwrap_or(&SurfaceAttributes::None);
                 let (dp_du, dp_dv) = a.tangents(&prim.shape, point.position, point.normal);
+                tangent = dp_du;
                 let space = TangentSpace {
                     normal: point.normal,
                     shading_normal,
@@ -502,6 +513,7 @@ impl Scene {
             normal_quotient,
             shading_normal,
             uv,
+            dp_du: tangent,
             material: prim.material,
             light: prim.light,
         }

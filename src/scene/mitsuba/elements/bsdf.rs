@@ -141,9 +141,17 @@ impl Loader<'_> {
     }
 
     /// The microfacet parameters of a rough BSDF: `distribution` (`beckmann`, the default,
-    /// or `ggx`) and the isotropic `alpha` (default 0.1). Anisotropic `alpha_u`/`alpha_v`
-    /// are errors (lenient: their mean, with a warning).
-    pub(super) fn microfacet(&mut self, node: &Node, p: &Props) -> Result<(Distribution, f32)> {
+    /// or `ggx`) and the roughness along the tangent and the bitangent: the isotropic
+    /// `alpha` (default 0.1) twice, or `alpha_u` and `alpha_v` (each defaulting to the
+    /// other, then to 0.1). `anisotropic`: false where the plugin is isotropic only
+    /// (Mitsuba's `roughplastic`): `alpha_u != alpha_v` is then an error (lenient: their
+    /// mean, with a warning).
+    pub(super) fn microfacet(
+        &mut self,
+        node: &Node,
+        p: &Props,
+        anisotropic: bool,
+    ) -> Result<(Distribution, f32, f32)> {
         let distribution = match p.string("distribution")? {
             None => Distribution::Beckmann,
             Some(("beckmann", _)) => Distribution::Beckmann,
@@ -176,27 +184,41 @@ impl Loader<'_> {
             if p.has("alpha") {
                 return Err(par.error("give either 'alpha' or 'alpha_u' and 'alpha_v', not both"));
             }
-            if u != v {
+            for (name, a) in [("alpha_u", u), ("alpha_v", v)] {
+                if !(a > 0.0 && a.is_finite()) {
+                    let par = p.find(name).unwrap_or(node);
+                    return Err(par.error(format!(
+                        "{name} must be positive, got {}",
+                        crate::error::number(a)
+                    )));
+                }
+            }
+            if u != v && !anisotropic {
                 self.approximate(
                     par,
                     node,
-                    "anisotropic roughness (alpha_u != alpha_v) is not supported (--lenient uses their mean)",
-                    "anisotropic roughness is not supported: using the mean of alpha_u and alpha_v",
+                    "anisotropic roughness (alpha_u != alpha_v) is not supported by this plugin (Mitsuba 3 refuses it too; --lenient uses their mean)",
+                    "anisotropic roughness is not supported by this plugin: using the mean of alpha_u and alpha_v",
                 )?;
+                let mean = 0.5 * (u + v);
+                (mean, mean)
+            } else {
+                (u, v)
             }
-            0.5 * (u + v)
         } else {
-            p.float("alpha")?.unwrap_or(0.1)
+            let a = p.float("alpha")?.unwrap_or(0.1);
+            (a, a)
         };
-        if !(alpha > 0.0 && alpha.is_finite()) {
+        if !(alpha.0 > 0.0 && alpha.0.is_finite()) {
             let par = p.find("alpha").unwrap_or(node);
             return Err(par.error(format!(
                 "alpha must be positive, got {}",
-                crate::error::number(alpha)
+                crate::error::number(alpha.0)
             )));
         }
         // Below 1e-4 the distribution's f32 arithmetic breaks down.
-        Ok((distribution, (alpha as f32).max(1e-4)))
+        let clamp = |a: f64| (a as f32).max(1e-4);
+        Ok((distribution, clamp(alpha.0), clamp(alpha.1)))
     }
 
     pub(super) fn bsdf_material(&mut self, node: &Rc<Node>) -> Result<Material> {
@@ -257,14 +279,15 @@ impl Loader<'_> {
                 m
             }
             "roughconductor" => {
-                let (distribution, alpha) = self.microfacet(node, &p)?;
+                let (distribution, alpha, alpha_v) = self.microfacet(node, &p, true)?;
                 let r = self.reflectance(&p, "specular_reflectance")?;
                 let (spec, spec_tex) = split(r, one);
                 // material="none": a perfect reflector (eta 0, k 1 gives F = 1).
                 let (eta, k) = self.conductor_ior(&p)?.unwrap_or(([0.0; 3], [1.0; 3]));
                 let eta = radiometric(eta, node, "the relative index of refraction eta")?;
                 let k = radiometric(k, node, "the relative absorption k")?;
-                let mut m = Material::rough_conductor(distribution, alpha, eta, k);
+                let mut m = Material::rough_conductor(distribution, alpha, eta, k)
+                    .with_roughness(alpha, alpha_v);
                 if let Some(r) = m.rough.as_mut() {
                     r.specular = spec;
                 }
@@ -289,14 +312,15 @@ impl Loader<'_> {
                 m
             }
             "roughdielectric" => {
-                let (distribution, alpha) = self.microfacet(node, &p)?;
+                let (distribution, alpha, alpha_v) = self.microfacet(node, &p, true)?;
                 let int = self.ior(&p, "int_ior", 1.5046)?;
                 let ext = self.ior(&p, "ext_ior", 1.000277)?;
                 let r = self.reflectance(&p, "specular_reflectance")?;
                 let (spec, tex) = split(r, one);
                 let transmittance = self.transmittance(&p)?;
                 let mut m =
-                    Material::rough_dielectric(distribution, alpha, relative_ior(int, ext, node)?);
+                    Material::rough_dielectric(distribution, alpha, relative_ior(int, ext, node)?)
+                        .with_roughness(alpha, alpha_v);
                 if let Some(r) = m.rough.as_mut() {
                     r.specular = spec;
                 }
@@ -319,7 +343,7 @@ impl Loader<'_> {
                 m
             }
             "roughplastic" => {
-                let (distribution, alpha) = self.microfacet(node, &p)?;
+                let (distribution, alpha, _) = self.microfacet(node, &p, false)?;
                 let r = self.reflectance(&p, "diffuse_reflectance")?;
                 let (diffuse, diffuse_tex) = split(r, Rgb::splat(0.5));
                 let r = self.reflectance(&p, "specular_reflectance")?;

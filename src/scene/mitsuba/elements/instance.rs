@@ -55,16 +55,17 @@ impl Loader<'_> {
         let group_prims = std::mem::replace(&mut self.primitives, prims);
         let group_attributes = std::mem::replace(&mut self.attributes, attributes);
         loaded?;
-        // The perturbed normals are set up in the scene's own hit path only.
+        // The perturbed normals and the tangents of anisotropic lobes are set up in the
+        // scene's own hit path only.
         let mapped = |q: &crate::geometry::Primitive| {
             self.materials
                 .get(q.material as usize)
-                .is_some_and(|m| m.normal_map.is_some())
+                .is_some_and(|m| m.normal_map.is_some() || m.anisotropic())
         };
         if group_prims.iter().any(mapped) {
-            return Err(
-                node.error("normal and bump maps on the shapes of a shape group are not supported")
-            );
+            return Err(node.error(
+                "normal and bump maps and anisotropic roughness on the shapes of a shape group are not supported",
+            ));
         }
         if self.lights.len() != lights {
             return Err(node.error("instancing of emitters is not supported (Mitsuba refuses emitters in a shape group)"));
