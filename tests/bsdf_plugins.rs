@@ -244,6 +244,34 @@ fn algorithms_agree_on_bumpmap() {
     agree("bumpmap.xml");
 }
 
+#[test]
+fn algorithms_agree_on_anisotropic() {
+    agree("anisotropic.xml");
+}
+
+/// `alpha_u` and `alpha_v` of `roughconductor` and `roughdielectric` make an anisotropic
+/// microfacet part; `roughplastic` (isotropic only, in Mitsuba too) refuses them, naming
+/// the file and line.
+#[test]
+fn anisotropic_roughness_is_loaded_or_refused() {
+    for ty in ["roughconductor", "roughdielectric"] {
+        let m = material_of(&format!(
+            r#"<bsdf type="{ty}"><float name="alpha_u" value="0.05"/><float name="alpha_v" value="0.3"/></bsdf>"#
+        ));
+        let mf = m.rough.expect("a microfacet part");
+        assert_eq!((mf.alpha, mf.alpha_v), (0.05, 0.3), "{ty}");
+        assert!(m.anisotropic());
+    }
+    let e = load_err(
+        r#"<shape type="rectangle">
+             <bsdf type="roughplastic"><float name="alpha_u" value="0.05"/><float name="alpha_v" value="0.3"/></bsdf></shape>"#,
+    );
+    assert!(
+        e.contains("inline.xml:2") && e.contains("anisotropic"),
+        "{e}"
+    );
+}
+
 /// A plane of size 20 (normal +z, dp/du along +x) with BSDF `bsdf`, seen from above,
 /// lit by a directional light of irradiance 2 arriving from (sin 40, 0, cos 40) degrees;
 /// textures are read from the test data folder.

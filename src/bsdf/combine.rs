@@ -15,7 +15,7 @@
 
 use std::sync::Arc;
 
-use super::material::{Exact, Material, MaterialTextures, MicrofacetKind};
+use super::material::{BlendWeight, Exact, Material, MaterialTextures, MicrofacetKind};
 use crate::math::Rgb;
 use crate::texture::Texture;
 
@@ -69,6 +69,60 @@ pub fn blend(a: &Material, b: &Material, w: f32) -> Result<Material, &'static st
         opacity: (alpha < 1.0).then_some(alpha),
         ..parts
     })
+}
+
+/// Mitsuba's `blendbsdf` with a textured weight: `(1 - w(uv)) a + w(uv) b` per hit, w the
+/// texture's luminance clamped to [0, 1]. Exact where the two materials' parts lie in
+/// different groups of reflectances (one has only a diffuse part, the other only
+/// specular parts: Phong, mirror, a conductor, a rough conductor): the group of each is
+/// scaled per hit through the material's tint ([`BlendWeight`]), so that the lobe
+/// selection, the values and the pdfs all see the hit's weight.
+///
+/// # Errors
+/// Refused (the description says why) for masked materials, dielectrics, plastics (their
+/// coat weights both groups), blends of blends with a textured weight, and parts of both
+/// groups on one side or of one group on both.
+pub fn blend_textured(
+    a: &Material,
+    b: &Material,
+    weight: Arc<Texture>,
+) -> Result<Material, &'static str> {
+    let groups = |m: &Material| -> Result<(bool, bool), &'static str> {
+        if m.opacity.is_some() {
+            return Err(
+                "a blend with a textured 'weight' of masked or null materials is not supported",
+            );
+        }
+        if m.transmits() {
+            return Err("a blend with a textured 'weight' of a dielectric is not supported (its transmission cannot be scaled)");
+        }
+        if m.exact.coat.is_some() {
+            return Err("a blend with a textured 'weight' of a plastic is not supported (its coat weights both groups of reflectances)");
+        }
+        let diffuse = m.diffuse != Rgb::ZERO;
+        let specular = m.phong != Rgb::ZERO
+            || m.mirror != Rgb::ZERO
+            || m.rough.is_some()
+            || m.exact.conductor.is_some();
+        Ok((diffuse, specular))
+    };
+    if a.textures.weight.is_some() || b.textures.weight.is_some() {
+        return Err("a blend of a blend with a textured 'weight' is not supported");
+    }
+    let ((da, sa), (db, sb)) = (groups(a)?, groups(b)?);
+    let diffuse_is_second = if !sa && !db {
+        false
+    } else if !da && !sb {
+        true
+    } else {
+        return Err("a blend with a textured 'weight' is supported where one BSDF has only a diffuse part and the other only specular parts (the weight scales the two groups of reflectances per hit)");
+    };
+    let mut m = sum(a, b)?;
+    m.textures.weight = Some(BlendWeight {
+        texture: weight,
+        diffuse_is_second,
+    });
+    Ok(m)
 }
 
 /// True when `m` has no part at all (scatters nothing but a mask's pass-through).
@@ -229,7 +283,11 @@ fn sum(a: &Material, b: &Material) -> Result<Material, &'static str> {
     }
     let spec_a = pa != Rgb::ZERO || ma != Rgb::ZERO || ra.is_some();
     let spec_b = pb != Rgb::ZERO || mb != Rgb::ZERO || rb.is_some();
+    if xa.weight.is_some() || xb.weight.is_some() {
+        return Err("a blend of a blend with a textured 'weight' is not supported");
+    }
     let textures = MaterialTextures {
+        weight: None,
         diffuse: sum_group(
             da != Rgb::ZERO,
             &xa.diffuse,
@@ -265,6 +323,7 @@ fn sum(a: &Material, b: &Material) -> Result<Material, &'static str> {
 mod tests {
     use super::*;
     use crate::bsdf::test_support::*;
+    use crate::math::{luminance, Vec2};
 
     fn lambert(c: f32) -> Material {
         Material::lambert(Rgb::splat(c))
@@ -520,5 +579,105 @@ mod tests {
         assert_eq!(b.exact.conductor, metal.exact.conductor);
         assert_eq!(b.mirror, Rgb::splat(0.5));
         assert_eq!(b.diffuse, Rgb::splat(0.25));
+    }
+
+    /// A checkerboard weight: w = luminance(0.3, 0.4, 0.5) on the (0, 0) quarter tiles,
+    /// luminance(0.9, 0.8, 0.7) on the others.
+    fn checker() -> Arc<Texture> {
+        Arc::new(Texture::Checkerboard {
+            color0: Rgb::new(0.3, 0.4, 0.5),
+            color1: Rgb::new(0.9, 0.8, 0.7),
+            to_uv: crate::texture::UvTransform::IDENTITY,
+        })
+    }
+
+    /// A textured blend evaluated at a hit equals the constant blend of the hit's weight:
+    /// values, both pdfs and the reverse continuation (1e-5 relative) for random
+    /// directions on the two tiles, both orders of the two materials, both transports; the
+    /// two tiles differ.
+    #[test]
+    fn textured_blend_is_the_constant_blend_of_the_hits_weight() {
+        let gold = gold(Distribution::Ggx, 0.3);
+        let mut rng = Rng::new(37, 1, 2);
+        let normal = test_normal();
+        for (a, b) in [(lambert(0.8), gold.clone()), (gold.clone(), lambert(0.8))] {
+            let textured = blend_textured(&a, &b, checker()).unwrap();
+            let mut values = Vec::new();
+            for uv in [Vec2::new(0.25, 0.25), Vec2::new(0.75, 0.25)] {
+                let w = luminance(checker().eval(uv));
+                let constant = blend(&a, &b, w).unwrap();
+                let geo = ShadingGeometry {
+                    uv,
+                    ..ShadingGeometry::flat(normal)
+                };
+                for k in 0..2000 {
+                    let fix = dir_at(normal, 70.0 * rng.next_f32(), 6.0 * rng.next_f32());
+                    let gen = uniform_sphere(rng.next_vec2()).0;
+                    let t = TRANSPORTS[k % 2];
+                    let x = Bsdf::at(&textured, -fix, &geo, t).unwrap();
+                    let y = Bsdf::at(&constant, -fix, &geo, t).unwrap();
+                    match (x.evaluate(gen), y.evaluate(gen)) {
+                        (None, None) => {}
+                        (Some(e), Some(c)) => {
+                            assert!(rgb_close(e.f, c.f, 1e-5), "{} vs {}", e.f, c.f);
+                            assert!(rel_close(e.pdf_fwd_w, c.pdf_fwd_w, 1e-5));
+                            assert!(rel_close(e.pdf_rev_w, c.pdf_rev_w, 1e-5));
+                            assert!(rel_close(e.continuation_rev, c.continuation_rev, 1e-5));
+                            if k == 0 {
+                                values.push(e.f);
+                            }
+                        }
+                        (e, c) => panic!("{e:?} vs {c:?}"),
+                    }
+                    assert!(rel_close(
+                        x.continuation_prob(),
+                        y.continuation_prob(),
+                        1e-5
+                    ));
+                }
+            }
+            assert!(values.len() < 2 || values[0] != values[1]);
+        }
+    }
+
+    /// Sampling against the pdf (chi-square) of textured blends at uv (0, 0) (weight
+    /// luminance(color0)). (Energy and reciprocity follow from the equality with the
+    /// constant blend at each hit, tested above, and the constant blends' own tests.)
+    #[test]
+    fn textured_blend_samples_its_pdf() {
+        let gold = gold(Distribution::Beckmann, 0.2);
+        for (i, (a, b)) in [
+            (lambert(0.8), gold.clone()),
+            (pure_phong(0.7, 20.0), lambert(0.6)),
+        ]
+        .iter()
+        .enumerate()
+        {
+            let m = blend_textured(a, b, checker()).unwrap();
+            for (k, &t) in FIX_ANGLES.iter().enumerate() {
+                chi2_case(&m, t, 200_000, 3700 + 3 * i as u64 + k as u64);
+            }
+        }
+    }
+
+    /// What a per-hit weight cannot scale is refused, saying why.
+    #[test]
+    fn textured_blend_refusals() {
+        let gold = gold(Distribution::Ggx, 0.3);
+        let mixed = blend(&lambert(0.5), &gold, 0.5).unwrap();
+        let plastic = Material::plastic(Rgb::splat(0.5), Rgb::ONE, 1.5, false, None);
+        for (a, b, needle) in [
+            (lambert(0.5), lambert(0.3), "only a diffuse part"),
+            (mixed.clone(), lambert(0.3), "only a diffuse part"),
+            (Material::glass(1.5), lambert(0.3), "dielectric"),
+            (plastic, gold.clone(), "plastic"),
+            (Material::null(), gold.clone(), "masked"),
+        ] {
+            let e = blend_textured(&a, &b, checker()).unwrap_err();
+            assert!(e.contains(needle), "{e}");
+        }
+        let inner = blend_textured(&lambert(0.5), &gold, checker()).unwrap();
+        let e = blend_textured(&inner, &Material::black(), checker()).unwrap_err();
+        assert!(e.contains("blend of a blend"), "{e}");
     }
 }

@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use super::perturb::NormalPerturbation;
-use crate::math::{Rgb, Vec2};
+use crate::math::{luminance, Rgb, Vec2};
 use crate::texture::Texture;
 
 /// Microfacet normal distributions.
@@ -141,6 +141,35 @@ pub struct MaterialTextures {
     pub diffuse: Option<Arc<Texture>>,
     /// Multiplies `phong`, `mirror` and the microfacet `specular`.
     pub specular: Option<Arc<Texture>>,
+    /// A `blendbsdf`'s textured weight: per hit, one group of reflectances (diffuse or
+    /// specular) is scaled by w and the other by 1 - w (see [`BlendWeight`]).
+    pub weight: Option<BlendWeight>,
+}
+
+/// The textured weight of Mitsuba's `blendbsdf` over two materials whose parts lie in
+/// different groups of reflectances (the diffuse part on one side, the specular parts on
+/// the other; see [`super::combine::blend_textured`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BlendWeight {
+    /// w at a hit: the texture's luminance clamped to [0, 1] (Mitsuba's `eval_1`; a
+    /// value that is not a number counts as 0).
+    pub texture: Arc<Texture>,
+    /// True when the diffuse group is the blend's second BSDF (scaled by w, the specular
+    /// group by 1 - w); false for the other way round.
+    pub diffuse_is_second: bool,
+}
+
+impl BlendWeight {
+    /// The factors (diffuse group, specular group) at texture coordinates `uv`.
+    pub(super) fn factors(&self, uv: Vec2) -> (f32, f32) {
+        let w = luminance(self.texture.eval(uv));
+        let w = if w >= 0.0 { w.min(1.0) } else { 0.0 };
+        if self.diffuse_is_second {
+            (w, 1.0 - w)
+        } else {
+            (1.0 - w, w)
+        }
+    }
 }
 
 /// The per-hit values of a material's textures (ones without textures).
@@ -157,10 +186,16 @@ impl Tint {
     };
 
     pub(super) fn at(t: &MaterialTextures, uv: Vec2) -> Tint {
-        Tint {
+        let mut tint = Tint {
             diffuse: t.diffuse.as_ref().map_or(Rgb::ONE, |x| x.eval(uv)),
             specular: t.specular.as_ref().map_or(Rgb::ONE, |x| x.eval(uv)),
+        };
+        if let Some(w) = &t.weight {
+            let (d, s) = w.factors(uv);
+            tint.diffuse *= d;
+            tint.specular *= s;
         }
+        tint
     }
 }
 

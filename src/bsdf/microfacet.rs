@@ -206,12 +206,11 @@ impl Microfacet {
             };
             // The density of h (D h.z, or the visible normals' D_x(h)) times the
             // refraction's Jacobian eta^2 |g.h| / denom^2.
-            let density = if self.anisotropic() {
-                self.visible_pdf(x, h)
+            let pdf = if self.anisotropic() {
+                t * self.visible_pdf(x, h) * eta * eta * (-gh) / denom2
             } else {
-                d * h.z
+                t * d * h.z * eta * eta * (-gh) / denom2
             };
-            let pdf = t * density * eta * eta * (-gh) / denom2;
             (Rgb::splat(f), pdf)
         }
     }
@@ -296,6 +295,12 @@ impl Bsdf<'_> {
             f = super::exact::transmitted(self.material, f);
         }
         let (_, pdf_rev) = mf.eval(gen, fix, self.transport);
+        #[cfg(test)]
+        let pdf_rev = if mf.anisotropic() {
+            pdf_rev * super::anisotropic::WRONG_ANISOTROPIC_REVERSE.with(|f| f.get())
+        } else {
+            pdf_rev
+        };
         Some(Lobes {
             f,
             pdf_fwd_w: self.probs.glossy * pdf_fwd,

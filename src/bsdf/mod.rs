@@ -56,11 +56,13 @@ mod terms;
 #[cfg(test)]
 mod test_support;
 
+#[cfg(test)]
+pub(crate) use anisotropic::WRONG_ANISOTROPIC_REVERSE;
 pub use exact::fresnel_diffuse_reflectance;
 pub use fresnel::{fresnel_conductor, fresnel_dielectric, thin_reflectance};
 pub use material::{
-    Coat, Conductor, Distribution, Exact, Material, MaterialTextures, Microfacet, MicrofacetKind,
-    RoughCoat,
+    BlendWeight, Coat, Conductor, Distribution, Exact, Material, MaterialTextures, Microfacet,
+    MicrofacetKind, RoughCoat,
 };
 pub use perturb::{NormalPerturbation, PerturbationKind, TangentSpace};
 pub use shading::ShadingGeometry;

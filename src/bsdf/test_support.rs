@@ -329,6 +329,7 @@ pub(super) fn with_random_textures(rng: &mut Rng, m: Material) -> Material {
     let textures = MaterialTextures {
         diffuse: checker(rng),
         specular: checker(rng),
+        weight: None,
     };
     Material { textures, ..m }
 }

@@ -23,6 +23,14 @@
 use super::material::{Distribution, Microfacet};
 use crate::math::{Vec3, PI};
 
+#[cfg(test)]
+thread_local! {
+    /// Test hook of the oracle (`transport::oracle::anisotropic`): a factor on the reverse
+    /// pdfs of anisotropic lobes (1: exact).
+    pub(crate) static WRONG_ANISOTROPIC_REVERSE: std::cell::Cell<f32> =
+        const { std::cell::Cell::new(1.0) };
+}
+
 /// 1 / sqrt(pi).
 const SQRT_PI_INV: f64 = 0.564_189_583_547_756_3;
 

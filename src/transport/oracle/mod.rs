@@ -24,10 +24,14 @@
 //! [`weights`] computes each technique's explicit and recursive weight, [`check`] runs a
 //! scene and compares them, [`cases`] holds the scenes and the tests, [`analytic`] those
 //! with sphere and disk lights, [`exact`] Mitsuba's exact models, [`mask`] the one with
-//! opacity masks, [`thin_lens`] those seen through a thin lens, [`envmap`] the
+//! opacity masks, [`anisotropic`] the one with anisotropic microfacet lobes, [`blend`] the one
+//! with a textured blend weight,
+//! [`thin_lens`] those seen through a thin lens, [`envmap`] the
 //! environment map's pdf and its tests. The types they share are here.
 
 mod analytic;
+mod anisotropic;
+mod blend;
 mod cases;
 mod check;
 mod envmap;

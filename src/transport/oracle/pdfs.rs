@@ -62,11 +62,15 @@ pub(super) fn lobes(m: &Material, cos_fix: f32) -> ([f32; 5], f32) {
             }
         }
     };
+    // A textured blend weight scales the diffuse and the specular group.
+    let (wd, ws) = super::blend::weight_factors(m);
+    let (diffuse, phong, mirror, mf_reflect) =
+        (m.diffuse * wd, m.phong * ws, m.mirror * ws, mf_reflect * ws);
     let mut a = [0.0f32; 5];
-    a[DIFFUSE] = luminance(m.diffuse) * coat;
-    a[PHONG] = luminance(m.phong);
+    a[DIFFUSE] = luminance(diffuse) * coat;
+    a[PHONG] = luminance(phong);
     a[GLOSSY] = luminance(mf_reflect) + mf_transmit;
-    a[REFLECT] = f * luminance(m.mirror);
+    a[REFLECT] = f * luminance(mirror);
     a[REFRACT] = refr;
     // A mask scales every albedo by alpha and passes 1 - alpha straight through.
     let (alpha, pass) = super::mask::opacity(m);
@@ -77,9 +81,7 @@ pub(super) fn lobes(m: &Material, cos_fix: f32) -> ([f32; 5], f32) {
         return ([0.0; 5], 0.0);
     }
     let cont = (alpha
-        * (max_channel(m.diffuse * coat + m.phong + m.mirror * f + mf_reflect)
-            + refr
-            + mf_transmit)
+        * (max_channel(diffuse * coat + phong + mirror * f + mf_reflect) + refr + mf_transmit)
         + pass)
         .clamp(0.0, 1.0);
     (a.map(|x| x / total), cont)

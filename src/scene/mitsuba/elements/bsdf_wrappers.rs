@@ -37,11 +37,23 @@ impl Loader<'_> {
                 combine::mask(&inner, alpha).map_err(|why| node.error(why))
             }
             "blendbsdf" => {
-                let w = self.scalar(node, p, "weight", 0.5)?;
+                // A textured weight is evaluated per hit; a constant one blends the parts.
+                let textured = match self.reflectance(p, "weight")? {
+                    Some(Reflectance::Textured(t)) => Some(t),
+                    _ => None,
+                };
+                let w = match textured {
+                    Some(_) => 0.5,
+                    None => self.scalar(node, p, "weight", 0.5)?,
+                };
                 let nested = self.nested_bsdfs(node, p, 2)?;
                 let a = self.materials[nested[0] as usize].clone();
                 let b = self.materials[nested[1] as usize].clone();
-                combine::blend(&a, &b, w).map_err(|why| node.error(why))
+                let at = p.find("weight").unwrap_or(node);
+                match textured {
+                    Some(t) => combine::blend_textured(&a, &b, t).map_err(|why| at.error(why)),
+                    None => combine::blend(&a, &b, w).map_err(|why| node.error(why)),
+                }
             }
             "normalmap" => {
                 let texture = match self.reflectance(p, "normalmap")? {
