@@ -245,6 +245,32 @@ fn algorithms_agree_on_bumpmap() {
 }
 
 #[test]
+fn algorithms_agree_on_blend_textured() {
+    agree("blend_textured.xml");
+}
+
+/// A `blendbsdf` with a textured weight keeps the texture, scaling the group of each
+/// side per hit; where the sides' parts share a group it is refused, naming the file
+/// and line.
+#[test]
+fn textured_blend_weight_is_loaded_or_refused() {
+    let m = material_of(&format!(
+        r#"<bsdf type="blendbsdf"><texture name="weight" type="checkerboard"/>{DIFFUSE}<bsdf type="roughconductor"/></bsdf>"#
+    ));
+    let w = m.textures.weight.expect("a textured weight");
+    assert!(!w.diffuse_is_second);
+    assert_eq!(m.diffuse, Rgb::splat(0.5));
+    assert!(m.rough.is_some());
+    let e = load_err(&format!(
+        "<shape type=\"rectangle\">\n<bsdf type=\"blendbsdf\"><texture name=\"weight\" type=\"checkerboard\"/>{DIFFUSE}{DIFFUSE}</bsdf></shape>"
+    ));
+    assert!(
+        e.contains("inline.xml:2") && e.contains("only a diffuse part"),
+        "{e}"
+    );
+}
+
+#[test]
 fn algorithms_agree_on_anisotropic() {
     agree("anisotropic.xml");
 }

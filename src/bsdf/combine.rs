@@ -593,14 +593,19 @@ mod tests {
 
     /// A textured blend evaluated at a hit equals the constant blend of the hit's weight:
     /// values, both pdfs and the reverse continuation (1e-5 relative) for random
-    /// directions on the two tiles, both orders of the two materials, both transports; the
-    /// two tiles differ.
+    /// directions on the two tiles, both orders of the two materials and a smooth
+    /// conductor's, both transports; the two tiles differ.
     #[test]
     fn textured_blend_is_the_constant_blend_of_the_hits_weight() {
         let gold = gold(Distribution::Ggx, 0.3);
         let mut rng = Rng::new(37, 1, 2);
         let normal = test_normal();
-        for (a, b) in [(lambert(0.8), gold.clone()), (gold.clone(), lambert(0.8))] {
+        let metal = Material::conductor(Rgb::ONE, Rgb::splat(0.2), Rgb::splat(3.0));
+        for (a, b) in [
+            (lambert(0.8), gold.clone()),
+            (gold.clone(), lambert(0.8)),
+            (metal, lambert(0.6)),
+        ] {
             let textured = blend_textured(&a, &b, checker()).unwrap();
             let mut values = Vec::new();
             for uv in [Vec2::new(0.25, 0.25), Vec2::new(0.75, 0.25)] {

@@ -1,6 +1,7 @@
 //! Mitsuba's BSDFs that wrap or combine other BSDFs: `null` (invisible), `mask` (an
-//! opacity over a nested BSDF), `blendbsdf` (a weighted sum of two nested BSDFs),
-//! `normalmap` and `bumpmap` (a perturbed shading normal over a nested BSDF). The
+//! opacity over a nested BSDF), `blendbsdf` (a weighted sum of two nested BSDFs, its
+//! weight a constant or a texture read per hit), `normalmap` and `bumpmap` (a perturbed
+//! shading normal over a nested BSDF). The
 //! materials are built by [`crate::bsdf::combine`] and [`crate::bsdf::perturb`]; this
 //! file reads the parameters and decides which shapes with an invisible material are
 //! left out of the geometry ([`Loader::leaves_out`]).

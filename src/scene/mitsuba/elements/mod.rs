@@ -26,12 +26,15 @@
 //! - `phong` (Mitsuba 0.5): Lambert + normalised Phong.
 //! - `roughconductor`, `roughplastic`, `roughdielectric`: Weld's microfacet BSDFs
 //!   (`crate::bsdf::Microfacet`), `distribution` `beckmann` (default) or `ggx`, isotropic
-//!   `alpha` (default 0.1); anisotropic `alpha_u`/`alpha_v` are errors (Weld's shading
-//!   frame is not Mitsuba's dp/du frame; lenient: their mean). `roughplastic` is
+//!   `alpha` (default 0.1) or `alpha_u`/`alpha_v`: anisotropic `roughconductor` and
+//!   `roughdielectric` are Mitsuba 3's, oriented by the hit's dp/du (`crate::bsdf`'s
+//!   `anisotropic` module); `roughplastic` is isotropic only, as in Mitsuba (`alpha_u` !=
+//!   `alpha_v` an error; lenient: their mean). `roughplastic` is
 //!   Mitsuba 3's: the microfacet coat over `d / (1 - R_int) T_i T_o / (eta^2 pi)`, its
 //!   tables T and R_int integrated numerically at load time (`crate::bsdf::RoughCoat`);
 //!   `roughdielectric`'s `specular_transmittance` scales its refraction;
-//!   `sample_visible` is accepted and ignored (Weld samples D(m) |m.n|).
+//!   `sample_visible` is accepted and ignored (isotropic parts sample D(m) |m.n|,
+//!   anisotropic ones the visible normals: the same image).
 //! - `thindielectric`: Weld's thin sheet (`Material::thin_dielectric`, index
 //!   `int_ior / ext_ior`); `specular_reflectance` scales the reflection,
 //!   `specular_transmittance` the transmission.
