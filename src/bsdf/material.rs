@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use super::perturb::NormalPerturbation;
-use crate::math::{Rgb, Vec2};
+use crate::math::{luminance, Rgb, Vec2};
 use crate::texture::Texture;
 
 /// Microfacet normal distributions.
@@ -29,12 +29,18 @@ pub enum MicrofacetKind {
     Dielectric { ior: f32 },
 }
 
-/// An isotropic microfacet BSDF part.
+/// A microfacet BSDF part, isotropic (`alpha_v == alpha`) or anisotropic (see
+/// [`super::anisotropic`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Microfacet {
     pub distribution: Distribution,
-    /// Roughness (the distribution's width parameter).
+    /// Roughness (the distribution's width parameter) along the shading frame's tangent
+    /// (Mitsuba's `alpha_u`; the only one of an isotropic part).
     pub alpha: f32,
+    /// Roughness along the bitangent (Mitsuba's `alpha_v`): equal to `alpha` for an
+    /// isotropic part. Where they differ the BSDF is evaluated in Mitsuba's shading frame
+    /// (x the tangent dp/du made orthogonal to the shading normal).
+    pub alpha_v: f32,
     pub kind: MicrofacetKind,
     /// Weight of the microfacet reflection.
     pub specular: Rgb,
@@ -135,6 +141,35 @@ pub struct MaterialTextures {
     pub diffuse: Option<Arc<Texture>>,
     /// Multiplies `phong`, `mirror` and the microfacet `specular`.
     pub specular: Option<Arc<Texture>>,
+    /// A `blendbsdf`'s textured weight: per hit, one group of reflectances (diffuse or
+    /// specular) is scaled by w and the other by 1 - w (see [`BlendWeight`]).
+    pub weight: Option<BlendWeight>,
+}
+
+/// The textured weight of Mitsuba's `blendbsdf` over two materials whose parts lie in
+/// different groups of reflectances (the diffuse part on one side, the specular parts on
+/// the other; see [`super::combine::blend_textured`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BlendWeight {
+    /// w at a hit: the texture's luminance clamped to [0, 1] (Mitsuba's `eval_1`; a
+    /// value that is not a number counts as 0).
+    pub texture: Arc<Texture>,
+    /// True when the diffuse group is the blend's second BSDF (scaled by w, the specular
+    /// group by 1 - w); false for the other way round.
+    pub diffuse_is_second: bool,
+}
+
+impl BlendWeight {
+    /// The factors (diffuse group, specular group) at texture coordinates `uv`.
+    pub(super) fn factors(&self, uv: Vec2) -> (f32, f32) {
+        let w = luminance(self.texture.eval(uv));
+        let w = if w >= 0.0 { w.min(1.0) } else { 0.0 };
+        if self.diffuse_is_second {
+            (w, 1.0 - w)
+        } else {
+            (1.0 - w, w)
+        }
+    }
 }
 
 /// The per-hit values of a material's textures (ones without textures).
@@ -151,10 +186,16 @@ impl Tint {
     };
 
     pub(super) fn at(t: &MaterialTextures, uv: Vec2) -> Tint {
-        Tint {
+        let mut tint = Tint {
             diffuse: t.diffuse.as_ref().map_or(Rgb::ONE, |x| x.eval(uv)),
             specular: t.specular.as_ref().map_or(Rgb::ONE, |x| x.eval(uv)),
+        };
+        if let Some(w) = &t.weight {
+            let (d, s) = w.factors(uv);
+            tint.diffuse *= d;
+            tint.specular *= s;
         }
+        tint
     }
 }
 
@@ -247,6 +288,7 @@ impl Material {
             rough: Some(Microfacet {
                 distribution,
                 alpha,
+                alpha_v: alpha,
                 kind: MicrofacetKind::Conductor { eta, k },
                 specular: Rgb::ONE,
             }),
@@ -265,6 +307,7 @@ impl Material {
             rough: Some(Microfacet {
                 distribution,
                 alpha,
+                alpha_v: alpha,
                 kind: MicrofacetKind::Plastic { ior },
                 specular: Rgb::ONE,
             }),
@@ -278,11 +321,30 @@ impl Material {
             rough: Some(Microfacet {
                 distribution,
                 alpha,
+                alpha_v: alpha,
                 kind: MicrofacetKind::Dielectric { ior },
                 specular: Rgb::ONE,
             }),
             ..Material::black()
         }
+    }
+
+    /// `self` with the microfacet part's roughness `alpha_u` along the tangent and `alpha_v`
+    /// along the bitangent (anisotropic where they differ; no change without a microfacet
+    /// part).
+    pub fn with_roughness(mut self, alpha_u: f32, alpha_v: f32) -> Material {
+        if let Some(mf) = self.rough.as_mut() {
+            mf.alpha = alpha_u;
+            mf.alpha_v = alpha_v;
+        }
+        self
+    }
+
+    /// True when the material has an anisotropic microfacet part: its BSDF needs the
+    /// hit's tangent (see [`ShadingGeometry::dp_du`](super::ShadingGeometry::dp_du)).
+    #[inline]
+    pub fn anisotropic(&self) -> bool {
+        self.rough.is_some_and(|mf| mf.anisotropic())
     }
 
     /// True when lobe selection depends on the fixed direction (Fresnel terms).

@@ -89,6 +89,7 @@ pub(super) fn instance_intersection(
         normal_quotient: Frame::quotient(s.normal),
         shading_normal: s.shading_normal,
         uv: s.uv,
+        dp_du: crate::math::Vec3::ZERO,
         material: s.material,
         light: None,
     })

@@ -227,6 +227,7 @@ fn rough_bsdfs_map_to_microfacets() {
         Some(Microfacet {
             distribution: Distribution::Beckmann,
             alpha: 0.1,
+            alpha_v: 0.1,
             kind: MicrofacetKind::Conductor {
                 eta: Rgb::ZERO,
                 k: Rgb::ONE

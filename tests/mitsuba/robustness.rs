@@ -238,6 +238,7 @@ fn spot_and_envmap_emitters() {
             intensity,
             cos_cutoff,
             cos_falloff_start,
+            texture: None,
         } => {
             assert!(close(*position, Vec3::new(1.0, 2.0, 3.0), 1e-6));
             assert!(close(frame.z, -Vec3::Z, 1e-6));
@@ -255,6 +256,7 @@ fn spot_and_envmap_emitters() {
             intensity,
             cos_cutoff,
             cos_falloff_start,
+            texture: None,
         } => {
             assert_eq!(*position, Vec3::ZERO);
             assert!(close(frame.z, Vec3::Z, 1e-6));
