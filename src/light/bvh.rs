@@ -174,9 +174,11 @@ impl LightBounds {
                 cos_falloff_start,
                 ..
             } => {
-                // Full intensity within the falloff start, none beyond the cutoff.
+                // Full intensity within the falloff start, none beyond the cutoff. A hard
+                // edge (beam width = cutoff) keeps a margin: with theta_e = 0 the importance
+                // test `cos_p <= cos_theta_e` would refuse even the points on the axis.
                 let theta_o = cos_falloff_start.clamp(-1.0, 1.0).acos();
-                let theta_e = (cos_cutoff.clamp(-1.0, 1.0).acos() - theta_o).max(0.0);
+                let theta_e = (cos_cutoff.clamp(-1.0, 1.0).acos() - theta_o).max(1e-3);
                 (
                     Aabb::EMPTY.grow(position),
                     Cone {
@@ -615,6 +617,20 @@ mod tests {
         let front = Vec3::new(0.3, 0.3, 2.0);
         assert!(b.importance(front, Vec3::Z) > 0.0);
         assert_eq!(b.importance(Vec3::new(0.3, 0.3, -2.0), Vec3::Z), 0.0);
+    }
+
+    /// A spot whose beam width equals its cutoff (a hard edge) still lights what its cone
+    /// holds, on the axis and near the edge.
+    #[test]
+    fn hard_edged_spot_is_choosable_inside_its_cone() {
+        let s = sphere();
+        let l = Light::spot(Vec3::ZERO, Vec3::Z, Rgb::ONE, 20.0, 20.0);
+        let b = LightBounds::of(&l, &s).unwrap();
+        assert!(b.importance(Vec3::new(0.0, 0.0, 2.0), -Vec3::Z) > 0.0);
+        let near_edge = Vec3::new(19.5f32.to_radians().sin(), 0.0, 19.5f32.to_radians().cos());
+        assert!(b.importance(near_edge * 2.0, -Vec3::Z) > 0.0);
+        let outside = Vec3::new(25f32.to_radians().sin(), 0.0, 25f32.to_radians().cos());
+        assert_eq!(b.importance(outside * 2.0, -Vec3::Z), 0.0);
     }
 
     /// Lights whose power fits f32 but whose importance seen from very near does not stay

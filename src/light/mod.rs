@@ -39,6 +39,7 @@ pub mod cells;
 pub mod directional;
 pub mod disk;
 pub mod envmap;
+pub mod falloff;
 pub mod infinite;
 pub mod point;
 pub mod projection;
@@ -50,7 +51,8 @@ mod testing;
 pub mod textured_area;
 
 pub use envmap::EnvMap;
-pub use point::{cone_pdf_w, spot_falloff};
+pub use falloff::spot_falloff;
+pub use point::cone_pdf_w;
 pub use projection::{Projector, SpotTexture};
 pub use sampler::{EmissionSampler, LightSampleContext, LightSampler};
 pub use selection::{EmissionSamplerKind, LightSamplerKind};

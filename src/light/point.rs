@@ -2,6 +2,7 @@
 //! in its cone, Mitsuba's falloff). Both are delta in position: `illuminate` reports
 //! `direct_pdf_w = distance^2`, the factor that turns intensity into irradiance.
 
+use super::falloff::spot_falloff;
 use super::{Emission, Illumination, Light, SpotTexture};
 use crate::math::sampling::{uniform_sphere, uniform_sphere_pdf_w};
 use crate::math::{Frame, Rgb, Vec2, Vec3};
@@ -59,24 +60,6 @@ impl Light {
             ))),
         }
     }
-}
-
-/// Mitsuba's spot-light falloff: 1 inside the beam (`cos >= cos_falloff_start`), linear
-/// in angle from 1 at the beam width to 0 at the cutoff angle, 0 outside.
-pub fn spot_falloff(cos: f32, cos_cutoff: f32, cos_falloff_start: f32) -> f32 {
-    if cos <= cos_cutoff {
-        return 0.0;
-    }
-    if cos >= cos_falloff_start {
-        return 1.0;
-    }
-    let cutoff = cos_cutoff.clamp(-1.0, 1.0).acos();
-    let beam = cos_falloff_start.clamp(-1.0, 1.0).acos();
-    let t = cos.clamp(-1.0, 1.0).acos();
-    if cutoff - beam <= 0.0 {
-        return 1.0;
-    }
-    ((cutoff - t) / (cutoff - beam)).clamp(0.0, 1.0)
 }
 
 /// Solid-angle pdf of directions uniform in a cone of cosine `cos_cutoff`.

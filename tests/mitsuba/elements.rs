@@ -268,9 +268,10 @@ fn rough_bsdfs_map_to_microfacets() {
         m.rough.unwrap().kind,
         MicrofacetKind::Dielectric { ior: 1.7 }
     );
-    // anisotropic roughness: an error, lenient uses the mean with a warning
+    // anisotropic roughness on a rough plastic (Mitsuba refuses it too): an error,
+    // lenient uses the mean with a warning
     let text = scene(
-        r#"<shape type="rectangle"><bsdf type="roughconductor"><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.3"/></bsdf></shape>"#,
+        r#"<shape type="rectangle"><bsdf type="roughplastic"><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.3"/></bsdf></shape>"#,
     );
     let e = load_err(&text, &quiet());
     assert!(e.contains("anisotropic"), "{e}");
@@ -425,8 +426,8 @@ fn point_directional_and_constant_emitters() {
         l => panic!("{l:?}"),
     }
     // unsupported emitters: errors, or skipped with --lenient
-    let text = scene("\n  <emitter type=\"projector\"/>");
-    assert!(load_err(&text, &quiet()).starts_with("inline.xml:2:3: <emitter type=\"projector\">"));
+    let text = scene("\n  <emitter type=\"sunsky\"/>");
+    assert!(load_err(&text, &quiet()).starts_with("inline.xml:2:3: <emitter type=\"sunsky\">"));
     let s = mitsuba::load_str(
         &scene(r#"<emitter type="sunsky"/>"#),
         Path::new("inline.xml"),

@@ -11,6 +11,7 @@ use std::cell::Cell;
 
 use crate::bsdf::Material;
 use crate::camera::Projection;
+use crate::geometry::crossings::Crossings;
 use crate::geometry::{Primitive, Ray, Shape};
 use crate::math::{max_channel, Rgb, Vec3};
 use crate::medium::{Homogeneous, Medium, Phase, SceneMedia, Transition};
@@ -81,10 +82,6 @@ fn pass(sigma: Rgb, t: f64) -> f64 {
     (0..3).map(|c| (-(sigma[c] as f64) * t).exp()).sum::<f64>() / 3.0
 }
 
-fn is_boundary(scene: &Scene, h: &crate::scene::Intersection) -> bool {
-    h.light.is_none() && scene.materials[h.material as usize].is_null()
-}
-
 /// The medium a ray from vertex `x` along `dir` starts in, found from the scene: a
 /// medium vertex's own, a transition surface's side towards `dir`, the camera's, or the
 /// side facing `x` of the first transition along `dir`.
@@ -132,31 +129,43 @@ fn runs(scene: &Scene, a: &Ov, dir: Vec3, dist: f32) -> Vec<(Rgb, f64)> {
     } else {
         a.n_l
     };
-    let mut origin = crate::geometry::offset_origin(a.position, n, dir);
+    let origin = crate::geometry::offset_origin(a.position, n, dir);
     let mut last = a.position;
     let mut left = dist as f64;
     let sigma = |m: Option<u32>| m.map_or(Rgb::ZERO, |m| scene.media.media[m as usize].mis_sigma());
     let far = a.position + dir * dist;
-    for _ in 0..1000 {
-        // Re-aimed at the far end from each offset origin, as the renderer's rays are.
-        let aim = if dist.is_finite() {
-            (far - origin).normalize()
-        } else {
-            dir
-        };
-        let hit = scene
-            .intersect(&Ray::new(origin, aim))
-            .filter(|h| (h.t as f64) < left * (1.0 - 1e-4) && is_boundary(scene, h));
-        let Some(h) = hit else { break };
-        // Lengths between the points on the boundaries.
-        let run = (h.point.position - last).length() as f64;
-        out.push((sigma(medium), run));
-        left -= run;
-        last = h.point.position;
-        medium = scene
-            .transition(h.material)
-            .and_then(|t| t.towards(dir, h.point.normal));
-        origin = crate::geometry::offset_origin(h.point.position, h.point.normal, dir);
+    // One ray aimed at the far end from the offset origin, as the renderer's; every
+    // boundary along it (the traversal is checked against Beer-Lambert along analytic
+    // crossings in `segment`'s tests), the runs measured between the boundary points.
+    let aim = if dist.is_finite() {
+        (far - origin).normalize()
+    } else {
+        dir
+    };
+    let ray = Ray::new(origin, aim);
+    let reach = if dist.is_finite() {
+        (far - origin).length() * (1.0 - 1e-4)
+    } else {
+        f32::INFINITY
+    };
+    let mut crossings = Crossings::default();
+    loop {
+        let stop = scene.intersect_crossing(&ray, reach, &mut crossings);
+        let stop_t = stop.map_or(reach, |h| h.t);
+        for b in crossings.hits() {
+            let h = scene.crossing_point(&ray, *b);
+            let run = (h.point.position - last).length() as f64;
+            out.push((sigma(medium), run));
+            left -= run;
+            last = h.point.position;
+            medium = scene
+                .transition(h.material)
+                .and_then(|t| t.towards(dir, h.point.normal));
+        }
+        if crossings.complete(stop_t) {
+            break;
+        }
+        crossings.next_batch();
     }
     out.push((sigma(medium), left));
     out
