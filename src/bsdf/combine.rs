@@ -33,13 +33,44 @@ pub fn mask(material: &Material, alpha: f32) -> Result<Material, &'static str> {
     Ok(Material::masked(material.clone(), alpha))
 }
 
+/// `material` seen through Mitsuba's `mask` with a textured opacity: per hit, alpha is the
+/// texture's luminance at the hit's uv clamped to [0, 1] (times the opacity of a mask it
+/// is nested in), the parts are scaled by alpha and the pass-through carries 1 - alpha,
+/// so that lobe selection, values and pdfs (forward and reverse) take the hit's alpha.
+///
+/// # Errors
+/// Refused (the description says why) over a smooth or rough dielectric (as [`mask`]),
+/// over an anisotropic microfacet part (the BSDF keeps the hit's alpha where it keeps the
+/// tangent's angle), over Mitsuba's smooth `conductor` and `plastic` (their lobe
+/// selection has no pass-through) and over another textured opacity.
+pub fn mask_textured(material: &Material, opacity: Arc<Texture>) -> Result<Material, &'static str> {
+    if material.ior.is_some() || material.rough_transmits() {
+        return Err("a mask over a smooth or rough dielectric is not supported (its refraction cannot be scaled by the opacity)");
+    }
+    if material.anisotropic() {
+        return Err(
+            "a mask with a textured 'opacity' over an anisotropic microfacet BSDF is not supported",
+        );
+    }
+    if material.exact.conductor.is_some() || material.exact.coat.is_some() {
+        return Err("a mask with a textured 'opacity' over a smooth conductor or a plastic is not supported");
+    }
+    if material.textures.opacity.is_some() {
+        return Err("a mask with a textured 'opacity' over another mask with a textured 'opacity' is not supported");
+    }
+    let mut m = material.clone();
+    m.opacity = Some(material.opacity.unwrap_or(1.0));
+    m.textures.opacity = Some(opacity);
+    Ok(m)
+}
+
 /// Mitsuba's `blendbsdf`: `(1 - w) a + w b` for a constant weight `w` (clamped to [0, 1]).
 /// Opacities (constant) blend too: the result's opacity is `(1 - w) alpha_a + w alpha_b`
 /// and its parts are the parts of each side scaled by that side's share of it.
 ///
 /// # Errors
 /// Refused (the description names what collides) when the scaled parts cannot be summed
-/// into one material.
+/// into one material, or one side has a textured opacity.
 pub fn blend(a: &Material, b: &Material, w: f32) -> Result<Material, &'static str> {
     let w = if w.is_nan() { 0.0 } else { w.clamp(0.0, 1.0) };
     if w == 0.0 {
@@ -47,6 +78,9 @@ pub fn blend(a: &Material, b: &Material, w: f32) -> Result<Material, &'static st
     }
     if w == 1.0 {
         return Ok(b.clone());
+    }
+    if a.textures.opacity.is_some() || b.textures.opacity.is_some() {
+        return Err("a blend of a mask with a textured 'opacity' is not supported");
     }
     if a.opacity.is_none() && b.opacity.is_none() {
         return sum(&scaled(a, 1.0 - w)?, &scaled(b, w)?);
@@ -288,6 +322,7 @@ fn sum(a: &Material, b: &Material) -> Result<Material, &'static str> {
     }
     let textures = MaterialTextures {
         weight: None,
+        opacity: None,
         diffuse: sum_group(
             da != Rgb::ZERO,
             &xa.diffuse,

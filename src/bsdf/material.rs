@@ -84,6 +84,8 @@ pub struct Material {
     /// transmission scaled by alpha plus 1 - alpha). Never together with `ior` or a rough
     /// dielectric part (their transmission is not scaled by the tint; the loader refuses
     /// such masks). Alpha 0 with no other part is Mitsuba's `null` ([`Material::null`]).
+    /// With [`MaterialTextures::opacity`] this is the constant factor on the texture's
+    /// value (the outer masks' opacities; 1 for a single textured mask).
     pub opacity: Option<f32>,
     /// A perturbation of the shading normal (Mitsuba's `normalmap`, `bumpmap`; `None`:
     /// the hit's shading normal), applied per hit by [`crate::scene::Scene::intersect`]
@@ -144,6 +146,12 @@ pub struct MaterialTextures {
     /// A `blendbsdf`'s textured weight: per hit, one group of reflectances (diffuse or
     /// specular) is scaled by w and the other by 1 - w (see [`BlendWeight`]).
     pub weight: Option<BlendWeight>,
+    /// A `mask`'s textured opacity: alpha at a hit is [`Material::opacity`] times the
+    /// texture's luminance clamped to [0, 1] (Mitsuba's `eval_1`; a value that is not a
+    /// number counts as 0). Only with `opacity` set, never with an anisotropic part (the
+    /// BSDF keeps the hit's alpha where an anisotropic part keeps its tangent's angle; see
+    /// [`super::combine::mask_textured`]).
+    pub opacity: Option<Arc<Texture>>,
 }
 
 /// The textured weight of Mitsuba's `blendbsdf` over two materials whose parts lie in
@@ -159,11 +167,33 @@ pub struct BlendWeight {
     pub diffuse_is_second: bool,
 }
 
+/// The luminance of `c` clamped to [0, 1], 0 where it is not a number (Mitsuba's
+/// `eval_1` of a weight or an opacity, clamped).
+#[inline]
+fn clamped_luminance(c: Rgb) -> f32 {
+    let w = luminance(c);
+    if w >= 0.0 {
+        w.min(1.0)
+    } else {
+        0.0
+    }
+}
+
+/// The weight of the straight pass-through lobe for a thin sheet's transmission `sheet`
+/// (0 for a material without `thin_ior`) and a mask's opacity `opacity` at the hit:
+/// `sheet` without a mask, else `sheet alpha + 1 - alpha`.
+#[inline]
+pub(super) fn pass_through(opacity: Option<f32>, sheet: f32) -> f32 {
+    match opacity {
+        None => sheet,
+        Some(a) => sheet * a + (1.0 - a),
+    }
+}
+
 impl BlendWeight {
     /// The factors (diffuse group, specular group) at texture coordinates `uv`.
     pub(super) fn factors(&self, uv: Vec2) -> (f32, f32) {
-        let w = luminance(self.texture.eval(uv));
-        let w = if w >= 0.0 { w.min(1.0) } else { 0.0 };
+        let w = clamped_luminance(self.texture.eval(uv));
         if self.diffuse_is_second {
             (w, 1.0 - w)
         } else {
@@ -360,26 +390,27 @@ impl Material {
             || self.opacity.is_some()
     }
 
-    /// The tint `tint` with a mask's opacity folded in (the parts scaled by alpha).
+    /// The mask's opacity alpha at texture coordinates `uv` (`None`: opaque): the constant
+    /// [`Material::opacity`], times the textured opacity's clamped luminance where there is
+    /// one ([`MaterialTextures::opacity`]).
     #[inline]
-    pub(super) fn masked_tint(&self, tint: Tint) -> Tint {
-        match self.opacity {
+    pub(super) fn opacity_at(&self, uv: Vec2) -> Option<f32> {
+        match (&self.textures.opacity, self.opacity) {
+            (Some(t), Some(a)) => Some(a * clamped_luminance(t.eval(uv))),
+            (_, a) => a,
+        }
+    }
+
+    /// The tint `tint` with a mask's opacity `opacity` (at the hit, [`Material::opacity_at`])
+    /// folded in (the parts scaled by alpha).
+    #[inline]
+    pub(super) fn masked_tint(tint: Tint, opacity: Option<f32>) -> Tint {
+        match opacity {
             None => tint,
             Some(a) => Tint {
                 diffuse: tint.diffuse * a,
                 specular: tint.specular * a,
             },
-        }
-    }
-
-    /// The weight of the straight pass-through lobe for a thin sheet's transmission
-    /// `sheet` (0 for a material without `thin_ior`): `sheet` without a mask, else
-    /// `sheet alpha + 1 - alpha`.
-    #[inline]
-    pub(super) fn pass_through(&self, sheet: f32) -> f32 {
-        match self.opacity {
-            None => sheet,
-            Some(a) => sheet * a + (1.0 - a),
         }
     }
 

@@ -176,7 +176,8 @@ pub struct Bsdf<'m> {
     shading_normal: Vec3,
     /// [`Frame::quotient`] of `shading_normal`: the frame's other axes without a division;
     /// with an anisotropic lobe ([`NonDelta::Anisotropic`]) the tangent's angle instead
-    /// (see [`Bsdf::frame`]).
+    /// (see [`Bsdf::frame`]), with a mask's textured opacity ([`NonDelta::Masked`]) the
+    /// hit's opacity alpha (see [`Bsdf::opacity`]; the frame's quotient is recomputed).
     quotient: f32,
     local_fix: Vec3,
     /// The geometric normal (flipped with two-sided materials as the frame is).
@@ -278,24 +279,33 @@ impl<'m> Bsdf<'m> {
         if shaded && local_fix.dot(frame.to_local(normal)).abs() < EPS_COSINE {
             return None;
         }
-        let (tint, t, lambert) = match terms.fixed {
-            Some(t) => (Tint::ONE, t, terms.lambert),
+        let (tint, t, lambert, opacity) = match terms.fixed {
+            Some(t) => (Tint::ONE, t, terms.lambert, material.opacity),
             None => {
                 let tint = if material.textures == MaterialTextures::default() {
                     Tint::ONE
                 } else {
                     Tint::at(&material.textures, geo.uv)
                 };
-                let tint = material.masked_tint(tint);
-                let t = DirTerms::new(material, &tint, local_fix.z);
-                (tint, t, MaterialTerms::lambert(material, &t))
+                let opacity = material.opacity_at(geo.uv);
+                let tint = Material::masked_tint(tint, opacity);
+                let t = DirTerms::new(material, &tint, opacity, local_fix.z);
+                (tint, t, MaterialTerms::lambert(material, &t), opacity)
             }
         };
+        // A textured opacity (never with an anisotropic part): the hit's alpha is kept in
+        // the quotient's place.
+        let masked = material.textures.opacity.is_some() && !anisotropic;
+        if masked {
+            quotient = opacity.unwrap_or(1.0);
+        }
         Some(Bsdf {
             non_delta: if lambert && !shaded {
                 NonDelta::Lambert
             } else if anisotropic {
                 NonDelta::Anisotropic
+            } else if masked {
+                NonDelta::Masked
             } else {
                 NonDelta::General
             },
@@ -353,10 +363,24 @@ impl<'m> Bsdf<'m> {
     /// is the tangent ([`turned_frame`]).
     #[inline]
     fn frame(&self) -> Frame {
-        if self.non_delta == NonDelta::Anisotropic {
-            return turned_frame(self.shading_normal, self.quotient);
+        match self.non_delta {
+            NonDelta::Anisotropic => turned_frame(self.shading_normal, self.quotient),
+            NonDelta::Masked => Frame::from_z(self.shading_normal),
+            NonDelta::Lambert | NonDelta::General => {
+                Frame::from_z_quotient(self.shading_normal, self.quotient)
+            }
         }
-        Frame::from_z_quotient(self.shading_normal, self.quotient)
+    }
+
+    /// The mask's opacity alpha at this hit (`None`: opaque): the constant one of the
+    /// material, or a textured one's value at the hit (kept in `quotient`).
+    #[inline]
+    fn opacity(&self) -> Option<f32> {
+        if self.non_delta == NonDelta::Masked {
+            Some(self.quotient)
+        } else {
+            self.material.opacity
+        }
     }
 
     /// The fixed direction in world space.
@@ -382,7 +406,9 @@ impl<'m> Bsdf<'m> {
     pub fn evaluate(&self, world_gen: Vec3) -> Option<BsdfEval> {
         match self.non_delta {
             NonDelta::Lambert => self.eval_lambert(world_gen),
-            NonDelta::General | NonDelta::Anisotropic => self.eval_general(world_gen),
+            NonDelta::General | NonDelta::Anisotropic | NonDelta::Masked => {
+                self.eval_general(world_gen)
+            }
         }
     }
 
@@ -417,7 +443,7 @@ impl<'m> Bsdf<'m> {
         let mut e = Lobes::default();
         // The BSDF seen from the generated direction, for the reverse pdfs.
         let rev = if self.material.direction_dependent() {
-            DirTerms::new(self.material, &self.tint, gen.z)
+            DirTerms::new(self.material, &self.tint, self.opacity(), gen.z)
         } else {
             DirTerms {
                 probs: self.probs,
@@ -542,7 +568,7 @@ impl<'m> Bsdf<'m> {
     /// Russian-roulette continuation of the BSDF seen from the local direction `gen`.
     fn continuation_from(&self, gen: Vec3) -> f32 {
         if self.material.direction_dependent() {
-            DirTerms::new(self.material, &self.tint, gen.z).continuation
+            DirTerms::new(self.material, &self.tint, self.opacity(), gen.z).continuation
         } else {
             self.continuation
         }

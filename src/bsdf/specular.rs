@@ -11,6 +11,7 @@
 
 use super::exact::{mirror_fresnel, transmitted};
 use super::fresnel::fresnel_fix;
+use super::material::pass_through;
 use super::{Bsdf, Transport};
 use crate::math::{Rgb, Vec3};
 
@@ -45,9 +46,10 @@ impl Bsdf<'_> {
     pub(super) fn sample_thin_transmit(&self, ng: Option<Vec3>) -> Option<(Vec3, Rgb)> {
         let gen = -self.local_fix;
         let sheet = 1.0 - self.fresnel();
-        let f = match (self.material.exact.transmittance, self.material.opacity) {
+        let opacity = self.opacity();
+        let f = match (self.material.exact.transmittance, opacity) {
             (None, _) => Rgb::splat(
-                self.material.pass_through(sheet) / gen.z.abs() * self.shading_factor(gen, ng)?,
+                pass_through(opacity, sheet) / gen.z.abs() * self.shading_factor(gen, ng)?,
             ),
             (Some(_), None) => transmitted(
                 self.material,

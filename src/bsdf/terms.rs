@@ -10,7 +10,7 @@
 
 use super::exact::mirror_fresnel;
 use super::fresnel::{fresnel_conductor, fresnel_dielectric, fresnel_fix};
-use super::material::{MaterialTextures, Tint};
+use super::material::{pass_through, MaterialTextures, Tint};
 use super::{Material, MicrofacetKind};
 use crate::math::{luminance, max_channel, Rgb};
 
@@ -35,29 +35,35 @@ pub(super) struct DirTerms {
 
 impl DirTerms {
     /// The terms for a fixed direction with local cosine `cos` (signed), the reflectances
-    /// multiplied by `tint`.
+    /// multiplied by `tint` and a mask's opacity at the hit `opacity` (`None`: opaque; the
+    /// tint has it folded in already, the pass-through takes 1 - alpha).
     #[inline(always)]
-    pub(super) fn new(material: &Material, tint: &Tint, cos: f32) -> DirTerms {
+    pub(super) fn new(
+        material: &Material,
+        tint: &Tint,
+        opacity: Option<f32>,
+        cos: f32,
+    ) -> DirTerms {
         if !material.direction_dependent() {
             return DirTerms::fixed(material, tint);
         }
-        DirTerms::dependent(material, tint, cos)
+        DirTerms::dependent(material, tint, opacity, cos)
     }
 
     /// [`DirTerms::new`] for a material whose terms depend on the direction (kept out of
     /// line: the common plain materials take the short [`DirTerms::fixed`]), in the copy
     /// for the selected instruction set ([`crate::platform::isa`]).
     #[inline(never)]
-    fn dependent(material: &Material, tint: &Tint, cos: f32) -> DirTerms {
+    fn dependent(material: &Material, tint: &Tint, opacity: Option<f32>, cos: f32) -> DirTerms {
         crate::platform::isa::dispatch(
             #[inline(always)]
-            || DirTerms::dependent_in(material, tint, cos),
+            || DirTerms::dependent_in(material, tint, opacity, cos),
         )
     }
 
     /// [`DirTerms::dependent`] itself.
     #[inline(always)]
-    fn dependent_in(material: &Material, tint: &Tint, cos: f32) -> DirTerms {
+    fn dependent_in(material: &Material, tint: &Tint, opacity: Option<f32>, cos: f32) -> DirTerms {
         if let Some(t) = exact_dir_terms(material, tint, cos) {
             return t;
         }
@@ -97,7 +103,7 @@ impl DirTerms {
         let albedo_glossy = luminance(glossy_reflect) + glossy_transmit;
         let albedo_reflect = fresnel * luminance(mirror);
         // A mask's pass-through adds to the straight (thin) transmission.
-        let refract_term = material.pass_through(if refracts { 1.0 - fresnel } else { 0.0 });
+        let refract_term = pass_through(opacity, if refracts { 1.0 - fresnel } else { 0.0 });
         let albedo_refract = refract_term;
         let total = albedo_diffuse + albedo_phong + albedo_glossy + albedo_reflect + albedo_refract;
         let (probs, continuation) = if total < 1e-9 {
@@ -212,6 +218,10 @@ pub(super) enum NonDelta {
     /// Anything else, with an anisotropic microfacet lobe: evaluated as `General`, in the
     /// shading frame whose x axis is the tangent (see `Bsdf::frame`).
     Anisotropic,
+    /// Anything else, with a mask's textured opacity: evaluated as `General`; the BSDF
+    /// keeps the hit's opacity where the anisotropic lobes keep their tangent's angle (see
+    /// `Bsdf::opacity`).
+    Masked,
 }
 
 /// The lobe-selection and roulette terms of an exact model (see the module
@@ -346,9 +356,12 @@ mod tests {
             };
             let (cos, other) = (2.0 * rng.next_f32() - 1.0, 2.0 * rng.next_f32() - 1.0);
             let fixed = dir_terms_bits(&DirTerms::fixed(&m, &tint));
-            let dependent = dir_terms_bits(&DirTerms::dependent(&m, &tint, cos));
+            let dependent = dir_terms_bits(&DirTerms::dependent(&m, &tint, m.opacity, cos));
             assert_eq!(fixed, dependent, "{m:?} {tint:?} {cos}");
-            assert_eq!(fixed, dir_terms_bits(&DirTerms::new(&m, &tint, other)));
+            assert_eq!(
+                fixed,
+                dir_terms_bits(&DirTerms::new(&m, &tint, m.opacity, other))
+            );
         }
     }
 

@@ -330,6 +330,7 @@ pub(super) fn with_random_textures(rng: &mut Rng, m: Material) -> Material {
         diffuse: checker(rng),
         specular: checker(rng),
         weight: None,
+        opacity: None,
     };
     Material { textures, ..m }
 }

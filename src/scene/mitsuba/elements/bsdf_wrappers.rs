@@ -32,10 +32,21 @@ impl Loader<'_> {
         match ty {
             "null" => Ok(Material::null()),
             "mask" => {
-                let alpha = self.scalar(node, p, "opacity", 0.5)?;
+                // A textured opacity is evaluated per hit; a constant one scales the parts.
+                let textured = match self.reflectance(p, "opacity")? {
+                    Some(Reflectance::Textured(t)) => Some(t),
+                    _ => None,
+                };
+                let alpha = match textured {
+                    Some(_) => 0.5,
+                    None => self.scalar(node, p, "opacity", 0.5)?,
+                };
                 let nested = self.nested_bsdfs(node, p, 1)?;
                 let inner = self.materials[nested[0] as usize].clone();
-                combine::mask(&inner, alpha).map_err(|why| node.error(why))
+                match textured {
+                    Some(t) => combine::mask_textured(&inner, t).map_err(|why| node.error(why)),
+                    None => combine::mask(&inner, alpha).map_err(|why| node.error(why)),
+                }
             }
             "blendbsdf" => {
                 // A textured weight is evaluated per hit; a constant one blends the parts.
