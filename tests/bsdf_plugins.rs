@@ -1,4 +1,5 @@
-//! Mitsuba's wrapper BSDFs in scene files: `null` (invisible), `mask` (opacity),
+//! Mitsuba's wrapper BSDFs in scene files: `null` (invisible), `mask` (opacity, constant
+//! or textured: a texture of one colour renders bit for bit as the constant mask),
 //! `blendbsdf` (weighted sum), `normalmap` and `bumpmap` (perturbed shading normals): how
 //! the loader builds them and what it refuses, known answers (a mask of opacity 0.5 in
 //! front of an emitter shows half its radiance; flat normal and bump maps render bit for
@@ -103,7 +104,7 @@ fn what_cannot_be_built_is_refused() {
             "dielectric",
         ),
         (
-            r#"<bsdf type="mask"><texture name="opacity" type="checkerboard"/><bsdf type="diffuse"/></bsdf>"#
+            r#"<bsdf type="mask"><texture name="opacity" type="checkerboard"/><bsdf type="conductor"/></bsdf>"#
                 .to_string(),
             "textured 'opacity'",
         ),
@@ -266,6 +267,103 @@ fn textured_blend_weight_is_loaded_or_refused() {
     ));
     assert!(
         e.contains("inline.xml:2") && e.contains("only a diffuse part"),
+        "{e}"
+    );
+}
+
+#[test]
+fn algorithms_agree_on_mask_textured() {
+    agree("mask_textured.xml");
+}
+
+/// A mask whose opacity is a checkerboard of one colour (luminance 0.4) renders bit for
+/// bit as the constant mask 0.4, in `pt`, `bpt` and `vcm`: a grey card in front of an
+/// emitter (the pass-through and the nested BSDF lit through the card) and a grey plane
+/// under a directional light; the images are not black.
+#[test]
+fn textured_mask_of_one_colour_renders_as_the_constant_mask() {
+    let constant = r#"<float name="opacity" value="0.4"/>"#;
+    let textured = r#"<texture name="opacity" type="checkerboard">
+        <rgb name="color0" value="0.4"/><rgb name="color1" value="0.4"/></texture>"#;
+    let card = |opacity: &str| {
+        scene_of(
+            &format!(
+                r#"<sensor type="perspective"><float name="fov" value="30"/>
+                     <transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform></sensor>
+                   <shape type="rectangle"><transform name="to_world"><scale value="10"/><translate z="-1"/></transform>
+                     <emitter type="area"><rgb name="radiance" value="1, 2, 3"/></emitter></shape>
+                   <shape type="sphere"><point name="center" value="0, 0, 3"/><float name="radius" value="0.2"/>
+                     <emitter type="area"><rgb name="radiance" value="5"/></emitter></shape>
+                   <shape type="rectangle"><transform name="to_world"><scale value="10"/></transform>
+                     <bsdf type="mask">{opacity}{GREY}</bsdf></shape>"#
+            ),
+            8,
+            8,
+        )
+    };
+    let plane = |opacity: &str| lit_plane(&format!(r#"<bsdf type="mask">{opacity}{GREY}</bsdf>"#));
+    for (name, a, b) in [
+        ("card", card(constant), card(textured)),
+        ("plane", plane(constant), plane(textured)),
+    ] {
+        let m = &b.materials[b.primitives.last().unwrap().material as usize];
+        assert!(m.textures.opacity.is_some(), "{name}: not textured");
+        for alg in [Algorithm::PathTracing, Algorithm::Bpt, Algorithm::Vcm] {
+            for it in 0..2 {
+                let (x, y) = (pixels(&a, alg, it), pixels(&b, alg, it));
+                let bits = |p: &[Rgb]| -> Vec<[u32; 3]> {
+                    p.iter()
+                        .map(|c| [c.x, c.y, c.z].map(f32::to_bits))
+                        .collect()
+                };
+                assert_eq!(bits(&x), bits(&y), "{name} {alg:?} {it}");
+                assert!(image_mean_of(&x) > 0.0, "{name} {alg:?}: black");
+            }
+        }
+    }
+}
+
+/// A `mask` with a `bitmap` or `checkerboard` opacity keeps the texture (alpha per hit,
+/// its constant factor 1); over what it cannot scale it is refused, naming the file and
+/// line.
+#[test]
+fn textured_mask_opacity_is_loaded_or_refused() {
+    let m = material_of(&format!(
+        r#"<bsdf type="mask"><texture name="opacity" type="checkerboard"/>{DIFFUSE}</bsdf>"#
+    ));
+    assert!(m.textures.opacity.is_some());
+    assert_eq!(m.opacity, Some(1.0));
+    assert_eq!(m.diffuse, Rgb::splat(0.5));
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mitsuba36/bsdf_plugins");
+    let m = material_of(&format!(
+        r#"<bsdf type="mask"><texture name="opacity" type="bitmap">
+             <string name="filename" value="{}/height_bumps.pfm"/><boolean name="raw" value="true"/></texture>{DIFFUSE}</bsdf>"#,
+        dir.display()
+    ));
+    assert!(m.textures.opacity.is_some());
+    let checker = r#"<texture name="opacity" type="checkerboard"/>"#;
+    for (inner, needle) in [
+        (
+            r#"<bsdf type="roughconductor"><float name="alpha_u" value="0.05"/><float name="alpha_v" value="0.3"/></bsdf>"#.to_string(),
+            "anisotropic",
+        ),
+        (r#"<bsdf type="dielectric"/>"#.to_string(), "dielectric"),
+        (r#"<bsdf type="plastic"/>"#.to_string(), "plastic"),
+        (
+            format!(r#"<bsdf type="mask">{checker}{DIFFUSE}</bsdf>"#),
+            "another mask",
+        ),
+    ] {
+        let e = load_err(&format!(
+            "<shape type=\"rectangle\">\n<bsdf type=\"mask\">{checker}{inner}</bsdf></shape>"
+        ));
+        assert!(e.contains("inline.xml:2") && e.contains(needle), "{e}");
+    }
+    let e = load_err(&format!(
+        "<shape type=\"rectangle\">\n<bsdf type=\"blendbsdf\"><bsdf type=\"mask\">{checker}{DIFFUSE}</bsdf>{DIFFUSE}</bsdf></shape>"
+    ));
+    assert!(
+        e.contains("inline.xml:2") && e.contains("textured 'opacity'"),
         "{e}"
     );
 }

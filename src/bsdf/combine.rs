@@ -700,6 +700,134 @@ mod tests {
         }
     }
 
+    /// A checkerboard opacity of colours `c0`, `c1` (tiles of a quarter of uv space).
+    fn opacity_checker(c0: Rgb, c1: Rgb) -> Arc<Texture> {
+        Arc::new(Texture::Checkerboard {
+            color0: c0,
+            color1: c1,
+            to_uv: crate::texture::UvTransform::IDENTITY,
+        })
+    }
+
+    /// A textured mask at a hit is, bit for bit, the constant mask of the hit's alpha (the
+    /// texture's clamped luminance): values, both pdfs, the reverse continuation, samples
+    /// (direction, value, pdfs, lobe), the continuation and the delta probability, for
+    /// random flat and shaded hits on both tiles of a checkerboard (and on a texture of
+    /// one colour), both transports, over diffuse, Phong, rough gold, a thin sheet and a
+    /// constant mask; the two tiles differ.
+    #[test]
+    fn textured_mask_is_the_constant_mask_of_the_hits_alpha() {
+        let gold = gold(Distribution::Ggx, 0.3);
+        let two = Material {
+            two_sided: true,
+            ..lambert(0.7)
+        };
+        let inners = [
+            lambert(0.8),
+            two,
+            glossy(20.0),
+            gold,
+            Material::thin_dielectric(1.5),
+            mask(&lambert(0.6), 0.7).unwrap(),
+        ];
+        let (c0, c1) = (Rgb::new(0.3, 0.4, 0.5), Rgb::new(0.9, 0.8, 0.7));
+        let mut rng = Rng::new(38, 1, 2);
+        let bits = |x: &dyn std::fmt::Debug| format!("{x:?}");
+        for (i, inner) in inners.iter().enumerate() {
+            for tex in [opacity_checker(c0, c1), opacity_checker(c1, c1)] {
+                let textured = mask_textured(inner, tex.clone()).unwrap();
+                for uv in [Vec2::new(0.25, 0.25), Vec2::new(0.75, 0.25)] {
+                    let alpha = luminance(tex.eval(uv)).clamp(0.0, 1.0);
+                    let constant = mask(inner, alpha).unwrap();
+                    for k in 0..1500 {
+                        let geo = ShadingGeometry {
+                            uv,
+                            ..random_geometry(&mut rng, k % 2 == 0)
+                        };
+                        let ray = uniform_sphere(rng.next_vec2()).0;
+                        let gen = uniform_sphere(rng.next_vec2()).0;
+                        let t = TRANSPORTS[k % 2];
+                        let x = Bsdf::at(&textured, ray, &geo, t);
+                        let y = Bsdf::at(&constant, ray, &geo, t);
+                        let (Some(x), Some(y)) = (x, y) else {
+                            assert_eq!(x.is_none(), y.is_none(), "{i}");
+                            continue;
+                        };
+                        assert_eq!(bits(&x.evaluate(gen)), bits(&y.evaluate(gen)), "{i}");
+                        let rnd = rng.next_vec3();
+                        assert_eq!(bits(&x.sample(rnd)), bits(&y.sample(rnd)), "{i}");
+                        assert_eq!(
+                            x.continuation_prob().to_bits(),
+                            y.continuation_prob().to_bits()
+                        );
+                        assert_eq!(
+                            x.delta_probability().to_bits(),
+                            y.delta_probability().to_bits()
+                        );
+                        assert_eq!(bits(&x.world_dir_fix()), bits(&y.world_dir_fix()));
+                    }
+                }
+            }
+            // The two tiles of the checkerboard give different BSDFs.
+            let textured = mask_textured(inner, opacity_checker(c0, c1)).unwrap();
+            let normal = test_normal();
+            let fix = dir_at(normal, 30.0, 0.3);
+            let at = |uv: Vec2| {
+                let geo = ShadingGeometry {
+                    uv,
+                    ..ShadingGeometry::flat(normal)
+                };
+                let b = Bsdf::at(&textured, -fix, &geo, Transport::Radiance).unwrap();
+                b.delta_probability()
+            };
+            assert_ne!(at(Vec2::new(0.25, 0.25)), at(Vec2::new(0.75, 0.25)), "{i}");
+        }
+    }
+
+    /// Sampling against the pdf (chi-square) of textured masks at uv (0, 0) (alpha
+    /// luminance(color0)); the pass-through falls in the rejected cell.
+    #[test]
+    fn textured_mask_samples_its_pdf() {
+        let tex = opacity_checker(Rgb::new(0.3, 0.4, 0.5), Rgb::ONE);
+        for (i, inner) in [glossy(20.0), gold(Distribution::Beckmann, 0.2)]
+            .iter()
+            .enumerate()
+        {
+            let m = mask_textured(inner, tex.clone()).unwrap();
+            for (k, &t) in FIX_ANGLES.iter().enumerate() {
+                chi2_case(&m, t, 200_000, 3800 + 3 * i as u64 + k as u64);
+            }
+        }
+    }
+
+    /// What a textured opacity cannot scale is refused, saying why; a constant mask of a
+    /// textured one multiplies its constant factor.
+    #[test]
+    fn textured_mask_refusals() {
+        let tex = opacity_checker(Rgb::splat(0.2), Rgb::splat(0.8));
+        let aniso = gold(Distribution::Ggx, 0.3).with_roughness(0.05, 0.3);
+        let metal = Material::conductor(Rgb::ONE, Rgb::splat(0.2), Rgb::splat(3.0));
+        let plastic = Material::plastic(Rgb::splat(0.5), Rgb::ONE, 1.5, false, None);
+        let once = mask_textured(&lambert(0.5), tex.clone()).unwrap();
+        for (m, needle) in [
+            (Material::glass(1.5), "dielectric"),
+            (aniso, "anisotropic"),
+            (metal, "conductor"),
+            (plastic, "plastic"),
+            (once.clone(), "another mask"),
+        ] {
+            let e = mask_textured(&m, tex.clone()).unwrap_err();
+            assert!(e.contains(needle), "{e}");
+        }
+        let e = blend(&once, &lambert(0.5), 0.5).unwrap_err();
+        assert!(e.contains("textured 'opacity'"), "{e}");
+        assert!(blend_textured(&once, &gold(Distribution::Ggx, 0.3), tex.clone()).is_err());
+        let twice = mask(&once, 0.5).unwrap();
+        assert_eq!(twice.opacity, Some(0.5));
+        assert!(twice.textures.opacity.is_some());
+        assert!(!once.is_null());
+    }
+
     /// What a per-hit weight cannot scale is refused, saying why.
     #[test]
     fn textured_blend_refusals() {
