@@ -768,7 +768,7 @@ mod tests {
                     }
                 }
             }
-            // The two tiles of the checkerboard give different BSDFs.
+            // The two tiles of the checkerboard give different pass-through probabilities.
             let textured = mask_textured(inner, opacity_checker(c0, c1)).unwrap();
             let normal = test_normal();
             let fix = dir_at(normal, 30.0, 0.3);
@@ -778,7 +778,7 @@ mod tests {
                     ..ShadingGeometry::flat(normal)
                 };
                 let b = Bsdf::at(&textured, -fix, &geo, Transport::Radiance).unwrap();
-                b.delta_probability()
+                b.probs.refract
             };
             assert_ne!(at(Vec2::new(0.25, 0.25)), at(Vec2::new(0.75, 0.25)), "{i}");
         }
