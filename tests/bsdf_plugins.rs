@@ -104,7 +104,7 @@ fn what_cannot_be_built_is_refused() {
             "dielectric",
         ),
         (
-            r#"<bsdf type="mask"><texture name="opacity" type="checkerboard"/><bsdf type="conductor"/></bsdf>"#
+            r#"<bsdf type="mask"><texture name="opacity" type="checkerboard"/><bsdf type="plastic"/></bsdf>"#
                 .to_string(),
             "textured 'opacity'",
         ),
