@@ -100,10 +100,10 @@ mod tests {
             count[k] += 1;
             mean_t += t as f64;
         }
-        for k in 0..5 {
+        for (k, &hits) in count.iter().enumerate() {
             let p = c.pmf(k) as f64;
             let sigma = (p * (1.0 - p) / n as f64).sqrt();
-            let f = count[k] as f64 / n as f64;
+            let f = hits as f64 / n as f64;
             assert!((f - p).abs() <= 5.0 * sigma + 1e-9, "cell {k}: {f} vs {p}");
         }
         let tol = 5.0 * (1.0 / 12.0 / n as f64).sqrt();

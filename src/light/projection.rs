@@ -318,8 +318,10 @@ pub(crate) mod tests {
 
     /// Mitsuba 3.9.1's `projector` (scale 2, nearest filtering, the probe image), its
     /// `sample_direction` at receivers in front of it, as printed by its Python API: the
-    /// incident intensity / distance^2 and zero outside the image.
+    /// incident intensity / distance^2 and zero outside the image (six digits as printed,
+    /// some of which happen to be near multiples of pi).
     #[test]
+    #[allow(clippy::approx_constant)]
     fn projector_matches_mitsuba() {
         let cases: [(f32, [f32; 3], [f32; 3]); 8] = [
             (30.0, [0.0, 0.0, 1.0], [43.9823, 3.14159, 1.5708]),

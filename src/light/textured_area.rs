@@ -353,13 +353,13 @@ mod tests {
             hist[cell_of(n, b)] += 1;
         }
         let (mut chi2, mut dof, mut pool_obs, mut pool_exp) = (0.0f64, 0usize, 0.0, 0.0);
-        for k in 0..n * n {
+        for (k, &observed) in hist.iter().enumerate().take(n * n) {
             let e = t.cells.pmf(k) as f64 * draws as f64;
             if e < 5.0 {
-                pool_obs += hist[k] as f64;
+                pool_obs += observed as f64;
                 pool_exp += e;
             } else {
-                chi2 += (hist[k] as f64 - e).powi(2) / e;
+                chi2 += (observed as f64 - e).powi(2) / e;
                 dof += 1;
             }
         }

@@ -27,13 +27,27 @@ fn erf_and_its_inverse() {
     }
 }
 
+/// (BSDF, distribution, transport mode, (theta, phi) in, (theta, phi) out in degrees,
+/// value, pdf).
+type MitsubaRow = (
+    &'static str,
+    &'static str,
+    &'static str,
+    (f32, f32),
+    (f32, f32),
+    [f32; 3],
+    f32,
+);
+
 /// Mitsuba 3.9.1's `eval` (cosine at wo included) and `pdf` of `roughconductor` and
 /// `roughdielectric` with alpha_u 0.05, alpha_v 0.3 (conductor eta (0.143036, 0.375307,
 /// 1.44205), k (3.983, 2.38556, 1.60336); dielectric int_ior 1.5, ext_ior 1) in the frame
 /// s = x, t = y, n = z, printed by
-/// `/work/mitsuba-venv/bin/python tools/mitsuba_aniso_values.py`.
+/// `/work/mitsuba-venv/bin/python tools/mitsuba_aniso_values.py` (seven significant
+/// digits, kept as printed).
 #[rustfmt::skip]
-const MITSUBA: &[(&str, &str, &str, (f32, f32), (f32, f32), [f32; 3], f32)] = &[
+#[allow(clippy::excessive_precision)]
+const MITSUBA: &[MitsubaRow] = &[
     ("conductor", "ggx", "Radiance", (30.0, 10.0), (45.0, 200.0), [1.772398e-01, 1.470063e-01, 6.042093e-02], 1.840533e-01),
     ("conductor", "ggx", "Radiance", (45.0, 200.0), (30.0, 10.0), [2.170735e-01, 1.800452e-01, 7.400023e-02], 2.248013e-01),
     ("conductor", "ggx", "Radiance", (60.0, 80.0), (20.0, 250.0), [1.669855e+00, 1.385055e+00, 5.723253e-01], 1.733472e+00),

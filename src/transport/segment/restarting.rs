@@ -339,7 +339,7 @@ mod tests {
         let mut rng = Rng::new(4, 1, 0);
         let (mut media_vertices, mut differ) = (0, 0);
         let rays = 4000;
-        for i in 0..rays as u32 {
+        for i in 0..rays {
             let p = if i % 2 == 0 { CENTRE } else { point(&mut rng) };
             let dir = crate::math::sampling::uniform_sphere(rng.next_vec2()).0;
             let medium = medium_at(&scene, p, Vec3::ZERO, dir);
