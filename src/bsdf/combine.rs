@@ -24,11 +24,18 @@ use crate::texture::Texture;
 /// opacities).
 ///
 /// # Errors
-/// Refused (the description says why) over a smooth or rough dielectric: their
-/// transmission is not scaled by the tint that carries the opacity.
+/// Refused (the description says why) over a smooth or rough dielectric (their
+/// transmission is not scaled by the tint that carries the opacity) and over Mitsuba's
+/// exact smooth conductor and plastic (their lobe selection has no pass-through).
 pub fn mask(material: &Material, alpha: f32) -> Result<Material, &'static str> {
     if material.ior.is_some() || material.rough_transmits() {
         return Err("a mask over a smooth or rough dielectric is not supported (its refraction cannot be scaled by the opacity)");
+    }
+    if material.exact.conductor.is_some() || material.exact.coat.is_some() {
+        // Their lobe selection (`bsdf::terms`, exact terms) has no pass-through lobe.
+        return Err(
+            "a mask over Mitsuba's smooth conductor (with eta and k) or a plastic is not supported",
+        );
     }
     Ok(Material::masked(material.clone(), alpha))
 }
@@ -571,6 +578,10 @@ mod tests {
         let rough_glass = Material::rough_dielectric(Distribution::Ggx, 0.3, 1.5);
         assert!(mask(&glass, 0.5).unwrap_err().contains("dielectric"));
         assert!(mask(&rough_glass, 0.5).unwrap_err().contains("dielectric"));
+        let smooth_gold = Material::conductor(Rgb::ONE, Rgb::splat(0.2), Rgb::splat(3.0));
+        assert!(mask(&smooth_gold, 0.5)
+            .unwrap_err()
+            .contains("smooth conductor"));
         assert!(blend(&gold, &gold, 0.5).unwrap_err().contains("microfacet"));
         assert!(blend(&glass, &lambert(0.5), 0.5)
             .unwrap_err()
