@@ -8,39 +8,12 @@
 
 mod support;
 
-use std::path::{Path, PathBuf};
-
 use support::*;
-use weld::camera::Projection;
-use weld::scene::mitsuba::{self, FileOptions};
-use weld::scene::{CameraSettings, Scene, SceneKind};
+use weld::scene::{Scene, SceneKind};
 use weld::transport::{Algorithm, Settings};
 
-fn scene_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/media")
-        .join(name)
-}
-
 fn scene(name: &str, size: u32) -> Scene {
-    let opts = FileOptions {
-        quiet: true,
-        ..Default::default()
-    };
-    let file = mitsuba::load(&scene_path(name), &opts).unwrap_or_else(|e| panic!("{name}: {e}"));
-    let projection = file
-        .sensor
-        .as_ref()
-        .map_or(Projection::Perspective, |s| s.projection);
-    file.into_scene(
-        name.into(),
-        CameraSettings {
-            width: size,
-            height: size,
-            projection,
-        },
-    )
-    .unwrap_or_else(|e| panic!("{name}: {e}"))
+    media_scene(name, size)
 }
 
 fn settings(memory_efficient: bool) -> Settings {
@@ -118,7 +91,7 @@ fn memory_efficient_media_render_is_deterministic_across_threads() {
 #[test]
 fn memory_efficient_media_parts_merge_to_the_whole_render() {
     let d = TempDir::new("me-media-parts");
-    let file = scene_path("fog_box.xml");
+    let file = media_scene_path("fog_box.xml");
     let file = file.to_str().unwrap();
     let base = [
         "render",

@@ -7,36 +7,12 @@
 
 mod support;
 
-use std::path::Path;
-
 use support::*;
-use weld::camera::Projection;
-use weld::scene::mitsuba::{self, FileOptions};
-use weld::scene::{CameraSettings, Scene, SceneKind};
+use weld::scene::{Scene, SceneKind};
 use weld::transport::{Algorithm, Settings};
 
 fn scene(name: &str, size: u32) -> Scene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/media")
-        .join(name);
-    let opts = FileOptions {
-        quiet: true,
-        ..Default::default()
-    };
-    let file = mitsuba::load(&path, &opts).unwrap_or_else(|e| panic!("{name}: {e}"));
-    let projection = file
-        .sensor
-        .as_ref()
-        .map_or(Projection::Perspective, |s| s.projection);
-    file.into_scene(
-        name.into(),
-        CameraSettings {
-            width: size,
-            height: size,
-            projection,
-        },
-    )
-    .unwrap_or_else(|e| panic!("{name}: {e}"))
+    media_scene(name, size)
 }
 
 fn settings() -> Settings {

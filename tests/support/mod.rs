@@ -11,12 +11,14 @@
 
 pub mod alloc;
 pub mod bin;
+pub mod media_scene;
 pub mod render;
 pub mod stats;
 pub mod temp;
 pub mod vol;
 
 pub use bin::{ok, refused, run, run_command, weld_command, Run, WELD};
+pub use media_scene::{media_scene, media_scene_path};
 pub use render::{
     render, render_iteration, render_iteration_observed, render_observed, render_range,
 };
