@@ -121,7 +121,7 @@ fn run(algorithm: Algorithm, settings: &Settings) {
                 let c = check_scene(&s, algorithm, settings, 40);
                 assert!(c.checked > 0, "{}: nothing checked", s.name);
                 all.checked += c.checked;
-                all.skipped_merges += c.skipped_merges;
+                all.add_merges(&c);
                 all.analytic.extend(c.analytic);
             }
         }
@@ -147,7 +147,7 @@ fn run(algorithm: Algorithm, settings: &Settings) {
             );
         }
     }
-    assert!(all.skipped_merges * 10 <= all.checked);
+    all.assert_merges_covered(&format!("{algorithm:?} analytic lights"));
 }
 
 #[test]

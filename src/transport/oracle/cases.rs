@@ -212,15 +212,15 @@ fn run_with(algorithm: Algorithm, settings: &Settings) {
             }
             all.negligible_replays += c.negligible_replays;
             all.checked += c.checked;
-            all.skipped_merges += c.skipped_merges;
+            all.add_merges(&c);
             all.max_length = all.max_length.max(c.max_length);
             all.through_specular += c.through_specular;
             all.techniques.extend(c.techniques);
         }
     }
     eprintln!(
-        "{algorithm:?} beta {beta}: {} paths checked, {} through specular vertices, {} merges skipped, lengths up to {}, {} replays below f32's range",
-        all.checked, all.through_specular, all.skipped_merges, all.max_length, all.negligible_replays
+        "{algorithm:?} beta {beta}: {} paths checked, {} through specular vertices, {} merges checked, {} skipped, lengths up to {}, {} replays below f32's range",
+        all.checked, all.through_specular, all.checked_merges, all.skipped_merges, all.max_length, all.negligible_replays
     );
     assert!(
         microfacet.0.iter().all(|&n| n > 0) && microfacet.1 > 0,
@@ -250,10 +250,7 @@ fn run_with(algorithm: Algorithm, settings: &Settings) {
             "{algorithm:?}: no {x:?} path checked"
         );
     }
-    assert!(
-        all.skipped_merges * 10 <= all.checked,
-        "too many merges skipped: {all:?}"
-    );
+    all.assert_merges_covered(&format!("{algorithm:?} beta {beta}"));
 }
 
 #[test]

@@ -194,6 +194,7 @@ pub(super) fn check_scene_with_lens_factor(
         );
         assert!((sum_explicit - 1.0).abs() < 1e-9);
         cov.checked += 1;
+        cov.checked_merges += r.technique.is_merge() as usize;
         match oracle.light_of(&p.v[0]) {
             Some(Light::Spot { .. }) => cov.spot_paths += 1,
             Some(Light::EnvMap(_)) => cov.envmap_paths += 1,

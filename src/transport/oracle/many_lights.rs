@@ -85,7 +85,7 @@ fn run(algorithm: Algorithm) {
                 let c = check_scene(&many_lights_scene(projection), algorithm, &settings, 40);
                 assert!(c.checked > 0, "{sampler:?}: nothing checked");
                 all.checked += c.checked;
-                all.skipped_merges += c.skipped_merges;
+                all.add_merges(&c);
                 all.techniques.extend(c.techniques);
             }
             eprintln!(
@@ -106,7 +106,7 @@ fn run(algorithm: Algorithm) {
                     "{algorithm:?} {sampler:?}: no {x:?} path checked"
                 );
             }
-            assert!(all.skipped_merges * 10 <= all.checked);
+            all.assert_merges_covered(&format!("{algorithm:?} {sampler:?}"));
         }
     }
 }

@@ -117,6 +117,9 @@ struct Oracle<'a> {
 #[derive(Default, Debug)]
 struct Coverage {
     checked: usize,
+    /// Merges checked, and merges skipped because they join two materials or two faces
+    /// (no single explicit path): [`Coverage::assert_merges_covered`].
+    checked_merges: usize,
     skipped_merges: usize,
     max_length: usize,
     through_specular: usize,
@@ -135,4 +138,31 @@ struct Coverage {
     /// Techniques of checked paths whose replay overflowed f32, with an explicit weight
     /// below [`check::NEGLIGIBLE_WEIGHT`].
     negligible_replays: usize,
+}
+
+impl Coverage {
+    /// Adds another scene's or setting's counts.
+    fn add_merges(&mut self, other: &Coverage) {
+        self.checked_merges += other.checked_merges;
+        self.skipped_merges += other.skipped_merges;
+    }
+
+    /// Most merges must be checked: a merge joining two materials or two faces has no
+    /// single explicit path and is skipped, and how many are depends on the radius and
+    /// on the sampled paths (it moves by a few per cent between instruction sets), so the
+    /// bound is a fraction of the merges made, twice the largest seen (10 %): a fifth may
+    /// be skipped, and at least 20 must be checked where the set merges.
+    fn assert_merges_covered(&self, what: &str) {
+        let made = self.checked_merges + self.skipped_merges;
+        assert!(
+            self.skipped_merges * 5 <= made,
+            "{what}: {} of {made} merges skipped",
+            self.skipped_merges
+        );
+        assert!(
+            made == 0 || self.checked_merges >= 20,
+            "{what}: only {} merges checked",
+            self.checked_merges
+        );
+    }
 }

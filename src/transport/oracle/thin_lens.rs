@@ -49,7 +49,7 @@ fn run(algorithm: Algorithm, settings: &Settings) {
         let c = check_scene(&s, algorithm, settings, 40);
         assert!(c.checked > 0, "{}: nothing checked", s.name);
         all.checked += c.checked;
-        all.skipped_merges += c.skipped_merges;
+        all.add_merges(&c);
         all.techniques.extend(c.techniques);
     }
     eprintln!(
@@ -70,7 +70,7 @@ fn run(algorithm: Algorithm, settings: &Settings) {
             "{algorithm:?}: no {x:?} path checked through the lens"
         );
     }
-    assert!(all.skipped_merges * 10 <= all.checked);
+    all.assert_merges_covered(&format!("{algorithm:?} thin lens"));
 }
 
 #[test]
