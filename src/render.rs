@@ -12,6 +12,7 @@ use crate::film::{admit_filtered, Accumulator};
 use crate::image_io::Image;
 use crate::math::Rgb;
 use crate::scene::Scene;
+use crate::transport::mix::MixChoice;
 use crate::transport::observer::Observer;
 use crate::transport::{eye_light, path_tracer, vcm, Algorithm, Settings};
 
@@ -42,6 +43,9 @@ pub struct Rendered {
     pub next_iteration: u64,
     /// Whether a [`Control`] stopped the render before its budget was spent.
     pub interrupted: bool,
+    /// The adaptive mix's plan the render followed, if it had one
+    /// ([`crate::transport::mix`]); its pilot's time is in `seconds`.
+    pub mix: Option<std::sync::Arc<crate::transport::MixPlan>>,
 }
 
 /// Most estimates a render may drop ([`Rendered::dropped`]), as a fraction of its camera
@@ -134,6 +138,17 @@ impl<'s> IterationRenderer<'s> {
         obs: &O,
     ) -> u64 {
         let w = scene.camera.width;
+        // The adaptive mix may render `vcm`'s iterations by path tracing.
+        let samples = match (algorithm, settings.mix_plan.as_deref()) {
+            (Algorithm::Vcm, Some(plan)) => match plan.choice {
+                MixChoice::PathTracing { samples } => Some(samples),
+                MixChoice::Vcm => None,
+            },
+            _ => None,
+        };
+        if let Some(samples) = samples {
+            return self.path_traced_iteration(scene, settings, iteration, samples, pixels);
+        }
         match algorithm {
             Algorithm::EyeLight | Algorithm::PathTracing => {
                 let pt = algorithm == Algorithm::PathTracing;
@@ -174,6 +189,52 @@ impl<'s> IterationRenderer<'s> {
                 .vcm
                 .render_iteration(scene, algorithm, settings, iteration, pixels, obs),
         }
+    }
+}
+
+impl<'s> IterationRenderer<'s> {
+    /// An iteration of `samples` path-traced samples per pixel (their mean): sample k of
+    /// iteration i is the path tracer's sample of index i * samples + k, so iterations
+    /// never share random numbers.
+    fn path_traced_iteration(
+        &mut self,
+        scene: &'s Scene,
+        settings: &'s Settings,
+        iteration: u32,
+        samples: u32,
+        pixels: &mut [Rgb],
+    ) -> u64 {
+        let is_for = |t: &path_tracer::PathTracer| t.is_for(scene, settings);
+        if !self.path_tracer.as_ref().is_some_and(is_for) {
+            self.path_tracer = Some(path_tracer::PathTracer::new(scene, settings));
+        }
+        let Some(tracer) = self.path_tracer.as_ref() else {
+            return 0;
+        };
+        let w = scene.camera.width as usize;
+        let negative_lobes = scene.camera.filter.has_negative_lobes();
+        let scale = 1.0 / samples as f32;
+        pixels
+            .par_chunks_mut(w)
+            .with_max_len(1)
+            .enumerate()
+            .map(|(y, row)| {
+                if self.control.abandon_requested() {
+                    return 0;
+                }
+                let mut dropped = 0;
+                for (x, px) in row.iter_mut().enumerate() {
+                    let mut sum = Rgb::ZERO;
+                    for k in 0..samples {
+                        let index = iteration.wrapping_mul(samples).wrapping_add(k);
+                        let estimate = tracer.sample_pixel(settings, index, x as u32, y as u32);
+                        sum += admit_filtered(estimate, negative_lobes, &mut dropped);
+                    }
+                    *px = sum * scale;
+                }
+                dropped
+            })
+            .sum()
     }
 }
 
@@ -272,6 +333,7 @@ pub(crate) fn run_loop<O: Observer>(
         accumulator: acc,
         next_iteration: next,
         interrupted,
+        mix: settings.mix_plan.clone(),
     })
 }
 
@@ -291,6 +353,7 @@ mod tests {
             accumulator: acc,
             next_iteration: 1,
             interrupted: false,
+            mix: None,
         }
     }
 

@@ -248,9 +248,29 @@ impl RenderRequest {
         self.camera == camera && self.filter == filter
     }
 
-    /// The state's fingerprint of this request on `scene`: what a resume and a merge check.
+    /// The state's fingerprint of this request on `scene`: what a resume and a merge
+    /// check. With the adaptive mix it holds the plan, so this runs the pilot.
     pub fn fingerprint(&self, scene: &Scene) -> Fingerprint {
-        Fingerprint::of(scene, self.algorithm, &self.settings)
+        Fingerprint::of(scene, self.algorithm, &self.planned_settings(scene))
+    }
+
+    /// Whether this request's render needs the adaptive mix's plan (`vcm` with the
+    /// adaptive mix, the plan not yet made).
+    pub fn needs_mix_plan(&self) -> bool {
+        self.algorithm == Algorithm::Vcm
+            && self.settings.vcm_mix == crate::transport::VcmMix::Adaptive
+            && self.settings.mix_plan.is_none()
+    }
+
+    /// The settings the render runs with: the request's, with the adaptive mix's plan
+    /// where it needs one (the pilot runs here, on the current rayon pool).
+    pub fn planned_settings(&self, scene: &Scene) -> Settings {
+        let mut settings = self.settings.clone();
+        if self.needs_mix_plan() {
+            let plan = crate::transport::mix::pilot::plan(scene, &settings);
+            settings.mix_plan = Some(std::sync::Arc::new(plan));
+        }
+        settings
     }
 
     /// Renders the request on `scene`: see the module's documentation. With a
@@ -278,8 +298,13 @@ impl RenderRequest {
     /// [`RenderRequest::run`] on the current rayon pool.
     fn run_here<O: Observer>(&self, scene: &Scene, hooks: Hooks<'_, O>) -> Result<Rendered> {
         let plan = &self.plan;
+        // The adaptive mix's pilot, timed as part of the render (a time budget includes it).
+        let pilot_start = std::time::Instant::now();
+        let settings = self.planned_settings(scene);
+        let pilot_seconds = pilot_start.elapsed().as_secs_f64();
         let needs_fingerprint = plan.checkpoint.is_some() || plan.resume.is_some();
-        let fingerprint = needs_fingerprint.then(|| self.fingerprint(scene));
+        let fingerprint =
+            needs_fingerprint.then(|| Fingerprint::of(scene, self.algorithm, &settings));
         let (start, resumed) = match (&plan.resume, fingerprint.as_ref()) {
             (Some(path), Some(f)) => {
                 let (start, acc) = self.resume(path, f)?;
@@ -308,7 +333,7 @@ impl RenderRequest {
         // every channel of the sums holds the same iterations.
         let mut sums = |acc: &mut Accumulator, next: u64| {
             if !self.aovs.is_empty() {
-                aov::accumulate(scene, self.settings.seed, next - 1..next, &self.aovs, acc);
+                aov::accumulate(scene, settings.seed, next - 1..next, &self.aovs, acc);
             }
             if let Some(c) = &mut checkpoints {
                 c.after_iteration(acc, next);
@@ -320,12 +345,16 @@ impl RenderRequest {
             progress,
             observer,
         } = hooks;
-        let rendered = run_loop(
+        let budget = match plan.budget(self.budget) {
+            Budget::Time(t) => Budget::Time((t - pilot_seconds).max(0.0)),
+            b => b,
+        };
+        let mut rendered = run_loop(
             scene,
             self.algorithm,
-            &self.settings,
+            &settings,
             crate::render::Job {
-                budget: plan.budget(self.budget),
+                budget,
                 first_iteration: start,
                 accumulator: resumed,
                 control,
@@ -334,6 +363,7 @@ impl RenderRequest {
             observer,
             &mut sums,
         )?;
+        rendered.seconds += pilot_seconds;
         if let Some(c) = checkpoints {
             c.finish(rendered.accumulator.clone(), rendered.next_iteration)?;
         }
@@ -445,6 +475,9 @@ fn resolve_settings(
     }
     if let Some(m) = o.radius_mode {
         settings.radius_mode = m;
+    }
+    if let Some(m) = o.vcm_mix {
+        settings.vcm_mix = m;
     }
     if let Some(f) = o.radius_factor {
         // Relative to the pixel footprint where radii follow the camera, to the scene's

@@ -76,6 +76,8 @@ pub struct Options {
     pub emission_sampler: Option<EmissionSamplerKind>,
     /// Russian roulette [default: the scene's].
     pub rr: Option<Roulette>,
+    /// vcm's technique mix [default: adaptive for scene files, full for the presets].
+    pub vcm_mix: Option<crate::transport::VcmMix>,
     /// Scene-file parameters (`$NAME`), in the order given.
     pub defines: Vec<(String, String)>,
     /// Stand-ins for unsupported plugins, with warnings.
@@ -161,6 +163,7 @@ pub const OPTION_NAMES: &[OptionName] = &[
     value("light-sampler"),
     value("emission-sampler"),
     value("rr"),
+    value("vcm-mix"),
     short("define", 'D'),
     flag("lenient"),
     value("technique-images"),
@@ -259,6 +262,7 @@ impl Options {
             "light-sampler" => self.light_sampler = Some(LightSamplerKind::parse(v)?),
             "emission-sampler" => self.emission_sampler = Some(EmissionSamplerKind::parse(v)?),
             "rr" => self.rr = Some(Roulette::parse(v)?),
+            "vcm-mix" => self.vcm_mix = Some(crate::transport::VcmMix::parse(v)?),
             "define" => {
                 for (n, value) in parse_defines(std::slice::from_ref(&v.to_string()))? {
                     if self.defines.iter().any(|(m, _)| *m == n) {

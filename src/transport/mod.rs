@@ -11,6 +11,7 @@
 
 pub mod eye_light;
 pub mod mis;
+pub mod mix;
 pub mod observer;
 #[cfg(test)]
 mod oracle;
@@ -24,6 +25,8 @@ pub mod vcm;
 use crate::error::{Error, Result};
 use crate::light::{EmissionSamplerKind, LightSamplerKind};
 use crate::scene::SceneKind;
+
+pub use mix::{MixPlan, VcmMix};
 
 /// A rendering algorithm.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -132,6 +135,12 @@ pub struct Settings {
     /// Russian roulette (default [`Roulette::SmallVcm`], for scene files too: see
     /// [`Settings::defaults_for`]).
     pub roulette: Roulette,
+    /// `vcm`'s technique mix (default [`VcmMix::Full`], what the built-in presets use;
+    /// scene files default to [`VcmMix::Adaptive`], see [`Settings::defaults_for`]).
+    pub vcm_mix: VcmMix,
+    /// The adaptive mix's decision for this render ([`mix::pilot::plan`]), once made:
+    /// `vcm` renders it, and merging in the VCM family follows its mask.
+    pub mix_plan: Option<std::sync::Arc<MixPlan>>,
 }
 
 /// Russian roulette: the probability with which a walk continues at a vertex.
@@ -250,6 +259,8 @@ impl Default for Settings {
             light_sampler: LightSamplerKind::Power,
             emission_sampler: EmissionSamplerKind::Power,
             roulette: Roulette::SmallVcm,
+            vcm_mix: VcmMix::Full,
+            mix_plan: None,
         }
     }
 }
@@ -258,17 +269,19 @@ impl Settings {
     /// The defaults for a kind of scene, where they differ from [`Settings::default`]:
     /// the built-in presets keep SmallVCM's rules (the scene-bound radius, power light
     /// selection), so that they compare with SmallVCM; scene files take radii from the
-    /// footprint the camera sees and choose lights with the light BVH. The Russian
+    /// footprint the camera sees, choose lights with the light BVH and let `vcm` adapt
+    /// its technique mix ([`mix`]; the presets keep the full mix). The Russian
     /// roulette is SmallVCM's for both: with the light BVH it measured the more efficient
     /// on scene files (docs/algorithms.md, "Light selection and Russian roulette").
     pub fn defaults_for(kind: SceneKind) -> Settings {
-        let (radius_mode, light_sampler) = match kind {
-            SceneKind::Preset => (RadiusMode::Scene, LightSamplerKind::Power),
-            SceneKind::File => (RadiusMode::Camera, LightSamplerKind::Bvh),
+        let (radius_mode, light_sampler, vcm_mix) = match kind {
+            SceneKind::Preset => (RadiusMode::Scene, LightSamplerKind::Power, VcmMix::Full),
+            SceneKind::File => (RadiusMode::Camera, LightSamplerKind::Bvh, VcmMix::Adaptive),
         };
         Settings {
             radius_mode,
             light_sampler,
+            vcm_mix,
             roulette: Roulette::SmallVcm,
             ..Settings::default()
         }

@@ -115,6 +115,9 @@ pub enum Event {
     MergeCandidates(u32),
     /// ...and merged with this many.
     MergeAccepted(u32),
+    /// One camera vertex of the sub-path of `pixel` ran a range query that examined
+    /// `examined` candidates (what the adaptive mix attributes merging's cost by).
+    MergeQuery { pixel: u32, examined: u32 },
 }
 
 /// Receives contributions. Called from many threads.

@@ -53,8 +53,26 @@ impl<'s> PathTracer<'s> {
         let (scene, sampler) = (self.scene, &self.sampler);
         crate::platform::isa::dispatch(
             #[inline(always)]
-            || sample_pixel_in(scene, sampler, settings, iteration, x, y),
+            || sample_pixel_in(scene, sampler, settings, iteration, x, y, &mut 0),
         )
+    }
+
+    /// [`PathTracer::sample_pixel`], and the number of rays the sample traced (closest
+    /// hits, free flights and shadow rays): the adaptive mix's cost model counts them.
+    pub fn sample_pixel_counted(
+        &self,
+        settings: &Settings,
+        iteration: u32,
+        x: u32,
+        y: u32,
+    ) -> (Rgb, u32) {
+        let (scene, sampler) = (self.scene, &self.sampler);
+        let mut rays = 0;
+        let c = crate::platform::isa::dispatch(
+            #[inline(always)]
+            || sample_pixel_in(scene, sampler, settings, iteration, x, y, &mut rays),
+        );
+        (c, rays)
     }
 }
 
@@ -68,6 +86,7 @@ fn sample_pixel_in(
     iteration: u32,
     x: u32,
     y: u32,
+    rays: &mut u32,
 ) -> Rgb {
     let cam = &scene.camera;
     let index = (y * cam.width + x) as u64;
@@ -94,6 +113,7 @@ fn sample_pixel_in(
     // The medium the walk is in (scenes with media).
     let mut medium = scene.media.camera;
     loop {
+        *rays += 1;
         // The next vertex, and the distance to it (along null boundaries too).
         let (arrival, dist) = if media {
             let tr = segment::trace(scene, ray, from, medium, &mut rng);
@@ -206,6 +226,7 @@ fn sample_pixel_in(
             }) {
                 let light = &scene.lights[light_id as usize];
                 if let Some(e) = bsdf.evaluate(ill.dir_to_light) {
+                    *rays += 1;
                     if media {
                         // Visibility and transmittance through media and boundaries.
                         let dir = ill.dir_to_light;

@@ -51,6 +51,7 @@ impl Observer for Counter {
             Event::StoredVertex => (&self.stored, 1),
             Event::MergeCandidates(n) => (&self.candidates, n as u64),
             Event::MergeAccepted(n) => (&self.accepted, n as u64),
+            Event::MergeQuery { .. } => return,
         };
         c.fetch_add(n, Ordering::Relaxed);
     }

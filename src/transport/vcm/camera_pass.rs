@@ -78,6 +78,12 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
     // contribution of this sub-path (1 for the box), applied once each is formed
     // [`crate::filter`]. The MIS weights keep the pinhole pdf below.
     let (raster, filter_weight) = cam.filter.sample_raster(x, y, rng.next_vec2());
+    // Whether this sub-path merges: the technique set, and the adaptive mix's mask at its
+    // raster position; without, its paths' weights leave merging out.
+    let merges = it.merges_at(raster);
+    if !merges && it.masks_merging() {
+        *f = it.factors_at(radius, false);
+    }
     // z_0: the pinhole, or a point of the thin lens drawn here (no draw for a pinhole).
     let primary = cam.sample_ray(raster, || rng.next_vec2());
     let mut walk = Walk {
@@ -256,7 +262,7 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
         cone_distance += dist;
         if !radius_fixed && !bsdf.is_delta() {
             radius = it.pixel_radius(it.footprint(primary.dir, cone_distance));
-            *f = it.factors_for(radius);
+            *f = it.factors_at(radius, merges);
             radius_fixed = true;
         }
         if O::RECORD_PATHS {
@@ -336,7 +342,7 @@ fn trace_camera_path_in<'s, O: Observer, M: Merger<'s>>(
             }
             // Vertex merging with every stored light vertex within the radius, now or
             // later, as the merger runs it.
-            if let Some(source) = merge_source {
+            if let Some(source) = merge_source.filter(|_| merges) {
                 let vertex = PendingMerge {
                     position,
                     bsdf,

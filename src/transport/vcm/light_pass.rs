@@ -563,10 +563,15 @@ fn connect_to_camera<O: Observer>(
     };
     let w = if it.techniques.weighted() {
         // The radius a camera sub-path seeing this vertex directly would use [tech. rep. 6.1].
-        let f = if it.radii.is_global() {
+        // Merging there follows the adaptive mix's mask at the raster position.
+        let merges = it.merges_at(proj.raster);
+        let f = if it.radii.is_global() && (merges || !it.masks_merging()) {
             it.factors
+        } else if it.radii.is_global() {
+            it.factors_at(it.radius, merges)
         } else {
-            it.factors_for(it.pixel_radius(it.footprint(-proj.dir_to_camera, proj.distance)))
+            let r = it.pixel_radius(it.footprint(-proj.dir_to_camera, proj.distance));
+            it.factors_at(r, merges)
         };
         let camera_pdf_a = camera_pdf_a * camera_dist_pdf;
         mis::light_to_camera_weight(&f, &walk.mis, camera_pdf_a, light_rev_w, bsdf.site())

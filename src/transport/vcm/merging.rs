@@ -367,7 +367,7 @@ impl PendingMerge<'_> {
             }
         };
         let mut sum = Rgb::ZERO;
-        match source {
+        let examined = match source {
             MergeSource::Full(grid, pass) => {
                 let mut accepted = 0u32;
                 let examined = grid.finish(search, |lv| {
@@ -386,23 +386,38 @@ impl PendingMerge<'_> {
                     obs.event(Event::MergeCandidates(examined as u32));
                     obs.event(Event::MergeAccepted(accepted));
                 }
+                examined
             }
             MergeSource::Compact(grid) => {
-                grid.finish(search, |lv| {
+                let examined = grid.finish(search, |lv| {
                     if let Some((w, c)) = merge(it, f, self.length, &self.mis, &self.bsdf, lv) {
                         sum += c;
                         report(lv.length() + 1, w, c, &[]);
                     }
                 });
+                if O::COUNT_EVENTS {
+                    obs.event(Event::MergeCandidates(examined as u32));
+                }
+                examined
             }
             MergeSource::CompactMedia(grid) => {
-                grid.finish(search, |lv| {
+                let examined = grid.finish(search, |lv| {
                     if let Some((w, c)) = merge(it, f, self.length, &self.mis, &self.bsdf, lv) {
                         sum += c;
                         report(MergeVertex::length(lv) + 1, w, c, &[]);
                     }
                 });
+                if O::COUNT_EVENTS {
+                    obs.event(Event::MergeCandidates(examined as u32));
+                }
+                examined
             }
+        };
+        if O::COUNT_EVENTS {
+            obs.event(Event::MergeQuery {
+                pixel: index,
+                examined: examined as u32,
+            });
         }
         let contribution = self.throughput * sum * normalization;
         contribution * self.filter_weight

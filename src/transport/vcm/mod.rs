@@ -189,6 +189,54 @@ impl<'s> Iteration<'s> {
         )
     }
 
+    /// Whether camera sub-paths whose raster position is `raster` merge: where the
+    /// technique set merges, except outside the adaptive mix's mask, which switches the
+    /// weighted merging of `vcm` per tile ([`crate::transport::mix`]).
+    #[inline(always)]
+    pub fn merges_at(&self, raster: crate::math::Vec2) -> bool {
+        match &self.settings.mix_plan {
+            Some(plan) if self.masks_merging() => plan.merges_at(raster),
+            _ => self.techniques.merging != Merging::Off,
+        }
+    }
+
+    /// Whether the adaptive mix's mask applies: to the full vertex-connection family
+    /// with weighted merging (`vcm`), where every path keeps its connection techniques
+    /// when its tile does not merge.
+    #[inline(always)]
+    pub fn masks_merging(&self) -> bool {
+        self.settings.mix_plan.is_some()
+            && self.techniques.vertex_connection()
+            && self.techniques.vertex_merging()
+    }
+
+    /// Whether any camera sub-path merges (false where the mask merges nowhere: the
+    /// range search is then not built).
+    pub fn merges_anywhere(&self) -> bool {
+        match &self.settings.mix_plan {
+            Some(plan) if self.masks_merging() => plan.merging_tiles().0 > 0,
+            _ => self.techniques.merging != Merging::Off,
+        }
+    }
+
+    /// Weight constants for a path with merging radius `r` whose camera sub-path merges
+    /// (`merges`) or not: without merging, the merging techniques are not in its set
+    /// (eta_VCM = 0 [tech. rep. 5.5]).
+    #[inline]
+    pub fn factors_at(&self, r: f32, merges: bool) -> MisFactors {
+        if merges || !self.masks_merging() {
+            self.factors_for(r)
+        } else {
+            MisFactors::new(
+                self.settings.mis_power,
+                self.n_light as f32,
+                r,
+                self.techniques.vertex_connection(),
+                false,
+            )
+        }
+    }
+
     /// The merging radius of a camera sub-path whose pixel footprint (ray-cone width) at
     /// its first non-specular vertex is `footprint` [tech. rep. 6.1]; the global radius in
     /// scene mode.
@@ -405,7 +453,7 @@ impl<'s> VcmRenderer<'s> {
     ) -> u64 {
         trace_light_paths_into(it, obs, &mut self.light);
         let light = &self.light;
-        let grid = if it.techniques.merging != Merging::Off {
+        let grid = if it.merges_anywhere() {
             // Merging reads compact copies sorted by cell, not the vertices with their BSDFs.
             let grid = self.grid.get_or_insert_with(HashGrid::default);
             let inputs: Vec<&[LightVertex]> = light

@@ -224,8 +224,13 @@ fn cmd_render(a: &RenderArgs) -> Result<ExitCode> {
         ),
         None => String::new(),
     };
+    let mix = rendered
+        .mix
+        .as_ref()
+        .map(|p| format!("; {}", p.describe()))
+        .unwrap_or_default();
     eprintln!(
-        "{} {} {}x{}: {} in {:.2} s ({:.2} it/s) -> {}{state}{dropped}{convergence}",
+        "{} {} {}x{}: {} in {:.2} s ({:.2} it/s) -> {}{state}{dropped}{convergence}{mix}",
         request.algorithm.name(),
         scene.name,
         scene.camera.width,

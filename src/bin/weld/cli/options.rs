@@ -175,6 +175,12 @@ pub struct RenderArgs {
     /// (the throughput, from the fifth vertex) [default: smallvcm].
     #[arg(long, value_name = "smallvcm|throughput", allow_hyphen_values = true)]
     pub rr: Option<String>,
+    /// vcm's technique mix: chosen for the scene from a short pilot (adaptive: merging
+    /// only in the image tiles where it pays, or path tracing where that is the most
+    /// efficient), or every technique everywhere (full) [default: adaptive for scene
+    /// files, full for the built-in presets].
+    #[arg(long, value_name = "adaptive|full", allow_hyphen_values = true)]
+    pub vcm_mix: Option<String>,
     /// Scene files: set parameter NAME (replaces `$NAME`, wins over <default>); repeatable.
     #[arg(short = 'D', long = "define", value_name = "NAME=VALUE")]
     pub define: Vec<String>,
@@ -353,7 +359,7 @@ impl RenderArgs {
     /// [`Options::set`].
     pub fn options(&self) -> Result<Options> {
         let mut o = Options::new();
-        let text: [(&str, &Option<String>); 22] = [
+        let text: [(&str, &Option<String>); 23] = [
             ("scene", &self.scene),
             ("algorithm", &self.algorithm),
             ("iterations", &self.iterations),
@@ -368,6 +374,7 @@ impl RenderArgs {
             ("light-sampler", &self.light_sampler),
             ("emission-sampler", &self.emission_sampler),
             ("rr", &self.rr),
+            ("vcm-mix", &self.vcm_mix),
             ("radius-mode", &self.radius_mode),
             ("radius-factor", &self.radius_factor),
             ("radius-scale", &self.radius_scale),

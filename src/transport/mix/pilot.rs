@@ -1,0 +1,253 @@
+//! The adaptive mix's pilot: a few iterations of each candidate on a random stream of
+//! their own, from which [`super::choose`] decides.
+//!
+//! The pilot renders [`PILOT_ITERATIONS`] iterations of VCM with merging everywhere, of
+//! VCM without merging (the same random numbers: the two differ only by merging, which
+//! makes the per-tile difference of their variances less noisy), and of path tracing, at
+//! the render's resolution and settings. Per pixel and channel it estimates each
+//! candidate's variance from its iterations, relative to the square of the pixel's mean
+//! over every pilot sample (smoothed over the 3 x 3 pixels around it, plus 1 % of the
+//! image's mean squared: relMSE's normalisation, made scale-free), and sums that over
+//! each [`super::TILE`]-pixel tile. Costs are counted ([`super::cost`]), merges per tile
+//! by the pixel of the camera sub-path that queried.
+//!
+//! Its images are not part of the render: the render's iterations are independent of the
+//! pilot's, so the pilot's decision does not correlate with the estimates it selects.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::math::Rgb;
+use crate::scene::Scene;
+use crate::transport::observer::{Contribution, Event, Observer};
+use crate::transport::path_tracer::PathTracer;
+use crate::transport::vcm::VcmRenderer;
+use crate::transport::{Algorithm, Settings};
+
+use super::choose::{choose, PilotStats};
+use super::cost::{self, Counts};
+use super::{MixPlan, VcmMix, TILE};
+
+/// Iterations of each candidate.
+pub const PILOT_ITERATIONS: u32 = 2;
+
+/// Mixed into the seed: the pilot's random numbers are not the render's.
+pub const PILOT_STREAM: u64 = 0x9170_7A11_5EED_0001;
+
+/// The cost of a path-traced ray (closest hits and shadow rays alike: the path tracer
+/// counts them together), in [`cost`] units.
+const PATH_TRACED_RAY: f64 = 0.85;
+
+/// Counts the walks' events, and the merges of each tile.
+struct Counter {
+    width: u32,
+    tiles_x: u32,
+    closest: AtomicU64,
+    shadow: AtomicU64,
+    light_paths: AtomicU64,
+    camera_paths: AtomicU64,
+    stored: AtomicU64,
+    tile_queries: Vec<AtomicU64>,
+    tile_candidates: Vec<AtomicU64>,
+}
+
+impl Counter {
+    fn new(width: u32, tiles_x: u32, tiles: usize) -> Counter {
+        let zeros = || (0..tiles).map(|_| AtomicU64::new(0)).collect();
+        Counter {
+            width,
+            tiles_x,
+            closest: AtomicU64::new(0),
+            shadow: AtomicU64::new(0),
+            light_paths: AtomicU64::new(0),
+            camera_paths: AtomicU64::new(0),
+            stored: AtomicU64::new(0),
+            tile_queries: zeros(),
+            tile_candidates: zeros(),
+        }
+    }
+
+    fn counts(&self) -> Counts {
+        let get = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        let sum = |v: &[AtomicU64]| v.iter().map(get).sum();
+        Counts {
+            closest_rays: get(&self.closest),
+            shadow_rays: get(&self.shadow),
+            light_paths: get(&self.light_paths),
+            camera_paths: get(&self.camera_paths),
+            stored_vertices: get(&self.stored),
+            merge_queries: sum(&self.tile_queries),
+            merge_candidates: sum(&self.tile_candidates),
+        }
+    }
+}
+
+impl Observer for Counter {
+    const COUNT_EVENTS: bool = true;
+
+    fn contribution(&self, _: &Contribution) {}
+
+    fn event(&self, e: Event) {
+        let one = |a: &AtomicU64| {
+            a.fetch_add(1, Ordering::Relaxed);
+        };
+        match e {
+            Event::ClosestRay => one(&self.closest),
+            Event::ShadowRay => one(&self.shadow),
+            Event::LightPath => one(&self.light_paths),
+            Event::CameraPath => one(&self.camera_paths),
+            Event::StoredVertex => one(&self.stored),
+            Event::MergeQuery { pixel, examined } => {
+                let (x, y) = (pixel % self.width, pixel / self.width);
+                let t = ((y / TILE) * self.tiles_x + x / TILE) as usize;
+                if let (Some(q), Some(c)) = (self.tile_queries.get(t), self.tile_candidates.get(t))
+                {
+                    q.fetch_add(1, Ordering::Relaxed);
+                    c.fetch_add(examined as u64, Ordering::Relaxed);
+                }
+            }
+            Event::MergeCandidates(_) | Event::MergeAccepted(_) => {}
+        }
+    }
+}
+
+/// The plan for rendering `scene` with `vcm` and `settings` (whose mix is ignored).
+pub fn plan(scene: &Scene, settings: &Settings) -> MixPlan {
+    choose(&measure(scene, settings))
+}
+
+/// Runs the pilot: what each candidate costs and how noisy it is, per tile.
+pub fn measure(scene: &Scene, settings: &Settings) -> PilotStats {
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let (tiles_x, tiles_y) = MixPlan::tiles_of(w, h);
+    let tiles = (tiles_x * tiles_y) as usize;
+    let n = (w * h) as usize;
+    let mut full_settings = settings.clone();
+    full_settings.seed = settings.seed ^ PILOT_STREAM;
+    full_settings.vcm_mix = VcmMix::Full;
+    full_settings.mix_plan = None;
+    let mut no_merge_settings = full_settings.clone();
+    no_merge_settings.mix_plan = Some(Arc::new(MixPlan::vcm(tiles_x, tiles_y, vec![false; tiles])));
+
+    let vcm = |s: &Settings| {
+        let counter = Counter::new(w, tiles_x, tiles);
+        let mut renderer = VcmRenderer::default();
+        let images: Vec<Vec<Rgb>> = (0..PILOT_ITERATIONS)
+            .map(|i| {
+                let mut pixels = vec![Rgb::ZERO; n];
+                renderer.render_iteration(scene, Algorithm::Vcm, s, i, &mut pixels, &counter);
+                pixels
+            })
+            .collect();
+        (images, counter)
+    };
+    let (full, full_counter) = vcm(&full_settings);
+    let (no_merge, no_merge_counter) = vcm(&no_merge_settings);
+
+    let tracer = PathTracer::new(scene, &full_settings);
+    let mut pt_rays = 0u64;
+    let pt: Vec<Vec<Rgb>> = (0..PILOT_ITERATIONS)
+        .map(|i| {
+            let mut pixels = vec![Rgb::ZERO; n];
+            pt_rays += pixels
+                .par_chunks_mut(w as usize)
+                .enumerate()
+                .map(|(y, row)| {
+                    let mut rays = 0u64;
+                    for (x, px) in row.iter_mut().enumerate() {
+                        let (c, r) =
+                            tracer.sample_pixel_counted(&full_settings, i, x as u32, y as u32);
+                        *px = c;
+                        rays += r as u64;
+                    }
+                    rays
+                })
+                .sum::<u64>();
+            pixels
+        })
+        .collect();
+
+    // The pixels' means over every pilot sample, then smoothed over 3 x 3 pixels.
+    let samples = [&full, &no_merge, &pt];
+    let mut mean = vec![[0f64; 3]; n];
+    let count = (3 * PILOT_ITERATIONS) as f64;
+    for images in samples {
+        for image in images.iter() {
+            for (m, c) in mean.iter_mut().zip(image) {
+                for (k, v) in channels(*c).into_iter().enumerate() {
+                    m[k] += v / count;
+                }
+            }
+        }
+    }
+    let smooth = smoothed(&mean, w as usize, h as usize);
+    let image_mean = smooth.iter().flatten().sum::<f64>() / (3 * n).max(1) as f64;
+    let eps = 1e-2 * image_mean * image_mean + 1e-30;
+    let relative_variance = |images: &[Vec<Rgb>]| -> Vec<f64> {
+        let mut per_tile = vec![0f64; tiles];
+        let p = images.len() as f64;
+        for (i, m) in smooth.iter().enumerate() {
+            let (x, y) = ((i % w as usize) as u32, (i / w as usize) as u32);
+            let t = ((y / TILE) * tiles_x + x / TILE) as usize;
+            let mut r = 0.0;
+            for (k, mk) in m.iter().enumerate() {
+                let v: Vec<f64> = images.iter().map(|im| channels(im[i])[k]).collect();
+                let avg = v.iter().sum::<f64>() / p;
+                let var = v.iter().map(|x| (x - avg) * (x - avg)).sum::<f64>() / (p - 1.0);
+                r += var / (mk * mk + eps);
+            }
+            per_tile[t] += r;
+        }
+        per_tile
+    };
+
+    let per_iteration = 1.0 / PILOT_ITERATIONS as f64;
+    let full_counts = full_counter.counts();
+    let cost_merge = (0..tiles)
+        .map(|t| {
+            let q = full_counter.tile_queries[t].load(Ordering::Relaxed);
+            let c = full_counter.tile_candidates[t].load(Ordering::Relaxed);
+            cost::merges(q, c) * per_iteration
+        })
+        .collect();
+    PilotStats {
+        tiles_x,
+        tiles_y,
+        no_merge: relative_variance(&no_merge),
+        full: relative_variance(&full),
+        path_tracing: relative_variance(&pt),
+        cost_no_merge: no_merge_counter.counts().without_merging() * per_iteration,
+        cost_grid: full_counts.grid() * per_iteration,
+        cost_merge,
+        cost_path_tracing: (pt_rays as f64 * PATH_TRACED_RAY + n as f64 * cost::PATH)
+            * per_iteration,
+    }
+}
+
+/// A pixel's channels, a non-finite estimate (which the film drops) as zero.
+fn channels(c: Rgb) -> [f64; 3] {
+    [c.x, c.y, c.z].map(|v| if v.is_finite() { v as f64 } else { 0.0 })
+}
+
+/// The mean of each pixel's 3 x 3 neighbourhood (within the image).
+fn smoothed(mean: &[[f64; 3]], w: usize, h: usize) -> Vec<[f64; 3]> {
+    let mut out = vec![[0f64; 3]; mean.len()];
+    for y in 0..h {
+        for x in 0..w {
+            let mut s = [0f64; 3];
+            let mut k = 0.0;
+            for yy in y.saturating_sub(1)..(y + 2).min(h) {
+                for xx in x.saturating_sub(1)..(x + 2).min(w) {
+                    for (c, v) in s.iter_mut().zip(mean[yy * w + xx]) {
+                        *c += v;
+                    }
+                    k += 1.0;
+                }
+            }
+            out[y * w + x] = s.map(|v| v / k);
+        }
+    }
+    out
+}
