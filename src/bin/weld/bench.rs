@@ -15,7 +15,7 @@ use weld::render::Budget;
 use weld::request::{Hooks, Options, RenderRequest};
 use weld::scene::Scene;
 use weld::transport::observer::{Contribution, Event, Observer};
-use weld::transport::Algorithm;
+use weld::transport::{Algorithm, VcmMix};
 
 /// Peak resident memory of this process in bytes (Linux `VmHWM`), if known.
 pub fn peak_rss() -> Option<u64> {
@@ -133,23 +133,39 @@ fn efficiency(a: &BenchArgs, reference: &std::path::Path) -> Result<()> {
     if let Some(name) = a.rr.as_deref() {
         extra.push(("rr", name));
     }
-    let options = bench_options(a, &extra)?;
+    let mut options = bench_options(a, &extra)?;
+    if let Some(t) = a.time.as_deref() {
+        options.iterations = None;
+        options.set("time", t)?;
+    }
     let request = RenderRequest::new(&options)?;
     let scene = request.load_scene()?;
     println!("scene {} -", scene.name);
     println!("threads {} -", request.threads.unwrap_or(1));
     println!("light_sampler {} -", request.settings.light_sampler.name());
     println!("rr {} -", request.settings.roulette.name());
+    // Each algorithm, `vcm` with both mixes where `--mix` asks.
+    let mut runs: Vec<(String, RenderRequest)> = Vec::new();
     for algorithm in algorithms {
-        let r = RenderRequest {
+        let mut r = RenderRequest {
             algorithm,
             ..request.clone()
+        };
+        if a.mix && algorithm == Algorithm::Vcm {
+            for mix in [VcmMix::Full, VcmMix::Adaptive] {
+                r.settings.vcm_mix = mix;
+                runs.push((format!("vcm-{}", mix.name()), r.clone()));
+            }
+        } else {
+            runs.push((algorithm.name().to_string(), r));
         }
-        .run(&scene, Hooks::default())?;
+    }
+    for (name, request) in runs {
+        let r = request.run(&scene, Hooks::default())?;
         let e = weld::image_io::rel_mse(&r.image, &reference)?;
+        let mix = r.mix.as_ref().map(|p| format!(" ({})", p.describe())).unwrap_or_default();
         println!(
-            "efficiency {} relmse {:.6} seconds {:.3} relmse_x_seconds {:.6} iterations {}",
-            algorithm.name(),
+            "efficiency {name} relmse {:.6} seconds {:.3} relmse_x_seconds {:.6} iterations {}{mix}",
             e,
             r.seconds,
             e * r.seconds,

@@ -72,7 +72,7 @@ impl VcmMix {
     }
 }
 
-/// Side of a merge-mask tile, in raster pixels.
+/// Side of the pilot's merge-mask tiles, in raster pixels.
 pub const TILE: u32 = 16;
 
 /// What the adaptive mix renders.
@@ -88,6 +88,8 @@ pub enum MixChoice {
 #[derive(Clone, PartialEq)]
 pub struct MixPlan {
     pub choice: MixChoice,
+    /// Side of a tile in raster pixels.
+    tile: u32,
     tiles_x: u32,
     tiles_y: u32,
     /// Per tile, row-major: whether camera sub-paths whose raster position lies in it merge.
@@ -97,12 +99,19 @@ pub struct MixPlan {
 }
 
 impl MixPlan {
-    /// A VCM plan merging in the tiles where `merge` holds (`tiles_x` by `tiles_y`,
-    /// row-major).
+    /// A VCM plan merging in the [`TILE`]-pixel tiles where `merge` holds (`tiles_x` by
+    /// `tiles_y`, row-major).
     pub fn vcm(tiles_x: u32, tiles_y: u32, merge: Vec<bool>) -> MixPlan {
-        debug_assert_eq!(merge.len(), (tiles_x * tiles_y) as usize);
+        MixPlan::with_tile(TILE, tiles_x, tiles_y, merge)
+    }
+
+    /// [`MixPlan::vcm`] with tiles of `tile` pixels (the oracle's images are smaller than
+    /// one pilot tile).
+    pub fn with_tile(tile: u32, tiles_x: u32, tiles_y: u32, merge: Vec<bool>) -> MixPlan {
+        assert_eq!(merge.len(), (tiles_x * tiles_y) as usize);
         MixPlan {
             choice: MixChoice::Vcm,
+            tile: tile.max(1),
             tiles_x,
             tiles_y,
             merge,
@@ -118,8 +127,8 @@ impl MixPlan {
     /// The tile holding raster position `raster` (clamped to the image).
     #[inline(always)]
     pub fn tile_at(&self, raster: Vec2) -> usize {
-        let tx = ((raster.x.max(0.0) as u32) / TILE).min(self.tiles_x - 1);
-        let ty = ((raster.y.max(0.0) as u32) / TILE).min(self.tiles_y - 1);
+        let tx = ((raster.x.max(0.0) as u32) / self.tile).min(self.tiles_x - 1);
+        let ty = ((raster.y.max(0.0) as u32) / self.tile).min(self.tiles_y - 1);
         (ty * self.tiles_x + tx) as usize
     }
 
@@ -171,8 +180,8 @@ impl fmt::Debug for MixPlan {
         }
         write!(
             f,
-            "MixPlan {{ choice: {:?}, tiles: {}x{}, mask: {runs} }}",
-            self.choice, self.tiles_x, self.tiles_y
+            "MixPlan {{ choice: {:?}, tiles: {}x{} of {}, mask: {runs} }}",
+            self.choice, self.tiles_x, self.tiles_y, self.tile
         )
     }
 }
@@ -196,7 +205,7 @@ mod tests {
         assert_eq!(p.merging_tiles(), (1, 6));
         assert_eq!(
             format!("{p:?}"),
-            "MixPlan { choice: Vcm, tiles: 3x2, mask: 4.1M1. }"
+            "MixPlan { choice: Vcm, tiles: 3x2 of 16, mask: 4.1M1. }"
         );
         assert_eq!(p.mask_text(), "...\n.M.");
     }

@@ -182,7 +182,7 @@ fn run(algorithm: Algorithm, beta: f32) {
     run_with(algorithm, &settings(beta));
 }
 
-fn run_with(algorithm: Algorithm, settings: &Settings) {
+pub(super) fn run_with(algorithm: Algorithm, settings: &Settings) {
     let beta = settings.mis_power;
     let mut all = Coverage::default();
     // Paths checked on the microfacet scene per kind, and rough refractions.

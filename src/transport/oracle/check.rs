@@ -118,6 +118,7 @@ pub(super) fn check_scene_with_lens_factor(
         radius: it.radius,
         f: it.factors,
         lens_connect_factor,
+        path_merges: true,
     };
     let mut cov = Coverage::default();
     // With media, ten times that: the distance pdfs depend on where rays meet the `null`
@@ -147,7 +148,13 @@ pub(super) fn check_scene_with_lens_factor(
         // The path's merging radius: with per-pixel radii, the footprint at the first
         // camera-side vertex whose material is not purely specular.
         oracle.radius = path_radius(scene, &it, &p);
-        oracle.f = it.factors_for(oracle.radius);
+        // The vertex the camera walk saw first (a light vertex seen from the camera).
+        let first = match r.camera_path.get(1) {
+            Some(z1) => z1.position,
+            None => r.light_path.last().unwrap().position,
+        };
+        oracle.path_merges = oracle.merges_through(first);
+        oracle.f = it.factors_at(oracle.radius, oracle.path_merges);
         let pdfs = oracle.technique_pdfs(&p);
         let s = r.s as usize;
         let explicit = oracle

@@ -37,6 +37,7 @@ mod check;
 mod envmap;
 mod exact;
 mod many_lights;
+mod mix;
 mod mask;
 mod media;
 mod pdfs;
@@ -111,6 +112,8 @@ struct Oracle<'a> {
     /// Factor on the lens pdf of light tracing's connections to a thin-lens camera: 1,
     /// but in the test that shows the check fails with a wrong one ([`thin_lens`]).
     lens_connect_factor: f64,
+    /// Whether the current path's camera sub-path merges (the adaptive mix's mask).
+    path_merges: bool,
 }
 
 /// What the checks saw, for coverage assertions.

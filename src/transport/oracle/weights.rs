@@ -228,6 +228,20 @@ impl Oracle<'_> {
         !l.is_delta()
     }
 
+    /// Whether a path whose first vertex seen from the camera is `first` merges: the
+    /// adaptive mix's mask at the raster position where `first` projects (a pinhole or
+    /// orthographic camera; always without a mask), unless a test overrides it
+    /// ([`super::mix`]). For a merged path, `first` is the camera walk's own vertex.
+    pub(super) fn merges_through(&self, first: crate::math::Vec3) -> bool {
+        if !self.it.masks_merging() || super::mix::ignores_mask() {
+            return true;
+        }
+        match self.scene.camera.project(first) {
+            Some(proj) => self.it.merges_at(proj.raster),
+            None => true,
+        }
+    }
+
     /// (technique, s, pdf) of every technique of the set that can sample the path.
     pub(super) fn technique_pdfs(&self, p: &FullPath) -> Vec<(Technique, usize, f64)> {
         let k = p.v.len() - 1;
@@ -267,7 +281,7 @@ impl Oracle<'_> {
                 ));
             }
         }
-        if t.vertex_merging() {
+        if t.vertex_merging() && self.path_merges {
             for j in 2..=k {
                 if nd(j - 1) {
                     // A disk on surfaces, a ball in media.

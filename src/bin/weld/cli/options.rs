@@ -305,6 +305,14 @@ pub struct BenchArgs {
     /// With --efficiency: as `weld render --rr` [default: the scene's].
     #[arg(long, value_name = "smallvcm|throughput")]
     pub rr: Option<String>,
+    /// With --efficiency: every `vcm` of `-a` runs with both technique mixes, reported as
+    /// `vcm-full` and `vcm-adaptive` (`weld render --vcm-mix`).
+    #[arg(long, requires = "efficiency")]
+    pub mix: bool,
+    /// With --efficiency: render each for this many seconds (equal time) instead of `-i`
+    /// iterations.
+    #[arg(short = 't', long = "time", value_name = "SECONDS", requires = "efficiency")]
+    pub time: Option<String>,
 }
 
 /// clap's error as one line: its message (with the arguments it lists: the missing
