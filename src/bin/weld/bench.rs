@@ -163,7 +163,11 @@ fn efficiency(a: &BenchArgs, reference: &std::path::Path) -> Result<()> {
     for (name, request) in runs {
         let r = request.run(&scene, Hooks::default())?;
         let e = weld::image_io::rel_mse(&r.image, &reference)?;
-        let mix = r.mix.as_ref().map(|p| format!(" ({})", p.describe())).unwrap_or_default();
+        let mix = r
+            .mix
+            .as_ref()
+            .map(|p| format!(" ({})", p.describe()))
+            .unwrap_or_default();
         println!(
             "efficiency {name} relmse {:.6} seconds {:.3} relmse_x_seconds {:.6} iterations {}{mix}",
             e,

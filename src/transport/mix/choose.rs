@@ -34,6 +34,10 @@ pub struct PilotStats {
     pub cost_merge: Vec<f64>,
     /// Cost of one path-traced sample per pixel.
     pub cost_path_tracing: f64,
+    /// The share of full VCM's estimate that merges of weight above
+    /// [`super::pilot::DOMINANT_WEIGHT`] contributed: light that merging samples far
+    /// better than the other techniques (caustics seen through specular surfaces).
+    pub dominant_share: f64,
 }
 
 /// Relative variance times cost of one iteration of each candidate (lower is better),
@@ -78,8 +82,18 @@ pub fn choose(s: &PilotStats) -> MixPlan {
         full: s.full.iter().sum::<f64>() * full_cost,
         chosen: best.0,
     };
+    // Full VCM where merging carries light the others sample badly, and unless another
+    // candidate is estimated better by the margin.
+    let (mask, pt) = if s.dominant_share > CAUSTIC_SHARE {
+        (f64::INFINITY, f64::INFINITY)
+    } else {
+        (best.0 * EVIDENCE, estimates.path_tracing * EVIDENCE)
+    };
+    if estimates.full <= mask.min(pt) {
+        merge.fill(true);
+    }
     let mut plan = MixPlan::vcm(s.tiles_x, s.tiles_y, merge);
-    if estimates.path_tracing < best.0 {
+    if pt < mask.min(estimates.full) {
         // As many samples as make an iteration cost about what a full VCM one does.
         let ratio = full_cost / s.cost_path_tracing.max(1e-12);
         let samples = (ratio.round() as u32).clamp(1, MAX_SAMPLES_PER_ITERATION);
@@ -87,11 +101,36 @@ pub fn choose(s: &PilotStats) -> MixPlan {
         plan.merge.fill(false);
     }
     plan.estimates = Estimates {
-        chosen: estimates.chosen.min(estimates.path_tracing),
+        chosen: match plan.choice {
+            MixChoice::PathTracing { .. } => estimates.path_tracing,
+            MixChoice::Vcm if plan.merging_tiles().0 == n => estimates.full,
+            MixChoice::Vcm => estimates.chosen,
+        },
         ..estimates
     };
+    if std::env::var_os("WELD_MIX_DEBUG").is_some() {
+        eprintln!(
+            "{:?} dominant share {:.6}",
+            plan.estimates, s.dominant_share
+        );
+    }
     plan
 }
+
+/// How much better than full VCM the pilot must find another candidate (relative
+/// variance times cost) to choose it. The pilot's few samples per pixel see the typical
+/// paths but rarely the rare, bright ones (caustics through small specular objects) that
+/// dominate the variance of the techniques which sample them badly, so its variance
+/// estimates for the candidates without merging are low where those paths matter: on the
+/// built-in caustic box, the pilot put no merging at 0.87x full VCM's figure where a
+/// render measured 2x, and on `cbox` (no caustics) at 0.55x where a render measured 0.33x.
+pub const EVIDENCE: f64 = 1.5;
+
+/// Above this share of the image's light carried by dominant merges, the render keeps
+/// merging everywhere: that light is where the candidates without merging have the rare,
+/// bright samples that the pilot misses (the built-in caustic box: 0.4 %; the shared
+/// scenes without caustics and `tests/data`'s: below 0.01 %).
+pub const CAUSTIC_SHARE: f64 = 1e-3;
 
 #[cfg(test)]
 mod tests {
@@ -109,6 +148,7 @@ mod tests {
             cost_grid: 1.0,
             cost_merge,
             cost_path_tracing: 3.0,
+            dominant_share: 0.0,
         }
     }
 

@@ -21,7 +21,7 @@ use rayon::prelude::*;
 
 use crate::math::Rgb;
 use crate::scene::Scene;
-use crate::transport::observer::{Contribution, Event, Observer};
+use crate::transport::observer::{Contribution, Event, Observer, Technique};
 use crate::transport::path_tracer::PathTracer;
 use crate::transport::vcm::VcmRenderer;
 use crate::transport::{Algorithm, Settings};
@@ -51,6 +51,21 @@ struct Counter {
     stored: AtomicU64,
     tile_queries: Vec<AtomicU64>,
     tile_candidates: Vec<AtomicU64>,
+    /// Per tile: the luminance that merges of weight above [`DOMINANT_WEIGHT`]
+    /// contributed, and that every technique did (f64 bits).
+    tile_merged: Vec<AtomicU64>,
+    tile_total: Vec<AtomicU64>,
+}
+
+/// A merge of MIS weight above this carries a path that the other techniques sample
+/// badly (a caustic seen through a specular surface, for one).
+pub const DOMINANT_WEIGHT: f32 = 0.8;
+
+/// Adds `v` to the f64 whose bits `a` holds.
+fn add_f64(a: &AtomicU64, v: f64) {
+    let _ = a.fetch_update(Ordering::Relaxed, Ordering::Relaxed, |bits| {
+        Some((f64::from_bits(bits) + v).to_bits())
+    });
 }
 
 impl Counter {
@@ -66,6 +81,25 @@ impl Counter {
             stored: AtomicU64::new(0),
             tile_queries: zeros(),
             tile_candidates: zeros(),
+            tile_merged: zeros(),
+            tile_total: zeros(),
+        }
+    }
+
+    fn tile_of(&self, pixel: u32) -> usize {
+        let (x, y) = (pixel % self.width, pixel / self.width);
+        ((y / TILE) * self.tiles_x + x / TILE) as usize
+    }
+
+    /// The share of the image's luminance that dominant merges contributed.
+    fn dominant_share(&self) -> f64 {
+        let get = |a: &AtomicU64| f64::from_bits(a.load(Ordering::Relaxed));
+        let merged: f64 = self.tile_merged.iter().map(get).sum();
+        let total: f64 = self.tile_total.iter().map(get).sum();
+        if total > 0.0 {
+            merged / total
+        } else {
+            0.0
         }
     }
 
@@ -87,7 +121,19 @@ impl Counter {
 impl Observer for Counter {
     const COUNT_EVENTS: bool = true;
 
-    fn contribution(&self, _: &Contribution) {}
+    fn contribution(&self, c: &Contribution) {
+        let v = crate::math::luminance(c.value) as f64;
+        if !v.is_finite() {
+            return;
+        }
+        let t = self.tile_of(c.pixel);
+        if let Some(total) = self.tile_total.get(t) {
+            add_f64(total, v);
+            if c.technique == Technique::Merge && c.weight > DOMINANT_WEIGHT {
+                add_f64(&self.tile_merged[t], v);
+            }
+        }
+    }
 
     fn event(&self, e: Event) {
         let one = |a: &AtomicU64| {
@@ -100,8 +146,7 @@ impl Observer for Counter {
             Event::CameraPath => one(&self.camera_paths),
             Event::StoredVertex => one(&self.stored),
             Event::MergeQuery { pixel, examined } => {
-                let (x, y) = (pixel % self.width, pixel / self.width);
-                let t = ((y / TILE) * self.tiles_x + x / TILE) as usize;
+                let t = self.tile_of(pixel);
                 if let (Some(q), Some(c)) = (self.tile_queries.get(t), self.tile_candidates.get(t))
                 {
                     q.fetch_add(1, Ordering::Relaxed);
@@ -213,6 +258,7 @@ pub fn measure(scene: &Scene, settings: &Settings) -> PilotStats {
         })
         .collect();
     PilotStats {
+        dominant_share: full_counter.dominant_share(),
         tiles_x,
         tiles_y,
         no_merge: relative_variance(&no_merge),

@@ -311,7 +311,12 @@ pub struct BenchArgs {
     pub mix: bool,
     /// With --efficiency: render each for this many seconds (equal time) instead of `-i`
     /// iterations.
-    #[arg(short = 't', long = "time", value_name = "SECONDS", requires = "efficiency")]
+    #[arg(
+        short = 't',
+        long = "time",
+        value_name = "SECONDS",
+        requires = "efficiency"
+    )]
     pub time: Option<String>,
 }
 
