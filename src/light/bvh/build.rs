@@ -31,7 +31,9 @@ use crate::math::PI;
 pub(crate) enum Split {
     /// pbrt-v4's surface-area-orientation heuristic (module documentation).
     SahOrientation,
-    /// Half the lights on each side of the median centre along the widest axis.
+    /// Half the lights on each side of the median centre along the widest axis (renders
+    /// build with the heuristic; the mass measurements build this tree beside it).
+    #[cfg_attr(not(test), allow(dead_code))]
     Median,
 }
 

@@ -13,6 +13,7 @@
 //! and a direction into the box: an upper bound on what the node's lights send to p,
 //! zero where they provably send nothing.
 //!
+//! The tree is built with pbrt-v4's surface-area-orientation heuristic ([`build`]).
 //! Sampling descends from the root, choosing a child with probability proportional to its
 //! importance and re-using the random number; [`LightBvh::pdf`] follows the stored bit
 //! trail of a light down the same nodes and multiplies the same ratios, so that the pdf
@@ -28,6 +29,13 @@
 //! then takes no sample, and the lights of that node, whose pdf is 0, are left to the other
 //! techniques, whose weights take the whole path. `n = 0` means a receiver without a
 //! surface.
+//!
+//! Such descents lose part of the selection mass, the pdf summed over the lights
+//! (`mass_tests.rs` measures it). A descent that looks ahead (`leads_to_a_light`; off in
+//! renders, as it makes a choice several times as expensive) gives a child no
+//! probability when no chain of nodes of positive importance leads from it to a light; as
+//! every node's importance bounds its lights', the mass is then one, but for rounding,
+//! for every receiver that some light can reach.
 
 mod build;
 #[cfg(test)]
