@@ -155,11 +155,11 @@ mod tests {
     #[test]
     fn merging_only_where_it_pays() {
         // Tile 0: merging halves a large variance for little; tile 1: no gain; tile 2: a
-        // small gain at a high price.
+        // small gain at a high price (which makes full VCM 1.5x worse than the mask).
         let s = stats(
             vec![8.0, 1.0, 1.0],
             vec![4.0, 1.0, 0.99],
-            vec![0.5, 0.5, 5.0],
+            vec![0.5, 0.5, 50.0],
         );
         let p = choose(&s);
         assert_eq!(p.choice, MixChoice::Vcm);
@@ -175,7 +175,7 @@ mod tests {
 
     #[test]
     fn no_merging_when_it_never_pays() {
-        let s = stats(vec![1.0, 1.0], vec![1.0, 1.1], vec![1.0, 1.0]);
+        let s = stats(vec![1.0, 1.0], vec![1.0, 1.1], vec![5.0, 5.0]);
         let p = choose(&s);
         assert_eq!(p.mask_text(), "..");
         assert_eq!(p.estimates.chosen, p.estimates.no_merge);
@@ -185,6 +185,21 @@ mod tests {
     fn everywhere_when_merging_is_the_better_technique() {
         let s = stats(vec![5.0; 4], vec![1.0; 4], vec![0.5; 4]);
         assert_eq!(choose(&s).mask_text(), "MMMM");
+    }
+
+    #[test]
+    fn full_unless_another_is_better_by_the_margin() {
+        // Without merging V C = 20, full 2 * 13 = 26: better, but not by 1.5x.
+        let s = stats(vec![1.0, 1.0], vec![1.0, 1.0], vec![1.0, 1.0]);
+        let p = choose(&s);
+        assert_eq!(p.mask_text(), "MM");
+        assert_eq!(p.estimates.chosen, p.estimates.full);
+        // Where dominant merges carry light, full even against a far better estimate.
+        let mut s = stats(vec![1.0, 1.0], vec![1.0, 1.0], vec![50.0, 50.0]);
+        s.dominant_share = 2.0 * CAUSTIC_SHARE;
+        assert_eq!(choose(&s).mask_text(), "MM");
+        s.dominant_share = 0.5 * CAUSTIC_SHARE;
+        assert_eq!(choose(&s).mask_text(), "..");
     }
 
     #[test]

@@ -4,17 +4,20 @@
 //! The pilot renders [`PILOT_ITERATIONS`] iterations of VCM with merging everywhere, of
 //! VCM without merging (the same random numbers: the two differ only by merging, which
 //! makes the per-tile difference of their variances less noisy), and of path tracing, at
-//! the render's resolution and settings. Per pixel and channel it estimates each
-//! candidate's variance from its iterations, relative to the square of the pixel's mean
-//! over every pilot sample (smoothed over the 3 x 3 pixels around it, plus 1 % of the
-//! image's mean squared: relMSE's normalisation, made scale-free), and sums that over
-//! each [`super::TILE`]-pixel tile. Costs are counted ([`super::cost`]), merges per tile
-//! by the pixel of the camera sub-path that queried.
+//! the render's resolution and settings, tracing camera sub-paths for every other pixel
+//! of every other row ([`PILOT_STRIDE`]) but the light passes whole, so that merges and
+//! connections meet light vertices at the render's density. Per traced pixel and channel
+//! it estimates each candidate's variance from its iterations, relative to the square of
+//! the pixel's mean over every pilot sample (smoothed over the 3 x 3 traced pixels around
+//! it, plus 1 % of the image's mean squared: relMSE's normalisation, made scale-free),
+//! and sums that over each [`super::TILE`]-pixel tile. Costs are counted
+//! ([`super::cost`]), the camera passes' scaled to every pixel, merges per tile by the
+//! pixel of the camera sub-path that queried.
 //!
 //! Its images are not part of the render: the render's iterations are independent of the
 //! pilot's, so the pilot's decision does not correlate with the estimates it selects.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 
 use rayon::prelude::*;
@@ -33,6 +36,12 @@ use super::{MixPlan, VcmMix, TILE};
 /// Iterations of each candidate.
 pub const PILOT_ITERATIONS: u32 = 2;
 
+/// The pilot traces camera sub-paths (and path-traced samples) for every
+/// `PILOT_STRIDE`-th pixel of every `PILOT_STRIDE`-th row: a quarter of the camera work,
+/// and the light passes whole, so that merges and connections meet the light sub-paths
+/// of the render's density.
+pub const PILOT_STRIDE: u32 = 2;
+
 /// Mixed into the seed: the pilot's random numbers are not the render's.
 pub const PILOT_STREAM: u64 = 0x9170_7A11_5EED_0001;
 
@@ -40,15 +49,30 @@ pub const PILOT_STREAM: u64 = 0x9170_7A11_5EED_0001;
 /// counts them together), in [`cost`] units.
 const PATH_TRACED_RAY: f64 = 0.85;
 
-/// Counts the walks' events, and the merges of each tile.
-struct Counter {
-    width: u32,
-    tiles_x: u32,
+/// One thread's event counts, alone on its cache lines (a line and the one the
+/// adjacent-line prefetcher pairs with it): counted at every ray, they would move between
+/// the cores at every event if threads shared them.
+#[derive(Default)]
+#[repr(align(128))]
+struct Slot {
     closest: AtomicU64,
     shadow: AtomicU64,
     light_paths: AtomicU64,
     camera_paths: AtomicU64,
     stored: AtomicU64,
+}
+
+/// Counts the walks' events, and the merges of each tile.
+struct Counter {
+    width: u32,
+    tiles_x: u32,
+    /// The camera passes trace every `stride`-th pixel of every `stride`-th row.
+    stride: u32,
+    /// Per thread of the pool ([`Slot`]), for the light pass and the camera pass.
+    slots: [Vec<Slot>; 2],
+    /// Whether the iteration's camera pass has begun (its first camera sub-path: a
+    /// two-stage iteration's light pass is over by then).
+    camera_pass: AtomicBool,
     tile_queries: Vec<AtomicU64>,
     tile_candidates: Vec<AtomicU64>,
     /// Per tile: the luminance that merges of weight above [`DOMINANT_WEIGHT`]
@@ -69,16 +93,18 @@ fn add_f64(a: &AtomicU64, v: f64) {
 }
 
 impl Counter {
-    fn new(width: u32, tiles_x: u32, tiles: usize) -> Counter {
+    fn new(width: u32, tiles_x: u32, tiles: usize, stride: u32) -> Counter {
         let zeros = || (0..tiles).map(|_| AtomicU64::new(0)).collect();
         Counter {
             width,
             tiles_x,
-            closest: AtomicU64::new(0),
-            shadow: AtomicU64::new(0),
-            light_paths: AtomicU64::new(0),
-            camera_paths: AtomicU64::new(0),
-            stored: AtomicU64::new(0),
+            stride,
+            slots: [0, 1].map(|_| {
+                (0..rayon::current_num_threads().max(1))
+                    .map(|_| Slot::default())
+                    .collect()
+            }),
+            camera_pass: AtomicBool::new(false),
             tile_queries: zeros(),
             tile_candidates: zeros(),
             tile_merged: zeros(),
@@ -103,15 +129,26 @@ impl Counter {
         }
     }
 
-    fn counts(&self) -> Counts {
+    /// The next iteration starts with its light pass.
+    fn start_iteration(&self) {
+        self.camera_pass.store(false, Ordering::SeqCst);
+    }
+
+    /// The counts of the light passes, and those of the camera passes times `scale` (the
+    /// pixels per traced camera sub-path), merges included.
+    fn counts(&self, scale: u64) -> Counts {
         let get = |a: &AtomicU64| a.load(Ordering::Relaxed);
-        let sum = |v: &[AtomicU64]| v.iter().map(get).sum();
+        let sum = |v: &[AtomicU64]| v.iter().map(get).sum::<u64>() * scale;
+        let slots = |f: fn(&Slot) -> &AtomicU64| {
+            let of = |k: usize| self.slots[k].iter().map(|s| get(f(s))).sum::<u64>();
+            of(0) + of(1) * scale
+        };
         Counts {
-            closest_rays: get(&self.closest),
-            shadow_rays: get(&self.shadow),
-            light_paths: get(&self.light_paths),
-            camera_paths: get(&self.camera_paths),
-            stored_vertices: get(&self.stored),
+            closest_rays: slots(|s| &s.closest),
+            shadow_rays: slots(|s| &s.shadow),
+            light_paths: slots(|s| &s.light_paths),
+            camera_paths: slots(|s| &s.camera_paths),
+            stored_vertices: slots(|s| &s.stored),
             merge_queries: sum(&self.tile_queries),
             merge_candidates: sum(&self.tile_candidates),
         }
@@ -124,6 +161,11 @@ impl Observer for Counter {
     fn contribution(&self, c: &Contribution) {
         let v = crate::math::luminance(c.value) as f64;
         if !v.is_finite() {
+            return;
+        }
+        // Only where camera sub-paths were traced (elsewhere only light tracing splats).
+        let (x, y) = (c.pixel % self.width, c.pixel / self.width);
+        if x % self.stride != 0 || y % self.stride != 0 {
             return;
         }
         let t = self.tile_of(c.pixel);
@@ -139,12 +181,20 @@ impl Observer for Counter {
         let one = |a: &AtomicU64| {
             a.fetch_add(1, Ordering::Relaxed);
         };
+        if e == Event::CameraPath {
+            self.camera_pass.store(true, Ordering::Relaxed);
+        }
+        let slot = || {
+            let slots = &self.slots[self.camera_pass.load(Ordering::Relaxed) as usize];
+            let i = rayon::current_thread_index().unwrap_or(0);
+            &slots[i % slots.len()]
+        };
         match e {
-            Event::ClosestRay => one(&self.closest),
-            Event::ShadowRay => one(&self.shadow),
-            Event::LightPath => one(&self.light_paths),
-            Event::CameraPath => one(&self.camera_paths),
-            Event::StoredVertex => one(&self.stored),
+            Event::ClosestRay => one(&slot().closest),
+            Event::ShadowRay => one(&slot().shadow),
+            Event::LightPath => one(&slot().light_paths),
+            Event::CameraPath => one(&slot().camera_paths),
+            Event::StoredVertex => one(&slot().stored),
             Event::MergeQuery { pixel, examined } => {
                 let t = self.tile_of(pixel);
                 if let (Some(q), Some(c)) = (self.tile_queries.get(t), self.tile_candidates.get(t))
@@ -169,6 +219,22 @@ pub fn measure(scene: &Scene, settings: &Settings) -> PilotStats {
     let (tiles_x, tiles_y) = MixPlan::tiles_of(w, h);
     let tiles = (tiles_x * tiles_y) as usize;
     let n = (w * h) as usize;
+    // The memory-efficient variant traces every camera sub-path (its light vertices come
+    // from the previous iteration's camera pass).
+    let stride = if settings.memory_efficient {
+        1
+    } else {
+        PILOT_STRIDE
+    };
+    // The traced pixels: (x, y) with both multiples of the stride.
+    let (sw, sh) = (w.div_ceil(stride) as usize, h.div_ceil(stride) as usize);
+    let traced = |i: usize| {
+        (
+            ((i % sw) as u32 * stride) as usize,
+            ((i / sw) as u32 * stride) as usize,
+        )
+    };
+    let scale = (n as f64 / (sw * sh) as f64).round().max(1.0) as u64;
     let mut full_settings = settings.clone();
     full_settings.seed = settings.seed ^ PILOT_STREAM;
     full_settings.vcm_mix = VcmMix::Full;
@@ -176,32 +242,47 @@ pub fn measure(scene: &Scene, settings: &Settings) -> PilotStats {
     let mut no_merge_settings = full_settings.clone();
     no_merge_settings.mix_plan = Some(Arc::new(MixPlan::vcm(tiles_x, tiles_y, vec![false; tiles])));
 
+    // Each candidate's iterations, at the traced pixels only.
+    let subset = |pixels: &[Rgb]| -> Vec<Rgb> {
+        (0..sw * sh)
+            .map(|i| {
+                let (x, y) = traced(i);
+                pixels[y * w as usize + x]
+            })
+            .collect()
+    };
     let vcm = |s: &Settings| {
-        let counter = Counter::new(w, tiles_x, tiles);
-        let mut renderer = VcmRenderer::default();
+        let counter = Counter::new(w, tiles_x, tiles, stride);
+        let mut renderer = VcmRenderer::with_camera_stride(stride);
         let images: Vec<Vec<Rgb>> = (0..PILOT_ITERATIONS)
             .map(|i| {
                 let mut pixels = vec![Rgb::ZERO; n];
+                counter.start_iteration();
                 renderer.render_iteration(scene, Algorithm::Vcm, s, i, &mut pixels, &counter);
-                pixels
+                subset(&pixels)
             })
             .collect();
         (images, counter)
     };
+    let debug = std::env::var_os("WELD_MIX_DEBUG").is_some();
+    let clock = std::time::Instant::now();
     let (full, full_counter) = vcm(&full_settings);
+    let t_full = clock.elapsed().as_secs_f64();
     let (no_merge, no_merge_counter) = vcm(&no_merge_settings);
+    let t_no_merge = clock.elapsed().as_secs_f64() - t_full;
 
     let tracer = PathTracer::new(scene, &full_settings);
     let mut pt_rays = 0u64;
     let pt: Vec<Vec<Rgb>> = (0..PILOT_ITERATIONS)
         .map(|i| {
-            let mut pixels = vec![Rgb::ZERO; n];
+            let mut pixels = vec![Rgb::ZERO; sw * sh];
             pt_rays += pixels
-                .par_chunks_mut(w as usize)
+                .par_chunks_mut(sw)
                 .enumerate()
-                .map(|(y, row)| {
+                .map(|(row_index, row)| {
                     let mut rays = 0u64;
-                    for (x, px) in row.iter_mut().enumerate() {
+                    for (k, px) in row.iter_mut().enumerate() {
+                        let (x, y) = traced(row_index * sw + k);
                         let (c, r) =
                             tracer.sample_pixel_counted(&full_settings, i, x as u32, y as u32);
                         *px = c;
@@ -214,9 +295,14 @@ pub fn measure(scene: &Scene, settings: &Settings) -> PilotStats {
         })
         .collect();
 
-    // The pixels' means over every pilot sample, then smoothed over 3 x 3 pixels.
+    if debug {
+        let t_pt = clock.elapsed().as_secs_f64() - t_full - t_no_merge;
+        eprintln!("pilot seconds: full {t_full:.3} no merge {t_no_merge:.3} pt {t_pt:.3}");
+    }
+    // The traced pixels' means over every pilot sample, then smoothed over the 3 x 3
+    // traced pixels around each.
     let samples = [&full, &no_merge, &pt];
-    let mut mean = vec![[0f64; 3]; n];
+    let mut mean = vec![[0f64; 3]; sw * sh];
     let count = (3 * PILOT_ITERATIONS) as f64;
     for images in samples {
         for image in images.iter() {
@@ -227,15 +313,15 @@ pub fn measure(scene: &Scene, settings: &Settings) -> PilotStats {
             }
         }
     }
-    let smooth = smoothed(&mean, w as usize, h as usize);
-    let image_mean = smooth.iter().flatten().sum::<f64>() / (3 * n).max(1) as f64;
+    let smooth = smoothed(&mean, sw, sh);
+    let image_mean = smooth.iter().flatten().sum::<f64>() / (3 * sw * sh).max(1) as f64;
     let eps = 1e-2 * image_mean * image_mean + 1e-30;
     let relative_variance = |images: &[Vec<Rgb>]| -> Vec<f64> {
         let mut per_tile = vec![0f64; tiles];
         let p = images.len() as f64;
         for (i, m) in smooth.iter().enumerate() {
-            let (x, y) = ((i % w as usize) as u32, (i / w as usize) as u32);
-            let t = ((y / TILE) * tiles_x + x / TILE) as usize;
+            let (x, y) = traced(i);
+            let t = ((y as u32 / TILE) * tiles_x + x as u32 / TILE) as usize;
             let mut r = 0.0;
             for (k, mk) in m.iter().enumerate() {
                 let v: Vec<f64> = images.iter().map(|im| channels(im[i])[k]).collect();
@@ -248,12 +334,13 @@ pub fn measure(scene: &Scene, settings: &Settings) -> PilotStats {
         per_tile
     };
 
+    // Per iteration of the render: the camera passes' counts scaled to every pixel.
     let per_iteration = 1.0 / PILOT_ITERATIONS as f64;
-    let full_counts = full_counter.counts();
+    let full_counts = full_counter.counts(scale);
     let cost_merge = (0..tiles)
         .map(|t| {
-            let q = full_counter.tile_queries[t].load(Ordering::Relaxed);
-            let c = full_counter.tile_candidates[t].load(Ordering::Relaxed);
+            let q = full_counter.tile_queries[t].load(Ordering::Relaxed) * scale;
+            let c = full_counter.tile_candidates[t].load(Ordering::Relaxed) * scale;
             cost::merges(q, c) * per_iteration
         })
         .collect();
@@ -264,11 +351,11 @@ pub fn measure(scene: &Scene, settings: &Settings) -> PilotStats {
         no_merge: relative_variance(&no_merge),
         full: relative_variance(&full),
         path_tracing: relative_variance(&pt),
-        cost_no_merge: no_merge_counter.counts().without_merging() * per_iteration,
+        cost_no_merge: no_merge_counter.counts(scale).without_merging() * per_iteration,
         cost_grid: full_counts.grid() * per_iteration,
         cost_merge,
-        cost_path_tracing: (pt_rays as f64 * PATH_TRACED_RAY + n as f64 * cost::PATH)
-            * per_iteration,
+        cost_path_tracing: (pt_rays * scale) as f64 * PATH_TRACED_RAY * per_iteration
+            + n as f64 * cost::PATH,
     }
 }
 

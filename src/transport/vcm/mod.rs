@@ -289,6 +289,11 @@ pub struct VcmRenderer<'s> {
     immediate: Vec<ThreadMerger<ImmediateMerger>>,
     /// What the render's iterations share, set up at its first iteration.
     setup: Option<RenderSetup<'s>>,
+    /// The two-stage variant traces camera sub-paths only for the pixels whose
+    /// coordinates are both multiples of this (1, the default: every pixel; the adaptive
+    /// mix's pilot samples every other row and column); the others get only light
+    /// tracing's splats.
+    camera_stride: u32,
 }
 
 /// What a render sets up once for its scene and settings: the light samplers (the light
@@ -330,6 +335,15 @@ impl<'s> VcmRenderer<'s> {
     pub fn with_route(route: MergeRoute) -> VcmRenderer<'s> {
         VcmRenderer {
             route,
+            ..VcmRenderer::default()
+        }
+    }
+
+    /// A renderer whose two-stage iterations trace camera sub-paths only for the pixels
+    /// (x, y) with x and y multiples of `stride` ([`VcmRenderer::camera_stride`]).
+    pub fn with_camera_stride(stride: u32) -> VcmRenderer<'s> {
+        VcmRenderer {
+            camera_stride: stride.max(1),
             ..VcmRenderer::default()
         }
     }
@@ -470,8 +484,17 @@ impl<'s> VcmRenderer<'s> {
         let mut dropped = 0;
         if it.techniques.traces_camera_paths() {
             let merge = grid.map(|g| MergeSource::Full(g, light));
+            let stride = self.camera_stride.max(1) as usize;
             let rows = map_rows(mergers, pixels, w, &it.control, |y, row, merger| {
+                if y % stride != 0 {
+                    row.fill(Rgb::ZERO);
+                    return 0;
+                }
                 for (x, px) in row.iter_mut().enumerate() {
+                    if x % stride != 0 {
+                        *px = Rgb::ZERO;
+                        continue;
+                    }
                     let index = (y * w + x) as u32;
                     let p = (index % it.n_light) as usize;
                     // The next pixel's light sub-path, read by its connections: loading
