@@ -230,8 +230,20 @@ fn renders_of_dropped_estimates_are_errors() {
         assert_eq!(support::entries(&d), ["all.xml"], "{a}: wrote something");
     }
     d.write("some.xml", point_lit("1e37", "5"));
+    // Full VCM: the adaptive mix path-traces this scene, whose few overflowing
+    // estimates come from the light sub-paths.
     let args = [
-        "some.xml", "-a", "vcm", "-r", "16x16", "-i", "4", "-o", "out.pfm",
+        "some.xml",
+        "-a",
+        "vcm",
+        "--vcm-mix",
+        "full",
+        "-r",
+        "16x16",
+        "-i",
+        "4",
+        "-o",
+        "out.pfm",
     ];
     let r = ok(&d, &args);
     assert!(r.stderr.contains("dropped"), "{}", r.stderr);
