@@ -16,20 +16,20 @@ fn data(path: &str) -> PathBuf {
 }
 
 /// Scenes whose pilots choose each kind of plan at 48 x 48 pixels, with the plan's text
-/// (`weld render`'s last line); the shared `cbox` (a mask) where it is present.
+/// (`weld render`'s last line): full VCM, no merging, a mask, path tracing.
 fn scenes() -> Vec<(PathBuf, &'static str)> {
-    let mut s = vec![
+    vec![
         (data("cornell-scene/cornell.xml"), "merging in 9 of 9 tiles"),
-        (data("media/room.xml"), "merging in 0 of 9 tiles"),
+        (
+            data("mitsuba36/bsdf_plugins/blend.xml"),
+            "merging in 0 of 9 tiles",
+        ),
+        (
+            data("mitsuba36/textured_emitters/spot.xml"),
+            "merging in 1 of 9 tiles",
+        ),
         (data("veach-mis.xml"), "adaptive mix: path tracing"),
-    ];
-    let cbox = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes/cbox/cbox.xml");
-    if cbox.exists() {
-        s.push((cbox, "connections everywhere, merging in"));
-    } else {
-        eprintln!("../shared/scenes/cbox absent: the partial-mask case is skipped");
-    }
-    s
+    ]
 }
 
 #[test]
@@ -110,11 +110,14 @@ fn mean(path: &Path) -> [f64; 3] {
 
 #[test]
 fn adaptive_and_full_mixes_agree() {
-    // Each image's mean from 4 seeds: the adaptive mixes (a mask on `room`, path tracing
+    // Each image's mean from 4 seeds: the adaptive mixes (a mask on the spot scene, path tracing
     // on the Veach scene) and the full mix estimate the same image. The tolerance is 5
     // standard errors of the difference, from the seeds' spread.
     let d = TempDir::new("vcm-mix-agree");
-    for scene in [data("media/room.xml"), data("veach-mis.xml")] {
+    for scene in [
+        data("mitsuba36/textured_emitters/spot.xml"),
+        data("veach-mis.xml"),
+    ] {
         let scene = scene.to_str().unwrap();
         let mut means = [Vec::new(), Vec::new()];
         for (m, mix) in ["adaptive", "full"].iter().enumerate() {
@@ -125,7 +128,7 @@ fn adaptive_and_full_mixes_agree() {
                     "render",
                     scene,
                     "-r",
-                    "32x32",
+                    "48x48",
                     "-a",
                     "vcm",
                     "-i",

@@ -8,6 +8,10 @@
 //! (efficiency-aware technique selection in the spirit of Grittmann et al. 2022; the
 //! decision rule here is our own and simpler: [`choose`]).
 //!
+//! Where a scene may hold paths that only merging samples (a point, spot or directional
+//! light seen through mirrors or glass: [`pilot::only_merging_samples_some_paths`]), the
+//! adaptive mix is full VCM, without a pilot: the other candidates would lose those paths.
+//!
 //! The candidates:
 //! - the vertex-connection family with merging in a chosen set of image tiles ([`TILE`]
 //!   by [`TILE`] raster pixels): from none (the techniques of `bpt`) to all (`full`);

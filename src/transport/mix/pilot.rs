@@ -208,9 +208,58 @@ impl Observer for Counter {
     }
 }
 
-/// The plan for rendering `scene` with `vcm` and `settings` (whose mix is ignored).
+/// The plan for rendering `scene` with `vcm` and `settings` (whose mix is ignored): full
+/// VCM without a pilot where some paths only merging samples
+/// ([`only_merging_samples_some_paths`]), the pilot's choice otherwise.
 pub fn plan(scene: &Scene, settings: &Settings) -> MixPlan {
+    if only_merging_samples_some_paths(scene) {
+        let (tx, ty) = MixPlan::tiles_of(scene.camera.width, scene.camera.height);
+        return MixPlan::vcm(tx, ty, vec![true; (tx * ty) as usize]);
+    }
     choose(&measure(scene, settings))
+}
+
+/// Whether `scene` may have paths that no technique but merging samples: light from a
+/// light of zero extent (point, spot, projector, directional), which no ray hits, through
+/// a delta lobe (a mirror, smooth glass, a mask's pass-through) onto a surface seen through
+/// another delta lobe (L S+ D S+ E), which no connection, next event or light-to-camera
+/// technique can join either. There, a tile without merging or path tracing would lose
+/// those paths (a biased image), so the adaptive mix keeps full VCM. Path tracing also
+/// loses L S+ D E from such lights, which light tracing samples, so this one test
+/// covers both candidates.
+pub fn only_merging_samples_some_paths(scene: &Scene) -> bool {
+    if !scene.lights.iter().any(|l| l.is_delta()) {
+        return false;
+    }
+    // The materials the geometry uses (every material where shape groups are placed).
+    let mut used = vec![scene.instances().is_some(); scene.materials.len()];
+    for p in &scene.primitives {
+        if let Some(u) = used.get_mut(p.material as usize) {
+            *u = true;
+        }
+    }
+    scene
+        .materials
+        .iter()
+        .zip(used)
+        .any(|(m, u)| u && has_delta_lobe(m))
+}
+
+/// Whether `m` scatters through a delta lobe from some direction: its lobe selection at
+/// three incidences on each side (delta lobes' probabilities vary with the angle through
+/// Fresnel terms, but vanish at no incidence where the lobe exists).
+fn has_delta_lobe(m: &crate::bsdf::Material) -> bool {
+    use crate::bsdf::{Bsdf, Transport};
+    use crate::math::Vec3;
+    let n = Vec3::new(0.0, 0.0, 1.0);
+    [1.0f32, 0.6, 0.15].into_iter().any(|c| {
+        let s = (1.0 - c * c).sqrt();
+        [1.0f32, -1.0].into_iter().any(|side| {
+            let ray_dir = Vec3::new(s, 0.0, -c * side);
+            Bsdf::new(m, ray_dir, n, Transport::Radiance)
+                .is_some_and(|b| b.delta_probability() > 0.0)
+        })
+    })
 }
 
 /// Runs the pilot: what each candidate costs and how noisy it is, per tile.
@@ -383,4 +432,39 @@ fn smoothed(mean: &[[f64; 3]], w: usize, h: usize) -> Vec<[f64; 3]> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{CameraSettings, SceneSpec};
+
+    fn scene(name: &str) -> Scene {
+        SceneSpec::parse(name)
+            .unwrap()
+            .build(CameraSettings {
+                width: 32,
+                height: 24,
+                projection: crate::camera::Projection::Perspective,
+            })
+            .unwrap()
+    }
+
+    #[test]
+    fn delta_lights_through_specular_surfaces_keep_full_vcm() {
+        // A point light and the glass and mirror balls: L S+ D S+ E paths exist.
+        let s = scene("cornell:light-point+small-mirror+small-glass");
+        assert!(only_merging_samples_some_paths(&s));
+        let p = plan(&s, &Settings::default());
+        assert_eq!(p.merging_tiles(), (4, 4));
+        assert_eq!(p.choice, super::super::MixChoice::Vcm);
+        // An area light with the same balls (emitter hits reach it), and a point light in
+        // a box without delta lobes: every path has another technique.
+        assert!(!only_merging_samples_some_paths(&scene(
+            "cornell:light-ceiling+small-mirror+small-glass"
+        )));
+        assert!(!only_merging_samples_some_paths(&scene(
+            "cornell:light-point"
+        )));
+    }
 }
