@@ -111,13 +111,11 @@ pub enum Event {
     CameraPath,
     /// A light vertex was stored.
     StoredVertex,
-    /// A range query examined this many merge candidates...
-    MergeCandidates(u32),
+    /// A range query of a camera vertex of the sub-path of `pixel` examined `examined`
+    /// merge candidates (the adaptive mix attributes merging's cost by the pixel)...
+    MergeCandidates { pixel: u32, examined: u32 },
     /// ...and merged with this many.
     MergeAccepted(u32),
-    /// One camera vertex of the sub-path of `pixel` ran a range query that examined
-    /// `examined` candidates (what the adaptive mix attributes merging's cost by).
-    MergeQuery { pixel: u32, examined: u32 },
 }
 
 /// Receives contributions. Called from many threads.

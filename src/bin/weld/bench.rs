@@ -49,9 +49,8 @@ impl Observer for Counter {
             Event::LightPath => (&self.light_paths, 1),
             Event::CameraPath => (&self.camera_paths, 1),
             Event::StoredVertex => (&self.stored, 1),
-            Event::MergeCandidates(n) => (&self.candidates, n as u64),
+            Event::MergeCandidates { examined, .. } => (&self.candidates, examined as u64),
             Event::MergeAccepted(n) => (&self.accepted, n as u64),
-            Event::MergeQuery { .. } => return,
         };
         c.fetch_add(n, Ordering::Relaxed);
     }

@@ -113,8 +113,7 @@ impl Counter {
     }
 
     fn tile_of(&self, pixel: u32) -> usize {
-        let (x, y) = (pixel % self.width, pixel / self.width);
-        ((y / TILE) * self.tiles_x + x / TILE) as usize
+        tile_index(pixel % self.width, pixel / self.width, self.tiles_x)
     }
 
     /// The share of the image's luminance that dominant merges contributed.
@@ -195,7 +194,7 @@ impl Observer for Counter {
             Event::LightPath => one(&slot().light_paths),
             Event::CameraPath => one(&slot().camera_paths),
             Event::StoredVertex => one(&slot().stored),
-            Event::MergeQuery { pixel, examined } => {
+            Event::MergeCandidates { pixel, examined } => {
                 let t = self.tile_of(pixel);
                 if let (Some(q), Some(c)) = (self.tile_queries.get(t), self.tile_candidates.get(t))
                 {
@@ -203,7 +202,7 @@ impl Observer for Counter {
                     c.fetch_add(examined as u64, Ordering::Relaxed);
                 }
             }
-            Event::MergeCandidates(_) | Event::MergeAccepted(_) => {}
+            Event::MergeAccepted(_) => {}
         }
     }
 }
@@ -370,7 +369,7 @@ pub fn measure(scene: &Scene, settings: &Settings) -> PilotStats {
         let p = images.len() as f64;
         for (i, m) in smooth.iter().enumerate() {
             let (x, y) = traced(i);
-            let t = ((y as u32 / TILE) * tiles_x + x as u32 / TILE) as usize;
+            let t = tile_index(x as u32, y as u32, tiles_x);
             let mut r = 0.0;
             for (k, mk) in m.iter().enumerate() {
                 let v: Vec<f64> = images.iter().map(|im| channels(im[i])[k]).collect();
@@ -406,6 +405,11 @@ pub fn measure(scene: &Scene, settings: &Settings) -> PilotStats {
         cost_path_tracing: (pt_rays * scale) as f64 * PATH_TRACED_RAY * per_iteration
             + n as f64 * cost::PATH,
     }
+}
+
+/// The row-major index of the [`TILE`]-pixel tile holding pixel (x, y).
+fn tile_index(x: u32, y: u32, tiles_x: u32) -> usize {
+    ((y / TILE) * tiles_x + x / TILE) as usize
 }
 
 /// A pixel's channels, a non-finite estimate (which the film drops) as zero.

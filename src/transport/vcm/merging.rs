@@ -383,38 +383,25 @@ impl PendingMerge<'_> {
                     }
                 });
                 if O::COUNT_EVENTS {
-                    obs.event(Event::MergeCandidates(examined as u32));
                     obs.event(Event::MergeAccepted(accepted));
                 }
                 examined
             }
-            MergeSource::Compact(grid) => {
-                let examined = grid.finish(search, |lv| {
-                    if let Some((w, c)) = merge(it, f, self.length, &self.mis, &self.bsdf, lv) {
-                        sum += c;
-                        report(lv.length() + 1, w, c, &[]);
-                    }
-                });
-                if O::COUNT_EVENTS {
-                    obs.event(Event::MergeCandidates(examined as u32));
+            MergeSource::Compact(grid) => grid.finish(search, |lv| {
+                if let Some((w, c)) = merge(it, f, self.length, &self.mis, &self.bsdf, lv) {
+                    sum += c;
+                    report(lv.length() + 1, w, c, &[]);
                 }
-                examined
-            }
-            MergeSource::CompactMedia(grid) => {
-                let examined = grid.finish(search, |lv| {
-                    if let Some((w, c)) = merge(it, f, self.length, &self.mis, &self.bsdf, lv) {
-                        sum += c;
-                        report(MergeVertex::length(lv) + 1, w, c, &[]);
-                    }
-                });
-                if O::COUNT_EVENTS {
-                    obs.event(Event::MergeCandidates(examined as u32));
+            }),
+            MergeSource::CompactMedia(grid) => grid.finish(search, |lv| {
+                if let Some((w, c)) = merge(it, f, self.length, &self.mis, &self.bsdf, lv) {
+                    sum += c;
+                    report(MergeVertex::length(lv) + 1, w, c, &[]);
                 }
-                examined
-            }
+            }),
         };
         if O::COUNT_EVENTS {
-            obs.event(Event::MergeQuery {
+            obs.event(Event::MergeCandidates {
                 pixel: index,
                 examined: examined as u32,
             });
